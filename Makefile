@@ -1,0 +1,16 @@
+# The README's two commands. Each does its own set-up (see scripts/setup.sh).
+.PHONY: report test setup clean-cache
+
+report:
+	@scripts/setup.sh
+	.venv/bin/lighting-compare render scenes/lambert_plane.toml --out reports/lambert_plane/mitsuba.exr
+
+test:
+	@scripts/setup.sh --test
+	.venv/bin/python -m pytest
+
+setup:
+	@scripts/setup.sh --test
+
+clean-cache:
+	.venv/bin/lighting-compare cache clear

@@ -1,0 +1,142 @@
+"""Path-traced references rendered by Mitsuba, with per-pixel moments.
+
+Every reference is rendered through Mitsuba's ``moment`` integrator wrapped
+around the requested one, in passes of bounded size (memory stays bounded at
+any resolution and spp; each pass has its own seed, derived from the user's
+seed, so a result is reproducible from it). The passes' moments are averaged,
+so the result is the same estimator as one render with the total spp.
+
+``moment`` returns, after the nested integrator's RGB, the per-sample first
+and second moments as AOVs ``nested.X/Y/Z`` and ``m2_nested.X/Y/Z``: CIE XYZ
+even in ``*_rgb`` variants (DESIGN.md). The variance of a pixel's mean is
+then (m2 - m1^2) / spp per XYZ channel.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import backend
+
+__all__ = ["Render", "render_mitsuba", "pass_plan", "pass_seed", "MAX_SAMPLES_PER_PASS"]
+
+#: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
+MAX_SAMPLES_PER_PASS = 1 << 22
+
+
+@dataclass(frozen=True)
+class Render:
+    """A rendered image and how it was made.
+
+    ``image``: (H, W, 3) float32 linear RGB radiance (Rec.709 primaries),
+    never clipped. ``m1_xyz`` / ``m2_xyz``: (H, W, 3) float32 per-sample first
+    and second moments in CIE XYZ, or None for deterministic renders.
+    ``settings``: everything needed to reproduce it (renderer, integrator,
+    modes, variant); ``seconds``: wall time of the rendering itself.
+    """
+
+    image: np.ndarray
+    spp: int
+    seed: int
+    seconds: float
+    settings: dict = field(default_factory=dict)
+    m1_xyz: np.ndarray | None = None
+    m2_xyz: np.ndarray | None = None
+
+    @property
+    def has_moments(self) -> bool:
+        return self.m1_xyz is not None
+
+    def variance_of_mean_xyz(self) -> np.ndarray:
+        """(H, W, 3) variance of each pixel's mean in XYZ: max(0, m2 - m1^2) / spp."""
+        if not self.has_moments:
+            raise ValueError("this render carries no moments")
+        m1 = self.m1_xyz.astype(np.float64)
+        return np.maximum(0.0, self.m2_xyz.astype(np.float64) - m1 * m1) / self.spp
+
+    def layers(self) -> dict:
+        """Extra EXR layers: the XYZ moments, when present."""
+        if not self.has_moments:
+            return {}
+        from .imageio import moment_layers
+
+        return moment_layers(self.m1_xyz, self.m2_xyz)
+
+
+def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_PASS) -> list[int]:
+    """Split ``spp`` into passes of at most ``max_samples`` samples (>= 1 spp each)."""
+    per_pass = max(1, min(spp, max_samples // max(1, width * height)))
+    plan = [per_pass] * (spp // per_pass)
+    if spp % per_pass:
+        plan.append(spp % per_pass)
+    return plan
+
+
+def pass_seed(seed: int, index: int) -> int:
+    """Seed of pass ``index``: distinct per pass, fixed by the user's seed (32 bit)."""
+    return (seed * 0x9E3779B1 + index * 0x85EBCA77 + 1) & 0xFFFFFFFF
+
+
+def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None = None,
+                   seed: int | None = None, progress: bool = False, label: str = "mitsuba",
+                   max_samples_per_pass: int = MAX_SAMPLES_PER_PASS) -> Render:
+    """Path-trace ``compiled`` (a :class:`~compare.mitsuba_scene.CompiledScene`).
+
+    ``integrator``: a Mitsuba integrator dict (default ``path`` with the
+    scene's max depth), wrapped in ``moment``. ``spp`` / ``seed`` default to the
+    scene's render settings. ``progress`` shows a bar over the passes.
+    """
+    mi = backend.mitsuba()
+    scene = compiled.scene
+    spp = spp or scene.render.spp
+    seed = scene.render.seed if seed is None else seed
+    nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
+    moment = mi.load_dict({"type": "moment", "nested": nested})
+    w, h = scene.camera.width, scene.camera.height
+    plan = pass_plan(w, h, spp, max_samples=max_samples_per_pass)
+
+    rgb = np.zeros((h, w, 3))
+    m1 = np.zeros((h, w, 3))
+    m2 = np.zeros((h, w, 3))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spp, desc=label, unit="spp", leave=False)
+    start = time.perf_counter()
+    try:
+        for index, n in enumerate(plan):
+            out = np.array(mi.render(compiled.mi_scene, integrator=moment, spp=n,
+                                     seed=pass_seed(seed, index)), dtype=np.float64)
+            weight = n / spp
+            rgb += weight * out[..., 0:3]
+            m1 += weight * out[..., 3:6]
+            m2 += weight * out[..., 6:9]
+            if bar is not None:
+                bar.update(n)
+    finally:
+        if bar is not None:
+            bar.close()
+    seconds = time.perf_counter() - start
+    settings = {
+        "renderer": "mitsuba",
+        "integrator": _plain(nested),
+        "materials": compiled.materials,
+        "area_lights": compiled.area_lights,
+        "variant": backend.current().variant,
+        "passes": len(plan),
+    }
+    return Render(rgb.astype(np.float32), spp, seed, seconds, settings,
+                  m1.astype(np.float32), m2.astype(np.float32))
+
+
+def _plain(d):
+    """A JSON-able copy of a Mitsuba dict (for metadata)."""
+    if isinstance(d, dict):
+        return {k: _plain(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_plain(v) for v in d]
+    return d if isinstance(d, (int, float, str, bool)) or d is None else str(d)
