@@ -122,7 +122,8 @@ def cmd_render(args) -> int:
                                             area_lights=args.area_lights, ambient=args.ambient)
         render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
     out = Path(args.out) if args.out else DEFAULT_RENDER_DIR / f"{scene.name}_{args.renderer}.exr"
-    exr, png = write_render(out, scene, render, exposure=args.exposure)
+    exposure = scene.render.exposure if args.exposure is None else args.exposure
+    exr, png = write_render(out, scene, render, exposure=exposure)
     print(f"{scene.name}: {args.renderer}, {render.spp} spp, seed {render.seed}, "
           f"{render.seconds:.2f} s -> {exr} and {png}")
     return EXIT_OK
@@ -153,7 +154,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, help="random seed (default: the scene's)")
     p.add_argument("--out", metavar="FILE.exr", help=f"output EXR (default: {DEFAULT_RENDER_DIR}/"
                    "<scene>_<renderer>.exr); a PNG is written beside it")
-    p.add_argument("--exposure", type=float, default=0.0, help="PNG exposure in stops (default 0)")
+    p.add_argument("--exposure", type=float, help="PNG exposure in stops (default: the scene's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
     g.add_argument("--integrator", choices=["path", "direct"], default="path")

@@ -178,6 +178,7 @@ SCHEMA = {
                 "spp": {"type": "integer", "minimum": 1},
                 "seed": {"type": "integer", "minimum": 0},
                 "max_depth": {"type": "integer", "minimum": 1},
+                "exposure": {"type": "number", "minimum": -20, "maximum": 20},
             },
         },
         "materials": {
@@ -402,11 +403,13 @@ class AmbientLight:
 
 @dataclass(frozen=True)
 class RenderSettings:
-    """Defaults: samples per pixel, seed, and the path tracer's max depth."""
+    """Defaults: samples per pixel, seed, the path tracer's max depth, and the
+    display exposure (stops) used for the scene's PNGs and display metrics."""
 
     spp: int = 64
     seed: int = 0
     max_depth: int = 8
+    exposure: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -580,7 +583,8 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
         raise SceneError(where, problems)
 
     r = data.get("render", {})
-    render = RenderSettings(int(r.get("spp", 64)), int(r.get("seed", 0)), int(r.get("max_depth", 8)))
+    render = RenderSettings(int(r.get("spp", 64)), int(r.get("seed", 0)), int(r.get("max_depth", 8)),
+                            float(r.get("exposure", 0.0)))
     default_name = Path(path).stem if path is not None else "scene"
     return Scene(
         name=data.get("name", name or default_name),
