@@ -22,12 +22,17 @@ import numpy as np
 from .scene import Shape
 
 __all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points", "lobe_intensity",
-           "parse_strategy", "EMITTER_SHAPES"]
+           "parse_strategy", "center_point", "EMITTER_SHAPES", "CENTER_OFFSET"]
 
 #: Shapes an area light may have.
 EMITTER_SHAPES = ("rectangle", "disk", "sphere")
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+#: The ``center`` point light sits this fraction of sqrt(A) in front of a flat
+#: emitter's centroid, so that rung R0's tiny proxy emitter there is not
+#: coplanar with the black original (both renderers use this one point).
+CENTER_OFFSET = 1e-4
 
 
 @dataclass(frozen=True)
@@ -40,6 +45,14 @@ class EmitterGeometry:
     normal: np.ndarray | None
     area: float
     radius: float | None = None
+
+
+def center_point(geo: EmitterGeometry) -> np.ndarray:
+    """Where the ``center`` strategy puts an area light's point light (world):
+    the centroid, nudged by CENTER_OFFSET sqrt(A) along a flat emitter's normal."""
+    if geo.normal is None:
+        return geo.centroid.copy()
+    return geo.centroid + geo.normal * CENTER_OFFSET * math.sqrt(geo.area)
 
 
 def _linear_part(shape: Shape):

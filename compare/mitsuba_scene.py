@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import backend
-from .emitters import emitter_geometry
+from .emitters import center_point, emitter_geometry
 from .scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
@@ -44,10 +44,9 @@ __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "gg
 MATERIAL_MODES = ("phong", "diffuse", "physical")
 AREA_LIGHT_MODES = ("area", "center")
 
-#: R0: the tiny emitter is this fraction of the original's size.
-CENTER_SHRINK = 1e-3
-#: ... and sits this fraction of the light's size in front of the black original.
-CENTER_OFFSET = 1e-4
+#: R0: the tiny emitter is this fraction of the original's size, centred on
+#: :func:`compare.emitters.center_point` (just in front of the black original).
+CENTER_SHRINK = 1e-5
 
 
 @dataclass(frozen=True)
@@ -177,10 +176,9 @@ def _center_proxy(mi, light, matrix) -> dict:
     nudged along its normal, radiance raised by 1 / k^2 (same power)."""
     geo = emitter_geometry(light.shape)
     k = CENTER_SHRINK
-    offset = np.zeros(3) if geo.normal is None else geo.normal * CENTER_OFFSET * math.sqrt(geo.area)
     shrink = np.eye(4)
     shrink[:3, :3] *= k
-    shrink[:3, 3] = (1 - k) * geo.centroid + offset
+    shrink[:3, 3] = center_point(geo) - k * geo.centroid
     d = _shape_dict(mi, light.shape, shrink @ matrix)
     d["emitter"] = {"type": "area", "radiance": _rgb_spec([c / k ** 2 for c in light.radiance])}
     d["bsdf"] = _BLACK

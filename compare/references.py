@@ -9,7 +9,8 @@ so the result is the same estimator as one render with the total spp.
 ``moment`` returns, after the nested integrator's RGB, the per-sample first
 and second moments as AOVs ``nested.X/Y/Z`` and ``m2_nested.X/Y/Z``: CIE XYZ
 even in ``*_rgb`` variants (DESIGN.md). The variance of a pixel's mean is
-then (m2 - m1^2) / spp per XYZ channel.
+then (m2 - m1^2) / (spp - 1) per XYZ channel (the unbiased estimate; DESIGN.md's
+/ spp is the plug-in value, 25 % low at 4 spp).
 """
 
 from __future__ import annotations
@@ -51,11 +52,13 @@ class Render:
         return self.m1_xyz is not None
 
     def variance_of_mean_xyz(self) -> np.ndarray:
-        """(H, W, 3) variance of each pixel's mean in XYZ: max(0, m2 - m1^2) / spp."""
+        """(H, W, 3) variance of each pixel's mean in XYZ, unbiased:
+        max(0, m2 - m1^2) / (spp - 1) (:func:`compare.statistics.variance_of_mean`)."""
+        from .statistics import variance_of_mean
+
         if not self.has_moments:
             raise ValueError("this render carries no moments")
-        m1 = self.m1_xyz.astype(np.float64)
-        return np.maximum(0.0, self.m2_xyz.astype(np.float64) - m1 * m1) / self.spp
+        return variance_of_mean(self.m1_xyz, self.m2_xyz, self.spp)
 
     def layers(self) -> dict:
         """Extra EXR layers: the XYZ moments, when present."""

@@ -415,7 +415,7 @@ class RenderSettings:
 @dataclass(frozen=True)
 class Scene:
     """A validated scene. ``path`` is the source file (None if parsed from a dict);
-    ``source_hash`` is the SHA-256 of the file and its meshes; ``warnings``
+    ``source_hash`` is the SHA-256 of its content and meshes; ``warnings``
     lists allowed-but-suspicious settings (kd + ks > 1)."""
 
     name: str
@@ -595,14 +595,17 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
         lights=tuple(lights),
         render=render,
         path=str(path) if path is not None else None,
-        source_hash=_source_hash(path, shapes, lights) if path is not None else "",
+        source_hash=_source_hash(data, shapes, lights),
         warnings=tuple(warnings),
     )
 
 
-def _source_hash(path, shapes, lights) -> str:
-    """SHA-256 over the scene file's bytes and every mesh it references."""
-    h = hashlib.sha256(Path(path).read_bytes())
+def _source_hash(data, shapes, lights) -> str:
+    """SHA-256 over the scene's content (canonical JSON of the parsed TOML, so
+    comments and layout do not count, overrides do) and every mesh it uses."""
+    import json
+
+    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
     for s in list(shapes) + [l.shape for l in lights if l.type == "area"]:
         if s.type == "mesh" and os.path.isfile(s.params["file"]):
             h.update(Path(s.params["file"]).read_bytes())

@@ -109,7 +109,6 @@ def test07_mesh_inside_folder(tmp_path, lambert_plane_data):
     (tmp_path / "meshes" / "tri.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     lambert_plane_data["shapes"].append({"type": "mesh", "file": "meshes/tri.obj", "material": "grey"})
     scene_file = tmp_path / "s.toml"
-    scene_file.write_text("# placeholder: the hash reads the file\n")
     scene = parse_scene(lambert_plane_data, path=scene_file)
     assert scene.shapes[1].params["file"] == str((tmp_path / "meshes" / "tri.obj").resolve())
 

@@ -1,0 +1,200 @@
+"""Speed and memory of the Phong renderer against Mitsuba on the same scene.
+
+At 512 x 512, 4 spp, a sphere on a plane under one point light, in one
+process, after a warm-up (kernels compiled and cached), the median of
+``--repeats`` runs of:
+
+``phong``   :func:`compare.phong_renderer.render_phong` (model phong, hard
+            shadows), image delivered to numpy;
+``direct``  Mitsuba's ``direct`` integrator (emitter_samples=1,
+            bsdf_samples=0) through ``mi.render`` on the same compiled scene,
+            image delivered to numpy;
+``rays``    camera rays + shadow rays alone: one Dr.Jit kernel doing
+            sensor.sample_ray, ray_intersect and ray_test toward the light,
+            summing the visibility into pixels (so nothing is optimised away).
+
+Targets (DESIGN.md puts the Phong renderer in the speed class of ``direct``):
+phong / direct <= 1.25, phong / rays <= 1.3. Then the peak resident memory of
+a 2048 x 2048, 64 spp Phong render, measured in a fresh subprocess with
+``resource.getrusage`` (target < 4 GiB).
+
+Run: ``.venv/bin/python benchmarks/bench_phong.py [--repeats 9] [--no-memory]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+TARGET_DIRECT = 1.25
+TARGET_RAYS = 1.3
+TARGET_MEMORY_GIB = 4.0
+
+
+def bench_scene(width=512, height=512, spp=4):
+    """The benchmark scene: a sphere on a plane, one point light."""
+    from compare.scene import parse_scene
+
+    return parse_scene({
+        "name": "bench_sphere_plane",
+        "description": "A glossy sphere on a diffuse plane under one point light.",
+        "camera": {"origin": [0.0, 2.0, 4.0], "target": [0.0, 0.5, 0.0], "fov": 40,
+                   "width": width, "height": height},
+        "render": {"spp": spp, "seed": 0},
+        "materials": {"floor": {"kd": [0.7, 0.6, 0.5]},
+                      "ball": {"kd": [0.6, 0.2, 0.1], "ks": 0.3, "shininess": 20}},
+        "shapes": [{"type": "rectangle", "material": "floor", "size": 8.0,
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
+                   {"type": "sphere", "material": "ball", "center": [0, 0.7, 0], "radius": 0.7}],
+        "lights": [{"type": "point", "position": [1.5, 3.0, 1.0], "intensity": 8.0}],
+    })
+
+
+def rays_only(mi, dr, compiled, light_position, spp, seed):
+    """Camera rays + one shadow ray each, visibility summed per pixel (numpy out)."""
+    scene = compiled.mi_scene
+    sensor = scene.sensors()[0]
+    w, h = compiled.scene.camera.width, compiled.scene.camera.height
+    count = w * h * spp
+    sampler = sensor.sampler().clone()
+    sampler.set_sample_count(spp)
+    sampler.set_samples_per_wavefront(spp)
+    sampler.seed(seed, count)
+    idx = dr.arange(mi.UInt32, count) // spp
+    y = idx // w
+    pos = mi.Vector2f(mi.Float(idx - y * w), mi.Float(y)) + sampler.next_2d()
+    ray, _ = sensor.sample_ray(0.0, 0.0, pos * mi.ScalarVector2f(1.0 / w, 1.0 / h),
+                               mi.Point2f(0.5))
+    si = scene.ray_intersect(ray, mi.RayFlags.All, True)   # coherent, as Mitsuba's own
+    valid = si.is_valid()
+    shadow = si.spawn_ray_to(mi.Point3f(light_position))
+    seen = valid & ~scene.ray_test(shadow, valid)
+    image = dr.zeros(mi.Float, w * h)
+    dr.scatter_reduce(dr.ReduceOp.Add, image, dr.select(seen, 1.0 / spp, 0.0), idx)
+    return image.numpy()
+
+
+def timed(fns: dict, repeats: int) -> dict:
+    """Median wall time (s) of each callable; runs interleaved round-robin after
+    two warm-up rounds (kernels traced, compiled and cached), so that a burst
+    of load from elsewhere slows all of them alike."""
+    for _ in range(2):
+        for fn in fns.values():
+            fn()
+    times = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            times[name].append(time.perf_counter() - start)
+    return times
+
+
+def speed(repeats: int) -> dict:
+    import numpy as np
+
+    from compare.backend import require_vectorized
+    from compare.mitsuba_scene import compile_scene
+    from compare.phong_renderer import PhongOptions, render_phong
+
+    mi = require_vectorized("the benchmark")
+    import drjit as dr
+
+    scene = bench_scene()
+    compiled = compile_scene(scene, materials="phong", area_lights="area")
+    options = PhongOptions(model="phong", shadows="hard")
+    direct = mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 0})
+    light = scene.lights[0].position
+    spp, seed = 4, 5
+
+    def run_phong():
+        return render_phong(scene, options, spp=spp, seed=seed, compiled=compiled).image
+
+    def run_direct():
+        return np.asarray(mi.render(compiled.mi_scene, integrator=direct, spp=spp, seed=seed))
+
+    def run_rays():
+        return rays_only(mi, dr, compiled, light, spp, seed)
+
+    out = {"variant": mi.variant(), "threads": dr.thread_count(),
+           "size": [scene.camera.width, scene.camera.height], "spp": spp}
+    times = timed({"phong": run_phong, "direct": run_direct, "rays": run_rays}, repeats)
+    for name, ts in times.items():
+        out[name + "_ms"] = statistics.median(ts) * 1e3
+        out[name + "_all_ms"] = [round(t * 1e3, 2) for t in ts]
+    out["phong_over_direct"] = out["phong_ms"] / out["direct_ms"]
+    out["phong_over_rays"] = out["phong_ms"] / out["rays_ms"]
+    return out
+
+
+def _memory_child(width, height, spp):
+    """Run in the subprocess: one big render, then report the peak RSS."""
+    from compare.phong_renderer import PhongOptions, render_phong
+
+    scene = bench_scene(width, height, spp)
+    start = time.perf_counter()
+    render = render_phong(scene, PhongOptions(model="phong", shadows="hard"), spp=spp, seed=1)
+    seconds = time.perf_counter() - start
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    print(json.dumps({"peak_gib": peak_kib / 2 ** 20, "seconds": seconds,
+                      "passes": render.settings["passes"],
+                      "finite": bool(__import__("numpy").isfinite(render.image).all())}))
+
+
+def memory(width=2048, height=2048, spp=64) -> dict:
+    proc = subprocess.run([sys.executable, __file__, "--memory-child", f"{width},{height},{spp}"],
+                          capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0:
+        raise RuntimeError(f"memory run failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1]) | {"size": [width, height], "spp": spp}
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=9)
+    p.add_argument("--no-memory", action="store_true")
+    p.add_argument("--json", help="also write the figures to this file")
+    p.add_argument("--memory-child", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.memory_child:
+        _memory_child(*map(int, args.memory_child.split(",")))
+        return 0
+
+    s = speed(args.repeats)
+    print(f"{s['variant']}, {s['threads']} threads, {s['size'][0]}x{s['size'][1]}, {s['spp']} spp, "
+          f"median of {args.repeats}")
+    print(f"  phong  (phong, hard shadows) {s['phong_ms']:8.2f} ms")
+    print(f"  direct (Mitsuba)             {s['direct_ms']:8.2f} ms")
+    print(f"  rays   (camera + shadow)     {s['rays_ms']:8.2f} ms")
+    ok1 = s["phong_over_direct"] <= TARGET_DIRECT
+    ok2 = s["phong_over_rays"] <= TARGET_RAYS
+    print(f"  phong / direct = {s['phong_over_direct']:.3f} (target <= {TARGET_DIRECT}) "
+          f"{'ok' if ok1 else 'MISSED'}")
+    print(f"  phong / rays   = {s['phong_over_rays']:.3f} (target <= {TARGET_RAYS}) "
+          f"{'ok' if ok2 else 'MISSED'}")
+    result = {"speed": s}
+    ok3 = True
+    if not args.no_memory:
+        m = memory()
+        ok3 = m["peak_gib"] < TARGET_MEMORY_GIB
+        print(f"  peak RSS, {m['size'][0]}x{m['size'][1]} at {m['spp']} spp: {m['peak_gib']:.2f} GiB "
+              f"(target < {TARGET_MEMORY_GIB} GiB) {'ok' if ok3 else 'MISSED'}; "
+              f"{m['seconds']:.1f} s, {m['passes']} passes")
+        result["memory"] = m
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2))
+    return 0 if (ok1 and ok2 and ok3) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,361 @@
+"""The Phong / Blinn-Phong illumination model as small pure functions.
+
+Every function here runs unchanged on two kinds of input:
+
+* **numpy** (and Python floats): vectors are arrays of shape ``(..., 3)``,
+  the last axis holding x, y, z.  Dot products are taken over the last axis
+  *with the axis kept*, shape ``(..., 1)``, so that they broadcast against RGB
+  coefficients of shape ``(3,)`` or ``(..., 3)``; a scalar-per-point argument
+  you pass yourself (``cos_theta``, ``r_dot_v``, ``distance``) should have that
+  ``(..., 1)`` shape when it meets an RGB array.  Computation is in float64.
+* **Dr.Jit** (``mi.Vector3f``, ``mi.Color3f``, ``mi.Float``, inside a
+  renderer's kernel): vectors are ``mi.Vector3f`` (3 x N), dot products are
+  ``mi.Float`` (N), RGB coefficients ``mi.Color3f`` or Python floats; nothing
+  is evaluated, the operations are traced into the caller's kernel.
+
+Dispatch is by type: if any argument is a Dr.Jit array the Dr.Jit operations
+(``dr.dot``, ``dr.select``, ``dr.power`` ...) are used, otherwise numpy's.  The
+two are not mixed in one call.  This module never imports Dr.Jit itself (so
+importing it does not start Mitsuba, see :mod:`compare.backend`): a Dr.Jit
+array can only exist once ``drjit`` is in ``sys.modules``.
+
+Conventions (DESIGN.md, "Radiometric conventions"):
+
+* All direction vectors are unit length and point **away** from the surface
+  point: ``l`` toward the light, ``v`` toward the eye, ``n`` the unit shading
+  normal.  All in one common frame (world or local, the caller's choice).
+* Negative dot products clamp to 0.  ``x^n`` of a clamped dot is 0 wherever
+  the dot is <= 0, also for ``n = 0`` (no ``0^0 = 1``).
+* Units: point-light intensity I in W/sr, irradiance E in W/m^2, radiance L
+  in W/(m^2 sr), BRDFs in 1/sr; k-coefficients and cosines are dimensionless.
+  Phong's light term I_i = I / (pi r^2) (point) or E0 / pi (directional) has
+  units of radiance, so ``I_i * kd * (n.l)`` is a radiance and equals the
+  Lambertian ``kd / pi * E``.
+
+References
+----------
+B. T. Phong, "Illumination for computer generated pictures", CACM 18(6), 1975.
+J. F. Blinn, "Models of light reflection for computer synthesized pictures",
+SIGGRAPH 1977.
+E. P. Lafortune, Y. D. Willems, "Using the modified Phong reflectance model
+for physically based rendering", Tech. Rep. CW197, KU Leuven, 1994.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+__all__ = [
+    "reflect",
+    "halfway",
+    "lambert",
+    "lambert_brdf",
+    "phong_specular",
+    "blinn_specular",
+    "normalized_phong_lobe",
+    "normalized_phong_brdf",
+    "ambient",
+    "classic_phong",
+    "blinn_phong",
+    "point_light_term",
+    "directional_light_term",
+    "point_irradiance",
+    "check_normalized_coefficients",
+    "directional_albedo",
+]
+
+INV_PI = 1.0 / math.pi
+INV_TWO_PI = 0.5 / math.pi
+
+
+# --------------------------------------------------------------------------
+# The handful of operations everything below is written with
+# --------------------------------------------------------------------------
+
+def _drjit(*xs):
+    """The ``drjit`` module if any of ``xs`` is a Dr.Jit array, else None."""
+    dr = sys.modules.get("drjit")
+    if dr is not None and any(dr.is_array_v(x) for x in xs):
+        return dr
+    return None
+
+
+def _np(x):
+    return np.asarray(x, dtype=np.float64)
+
+
+def _dot(dr, a, b):
+    """a.b: ``mi.Float`` (Dr.Jit) or shape ``(..., 1)`` (numpy)."""
+    if dr is not None:
+        return dr.dot(a, b)
+    return np.sum(_np(a) * _np(b), axis=-1, keepdims=True)
+
+
+def _max0(dr, x):
+    return dr.maximum(x, 0.0) if dr is not None else np.maximum(x, 0.0)
+
+
+def _select(dr, cond, a, b):
+    return dr.select(cond, a, b) if dr is not None else np.where(cond, a, b)
+
+
+def _sqrt(dr, x):
+    return dr.sqrt(x) if dr is not None else np.sqrt(x)
+
+
+def _clamped_power(dr, x, e):
+    """max(0, x)^e, exactly 0 where x <= 0 (Dr.Jit's power(0, 0) is NaN)."""
+    if dr is not None:
+        return dr.select(x > 0.0, dr.power(dr.maximum(x, 0.0), e), 0.0)
+    x = _np(x)
+    return np.where(x > 0.0, np.power(np.maximum(x, 0.0), e), 0.0)
+
+
+# --------------------------------------------------------------------------
+# Geometry
+# --------------------------------------------------------------------------
+
+def reflect(l, n):
+    """Mirror direction of ``l`` about ``n``: r = 2 (n.l) n - l.
+
+    Parameter ``l`` (vector, (..., 3) or mi.Vector3f): unit direction toward
+    the light, pointing away from the surface.
+    Parameter ``n`` (vector): unit shading normal.
+    Returns the unit vector r, pointing away from the surface when n.l > 0.
+    No clamping: for l below the horizon r lies below it too.
+    """
+    dr = _drjit(l, n)
+    if dr is None:
+        l, n = _np(l), _np(n)
+    return 2.0 * _dot(dr, n, l) * n - l
+
+
+def halfway(l, v):
+    """Blinn's half vector h = (l + v) / |l + v|.
+
+    Parameters ``l``, ``v`` (vector): unit directions toward the light and
+    toward the eye, both pointing away from the surface.
+    Returns the unit vector h; where l = -v (|l + v| = 0) the zero vector, so
+    that n.h = 0 there and no highlight results.
+    """
+    dr = _drjit(l, v)
+    if dr is None:
+        l, v = _np(l), _np(v)
+    s = l + v
+    length = _sqrt(dr, _dot(dr, s, s))
+    if dr is not None:
+        return dr.select(length > 0.0, s / dr.maximum(length, 1e-30), 0.0)
+    return np.divide(s, length, out=np.zeros(np.broadcast(s, length).shape), where=length > 0.0)
+
+
+# --------------------------------------------------------------------------
+# Terms
+# --------------------------------------------------------------------------
+
+def lambert(kd, cos_theta):
+    """Classic diffuse factor kd max(0, cos_theta) (dimensionless).
+
+    Parameter ``kd`` (RGB or float, 0..1): diffuse coefficient.
+    Parameter ``cos_theta`` (scalar per point): n.l, clamped to 0.
+    Multiplied by Phong's light term I_i (W/(m^2 sr)) it is the reflected
+    radiance, equal to ``lambert_brdf(kd) * E``.
+    """
+    dr = _drjit(kd, cos_theta)
+    return kd * _max0(dr, cos_theta)
+
+
+def lambert_brdf(kd):
+    """Lambertian BRDF kd / pi (1/sr): L = kd / pi * E, E in W/m^2.
+
+    Parameter ``kd`` (RGB or float, 0..1): diffuse albedo.
+    """
+    return kd * INV_PI
+
+
+def phong_specular(ks, r_dot_v, shininess):
+    """Phong's specular factor ks max(0, r.v)^n (dimensionless).
+
+    Parameter ``ks`` (RGB or float, 0..1): specular coefficient.
+    Parameter ``r_dot_v`` (scalar per point): cosine between the mirror
+    direction r = reflect(l, n) and v; 0 wherever r.v <= 0.
+    Parameter ``shininess`` (float >= 0): Phong exponent n.
+    """
+    dr = _drjit(ks, r_dot_v, shininess)
+    return ks * _clamped_power(dr, r_dot_v, shininess)
+
+
+def blinn_specular(ks, n_dot_h, shininess):
+    """Blinn's specular factor ks max(0, n.h)^n (dimensionless).
+
+    Parameter ``n_dot_h`` (scalar per point): cosine between the normal and
+    h = halfway(l, v); 0 wherever n.h <= 0.  Others as :func:`phong_specular`.
+    """
+    return phong_specular(ks, n_dot_h, shininess)
+
+
+def normalized_phong_lobe(ks, r_dot_v, shininess):
+    """Energy-normalized Phong lobe ks (n + 2) / (2 pi) max(0, r.v)^n (1/sr).
+
+    The specular half of :func:`normalized_phong_brdf`; its cosine-weighted
+    integral is ks at normal incidence and less elsewhere.  Arguments as
+    :func:`phong_specular`.
+    """
+    dr = _drjit(ks, r_dot_v, shininess)
+    return ks * ((shininess + 2.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, shininess)
+
+
+def normalized_phong_brdf(kd, ks, shininess, n, l, v):
+    """Modified Phong BRDF (Lafortune & Willems 1994), in 1/sr.
+
+        f = kd / pi + ks (n + 2) / (2 pi) max(0, r.v)^n,  r = 2 (n.l) n - l
+
+    Parameters ``kd``, ``ks`` (RGB (3,)/(..., 3)/mi.Color3f, or float):
+    coefficients, kd + ks <= 1 per channel for energy conservation (see
+    :func:`check_normalized_coefficients`).  ``shininess`` (float >= 0): n.
+    ``n``, ``l``, ``v`` (unit vectors (..., 3) / mi.Vector3f, pointing away
+    from the surface): normal, toward the light, toward the eye.
+    Returns f (RGB, 1/sr), one-sided: 0 where n.l <= 0 or n.v <= 0.
+    The reflected radiance is ``f * E`` with E = I max(0, n.l) / r^2.
+    """
+    dr = _drjit(kd, ks, shininess, n, l, v)
+    n_dot_l = _dot(dr, n, l)
+    n_dot_v = _dot(dr, n, v)
+    r_dot_v = _dot(dr, reflect(l, n), v)
+    f = lambert_brdf(kd) + normalized_phong_lobe(ks, r_dot_v, shininess)
+    return _select(dr, (n_dot_l > 0.0) & (n_dot_v > 0.0), f, 0.0)
+
+
+def ambient(ia, ka):
+    """Ambient radiance Ia ka, in W/(m^2 sr).
+
+    Parameter ``ia`` (RGB or float, W/(m^2 sr)): ambient intensity.
+    Parameter ``ka`` (RGB or float, 0..1): ambient coefficient (the project
+    defaults it to kd).
+    """
+    return ia * ka
+
+
+def _classic(kd, ks, shininess, n, l, v, light_term, blinn):
+    dr = _drjit(kd, ks, shininess, n, l, v, light_term)
+    n_dot_l = _dot(dr, n, l)
+    if blinn:
+        spec_cos = _dot(dr, n, halfway(l, v))
+    else:
+        spec_cos = _dot(dr, reflect(l, n), v)
+    spec = _select(dr, n_dot_l > 0.0, phong_specular(ks, spec_cos, shininess), 0.0)
+    return light_term * (lambert(kd, n_dot_l) + spec)
+
+
+def classic_phong(kd, ks, shininess, n, l, v, light_term):
+    """Radiance from one light in the classic Phong model, W/(m^2 sr).
+
+        L_i = I_i [kd max(0, n.l) + ks max(0, r.v)^n],  r = reflect(l, n)
+
+    with no specular term where n.l <= 0.  ``light_term`` I_i (W/(m^2 sr),
+    RGB or scalar per point) is :func:`point_light_term` or
+    :func:`directional_light_term`; shadowing is the caller's business.
+    Other arguments as :func:`normalized_phong_brdf` (unit vectors pointing
+    away from the surface).  Not energy-conserving, and not one-sided in v:
+    add :func:`ambient` and sum over lights for the full model.
+    """
+    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=False)
+
+
+def blinn_phong(kd, ks, shininess, n, l, v, light_term):
+    """As :func:`classic_phong` with (r.v) replaced by (n.h), h = halfway(l, v)."""
+    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=True)
+
+
+# --------------------------------------------------------------------------
+# Lights
+# --------------------------------------------------------------------------
+
+def point_light_term(intensity, distance):
+    """Phong's light term of a point light, I_i = I / (pi r^2), W/(m^2 sr).
+
+    Parameter ``intensity`` (RGB or float, W/sr): radiant intensity I toward
+    the shaded point.  Parameter ``distance`` (scalar per point, m): r > 0.
+    """
+    return intensity * INV_PI / (distance * distance)
+
+
+def directional_light_term(irradiance):
+    """Phong's light term of a directional light, I_i = E0 / pi, W/(m^2 sr).
+
+    Parameter ``irradiance`` (RGB or float, W/m^2): E0 on a surface facing it.
+    """
+    return irradiance * INV_PI
+
+
+def point_irradiance(intensity, cos_theta, distance):
+    """Irradiance from a point light, E = I max(0, cos_theta) / r^2, W/m^2.
+
+    Parameter ``intensity`` (RGB or float, W/sr).  ``cos_theta``: n.l at the
+    shaded point.  ``distance`` (m): r > 0.
+    """
+    dr = _drjit(intensity, cos_theta, distance)
+    return intensity * _max0(dr, cos_theta) / (distance * distance)
+
+
+def check_normalized_coefficients(kd, ks, shininess, *, tolerance=1e-6):
+    """Refuse coefficients the normalized BRDF cannot take (numpy / floats).
+
+    ``kd``, ``ks``: RGB (3,) or floats in [0, 1] with kd + ks <= 1 per channel
+    (DESIGN.md: above that the normalized BRDF creates energy);
+    ``shininess`` >= 0.  Raises ``ValueError`` naming the offending value;
+    returns None.
+    """
+    kd, ks = _np(kd), _np(ks)
+    if not (np.all(np.isfinite(kd)) and np.all((kd >= 0.0) & (kd <= 1.0))):
+        raise ValueError(f"kd must lie in [0, 1] per channel, got {kd.tolist()}")
+    if not (np.all(np.isfinite(ks)) and np.all((ks >= 0.0) & (ks <= 1.0))):
+        raise ValueError(f"ks must lie in [0, 1] per channel, got {ks.tolist()}")
+    if np.any(kd + ks > 1.0 + tolerance):
+        raise ValueError(
+            f"kd + ks = {(kd + ks).tolist()} exceeds 1: the normalized Phong BRDF would "
+            "reflect more energy than it receives (allowed only in classic mode)")
+    if not (math.isfinite(float(shininess)) and float(shininess) >= 0.0):
+        raise ValueError(f"shininess must be a finite number >= 0, got {shininess}")
+
+
+def directional_albedo(kd, ks, shininess, cos_theta_v, *, n_alpha=2000, n_phi=400):
+    """Directional albedo of :func:`normalized_phong_brdf`, by quadrature (numpy only).
+
+        rho(v) = integral over the hemisphere of f(l, v) max(0, n.l) dl
+
+    Parameters ``kd``, ``ks`` (float or RGB (3,)), ``shininess`` (float >= 0),
+    ``cos_theta_v`` (float in (0, 1]): n.v of the viewing direction.
+    Returns rho (dimensionless, shape of kd + ks), float64.  For kd + ks <= 1
+    it is <= 1; it equals kd + ks at normal incidence.
+
+    Midpoint rule on a (alpha, phi) grid about r = reflect(v, n), alpha in
+    [0, pi] (the whole sphere, so the cut at the horizon is taken by the
+    integrand's zeros), dl = sin(alpha) dalpha dphi.  The integrand is
+    continuous (f cos -> 0 at the horizon); the error grows like
+    n / n_alpha^2: with the defaults about 1e-4 at n = 1000 (whose lobe,
+    ~1/sqrt(n) rad wide, spans ~20 alpha steps), 1e-6 at n = 10.
+    """
+    cos_v = float(cos_theta_v)
+    sin_v = math.sqrt(max(0.0, 1.0 - cos_v * cos_v))
+    normal = np.array([0.0, 0.0, 1.0])
+    v = np.array([sin_v, 0.0, cos_v])
+    r = reflect(v, normal)
+    # orthonormal frame (t, b, r) about the mirror direction
+    t = np.cross(r, [0.0, 1.0, 0.0]) if abs(r[1]) < 0.9 else np.cross(r, [1.0, 0.0, 0.0])
+    t /= np.linalg.norm(t)
+    b = np.cross(r, t)
+    d_alpha, d_phi = math.pi / n_alpha, 2.0 * math.pi / n_phi
+    alpha = (np.arange(n_alpha) + 0.5) * d_alpha
+    phi = (np.arange(n_phi) + 0.5) * d_phi
+    sa, ca = np.sin(alpha)[:, None, None], np.cos(alpha)[:, None, None]
+    sp, cp = np.sin(phi)[None, :, None], np.cos(phi)[None, :, None]
+    l = sa * cp * t + sa * sp * b + ca * r                     # (n_alpha, n_phi, 3)
+    cos_l = np.maximum(l[..., 2:3], 0.0)
+    weight = cos_l * sa * (d_alpha * d_phi)                    # cos(theta_l) dl
+    kd_, ks_ = _np(kd), _np(ks)
+    diffuse = normalized_phong_brdf(1.0, 0.0, shininess, normal, l, v)
+    lobe = normalized_phong_brdf(0.0, 1.0, shininess, normal, l, v)
+    return kd_ * np.sum(diffuse * weight) + ks_ * np.sum(lobe * weight)
