@@ -8,6 +8,7 @@ for the traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import traceback
@@ -129,6 +130,210 @@ def cmd_render(args) -> int:
     return EXIT_OK
 
 
+def cmd_validate(args) -> int:
+    from .validation import default_validation_scenes, format_table, validate_files
+
+    paths = [Path(p) for p in args.scenes] if args.scenes else default_validation_scenes()
+    if not paths:
+        raise UsageError("no validation scenes given and none found under scenes/")
+    results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
+                             progress=not args.quiet)
+    if args.json:
+        from .metrics import to_jsonable
+
+        print(json.dumps(to_jsonable([{**r.row(), "test": r.test.to_dict()} for r in results]),
+                         indent=2))
+    else:
+        print(format_table(results))
+        for r in results:
+            print(f"  {r.scene}: {r.test.verdict}")
+    failed = [r.scene for r in results if not r.passed]
+    if failed and not args.json:
+        print(f"validation FAILED for: {', '.join(failed)}", file=sys.stderr)
+    return EXIT_FAILURE if failed else EXIT_OK
+
+
+def _read_image(path, what):
+    from .imageio import ImageIOError, read_exr
+
+    try:
+        return read_exr(path)
+    except ImageIOError as exc:
+        raise UsageError(f"{what}: {exc}") from None
+
+
+def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
+    """Every metric of a test EXR against a reference EXR (see ``lighting-compare diff``).
+
+    ``ref`` / ``test``: :class:`compare.imageio.ExrImage`. With the
+    reference's moment layers (and its spp in the metadata) the noise is
+    accounted for: luminance debiased MSE and a per-pixel z-test in XYZ
+    (Welch's t-test when the test image carries moments too).
+    """
+    from .imageio import MOMENT_M1_LAYER, MOMENT_M2_LAYER
+    from .metrics import compute_all, luminance
+    from .statistics import confidence_intervals, rgb_to_xyz, variance_of_mean, welch_test, z_test
+
+    metrics = compute_all(ref.image, test.image, mask=mask, exposure=exposure)
+    intervals = confidence_intervals(ref.image, test.image, mask=mask)
+    out = {"metrics": metrics, "intervals": intervals, "noise": None, "test": None}
+
+    def moments(img):
+        if MOMENT_M1_LAYER in img.layers and MOMENT_M2_LAYER in img.layers and "spp" in img.metadata:
+            spp = int(img.metadata["spp"])
+            return variance_of_mean(img.layers[MOMENT_M1_LAYER], img.layers[MOMENT_M2_LAYER], spp), spp
+        return None, None
+
+    var_ref, spp_ref = moments(ref)
+    if var_ref is not None:
+        m = slice(None) if mask is None else mask
+        var_test, spp_test = moments(test)
+        dy = luminance(test.image.astype("float64")) - luminance(ref.image.astype("float64"))
+        mse_y = float((dy[m] ** 2).mean())
+        # the expected squared error of two noisy images includes both variances
+        noise_y = float(var_ref[..., 1][m].mean())
+        if var_test is not None:
+            noise_y += float(var_test[..., 1][m].mean())
+        out["noise"] = {"mse_luminance": mse_y, "noise_luminance": noise_y,
+                        "debiased_mse_luminance": mse_y - noise_y, "reference_spp": spp_ref,
+                        "test_noise_included": var_test is not None}
+        if var_test is not None and spp_ref > 1 and spp_test > 1:
+            out["test"] = welch_test(rgb_to_xyz(ref.image), var_ref, rgb_to_xyz(test.image),
+                                     var_test, spp_reference=spp_ref, spp_test=spp_test, mask=mask)
+        else:
+            out["test"] = z_test(rgb_to_xyz(ref.image), var_ref, rgb_to_xyz(test.image), mask=mask)
+    return out
+
+
+def cmd_diff(args) -> int:
+    from .imageio import ImageIOError, read_mask
+    from .metrics import results_to_json, to_jsonable
+    from .tables import metrics_table
+
+    ref = _read_image(args.reference, "REF")
+    test = _read_image(args.test, "TEST")
+    mask = None
+    if args.mask:
+        try:
+            mask = read_mask(args.mask, shape=ref.image.shape[:2])
+        except ImageIOError as exc:
+            raise UsageError(f"--mask: {exc}") from None
+    try:
+        result = diff_images(ref, test, mask=mask, exposure=args.exposure)
+    except ValueError as exc:  # shapes, NaN / Inf, negative radiance, empty mask
+        raise UsageError(str(exc)) from None
+    if args.maps:
+        from .metrics import error_maps
+        from .plots import false_colour
+
+        folder = Path(args.maps)
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, emap in error_maps(ref.image, test.image, exposure=args.exposure).items():
+            false_colour(emap, folder / f"{name}.png", label=name)
+    if args.json:
+        payload = {"reference": str(args.reference), "test": str(args.test),
+                   "exposure": args.exposure, "mask": args.mask,
+                   "metrics": results_to_json(result["metrics"]),
+                   "intervals": {k: v.to_dict() for k, v in result["intervals"].items()},
+                   "noise": result["noise"],
+                   "test": result["test"].to_dict() if result["test"] is not None else None}
+        print(json.dumps(to_jsonable(payload), indent=2))
+        return EXIT_OK
+    h, w = ref.image.shape[:2]
+    print(f"reference {args.reference} vs test {args.test}: {w}x{h}"
+          + (f", mask {args.mask} ({int(mask.sum())} pixels)" if mask is not None else ""))
+    print(metrics_table(result["metrics"], result["intervals"]))
+    if result["noise"] is not None:
+        n = result["noise"]
+        whose = "reference + test" if n["test_noise_included"] else "reference"
+        print(f"noise ({whose}; reference {n['reference_spp']} spp): luminance MSE "
+              f"{n['mse_luminance']:.4g}, of which noise {n['noise_luminance']:.4g}; "
+              f"debiased {n['debiased_mse_luminance']:.4g}")
+        print(f"same converged image? {result['test'].verdict}")
+    else:
+        print("the reference has no moment layers: no noise estimate, no hypothesis test")
+    if args.maps:
+        print(f"error maps written to {args.maps}/")
+    return EXIT_OK
+
+
+def _cache(args):
+    from .cache import Cache
+
+    return Cache(enabled=not getattr(args, "no_cache", False))
+
+
+def cmd_compare(args) -> int:
+    from .pipeline import compare_scene
+    from .tables import comparison_text
+
+    log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+    comparison = compare_scene(args.scene, quality=args.quality, cache=_cache(args), log=log)
+    if args.json:
+        from .metrics import to_jsonable
+
+        print(json.dumps(to_jsonable(comparison_json(comparison)), indent=2))
+    else:
+        print(comparison_text(comparison))
+    return EXIT_OK
+
+
+def comparison_json(c) -> dict:
+    """The numbers of a comparison as plain data (``compare --json``)."""
+    from .metrics import results_to_json
+
+    return {
+        "scene": c.scene.name, "provenance": c.provenance, "headline": c.headline(),
+        "metrics": {k: results_to_json(v) for k, v in c.metrics.items()},
+        "intervals": {k: {n: i.to_dict() for n, i in v.items()} for k, v in c.intervals.items()},
+        "noise": c.noise, "attribution": c.attribution.to_dict(),
+        "regions": [r.to_dict() for r in c.regions], "fitted_ambient": c.fitted_ambient.to_dict(),
+        "validation": c.validation.to_dict() if c.validation is not None else None,
+        "skipped": c.skipped, "timings": c.timings,
+    }
+
+
+def cmd_sweep(args) -> int:
+    from .sweep import format_sweep, parse_sweep, run_sweep
+
+    try:
+        spec = parse_sweep(args.set, log=args.log)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+    result = run_sweep(args.scene, spec, quality=args.quality, cache=_cache(args), log=log)
+    if args.json:
+        from .metrics import to_jsonable
+
+        print(json.dumps(to_jsonable(result.to_dict()), indent=2))
+    else:
+        print(format_sweep(result))
+    return EXIT_OK
+
+
+def cmd_cache(args) -> int:
+    from .cache import Cache
+
+    cache = Cache()
+    if args.action == "clear":
+        print(f"removed {cache.clear()} cached render(s) from {cache.folder}")
+    else:
+        entries = list(cache.folder.glob("*.exr")) if cache.folder.is_dir() else []
+        size = sum(p.stat().st_size for p in entries)
+        print(f"{cache.folder}: {len(entries)} cached render(s), {size / 2**20:.1f} MiB")
+    return EXIT_OK
+
+
+def cmd_report(args) -> int:
+    from .report import build_report
+
+    paths = _scene_paths(args.scenes)
+    index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=_cache(args),
+                         log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
+    print(f"report: {index}")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------
 # Parser and entry point
 # ----------------------------------------------------------------------------
@@ -167,6 +372,60 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--ambient", default="scene", metavar="scene|off|R,G,B",
                    help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)")
     p.set_defaults(func=cmd_render)
+
+    p = sub.add_parser("validate", help="test the Phong renderer against Mitsuba where both must agree")
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)")
+    p.add_argument("--spp", type=_positive_int)
+    p.add_argument("--seed", type=_nonnegative_int)
+    p.add_argument("--inject-fault", choices=["no-pi", "no-cos", "light+2%"],
+                   help="render Phong with a deliberately wrong model (the test must fail)")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("diff", help="every metric of TEST.exr against REF.exr")
+    p.add_argument("reference", metavar="REF.exr")
+    p.add_argument("test", metavar="TEST.exr")
+    p.add_argument("--mask", metavar="MASK.png", help="compare only where the mask is non-zero")
+    p.add_argument("--exposure", type=float, default=0.0,
+                   help="stops, for the display-referred metrics (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--maps", metavar="DIR", help="write false-colour error maps (PNG) into DIR")
+    p.set_defaults(func=cmd_diff)
+
+    quality = dict(choices=["preview", "final", "tiny"], default="preview",
+                   help="preview: the scene files' size and spp; final: 2x size, 4x spp")
+    p = sub.add_parser("compare", help="ladder, Phong variants, attribution and regions for a scene")
+    p.add_argument("scene", metavar="SCENE")
+    p.add_argument("--quality", **quality)
+    p.add_argument("--no-cache", action="store_true", help="render every rung anew")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("sweep", help="the comparison across a range of one scene parameter")
+    p.add_argument("scene", metavar="SCENE")
+    p.add_argument("--set", required=True, metavar="FIELD=START:STOP:COUNT",
+                   help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500")
+    p.add_argument("--log", action="store_true", help="geometric spacing of START:STOP:COUNT")
+    p.add_argument("--quality", **quality)
+    p.add_argument("--no-cache", action="store_true")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("report", help="HTML comparison report for scenes (default: the suite)")
+    p.add_argument("scenes", nargs="*", metavar="SCENE")
+    p.add_argument("--out", default="reports", metavar="DIR")
+    p.add_argument("--quality", **quality)
+    p.add_argument("--no-cache", action="store_true")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("cache", help="the reference cache: info or clear")
+    p.add_argument("action", choices=["info", "clear"])
+    p.set_defaults(func=cmd_cache)
 
     return parser
 

@@ -186,12 +186,16 @@ def _center_proxy(mi, light, matrix) -> dict:
 
 
 def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area",
-                  integrator: dict | None = None, spp: int | None = None) -> CompiledScene:
+                  integrator: dict | None = None, spp: int | None = None,
+                  emitting=None) -> CompiledScene:
     """Build the Mitsuba scene for ``scene``.
 
     ``integrator`` is a Mitsuba integrator dict (default: ``path`` with the
     scene's max depth); ``spp`` sets the sampler's sample count (default: the
-    scene's). Raises ``ValueError`` for an unknown mode.
+    scene's). ``emitting``: indices into ``scene.lights`` of the lights that
+    shine (default: all); the others are left out, an area light's shape
+    staying as black geometry (it still casts shadows). Raises ``ValueError``
+    for an unknown mode.
     """
     if materials not in MATERIAL_MODES:
         raise ValueError(f"materials must be one of {MATERIAL_MODES}, got {materials!r}")
@@ -222,6 +226,13 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         d[key] = _shape_dict(mi, shape) | {"bsdf": bsdfs[shape.material]}
         meta[key] = ("surface", i, scene.materials[shape.material], None)
     for i, light in enumerate(scene.lights):
+        shines = emitting is None or i in emitting
+        if not shines:
+            if light.type == "area" and not (area_lights == "center" and light.shape.type == "sphere"):
+                key = f"light_{i:03d}"
+                d[key] = _shape_dict(mi, light.shape) | {"bsdf": _BLACK}
+                meta[key] = ("proxy", i, None, None)
+            continue
         if light.type == "point":
             d[f"light_{i:03d}"] = {"type": "point", "position": list(light.position),
                                    "intensity": _rgb_spec(light.intensity)}

@@ -518,7 +518,8 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
 # Per-pixel masks for comparisons (same rays as the renders)
 # ----------------------------------------------------------------------------
 
-def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels: int):
+def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels: int,
+                max_samples_per_pass=references.MAX_SAMPLES_PER_PASS):
     """Sum over each pixel's samples of ``per_sample(hit, ray)`` -> list of
     ``channels`` mi.Float; returns an (H, W, channels) float64 array. Uses the
     renders' camera rays, passes and seeds."""
@@ -530,7 +531,7 @@ def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels:
     sensor = compiled.mi_scene.sensors()[0]
     tables = _tables(mi, compiled)
     sums = dr.zeros(mi.Float, width * height * channels)
-    for index, n in enumerate(pass_plan(width, height, spp)):
+    for index, n in enumerate(pass_plan(width, height, spp, max_samples=max_samples_per_pass)):
         ray, pixel = _camera_rays(mi, dr, sensor, width, height, n, pass_seed(seed, index), False)
         si = compiled.mi_scene.ray_intersect(ray, mi.RayFlags.All, True)
         hit = _Hit(mi, dr, si, ray, tables, need_ka=False)
@@ -542,10 +543,12 @@ def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels:
 
 
 def emitter_coverage(scene: Scene, *, spp: int | None = None, seed: int | None = None,
-                     compiled=None) -> np.ndarray:
+                     compiled=None,
+                     max_samples_per_pass: int = references.MAX_SAMPLES_PER_PASS) -> np.ndarray:
     """(H, W) fraction of each pixel's camera samples that hit an area light's
     shape (either side). Comparisons leave out pixels where it is > 0: they
-    show the emitter, which rung R0 replaces by a tiny proxy."""
+    show the emitter, which rung R0 replaces by a tiny proxy. Pass the
+    renders' ``max_samples_per_pass`` so that the samples are theirs."""
     mi = require_vectorized_backend()
     import drjit as dr
 
@@ -555,7 +558,8 @@ def emitter_coverage(scene: Scene, *, spp: int | None = None, seed: int | None =
     def per_sample(compiled, hit):
         return [dr.select(hit.si.is_valid() & ~hit.surface, 1.0, 0.0)]
 
-    return _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 1)[..., 0] / spp
+    return _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 1,
+                       max_samples_per_pass)[..., 0] / spp
 
 
 def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = None,

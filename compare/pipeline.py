@@ -26,7 +26,8 @@ from .ladder import RUNGS, render_ladder
 from .metrics import compute_all, luminance
 from .phong_renderer import PhongOptions, area_light_visibility, emitter_coverage, render_phong
 from .scene import Scene, load_scene
-from .statistics import confidence_intervals, rgb_to_xyz, z_test
+from .statistics import confidence_intervals
+from .validation import validate_scene
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
            "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
@@ -248,9 +249,11 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
 
     validation = None
     if "normalized" in images:
-        r0 = ladder.renders["R0"]
-        validation = z_test(rgb_to_xyz(r0.image), r0.variance_of_mean_xyz(),
-                            rgb_to_xyz(images["normalized"].render.image), mask=mask)
+        # R0's own render picks one light at random per sample; the validation
+        # reference renders R0 light by light instead (compare.validation).
+        options = next(v.options for v in variant_specs(q.samples) if v.key == "normalized")
+        validation = timed("validation", lambda: validate_scene(
+            scene, phong_options=options, materials="phong").test)
         say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     from . import backend

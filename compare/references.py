@@ -22,7 +22,7 @@ import numpy as np
 
 from . import backend
 
-__all__ = ["Render", "render_mitsuba", "pass_plan", "pass_seed", "MAX_SAMPLES_PER_PASS"]
+__all__ = ["Render", "render_mitsuba", "iter_passes", "pass_plan", "pass_seed", "MAX_SAMPLES_PER_PASS"]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
 MAX_SAMPLES_PER_PASS = 1 << 22
@@ -83,6 +83,20 @@ def pass_seed(seed: int, index: int) -> int:
     return (seed * 0x9E3779B1 + index * 0x85EBCA77 + 1) & 0xFFFFFFFF
 
 
+def iter_passes(compiled, *, integrator: dict, spp: int, seed: int,
+                max_samples_per_pass: int = MAX_SAMPLES_PER_PASS):
+    """Render pass by pass: yields ``(n, out)`` per pass, ``n`` its spp and
+    ``out`` the (H, W, 9) float64 output of ``moment`` around ``integrator``
+    (R, G, B, m1 X, Y, Z, m2 X, Y, Z). Pass ``i`` is seeded ``pass_seed(seed, i)``."""
+    mi = backend.mitsuba()
+    moment = mi.load_dict({"type": "moment", "nested": integrator})
+    cam = compiled.scene.camera
+    for index, n in enumerate(pass_plan(cam.width, cam.height, spp,
+                                        max_samples=max_samples_per_pass)):
+        yield n, np.array(mi.render(compiled.mi_scene, integrator=moment, spp=n,
+                                    seed=pass_seed(seed, index)), dtype=np.float64)
+
+
 def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None = None,
                    seed: int | None = None, progress: bool = False, label: str = "mitsuba",
                    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS) -> Render:
@@ -92,14 +106,11 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     scene's max depth), wrapped in ``moment``. ``spp`` / ``seed`` default to the
     scene's render settings. ``progress`` shows a bar over the passes.
     """
-    mi = backend.mitsuba()
     scene = compiled.scene
     spp = spp or scene.render.spp
     seed = scene.render.seed if seed is None else seed
     nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
-    moment = mi.load_dict({"type": "moment", "nested": nested})
     w, h = scene.camera.width, scene.camera.height
-    plan = pass_plan(w, h, spp, max_samples=max_samples_per_pass)
 
     rgb = np.zeros((h, w, 3))
     m1 = np.zeros((h, w, 3))
@@ -110,14 +121,15 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
 
         bar = tqdm(total=spp, desc=label, unit="spp", leave=False)
     start = time.perf_counter()
+    passes = 0
     try:
-        for index, n in enumerate(plan):
-            out = np.array(mi.render(compiled.mi_scene, integrator=moment, spp=n,
-                                     seed=pass_seed(seed, index)), dtype=np.float64)
+        for n, out in iter_passes(compiled, integrator=nested, spp=spp, seed=seed,
+                                  max_samples_per_pass=max_samples_per_pass):
             weight = n / spp
             rgb += weight * out[..., 0:3]
             m1 += weight * out[..., 3:6]
             m2 += weight * out[..., 6:9]
+            passes += 1
             if bar is not None:
                 bar.update(n)
     finally:
@@ -130,7 +142,7 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
         "materials": compiled.materials,
         "area_lights": compiled.area_lights,
         "variant": backend.current().variant,
-        "passes": len(plan),
+        "passes": passes,
     }
     return Render(rgb.astype(np.float32), spp, seed, seconds, settings,
                   m1.astype(np.float32), m2.astype(np.float32))

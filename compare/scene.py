@@ -213,7 +213,8 @@ SCHEMA = {
 }
 
 
-def _field_path(parts) -> str:
+def field_path(parts) -> str:
+    """``["shapes", 2, "radius"]`` -> ``"shapes[2].radius"``."""
     out = ""
     for part in parts:
         out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
@@ -256,7 +257,7 @@ def _expected(schema) -> str:
 
 
 def _message(error: jsonschema.ValidationError) -> str:
-    where = _field_path(error.absolute_path)
+    where = field_path(error.absolute_path)
     v = error.validator
     if v == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
@@ -624,25 +625,3 @@ def load_scene(path) -> Scene:
     except UnicodeDecodeError as exc:
         raise SceneError(path, [f"not UTF-8 text: {exc}"]) from None
     return parse_scene(data, path=path)
-
-
-def with_overrides(data: dict, assignments: dict) -> dict:
-    """A deep copy of raw scene ``data`` with ``{"lights[0].radiance": 2.0}``-style
-    assignments applied (used by sweeps). Raises KeyError for a missing path."""
-    import copy
-    import re
-
-    out = copy.deepcopy(data)
-    for dotted, value in assignments.items():
-        parts = []
-        for token in dotted.split("."):
-            m = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)", token)
-            if not m:
-                raise KeyError(f"cannot parse field path {dotted!r}")
-            parts.append(m.group(1))
-            parts += [int(i) for i in re.findall(r"\[(\d+)\]", m.group(2))]
-        node = out
-        for part in parts[:-1]:
-            node = node[part]
-        node[parts[-1]] = value
-    return out

@@ -21,17 +21,20 @@ scenes with specular materials against the Phong BSDF plugin with the
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from .mitsuba_scene import compile_scene
 from .phong_renderer import PhongOptions, emitter_coverage, render_phong
-from .references import render_mitsuba
+from .references import iter_passes
 from .scene import Scene, load_scene
-from .statistics import HypothesisTest, rgb_to_xyz, z_test
+from .statistics import HypothesisTest, rgb_to_xyz, variance_of_mean, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "ALPHA"]
+           "validate_files", "format_table", "injected_fault", "FAULTS", "ALPHA"]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
 ALPHA = 0.01
@@ -46,6 +49,7 @@ class ValidationResult:
     materials: str
     spp: int
     test: HypothesisTest
+    fault: str | None = None
 
     @property
     def passed(self) -> bool:
@@ -54,7 +58,8 @@ class ValidationResult:
     def row(self) -> dict:
         t = self.test
         tested = t.n_tests + t.n_exact
-        return {"scene": self.scene, "model": self.model, "reference": f"mitsuba direct, {self.materials}",
+        model = self.model + (f" [{self.fault}]" if self.fault else "")
+        return {"scene": self.scene, "model": model, "reference": f"mitsuba direct, {self.materials}",
                 "spp": self.spp, "pixels": t.n_pixels, "tests": tested,
                 "max_abs_z": t.max_abs_statistic, "rejected": t.fraction_rejected,
                 "verdict": "pass" if t.passed else "FAIL"}
@@ -66,28 +71,127 @@ def validation_setup(scene: Scene) -> tuple[str, str]:
     return ("normalized", "phong") if specular else ("phong", "diffuse")
 
 
+def _faults():
+    """Deliberately wrong Phong models, to show that the test rejects them.
+
+    Each maps a function of :mod:`compare.phong_model` (which the renderer
+    looks up at call time) to a wrong version:
+    ``no-pi``: kd without the 1/pi (I_i = I / r^2, f_d = kd);
+    ``no-cos``: cos(theta) left out of the diffuse term and the irradiance;
+    ``light+2%``: every light 2 % too bright.
+    """
+    from . import phong_model as pm
+
+    return {
+        "no-pi": {"point_light_term": lambda i, r: i / (r * r),
+                  "directional_light_term": lambda e: e,
+                  "lambert_brdf": lambda kd: kd},
+        "no-cos": {"lambert": lambda kd, c: kd,
+                   "point_irradiance": lambda i, c, r: i / (r * r)},
+        "light+2%": {name: (lambda f: lambda *a: 1.02 * f(*a))(getattr(pm, name))
+                     for name in ("point_light_term", "directional_light_term",
+                                  "point_irradiance")},
+    }
+
+
+FAULTS = ("no-pi", "no-cos", "light+2%")
+
+
+@contextmanager
+def injected_fault(kind: str | None):
+    """Within the block the Phong model is wrong as ``kind`` says (None: no fault)."""
+    if kind is None:
+        yield
+        return
+    from . import phong_model as pm
+
+    table = _faults()
+    if kind not in table:
+        raise ValueError(f"unknown fault {kind!r}; expected one of {', '.join(FAULTS)}")
+    saved = {name: getattr(pm, name) for name in table[kind]}
+    try:
+        for name, fn in table[kind].items():
+            setattr(pm, name, fn)
+        yield
+    finally:
+        for name, fn in saved.items():
+            setattr(pm, name, fn)
+
+
+def render_reference(scene: Scene, *, materials: str, spp: int, seed: int,
+                     progress: bool = False):
+    """The validation reference: Mitsuba's ``direct`` integrator, matched lights.
+
+    Mitsuba's emitter sampling picks one light at random per sample; at edge
+    pixels where only a few samples land on a surface that makes the pixel's
+    estimate heavy-tailed (all samples may pick an unlit light: a zero with
+    "zero variance"), and the per-pixel z-test loses its calibration. So each
+    light is rendered on its own (the others dark, their shapes still
+    casting shadows), one sample per pixel per pass with the seeds of
+    :func:`compare.references.pass_seed`, and the lights' per-sample values
+    are summed before the moments are taken. The result is the same
+    estimator of the same image, with exact per-pixel moments of the sum, and
+    with the Phong renderer's camera samples (same passes and seeds).
+
+    Returns ``(rgb (H, W, 3), m1_xyz, m2_xyz)`` float64, per-sample moments.
+    """
+    w, h = scene.camera.width, scene.camera.height
+    lights = [i for i, l in enumerate(scene.lights) if l.type != "ambient"]
+    passes = [iter_passes(compile_scene(scene, materials=materials, area_lights="center",
+                                        emitting={i}),
+                          integrator={"type": "direct"}, spp=spp, seed=seed,
+                          max_samples_per_pass=w * h)
+              for i in lights]
+    rgb = np.zeros((h, w, 3))
+    m1 = np.zeros((h, w, 3))
+    m2 = np.zeros((h, w, 3))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spp, desc=f"{scene.name} reference", unit="spp", leave=False)
+    try:
+        for outs in zip(*passes):               # one sample per pixel, every light
+            sample = sum(out[..., 0:3] for _, out in outs)
+            xyz = rgb_to_xyz(sample)
+            rgb += sample / spp
+            m1 += xyz / spp
+            m2 += xyz * xyz / spp
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return rgb, m1, m2
+
+
 def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = None,
                    alpha: float = ALPHA, phong_options: PhongOptions | None = None,
+                   materials: str | None = None, fault: str | None = None,
                    progress: bool = False) -> ValidationResult:
     """Render ``scene`` both ways and run the per-pixel z-test.
 
-    ``phong_options`` overrides the Phong side (tests use it to prove that a
-    wrong model is rejected); by default shadows ``hard``, ambient ``off``,
-    area lights ``center``, the model from :func:`validation_setup`.
+    ``phong_options`` overrides the Phong side; by default shadows ``hard``,
+    ambient ``off``, area lights ``center``, the model from
+    :func:`validation_setup` (``materials`` overrides its Mitsuba side).
+    ``fault`` (one of :data:`FAULTS`) renders the Phong side with a
+    deliberately wrong model: the test must then fail.
     """
     spp = spp or scene.render.spp
     seed = scene.render.seed if seed is None else seed
-    model, materials = validation_setup(scene)
+    model, default_materials = validation_setup(scene)
+    materials = materials or default_materials
     options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
                                             ambient="off")
-    compiled = compile_scene(scene, materials=materials, area_lights="center")
-    reference = render_mitsuba(compiled, integrator={"type": "direct"}, spp=spp, seed=seed,
-                               progress=progress, label=f"{scene.name} reference")
-    phong = render_phong(scene, options, spp=spp, seed=seed)
-    mask = emitter_coverage(scene, spp=spp, seed=seed) == 0.0
-    test = z_test(rgb_to_xyz(reference.image), reference.variance_of_mean_xyz(),
-                  rgb_to_xyz(phong.image), mask=mask, alpha=alpha)
-    return ValidationResult(scene.name, options.model, materials, spp, test)
+    rgb, m1, m2 = render_reference(scene, materials=materials, spp=spp, seed=seed,
+                                   progress=progress)
+    w, h = scene.camera.width, scene.camera.height
+    with injected_fault(fault):  # the reference above is rendered with the true model
+        phong = render_phong(scene, options, spp=spp, seed=seed, max_samples_per_pass=w * h)
+    mask = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=w * h) == 0.0
+    test = z_test(rgb_to_xyz(rgb), variance_of_mean(m1, m2, spp), rgb_to_xyz(phong.image),
+                  mask=mask, alpha=alpha)
+    return ValidationResult(scene.name, options.model, materials, spp, test, fault)
 
 
 def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:
@@ -103,12 +207,12 @@ def validate_files(paths, **kw) -> list[ValidationResult]:
 
 def format_table(results) -> str:
     """The `lighting-compare validate` table, one row per scene."""
-    head = f"{'scene':<22} {'model':<11} {'reference':<24} {'spp':>5} {'pixels':>7} " \
+    head = f"{'scene':<22} {'model':<20} {'reference':<24} {'spp':>5} {'pixels':>7} " \
            f"{'max |z|':>8} {'rejected':>9}  verdict"
     lines = [head, "-" * len(head)]
     for r in results:
         row = r.row()
-        lines.append(f"{row['scene']:<22} {row['model']:<11} {row['reference']:<24} {row['spp']:>5} "
+        lines.append(f"{row['scene']:<22} {row['model']:<20} {row['reference']:<24} {row['spp']:>5} "
                      f"{row['pixels']:>7} {row['max_abs_z']:>8.2f} {row['rejected']:>9.2%}  "
                      f"{row['verdict']}")
     return "\n".join(lines)
