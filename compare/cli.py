@@ -117,11 +117,17 @@ def cmd_render(args) -> int:
         render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
                                 progress=not args.quiet, label=f"{scene.name} mitsuba")
     else:
-        from .phong_renderer import PhongOptions, render_phong
+        from .phong_renderer import MaterialError, PhongOptions, render_phong
 
-        options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
-                                            area_lights=args.area_lights, ambient=args.ambient)
-        render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
+        try:
+            options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
+                                                area_lights=args.area_lights, ambient=args.ambient)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        try:
+            render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
+        except MaterialError as exc:
+            raise UsageError(f"{scene.path}: {exc}") from None
     out = Path(args.out) if args.out else DEFAULT_RENDER_DIR / f"{scene.name}_{args.renderer}.exr"
     exposure = scene.render.exposure if args.exposure is None else args.exposure
     exr, png = write_render(out, scene, render, exposure=exposure)

@@ -67,7 +67,7 @@ from .references import Render, pass_plan, pass_seed
 from .scene import Scene
 
 __all__ = ["PhongOptions", "PointSource", "DirectionalSource", "light_sources", "render_phong",
-           "emitter_coverage", "area_light_visibility", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
+           "emitter_coverage", "area_light_visibility", "MaterialError", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
 
 MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
@@ -393,6 +393,10 @@ def _camera_rays(mi, dr, sensor, width, height, spp, seed, pixel_centers):
     return ray, idx
 
 
+class MaterialError(ValueError):
+    """A scene's material does not suit the chosen model (bad input)."""
+
+
 def _check_materials(scene: Scene, options: PhongOptions):
     if options.model != "normalized":
         return
@@ -402,7 +406,7 @@ def _check_materials(scene: Scene, options: PhongOptions):
         details = "; ".join(
             f"{m}: kd + ks = {[round(d + s, 6) for d, s in zip(scene.materials[m].kd, scene.materials[m].ks)]}"
             for m in bad)
-        raise ValueError(f"the normalized Phong BRDF needs kd + ks <= 1 per channel "
+        raise MaterialError(f"the normalized Phong BRDF needs kd + ks <= 1 per channel "
                          f"(energy conservation); refused material(s) {details}. "
                          "Use model 'phong' or 'blinn', or lower kd / ks.")
 

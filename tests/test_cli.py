@@ -1,0 +1,131 @@
+"""The command line: exit codes, messages, outputs (small renders)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.imageio import read_exr, write_exr
+
+from conftest import ROOT, SCENES
+
+PLANE = str(SCENES / "lambert_plane.toml")
+
+
+def _run(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True, text=True,
+                          cwd=kw.pop("cwd", ROOT), **kw)
+
+
+def test01_doctor():
+    res = _run("doctor")
+    assert res.returncode == 0
+    for item in ("variant", "libLLVM", "Mitsuba", "Dr.Jit", "numpy"):
+        assert item in res.stdout
+
+
+def test02_render_both_renderers(tmp_path):
+    for renderer in ("mitsuba", "phong"):
+        out = tmp_path / f"{renderer}.exr"
+        assert main(["render", PLANE, "--renderer", renderer, "--spp", "4", "--quiet",
+                     "--out", str(out)]) == 0
+        exr = read_exr(out)
+        assert exr.image.shape == (96, 96, 3) and exr.image.dtype == np.float32
+        assert exr.metadata["renderer"] == renderer and exr.metadata["spp"] == 4
+        assert exr.metadata["scene"] == "lambert_plane" and "mitsuba" in exr.metadata["versions"]
+        assert (tmp_path / f"{renderer}.png").stat().st_size > 0
+    assert "nested" in read_exr(tmp_path / "mitsuba.exr").layers   # moments travel with the EXR
+
+
+@pytest.mark.parametrize("args, expected", [
+    (["render", "missing.toml"], "no such scene file"),
+    (["render", PLANE, "--out", "x.png"], "expected a path ending in .exr"),
+    (["render", PLANE, "--renderer", "phong", "--area-lights", "samples:0", "--out", "x.exr"],
+     "samples:N"),
+    (["render", PLANE, "--renderer", "phong", "--ambient", "a,b", "--out", "x.exr"], "--ambient"),
+    (["diff", "missing.exr", "missing2.exr"], "REF"),
+    (["sweep", PLANE, "--set", "camera.fov"], "--set"),
+])
+def test03_bad_input_exits_2_with_one_message(args, expected, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = [a if a != PLANE else PLANE for a in args]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert expected in err and "Traceback" not in err and err.startswith("error:")
+
+
+def test04_argparse_errors_exit_2():
+    res = _run("render", PLANE, "--spp", "0")
+    assert res.returncode == 2 and "expected an integer >= 1" in res.stderr
+
+
+def _pair(tmp_path, offset=0.1, shape=(8, 8, 3)):
+    rng = np.random.default_rng(0)
+    ref = rng.uniform(0.1, 1.0, shape).astype(np.float32)
+    write_exr(tmp_path / "ref.exr", ref)
+    write_exr(tmp_path / "test.exr", ref + np.float32(offset))
+    return tmp_path / "ref.exr", tmp_path / "test.exr"
+
+
+def test05_diff_table_and_json(tmp_path, capsys):
+    ref, test = _pair(tmp_path)
+    assert main(["diff", str(ref), str(test)]) == 0
+    out = capsys.readouterr().out
+    assert "RMSE" in out and "FLIP" in out and "no moment layers" in out
+    assert main(["diff", str(ref), str(test), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["metrics"]["mse"]["value"] == pytest.approx(0.01, rel=1e-5)
+    assert data["metrics"]["bias"]["value"] == pytest.approx(0.1, rel=1e-5)
+
+
+def test06_diff_bad_images_exit_2(tmp_path, capsys):
+    ref, _ = _pair(tmp_path)
+    small = tmp_path / "small.exr"
+    write_exr(small, np.zeros((4, 4, 3), np.float32))
+    nan = tmp_path / "nan.exr"
+    img = np.ones((8, 8, 3), np.float32)
+    img[2, 3] = np.nan
+    write_exr(nan, img)
+    neg = tmp_path / "neg.exr"
+    write_exr(neg, -np.ones((8, 8, 3), np.float32))
+    empty = tmp_path / "empty.png"
+    from PIL import Image
+
+    Image.fromarray(np.zeros((8, 8), np.uint8)).save(empty)
+    for args, expected in (([str(ref), str(small)], "shape"), ([str(ref), str(nan)], "non-finite"),
+                           ([str(ref), str(neg)], "negative"),
+                           ([str(ref), str(ref), "--mask", str(empty)], "selects no pixels")):
+        assert main(["diff", *args]) == 2
+        assert expected in capsys.readouterr().err
+
+
+def test07_diff_of_two_renders_uses_moments(tmp_path, capsys):
+    for seed in ("1", "2"):
+        assert main(["render", PLANE, "--spp", "8", "--seed", seed, "--quiet",
+                     "--out", str(tmp_path / f"r{seed}.exr")]) == 0
+    capsys.readouterr()
+    assert main(["diff", str(tmp_path / "r1.exr"), str(tmp_path / "r2.exr"), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["noise"]["test_noise_included"] and data["test"]["name"] == "welch"
+    assert data["test"]["passed"]
+
+
+@pytest.mark.slow
+def test08_interrupted_render_leaves_no_file(tmp_path):
+    """SIGINT during a long render: exit 130, nothing at the target path."""
+    out = tmp_path / "big.exr"
+    proc = subprocess.Popen([sys.executable, "-m", "compare", "render", str(SCENES / "cornell_box.toml"),
+                             "--spp", "100000", "--quiet", "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert not out.exists() and not out.with_suffix(".png").exists()
+    assert not [p for p in tmp_path.iterdir()]
