@@ -242,7 +242,8 @@ def cmd_diff(args) -> int:
                    "metrics": results_to_json(result["metrics"]),
                    "intervals": {k: v.to_dict() for k, v in result["intervals"].items()},
                    "noise": result["noise"],
-                   "test": result["test"].to_dict() if result["test"] is not None else None}
+                   "hypothesis_test": (result["test"].to_dict() if result["test"] is not None
+                                       else None)}
         print(json.dumps(to_jsonable(payload), indent=2))
         return EXIT_OK
     h, w = ref.image.shape[:2]

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 
 from .cache import Cache, cache_key
 from .mitsuba_scene import compile_scene
-from .references import Render, render_mitsuba
+from .references import render_mitsuba
 from .scene import Scene
 
 __all__ = ["RUNGS", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH", "Ladder"]
@@ -129,11 +129,3 @@ def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = No
         if on_rung is not None:
             on_rung(spec.name, was_cached, render.seconds)
     return Ladder(tuple(s for s in specs if s.name in renders), renders, cached)
-
-
-def is_alias(ladder: Ladder, name: str) -> bool:
-    return ladder.spec(name).same_as is not None
-
-
-def rung_render(ladder: Ladder, name: str) -> Render:
-    return ladder.renders[name]

@@ -2,7 +2,6 @@
 corrupt entry is re-rendered, never used."""
 
 import numpy as np
-import pytest
 
 from compare.cache import Cache, cache_key, same_arrays
 from compare.references import Render

@@ -1,7 +1,6 @@
 """The command line: exit codes, messages, outputs (small renders)."""
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -112,8 +111,9 @@ def test07_diff_of_two_renders_uses_moments(tmp_path, capsys):
     capsys.readouterr()
     assert main(["diff", str(tmp_path / "r1.exr"), str(tmp_path / "r2.exr"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["noise"]["test_noise_included"] and data["test"]["name"] == "welch"
-    assert data["test"]["passed"]
+    assert data["noise"]["test_noise_included"] and data["hypothesis_test"]["name"] == "welch"
+    assert data["hypothesis_test"]["passed"]
+    assert data["test"].endswith("r2.exr")
 
 
 @pytest.mark.slow

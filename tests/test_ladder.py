@@ -4,7 +4,6 @@ import math
 from dataclasses import replace
 
 import numpy as np
-import pytest
 
 from compare.cache import Cache, same_arrays
 from compare.ladder import rung_specs, render_ladder

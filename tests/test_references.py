@@ -2,7 +2,6 @@
 
 import math
 
-import numpy as np
 
 from compare.mitsuba_scene import compile_scene
 from compare.references import pass_plan, pass_seed, render_mitsuba

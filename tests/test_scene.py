@@ -3,7 +3,6 @@ found and what was expected; the suite's files are valid."""
 
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
