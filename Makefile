@@ -3,7 +3,7 @@
 
 report:
 	@scripts/setup.sh
-	.venv/bin/lighting-compare render scenes/lambert_plane.toml --out reports/lambert_plane/mitsuba.exr
+	.venv/bin/lighting-compare report
 
 test:
 	@scripts/setup.sh --test

@@ -277,27 +277,12 @@ def cmd_compare(args) -> int:
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     comparison = compare_scene(args.scene, quality=args.quality, cache=_cache(args), log=log)
     if args.json:
-        from .metrics import to_jsonable
+        from .report import comparison_json
 
-        print(json.dumps(to_jsonable(comparison_json(comparison)), indent=2))
+        print(json.dumps(comparison_json(comparison), indent=2))
     else:
         print(comparison_text(comparison))
     return EXIT_OK
-
-
-def comparison_json(c) -> dict:
-    """The numbers of a comparison as plain data (``compare --json``)."""
-    from .metrics import results_to_json
-
-    return {
-        "scene": c.scene.name, "provenance": c.provenance, "headline": c.headline(),
-        "metrics": {k: results_to_json(v) for k, v in c.metrics.items()},
-        "intervals": {k: {n: i.to_dict() for n, i in v.items()} for k, v in c.intervals.items()},
-        "noise": c.noise, "attribution": c.attribution.to_dict(),
-        "regions": [r.to_dict() for r in c.regions], "fitted_ambient": c.fitted_ambient.to_dict(),
-        "validation": c.validation.to_dict() if c.validation is not None else None,
-        "skipped": c.skipped, "timings": c.timings,
-    }
 
 
 def cmd_sweep(args) -> int:
@@ -337,7 +322,8 @@ def cmd_report(args) -> int:
     paths = _scene_paths(args.scenes)
     index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=_cache(args),
                          log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
-    print(f"report: {index}")
+    if args.quiet:  # otherwise build_report's last log line names it
+        print(index)
     return EXIT_OK
 
 

@@ -37,11 +37,11 @@ PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#0
            "#F0E442")
 
 
-def _figure(width_in: float, height_in: float):
+def _figure(width_in: float, height_in: float, layout: str | None = "constrained"):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout="constrained")
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
 
@@ -64,7 +64,7 @@ def _finite(x) -> bool:
 # False-colour error map
 
 
-def false_colour(error_map, path, *, label: str, vmax: float, vmin: float = 0.0,
+def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin: float = 0.0,
                  mask=None, title: str | None = None, cmap: str = "magma") -> Path:
     """A per-pixel error map in false colour with a colour bar from ``vmin`` to ``vmax``.
 
@@ -76,6 +76,8 @@ def false_colour(error_map, path, *, label: str, vmax: float, vmin: float = 0.0,
     label : colour-bar label, with units (``"|test - ref|, W m^-2 sr^-1"``).
     vmax, vmin : the colour bar's range, exactly (values outside are clipped
         to the end colours; an arrow on the bar shows that values exceed vmax).
+        ``vmax=None``: the 99th percentile of the compared finite values (the
+        largest value if that is not above ``vmin``; ``vmin + 1`` if none is).
     mask : bool (H, W) or None; False pixels (not compared) in grey.
     title : optional title above the map.
     cmap : a matplotlib colormap name.
@@ -88,32 +90,45 @@ def false_colour(error_map, path, *, label: str, vmax: float, vmin: float = 0.0,
     m = np.asarray(error_map, dtype=np.float64)
     if m.ndim != 2:
         raise ValueError(f"error_map must be (H, W), got shape {m.shape}")
-    if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
-        raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
     data = np.ma.masked_invalid(m)
     if mask is not None:
         mk = np.asarray(mask, bool)
         if mk.shape != m.shape:
             raise ValueError(f"mask must have the map's shape {m.shape}, got {mk.shape}")
         data = np.ma.masked_where(~mk, data)
+    if vmax is None:
+        shown = data.compressed()
+        vmax = float(np.quantile(shown, 0.99)) if shown.size else vmin + 1.0
+        if not vmax > vmin:
+            vmax = float(shown.max()) if shown.size and shown.max() > vmin else vmin + 1.0
+    if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
+        raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
     colormap = colormaps[cmap].with_extremes(bad=MASKED_COLOUR)
+    # Fixed layout (inches), no layout engine: the map's axes have the map's
+    # aspect, the colour bar runs horizontally under it with room for its label.
     h, w = m.shape
-    aspect = h / w
-    width_in = 3.9
-    fig = _figure(width_in, max(1.6, width_in * 0.78 * aspect + (0.45 if title else 0.25)))
-    ax = fig.add_subplot()
+    fig_w, map_w = 3.0, 2.7
+    map_h = map_w * h / w
+    bar_y, bar_h, gap, top = 0.5, 0.12, 0.07, (0.27 if title else 0.06)
+    map_y = bar_y + bar_h + gap
+    fig_h = map_y + map_h + top
+    fig = _figure(fig_w, fig_h, layout=None)
+    left = (fig_w - map_w) / 2 / fig_w
+    ax = fig.add_axes((left, map_y / fig_h, map_w / fig_w, map_h / fig_h))
     im = ax.imshow(data, cmap=colormap, norm=Normalize(vmin=vmin, vmax=vmax),
-                   interpolation="nearest")
+                   interpolation="nearest", aspect="auto")
     ax.set_axis_off()
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=8, pad=3)
     shown = data.compressed()
     over = bool(shown.size and shown.max() > vmax)
     under = bool(shown.size and shown.min() < vmin)
     extend = "both" if over and under else "max" if over else "min" if under else "neither"
-    bar = fig.colorbar(im, ax=ax, extend=extend, fraction=0.06, pad=0.03)
-    bar.set_label(label, fontsize=8)
-    bar.ax.tick_params(labelsize=7)
+    cax = fig.add_axes((left, bar_y / fig_h, map_w / fig_w, bar_h / fig_h))
+    bar = fig.colorbar(im, cax=cax, orientation="horizontal", extend=extend,
+                       extendfrac=0.04)
+    bar.set_label(label, fontsize=7.5, labelpad=2)
+    bar.ax.tick_params(labelsize=7, length=2, pad=1.5)
     lo, hi = bar.mappable.norm.vmin, bar.mappable.norm.vmax
     return _save(fig, path, "false_colour", **{"lc.vmin": float(lo), "lc.vmax": float(hi),
                                                 "lc.colormap": cmap, "lc.label": label})
@@ -164,9 +179,10 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
 # Histograms
 
 
-def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str, mask=None,
-                    bins: int = 80, symmetric: bool = False, log: bool = True,
-                    title: str | None = None) -> Path:
+def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "per-pixel error",
+                    mask=None,
+                    bins: int = 80, symmetric: bool = False,
+                    log: bool = True, title: str | None = None) -> Path:
     """Overlaid histograms (step lines) of per-pixel errors, one line per entry.
 
     Parameters
@@ -178,6 +194,9 @@ def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str, mask
     bins : number of bins, shared by all entries.
     symmetric : bins symmetric around 0 (for signed errors; a line marks 0).
     log : logarithmic counts.
+
+    The range ends at the 99.9th percentile of the pooled values (of |value|
+    when symmetric); values beyond are counted in the outermost bins.
     """
     if not errors:
         raise ValueError("error_histogram needs at least one error map")
@@ -275,9 +294,7 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
         if nt > 0:
             ax.plot(s, np.sqrt(nt * spp / s), color="black", linestyle=":", linewidth=1.2,
                     label="reference noise alone")
-    ax.axvline(spp, color="#777777", linewidth=0.8)
-    ax.annotate(f"now: {spp:g} spp", (spp, 1), xycoords=("data", "axes fraction"),
-                xytext=(3, -10), textcoords="offset points", fontsize=7, color="#444444")
+    ax.axvline(spp, color="#777777", linewidth=0.8, label=f"now: {spp:g} spp (dots: measured)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("reference samples per pixel", fontsize=8)

@@ -231,6 +231,11 @@ def _paragraphs(text: str) -> list[str]:
     return [" ".join(p.split()) for p in re.split(r"\n\s*\n", text or "") if p.strip()]
 
 
+def _first_sentence(text: str) -> str:
+    first = (_paragraphs(text) or [""])[0]
+    return re.split(r"(?<=[.!?])\s+(?=[A-Z])", first, maxsplit=1)[0]
+
+
 def _environment():
     import jinja2
 
@@ -276,7 +281,12 @@ def _swap_in(new: Path, target: Path) -> None:
     if target.exists() or target.is_symlink():
         trash = target.parent / f".{target.name}.trash-{secrets.token_hex(4)}"
         os.rename(target, trash)
-    os.rename(new, target)
+    try:
+        os.rename(new, target)
+    except BaseException:
+        if trash is not None and not target.exists():
+            os.rename(trash, target)  # put the old folder back
+        raise
     if trash is not None:
         if trash.is_dir() and not trash.is_symlink():
             shutil.rmtree(trash, ignore_errors=True)
@@ -285,11 +295,13 @@ def _swap_in(new: Path, target: Path) -> None:
 
 
 def _remove_leftovers(out_dir: Path, log) -> None:
-    """Delete staging / trash folders a killed run left behind."""
+    """Delete staging / trash folders and temporary files a killed run left behind."""
     for p in sorted(out_dir.glob(".*.tmp-*")) + sorted(out_dir.glob(".*.trash-*")):
         if p.is_dir() and not p.is_symlink():
             shutil.rmtree(p, ignore_errors=True)
-            log(f"report: removed {p.name}, left over from an interrupted run")
+        else:
+            p.unlink(missing_ok=True)
+        log(f"report: removed {p.name}, left over from an interrupted run")
 
 
 # ----------------------------------------------------------------------------
@@ -630,7 +642,9 @@ def _csv_text(rows) -> str:
 
 def _md_cell(x) -> str:
     text = fmt(x) if not isinstance(x, str) else x
-    return re.sub(r"([|<>*_`\\\[\]])", r"\\\1", text)
+    # Escape what would break the table or turn into HTML / emphasis; "_" inside
+    # words is plain text in CommonMark, so snake_case names stay readable.
+    return re.sub(r"([|<>*`\\])", r"\\\1", text)
 
 
 def summary_markdown(comparisons, slugs=None) -> str:
@@ -706,7 +720,8 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
     for c, slug in zip(comparisons, slugs):
         h = c.headline()
         rows.append({"slug": slug, "name": c.scene.name,
-                     "summary": (_paragraphs(c.scene.description) or [""])[0],
+                     "summary": _first_sentence(c.scene.description),
+                     "description": " ".join(_paragraphs(c.scene.description)),
                      "headline": h, "width": c.scene.camera.width,
                      "height": c.scene.camera.height,
                      "spp": c.images[REFERENCE].render.spp,
@@ -744,12 +759,16 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
     log = log or (lambda msg: None)
     t0 = time.perf_counter()
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    _remove_leftovers(out, log)
+    if isinstance(quality, str) and quality not in QUALITIES:
+        raise ValueError(f"unknown quality {quality!r}; choose one of {', '.join(QUALITIES)}")
     q = QUALITIES[quality] if isinstance(quality, str) else quality
+    if isinstance(scene_paths, (str, os.PathLike)):
+        scene_paths = [scene_paths]
     scenes = [load_scene(p) for p in scene_paths]
     if not scenes:
         raise ValueError("build_report needs at least one scene file")
+    out.mkdir(parents=True, exist_ok=True)
+    _remove_leftovers(out, log)
     slugs = _unique_slugs(s.name for s in scenes)
     work = []
     for s in scenes:

@@ -32,7 +32,16 @@ def test01_false_colour_range_is_vmax(tmp_path):
     assert text["lc.plot"] == "false_colour"
 
 
-def test02_false_colour_refuses_bad_input(tmp_path):
+def test02_false_colour_default_range(tmp_path):
+    """Without vmax (as ``lighting-compare diff --maps`` calls it): the 99th percentile."""
+    err = np.linspace(0.0, 2.0, 24 * 32).reshape(24, 32)
+    text = _png(plots.false_colour(err, tmp_path / "d.png", label="x"))
+    assert float(text["lc.vmax"]) == float(np.quantile(err, 0.99))
+    text = _png(plots.false_colour(np.zeros((8, 8)), tmp_path / "z.png", label="x"))
+    assert float(text["lc.vmax"]) == 1.0  # all zero: a unit range, not a crash
+
+
+def test03_false_colour_refuses_bad_input(tmp_path):
     with pytest.raises(ValueError, match="vmin < vmax"):
         plots.false_colour(np.zeros((4, 4)), tmp_path / "a.png", label="x", vmax=0.0)
     with pytest.raises(ValueError, match=r"\(H, W\)"):
@@ -41,6 +50,8 @@ def test02_false_colour_refuses_bad_input(tmp_path):
         plots.false_colour(np.zeros((4, 4)), tmp_path / "c.png", label="x", vmax=1.0,
                            mask=np.ones((3, 4), bool))
     assert not list(tmp_path.iterdir()), "nothing is written on bad input"
+    with pytest.raises(ValueError, match="vmin < vmax"):
+        plots.false_colour(np.zeros((4, 4)), tmp_path / "n.png", label="x", vmax=float("nan"))
 
 
 def _attribution():
@@ -52,12 +63,12 @@ def _attribution():
     return attribute(images, variances=var)
 
 
-def test03_attribution_bars(tmp_path):
+def test04_attribution_bars(tmp_path):
     text = _png(plots.attribution_bars(_attribution(), tmp_path / "attr.png"))
     assert text["lc.plot"] == "attribution_bars"
 
 
-def test04_error_histogram(tmp_path):
+def test05_error_histogram(tmp_path):
     rng = np.random.default_rng(2)
     errors = {"classic": rng.normal(0.02, 0.05, (20, 30)), "normalized": rng.normal(0, 0.01, (20, 30))}
     errors["classic"][0, 0] = np.inf  # left out, no crash
@@ -69,7 +80,7 @@ def test04_error_histogram(tmp_path):
         plots.error_histogram({}, tmp_path / "e.png", xlabel="x")
 
 
-def test05_predicted_mse_formula():
+def test06_predicted_mse_formula():
     # MSE(s) = debiased + noise * spp_now / s: measured value at s = spp_now, floor at s -> inf.
     assert plots.predicted_mse(0.01, 0.002, 64, 64) == pytest.approx(0.012)
     assert plots.predicted_mse(0.01, 0.002, 64, 256) == pytest.approx(0.0105)
@@ -77,7 +88,7 @@ def test05_predicted_mse_formula():
     assert plots.predicted_mse(-0.001, 0.002, 64, 128) == pytest.approx(0.001)  # clamped floor
 
 
-def test06_convergence_plot(tmp_path):
+def test07_convergence_plot(tmp_path):
     noise = {"classic": {"mse_luminance": 0.012, "noise_luminance": 0.002,
                          "debiased_mse_luminance": 0.010, "noise_share": 1 / 6},
              "normalized": {"mse_luminance": 0.0015, "noise_luminance": 0.002,
@@ -89,7 +100,7 @@ def test06_convergence_plot(tmp_path):
         plots.convergence_plot(noise, 0, tmp_path / "d.png")
 
 
-def test07_sweep_lines(tmp_path):
+def test08_sweep_lines(tmp_path):
     rows = [{"value": v, "area": 0.01 * v, "area_stderr": 0.001, "indirect": -0.02 * v,
              "material": None if v == 2 else 0.005} for v in (4, 1, 2, 3)]
     _png(plots.sweep_lines(rows, tmp_path / "s.png", xlabel="light size, m",
