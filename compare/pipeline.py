@@ -34,6 +34,9 @@ __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R3"
+#: Samples per pixel of the validation (normalized Phong vs R0, one pass per
+#: sample and light): enough, since both renderers share their samples.
+VALIDATION_SPP = 64
 
 
 @dataclass(frozen=True)
@@ -169,9 +172,12 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
 
     ``log(message)`` receives one line per finished step (scene, rung, spp,
     seconds); ``progress`` adds progress bars to the path-traced renders.
+    ``cache``: where references are kept (default: the project's cache
+    folder; ``Cache(enabled=False)`` renders everything anew).
     """
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
+    cache = Cache() if cache is None else cache
     q = QUALITIES[quality] if isinstance(quality, str) else quality
     scene = scaled_scene(scene, q)
     spp, seed = scene.render.spp, scene.render.seed
@@ -253,7 +259,8 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
         # reference renders R0 light by light instead (compare.validation).
         options = next(v.options for v in variant_specs(q.samples) if v.key == "normalized")
         validation = timed("validation", lambda: validate_scene(
-            scene, phong_options=options, materials="phong").test)
+            scene, spp=min(spp, VALIDATION_SPP), phong_options=options, materials="phong",
+            cache=cache).test)
         say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     from . import backend

@@ -25,11 +25,14 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+import time
+
 import numpy as np
 
+from .cache import Cache, cache_key
 from .mitsuba_scene import compile_scene
 from .phong_renderer import PhongOptions, emitter_coverage, render_phong
-from .references import iter_passes
+from .references import Render, iter_passes
 from .scene import Scene, load_scene
 from .statistics import HypothesisTest, rgb_to_xyz, variance_of_mean, z_test
 
@@ -168,14 +171,15 @@ def render_reference(scene: Scene, *, materials: str, spp: int, seed: int,
 def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = None,
                    alpha: float = ALPHA, phong_options: PhongOptions | None = None,
                    materials: str | None = None, fault: str | None = None,
-                   progress: bool = False) -> ValidationResult:
+                   cache: Cache | None = None, progress: bool = False) -> ValidationResult:
     """Render ``scene`` both ways and run the per-pixel z-test.
 
     ``phong_options`` overrides the Phong side; by default shadows ``hard``,
     ambient ``off``, area lights ``center``, the model from
     :func:`validation_setup` (``materials`` overrides its Mitsuba side).
     ``fault`` (one of :data:`FAULTS`) renders the Phong side with a
-    deliberately wrong model: the test must then fail.
+    deliberately wrong model: the test must then fail. ``cache`` keeps the
+    reference between runs (it is stored in float32, as every reference).
     """
     spp = spp or scene.render.spp
     seed = scene.render.seed if seed is None else seed
@@ -183,9 +187,22 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
     materials = materials or default_materials
     options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
                                             ambient="off")
-    rgb, m1, m2 = render_reference(scene, materials=materials, spp=spp, seed=seed,
-                                   progress=progress)
     w, h = scene.camera.width, scene.camera.height
+    key = cache_key({"kind": "validation", "scene": scene.source_hash or repr(scene),
+                     "width": w, "height": h, "spp": spp, "seed": seed, "materials": materials})
+
+    def _render():
+        start = time.perf_counter()
+        rgb, m1, m2 = render_reference(scene, materials=materials, spp=spp, seed=seed,
+                                       progress=progress)
+        return Render(rgb.astype(np.float32), spp, seed, time.perf_counter() - start,
+                      {"renderer": "mitsuba", "integrator": {"type": "direct"},
+                       "materials": materials, "area_lights": "center", "per_light": True},
+                      m1.astype(np.float32), m2.astype(np.float32))
+
+    reference, _ = (cache or Cache(enabled=False)).get_or_render(key, _render)
+    rgb = reference.image.astype(np.float64)
+    m1, m2 = reference.m1_xyz.astype(np.float64), reference.m2_xyz.astype(np.float64)
     with injected_fault(fault):  # the reference above is rendered with the true model
         phong = render_phong(scene, options, spp=spp, seed=seed, max_samples_per_pass=w * h)
     mask = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=w * h) == 0.0

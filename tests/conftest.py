@@ -14,3 +14,12 @@ SCENES = ROOT / "scenes"
 def lambert_plane_data():
     """The raw TOML of scenes/lambert_plane.toml as a dict (a fresh copy)."""
     return copy.deepcopy(tomllib.loads((SCENES / "lambert_plane.toml").read_text()))
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _isolated_cache(tmp_path_factory):
+    """Tests never read or fill the user's reference cache."""
+    import os
+
+    os.environ["LIGHTING_COMPARE_CACHE"] = str(tmp_path_factory.mktemp("lc-cache"))
+    yield
