@@ -286,7 +286,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import format_sweep, parse_sweep, run_sweep
+    from .sweep import format_sweep, parse_sweep, plot_sweep, run_sweep
 
     try:
         spec = parse_sweep(args.set, log=args.log)
@@ -294,12 +294,16 @@ def cmd_sweep(args) -> int:
         raise UsageError(str(exc)) from None
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     result = run_sweep(args.scene, spec, quality=args.quality, cache=_cache(args), log=log)
+    if args.plot:
+        plot_sweep(result, Path(args.plot), logx=args.log)
     if args.json:
         from .metrics import to_jsonable
 
         print(json.dumps(to_jsonable(result.to_dict()), indent=2))
     else:
         print(format_sweep(result))
+        if args.plot:
+            print(f"plot: {args.plot}")
     return EXIT_OK
 
 
@@ -402,6 +406,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", required=True, metavar="FIELD=START:STOP:COUNT",
                    help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500")
     p.add_argument("--log", action="store_true", help="geometric spacing of START:STOP:COUNT")
+    p.add_argument("--plot", metavar="FILE.png", help="also draw the table as a line plot")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--json", action="store_true")

@@ -24,7 +24,10 @@ from .pipeline import compare_scene
 from .scene import SceneError, field_path, parse_scene
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
-           "format_sweep"]
+           "format_sweep", "plot_sweep", "STEP_KEYS"]
+
+#: The attribution steps, in the order of the tables.
+STEP_KEYS = ("model", "area", "indirect", "material", "ambient")
 
 
 @dataclass(frozen=True)
@@ -147,7 +150,7 @@ def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None)
 
 def format_sweep(result: SweepResult) -> str:
     """A text table: value, total RMSE, and RMSE of each attribution step."""
-    keys = ["model", "area", "indirect", "material", "ambient"]
+    keys = STEP_KEYS
     head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
     lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R3, "
              "and of each attribution step", head, "-" * len(head)]
@@ -155,3 +158,14 @@ def format_sweep(result: SweepResult) -> str:
         lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
                      + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys))
     return "\n".join(lines)
+
+
+def plot_sweep(result: SweepResult, path, *, logx: bool = False):
+    """Line plot of the total and per-step RMSE against the swept value (PNG)."""
+    from .plots import sweep_lines
+
+    rows = [{"value": r["value"], "total": r["total_rmse"],
+             **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
+    return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
+                       title=f"{result.scene}: classic Phong vs R3, by attribution step",
+                       logx=logx)

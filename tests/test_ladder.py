@@ -64,15 +64,50 @@ def test04_corrupted_entry_rerendered(tmp_path):
 
 
 def test05_lambert_plane_r0_equals_analytic_irradiance():
-    """R0 of the point-lit plane: L = kd I cos(theta) / (pi r^2), checked in the
-    pixel that sees the plane's point right below the light (within 3 sigma
-    of the pixel's spread over its footprint)."""
+    """R0 of lambert_plane (Mitsuba, the Phong BSDF with ks = 0, direct light):
+    every plane pixel's mean equals kd I cos(theta) / (pi r^2) at the pixel
+    centre within 3 sigma of its own noise (the sub-pixel average of a smooth
+    function differs from its centre value only to second order)."""
+    from test_phong_renderer import plane_hits
+
     scene = load_scene(SCENES / "lambert_plane.toml")
-    ladder = render_ladder(scene, rungs=("R0",))
-    img = ladder.renders["R0"].image
+    r0 = render_ladder(scene, rungs=("R0",), cache=Cache(enabled=False)).renders["R0"]
+    p, _, _, inside = plane_hits(scene.camera, 2.0)
     light = scene.lights[0]
-    # The brightest pixel sits (nearly) under the light; there cos = 1, r = height.
-    y, x = np.unravel_index(np.argmax(img[..., 0]), img.shape[:2])
-    expected = np.array(scene.materials["grey"].kd) * light.intensity[0] / (math.pi * light.position[1] ** 2)
-    np.testing.assert_allclose(img[y, x], expected, rtol=0.02)
-    assert not np.any(emitter_coverage(scene) > 0)
+    to_l = np.asarray(light.position) - p
+    r2 = np.sum(to_l ** 2, axis=-1)
+    cos = to_l[..., 1] / np.sqrt(r2)
+    expected = (np.asarray(scene.materials["grey"].kd) * light.intensity[0]
+                * (np.maximum(cos, 0) / (math.pi * r2))[..., None])
+    sigma = np.sqrt(r0.variance_of_mean_xyz()[..., 1])
+    edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
+    keep = inside & (edge > 0.05)            # pixels wholly on the plane
+    assert keep.sum() > 0.5 * keep.size
+    weights = np.array([0.212671, 0.715160, 0.072169])   # Y row of Mitsuba's RGB -> XYZ
+    y_r0 = r0.image.astype(np.float64) @ weights
+    y_expected = expected @ weights
+    ok = np.abs(y_r0 - y_expected)[keep] <= 3 * sigma[keep] + 1e-6
+    assert ok.mean() > 0.99, ok.mean()
+    # a light 2 % off is told apart in most pixels
+    off = np.abs(y_r0 - 1.02 * y_expected)[keep] > 3 * sigma[keep] + 1e-6
+    assert off.mean() > 0.5, off.mean()
+
+
+def test06_area_light_plane_r1_matches_lambert_polygon_formula():
+    """The suite's area_light_plane, rung R1 (true area light, direct): the
+    floor's centre under the square light of half-size a = 0.5 at height
+    h = 1, Le = 1: L = kd E / pi with E = 4 (a / s) atan(a / s),
+    s = sqrt(a^2 + h^2), within 3 standard errors. The camera is narrowed
+    to look at that point only (same light and floor as the file)."""
+    scene = load_scene(SCENES / "area_light_plane.toml")
+    cam = replace(scene.camera, fov=0.5, width=3, height=3)
+    scene = replace(scene, camera=cam, render=replace(scene.render, spp=4096))
+    r1 = render_ladder(scene, rungs=("R0", "R1"), cache=Cache(enabled=False)).renders["R1"]
+    a, h = 0.5, 1.0
+    s = math.hypot(a, h)
+    expected = scene.materials["floor"].kd[0] * 4 * (a / s) * math.atan(a / s) / math.pi
+    value = float(r1.image[1, 1, 1])
+    sigma = math.sqrt(r1.variance_of_mean_xyz()[1, 1, 1])
+    assert 0 < sigma < 0.01 * expected
+    assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
+    assert abs(value - 1.02 * expected) > 3 * sigma         # 2 % off would be rejected

@@ -69,3 +69,13 @@ def test08_sweep_field_errors():
     with pytest.raises(ValueError, match="START:STOP:COUNT"):
         parse_sweep("lights[0].radiance=1:2")
     assert parse_sweep("materials.m.shininess=5,50").values == (5.0, 50.0)
+
+
+def test09_sweep_plot(tmp_path):
+    from compare.sweep import SweepResult, plot_sweep
+
+    rows = tuple({"value": v, "total_rmse": 0.1 * v,
+                  **{f"{k}_rmse": 0.01 * v for k in ("model", "area", "indirect", "material",
+                                                      "ambient")}} for v in (1.0, 2.0, 3.0))
+    out = plot_sweep(SweepResult("s", "lights[0].shape.size", rows), tmp_path / "sweep.png")
+    assert out.stat().st_size > 1000
