@@ -7,7 +7,6 @@ import numpy as np
 
 from compare.cache import Cache, same_arrays
 from compare.ladder import rung_specs, render_ladder
-from compare.phong_renderer import emitter_coverage
 from compare.scene import load_scene
 
 from conftest import SCENES
