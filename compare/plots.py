@@ -56,6 +56,17 @@ def _save(fig, path, plot: str, **meta) -> Path:
     return path
 
 
+def _label_axes(ax, xlabel: str, ylabel: str, title: str | None) -> None:
+    """The axis labels, grid, legend and title every line plot here shares."""
+    ax.set_xlabel(xlabel, fontsize=8)
+    ax.set_ylabel(ylabel, fontsize=8)
+    ax.tick_params(labelsize=7)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, frameon=False)
+    if title:
+        ax.set_title(title, fontsize=9)
+
+
 def _finite(x) -> bool:
     return x is not None and isinstance(x, (int, float, np.floating)) and math.isfinite(float(x))
 
@@ -227,13 +238,7 @@ def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "pe
         ax.axvline(0.0, color="black", linewidth=0.8)
     if log:
         ax.set_yscale("log")
-    ax.set_xlabel(xlabel, fontsize=8)
-    ax.set_ylabel("pixels" + (" (log)" if log else ""), fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, frameon=False)
-    if title:
-        ax.set_title(title, fontsize=9)
+    _label_axes(ax, xlabel, "pixels" + (" (log)" if log else ""), title)
     return _save(fig, path, "error_histogram")
 
 
@@ -364,11 +369,5 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
         ax.set_yscale("log")
     else:
         ax.axhline(0.0, color="black", linewidth=0.6)
-    ax.set_xlabel(xlabel or x, fontsize=8)
-    ax.set_ylabel(ylabel, fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, frameon=False)
-    if title:
-        ax.set_title(title, fontsize=9)
+    _label_axes(ax, xlabel or x, ylabel, title)
     return _save(fig, path, "sweep_lines")
