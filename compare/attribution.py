@@ -62,7 +62,10 @@ def rmse_of(diff, mask=None) -> float:
 @dataclass(frozen=True)
 class Step:
     """One attribution step. ``energy_stderr``: standard error of ``energy``
-    from the rungs' per-pixel variances (assumes their noise independent)."""
+    from the rungs' per-pixel variances; ``noise_rmse``: the RMS noise of the
+    step image's luminance, sqrt(mean(var_a + var_b)) (both assume the two
+    images' noise independent; None for Phong-only steps, which are noise
+    free against each other); ``rmse_luminance``: the step's RMSE in luminance."""
 
     key: str
     label: str
@@ -72,9 +75,19 @@ class Step:
     energy_share: float | None
     mse_share: float
     energy_stderr: float | None = None
+    rmse_luminance: float | None = None
+    noise_rmse: float | None = None
+
+    @property
+    def beyond_noise(self) -> bool:
+        """The step's luminance RMSE exceeds twice its noise RMS (its MSE four
+        times what noise alone gives); True where no noise is known."""
+        if self.noise_rmse is None or self.rmse_luminance is None:
+            return True
+        return self.rmse_luminance > 2.0 * self.noise_rmse
 
     def to_dict(self) -> dict:
-        return dict(self.__dict__)
+        return {**self.__dict__, "beyond_noise": self.beyond_noise}
 
 
 @dataclass(frozen=True)
@@ -125,20 +138,26 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
     mses = {k: rmse_of(d, m) ** 2 for k, (d, _, _) in diffs.items()}
     mse_sum = sum(mses.values())
 
-    def stderr(a, b):
-        if not variances or a not in variances or b not in variances:
+    def summed_variance(a, b):
+        if not variances or a not in variances and b not in variances:
             return None
-        v = np.asarray(variances[a], np.float64)[m] + np.asarray(variances[b], np.float64)[m]
-        return float(np.sqrt(v.sum()) / n)
+        zero = np.zeros(m.shape)
+        return (np.asarray(variances.get(a, zero), np.float64)[m]
+                + np.asarray(variances.get(b, zero), np.float64)[m])
 
     steps = []
     scale = max(abs(total_energy), 1e-12)
     for key, label, definition in STEPS:
         d, a, b = diffs[key]
         e = energy(d, m)
+        v = summed_variance(a, b)
+        dy = luminance(d)[m]
         steps.append(Step(key, label, definition, float(np.sqrt(mses[key])), e,
                           e / total_energy if abs(total_energy) > 1e-9 * scale + 1e-12 else None,
-                          mses[key] / mse_sum if mse_sum > 0 else 0.0, stderr(a, b)))
+                          mses[key] / mse_sum if mse_sum > 0 else 0.0,
+                          None if v is None else float(np.sqrt(v.sum()) / n),
+                          float(np.sqrt(np.mean(dy * dy))),
+                          None if v is None else float(np.sqrt(v.mean()))))
     indirect = energy(diffs["indirect"][0], m)
     ambient_e = energy(diffs["ambient"][0], m)
     return Attribution(

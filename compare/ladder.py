@@ -11,7 +11,11 @@ R3      true area lights     physically based        full paths    Fresnel, micr
 ======  ===================  ======================  ============  ===============================
 
 Direct-only rungs use Mitsuba's ``direct`` integrator (one emitter and one
-BSDF sample per sample, MIS); full transport uses ``path`` with the scene's
+BSDF sample per sample, MIS); R0 renders it light by light on the Phong
+renderer's camera samples (:func:`compare.references.render_direct_per_light`),
+so that it is the validation reference too. Every rung is rendered one
+sample per pixel per pass (:func:`compare.references.one_spp_per_pass`), as
+the comparison's Phong renders are. Full transport uses ``path`` with the scene's
 ``max_depth`` and Russian roulette from depth 5 (Mitsuba's default
 ``rr_depth``). Every rung is rendered through ``moment`` for its per-pixel
 variance. A rung that would equal the one below it is not rendered again:
@@ -25,7 +29,7 @@ from dataclasses import dataclass, replace
 
 from .cache import Cache, cache_key
 from .mitsuba_scene import compile_scene
-from .references import render_mitsuba
+from .references import one_spp_per_pass, render_direct_per_light, render_mitsuba
 from .scene import Scene
 
 __all__ = ["RUNGS", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH", "Ladder"]
@@ -46,10 +50,11 @@ class RungSpec:
     integrator: dict
     adds: str
     same_as: str | None = None
+    per_light: bool = False
 
     def key_fields(self) -> dict:
         return {"materials": self.materials, "area_lights": self.area_lights,
-                "integrator": self.integrator}
+                "integrator": self.integrator, "per_light": self.per_light}
 
 
 def _needs_physical(scene: Scene) -> bool:
@@ -62,7 +67,8 @@ def rung_specs(scene: Scene) -> list[RungSpec]:
     path = {"type": "path", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
     has_area = bool(scene.lights_of("area"))
     return [
-        RungSpec("R0", "R0 matched", "phong", "center", direct, "the Phong renderer's lights"),
+        RungSpec("R0", "R0 matched", "phong", "center", direct, "the Phong renderer's lights",
+                 per_light=True),
         RungSpec("R1", "R1 area lights", "phong", "area", direct, "soft shadows, light extent",
                  None if has_area else "R0"),
         RungSpec("R2", "R2 global illumination", "phong", "area", path,
@@ -107,17 +113,24 @@ def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = No
             renders[spec.name] = renders[spec.same_as]
             cached[spec.name] = cached[spec.same_as]
             continue
-        key = cache_key({"kind": "rung", "scene": scene.source_hash or repr(scene),
+        key = cache_key({"kind": "rung", "passes": "one spp per pass", "scene": scene.source_hash or repr(scene),
                          "width": scene.camera.width, "height": scene.camera.height,
                          "spp": spp, "seed": seed, "max_depth": scene.render.max_depth,
                          **spec.key_fields()})
 
         def _render(spec=spec):
+            if spec.per_light:
+                render = render_direct_per_light(scene, materials=spec.materials,
+                                                 area_lights=spec.area_lights, spp=spp, seed=seed,
+                                                 progress=progress,
+                                                 label=f"{scene.name} {spec.name}")
+                return replace(render, settings={**render.settings, "rung": spec.name})
             modes = (spec.materials, spec.area_lights)
             if modes not in compiled:
                 compiled[modes] = compile_scene(scene, materials=spec.materials,
                                                 area_lights=spec.area_lights)
             render = render_mitsuba(compiled[modes], integrator=spec.integrator, spp=spp,
+                                    max_samples_per_pass=one_spp_per_pass(scene),
                                     seed=seed, progress=progress,
                                     label=f"{scene.name} {spec.name}")
             return replace(render, settings={**render.settings, "rung": spec.name})

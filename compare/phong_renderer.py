@@ -567,7 +567,8 @@ def emitter_coverage(scene: Scene, *, spp: int | None = None, seed: int | None =
 
 
 def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = None,
-                          seed: int | None = None, compiled=None) -> np.ndarray:
+                          seed: int | None = None, compiled=None,
+                          max_samples_per_pass: int = references.MAX_SAMPLES_PER_PASS) -> np.ndarray:
     """(H, W) visibility fraction of the scene's area lights.
 
     For every camera sample on a surface, the ``samples:N`` points of all area
@@ -607,7 +608,7 @@ def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = 
         return [dr.select(valid, visible / dr.maximum(facing, 1.0), 0.0),
                 dr.select(valid, 1.0, 0.0)]
 
-    sums = _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 2)
+    sums = _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 2, max_samples_per_pass)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(sums[..., 1] > 0, sums[..., 0] / np.maximum(sums[..., 1], 1.0), np.nan)
 

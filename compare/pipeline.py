@@ -23,20 +23,21 @@ from . import __version__
 from .attribution import attribute, fit_ambient, region_masks, region_table
 from .cache import Cache
 from .ladder import RUNGS, render_ladder
+from .references import one_spp_per_pass
 from .metrics import compute_all, luminance
 from .phong_renderer import PhongOptions, area_light_visibility, emitter_coverage, render_phong
 from .scene import Scene, load_scene
 from .statistics import confidence_intervals
-from .validation import validate_scene
+from .validation import check_against
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
            "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R3"
-#: Samples per pixel of the validation (normalized Phong vs R0, one pass per
-#: sample and light): enough, since both renderers share their samples.
-VALIDATION_SPP = 64
+#: Below this RMSE, relative to the reference's mean luminance, the headline
+#: names no "largest effect": the images agree to float precision.
+AGREEMENT = 1e-5
 
 
 @dataclass(frozen=True)
@@ -149,14 +150,19 @@ class SceneComparison:
         """The index page's numbers for the classic variant."""
         m = self.metrics.get("classic", {})
         a = self.attribution
-        biggest = max((s for s in a.steps if s.key != "ambient"), key=lambda s: s.mse_share)
+        real = [s for s in a.steps if s.key != "ambient" and s.beyond_noise]
+        biggest = max(real, key=lambda s: s.mse_share) if real else None
+        ref_y = float(np.mean(luminance(self.reference.astype(np.float64))[self.mask]))
+        if a.total_rmse <= AGREEMENT * max(ref_y, 1e-12):
+            # The models agree (Lambertian, point lights): no effect to name.
+            biggest = None
         return {
             "rmse": m["rmse"].value if "rmse" in m else None,
             "energy_ratio": m["energy_ratio"].value if "energy_ratio" in m else None,
             "flip": m["flip"].value if "flip" in m else None,
             "delta_e_mean": m["delta_e_mean"].value if "delta_e_mean" in m else None,
-            "largest_step": biggest.label,
-            "largest_step_share": biggest.mse_share,
+            "largest_step": biggest.label if biggest else "none beyond the reference noise",
+            "largest_step_share": biggest.mse_share if biggest else None,
             "validation": "pass" if self.validation is None or self.validation.passed else "FAIL",
         }
 
@@ -181,6 +187,7 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     q = QUALITIES[quality] if isinstance(quality, str) else quality
     scene = scaled_scene(scene, q)
     spp, seed = scene.render.spp, scene.render.seed
+    shared = one_spp_per_pass(scene)  # every render shares its camera samples
     say = log or (lambda msg: None)
     timings = {}
 
@@ -202,7 +209,8 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     skipped = {}
     for spec in variant_specs(q.samples):
         try:
-            render = timed(spec.key, lambda: render_phong(scene, spec.options, spp=spp, seed=seed))
+            render = timed(spec.key, lambda: render_phong(scene, spec.options, spp=spp, seed=seed,
+                                                          max_samples_per_pass=shared))
         except ValueError as exc:  # e.g. the normalized model on kd + ks > 1
             skipped[spec.key] = str(exc)
             say(f"[{scene.name}] {spec.key}: skipped ({exc})")
@@ -214,13 +222,16 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
                                     s.same_as)
 
     classic = PhongOptions("phong", "hard", "center", "scene")
-    p0 = render_phong(scene, replace(classic, ambient="off"), spp=spp, seed=seed).image
-    ka = render_phong(scene, replace(classic, ambient=(1.0, 1.0, 1.0)), spp=spp, seed=seed).image
+    p0 = render_phong(scene, replace(classic, ambient="off"), spp=spp, seed=seed,
+                      max_samples_per_pass=shared).image
+    ka = render_phong(scene, replace(classic, ambient=(1.0, 1.0, 1.0)), spp=spp, seed=seed,
+                      max_samples_per_pass=shared).image
     ka = np.maximum(ka.astype(np.float64) - p0, 0.0)
-    coverage = emitter_coverage(scene, spp=spp, seed=seed)
+    coverage = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
     mask = coverage == 0.0
     has_area = bool(scene.lights_of("area"))
-    visibility = area_light_visibility(scene, samples=q.samples, spp=spp, seed=seed) \
+    visibility = area_light_visibility(scene, samples=q.samples, spp=spp, seed=seed,
+                                       max_samples_per_pass=shared) \
         if has_area else np.full(mask.shape, np.nan)
 
     rungs = {name: ladder.renders[name].image for name in RUNGS}
@@ -255,12 +266,11 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
 
     validation = None
     if "normalized" in images:
-        # R0's own render picks one light at random per sample; the validation
-        # reference renders R0 light by light instead (compare.validation).
+        # R0 is rendered light by light on the Phong renderer's samples: the
+        # validation reference (compare.validation).
         options = next(v.options for v in variant_specs(q.samples) if v.key == "normalized")
-        validation = timed("validation", lambda: validate_scene(
-            scene, spp=min(spp, VALIDATION_SPP), phong_options=options, materials="phong",
-            cache=cache).test)
+        validation = timed("validation", lambda: check_against(scene, ladder.renders["R0"],
+                                                               options))
         say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     from . import backend

@@ -22,7 +22,8 @@ import numpy as np
 
 from . import backend
 
-__all__ = ["Render", "render_mitsuba", "iter_passes", "pass_plan", "pass_seed", "MAX_SAMPLES_PER_PASS"]
+__all__ = ["Render", "render_mitsuba", "render_direct_per_light", "iter_passes", "pass_plan",
+           "pass_seed", "one_spp_per_pass", "MAX_SAMPLES_PER_PASS"]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
 MAX_SAMPLES_PER_PASS = 1 << 22
@@ -76,6 +77,17 @@ def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_
     if spp % per_pass:
         plan.append(spp % per_pass)
     return plan
+
+
+def one_spp_per_pass(scene) -> int:
+    """``max_samples_per_pass`` for passes of one sample per pixel.
+
+    Every render of a comparison (ladder rungs, Phong variants, masks) uses
+    it, so that pass ``i`` holds sample ``i`` of every pixel in all of them:
+    the renders share their camera samples and their noise is correlated, and
+    the light-by-light rung R0 (:func:`render_direct_per_light`) can be summed
+    sample by sample."""
+    return scene.camera.width * scene.camera.height
 
 
 def pass_seed(seed: int, index: int) -> int:
@@ -145,6 +157,64 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
         "passes": passes,
     }
     return Render(rgb.astype(np.float32), spp, seed, seconds, settings,
+                  m1.astype(np.float32), m2.astype(np.float32))
+
+
+def render_direct_per_light(scene, *, materials: str, area_lights: str = "center",
+                            spp: int | None = None, seed: int | None = None,
+                            progress: bool = False, label: str = "mitsuba") -> Render:
+    """Direct light, light by light: the matched reference (rung R0, validation).
+
+    Mitsuba's emitter sampling picks one light at random per sample; at edge
+    pixels where only a few samples land on a surface that makes the pixel's
+    estimate heavy-tailed (all samples may pick an unlit light: a zero with
+    "zero variance"), and a per-pixel z-test loses its calibration. Here each
+    light is rendered on its own (the others dark, their shapes still
+    casting shadows) with Mitsuba's ``direct`` integrator, one sample per
+    pixel per pass (so pass ``i`` with seed ``pass_seed(seed, i)`` holds
+    sample ``i`` of every pixel), and the lights' per-sample values are summed
+    before the moments are taken. The result estimates the same image with
+    exact per-pixel moments of the sum, on the same camera samples as the
+    Phong renderer run with ``max_samples_per_pass = width * height``.
+    """
+    from .mitsuba_scene import compile_scene
+    from .statistics import rgb_to_xyz
+
+    spp = spp or scene.render.spp
+    seed = scene.render.seed if seed is None else seed
+    w, h = scene.camera.width, scene.camera.height
+    lights = [i for i, light in enumerate(scene.lights) if light.type != "ambient"]
+    direct = {"type": "direct"}
+    passes = [iter_passes(compile_scene(scene, materials=materials, area_lights=area_lights,
+                                        emitting={i}),
+                          integrator=direct, spp=spp, seed=seed,
+                          max_samples_per_pass=one_spp_per_pass(scene))
+              for i in lights]
+    rgb = np.zeros((h, w, 3))
+    m1 = np.zeros((h, w, 3))
+    m2 = np.zeros((h, w, 3))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=spp, desc=label, unit="spp", leave=False)
+    start = time.perf_counter()
+    try:
+        for outs in zip(*passes):               # one sample per pixel, every light
+            sample = sum(out[..., 0:3] for _, out in outs)
+            xyz = rgb_to_xyz(sample)
+            rgb += sample / spp
+            m1 += xyz / spp
+            m2 += xyz * xyz / spp
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    settings = {"renderer": "mitsuba", "integrator": direct, "materials": materials,
+                "area_lights": area_lights, "per_light": True, "lights": len(lights),
+                "variant": backend.current().variant, "passes": spp}
+    return Render(rgb.astype(np.float32), spp, seed, time.perf_counter() - start, settings,
                   m1.astype(np.float32), m2.astype(np.float32))
 
 

@@ -85,12 +85,13 @@ def variants_table(comparison) -> str:
 
 def attribution_table(attribution) -> str:
     head = (f"{'step':<32} {'definition':<10} {'RMSE':>9} {'energy':>11} {'+/-':>9} "
-            f"{'energy %':>9} {'MSE %':>7}")
+            f"{'energy %':>9} {'MSE %':>7} {'noise':>9}")
     lines = [head, "-" * len(head)]
     for s in attribution.steps:
         share = "-" if s.energy_share is None else f"{100 * s.energy_share:.1f}"
         lines.append(f"{s.label:<32} {s.definition:<10} {s.rmse:>9.4f} {s.energy:>11.5f} "
-                     f"{fmt(s.energy_stderr, 2):>9} {share:>9} {100 * s.mse_share:>7.1f}")
+                     f"{fmt(s.energy_stderr, 2):>9} {share:>9} {100 * s.mse_share:>7.1f} "
+                     f"{fmt(s.noise_rmse, 2):>9}{'' if s.beyond_noise else '  (within noise)'}")
     lines.append(f"{'total (P - R3)':<32} {'':<10} {attribution.total_rmse:>9.4f} "
                  f"{attribution.total_energy:>11.5f}")
     rec = attribution.ambient_recovers
@@ -98,7 +99,8 @@ def attribution_table(attribution) -> str:
                  f"indirect energy; indirect RMSE with ambient: "
                  f"{attribution.indirect_rmse_after_ambient:.4f}")
     lines.append("energy: signed mean luminance of the step image (W m^-2 sr^-1); "
-                 "+/-: standard error from the rungs' variance")
+                 "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
+                 "luminance (a step is within noise when its luminance RMSE is below twice that)")
     return "\n".join(lines)
 
 

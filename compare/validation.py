@@ -25,19 +25,14 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-import time
-
-import numpy as np
-
 from .cache import Cache, cache_key
-from .mitsuba_scene import compile_scene
 from .phong_renderer import PhongOptions, emitter_coverage, render_phong
-from .references import Render, iter_passes
+from .references import one_spp_per_pass, render_direct_per_light
 from .scene import Scene, load_scene
-from .statistics import HypothesisTest, rgb_to_xyz, variance_of_mean, z_test
+from .statistics import HypothesisTest, rgb_to_xyz, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "validate_files", "format_table", "injected_fault", "FAULTS", "ALPHA"]
+           "validate_files", "check_against", "format_table", "injected_fault", "FAULTS", "ALPHA"]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
 ALPHA = 0.01
@@ -121,53 +116,6 @@ def injected_fault(kind: str | None):
             setattr(pm, name, fn)
 
 
-def render_reference(scene: Scene, *, materials: str, spp: int, seed: int,
-                     progress: bool = False):
-    """The validation reference: Mitsuba's ``direct`` integrator, matched lights.
-
-    Mitsuba's emitter sampling picks one light at random per sample; at edge
-    pixels where only a few samples land on a surface that makes the pixel's
-    estimate heavy-tailed (all samples may pick an unlit light: a zero with
-    "zero variance"), and the per-pixel z-test loses its calibration. So each
-    light is rendered on its own (the others dark, their shapes still
-    casting shadows), one sample per pixel per pass with the seeds of
-    :func:`compare.references.pass_seed`, and the lights' per-sample values
-    are summed before the moments are taken. The result is the same
-    estimator of the same image, with exact per-pixel moments of the sum, and
-    with the Phong renderer's camera samples (same passes and seeds).
-
-    Returns ``(rgb (H, W, 3), m1_xyz, m2_xyz)`` float64, per-sample moments.
-    """
-    w, h = scene.camera.width, scene.camera.height
-    lights = [i for i, l in enumerate(scene.lights) if l.type != "ambient"]
-    passes = [iter_passes(compile_scene(scene, materials=materials, area_lights="center",
-                                        emitting={i}),
-                          integrator={"type": "direct"}, spp=spp, seed=seed,
-                          max_samples_per_pass=w * h)
-              for i in lights]
-    rgb = np.zeros((h, w, 3))
-    m1 = np.zeros((h, w, 3))
-    m2 = np.zeros((h, w, 3))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=spp, desc=f"{scene.name} reference", unit="spp", leave=False)
-    try:
-        for outs in zip(*passes):               # one sample per pixel, every light
-            sample = sum(out[..., 0:3] for _, out in outs)
-            xyz = rgb_to_xyz(sample)
-            rgb += sample / spp
-            m1 += xyz / spp
-            m2 += xyz * xyz / spp
-            if bar is not None:
-                bar.update(1)
-    finally:
-        if bar is not None:
-            bar.close()
-    return rgb, m1, m2
-
-
 def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = None,
                    alpha: float = ALPHA, phong_options: PhongOptions | None = None,
                    materials: str | None = None, fault: str | None = None,
@@ -187,28 +135,30 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
     materials = materials or default_materials
     options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
                                             ambient="off")
-    w, h = scene.camera.width, scene.camera.height
     key = cache_key({"kind": "validation", "scene": scene.source_hash or repr(scene),
-                     "width": w, "height": h, "spp": spp, "seed": seed, "materials": materials})
-
-    def _render():
-        start = time.perf_counter()
-        rgb, m1, m2 = render_reference(scene, materials=materials, spp=spp, seed=seed,
-                                       progress=progress)
-        return Render(rgb.astype(np.float32), spp, seed, time.perf_counter() - start,
-                      {"renderer": "mitsuba", "integrator": {"type": "direct"},
-                       "materials": materials, "area_lights": "center", "per_light": True},
-                      m1.astype(np.float32), m2.astype(np.float32))
-
-    reference, _ = (cache or Cache(enabled=False)).get_or_render(key, _render)
-    rgb = reference.image.astype(np.float64)
-    m1, m2 = reference.m1_xyz.astype(np.float64), reference.m2_xyz.astype(np.float64)
-    with injected_fault(fault):  # the reference above is rendered with the true model
-        phong = render_phong(scene, options, spp=spp, seed=seed, max_samples_per_pass=w * h)
-    mask = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=w * h) == 0.0
-    test = z_test(rgb_to_xyz(rgb), variance_of_mean(m1, m2, spp), rgb_to_xyz(phong.image),
-                  mask=mask, alpha=alpha)
+                     "width": scene.camera.width, "height": scene.camera.height, "spp": spp,
+                     "seed": seed, "materials": materials})
+    reference, _ = (cache or Cache(enabled=False)).get_or_render(
+        key, lambda: render_direct_per_light(scene, materials=materials, spp=spp, seed=seed,
+                                             progress=progress, label=f"{scene.name} reference"))
+    test = check_against(scene, reference, options, alpha=alpha, fault=fault)
     return ValidationResult(scene.name, options.model, materials, spp, test, fault)
+
+
+def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: float = ALPHA,
+                 fault: str | None = None) -> HypothesisTest:
+    """The per-pixel z-test of a Phong render against a per-light reference.
+
+    ``reference``: a :class:`~compare.references.Render` from
+    :func:`~compare.references.render_direct_per_light` (its spp and seed
+    are used, so that both renderers trace the same camera samples).
+    """
+    spp, seed, shared = reference.spp, reference.seed, one_spp_per_pass(scene)
+    with injected_fault(fault):  # the reference is rendered with the true model
+        phong = render_phong(scene, options, spp=spp, seed=seed, max_samples_per_pass=shared)
+    mask = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared) == 0.0
+    return z_test(rgb_to_xyz(reference.image), reference.variance_of_mean_xyz(),
+                  rgb_to_xyz(phong.image), mask=mask, alpha=alpha)
 
 
 def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:

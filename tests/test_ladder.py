@@ -100,8 +100,8 @@ def test06_area_light_plane_r1_matches_lambert_polygon_formula():
     to look at that point only (same light and floor as the file)."""
     scene = load_scene(SCENES / "area_light_plane.toml")
     cam = replace(scene.camera, fov=0.5, width=3, height=3)
-    scene = replace(scene, camera=cam, render=replace(scene.render, spp=4096))
-    r1 = render_ladder(scene, rungs=("R0", "R1"), cache=Cache(enabled=False)).renders["R1"]
+    scene = replace(scene, camera=cam, render=replace(scene.render, spp=1024))
+    r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
     a, h = 0.5, 1.0
     s = math.hypot(a, h)
     expected = scene.materials["floor"].kd[0] * 4 * (a / s) * math.atan(a / s) / math.pi
@@ -109,4 +109,5 @@ def test06_area_light_plane_r1_matches_lambert_polygon_formula():
     sigma = math.sqrt(r1.variance_of_mean_xyz()[1, 1, 1])
     assert 0 < sigma < 0.01 * expected
     assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
+    print(f"R1 {value:.5f}, Lambert {expected:.5f}, sigma {sigma:.2e}")
     assert abs(value - 1.02 * expected) > 3 * sigma         # 2 % off would be rejected
