@@ -23,7 +23,7 @@ import numpy as np
 
 from .imageio import atomic_path
 
-__all__ = ["false_colour", "attribution_bars", "error_histogram", "convergence_plot",
+__all__ = ["false_colour", "false_colour_pixels", "colour_bar", "attribution_bars", "error_histogram", "convergence_plot",
            "sweep_lines", "predicted_mse", "DPI"]
 
 #: Resolution of every plot (pixels per inch of the figure size).
@@ -98,22 +98,9 @@ def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin
     from matplotlib import colormaps
     from matplotlib.colors import Normalize
 
-    m = np.asarray(error_map, dtype=np.float64)
-    if m.ndim != 2:
-        raise ValueError(f"error_map must be (H, W), got shape {m.shape}")
-    data = np.ma.masked_invalid(m)
-    if mask is not None:
-        mk = np.asarray(mask, bool)
-        if mk.shape != m.shape:
-            raise ValueError(f"mask must have the map's shape {m.shape}, got {mk.shape}")
-        data = np.ma.masked_where(~mk, data)
-    if vmax is None:
-        shown = data.compressed()
-        vmax = float(np.quantile(shown, 0.99)) if shown.size else vmin + 1.0
-        if not vmax > vmin:
-            vmax = float(shown.max()) if shown.size and shown.max() > vmin else vmin + 1.0
-    if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
-        raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
+    data = _masked_map(error_map, mask)
+    m = data.data
+    vmax = _map_range(data, vmin, vmax)
     colormap = colormaps[cmap].with_extremes(bad=MASKED_COLOUR)
     # Fixed layout (inches), no layout engine: the map's axes have the map's
     # aspect, the colour bar runs horizontally under it with room for its label.
@@ -143,6 +130,89 @@ def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin
     lo, hi = bar.mappable.norm.vmin, bar.mappable.norm.vmax
     return _save(fig, path, "false_colour", **{"lc.vmin": float(lo), "lc.vmax": float(hi),
                                                 "lc.colormap": cmap, "lc.label": label})
+
+
+def _map_range(data, vmin: float, vmax: float | None) -> float:
+    """``vmax``, or the 99th percentile of the shown values (see :func:`false_colour`)."""
+    if vmax is None:
+        shown = data.compressed()
+        vmax = float(np.quantile(shown, 0.99)) if shown.size else vmin + 1.0
+        if not vmax > vmin:
+            vmax = float(shown.max()) if shown.size and shown.max() > vmin else vmin + 1.0
+    if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
+        raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
+    return vmax
+
+
+def _masked_map(error_map, mask):
+    m = np.asarray(error_map, dtype=np.float64)
+    if m.ndim != 2:
+        raise ValueError(f"error_map must be (H, W), got shape {m.shape}")
+    data = np.ma.masked_invalid(m)
+    if mask is not None:
+        mk = np.asarray(mask, bool)
+        if mk.shape != m.shape:
+            raise ValueError(f"mask must have the map's shape {m.shape}, got {mk.shape}")
+        data = np.ma.masked_where(~mk, data)
+    return data
+
+
+def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: float = 0.0,
+                        mask=None, cmap: str = "magma") -> Path:
+    """The map alone, one PNG pixel per image pixel, through ``cmap``'s 256-entry table.
+
+    The fast path for reports, where many maps share one colour scale and
+    :func:`colour_bar` draws that scale once. Values are clipped to
+    [vmin, vmax] (``vmax=None``: as :func:`false_colour`); masked and NaN
+    pixels are grey. Text chunks ``lc.vmin`` / ``lc.vmax`` / ``lc.colormap``
+    hold the scale.
+    """
+    from matplotlib import colormaps
+    from PIL import Image, PngImagePlugin
+
+    data = _masked_map(error_map, mask)
+    vmax = _map_range(data, vmin, vmax)
+    lut = (np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5).astype(np.uint8)
+    t = np.clip((data.filled(vmin) - vmin) / (vmax - vmin), 0.0, 1.0)
+    rgb = lut[np.rint(t * 255).astype(np.intp)]
+    grey = (np.asarray(_rgb_of(MASKED_COLOUR)) * 255 + 0.5).astype(np.uint8)
+    rgb[np.ma.getmaskarray(data)] = grey
+    info = PngImagePlugin.PngInfo()
+    for key, value in (("lc.plot", "false_colour_pixels"), ("lc.vmin", repr(float(vmin))),
+                       ("lc.vmax", repr(float(vmax))), ("lc.colormap", cmap)):
+        info.add_text(key, value)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        Image.fromarray(rgb, "RGB").save(tmp, format="PNG", pnginfo=info)
+    return path
+
+
+def _rgb_of(colour) -> tuple:
+    from matplotlib.colors import to_rgb
+
+    return to_rgb(colour)
+
+
+def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = "magma",
+               extend: str = "neither", width_in: float = 3.0) -> Path:
+    """A horizontal colour bar from ``vmin`` to ``vmax`` with ``label`` (units),
+    for maps drawn by :func:`false_colour_pixels`; ``extend`` "max" draws the
+    arrow that says brighter values were clipped."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
+        raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
+    fig = _figure(width_in, 0.62, layout=None)
+    cax = fig.add_axes((0.05, 0.62, 0.9, 0.3))
+    bar = fig.colorbar(ScalarMappable(norm=Normalize(vmin=vmin, vmax=vmax), cmap=colormaps[cmap]),
+                       cax=cax, orientation="horizontal", extend=extend, extendfrac=0.04)
+    bar.set_label(label, fontsize=7.5, labelpad=2)
+    bar.ax.tick_params(labelsize=7, length=2, pad=1.5)
+    return _save(fig, path, "colour_bar", **{"lc.vmin": float(vmin), "lc.vmax": float(vmax),
+                                              "lc.colormap": cmap, "lc.label": label})
 
 
 # ----------------------------------------------------------------------------

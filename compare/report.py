@@ -406,7 +406,7 @@ def _map_vmax(values: list[np.ndarray], floor: float | None) -> tuple[float, boo
 
 
 def _write_error_maps(c, folder: Path) -> dict:
-    from .plots import false_colour
+    from .plots import colour_bar, false_colour_pixels
 
     ref = c.reference
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
@@ -417,16 +417,24 @@ def _write_error_maps(c, folder: Path) -> dict:
     for kind, _, _, floor in ERROR_MAPS:
         fl = abs_floor if kind == "absolute" else floor
         scales[kind] = _map_vmax([maps[v][kind][c.mask] for v in variants], fl)
+    # One colour bar per kind (the scale is shared by every variant), and each
+    # map drawn pixel for pixel through the colour table: no figure per map.
+    bars = {}
+    for kind, title, label, _ in ERROR_MAPS:
+        vmax, _floored = scales[kind]
+        over = any(bool((maps[v][kind][c.mask] > vmax).any()) for v in variants)
+        bars[kind] = f"maps/bar_{kind}.png"
+        colour_bar(folder / bars[kind], label=label, vmax=vmax, extend="max" if over else "neither")
     rows = []
     for v in variants:
         files = []
         for kind, title, label, _ in ERROR_MAPS:
             vmax, floored = scales[kind]
             name = f"maps/{v}_{kind}.png"
-            false_colour(maps[v][kind], folder / name, label=label, vmax=vmax, mask=c.mask,
-                         title=f"{c.images[v].label}: {title}")
+            false_colour_pixels(maps[v][kind], folder / name, vmax=vmax, mask=c.mask)
             mean = float(np.mean(maps[v][kind][c.mask])) if c.mask.any() else float("nan")
-            files.append({"kind": kind, "title": title, "file": name, "mean": mean})
+            files.append({"kind": kind, "title": title, "file": name, "bar": bars[kind],
+                          "mean": mean})
         rows.append({"key": v, "label": c.images[v].label, "files": files})
     return {"variants": rows, "maps": maps,
             "scales": [{"kind": k, "title": t, "vmax": scales[k][0], "floored": scales[k][1]}
