@@ -80,9 +80,13 @@ class Step:
 
     @property
     def beyond_noise(self) -> bool:
-        """The step's luminance RMSE exceeds twice its noise RMS (its MSE four
-        times what noise alone gives); True where no noise is known."""
+        """The step is more than the references' noise: its luminance RMSE
+        exceeds twice its noise RMS (its MSE four times what noise alone gives),
+        or its energy is more than 4 standard errors from 0 (a small error
+        everywhere, in one direction). True where no noise is known."""
         if self.noise_rmse is None or self.rmse_luminance is None:
+            return True
+        if self.energy_stderr and abs(self.energy) > 4.0 * self.energy_stderr:
             return True
         return self.rmse_luminance > 2.0 * self.noise_rmse
 

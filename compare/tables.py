@@ -100,7 +100,8 @@ def attribution_table(attribution) -> str:
                  f"{attribution.indirect_rmse_after_ambient:.4f}")
     lines.append("energy: signed mean luminance of the step image (W m^-2 sr^-1); "
                  "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
-                 "luminance (a step is within noise when its luminance RMSE is below twice that)")
+                 "luminance (a step is within noise when its luminance RMSE is below twice that and "
+                 "its energy within 4 standard errors of 0)")
     return "\n".join(lines)
 
 

@@ -78,3 +78,21 @@ def test05_regions_from_visibility():
     by = {r.region: r for r in rows}
     assert by["penumbra"].pixels == 1 and by["penumbra"].bias == pytest.approx(0.2)
     assert by["all"].rmse == pytest.approx(rmse_of(np.full((1, 4, 3), 0.2)))
+
+
+def test06_noise_aware_steps():
+    """A step that is pure reference noise is flagged; a real offset is not."""
+    rng = np.random.default_rng(3)
+    shape = (32, 32, 3)
+    base = np.full(shape, 0.5)
+    sigma = 0.01
+    noisy = base + rng.normal(0.0, sigma, shape[:2])[..., None]   # grey noise: same in Y
+    images = {"P": base, "P0": base, "R0": base, "R1": base, "R2": noisy, "R3": noisy}
+    var = {k: np.full(shape[:2], sigma ** 2 if k in ("R2", "R3") else 0.0)
+           for k in ("R0", "R1", "R2", "R3")}
+    a = attribute(images, variances=var)
+    assert not a.step("indirect").beyond_noise            # R1 - R2: noise only
+    assert a.step("indirect").noise_rmse == pytest.approx(sigma)
+    shifted = dict(images, R2=noisy + 0.05, R3=noisy + 0.05)
+    assert attribute(shifted, variances=var).step("indirect").beyond_noise
+    assert a.step("ambient").beyond_noise                 # Phong - Phong: no noise known
