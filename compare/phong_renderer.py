@@ -62,6 +62,7 @@ import numpy as np
 
 from . import phong_model as pm
 from . import references
+from .progress import progress as show_progress
 from .emitters import center_point, emitter_geometry, parse_strategy, stratified_points
 from .references import Render, pass_plan, pass_seed
 from .scene import Scene
@@ -478,15 +479,10 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
     sources = light_sources(scene, options.area_lights)
     plan = pass_plan(width, height, spp, max_samples=max_samples_per_pass)
 
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=spp, desc=f"{scene.name} phong", unit="spp", leave=False)
     start = time.perf_counter()
     # Interleaved (H * W * 3) accumulator: numpy reads it without a transpose.
     image = dr.zeros(mi.Float, width * height * 3)
-    try:
+    with show_progress(spp, f"{scene.name} phong", enabled=progress) as advance:
         for index, n in enumerate(plan):
             ray, pixel = _camera_rays(mi, dr, sensor, width, height, n, pass_seed(seed, index),
                                       pixel_centers)
@@ -498,11 +494,7 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
                 dr.scatter_reduce(dr.ReduceOp.Add, image, value[channel] * (1.0 / spp),
                                   base + channel)
             dr.eval(image)
-            if bar is not None:
-                bar.update(n)
-    finally:
-        if bar is not None:
-            bar.close()
+            advance(n)
     out = np.array(image.numpy(), dtype=np.float32).reshape(height, width, 3)
     seconds = time.perf_counter() - start
     settings = {

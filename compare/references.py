@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import backend
+from .progress import progress as show_progress
 
 __all__ = ["Render", "render_mitsuba", "render_direct_per_light", "iter_passes", "pass_plan",
            "pass_seed", "one_spp_per_pass", "MAX_SAMPLES_PER_PASS"]
@@ -95,6 +96,24 @@ def pass_seed(seed: int, index: int) -> int:
     return (seed * 0x9E3779B1 + index * 0x85EBCA77 + 1) & 0xFFFFFFFF
 
 
+class _MomentSum:
+    """Running weighted sums of per-pixel RGB and XYZ first / second moments (float64)."""
+
+    def __init__(self, height: int, width: int):
+        self.rgb = np.zeros((height, width, 3))
+        self.m1 = np.zeros((height, width, 3))
+        self.m2 = np.zeros((height, width, 3))
+
+    def add(self, rgb, m1, m2, *, weight: float):
+        self.rgb += weight * rgb
+        self.m1 += weight * m1
+        self.m2 += weight * m2
+
+    def render(self, spp, seed, seconds, settings) -> Render:
+        return Render(self.rgb.astype(np.float32), spp, seed, seconds, settings,
+                      self.m1.astype(np.float32), self.m2.astype(np.float32))
+
+
 def iter_passes(compiled, *, integrator: dict, spp: int, seed: int,
                 max_samples_per_pass: int = MAX_SAMPLES_PER_PASS):
     """Render pass by pass: yields ``(n, out)`` per pass, ``n`` its spp and
@@ -124,29 +143,15 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
     w, h = scene.camera.width, scene.camera.height
 
-    rgb = np.zeros((h, w, 3))
-    m1 = np.zeros((h, w, 3))
-    m2 = np.zeros((h, w, 3))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=spp, desc=label, unit="spp", leave=False)
+    moments = _MomentSum(h, w)
     start = time.perf_counter()
     passes = 0
-    try:
+    with show_progress(spp, label, enabled=progress) as advance:
         for n, out in iter_passes(compiled, integrator=nested, spp=spp, seed=seed,
                                   max_samples_per_pass=max_samples_per_pass):
-            weight = n / spp
-            rgb += weight * out[..., 0:3]
-            m1 += weight * out[..., 3:6]
-            m2 += weight * out[..., 6:9]
+            moments.add(out[..., 0:3], out[..., 3:6], out[..., 6:9], weight=n / spp)
             passes += 1
-            if bar is not None:
-                bar.update(n)
-    finally:
-        if bar is not None:
-            bar.close()
+            advance(n)
     seconds = time.perf_counter() - start
     settings = {
         "renderer": "mitsuba",
@@ -156,8 +161,7 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
         "variant": backend.current().variant,
         "passes": passes,
     }
-    return Render(rgb.astype(np.float32), spp, seed, seconds, settings,
-                  m1.astype(np.float32), m2.astype(np.float32))
+    return moments.render(spp, seed, seconds, settings)
 
 
 def render_direct_per_light(scene, *, materials: str, area_lights: str = "center",
@@ -190,32 +194,18 @@ def render_direct_per_light(scene, *, materials: str, area_lights: str = "center
                           integrator=direct, spp=spp, seed=seed,
                           max_samples_per_pass=one_spp_per_pass(scene))
               for i in lights]
-    rgb = np.zeros((h, w, 3))
-    m1 = np.zeros((h, w, 3))
-    m2 = np.zeros((h, w, 3))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=spp, desc=label, unit="spp", leave=False)
+    moments = _MomentSum(h, w)
     start = time.perf_counter()
-    try:
+    with show_progress(spp, label, enabled=progress) as advance:
         for outs in zip(*passes):               # one sample per pixel, every light
             sample = sum(out[..., 0:3] for _, out in outs)
             xyz = rgb_to_xyz(sample)
-            rgb += sample / spp
-            m1 += xyz / spp
-            m2 += xyz * xyz / spp
-            if bar is not None:
-                bar.update(1)
-    finally:
-        if bar is not None:
-            bar.close()
+            moments.add(sample, xyz, xyz * xyz, weight=1.0 / spp)
+            advance(1)
     settings = {"renderer": "mitsuba", "integrator": direct, "materials": materials,
                 "area_lights": area_lights, "per_light": True, "lights": len(lights),
                 "variant": backend.current().variant, "passes": spp}
-    return Render(rgb.astype(np.float32), spp, seed, time.perf_counter() - start, settings,
-                  m1.astype(np.float32), m2.astype(np.float32))
+    return moments.render(spp, seed, time.perf_counter() - start, settings)
 
 
 def _plain(d):
