@@ -260,8 +260,11 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     import drjit as dr
 
     records = {}
-    for shape in mi_scene.shapes():
-        sid = int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+    for position, shape in enumerate(mi_scene.shapes()):
+        # Scalar variants have no shape pointers to gather with (and no Phong
+        # renderer): number the records in load order there.
+        sid = (int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+               if hasattr(mi, "ShapePtr") else position + 1)
         role, index, material, radiance = meta[shape.id()]
         records[sid] = ShapeRecord(sid, shape.id(), role, index, material, radiance)
     return CompiledScene(scene, mi_scene, records, materials, area_lights)

@@ -42,6 +42,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from . import phong_model as pm
 from .backend import mitsuba
 
@@ -71,8 +73,8 @@ def _constant_value(tex):
     """[r, g, b] of a spatially constant texture, else None."""
     if tex.is_spatially_varying():
         return None
-    c = tex.eval(dr.zeros(mi.SurfaceInteraction3f, 1))
-    return [float(c[i][0]) for i in range(3)]
+    c = np.asarray(tex.eval(dr.zeros(mi.SurfaceInteraction3f, 1)), dtype=np.float64)
+    return [float(v) for v in c.reshape(3, -1)[:, 0]]  # (3, 1) vectorised, (3,) scalar
 
 
 class PhongBSDF(mi.BSDF):
@@ -92,7 +94,7 @@ class PhongBSDF(mi.BSDF):
         kd_c, ks_c = _constant_value(self.kd), _constant_value(self.ks)
         pm.check_normalized_coefficients(kd_c if kd_c is not None else 0.0,
                                          ks_c if ks_c is not None else 0.0,
-                                         float(self.shininess[0]))
+                                         float(np.asarray(self.shininess).ravel()[0]))
 
     # -- pieces -----------------------------------------------------------
 

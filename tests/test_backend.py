@@ -46,3 +46,23 @@ def test05_scalar_refused_for_vectorized_work(monkeypatch):
                         backend.VariantChoice("scalar_rgb", "no libLLVM found"))
     with pytest.raises(BackendError, match="Phong renderer needs a vectorised"):
         backend.require_vectorized("the Phong renderer")
+
+
+def test06_scalar_variant_path_traces_and_phong_refuses(tmp_path):
+    """In scalar_rgb (no libLLVM) Mitsuba renders, with the Phong BSDF plugin
+    too, and the Phong renderer stops with the message."""
+    import subprocess
+    import sys
+
+    from conftest import ROOT, SCENES
+
+    env = {**__import__("os").environ, backend.VARIANT_ENV: "scalar_rgb"}
+    cmd = [sys.executable, "-m", "compare", "render", str(SCENES / "validation/specular_spheres.toml"),
+           "--spp", "1", "--quiet"]
+    ok = subprocess.run(cmd + ["--out", str(tmp_path / "m.exr")], capture_output=True, text=True,
+                        cwd=ROOT, env=env)
+    assert ok.returncode == 0, ok.stderr
+    assert "scalar_rgb" in ok.stderr                       # the slow-variant warning
+    bad = subprocess.run(cmd + ["--renderer", "phong", "--out", str(tmp_path / "p.exr")],
+                         capture_output=True, text=True, cwd=ROOT, env=env)
+    assert bad.returncode == 1 and "needs a vectorised Mitsuba variant" in bad.stderr
