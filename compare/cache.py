@@ -26,7 +26,7 @@ from . import __version__
 from .imageio import ImageIOError, MOMENT_M1_LAYER, MOMENT_M2_LAYER, read_exr, write_exr
 from .references import Render
 
-__all__ = ["Cache", "cache_key", "default_cache_dir", "CACHE_ENV"]
+__all__ = ["Cache", "cache_key", "render_key", "default_cache_dir", "CACHE_ENV"]
 
 CACHE_ENV = "LIGHTING_COMPARE_CACHE"
 
@@ -47,6 +47,14 @@ def cache_key(fields: dict) -> str:
                             "drjit": drjit.__version__, "variant": backend.current().variant}
     text = json.dumps(payload, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def render_key(kind: str, scene, *, spp: int, seed: int, **fields) -> str:
+    """The key of a render of ``scene``: its content hash, resolution, spp,
+    seed, ``kind`` and whatever else ``fields`` name (modes, integrator)."""
+    return cache_key({"kind": kind, "scene": scene.source_hash or repr(scene),
+                      "width": scene.camera.width, "height": scene.camera.height,
+                      "spp": spp, "seed": seed, **fields})
 
 
 class Cache:

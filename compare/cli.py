@@ -177,8 +177,9 @@ def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
     (Welch's t-test when the test image carries moments too).
     """
     from .imageio import MOMENT_M1_LAYER, MOMENT_M2_LAYER
-    from .metrics import compute_all, luminance
-    from .statistics import confidence_intervals, rgb_to_xyz, variance_of_mean, welch_test, z_test
+    from .metrics import compute_all
+    from .statistics import (confidence_intervals, luminance_noise, rgb_to_xyz, variance_of_mean,
+                             welch_test, z_test)
 
     metrics = compute_all(ref.image, test.image, mask=mask, exposure=exposure)
     intervals = confidence_intervals(ref.image, test.image, mask=mask)
@@ -192,17 +193,10 @@ def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
 
     var_ref, spp_ref = moments(ref)
     if var_ref is not None:
-        m = slice(None) if mask is None else mask
         var_test, spp_test = moments(test)
-        dy = luminance(test.image.astype("float64")) - luminance(ref.image.astype("float64"))
-        mse_y = float((dy[m] ** 2).mean())
-        # the expected squared error of two noisy images includes both variances
-        noise_y = float(var_ref[..., 1][m].mean())
-        if var_test is not None:
-            noise_y += float(var_test[..., 1][m].mean())
-        out["noise"] = {"mse_luminance": mse_y, "noise_luminance": noise_y,
-                        "debiased_mse_luminance": mse_y - noise_y, "reference_spp": spp_ref,
-                        "test_noise_included": var_test is not None}
+        out["noise"] = luminance_noise(ref.image, test.image, var_ref[..., 1], mask=mask,
+                                       var_test=None if var_test is None else var_test[..., 1])
+        out["noise"].update(reference_spp=spp_ref, test_noise_included=var_test is not None)
         if var_test is not None and spp_ref > 1 and spp_test > 1:
             out["test"] = welch_test(rgb_to_xyz(ref.image), var_ref, rgb_to_xyz(test.image),
                                      var_test, spp_reference=spp_ref, spp_test=spp_test, mask=mask)

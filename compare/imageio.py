@@ -65,6 +65,7 @@ __all__ = [
     "read_mask",
     "atomic_path",
     "atomic_write_text",
+    "as_metadata",
 ]
 
 #: Channel names of a CIE XYZ layer.
@@ -262,6 +263,23 @@ def _check_metadata(path, metadata: Mapping) -> dict:
         value = _plain(path, key, value)
         attributes[name] = json.dumps(value, ensure_ascii=True, allow_nan=True)
     return attributes
+
+
+def as_metadata(obj):
+    """A copy of ``obj`` that :func:`write_exr` stores and reads back as itself:
+    dataclasses as dicts, tuples as lists, numpy scalars as Python numbers,
+    dict keys as str, anything else as its ``str``."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: as_metadata(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(k): as_metadata(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [as_metadata(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if obj is None or isinstance(obj, (str, bool, int, float)):
+        return obj
+    return str(obj)
 
 
 def _plain(path, key: str, value):

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from .cache import Cache, cache_key
+from .cache import Cache, render_key
 from .mitsuba_scene import compile_scene
 from .references import one_spp_per_pass, render_direct_per_light, render_mitsuba
 from .scene import Scene
@@ -113,10 +113,8 @@ def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = No
             renders[spec.name] = renders[spec.same_as]
             cached[spec.name] = cached[spec.same_as]
             continue
-        key = cache_key({"kind": "rung", "passes": "one spp per pass", "scene": scene.source_hash or repr(scene),
-                         "width": scene.camera.width, "height": scene.camera.height,
-                         "spp": spp, "seed": seed, "max_depth": scene.render.max_depth,
-                         **spec.key_fields()})
+        key = render_key("rung", scene, spp=spp, seed=seed, passes="one spp per pass",
+                         max_depth=scene.render.max_depth, **spec.key_fields())
 
         def _render(spec=spec):
             if spec.per_light:

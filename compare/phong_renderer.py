@@ -68,7 +68,7 @@ from .references import Render, pass_plan, pass_seed
 from .scene import Scene
 
 __all__ = ["PhongOptions", "PointSource", "DirectionalSource", "light_sources", "render_phong",
-           "emitter_coverage", "area_light_visibility", "MaterialError", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
+           "emitter_coverage", "area_light_visibility", "ambient_coefficient", "MaterialError", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
 
 MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
@@ -449,9 +449,9 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
     ``renderer="phong"`` and every option. Raises ``ValueError`` for the
     normalized model on a material with kd + ks > 1.
     """
-    from .backend import current, require_vectorized
+    from .backend import current
 
-    mi = require_vectorized("the Phong renderer")
+    mi = _vectorized_mitsuba()
     import drjit as dr
 
     if not isinstance(options, PhongOptions):
@@ -515,7 +515,7 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
 # ----------------------------------------------------------------------------
 
 def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels: int,
-                max_samples_per_pass=references.MAX_SAMPLES_PER_PASS):
+                max_samples_per_pass=references.MAX_SAMPLES_PER_PASS, need_ka: bool = False):
     """Sum over each pixel's samples of ``per_sample(hit, ray)`` -> list of
     ``channels`` mi.Float; returns an (H, W, channels) float64 array. Uses the
     renders' camera rays, passes and seeds."""
@@ -530,7 +530,7 @@ def _pixel_sums(mi, dr, scene: Scene, spp, seed, compiled, per_sample, channels:
     for index, n in enumerate(pass_plan(width, height, spp, max_samples=max_samples_per_pass)):
         ray, pixel = _camera_rays(mi, dr, sensor, width, height, n, pass_seed(seed, index), False)
         si = compiled.mi_scene.ray_intersect(ray, mi.RayFlags.All, True)
-        hit = _Hit(mi, dr, si, ray, tables, need_ka=False)
+        hit = _Hit(mi, dr, si, ray, tables, need_ka=need_ka)
         values = per_sample(compiled, hit)
         for c in range(channels):
             dr.scatter_reduce(dr.ReduceOp.Add, sums, values[c], pixel * channels + c)
@@ -545,7 +545,7 @@ def emitter_coverage(scene: Scene, *, spp: int | None = None, seed: int | None =
     shape (either side). Comparisons leave out pixels where it is > 0: they
     show the emitter, which rung R0 replaces by a tiny proxy. Pass the
     renders' ``max_samples_per_pass`` so that the samples are theirs."""
-    mi = require_vectorized_backend()
+    mi = _vectorized_mitsuba()
     import drjit as dr
 
     spp = int(spp or scene.render.spp)
@@ -556,6 +556,26 @@ def emitter_coverage(scene: Scene, *, spp: int | None = None, seed: int | None =
 
     return _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 1,
                        max_samples_per_pass)[..., 0] / spp
+
+
+def ambient_coefficient(scene: Scene, *, spp: int | None = None, seed: int | None = None,
+                        compiled=None,
+                        max_samples_per_pass: int = references.MAX_SAMPLES_PER_PASS) -> np.ndarray:
+    """(H, W, 3) mean over each pixel's camera samples of the ka they hit (0 for
+    samples that hit no surface): what the ambient term Ia ka is multiplied
+    by, for fitting Ia (:func:`compare.attribution.fit_ambient`)."""
+    mi = _vectorized_mitsuba()
+    import drjit as dr
+
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
+
+    def per_sample(compiled, hit):
+        ka = dr.select(hit.surface, hit.ka, 0.0)
+        return [ka[0], ka[1], ka[2]]
+
+    return _pixel_sums(mi, dr, scene, spp, seed, compiled, per_sample, 3, max_samples_per_pass,
+                       need_ka=True) / spp
 
 
 def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = None,
@@ -570,7 +590,7 @@ def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = 
     NaN where no sample faces any area light (or there is none). Lit,
     penumbra and umbra masks are cut from this (:func:`compare.attribution.region_masks`).
     """
-    mi = require_vectorized_backend()
+    mi = _vectorized_mitsuba()
     import drjit as dr
 
     spp = int(spp or scene.render.spp)
@@ -605,7 +625,8 @@ def area_light_visibility(scene: Scene, *, samples: int = 16, spp: int | None = 
         return np.where(sums[..., 1] > 0, sums[..., 0] / np.maximum(sums[..., 1], 1.0), np.nan)
 
 
-def require_vectorized_backend():
+def _vectorized_mitsuba():
+    """Mitsuba, or a BackendError saying the Phong renderer needs a vectorised variant."""
     from .backend import require_vectorized
 
     return require_vectorized("the Phong renderer")

@@ -25,9 +25,10 @@ from .cache import Cache
 from .ladder import RUNGS, render_ladder
 from .references import one_spp_per_pass
 from .metrics import compute_all, luminance
-from .phong_renderer import PhongOptions, area_light_visibility, emitter_coverage, render_phong
+from .phong_renderer import (PhongOptions, ambient_coefficient, area_light_visibility,
+                             emitter_coverage, render_phong)
 from .scene import Scene, load_scene
-from .statistics import confidence_intervals
+from .statistics import confidence_intervals, luminance_noise
 from .validation import check_against
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
@@ -221,12 +222,10 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
         images[s.name] = ImageEntry(s.name, s.label, "rung", s.adds, ladder.renders[s.name],
                                     s.same_as)
 
-    classic = PhongOptions("phong", "hard", "center", "scene")
-    p0 = render_phong(scene, replace(classic, ambient="off"), spp=spp, seed=seed,
-                      max_samples_per_pass=shared).image
-    ka = render_phong(scene, replace(classic, ambient=(1.0, 1.0, 1.0)), spp=spp, seed=seed,
-                      max_samples_per_pass=shared).image
-    ka = np.maximum(ka.astype(np.float64) - p0, 0.0)
+    specs = {v.key: v for v in variant_specs(q.samples)}
+    p0 = render_phong(scene, replace(specs["classic"].options, ambient="off"), spp=spp,
+                      seed=seed, max_samples_per_pass=shared).image
+    ka = ambient_coefficient(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
     coverage = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
     mask = coverage == 0.0
     has_area = bool(scene.lights_of("area"))
@@ -246,12 +245,7 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
         metrics[key] = timed(f"metrics {key}", lambda: compute_all(reference, img, mask=mask,
                                                                     exposure=exposure))
         intervals[key] = confidence_intervals(reference, img, mask=mask)
-        dy = luminance(img.astype(np.float64)) - luminance(reference.astype(np.float64))
-        mse_y = float(np.mean(dy[mask] ** 2))
-        noise_y = float(np.mean(ref_var_y[mask]))
-        noise[key] = {"mse_luminance": mse_y, "noise_luminance": noise_y,
-                      "debiased_mse_luminance": mse_y - noise_y,
-                      "noise_share": noise_y / mse_y if mse_y > 0 else None}
+        noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
 
     attribution = attribute({"P": images["classic"].render.image, "P0": p0, **rungs}, mask=mask,
                             variances={n: _rung_variances(ladder.renders[n]) for n in RUNGS})
@@ -268,9 +262,8 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     if "normalized" in images:
         # R0 is rendered light by light on the Phong renderer's samples: the
         # validation reference (compare.validation).
-        options = next(v.options for v in variant_specs(q.samples) if v.key == "normalized")
-        validation = timed("validation", lambda: check_against(scene, ladder.renders["R0"],
-                                                               options))
+        validation = timed("validation", lambda: check_against(
+            scene, ladder.renders["R0"], specs["normalized"].options))
         say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     from . import backend

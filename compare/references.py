@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import backend
+from .imageio import as_metadata
 from .progress import progress as show_progress
 
 __all__ = ["Render", "render_mitsuba", "render_direct_per_light", "iter_passes", "pass_plan",
@@ -155,7 +156,7 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     seconds = time.perf_counter() - start
     settings = {
         "renderer": "mitsuba",
-        "integrator": _plain(nested),
+        "integrator": as_metadata(nested),
         "materials": compiled.materials,
         "area_lights": compiled.area_lights,
         "variant": backend.current().variant,
@@ -206,12 +207,3 @@ def render_direct_per_light(scene, *, materials: str, area_lights: str = "center
                 "area_lights": area_lights, "per_light": True, "lights": len(lights),
                 "variant": backend.current().variant, "passes": spp}
     return moments.render(spp, seed, time.perf_counter() - start, settings)
-
-
-def _plain(d):
-    """A JSON-able copy of a Mitsuba dict (for metadata)."""
-    if isinstance(d, dict):
-        return {k: _plain(v) for k, v in d.items()}
-    if isinstance(d, (list, tuple)):
-        return [_plain(v) for v in d]
-    return d if isinstance(d, (int, float, str, bool)) or d is None else str(d)

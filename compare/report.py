@@ -54,7 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .imageio import atomic_write_text, write_exr, write_png
+from .imageio import as_metadata, atomic_write_text, write_exr, write_png
 from .metrics import error_maps, luminance, to_jsonable
 from .pipeline import QUALITIES, REFERENCE, compare_scene, scaled_scene
 from .statistics import spp_for_noise
@@ -193,21 +193,6 @@ def _resolve(comparison, key: str) -> str:
         seen.add(key)
         key = comparison.images[key].same_as
     return key
-
-
-def _plain(obj):
-    """JSON-able copy for EXR metadata (tuples as lists, dataclasses as dicts)."""
-    if is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: _plain(getattr(obj, f.name)) for f in fields(obj)}
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if obj is None or isinstance(obj, (str, bool, int, float)):
-        return obj
-    return str(obj)
 
 
 def _short(value) -> str:
@@ -362,7 +347,7 @@ def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
 def _exr_metadata(c, entry) -> dict:
     r = entry.render
     p = c.provenance
-    return _plain({
+    return as_metadata({
         "scene": c.scene.name, "scene_file": str(c.scene.path), "scene_hash": c.scene.source_hash,
         "image": entry.key, "label": entry.label, "kind": entry.kind,
         "description": entry.description, "renderer": r.settings.get("renderer", "?"),
@@ -604,7 +589,7 @@ def comparison_json(c) -> dict:
         "timings": c.timings,
         "images": {k: {"label": e.label, "kind": e.kind, "same_as": e.same_as,
                        "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                       "settings": _plain(e.render.settings)} for k, e in c.images.items()},
+                       "settings": as_metadata(e.render.settings)} for k, e in c.images.items()},
     })
 
 

@@ -54,7 +54,7 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as _st
 
-from .metrics import DEFAULT_EPS, REC709_LUMINANCE, check_images, to_jsonable
+from .metrics import DEFAULT_EPS, REC709_LUMINANCE, check_images, luminance, to_jsonable
 
 __all__ = [
     "MOMENT_CHANNELS",
@@ -72,6 +72,7 @@ __all__ = [
     "HypothesisTest",
     "welch_test",
     "z_test",
+    "luminance_noise",
     "spp_for_noise",
 ]
 
@@ -696,6 +697,28 @@ def z_test(reference, var_reference, test, *, mask=None, block: int | None = Non
                      correction=correction, max_rejected_fraction=max_rejected_fraction,
                      zero_variance=zero_variance, rtol=rtol, atol=atol,
                      variance_floor=variance_floor)
+
+
+def luminance_noise(reference, test, var_reference, *, var_test=None, mask=None) -> dict:
+    """How much of the luminance MSE of ``test`` against ``reference`` is noise.
+
+    ``reference``, ``test``: (H, W, 3) linear RGB; ``var_reference`` /
+    ``var_test``: (H, W) variances of each pixel's mean luminance (the Y of
+    the XYZ moments). The expected squared difference of two noisy images
+    is the squared error of their means plus both variances, so
+    ``debiased_mse_luminance = mse_luminance - noise_luminance``, with
+    ``noise_luminance`` the mean of the given variances; ``noise_share``
+    their ratio (None for a zero MSE). Means over ``mask`` (bool (H, W)).
+    """
+    dy = luminance(np.asarray(test, np.float64)) - luminance(np.asarray(reference, np.float64))
+    m = np.ones(dy.shape, bool) if mask is None else np.asarray(mask, bool)
+    mse_y = float(np.mean(dy[m] ** 2))
+    noise_y = float(np.mean(np.asarray(var_reference, np.float64)[m]))
+    if var_test is not None:
+        noise_y += float(np.mean(np.asarray(var_test, np.float64)[m]))
+    return {"mse_luminance": mse_y, "noise_luminance": noise_y,
+            "debiased_mse_luminance": mse_y - noise_y,
+            "noise_share": noise_y / mse_y if mse_y > 0 else None}
 
 
 # ----------------------------------------------------------------------------

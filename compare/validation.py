@@ -25,7 +25,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from .cache import Cache, cache_key
+from .cache import Cache, render_key
 from .phong_renderer import PhongOptions, emitter_coverage, render_phong
 from .references import one_spp_per_pass, render_direct_per_light
 from .scene import Scene, load_scene
@@ -135,9 +135,7 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
     materials = materials or default_materials
     options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
                                             ambient="off")
-    key = cache_key({"kind": "validation", "scene": scene.source_hash or repr(scene),
-                     "width": scene.camera.width, "height": scene.camera.height, "spp": spp,
-                     "seed": seed, "materials": materials})
+    key = render_key("validation", scene, spp=spp, seed=seed, materials=materials)
     reference, _ = (cache or Cache(enabled=False)).get_or_render(
         key, lambda: render_direct_per_light(scene, materials=materials, spp=spp, seed=seed,
                                              progress=progress, label=f"{scene.name} reference"))

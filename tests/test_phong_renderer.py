@@ -436,3 +436,15 @@ def test18_compiled_scene_must_keep_area_emitters():
     scene = scene_of([POINT])
     with pytest.raises(ValueError, match="area_lights='area'"):
         render_phong(scene, compiled=compile_scene(scene, area_lights="center"), spp=1)
+
+
+def test13_ambient_coefficient_is_what_ambient_multiplies():
+    """The ka image times Ia equals the ambient part of a render (Ia on minus off)."""
+    scene = parse_scene(lambert_data(16, 12))
+    ka = pr.ambient_coefficient(scene, spp=4, seed=3)
+    on = render_phong(scene, PhongOptions(ambient=(0.2, 0.3, 0.4)), spp=4, seed=3).image
+    off = render_phong(scene, PhongOptions(ambient="off"), spp=4, seed=3).image
+    np.testing.assert_allclose(ka * [0.2, 0.3, 0.4], on - off, rtol=1e-4, atol=1e-6)
+    kd = np.asarray(scene.materials["grey"].kd)
+    assert ka.max(axis=(0, 1)) == pytest.approx(kd)          # pixels wholly on the plane
+    assert (ka >= 0).all()

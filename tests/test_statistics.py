@@ -470,3 +470,18 @@ def test10_bad_variances_and_options():
         S.confidence_intervals(good, good, method="jackknife")
     with pytest.raises(ValueError, match="at least 2 pixels"):
         S.confidence_intervals(good[:1, :1], good[:1, :1])
+
+
+def test_luminance_noise_splits_the_mse():
+    from compare.statistics import luminance_noise
+
+    ref = np.full((4, 4, 3), 0.5)
+    test = ref + 0.1
+    out = luminance_noise(ref, test, np.full((4, 4), 0.002), var_test=np.full((4, 4), 0.001))
+    assert out["mse_luminance"] == pytest.approx(0.01)
+    assert out["noise_luminance"] == pytest.approx(0.003)
+    assert out["debiased_mse_luminance"] == pytest.approx(0.007)
+    assert out["noise_share"] == pytest.approx(0.3)
+    mask = np.zeros((4, 4), bool)
+    mask[0, 0] = True
+    assert luminance_noise(ref, ref, np.zeros((4, 4)), mask=mask)["noise_share"] is None
