@@ -4,7 +4,7 @@ At 512 x 512, 4 spp, a sphere on a plane under one point light, in one
 process, after a warm-up (kernels compiled and cached), the median of
 ``--repeats`` runs of:
 
-``phong``   :func:`compare.phong_renderer.render_phong` (model phong, hard
+``phong``   :func:`compare.render.phong.render_phong` (model phong, hard
             shadows), image delivered to numpy;
 ``direct``  Mitsuba's ``direct`` integrator (emitter_samples=1,
             bsdf_samples=0) through ``mi.render`` on the same compiled scene,
@@ -43,7 +43,7 @@ TARGET_MEMORY_GIB = 4.0
 
 def bench_scene(width=512, height=512, spp=4):
     """The benchmark scene: a sphere on a plane, one point light."""
-    from compare.scene import parse_scene
+    from compare.scene.model import parse_scene
 
     return parse_scene({
         "name": "bench_sphere_plane",
@@ -104,8 +104,8 @@ def speed(repeats: int) -> dict:
     import numpy as np
 
     from compare.backend import require_vectorized
-    from compare.mitsuba_scene import compile_scene
-    from compare.phong_renderer import PhongOptions, render_phong
+    from compare.render.compile import compile_scene
+    from compare.render.phong import PhongOptions, render_phong
 
     mi = require_vectorized("the benchmark")
     import drjit as dr
@@ -139,7 +139,7 @@ def speed(repeats: int) -> dict:
 
 def _memory_child(width, height, spp):
     """Run in the subprocess: one big render, then report the peak RSS."""
-    from compare.phong_renderer import PhongOptions, render_phong
+    from compare.render.phong import PhongOptions, render_phong
 
     scene = bench_scene(width, height, spp)
     start = time.perf_counter()

@@ -28,8 +28,8 @@ def main() -> int:
     parser.add_argument("--quality", default="preview", choices=["preview", "final", "tiny"])
     args = parser.parse_args()
 
-    from compare.cache import Cache
-    from compare.report import build_report
+    from compare.render.cache import Cache
+    from compare.report.build import build_report
 
     scenes = sorted((ROOT / "scenes").glob("*.toml"))
     with tempfile.TemporaryDirectory() as tmp:

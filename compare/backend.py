@@ -17,7 +17,7 @@ import sys
 import warnings
 from dataclasses import dataclass
 
-from . import llvm
+from compare import llvm
 
 __all__ = [
     "VARIANT_ENV",

@@ -14,7 +14,7 @@ import sys
 import traceback
 from pathlib import Path
 
-from . import __version__
+from compare import __version__
 
 EXIT_OK, EXIT_FAILURE, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_SUITE_DIR = Path("scenes")
@@ -39,7 +39,7 @@ def _scene_paths(args_scenes) -> list[Path]:
 # ----------------------------------------------------------------------------
 
 def cmd_doctor(args) -> int:
-    from . import backend
+    from compare import backend
 
     rows = backend.doctor_report()
     width = max(len(k) for k, _ in rows)
@@ -49,7 +49,7 @@ def cmd_doctor(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from .scene import SceneError, load_scene
+    from compare.scene.model import SceneError, load_scene
 
     failed = 0
     for path in _scene_paths(args.scenes):
@@ -67,7 +67,7 @@ def cmd_check(args) -> int:
 
 
 def _render_metadata(scene, render, extra=None) -> dict:
-    from . import backend
+    from compare import backend
 
     import drjit
     import mitsuba
@@ -90,7 +90,7 @@ def _render_metadata(scene, render, extra=None) -> dict:
 
 def write_render(path: Path, scene, render, *, exposure: float = 0.0) -> tuple[Path, Path]:
     """Write ``render`` as EXR (with moment layers and metadata) plus a display PNG."""
-    from .imageio import write_exr, write_png
+    from compare.io.images import write_exr, write_png
 
     path.parent.mkdir(parents=True, exist_ok=True)
     write_exr(path, render.image, layers=render.layers(), metadata=_render_metadata(scene, render))
@@ -100,7 +100,7 @@ def write_render(path: Path, scene, render, *, exposure: float = 0.0) -> tuple[P
 
 
 def cmd_render(args) -> int:
-    from .scene import load_scene
+    from compare.scene.model import load_scene
 
     if args.out and not args.out.lower().endswith(".exr"):
         raise UsageError(f"--out: found {args.out}, expected a path ending in .exr")
@@ -108,8 +108,8 @@ def cmd_render(args) -> int:
     spp = args.spp or scene.render.spp
     seed = scene.render.seed if args.seed is None else args.seed
     if args.renderer == "mitsuba":
-        from .mitsuba_scene import compile_scene
-        from .references import render_mitsuba
+        from compare.render.compile import compile_scene
+        from compare.render.passes import render_mitsuba
 
         compiled = compile_scene(scene, materials=args.materials)
         integrator = {"type": args.integrator, "max_depth": scene.render.max_depth} \
@@ -117,7 +117,7 @@ def cmd_render(args) -> int:
         render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
                                 progress=not args.quiet, label=f"{scene.name} mitsuba")
     else:
-        from .phong_renderer import MaterialError, PhongOptions, render_phong
+        from compare.render.phong import MaterialError, PhongOptions, render_phong
 
         try:
             options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
@@ -137,7 +137,7 @@ def cmd_render(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from .validation import default_validation_scenes, format_table, validate_files
+    from compare.analysis.validation import default_validation_scenes, format_table, validate_files
 
     paths = [Path(p) for p in args.scenes] if args.scenes else default_validation_scenes()
     if not paths:
@@ -145,7 +145,7 @@ def cmd_validate(args) -> int:
     results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
                              progress=not args.quiet)
     if args.json:
-        from .metrics import to_jsonable
+        from compare.analysis.metrics import to_jsonable
 
         print(json.dumps(to_jsonable([{**r.row(), "test": r.test.to_dict()} for r in results]),
                          indent=2))
@@ -160,7 +160,7 @@ def cmd_validate(args) -> int:
 
 
 def _read_image(path, what):
-    from .imageio import ImageIOError, read_exr
+    from compare.io.images import ImageIOError, read_exr
 
     try:
         return read_exr(path)
@@ -171,14 +171,14 @@ def _read_image(path, what):
 def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
     """Every metric of a test EXR against a reference EXR (see ``lighting-compare diff``).
 
-    ``ref`` / ``test``: :class:`compare.imageio.ExrImage`. With the
+    ``ref`` / ``test``: :class:`compare.io.images.ExrImage`. With the
     reference's moment layers (and its spp in the metadata) the noise is
     accounted for: luminance debiased MSE and a per-pixel z-test in XYZ
     (Welch's t-test when the test image carries moments too).
     """
-    from .imageio import MOMENT_M1_LAYER, MOMENT_M2_LAYER
-    from .metrics import compute_all
-    from .statistics import (confidence_intervals, luminance_noise, rgb_to_xyz, variance_of_mean,
+    from compare.io.images import MOMENT_M1_LAYER, MOMENT_M2_LAYER
+    from compare.analysis.metrics import compute_all
+    from compare.analysis.statistics import (confidence_intervals, luminance_noise, rgb_to_xyz, variance_of_mean,
                              welch_test, z_test)
 
     metrics = compute_all(ref.image, test.image, mask=mask, exposure=exposure)
@@ -206,9 +206,9 @@ def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
 
 
 def cmd_diff(args) -> int:
-    from .imageio import ImageIOError, read_mask
-    from .metrics import results_to_json, to_jsonable
-    from .tables import metrics_table
+    from compare.io.images import ImageIOError, read_mask
+    from compare.analysis.metrics import results_to_json, to_jsonable
+    from compare.report.tables import metrics_table
 
     ref = _read_image(args.reference, "REF")
     test = _read_image(args.test, "TEST")
@@ -223,8 +223,8 @@ def cmd_diff(args) -> int:
     except ValueError as exc:  # shapes, NaN / Inf, negative radiance, empty mask
         raise UsageError(str(exc)) from None
     if args.maps:
-        from .metrics import error_maps
-        from .plots import false_colour
+        from compare.analysis.metrics import error_maps
+        from compare.report.plots import false_colour
 
         folder = Path(args.maps)
         folder.mkdir(parents=True, exist_ok=True)
@@ -259,19 +259,19 @@ def cmd_diff(args) -> int:
 
 
 def _cache(args):
-    from .cache import Cache
+    from compare.render.cache import Cache
 
     return Cache(enabled=not getattr(args, "no_cache", False))
 
 
 def cmd_compare(args) -> int:
-    from .pipeline import compare_scene
-    from .tables import comparison_text
+    from compare.analysis.comparison import compare_scene
+    from compare.report.tables import comparison_text
 
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     comparison = compare_scene(args.scene, quality=args.quality, cache=_cache(args), log=log)
     if args.json:
-        from .report import comparison_json
+        from compare.report.build import comparison_json
 
         print(json.dumps(comparison_json(comparison), indent=2))
     else:
@@ -280,7 +280,7 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import format_sweep, parse_sweep, plot_sweep, run_sweep
+    from compare.analysis.sweep import format_sweep, parse_sweep, plot_sweep, run_sweep
 
     try:
         spec = parse_sweep(args.set, log=args.log)
@@ -291,7 +291,7 @@ def cmd_sweep(args) -> int:
     if args.plot:
         plot_sweep(result, Path(args.plot), logx=args.log)
     if args.json:
-        from .metrics import to_jsonable
+        from compare.analysis.metrics import to_jsonable
 
         print(json.dumps(to_jsonable(result.to_dict()), indent=2))
     else:
@@ -302,7 +302,7 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_cache(args) -> int:
-    from .cache import Cache
+    from compare.render.cache import Cache
 
     cache = Cache()
     if args.action == "clear":
@@ -315,7 +315,7 @@ def cmd_cache(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import build_report
+    from compare.report.build import build_report
 
     paths = _scene_paths(args.scenes)
     index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=_cache(args),
@@ -439,8 +439,8 @@ def _nonnegative_int(text):
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse exits 2 on bad options
-    from .backend import BackendError
-    from .scene import SceneError
+    from compare.backend import BackendError
+    from compare.scene.model import SceneError
 
     try:
         return args.func(args)

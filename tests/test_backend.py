@@ -54,7 +54,7 @@ def test06_scalar_variant_path_traces_and_phong_refuses(tmp_path):
     import subprocess
     import sys
 
-    from conftest import ROOT, SCENES
+    from tests.conftest import ROOT, SCENES
 
     env = {**__import__("os").environ, backend.VARIANT_ENV: "scalar_rgb"}
     cmd = [sys.executable, "-m", "compare", "render", str(SCENES / "validation/specular_spheres.toml"),

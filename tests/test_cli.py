@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from compare.cli import main
-from compare.imageio import read_exr, write_exr
+from compare.io.images import read_exr, write_exr
 
-from conftest import ROOT, SCENES
+from tests.conftest import ROOT, SCENES
 
 PLANE = str(SCENES / "lambert_plane.toml")
 

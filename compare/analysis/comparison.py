@@ -1,0 +1,291 @@
+"""One scene, compared end to end: ladder, Phong variants, metrics, attribution, regions.
+
+:func:`compare_scene` is what ``lighting-compare compare SCENE`` runs and
+what the report is made from; it returns a :class:`SceneComparison` value
+(use it from a notebook as well). Data flows one way: scene -> renders
+(ladder from the cache where possible, Phong variants) -> numbers.
+
+Every metric compares a Phong variant (test) with rung R3 (reference, the
+physically based path tracer) over the pixels that do not see an emitter
+directly.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from compare import __version__
+from compare.analysis.attribution import attribute, fit_ambient, region_masks, region_table
+from compare.render.cache import Cache
+from compare.render.ladder import RUNGS, render_ladder
+from compare.render.passes import one_spp_per_pass
+from compare.analysis.metrics import compute_all, luminance
+from compare.render.phong import (PhongOptions, ambient_coefficient, area_light_visibility,
+                             emitter_coverage, render_phong)
+from compare.scene.model import Scene, load_scene
+from compare.analysis.statistics import confidence_intervals, luminance_noise
+from compare.analysis.validation import check_against
+
+__all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
+           "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
+
+#: The rung every Phong variant is measured against.
+REFERENCE = "R3"
+#: Below this RMSE, relative to the reference's mean luminance, the headline
+#: names no "largest effect": the images agree to float precision.
+AGREEMENT = 1e-5
+
+
+@dataclass(frozen=True)
+class Quality:
+    """A preset: resolution ``scale`` of the scene's camera, ``spp_factor`` on
+    the scene's spp (references and Phong alike), and N of ``samples:N``."""
+
+    name: str
+    scale: float
+    spp_factor: float
+    samples: int
+    description: str
+
+
+QUALITIES = {
+    "preview": Quality("preview", 1.0, 1.0, 16, "the scene files' resolution and spp"),
+    "final": Quality("final", 2.0, 4.0, 64, "twice the resolution, four times the spp"),
+    "tiny": Quality("tiny", 0.25, 0.25, 4, "for tests: a quarter of the resolution and spp"),
+}
+
+
+def scaled_scene(scene: Scene, quality: Quality) -> Scene:
+    """``scene`` at the quality's resolution and spp (seed unchanged)."""
+    cam = scene.camera
+    w = max(8, int(round(cam.width * quality.scale)))
+    h = max(8, int(round(cam.height * quality.scale)))
+    spp = max(2, int(round(scene.render.spp * quality.spp_factor)))
+    return replace(scene, camera=replace(cam, width=w, height=h),
+                   render=replace(scene.render, spp=spp))
+
+
+@dataclass(frozen=True)
+class VariantSpec:
+    key: str
+    label: str
+    options: PhongOptions
+    description: str
+
+
+def variant_specs(samples: int = 16) -> list[VariantSpec]:
+    """The Phong variants of every comparison; ``classic`` is the headline one."""
+    return [
+        VariantSpec("classic", "Phong, hard shadows",
+                    PhongOptions("phong", "hard", "center", "scene"),
+                    "the lecture's model: one point light per area light, shadow rays, ambient"),
+        VariantSpec("fixed_function", "Phong, no shadows",
+                    PhongOptions("phong", "none", "center", "scene"),
+                    "the fixed-function pipeline: no shadows at all"),
+        VariantSpec("blinn", "Blinn-Phong, hard shadows",
+                    PhongOptions("blinn", "hard", "center", "scene"),
+                    "(n.h)^n instead of (r.v)^n"),
+        VariantSpec("normalized", "normalized Phong, no ambient",
+                    PhongOptions("normalized", "hard", "center", "off"),
+                    "the energy-conserving BRDF of the path tracer's rungs R0-R2"),
+        VariantSpec("area_samples", f"Phong, samples:{samples}",
+                    PhongOptions("phong", "hard", f"samples:{samples}", "scene"),
+                    f"each area light as {samples} stratified point lights"),
+    ]
+
+
+@dataclass(frozen=True)
+class ImageEntry:
+    """A render in the comparison: ``kind`` "rung" or "variant"; ``same_as``
+    names the rung it repeats (not rendered twice)."""
+
+    key: str
+    label: str
+    kind: str
+    description: str
+    render: object
+    same_as: str | None = None
+
+
+@dataclass
+class SceneComparison:
+    """Everything a report shows about one scene (see the module doc).
+
+    ``metrics[v]`` / ``intervals[v]``: {name: MetricResult} / {name: Interval}
+    of variant ``v`` against R3; ``noise[v]``: luminance MSE, the reference's
+    noise term and their difference; ``mask``: (H, W) pixels compared;
+    ``validation``: the z-test of the normalized variant against R0;
+    ``skipped``: variants not rendered and why.
+    """
+
+    scene: Scene
+    quality: Quality
+    images: dict
+    mask: np.ndarray
+    metrics: dict
+    intervals: dict
+    noise: dict
+    attribution: object
+    regions: list
+    region_masks: dict
+    fitted_ambient: object
+    validation: object
+    skipped: dict
+    provenance: dict
+    timings: dict = field(default_factory=dict)
+    exposure: float = 0.0
+
+    def image(self, key: str) -> np.ndarray:
+        return self.images[key].render.image
+
+    @property
+    def reference(self) -> np.ndarray:
+        return self.image(REFERENCE)
+
+    def headline(self) -> dict:
+        """The index page's numbers for the classic variant."""
+        m = self.metrics.get("classic", {})
+        a = self.attribution
+        real = [s for s in a.steps if s.key != "ambient" and s.beyond_noise]
+        biggest = max(real, key=lambda s: s.mse_share) if real else None
+        ref_y = float(np.mean(luminance(self.reference.astype(np.float64))[self.mask]))
+        if a.total_rmse <= AGREEMENT * max(ref_y, 1e-12):
+            # The models agree (Lambertian, point lights): no effect to name.
+            biggest = None
+        return {
+            "rmse": m["rmse"].value if "rmse" in m else None,
+            "energy_ratio": m["energy_ratio"].value if "energy_ratio" in m else None,
+            "flip": m["flip"].value if "flip" in m else None,
+            "delta_e_mean": m["delta_e_mean"].value if "delta_e_mean" in m else None,
+            "largest_step": biggest.label if biggest else "none beyond the reference noise",
+            "largest_step_share": biggest.mse_share if biggest else None,
+            "validation": "pass" if self.validation is None or self.validation.passed else "FAIL",
+        }
+
+
+def _rung_variances(render) -> np.ndarray:
+    """(H, W) variance of each pixel's mean luminance (Y of the XYZ moments)."""
+    return render.variance_of_mean_xyz()[..., 1]
+
+
+def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | None = None,
+                  progress: bool = False, log=None) -> SceneComparison:
+    """Run the whole comparison for a scene (a :class:`Scene` or a path).
+
+    ``log(message)`` receives one line per finished step (scene, rung, spp,
+    seconds); ``progress`` adds progress bars to the path-traced renders.
+    ``cache``: where references are kept (default: the project's cache
+    folder; ``Cache(enabled=False)`` renders everything anew).
+    """
+    if not isinstance(scene, Scene):
+        scene = load_scene(scene)
+    cache = Cache() if cache is None else cache
+    q = QUALITIES[quality] if isinstance(quality, str) else quality
+    scene = scaled_scene(scene, q)
+    spp, seed = scene.render.spp, scene.render.seed
+    shared = one_spp_per_pass(scene)  # every render shares its camera samples
+    say = log or (lambda msg: None)
+    timings = {}
+
+    def timed(name, fn):
+        start = time.perf_counter()
+        out = fn()
+        timings[name] = time.perf_counter() - start
+        return out
+
+    def on_rung(name, cached, seconds):
+        say(f"[{scene.name}] {name}: {'cached' if cached else f'{spp} spp, {seconds:.1f} s'}")
+
+    start = time.perf_counter()
+    ladder = render_ladder(scene, spp=spp, seed=seed, cache=cache, progress=progress,
+                           on_rung=on_rung)
+    timings["ladder"] = time.perf_counter() - start
+
+    images = {}
+    skipped = {}
+    for spec in variant_specs(q.samples):
+        try:
+            render = timed(spec.key, lambda: render_phong(scene, spec.options, spp=spp, seed=seed,
+                                                          max_samples_per_pass=shared))
+        except ValueError as exc:  # e.g. the normalized model on kd + ks > 1
+            skipped[spec.key] = str(exc)
+            say(f"[{scene.name}] {spec.key}: skipped ({exc})")
+            continue
+        images[spec.key] = ImageEntry(spec.key, spec.label, "variant", spec.description, render)
+    say(f"[{scene.name}] Phong variants: {sum(timings.get(s.key, 0) for s in variant_specs()):.1f} s")
+    for s in ladder.specs:
+        images[s.name] = ImageEntry(s.name, s.label, "rung", s.adds, ladder.renders[s.name],
+                                    s.same_as)
+
+    specs = {v.key: v for v in variant_specs(q.samples)}
+    p0 = render_phong(scene, replace(specs["classic"].options, ambient="off"), spp=spp,
+                      seed=seed, max_samples_per_pass=shared).image
+    ka = ambient_coefficient(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
+    coverage = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
+    mask = coverage == 0.0
+    has_area = bool(scene.lights_of("area"))
+    visibility = area_light_visibility(scene, samples=q.samples, spp=spp, seed=seed,
+                                       max_samples_per_pass=shared) \
+        if has_area else np.full(mask.shape, np.nan)
+
+    rungs = {name: ladder.renders[name].image for name in RUNGS}
+    exposure = scene.render.exposure
+    reference = rungs[REFERENCE]
+    ref_var_y = _rung_variances(ladder.renders[REFERENCE])
+    metrics, intervals, noise = {}, {}, {}
+    for key, entry in images.items():
+        if entry.kind != "variant":
+            continue
+        img = entry.render.image
+        metrics[key] = timed(f"metrics {key}", lambda: compute_all(reference, img, mask=mask,
+                                                                    exposure=exposure))
+        intervals[key] = confidence_intervals(reference, img, mask=mask)
+        noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
+
+    attribution = attribute({"P": images["classic"].render.image, "P0": p0, **rungs}, mask=mask,
+                            variances={n: _rung_variances(ladder.renders[n]) for n in RUNGS})
+    masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
+    steps = {
+        "model": p0 - rungs["R0"], "area": rungs["R0"] - rungs["R1"],
+        "indirect": rungs["R1"] - rungs["R2"], "material": rungs["R2"] - rungs["R3"],
+        "ambient": images["classic"].render.image - p0,
+    }
+    regions = region_table(reference, images["classic"].render.image, masks, step_images=steps)
+    fitted = fit_ambient(p0, ka, rungs["R2"], mask=mask, scene_ia=scene.ambient)
+
+    validation = None
+    if "normalized" in images:
+        # R0 is rendered light by light on the Phong renderer's samples: the
+        # validation reference (compare.analysis.validation).
+        validation = timed("validation", lambda: check_against(
+            scene, ladder.renders["R0"], specs["normalized"].options))
+        say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
+
+    from compare import backend
+
+    import drjit
+    import mitsuba
+
+    provenance = {
+        "lighting-compare": __version__, "mitsuba": mitsuba.__version__,
+        "drjit": drjit.__version__, "numpy": np.__version__,
+        "variant": backend.current().variant, "quality": q.name,
+        "width": scene.camera.width, "height": scene.camera.height, "spp": spp, "seed": seed,
+        "max_depth": scene.render.max_depth, "samples": q.samples,
+        "scene_file": str(scene.path), "scene_hash": scene.source_hash,
+        "cached_rungs": [n for n, c in ladder.cached.items() if c],
+        "machine": f"{platform.machine()}, {platform.system()} {platform.release()}, "
+                   f"Python {platform.python_version()}",
+    }
+    timings["total"] = time.perf_counter() - start
+    return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
+                           masks, fitted, validation, skipped, provenance, timings, exposure)
+
+
+def compare_files(paths, **kw) -> list[SceneComparison]:
+    return [compare_scene(Path(p), **kw) for p in paths]

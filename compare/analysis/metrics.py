@@ -1,0 +1,649 @@
+"""Image-comparison metrics: a reference image against a test image.
+
+Every metric is a pure function ``f(reference, test, *, mask=None, ...)`` of
+two images of shape (H, W, 3) holding linear RGB radiance with Rec.709/sRGB
+primaries (float, never clipped), and returns a :class:`MetricResult` that
+carries the parameters used next to the value. Sums and means are taken in
+float64 whatever the input precision.
+
+Three domains
+-------------
+linear
+    The radiance itself: :func:`mse`, :func:`rmse`, :func:`mae`,
+    :func:`relative_mse`, :func:`bias`, :func:`energy_ratio`,
+    :func:`hdr_flip`. Units: radiance (W sr^-1 m^-2, per channel) or its
+    square.
+display
+    What the picture shows: both images first go through
+    :func:`compare.io.display.to_display` (exposure in stops, clip to [0, 1],
+    sRGB encoding), then :func:`psnr`, :func:`ssim`, :func:`delta_e` and
+    :func:`flip` (LDR-FLIP) compare the encoded values, data range 1.
+CIELAB
+    :func:`delta_e` goes on from the display values to CIE L*a*b* with the
+    D65 white of the CIE 1931 2 degree observer (:data:`LAB_ILLUMINANT`)
+    and uses CIEDE2000 (:func:`delta_e_lab`).
+
+Masks
+-----
+``mask`` is a boolean (H, W) array, ``True`` for the pixels that count; it
+applies to all three channels. Metrics that filter the image (SSIM, FLIP)
+are computed on the whole image and their per-pixel map is then averaged
+over the mask, so masking never moves an image border.
+
+Input checks
+------------
+:func:`check_images` is the one validation helper: mismatched shapes,
+non-finite values, negative radiance, a mask of the wrong shape or dtype and
+an empty mask each raise a :class:`ValueError` that names the image, the
+problem and how many pixels have it.
+
+JSON
+----
+:func:`to_jsonable` turns results into plain dicts. Non-finite floats become
+the strings ``"inf"``, ``"-inf"`` and ``"nan"`` (so a PSNR of identical
+images is stored as ``"inf"``; ``float("inf")`` reads it back), because
+strict JSON has no infinity.
+
+Facts about flip-evaluator 1.7 (measured)
+-----------------------------------------
+``flip_evaluator.evaluate(ref, test, "LDR" | "HDR", applyMagma=False)``
+returns ``(error_map, mean_error, parameters)``: the map is float32 of shape
+(H, W, 1) (with the default ``applyMagma=True`` it is an (H, W, 3) colour
+image instead, useless for statistics), the mean is a Python float, and the
+parameters are ``{"ppd", "startExposure", "stopExposure", "numExposures",
+"tonemapper"}``; for LDR the exposures are reported as ``inf`` / ``-1``. LDR
+inputs are taken as sRGB-encoded, HDR inputs as linear sRGB. An HDR
+reference that is black everywhere makes the library print "Start exposure
+must be smaller than stop exposure!" and *exit the Python process*;
+:func:`hdr_flip` refuses such a reference with a ``ValueError`` first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+import colour
+import numpy as np
+
+from compare.io.display import to_display
+
+__all__ = [
+    "REC709_LUMINANCE",
+    "LAB_ILLUMINANT",
+    "DEFAULT_EPS",
+    "MetricResult",
+    "check_images",
+    "check_mask",
+    "luminance",
+    "mse",
+    "rmse",
+    "mae",
+    "relative_mse",
+    "bias",
+    "energy_ratio",
+    "psnr",
+    "ssim",
+    "display_to_lab",
+    "delta_e_lab",
+    "delta_e_map",
+    "delta_e",
+    "flip_map",
+    "flip",
+    "hdr_flip",
+    "absolute_error_map",
+    "relative_error_map",
+    "error_maps",
+    "compute_all",
+    "to_jsonable",
+    "results_to_json",
+]
+
+#: Rec.709 / sRGB luminance weights (Y row of the RGB -> XYZ matrix).
+REC709_LUMINANCE = (0.2126, 0.7152, 0.0722)
+
+#: White for CIELAB: CIE 1931 2 degree observer, illuminant D65, as xy.
+LAB_ILLUMINANT = tuple(
+    float(v) for v in colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
+
+#: Default epsilon of the relative metrics (radiance units), as in the
+#: rendering literature (e.g. Rousselle et al. 2011's relative MSE).
+DEFAULT_EPS = 1e-2
+
+
+# ----------------------------------------------------------------------------
+# Results and JSON
+
+
+@dataclass(frozen=True)
+class MetricResult:
+    """One metric value with the parameters it was computed with.
+
+    Attributes
+    ----------
+    name : str, the metric's key (``"mse"``, ``"psnr"``, ``"delta_e_p95"``, ...).
+    value : float, in the units the metric's docstring states.
+    params : dict, everything the value depends on (domain, exposure, mask
+        pixel count, epsilons, library settings), JSON-able via
+        :func:`to_jsonable`.
+    """
+
+    name: str
+    value: float
+    params: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """``{"name", "value", "params"}`` with non-finite floats as strings."""
+        return {"name": self.name, "value": to_jsonable(self.value),
+                "params": to_jsonable(self.params)}
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Plain JSON-able copy of results, dicts, lists, numpy scalars and arrays.
+
+    Non-finite floats become the strings ``"inf"``, ``"-inf"`` or ``"nan"``;
+    objects with a ``to_dict`` method are converted with it; numpy arrays
+    become nested lists.
+    """
+    if hasattr(obj, "to_dict") and callable(obj.to_dict):
+        return to_jsonable(obj.to_dict())
+    if isinstance(obj, Mapping):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        x = float(obj)
+        if math.isnan(x):
+            return "nan"
+        if math.isinf(x):
+            return "inf" if x > 0 else "-inf"
+        return x
+    return obj
+
+
+def results_to_json(results) -> dict:
+    """``{name: result.to_dict()}`` for a dict (or an iterable) of :class:`MetricResult`."""
+    items = results.values() if isinstance(results, Mapping) else results
+    return {r.name: r.to_dict() for r in items}
+
+
+# ----------------------------------------------------------------------------
+# Validation
+
+
+def _where(bad: np.ndarray) -> str:
+    y, x = np.argwhere(bad)[0][:2]
+    return f"first at (y, x) = ({int(y)}, {int(x)})"
+
+
+def _check_one(img, name: str, channels: int | None, allow_negative: bool) -> np.ndarray:
+    arr = np.asarray(img)
+    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.floating)
+                                   or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"{name} must be a numeric array, got dtype {arr.dtype}")
+    want = f"H x W x {channels}" if channels else "H x W x C"
+    if arr.ndim != 3 or (channels is not None and arr.shape[-1] != channels):
+        raise ValueError(f"{name} must be an {want} image, got shape {arr.shape}")
+    if arr.shape[0] == 0 or arr.shape[1] == 0 or arr.shape[2] == 0:
+        raise ValueError(f"{name} is empty (shape {arr.shape})")
+    arr = arr.astype(np.float64, copy=False)
+    finite = np.isfinite(arr)
+    if not finite.all():
+        n_nan = int(np.isnan(arr).sum())
+        n_inf = int(np.isinf(arr).sum())
+        bad_px = ~finite.all(axis=-1)
+        raise ValueError(
+            f"{name} has non-finite values in {int(bad_px.sum())} pixel(s) "
+            f"({n_nan} NaN, {n_inf} +/-Inf channel values), {_where(bad_px)}")
+    if not allow_negative:
+        neg_px = (arr < 0).any(axis=-1)
+        if neg_px.any():
+            raise ValueError(
+                f"{name} has negative radiance in {int(neg_px.sum())} pixel(s) "
+                f"(min {arr.min():.6g}), {_where(neg_px)}; radiance must be >= 0")
+    return arr
+
+
+def check_images(reference, test, *, mask=None, channels: int | None = 3,
+                 names=("reference", "test"), allow_negative: bool = False):
+    """Validate a reference / test pair and an optional mask.
+
+    Parameters
+    ----------
+    reference, test : array (H, W, C), linear radiance; C must equal
+        ``channels`` (3) unless ``channels`` is None.
+    mask : None or bool array (H, W), True for the pixels that count.
+    channels : int or None, the required channel count.
+    names : the two images' names used in messages.
+    allow_negative : bool, accept negative values (for signed data such as
+        differences); radiance is refused when negative.
+
+    Returns
+    -------
+    (reference, test, mask) : the images as float64 arrays and the mask as a
+        bool (H, W) array, or None when no mask was given.
+
+    Raises
+    ------
+    ValueError
+        With a message naming the image and the problem: wrong dimensions,
+        mismatched shapes, non-finite values (how many pixels, NaN / Inf
+        counts), negative radiance (how many pixels, the minimum), a mask of
+        the wrong shape or dtype, a mask that selects no pixel.
+    """
+    ref = _check_one(reference, names[0], channels, allow_negative)
+    tst = _check_one(test, names[1], channels, allow_negative)
+    if ref.shape != tst.shape:
+        raise ValueError(f"{names[0]} and {names[1]} differ in shape: {ref.shape} vs {tst.shape}")
+    m = check_mask(mask, ref.shape[:2])
+    return ref, tst, m
+
+
+def check_mask(mask, hw) -> np.ndarray | None:
+    """Validate a boolean (H, W) mask against image size ``hw``; None passes through."""
+    if mask is None:
+        return None
+    m = np.asarray(mask)
+    if m.shape != tuple(hw):
+        raise ValueError(f"mask must have shape (H, W) = {tuple(hw)} to match the images, "
+                         f"got {m.shape}")
+    if m.dtype != np.bool_:
+        raise ValueError(f"mask must be boolean, got dtype {m.dtype}; "
+                         "pass mask.astype(bool) if 0/1 values are meant")
+    if not m.any():
+        raise ValueError("mask selects no pixels (all False): nothing to compare")
+    return m
+
+
+def _select(arr: np.ndarray, mask) -> np.ndarray:
+    """Pixels of ``arr`` (H, W, ...) inside ``mask`` as (N, ...); all pixels if None."""
+    if mask is None:
+        return arr.reshape((-1,) + arr.shape[2:])
+    return arr[mask]
+
+
+def _n_pixels(shape, mask) -> int:
+    return int(shape[0] * shape[1]) if mask is None else int(mask.sum())
+
+
+def _base_params(domain: str, shape, mask, **extra) -> dict:
+    p = {"domain": domain, "pixels": _n_pixels(shape, mask), "masked": mask is not None}
+    p.update(extra)
+    return p
+
+
+# ----------------------------------------------------------------------------
+# Linear metrics
+
+
+def luminance(rgb) -> np.ndarray:
+    """Relative luminance Y of linear Rec.709 RGB, array (..., 3) -> (...), float64.
+
+    ``Y = 0.2126 R + 0.7152 G + 0.0722 B`` (:data:`REC709_LUMINANCE`).
+    """
+    return np.asarray(rgb, dtype=np.float64) @ np.asarray(REC709_LUMINANCE)
+
+
+def mse(reference, test, *, mask=None) -> MetricResult:
+    """Mean squared error of linear radiance.
+
+    ``mean((test - reference)^2)`` over the masked pixels and the 3 channels;
+    units: radiance squared.
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    d = _select(t - r, m)
+    return MetricResult("mse", float(np.mean(d * d)), _base_params("linear", r.shape, m))
+
+
+def rmse(reference, test, *, mask=None) -> MetricResult:
+    """Root mean squared error, ``sqrt(mse)``; units: radiance."""
+    res = mse(reference, test, mask=mask)
+    return MetricResult("rmse", math.sqrt(res.value), dict(res.params))
+
+
+def mae(reference, test, *, mask=None) -> MetricResult:
+    """Mean absolute error, ``mean(|test - reference|)`` over pixels and channels; radiance."""
+    r, t, m = check_images(reference, test, mask=mask)
+    return MetricResult("mae", float(np.mean(np.abs(_select(t - r, m)))),
+                        _base_params("linear", r.shape, m))
+
+
+def relative_mse(reference, test, *, mask=None, eps: float = DEFAULT_EPS) -> MetricResult:
+    """Relative MSE, ``mean((test - reference)^2 / (reference^2 + eps))``, dimensionless.
+
+    Per channel, then averaged over pixels and channels. ``eps`` (radiance
+    squared, default 1e-2) keeps dark pixels from dominating.
+    """
+    if not eps > 0:
+        raise ValueError(f"eps must be > 0, got {eps!r}")
+    r, t, m = check_images(reference, test, mask=mask)
+    rs, d = _select(r, m), _select(t - r, m)
+    return MetricResult("relative_mse", float(np.mean(d * d / (rs * rs + eps))),
+                        _base_params("linear", r.shape, m, eps=float(eps)))
+
+
+def bias(reference, test, *, mask=None) -> MetricResult:
+    """Mean signed error, ``mean(test - reference)``; radiance; > 0: test brighter."""
+    r, t, m = check_images(reference, test, mask=mask)
+    return MetricResult("bias", float(np.mean(_select(t - r, m))),
+                        _base_params("linear", r.shape, m))
+
+
+def energy_ratio(reference, test, *, mask=None) -> MetricResult:
+    """Ratio of mean luminances, ``mean(Y(test)) / mean(Y(reference))``.
+
+    Y with the Rec.709 weights (:func:`luminance`); 1 means equal energy.
+    Raises ValueError when the reference's mean luminance is 0.
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    yr = float(np.mean(_select(luminance(r), m)))
+    yt = float(np.mean(_select(luminance(t), m)))
+    if yr <= 0.0:
+        raise ValueError("energy_ratio: the reference's mean luminance is 0 over the "
+                         "compared pixels, so the ratio is undefined")
+    return MetricResult("energy_ratio", yt / yr, _base_params(
+        "linear", r.shape, m, luminance_weights=list(REC709_LUMINANCE),
+        mean_luminance_reference=yr, mean_luminance_test=yt))
+
+
+# ----------------------------------------------------------------------------
+# Display-referred metrics
+
+
+def _display_pair(reference, test, mask, exposure):
+    r, t, m = check_images(reference, test, mask=mask)
+    return to_display(r, exposure=exposure), to_display(t, exposure=exposure), m
+
+
+def psnr(reference, test, *, mask=None, exposure: float = 0.0) -> MetricResult:
+    """Peak signal-to-noise ratio of the display images, in dB.
+
+    ``10 log10(1 / mse(to_display(ref), to_display(test)))`` with data range
+    1 (display values in [0, 1]); ``inf`` for identical display images.
+    ``exposure`` in stops as in :func:`compare.io.display.to_display`.
+    """
+    dr, dt, m = _display_pair(reference, test, mask, exposure)
+    d = _select(dt - dr, m)
+    err = float(np.mean(d * d))
+    value = math.inf if err == 0.0 else 10.0 * math.log10(1.0 / err)
+    return MetricResult("psnr", value, _base_params(
+        "display", dr.shape, m, exposure=float(exposure), data_range=1.0,
+        display_mse=err, unit="dB"))
+
+
+def ssim(reference, test, *, mask=None, exposure: float = 0.0, win_size: int | None = None,
+         gaussian_weights: bool = False) -> MetricResult:
+    """Structural similarity of the display images (scikit-image), in [-1, 1].
+
+    ``skimage.metrics.structural_similarity(ref, test, channel_axis=-1,
+    data_range=1.0, win_size=win_size, gaussian_weights=gaussian_weights)``
+    on the display images; ``win_size=None`` means scikit-image's default
+    (7, or 11 with ``gaussian_weights``, sigma 1.5), K1 = 0.01, K2 = 0.03 and
+    sample covariances (scikit-image's defaults throughout). Without a mask the value is scikit-image's own
+    mean (which leaves out a border of ``(win_size - 1) // 2`` pixels); with a
+    mask the full SSIM map (mean over channels) is averaged over the masked
+    pixels inside that same border, so an all-True mask gives the unmasked
+    value. Images need at least ``win_size`` pixels in each direction.
+    """
+    from skimage.metrics import structural_similarity
+
+    dr, dt, m = _display_pair(reference, test, mask, exposure)
+    if win_size is None:
+        win_size = 11 if gaussian_weights else 7
+    if int(win_size) != win_size or win_size < 3 or win_size % 2 == 0:
+        raise ValueError(f"ssim: win_size must be an odd integer >= 3, got {win_size!r}")
+    win_size = int(win_size)
+    if min(dr.shape[:2]) < win_size:
+        raise ValueError(f"ssim needs images of at least {win_size} x {win_size} pixels "
+                         f"(win_size), got {dr.shape[0]} x {dr.shape[1]}")
+    mean, smap = structural_similarity(dr, dt, channel_axis=-1, data_range=1.0,
+                                       win_size=win_size, gaussian_weights=gaussian_weights,
+                                       full=True)
+    pad = (win_size - 1) // 2
+    if m is None:
+        value = float(mean)
+    else:
+        inner = np.zeros_like(m)
+        inner[pad:m.shape[0] - pad, pad:m.shape[1] - pad] = True
+        sel = m & inner
+        if not sel.any():
+            raise ValueError(f"ssim: the mask selects no pixel farther than {pad} pixels "
+                             "from the image border, where SSIM is not defined")
+        value = float(np.mean(smap[sel], dtype=np.float64))
+    return MetricResult("ssim", value, _base_params(
+        "display", dr.shape, m, exposure=float(exposure), data_range=1.0,
+        win_size=int(win_size), gaussian_weights=bool(gaussian_weights),
+        border_excluded=pad, K1=0.01, K2=0.03, use_sample_covariance=True,
+        implementation="skimage.metrics.structural_similarity"))
+
+
+def display_to_lab(display) -> np.ndarray:
+    """CIE L*a*b* of display-referred sRGB values, array (..., 3) -> (..., 3) float64.
+
+    ``colour.sRGB_to_XYZ`` (sRGB decoding, sRGB primaries, D65; XYZ with
+    Y = 1 for display white) then ``colour.XYZ_to_Lab`` with the white
+    :data:`LAB_ILLUMINANT` (D65, CIE 1931 2 degree). L* in [0, 100]. (Display
+    white maps to L* = 100 with |a*|, |b*| < 0.01: the sRGB matrix's rounding.)
+    """
+    xyz = colour.sRGB_to_XYZ(np.asarray(display, dtype=np.float64),
+                             illuminant=np.asarray(LAB_ILLUMINANT))
+    return np.asarray(colour.XYZ_to_Lab(xyz, illuminant=np.asarray(LAB_ILLUMINANT)),
+                      dtype=np.float64)
+
+
+def delta_e_lab(lab_reference, lab_test) -> np.ndarray:
+    """CIEDE2000 colour difference of L*a*b* values, arrays (..., 3) -> (...) float64.
+
+    ``colour.delta_E(a, b, method="CIE 2000")`` with kL = kC = kH = 1. This is
+    the function every Delta E of the project goes through (and the one the
+    Sharma, Wu and Dalal 2005 test data check). Inputs broadcast.
+
+    References
+    ----------
+    G. Sharma, W. Wu, E. N. Dalal, "The CIEDE2000 color-difference formula:
+    implementation notes, supplementary test data, and mathematical
+    observations", Color Res. Appl. 30(1), 21-30, 2005.
+    """
+    a = np.asarray(lab_reference, dtype=np.float64)
+    b = np.asarray(lab_test, dtype=np.float64)
+    if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):
+        raise ValueError(f"delta_e_lab needs L*a*b* arrays of shape (..., 3), "
+                         f"got {a.shape} and {b.shape}")
+    a, b = np.broadcast_arrays(a, b)
+    return np.asarray(colour.delta_E(a, b, method="CIE 2000"), dtype=np.float64)
+
+
+def _delta_e_map_checked(r, t, exposure) -> np.ndarray:
+    return delta_e_lab(display_to_lab(to_display(r, exposure=exposure)),
+                       display_to_lab(to_display(t, exposure=exposure)))
+
+
+def delta_e_map(reference, test, *, exposure: float = 0.0) -> np.ndarray:
+    """Per-pixel CIEDE2000 of the display images, array (H, W) float64.
+
+    radiance -> :func:`~compare.io.display.to_display` -> :func:`display_to_lab`
+    -> :func:`delta_e_lab`.
+    """
+    r, t, _ = check_images(reference, test)
+    return _delta_e_map_checked(r, t, exposure)
+
+
+def delta_e(reference, test, *, mask=None, exposure: float = 0.0) -> dict[str, MetricResult]:
+    """Mean, median and 95th percentile of the CIEDE2000 map over the mask.
+
+    Returns ``{"delta_e_mean", "delta_e_median", "delta_e_p95"}`` results;
+    the percentile uses numpy's default linear interpolation. Units: Delta
+    E 2000 (about 1 = just noticeable).
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    vals = _select(_delta_e_map_checked(r, t, exposure), m)
+    p = _base_params("display+CIELAB", r.shape, m, exposure=float(exposure),
+                     method="CIE 2000", illuminant="D65 (CIE 1931 2 degree)",
+                     illuminant_xy=list(LAB_ILLUMINANT), colourspace="sRGB")
+    return {
+        "delta_e_mean": MetricResult("delta_e_mean", float(np.mean(vals)), dict(p)),
+        "delta_e_median": MetricResult("delta_e_median", float(np.median(vals)), dict(p)),
+        "delta_e_p95": MetricResult("delta_e_p95", float(np.percentile(vals, 95.0)),
+                                    dict(p, percentile=95.0, interpolation="linear")),
+    }
+
+
+# ----------------------------------------------------------------------------
+# FLIP
+
+
+def _flip_params(ppd, extra=None) -> dict:
+    p = {} if ppd is None else {"ppd": float(ppd)}
+    if extra:
+        p.update(extra)
+    return p
+
+
+def _flip_run(ref, test, mode: str, parameters: dict):
+    """flip_evaluator.evaluate on float32 copies; returns (map (H, W) float64, params)."""
+    import flip_evaluator
+
+    r32 = np.ascontiguousarray(ref, dtype=np.float32)
+    t32 = np.ascontiguousarray(test, dtype=np.float32)
+    kwargs = {"applyMagma": False}
+    if parameters:
+        kwargs["parameters"] = dict(parameters)
+    fmap, _mean, used = flip_evaluator.evaluate(r32, t32, mode, **kwargs)
+    fmap = np.asarray(fmap, dtype=np.float64).reshape(ref.shape[:2])
+    return fmap, {str(k): (v if isinstance(v, str) else float(v)) for k, v in used.items()}
+
+
+def flip_map(reference, test, *, exposure: float = 0.0, ppd: float | None = None) -> np.ndarray:
+    """LDR-FLIP error map of the display images, array (H, W) float64 in [0, 1]."""
+    r, t, _ = check_images(reference, test)
+    fmap, _ = _flip_run(to_display(r, exposure=exposure), to_display(t, exposure=exposure),
+                        "LDR", _flip_params(ppd))
+    return fmap
+
+
+def flip(reference, test, *, mask=None, exposure: float = 0.0,
+         ppd: float | None = None) -> MetricResult:
+    """Mean LDR-FLIP error of the display images, in [0, 1] (0: identical).
+
+    ``flip_evaluator.evaluate(to_display(ref), to_display(test), "LDR")`` on
+    float32 copies; the map is averaged over the mask in float64 (without a
+    mask it equals FLIP's own mean to float32 precision). ``ppd``: pixels per
+    degree, FLIP's default (67.02) when None. FLIP's parameters are recorded
+    under ``params["flip"]``.
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    fmap, used = _flip_run(to_display(r, exposure=exposure), to_display(t, exposure=exposure),
+                           "LDR", _flip_params(ppd))
+    return MetricResult("flip", float(np.mean(_select(fmap, m))), _base_params(
+        "display", r.shape, m, exposure=float(exposure), mode="LDR", flip=used))
+
+
+def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
+             start_exposure: float | None = None, stop_exposure: float | None = None,
+             num_exposures: int | None = None, tonemapper: str | None = None,
+             return_map: bool = False):
+    """Mean HDR-FLIP error of the linear images, in [0, 1] (0: identical).
+
+    ``flip_evaluator.evaluate(ref, test, "HDR")`` on float32 copies of the
+    linear radiance. FLIP chooses the exposure range (in stops) from the
+    reference unless ``start_exposure`` / ``stop_exposure`` are given; the
+    range actually used is recorded in ``params["flip"]`` (``startExposure``,
+    ``stopExposure``, ``numExposures``, ``tonemapper``, ``ppd``). With
+    ``return_map`` the (H, W) float64 map is returned too, as
+    ``(result, map)``.
+
+    Raises ValueError for a reference that is black everywhere without an
+    explicit exposure range (flip-evaluator would exit the process).
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    extra = {}
+    if start_exposure is not None:
+        extra["startExposure"] = float(start_exposure)
+    if stop_exposure is not None:
+        extra["stopExposure"] = float(stop_exposure)
+    if (start_exposure is None) != (stop_exposure is None):
+        raise ValueError("hdr_flip: give both start_exposure and stop_exposure, or neither")
+    if start_exposure is not None and start_exposure > stop_exposure:
+        raise ValueError(f"hdr_flip: start_exposure ({start_exposure}) must be <= "
+                         f"stop_exposure ({stop_exposure})")
+    if num_exposures is not None:
+        extra["numExposures"] = int(num_exposures)
+    if tonemapper is not None:
+        extra["tonemapper"] = str(tonemapper)
+    if start_exposure is None and not (luminance(r) > 0).any():
+        raise ValueError("hdr_flip: the reference is black everywhere, so FLIP cannot choose "
+                         "an exposure range; pass start_exposure and stop_exposure")
+    fmap, used = _flip_run(r, t, "HDR", _flip_params(ppd, extra))
+    res = MetricResult("hdr_flip", float(np.mean(_select(fmap, m))), _base_params(
+        "linear", r.shape, m, mode="HDR", flip=used))
+    return (res, fmap) if return_map else res
+
+
+# ----------------------------------------------------------------------------
+# Error maps
+
+
+def absolute_error_map(reference, test) -> np.ndarray:
+    """``mean_c |test - reference|``, array (H, W) float64, radiance units."""
+    r, t, _ = check_images(reference, test)
+    return np.mean(np.abs(t - r), axis=-1)
+
+
+def relative_error_map(reference, test, *, eps: float = DEFAULT_EPS) -> np.ndarray:
+    """``mean_c |test - reference| / (reference + eps)``, array (H, W), dimensionless.
+
+    ``eps`` in radiance units (default 1e-2).
+    """
+    if not eps > 0:
+        raise ValueError(f"eps must be > 0, got {eps!r}")
+    r, t, _ = check_images(reference, test)
+    return np.mean(np.abs(t - r) / (r + eps), axis=-1)
+
+
+def error_maps(reference, test, *, exposure: float = 0.0, eps: float = DEFAULT_EPS,
+               ppd: float | None = None) -> dict[str, np.ndarray]:
+    """All per-pixel error maps, each an (H, W) float64 array.
+
+    Keys: ``"absolute"`` (:func:`absolute_error_map`), ``"relative"``
+    (:func:`relative_error_map`, ``eps``), ``"delta_e"`` (:func:`delta_e_map`,
+    display at ``exposure``), ``"flip"`` (:func:`flip_map`, LDR-FLIP at
+    ``exposure``).
+    """
+    r, t, _ = check_images(reference, test)
+    return {
+        "absolute": absolute_error_map(r, t),
+        "relative": relative_error_map(r, t, eps=eps),
+        "delta_e": _delta_e_map_checked(r, t, exposure),
+        "flip": flip_map(r, t, exposure=exposure, ppd=ppd),
+    }
+
+
+def compute_all(reference, test, *, mask=None, exposure: float = 0.0,
+                eps: float = DEFAULT_EPS, ssim_win_size: int | None = None, ppd: float | None = None,
+                include_hdr_flip: bool = True) -> dict[str, MetricResult]:
+    """Every metric of this module, as ``{name: MetricResult}`` in a fixed order.
+
+    mse, rmse, mae, relative_mse (``eps``), bias, energy_ratio (linear);
+    psnr, ssim (``ssim_win_size``), delta_e_mean, delta_e_median,
+    delta_e_p95, flip (display at ``exposure`` stops); hdr_flip (linear,
+    left out when ``include_hdr_flip`` is False).
+    """
+    r, t, m = check_images(reference, test, mask=mask)
+    out = {}
+    for res in (mse(r, t, mask=m), rmse(r, t, mask=m), mae(r, t, mask=m),
+                relative_mse(r, t, mask=m, eps=eps), bias(r, t, mask=m),
+                energy_ratio(r, t, mask=m), psnr(r, t, mask=m, exposure=exposure),
+                ssim(r, t, mask=m, exposure=exposure, win_size=ssim_win_size)):
+        out[res.name] = res
+    out.update(delta_e(r, t, mask=m, exposure=exposure))
+    out["flip"] = flip(r, t, mask=m, exposure=exposure, ppd=ppd)
+    if include_hdr_flip:
+        out["hdr_flip"] = hdr_flip(r, t, mask=m, ppd=ppd)
+    return out

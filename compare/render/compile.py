@@ -1,0 +1,270 @@
+"""Compiling a validated :class:`~compare.scene.model.Scene` into a Mitsuba scene.
+
+The same camera, film (box filter) and geometry serve both renderers; what
+changes between uses is the material model and how area lights appear:
+
+``materials``
+    ``"phong"`` - the project's normalized Phong BSDF (:mod:`compare.shading.bsdf`),
+    the Phong renderer's exact material (rungs R0-R2);
+    ``"diffuse"`` - Mitsuba's own Lambertian ``diffuse`` with kd, ks ignored
+    (an independent check of the Phong diffuse term);
+    ``"physical"`` - rung R3: ``diffuse`` where ks = 0, else GGX ``roughplastic``
+    with alpha = sqrt(2 / (n + 2)) and IOR 1.5, or the material's own override.
+``area_lights``
+    ``"area"`` - true area emitters (one-sided, radiance Le);
+    ``"center"`` - rung R0: each area light becomes a tiny emitter of the same
+    power at its centroid facing the same way (its intensity is the ``center``
+    lobe Le A max(0, ne.w)); the original rectangle / disk stays as black,
+    non-emitting geometry. A sphere light is replaced by a tiny sphere of
+    radius k R and radiance Le / k^2 at its centre (its black shell would hide
+    it), intensity Le pi R^2 in every direction.
+
+Every material is wrapped in Mitsuba's ``twosided`` adapter: both faces of a
+surface shade alike, the face towards the viewer acting as the front. The
+Phong renderer does the same by flipping the normal towards the eye.
+
+``mi.load_dict(..., optimize=False)`` keeps every shape (DESIGN.md): each
+Mitsuba shape maps to a :class:`ShapeRecord` through its per-load integer id.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from compare import backend
+from compare.scene.emitters import center_point, emitter_geometry
+from compare.scene.model import Material, Scene, Shape
+
+__all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
+           "MATERIAL_MODES", "AREA_LIGHT_MODES"]
+
+MATERIAL_MODES = ("phong", "diffuse", "physical")
+AREA_LIGHT_MODES = ("area", "center")
+
+#: R0: the tiny emitter is this fraction of the original's size, centred on
+#: :func:`compare.scene.emitters.center_point` (just in front of the black original).
+CENTER_SHRINK = 1e-5
+
+
+@dataclass(frozen=True)
+class ShapeRecord:
+    """What the project knows about one Mitsuba shape.
+
+    ``role``: ``"surface"`` (scene shape with ``material``), ``"emitter"`` (an
+    area light's shape, radiance ``radiance`` on its front side) or
+    ``"proxy"`` (R0's tiny emitter / black original). ``index`` is the position
+    in ``scene.shapes`` (surface) or ``scene.lights`` (emitter / proxy).
+    """
+
+    shape_id: int
+    key: str
+    role: str
+    index: int
+    material: Material | None = None
+    radiance: tuple | None = None
+
+
+@dataclass
+class CompiledScene:
+    """A Mitsuba scene plus the records to look up a ray hit's material.
+
+    ``records`` maps the per-load shape id (``dr.reinterpret_array(mi.UInt32,
+    si.shape)``) to its :class:`ShapeRecord`; ids change from load to load.
+    """
+
+    scene: Scene
+    mi_scene: object
+    records: dict
+    materials: str
+    area_lights: str
+
+    def table(self, field: str, *, default=0.0) -> np.ndarray:
+        """Per-shape-id table, shape (max_id + 1, 3) float32 (``shininess``: (max_id + 1,)).
+
+        ``field`` is a Material attribute (kd, ks, ka, shininess) or
+        ``radiance`` (emitted Le of emitter shapes). Id 0 (no hit) and shapes
+        without the field hold ``default``.
+        """
+        size = max(self.records, default=0) + 1
+        scalar = field == "shininess"
+        out = np.full((size,) if scalar else (size, 3), default, dtype=np.float32)
+        for sid, rec in self.records.items():
+            if field == "radiance":
+                if rec.radiance is not None and rec.role == "emitter":
+                    out[sid] = rec.radiance
+            elif rec.material is not None:
+                out[sid] = getattr(rec.material, field)
+        return out
+
+
+def ggx_alpha(shininess: float) -> float:
+    """Beckmann-style roughness matching a Phong exponent n: alpha = sqrt(2 / (n + 2))
+    (Walter et al. 2007, eq. 30's correspondence), clamped to Mitsuba's (0, 1]."""
+    return float(min(1.0, math.sqrt(2.0 / (shininess + 2.0))))
+
+
+def physical_bsdf(material: Material) -> dict:
+    """Rung R3's physically based BSDF for a Phong material (Mitsuba dict)."""
+    if material.physical is not None:
+        raw = dict(material.physical)
+        kind = raw.pop("type")
+        out = {"type": kind}
+        for key, value in raw.items():
+            out[key] = _rgb_spec(value) if key.endswith("reflectance") else value
+        return out
+    if max(material.ks) == 0.0:
+        return {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
+    return {"type": "roughplastic", "distribution": "ggx",
+            "alpha": ggx_alpha(material.shininess), "int_ior": 1.5,
+            "diffuse_reflectance": _rgb_spec(material.kd)}
+
+
+def _rgb_spec(value):
+    if isinstance(value, (int, float)):
+        value = (float(value),) * 3
+    return {"type": "rgb", "value": [float(v) for v in value]}
+
+
+def _bsdf(material: Material, mode: str) -> dict:
+    if mode == "phong":
+        from compare.shading.bsdf import register
+
+        inner = {"type": register(), "kd": _rgb_spec(material.kd), "ks": _rgb_spec(material.ks),
+                 "shininess": float(material.shininess)}
+    elif mode == "diffuse":
+        inner = {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
+    else:
+        inner = physical_bsdf(material)
+    return {"type": "twosided", "bsdf": inner}
+
+
+_BLACK = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
+
+
+def _object_matrix(shape: Shape) -> np.ndarray:
+    """Object-to-world matrix including the shape's own size parameters."""
+    m = shape.to_world()
+    p = shape.params
+    if shape.type == "sphere":
+        s = np.diag([p["radius"]] * 3 + [1.0])
+        s[:3, 3] = p["center"]
+        return m @ s
+    if shape.type == "rectangle":
+        return m @ np.diag([p["size"][0] / 2, p["size"][1] / 2, 1.0, 1.0])
+    if shape.type == "disk":
+        return m @ np.diag([p["radius"], p["radius"], 1.0, 1.0])
+    if shape.type == "cube":
+        return m @ np.diag([p["size"] / 2] * 3 + [1.0])
+    return m
+
+
+def _shape_dict(mi, shape: Shape, matrix=None) -> dict:
+    matrix = _object_matrix(shape) if matrix is None else matrix
+    to_world = mi.ScalarTransform4f(matrix.tolist())
+    if shape.type == "mesh":
+        kind = "obj" if shape.params["file"].lower().endswith(".obj") else "ply"
+        return {"type": kind, "filename": shape.params["file"], "to_world": to_world,
+                "face_normals": bool(shape.params.get("face_normals", False))}
+    return {"type": shape.type, "to_world": to_world}
+
+
+def _center_proxy(mi, light, matrix) -> dict:
+    """R0's tiny emitter: the light shrunk by CENTER_SHRINK about its centroid,
+    nudged along its normal, radiance raised by 1 / k^2 (same power)."""
+    geo = emitter_geometry(light.shape)
+    k = CENTER_SHRINK
+    shrink = np.eye(4)
+    shrink[:3, :3] *= k
+    shrink[:3, 3] = center_point(geo) - k * geo.centroid
+    d = _shape_dict(mi, light.shape, shrink @ matrix)
+    d["emitter"] = {"type": "area", "radiance": _rgb_spec([c / k ** 2 for c in light.radiance])}
+    d["bsdf"] = _BLACK
+    return d
+
+
+def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area",
+                  integrator: dict | None = None, spp: int | None = None,
+                  emitting=None) -> CompiledScene:
+    """Build the Mitsuba scene for ``scene``.
+
+    ``integrator`` is a Mitsuba integrator dict (default: ``path`` with the
+    scene's max depth); ``spp`` sets the sampler's sample count (default: the
+    scene's). ``emitting``: indices into ``scene.lights`` of the lights that
+    shine (default: all); the others are left out, an area light's shape
+    staying as black geometry (it still casts shadows). Raises ``ValueError``
+    for an unknown mode.
+    """
+    if materials not in MATERIAL_MODES:
+        raise ValueError(f"materials must be one of {MATERIAL_MODES}, got {materials!r}")
+    if area_lights not in AREA_LIGHT_MODES:
+        raise ValueError(f"area_lights must be one of {AREA_LIGHT_MODES}, got {area_lights!r}")
+    mi = backend.mitsuba()
+    cam = scene.camera
+    d = {
+        "type": "scene",
+        "integrator": integrator or {"type": "path", "max_depth": scene.render.max_depth},
+        "sensor": {
+            "type": "perspective",
+            "fov": cam.fov,
+            "fov_axis": cam.fov_axis,
+            "to_world": mi.ScalarTransform4f().look_at(origin=cam.origin, target=cam.target, up=cam.up),
+            "sampler": {"type": "independent", "sample_count": spp or scene.render.spp},
+            "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height,
+                     "rfilter": {"type": "box"}, "pixel_format": "rgb",
+                     "component_format": "float32"},
+        },
+    }
+    meta = {}
+    bsdfs = {}
+    for i, shape in enumerate(scene.shapes):
+        key = f"shape_{i:03d}"
+        if shape.material not in bsdfs:
+            bsdfs[shape.material] = _bsdf(scene.materials[shape.material], materials)
+        d[key] = _shape_dict(mi, shape) | {"bsdf": bsdfs[shape.material]}
+        meta[key] = ("surface", i, scene.materials[shape.material], None)
+    for i, light in enumerate(scene.lights):
+        shines = emitting is None or i in emitting
+        if not shines:
+            if light.type == "area" and not (area_lights == "center" and light.shape.type == "sphere"):
+                key = f"light_{i:03d}"
+                d[key] = _shape_dict(mi, light.shape) | {"bsdf": _BLACK}
+                meta[key] = ("proxy", i, None, None)
+            continue
+        if light.type == "point":
+            d[f"light_{i:03d}"] = {"type": "point", "position": list(light.position),
+                                   "intensity": _rgb_spec(light.intensity)}
+        elif light.type == "directional":
+            d[f"light_{i:03d}"] = {"type": "directional", "direction": list(light.direction),
+                                   "irradiance": _rgb_spec(light.irradiance)}
+        elif light.type == "area":
+            matrix = _object_matrix(light.shape)
+            key = f"light_{i:03d}"
+            if area_lights == "area":
+                d[key] = _shape_dict(mi, light.shape, matrix) | {
+                    "bsdf": _BLACK,
+                    "emitter": {"type": "area", "radiance": _rgb_spec(light.radiance)}}
+                meta[key] = ("emitter", i, None, light.radiance)
+            else:
+                if light.shape.type != "sphere":
+                    d[key] = _shape_dict(mi, light.shape, matrix) | {"bsdf": _BLACK}
+                    meta[key] = ("proxy", i, None, None)
+                d[key + "_center"] = _center_proxy(mi, light, matrix)
+                meta[key + "_center"] = ("proxy", i, None, light.radiance)
+        # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
+        # for the indirect light that the path tracer computes.
+    mi_scene = mi.load_dict(d, optimize=False)
+
+    import drjit as dr
+
+    records = {}
+    for position, shape in enumerate(mi_scene.shapes()):
+        # Scalar variants have no shape pointers to gather with (and no Phong
+        # renderer): number the records in load order there.
+        sid = (int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+               if hasattr(mi, "ShapePtr") else position + 1)
+        role, index, material, radiance = meta[shape.id()]
+        records[sid] = ShapeRecord(sid, shape.id(), role, index, material, radiance)
+    return CompiledScene(scene, mi_scene, records, materials, area_lights)

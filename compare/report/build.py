@@ -1,0 +1,818 @@
+"""The HTML report: one page per scene, an index across scenes, summary tables.
+
+:func:`build_report` runs :func:`compare.analysis.comparison.compare_scene` for every
+scene and writes::
+
+    out_dir/index.html            one row per scene: headline numbers, thumbnails
+    out_dir/summary.csv|json|md   every metric of every variant of every scene
+    out_dir/<scene>/index.html    the scene page (sections listed in SECTIONS)
+    out_dir/<scene>/images/       <key>.exr (linear, metadata, moments) and
+                                  <key>.png + <key>_ev<+-k>.png per render
+    out_dir/<scene>/maps/         false-colour error maps with colour bars
+    out_dir/<scene>/plots/        attribution bars, histograms, convergence
+    out_dir/<scene>/comparison.json, scene.toml (a copy of the scene file)
+
+:func:`render_scene_page` and :func:`render_index` are callable on their own
+(from comparisons computed elsewhere).
+
+Atomicity
+---------
+A scene's folder is written in full into a hidden sibling
+``out_dir/.<scene>.tmp-<hex>`` and moved into place with :func:`os.rename`
+(an existing folder is first renamed to ``.<scene>.trash-<hex>``, then the new
+one renamed in, then the old one deleted). :func:`build_report` stages every
+scene first and swaps them in only once all scenes have finished, then writes
+the summary files and, last, ``index.html``, each with
+:func:`compare.io.images.atomic_write_text`. A run stopped at any point before
+the swap (an exception, Ctrl-C) removes its staging folders and leaves the
+previous report as it was; a run killed outright leaves at most hidden
+``.*.tmp-*`` folders that no page links to and that the next run deletes.
+
+Numbers
+-------
+summary.csv and summary.json hold the floats :mod:`compare.analysis.metrics` returned,
+unrounded (CSV: ``repr``; JSON: :func:`compare.analysis.metrics.to_jsonable`, so
+non-finite values are the strings ``"inf"`` / ``"nan"``). summary.md and the
+pages round to 4 significant digits for reading.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import re
+import secrets
+import shutil
+import time
+from dataclasses import fields, is_dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+
+from compare import __version__
+from compare.io.images import as_metadata, atomic_write_text, write_exr, write_png
+from compare.analysis.metrics import error_maps, luminance, to_jsonable
+from compare.analysis.comparison import QUALITIES, REFERENCE, compare_scene, scaled_scene
+from compare.analysis.statistics import spp_for_noise
+
+__all__ = ["build_report", "render_scene_page", "render_index", "summary_rows",
+           "summary_markdown", "scene_slug", "EV_OFFSETS", "SECTIONS", "METRICS",
+           "ERROR_MAPS"]
+
+#: Exposure offsets (stops, relative to the scene's exposure) of the pre-rendered PNGs.
+EV_OFFSETS = (-2, -1, 0, 1, 2)
+
+#: Section ids of a scene page, in order, with their titles.
+SECTIONS = (
+    ("scene", "Scene"),
+    ("images", "Images"),
+    ("compare", "Compare two images"),
+    ("error-maps", "Error maps"),
+    ("metrics", "Metrics"),
+    ("attribution", "Attribution"),
+    ("regions", "Regions"),
+    ("ambient", "Fitted ambient"),
+    ("validation", "Validation"),
+    ("noise", "Reference noise"),
+    ("histograms", "Histograms"),
+    ("provenance", "Provenance"),
+)
+
+RADIANCE = "W m⁻² sr⁻¹"
+
+#: (key, label, unit, which value is best: lower / higher / one / zero).
+METRICS = (
+    ("rmse", "RMSE", RADIANCE, "lower"),
+    ("mae", "MAE", RADIANCE, "lower"),
+    ("bias", "bias (mean of test − ref)", RADIANCE, "zero"),
+    ("relative_mse", "relative MSE", "1", "lower"),
+    ("energy_ratio", "energy ratio", "Y test / Y ref", "one"),
+    ("psnr", "PSNR", "dB", "higher"),
+    ("ssim", "SSIM", "1", "higher"),
+    ("delta_e_mean", "ΔE00 mean", "CIEDE2000", "lower"),
+    ("delta_e_median", "ΔE00 median", "CIEDE2000", "lower"),
+    ("delta_e_p95", "ΔE00 95th percentile", "CIEDE2000", "lower"),
+    ("flip", "FLIP (LDR)", "0–1", "lower"),
+    ("hdr_flip", "HDR-FLIP", "0–1", "lower"),
+)
+
+#: Columns of summary.csv taken from the metrics, in order (mse too).
+CSV_METRICS = ("mse", "rmse", "mae", "relative_mse", "bias", "energy_ratio", "psnr", "ssim",
+               "delta_e_mean", "delta_e_median", "delta_e_p95", "flip", "hdr_flip")
+
+#: (key, title, colour-bar label, floor of the colour scale's top)
+ERROR_MAPS = (
+    ("absolute", "absolute error", "|test − R3|, mean over RGB, W m$^{-2}$ sr$^{-1}$", None),
+    ("relative", "relative error", "|test − R3| / (R3 + 0.01), mean over RGB", 0.01),
+    ("delta_e", "ΔE00", "ΔE00 (CIEDE2000) of the displayed images", 1.0),
+    ("flip", "FLIP", "LDR-FLIP error of the displayed images", 0.01),
+)
+
+REGION_LABELS = {
+    "all": "all compared pixels",
+    "lit": "lit (visibility ≥ 0.98)",
+    "penumbra": "penumbra",
+    "umbra": "umbra (visibility ≤ 0.02)",
+    "indirect": "indirect-dominated (R2 − R1 > R1)",
+}
+
+SAME_AS_REASON = {
+    "R1": "the scene has no area light, so true area lights change nothing",
+    "R3": "every material is diffuse with no physical override, so the physical "
+          "material equals the Phong BSDF",
+}
+
+_TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+
+# ----------------------------------------------------------------------------
+# Small helpers
+
+
+def fmt(x, digits: int = 4) -> str:
+    """A number for reading: ``digits`` significant digits, "—" for None."""
+    if x is None:
+        return "—"
+    if isinstance(x, str):
+        return x
+    if isinstance(x, (bool, np.bool_)):
+        return "yes" if x else "no"
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    x = float(x)
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "∞" if x > 0 else "−∞"
+    if x == 0:
+        return "0"
+    return f"{x:.{digits}g}"
+
+
+def pct(x, digits: int = 3) -> str:
+    """A fraction as a percentage."""
+    return "—" if x is None or not math.isfinite(float(x)) else f"{100 * float(x):.{digits}g} %"
+
+
+def signed(x, digits: int = 4) -> str:
+    if x is None or isinstance(x, str) or not math.isfinite(float(x)) or float(x) == 0:
+        return fmt(x, digits)
+    return f"{float(x):+.{digits}g}"
+
+
+def scene_slug(name: str) -> str:
+    """A folder name for a scene: letters, digits, ``-`` and ``_`` only."""
+    slug = re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_-")
+    return slug[:64] or "scene"
+
+
+def _unique_slugs(names) -> list[str]:
+    out, seen = [], set()
+    for name in names:
+        base = scene_slug(name)
+        slug, k = base, 2
+        while slug.lower() in seen or slug.lower() in ("index", "summary"):
+            slug, k = f"{base}-{k}", k + 1
+        seen.add(slug.lower())
+        out.append(slug)
+    return out
+
+
+def _ev_name(offset: int) -> str:
+    return "" if offset == 0 else f"_ev{offset:+d}"
+
+
+def _resolve(comparison, key: str) -> str:
+    """The key whose render ``key`` shares (follows ``same_as``)."""
+    seen = set()
+    while comparison.images[key].same_as and key not in seen:
+        seen.add(key)
+        key = comparison.images[key].same_as
+    return key
+
+
+def _short(value) -> str:
+    """Compact text of a scene value (tuples, dicts, dataclasses)."""
+    if is_dataclass(value) and not isinstance(value, type):
+        inner = ", ".join(f"{f.name}={_short(getattr(value, f.name))}" for f in fields(value)
+                          if f.name != "type")
+        return f"{getattr(value, 'type', type(value).__name__)}({inner})"
+    if isinstance(value, float):
+        return fmt(value, 6)
+    if isinstance(value, (list, tuple)):
+        if value and all(isinstance(v, (tuple, list)) and len(v) == 2 for v in value):
+            return "; ".join(f"{a} {_short(b)}" for a, b in value)
+        return "(" + ", ".join(_short(v) for v in value) + ")"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_short(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
+def _paragraphs(text: str) -> list[str]:
+    return [" ".join(p.split()) for p in re.split(r"\n\s*\n", text or "") if p.strip()]
+
+
+def _first_sentence(text: str) -> str:
+    first = (_paragraphs(text) or [""])[0]
+    return re.split(r"(?<=[.!?])\s+(?=[A-Z])", first, maxsplit=1)[0]
+
+
+def _environment():
+    import jinja2
+
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), autoescape=True,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True,
+                             lstrip_blocks=True)
+    env.filters.update(num=fmt, pct=pct, signed=signed)
+    return env
+
+
+def _assets() -> dict:
+    from markupsafe import Markup
+
+    css = (_TEMPLATES / "report.css").read_text(encoding="utf-8")
+    js = (_TEMPLATES / "report.js").read_text(encoding="utf-8")
+    if "</" in js or "</style" in css:
+        raise RuntimeError("report.js / report.css must not contain '</' (inline in the page)")
+    return {"css": Markup(css), "js": Markup(js)}
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).astimezone().strftime("%Y-%m-%d %H:%M:%S %Z")
+
+
+# ----------------------------------------------------------------------------
+# Folders: staging and swapping
+
+
+def _stage_dir(parent: Path, name: str) -> Path:
+    parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        tmp = parent / f".{name}.tmp-{secrets.token_hex(4)}"
+        try:
+            tmp.mkdir()
+            return tmp
+        except FileExistsError:
+            continue
+
+
+def _swap_in(new: Path, target: Path) -> None:
+    """Move the finished folder ``new`` onto ``target`` (replacing an old one)."""
+    trash = None
+    if target.exists() or target.is_symlink():
+        trash = target.parent / f".{target.name}.trash-{secrets.token_hex(4)}"
+        os.rename(target, trash)
+    try:
+        os.rename(new, target)
+    except BaseException:
+        if trash is not None and not target.exists():
+            os.rename(trash, target)  # put the old folder back
+        raise
+    if trash is not None:
+        if trash.is_dir() and not trash.is_symlink():
+            shutil.rmtree(trash, ignore_errors=True)
+        else:
+            trash.unlink(missing_ok=True)
+
+
+def _remove_leftovers(out_dir: Path, log) -> None:
+    """Delete staging / trash folders and temporary files a killed run left behind."""
+    for p in sorted(out_dir.glob(".*.tmp-*")) + sorted(out_dir.glob(".*.trash-*")):
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+        log(f"report: removed {p.name}, left over from an interrupted run")
+
+
+# ----------------------------------------------------------------------------
+# The scene page
+
+
+def render_scene_page(comparison, scene_dir, *, index_href: str = "../index.html",
+                      log=None) -> Path:
+    """Write a scene's folder (page, images, maps, plots) and return its index.html.
+
+    ``comparison``: a :class:`compare.analysis.comparison.SceneComparison`. The folder
+    is built in a hidden sibling and swapped onto ``scene_dir`` only when
+    complete (see the module doc), so ``scene_dir`` is at every moment either
+    the old folder or the new one.
+    """
+    scene_dir = Path(scene_dir)
+    tmp = _stage_dir(scene_dir.parent, scene_dir.name)
+    try:
+        _write_scene_folder(comparison, tmp, index_href=index_href, log=log or (lambda m: None))
+        _swap_in(tmp, scene_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return scene_dir / "index.html"
+
+
+def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
+    scene = c.scene
+    for sub in ("images", "maps", "plots"):
+        (folder / sub).mkdir(parents=True, exist_ok=True)
+    say = lambda msg: log(f"[{scene.name}] {msg}")  # noqa: E731
+
+    start = time.perf_counter()
+    image_files = _write_images(c, folder)
+    say(f"images: {len(image_files)} renders as EXR + {len(EV_OFFSETS)} PNG exposures "
+        f"({time.perf_counter() - start:.1f} s)")
+
+    start = time.perf_counter()
+    maps = _write_error_maps(c, folder)
+    say(f"error maps: {sum(len(v['files']) for v in maps['variants'])} false-colour maps "
+        f"({time.perf_counter() - start:.1f} s)")
+
+    start = time.perf_counter()
+    plots = _write_plots(c, folder, maps.pop("maps"))
+    say(f"plots: {len(plots)} ({time.perf_counter() - start:.1f} s)")
+
+    if scene.path and Path(scene.path).is_file():
+        shutil.copyfile(scene.path, folder / "scene.toml")
+    atomic_write_text(folder / "comparison.json",
+                      json.dumps(comparison_json(c), indent=1, allow_nan=False) + "\n")
+    ctx = _scene_context(c, image_files, maps, plots, index_href=index_href,
+                         has_toml=(folder / "scene.toml").exists())
+    html = _environment().get_template("scene.html").render(**ctx, **_assets())
+    atomic_write_text(folder / "index.html", html)
+    say("page written")
+
+
+def _exr_metadata(c, entry) -> dict:
+    r = entry.render
+    p = c.provenance
+    return as_metadata({
+        "scene": c.scene.name, "scene_file": str(c.scene.path), "scene_hash": c.scene.source_hash,
+        "image": entry.key, "label": entry.label, "kind": entry.kind,
+        "description": entry.description, "renderer": r.settings.get("renderer", "?"),
+        "settings": r.settings, "spp": r.spp, "seed": r.seed, "seconds": r.seconds,
+        "quality": c.quality.name, "width": c.scene.camera.width,
+        "height": c.scene.camera.height, "display_exposure": c.exposure,
+        "units": "radiance, W m^-2 sr^-1, linear Rec.709 RGB",
+        "versions": {k: p.get(k) for k in ("lighting-compare", "mitsuba", "drjit", "numpy")},
+        "variant": p.get("variant"),
+    })
+
+
+def _write_images(c, folder: Path) -> dict:
+    """EXR + PNGs per distinct render; returns {key: {"exr", "png": {offset: path}}}."""
+    out = {}
+    for key, entry in c.images.items():
+        if entry.same_as:
+            continue
+        exr = f"images/{key}.exr"
+        write_exr(folder / exr, entry.render.image, layers=entry.render.layers(),
+                  metadata=_exr_metadata(c, entry))
+        pngs = {}
+        for off in EV_OFFSETS:
+            name = f"images/{key}{_ev_name(off)}.png"
+            write_png(folder / name, entry.render.image, exposure=c.exposure + off)
+            pngs[off] = name
+        out[key] = {"exr": exr, "png": pngs}
+    return out
+
+
+def _map_vmax(values: list[np.ndarray], floor: float | None) -> tuple[float, bool]:
+    """Top of a colour scale: 99th percentile over all variants, at least ``floor``."""
+    pooled = np.concatenate([v[np.isfinite(v)] for v in values]) if values else np.zeros(0)
+    top = float(np.quantile(pooled, 0.99)) if pooled.size else 0.0
+    floored = floor is not None and top < floor
+    if floored:
+        top = floor
+    if not top > 0:
+        top = float(pooled.max()) if pooled.size and pooled.max() > 0 else 1.0
+    return top, floored
+
+
+def _write_error_maps(c, folder: Path) -> dict:
+    from compare.report.plots import colour_bar, false_colour_pixels
+
+    ref = c.reference
+    variants = [k for k, e in c.images.items() if e.kind == "variant"]
+    maps = {k: error_maps(ref, c.image(k), exposure=c.exposure) for k in variants}
+    abs_floor = 0.01 * float(np.quantile(luminance(ref.astype(np.float64))[c.mask], 0.99)) \
+        if c.mask.any() else None
+    scales = {}
+    for kind, _, _, floor in ERROR_MAPS:
+        fl = abs_floor if kind == "absolute" else floor
+        scales[kind] = _map_vmax([maps[v][kind][c.mask] for v in variants], fl)
+    # One colour bar per kind (the scale is shared by every variant), and each
+    # map drawn pixel for pixel through the colour table: no figure per map.
+    bars = {}
+    for kind, title, label, _ in ERROR_MAPS:
+        vmax, _floored = scales[kind]
+        over = any(bool((maps[v][kind][c.mask] > vmax).any()) for v in variants)
+        bars[kind] = f"maps/bar_{kind}.png"
+        colour_bar(folder / bars[kind], label=label, vmax=vmax, extend="max" if over else "neither")
+    rows = []
+    for v in variants:
+        files = []
+        for kind, title, label, _ in ERROR_MAPS:
+            vmax, floored = scales[kind]
+            name = f"maps/{v}_{kind}.png"
+            false_colour_pixels(maps[v][kind], folder / name, vmax=vmax, mask=c.mask)
+            mean = float(np.mean(maps[v][kind][c.mask])) if c.mask.any() else float("nan")
+            files.append({"kind": kind, "title": title, "file": name, "bar": bars[kind],
+                          "mean": mean})
+        rows.append({"key": v, "label": c.images[v].label, "files": files})
+    return {"variants": rows, "maps": maps,
+            "scales": [{"kind": k, "title": t, "vmax": scales[k][0], "floored": scales[k][1]}
+                       for k, t, _, _ in ERROR_MAPS]}
+
+
+def _write_plots(c, folder: Path, maps: dict) -> dict:
+    from compare.report import plots
+
+    ref = c.reference.astype(np.float64)
+    variants = [k for k, e in c.images.items() if e.kind == "variant"]
+    labels = {k: c.images[k].label for k in variants}
+    out = {}
+    out["attribution"] = "plots/attribution.png"
+    plots.attribution_bars(c.attribution, folder / out["attribution"])
+    y_ref = luminance(ref)
+    signed_err = {labels[k]: luminance(c.image(k).astype(np.float64)) - y_ref for k in variants}
+    out["histogram_luminance"] = "plots/histogram_luminance.png"
+    plots.error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
+                          symmetric=True,
+                          xlabel="signed luminance error, test − R3, W m$^{-2}$ sr$^{-1}$",
+                          title="Per-pixel signed luminance error")
+    de = {labels[k]: maps[k]["delta_e"] for k in variants}
+    out["histogram_delta_e"] = "plots/histogram_delta_e.png"
+    plots.error_histogram(de, folder / out["histogram_delta_e"], mask=c.mask,
+                          xlabel="ΔE00 (CIEDE2000) of the displayed images",
+                          title="Per-pixel colour difference")
+    if c.noise:
+        out["convergence"] = "plots/convergence.png"
+        plots.convergence_plot(c.noise, c.images[REFERENCE].render.spp,
+                               folder / out["convergence"], labels=labels)
+    return out
+
+
+def _best(values: list, rule: str):
+    vals = [(i, v) for i, v in enumerate(values) if v is not None and math.isfinite(v)]
+    if len(vals) < 2:
+        return None
+    score = {"lower": lambda v: v, "higher": lambda v: -v, "one": lambda v: abs(v - 1.0),
+             "zero": lambda v: abs(v)}[rule]
+    return min(vals, key=lambda iv: score(iv[1]))[0]
+
+
+def _metrics_table(c) -> dict:
+    variants = [k for k, e in c.images.items() if e.kind == "variant" and k in c.metrics]
+    rows = []
+    for key, label, unit, better in METRICS:
+        values = [c.metrics[v][key].value if key in c.metrics[v] else None for v in variants]
+        best = _best(values, better)
+        cells = []
+        for i, v in enumerate(variants):
+            ci = c.intervals.get(v, {}).get(key)
+            cells.append({"value": values[i], "best": i == best,
+                          "ci": (ci.low, ci.high) if ci is not None and key == "rmse" else None})
+        rows.append({"key": key, "label": label, "unit": unit, "better": better, "cells": cells})
+    first = c.metrics[variants[0]] if variants else {}
+
+    def param(metric, *path):
+        d = first.get(metric).params if metric in first else {}
+        for p in path:
+            d = d.get(p, {}) if isinstance(d, dict) else {}
+        return None if d == {} else d
+
+    notes = {
+        "exposure": c.exposure, "pixels": param("rmse", "pixels"),
+        "eps": param("relative_mse", "eps"), "flip_ppd": param("flip", "flip", "ppd"),
+        "flip_tonemapper": param("hdr_flip", "flip", "tonemapper"),
+        "hdr_start": param("hdr_flip", "flip", "startExposure"),
+        "hdr_stop": param("hdr_flip", "flip", "stopExposure"),
+        "lab_white": param("delta_e_mean", "illuminant"),
+        "lab_white_xy": param("delta_e_mean", "illuminant_xy"),
+        "ssim_win": param("ssim", "win_size"), "ssim_gaussian": param("ssim", "gaussian_weights"),
+        "luminance": param("energy_ratio", "luminance_weights"),
+        "ci_method": (c.intervals.get(variants[0], {}).get("rmse").method
+                      if variants and "rmse" in c.intervals.get(variants[0], {}) else None),
+    }
+    return {"variants": [{"key": v, "label": c.images[v].label} for v in variants],
+            "rows": rows, "notes": notes}
+
+
+def _noise_rows(c) -> list:
+    spp = c.images[REFERENCE].render.spp
+    rows = []
+    for v, n in c.noise.items():
+        deb = n["debiased_mse_luminance"]
+        need = None
+        if deb is not None and deb > 0 and n["noise_luminance"] >= 0:
+            need = spp_for_noise(0.05, deb, spp, n["noise_luminance"], kind="variance")
+        rows.append({"key": v, "label": c.images[v].label, "mse": n["mse_luminance"],
+                     "noise": n["noise_luminance"], "debiased": deb,
+                     "share": n["noise_share"], "spp_5": need})
+    return rows
+
+
+def _image_cards(c, files) -> dict:
+    groups = {"variant": [], "rung": []}
+    for key, e in c.images.items():
+        card = {"key": key, "label": e.label, "description": e.description, "kind": e.kind,
+                "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
+                "same_as": e.same_as, "reason": SAME_AS_REASON.get(key, "")}
+        if not e.same_as:
+            card.update(png=files[key]["png"][0], exr=files[key]["exr"])
+        groups[e.kind].append(card)
+    for key, why in c.skipped.items():
+        groups["variant"].append({"key": key, "label": key, "description": "", "kind": "variant",
+                                  "skipped": why, "same_as": None})
+    return groups
+
+
+def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
+    s = c.scene
+    cam = s.camera
+    ref_spp = c.images[REFERENCE].render.spp
+    image_data = {
+        "offsets": list(EV_OFFSETS), "exposure": c.exposure,
+        "images": {k: {"label": c.images[k].label,
+                       "png": {str(o): p for o, p in v["png"].items()}} for k, v in files.items()},
+    }
+    choices = [{"key": k, "label": c.images[k].label, "kind": c.images[k].kind} for k in files]
+    materials = [{"name": m.name, "kd": _short(m.kd), "ks": _short(m.ks), "ka": _short(m.ka),
+                  "n": m.shininess, "physical": _short(m.physical) if m.physical else "—"}
+                 for m in s.materials.values()]
+    lights = [{"type": getattr(light, "type", "?"), "text": _short(light)} for light in s.lights]
+    v = c.validation
+    fa = c.fitted_ambient
+    a = c.attribution
+    prov = dict(c.provenance)
+    cached = prov.pop("cached_rungs", [])
+    renders = [{"key": k, "label": e.label, "renderer": e.render.settings.get("renderer", "?"),
+                "how": _short({k2: v2 for k2, v2 in e.render.settings.items()
+                               if k2 not in ("renderer", "variant", "materials_table")}),
+                "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
+                "cached": k in cached}
+               for k, e in c.images.items() if not e.same_as]
+    return {
+        "sections": SECTIONS, "index_href": index_href, "generated": _now(),
+        "version": __version__, "scene": s, "description": _paragraphs(s.description),
+        "quality": c.quality, "camera": cam, "exposure": c.exposure, "ref_spp": ref_spp,
+        "materials": materials, "lights": lights, "warnings": list(s.warnings),
+        "has_toml": has_toml, "cards": _image_cards(c, files), "image_data": image_data,
+        "choices": choices, "default_a": "classic" if "classic" in files else choices[0]["key"],
+        "default_b": _resolve(c, REFERENCE), "aspect": cam.width / cam.height,
+        "ev_offsets": EV_OFFSETS, "maps": maps, "metrics": _metrics_table(c),
+        "attribution": a, "regions": c.regions, "region_labels": REGION_LABELS,
+        "step_keys": [st.key for st in a.steps], "step_labels": {st.key: st.label for st in a.steps},
+        "fitted": fa, "validation": v, "skipped": c.skipped, "noise_rows": _noise_rows(c),
+        "plots": plots, "provenance": prov, "cached_rungs": cached, "renders": renders,
+        "timings": c.timings, "headline": c.headline(),
+    }
+
+
+# ----------------------------------------------------------------------------
+# Per-scene JSON and the summaries
+
+
+def comparison_json(c) -> dict:
+    """Everything numeric about one comparison, JSON-able (no images)."""
+    return to_jsonable({
+        "scene": c.scene.name, "description": c.scene.description,
+        "scene_file": str(c.scene.path), "quality": c.quality.name, "exposure": c.exposure,
+        "width": c.scene.camera.width, "height": c.scene.camera.height,
+        "spp": c.images[REFERENCE].render.spp, "seed": c.images[REFERENCE].render.seed,
+        "reference": REFERENCE, "headline": c.headline(),
+        "metrics": c.metrics, "intervals": c.intervals, "noise": c.noise,
+        "attribution": c.attribution, "regions": c.regions, "fitted_ambient": c.fitted_ambient,
+        "validation": c.validation, "skipped": c.skipped, "provenance": c.provenance,
+        "timings": c.timings,
+        "images": {k: {"label": e.label, "kind": e.kind, "same_as": e.same_as,
+                       "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
+                       "settings": as_metadata(e.render.settings)} for k, e in c.images.items()},
+    })
+
+
+def summary_rows(comparisons, slugs=None) -> list[dict]:
+    """One dict per (scene, variant): identity columns, then every metric's float.
+
+    Values are the :class:`compare.analysis.metrics.MetricResult` values themselves
+    (``rmse_ci_low`` / ``rmse_ci_high``: the RMSE interval's ends; None where
+    a metric is absent).
+    """
+    slugs = slugs or _unique_slugs(c.scene.name for c in comparisons)
+    rows = []
+    for c, slug in zip(comparisons, slugs):
+        ref = c.images[REFERENCE].render
+        valid = None if c.validation is None else ("pass" if c.validation.passed else "FAIL")
+        for v, m in c.metrics.items():
+            row = {"scene": c.scene.name, "slug": slug, "variant": v,
+                   "label": c.images[v].label, "quality": c.quality.name,
+                   "width": c.scene.camera.width, "height": c.scene.camera.height,
+                   "spp": ref.spp, "seed": ref.seed, "exposure": c.exposure}
+            for key in CSV_METRICS:
+                row[key] = m[key].value if key in m else None
+            ci = c.intervals.get(v, {}).get("rmse")
+            row["rmse_ci_low"] = ci.low if ci is not None else None
+            row["rmse_ci_high"] = ci.high if ci is not None else None
+            row["noise_share_luminance"] = c.noise.get(v, {}).get("noise_share")
+            row["validation"] = valid
+            rows.append(row)
+    return rows
+
+
+def _csv_text(rows) -> str:
+    buf = io.StringIO()
+    if not rows:
+        return ""
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
+                    for k, v in r.items()})
+    return buf.getvalue()
+
+
+def _md_cell(x) -> str:
+    text = fmt(x) if not isinstance(x, str) else x
+    # Escape what would break the table or turn into HTML / emphasis; "_" inside
+    # words is plain text in CommonMark, so snake_case names stay readable.
+    return re.sub(r"([|<>*`\\])", r"\\\1", text)
+
+
+def summary_markdown(comparisons, slugs=None) -> str:
+    """Markdown tables (metrics of every variant vs R3; attribution) ready to paste."""
+    lines = []
+    q = sorted({c.quality.name for c in comparisons})
+    lines.append("## Phong variants against the physical reference (R3)")
+    lines.append("")
+    lines.append(f"Quality: {', '.join(q)}. Linear metrics in radiance units (W m^-2 sr^-1); "
+                 "display metrics (PSNR, SSIM, ΔE00, FLIP) after each scene's exposure and "
+                 "sRGB encoding. Values rounded to 4 significant digits; full precision in "
+                 "summary.csv / summary.json.")
+    lines.append("")
+    head = ["scene", "variant", "RMSE", "RMSE 95 % CI", "MAE", "bias", "rel. MSE",
+            "energy ratio", "PSNR (dB)", "SSIM", "ΔE00 mean", "ΔE00 median", "ΔE00 p95", "FLIP",
+            "HDR-FLIP"]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "|".join([":---", ":---"] + ["---:"] * (len(head) - 2)) + "|")
+    for r in summary_rows(comparisons, slugs):
+        ci = ("—" if r["rmse_ci_low"] is None
+              else f"[{fmt(r['rmse_ci_low'])}, {fmt(r['rmse_ci_high'])}]")
+        cells = [r["scene"], r["label"], r["rmse"], ci, r["mae"], r["bias"],
+                 r["relative_mse"], r["energy_ratio"], r["psnr"], r["ssim"], r["delta_e_mean"],
+                 r["delta_e_median"], r["delta_e_p95"], r["flip"], r["hdr_flip"]]
+        lines.append("| " + " | ".join(_md_cell(x) for x in cells) + " |")
+    lines.append("")
+    lines.append("## Attribution of the classic Phong error (P − R3), share of the summed step MSE")
+    lines.append("")
+    if comparisons:
+        steps = comparisons[0].attribution.steps
+        head = ["scene", "total RMSE"] + [f"{s.label} ({s.definition})" for s in steps]
+        lines.append("| " + " | ".join(_md_cell(h) for h in head) + " |")
+        lines.append("|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|")
+        for c in comparisons:
+            shares = {s.key: s.mse_share for s in c.attribution.steps}
+            cells = [_md_cell(c.scene.name), _md_cell(c.attribution.total_rmse)]
+            cells += [_md_cell(pct(shares.get(s.key))) for s in steps]
+            lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    return "\n".join(lines)
+
+
+def summary_json(comparisons, slugs=None) -> dict:
+    slugs = slugs or _unique_slugs(c.scene.name for c in comparisons)
+    return to_jsonable({
+        "generated": _now(), "lighting-compare": __version__, "reference": REFERENCE,
+        "rows": summary_rows(comparisons, slugs),
+        "scenes": [dict(comparison_json(c), slug=slug, page=f"{slug}/index.html")
+                   for c, slug in zip(comparisons, slugs)],
+    })
+
+
+def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | None = None) -> Path:
+    """Write summary.csv / .json / .md and then index.html into ``out_dir``; return index.html.
+
+    ``comparisons``: the scenes, in order; ``slugs``: their folder names
+    (default: :func:`scene_slug` of each scene's name, made unique). Every
+    scene's page ``out_dir/<slug>/index.html`` must exist already (write it
+    with :func:`render_scene_page`): the index never links to a missing page.
+    """
+    out = Path(out_dir)
+    comparisons = list(comparisons)
+    slugs = list(slugs) if slugs is not None else _unique_slugs(c.scene.name for c in comparisons)
+    missing = [s for s in slugs if not (out / s / "index.html").is_file()]
+    if missing:
+        raise FileNotFoundError(f"scene pages missing in {out}: {', '.join(missing)} "
+                                "(write them with render_scene_page first)")
+    atomic_write_text(out / "summary.csv", _csv_text(summary_rows(comparisons, slugs)))
+    atomic_write_text(out / "summary.json",
+                      json.dumps(summary_json(comparisons, slugs), indent=1, allow_nan=False) + "\n")
+    atomic_write_text(out / "summary.md", summary_markdown(comparisons, slugs))
+    rows = []
+    for c, slug in zip(comparisons, slugs):
+        h = c.headline()
+        rows.append({"slug": slug, "name": c.scene.name,
+                     "summary": _first_sentence(c.scene.description),
+                     "description": " ".join(_paragraphs(c.scene.description)),
+                     "headline": h, "width": c.scene.camera.width,
+                     "height": c.scene.camera.height,
+                     "spp": c.images[REFERENCE].render.spp,
+                     "thumb_ref": f"{slug}/images/{_resolve(c, REFERENCE)}.png",
+                     "thumb_phong": f"{slug}/images/classic.png" if "classic" in c.images else None,
+                     "seconds": c.timings.get("total")})
+    prov = comparisons[0].provenance if comparisons else {}
+    html = _environment().get_template("index.html").render(
+        rows=rows, generated=_now(), version=__version__, provenance=prov,
+        qualities=sorted({c.quality.name for c in comparisons}), build_seconds=build_seconds,
+        **_assets())
+    return atomic_write_text(out / "index.html", html)
+
+
+# ----------------------------------------------------------------------------
+# The whole report
+
+
+def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
+                 progress: bool = False) -> Path:
+    """Compare every scene and write the report; returns the path of ``out_dir/index.html``.
+
+    ``scene_paths``: scene TOML files (all are loaded and validated before
+    any rendering). ``quality``: a :data:`compare.analysis.comparison.QUALITIES` name or
+    value. ``cache``: a :class:`compare.render.cache.Cache` for the references.
+    ``log(line)``: one line per scene and stage (rungs with spp and seconds,
+    the time left estimated from the scenes finished so far); the last line
+    is the index page's path. ``progress``: progress bars on the renders.
+
+    Nothing is swapped in before every scene has finished: an exception or
+    Ctrl-C leaves the previous report in ``out_dir`` unchanged (module doc).
+    """
+    from compare.scene.model import load_scene
+
+    log = log or (lambda msg: None)
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    if isinstance(quality, str) and quality not in QUALITIES:
+        raise ValueError(f"unknown quality {quality!r}; choose one of {', '.join(QUALITIES)}")
+    q = QUALITIES[quality] if isinstance(quality, str) else quality
+    if isinstance(scene_paths, (str, os.PathLike)):
+        scene_paths = [scene_paths]
+    scenes = [load_scene(p) for p in scene_paths]
+    if not scenes:
+        raise ValueError("build_report needs at least one scene file")
+    out.mkdir(parents=True, exist_ok=True)
+    _remove_leftovers(out, log)
+    slugs = _unique_slugs(s.name for s in scenes)
+    work = []
+    for s in scenes:
+        sc = scaled_scene(s, q)
+        work.append(sc.camera.width * sc.camera.height * sc.render.spp)
+    n = len(scenes)
+    staged: list[tuple[Path, Path]] = []
+    swapping = False
+    comparisons = []
+    done_work, done_seconds = 0, 0.0
+
+    def eta(remaining_work):
+        if not done_work:
+            return "time left: unknown until a scene has finished"
+        left = done_seconds / done_work * remaining_work
+        return f"about {left:.0f} s left (estimated from {len(comparisons)} finished scene(s))"
+
+    try:
+        for i, (scene, slug) in enumerate(zip(scenes, slugs), start=1):
+            prefix = f"[{i}/{n}]"
+            sc = scaled_scene(scene, q)
+            log(f"{prefix} {scene.name}: {sc.camera.width}x{sc.camera.height}, "
+                f"{sc.render.spp} spp, quality {q.name}; {eta(sum(work[i - 1:]))}")
+            start = time.perf_counter()
+            c = compare_scene(scene, quality=q, cache=cache, progress=progress,
+                              log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            compared = time.perf_counter() - start
+            tmp = _stage_dir(out, slug)
+            staged.append((tmp, out / slug))
+            _write_scene_folder(c, tmp, index_href="../index.html",
+                                log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            comparisons.append(c)
+            seconds = time.perf_counter() - start
+            done_work += work[i - 1]
+            done_seconds += seconds
+            log(f"{prefix} {scene.name}: done in {seconds:.1f} s (comparison {compared:.1f} s, "
+                f"page {seconds - compared:.1f} s); {eta(sum(work[i:]))}"
+                if i < n else f"{prefix} {scene.name}: done in {seconds:.1f} s")
+        swapping = True
+        for tmp, target in staged:
+            _swap_in(tmp, target)
+        staged.clear()
+        index = render_index(comparisons, out, slugs=slugs,
+                             build_seconds=time.perf_counter() - t0)
+    except BaseException as exc:
+        for tmp, _ in staged:
+            shutil.rmtree(tmp, ignore_errors=True)
+        what = (f"some scene folders were already replaced; {out / 'index.html'} is the old index"
+                if swapping else f"nothing was replaced: the report in {out} is as it was")
+        log(f"report: stopped ({type(exc).__name__}{': ' + str(exc) if str(exc) else ''}); {what}")
+        raise
+    log(f"report: {len(comparisons)} scene(s) in {time.perf_counter() - t0:.1f} s")
+    log(str(index.resolve()))
+    return index

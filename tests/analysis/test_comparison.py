@@ -1,0 +1,81 @@
+"""The end-to-end comparison of a scene (tiny sizes)."""
+
+import numpy as np
+import pytest
+
+from compare.render.cache import Cache
+from compare.analysis.comparison import QUALITIES, compare_scene, scaled_scene
+from compare.scene.model import load_scene
+from compare.analysis.sweep import parse_sweep, run_sweep, set_field
+
+from tests.conftest import SCENES
+
+
+@pytest.fixture(scope="module")
+def soft(tmp_path_factory):
+    return compare_scene(SCENES / "soft_shadows.toml", quality="tiny",
+                         cache=Cache(tmp_path_factory.mktemp("cache")))
+
+
+def test01_everything_present(soft):
+    assert set(soft.metrics) == {"classic", "fixed_function", "blinn", "normalized", "area_samples"}
+    assert {"R0", "R1", "R2", "R3"} <= set(soft.images)
+    assert soft.mask.shape == soft.reference.shape[:2] and soft.mask.any()
+    for key, results in soft.metrics.items():
+        assert np.isfinite(results["rmse"].value)
+        lo, hi = soft.intervals[key]["rmse"].low, soft.intervals[key]["rmse"].high
+        assert lo <= results["rmse"].value <= hi
+
+
+def test02_energy_terms_sum_to_total(soft):
+    a = soft.attribution
+    assert sum(s.energy for s in a.steps) == pytest.approx(a.total_energy, rel=1e-9, abs=1e-12)
+
+
+def test03_normalized_model_mismatch_passes_validation(soft):
+    assert soft.validation is not None and soft.validation.passed, soft.validation.verdict
+
+
+def test04_regions(soft):
+    names = {r.region for r in soft.regions}
+    assert {"all", "lit", "penumbra"} <= names
+    by = {r.region: r.pixels for r in soft.regions}
+    assert by["lit"] + by["penumbra"] + by.get("umbra", 0) <= by["all"]
+
+
+def test05_fitted_ambient_not_worse_than_none(soft):
+    f = soft.fitted_ambient
+    assert f.rmse_fitted <= f.rmse_none + 1e-12
+    assert all(x >= 0 for x in f.ia)
+
+
+def test06_quality_scaling():
+    scene = load_scene(SCENES / "cornell_box.toml")
+    final = scaled_scene(scene, QUALITIES["final"])
+    assert final.camera.width == 2 * scene.camera.width and final.render.spp == 4 * scene.render.spp
+
+
+def test07_sweep_rows(tmp_path):
+    spec = parse_sweep("lights[0].shape.size=0.4:1.6:2")
+    result = run_sweep(SCENES / "soft_shadows.toml", spec, quality="tiny", cache=Cache(tmp_path))
+    assert [r["value"] for r in result.rows] == [0.4, 1.6]
+    # a larger light: more soft-shadow error (the 'area' step grows)
+    assert result.rows[1]["area_rmse"] > result.rows[0]["area_rmse"]
+
+
+def test08_sweep_field_errors():
+    with pytest.raises(KeyError, match="no field lights\\[5\\]"):
+        set_field({"lights": [{}]}, "lights[5].radiance", 1.0)
+    with pytest.raises(ValueError, match="START:STOP:COUNT"):
+        parse_sweep("lights[0].radiance=1:2")
+    assert parse_sweep("materials.m.shininess=5,50").values == (5.0, 50.0)
+
+
+def test09_sweep_plot(tmp_path):
+    from compare.analysis.sweep import SweepResult, plot_sweep
+
+    rows = tuple({"value": v, "total_rmse": 0.1 * v,
+                  **{f"{k}_rmse": 0.01 * v for k in ("model", "area", "indirect", "material",
+                                                      "ambient")}} for v in (1.0, 2.0, 3.0))
+    out = plot_sweep(SweepResult("s", "lights[0].shape.size", rows), tmp_path / "sweep.png")
+    assert out.stat().st_size > 1000

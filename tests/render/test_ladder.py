@@ -1,0 +1,113 @@
+"""The reference ladder: rungs, aliases, cache, and analytic checks."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from compare.render.cache import Cache, same_arrays
+from compare.render.ladder import rung_specs, render_ladder
+from compare.scene.model import load_scene
+
+from tests.conftest import SCENES
+
+
+def _tiny(name, spp=8, scale=4):
+    scene = load_scene(SCENES / name)
+    cam = replace(scene.camera, width=scene.camera.width // scale,
+                  height=scene.camera.height // scale)
+    return replace(scene, camera=cam, render=replace(scene.render, spp=spp))
+
+
+def test01_aliases():
+    plane = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "lambert_plane.toml"))}
+    assert plane == {"R0": None, "R1": "R0", "R2": None, "R3": "R2"}
+    box = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "cornell_box.toml"))}
+    assert box == {"R0": None, "R1": None, "R2": None, "R3": None}
+
+
+def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
+    scene = _tiny("lambert_sphere.toml")
+    calls = []
+    ladder = render_ladder(scene, cache=Cache(tmp_path),
+                           on_rung=lambda name, cached, s: calls.append(name))
+    assert "R1" not in calls and "R3" not in calls          # aliases: not rendered
+    assert ladder.renders["R1"] is ladder.renders["R0"]
+    assert np.array_equal(ladder.renders["R0"].image - ladder.renders["R1"].image,
+                          np.zeros_like(ladder.renders["R0"].image))
+
+
+def test03_cache_hit_identical_without_rendering(tmp_path):
+    scene = _tiny("soft_shadows.toml")
+    cache = Cache(tmp_path)
+    first = render_ladder(scene, cache=cache)
+    assert not any(first.cached.values())
+    second = render_ladder(scene, cache=cache)
+    assert all(second.cached.values())
+    for name in first.renders:
+        assert same_arrays(first.renders[name], second.renders[name])
+    # a different spp is a different key
+    third = render_ladder(scene, spp=4, cache=cache)
+    assert not any(third.cached.values())
+
+
+def test04_corrupted_entry_rerendered(tmp_path):
+    scene = _tiny("soft_shadows.toml")
+    cache = Cache(tmp_path)
+    render_ladder(scene, cache=cache)
+    victim = sorted(tmp_path.glob("*.exr"))[0]
+    victim.write_bytes(victim.read_bytes()[:200])              # truncated
+    again = render_ladder(scene, cache=cache)
+    assert sum(not c for c in again.cached.values()) == 1
+    assert victim.exists()                                       # re-rendered and stored
+
+
+def test05_lambert_plane_r0_equals_analytic_irradiance():
+    """R0 of lambert_plane (Mitsuba, the Phong BSDF with ks = 0, direct light):
+    every plane pixel's mean equals kd I cos(theta) / (pi r^2) at the pixel
+    centre within 3 sigma of its own noise (the sub-pixel average of a smooth
+    function differs from its centre value only to second order)."""
+    from tests.render.test_phong import plane_hits
+
+    scene = load_scene(SCENES / "lambert_plane.toml")
+    r0 = render_ladder(scene, rungs=("R0",), cache=Cache(enabled=False)).renders["R0"]
+    p, _, _, inside = plane_hits(scene.camera, 2.0)
+    light = scene.lights[0]
+    to_l = np.asarray(light.position) - p
+    r2 = np.sum(to_l ** 2, axis=-1)
+    cos = to_l[..., 1] / np.sqrt(r2)
+    expected = (np.asarray(scene.materials["grey"].kd) * light.intensity[0]
+                * (np.maximum(cos, 0) / (math.pi * r2))[..., None])
+    sigma = np.sqrt(r0.variance_of_mean_xyz()[..., 1])
+    edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
+    keep = inside & (edge > 0.05)            # pixels wholly on the plane
+    assert keep.sum() > 0.5 * keep.size
+    weights = np.array([0.212671, 0.715160, 0.072169])   # Y row of Mitsuba's RGB -> XYZ
+    y_r0 = r0.image.astype(np.float64) @ weights
+    y_expected = expected @ weights
+    ok = np.abs(y_r0 - y_expected)[keep] <= 3 * sigma[keep] + 1e-6
+    assert ok.mean() > 0.99, ok.mean()
+    # a light 2 % off is told apart in most pixels
+    off = np.abs(y_r0 - 1.02 * y_expected)[keep] > 3 * sigma[keep] + 1e-6
+    assert off.mean() > 0.5, off.mean()
+
+
+def test06_area_light_plane_r1_matches_lambert_polygon_formula():
+    """The suite's area_light_plane, rung R1 (true area light, direct): the
+    floor's centre under the square light of half-size a = 0.5 at height
+    h = 1, Le = 1: L = kd E / pi with E = 4 (a / s) atan(a / s),
+    s = sqrt(a^2 + h^2), within 3 standard errors. The camera is narrowed
+    to look at that point only (same light and floor as the file)."""
+    scene = load_scene(SCENES / "area_light_plane.toml")
+    cam = replace(scene.camera, fov=0.5, width=3, height=3)
+    scene = replace(scene, camera=cam, render=replace(scene.render, spp=1024))
+    r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
+    a, h = 0.5, 1.0
+    s = math.hypot(a, h)
+    expected = scene.materials["floor"].kd[0] * 4 * (a / s) * math.atan(a / s) / math.pi
+    value = float(r1.image[1, 1, 1])
+    sigma = math.sqrt(r1.variance_of_mean_xyz()[1, 1, 1])
+    assert 0 < sigma < 0.01 * expected
+    assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
+    print(f"R1 {value:.5f}, Lambert {expected:.5f}, sigma {sigma:.2e}")
+    assert abs(value - 1.02 * expected) > 3 * sigma         # 2 % off would be rejected
