@@ -43,7 +43,7 @@ TARGET_MEMORY_GIB = 4.0
 
 def bench_scene(width=512, height=512, spp=4):
     """The benchmark scene: a sphere on a plane, one point light."""
-    from compare.scene.model import parse_scene
+    from compare.scene import parse_scene
 
     return parse_scene({
         "name": "bench_sphere_plane",

@@ -49,7 +49,7 @@ def cmd_doctor(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from compare.scene.model import SceneError, load_scene
+    from compare.scene import SceneError, load_scene
 
     failed = 0
     for path in _scene_paths(args.scenes):
@@ -100,7 +100,7 @@ def write_render(path: Path, scene, render, *, exposure: float = 0.0) -> tuple[P
 
 
 def cmd_render(args) -> int:
-    from compare.scene.model import load_scene
+    from compare.scene import load_scene
 
     if args.out and not args.out.lower().endswith(".exr"):
         raise UsageError(f"--out: found {args.out}, expected a path ending in .exr")
@@ -440,7 +440,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse exits 2 on bad options
     from compare.backend import BackendError
-    from compare.scene.model import SceneError
+    from compare.scene import SceneError
 
     try:
         return args.func(args)

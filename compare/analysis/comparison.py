@@ -27,7 +27,7 @@ from compare.render.passes import one_spp_per_pass
 from compare.analysis.metrics import compute_all, luminance
 from compare.render.phong import (PhongOptions, ambient_coefficient, area_light_visibility,
                              emitter_coverage, render_phong)
-from compare.scene.model import Scene, load_scene
+from compare.scene import Scene, load_scene
 from compare.analysis.statistics import confidence_intervals, luminance_noise
 from compare.analysis.validation import check_against
 

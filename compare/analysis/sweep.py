@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.analysis.comparison import compare_scene
-from compare.scene.model import SceneError, field_path, parse_scene
+from compare.scene import SceneError, field_path, parse_scene
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
            "format_sweep", "plot_sweep", "STEP_KEYS"]

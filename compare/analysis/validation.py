@@ -28,7 +28,7 @@ from pathlib import Path
 from compare.render.cache import Cache, render_key
 from compare.render.phong import PhongOptions, emitter_coverage, render_phong
 from compare.render.passes import one_spp_per_pass, render_direct_per_light
-from compare.scene.model import Scene, load_scene
+from compare.scene import Scene, load_scene
 from compare.analysis.statistics import HypothesisTest, rgb_to_xyz, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",

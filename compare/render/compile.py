@@ -36,7 +36,7 @@ import numpy as np
 
 from compare import backend
 from compare.scene.emitters import center_point, emitter_geometry
-from compare.scene.model import Material, Scene, Shape
+from compare.scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
            "MATERIAL_MODES", "AREA_LIGHT_MODES"]

@@ -30,7 +30,7 @@ from dataclasses import dataclass, replace
 from compare.render.cache import Cache, render_key
 from compare.render.compile import compile_scene
 from compare.render.passes import one_spp_per_pass, render_direct_per_light, render_mitsuba
-from compare.scene.model import Scene
+from compare.scene import Scene
 
 __all__ = ["RUNGS", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH", "Ladder"]
 

@@ -65,7 +65,7 @@ from compare.render import passes as references
 from compare.progress import progress as show_progress
 from compare.scene.emitters import center_point, emitter_geometry, parse_strategy, stratified_points
 from compare.render.passes import Render, pass_plan, pass_seed
-from compare.scene.model import Scene
+from compare.scene import Scene
 
 __all__ = ["PhongOptions", "PointSource", "DirectionalSource", "light_sources", "render_phong",
            "emitter_coverage", "area_light_visibility", "ambient_coefficient", "MaterialError", "MODELS", "SHADOWS", "UNROLL_LIMIT"]

@@ -747,7 +747,7 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
     Nothing is swapped in before every scene has finished: an exception or
     Ctrl-C leaves the previous report in ``out_dir`` unchanged (module doc).
     """
-    from compare.scene.model import load_scene
+    from compare.scene import load_scene
 
     log = log or (lambda msg: None)
     t0 = time.perf_counter()

@@ -1,0 +1,17 @@
+"""Stage 1: scene files in, a validated, immutable :class:`Scene` out.
+
+:mod:`~compare.scene.schema` (the file format's schema and messages),
+:mod:`~compare.scene.model` (the records), :mod:`~compare.scene.load`
+(parsing and cross-field checks), :mod:`~compare.scene.emitters` (area-light
+geometry). The names below are the stage's public face.
+"""
+
+from compare.scene.load import load_scene, parse_scene
+from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
+                                 PointLight, RenderSettings, Scene, Shape, rotation_matrix,
+                                 transform_matrix)
+from compare.scene.schema import LIGHT_TYPES, SCHEMA, SHAPE_TYPES, SceneError, field_path
+
+__all__ = ["load_scene", "parse_scene", "AmbientLight", "AreaLight", "Camera", "DirectionalLight",
+           "Material", "PointLight", "RenderSettings", "Scene", "Shape", "rotation_matrix",
+           "transform_matrix", "LIGHT_TYPES", "SCHEMA", "SHAPE_TYPES", "SceneError", "field_path"]

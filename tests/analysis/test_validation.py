@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from compare.render.phong import PhongOptions
-from compare.scene.model import load_scene
+from compare.scene import load_scene
 from compare.analysis.validation import FAULTS, injected_fault, validate_scene, validation_setup
 
 from tests.conftest import ROOT, SCENES

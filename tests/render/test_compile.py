@@ -8,7 +8,7 @@ import pytest
 from compare.scene.emitters import emitter_geometry
 from compare.render.compile import compile_scene, ggx_alpha, physical_bsdf
 from compare.render.passes import render_mitsuba
-from compare.scene.model import load_scene
+from compare.scene import load_scene
 
 from tests.conftest import SCENES
 

@@ -7,7 +7,7 @@ import numpy as np
 
 from compare.render.cache import Cache, same_arrays
 from compare.render.ladder import rung_specs, render_ladder
-from compare.scene.model import load_scene
+from compare.scene import load_scene
 
 from tests.conftest import SCENES
 

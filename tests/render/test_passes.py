@@ -5,7 +5,7 @@ import math
 
 from compare.render.compile import compile_scene
 from compare.render.passes import pass_plan, pass_seed, render_mitsuba
-from compare.scene.model import parse_scene
+from compare.scene import parse_scene
 
 
 def test01_pass_plan_covers_spp():

@@ -23,7 +23,7 @@ from compare.scene.emitters import CENTER_OFFSET
 from compare.render.compile import compile_scene
 from compare.render.phong import PhongOptions, render_phong
 from compare.render.passes import render_mitsuba
-from compare.scene.model import parse_scene
+from compare.scene import parse_scene
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
 FLOOR = [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]      # rectangle normal +z -> +y

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from compare.scene.model import SceneError, load_scene, parse_scene, transform_matrix
+from compare.scene import SceneError, load_scene, parse_scene, transform_matrix
 
 from tests.conftest import ROOT, SCENES
 

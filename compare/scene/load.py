@@ -1,0 +1,188 @@
+"""Scene files: TOML in, a validated, immutable :class:`Scene` out.
+
+A scene file declares the camera, materials, shapes, lights and render
+defaults (the README documents every field). Loading is two steps:
+
+1. the parsed TOML is checked against a JSON schema (unknown keys, types,
+   ranges), one error message per problem, each naming the file, the field
+   path (``shapes[2].radius``), what was found and what was expected;
+2. cross-field checks the schema cannot express: material references, mesh
+   files (present, inside the scene's folder), a non-degenerate camera,
+   uniform scale on spheres.
+
+Conventions: positions in scene units (metres), angles in degrees, colours
+as linear RGB (Rec.709 primaries) given as a scalar or an ``[r, g, b]``
+triple; point-light intensity in W/sr, directional irradiance in W/m^2,
+area-light radiance in W/(m^2 sr).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
+                                 PointLight, RenderSettings, Scene, Shape, rgb3)
+from compare.scene.schema import SceneError, field_path, schema_problems
+
+__all__ = ["load_scene", "parse_scene", "SceneError", "field_path"]
+
+
+# ----------------------------------------------------------------------------
+# Parsing
+# ----------------------------------------------------------------------------
+
+def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
+    params = {k: v for k, v in raw.items() if k not in ("type", "material", "transform")}
+    steps = tuple((next(iter(s)), next(iter(s.values()))) for s in raw.get("transform", []))
+    for i, (op, value) in enumerate(steps):
+        if op == "rotate" and np.linalg.norm(value["axis"]) == 0:
+            problems.append(f"{where}.transform[{i}].rotate.axis: found [0, 0, 0], expected a non-zero axis")
+    kind = raw["type"]
+    if kind == "sphere":
+        params.setdefault("center", [0.0, 0.0, 0.0])
+        params.setdefault("radius", 1.0)
+        scales = [rgb3(v) for op, v in steps if op == "scale"]
+        if any(max(s) - min(s) > 1e-12 * max(s) for s in scales):
+            problems.append(f"{where}.transform: found a non-uniform scale on a sphere, "
+                            "expected a uniform scale (use radius)")
+    elif kind == "rectangle":
+        size = params.get("size", 2.0)
+        params["size"] = [float(size)] * 2 if isinstance(size, (int, float)) else [float(s) for s in size]
+    elif kind == "disk":
+        params.setdefault("radius", 1.0)
+    elif kind == "cube":
+        params.setdefault("size", 2.0)
+    elif kind == "mesh":
+        params.setdefault("face_normals", False)
+        if folder is not None:
+            rel = params["file"]
+            target = (folder / rel).resolve()
+            if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
+                problems.append(f"{where}.file: found {rel!r}, expected a path inside the scene's "
+                                f"folder {folder}")
+            elif not target.is_file():
+                problems.append(f"{where}.file: mesh file {rel!r} not found (looked for {target})")
+            elif target.suffix.lower() not in (".obj", ".ply"):
+                problems.append(f"{where}.file: found {rel!r}, expected an .obj or .ply file")
+            params["file"] = str(target)
+    return Shape(kind, raw.get("material"), params, steps)
+
+
+def _camera(raw: dict, problems: list) -> Camera:
+    origin = np.asarray(raw["origin"], dtype=float)
+    target = np.asarray(raw["target"], dtype=float)
+    up = np.asarray(raw.get("up", [0.0, 1.0, 0.0]), dtype=float)
+    view = target - origin
+    if np.linalg.norm(view) < 1e-9:
+        problems.append(f"camera.target: found {raw['target']}, equal to camera.origin; "
+                        "expected a target away from the origin")
+    elif np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < 1e-6:
+        problems.append(f"camera.up: found {raw.get('up')}, parallel to the view direction; "
+                        "expected an up vector not parallel to target - origin")
+    return Camera(tuple(map(float, origin)), tuple(map(float, target)), tuple(map(float, up)), float(raw["fov"]),
+                  raw.get("fov_axis", "y"), int(raw["width"]), int(raw["height"]))
+
+
+def parse_scene(data: dict, *, path=None, name=None) -> Scene:
+    """Validate parsed TOML ``data``; raises :class:`SceneError` listing every problem.
+
+    ``path`` (the file) anchors relative mesh paths and names the scene in
+    messages; without it mesh files are not checked.
+    """
+    where = str(path) if path is not None else "<scene>"
+    problems = schema_problems(data)
+    if problems:
+        raise SceneError(where, problems)
+    folder = Path(path).resolve().parent if path is not None else None
+    warnings = []
+
+    materials = {}
+    for mname, raw in data["materials"].items():
+        kd = rgb3(raw["kd"])
+        ks = rgb3(raw.get("ks", 0.0))
+        mat = Material(mname, kd, ks, rgb3(raw.get("ka", raw["kd"])),
+                       float(raw.get("shininess", 1.0)), raw.get("physical"))
+        if not mat.energy_conserving:
+            warnings.append(f"materials.{mname}: kd + ks > 1 reflects more energy than it receives; "
+                            "allowed for the classic model, refused by the normalized BRDF")
+        materials[mname] = mat
+
+    shapes = []
+    for i, raw in enumerate(data["shapes"]):
+        if raw["material"] not in materials:
+            problems.append(f"shapes[{i}].material: found {raw['material']!r}, expected one of "
+                            f"the materials: {', '.join(sorted(materials))}")
+        shapes.append(_shape(raw, f"shapes[{i}]", folder, problems))
+
+    lights = []
+    for i, raw in enumerate(data["lights"]):
+        kind = raw["type"]
+        if kind == "point":
+            lights.append(PointLight(tuple(map(float, raw["position"])), rgb3(raw["intensity"])))
+        elif kind == "directional":
+            d = np.asarray(raw["direction"], dtype=float)
+            if np.linalg.norm(d) == 0:
+                problems.append(f"lights[{i}].direction: found [0, 0, 0], expected a non-zero vector")
+                continue
+            lights.append(DirectionalLight(tuple(d / np.linalg.norm(d)), rgb3(raw["irradiance"])))
+        elif kind == "area":
+            if raw["shape"]["type"] not in ("rectangle", "disk", "sphere"):
+                problems.append(f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
+                                "'rectangle', 'disk' or 'sphere' for an area light")
+            shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems)
+            lights.append(AreaLight(shape, rgb3(raw["radiance"])))
+        elif kind == "ambient":
+            lights.append(AmbientLight(rgb3(raw["Ia"])))
+
+    camera = _camera(data["camera"], problems)
+    if problems:
+        raise SceneError(where, problems)
+
+    r = data.get("render", {})
+    render = RenderSettings(int(r.get("spp", 64)), int(r.get("seed", 0)), int(r.get("max_depth", 8)),
+                            float(r.get("exposure", 0.0)))
+    default_name = Path(path).stem if path is not None else "scene"
+    return Scene(
+        name=data.get("name", name or default_name),
+        description=data["description"].strip(),
+        camera=camera,
+        materials=materials,
+        shapes=tuple(shapes),
+        lights=tuple(lights),
+        render=render,
+        path=str(path) if path is not None else None,
+        source_hash=_source_hash(data, shapes, lights),
+        warnings=tuple(warnings),
+    )
+
+
+def _source_hash(data, shapes, lights) -> str:
+    """SHA-256 over the scene's content (canonical JSON of the parsed TOML, so
+    comments and layout do not count, overrides do) and every mesh it uses."""
+    import json
+
+    h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+    for s in list(shapes) + [l.shape for l in lights if l.type == "area"]:
+        if s.type == "mesh" and os.path.isfile(s.params["file"]):
+            h.update(Path(s.params["file"]).read_bytes())
+    return h.hexdigest()
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene file; raises :class:`SceneError` on any problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError(path, ["no such scene file"])
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(path, [f"not valid TOML: {exc}"]) from None
+    except UnicodeDecodeError as exc:
+        raise SceneError(path, [f"not UTF-8 text: {exc}"]) from None
+    return parse_scene(data, path=path)
