@@ -2,8 +2,10 @@
 
 :mod:`~compare.scene.schema` (the file format's schema and messages),
 :mod:`~compare.scene.model` (the records), :mod:`~compare.scene.load`
-(parsing and cross-field checks), :mod:`~compare.scene.emitters` (area-light
-geometry). The names below are the stage's public face.
+(parsing and cross-field checks), :mod:`~compare.scene.assets` (what
+Mitsuba's own loaders accept: mesh files, conductor names),
+:mod:`~compare.scene.emitters` (area-light geometry). The names below are the
+stage's public face.
 """
 
 from compare.scene.load import load_scene, parse_scene

@@ -7,8 +7,13 @@ defaults (the README documents every field). Loading is two steps:
    ranges), one error message per problem, each naming the file, the field
    path (``shapes[2].radius``), what was found and what was expected;
 2. cross-field checks the schema cannot express: material references, mesh
-   files (present, inside the scene's folder), a non-degenerate camera,
-   uniform scale on spheres.
+   files (present, inside the scene's folder, and loaded by Mitsuba's own
+   loader: :mod:`compare.scene.assets`), conductor names Mitsuba has data
+   for, a non-degenerate camera, uniform scale on spheres, a description
+   that is not blank.
+
+``kd + ks > 1`` is allowed with a warning that says what each model makes of
+it (:class:`~compare.scene.model.Material`).
 
 Conventions: positions in scene units (metres), angles in degrees, colours
 as linear RGB (Rec.709 primaries) given as a scalar or an ``[r, g, b]``
@@ -26,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.scene.assets import conductor_names, mesh_problems
 from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
                                  PointLight, RenderSettings, Scene, Shape, rgb3)
 from compare.scene.schema import SceneError, field_path, schema_problems
@@ -70,8 +76,36 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
                 problems.append(f"{where}.file: mesh file {rel!r} not found (looked for {target})")
             elif target.suffix.lower() not in (".obj", ".ply"):
                 problems.append(f"{where}.file: found {rel!r}, expected an .obj or .ply file")
+            else:
+                problems += [f"{where}.file: {p}" for p in
+                             mesh_problems(target, repr(rel), face_normals=params["face_normals"])]
             params["file"] = str(target)
     return Shape(kind, raw.get("material"), params, steps)
+
+
+def _rounded(values) -> list:
+    return [round(v, 6) for v in values]
+
+
+def _energy_warning(mat: Material) -> str:
+    """What kd + ks > 1 means, for every model (the team's decision, see Material)."""
+    total = [d + s for d, s in zip(mat.kd, mat.ks)]
+    return (f"materials.{mat.name}: kd + ks = {_rounded(total)} > 1: the classic and Blinn models "
+            "use it as given; the energy-conserving BRDF (normalized variant, rungs R0-R2) uses "
+            f"ks = min(ks, 1 - kd) = {_rounded(mat.conserving_ks)}")
+
+
+def _check_physical(mat: Material, where: str, problems: list):
+    """What Mitsuba's BSDF plugins refuse that the schema cannot see."""
+    phys = mat.physical or {}
+    if phys.get("type") == "roughconductor" and "material" in phys:
+        names = conductor_names()
+        name = phys["material"]
+        if names and name not in names:
+            close = [n for n in names if n.lower() == name.strip().lower()]
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            problems.append(f"{where}.material: found {name!r}{hint}, expected one of the conductors "
+                            f"Mitsuba has data for: {', '.join(names)}")
 
 
 def _camera(raw: dict, problems: list) -> Camera:
@@ -102,6 +136,9 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
     folder = Path(path).resolve().parent if path is not None else None
     warnings = []
 
+    if not data["description"].strip():
+        problems.append("description: is blank, expected a non-empty description")
+
     materials = {}
     for mname, raw in data["materials"].items():
         kd = rgb3(raw["kd"])
@@ -109,8 +146,8 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
         mat = Material(mname, kd, ks, rgb3(raw.get("ka", raw["kd"])),
                        float(raw.get("shininess", 1.0)), raw.get("physical"))
         if not mat.energy_conserving:
-            warnings.append(f"materials.{mname}: kd + ks > 1 reflects more energy than it receives; "
-                            "allowed for the classic model, refused by the normalized BRDF")
+            warnings.append(_energy_warning(mat))
+        _check_physical(mat, f"materials.{mname}.physical", problems)
         materials[mname] = mat
 
     shapes = []

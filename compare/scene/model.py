@@ -52,6 +52,11 @@ class Material:
     ``shininess`` is the Phong exponent n; ``ka`` defaults to ``kd``;
     ``physical`` is an optional physically based override for the R3 rung
     (a dict with a Mitsuba BSDF ``type`` and its parameters).
+
+    kd + ks > 1 in a channel is allowed (the scene warns): the classic and
+    Blinn models use ``ks`` as given; everything built on the energy-conserving
+    BRDF (the normalized variant, the Phong BSDF of rungs R0-R2, validation)
+    uses :attr:`conserving_ks`.
     """
 
     name: str
@@ -65,6 +70,14 @@ class Material:
     def energy_conserving(self) -> bool:
         """kd + ks <= 1 in every channel (the normalized BRDF requires it)."""
         return all(d + s <= 1.0 + 1e-9 for d, s in zip(self.kd, self.ks))
+
+    @property
+    def conserving_ks(self) -> RGB:
+        """ks as the energy-conserving BRDF uses it (the normalized variant and the
+        Phong BSDF of rungs R0-R2; the classic and Blinn models use ks as given):
+        min(ks, 1 - kd) per channel, never negative; ``ks`` itself when
+        :attr:`energy_conserving`."""
+        return tuple(max(0.0, min(s, 1.0 - d)) for d, s in zip(self.kd, self.ks))
 
 
 @dataclass(frozen=True)
@@ -140,7 +153,7 @@ class RenderSettings:
 class Scene:
     """A validated scene. ``path`` is the source file (None if parsed from a dict);
     ``source_hash`` is the SHA-256 of its content and meshes; ``warnings``
-    lists allowed-but-suspicious settings (kd + ks > 1)."""
+    lists allowed-but-suspicious settings (kd + ks > 1, see :class:`Material`)."""
 
     name: str
     description: str

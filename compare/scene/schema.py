@@ -4,13 +4,32 @@ Step 1 of loading a scene (:mod:`compare.scene.load`): the parsed TOML is
 checked against :data:`SCHEMA` (unknown keys, types, ranges), one message per
 problem, each naming the field path (``shapes[2].radius``), what was found
 and what was expected.
+
+Every number is also checked to be finite, by one walk over the parsed data
+(:func:`nonfinite_numbers`), before any bound: TOML allows ``nan`` and
+``inf``, and NaN passes every comparison a bound makes. Finite means finite
+as Mitsuba computes, in float32 (``|x| <= FLOAT32_MAX``). Integer limits are
+Mitsuba's own: ``spp`` and ``seed`` are 32-bit unsigned, ``max_depth`` is a
+32-bit signed int.
 """
 
 from __future__ import annotations
 
+import math
+
 import jsonschema
 
-__all__ = ["SceneError", "SCHEMA", "SHAPE_TYPES", "LIGHT_TYPES", "field_path", "schema_problems"]
+__all__ = ["SceneError", "SCHEMA", "SHAPE_TYPES", "LIGHT_TYPES", "PHYSICAL_TYPES", "EXPOSURE_RANGE",
+           "UINT32_MAX", "INT32_MAX", "FLOAT32_MAX", "field_path", "nonfinite_numbers",
+           "schema_problems"]
+
+#: Mitsuba's limits: sampler ``sample_count`` and ``seed`` are uint32, the
+#: integrators' ``max_depth`` is int32; float32 is the largest finite float.
+UINT32_MAX = 2**32 - 1
+INT32_MAX = 2**31 - 1
+FLOAT32_MAX = 3.4028234663852886e38
+#: Display exposure in stops, the scene's ``render.exposure`` and the CLI's ``--exposure``.
+EXPOSURE_RANGE = (-20.0, 20.0)
 
 
 class SceneError(ValueError):
@@ -101,18 +120,24 @@ _LIGHTS = {
 }
 LIGHT_TYPES = tuple(_LIGHTS)
 
+PHYSICAL_TYPES = ("diffuse", "roughplastic", "plastic", "roughconductor")
 _PHYSICAL = {
     "type": "object",
     "required": ["type"],
-    "properties": {"type": {"enum": ["diffuse", "roughplastic", "plastic", "roughconductor"]}},
+    "properties": {"type": {"enum": list(PHYSICAL_TYPES)}},
     "allOf": [
         {"if": {"properties": {"type": {"const": "diffuse"}}},
          "then": {"additionalProperties": False,
                   "properties": {"type": {}, "reflectance": _COEFF}}},
-        {"if": {"properties": {"type": {"enum": ["roughplastic", "plastic"]}}},
+        {"if": {"properties": {"type": {"const": "roughplastic"}}},
          "then": {"additionalProperties": False,
                   "properties": {"type": {}, "diffuse_reflectance": _COEFF,
                                  "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                                 "int_ior": {"type": "number", "exclusiveMinimum": 1}}}},
+        # plastic is Mitsuba's smooth coating: no alpha (roughplastic has one)
+        {"if": {"properties": {"type": {"const": "plastic"}}},
+         "then": {"additionalProperties": False,
+                  "properties": {"type": {}, "diffuse_reflectance": _COEFF,
                                  "int_ior": {"type": "number", "exclusiveMinimum": 1}}}},
         {"if": {"properties": {"type": {"const": "roughconductor"}}},
          "then": {"additionalProperties": False,
@@ -143,10 +168,11 @@ SCHEMA = {
         "render": {
             "type": "object", "additionalProperties": False,
             "properties": {
-                "spp": {"type": "integer", "minimum": 1},
-                "seed": {"type": "integer", "minimum": 0},
-                "max_depth": {"type": "integer", "minimum": 1},
-                "exposure": {"type": "number", "minimum": -20, "maximum": 20},
+                "spp": {"type": "integer", "minimum": 1, "maximum": UINT32_MAX},
+                "seed": {"type": "integer", "minimum": 0, "maximum": UINT32_MAX},
+                "max_depth": {"type": "integer", "minimum": 1, "maximum": INT32_MAX},
+                "exposure": {"type": "number", "minimum": EXPOSURE_RANGE[0],
+                             "maximum": EXPOSURE_RANGE[1]},
             },
         },
         "materials": {
@@ -194,6 +220,51 @@ def _describe(value) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
+def _finite(value) -> bool:
+    """A number Mitsuba can compute with: not NaN, not +-inf, within float32's range."""
+    try:
+        return math.isfinite(value) and abs(value) <= FLOAT32_MAX
+    except OverflowError:  # an int too large for a float
+        return False
+
+
+def nonfinite_numbers(data, parts=()):
+    """Yield ``(path parts, value)`` for every number in ``data`` (parsed TOML:
+    dicts, lists, scalars) that is not finite in float32; booleans are not numbers."""
+    if isinstance(data, dict):
+        for key, value in data.items():
+            yield from nonfinite_numbers(value, parts + (key,))
+    elif isinstance(data, list):
+        for i, value in enumerate(data):
+            yield from nonfinite_numbers(value, parts + (i,))
+    elif isinstance(data, (int, float)) and not isinstance(data, bool) and not _finite(data):
+        yield parts, data
+
+
+def _nonfinite_message(parts, value) -> str:
+    where = field_path(parts)
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"{where}: found {value!r}, expected a finite number"
+    return (f"{where}: found {value:.4g}, expected a finite number "
+            f"(|x| <= {FLOAT32_MAX:.4g}: Mitsuba computes in float32)")
+
+
+def _has_nonfinite(value) -> bool:
+    return next(nonfinite_numbers(value), None) is not None
+
+
+#: What an empty string or list at a field is missing, by the field's name.
+_NOUNS = {"description": "a non-empty description", "name": "a non-empty name",
+          "file": "a mesh file path", "lights": "at least one light",
+          "materials": "at least one material"}
+_LIMITS = {UINT32_MAX: "2^32 - 1, Mitsuba's limit", INT32_MAX: "2^31 - 1, Mitsuba's limit"}
+
+
+def _bound(op, value) -> str:
+    note = _LIMITS.get(value) if isinstance(value, int) else None
+    return f"{op} {value}" + (f" ({note})" if note else "")
+
+
 def _expected(schema) -> str:
     """A short human description of what a (sub)schema accepts."""
     if "anyOf" in schema:
@@ -211,13 +282,13 @@ def _expected(schema) -> str:
         return f"a list of {count}{noun}s" + (f" (each {bounds})" if bounds else "")
     bounds = []
     if "minimum" in schema:
-        bounds.append(f">= {schema['minimum']}")
+        bounds.append(_bound(">=", schema["minimum"]))
     if "exclusiveMinimum" in schema:
-        bounds.append(f"> {schema['exclusiveMinimum']}")
+        bounds.append(_bound(">", schema["exclusiveMinimum"]))
     if "maximum" in schema:
-        bounds.append(f"<= {schema['maximum']}")
+        bounds.append(_bound("<=", schema["maximum"]))
     if "exclusiveMaximum" in schema:
-        bounds.append(f"< {schema['exclusiveMaximum']}")
+        bounds.append(_bound("<", schema["exclusiveMaximum"]))
     names = {"number": "number", "integer": "integer", "string": "string",
              "boolean": "boolean (true/false)", "object": "table"}
     base = names.get(kind, kind or "value")
@@ -226,40 +297,49 @@ def _expected(schema) -> str:
 
 def _message(error: jsonschema.ValidationError) -> str:
     where = field_path(error.absolute_path)
+    last = error.absolute_path[-1] if error.absolute_path else None
     v = error.validator
     if v == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
         extra = sorted(set(error.instance) - set(allowed))
         keys = ", ".join(repr(k) for k in extra)
         prefix = f"{where}.".replace("(top level).", "")
+        hint = ""
+        if error.instance.get("type") == "plastic" and "alpha" in extra:
+            hint = "; plastic is smooth, use type = 'roughplastic' for a rough coating with alpha"
         return (f"unknown key {keys} at {prefix}{extra[0] if len(extra) == 1 else '*'}"
-                f" (expected one of: {', '.join(allowed)})")
+                f" (expected one of: {', '.join(allowed)}{hint})")
     if v == "required":
         missing = error.message.split("'")[1] if "'" in error.message else error.message
         return f"{where}: missing required field '{missing}'"
     if v in ("minProperties", "maxProperties") and error.schema is _TRANSFORM["items"]:
         return f"{where}: found {_describe(error.instance)}, expected exactly one of translate, rotate, scale"
-    if v == "minProperties":
-        return f"{where}: is empty, expected at least {error.validator_value} entry"
-    if v in ("minItems", "maxItems") and error.schema.get("type") == "array" and "items" in error.schema:
-        return f"{where}: found {_describe(error.instance)}, expected {_expected(error.schema)}"
+    if v in ("minProperties", "minItems", "minLength") and not error.instance:
+        noun = _NOUNS.get(last, f"at least {error.validator_value} entry")
+        return f"{where}: is empty, expected {noun}"
     return f"{where}: found {_describe(error.instance)}, expected {_expected(error.schema)}"
 
 
+#: Schema checks of a value that a non-finite number inside it fails or
+#: passes by accident; the finiteness message replaces them.
+_VALUE_CHECKS = {"type", "anyOf", "minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"}
+
+
 def schema_problems(data) -> list[str]:
+    """One message per problem of parsed TOML ``data``, sorted by field path:
+    non-finite numbers first (:func:`nonfinite_numbers`), then the schema."""
     validator = jsonschema.Draft202012Validator(SCHEMA)
-    problems = []
-    seen = set()
+    found = [(parts, _nonfinite_message(parts, value)) for parts, value in nonfinite_numbers(data)]
+    seen = {tuple(parts) for parts, _ in found}
     for error in sorted(validator.iter_errors(data), key=lambda e: list(map(str, e.absolute_path))):
         # anyOf failures: report once, at the field, with both alternatives.
         key = tuple(error.absolute_path)
         if error.validator == "if":
             continue
-        msg = _message(error)
+        if error.validator in _VALUE_CHECKS and _has_nonfinite(error.instance):
+            continue
         if key in seen and error.validator not in ("additionalProperties", "required"):
             continue
         seen.add(key)
-        problems.append(msg)
-    return problems
-
-
+        found.append((key, _message(error)))
+    return [msg for _, msg in sorted(found, key=lambda item: list(map(str, item[0])))]

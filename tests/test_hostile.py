@@ -1,0 +1,512 @@
+"""Hostile input (issue 10): what a careless or hostile user tries, organised by
+the issue's classes of fault. Every case must end in exit 2 with one line per
+problem naming the file, the field and what was expected, or succeed where
+that is right; never a traceback, never exit 1.
+
+Here: class 1 (non-finite numbers), class 2 on the scene side (what the
+renderers cannot take must fail ``check``), class 8 for the options argparse
+bounds, class 9 for the scene's messages, and the property test that mutates
+valid scenes at random. The other classes are marked where they belong.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import json
+import math
+import re
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+import tomllib
+import dataclasses
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, event, example, given, settings
+from hypothesis import strategies as st
+from hypothesis.database import DirectoryBasedExampleDatabase
+
+from compare import cli
+from compare.scene import load_scene
+from compare.scene.schema import FLOAT32_MAX, INT32_MAX, UINT32_MAX
+
+from tests.conftest import ROOT, SCENES
+
+NAN, INF = math.nan, math.inf
+
+
+# ----------------------------------------------------------------------------
+# Helpers: scene data to TOML, the CLI in-process
+# ----------------------------------------------------------------------------
+
+class DupDict(dict):
+    """A table whose keys in ``dups`` are written twice (a duplicated TOML key)."""
+
+    dups: tuple = ()
+
+
+def _key(k) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k)
+
+
+def to_toml(data: dict) -> str:
+    """Scene data as TOML text: one ``key = value`` line per top-level key,
+    inline tables below; floats as TOML writes them (nan, inf, -inf)."""
+    def value(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else ("inf" if v == INF else "-inf" if v == -INF else repr(v))
+        if isinstance(v, (int, str)):
+            return json.dumps(v) if isinstance(v, str) else str(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return "{" + ", ".join(pairs(v)) + "}"
+
+    def pairs(d):
+        out = [f"{_key(k)} = {value(v)}" for k, v in d.items()]
+        return out + [f"{_key(k)} = {value(d[k])}" for k in getattr(d, "dups", ()) if k in d]
+
+    return "\n".join(pairs(data)) + "\n"
+
+
+def run_cli(argv) -> tuple[int, str, str]:
+    """``lighting-compare ARGV`` in-process: (exit code, stdout, stderr)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def _raw(name: str) -> dict:
+    return tomllib.loads((SCENES / f"{name}.toml").read_text())
+
+
+def write_scene(folder: Path, data: dict, meshes: dict | None = None) -> Path:
+    """``folder/scene.toml`` from ``data``, with mesh files ``{relative path: bytes}``."""
+    for rel, content in (meshes or {}).items():
+        (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+        (folder / rel).write_bytes(content)
+    path = folder / "scene.toml"
+    path.write_text(to_toml(data))
+    return path
+
+
+_FIELD = re.compile(r"(\(top level\)|[A-Za-z_][\w-]*(\[\d+\])*(\.[\w-]+(\[\d+\])*)*): ")
+_UNKNOWN = re.compile(r"unknown key .+ at [\w.\[\]*-]+ \(expected one of")
+_TOML_LINE = re.compile(r"not valid TOML: .*\(at line \d+, column \d+\)")
+
+
+def names_a_field(problem: str) -> bool:
+    """A problem line (after ``FILE: ``) starts with a field path, or names the
+    unknown key's path, or is a TOML syntax error with its line and column."""
+    return bool(_FIELD.match(problem) or _UNKNOWN.match(problem) or _TOML_LINE.match(problem))
+
+
+def refused(path: Path, field: str, expected: str) -> list[str]:
+    """``check PATH`` exits 2; one of its one-line problems names ``field`` and says ``expected``."""
+    rc, out, err = run_cli(["check", path])
+    problems = err.strip().splitlines()
+    assert rc == 2, (rc, out, err)
+    assert "Traceback" not in err and all(p.startswith(f"{path}: ") for p in problems), err
+    rest = [p[len(f"{path}: "):] for p in problems]
+    assert all(names_a_field(p) for p in rest), rest
+    assert any(p.startswith(f"{field}: ") and expected in p for p in rest), rest
+    return rest
+
+
+def _binary_ply(verts, faces) -> bytes:
+    head = ("ply\nformat binary_little_endian 1.0\nelement vertex {}\nproperty float x\n"
+            "property float y\nproperty float z\nelement face {}\n"
+            "property list uchar int vertex_indices\nend_header\n").format(len(verts), len(faces))
+    return (head.encode() + b"".join(struct.pack("<3f", *v) for v in verts)
+            + b"".join(struct.pack("<B3i", 3, *f) for f in faces))
+
+
+_TRI = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+
+
+# ----------------------------------------------------------------------------
+# Class 1: non-finite numbers
+# ----------------------------------------------------------------------------
+
+class TestClass1NonFinite:
+    """TOML allows nan and inf; every number the scene reads must be finite,
+    checked at load with its field path."""
+
+    @pytest.mark.parametrize("mutate, field, found", [
+        (lambda d: d["shapes"][0]["transform"][0]["rotate"].update(angle=NAN),
+         "shapes[0].transform[0].rotate.angle", "nan"),
+        (lambda d: d["shapes"][0].update(size=INF), "shapes[0].size", "inf"),
+        (lambda d: d["shapes"].append({"type": "sphere", "material": "grey", "radius": NAN}),
+         "shapes[1].radius", "nan"),
+        (lambda d: d["lights"].append({"type": "directional", "direction": [NAN, -1, 0], "irradiance": 1}),
+         "lights[1].direction[0]", "nan"),
+        (lambda d: d["camera"].update(fov=NAN), "camera.fov", "nan"),
+        (lambda d: d["lights"].append({"type": "area", "radiance": NAN, "shape": {"type": "disk"}}),
+         "lights[1].radiance", "nan"),
+        (lambda d: d["render"].update(exposure=NAN), "render.exposure", "nan"),
+        (lambda d: d["materials"]["grey"].update(shininess=INF), "materials.grey.shininess", "inf"),
+        (lambda d: d["lights"][0].update(intensity=-INF), "lights[0].intensity", "-inf"),
+        (lambda d: d["camera"].update(origin=[0.0, 1e300, 3.0]), "camera.origin[1]", "1e+300"),
+    ])
+    def test_refused_with_field_path(self, tmp_path, mutate, field, found):
+        data = _raw("lambert_plane")
+        mutate(data)
+        problems = refused(write_scene(tmp_path, data), field, f"found {found}, expected a finite number")
+        assert len(problems) == 1, problems
+
+
+# ----------------------------------------------------------------------------
+# Class 2: what the renderers cannot take fails `check` (the scene side)
+# ----------------------------------------------------------------------------
+
+class TestClass2RendererLimits:
+    """``check`` finds everything a render would refuse, by Mitsuba's own limits
+    and loaders."""
+
+    @pytest.mark.parametrize("key, value, expected", [
+        ("spp", UINT32_MAX + 1, "expected integer >= 1 and <= 4294967295 (2^32 - 1"),
+        ("max_depth", INT32_MAX + 1, "<= 2147483647 (2^31 - 1"),
+        ("max_depth", 2**32, "<= 2147483647 (2^31 - 1"),
+        ("seed", 2**32, "<= 4294967295 (2^32 - 1"),
+        ("seed", 2**40 + 1, "<= 4294967295 (2^32 - 1"),
+    ])
+    def test_integer_limits(self, tmp_path, key, value, expected):
+        data = _raw("lambert_plane")
+        data["render"][key] = value
+        refused(write_scene(tmp_path, data), f"render.{key}", expected)
+
+    def test_integer_limits_are_mitsubas(self):
+        """The largest accepted values load in Mitsuba; one more is what it refuses."""
+        from compare import backend
+
+        mi = backend.mitsuba()
+        mi.load_dict({"type": "independent", "sample_count": UINT32_MAX, "seed": UINT32_MAX})
+        mi.load_dict({"type": "path", "max_depth": INT32_MAX})
+        for d in ({"type": "independent", "sample_count": UINT32_MAX + 1},
+                  {"type": "independent", "seed": UINT32_MAX + 1},
+                  {"type": "path", "max_depth": INT32_MAX + 1}):
+            with pytest.raises(RuntimeError, match="out of bounds"):
+                mi.load_dict(d)
+
+    @pytest.mark.parametrize("name, content, expected", [
+        ("empty.obj", b"", "an empty file (0 bytes), expected an OBJ or PLY mesh"),
+        ("noise.obj", bytes(np.random.default_rng(1).integers(0, 256, 4000, dtype=np.uint8)),
+         "with no triangles Mitsuba can read"),
+        ("noise.ply", b"ply\n" + bytes(np.random.default_rng(2).integers(0, 256, 4000, dtype=np.uint8)),
+         "which cannot be read"),
+        ("nan.obj", b"v 0 nan 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "with non-finite vertex positions (NaN or inf)"),
+        ("nan.ply", _binary_ply([(0, NAN, 0)] + _TRI[1:], [(0, 1, 2)]), "with non-finite vertex positions"),
+        ("index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "refers to vertex 4, which the file does not define"),
+        ("index.ply", _binary_ply(_TRI, [(0, 1, 10**6)]), "with face index 1000000 (1 out of range)"),
+    ])
+    def test_bad_meshes(self, tmp_path, name, content, expected):
+        data = _raw("mesh_torus")
+        data["shapes"][1]["file"] = f"meshes/{name}"
+        problems = refused(write_scene(tmp_path, data, {f"meshes/{name}": content}),
+                           "shapes[1].file", f"found 'meshes/{name}'")
+        assert len(problems) == 1 and expected in problems[0], problems
+
+    def test_ply_index_out_of_range_in_a_process(self, tmp_path):
+        """Mitsuba's PLY loader crashes the process on this file; ``check`` must
+        refuse it before Mitsuba sees it, with nothing but the one line on stderr."""
+        data = _raw("mesh_torus")
+        data["shapes"][1]["file"] = "meshes/bad.ply"
+        path = write_scene(tmp_path, data, {"meshes/bad.ply": _binary_ply(_TRI, [(0, 1, 10**6)])})
+        res = subprocess.run([sys.executable, "-m", "compare", "check", str(path)], capture_output=True,
+                             text=True, cwd=ROOT)
+        assert res.returncode == 2 and not res.stdout, res
+        assert res.stderr == (f"{path}: shapes[1].file: found 'meshes/bad.ply' with face index 1000000 "
+                              "(1 out of range), expected indices from 0 to 2 (its 3 vertices)\n")
+
+    def test_truncated_mesh_with_vertices_only(self, tmp_path):
+        """Cut before its faces, an OBJ loads in Mitsuba as an empty mesh: refused."""
+        torus = (SCENES / "meshes" / "torus.obj").read_bytes()
+        data = _raw("mesh_torus")
+        path = write_scene(tmp_path, data, {"meshes/torus.obj": torus[:torus.index(b"\nf ")]})
+        problems = refused(path, "shapes[1].file", "found 'meshes/torus.obj' with no triangles")
+        assert len(problems) == 1
+
+    def test_conductor_without_data(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["materials"]["grey"]["physical"] = {"type": "roughconductor", "material": "gold"}
+        refused(write_scene(tmp_path, data), "materials.grey.physical.material",
+                "found 'gold', expected one of the conductors Mitsuba has data for: a-C, Ag, Al,")
+
+    def test_plastic_with_alpha(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["materials"]["grey"]["physical"] = {"type": "plastic", "alpha": 0.3}
+        rc, _, err = run_cli(["check", write_scene(tmp_path, data)])
+        assert rc == 2 and "unknown key 'alpha' at materials.grey.physical.alpha" in err
+        assert "plastic is smooth, use type = 'roughplastic'" in err
+
+    def test_energy_above_one_is_valid_and_says_what_each_model_uses(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["materials"]["grey"].update(kd=[0.7, 0.6, 0.5], ks=[0.5, 0.2, 0.6])
+        path = write_scene(tmp_path, data)
+        rc, out, err = run_cli(["check", path])
+        assert rc == 0 and not err
+        assert ("warning: materials.grey: kd + ks = [1.2, 0.8, 1.1] > 1: the classic and Blinn "
+                "models use it as given; the energy-conserving BRDF (normalized variant, rungs "
+                "R0-R2) uses ks = min(ks, 1 - kd) = [0.3, 0.2, 0.5]") in out
+        mat = load_scene(path).materials["grey"]
+        np.testing.assert_allclose(mat.conserving_ks, [0.3, 0.2, 0.5], atol=1e-12)
+        assert mat.ks == (0.5, 0.2, 0.6)
+
+
+# ----------------------------------------------------------------------------
+# Class 3: work that cannot fit (memory estimates) -- the render side's tests
+# Class 4: scenes where no light reaches the camera -- the comparison's tests
+# Class 5: the cache trusts more than it checks -- tests/render/test_cache.py
+# Class 6: output paths -- the io and report tests
+# Class 7: machine-readable output stays machine-readable -- the CLI / report tests
+# ----------------------------------------------------------------------------
+
+
+# ----------------------------------------------------------------------------
+# Class 8: numeric options have a bound at parse time
+# ----------------------------------------------------------------------------
+
+class TestClass8NumericOptions:
+    """argparse refuses the value (exit 2, the option named) before any work.
+    ``sweep --set x=nan:1:2`` is parsed by compare.analysis.sweep: its tests."""
+
+    @pytest.mark.parametrize("argv, option, found", [
+        (["diff", "a.exr", "b.exr", "--exposure", "nan"], "--exposure", "'nan'"),
+        (["diff", "a.exr", "b.exr", "--exposure", "1e6"], "--exposure", "'1e6'"),
+        (["diff", "a.exr", "b.exr", "--exposure=-inf"], "--exposure", "'-inf'"),
+        (["render", "s.toml", "--exposure", "inf"], "--exposure", "'inf'"),
+        (["render", "s.toml", "--exposure", "20.5"], "--exposure", "'20.5'"),
+        (["validate", "--spp", "1"], "--spp", "'1'"),
+        (["render", "s.toml", "--spp", str(2**32)], "--spp", f"'{2**32}'"),
+        (["render", "s.toml", "--spp", "0"], "--spp", "'0'"),
+        (["render", "s.toml", "--seed", str(2**32)], "--seed", f"'{2**32}'"),
+        (["validate", "--seed=-1"], "--seed", "'-1'"),
+        (["render", "s.toml", "--spp", "1e3"], "--spp", "'1e3'"),
+    ])
+    def test_refused_at_parse_time(self, tmp_path, monkeypatch, argv, option, found):
+        monkeypatch.chdir(tmp_path)
+        rc, out, err = run_cli(argv)
+        assert rc == 2 and not out and "Traceback" not in err
+        assert f"argument {option}: found {found}, expected" in err, err
+        assert list(tmp_path.iterdir()) == []
+
+    @pytest.mark.parametrize("argv, attr, value", [
+        (["diff", "a.exr", "b.exr", "--exposure", "-20"], "exposure", -20.0),
+        (["render", "s.toml", "--exposure", "20"], "exposure", 20.0),
+        (["validate", "--spp", "2"], "spp", 2),
+        (["render", "s.toml", "--spp", str(UINT32_MAX)], "spp", UINT32_MAX),
+        (["render", "s.toml", "--seed", str(UINT32_MAX)], "seed", UINT32_MAX),
+    ])
+    def test_bounds_are_inclusive(self, argv, attr, value):
+        assert getattr(cli.build_parser().parse_args(argv), attr) == value
+
+
+# ----------------------------------------------------------------------------
+# Class 9: messages that mislead (the scene's; the PNG mask and sweep's --log
+# are the io and sweep tests')
+# ----------------------------------------------------------------------------
+
+class TestClass9Messages:
+    def test_empty_description(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["description"] = ""
+        refused(write_scene(tmp_path, data), "description", "is empty, expected a non-empty description")
+
+    def test_no_lights(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["lights"] = []
+        refused(write_scene(tmp_path, data), "lights", "is empty, expected at least one light")
+
+    def test_empty_mesh_is_not_a_memory_map_error(self, tmp_path):
+        data = _raw("mesh_torus")
+        problems = refused(write_scene(tmp_path, data, {"meshes/torus.obj": b""}), "shapes[1].file",
+                           "an empty file (0 bytes), expected an OBJ or PLY mesh")
+        assert not any("map" in p for p in problems)
+
+
+# ----------------------------------------------------------------------------
+# Property test: random mutants of valid scenes
+# ----------------------------------------------------------------------------
+
+_BASES = {name: _raw(name) for name in ("lambert_plane", "mesh_torus")}
+_TORUS = (SCENES / "meshes" / "torus.obj").read_bytes()
+_NUMBERS = [NAN, INF, -INF, 1e300, 3.5e38, 1e30, 1e15, -1.0, -1, 0, 0.0, 1e-30, 1e-300,
+            2**31, 2**32, 2**63 - 1, -(2**63), 0.5, 1, 7]
+
+
+def _leaves(data, parts=()):
+    """(path, value) of every scalar in ``data``."""
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    if not items and not isinstance(data, (dict, list)):
+        yield parts, data
+    for key, value in items:
+        yield from _leaves(value, parts + (key,))
+
+
+def _entries(data, parts=()):
+    """Path of every table entry and list item in ``data``."""
+    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    for key, value in items:
+        yield parts + (key,)
+        yield from _entries(value, parts + (key,))
+
+
+@st.composite
+def mutants(draw):
+    """(base scene name, mutations): 1 to 3 of number / string / type changes,
+    entries dropped or duplicated, and for the mesh scene a damaged mesh file."""
+    base = draw(st.sampled_from(sorted(_BASES)))
+    data = _BASES[base]
+    leaves = list(_leaves(data))
+    numbers = [p for p, v in leaves if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    strings = [p for p, v in leaves if isinstance(v, str)]
+    entries = list(_entries(data))
+    ops = [
+        st.tuples(st.just("number"), st.sampled_from(numbers),
+                  st.sampled_from(_NUMBERS) | st.floats(allow_nan=True, allow_infinity=True)
+                  | st.integers(-(2**63), 2**63 - 1)),
+        st.tuples(st.just("string"), st.sampled_from(strings), st.sampled_from(["", "  ", "x", "nan"])),
+        st.tuples(st.just("type"), st.sampled_from([p for p, _ in leaves]),
+                  st.sampled_from(["1", [], {}, True, [1.0], [NAN, 0, 0]])),
+        st.tuples(st.just("drop"), st.sampled_from(entries)),
+        st.tuples(st.just("duplicate"), st.sampled_from(entries)),
+    ]
+    if base == "mesh_torus":
+        ops.append(st.tuples(st.just("mesh"), st.sampled_from(["truncate", "empty", "noise", "nan", "index"]),
+                             st.floats(0.0, 1.0)))
+    return base, tuple(draw(st.lists(st.one_of(ops), min_size=1, max_size=3)))
+
+
+def _parent(data, path):
+    node = data
+    for part in path[:-1]:
+        node = node[part]
+    node[path[-1]]  # noqa: B018 - must exist
+    return node
+
+
+def apply(base: str, mutations) -> tuple[dict, dict]:
+    """The mutated scene data and its mesh files ``{relative path: bytes}``."""
+    data = copy.deepcopy(_BASES[base])
+    mesh = _TORUS if base == "mesh_torus" else None
+    for op, *args in mutations:
+        if op == "mesh":
+            kind, x = args
+            mesh = {"truncate": _TORUS[:int(x * len(_TORUS))], "empty": b"",
+                    "noise": bytes(np.random.default_rng(int(x * 1000)).integers(0, 256, 3000, dtype=np.uint8)),
+                    "nan": _TORUS.replace(b"v 0.980000", b"v nan", 1),
+                    "index": _TORUS + b"f 1 2 99999\n"}[kind]
+            continue
+        path = args[0]
+        try:
+            parent = _parent(data, path)
+        except (KeyError, IndexError, TypeError):
+            continue  # an earlier mutation removed or replaced it
+        key = path[-1]
+        if op in ("number", "string", "type"):
+            parent[key] = copy.deepcopy(args[1])
+        elif op == "drop":
+            del parent[key]
+        elif isinstance(parent, list):  # duplicate a list item
+            parent.insert(key, copy.deepcopy(parent[key]))
+        else:  # duplicate a table key: written twice in the TOML
+            dup = DupDict(parent)
+            dup.dups = (key,)
+            if len(path) == 1:
+                data = dup
+            else:
+                _parent(data, path[:-1])[path[-2]] = dup
+    return data, ({"meshes/torus.obj": mesh} if mesh is not None else {})
+
+
+def _snapshot(folder: Path) -> dict:
+    return {p: p.stat().st_mtime_ns for p in folder.rglob("*")}
+
+
+@pytest.fixture(scope="module")
+def mutant_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("mutants")
+
+
+def _numbers(value):
+    """Every number in a loaded scene's records (dataclasses, dicts, tuples)."""
+    if dataclasses.is_dataclass(value):
+        for f in dataclasses.fields(value):
+            yield from _numbers(getattr(value, f.name))
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _numbers(v)
+    elif isinstance(value, (list, tuple, np.ndarray)):
+        for v in value:
+            yield from _numbers(v)
+    elif isinstance(value, (int, float, np.number)) and not isinstance(value, bool):
+        yield value
+
+
+def _accepted_scene_is_finite(path: Path):
+    """An accepted scene holds finite numbers only, and Mitsuba renders it (rung
+    R3's materials, 8 x 8, 1 spp) to a finite image."""
+    from compare.render.compile import compile_scene
+    from compare.render.passes import render_mitsuba
+
+    scene = load_scene(path)
+    assert all(math.isfinite(x) and abs(x) <= FLOAT32_MAX for x in _numbers(scene)), scene
+    tiny = replace(scene, camera=replace(scene.camera, width=8, height=8))
+    image = render_mitsuba(compile_scene(tiny, materials="physical"), spp=1).image
+    assert image.shape == (8, 8, 3) and np.isfinite(image).all()
+
+
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+          database=DirectoryBasedExampleDatabase(str(ROOT / "tests" / "hypothesis-db")))
+@given(mutant=mutants())
+# Kept examples. These failed before the checks they name: the finiteness walk
+# (a NaN angle was accepted, the floor silently gone), the mesh checks (a torus
+# cut before its faces, a face index past the vertices, random bytes: accepted,
+# then the render raised).
+@example(mutant=("lambert_plane", (("number", ("shapes", 0, "transform", 0, "rotate", "angle"), NAN),)))
+@example(mutant=("mesh_torus", (("mesh", "truncate", 0.3),)))
+@example(mutant=("mesh_torus", (("mesh", "index", 0.0),)))
+@example(mutant=("mesh_torus", (("mesh", "noise", 0.5),)))
+# One of each other kind the issue names: a seed past 32 bits, a duplicated key
+# (a TOML error naming its line), a blank string, a dropped required key.
+@example(mutant=("lambert_plane", (("number", ("render", "seed"), 2**32),)))
+@example(mutant=("lambert_plane", (("duplicate", ("camera", "fov")),)))
+@example(mutant=("lambert_plane", (("string", ("description",), "  "),)))
+@example(mutant=("mesh_torus", (("drop", ("lights", 1, "shape", "type")),)))
+def test_property_check_accepts_or_names_a_field(mutant_root, mutant):
+    """``check`` on a mutant either accepts it (and a tiny render is finite) or
+    exits 2 with one line per problem, each naming the file and a field; never
+    exit 1, never a traceback, never a file written."""
+    base, mutations = mutant
+    data, meshes = apply(base, mutations)
+    folder = Path(tempfile.mkdtemp(dir=mutant_root))
+    try:
+        path = write_scene(folder, data, meshes)
+        before = _snapshot(mutant_root)
+        with contextlib.chdir(folder):
+            rc, out, err = run_cli(["check", path])
+        assert _snapshot(mutant_root) == before, "check wrote a file"
+        assert rc in (0, 2), (rc, err)
+        event(f"check exit {rc}")
+        assert "Traceback" not in err and "Traceback" not in out
+        if rc == 2:
+            lines = err.strip().splitlines()
+            assert lines and all(line.startswith(f"{path}: ") for line in lines), err
+            assert all(names_a_field(line[len(f"{path}: "):]) for line in lines), err
+        else:
+            assert out.startswith(f"ok  {path}") and not err
+            _accepted_scene_is_finite(path)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
