@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
+from compare.io import exr as exr_module
 from compare.io import images as imageio
+from compare.io import png as png_module
 from compare.io.display import to_display
 from compare.io.images import ImageIOError, read_exr, read_mask, read_png, write_exr, write_png
 
@@ -257,20 +259,37 @@ def test13_read_mask_and_png_errors(tmp_path):
     with pytest.raises(ImageIOError, match="expected 7 x 6"):
         read_mask(tmp_path / "grey.png", shape=(7, 6))
     data = (tmp_path / "grey.png").read_bytes()
-    for cut in [10, 30, len(data) - 20, len(data) - 1]:  # Pillow alone accepts len - 20
+    # len - 20 is inside IDAT (Pillow's load() alone accepts it); len - 12 cuts IEND.
+    # A cut inside IEND's CRC (len - 1) leaves every pixel intact; Pillow's
+    # verify() accepts it, and so do we.
+    for cut in [10, 30, len(data) - 20, len(data) - 12]:
         (tmp_path / "cut.png").write_bytes(data[:cut])
         with pytest.raises(ImageIOError, match="cut.png"):
             read_png(tmp_path / "cut.png")
-    flipped = bytearray(data)
-    flipped[len(data) // 2] ^= 0x01
-    (tmp_path / "flip.png").write_bytes(bytes(flipped))
-    with pytest.raises(ImageIOError, match="CRC"):
-        read_png(tmp_path / "flip.png")
+    for pos in range(8, len(data) - 12):  # every byte before IEND is checked (CRC or structure)
+        flipped = bytearray(data)
+        flipped[pos] ^= 0x01
+        (tmp_path / "flip.png").write_bytes(bytes(flipped))
+        with pytest.raises(ImageIOError, match="flip.png: PNG .*(corrupt|decoded)"):
+            read_png(tmp_path / "flip.png")
     Image.fromarray(np.zeros((3, 3), np.uint16) + 300).save(tmp_path / "deep.png")
     with pytest.raises(ImageIOError, match="8-bit"):
         read_png(tmp_path / "deep.png")
-    with pytest.raises(ImageIOError, match="not a PNG|expected"):
-        read_png(write_exr(tmp_path / "x.exr", np.zeros((2, 2, 3))))
+
+
+def test13b_a_bad_png_mask_is_not_called_an_exr(tmp_path):
+    """Issue 10 class 9: a mask that is not a PNG was "not an OpenEXR file"."""
+    exr = write_exr(tmp_path / "x.exr", np.zeros((2, 2, 3)))
+    with pytest.raises(ImageIOError) as info:
+        read_mask(exr)
+    assert "not a PNG file (it is an OpenEXR file" in str(info.value)
+    (tmp_path / "junk.png").write_bytes(b"GIF89a not a png at all")
+    with pytest.raises(ImageIOError) as info:
+        read_mask(tmp_path / "junk.png")
+    assert "junk.png: not a PNG file (starts with b'GIF89a" in str(info.value)
+    assert "OpenEXR" not in str(info.value)
+    with pytest.raises(ImageIOError, match="not an OpenEXR file .it is a PNG file"):
+        read_exr(write_png(tmp_path / "y.png", np.zeros((2, 2, 3))))
 
 
 # ---------------------------------------------------------------- atomic writes
@@ -293,11 +312,17 @@ def test14_interrupted_exr_and_png_writes_leave_nothing(tmp_path, monkeypatch, e
     old_bytes = old.read_bytes()
     old_png = write_png(tmp_path / "old.png", np.full((2, 2, 3), 0.5))
     old_png_bytes = old_png.read_bytes()
-    monkeypatch.setattr(imageio, "_save_exr", half_then(exc))
-    monkeypatch.setattr(imageio, "_save_png", half_then(exc))
+    monkeypatch.setattr(exr_module, "_save_exr", half_then(exc))
+    monkeypatch.setattr(png_module, "_save_png", half_then(exc))
+    # Ctrl-C goes through as itself; an I/O error is an ImageIOError naming the
+    # target, never the temporary file it happened in.
+    expected = KeyboardInterrupt if isinstance(exc, KeyboardInterrupt) else ImageIOError
     for writer, name in [(write_exr, "new.exr"), (write_exr, "old.exr"), (write_png, "new.png"), (write_png, "old.png")]:
-        with pytest.raises(type(exc)):
+        with pytest.raises(expected) as info:
             writer(tmp_path / name, np.zeros((2, 2, 3)))
+        if expected is ImageIOError:
+            assert str(info.value).startswith(f"{tmp_path / name}: cannot be written: disk on fire")
+            assert ".tmp-" not in str(info.value)
     assert not (tmp_path / "new.exr").exists() and not (tmp_path / "new.png").exists()
     assert old.read_bytes() == old_bytes and old_png.read_bytes() == old_png_bytes
     assert leftovers(tmp_path) == []
