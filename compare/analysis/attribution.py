@@ -14,11 +14,16 @@ Every step is "what Phong would gain by ignoring this effect": a negative
 indirect step means the missing indirect light darkens Phong. Per step:
 RMSE of the step image, its energy (signed mean luminance, W/(m^2 sr)), the
 energy's share of the total (the energies add up to the total exactly, so
-the shares add up to 1; undefined when the total is ~0) and the MSE share
-(MSE_step / sum of the step MSEs). All sums run over a mask (pixels that
-see an emitter directly are excluded) in float64.
+the shares add up to 1; undefined when the total is ~0, see
+:data:`ENERGY_ATOL`) and the MSE share (MSE_step / sum of the step MSEs,
+dimensionless). All sums run over a mask (pixels that see an emitter directly
+are excluded) in float64; region fractions are shares of that mask.
 
-Images are (H, W, 3) linear RGB radiance; luminance uses Rec.709 weights.
+The steps are one registry, :data:`STEPS`, of :class:`StepSpec` records (key,
+label, minuend, subtrahend); :func:`attribute` and :func:`step_images` read it.
+
+Images are (H, W, 3) linear RGB radiance; luminance is the project's one
+luminance, :func:`compare.analysis.metrics.luminance`.
 """
 
 from __future__ import annotations
@@ -29,17 +34,78 @@ import numpy as np
 
 from compare.analysis.metrics import luminance
 
-__all__ = ["STEPS", "Step", "Attribution", "attribute", "FittedAmbient", "fit_ambient",
+__all__ = ["StepSpec", "STEPS", "TOTAL", "IMAGE_KEYS", "ENERGY_ATOL", "ENERGY_RTOL",
+           "step_images", "Step", "Attribution", "attribute", "FittedAmbient", "fit_ambient",
            "region_masks", "RegionRow", "region_table", "energy", "rmse_of"]
 
-#: (key, label, what the step image is)
+
+@dataclass(frozen=True)
+class StepSpec:
+    """One attribution step of the registry: the step image is ``minuend - subtrahend``.
+
+    ``key``: the step's name in tables, JSON and the CLI (``"model"``, ...);
+    ``label``: its words for people; ``minuend``, ``subtrahend``: keys of the
+    images (``"P"``, ``"P0"``, ``"R0"`` .. ``"R3"``). The step image is a
+    radiance difference, W/(m^2 sr), (H, W, 3).
+    """
+
+    key: str
+    label: str
+    minuend: str
+    subtrahend: str
+
+    @property
+    def definition(self) -> str:
+        """``"minuend - subtrahend"``, as the tables print it."""
+        return f"{self.minuend} - {self.subtrahend}"
+
+    def image(self, images: dict) -> np.ndarray:
+        """``images[minuend] - images[subtrahend]`` in float64 (radiance, W/(m^2 sr))."""
+        missing = [k for k in (self.minuend, self.subtrahend) if k not in images]
+        if missing:
+            raise KeyError(f"step {self.key!r} ({self.definition}) needs image(s) "
+                           f"{', '.join(missing)}; got {sorted(images)}")
+        return (np.asarray(images[self.minuend], np.float64)
+                - np.asarray(images[self.subtrahend], np.float64))
+
+
+#: The registry of attribution steps, in table order. :func:`attribute` and
+#: :func:`step_images` read it; tables and the report get each step's key, label
+#: and definition from the :class:`Step` values that :func:`attribute` returns.
 STEPS = (
-    ("model", "model mismatch", "P0 - R0"),
-    ("area", "soft shadows and light extent", "R0 - R1"),
-    ("indirect", "indirect light", "R1 - R2"),
-    ("material", "material model", "R2 - R3"),
-    ("ambient", "ambient term", "P - P0"),
+    StepSpec("model", "model mismatch", "P0", "R0"),
+    StepSpec("area", "soft shadows and light extent", "R0", "R1"),
+    StepSpec("indirect", "indirect light", "R1", "R2"),
+    StepSpec("material", "material model", "R2", "R3"),
+    StepSpec("ambient", "ambient term", "P", "P0"),
 )
+
+#: The difference the steps split: classic Phong against the physical reference.
+TOTAL = StepSpec("total", "total", "P", "R3")
+
+#: Every image the steps and the total read.
+IMAGE_KEYS = tuple(dict.fromkeys(k for s in STEPS + (TOTAL,) for k in (s.minuend, s.subtrahend)))
+
+#: Absolute tolerance on an energy (a mean luminance of a difference image), in
+#: radiance units, W/(m^2 sr): a total energy within it (plus :data:`ENERGY_RTOL`
+#: of the steps' energies) is "~0" and the energy shares are undefined, and an
+#: indirect step within it has no "ambient recovers" fraction.
+ENERGY_ATOL = 1e-12
+
+#: Relative tolerance, dimensionless: a total energy below ``ENERGY_RTOL`` times
+#: the sum of the steps' absolute energies is cancellation round-off, not a total.
+ENERGY_RTOL = 1e-9
+
+
+def step_images(images: dict) -> dict:
+    """``{step key: minuend - subtrahend}`` for every step of :data:`STEPS`.
+
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R3"} -> (H, W, 3) radiance
+    (extra keys are ignored). Returns float64 (H, W, 3) difference images,
+    W/(m^2 sr), in the registry's order; a missing image raises ``KeyError``
+    naming the step.
+    """
+    return {spec.key: spec.image(images) for spec in STEPS}
 
 
 def _mask(shape, mask):
@@ -53,7 +119,8 @@ def energy(diff, mask=None) -> float:
 
 
 def rmse_of(diff, mask=None) -> float:
-    """Root mean square of a difference image over ``mask`` and the 3 channels."""
+    """Root mean square of a difference image over ``mask`` and the 3 channels
+    (radiance, W/(m^2 sr))."""
     m = _mask(diff.shape, mask)
     d = np.asarray(diff, np.float64)[m]
     return float(np.sqrt(np.mean(d * d)))
@@ -79,14 +146,25 @@ class Step:
     noise_rmse: float | None = None
 
     @property
+    def is_zero(self) -> bool:
+        """The step image is exactly 0 over the mask (RMSE and energy both 0)."""
+        return self.rmse == 0.0 and self.energy == 0.0
+
+    @property
     def beyond_noise(self) -> bool:
         """The step is more than the references' noise: its luminance RMSE
         exceeds twice its noise RMS (its MSE four times what noise alone gives),
         or its energy is more than 4 standard errors from 0 (a small error
-        everywhere, in one direction). True where no noise is known."""
+        everywhere, in one direction). A step that is exactly 0 is never beyond
+        noise. Where no noise is known (or the noise is exactly 0), any
+        non-zero step is beyond noise. RMSEs and energies in W/(m^2 sr)."""
+        if self.is_zero:
+            return False
         if self.noise_rmse is None or self.rmse_luminance is None:
             return True
         if self.energy_stderr and abs(self.energy) > 4.0 * self.energy_stderr:
+            return True
+        if self.noise_rmse == 0.0:
             return True
         return self.rmse_luminance > 2.0 * self.noise_rmse
 
@@ -100,15 +178,16 @@ class Attribution:
 
     ``ambient_recovers``: energy(P - P0) / -energy(R1 - R2), the fraction of
     the missing indirect energy that the ambient term puts back (None when
-    there is no indirect step); ``indirect_rmse_after_ambient``: RMSE of
-    (R1 - R2) + (P - P0), the indirect error left once ambient is added.
+    the indirect step's energy is ~0, :data:`ENERGY_ATOL`); ``indirect_rmse_after_ambient``:
+    RMSE of (R1 - R2) + (P - P0), the indirect error left once ambient is added
+    (W/(m^2 sr)). Both None when the registry has no "indirect" or no "ambient" step.
     """
 
     steps: tuple
     total_rmse: float
     total_energy: float
     ambient_recovers: float | None
-    indirect_rmse_after_ambient: float
+    indirect_rmse_after_ambient: float | None
     pixels: int
     params: dict = field(default_factory=dict)
 
@@ -122,24 +201,25 @@ class Attribution:
 
 
 def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attribution:
-    """Split P - R3 into the steps of :data:`STEPS`.
+    """Split P - R3 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R3"} -> (H, W, 3) radiance.
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R3"} -> (H, W, 3) radiance,
+    W/(m^2 sr); energies and RMSEs come out in W/(m^2 sr), shares dimensionless.
     ``variances``: optional {name: (H, W) variance of each pixel's mean
     luminance} (Y of the moment integrator) for the energies' standard errors.
     """
-    im = {k: np.asarray(images[k], np.float64) for k in ("P", "P0", "R0", "R1", "R2", "R3")}
-    m = _mask(im["P"].shape, mask)
+    missing = [k for k in IMAGE_KEYS if k not in images]
+    if missing:
+        raise KeyError(f"attribution needs images {', '.join(IMAGE_KEYS)}; missing {', '.join(missing)}")
+    im = {k: np.asarray(images[k], np.float64) for k in IMAGE_KEYS}
+    m = _mask(im[TOTAL.minuend].shape, mask)
     n = int(m.sum())
     if n == 0:
         raise ValueError("attribution mask is empty: no pixel left to compare")
-    diffs = {}
-    for key, _, definition in STEPS:
-        a, b = definition.split(" - ")
-        diffs[key] = (im[a] - im[b], a, b)
-    total = im["P"] - im["R3"]
+    diffs = step_images(im)
+    total = TOTAL.image(im)
     total_energy = energy(total, m)
-    mses = {k: rmse_of(d, m) ** 2 for k, (d, _, _) in diffs.items()}
+    mses = {k: rmse_of(d, m) ** 2 for k, d in diffs.items()}
     mse_sum = sum(mses.values())
 
     def summed_variance(a, b):
@@ -149,27 +229,33 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
         return (np.asarray(variances.get(a, zero), np.float64)[m]
                 + np.asarray(variances.get(b, zero), np.float64)[m])
 
+    energies = {spec.key: energy(diffs[spec.key], m) for spec in STEPS}
+    # the shares are undefined when the total is ~0: below round-off of the
+    # steps' energies (ENERGY_RTOL) or ENERGY_ATOL in radiance units
+    share_defined = abs(total_energy) > (ENERGY_RTOL * sum(abs(e) for e in energies.values())
+                                         + ENERGY_ATOL)
     steps = []
-    scale = max(abs(total_energy), 1e-12)
-    for key, label, definition in STEPS:
-        d, a, b = diffs[key]
-        e = energy(d, m)
-        v = summed_variance(a, b)
+    for spec in STEPS:
+        d = diffs[spec.key]
+        e = energies[spec.key]
+        v = summed_variance(spec.minuend, spec.subtrahend)
         dy = luminance(d)[m]
-        steps.append(Step(key, label, definition, float(np.sqrt(mses[key])), e,
-                          e / total_energy if abs(total_energy) > 1e-9 * scale + 1e-12 else None,
-                          mses[key] / mse_sum if mse_sum > 0 else 0.0,
+        steps.append(Step(spec.key, spec.label, spec.definition, float(np.sqrt(mses[spec.key])), e,
+                          e / total_energy if share_defined else None,
+                          mses[spec.key] / mse_sum if mse_sum > 0 else 0.0,
                           None if v is None else float(np.sqrt(v.sum()) / n),
                           float(np.sqrt(np.mean(dy * dy))),
                           None if v is None else float(np.sqrt(v.mean()))))
-    indirect = energy(diffs["indirect"][0], m)
-    ambient_e = energy(diffs["ambient"][0], m)
+    indirect = energies.get("indirect", 0.0)
+    ambient_e = energies.get("ambient", 0.0)
+    both = "indirect" in diffs and "ambient" in diffs
     return Attribution(
         steps=tuple(steps),
         total_rmse=rmse_of(total, m),
         total_energy=total_energy,
-        ambient_recovers=(ambient_e / -indirect) if abs(indirect) > 1e-12 else None,
-        indirect_rmse_after_ambient=rmse_of(diffs["indirect"][0] + diffs["ambient"][0], m),
+        ambient_recovers=(ambient_e / -indirect) if both and abs(indirect) > ENERGY_ATOL else None,
+        indirect_rmse_after_ambient=(rmse_of(diffs["indirect"] + diffs["ambient"], m) if both
+                                     else None),
         pixels=n,
         params={"luminance": "Rec.709 Y", "mask_pixels": n},
     )
@@ -201,7 +287,9 @@ def fit_ambient(phong_no_ambient, ka_image, target, *, mask=None, scene_ia=(0.0,
     (the pixel mean of ka over its samples; 0 where nothing was hit).
     Closed form Ia_c = sum ka_c (target_c - P0_c) / sum ka_c^2, clamped at 0
     (a negative ambient light is not a light). What remains is the part of
-    the indirect light that no constant can model.
+    the indirect light that no constant can model. Units: ka dimensionless,
+    so Ia (``ia``, ``scene_ia``) is a radiance, W/(m^2 sr), like the RMSEs
+    and energies of the result.
     """
     p0 = np.asarray(phong_no_ambient, np.float64)
     ka = np.asarray(ka_image, np.float64)
@@ -263,24 +351,39 @@ class RegionRow:
         return dict(self.__dict__)
 
 
-def region_table(reference, test, regions: dict, *, step_images: dict | None = None) -> list:
+def region_table(reference, test, regions: dict, *, step_images: dict | None = None,
+                 mask=None) -> list:
     """One :class:`RegionRow` per non-empty region.
 
-    ``bias``: signed mean luminance of test - reference; ``relative_bias``:
-    bias / mean reference luminance in the region. ``step_images``: optional
-    {step key: difference image}, whose energies per region go into
-    ``step_energy``.
+    ``fraction``: the region's share of the *compared* pixels, n_region / n_mask
+    (dimensionless; the "all" region has fraction 1). The compared pixels are
+    ``mask`` when given, else the ``"all"`` region (what :func:`region_masks`
+    returns: its ``mask``, emitter pixels left out), else the whole image.
+    Regions are cut to those pixels. ``rmse``, ``mae``: radiance over the
+    region's pixels and the 3 channels, W/(m^2 sr); ``bias``: signed mean
+    luminance of test - reference, W/(m^2 sr); ``relative_bias``: bias / mean
+    reference luminance in the region (dimensionless). ``step_images``:
+    optional {step key: difference image} (:func:`step_images`), whose
+    energies per region (W/(m^2 sr)) go into ``step_energy``.
     """
     r = np.asarray(reference, np.float64)
     t = np.asarray(test, np.float64)
-    total = next(iter(regions.values())).size
+    if mask is not None:
+        compared = np.asarray(mask, bool)
+    elif "all" in regions:
+        compared = np.asarray(regions["all"], bool)
+    else:
+        compared = np.ones(r.shape[:2], bool)
+    total = int(compared.sum())
+    d = t - r
+    ref_lum = luminance(r)
     rows = []
-    for name, m in regions.items():
+    for name, region in regions.items():
+        m = np.asarray(region, bool) & compared
         n = int(m.sum())
         if n == 0:
             continue
-        d = t - r
-        ref_y = float(np.mean(luminance(r)[m]))
+        ref_y = float(np.mean(ref_lum[m]))
         b = energy(d, m)
         rows.append(RegionRow(
             region=name, pixels=n, fraction=n / total, rmse=rmse_of(d, m),

@@ -48,17 +48,19 @@ Conventions
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Sequence
 
 import numpy as np
 from scipy import stats as _st
 
-from compare.analysis.metrics import DEFAULT_EPS, REC709_LUMINANCE, check_images, luminance, to_jsonable
+from compare.analysis.metrics import REC709_LUMINANCE, check_images, luminance, to_jsonable
 
 __all__ = [
     "MOMENT_CHANNELS",
     "RGB_TO_XYZ",
+    "RELATIVE_MSE_EPS",
     "Moments",
     "split_moments",
     "rgb_to_xyz",
@@ -84,6 +86,15 @@ MOMENT_CHANNELS = ("R", "G", "B", "nested.X", "nested.Y", "nested.Z",
 RGB_TO_XYZ = np.array([[0.412453, 0.357580, 0.180423],
                        [0.212671, 0.715160, 0.072169],
                        [0.019334, 0.119193, 0.950227]])
+
+#: Epsilon of the relative MSE, ``mean(d^2 / (r^2 + eps))``: it is added to a
+#: squared radiance, so its unit is **radiance squared**, (W m^-2 sr^-1)^2.
+#: Equal to the default ``eps`` of :func:`compare.analysis.metrics.relative_mse`
+#: (a test keeps the two in step), so an interval's value is the metric's value.
+#: Scaling the images by k leaves the relative MSE unchanged only with
+#: ``eps = k^2 RELATIVE_MSE_EPS``. Not to be confused with an epsilon added to a
+#: radiance (``|d| / (r + eps)``, the relative error map), which has the unit radiance.
+RELATIVE_MSE_EPS = 1e-2
 
 
 # ----------------------------------------------------------------------------
@@ -189,6 +200,7 @@ def mean_and_variance_of_passes(passes) -> tuple[np.ndarray, np.ndarray]:
     ``passes``: array (K, H, W, C), K >= 2 renders with distinct seeds and
     equal spp. Returns ``(mean, var)``, both (H, W, C) float64, with
     ``var = sample_variance(ddof=1) / K``; the route to RGB variances.
+    Units: mean in radiance (the passes' unit), var in radiance^2.
     """
     p = np.asarray(passes, dtype=np.float64)
     if p.ndim != 4 or p.shape[0] < 2:
@@ -266,7 +278,9 @@ def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
     ``SE^2 = N / (N - 1) * sum((num_i - R den_i)^2) / sum(den_i)^2`` (for den = 1
     the usual ``s / sqrt(N)``), treating pixels as independent.
     bootstrap: percentile interval of R over ``n_boot`` resamplings (with
-    replacement) of ``block`` x ``block`` pixel tiles, ``default_rng(seed)``.
+    replacement) of ``block`` x ``block`` pixel tiles, ``default_rng(seed)``
+    (:func:`_block_bootstrap_ratio`, scipy's bootstrap on the tile sums).
+    Units: R's (numerator unit / denominator unit).
     ``transform`` (monotone increasing) maps value and ends afterwards.
     """
     if not 0.0 < level < 1.0:
@@ -299,16 +313,7 @@ def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
         if nb < 2:
             raise ValueError(f"{name}: the bootstrap needs at least 2 blocks of {block} x {block} "
                              f"pixels with masked pixels in them, got {nb}")
-        rng = np.random.default_rng(seed)
-        reps = np.empty(int(n_boot))
-        chunk = max(1, 2_000_000 // nb)
-        for s in range(0, int(n_boot), chunk):
-            idx = rng.integers(0, nb, size=(min(chunk, int(n_boot) - s), nb))
-            den_rep = sb[idx].sum(axis=1)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                reps[s:s + idx.shape[0]] = sa[idx].sum(axis=1) / den_rep
-        reps = reps[np.isfinite(reps)]
-        low, high = (float(q) for q in np.quantile(reps, [0.5 - level / 2.0, 0.5 + level / 2.0]))
+        low, high = _block_bootstrap_ratio(sa, sb, level=level, n_boot=int(n_boot), seed=seed)
         p.update(block=int(block), blocks=int(nb), n_boot=int(n_boot), seed=seed,
                  interval="percentile")
     else:
@@ -316,6 +321,48 @@ def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
     if transform is not None:
         value, low, high = transform(value), transform(low), transform(high)
     return Interval(name, float(value), float(low), float(high), float(level), method, p)
+
+
+def _block_bootstrap_ratio(block_num, block_den, *, level, n_boot, seed) -> tuple[float, float]:
+    """Percentile interval of ``sum(num) / sum(den)`` by a block bootstrap.
+
+    ``block_num``, ``block_den``: 1-D arrays, the sums of the numerator and the
+    denominator over each ``block`` x ``block`` tile (units: the metric's
+    numerator and denominator summed over pixels, e.g. radiance^2 for the MSE).
+    Resampling tiles with replacement and recomputing the ratio of the summed
+    tile sums *is* the iid bootstrap of the (numerator, denominator) pairs of
+    the tiles, so :func:`scipy.stats.bootstrap` with ``paired=True`` expresses
+    the block bootstrap exactly: the block structure lives in the tile sums,
+    the pairing keeps each tile's numerator with its own denominator.
+    ``rng=numpy.random.default_rng(seed)`` and batches of
+    ``2_000_000 // blocks`` resamples (bounded memory) draw the same indices
+    as the project's earlier hand-written loop, so the intervals are unchanged.
+    Replicates whose denominator sums to 0 (every drawn tile black, possible for
+    the energy ratio) are left out of the percentiles, as before.
+    Returns (low, high) in the ratio's units.
+    """
+    nb = int(block_num.size)
+
+    def ratio(num, den, axis=-1):
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.sum(num, axis=axis) / np.sum(den, axis=axis)
+
+    with warnings.catch_warnings():
+        # scipy warns when a percentile is NaN (a zero-denominator replicate);
+        # those replicates are dropped below instead.
+        warnings.simplefilter("ignore", _st.DegenerateDataWarning)
+        res = _st.bootstrap((block_num, block_den), ratio, paired=True, vectorized=True,
+                            n_resamples=int(n_boot), batch=max(1, 2_000_000 // nb),
+                            confidence_level=level, method="percentile",
+                            rng=np.random.default_rng(seed))
+    low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    reps = np.asarray(res.bootstrap_distribution, dtype=np.float64)
+    if not np.isfinite(reps).all():
+        reps = reps[np.isfinite(reps)]
+        if reps.size == 0:
+            raise ValueError("bootstrap: every resample's denominator sums to 0")
+        low, high = (float(q) for q in np.quantile(reps, [0.5 - level / 2.0, 0.5 + level / 2.0]))
+    return low, high
 
 
 def _sqrt0(x: float) -> float:
@@ -334,7 +381,8 @@ def debiased_mse(reference, test, *, var_reference, var_test=None, mask=None,
     ``var_*`` variances of the pixel means (same shape), ``var_test`` None
     for an exact (deterministic) test image. ``params`` records ``raw_mse``
     and ``noise_term`` = mean(var_reference + var_test). The interval is
-    :func:`confidence_intervals`' (analytic or block bootstrap).
+    :func:`confidence_intervals`' (analytic or block bootstrap). Units: images
+    in radiance, variances and the result in radiance^2.
     """
     r, t, m = check_images(reference, test, mask=mask, channels=None)
     vr = _check_variance(var_reference, r.shape, "var_reference")
@@ -351,13 +399,14 @@ def debiased_mse(reference, test, *, var_reference, var_test=None, mask=None,
 
 def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_test=None,
                          level: float = 0.95, method: str = "analytic",
-                         eps: float = DEFAULT_EPS, block: int = 8, n_boot: int = 2000,
+                         eps: float = RELATIVE_MSE_EPS, block: int = 8, n_boot: int = 2000,
                          seed: int = 0) -> dict[str, Interval]:
     """Confidence intervals of the linear metrics of :mod:`compare.analysis.metrics`.
 
     Every linear metric is a ratio of per-pixel sums ``sum(a_i) / sum(b_i)``:
     mse (a = mean_c d^2), mae (mean_c |d|), bias (mean_c d), relative_mse
-    (mean_c d^2 / (r^2 + eps)), each with b = 1, and energy_ratio
+    (mean_c d^2 / (r^2 + eps), ``eps`` in radiance squared,
+    :data:`RELATIVE_MSE_EPS`), each with b = 1, and energy_ratio
     (a = Y(test), b = Y(reference)); d = test - reference. rmse takes the
     square root of the mse interval's ends. With ``var_reference`` the
     ``debiased_mse`` (:func:`debiased_mse`) is added.
@@ -383,10 +432,10 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
     out["rmse"] = _ratio_interval("rmse", np.mean(d * d, axis=-1), ones, m, transform=_sqrt0, **kw)
     out["mae"] = _ratio_interval("mae", np.mean(np.abs(d), axis=-1), ones, m, **kw)
     out["relative_mse"] = _ratio_interval("relative_mse", np.mean(d * d / (r * r + eps), axis=-1),
-                                          ones, m, params={"eps": float(eps)}, **kw)
+                                          ones, m, params={"eps": float(eps), "eps_unit": "radiance^2"},
+                                          **kw)
     out["bias"] = _ratio_interval("bias", np.mean(d, axis=-1), ones, m, **kw)
-    w = np.asarray(REC709_LUMINANCE)
-    out["energy_ratio"] = _ratio_interval("energy_ratio", t @ w, r @ w, m,
+    out["energy_ratio"] = _ratio_interval("energy_ratio", luminance(t), luminance(r), m,
                                           params={"luminance_weights": list(REC709_LUMINANCE)}, **kw)
     if var_reference is not None:
         out["debiased_mse"] = debiased_mse(r, t, var_reference=var_reference, var_test=var_test,
@@ -399,7 +448,8 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
 
 
 def sidak_alpha(alpha: float, n_tests: int) -> float:
-    """Per-test significance ``1 - (1 - alpha)^(1 / n_tests)`` (Sidak), computed stably."""
+    """Per-test significance ``1 - (1 - alpha)^(1 / n_tests)`` (Sidak), computed stably
+    as ``-expm1(log1p(-alpha) / n_tests)``; probabilities, dimensionless."""
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     if n_tests < 1:
@@ -410,10 +460,13 @@ def sidak_alpha(alpha: float, n_tests: int) -> float:
 def benjamini_hochberg(p_values, alpha: float) -> tuple[np.ndarray, float]:
     """Benjamini-Hochberg step-up procedure at false-discovery rate ``alpha``.
 
-    ``p_values``: 1-D array of m p-values. Returns ``(rejected, threshold)``:
-    a bool array and the cut-off ``k alpha / m`` for the largest k with
-    ``p_(k) <= k alpha / m`` (``alpha / m`` when nothing is rejected); a test
-    is rejected when its p-value is <= the cut-off.
+    ``p_values``: 1-D array of m p-values in [0, 1] (dimensionless). Returns
+    ``(rejected, threshold)``: a bool array and the cut-off ``k alpha / m`` for
+    the largest k with ``p_(k) <= k alpha / m`` (``alpha / m`` when nothing is
+    rejected). The rejections are :func:`scipy.stats.false_discovery_control`'s
+    BH-adjusted p-values ``<= alpha``, which is the same set: the k smallest
+    p-values (up to rounding when a p-value equals ``j alpha / m`` to the last
+    bit, where ``p m / j <= alpha`` and ``p <= j alpha / m`` can round apart).
     """
     p = np.asarray(p_values, dtype=np.float64).ravel()
     if not 0.0 < alpha < 1.0:
@@ -421,11 +474,12 @@ def benjamini_hochberg(p_values, alpha: float) -> tuple[np.ndarray, float]:
     mtests = p.size
     if mtests == 0:
         return np.zeros(0, bool), float("nan")
-    ps = np.sort(p)
-    ok = np.nonzero(ps <= alpha * np.arange(1, mtests + 1) / mtests)[0]
-    k = int(ok[-1]) + 1 if ok.size else 0
+    if not np.all((p >= 0.0) & (p <= 1.0)):
+        bad = int(np.sum(~((p >= 0.0) & (p <= 1.0))))
+        raise ValueError(f"p-values must be in [0, 1]; {bad} of {mtests} are not (NaN included)")
+    rejected = np.asarray(_st.false_discovery_control(p, method="bh") <= alpha)
+    k = int(rejected.sum())
     threshold = alpha * max(k, 1) / mtests
-    rejected = (p <= threshold) if k else np.zeros(mtests, bool)
     return rejected, float(threshold)
 
 
@@ -640,6 +694,8 @@ def welch_test(reference, var_reference, test, var_test, *, spp_reference, spp_t
     max(|t|, |r|)`` there (a mismatch fails the test), ``"skip"`` leaves them
     out and counts them. ``passed``: no mismatch and at most
     ``max_rejected_fraction`` of the tests rejected (0: any rejection fails).
+    ``atol`` is in the images' unit (radiance), ``rtol`` dimensionless; t
+    and the p-values are dimensionless.
 
     Parameters
     ----------
@@ -677,8 +733,8 @@ def z_test(reference, var_reference, test, *, mask=None, block: int | None = Non
     :func:`welch_test`. Mitsuba's own tests pass when >= 99.75 % of pixels
     survive: ``max_rejected_fraction=0.0025`` reproduces that rule; they also
     floor the per-sample variance at 1e-4, i.e. ``variance_floor=1e-4 / spp``
-    here (a floor on the variance of the unit's mean; with a floor > 0 no
-    unit is zero-variance).
+    here (a floor on the variance of the unit's mean, radiance^2; with a
+    floor > 0 no unit is zero-variance). ``atol`` in radiance, z dimensionless.
 
     A noisy reference at low spp can show zero or tiny sample variance where
     the true variance is not small (a penumbra pixel whose few samples all
@@ -709,6 +765,7 @@ def luminance_noise(reference, test, var_reference, *, var_test=None, mask=None)
     ``debiased_mse_luminance = mse_luminance - noise_luminance``, with
     ``noise_luminance`` the mean of the given variances; ``noise_share``
     their ratio (None for a zero MSE). Means over ``mask`` (bool (H, W)).
+    Units: luminance variances and the MSEs in radiance^2, the share dimensionless.
     """
     dy = luminance(np.asarray(test, np.float64)) - luminance(np.asarray(reference, np.float64))
     m = np.ones(dy.shape, bool) if mask is None else np.asarray(mask, bool)
@@ -754,4 +811,5 @@ def spp_for_noise(fraction: float, metric_value: float, current_spp: float,
         need = current_spp * ratio
     else:
         raise ValueError(f"kind must be 'std' or 'variance', got {kind!r}")
+    # the relative 1e-12 (dimensionless) keeps round-off from adding a sample
     return max(1, int(math.ceil(need * (1 - 1e-12))))

@@ -172,7 +172,7 @@ def test03_wrong_mse_is_rejected():
 def test03_energy_ratio_uses_rec709_weights():
     ref = np.ones((4, 4, 3))
     test = np.zeros((4, 4, 3))
-    for c, w in enumerate((0.2126, 0.7152, 0.0722)):
+    for c, w in enumerate((0.212671, 0.715160, 0.072169)):  # Mitsuba's mi.luminance
         t = test.copy()
         t[..., c] = 1.0
         assert M.energy_ratio(ref, t).value == pytest.approx(w, rel=1e-12)
@@ -251,6 +251,20 @@ def test05_scale_behaviour():
         assert f(ref, test, exposure=-1.0).value == pytest.approx(f(0.5 * ref, 0.5 * test).value, rel=1e-9)
     dk = M.delta_e(ref, test, exposure=-1.0)["delta_e_mean"].value
     assert dk == pytest.approx(M.delta_e(0.5 * ref, 0.5 * test)["delta_e_mean"].value, rel=1e-12)
+
+
+def test05_the_two_epsilons_carry_two_units():
+    """relative_mse adds eps to r^2 (radiance squared), the relative error map to
+    r (radiance): scaling the images by k keeps each only with its own scaling of
+    eps, k^2 for the MSE and k for the map, and not with the other one."""
+    ref, test = _images()
+    k = 5.0
+    base_mse = M.relative_mse(ref, test, eps=0.02).value
+    assert M.relative_mse(k * ref, k * test, eps=k * k * 0.02).value == pytest.approx(base_mse, rel=1e-12)
+    assert M.relative_mse(k * ref, k * test, eps=k * 0.02).value != pytest.approx(base_mse, rel=1e-3)
+    base_map = M.relative_error_map(ref, test, eps=0.02)
+    np.testing.assert_allclose(M.relative_error_map(k * ref, k * test, eps=k * 0.02), base_map, rtol=1e-12)
+    assert not np.allclose(M.relative_error_map(k * ref, k * test, eps=k * k * 0.02), base_map, rtol=1e-3)
 
 
 def test05_float32_input_accumulates_in_float64():

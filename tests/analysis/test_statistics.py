@@ -219,6 +219,102 @@ def test05_intervals_structure_and_bootstrap_reproducible():
     assert S.confidence_intervals(ref, test, mask=mask)["mse"].params["pixels"] == 320
 
 
+def _former_block_bootstrap(num, den, block, n_boot, seed, level=0.95):
+    """The project's former hand-written block bootstrap of sum(num) / sum(den)
+    (num, den: (H, W), no mask), kept as the oracle of the scipy version."""
+    h, w = num.shape
+    hb, wb = -(-h // block), -(-w // block)
+    pad = ((0, hb * block - h), (0, wb * block - w))
+
+    def tiles(x):
+        return np.pad(x, pad).reshape(hb, block, wb, block).sum(axis=(1, 3)).ravel()
+
+    sa, sb = tiles(num), tiles(den)
+    nb = sa.size
+    rng = np.random.default_rng(seed)
+    reps = np.empty(n_boot)
+    chunk = max(1, 2_000_000 // nb)
+    for s in range(0, n_boot, chunk):
+        idx = rng.integers(0, nb, size=(min(chunk, n_boot - s), nb))
+        reps[s:s + idx.shape[0]] = sa[idx].sum(axis=1) / sb[idx].sum(axis=1)
+    return tuple(np.quantile(reps, [0.5 - level / 2.0, 0.5 + level / 2.0]))
+
+
+def test05_scipy_block_bootstrap_equals_the_former_loop():
+    """scipy.stats.bootstrap (paired, on tile sums) replaces the hand-written
+    loop: same intervals to 1e-12 for a mean (den = 1) and a ratio (energy
+    ratio), 4 x 4 blocks, a ragged image (tiles padded), and 90 % level."""
+    rng = np.random.default_rng(50)
+    ref = rng.uniform(0.1, 1.0, (30, 27, 3))
+    test = ref * rng.uniform(0.8, 1.3, ref.shape)
+    for level in (0.95, 0.9):
+        got = S.confidence_intervals(ref, test, method="bootstrap", block=4, n_boot=600, seed=3,
+                                     level=level)
+        d = test - ref
+        from compare.analysis.metrics import luminance
+
+        for name, num, den in (("mse", np.mean(d * d, -1), np.ones(ref.shape[:2])),
+                               ("bias", np.mean(d, -1), np.ones(ref.shape[:2])),
+                               ("energy_ratio", luminance(test), luminance(ref))):
+            low, high = _former_block_bootstrap(num, den, 4, 600, 3, level)
+            assert got[name].low == pytest.approx(low, rel=1e-12), name
+            assert got[name].high == pytest.approx(high, rel=1e-12), name
+        assert got["mse"].params["blocks"] == 8 * 7
+
+
+def test05_iid_bootstrap_equals_scipy_on_the_pixels():
+    """block = 1 is the plain iid bootstrap of the per-pixel values: the
+    interval equals scipy.stats.bootstrap's percentile interval of their mean
+    (same generator), and a different seed gives a different one."""
+    from scipy.stats import bootstrap
+
+    rng = np.random.default_rng(51)
+    ref = rng.uniform(0.1, 1.0, (16, 12, 3))
+    test = ref + rng.normal(0.02, 0.05, ref.shape).clip(-0.09, None)
+    got = S.confidence_intervals(ref, test, method="bootstrap", block=1, n_boot=800, seed=11)["mae"]
+    x = np.mean(np.abs(test - ref), axis=-1).ravel()
+    want = bootstrap((x,), np.mean, n_resamples=800, method="percentile",
+                     rng=np.random.default_rng(11)).confidence_interval
+    assert (got.low, got.high) == pytest.approx((want.low, want.high), rel=1e-12)
+    other = S.confidence_intervals(ref, test, method="bootstrap", block=1, n_boot=800, seed=12)["mae"]
+    assert other.low != got.low
+
+
+def test05_bootstrap_drops_zero_denominator_replicates():
+    """Energy ratio over a reference that is black but for one 2 x 2 tile: some
+    resamples draw no lit tile (ratio 0 / 0); they are left out, not NaN."""
+    ref = np.zeros((8, 8, 3))
+    ref[:2, :2] = 0.5
+    test = ref * 1.1
+    iv = S.confidence_intervals(ref, test, method="bootstrap", block=2, n_boot=200, seed=0)
+    er = iv["energy_ratio"]
+    assert math.isfinite(er.low) and math.isfinite(er.high)
+    assert er.low == pytest.approx(1.1) and er.high == pytest.approx(1.1)
+
+
+def test05_relative_mse_eps_is_radiance_squared():
+    """The relative MSE's epsilon is its own constant, in radiance^2 (it is added
+    to r^2), equal to metrics.relative_mse's default; statistics no longer uses
+    the metrics' DEFAULT_EPS, which its docstring calls radiance units. Scaling
+    the images by k keeps the interval when eps scales by k^2, not by k."""
+    import inspect
+
+    from compare.analysis import metrics as M
+
+    assert S.RELATIVE_MSE_EPS == inspect.signature(M.relative_mse).parameters["eps"].default
+    assert inspect.signature(S.confidence_intervals).parameters["eps"].default == S.RELATIVE_MSE_EPS
+    assert not hasattr(S, "DEFAULT_EPS")
+    rng = np.random.default_rng(52)
+    _, ref, test = _gaussian_pair(rng, offset=0.03)
+    base = S.confidence_intervals(ref, test)["relative_mse"]
+    assert base.params["eps"] == S.RELATIVE_MSE_EPS and base.params["eps_unit"] == "radiance^2"
+    k = 4.0
+    sq = S.confidence_intervals(k * ref, k * test, eps=k * k * S.RELATIVE_MSE_EPS)["relative_mse"]
+    lin = S.confidence_intervals(k * ref, k * test, eps=k * S.RELATIVE_MSE_EPS)["relative_mse"]
+    assert (sq.value, sq.low, sq.high) == pytest.approx((base.value, base.low, base.high), rel=1e-12)
+    assert lin.value != pytest.approx(base.value, rel=1e-3)
+
+
 def test05_debiased_mse_synthetic():
     """Reference = truth + N(0, sigma^2); test = truth + c: debiased MSE ~ c^2."""
     rng = np.random.default_rng(5)
@@ -262,12 +358,70 @@ def test06_sidak_and_benjamini_hochberg():
     # sorted 0.002 0.01 0.03 0.04 0.2 vs k*0.01: largest k with p_(k) <= k alpha / m is 4
     assert thr == pytest.approx(0.04)
     np.testing.assert_array_equal(rej, [True, True, True, False, True])
-    from scipy.stats import false_discovery_control
+    # nothing rejected: the cut-off is alpha / m
+    rej, thr = S.benjamini_hochberg([0.5, 0.9, 0.3], 0.05)
+    assert not rej.any() and thr == pytest.approx(0.05 / 3)
+    with pytest.raises(ValueError, match=r"p-values must be in \[0, 1\]; 1 of 3"):
+        S.benjamini_hochberg([0.1, np.nan, 0.2], 0.05)
 
+
+def _bh_step_up(p, alpha):
+    """The project's former hand-written BH step-up procedure (the oracle for scipy's)."""
+    p = np.asarray(p, dtype=np.float64).ravel()
+    m = p.size
+    ok = np.nonzero(np.sort(p) <= alpha * np.arange(1, m + 1) / m)[0]
+    k = int(ok[-1]) + 1 if ok.size else 0
+    threshold = alpha * max(k, 1) / m
+    return ((p <= threshold) if k else np.zeros(m, bool)), threshold
+
+
+def test06_benjamini_hochberg_equals_the_former_step_up_code():
+    """scipy's false_discovery_control replaces the hand-written procedure: same
+    rejections and cut-off on 200 random sets of p-values (null and signal mixed,
+    repeated values among them), and both differ from the uncorrected rule."""
     rng = np.random.default_rng(6)
-    p = np.concatenate([rng.uniform(size=300), rng.uniform(0, 1e-3, size=30)])
-    rej, _ = S.benjamini_hochberg(p, 0.05)
-    np.testing.assert_array_equal(rej, false_discovery_control(p) <= 0.05)
+    differs_from_uncorrected = 0
+    for trial in range(200):
+        m = int(rng.integers(1, 400))
+        p = rng.uniform(size=m)
+        p[: int(rng.integers(0, m + 1)) // 4] *= 10.0 ** -rng.uniform(1, 6)
+        if trial % 3 == 0:
+            p = np.round(p, 3)  # ties
+        alpha = float(rng.choice([0.01, 0.05, 0.2]))
+        rej, thr = S.benjamini_hochberg(p, alpha)
+        want_rej, want_thr = _bh_step_up(p, alpha)
+        np.testing.assert_array_equal(rej, want_rej, err_msg=f"trial {trial}")
+        assert thr == pytest.approx(want_thr, rel=1e-12), trial
+        differs_from_uncorrected += bool(np.any(rej != (p <= alpha)))
+    assert differs_from_uncorrected > 100  # the comparison has teeth
+
+
+def test06_sidak_hand_values_in_the_z_test():
+    """Sidak by hand: 1 - (1 - 0.05)^(1/2) = 1 - sqrt(0.95) = 0.0253205655191037;
+    1 - 0.99^(1/3) = 0.00334450658740364. Two pixels with sd 0.1 and offsets
+    0.224 and 0.22: z = 2.24 and 2.2, two-sided p = erfc(z / sqrt 2) =
+    0.0250909228718931 and 0.0278068950269972 (normal table). Sidak over the
+    2 tests rejects the first only; Bonferroni (0.025) would reject neither and
+    no correction (0.05) both, so the verdict pins the correction down."""
+    assert S.sidak_alpha(0.05, 2) == pytest.approx(0.0253205655191037, rel=1e-12)
+    assert S.sidak_alpha(0.01, 3) == pytest.approx(0.00334450658740364, rel=1e-12)
+    ref = np.ones((1, 2, 1))
+    var = np.full(ref.shape, 0.01)
+    test = ref + np.array([0.224, 0.22]).reshape(1, 2, 1)
+    z = S.z_test(ref, var, test, alpha=0.05)
+    np.testing.assert_allclose(z.statistic.ravel(), [2.24, 2.2], rtol=1e-12)
+    np.testing.assert_allclose(z.p_values.ravel(), [0.0250909228718931, 0.0278068950269972], rtol=1e-9)
+    assert z.threshold == pytest.approx(0.0253205655191037, rel=1e-12)
+    assert z.rejected.ravel().tolist() == [True, False] and z.n_rejected == 1 and not z.passed
+    assert z.max_abs_statistic == pytest.approx(2.24, rel=1e-12)
+    # more z hand values: |z| = 1 -> p = 0.317310507862914, |z| = 3 -> 0.00269979606326019
+    ref3 = np.ones((1, 3, 1))
+    z3 = S.z_test(ref3, np.full(ref3.shape, 0.04), ref3 + np.array([0.2, -0.6, 0.0]).reshape(1, 3, 1))
+    np.testing.assert_allclose(z3.statistic.ravel(), [1.0, -3.0, 0.0], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(z3.p_values.ravel(), [0.317310507862914, 0.00269979606326019, 1.0],
+                               rtol=1e-9)
+    # Sidak at alpha 0.01 over 3 tests: 0.0027 <= 0.00334 rejects |z| = 3
+    assert z3.rejected.ravel().tolist() == [False, True, False]
 
 
 def _rate_bound(n, alpha):
@@ -339,6 +493,36 @@ def test07_welch_detects_a_two_percent_bias(mi, scene):
     bh = S.welch_test(a.m1, a.variance_of_mean(), b.m1 * k, b.variance_of_mean() * k * k,
                       spp_reference=16, spp_test=16, block=16, correction="bh")
     assert not bh.passed and bh.correction == "bh"
+
+
+def test07_welch_per_pixel_matches_scipy_ttest_ind_from_stats():
+    """Oracle: scipy.stats.ttest_ind_from_stats(equal_var=False) pixel by pixel.
+
+    Generated means, variances of the means v and per-pixel sample counts n
+    (the reference's vary per pixel): scipy takes the sample sd, sqrt(v n).
+    t, the two-sided p and the Welch-Satterthwaite df must agree to 1e-10; the
+    pooled-variance t-test (equal_var=True) does not, so the oracle can fail.
+    """
+    from scipy.stats import ttest_ind_from_stats
+
+    rng = np.random.default_rng(70)
+    shape = (9, 7, 3)
+    ref, test = rng.uniform(0.1, 1.0, shape), rng.uniform(0.1, 1.0, shape)
+    vr, vt = rng.uniform(1e-4, 2e-2, shape), rng.uniform(1e-4, 2e-2, shape)
+    nr = rng.integers(2, 65, shape[:2]).astype(float)
+    nt = 12.0
+    w = S.welch_test(ref, vr, test, vt, spp_reference=nr, spp_test=nt, alpha=0.05)
+    nr3 = np.broadcast_to(nr[..., None], shape)
+    want = ttest_ind_from_stats(test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3,
+                                equal_var=False)
+    np.testing.assert_allclose(w.statistic, want.statistic, rtol=1e-10)
+    np.testing.assert_allclose(w.p_values, want.pvalue, rtol=1e-10, atol=1e-300)
+    df = (vr + vt) ** 2 / (vr ** 2 / (nr3 - 1) + vt ** 2 / (nt - 1))
+    np.testing.assert_allclose(w.df, df, rtol=1e-10)
+    assert w.n_tests == ref.size
+    pooled = ttest_ind_from_stats(test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3,
+                                  equal_var=True)
+    assert not np.allclose(w.p_values, pooled.pvalue, rtol=1e-3)
 
 
 def test08_z_test_on_gaussian_data():

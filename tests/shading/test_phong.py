@@ -178,11 +178,10 @@ def test14_albedo_at_normal_incidence_is_exactly_kd_plus_ks(n):
     assert pm.directional_albedo(1.0, 0.0, n, 1.0) == pytest.approx(1.0, abs=1e-6)
 
 
-@pytest.mark.parametrize("n", [1.0, 10.0, 200.0, 1000.0])
-def test15_energy_conservation(n):
-    # kd + ks <= 1  =>  albedo <= 1 at every incident angle; lobe cut off below the horizon
-    # loses energy away from normal incidence.  3e-4 = quadrature error bound at n = 1000.
-    # the three "channels" are three (kd, ks) pairs: (0, 1), (0.5, 0.5), (0.9, 0.1)
+def _check_energy_conservation(n):
+    """kd + ks <= 1  =>  albedo <= 1 at every incident angle; lobe cut off below the horizon
+    loses energy away from normal incidence.  3e-4 = quadrature error bound at n = 1000.
+    The three "channels" are three (kd, ks) pairs: (0, 1), (0.5, 0.5), (0.9, 0.1)."""
     kd, ks = np.array([0.0, 0.5, 0.9]), np.array([1.0, 0.5, 0.1])
     for cos_v in (1.0, 0.8, 0.5, 0.2, 0.05):
         rho = pm.directional_albedo(kd, ks, n, cos_v, n_alpha=1000 if n < 200 else 2000)
@@ -191,10 +190,29 @@ def test15_energy_conservation(n):
             assert rho[0] < 1.0 - 1e-3   # off normal incidence the lobe reflects less (cos, horizon)
 
 
-def test16_wrong_normalization_breaks_energy():
-    # the check above has teeth: a lobe normalized with (n + 3) / (2 pi) reflects > 1
-    lobe = pm.directional_albedo(0.0, 1.0, 10.0, 1.0) * 13 / 12
-    assert lobe > 1.05
+@pytest.mark.parametrize("n", [1.0, 10.0, 200.0, 1000.0])
+def test15_energy_conservation(n):
+    _check_energy_conservation(n)
+
+
+@pytest.mark.parametrize("n", [1.0, 10.0, 1000.0])
+def test16_wrong_normalization_breaks_energy(monkeypatch, n):
+    """The check above has teeth: run it on a BRDF whose lobe is normalized with
+    (n + 3) / (2 pi) instead of (n + 2) / (2 pi) (patched into the module, so
+    directional_albedo integrates the wrong lobe): the check must fail. Its
+    albedo at normal incidence is (n + 3) / (n + 2) > 1 + 3e-4 for every n here
+    (1003 / 1002 at n = 1000)."""
+    right = pm.normalized_phong_brdf
+
+    def wrong(kd, ks, shininess, n_, l, v):
+        diffuse = right(kd, 0.0, shininess, n_, l, v)
+        lobe = right(0.0, ks, shininess, n_, l, v)
+        return diffuse + lobe * (shininess + 3.0) / (shininess + 2.0)
+
+    monkeypatch.setattr(pm, "normalized_phong_brdf", wrong)
+    assert pm.directional_albedo(0.0, 1.0, n, 1.0) == pytest.approx((n + 3) / (n + 2), rel=1e-3)
+    with pytest.raises(AssertionError):
+        _check_energy_conservation(n)
 
 
 def test17_check_normalized_coefficients():
@@ -229,10 +247,29 @@ def test18_image_shaped_input_matches_per_pixel():
 
 
 def test19_nan_input_propagates_without_crashing():
+    """A NaN in a direction, the normal or the light term must come out as NaN
+    (no crash, and no fake finite radiance); finite pixels beside it stay exact."""
+    nan_l = np.array([np.nan, 0, 1])
     with np.errstate(invalid="ignore"):
-        out = pm.classic_phong(0.5, 0.5, 10.0, Z, np.array([np.nan, 0, 1]), Z, 1.0)
+        for f in (pm.classic_phong, pm.blinn_phong):
+            assert np.isnan(f(0.5, 0.5, 10.0, Z, nan_l, Z, 1.0)).all(), f.__name__
+            assert np.isnan(f(0.5, 0.5, 10.0, nan_l, Z, Z, 1.0)).all(), f.__name__
+            assert np.isnan(f(0.5, 0.5, 10.0, Z, Z, Z, np.nan)).all(), f.__name__
+        # per pixel: the NaN stays in its pixel
+        l = np.stack([Z, nan_l, at(60)])
+        out = pm.classic_phong(np.array([0.5, 0.4, 0.3]), 0.3, 10.0, Z, l, Z, 2.0)
+    assert out.shape == (3, 3)
+    assert np.isnan(out[1]).all() and np.isfinite(out[[0, 2]]).all()
+    np.testing.assert_allclose(out[0], 2.0 * (np.array([0.5, 0.4, 0.3]) + 0.3))      # l = v = n
+    np.testing.assert_allclose(out[2], 2.0 * (np.array([0.5, 0.4, 0.3]) * 0.5 + 0.3 * 0.5 ** 10))
+
+
+def test19_nan_input_propagates_through_the_normalized_brdf():
+    with np.errstate(invalid="ignore"):
         f = pm.normalized_phong_brdf(0.5, 0.5, 10.0, Z, Z, np.array([np.inf, 0, 1]))
-    assert out.shape == (1,) and f.shape == (1,)
+        g = pm.normalized_phong_brdf(0.5, 0.5, 10.0, Z, np.array([np.nan, 0, 1]), Z)
+    assert f.shape == (1,) and g.shape == (1,)
+    assert np.isnan(f).all() and np.isnan(g).all()
 
 
 def test20_drjit_inputs_give_the_numpy_answer():
