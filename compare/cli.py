@@ -89,14 +89,34 @@ def _render_metadata(scene, render, extra=None) -> dict:
 
 
 def write_render(path: Path, scene, render, *, exposure: float = 0.0) -> tuple[Path, Path]:
-    """Write ``render`` as EXR (with moment layers and metadata) plus a display PNG."""
-    from compare.io.images import write_exr, write_png
+    """Write ``render`` as EXR (with moment layers and metadata) plus a display PNG
+    beside it, as a pair: both files are replaced or neither is
+    (:func:`compare.io.images.write_exr_and_png`)."""
+    from compare.io.images import write_exr_and_png
+    from compare.io.paths import OutputPathError
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    write_exr(path, render.image, layers=render.layers(), metadata=_render_metadata(scene, render))
-    png = path.with_suffix(".png")
-    write_png(png, render.image, exposure=exposure)
-    return path, png
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputPathError(path, f"cannot create its folder: {exc.strerror or exc}") from None
+    return write_exr_and_png(path, render.image, layers=render.layers(),
+                             metadata=_render_metadata(scene, render), exposure=exposure)
+
+
+def render_output_path(args, scene) -> Path:
+    """Where ``render`` writes, checked before any rendering: ``--out`` as the
+    user gave it, or ``reports/renders/<safe scene name>_<renderer>.exr`` (a
+    scene's name never leaves that folder: :func:`compare.io.paths.safe_name`).
+    Raises OutputPathError (exit 2) naming that path."""
+    from compare.io.paths import check_writable_file, safe_name
+
+    if args.out:
+        out, what = Path(args.out), "--out"
+    else:
+        out, what = DEFAULT_RENDER_DIR / f"{safe_name(scene.name)}_{args.renderer}.exr", "output"
+    check_writable_file(out, what=what)
+    check_writable_file(out.with_suffix(".png"), what=what)
+    return out
 
 
 def cmd_render(args) -> int:
@@ -105,6 +125,7 @@ def cmd_render(args) -> int:
     if args.out and not args.out.lower().endswith(".exr"):
         raise UsageError(f"--out: found {args.out}, expected a path ending in .exr")
     scene = load_scene(args.scene)
+    out = render_output_path(args, scene)  # before the render: an unwritable path fails now
     spp = args.spp or scene.render.spp
     seed = scene.render.seed if args.seed is None else args.seed
     if args.renderer == "mitsuba":
@@ -117,18 +138,14 @@ def cmd_render(args) -> int:
         render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
                                 progress=not args.quiet, label=f"{scene.name} mitsuba")
     else:
-        from compare.render.phong import MaterialError, PhongOptions, render_phong
+        from compare.render.phong import PhongOptions, render_phong
 
         try:
             options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
                                                 area_lights=args.area_lights, ambient=args.ambient)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
-        try:
-            render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
-        except MaterialError as exc:
-            raise UsageError(f"{scene.path}: {exc}") from None
-    out = Path(args.out) if args.out else DEFAULT_RENDER_DIR / f"{scene.name}_{args.renderer}.exr"
+        render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
     exposure = scene.render.exposure if args.exposure is None else args.exposure
     exr, png = write_render(out, scene, render, exposure=exposure)
     print(f"{scene.name}: {args.renderer}, {render.spp} spp, seed {render.seed}, "
@@ -142,17 +159,19 @@ def cmd_validate(args) -> int:
     paths = [Path(p) for p in args.scenes] if args.scenes else default_validation_scenes()
     if not paths:
         raise UsageError("no validation scenes given and none found under scenes/")
+    _cache(args)  # the cache location is checked before any rendering
     results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
                              progress=not args.quiet)
     if args.json:
         from compare.analysis.metrics import to_jsonable
 
-        print(json.dumps(to_jsonable([{**r.row(), "test": r.test.to_dict()} for r in results]),
-                         indent=2))
+        print(json.dumps(to_jsonable([{**row, "test": r.tests[row["mode"]].to_dict()}
+                                      for r in results for row in r.rows()]), indent=2))
     else:
         print(format_table(results))
         for r in results:
-            print(f"  {r.scene}: {r.test.verdict}")
+            for mode, t in r.tests.items():
+                print(f"  {r.scene} ({mode}): {t.verdict}")
     failed = [r.scene for r in results if not r.passed]
     if failed and not args.json:
         print(f"validation FAILED for: {', '.join(failed)}", file=sys.stderr)
@@ -259,9 +278,11 @@ def cmd_diff(args) -> int:
 
 
 def _cache(args):
+    """The reference cache of a command, its location checked before any work
+    (a file, or an unwritable folder: CacheError, exit 2, naming the path)."""
     from compare.render.cache import Cache
 
-    return Cache(enabled=not getattr(args, "no_cache", False))
+    return Cache(enabled=not getattr(args, "no_cache", False)).check()
 
 
 def cmd_compare(args) -> int:
@@ -304,14 +325,27 @@ def cmd_sweep(args) -> int:
 def cmd_cache(args) -> int:
     from compare.render.cache import Cache
 
-    cache = Cache()
+    cache = Cache().check(write=args.action == "clear")  # a file there: exit 2, naming it
     if args.action == "clear":
-        print(f"removed {cache.clear()} cached render(s) from {cache.folder}")
+        removed = cache.clear()
+        others = _other_files(cache)
+        print(f"removed {removed} cached render(s) from {cache.folder}"
+              + (f"; left {len(others)} other file(s) there alone" if others else ""))
     else:
-        entries = list(cache.folder.glob("*.exr")) if cache.folder.is_dir() else []
+        entries = cache.entries()
         size = sum(p.stat().st_size for p in entries)
-        print(f"{cache.folder}: {len(entries)} cached render(s), {size / 2**20:.1f} MiB")
+        others = _other_files(cache)
+        print(f"{cache.folder}: {len(entries)} cached render(s), {size / 2**20:.1f} MiB"
+              + (f"; {len(others)} other file(s), not the cache's" if others else ""))
     return EXIT_OK
+
+
+def _other_files(cache) -> list:
+    """Visible files in the cache folder that are not its entries (a user's own)."""
+    if not cache.folder.is_dir():
+        return []
+    own = set(cache.entries())
+    return [p for p in cache.folder.iterdir() if not p.name.startswith(".") and p not in own]
 
 
 def cmd_report(args) -> int:
@@ -350,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=_nonnegative_int, help="random seed (default: the scene's)")
     p.add_argument("--out", metavar="FILE.exr", help=f"output EXR (default: {DEFAULT_RENDER_DIR}/"
                    "<scene>_<renderer>.exr); a PNG is written beside it")
-    p.add_argument("--exposure", type=float, help="PNG exposure in stops (default: the scene's)")
+    p.add_argument("--exposure", type=_exposure, help="PNG exposure in stops (default: the scene's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
     g.add_argument("--integrator", choices=["path", "direct"], default="path")
@@ -367,7 +401,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="test the Phong renderer against Mitsuba where both must agree")
     p.add_argument("scenes", nargs="*", metavar="SCENE",
                    help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)")
-    p.add_argument("--spp", type=_positive_int)
+    p.add_argument("--spp", type=_validation_spp)
     p.add_argument("--seed", type=_nonnegative_int)
     p.add_argument("--inject-fault", choices=["no-pi", "no-cos", "light+2%"],
                    help="render Phong with a deliberately wrong model (the test must fail)")
@@ -379,7 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("reference", metavar="REF.exr")
     p.add_argument("test", metavar="TEST.exr")
     p.add_argument("--mask", metavar="MASK.png", help="compare only where the mask is non-zero")
-    p.add_argument("--exposure", type=float, default=0.0,
+    p.add_argument("--exposure", type=_exposure, default=0.0,
                    help="stops, for the display-referred metrics (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--maps", metavar="DIR", help="write false-colour error maps (PNG) into DIR")
@@ -422,31 +456,126 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _positive_int(text):
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text}")
+def _bounded_int(minimum, why=""):
+    """An argparse type: an integer from ``minimum`` to 2^32 - 1 (spp and seed:
+    Mitsuba's sampler takes 32-bit unsigned values, as the scene's render.spp /
+    seed); ``why`` explains the lower bound."""
+    def parse(text):
+        from compare.scene.schema import UINT32_MAX
+
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not minimum <= value <= UINT32_MAX:
+            raise argparse.ArgumentTypeError(f"found {text!r}, expected an integer >= {minimum} "
+                                             f"and <= {UINT32_MAX} (2^32 - 1){why}")
+        return value
+    return parse
+
+
+_positive_int = _bounded_int(1)
+_nonnegative_int = _bounded_int(0)
+#: validate's spp: the variance of a pixel's mean, (m2 - m1^2) / (spp - 1), needs two samples.
+_validation_spp = _bounded_int(2, "; the z-test's variance needs two samples per pixel")
+
+
+def _exposure(text):
+    """An argparse type: display exposure in stops, finite, within the scene's range."""
+    import math
+
+    from compare.scene.schema import EXPOSURE_RANGE
+
+    lo, hi = EXPOSURE_RANGE
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of stops from "
+                                         f"{lo:g} to {hi:g}")
     return value
 
 
-def _nonnegative_int(text):
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text}")
-    return value
+def _flush_c_stdio() -> None:
+    """Flush C's stdio buffers (where OpenEXR's C++ warnings wait on a pipe)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no libc symbols
+        pass
+
+
+class _LibraryOutputToStderr:
+    """While a command runs, file descriptor 1 is a copy of stderr, so whatever
+    a library writes to stdout from C / C++ (OpenEXR's "Warning: Exception
+    raised reading pixel data ...", Mitsuba's and Dr.Jit's log lines) lands
+    on stderr; the command's own output goes through Python's ``sys.stdout``,
+    which is re-pointed at the real stdout. So stdout holds only what the
+    command prints: ``--json`` stays valid JSON."""
+
+    def __enter__(self):
+        import io
+
+        self.saved = self.original = None
+        try:
+            sys.stdout.flush()
+            _flush_c_stdio()
+            self.saved = os.dup(1)
+            os.dup2(2, 1)
+        except (OSError, ValueError, AttributeError):  # no fd 1 or 2: nothing to keep apart
+            if self.saved is not None:
+                os.close(self.saved)
+            self.saved = None
+            return self
+        try:
+            uses_fd1 = sys.stdout.fileno() == 1
+        except (OSError, ValueError, AttributeError, io.UnsupportedOperation):
+            uses_fd1 = False  # captured or replaced (pytest, a notebook): leave it
+        if uses_fd1:
+            self.original = sys.stdout
+            sys.stdout = io.TextIOWrapper(
+                io.FileIO(self.saved, "w", closefd=False), encoding=self.original.encoding,
+                errors=self.original.errors, line_buffering=self.original.line_buffering)
+        return self
+
+    def __exit__(self, *exc):
+        if self.saved is None:
+            return False
+        _flush_c_stdio()  # buffered library chatter goes to stderr, not to stdout later
+        try:
+            if self.original is not None:
+                sys.stdout.flush()
+        finally:
+            os.dup2(self.saved, 1)
+            os.close(self.saved)
+            if self.original is not None:
+                sys.stdout = self.original
+        return False
 
 
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)  # argparse exits 2 on bad options
+    with _LibraryOutputToStderr():
+        return _run(args)
+
+
+def _run(args) -> int:
     from compare.backend import BackendError
+    from compare.io.lock import FolderBusyError
+    from compare.io.paths import OutputPathError
     from compare.scene import SceneError
 
     try:
         return args.func(args)
-    except (SceneError, UsageError) as exc:
+    except (SceneError, UsageError, OutputPathError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except FolderBusyError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
     except KeyboardInterrupt:
         print("interrupted: nothing half-written was kept", file=sys.stderr)
         return 130

@@ -12,30 +12,29 @@ directly.
 
 from __future__ import annotations
 
-import platform
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
-from compare import __version__
 from compare.analysis.attribution import attribute, fit_ambient, region_masks, region_table
-from compare.render.cache import Cache
-from compare.render.ladder import RUNGS, render_ladder
-from compare.render.passes import one_spp_per_pass
 from compare.analysis.metrics import compute_all, luminance
-from compare.render.phong import (PhongOptions, ambient_coefficient, area_light_visibility,
-                             emitter_coverage, render_phong)
-from compare.scene import Scene, load_scene
 from compare.analysis.statistics import confidence_intervals, luminance_noise
-from compare.analysis.validation import check_against
+from compare.analysis.validation import shared_test
+from compare.render.cache import Cache
+from compare.render.ladder import RUNG_NAMES, Compiles, render_ladder
+from compare.render.phong import PhongOptions, render_phong_pass
+from compare.provenance import machine, versions
+from compare.scene import Scene, load_scene
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
            "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R3"
+#: The key of the classic variant without its ambient term (P0 of the attribution).
+NO_AMBIENT = "classic_no_ambient"
 #: Below this RMSE, relative to the reference's mean luminance, the headline
 #: names no "largest effect": the images agree to float precision.
 AGREEMENT = 1e-5
@@ -177,8 +176,12 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
                   progress: bool = False, log=None) -> SceneComparison:
     """Run the whole comparison for a scene (a :class:`Scene` or a path).
 
-    ``log(message)`` receives one line per finished step (scene, rung, spp,
-    seconds); ``progress`` adds progress bars to the path-traced renders.
+    Renders (or reads from ``cache``) the ladder, then every Phong variant,
+    the no-ambient image P0 and the masks (emitter coverage, ka, area-light
+    visibility) in one Phong pass on the same camera samples; then metrics,
+    attribution, regions, the fitted ambient and the shared-sample
+    validation of the normalized variant against R0. ``log(message)``
+    receives one line per finished step; ``progress`` adds progress bars.
     ``cache``: where references are kept (default: the project's cache
     folder; ``Cache(enabled=False)`` renders everything anew).
     """
@@ -188,52 +191,46 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     q = QUALITIES[quality] if isinstance(quality, str) else quality
     scene = scaled_scene(scene, q)
     spp, seed = scene.render.spp, scene.render.seed
-    shared = one_spp_per_pass(scene)  # every render shares its camera samples
     say = log or (lambda msg: None)
     timings = {}
 
     def timed(name, fn):
         start = time.perf_counter()
         out = fn()
-        timings[name] = time.perf_counter() - start
+        timings[name] = timings.get(name, 0.0) + time.perf_counter() - start
         return out
 
     def on_rung(name, cached, seconds):
         say(f"[{scene.name}] {name}: {'cached' if cached else f'{spp} spp, {seconds:.1f} s'}")
 
     start = time.perf_counter()
-    ladder = render_ladder(scene, spp=spp, seed=seed, cache=cache, progress=progress,
-                           on_rung=on_rung)
-    timings["ladder"] = time.perf_counter() - start
+    compiles = Compiles(scene)
+    ladder = timed("ladder", lambda: render_ladder(scene, spp=spp, seed=seed, cache=cache,
+                                                   progress=progress, on_rung=on_rung,
+                                                   compiles=compiles))
 
-    images = {}
-    skipped = {}
-    for spec in variant_specs(q.samples):
-        try:
-            render = timed(spec.key, lambda: render_phong(scene, spec.options, spp=spp, seed=seed,
-                                                          max_samples_per_pass=shared))
-        except ValueError as exc:  # e.g. the normalized model on kd + ks > 1
-            skipped[spec.key] = str(exc)
-            say(f"[{scene.name}] {spec.key}: skipped ({exc})")
-            continue
-        images[spec.key] = ImageEntry(spec.key, spec.label, "variant", spec.description, render)
-    say(f"[{scene.name}] Phong variants: {sum(timings.get(s.key, 0) for s in variant_specs()):.1f} s")
+    specs = variant_specs(q.samples)
+    has_area = bool(scene.lights_of("area"))
+    classic = next(s for s in specs if s.key == "classic").options
+    wanted = {s.key: s.options for s in specs}
+    wanted[NO_AMBIENT] = PhongOptions(classic.model, classic.shadows, classic.area_lights, "off")
+    phong = timed("phong", lambda: render_phong_pass(
+        scene, wanted, spp=spp, seed=seed,
+        masks=("emitter", "ka") + (("visibility",) if has_area else ()),
+        visibility_samples=q.samples, compiled=compiles.get("phong", "area"), progress=progress,
+        label=f"{scene.name} phong"))
+    say(f"[{scene.name}] Phong variants and masks: one pass, {phong.seconds:.1f} s")
+
+    images = {s.key: ImageEntry(s.key, s.label, "variant", s.description, phong.renders[s.key])
+              for s in specs}
     for s in ladder.specs:
         images[s.name] = ImageEntry(s.name, s.label, "rung", s.adds, ladder.renders[s.name],
                                     s.same_as)
+    p0 = phong.renders[NO_AMBIENT].image
+    mask = phong.masks["emitter"] == 0.0
+    visibility = phong.masks["visibility"] if has_area else np.full(mask.shape, np.nan)
 
-    specs = {v.key: v for v in variant_specs(q.samples)}
-    p0 = render_phong(scene, replace(specs["classic"].options, ambient="off"), spp=spp,
-                      seed=seed, max_samples_per_pass=shared).image
-    ka = ambient_coefficient(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
-    coverage = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared)
-    mask = coverage == 0.0
-    has_area = bool(scene.lights_of("area"))
-    visibility = area_light_visibility(scene, samples=q.samples, spp=spp, seed=seed,
-                                       max_samples_per_pass=shared) \
-        if has_area else np.full(mask.shape, np.nan)
-
-    rungs = {name: ladder.renders[name].image for name in RUNGS}
+    rungs = {name: ladder.renders[name].image for name in RUNG_NAMES}
     exposure = scene.render.exposure
     reference = rungs[REFERENCE]
     ref_var_y = _rung_variances(ladder.renders[REFERENCE])
@@ -247,44 +244,35 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
         intervals[key] = confidence_intervals(reference, img, mask=mask)
         noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
 
-    attribution = attribute({"P": images["classic"].render.image, "P0": p0, **rungs}, mask=mask,
-                            variances={n: _rung_variances(ladder.renders[n]) for n in RUNGS})
+    classic_image = images["classic"].render.image
+    attribution = attribute({"P": classic_image, "P0": p0, **rungs}, mask=mask,
+                            variances={n: _rung_variances(ladder.renders[n]) for n in RUNG_NAMES})
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
     steps = {
         "model": p0 - rungs["R0"], "area": rungs["R0"] - rungs["R1"],
         "indirect": rungs["R1"] - rungs["R2"], "material": rungs["R2"] - rungs["R3"],
-        "ambient": images["classic"].render.image - p0,
+        "ambient": classic_image - p0,
     }
-    regions = region_table(reference, images["classic"].render.image, masks, step_images=steps)
-    fitted = fit_ambient(p0, ka, rungs["R2"], mask=mask, scene_ia=scene.ambient)
+    regions = region_table(reference, classic_image, masks, step_images=steps)
+    fitted = fit_ambient(p0, phong.masks["ka"], rungs["R2"], mask=mask, scene_ia=scene.ambient)
 
-    validation = None
-    if "normalized" in images:
-        # R0 is rendered light by light on the Phong renderer's samples: the
-        # validation reference (compare.analysis.validation).
-        validation = timed("validation", lambda: check_against(
-            scene, ladder.renders["R0"], specs["normalized"].options))
-        say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
-
-    from compare import backend
-
-    import drjit
-    import mitsuba
+    # The normalized variant was rendered on R0's camera samples: the
+    # shared-sample validation test (compare.analysis.validation).
+    validation = timed("validation", lambda: shared_test(ladder.renders["R0"],
+                                                         images["normalized"].render, mask=mask))
+    say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     provenance = {
-        "lighting-compare": __version__, "mitsuba": mitsuba.__version__,
-        "drjit": drjit.__version__, "numpy": np.__version__,
-        "variant": backend.current().variant, "quality": q.name,
+        **versions(), "quality": q.name,
         "width": scene.camera.width, "height": scene.camera.height, "spp": spp, "seed": seed,
         "max_depth": scene.render.max_depth, "samples": q.samples,
         "scene_file": str(scene.path), "scene_hash": scene.source_hash,
         "cached_rungs": [n for n, c in ladder.cached.items() if c],
-        "machine": f"{platform.machine()}, {platform.system()} {platform.release()}, "
-                   f"Python {platform.python_version()}",
+        "machine": machine(),
     }
     timings["total"] = time.perf_counter() - start
     return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
-                           masks, fitted, validation, skipped, provenance, timings, exposure)
+                           masks, fitted, validation, {}, provenance, timings, exposure)
 
 
 def compare_files(paths, **kw) -> list[SceneComparison]:

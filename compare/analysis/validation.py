@@ -4,63 +4,109 @@ Lambertian surfaces, point lights (area lights as ``center`` lobes), direct
 light only: there the lecture's Phong diffuse term with I_i = I / (pi r^2)
 *is* Lambert's law, and the normalized Phong model *is* the Phong BSDF
 plugin. The Phong image (hard shadows, no ambient) must then equal the
-path-traced one within its Monte Carlo noise.
+matched reference R0 (:mod:`compare.render.matched`) within its Monte Carlo
+noise.
 
-The test (as in Mitsuba's own render tests): both images in CIE XYZ (the
-Phong image through Mitsuba's RGB -> XYZ matrix, so that both sides use one
-conversion), a per-pixel z-test with the reference's variance of the mean
-from the ``moment`` integrator, Sidak-corrected to a family-wise alpha of
-0.01 over all tested pixels and channels; zero-variance pixels must agree to
-float precision. Pixels that see an emitter directly are left out.
+Two tests, both per pixel and channel in CIE XYZ (both renderers' XYZ come
+from Mitsuba's ``srgb_to_xyz`` inside ``moment``), Sidak-corrected to a
+family-wise alpha of 0.01 over all tested pixels and channels, as in
+Mitsuba's own render tests; pixels that see an emitter directly are left out:
+
+``shared``       the Phong render with the reference's seed: both trace the
+                 same camera samples, so their difference is nearly noise
+                 free; a z-test with the reference's variance of the mean
+                 (zero-variance pixels must agree to float precision).
+``independent``  the Phong render with its own seed (uncorrelated samples):
+                 Welch's t-test with both renders' variances (Jung, Hanika
+                 and Dachsbacher, JCGT 2020), passed when at least 99.75 %
+                 of the tests survive (Mitsuba's render tests' rule).
 
 Diffuse scenes are checked against Mitsuba's own ``diffuse`` BSDF (an
 implementation independent of ours) with the classic ``phong`` model;
 scenes with specular materials against the Phong BSDF plugin with the
-``normalized`` model.
+``normalized`` model. ``fault`` renders the Phong side with a deliberately
+wrong :class:`~compare.shading.model.ShadingModel` (:data:`FAULTS`): both
+tests must then fail.
 """
 
 from __future__ import annotations
 
-from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from compare.render.cache import Cache, render_key
-from compare.render.phong import PhongOptions, emitter_coverage, render_phong
-from compare.render.passes import one_spp_per_pass, render_direct_per_light
+import numpy as np
+
+from compare.render.cache import Cache
+from compare.render.ladder import render_matched
+from compare.render.phong import PhongOptions, render_phong_pass
 from compare.scene import Scene, load_scene
-from compare.analysis.statistics import HypothesisTest, rgb_to_xyz, z_test
+from compare.shading.model import FAULTS as FAULT_MODELS, fault_model
+from compare.analysis.statistics import HypothesisTest, welch_test, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "validate_files", "check_against", "format_table", "injected_fault", "FAULTS", "ALPHA"]
+           "validate_files", "check_against", "format_table", "write_evidence", "FAULTS", "ALPHA",
+           "MODES", "independent_seed", "resolved_variance", "shared_test"]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
 ALPHA = 0.01
 
 
+#: The ``independent`` test passes when at most this fraction of its tests
+#: reject, as Mitsuba's own render tests do (99.75 % must survive): with
+#: uncorrelated samples a pixel's mean at a few spp is far from normal at
+#: edges (a sample hits the object or not), and Welch's t is only
+#: approximately calibrated there. The ``shared`` test allows none.
+INDEPENDENT_MAX_REJECTED = 0.0025
+
+#: The two tests (module docstring), in the order they are reported.
+MODES = ("shared", "independent")
+#: Deliberately wrong models that ``--inject-fault`` can choose.
+FAULTS = tuple(FAULT_MODELS)
+
+
+def independent_seed(seed: int) -> int:
+    """The Phong renderer's own seed for the ``independent`` test: another
+    32-bit seed, fixed by ``seed`` (its pass seeds share none with ``seed``'s)."""
+    return (int(seed) + 0x632BE5AB) & 0xFFFFFFFF
+
+
 @dataclass(frozen=True)
 class ValidationResult:
-    """One scene's verdict: what was compared and the test's outcome."""
+    """One scene's verdict: what was compared and each test's outcome
+    (``tests[mode]`` for the modes that ran; ``test`` is the first)."""
 
     scene: str
     model: str
     materials: str
     spp: int
-    test: HypothesisTest
+    tests: dict = field(default_factory=dict)
     fault: str | None = None
 
     @property
-    def passed(self) -> bool:
-        return self.test.passed
+    def test(self) -> HypothesisTest:
+        return next(iter(self.tests.values()))
 
-    def row(self) -> dict:
-        t = self.test
-        tested = t.n_tests + t.n_exact
-        model = self.model + (f" [{self.fault}]" if self.fault else "")
-        return {"scene": self.scene, "model": model, "reference": f"mitsuba direct, {self.materials}",
-                "spp": self.spp, "pixels": t.n_pixels, "tests": tested,
-                "max_abs_z": t.max_abs_statistic, "rejected": t.fraction_rejected,
-                "verdict": "pass" if t.passed else "FAIL"}
+    @property
+    def passed(self) -> bool:
+        return all(t.passed for t in self.tests.values())
+
+    @property
+    def verdict(self) -> str:
+        return "; ".join(f"{mode}: {t.verdict}" for mode, t in self.tests.items())
+
+    def rows(self) -> list[dict]:
+        """One table row per test."""
+        out = []
+        for mode, t in self.tests.items():
+            tested = t.n_tests + t.n_exact
+            model = self.model + (f" [{self.fault}]" if self.fault else "")
+            out.append({"scene": self.scene, "model": model, "mode": mode,
+                        "reference": f"R0 matched, {self.materials}", "spp": self.spp,
+                        "pixels": t.n_pixels, "tests": tested,
+                        "max_abs_stat": t.max_abs_statistic, "rejected": t.fraction_rejected,
+                        "verdict": "pass" if t.passed and tested else
+                        ("FAIL" if tested else "FAIL (nothing tested)")})
+        return out
 
 
 def validation_setup(scene: Scene) -> tuple[str, str]:
@@ -69,94 +115,102 @@ def validation_setup(scene: Scene) -> tuple[str, str]:
     return ("normalized", "phong") if specular else ("phong", "diffuse")
 
 
-def _faults():
-    """Deliberately wrong Phong models, to show that the test rejects them.
-
-    Each maps a function of :mod:`compare.shading.phong` (which the renderer
-    looks up at call time) to a wrong version:
-    ``no-pi``: kd without the 1/pi (I_i = I / r^2, f_d = kd);
-    ``no-cos``: cos(theta) left out of the diffuse term and the irradiance;
-    ``light+2%``: every light 2 % too bright.
-    """
-    from compare.shading import phong as pm
-
-    return {
-        "no-pi": {"point_light_term": lambda i, r: i / (r * r),
-                  "directional_light_term": lambda e: e,
-                  "lambert_brdf": lambda kd: kd},
-        "no-cos": {"lambert": lambda kd, c: kd,
-                   "point_irradiance": lambda i, c, r: i / (r * r)},
-        "light+2%": {name: (lambda f: lambda *a: 1.02 * f(*a))(getattr(pm, name))
-                     for name in ("point_light_term", "directional_light_term",
-                                  "point_irradiance")},
-    }
-
-
-FAULTS = ("no-pi", "no-cos", "light+2%")
-
-
-@contextmanager
-def injected_fault(kind: str | None):
-    """Within the block the Phong model is wrong as ``kind`` says (None: no fault)."""
-    if kind is None:
-        yield
-        return
-    from compare.shading import phong as pm
-
-    table = _faults()
-    if kind not in table:
-        raise ValueError(f"unknown fault {kind!r}; expected one of {', '.join(FAULTS)}")
-    saved = {name: getattr(pm, name) for name in table[kind]}
-    try:
-        for name, fn in table[kind].items():
-            setattr(pm, name, fn)
-        yield
-    finally:
-        for name, fn in saved.items():
-            setattr(pm, name, fn)
-
-
 def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = None,
                    alpha: float = ALPHA, phong_options: PhongOptions | None = None,
                    materials: str | None = None, fault: str | None = None,
-                   cache: Cache | None = None, progress: bool = False) -> ValidationResult:
-    """Render ``scene`` both ways and run the per-pixel z-test.
+                   cache: Cache | None = None, progress: bool = False,
+                   modes=MODES) -> ValidationResult:
+    """Render ``scene`` both ways and run the tests of ``modes``.
 
     ``phong_options`` overrides the Phong side; by default shadows ``hard``,
     ambient ``off``, area lights ``center``, the model from
     :func:`validation_setup` (``materials`` overrides its Mitsuba side).
     ``fault`` (one of :data:`FAULTS`) renders the Phong side with a
-    deliberately wrong model: the test must then fail. ``cache`` keeps the
+    deliberately wrong model: the tests must then fail. ``cache`` keeps the
     reference between runs (it is stored in float32, as every reference).
     """
-    spp = spp or scene.render.spp
-    seed = scene.render.seed if seed is None else seed
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
     model, default_materials = validation_setup(scene)
     materials = materials or default_materials
     options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
                                             ambient="off")
-    key = render_key("validation", scene, spp=spp, seed=seed, materials=materials)
-    reference, _ = (cache or Cache(enabled=False)).get_or_render(
-        key, lambda: render_direct_per_light(scene, materials=materials, spp=spp, seed=seed,
-                                             progress=progress, label=f"{scene.name} reference"))
-    test = check_against(scene, reference, options, alpha=alpha, fault=fault)
-    return ValidationResult(scene.name, options.model, materials, spp, test, fault)
+    reference, _ = render_matched(scene, materials=materials, spp=spp, seed=seed, cache=cache,
+                                  progress=progress)
+    tests = check_against(scene, reference, options, alpha=alpha, fault=fault, modes=modes)
+    return ValidationResult(scene.name, options.model, materials, spp, tests, fault)
 
 
 def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: float = ALPHA,
-                 fault: str | None = None) -> HypothesisTest:
-    """The per-pixel z-test of a Phong render against a per-light reference.
+                  fault: str | None = None, modes=MODES, compiled=None) -> dict:
+    """{mode: HypothesisTest} of Phong renders against the matched reference R0.
 
-    ``reference``: a :class:`~compare.render.passes.Render` from
-    :func:`~compare.render.passes.render_direct_per_light` (its spp and seed
-    are used, so that both renderers trace the same camera samples).
+    ``reference``: rung R0 of ``scene`` (a :class:`~compare.render.passes.Render`
+    with moments); its spp and seed are used, so that the ``shared`` test's
+    Phong render traces the same camera samples. ``compiled``: the scene
+    compiled with area emitters, to reuse.
     """
-    spp, seed, shared = reference.spp, reference.seed, one_spp_per_pass(scene)
-    with injected_fault(fault):  # the reference is rendered with the true model
-        phong = render_phong(scene, options, spp=spp, seed=seed, max_samples_per_pass=shared)
-    mask = emitter_coverage(scene, spp=spp, seed=seed, max_samples_per_pass=shared) == 0.0
-    return z_test(rgb_to_xyz(reference.image), reference.variance_of_mean_xyz(),
-                  rgb_to_xyz(phong.image), mask=mask, alpha=alpha)
+    unknown = [m for m in modes if m not in MODES]
+    if unknown:
+        raise ValueError(f"unknown validation mode(s) {unknown}; expected some of {MODES}")
+    spp, seed = reference.spp, reference.seed
+    shading = fault_model(fault)   # the reference is rendered with the true model
+    out = {}
+    for mode in modes:
+        own_seed = seed if mode == "shared" else independent_seed(seed)
+        phong = render_phong_pass(scene, {"phong": options}, spp=spp, seed=own_seed,
+                                  masks=("emitter",), shading=shading, compiled=compiled)
+        render = phong.renders["phong"]
+        mask = phong.masks["emitter"] == 0.0
+        if mode == "shared":
+            out[mode] = shared_test(reference, render, mask=mask, alpha=alpha)
+        else:
+            out[mode] = welch_test(reference.m1_xyz, resolved_variance(reference), render.m1_xyz,
+                                   resolved_variance(render),
+                                   spp_reference=spp, spp_test=spp, mask=mask, alpha=alpha,
+                                   max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
+    return out
+
+
+def shared_test(reference, render, *, mask=None, alpha: float = ALPHA) -> HypothesisTest:
+    """The ``shared`` test: a per-pixel z-test of ``render`` (a Phong render
+    on ``reference``'s camera samples) against R0 ``reference``, in XYZ with
+    the reference's variance of the mean; ``mask`` (H, W) the pixels tested."""
+    return z_test(reference.m1_xyz, reference.variance_of_mean_xyz(), render.m1_xyz, mask=mask,
+                  alpha=alpha)
+
+
+def resolved_variance(render) -> np.ndarray:
+    """(H, W, 3) variance of each pixel's XYZ mean, no smaller than the float32
+    resolution of the moments it comes from: eps32 m2 / (spp - 1).
+
+    ``moment`` accumulates m1 and m2 in float32, so m2 - m1^2 is known only to
+    about eps32 m2: a smooth pixel's true per-sample variance (1e-10 of m2,
+    say) comes out as exactly 0, and the ``independent`` test would demand
+    two different sample sets to agree to float precision. Below this
+    resolution the variance is taken to be the resolution itself.
+    """
+    m2 = np.asarray(render.m2_xyz, dtype=np.float64)
+    floor = np.finfo(np.float32).eps * m2 / max(render.spp - 1, 1)
+    return np.maximum(render.variance_of_mean_xyz(), floor)
+
+
+def write_evidence(result_tests: dict, reference, folder, *, name: str) -> list[Path]:
+    """Write what a failed validation needs for diagnosis, as Mitsuba's render
+    tests do: per mode, the reference's XYZ and variance, and the test's
+    statistic and p-value images (EXR) into ``folder``. Returns the paths."""
+    from compare.io.images import write_exr
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = [write_exr(folder / f"{name}_reference_xyz.exr", reference.m1_xyz),
+             write_exr(folder / f"{name}_reference_variance.exr", reference.variance_of_mean_xyz())]
+    for mode, t in result_tests.items():
+        stat = np.nan_to_num(np.asarray(t.statistic, dtype=np.float32), nan=0.0)
+        pval = np.nan_to_num(np.asarray(t.p_values, dtype=np.float32), nan=1.0)
+        paths.append(write_exr(folder / f"{name}_{mode}_statistic.exr", stat))
+        paths.append(write_exr(folder / f"{name}_{mode}_p_value.exr", pval))
+    return paths
 
 
 def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:
@@ -171,13 +225,13 @@ def validate_files(paths, **kw) -> list[ValidationResult]:
 
 
 def format_table(results) -> str:
-    """The `lighting-compare validate` table, one row per scene."""
-    head = f"{'scene':<22} {'model':<20} {'reference':<24} {'spp':>5} {'pixels':>7} " \
-           f"{'max |z|':>8} {'rejected':>9}  verdict"
+    """The `lighting-compare validate` table, one row per scene and test."""
+    head = f"{'scene':<22} {'model':<20} {'test':<12} {'reference':<22} {'spp':>5} {'pixels':>7} " \
+           f"{'max |z|,|t|':>11} {'rejected':>9}  verdict"
     lines = [head, "-" * len(head)]
     for r in results:
-        row = r.row()
-        lines.append(f"{row['scene']:<22} {row['model']:<20} {row['reference']:<24} {row['spp']:>5} "
-                     f"{row['pixels']:>7} {row['max_abs_z']:>8.2f} {row['rejected']:>9.2%}  "
-                     f"{row['verdict']}")
+        for row in r.rows():
+            lines.append(f"{row['scene']:<22} {row['model']:<20} {row['mode']:<12} "
+                         f"{row['reference']:<22} {row['spp']:>5} {row['pixels']:>7} "
+                         f"{row['max_abs_stat']:>11.2f} {row['rejected']:>9.2%}  {row['verdict']}")
     return "\n".join(lines)

@@ -12,12 +12,17 @@ changes between uses is the material model and how area lights appear:
     with alpha = sqrt(2 / (n + 2)) and IOR 1.5, or the material's own override.
 ``area_lights``
     ``"area"`` - true area emitters (one-sided, radiance Le);
-    ``"center"`` - rung R0: each area light becomes a tiny emitter of the same
-    power at its centroid facing the same way (its intensity is the ``center``
-    lobe Le A max(0, ne.w)); the original rectangle / disk stays as black,
-    non-emitting geometry. A sphere light is replaced by a tiny sphere of
-    radius k R and radiance Le / k^2 at its centre (its black shell would hide
-    it), intensity Le pi R^2 in every direction.
+    ``"center"`` - rung R0: each flat area light becomes a tiny emitter of
+    the same power just in front of its centroid, facing the same way (its
+    intensity is the ``center`` lobe Le A max(0, ne.w)); the original
+    rectangle / disk stays as black, non-emitting geometry. A sphere light
+    becomes a point emitter of intensity Le pi R^2 (isotropic) at its centre,
+    its shell kept as black geometry; the matched integrator
+    (:mod:`compare.render.matched`) stops that light's shadow rays at the
+    shell, as the Phong renderer does.
+
+The Phong BSDF (``materials="phong"``) takes ks as the energy-conserving
+BRDF uses it, min(ks, 1 - kd) per channel (:attr:`Material.conserving_ks`).
 
 Every material is wrapped in Mitsuba's ``twosided`` adapter: both faces of a
 surface shade alike, the face towards the viewer acting as the front. The
@@ -39,7 +44,7 @@ from compare.scene.emitters import center_point, emitter_geometry
 from compare.scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
-           "MATERIAL_MODES", "AREA_LIGHT_MODES"]
+           "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX"]
 
 MATERIAL_MODES = ("phong", "diffuse", "physical")
 AREA_LIGHT_MODES = ("area", "center")
@@ -47,6 +52,8 @@ AREA_LIGHT_MODES = ("area", "center")
 #: R0: the tiny emitter is this fraction of the original's size, centred on
 #: :func:`compare.scene.emitters.center_point` (just in front of the black original).
 CENTER_SHRINK = 1e-5
+#: Key suffix of an area light's R0 stand-in (its id in the Mitsuba scene).
+CENTER_SUFFIX = "_center"
 
 
 @dataclass(frozen=True)
@@ -132,7 +139,8 @@ def _bsdf(material: Material, mode: str) -> dict:
     if mode == "phong":
         from compare.shading.bsdf import register
 
-        inner = {"type": register(), "kd": _rgb_spec(material.kd), "ks": _rgb_spec(material.ks),
+        inner = {"type": register(), "kd": _rgb_spec(material.kd),
+                 "ks": _rgb_spec(material.conserving_ks),
                  "shininess": float(material.shininess)}
     elif mode == "diffuse":
         inner = {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
@@ -172,9 +180,15 @@ def _shape_dict(mi, shape: Shape, matrix=None) -> dict:
 
 
 def _center_proxy(mi, light, matrix) -> dict:
-    """R0's tiny emitter: the light shrunk by CENTER_SHRINK about its centroid,
-    nudged along its normal, radiance raised by 1 / k^2 (same power)."""
+    """R0's stand-in for an area light. Flat: a tiny emitter, the light shrunk
+    by CENTER_SHRINK about its centroid, nudged along its normal, radiance
+    raised by 1 / k^2 (same power). Sphere: a point emitter of intensity
+    Le pi R^2 at the centre (a tiny sphere would be too small for Mitsuba's
+    cone sampling of spheres, and its own shell would hide it)."""
     geo = emitter_geometry(light.shape)
+    if geo.kind == "sphere":
+        return {"type": "point", "position": [float(x) for x in geo.centroid],
+                "intensity": _rgb_spec([c * math.pi * geo.radius ** 2 for c in light.radiance])}
     k = CENTER_SHRINK
     shrink = np.eye(4)
     shrink[:3, :3] *= k
@@ -185,17 +199,14 @@ def _center_proxy(mi, light, matrix) -> dict:
     return d
 
 
-def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area",
-                  integrator: dict | None = None, spp: int | None = None,
-                  emitting=None) -> CompiledScene:
-    """Build the Mitsuba scene for ``scene``.
+def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area"
+                  ) -> CompiledScene:
+    """Build the Mitsuba scene for ``scene`` (module docstring for the modes).
 
-    ``integrator`` is a Mitsuba integrator dict (default: ``path`` with the
-    scene's max depth); ``spp`` sets the sampler's sample count (default: the
-    scene's). ``emitting``: indices into ``scene.lights`` of the lights that
-    shine (default: all); the others are left out, an area light's shape
-    staying as black geometry (it still casts shadows). Raises ``ValueError``
-    for an unknown mode.
+    The sensor is a perspective camera with the scene's film (box filter,
+    float32 RGB); integrators are given at render time
+    (:func:`compare.render.passes.run_moment`). Raises ``ValueError`` for
+    an unknown mode.
     """
     if materials not in MATERIAL_MODES:
         raise ValueError(f"materials must be one of {MATERIAL_MODES}, got {materials!r}")
@@ -205,13 +216,12 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     cam = scene.camera
     d = {
         "type": "scene",
-        "integrator": integrator or {"type": "path", "max_depth": scene.render.max_depth},
         "sensor": {
             "type": "perspective",
             "fov": cam.fov,
             "fov_axis": cam.fov_axis,
             "to_world": mi.ScalarTransform4f().look_at(origin=cam.origin, target=cam.target, up=cam.up),
-            "sampler": {"type": "independent", "sample_count": spp or scene.render.spp},
+            "sampler": {"type": "independent", "sample_count": scene.render.spp},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height,
                      "rfilter": {"type": "box"}, "pixel_format": "rgb",
                      "component_format": "float32"},
@@ -226,33 +236,26 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         d[key] = _shape_dict(mi, shape) | {"bsdf": bsdfs[shape.material]}
         meta[key] = ("surface", i, scene.materials[shape.material], None)
     for i, light in enumerate(scene.lights):
-        shines = emitting is None or i in emitting
-        if not shines:
-            if light.type == "area" and not (area_lights == "center" and light.shape.type == "sphere"):
-                key = f"light_{i:03d}"
-                d[key] = _shape_dict(mi, light.shape) | {"bsdf": _BLACK}
-                meta[key] = ("proxy", i, None, None)
-            continue
+        key = f"light_{i:03d}"
         if light.type == "point":
-            d[f"light_{i:03d}"] = {"type": "point", "position": list(light.position),
-                                   "intensity": _rgb_spec(light.intensity)}
+            d[key] = {"type": "point", "position": list(light.position),
+                      "intensity": _rgb_spec(light.intensity)}
         elif light.type == "directional":
-            d[f"light_{i:03d}"] = {"type": "directional", "direction": list(light.direction),
-                                   "irradiance": _rgb_spec(light.irradiance)}
+            d[key] = {"type": "directional", "direction": list(light.direction),
+                      "irradiance": _rgb_spec(light.irradiance)}
         elif light.type == "area":
             matrix = _object_matrix(light.shape)
-            key = f"light_{i:03d}"
             if area_lights == "area":
                 d[key] = _shape_dict(mi, light.shape, matrix) | {
                     "bsdf": _BLACK,
                     "emitter": {"type": "area", "radiance": _rgb_spec(light.radiance)}}
                 meta[key] = ("emitter", i, None, light.radiance)
             else:
+                d[key] = _shape_dict(mi, light.shape, matrix) | {"bsdf": _BLACK}
+                meta[key] = ("proxy", i, None, None)
+                d[key + CENTER_SUFFIX] = _center_proxy(mi, light, matrix)
                 if light.shape.type != "sphere":
-                    d[key] = _shape_dict(mi, light.shape, matrix) | {"bsdf": _BLACK}
-                    meta[key] = ("proxy", i, None, None)
-                d[key + "_center"] = _center_proxy(mi, light, matrix)
-                meta[key + "_center"] = ("proxy", i, None, light.radiance)
+                    meta[key + CENTER_SUFFIX] = ("proxy", i, None, light.radiance)
         # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
         # for the indirect light that the path tracer computes.
     mi_scene = mi.load_dict(d, optimize=False)
@@ -268,3 +271,13 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         role, index, material, radiance = meta[shape.id()]
         records[sid] = ShapeRecord(sid, shape.id(), role, index, material, radiance)
     return CompiledScene(scene, mi_scene, records, materials, area_lights)
+
+
+def sphere_shells(scene: Scene) -> dict:
+    """{Mitsuba emitter id: shell radius R} of the sphere lights' point
+    emitters in a ``center`` compile: their shadow rays stop at the shell."""
+    out = {}
+    for i, light in enumerate(scene.lights):
+        if light.type == "area" and light.shape.type == "sphere":
+            out[f"light_{i:03d}{CENTER_SUFFIX}"] = float(emitter_geometry(light.shape).radius)
+    return out

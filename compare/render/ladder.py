@@ -10,72 +10,129 @@ R2      true area lights     normalized Phong BSDF   full paths    indirect ligh
 R3      true area lights     physically based        full paths    Fresnel, microfacet shadowing
 ======  ===================  ======================  ============  ===============================
 
-Direct-only rungs use Mitsuba's ``direct`` integrator (one emitter and one
-BSDF sample per sample, MIS); R0 renders it light by light on the Phong
-renderer's camera samples (:func:`compare.render.passes.render_direct_per_light`),
-so that it is the validation reference too. Every rung is rendered one
-sample per pixel per pass (:func:`compare.render.passes.one_spp_per_pass`), as
-the comparison's Phong renders are. Full transport uses ``path`` with the scene's
-``max_depth`` and Russian roulette from depth 5 (Mitsuba's default
-``rr_depth``). Every rung is rendered through ``moment`` for its per-pixel
-variance. A rung that would equal the one below it is not rendered again:
-R1 is R0 when the scene has no area light; R3 is R2 when every material is
-diffuse with no override (the Phong BSDF with ks = 0 is Lambertian).
+:data:`RUNGS` is the registry: every other module (the comparison, the
+tables, the report) reads the rungs, their labels and the reason a rung
+repeats another from it. R0 is rendered by the matched integrator
+(:mod:`compare.render.matched`: every light's contribution per sample), R1
+by Mitsuba's ``direct`` (one emitter and one BSDF sample per sample, MIS),
+R2 and R3 by ``path`` with the scene's ``max_depth`` and Russian roulette
+from depth 5 (Mitsuba's default ``rr_depth``). Every rung runs through
+``moment`` with the scene's seed and spp (:mod:`compare.render.passes`), so
+all rungs and the Phong renders share their camera samples. A rung that
+would equal the one below it is not rendered again (:attr:`Rung.repeats`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Callable
 
 from compare.render.cache import Cache, render_key
-from compare.render.compile import compile_scene
-from compare.render.passes import one_spp_per_pass, render_direct_per_light, render_mitsuba
+from compare.render.compile import compile_scene, sphere_shells
+from compare.render.passes import Render, run_moment
 from compare.scene import Scene
 
-__all__ = ["RUNGS", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH", "Ladder"]
+__all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
+           "Ladder", "Compiles", "render_matched"]
 
-RUNGS = ("R0", "R1", "R2", "R3")
 #: Mitsuba's default depth at which Russian roulette starts.
 RR_DEPTH = 5
 
 
+def _has_no_area_light(scene: Scene) -> bool:
+    return not scene.lights_of("area")
+
+
+def _all_diffuse(scene: Scene) -> bool:
+    return not any(m.physical is not None or max(m.ks) > 0 for m in scene.materials.values())
+
+
 @dataclass(frozen=True)
-class RungSpec:
-    """How to render one rung; ``same_as`` names the lower rung it equals, if any."""
+class Rung:
+    """One rung of the ladder, as registered.
+
+    ``materials`` / ``area_lights``: the compile modes
+    (:func:`~compare.render.compile.compile_scene`); ``integrator``:
+    ``"matched"``, ``"direct"`` or ``"path"``; ``adds``: the effect it adds
+    over the rung below; ``repeats``: the lower rung it equals when
+    ``repeats_when(scene)`` holds, ``repeat_reason`` says why.
+    """
 
     name: str
     label: str
     materials: str
     area_lights: str
-    integrator: dict
+    integrator: str
     adds: str
+    repeats: str | None = None
+    repeats_when: Callable | None = None
+    repeat_reason: str = ""
+
+    def integrator_dict(self, scene: Scene) -> dict:
+        """The Mitsuba integrator as data (for the cache key and the metadata)."""
+        if self.integrator == "path":
+            return {"type": "path", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+        return {"type": self.integrator}
+
+
+RUNGS = (
+    Rung("R0", "R0 matched", "phong", "center", "matched", "the Phong renderer's lights"),
+    Rung("R1", "R1 area lights", "phong", "area", "direct", "soft shadows, light extent",
+         "R0", _has_no_area_light, "the scene has no area light"),
+    Rung("R2", "R2 global illumination", "phong", "area", "path", "indirect light, colour bleeding"),
+    Rung("R3", "R3 physical materials", "physical", "area", "path",
+         "Fresnel, microfacet shadowing", "R2", _all_diffuse,
+         "every material is diffuse with no physical override (the Phong BSDF with ks = 0 "
+         "is Lambertian)"),
+)
+RUNG_NAMES = tuple(r.name for r in RUNGS)
+
+
+@dataclass(frozen=True)
+class RungSpec:
+    """A rung for one scene: the registered :class:`Rung` and ``same_as``,
+    the lower rung it equals for this scene (None: rendered)."""
+
+    rung: Rung
     same_as: str | None = None
-    per_light: bool = False
 
-    def key_fields(self) -> dict:
-        return {"materials": self.materials, "area_lights": self.area_lights,
-                "integrator": self.integrator, "per_light": self.per_light}
+    @property
+    def name(self) -> str:
+        return self.rung.name
 
+    @property
+    def label(self) -> str:
+        return self.rung.label
 
-def _needs_physical(scene: Scene) -> bool:
-    return any(m.physical is not None or max(m.ks) > 0 for m in scene.materials.values())
+    @property
+    def adds(self) -> str:
+        return self.rung.adds
+
+    @property
+    def same_as_reason(self) -> str:
+        return self.rung.repeat_reason if self.same_as else ""
 
 
 def rung_specs(scene: Scene) -> list[RungSpec]:
-    """The four rungs for ``scene``, with ``same_as`` set where a rung repeats one below."""
-    direct = {"type": "direct"}
-    path = {"type": "path", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
-    has_area = bool(scene.lights_of("area"))
-    return [
-        RungSpec("R0", "R0 matched", "phong", "center", direct, "the Phong renderer's lights",
-                 per_light=True),
-        RungSpec("R1", "R1 area lights", "phong", "area", direct, "soft shadows, light extent",
-                 None if has_area else "R0"),
-        RungSpec("R2", "R2 global illumination", "phong", "area", path,
-                 "indirect light, colour bleeding"),
-        RungSpec("R3", "R3 physical materials", "physical", "area", path,
-                 "Fresnel, microfacet shadowing", None if _needs_physical(scene) else "R2"),
-    ]
+    """The rungs for ``scene``, with ``same_as`` set where a rung repeats one below."""
+    return [RungSpec(r, r.repeats if r.repeats_when is not None and r.repeats_when(scene) else None)
+            for r in RUNGS]
+
+
+class Compiles:
+    """The scene compiled once per (materials, area_lights) mode, shared by
+    every render of a comparison (ladder and Phong pass)."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        self._done = {}
+
+    def get(self, materials: str, area_lights: str):
+        key = (materials, area_lights)
+        if key not in self._done:
+            self._done[key] = compile_scene(self.scene, materials=materials,
+                                            area_lights=area_lights)
+        return self._done[key]
 
 
 @dataclass(frozen=True)
@@ -91,21 +148,62 @@ class Ladder:
         return next(s for s in self.specs if s.name == name)
 
 
+def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Render:
+    scene = compiles.scene
+    compiled = compiles.get(rung.materials, rung.area_lights)
+    if rung.integrator == "matched":
+        from compare.render.matched import MatchedDirectIntegrator
+
+        integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene))
+    else:
+        integrator = rung.integrator_dict(scene)
+    out = run_moment(compiled.mi_scene, integrator, spp=spp, seed=seed, progress=progress,
+                     label=f"{scene.name} {rung.name}")
+    return out.render({"renderer": "mitsuba", "rung": rung.name,
+                       "integrator": rung.integrator_dict(scene), "materials": rung.materials,
+                       "area_lights": rung.area_lights})
+
+
+def _cached_rung(rung: Rung, compiles: Compiles, *, spp, seed, cache, progress):
+    """(render, was_cached) of one rung through ``cache``."""
+    scene = compiles.scene
+    key = render_key("rung", scene, spp=spp, seed=seed, materials=rung.materials,
+                     area_lights=rung.area_lights, integrator=rung.integrator_dict(scene),
+                     matched=rung.integrator == "matched")
+    return cache.get_or_render(
+        key, lambda: _render_rung(rung, compiles, spp=spp, seed=seed, progress=progress),
+        extra={"scene": scene.name, "rung": rung.name})
+
+
+def render_matched(scene: Scene, *, materials: str = "phong", spp: int | None = None,
+                   seed: int | None = None, cache: Cache | None = None, progress: bool = False,
+                   compiles: Compiles | None = None) -> tuple[Render, bool]:
+    """(render, was_cached) of rung R0 with ``materials`` (``"phong"``: R0
+    itself; ``"diffuse"``: Mitsuba's own Lambertian, to validate the classic
+    model against an implementation independent of the project's)."""
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
+    return _cached_rung(replace(RUNGS[0], materials=materials), compiles or Compiles(scene),
+                        spp=spp, seed=seed, cache=cache or Cache(enabled=False),
+                        progress=progress)
+
+
 def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = None,
                   cache: Cache | None = None, progress: bool = False,
-                  rungs=RUNGS, on_rung=None) -> Ladder:
+                  rungs=RUNG_NAMES, on_rung=None, compiles: Compiles | None = None) -> Ladder:
     """Render (or read from ``cache``) the requested rungs of ``scene``.
 
     ``spp`` / ``seed`` default to the scene's; each rung gets the same seed,
     so rungs that share a sub-path share its noise. ``on_rung(name, cached,
-    seconds)`` is called after each rung (progress reporting).
+    seconds)`` is called after each rung (progress reporting). ``compiles``:
+    the comparison's shared compiles (one is made if not given).
     """
-    spp = spp or scene.render.spp
-    seed = scene.render.seed if seed is None else seed
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
     cache = cache or Cache(enabled=False)
+    compiles = compiles or Compiles(scene)
     specs = rung_specs(scene)
     renders, cached = {}, {}
-    compiled = {}
     for spec in specs:
         if spec.name not in rungs:
             continue
@@ -113,28 +211,8 @@ def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = No
             renders[spec.name] = renders[spec.same_as]
             cached[spec.name] = cached[spec.same_as]
             continue
-        key = render_key("rung", scene, spp=spp, seed=seed, passes="one spp per pass",
-                         max_depth=scene.render.max_depth, **spec.key_fields())
-
-        def _render(spec=spec):
-            if spec.per_light:
-                render = render_direct_per_light(scene, materials=spec.materials,
-                                                 area_lights=spec.area_lights, spp=spp, seed=seed,
-                                                 progress=progress,
-                                                 label=f"{scene.name} {spec.name}")
-                return replace(render, settings={**render.settings, "rung": spec.name})
-            modes = (spec.materials, spec.area_lights)
-            if modes not in compiled:
-                compiled[modes] = compile_scene(scene, materials=spec.materials,
-                                                area_lights=spec.area_lights)
-            render = render_mitsuba(compiled[modes], integrator=spec.integrator, spp=spp,
-                                    max_samples_per_pass=one_spp_per_pass(scene),
-                                    seed=seed, progress=progress,
-                                    label=f"{scene.name} {spec.name}")
-            return replace(render, settings={**render.settings, "rung": spec.name})
-
-        render, was_cached = cache.get_or_render(key, _render, extra={"scene": scene.name,
-                                                                      "rung": spec.name})
+        render, was_cached = _cached_rung(spec.rung, compiles, spp=spp, seed=seed, cache=cache,
+                                          progress=progress)
         renders[spec.name] = render
         cached[spec.name] = was_cached
         if on_rung is not None:

@@ -1,16 +1,28 @@
-"""Path-traced references rendered by Mitsuba, with per-pixel moments.
+"""Every render of the project: a Mitsuba integrator inside ``moment``, in passes.
 
-Every reference is rendered through Mitsuba's ``moment`` integrator wrapped
-around the requested one, in passes of bounded size (memory stays bounded at
-any resolution and spp; each pass has its own seed, derived from the user's
-seed, so a result is reproducible from it). The passes' moments are averaged,
-so the result is the same estimator as one render with the total spp.
+The rungs (Mitsuba's ``direct`` and ``path``, the matched R0 integrator of
+:mod:`compare.render.matched`) and the Phong renderer
+(:mod:`compare.render.phong_integrator`) are all Mitsuba integrators, run by
+:func:`run_moment`: wrapped in Mitsuba's ``moment`` integrator, on the
+scene's sensor, sampler and film (box filter), in passes of at most
+:data:`MAX_SAMPLES_PER_PASS` samples (pixels x spp), so memory stays bounded
+at any resolution and spp; pass ``i`` is seeded ``pass_seed(seed, i)``.
 
-``moment`` returns, after the nested integrator's RGB, the per-sample first
-and second moments as AOVs ``nested.X/Y/Z`` and ``m2_nested.X/Y/Z``: CIE XYZ
-even in ``*_rgb`` variants (DESIGN.md). The variance of a pixel's mean is
-then (m2 - m1^2) / (spp - 1) per XYZ channel (the unbiased estimate; DESIGN.md's
-/ spp is the plug-in value, 25 % low at 4 spp).
+Shared camera samples, by construction: Mitsuba's ``SamplingIntegrator``
+draws a sample's film position as the sampler's first 2D sample, before the
+integrator draws anything of its own, and the pass plan depends only on the
+resolution and spp. So every render of one scene with the same seed and spp
+puts its samples at the same sub-pixel positions, and the noise of two
+renders is correlated where they compute alike.
+
+``moment`` returns, after the nested integrator's RGB, the nested
+integrator's own AOVs and the XYZ of its RGB (``nested.<aov>``,
+``nested.X/Y/Z``), then the second moment of each (``m2_nested...``): CIE
+XYZ even in ``*_rgb`` variants (DESIGN.md). The variance of a pixel's mean
+is (m2 - m1^2) / (spp - 1) (the unbiased estimate; DESIGN.md's / spp is the
+plug-in value, 25 % low at 4 spp). The passes' per-pixel means are averaged
+with weights n_pass / spp, so the result is the estimator of one render of
+the total spp.
 """
 
 from __future__ import annotations
@@ -24,11 +36,13 @@ from compare import backend
 from compare.io.images import as_metadata
 from compare.progress import progress as show_progress
 
-__all__ = ["Render", "render_mitsuba", "render_direct_per_light", "iter_passes", "pass_plan",
-           "pass_seed", "one_spp_per_pass", "MAX_SAMPLES_PER_PASS"]
+__all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "pass_seed",
+           "MAX_SAMPLES_PER_PASS", "XYZ"]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
 MAX_SAMPLES_PER_PASS = 1 << 22
+#: The channels of a colour's moments, as ``moment`` names them.
+XYZ = ("X", "Y", "Z")
 
 
 @dataclass(frozen=True)
@@ -81,52 +95,92 @@ def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_
     return plan
 
 
-def one_spp_per_pass(scene) -> int:
-    """``max_samples_per_pass`` for passes of one sample per pixel.
-
-    Every render of a comparison (ladder rungs, Phong variants, masks) uses
-    it, so that pass ``i`` holds sample ``i`` of every pixel in all of them:
-    the renders share their camera samples and their noise is correlated, and
-    the light-by-light rung R0 (:func:`render_direct_per_light`) can be summed
-    sample by sample."""
-    return scene.camera.width * scene.camera.height
-
-
 def pass_seed(seed: int, index: int) -> int:
     """Seed of pass ``index``: distinct per pass, fixed by the user's seed (32 bit)."""
     return (seed * 0x9E3779B1 + index * 0x85EBCA77 + 1) & 0xFFFFFFFF
 
 
-class _MomentSum:
-    """Running weighted sums of per-pixel RGB and XYZ first / second moments (float64)."""
+@dataclass(frozen=True)
+class MomentOutput:
+    """The per-pixel means of one ``moment`` render over all its passes.
 
-    def __init__(self, height: int, width: int):
-        self.rgb = np.zeros((height, width, 3))
-        self.m1 = np.zeros((height, width, 3))
-        self.m2 = np.zeros((height, width, 3))
+    ``names``: the channel names, ``R, G, B`` then ``moment``'s AOV names;
+    ``data``: (H, W, C), each channel's mean over the pixel's samples (box
+    filter): float32 from a single pass, float64 when passes were averaged. ``spp``, ``seed``, ``seconds`` (wall time), ``passes``.
+    """
 
-    def add(self, rgb, m1, m2, *, weight: float):
-        self.rgb += weight * rgb
-        self.m1 += weight * m1
-        self.m2 += weight * m2
+    names: tuple
+    data: np.ndarray
+    spp: int
+    seed: int
+    seconds: float
+    passes: int
 
-    def render(self, spp, seed, seconds, settings) -> Render:
-        return Render(self.rgb.astype(np.float32), spp, seed, seconds, settings,
-                      self.m1.astype(np.float32), self.m2.astype(np.float32))
+    def channels(self, names) -> np.ndarray:
+        """(H, W, len(names)) of the named channels."""
+        index = {n: i for i, n in enumerate(self.names)}
+        missing = [n for n in names if n not in index]
+        if missing:
+            raise KeyError(f"no channel(s) {missing} in this render (has {list(self.names)})")
+        where = [index[n] for n in names]
+        if where == list(range(where[0], where[0] + len(where))):
+            return self.data[..., where[0]:where[0] + len(where)]     # a view: no gather
+        return self.data[..., where]
+
+    def aov(self, name: str) -> np.ndarray:
+        """(H, W) mean of the nested integrator's AOV ``name``."""
+        return self.channels([f"nested.{name}"])[..., 0]
+
+    def render(self, settings: dict, *, prefix: str | None = None) -> Render:
+        """A :class:`Render` of the nested integrator's colour (``prefix`` None)
+        or of the colour it writes as AOVs ``<prefix>.R/G/B/X/Y/Z``."""
+        if prefix is None:
+            rgb = self.channels(("R", "G", "B"))
+            m1 = self.channels([f"nested.{c}" for c in XYZ])
+            m2 = self.channels([f"m2_nested.{c}" for c in XYZ])
+        else:
+            rgb = self.channels([f"nested.{prefix}.{c}" for c in "RGB"])
+            m1 = self.channels([f"nested.{prefix}.{c}" for c in XYZ])
+            m2 = self.channels([f"m2_nested.{prefix}.{c}" for c in XYZ])
+        settings = {**settings, "variant": backend.current().variant, "passes": self.passes}
+        def f32(x):                   # a view of the output when it is float32 already
+            return np.asarray(x, dtype=np.float32)
+
+        return Render(f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2))
 
 
-def iter_passes(compiled, *, integrator: dict, spp: int, seed: int,
-                max_samples_per_pass: int = MAX_SAMPLES_PER_PASS):
-    """Render pass by pass: yields ``(n, out)`` per pass, ``n`` its spp and
-    ``out`` the (H, W, 9) float64 output of ``moment`` around ``integrator``
-    (R, G, B, m1 X, Y, Z, m2 X, Y, Z). Pass ``i`` is seeded ``pass_seed(seed, i)``."""
+def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = False,
+               label: str = "render", max_samples_per_pass: int = MAX_SAMPLES_PER_PASS
+               ) -> MomentOutput:
+    """Render ``mi_scene`` with ``integrator`` (a Mitsuba integrator object or
+    dict) nested in ``moment``, pass by pass (module docstring).
+
+    The pass plan depends only on the film size, ``spp`` and
+    ``max_samples_per_pass``: keep the default so that every render of a
+    comparison shares its camera samples. ``progress`` shows a bar over the
+    samples per pixel on stderr.
+    """
     mi = backend.mitsuba()
-    moment = mi.load_dict({"type": "moment", "nested": integrator})
-    cam = compiled.scene.camera
-    for index, n in enumerate(pass_plan(cam.width, cam.height, spp,
-                                        max_samples=max_samples_per_pass)):
-        yield n, np.array(mi.render(compiled.mi_scene, integrator=moment, spp=n,
-                                    seed=pass_seed(seed, index)), dtype=np.float64)
+    nested = integrator if not isinstance(integrator, dict) else mi.load_dict(integrator)
+    moment = mi.load_dict({"type": "moment", "nested": nested})
+    names = ("R", "G", "B") + tuple(moment.aov_names())
+    film = mi_scene.sensors()[0].film()
+    width, height = (int(x) for x in film.size())
+    plan = pass_plan(width, height, spp, max_samples=max_samples_per_pass)
+    start = time.perf_counter()
+    total = None
+    with show_progress(spp, label, enabled=progress) as advance:
+        for index, n in enumerate(plan):
+            out = np.asarray(mi.render(mi_scene, integrator=moment, spp=n,
+                                       seed=pass_seed(seed, index)))
+            if len(plan) == 1:
+                total = out                       # one pass: the film's float32 means as they are
+            elif total is None:
+                total = (n / spp) * out.astype(np.float64)
+            else:
+                total += (n / spp) * out
+            advance(n)
+    return MomentOutput(names, total, spp, seed, time.perf_counter() - start, len(plan))
 
 
 def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None = None,
@@ -139,71 +193,10 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     scene's render settings. ``progress`` shows a bar over the passes.
     """
     scene = compiled.scene
-    spp = spp or scene.render.spp
-    seed = scene.render.seed if seed is None else seed
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
     nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
-    w, h = scene.camera.width, scene.camera.height
-
-    moments = _MomentSum(h, w)
-    start = time.perf_counter()
-    passes = 0
-    with show_progress(spp, label, enabled=progress) as advance:
-        for n, out in iter_passes(compiled, integrator=nested, spp=spp, seed=seed,
-                                  max_samples_per_pass=max_samples_per_pass):
-            moments.add(out[..., 0:3], out[..., 3:6], out[..., 6:9], weight=n / spp)
-            passes += 1
-            advance(n)
-    seconds = time.perf_counter() - start
-    settings = {
-        "renderer": "mitsuba",
-        "integrator": as_metadata(nested),
-        "materials": compiled.materials,
-        "area_lights": compiled.area_lights,
-        "variant": backend.current().variant,
-        "passes": passes,
-    }
-    return moments.render(spp, seed, seconds, settings)
-
-
-def render_direct_per_light(scene, *, materials: str, area_lights: str = "center",
-                            spp: int | None = None, seed: int | None = None,
-                            progress: bool = False, label: str = "mitsuba") -> Render:
-    """Direct light, light by light: the matched reference (rung R0, validation).
-
-    Mitsuba's emitter sampling picks one light at random per sample; at edge
-    pixels where only a few samples land on a surface that makes the pixel's
-    estimate heavy-tailed (all samples may pick an unlit light: a zero with
-    "zero variance"), and a per-pixel z-test loses its calibration. Here each
-    light is rendered on its own (the others dark, their shapes still
-    casting shadows) with Mitsuba's ``direct`` integrator, one sample per
-    pixel per pass (so pass ``i`` with seed ``pass_seed(seed, i)`` holds
-    sample ``i`` of every pixel), and the lights' per-sample values are summed
-    before the moments are taken. The result estimates the same image with
-    exact per-pixel moments of the sum, on the same camera samples as the
-    Phong renderer run with ``max_samples_per_pass = width * height``.
-    """
-    from compare.render.compile import compile_scene
-    from compare.analysis.statistics import rgb_to_xyz
-
-    spp = spp or scene.render.spp
-    seed = scene.render.seed if seed is None else seed
-    w, h = scene.camera.width, scene.camera.height
-    lights = [i for i, light in enumerate(scene.lights) if light.type != "ambient"]
-    direct = {"type": "direct"}
-    passes = [iter_passes(compile_scene(scene, materials=materials, area_lights=area_lights,
-                                        emitting={i}),
-                          integrator=direct, spp=spp, seed=seed,
-                          max_samples_per_pass=one_spp_per_pass(scene))
-              for i in lights]
-    moments = _MomentSum(h, w)
-    start = time.perf_counter()
-    with show_progress(spp, label, enabled=progress) as advance:
-        for outs in zip(*passes):               # one sample per pixel, every light
-            sample = sum(out[..., 0:3] for _, out in outs)
-            xyz = rgb_to_xyz(sample)
-            moments.add(sample, xyz, xyz * xyz, weight=1.0 / spp)
-            advance(1)
-    settings = {"renderer": "mitsuba", "integrator": direct, "materials": materials,
-                "area_lights": area_lights, "per_light": True, "lights": len(lights),
-                "variant": backend.current().variant, "passes": spp}
-    return moments.render(spp, seed, time.perf_counter() - start, settings)
+    out = run_moment(compiled.mi_scene, nested, spp=spp, seed=seed, progress=progress,
+                     label=label, max_samples_per_pass=max_samples_per_pass)
+    return out.render({"renderer": "mitsuba", "integrator": as_metadata(nested),
+                       "materials": compiled.materials, "area_lights": compiled.area_lights})

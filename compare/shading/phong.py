@@ -63,6 +63,8 @@ __all__ = [
     "point_light_term",
     "directional_light_term",
     "point_irradiance",
+    "directional_irradiance",
+    "emitter_lobe",
     "check_normalized_coefficients",
     "directional_albedo",
 ]
@@ -207,7 +209,7 @@ def normalized_phong_lobe(ks, r_dot_v, shininess):
     return ks * ((shininess + 2.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, shininess)
 
 
-def normalized_phong_brdf(kd, ks, shininess, n, l, v):
+def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
     """Modified Phong BRDF (Lafortune & Willems 1994), in 1/sr.
 
         f = kd / pi + ks (n + 2) / (2 pi) max(0, r.v)^n,  r = 2 (n.l) n - l
@@ -219,13 +221,17 @@ def normalized_phong_brdf(kd, ks, shininess, n, l, v):
     from the surface): normal, toward the light, toward the eye.
     Returns f (RGB, 1/sr), one-sided: 0 where n.l <= 0 or n.v <= 0.
     The reflected radiance is ``f * E`` with E = I max(0, n.l) / r^2.
+    ``diffuse_brdf``: the diffuse half's function (default
+    :func:`lambert_brdf`; :mod:`compare.shading.model` passes its own).
     """
     dr = _drjit(kd, ks, shininess, n, l, v)
     n_dot_l = _dot(dr, n, l)
     n_dot_v = _dot(dr, n, v)
     r_dot_v = _dot(dr, reflect(l, n), v)
-    f = lambert_brdf(kd) + normalized_phong_lobe(ks, r_dot_v, shininess)
-    return _select(dr, (n_dot_l > 0.0) & (n_dot_v > 0.0), f, 0.0)
+    f = (diffuse_brdf or lambert_brdf)(kd) + normalized_phong_lobe(ks, r_dot_v, shininess)
+    # Below either horizon f is 0; 0 * (n.l) (n.v) rather than 0 so that a NaN
+    # direction gives NaN, not a fake finite 0 (the cosines of unit vectors are finite).
+    return _select(dr, (n_dot_l > 0.0) & (n_dot_v > 0.0), f, 0.0 * n_dot_l * n_dot_v)
 
 
 def ambient(ia, ka):
@@ -238,7 +244,7 @@ def ambient(ia, ka):
     return ia * ka
 
 
-def _classic(kd, ks, shininess, n, l, v, light_term, blinn):
+def _classic(kd, ks, shininess, n, l, v, light_term, blinn, diffuse=None):
     dr = _drjit(kd, ks, shininess, n, l, v, light_term)
     n_dot_l = _dot(dr, n, l)
     if blinn:
@@ -246,10 +252,10 @@ def _classic(kd, ks, shininess, n, l, v, light_term, blinn):
     else:
         spec_cos = _dot(dr, reflect(l, n), v)
     spec = _select(dr, n_dot_l > 0.0, phong_specular(ks, spec_cos, shininess), 0.0)
-    return light_term * (lambert(kd, n_dot_l) + spec)
+    return light_term * ((diffuse or lambert)(kd, n_dot_l) + spec)
 
 
-def classic_phong(kd, ks, shininess, n, l, v, light_term):
+def classic_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
     """Radiance from one light in the classic Phong model, W/(m^2 sr).
 
         L_i = I_i [kd max(0, n.l) + ks max(0, r.v)^n],  r = reflect(l, n)
@@ -260,13 +266,15 @@ def classic_phong(kd, ks, shininess, n, l, v, light_term):
     Other arguments as :func:`normalized_phong_brdf` (unit vectors pointing
     away from the surface).  Not energy-conserving, and not one-sided in v:
     add :func:`ambient` and sum over lights for the full model.
+    ``diffuse``: the diffuse factor's function (default :func:`lambert`;
+    :mod:`compare.shading.model` passes its own).
     """
-    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=False)
+    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=False, diffuse=diffuse)
 
 
-def blinn_phong(kd, ks, shininess, n, l, v, light_term):
+def blinn_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
     """As :func:`classic_phong` with (r.v) replaced by (n.h), h = halfway(l, v)."""
-    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=True)
+    return _classic(kd, ks, shininess, n, l, v, light_term, blinn=True, diffuse=diffuse)
 
 
 # --------------------------------------------------------------------------
@@ -298,6 +306,30 @@ def point_irradiance(intensity, cos_theta, distance):
     """
     dr = _drjit(intensity, cos_theta, distance)
     return intensity * _max0(dr, cos_theta) / (distance * distance)
+
+
+def directional_irradiance(irradiance, cos_theta):
+    """Irradiance from a directional light, E = E0 max(0, cos_theta), W/m^2.
+
+    Parameter ``irradiance`` (RGB or float, W/m^2): E0 on a surface facing
+    the light.  ``cos_theta``: n.l at the shaded point, l toward the light
+    (against the light's direction of travel).
+    """
+    dr = _drjit(irradiance, cos_theta)
+    return irradiance * _max0(dr, cos_theta)
+
+
+def emitter_lobe(cos_emitter):
+    """Angular factor of a small one-sided flat emitter, max(0, ne.w) (dimensionless).
+
+    ``cos_emitter`` = ne.w, ne the emitter's unit normal (the side that
+    emits) and w the unit direction from the emitter toward the receiver.
+    A flat emitter of radiance Le and area A then has the radiant intensity
+    I(w) = Le A max(0, ne.w) in W/sr (DESIGN.md, the ``center`` strategy):
+    no light behind it.
+    """
+    dr = _drjit(cos_emitter)
+    return _max0(dr, cos_emitter)
 
 
 def check_normalized_coefficients(kd, ks, shininess, *, tolerance=1e-6):

@@ -4,11 +4,13 @@ accepted, deliberately wrong ones are rejected by the same test."""
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from compare.render.phong import PhongOptions
 from compare.scene import load_scene
-from compare.analysis.validation import FAULTS, injected_fault, validate_scene, validation_setup
+from compare.analysis.validation import (FAULTS, MODES, validate_scene, validation_setup,
+                                         write_evidence)
 
 from tests.conftest import ROOT, SCENES
 
@@ -24,11 +26,27 @@ def _small(name, spp=16):
     return replace(scene, camera=cam, render=replace(scene.render, spp=spp))
 
 
+ARTIFACTS = ROOT / "test-artifacts"
+
+
+def _accepted(result, reference_name):
+    """Assert that every test passed; on failure write the evidence first."""
+    if not result.passed:
+        from compare.render.ladder import render_matched
+
+        scene = _small(reference_name) if isinstance(reference_name, str) else reference_name
+        ref, _ = render_matched(scene, materials=result.materials)
+        write_evidence(result.tests, ref, ARTIFACTS, name=f"validation_{result.scene}")
+    assert result.passed, result.verdict
+
+
 @pytest.mark.parametrize("name", DIFFUSE + [SPECULAR])
 def test01_true_model_accepted(name):
     result = validate_scene(_small(name))
-    assert result.passed, result.test.verdict
-    assert result.test.n_pixels > 0 and result.test.n_tests > 100
+    assert set(result.tests) == set(MODES)
+    _accepted(result, name)
+    for t in result.tests.values():
+        assert t.n_pixels > 0 and t.n_tests > 100
 
 
 def test02_setup_per_scene():
@@ -38,18 +56,28 @@ def test02_setup_per_scene():
 
 @pytest.mark.parametrize("fault", FAULTS)
 @pytest.mark.parametrize("name", DIFFUSE + [SPECULAR])
-def test03_wrong_models_rejected(name, fault):
+def test03_wrong_models_rejected_by_both_tests(name, fault):
     result = validate_scene(_small(name), fault=fault)
-    assert not result.passed, f"{fault} on {name} was not rejected: {result.test.verdict}"
-    assert result.test.fraction_rejected > 0.05
+    for mode, t in result.tests.items():
+        assert not t.passed, f"{fault} on {name} was not rejected by the {mode} test: {t.verdict}"
+        assert t.fraction_rejected > 0.01, (mode, t.verdict)
 
 
-def test04_fault_is_undone_after_the_block():
+def test04_a_fault_is_another_model_not_a_patched_module():
+    """Rendering with a fault changes no module: the true model renders the
+    same image before and after, and the fault model is a different value."""
+    from compare.render.phong import render_phong
     from compare.shading import phong as pm
-    before = pm.point_light_term
-    with injected_fault("no-pi"):
-        assert pm.point_light_term is not before
-    assert pm.point_light_term is before
+    from compare.shading.model import TRUE, fault_model
+
+    scene = _small("lambert_plane.toml", spp=2)
+    before = render_phong(scene, pixel_centers=True).image
+    wrong = render_phong(scene, shading=fault_model("no-pi"), pixel_centers=True).image
+    after = render_phong(scene, pixel_centers=True).image
+    assert (before == after).all() and not np.allclose(wrong, before)
+    assert fault_model(None) is TRUE and TRUE.point_light_term is pm.point_light_term
+    with pytest.raises(ValueError, match="unknown fault"):
+        fault_model("no-such")
 
 
 def test05_classic_specular_is_not_the_normalized_brdf():

@@ -33,8 +33,14 @@ def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
                            on_rung=lambda name, cached, s: calls.append(name))
     assert "R1" not in calls and "R3" not in calls          # aliases: not rendered
     assert ladder.renders["R1"] is ladder.renders["R0"]
-    assert np.array_equal(ladder.renders["R0"].image - ladder.renders["R1"].image,
-                          np.zeros_like(ladder.renders["R0"].image))
+    # The attribution then has a soft-shadow step of exactly 0, not beyond noise.
+    from compare.analysis.attribution import attribute
+
+    images = {n: ladder.renders[n].image for n in ("R0", "R1", "R2", "R3")}
+    variances = {n: ladder.renders[n].variance_of_mean_xyz()[..., 1] for n in images}
+    step = attribute({"P": images["R0"], "P0": images["R0"], **images},
+                     variances=variances).step("area")
+    assert step.rmse == 0.0 and step.energy == 0.0 and not step.beyond_noise
 
 
 def test03_cache_hit_identical_without_rendering(tmp_path):
@@ -100,7 +106,7 @@ def test06_area_light_plane_r1_matches_lambert_polygon_formula():
     to look at that point only (same light and floor as the file)."""
     scene = load_scene(SCENES / "area_light_plane.toml")
     cam = replace(scene.camera, fov=0.5, width=3, height=3)
-    scene = replace(scene, camera=cam, render=replace(scene.render, spp=1024))
+    scene = replace(scene, camera=cam, render=replace(scene.render, spp=4096))
     r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
     a, h = 0.5, 1.0
     s = math.hypot(a, h)

@@ -116,13 +116,21 @@ def test02_option_errors(kwargs, match):
         PhongOptions.from_strings(**kwargs)
 
 
-def test03_normalized_refuses_kd_plus_ks_above_one():
-    scene = scene_of([POINT], materials={"grey": {"kd": 0.7}, "red": {"kd": 0.8, "ks": 0.5}})
-    assert scene.warnings
-    with pytest.raises(ValueError, match=r"kd \+ ks <= 1.*red"):
-        render_phong(scene, PhongOptions(model="normalized"), spp=1)
-    img = render_phong(scene, PhongOptions(model="phong"), spp=1).image   # classic: allowed
-    assert np.isfinite(img).all()
+def test03_kd_plus_ks_above_one_uses_conserving_ks_in_the_normalized_model():
+    """kd + ks > 1: the normalized BRDF uses ks' = 1 - kd (the same image as a
+    scene that says so), the classic model ks as given (brighter than ks')."""
+    over = scene_of([POINT], materials={"grey": {"kd": 0.7}, "red": {"kd": 0.8, "ks": 0.5}})
+    clamped = scene_of([POINT], materials={"grey": {"kd": 0.7}, "red": {"kd": 0.8, "ks": 0.2}})
+    assert over.warnings and not clamped.warnings
+    assert over.materials["red"].conserving_ks == pytest.approx((0.2, 0.2, 0.2))
+    norm = PhongOptions(model="normalized")
+    a = render_phong(over, norm, pixel_centers=True).image
+    b = render_phong(clamped, norm, pixel_centers=True).image
+    np.testing.assert_array_equal(a, b)
+    classic_over = render_phong(over, PhongOptions(model="phong"), pixel_centers=True).image
+    classic_clamped = render_phong(clamped, PhongOptions(model="phong"), pixel_centers=True).image
+    assert np.isfinite(classic_over).all()
+    assert classic_over.sum() > classic_clamped.sum()
 
 
 # --------------------------------------------------------------- the image
@@ -134,11 +142,12 @@ def test04_image_is_finite_float32_of_the_declared_size():
     r = render_phong(scene, PhongOptions(model="blinn"), spp=3, seed=2)
     assert r.image.shape == (16, 24, 3) and r.image.dtype == np.float32
     assert np.isfinite(r.image).all() and (r.image >= 0).all() and r.image.max() > 0
-    assert (r.spp, r.seed, r.m1_xyz) == (3, 2, None)
+    assert (r.spp, r.seed) == (3, 2)
+    assert r.m1_xyz.shape == r.m2_xyz.shape == (16, 24, 3)
     s = r.settings
     assert (s["renderer"], s["model"], s["shadows"], s["area_lights"], s["ambient"]) == \
         ("phong", "blinn", "hard", "center", "scene")
-    assert s["ambient_ia"] == [0.05] * 3 and s["lights"] == 2
+    assert s["ambient_ia"] == [0.05] * 3 and s["shading"] == "true" and s["passes"] == 1
 
 
 def test05_analytic_lambert_plane():
@@ -438,13 +447,54 @@ def test18_compiled_scene_must_keep_area_emitters():
         render_phong(scene, compiled=compile_scene(scene, area_lights="center"), spp=1)
 
 
-def test13_ambient_coefficient_is_what_ambient_multiplies():
-    """The ka image times Ia equals the ambient part of a render (Ia on minus off)."""
+def test19_ka_mask_is_what_ambient_multiplies():
+    """The ka mask of a pass times Ia equals the ambient part of a render (Ia on minus off),
+    all three from one pass."""
     scene = parse_scene(lambert_data(16, 12))
-    ka = pr.ambient_coefficient(scene, spp=4, seed=3)
-    on = render_phong(scene, PhongOptions(ambient=(0.2, 0.3, 0.4)), spp=4, seed=3).image
-    off = render_phong(scene, PhongOptions(ambient="off"), spp=4, seed=3).image
+    out = pr.render_phong_pass(scene, {"on": PhongOptions(ambient=(0.2, 0.3, 0.4)),
+                                       "off": PhongOptions(ambient="off")},
+                               spp=4, seed=3, masks=("ka",))
+    ka = out.masks["ka"]
+    on, off = out.renders["on"].image, out.renders["off"].image
     np.testing.assert_allclose(ka * [0.2, 0.3, 0.4], on - off, rtol=1e-4, atol=1e-6)
     kd = np.asarray(scene.materials["grey"].kd)
     assert ka.max(axis=(0, 1)) == pytest.approx(kd)          # pixels wholly on the plane
     assert (ka >= 0).all()
+
+
+def test20_one_pass_equals_one_render_per_variant():
+    """Every variant of a multi-variant pass is the image (and moments) of the
+    same variant rendered alone, with the same seed and spp."""
+    scene = scene_of([POINT, {"type": "ambient", "Ia": 0.05},
+                      {"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": 1.0},
+                      {"type": "area", "radiance": 3.0, "shape": {
+                          "type": "rectangle", "size": 0.5,
+                          "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                                        {"translate": [-1.0, 2.5, 0.5]}]}}])
+    variants = {"classic": PhongOptions(), "none": PhongOptions(shadows="none"),
+                "blinn": PhongOptions(model="blinn"),
+                "normalized": PhongOptions(model="normalized", ambient="off"),
+                "samples": PhongOptions(area_lights="samples:12")}
+    both = pr.render_phong_pass(scene, variants, spp=3, seed=5, masks=("emitter", "visibility"))
+    for key, options in variants.items():
+        alone = render_phong(scene, options, spp=3, seed=5)
+        np.testing.assert_allclose(both.renders[key].image, alone.image, rtol=1e-6, atol=1e-7,
+                                   err_msg=key)
+        np.testing.assert_allclose(both.renders[key].m2_xyz, alone.m2_xyz, rtol=1e-5, atol=1e-7)
+    assert not np.allclose(both.renders["classic"].image, both.renders["none"].image)
+
+
+def test21_moments_give_the_variance_of_the_mean():
+    """Phong images carry moments: m1's Y is the image's luminance (Mitsuba's
+    srgb_to_xyz), and the variance of the mean is >= 0 and shrinks ~1/spp."""
+    from compare.backend import mitsuba
+
+    mi = mitsuba()
+    scene = parse_scene(lambert_data(16, 12))
+    r4 = render_phong(scene, PhongOptions(), spp=4, seed=1)
+    r16 = render_phong(scene, PhongOptions(), spp=16, seed=1)
+    xyz = np.asarray(mi.srgb_to_xyz(mi.Color3f(r4.image.reshape(-1, 3).T)))
+    np.testing.assert_allclose(r4.m1_xyz.reshape(-1, 3), xyz.T, rtol=1e-5, atol=1e-7)
+    v4, v16 = r4.variance_of_mean_xyz()[..., 1], r16.variance_of_mean_xyz()[..., 1]
+    assert (v4 >= 0).all() and v4.max() > 0
+    assert 2.0 < v4.sum() / v16.sum() < 8.0

@@ -1,0 +1,96 @@
+"""Rung R0's integrator: direct light from every emitter, summed per sample.
+
+R0 is the path tracer's side of validation (DESIGN.md): each area light is
+replaced by its ``center`` stand-in (:func:`compare.render.compile.compile_scene`
+with ``area_lights="center"``), the material is the Phong BSDF, the transport
+is direct light only. Mitsuba's ``direct`` integrator picks one emitter at
+random per sample; where only a few of a pixel's samples land on a surface
+that makes the pixel's estimate heavy-tailed (all of them may pick an unlit
+light: a zero with "zero variance") and a per-pixel z-test loses its
+calibration. This integrator instead takes one emitter sample from *every*
+emitter per camera sample (Mitsuba's ``sample_direction``, its own shadow
+ray, the BSDF's ``eval``) and returns their sum, so that ``moment`` gives
+exact per-pixel moments of the sum in one pass like any other render.
+
+Everything that makes its numbers is Mitsuba's (emitters, BSDFs,
+intersection), none of it the Phong renderer's: that is what makes R0 an
+independent reference. The one project rule it applies is DESIGN.md's for
+sphere lights: their point emitter sits inside the black shell of the
+sphere, and its shadow rays stop at the shell (``shells``).
+
+Conventions: ``ds.d`` (unit, world) points from the shading point toward the
+emitter sample; ``bsdf.eval(ctx, si, wo)`` returns f cos(theta_o) with
+``wo = si.to_local(ds.d)``; the emitter's sample weight is radiance over
+the solid-angle pdf (for a point emitter I / r^2).
+"""
+
+from __future__ import annotations
+
+from compare.backend import mitsuba
+
+__all__ = ["MatchedDirectIntegrator", "PLUGIN_NAME"]
+
+PLUGIN_NAME = "lc_matched_direct"
+
+mi = mitsuba()
+import drjit as dr  # noqa: E402  (after the backend has set the variant)
+
+
+class MatchedDirectIntegrator(mi.SamplingIntegrator):
+    """Direct light from every emitter per sample (module docstring).
+
+    ``shells``: {emitter id: radius R} of point emitters inside a sphere's
+    shell. ``aovs``: ``("ray",)`` adds the camera ray's direction as AOVs
+    ``ray.x/y/z`` (the Phong renderer's ``ray`` mask: shared camera samples).
+    """
+
+    def __init__(self, props=None):
+        super().__init__(props if props is not None else mi.Properties())
+        self._shells = {}
+        self._aovs = ()
+
+    @classmethod
+    def create(cls, *, shells: dict | None = None, aovs=()) -> "MatchedDirectIntegrator":
+        _register()
+        integrator = mi.load_dict({"type": PLUGIN_NAME})
+        integrator._shells = dict(shells or {})
+        integrator._aovs = tuple(aovs)
+        return integrator
+
+    def aov_names(self):
+        return ["ray.x", "ray.y", "ray.z"] if "ray" in self._aovs else []
+
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
+        valid = si.is_valid()
+        result = dr.zeros(mi.Color3f, dr.width(si.p))
+        # A camera ray that hits an emitter sees its radiance (masked from comparisons).
+        result += dr.select(valid, si.emitter(scene).eval(si, valid), 0.0)
+        bsdf = si.bsdf(ray)
+        ctx = mi.BSDFContext()
+        for emitter in scene.emitters():
+            ds, weight = emitter.sample_direction(si, sampler.next_2d(valid), valid)
+            lit = valid & (ds.pdf > 0.0)
+            shadow = si.spawn_ray_to(ds.p)               # maxt = |p - o| (1 - eps)
+            radius = self._shells.get(emitter.id())
+            if radius is not None:
+                shadow.maxt = (dr.norm(ds.p - shadow.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
+            lit &= ~scene.ray_test(shadow, lit)
+            f = bsdf.eval(ctx, si, si.to_local(ds.d), lit)
+            result += dr.select(lit, f * weight, 0.0)
+        aovs = [ray.d.x, ray.d.y, ray.d.z] if "ray" in self._aovs else []
+        return result, valid, aovs
+
+    def to_string(self):
+        return f"MatchedDirectIntegrator[shells = {self._shells}]"
+
+
+_registered = False
+
+
+def _register():
+    """Register :data:`PLUGIN_NAME` with Mitsuba (idempotent)."""
+    global _registered
+    if not _registered:
+        mi.register_integrator(PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
+        _registered = True

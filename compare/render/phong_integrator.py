@@ -1,0 +1,354 @@
+"""The Phong renderer as a Mitsuba integrator (``lc_phong_renderer``).
+
+A ``mi.SamplingIntegrator`` in the pattern of Mitsuba's own Python
+integrators (``direct_py``): Mitsuba's sensor, sampler and film make the
+camera rays and accumulate the samples; :meth:`PhongIntegrator.sample` holds
+only the shading of one wavefront of camera rays. What it shades and how is
+in :mod:`compare.render.phong` (options, lights) and :mod:`compare.shading`
+(the formulas, through a :class:`~compare.shading.model.ShadingModel`).
+
+One integrator renders several variants at once: per camera ray it
+intersects the scene once, casts each light's shadow ray once (shared by
+every variant with hard shadows that uses that light), evaluates each
+distinct illumination model once per light. The first variant is the
+integrator's own colour (``moment`` adds its XYZ moments); every further
+variant's colour is written as AOVs ``<key>.R/G/B`` plus its CIE XYZ
+``<key>.X/Y/Z`` (Mitsuba's ``srgb_to_xyz``, as ``moment`` converts its nested
+colour), so that ``moment`` returns per-pixel first and second moments of
+each variant. The masks of :data:`compare.render.phong.MASKS` are further
+AOVs of the same pass.
+
+Shape lookups: ``dr.reinterpret_array(mi.UInt32, si.shape)`` is the per-load
+shape id that indexes the material tables of the
+:class:`~compare.render.compile.CompiledScene` (DESIGN.md); the tables are
+built in :meth:`PhongIntegrator.bind` for that one load.
+
+Importing this module sets Mitsuba up (through :mod:`compare.backend`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from compare.backend import mitsuba
+from compare.render.phong import (MASKS, UNROLL_LIMIT, DirectionalSource, PointSource,
+                                  area_sources, scene_sources)
+from compare.scene.emitters import parse_strategy
+from compare.shading.model import TRUE
+
+__all__ = ["PhongIntegrator", "PLUGIN_NAME"]
+
+PLUGIN_NAME = "lc_phong_renderer"
+
+mi = mitsuba()
+import drjit as dr  # noqa: E402  (after the backend has set the variant)
+
+
+@dataclass(frozen=True)
+class _Variant:
+    """One image of the pass: ``key`` (its AOV prefix), the model, shadows,
+    area-light strategy, and the ambient Ia (r, g, b) it adds."""
+
+    key: str
+    model: str
+    shadows: str
+    strategy: str
+    ia: tuple
+
+    @property
+    def has_ambient(self) -> bool:
+        return any(c != 0.0 for c in self.ia)
+
+
+@dataclass(frozen=True)
+class _Setup:
+    """Everything the kernel reads, fixed for one compiled scene."""
+
+    variants: tuple
+    masks: tuple
+    fixed: tuple                 # the scene's point and directional lights
+    area: dict                   # strategy -> tuple of PointSource
+    visibility_strategy: str | None
+    shading: object
+    tables: dict
+    need_ka: bool
+    need_conserving: bool
+    aov_names: tuple
+
+
+def _tables(compiled, *, need_conserving: bool) -> dict:
+    """Per-shape-id tables as flat Dr.Jit arrays; ``radiance`` / ``surface`` are
+    None when the scene has no emitter shape / nothing but surfaces."""
+    surface = np.zeros(max(compiled.records, default=0) + 1, dtype=bool)
+    for sid, rec in compiled.records.items():
+        surface[sid] = rec.role == "surface"
+    radiance = compiled.table("radiance")
+    only_surfaces = all(rec.role == "surface" for rec in compiled.records.values())
+    return {
+        "kd": mi.Float(compiled.table("kd").ravel()),
+        "ks": mi.Float(compiled.table("ks").ravel()),
+        "ks_conserving": (mi.Float(compiled.table("conserving_ks").ravel())
+                          if need_conserving else None),
+        "ka": mi.Float(compiled.table("ka").ravel()),
+        "shininess": mi.Float(compiled.table("shininess")),
+        "radiance": mi.Float(radiance.ravel()) if radiance.any() else None,
+        "surface": None if only_surfaces else mi.Bool(surface),
+    }
+
+
+class _Hit:
+    """What the shading of one surface hit needs (Dr.Jit values, world space)."""
+
+    def __init__(self, si, ray, tables, *, need_ka, need_conserving):
+        self.si = si
+        self.p = si.p                                   # hit point, world
+        self.v = -ray.d                                 # toward the eye, unit
+        n = si.sh_frame.n                               # shading normal, world
+        self.front = dr.dot(n, self.v) > 0.0            # the viewer sees the front face
+        self.n = dr.select(self.front, n, -n)           # two-sided: flipped toward the eye
+        sid = dr.reinterpret_array(mi.UInt32, si.shape)
+        self.kd = dr.gather(mi.Color3f, tables["kd"], sid)
+        self.ks = dr.gather(mi.Color3f, tables["ks"], sid)
+        self.ks_conserving = (dr.gather(mi.Color3f, tables["ks_conserving"], sid)
+                              if need_conserving else None)
+        self.shininess = dr.gather(mi.Float, tables["shininess"], sid)
+        self.ka = dr.gather(mi.Color3f, tables["ka"], sid) if need_ka else None
+        self.radiance = (dr.gather(mi.Color3f, tables["radiance"], sid)
+                         if tables["radiance"] is not None else None)
+        self.surface = si.is_valid()
+        if tables["surface"] is not None:
+            self.surface &= dr.gather(mi.Bool, tables["surface"], sid)
+
+
+class PhongIntegrator(mi.SamplingIntegrator):
+    """The Phong renderer (module docstring). Make one with :meth:`for_scene`."""
+
+    def __init__(self, props=None):
+        super().__init__(props if props is not None else mi.Properties())
+        self._setup = None
+
+    @classmethod
+    def for_scene(cls, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
+                  shading=TRUE) -> "PhongIntegrator":
+        """A bound integrator for ``compiled`` rendering ``variants``
+        ({key: :class:`~compare.render.phong.PhongOptions`}) and ``masks``."""
+        _register()
+        integrator = mi.load_dict({"type": PLUGIN_NAME})
+        integrator.bind(compiled, variants, masks=masks, visibility_samples=visibility_samples,
+                        shading=shading)
+        return integrator
+
+    def bind(self, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
+             shading=TRUE):
+        """Build the kernel's tables and light lists for ``compiled`` (one load)."""
+        scene = compiled.scene
+        chosen = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene))
+                       for key, o in variants.items())
+        visibility = f"samples:{int(visibility_samples)}" if "visibility" in masks else None
+        if visibility is not None:
+            parse_strategy(visibility)
+        strategies = list(dict.fromkeys([v.strategy for v in chosen]
+                                        + ([visibility] if visibility else [])))
+        need_conserving = any(v.model == "normalized" for v in chosen)
+        need_ka = "ka" in masks or any(v.has_ambient for v in chosen)
+        names = []
+        for v in chosen[1:]:          # the first variant is the integrator's own colour
+            names += [f"{v.key}.{c}" for c in "RGBXYZ"]
+        for m in masks:
+            names += list(MASKS[m])
+        self._setup = _Setup(
+            variants=chosen, masks=tuple(masks), fixed=tuple(scene_sources(scene)),
+            area={s: tuple(area_sources(scene, s)) for s in strategies},
+            visibility_strategy=visibility, shading=shading,
+            tables=_tables(compiled, need_conserving=need_conserving),
+            need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names))
+
+    # -- Mitsuba's integrator interface -------------------------------------
+
+    def aov_names(self):
+        return list(self._setup.aov_names) if self._setup else []
+
+    def sample(self, scene, sampler, ray, medium=None, active=True):
+        """Per camera ray: the first variant's radiance (mi.Color3f), whether
+        the ray hit anything, and the AOVs (module docstring)."""
+        colors, masks, valid = self._shade(scene, ray, active)
+        aovs = []
+        for v in self._setup.variants[1:]:
+            c = colors[v.key]
+            xyz = mi.srgb_to_xyz(c)
+            aovs += [c[0], c[1], c[2], xyz[0], xyz[1], xyz[2]]
+        aovs += masks
+        return colors[self._setup.variants[0].key], valid, aovs
+
+    def to_string(self):
+        keys = ", ".join(v.key for v in self._setup.variants) if self._setup else "unbound"
+        return f"PhongIntegrator[variants = {keys}]"
+
+    # -- the shading --------------------------------------------------------
+
+    def radiance(self, scene, ray, active=True) -> dict:
+        """{variant key: mi.Color3f radiance} along ``ray`` (no AOVs)."""
+        return self._shade(scene, ray, active)[0]
+
+    def _shade(self, scene, ray, active):
+        s = self._setup
+        if s is None:
+            raise RuntimeError("PhongIntegrator.bind() must be called before rendering")
+        # Camera rays are coherent (Mitsuba's integrators say so too): Embree's hint.
+        si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
+        hit = _Hit(si, ray, s.tables, need_ka=s.need_ka, need_conserving=s.need_conserving)
+        width = dr.width(hit.p)
+        acc = {v.key: dr.zeros(mi.Color3f, width) for v in s.variants}
+        stats = [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]   # visible, facing
+        for source in s.fixed:
+            if isinstance(source, DirectionalSource):
+                self._directional(scene, hit, source, s.variants, acc)
+            else:
+                self._point(scene, hit, source.position, source.intensity, source.normal,
+                            source.radius, s.variants, acc, None)
+        for strategy, sources in s.area.items():
+            users = tuple(v for v in s.variants if v.strategy == strategy)
+            counted = stats if strategy == s.visibility_strategy else None
+            if len(sources) > UNROLL_LIMIT:
+                self._point_loop(scene, hit, sources, users, acc, counted)
+            else:
+                for p in sources:
+                    self._point(scene, hit, p.position, p.intensity, p.normal, p.radius,
+                                users, acc, counted)
+        seen = (dr.select(si.is_valid() & hit.front, hit.radiance, 0.0)
+                if hit.radiance is not None else None)
+        for v in s.variants:
+            if seen is not None:            # camera rays hitting an emitter's front see Le
+                acc[v.key] = acc[v.key] + seen
+            if v.has_ambient:
+                acc[v.key] = acc[v.key] + dr.select(hit.surface, mi.Color3f(v.ia) * hit.ka, 0.0)
+        masks = []
+        for name in s.masks:
+            if name == "emitter":
+                masks.append(dr.select(si.is_valid() & ~hit.surface, 1.0, 0.0))
+            elif name == "ka":
+                ka = dr.select(hit.surface, hit.ka, 0.0)
+                masks += [ka[0], ka[1], ka[2]]
+            elif name == "visibility":
+                faces = stats[1] > 0.0
+                masks += [dr.select(faces, stats[0] / dr.maximum(stats[1], 1.0), 0.0),
+                          dr.select(faces, 1.0, 0.0)]
+            elif name == "ray":
+                masks += [ray.d.x, ray.d.y, ray.d.z]
+        return acc, masks, si.is_valid()
+
+    def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional):
+        """Radiance reflected toward the eye from one light (no visibility)."""
+        sh = self._setup.shading
+        if model == "normalized":
+            f = sh.normalized_brdf(hit.kd, hit.ks_conserving, hit.shininess, hit.n, l, hit.v)
+            e = (sh.directional_irradiance(intensity, n_dot_l) if directional
+                 else sh.point_irradiance(intensity, n_dot_l, dist))
+            return f * e
+        term = sh.directional_light_term(intensity) if directional \
+            else sh.point_light_term(intensity, dist)
+        return sh.classic(hit.kd, hit.ks, hit.shininess, hit.n, l, hit.v, term,
+                          blinn=model == "blinn")
+
+    def _add(self, users, acc, facing, visible, values):
+        for v in users:
+            lit = visible if v.shadows == "hard" else facing
+            acc[v.key] = acc[v.key] + dr.select(lit, values[v.model], 0.0)
+
+    def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
+               has_normal=None):
+        """One point source's contribution to every variant in ``users``.
+        ``position`` / ``intensity`` / ``normal`` / ``radius`` are Python
+        constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal`` masks
+        the lobe and ``radius`` 0 means no sphere). ``stats`` (visible,
+        facing) counts the source for the visibility mask."""
+        sh = self._setup.shading
+        light = mi.Point3f(position)
+        to_light = light - hit.p                            # world, hit -> light
+        dist2 = dr.squared_norm(to_light)
+        dist = dr.sqrt(dist2)
+        l = to_light / dist                                 # unit, toward the light
+        n_dot_l = dr.dot(hit.n, l)
+        emitted = mi.Color3f(intensity)
+        facing = hit.surface & (dist2 > 0.0) & (n_dot_l > 0.0)
+        if normal is not None:                              # I(w) = I max(0, ne.w), w = -l
+            cos_e = dr.dot(mi.Vector3f(normal), -l)
+            lobe = sh.emitter_lobe(cos_e)
+            front = cos_e > 0.0
+            if has_normal is not None:                      # loop: a lobe where a normal is given
+                lobe = dr.select(has_normal, lobe, 1.0)
+                front = front | ~has_normal
+            emitted = emitted * lobe
+            facing &= front
+        visible = facing
+        if stats is not None or any(v.shadows == "hard" for v in users):
+            ray = hit.si.spawn_ray_to(light)                # maxt = |light - o| (1 - eps)
+            if has_normal is not None or radius > 0.0:
+                # A sphere light's centre: stop at the sphere's surface, |light - o| - R
+                # along the ray, short by the same relative epsilon as spawn_ray_to.
+                to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
+                ray.maxt = dr.select(radius > 0.0, to_sphere, ray.maxt)
+            visible = facing & ~scene.ray_test(ray, facing)
+        values = {m: self._reflected(m, hit, l, n_dot_l, emitted, dist, False)
+                  for m in dict.fromkeys(v.model for v in users)}
+        self._add(users, acc, facing, visible, values)
+        if stats is not None:
+            stats[0] = stats[0] + dr.select(visible, 1.0, 0.0)
+            stats[1] = stats[1] + dr.select(facing, 1.0, 0.0)
+
+    def _directional(self, scene, hit, source, users, acc):
+        l = -mi.Vector3f(source.direction)                  # world, toward the light
+        n_dot_l = dr.dot(hit.n, l)
+        facing = hit.surface & (n_dot_l > 0.0)
+        visible = facing
+        if any(v.shadows == "hard" for v in users):
+            visible = facing & ~scene.ray_test(hit.si.spawn_ray(l), facing)
+        values = {m: self._reflected(m, hit, l, n_dot_l, mi.Color3f(source.irradiance), None, True)
+                  for m in dict.fromkeys(v.model for v in users)}
+        self._add(users, acc, facing, visible, values)
+
+    def _point_loop(self, scene, hit, sources, users, acc, stats):
+        """All of one strategy's point sources in one symbolic loop over arrays
+        of their parameters (``samples:N`` with large N)."""
+        def flat(rows):
+            return mi.Float(np.asarray(rows, dtype=np.float32).ravel())
+
+        pos = flat([p.position for p in sources])
+        inten = flat([p.intensity for p in sources])
+        normals = flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
+        has_normal = mi.Bool(np.array([p.normal is not None for p in sources]))
+        radius = mi.Float(np.array([p.radius for p in sources], dtype=np.float32))
+        count = len(sources)
+        keys = [v.key for v in users]
+        width = dr.width(hit.p)
+        counts = stats if stats is not None else [dr.zeros(mi.Float, width),
+                                                  dr.zeros(mi.Float, width)]
+
+        def body(i, *state):
+            local = dict(zip(keys, state[:len(keys)]))
+            local_counts = list(state[len(keys):])
+            self._point(scene, hit, dr.gather(mi.Point3f, pos, i), dr.gather(mi.Color3f, inten, i),
+                        dr.gather(mi.Vector3f, normals, i), dr.gather(mi.Float, radius, i),
+                        users, local, local_counts if stats is not None else None,
+                        has_normal=dr.gather(mi.Bool, has_normal, i))
+            return (i + 1, *[local[k] for k in keys], *local_counts)
+
+        start = (dr.zeros(mi.UInt32, width), *[acc[k] for k in keys], *counts)
+        out = dr.while_loop(state=start, cond=lambda i, *state: i < count, body=body)
+        for k, value in zip(keys, out[1:1 + len(keys)]):
+            acc[k] = value
+        if stats is not None:
+            stats[0], stats[1] = out[1 + len(keys)], out[2 + len(keys)]
+
+
+_registered = False
+
+
+def _register():
+    """Register :data:`PLUGIN_NAME` with Mitsuba (idempotent)."""
+    global _registered
+    if not _registered:
+        mi.register_integrator(PLUGIN_NAME, lambda props: PhongIntegrator(props))
+        _registered = True

@@ -1,0 +1,111 @@
+"""The illumination model as a value: which formula each radiometric term uses.
+
+The Phong renderer (:mod:`compare.render.phong`) is handed a
+:class:`ShadingModel` and computes every radiometric term through it: Phong's
+light terms, the irradiance of point and directional lights, the emitter
+lobe of an area light's point light, the diffuse factor and the diffuse BRDF.
+:data:`TRUE` is DESIGN.md's model, built from :mod:`compare.shading.phong`.
+
+:data:`FAULTS` are deliberately wrong models. Validation renders with one of
+them to show that its statistical test rejects a wrong renderer: a fault is a
+different model, not a patched module, so it reaches every light type the
+renderer shades (point, directional, and area lights as emitter lobes).
+
+Conventions as in :mod:`compare.shading.phong`: unit vectors point away from
+the surface (``l`` toward the light, ``v`` toward the eye), intensity I in
+W/sr, irradiance E in W/m^2, radiance in W/(m^2 sr), cosines clamped at 0.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, replace
+from typing import Callable
+
+import numpy as np
+
+from compare.shading import phong as pm
+
+__all__ = ["ShadingModel", "TRUE", "FAULTS", "fault_model"]
+
+
+@dataclass(frozen=True)
+class ShadingModel:
+    """The functions the Phong renderer computes its radiometry with.
+
+    ``point_light_term(I, r)``: Phong's I_i = I / (pi r^2), W/(m^2 sr).
+    ``directional_light_term(E0)``: Phong's I_i = E0 / pi.
+    ``point_irradiance(I, cos, r)``: E = I max(0, n.l) / r^2, W/m^2.
+    ``directional_irradiance(E0, cos)``: E = E0 max(0, n.l).
+    ``emitter_lobe(cos_e)``: an area light's point-light lobe, max(0, ne.w).
+    ``diffuse(kd, cos)``: the classic diffuse factor kd max(0, n.l).
+    ``diffuse_brdf(kd)``: the Lambertian BRDF kd / pi, 1/sr.
+    """
+
+    name: str = "true"
+    point_light_term: Callable = pm.point_light_term
+    directional_light_term: Callable = pm.directional_light_term
+    point_irradiance: Callable = pm.point_irradiance
+    directional_irradiance: Callable = pm.directional_irradiance
+    emitter_lobe: Callable = pm.emitter_lobe
+    diffuse: Callable = pm.lambert
+    diffuse_brdf: Callable = pm.lambert_brdf
+
+    def classic(self, kd, ks, shininess, n, l, v, light_term, *, blinn: bool = False):
+        """Classic Phong (or Blinn-Phong) radiance from one light, W/(m^2 sr):
+        I_i [kd max(0, n.l) + ks max(0, r.v)^n] (:func:`~compare.shading.phong.classic_phong`)."""
+        shade = pm.blinn_phong if blinn else pm.classic_phong
+        return shade(kd, ks, shininess, n, l, v, light_term, diffuse=self.diffuse)
+
+    def normalized_brdf(self, kd, ks, shininess, n, l, v):
+        """The normalized Phong BRDF f in 1/sr (:func:`~compare.shading.phong.normalized_phong_brdf`)."""
+        return pm.normalized_phong_brdf(kd, ks, shininess, n, l, v, diffuse_brdf=self.diffuse_brdf)
+
+
+#: DESIGN.md's model.
+TRUE = ShadingModel()
+
+
+def _brighter(f, factor=1.02):
+    return lambda *args: factor * f(*args)
+
+
+def _step(cos):
+    """1 where cos > 0, else 0: a cosine factor left out, its horizon kept."""
+    dr = sys.modules.get("drjit")
+    if dr is not None and dr.is_array_v(cos):
+        return dr.select(cos > 0.0, 1.0, 0.0)
+    return np.where(np.asarray(cos) > 0.0, 1.0, 0.0)
+
+
+#: Deliberately wrong models, by name (``validate --inject-fault``):
+#: ``no-pi``   the 1/pi left out (I_i = I / r^2 and E0, f_d = kd);
+#: ``no-cos``  every cosine left out: the receiver's n.l in the diffuse
+#:             factor and both irradiances, and the emitter lobe's ne.w;
+#: ``light+2%`` every light 2 % too bright (light terms and irradiances).
+FAULTS = {
+    "no-pi": replace(TRUE, name="no-pi",
+                     point_light_term=lambda i, r: i / (r * r),
+                     directional_light_term=lambda e: e,
+                     diffuse_brdf=lambda kd: kd),
+    "no-cos": replace(TRUE, name="no-cos",
+                      point_irradiance=lambda i, c, r: i / (r * r),
+                      directional_irradiance=lambda e, c: e,
+                      emitter_lobe=_step,
+                      diffuse=lambda kd, c: kd),
+    "light+2%": replace(TRUE, name="light+2%",
+                        point_light_term=_brighter(pm.point_light_term),
+                        directional_light_term=_brighter(pm.directional_light_term),
+                        point_irradiance=_brighter(pm.point_irradiance),
+                        directional_irradiance=_brighter(pm.directional_irradiance)),
+}
+
+
+def fault_model(name: str | None) -> ShadingModel:
+    """:data:`TRUE` for None, else the fault of that name (``ValueError`` naming the choices)."""
+    if name is None:
+        return TRUE
+    try:
+        return FAULTS[name]
+    except KeyError:
+        raise ValueError(f"unknown fault {name!r}; expected one of {', '.join(FAULTS)}") from None
