@@ -155,21 +155,26 @@ def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: floa
         raise ValueError(f"unknown validation mode(s) {unknown}; expected some of {MODES}")
     spp, seed = reference.spp, reference.seed
     shading = fault_model(fault)   # the reference is rendered with the true model
+
+    def phong(own_seed):
+        return render_phong_pass(scene, {"phong": options}, spp=spp, seed=own_seed,
+                                 masks=("emitter",), shading=shading, compiled=compiled)
+
+    # The shared pass traces R0's camera samples: its emitter mask is R0's too.
+    shared = phong(seed)
+    mask = shared.masks["emitter"] == 0.0
     out = {}
-    for mode in modes:
-        own_seed = seed if mode == "shared" else independent_seed(seed)
-        phong = render_phong_pass(scene, {"phong": options}, spp=spp, seed=own_seed,
-                                  masks=("emitter",), shading=shading, compiled=compiled)
-        render = phong.renders["phong"]
-        mask = phong.masks["emitter"] == 0.0
-        if mode == "shared":
-            out[mode] = shared_test(reference, render, mask=mask, alpha=alpha)
-        else:
-            out[mode] = welch_test(reference.m1_xyz, resolved_variance(reference), render.m1_xyz,
-                                   resolved_variance(render),
-                                   spp_reference=spp, spp_test=spp, mask=mask, alpha=alpha,
-                                   max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
-    return out
+    if "shared" in modes:
+        out["shared"] = shared_test(reference, shared.renders["phong"], mask=mask, alpha=alpha)
+    if "independent" in modes:
+        own = phong(independent_seed(seed))
+        both = mask & (own.masks["emitter"] == 0.0)     # no emitter in either sample set
+        render = own.renders["phong"]
+        out["independent"] = welch_test(
+            reference.m1_xyz, resolved_variance(reference), render.m1_xyz,
+            resolved_variance(render), spp_reference=spp, spp_test=spp, mask=both, alpha=alpha,
+            max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
+    return {mode: out[mode] for mode in modes}
 
 
 def shared_test(reference, render, *, mask=None, alpha: float = ALPHA) -> HypothesisTest:

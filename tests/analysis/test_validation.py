@@ -9,13 +9,16 @@ import pytest
 
 from compare.render.phong import PhongOptions
 from compare.scene import load_scene
-from compare.analysis.validation import (FAULTS, MODES, validate_scene, validation_setup,
-                                         write_evidence)
+from compare.analysis.validation import (FAULTS, INDEPENDENT_MAX_REJECTED, MODES, validate_scene,
+                                         validation_setup, write_evidence)
 
 from tests.conftest import ROOT, SCENES
 
-DIFFUSE = ["lambert_plane.toml", "lambert_sphere.toml"]
+DIFFUSE = ["lambert_plane.toml", "lambert_sphere.toml", "validation/sphere_light.toml"]
 SPECULAR = "validation/specular_spheres.toml"
+#: Every light type the renderer shades, each with the normalized model
+#: (the faults once missed directional lights and emitter lobes).
+LIGHT_TYPES = ["validation/disk_light.toml", "validation/directional_glossy.toml"]
 
 
 def _small(name, spp=16):
@@ -40,7 +43,7 @@ def _accepted(result, reference_name):
     assert result.passed, result.verdict
 
 
-@pytest.mark.parametrize("name", DIFFUSE + [SPECULAR])
+@pytest.mark.parametrize("name", DIFFUSE + [SPECULAR] + LIGHT_TYPES)
 def test01_true_model_accepted(name):
     result = validate_scene(_small(name))
     assert set(result.tests) == set(MODES)
@@ -52,15 +55,17 @@ def test01_true_model_accepted(name):
 def test02_setup_per_scene():
     assert validation_setup(load_scene(SCENES / "lambert_sphere.toml")) == ("phong", "diffuse")
     assert validation_setup(load_scene(SCENES / SPECULAR)) == ("normalized", "phong")
+    for name in LIGHT_TYPES:
+        assert validation_setup(load_scene(SCENES / name)) == ("normalized", "phong")
 
 
 @pytest.mark.parametrize("fault", FAULTS)
-@pytest.mark.parametrize("name", DIFFUSE + [SPECULAR])
+@pytest.mark.parametrize("name", DIFFUSE + [SPECULAR] + LIGHT_TYPES)
 def test03_wrong_models_rejected_by_both_tests(name, fault):
     result = validate_scene(_small(name), fault=fault)
     for mode, t in result.tests.items():
         assert not t.passed, f"{fault} on {name} was not rejected by the {mode} test: {t.verdict}"
-        assert t.fraction_rejected > 0.01, (mode, t.verdict)
+        assert t.fraction_rejected > INDEPENDENT_MAX_REJECTED, (mode, t.verdict)
 
 
 def test04_a_fault_is_another_model_not_a_patched_module():

@@ -4,6 +4,7 @@ import math
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from compare.render.cache import Cache, same_arrays
 from compare.render.ladder import rung_specs, render_ladder
@@ -117,3 +118,62 @@ def test06_area_light_plane_r1_matches_lambert_polygon_formula():
     assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
     print(f"R1 {value:.5f}, Lambert {expected:.5f}, sigma {sigma:.2e}")
     assert abs(value - 1.02 * expected) > 3 * sigma         # 2 % off would be rejected
+
+
+def _point_below(light, spp=4096):
+    """A diffuse floor (kd 0.8) under ``light``, seen by a 3 x 3 camera of 0.1 degree
+    aimed at the origin from the side (the centre pixel sees the floor at the origin)."""
+    from compare.scene import parse_scene
+
+    return parse_scene({
+        "description": "one floor point under a light",
+        "camera": {"origin": [2.0, 0.4, 0.0], "target": [0.0, 0.0, 0.0], "fov": 0.1,
+                   "width": 3, "height": 3},
+        "render": {"spp": spp, "seed": 21},
+        "materials": {"floor": {"kd": 0.8}},
+        "shapes": [{"type": "rectangle", "material": "floor", "size": 6.0,
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]}],
+        "lights": [light],
+    })
+
+
+def _centre(render):
+    value = float(render.image[1, 1, 1])
+    sigma = math.sqrt(render.variance_of_mean_xyz()[1, 1, 1])
+    return value, sigma
+
+
+def test07_disk_light_r1_matches_on_axis_irradiance():
+    """A disk light of radius R = 0.5 and radiance Le = 2 facing down at height
+    h = 1: on its axis E = pi Le R^2 / (R^2 + h^2), so the floor's radiance is
+    L = kd E / pi = kd Le R^2 / (R^2 + h^2) = 0.32 (R1, true area light), within
+    3 standard errors; a disk 2 % too bright would be told apart."""
+    scene = _point_below({"type": "area", "radiance": 2.0, "shape": {
+        "type": "disk", "radius": 0.5,
+        "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                      {"translate": [0.0, 1.0, 0.0]}]}})
+    r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
+    expected = 0.8 * 2.0 * 0.25 / (0.25 + 1.0)
+    value, sigma = _centre(r1)
+    assert 0 < sigma < 0.005 * expected
+    assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
+    assert abs(value - 1.02 * expected) > 3 * sigma
+
+
+def test08_sphere_light_r0_and_r1_match_the_exact_point_light():
+    """A sphere light of radius R = 0.2, Le = 5, centre at height d = 1 above the
+    floor point: seen from outside a uniform sphere is exactly a point light of
+    intensity Le pi R^2, so E = pi Le R^2 / d^2 and L = kd Le R^2 / d^2 = 0.16.
+    R0 (a point emitter inside the sphere's black shell, shadow rays stopped at
+    the shell) gives it exactly; R1 (the true sphere) within 3 standard errors.
+    A black R0 (the proxy lost in the shell) fails."""
+    scene = _point_below({"type": "area", "radiance": 5.0, "shape": {
+        "type": "sphere", "center": [0.0, 1.0, 0.0], "radius": 0.2}})
+    ladder = render_ladder(scene, rungs=("R0", "R1"), cache=Cache(enabled=False))
+    expected = 0.8 * 5.0 * 0.2 ** 2 / 1.0 ** 2
+    r0, _ = _centre(ladder.renders["R0"])
+    assert r0 == pytest.approx(expected, rel=1e-4)
+    value, sigma = _centre(ladder.renders["R1"])
+    assert 0 < sigma < 0.005 * expected
+    assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
+    assert abs(value - 1.02 * expected) > 3 * sigma

@@ -1,0 +1,202 @@
+"""Every render of a comparison against its limit, measured side by side in one run.
+
+For each scene of the default suite (or the scenes given), at one quality:
+
+``rung``        each rendered rung through the project
+                (:func:`compare.render.ladder.render_ladder` with no cache), against
+                its **limit**: Mitsuba's own ``mi.render`` of the same compiled
+                scene with the same integrator inside ``moment``, the same spp,
+                resolution and passes (one ``mi.render`` per pass of
+                :func:`compare.render.passes.pass_plan`), its tensor delivered to
+                numpy. R0's limit is Mitsuba's ``direct`` with one emitter sample per
+                light (``emitter_samples`` = the number of emitters, no BSDF
+                samples). Target: each rung <= 1.15 x its limit, R0 <= 1.5 x.
+``comparison``  :func:`compare.analysis.comparison.compare_scene` with no cache
+                (the whole comparison: ladder, the one Phong pass of every variant
+                and mask, metrics, attribution, validation), against the sum of the
+                rungs' limits plus the comparison's own metric time. Target <= 1.3 x.
+
+Each figure is the median of ``--repeats`` runs after one warm-up (kernels
+traced, compiled and cached), the project's and Mitsuba's runs interleaved so
+that load from elsewhere slows both alike. Absolute times on a shared machine
+are noise; the ratios are the result. ``--memory`` also runs the whole suite
+at the chosen quality in a fresh process and prints its peak resident memory.
+
+Exits 1 when any target is missed.
+
+Run: ``.venv/bin/python benchmarks/bench_comparison.py [--quality preview|final]
+[--repeats 3] [--memory] [SCENE ...]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+TARGET_RUNG = 1.15
+TARGET_R0 = 1.5
+TARGET_COMPARISON = 1.3
+
+
+def _limit_integrator(mi, rung, scene, compiled):
+    """The Mitsuba integrator that is the rung's limit (module docstring)."""
+    if rung.integrator == "matched":
+        return {"type": "direct", "emitter_samples": len(compiled.mi_scene.emitters()),
+                "bsdf_samples": 0}
+    return rung.integrator_dict(scene)
+
+
+def _limit(mi, compiled, integrator: dict, spp: int, seed: int):
+    """Mitsuba alone: moment around ``integrator``, one mi.render per pass."""
+    import numpy as np
+
+    from compare.render.passes import pass_plan, pass_seed
+
+    moment = mi.load_dict({"type": "moment", "nested": integrator})
+    cam = compiled.scene.camera
+    for index, n in enumerate(pass_plan(cam.width, cam.height, spp)):
+        np.asarray(mi.render(compiled.mi_scene, integrator=moment, spp=n,
+                             seed=pass_seed(seed, index)))
+
+
+def _median_pair(ours, limit, repeats):
+    ours(), limit()                                    # warm-up: trace and compile
+    a, b = [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        ours()
+        a.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        limit()
+        b.append(time.perf_counter() - start)
+    return statistics.median(a), statistics.median(b)
+
+
+def bench_scene(path: Path, quality: str, repeats: int) -> dict:
+    from compare import backend
+    from compare.analysis.comparison import QUALITIES, compare_scene, scaled_scene
+    from compare.render.cache import Cache
+    from compare.render.ladder import Compiles, render_ladder, rung_specs
+    from compare.scene import load_scene
+
+    mi = backend.mitsuba()
+    raw = load_scene(path)
+    scene = scaled_scene(raw, QUALITIES[quality])
+    spp, seed = scene.render.spp, scene.render.seed
+    compiles = Compiles(scene)
+    rows = []
+    limits_total = 0.0
+    for spec in rung_specs(scene):
+        if spec.same_as is not None:
+            continue
+        rung = spec.rung
+        compiled = compiles.get(rung.materials, rung.area_lights)
+        integrator = _limit_integrator(mi, rung, scene, compiled)
+        ours, limit = _median_pair(
+            lambda: render_ladder(scene, rungs=(rung.name,), cache=Cache(enabled=False),
+                                  compiles=compiles),
+            lambda: _limit(mi, compiled, integrator, spp, seed), repeats)
+        target = TARGET_R0 if rung.name == "R0" else TARGET_RUNG
+        rows.append({"rung": rung.name, "ours_s": ours, "limit_s": limit, "ratio": ours / limit,
+                     "target": target, "ok": ours / limit <= target})
+        limits_total += limit
+
+    def whole():
+        return compare_scene(raw, quality=quality, cache=Cache(enabled=False))
+
+    whole()                                            # warm-up
+    totals, metric_times, phong_times = [], [], []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        c = whole()
+        totals.append(time.perf_counter() - start)
+        metric_times.append(sum(v for k, v in c.timings.items() if k.startswith("metrics")))
+        phong_times.append(c.timings["phong"])
+    total = statistics.median(totals)
+    metrics = statistics.median(metric_times)
+    budget = limits_total + metrics
+    return {"scene": scene.name, "size": [scene.camera.width, scene.camera.height], "spp": spp,
+            "rungs": rows, "comparison_s": total, "limits_s": limits_total, "metrics_s": metrics,
+            "comparison_ratio": total / budget, "comparison_target": TARGET_COMPARISON,
+            "comparison_ok": total / budget <= TARGET_COMPARISON,
+            "phong_s": statistics.median(phong_times)}
+
+
+def _memory_child(quality: str, paths):
+    from compare.analysis.comparison import compare_scene
+    from compare.render.cache import Cache
+
+    start = time.perf_counter()
+    for p in paths:
+        compare_scene(p, quality=quality, cache=Cache(enabled=False))
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss   # KiB on Linux
+    print(json.dumps({"peak_gib": peak_kib / 2 ** 20, "seconds": time.perf_counter() - start}))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scenes", nargs="*", help="scene files (default: scenes/*.toml)")
+    p.add_argument("--quality", default="preview", choices=["preview", "final", "tiny"])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--memory", action="store_true",
+                   help="also the peak resident memory of the whole suite in a fresh process")
+    p.add_argument("--json", help="also write the figures to this file")
+    p.add_argument("--memory-child", action="store_true", help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    paths = [Path(s) for s in args.scenes] or sorted((ROOT / "scenes").glob("*.toml"))
+    if args.memory_child:
+        _memory_child(args.quality, paths)
+        return 0
+
+    from compare import backend
+
+    import drjit as dr
+
+    mi = backend.mitsuba()
+    print(f"{mi.variant()}, {dr.thread_count()} threads, quality {args.quality}, "
+          f"median of {args.repeats} after a warm-up")
+    results, ok = [], True
+    for path in paths:
+        r = bench_scene(path, args.quality, args.repeats)
+        results.append(r)
+        print(f"{r['scene']} ({r['size'][0]}x{r['size'][1]}, {r['spp']} spp)")
+        for row in r["rungs"]:
+            print(f"  {row['rung']:<3} {row['ours_s'] * 1e3:9.1f} ms   limit {row['limit_s'] * 1e3:9.1f} ms"
+                  f"   ratio {row['ratio']:.3f} (target <= {row['target']}) "
+                  f"{'ok' if row['ok'] else 'MISSED'}")
+            ok &= row["ok"]
+        print(f"  comparison {r['comparison_s']:.2f} s   limits {r['limits_s']:.2f} s + metrics "
+              f"{r['metrics_s']:.2f} s   ratio {r['comparison_ratio']:.3f} "
+              f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}"
+              f"   [Phong pass {r['phong_s']:.2f} s]")
+        ok &= r["comparison_ok"]
+    out = {"quality": args.quality, "scenes": results}
+    if args.memory:
+        proc = subprocess.run([sys.executable, __file__, "--memory-child", "--quality",
+                               args.quality, *map(str, paths)],
+                              capture_output=True, text=True, cwd=ROOT)
+        if proc.returncode != 0:
+            print(proc.stderr, file=sys.stderr)
+            return 1
+        m = json.loads(proc.stdout.strip().splitlines()[-1])
+        print(f"whole suite at {args.quality}, one process, no cache: {m['seconds']:.1f} s, "
+              f"peak resident memory {m['peak_gib']:.2f} GiB")
+        out["memory"] = m
+    if args.json:
+        Path(args.json).write_text(json.dumps(out, indent=2))
+    print("all targets met" if ok else "TARGETS MISSED")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
