@@ -116,16 +116,82 @@ def test07_diff_of_two_renders_uses_moments(tmp_path, capsys):
     assert data["test"].endswith("r2.exr")
 
 
+def _wait_for_progress(proc, needle: str, timeout: float = 60.0) -> str:
+    """Read the child's stderr until ``needle`` appears (its progress bar: the
+    render has started), or fail after ``timeout`` seconds."""
+    import os
+    import select
+
+    seen, deadline = "", time.monotonic() + timeout
+    fd = proc.stderr.fileno()
+    while needle not in seen:
+        left = deadline - time.monotonic()
+        assert left > 0, f"no progress within {timeout} s: {seen!r}"
+        ready, _, _ = select.select([fd], [], [], left)
+        if ready:
+            chunk = os.read(fd, 4096).decode(errors="replace")
+            assert chunk, f"the render ended before it showed progress: {seen!r}"
+            seen += chunk
+    return seen
+
+
 @pytest.mark.slow
 def test08_interrupted_render_leaves_no_file(tmp_path):
-    """SIGINT during a long render: exit 130, nothing at the target path."""
+    """SIGINT during a long render (sent once its progress bar shows): exit 130,
+    nothing at the target path."""
     out = tmp_path / "big.exr"
     proc = subprocess.Popen([sys.executable, "-m", "compare", "render", str(SCENES / "cornell_box.toml"),
-                             "--spp", "100000", "--quiet", "--out", str(out)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(4.0)
+                             "--spp", "100000", "--out", str(out)], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    _wait_for_progress(proc, "cornell_box mitsuba")
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert not out.exists() and not out.with_suffix(".png").exists()
     assert not [p for p in tmp_path.iterdir()]
+
+
+@pytest.mark.slow
+def test09_compare_json_at_tiny_quality(capsys):
+    """compare --json prints one valid JSON document: the variants against R3, the
+    attribution's steps and the validation, nothing else on stdout."""
+    assert main(["compare", PLANE, "--quality", "tiny", "--json", "--no-cache", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"classic", "normalized"} <= set(data["metrics"])
+    assert [s["key"] for s in data["attribution"]["steps"]] == \
+        ["model", "area", "indirect", "material", "ambient"]
+    assert data["validation"]["passed"] is True
+
+
+@pytest.mark.slow
+def test10_report_and_cache_at_tiny_quality(tmp_path, monkeypatch, capsys):
+    """report writes the index and the scene page; its rungs fill the cache; a second
+    report reads them back; cache info counts them and cache clear removes them."""
+    monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "reports"
+    assert main(["report", PLANE, "--out", str(out), "--quality", "tiny", "--quiet"]) == 0
+    assert (out / "index.html").is_file() and (out / "lambert_plane" / "index.html").is_file()
+    entries = sorted((tmp_path / "cache").glob("*.exr"))
+    assert len(entries) == 2                     # lambert_plane renders R0 and R2 (R1, R3 alias)
+    assert main(["report", PLANE, "--out", str(out), "--quality", "tiny", "--quiet"]) == 0
+    capsys.readouterr()
+    assert main(["cache", "info"]) == 0
+    assert "2" in capsys.readouterr().out
+    assert main(["cache", "clear"]) == 0
+    assert not list((tmp_path / "cache").glob("*.exr"))
+
+
+@pytest.mark.slow
+def test11_mesh_scene_renders_and_compares(tmp_path, capsys):
+    """The suite's OBJ torus (vertex normals) through both renderers and a tiny comparison."""
+    torus = str(SCENES / "mesh_torus.toml")
+    for renderer in ("mitsuba", "phong"):
+        out = tmp_path / f"{renderer}.exr"
+        assert main(["render", torus, "--renderer", renderer, "--spp", "2", "--quiet",
+                     "--out", str(out)]) == 0
+        image = read_exr(out).image
+        assert np.isfinite(image).all() and image.mean() > 0.01
+    capsys.readouterr()
+    assert main(["compare", torus, "--quality", "tiny", "--json", "--no-cache", "--quiet"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["validation"]["passed"] is True

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from compare.analysis.attribution import attribute, fit_ambient, region_masks, region_table
+from compare.analysis.attribution import (attribute, fit_ambient, region_masks, region_table,
+                                          step_images)
 from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.statistics import confidence_intervals, luminance_noise
 from compare.analysis.validation import shared_test
@@ -113,13 +114,15 @@ class ImageEntry:
 
 @dataclass
 class SceneComparison:
-    """Everything a report shows about one scene (see the module doc).
+    """The comparison of one scene, as values (see the module doc).
 
-    ``metrics[v]`` / ``intervals[v]``: {name: MetricResult} / {name: Interval}
+    ``images[key]``: an :class:`ImageEntry` per Phong variant and rung (each
+    render with its per-pixel XYZ moments); ``metrics[v]`` / ``intervals[v]``: {name: MetricResult} / {name: Interval}
     of variant ``v`` against R3; ``noise[v]``: luminance MSE, the reference's
     noise term and their difference; ``mask``: (H, W) pixels compared;
-    ``validation``: the z-test of the normalized variant against R0;
-    ``skipped``: variants not rendered and why.
+    ``validation``: the shared-sample z-test of the normalized variant
+    against R0; ``skipped``: variants not rendered and why (none since every
+    variant renders every valid scene; kept for the report's format).
     """
 
     scene: Scene
@@ -248,12 +251,8 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     attribution = attribute({"P": classic_image, "P0": p0, **rungs}, mask=mask,
                             variances={n: _rung_variances(ladder.renders[n]) for n in RUNG_NAMES})
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
-    steps = {
-        "model": p0 - rungs["R0"], "area": rungs["R0"] - rungs["R1"],
-        "indirect": rungs["R1"] - rungs["R2"], "material": rungs["R2"] - rungs["R3"],
-        "ambient": classic_image - p0,
-    }
-    regions = region_table(reference, classic_image, masks, step_images=steps)
+    regions = region_table(reference, classic_image, masks, mask=mask,
+                           step_images=step_images({"P": classic_image, "P0": p0, **rungs}))
     fitted = fit_ambient(p0, phong.masks["ka"], rungs["R2"], mask=mask, scene_ia=scene.ambient)
 
     # The normalized variant was rendered on R0's camera samples: the

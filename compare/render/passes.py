@@ -171,8 +171,9 @@ def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = Fa
     total = None
     with show_progress(spp, label, enabled=progress) as advance:
         for index, n in enumerate(plan):
-            out = np.asarray(mi.render(mi_scene, integrator=moment, spp=n,
-                                       seed=pass_seed(seed, index)))
+            # The integrator's own render(), not mi.render(): no differentiable
+            # wrapper around it, so Ctrl-C between passes arrives as KeyboardInterrupt.
+            out = np.asarray(moment.render(mi_scene, 0, pass_seed(seed, index), n))
             if len(plan) == 1:
                 total = out                       # one pass: the film's float32 means as they are
             elif total is None:

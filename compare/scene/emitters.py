@@ -21,7 +21,7 @@ import numpy as np
 
 from compare.scene.model import Shape
 
-__all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points", "lobe_intensity",
+__all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points",
            "parse_strategy", "center_point", "EMITTER_SHAPES", "CENTER_OFFSET"]
 
 #: Shapes an area light may have.
@@ -130,16 +130,6 @@ def stratified_points(shape: Shape, n: int):
         normals = np.stack([s * np.cos(phi), s * np.sin(phi), z], axis=-1)
         pos = geo.centroid + geo.radius * normals
     return pos, normals, geo.area / n
-
-
-def lobe_intensity(radiance, area, cos_emitter):
-    """Radiant intensity (W/sr) of a small flat emitter seen at an angle.
-
-    ``radiance`` Le in W/(m^2 sr) (RGB), ``area`` in m^2, ``cos_emitter`` =
-    ne . w with w the unit direction from the emitter towards the receiver.
-    I(w) = Le A max(0, ne . w): no light behind a one-sided emitter.
-    """
-    return np.asarray(radiance) * area * np.maximum(0.0, cos_emitter)
 
 
 def parse_strategy(text: str):

@@ -62,7 +62,8 @@ GLOSSY = Flags.GlossyReflection
 
 
 def _texture(props, name, default):
-    """A texture parameter; a 3-element list is taken as an sRGB colour."""
+    """A texture parameter; a 3-element list is taken as a linear RGB colour
+    (Rec.709 primaries, as everywhere in the ``*_rgb`` variants)."""
     if name in props and props.type(name) == mi.Properties.Type.Vector:
         value = [float(c) for c in props.get(name)]
         return mi.load_dict({"type": "rgb", "value": value})

@@ -43,9 +43,17 @@ def test04_regions(soft):
     assert by["lit"] + by["penumbra"] + by.get("umbra", 0) <= by["all"]
 
 
-def test05_fitted_ambient_not_worse_than_none(soft):
+def test05_fitted_ambient_is_fitted_to_the_comparison_images(soft):
+    """The fit runs on the comparison's own images: its "scene" RMSE is the classic
+    image's RMSE against R2 over the compared pixels (the least-squares fit itself is
+    tested against numpy's lstsq in test_attribution)."""
+    from compare.analysis.attribution import rmse_of
+
     f = soft.fitted_ambient
-    assert f.rmse_fitted <= f.rmse_none + 1e-12
+    classic = soft.image("classic").astype(np.float64)
+    r2 = soft.image("R2").astype(np.float64)
+    assert f.rmse_scene == pytest.approx(rmse_of(classic - r2, soft.mask), rel=1e-6)
+    assert f.scene_ia == soft.scene.ambient
     assert all(x >= 0 for x in f.ia)
 
 
