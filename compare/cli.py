@@ -67,10 +67,7 @@ def cmd_check(args) -> int:
 
 
 def _render_metadata(scene, render, extra=None) -> dict:
-    from compare import backend
-
-    import drjit
-    import mitsuba
+    from compare.provenance import versions
 
     meta = {
         "scene": scene.name,
@@ -81,8 +78,7 @@ def _render_metadata(scene, render, extra=None) -> dict:
         "spp": render.spp,
         "seed": render.seed,
         "seconds": round(render.seconds, 4),
-        "versions": {"lighting-compare": __version__, "mitsuba": mitsuba.__version__,
-                     "drjit": drjit.__version__, "variant": backend.current().variant},
+        "versions": versions(),
     }
     meta.update(extra or {})
     return meta

@@ -47,7 +47,6 @@ from pathlib import Path
 
 import numpy as np
 
-from compare import __version__
 from compare.io.atomic import TEMP_PATTERN
 from compare.io.images import (ImageIOError, MOMENT_M1_LAYER, MOMENT_M2_LAYER, read_exr,
                                read_exr_metadata, write_exr)
@@ -103,14 +102,10 @@ def code_hash() -> str:
 def cache_key(fields: dict) -> str:
     """SHA-256 of the JSON of ``fields`` (sorted keys) plus the versions in
     force, the reference format and the hash of the reference code."""
-    from compare import backend
-
-    import drjit
-    import mitsuba
+    from compare.provenance import versions
 
     payload = dict(fields)
-    payload["_versions"] = {"lighting-compare": __version__, "mitsuba": mitsuba.__version__,
-                            "drjit": drjit.__version__, "variant": backend.current().variant}
+    payload["_versions"] = versions()
     payload["_format"] = REFERENCE_FORMAT
     payload["_code"] = code_hash()
     text = json.dumps(payload, sort_keys=True, default=str)
