@@ -29,6 +29,7 @@ __all__ = [
     "current",
     "require_vectorized",
     "doctor_report",
+    "register_plugin",
 ]
 
 VARIANT_ENV = "LIGHTING_COMPARE_VARIANT"
@@ -104,6 +105,18 @@ def mitsuba():
     _STATE["mi"] = mi
     _STATE["choice"] = VariantChoice(variant, reason, llvm_choice, cuda)
     return mi
+
+
+def register_plugin(kind: str, name: str, factory) -> str:
+    """Register the project's Python plugin ``name`` with Mitsuba once per process
+    (``kind``: ``"bsdf"`` or ``"integrator"``; ``factory(props)`` makes one);
+    returns ``name``. Mitsuba's plugins are per variant: this module sets it."""
+    key = ("plugin", kind, name)
+    if key not in _STATE:
+        mi = mitsuba()
+        {"bsdf": mi.register_bsdf, "integrator": mi.register_integrator}[kind](name, factory)
+        _STATE[key] = True
+    return name
 
 
 def current() -> VariantChoice:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["ImageIOError", "check_readable"]
+__all__ = ["ImageIOError", "check_readable", "save_as"]
 
 
 class ImageIOError(ValueError):
@@ -59,3 +59,13 @@ def check_readable(path: Path, kind: str | None) -> int:
             raise ImageIOError(path, f"not a{'n' if kind[0] in 'AEIOU' else ''} {kind} file ({what}; "
                                      f"a {kind} file starts with {magic!r})")
     return size
+
+
+def save_as(save, tmp: Path, target: Path) -> None:
+    """Run ``save(tmp)``, writing to a temporary file; an I/O failure becomes an
+    ImageIOError naming ``target`` (the user's path, not the temporary one)."""
+    try:
+        save(tmp)
+    except (OSError, RuntimeError) as e:
+        reason = str(e).replace(str(tmp), str(target)) or type(e).__name__
+        raise ImageIOError(target, f"cannot be written: {reason}") from e

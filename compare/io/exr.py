@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.io.atomic import atomic_path
-from compare.io.errors import ImageIOError, check_readable
+from compare.io.errors import ImageIOError, check_readable, save_as
 
 __all__ = [
     "ExrImage",
@@ -265,11 +265,7 @@ def save_encoded(encoded: tuple[dict, dict], tmp: Path, target: Path) -> None:
     """Write what :func:`encode_exr` returned to ``tmp``; an I/O failure is an
     ImageIOError naming ``target`` (the user's path, not the temporary one)."""
     header, channels = encoded
-    try:
-        _save_exr(header, channels, tmp)
-    except (OSError, RuntimeError) as e:
-        reason = str(e).replace(str(tmp), str(target)) or type(e).__name__
-        raise ImageIOError(target, f"cannot be written: {reason}") from e
+    save_as(lambda path: _save_exr(header, channels, path), tmp, target)
 
 
 def encode_exr(path, image, *, layers: Mapping | None = None,

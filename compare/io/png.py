@@ -16,7 +16,7 @@ import numpy as np
 
 from compare.io.atomic import atomic_path
 from compare.io.display import to_display
-from compare.io.errors import ImageIOError, check_readable
+from compare.io.errors import ImageIOError, check_readable, save_as
 
 __all__ = ["encode_png", "write_png", "read_png", "read_mask"]
 
@@ -55,11 +55,7 @@ def save_encoded(encoded: tuple[np.ndarray, float], tmp: Path, target: Path) -> 
     """Write what :func:`encode_png` returned to ``tmp``; an I/O failure is an
     ImageIOError naming ``target`` (the user's path, not the temporary one)."""
     pixels, exposure = encoded
-    try:
-        _save_png(pixels, exposure, tmp)
-    except (OSError, RuntimeError) as e:
-        reason = str(e).replace(str(tmp), str(target)) or type(e).__name__
-        raise ImageIOError(target, f"cannot be written: {reason}") from e
+    save_as(lambda path: _save_png(pixels, exposure, path), tmp, target)
 
 
 def write_png(path, image, *, exposure: float = 0.0) -> Path:

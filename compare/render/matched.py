@@ -26,7 +26,7 @@ the solid-angle pdf (for a point emitter I / r^2).
 
 from __future__ import annotations
 
-from compare.backend import mitsuba
+from compare.backend import mitsuba, register_plugin
 
 __all__ = ["MatchedDirectIntegrator", "PLUGIN_NAME"]
 
@@ -51,7 +51,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
 
     @classmethod
     def create(cls, *, shells: dict | None = None, aovs=()) -> "MatchedDirectIntegrator":
-        _register()
+        register_plugin("integrator", PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator._shells = dict(shells or {})
         integrator._aovs = tuple(aovs)
@@ -84,13 +84,3 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
     def to_string(self):
         return f"MatchedDirectIntegrator[shells = {self._shells}]"
 
-
-_registered = False
-
-
-def _register():
-    """Register :data:`PLUGIN_NAME` with Mitsuba (idempotent)."""
-    global _registered
-    if not _registered:
-        mi.register_integrator(PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
-        _registered = True

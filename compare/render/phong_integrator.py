@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from compare.backend import mitsuba
+from compare.backend import mitsuba, register_plugin
 from compare.render.phong import (MASKS, UNROLL_LIMIT, DirectionalSource, PointSource,
                                   area_sources, scene_sources)
 from compare.scene.emitters import parse_strategy
@@ -134,7 +134,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
                   shading=TRUE) -> "PhongIntegrator":
         """A bound integrator for ``compiled`` rendering ``variants``
         ({key: :class:`~compare.render.phong.PhongOptions`}) and ``masks``."""
-        _register()
+        register_plugin("integrator", PLUGIN_NAME, lambda props: PhongIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator.bind(compiled, variants, masks=masks, visibility_samples=visibility_samples,
                         shading=shading)
@@ -342,13 +342,3 @@ class PhongIntegrator(mi.SamplingIntegrator):
         if stats is not None:
             stats[0], stats[1] = out[1 + len(keys)], out[2 + len(keys)]
 
-
-_registered = False
-
-
-def _register():
-    """Register :data:`PLUGIN_NAME` with Mitsuba (idempotent)."""
-    global _registered
-    if not _registered:
-        mi.register_integrator(PLUGIN_NAME, lambda props: PhongIntegrator(props))
-        _registered = True

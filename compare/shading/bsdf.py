@@ -45,7 +45,7 @@ import math
 import numpy as np
 
 from compare.shading import phong as pm
-from compare.backend import mitsuba
+from compare.backend import mitsuba, register_plugin
 
 __all__ = ["PLUGIN_NAME", "register", "PhongBSDF"]
 
@@ -53,8 +53,6 @@ PLUGIN_NAME = "lc_phong"
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402  (after the backend has set the variant)
-
-_registered = False
 
 Flags = mi.BSDFFlags
 DIFFUSE = Flags.DiffuseReflection
@@ -196,8 +194,4 @@ class PhongBSDF(mi.BSDF):
 
 def register() -> str:
     """Register ``lc_phong`` with Mitsuba (only the first call does); returns its name."""
-    global _registered
-    if not _registered:
-        mi.register_bsdf(PLUGIN_NAME, lambda props: PhongBSDF(props))
-        _registered = True
-    return PLUGIN_NAME
+    return register_plugin("bsdf", PLUGIN_NAME, lambda props: PhongBSDF(props))
