@@ -2,21 +2,22 @@
 
 At 512 x 512, 4 spp, a sphere on a plane under one point light, in one
 process, after a warm-up (kernels compiled and cached), the median of
-``--repeats`` runs of:
+``--repeats`` interleaved runs of three integrators, each inside Mitsuba's
+``moment`` integrator (so each delivers the same per-pixel first and second
+moments), on the same compiled scene and seed, its output delivered to numpy:
 
 ``phong``   :func:`compare.render.phong.render_phong` (model phong, hard
-            shadows), image delivered to numpy;
+            shadows): the project's integrator through the project's runner;
 ``direct``  Mitsuba's ``direct`` integrator (emitter_samples=1,
-            bsdf_samples=0) through ``mi.render`` on the same compiled scene,
-            image delivered to numpy;
-``rays``    camera rays + shadow rays alone: one Dr.Jit kernel doing
-            sensor.sample_ray, ray_intersect and ray_test toward the light,
-            summing the visibility into pixels (so nothing is optimised away).
+            bsdf_samples=0), Mitsuba alone (the integrator's ``render``);
+``rays``    the bare ray casts: an integrator that only intersects the camera
+            ray and casts one shadow ray toward the light, returning the
+            visibility (Mitsuba alone, like ``direct``).
 
 Targets (DESIGN.md puts the Phong renderer in the speed class of ``direct``):
 phong / direct <= 1.25, phong / rays <= 1.3. Then the peak resident memory of
 a 2048 x 2048, 64 spp Phong render, measured in a fresh subprocess with
-``resource.getrusage`` (target < 4 GiB).
+``resource.getrusage`` (target < 4 GiB). Exits 1 when a target is missed.
 
 Run: ``.venv/bin/python benchmarks/bench_phong.py [--repeats 9] [--no-memory]``.
 """
@@ -60,28 +61,16 @@ def bench_scene(width=512, height=512, spp=4):
     })
 
 
-def rays_only(mi, dr, compiled, light_position, spp, seed):
-    """Camera rays + one shadow ray each, visibility summed per pixel (numpy out)."""
-    scene = compiled.mi_scene
-    sensor = scene.sensors()[0]
-    w, h = compiled.scene.camera.width, compiled.scene.camera.height
-    count = w * h * spp
-    sampler = sensor.sampler().clone()
-    sampler.set_sample_count(spp)
-    sampler.set_samples_per_wavefront(spp)
-    sampler.seed(seed, count)
-    idx = dr.arange(mi.UInt32, count) // spp
-    y = idx // w
-    pos = mi.Vector2f(mi.Float(idx - y * w), mi.Float(y)) + sampler.next_2d()
-    ray, _ = sensor.sample_ray(0.0, 0.0, pos * mi.ScalarVector2f(1.0 / w, 1.0 / h),
-                               mi.Point2f(0.5))
-    si = scene.ray_intersect(ray, mi.RayFlags.All, True)   # coherent, as Mitsuba's own
-    valid = si.is_valid()
-    shadow = si.spawn_ray_to(mi.Point3f(light_position))
-    seen = valid & ~scene.ray_test(shadow, valid)
-    image = dr.zeros(mi.Float, w * h)
-    dr.scatter_reduce(dr.ReduceOp.Add, image, dr.select(seen, 1.0 / spp, 0.0), idx)
-    return image.numpy()
+def rays_integrator(mi, dr, light_position):
+    """The bare ray casts as a Mitsuba integrator: camera ray, one shadow ray."""
+    class Rays(mi.SamplingIntegrator):
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
+            valid = si.is_valid()
+            seen = valid & ~scene.ray_test(si.spawn_ray_to(mi.Point3f(light_position)), valid)
+            return mi.Color3f(dr.select(seen, 1.0, 0.0)), valid, []
+
+    return Rays(mi.Properties())
 
 
 def timed(fns: dict, repeats: int) -> dict:
@@ -113,18 +102,20 @@ def speed(repeats: int) -> dict:
     scene = bench_scene()
     compiled = compile_scene(scene, materials="phong", area_lights="area")
     options = PhongOptions(model="phong", shadows="hard")
-    direct = mi.load_dict({"type": "direct", "emitter_samples": 1, "bsdf_samples": 0})
-    light = scene.lights[0].position
+    direct = mi.load_dict({"type": "moment", "nested": {"type": "direct", "emitter_samples": 1,
+                                                         "bsdf_samples": 0}})
+    rays = mi.load_dict({"type": "moment",
+                         "nested": rays_integrator(mi, dr, scene.lights[0].position)})
     spp, seed = 4, 5
 
     def run_phong():
         return render_phong(scene, options, spp=spp, seed=seed, compiled=compiled).image
 
     def run_direct():
-        return np.asarray(mi.render(compiled.mi_scene, integrator=direct, spp=spp, seed=seed))
+        return np.asarray(direct.render(compiled.mi_scene, 0, seed, spp))
 
     def run_rays():
-        return rays_only(mi, dr, compiled, light, spp, seed)
+        return np.asarray(rays.render(compiled.mi_scene, 0, seed, spp))
 
     out = {"variant": mi.variant(), "threads": dr.thread_count(),
            "size": [scene.camera.width, scene.camera.height], "spp": spp}
@@ -174,7 +165,7 @@ def main(argv=None) -> int:
     print(f"{s['variant']}, {s['threads']} threads, {s['size'][0]}x{s['size'][1]}, {s['spp']} spp, "
           f"median of {args.repeats}")
     print(f"  phong  (phong, hard shadows) {s['phong_ms']:8.2f} ms")
-    print(f"  direct (Mitsuba)             {s['direct_ms']:8.2f} ms")
+    print(f"  direct (Mitsuba, in moment)  {s['direct_ms']:8.2f} ms")
     print(f"  rays   (camera + shadow)     {s['rays_ms']:8.2f} ms")
     ok1 = s["phong_over_direct"] <= TARGET_DIRECT
     ok2 = s["phong_over_rays"] <= TARGET_RAYS
