@@ -360,6 +360,12 @@ def cmd_report(args) -> int:
 # ----------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:
+    # The choices come from the registries (light modules: no Mitsuba, no colour science).
+    from compare.analysis.quality import QUALITIES
+    from compare.render.compile import MATERIAL_MODES
+    from compare.render.phong import MODELS, SHADOWS
+    from compare.shading.model import FAULTS
+
     parser = argparse.ArgumentParser(
         prog="lighting-compare",
         description="Compare the Phong / Blinn-Phong lighting models with Mitsuba 3 path tracing.")
@@ -384,11 +390,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
     g.add_argument("--integrator", choices=["path", "direct"], default="path")
-    g.add_argument("--materials", choices=["phong", "diffuse", "physical"], default="phong",
+    g.add_argument("--materials", choices=MATERIAL_MODES, default="phong",
                    help="the normalized Phong BSDF plugin (default), Lambertian kd, or rung R3's")
     g = p.add_argument_group("phong options")
-    g.add_argument("--model", choices=["phong", "blinn", "normalized"], default="phong")
-    g.add_argument("--shadows", choices=["none", "hard"], default="hard")
+    g.add_argument("--model", choices=MODELS, default="phong")
+    g.add_argument("--shadows", choices=SHADOWS, default="hard")
     g.add_argument("--area-lights", default="center", metavar="center|samples:N")
     g.add_argument("--ambient", default="scene", metavar="scene|off|R,G,B",
                    help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)")
@@ -399,7 +405,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)")
     p.add_argument("--spp", type=_validation_spp)
     p.add_argument("--seed", type=_nonnegative_int)
-    p.add_argument("--inject-fault", choices=["no-pi", "no-cos", "light+2%"],
+    p.add_argument("--inject-fault", choices=tuple(FAULTS),
                    help="render Phong with a deliberately wrong model (the test must fail)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -415,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--maps", metavar="DIR", help="write false-colour error maps (PNG) into DIR")
     p.set_defaults(func=cmd_diff)
 
-    quality = dict(choices=["preview", "final", "tiny"], default="preview",
+    quality = dict(choices=tuple(QUALITIES), default="preview",
                    help="preview: the scene files' size and spp; final: 2x size, 4x spp")
     p = sub.add_parser("compare", help="ladder, Phong variants, attribution and regions for a scene")
     p.add_argument("scene", metavar="SCENE")

@@ -13,7 +13,7 @@ directly.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +27,7 @@ from compare.render.cache import Cache
 from compare.render.ladder import RUNG_NAMES, Compiles, render_ladder
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.provenance import machine, versions
+from compare.analysis.quality import QUALITIES, Quality, scaled_scene
 from compare.scene import Scene, load_scene
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
@@ -39,35 +40,6 @@ NO_AMBIENT = "classic_no_ambient"
 #: Below this RMSE, relative to the reference's mean luminance, the headline
 #: names no "largest effect": the images agree to float precision.
 AGREEMENT = 1e-5
-
-
-@dataclass(frozen=True)
-class Quality:
-    """A preset: resolution ``scale`` of the scene's camera, ``spp_factor`` on
-    the scene's spp (references and Phong alike), and N of ``samples:N``."""
-
-    name: str
-    scale: float
-    spp_factor: float
-    samples: int
-    description: str
-
-
-QUALITIES = {
-    "preview": Quality("preview", 1.0, 1.0, 16, "the scene files' resolution and spp"),
-    "final": Quality("final", 2.0, 4.0, 64, "twice the resolution, four times the spp"),
-    "tiny": Quality("tiny", 0.25, 0.25, 4, "for tests: a quarter of the resolution and spp"),
-}
-
-
-def scaled_scene(scene: Scene, quality: Quality) -> Scene:
-    """``scene`` at the quality's resolution and spp (seed unchanged)."""
-    cam = scene.camera
-    w = max(8, int(round(cam.width * quality.scale)))
-    h = max(8, int(round(cam.height * quality.scale)))
-    spp = max(2, int(round(scene.render.spp * quality.spp_factor)))
-    return replace(scene, camera=replace(cam, width=w, height=h),
-                   render=replace(scene.render, spp=spp))
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from compare import backend
-from compare.io.images import as_metadata
+from compare.io.jsonable import as_metadata
 from compare.progress import progress as show_progress
 
 __all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "pass_seed",
