@@ -161,13 +161,16 @@ def cmd_validate(args) -> int:
     if args.json:
         from compare.analysis.metrics import to_jsonable
 
-        print(json.dumps(to_jsonable([{**row, "test": r.tests[row["mode"]].to_dict()}
+        print(json.dumps(to_jsonable([{**row, "test": r.tests[row["mode"]].to_dict()
+                                       if row["mode"] in r.tests else None}
                                       for r in results for row in r.rows()]), indent=2))
     else:
         print(format_table(results))
         for r in results:
             for mode, t in r.tests.items():
                 print(f"  {r.scene} ({mode}): {t.verdict}")
+            if not r.tests:
+                print(f"  {r.scene}: {r.verdict}")
     failed = [r.scene for r in results if not r.passed]
     if failed and not args.json:
         print(f"validation FAILED for: {', '.join(failed)}", file=sys.stderr)

@@ -58,6 +58,9 @@ ALPHA = 0.01
 #: approximately calibrated there. The ``shared`` test allows none.
 INDEPENDENT_MAX_REJECTED = 0.0025
 
+#: Why a scene has no test: no pixel is left once emitter pixels are masked.
+NOTHING_TO_TEST = "no pixel to test (every pixel sees an emitter directly)"
+
 #: The two tests (module docstring), in the order they are reported.
 MODES = ("shared", "independent")
 #: Deliberately wrong models that ``--inject-fault`` can choose.
@@ -83,19 +86,29 @@ class ValidationResult:
     fault: str | None = None
 
     @property
-    def test(self) -> HypothesisTest:
-        return next(iter(self.tests.values()))
+    def test(self) -> HypothesisTest | None:
+        return next(iter(self.tests.values()), None)
 
     @property
     def passed(self) -> bool:
-        return all(t.passed for t in self.tests.values())
+        """Every test passed and tested something (0 of 0 tests is no evidence)."""
+        return bool(self.tests) and all(t.passed and t.n_tests + t.n_exact > 0
+                                        for t in self.tests.values())
 
     @property
     def verdict(self) -> str:
+        if not self.tests:
+            return f"FAIL: {NOTHING_TO_TEST}"
         return "; ".join(f"{mode}: {t.verdict}" for mode, t in self.tests.items())
 
     def rows(self) -> list[dict]:
-        """One table row per test."""
+        """One table row per test (one row saying so when nothing could be tested)."""
+        if not self.tests:
+            model = self.model + (f" [{self.fault}]" if self.fault else "")
+            return [{"scene": self.scene, "model": model, "mode": "-",
+                     "reference": f"R0 matched, {self.materials}", "spp": self.spp, "pixels": 0,
+                     "tests": 0, "max_abs_stat": 0.0, "rejected": 0.0,
+                     "verdict": "FAIL (nothing tested)"}]
         out = []
         for mode, t in self.tests.items():
             tested = t.n_tests + t.n_exact
@@ -143,7 +156,8 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
 
 def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: float = ALPHA,
                   fault: str | None = None, modes=MODES, compiled=None) -> dict:
-    """{mode: HypothesisTest} of Phong renders against the matched reference R0.
+    """{mode: HypothesisTest} of Phong renders against the matched reference R0
+    ({} when no pixel is left to test: :data:`NOTHING_TO_TEST`).
 
     ``reference``: rung R0 of ``scene`` (a :class:`~compare.render.passes.Render`
     with moments); its spp and seed are used, so that the ``shared`` test's
@@ -163,6 +177,8 @@ def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: floa
     # The shared pass traces R0's camera samples: its emitter mask is R0's too.
     shared = phong(seed)
     mask = shared.masks["emitter"] == 0.0
+    if not mask.any():
+        return {}                     # every pixel sees an emitter: NOTHING_TO_TEST
     out = {}
     if "shared" in modes:
         out["shared"] = shared_test(reference, shared.renders["phong"], mask=mask, alpha=alpha)

@@ -107,3 +107,21 @@ def test07_cli_validate_exit_codes():
     assert "max |z|" in ok.stdout and "pass" in ok.stdout
     bad = subprocess.run(cmd + ["--inject-fault", "no-pi"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode == 1 and "FAIL" in bad.stdout
+
+
+def test08_nothing_tested_is_not_a_pass():
+    """A scene whose every pixel sees the emitter (or nothing) has 0 tests: FAIL, not PASS."""
+    from compare.scene import parse_scene
+
+    scene = parse_scene({
+        "description": "the camera looks straight into a big area light",
+        "camera": {"origin": [0, 0, 0], "target": [0, 0, -1], "fov": 10, "width": 8, "height": 8},
+        "materials": {"grey": {"kd": 0.5}},
+        "shapes": [],
+        "lights": [{"type": "area", "radiance": 1.0, "shape": {
+            "type": "rectangle", "size": 10.0, "transform": [{"translate": [0, 0, -1]}]}}],
+    })
+    result = validate_scene(scene, spp=4)
+    assert result.tests == {} and not result.passed
+    assert [row["verdict"] for row in result.rows()] == ["FAIL (nothing tested)"]
+    assert "no pixel to test" in result.verdict
