@@ -65,3 +65,47 @@ def test05_bad_modes():
         compile_scene(scene, materials="glass")
     with pytest.raises(ValueError, match="area_lights must be one of"):
         compile_scene(scene, area_lights="points")
+
+
+def test06_sphere_light_in_center_mode_is_a_point_in_its_black_shell():
+    """R0's stand-in for a sphere light: a point emitter of intensity Le pi R^2 at
+    the centre, the sphere kept as black, non-emitting geometry."""
+    from compare.render.compile import CENTER_SUFFIX, sphere_shells
+
+    scene = load_scene(SCENES / "validation/sphere_light.toml")
+    compiled = compile_scene(scene, materials="diffuse", area_lights="center")
+    light = scene.lights[0]
+    (emitter,) = compiled.mi_scene.emitters()
+    assert emitter.id() == f"light_000{CENTER_SUFFIX}"
+    assert emitter.get_shape() is None                          # a point, not a shape
+    roles = [r.role for r in compiled.records.values()]
+    assert roles.count("proxy") == 1 and "emitter" not in roles  # the shell, black
+    geo = emitter_geometry(light.shape)
+    assert sphere_shells(scene) == {emitter.id(): pytest.approx(geo.radius)}
+    from compare import backend
+
+    mi = backend.mitsuba()
+    params = mi.traverse(emitter)
+    key = next(k for k in params.keys() if k.endswith("intensity.value"))
+    assert np.asarray(params[key]).ravel()[0] == pytest.approx(
+        light.radiance[0] * math.pi * geo.radius ** 2, rel=1e-6)
+
+
+def test07_phong_bsdf_takes_the_conserving_ks():
+    """kd + ks > 1: the Phong BSDF is built with ks' = min(ks, 1 - kd) per channel."""
+    from compare.scene import parse_scene
+
+    scene = parse_scene({
+        "description": "kd + ks > 1",
+        "camera": {"origin": [0, 1, 3], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
+        "materials": {"hot": {"kd": [0.8, 0.5, 0.2], "ks": 0.6, "shininess": 10}},
+        "shapes": [{"type": "sphere", "material": "hot"}],
+        "lights": [{"type": "point", "position": [1, 2, 2], "intensity": 5.0}],
+    })
+    compiled = compile_scene(scene, materials="phong")
+    from compare import backend
+
+    mi = backend.mitsuba()
+    params = mi.traverse(compiled.mi_scene)
+    ks = next(np.asarray(params[k]).ravel() for k in params.keys() if k.endswith("ks.value"))
+    np.testing.assert_allclose(ks, [0.2, 0.5, 0.6], rtol=1e-6)
