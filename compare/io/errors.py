@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["ImageIOError", "check_readable", "save_as"]
+__all__ = ["ImageIOError", "check_readable", "check_rgb_image", "save_as"]
 
 
 class ImageIOError(ValueError):
@@ -69,3 +69,14 @@ def save_as(save, tmp: Path, target: Path) -> None:
     except (OSError, RuntimeError) as e:
         reason = str(e).replace(str(tmp), str(target)) or type(e).__name__
         raise ImageIOError(target, f"cannot be written: {reason}") from e
+
+
+def check_rgb_image(path, image):
+    """``image`` as an array if it is (H, W, 3) with H, W >= 1, else an
+    ImageIOError naming ``path`` (the file it was to be written to)."""
+    import numpy as np
+
+    image = np.asarray(image)
+    if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
+        raise ImageIOError(path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1")
+    return image

@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.io.atomic import atomic_path
-from compare.io.errors import ImageIOError, check_readable, save_as
+from compare.io.errors import ImageIOError, check_readable, check_rgb_image, save_as
 
 __all__ = [
     "ExrImage",
@@ -276,9 +276,7 @@ def encode_exr(path, image, *, layers: Mapping | None = None,
     nothing is written.
     """
     path = Path(path)
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
-        raise ImageIOError(path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1")
+    image = check_rgb_image(path, image)
     if image.dtype.kind not in "biuf":
         raise ImageIOError(path, f"image has dtype {image.dtype}; a real numeric array is needed")
     image = image.astype(np.float32, copy=False)

@@ -16,7 +16,7 @@ import numpy as np
 
 from compare.io.atomic import atomic_path
 from compare.io.display import to_display
-from compare.io.errors import ImageIOError, check_readable, save_as
+from compare.io.errors import ImageIOError, check_readable, check_rgb_image, save_as
 
 __all__ = ["encode_png", "write_png", "read_png", "read_mask"]
 
@@ -39,9 +39,7 @@ def encode_png(path, image, *, exposure: float = 0.0) -> tuple[np.ndarray, float
     nothing is written.
     """
     path = Path(path)
-    image = np.asarray(image)
-    if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
-        raise ImageIOError(path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1")
+    image = check_rgb_image(path, image)
     if not math.isfinite(exposure):
         raise ImageIOError(path, f"exposure {exposure!r} is not finite")
     display = to_display(image, exposure=exposure)
