@@ -19,6 +19,7 @@ import pytest
 from compare.cli import main
 from compare.io import png as png_module
 from compare.io.images import read_exr
+from compare.render import compile as compile_module
 from compare.render import passes
 from compare.render.passes import Render
 
@@ -42,9 +43,7 @@ def fake_render(monkeypatch):
         return Render(_image(state.value), kw.get("spp", 4), kw.get("seed", 0), 0.01,
                       {"renderer": "mitsuba"})
 
-    compile_module = types.ModuleType("compare.render.compile")
-    compile_module.compile_scene = lambda scene, **kw: object()
-    monkeypatch.setitem(sys.modules, "compare.render.compile", compile_module)
+    monkeypatch.setattr(compile_module, "compile_scene", lambda scene, **kw: object())
     monkeypatch.setattr(passes, "render_mitsuba", render_mitsuba, raising=False)
     return state
 
@@ -121,7 +120,7 @@ def test03_a_failed_png_step_keeps_the_old_exr_and_png_together(tmp_path, monkey
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r.exr", "r.png"]
     monkeypatch.undo()
     fake_render.value = 0.75
-    monkeypatch.setitem(sys.modules, "compare.render.compile", types.SimpleNamespace(compile_scene=lambda s, **k: 0))
+    monkeypatch.setattr(compile_module, "compile_scene", lambda s, **k: 0)
     monkeypatch.setattr(passes, "render_mitsuba", lambda c, **kw: Render(_image(0.75), 2, 0, 0.0, {}), raising=False)
     assert main(args) == 0                       # both replaced, together
     assert float(read_exr(out).image[0, 0, 0]) == 0.75 and out.with_suffix(".png").read_bytes() != old["r.png"]
@@ -189,17 +188,15 @@ _JSON_AFTER_CORRUPT_ENTRY = textwrap.dedent("""
     def compare_scene(scene, *, cache, **kw):        # the comparison, reduced to one rung
         os.write(1, b"C-level chatter on file descriptor 1\\n")
         rung, cached = cache.get_or_render(key, render)
-        return {"scene": str(scene), "cached": cached, "value": float(rung.image[0, 0, 0])}
+        return {"scene": str(getattr(scene, "path", scene)), "cached": cached,
+                "value": float(rung.image[0, 0, 0])}
 
-    fake = types.ModuleType("compare.analysis.comparison")
-    fake.compare_scene = compare_scene
-    sys.modules["compare.analysis.comparison"] = fake
-    tables = types.ModuleType("compare.report.tables")
+    import compare.analysis.comparison as comparison
+    import compare.report.build as build
+    import compare.report.tables as tables
+    comparison.compare_scene = compare_scene
     tables.comparison_text = str
-    sys.modules["compare.report.tables"] = tables
-    build = types.ModuleType("compare.report.build")
     build.comparison_json = lambda c: c
-    sys.modules["compare.report.build"] = build
     from compare.cli import main
     sys.exit(main(["compare", sys.argv[1], "--json", "--quiet"]))
 """)

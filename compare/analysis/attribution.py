@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.analysis.metrics import luminance
+from compare.analysis.metrics import LUMINANCE_WEIGHTS, luminance
 
 __all__ = ["StepSpec", "STEPS", "TOTAL", "IMAGE_KEYS", "ENERGY_ATOL", "ENERGY_RTOL",
            "step_images", "Step", "Attribution", "attribute", "FittedAmbient", "fit_ambient",
@@ -257,7 +257,7 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
         indirect_rmse_after_ambient=(rmse_of(diffs["indirect"] + diffs["ambient"], m) if both
                                      else None),
         pixels=n,
-        params={"luminance": "Rec.709 Y", "mask_pixels": n},
+        params={"luminance_weights": list(LUMINANCE_WEIGHTS), "mask_pixels": n},
     )
 
 

@@ -91,7 +91,9 @@ class SceneComparison:
     ``images[key]``: an :class:`ImageEntry` per Phong variant and rung (each
     render with its per-pixel XYZ moments); ``metrics[v]`` / ``intervals[v]``: {name: MetricResult} / {name: Interval}
     of variant ``v`` against R3; ``noise[v]``: luminance MSE, the reference's
-    noise term and their difference; ``mask``: (H, W) pixels compared;
+    noise term and their difference; ``maps[v]``: {"absolute", "relative",
+    "delta_e", "flip": (H, W) float64} error maps against R3, computed once
+    with the metrics and reused by the report; ``mask``: (H, W) pixels compared;
     ``validation``: the shared-sample z-test of the normalized variant
     against R0; ``skipped``: variants not rendered and why (none since every
     variant renders every valid scene; kept for the report's format).
@@ -113,6 +115,7 @@ class SceneComparison:
     provenance: dict
     timings: dict = field(default_factory=dict)
     exposure: float = 0.0
+    maps: dict = field(default_factory=dict)
 
     def image(self, key: str) -> np.ndarray:
         return self.images[key].render.image
@@ -209,13 +212,13 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     exposure = scene.render.exposure
     reference = rungs[REFERENCE]
     ref_var_y = _rung_variances(ladder.renders[REFERENCE])
-    metrics, intervals, noise = {}, {}, {}
+    metrics, intervals, noise, maps = {}, {}, {}, {}
     for key, entry in images.items():
         if entry.kind != "variant":
             continue
         img = entry.render.image
-        metrics[key] = timed(f"metrics {key}", lambda: compute_all(reference, img, mask=mask,
-                                                                    exposure=exposure))
+        metrics[key], maps[key] = timed(f"metrics {key}", lambda: compute_all(
+            reference, img, mask=mask, exposure=exposure, return_maps=True))
         intervals[key] = confidence_intervals(reference, img, mask=mask)
         noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
 
@@ -243,7 +246,7 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     }
     timings["total"] = time.perf_counter() - start
     return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
-                           masks, fitted, validation, {}, provenance, timings, exposure)
+                           masks, fitted, validation, {}, provenance, timings, exposure, maps)
 
 
 def compare_files(paths, **kw) -> list[SceneComparison]:

@@ -6,22 +6,51 @@ primaries (float, never clipped), and returns a :class:`MetricResult` that
 carries the parameters used next to the value. Sums and means are taken in
 float64 whatever the input precision.
 
-Three domains
--------------
-linear
+The registry
+------------
+Every metric is registered once in :data:`METRICS`, one :class:`Metric`
+record per result key: its function, domain, unit, which value is better,
+label and short column title. :func:`compute_all` iterates the registry, and
+everything that lists metrics (the command line, the terminal tables, the
+report's tables and ``summary.csv``) reads it (:func:`metric`,
+:func:`metric_keys`) instead of restating names and labels, the way
+colour-science keeps its ``DELTA_E_METHODS``.
+
+Two domains
+-----------
+radiance
     The radiance itself: :func:`mse`, :func:`rmse`, :func:`mae`,
     :func:`relative_mse`, :func:`bias`, :func:`energy_ratio`,
-    :func:`hdr_flip`. Units: radiance (W sr^-1 m^-2, per channel) or its
+    :func:`hdr_flip`. Units: radiance (W m^-2 sr^-1, per channel) or its
     square.
 display
     What the picture shows: both images first go through
     :func:`compare.io.display.to_display` (exposure in stops, clip to [0, 1],
     sRGB encoding), then :func:`psnr`, :func:`ssim`, :func:`delta_e` and
     :func:`flip` (LDR-FLIP) compare the encoded values, data range 1.
-CIELAB
     :func:`delta_e` goes on from the display values to CIE L*a*b* with the
     D65 white of the CIE 1931 2 degree observer (:data:`LAB_ILLUMINANT`)
     and uses CIEDE2000 (:func:`delta_e_lab`).
+
+Luminance
+---------
+One luminance for the whole project, Mitsuba's: ``mi.luminance`` weights
+linear Rec.709 RGB by :data:`LUMINANCE_WEIGHTS` = (0.212671, 0.715160,
+0.072169), the Y row of its sRGB -> XYZ matrix. (The rounded Rec.709 / BT.709
+weights 0.2126, 0.7152, 0.0722 differ in the fifth decimal.) The constants
+live here so no Mitsuba import is needed at call time; a test checks them
+against ``mi.luminance``.
+
+Undefined values
+----------------
+Some metrics have no value for some inputs: the energy ratio of a reference
+whose mean luminance is 0 (no light reaches the camera), HDR-FLIP of a
+black reference, SSIM of an image smaller than its window. Their functions
+raise :class:`UndefinedMetricError` (a ``ValueError``) saying why;
+:func:`compute_all` turns that into a :class:`MetricResult` whose ``value``
+is None and whose ``reason`` holds the message, so one undefined number
+never loses the others. JSON carries ``"value": null`` and the reason;
+tables print a dash with the reason.
 
 Masks
 -----
@@ -56,13 +85,18 @@ inputs are taken as sRGB-encoded, HDR inputs as linear sRGB. An HDR
 reference that is black everywhere makes the library print "Start exposure
 must be smaller than stop exposure!" and *exit the Python process*;
 :func:`hdr_flip` refuses such a reference with a ``ValueError`` first.
+flip-evaluator parallelises with OpenMP; :func:`flip` sets
+``OMP_WAIT_POLICY=PASSIVE`` (unless set) before it loads, because spinning
+OpenMP threads made it several times slower on a busy 2-core machine.
 """
 
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from types import MappingProxyType
+from typing import Any, Callable, Mapping
 
 import colour
 import numpy as np
@@ -70,10 +104,16 @@ import numpy as np
 from compare.io.display import to_display
 
 __all__ = [
-    "REC709_LUMINANCE",
+    "LUMINANCE_WEIGHTS",
     "LAB_ILLUMINANT",
-    "DEFAULT_EPS",
+    "RELATIVE_MSE_EPS",
+    "RELATIVE_ERROR_EPS",
     "MetricResult",
+    "UndefinedMetricError",
+    "Metric",
+    "METRICS",
+    "metric",
+    "metric_keys",
     "check_images",
     "check_mask",
     "luminance",
@@ -95,25 +135,46 @@ __all__ = [
     "absolute_error_map",
     "relative_error_map",
     "error_maps",
+    "ERROR_MAP_KINDS",
     "compute_all",
     "to_jsonable",
     "results_to_json",
 ]
 
-#: Rec.709 / sRGB luminance weights (Y row of the RGB -> XYZ matrix).
-REC709_LUMINANCE = (0.2126, 0.7152, 0.0722)
+#: Luminance Y of linear Rec.709 RGB as Mitsuba computes it (``mi.luminance``:
+#: the Y row of Mitsuba's sRGB -> XYZ matrix, D65 white). The project's one
+#: luminance: energy ratio, attribution energies, noise, histograms.
+LUMINANCE_WEIGHTS = (0.212671, 0.715160, 0.072169)
 
 #: White for CIELAB: CIE 1931 2 degree observer, illuminant D65, as xy.
 LAB_ILLUMINANT = tuple(
     float(v) for v in colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
 
-#: Default epsilon of the relative metrics (radiance units), as in the
-#: rendering literature (e.g. Rousselle et al. 2011's relative MSE).
-DEFAULT_EPS = 1e-2
+#: Epsilon of :func:`relative_mse`, ``mean(d^2 / (r^2 + eps))``: added to a
+#: squared radiance, so its unit is radiance squared, (W m^-2 sr^-1)^2 (as in
+#: the rendering literature, e.g. Rousselle et al. 2011's relative MSE).
+RELATIVE_MSE_EPS = 1e-2
+
+#: Epsilon of :func:`relative_error_map`, ``|d| / (r + eps)``: added to a
+#: radiance, so its unit is radiance, W m^-2 sr^-1. Numerically equal to
+#: :data:`RELATIVE_MSE_EPS`, but a different quantity: scaling the images by k
+#: keeps a relative MSE with eps k^2 RELATIVE_MSE_EPS and a map with
+#: k RELATIVE_ERROR_EPS.
+RELATIVE_ERROR_EPS = 1e-2
 
 
 # ----------------------------------------------------------------------------
 # Results and JSON
+
+
+class UndefinedMetricError(ValueError):
+    """A metric has no value for these images (the message says why).
+
+    Raised by the metric functions for inputs that are valid images but where
+    the quantity does not exist (a ratio over a zero mean luminance);
+    :func:`compute_all` records it as an undefined :class:`MetricResult`.
+    Bad input (shapes, NaN, negative radiance) stays a plain ``ValueError``.
+    """
 
 
 @dataclass(frozen=True)
@@ -123,20 +184,35 @@ class MetricResult:
     Attributes
     ----------
     name : str, the metric's key (``"mse"``, ``"psnr"``, ``"delta_e_p95"``, ...).
-    value : float, in the units the metric's docstring states.
+    value : float, in the units the metric's docstring states; None when the
+        metric is undefined for these images (then ``reason`` says why).
     params : dict, everything the value depends on (domain, exposure, mask
         pixel count, epsilons, library settings), JSON-able via
         :func:`to_jsonable`.
+    reason : str or None, why the value is undefined; None when it is defined.
     """
 
     name: str
-    value: float
+    value: float | None
     params: dict = field(default_factory=dict)
+    reason: str | None = None
+
+    def __post_init__(self):
+        if (self.value is None) != (self.reason is not None):
+            raise ValueError(f"MetricResult {self.name!r}: an undefined value (None) needs a "
+                             f"reason and a defined one must have none, got value="
+                             f"{self.value!r}, reason={self.reason!r}")
+
+    @property
+    def defined(self) -> bool:
+        """True when the metric has a value (``value`` is a float)."""
+        return self.value is not None
 
     def to_dict(self) -> dict:
-        """``{"name", "value", "params"}`` with non-finite floats as strings."""
+        """``{"name", "value", "params", "reason"}``: non-finite floats as strings,
+        an undefined value as None (JSON null) with its reason."""
         return {"name": self.name, "value": to_jsonable(self.value),
-                "params": to_jsonable(self.params)}
+                "params": to_jsonable(self.params), "reason": self.reason}
 
 
 def to_jsonable(obj: Any) -> Any:
@@ -284,11 +360,13 @@ def _base_params(domain: str, shape, mask, **extra) -> dict:
 
 
 def luminance(rgb) -> np.ndarray:
-    """Relative luminance Y of linear Rec.709 RGB, array (..., 3) -> (...), float64.
+    """Luminance Y of linear Rec.709 RGB, array (..., 3) -> (...), float64.
 
-    ``Y = 0.2126 R + 0.7152 G + 0.0722 B`` (:data:`REC709_LUMINANCE`).
+    ``Y = 0.212671 R + 0.715160 G + 0.072169 B`` (:data:`LUMINANCE_WEIGHTS`),
+    what Mitsuba's ``mi.luminance`` computes; radiance in, radiance out
+    (W m^-2 sr^-1).
     """
-    return np.asarray(rgb, dtype=np.float64) @ np.asarray(REC709_LUMINANCE)
+    return np.asarray(rgb, dtype=np.float64) @ np.asarray(LUMINANCE_WEIGHTS)
 
 
 def mse(reference, test, *, mask=None) -> MetricResult:
@@ -299,7 +377,7 @@ def mse(reference, test, *, mask=None) -> MetricResult:
     """
     r, t, m = check_images(reference, test, mask=mask)
     d = _select(t - r, m)
-    return MetricResult("mse", float(np.mean(d * d)), _base_params("linear", r.shape, m))
+    return MetricResult("mse", float(np.mean(d * d)), _base_params("radiance", r.shape, m))
 
 
 def rmse(reference, test, *, mask=None) -> MetricResult:
@@ -312,10 +390,10 @@ def mae(reference, test, *, mask=None) -> MetricResult:
     """Mean absolute error, ``mean(|test - reference|)`` over pixels and channels; radiance."""
     r, t, m = check_images(reference, test, mask=mask)
     return MetricResult("mae", float(np.mean(np.abs(_select(t - r, m)))),
-                        _base_params("linear", r.shape, m))
+                        _base_params("radiance", r.shape, m))
 
 
-def relative_mse(reference, test, *, mask=None, eps: float = DEFAULT_EPS) -> MetricResult:
+def relative_mse(reference, test, *, mask=None, eps: float = RELATIVE_MSE_EPS) -> MetricResult:
     """Relative MSE, ``mean((test - reference)^2 / (reference^2 + eps))``, dimensionless.
 
     Per channel, then averaged over pixels and channels. ``eps`` (radiance
@@ -326,30 +404,33 @@ def relative_mse(reference, test, *, mask=None, eps: float = DEFAULT_EPS) -> Met
     r, t, m = check_images(reference, test, mask=mask)
     rs, d = _select(r, m), _select(t - r, m)
     return MetricResult("relative_mse", float(np.mean(d * d / (rs * rs + eps))),
-                        _base_params("linear", r.shape, m, eps=float(eps)))
+                        _base_params("radiance", r.shape, m, eps=float(eps),
+                                     eps_unit="radiance^2"))
 
 
 def bias(reference, test, *, mask=None) -> MetricResult:
     """Mean signed error, ``mean(test - reference)``; radiance; > 0: test brighter."""
     r, t, m = check_images(reference, test, mask=mask)
     return MetricResult("bias", float(np.mean(_select(t - r, m))),
-                        _base_params("linear", r.shape, m))
+                        _base_params("radiance", r.shape, m))
 
 
 def energy_ratio(reference, test, *, mask=None) -> MetricResult:
-    """Ratio of mean luminances, ``mean(Y(test)) / mean(Y(reference))``.
+    """Ratio of mean luminances, ``mean(Y(test)) / mean(Y(reference))``, dimensionless.
 
-    Y with the Rec.709 weights (:func:`luminance`); 1 means equal energy.
-    Raises ValueError when the reference's mean luminance is 0.
+    Y with Mitsuba's weights (:func:`luminance`); 1 means equal energy.
+    Raises :class:`UndefinedMetricError` when the reference's mean luminance
+    is 0 (no light reaches the camera in the compared pixels).
     """
     r, t, m = check_images(reference, test, mask=mask)
     yr = float(np.mean(_select(luminance(r), m)))
     yt = float(np.mean(_select(luminance(t), m)))
     if yr <= 0.0:
-        raise ValueError("energy_ratio: the reference's mean luminance is 0 over the "
-                         "compared pixels, so the ratio is undefined")
+        raise UndefinedMetricError(
+            "energy_ratio: the reference's mean luminance is 0 over the compared pixels "
+            "(no light reaches the camera), so the ratio is undefined")
     return MetricResult("energy_ratio", yt / yr, _base_params(
-        "linear", r.shape, m, luminance_weights=list(REC709_LUMINANCE),
+        "radiance", r.shape, m, luminance_weights=list(LUMINANCE_WEIGHTS),
         mean_luminance_reference=yr, mean_luminance_test=yt))
 
 
@@ -401,7 +482,7 @@ def ssim(reference, test, *, mask=None, exposure: float = 0.0, win_size: int | N
         raise ValueError(f"ssim: win_size must be an odd integer >= 3, got {win_size!r}")
     win_size = int(win_size)
     if min(dr.shape[:2]) < win_size:
-        raise ValueError(f"ssim needs images of at least {win_size} x {win_size} pixels "
+        raise UndefinedMetricError(f"ssim needs images of at least {win_size} x {win_size} pixels "
                          f"(win_size), got {dr.shape[0]} x {dr.shape[1]}")
     mean, smap = structural_similarity(dr, dt, channel_axis=-1, data_range=1.0,
                                        win_size=win_size, gaussian_weights=gaussian_weights,
@@ -414,7 +495,7 @@ def ssim(reference, test, *, mask=None, exposure: float = 0.0, win_size: int | N
         inner[pad:m.shape[0] - pad, pad:m.shape[1] - pad] = True
         sel = m & inner
         if not sel.any():
-            raise ValueError(f"ssim: the mask selects no pixel farther than {pad} pixels "
+            raise UndefinedMetricError(f"ssim: the mask selects no pixel farther than {pad} pixels "
                              "from the image border, where SSIM is not defined")
         value = float(np.mean(smap[sel], dtype=np.float64))
     return MetricResult("ssim", value, _base_params(
@@ -483,9 +564,14 @@ def delta_e(reference, test, *, mask=None, exposure: float = 0.0) -> dict[str, M
     E 2000 (about 1 = just noticeable).
     """
     r, t, m = check_images(reference, test, mask=mask)
-    vals = _select(_delta_e_map_checked(r, t, exposure), m)
-    p = _base_params("display+CIELAB", r.shape, m, exposure=float(exposure),
-                     method="CIE 2000", illuminant="D65 (CIE 1931 2 degree)",
+    return _delta_e_summary(_delta_e_map_checked(r, t, exposure), r.shape, m, exposure)
+
+
+def _delta_e_summary(dmap, shape, m, exposure) -> dict[str, MetricResult]:
+    """The three :func:`delta_e` results from its (H, W) map."""
+    vals = _select(dmap, m)
+    p = _base_params("display", shape, m, exposure=float(exposure),
+                     difference_space="CIELAB", method="CIE 2000", illuminant="D65 (CIE 1931 2 degree)",
                      illuminant_xy=list(LAB_ILLUMINANT), colourspace="sRGB")
     return {
         "delta_e_mean": MetricResult("delta_e_mean", float(np.mean(vals)), dict(p)),
@@ -508,6 +594,12 @@ def _flip_params(ppd, extra=None) -> dict:
 
 def _flip_run(ref, test, mode: str, parameters: dict):
     """flip_evaluator.evaluate on float32 copies; returns (map (H, W) float64, params)."""
+    # FLIP runs on OpenMP (its own libgomp). GOMP's default is to spin-wait
+    # between parallel regions; where the cores are shared (2 cores and other
+    # work) that made each call 4x slower and 5x the CPU (measured: 176 ms
+    # against 42 ms for 128 x 96). PASSIVE waits sleep instead. The variable is
+    # read once, when libgomp loads (the import below); a user's own setting wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import flip_evaluator
 
     r32 = np.ascontiguousarray(ref, dtype=np.float32)
@@ -539,10 +631,15 @@ def flip(reference, test, *, mask=None, exposure: float = 0.0,
     under ``params["flip"]``.
     """
     r, t, m = check_images(reference, test, mask=mask)
+    return _flip_with_map(r, t, mask=m, exposure=exposure, ppd=ppd)[0]
+
+
+def _flip_with_map(r, t, *, mask, exposure, ppd):
+    """(:func:`flip` result, its (H, W) map) of checked images."""
     fmap, used = _flip_run(to_display(r, exposure=exposure), to_display(t, exposure=exposure),
                            "LDR", _flip_params(ppd))
-    return MetricResult("flip", float(np.mean(_select(fmap, m))), _base_params(
-        "display", r.shape, m, exposure=float(exposure), mode="LDR", flip=used))
+    return MetricResult("flip", float(np.mean(_select(fmap, mask))), _base_params(
+        "display", r.shape, mask, exposure=float(exposure), mode="LDR", flip=used)), fmap
 
 
 def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
@@ -559,8 +656,9 @@ def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
     ``return_map`` the (H, W) float64 map is returned too, as
     ``(result, map)``.
 
-    Raises ValueError for a reference that is black everywhere without an
-    explicit exposure range (flip-evaluator would exit the process).
+    Raises :class:`UndefinedMetricError` for a reference that is black
+    everywhere without an explicit exposure range (flip-evaluator would exit
+    the process).
     """
     r, t, m = check_images(reference, test, mask=mask)
     extra = {}
@@ -578,11 +676,12 @@ def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
     if tonemapper is not None:
         extra["tonemapper"] = str(tonemapper)
     if start_exposure is None and not (luminance(r) > 0).any():
-        raise ValueError("hdr_flip: the reference is black everywhere, so FLIP cannot choose "
-                         "an exposure range; pass start_exposure and stop_exposure")
+        raise UndefinedMetricError(
+            "hdr_flip: the reference is black everywhere, so FLIP has no exposure range to "
+            "choose (give start_exposure and stop_exposure to compute it anyway)")
     fmap, used = _flip_run(r, t, "HDR", _flip_params(ppd, extra))
     res = MetricResult("hdr_flip", float(np.mean(_select(fmap, m))), _base_params(
-        "linear", r.shape, m, mode="HDR", flip=used))
+        "radiance", r.shape, m, mode="HDR", flip=used))
     return (res, fmap) if return_map else res
 
 
@@ -596,7 +695,7 @@ def absolute_error_map(reference, test) -> np.ndarray:
     return np.mean(np.abs(t - r), axis=-1)
 
 
-def relative_error_map(reference, test, *, eps: float = DEFAULT_EPS) -> np.ndarray:
+def relative_error_map(reference, test, *, eps: float = RELATIVE_ERROR_EPS) -> np.ndarray:
     """``mean_c |test - reference| / (reference + eps)``, array (H, W), dimensionless.
 
     ``eps`` in radiance units (default 1e-2).
@@ -607,7 +706,7 @@ def relative_error_map(reference, test, *, eps: float = DEFAULT_EPS) -> np.ndarr
     return np.mean(np.abs(t - r) / (r + eps), axis=-1)
 
 
-def error_maps(reference, test, *, exposure: float = 0.0, eps: float = DEFAULT_EPS,
+def error_maps(reference, test, *, exposure: float = 0.0, eps: float = RELATIVE_ERROR_EPS,
                ppd: float | None = None) -> dict[str, np.ndarray]:
     """All per-pixel error maps, each an (H, W) float64 array.
 
@@ -622,28 +721,196 @@ def error_maps(reference, test, *, exposure: float = 0.0, eps: float = DEFAULT_E
         "relative": relative_error_map(r, t, eps=eps),
         "delta_e": _delta_e_map_checked(r, t, exposure),
         "flip": flip_map(r, t, exposure=exposure, ppd=ppd),
-    }
+    }  # the keys of ERROR_MAP_KINDS, in order
+
+
+# ----------------------------------------------------------------------------
+# The registry
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One registered metric: what :func:`compute_all` computes and every table shows.
+
+    Attributes
+    ----------
+    key : str, the result key (``compute_all(...)[key]``, CSV column, JSON key).
+    function : callable ``f(reference, test, *, mask, **options)`` returning a
+        :class:`MetricResult`, or a dict of them for a family computed in one
+        go (:func:`delta_e` gives ``delta_e_mean``, ``_median`` and ``_p95``
+        from one map; :func:`compute_all` calls it once).
+    domain : ``"radiance"`` (linear radiance, never clipped) or ``"display"``
+        (after exposure, clipping and sRGB encoding; Delta E then in CIELAB).
+    unit : the value's unit in words or symbols (``"W m⁻² sr⁻¹"``, ``"dB"``,
+        ``"1"`` for dimensionless).
+    better : which value is best: ``"lower"``, ``"higher"``, ``"one"`` (a ratio,
+        best at 1) or ``"zero"`` (a signed error, best at 0).
+    label : the name shown beside the value (``"ΔE00 mean"``).
+    short : a column title for compact tables (``"ΔE00"``).
+    options : the keyword options of ``function`` that :func:`compute_all`
+        passes on (``"exposure"``, ``"eps"``, ``"win_size"``, ``"ppd"``).
+    table : shown in the metric tables of pages and summaries (mse is not:
+        RMSE says the same in radiance units); every metric is in the CSV / JSON.
+    description : one sentence on what the number is.
+    """
+
+    key: str
+    function: Callable
+    domain: str
+    unit: str
+    better: str
+    label: str
+    short: str
+    options: tuple = ()
+    table: bool = True
+    description: str = ""
+
+    def __post_init__(self):
+        if self.domain not in DOMAINS:
+            raise ValueError(f"metric {self.key!r}: domain must be one of {DOMAINS}, "
+                             f"got {self.domain!r}")
+        if self.better not in BETTER:
+            raise ValueError(f"metric {self.key!r}: better must be one of {BETTER}, "
+                             f"got {self.better!r}")
+
+
+#: The two domains a metric can live in (module doc).
+DOMAINS = ("radiance", "display")
+#: What "better" can mean.
+BETTER = ("lower", "higher", "one", "zero")
+
+_RADIANCE_UNIT = "W m⁻² sr⁻¹"
+
+
+def _registry() -> dict[str, Metric]:
+    rows = (
+        Metric("mse", mse, "radiance", f"({_RADIANCE_UNIT})²", "lower", "MSE", "MSE",
+               table=False, description="mean squared error of the radiance"),
+        Metric("rmse", rmse, "radiance", _RADIANCE_UNIT, "lower", "RMSE", "RMSE",
+               description="root mean squared error of the radiance"),
+        Metric("mae", mae, "radiance", _RADIANCE_UNIT, "lower", "MAE", "MAE",
+               description="mean absolute error of the radiance"),
+        Metric("relative_mse", relative_mse, "radiance", "1", "lower", "relative MSE",
+               "rel. MSE", ("eps",),
+               description="mean of (test − ref)² / (ref² + ε)"),
+        Metric("bias", bias, "radiance", _RADIANCE_UNIT, "zero", "bias (mean of test − ref)",
+               "bias", description="mean signed error; > 0: the test is brighter"),
+        Metric("energy_ratio", energy_ratio, "radiance", "Y test / Y ref", "one",
+               "energy ratio", "energy ratio",
+               description="mean luminance of the test over the reference's"),
+        Metric("psnr", psnr, "display", "dB", "higher", "PSNR", "PSNR (dB)", ("exposure",),
+               description="peak signal-to-noise ratio of the displayed images"),
+        Metric("ssim", ssim, "display", "1", "higher", "SSIM", "SSIM",
+               ("exposure", "win_size"),
+               description="structural similarity of the displayed images"),
+        Metric("delta_e_mean", delta_e, "display", "ΔE00", "lower", "ΔE00 mean", "ΔE00 mean",
+               ("exposure",), description="mean CIEDE2000 colour difference"),
+        Metric("delta_e_median", delta_e, "display", "ΔE00", "lower", "ΔE00 median",
+               "ΔE00 median", ("exposure",), description="median CIEDE2000 colour difference"),
+        Metric("delta_e_p95", delta_e, "display", "ΔE00", "lower", "ΔE00 95th percentile",
+               "ΔE00 p95", ("exposure",),
+               description="95th percentile of the CIEDE2000 colour difference"),
+        Metric("flip", flip, "display", "0–1", "lower", "FLIP (LDR)", "FLIP",
+               ("exposure", "ppd"), description="mean LDR-FLIP error of the displayed images"),
+        Metric("hdr_flip", hdr_flip, "radiance", "0–1", "lower", "HDR-FLIP", "HDR-FLIP",
+               ("ppd",), description="mean HDR-FLIP error of the radiance"),
+    )
+    return {m.key: m for m in rows}
+
+
+#: Every metric, by key, in the order of :func:`compute_all`'s result.
+METRICS: Mapping[str, Metric] = MappingProxyType(_registry())
+
+
+def metric(key: str) -> Metric:
+    """The registered :class:`Metric` of ``key``; KeyError naming the known keys."""
+    try:
+        return METRICS[key]
+    except KeyError:
+        raise KeyError(f"unknown metric {key!r}; known: {', '.join(METRICS)}") from None
+
+
+def metric_keys(*, table_only: bool = False, domain: str | None = None) -> tuple[str, ...]:
+    """Registered keys in order; ``table_only``: those shown in metric tables;
+    ``domain``: only ``"radiance"`` or ``"display"`` ones (e.g. for CLI choices)."""
+    return tuple(k for k, m in METRICS.items()
+                 if (not table_only or m.table) and (domain is None or m.domain == domain))
 
 
 def compute_all(reference, test, *, mask=None, exposure: float = 0.0,
-                eps: float = DEFAULT_EPS, ssim_win_size: int | None = None, ppd: float | None = None,
-                include_hdr_flip: bool = True) -> dict[str, MetricResult]:
-    """Every metric of this module, as ``{name: MetricResult}`` in a fixed order.
+                eps: float = RELATIVE_MSE_EPS, ssim_win_size: int | None = None,
+                ppd: float | None = None,
+                include_hdr_flip: bool = True, return_maps: bool = False):
+    """Every registered metric (:data:`METRICS`), as ``{key: MetricResult}`` in registry order.
 
-    mse, rmse, mae, relative_mse (``eps``), bias, energy_ratio (linear);
+    mse, rmse, mae, relative_mse (``eps``), bias, energy_ratio (radiance);
     psnr, ssim (``ssim_win_size``), delta_e_mean, delta_e_median,
-    delta_e_p95, flip (display at ``exposure`` stops); hdr_flip (linear,
+    delta_e_p95, flip (display at ``exposure`` stops); hdr_flip (radiance,
     left out when ``include_hdr_flip`` is False).
+
+    A metric that is undefined for these images (:class:`UndefinedMetricError`)
+    is kept as a result with ``value`` None and its ``reason``; bad input
+    (shapes, NaN, negative radiance, empty mask) still raises ``ValueError``.
+
+    ``eps`` is the relative MSE's (radiance squared, :data:`RELATIVE_MSE_EPS`).
+
+    ``return_maps``: also return the per-pixel maps computed on the way, as
+    ``(results, maps)`` with ``maps`` equal to :func:`error_maps` at the same
+    ``exposure`` and ``ppd`` and its own default epsilon (radiance,
+    :data:`RELATIVE_ERROR_EPS`) (keys ``"absolute"``, ``"relative"``,
+    ``"delta_e"``, ``"flip"``; each (H, W) float64): the Delta E and FLIP maps
+    are the very arrays the means came from, so a report need not compute
+    them again.
     """
     r, t, m = check_images(reference, test, mask=mask)
+    settings = {"exposure": exposure, "eps": eps, "win_size": ssim_win_size, "ppd": ppd}
+    maps: dict[str, np.ndarray] = {}
+    families: dict[int, Any] = {}
     out = {}
-    for res in (mse(r, t, mask=m), rmse(r, t, mask=m), mae(r, t, mask=m),
-                relative_mse(r, t, mask=m, eps=eps), bias(r, t, mask=m),
-                energy_ratio(r, t, mask=m), psnr(r, t, mask=m, exposure=exposure),
-                ssim(r, t, mask=m, exposure=exposure, win_size=ssim_win_size)):
-        out[res.name] = res
-    out.update(delta_e(r, t, mask=m, exposure=exposure))
-    out["flip"] = flip(r, t, mask=m, exposure=exposure, ppd=ppd)
-    if include_hdr_flip:
-        out["hdr_flip"] = hdr_flip(r, t, mask=m, ppd=ppd)
-    return out
+    for key, spec in METRICS.items():
+        if key == "hdr_flip" and not include_hdr_flip:
+            continue
+        fid = id(spec.function)
+        if fid not in families:
+            families[fid] = _run_metric(spec, r, t, m, settings, maps)
+        got = families[fid]
+        if isinstance(got, UndefinedMetricError):
+            params = _base_params(spec.domain, r.shape, m,
+                                  **{o: settings[o] for o in spec.options
+                                     if settings[o] is not None})
+            reason = str(got)
+            for prefix in (f"{key}: ", f"{spec.function.__name__}: "):
+                reason = reason.removeprefix(prefix)
+            out[key] = MetricResult(key, None, params, reason=reason)
+        else:
+            out[key] = got[key] if isinstance(got, dict) else got
+    if not return_maps:
+        return out
+    maps["absolute"] = absolute_error_map(r, t)
+    maps["relative"] = relative_error_map(r, t)
+    if "delta_e" not in maps:
+        maps["delta_e"] = _delta_e_map_checked(r, t, exposure)
+    if "flip" not in maps:
+        maps["flip"] = flip_map(r, t, exposure=exposure, ppd=ppd)
+    return out, {k: maps[k] for k in ERROR_MAP_KINDS}
+
+
+#: Keys of :func:`error_maps` (and of ``compute_all(..., return_maps=True)``'s maps).
+ERROR_MAP_KINDS = ("absolute", "relative", "delta_e", "flip")
+
+
+def _run_metric(spec: Metric, r, t, m, settings, maps):
+    """Call a registered function once; the Delta E and FLIP maps are kept in ``maps``."""
+    kwargs = {o: settings[o] for o in spec.options}
+    try:
+        if spec.function is delta_e:
+            dmap = _delta_e_map_checked(r, t, settings["exposure"])
+            maps["delta_e"] = dmap
+            return _delta_e_summary(dmap, r.shape, m, settings["exposure"])
+        if spec.function is flip:
+            res, fmap = _flip_with_map(r, t, mask=m, **kwargs)
+            maps["flip"] = fmap
+            return res
+        return spec.function(r, t, mask=m, **kwargs)
+    except UndefinedMetricError as exc:
+        return exc

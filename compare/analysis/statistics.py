@@ -55,7 +55,8 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as _st
 
-from compare.analysis.metrics import REC709_LUMINANCE, check_images, luminance, to_jsonable
+from compare.analysis.metrics import (LUMINANCE_WEIGHTS, UndefinedMetricError, check_images,
+                                      luminance, to_jsonable)
 
 __all__ = [
     "MOMENT_CHANNELS",
@@ -293,7 +294,7 @@ def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
         raise ValueError(f"{name}: a confidence interval needs at least 2 pixels, got {n}")
     total_b = float(b.sum())
     if total_b == 0.0:
-        raise ValueError(f"{name}: the denominator sums to 0 over the compared pixels")
+        raise UndefinedMetricError(f"{name}: the denominator sums to 0 over the compared pixels")
     value = float(a.sum()) / total_b
     p = dict(params or {}, pixels=n)
     if method == "analytic":
@@ -435,8 +436,12 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
                                           ones, m, params={"eps": float(eps), "eps_unit": "radiance^2"},
                                           **kw)
     out["bias"] = _ratio_interval("bias", np.mean(d, axis=-1), ones, m, **kw)
-    out["energy_ratio"] = _ratio_interval("energy_ratio", luminance(t), luminance(r), m,
-                                          params={"luminance_weights": list(REC709_LUMINANCE)}, **kw)
+    try:    # undefined for a black reference: no interval then (the metric says why)
+        out["energy_ratio"] = _ratio_interval("energy_ratio", luminance(t), luminance(r), m,
+                                              params={"luminance_weights": list(LUMINANCE_WEIGHTS)},
+                                              **kw)
+    except UndefinedMetricError:
+        pass
     if var_reference is not None:
         out["debiased_mse"] = debiased_mse(r, t, var_reference=var_reference, var_test=var_test,
                                            mask=m, **kw)

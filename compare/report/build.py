@@ -27,18 +27,45 @@ the summary files and, last, ``index.html``, each with
 the swap (an exception, Ctrl-C) removes its staging folders and leaves the
 previous report as it was; a run killed outright leaves at most hidden
 ``.*.tmp-*`` folders that no page links to and that the next run deletes.
+One run writes a folder at a time: :func:`build_report` holds
+``out_dir/.lighting-compare.lock`` (:class:`compare.io.lock.FolderLock`) from
+before it deletes leftovers until the index is written, and a second run into
+the same folder refuses at once (``FolderBusyError``, naming the first run's
+pid) instead of deleting the first run's staging folders.
 
 Numbers
 -------
 summary.csv and summary.json hold the floats :mod:`compare.analysis.metrics` returned,
 unrounded (CSV: ``repr``; JSON: :func:`compare.analysis.metrics.to_jsonable`, so
 non-finite values are the strings ``"inf"`` / ``"nan"``). summary.md and the
-pages round to 4 significant digits for reading.
+pages round to 4 significant digits for reading, through the one formatter
+:mod:`compare.report.format`. Which metrics there are, their labels, units and
+which value is best come from the registry :data:`compare.analysis.metrics.METRICS`.
+
+Undefined metrics
+-----------------
+A metric with no value for a scene (the energy ratio where no light reaches
+the camera) is a :class:`~compare.analysis.metrics.MetricResult` with value
+None and a ``reason``. Pages and summary.md print a dash, with the reason as
+the cell's title and in a note under the table; summary.csv leaves the cell
+empty and lists ``key: reason`` in its ``undefined`` column; the JSON files
+carry ``null`` and the reason. The page is written all the same.
+
+Speed
+-----
+A page at ``preview`` costs well under half a second
+(``benchmarks/bench_report.py`` measures it). The error maps are the
+comparison's own when it carries them (``comparison.maps[variant][kind]``,
+the arrays the FLIP and Delta E means came from), else computed once per
+page; the charts are SVG written directly (:mod:`compare.report.svg`), the
+error maps go pixel for pixel through the colour table, and no matplotlib
+figure is drawn.
 """
 
 from __future__ import annotations
 
 import csv
+import functools
 import io
 import json
 import math
@@ -55,13 +82,17 @@ import numpy as np
 
 from compare import __version__
 from compare.io.images import as_metadata, atomic_write_text, write_exr, write_png
-from compare.analysis.metrics import error_maps, luminance, to_jsonable
+from compare.analysis.metrics import (LUMINANCE_WEIGHTS, METRICS as METRIC_REGISTRY,
+                                      RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys,
+                                      to_jsonable)
 from compare.analysis.comparison import QUALITIES, REFERENCE, compare_scene, scaled_scene
 from compare.analysis.statistics import spp_for_noise
+from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed
+from compare.report.lights import light_rows
 
 __all__ = ["build_report", "render_scene_page", "render_index", "summary_rows",
            "summary_markdown", "scene_slug", "EV_OFFSETS", "SECTIONS", "METRICS",
-           "ERROR_MAPS"]
+           "CSV_METRICS", "ERROR_MAPS", "fmt", "pct", "signed"]
 
 #: Exposure offsets (stops, relative to the scene's exposure) of the pre-rendered PNGs.
 EV_OFFSETS = (-2, -1, 0, 1, 2)
@@ -84,30 +115,18 @@ SECTIONS = (
 
 RADIANCE = "W m⁻² sr⁻¹"
 
-#: (key, label, unit, which value is best: lower / higher / one / zero).
-METRICS = (
-    ("rmse", "RMSE", RADIANCE, "lower"),
-    ("mae", "MAE", RADIANCE, "lower"),
-    ("bias", "bias (mean of test − ref)", RADIANCE, "zero"),
-    ("relative_mse", "relative MSE", "1", "lower"),
-    ("energy_ratio", "energy ratio", "Y test / Y ref", "one"),
-    ("psnr", "PSNR", "dB", "higher"),
-    ("ssim", "SSIM", "1", "higher"),
-    ("delta_e_mean", "ΔE00 mean", "CIEDE2000", "lower"),
-    ("delta_e_median", "ΔE00 median", "CIEDE2000", "lower"),
-    ("delta_e_p95", "ΔE00 95th percentile", "CIEDE2000", "lower"),
-    ("flip", "FLIP (LDR)", "0–1", "lower"),
-    ("hdr_flip", "HDR-FLIP", "0–1", "lower"),
-)
+#: (key, label, unit, which value is best: lower / higher / one / zero) of the
+#: page's and summary.md's metric tables, read from the registry.
+METRICS = tuple((m.key, m.label, m.unit, m.better) for m in METRIC_REGISTRY.values() if m.table)
 
-#: Columns of summary.csv taken from the metrics, in order (mse too).
-CSV_METRICS = ("mse", "rmse", "mae", "relative_mse", "bias", "energy_ratio", "psnr", "ssim",
-               "delta_e_mean", "delta_e_median", "delta_e_p95", "flip", "hdr_flip")
+#: Columns of summary.csv taken from the metrics, in order (every registered metric).
+CSV_METRICS = metric_keys()
 
 #: (key, title, colour-bar label, floor of the colour scale's top)
 ERROR_MAPS = (
-    ("absolute", "absolute error", "|test − R3|, mean over RGB, W m$^{-2}$ sr$^{-1}$", None),
-    ("relative", "relative error", "|test − R3| / (R3 + 0.01), mean over RGB", 0.01),
+    ("absolute", "absolute error", "|test − R3|, mean over RGB, W m⁻² sr⁻¹", None),
+    ("relative", "relative error",
+     f"|test − R3| / (R3 + {fmt(RELATIVE_ERROR_EPS)} W m⁻² sr⁻¹), mean over RGB", 0.01),
     ("delta_e", "ΔE00", "ΔE00 (CIEDE2000) of the displayed images", 1.0),
     ("flip", "FLIP", "LDR-FLIP error of the displayed images", 0.01),
 )
@@ -133,41 +152,12 @@ _TEMPLATES = Path(__file__).resolve().parent / "templates"
 # Small helpers
 
 
-def fmt(x, digits: int = 4) -> str:
-    """A number for reading: ``digits`` significant digits, "—" for None."""
-    if x is None:
-        return "—"
-    if isinstance(x, str):
-        return x
-    if isinstance(x, (bool, np.bool_)):
-        return "yes" if x else "no"
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    x = float(x)
-    if math.isnan(x):
-        return "NaN"
-    if math.isinf(x):
-        return "∞" if x > 0 else "−∞"
-    if x == 0:
-        return "0"
-    return f"{x:.{digits}g}"
-
-
-def pct(x, digits: int = 3) -> str:
-    """A fraction as a percentage."""
-    return "—" if x is None or not math.isfinite(float(x)) else f"{100 * float(x):.{digits}g} %"
-
-
-def signed(x, digits: int = 4) -> str:
-    if x is None or isinstance(x, str) or not math.isfinite(float(x)) or float(x) == 0:
-        return fmt(x, digits)
-    return f"{float(x):+.{digits}g}"
-
-
 def scene_slug(name: str) -> str:
-    """A folder name for a scene: letters, digits, ``-`` and ``_`` only."""
-    slug = re.sub(r"[^A-Za-z0-9_-]+", "_", name).strip("_-")
-    return slug[:64] or "scene"
+    """A folder name for a scene: letters, digits, ``-`` and ``_`` only
+    (:func:`compare.io.paths.safe_name`, the one rule for every output name)."""
+    from compare.io.paths import safe_name
+
+    return safe_name(name)
 
 
 def _unique_slugs(names) -> list[str]:
@@ -221,17 +211,22 @@ def _first_sentence(text: str) -> str:
     return re.split(r"(?<=[.!?])\s+(?=[A-Z])", first, maxsplit=1)[0]
 
 
+@functools.lru_cache(maxsize=1)
 def _environment():
+    """The templates' Jinja environment (built once per process: compiling
+    the templates costs more than rendering them)."""
     import jinja2
 
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), autoescape=True,
                              undefined=jinja2.StrictUndefined, trim_blocks=True,
                              lstrip_blocks=True)
-    env.filters.update(num=fmt, pct=pct, signed=signed)
+    env.filters.update(FILTERS)
     return env
 
 
+@functools.lru_cache(maxsize=1)
 def _assets() -> dict:
+    """The inlined CSS and JS (read once per process; callers unpack a copy)."""
     from markupsafe import Markup
 
     css = (_TEMPLATES / "report.css").read_text(encoding="utf-8")
@@ -279,8 +274,24 @@ def _swap_in(new: Path, target: Path) -> None:
             trash.unlink(missing_ok=True)
 
 
+def _lock_report_folder(out_dir: Path):
+    """Hold ``out_dir`` for this report run (:class:`compare.io.lock.FolderLock`).
+
+    A second ``report`` into the same folder refuses at once with
+    :class:`compare.io.lock.FolderBusyError` (naming the first run's pid),
+    before it touches anything there: it never deletes the first run's
+    staging folders. The kernel drops the lock when a run ends however it
+    ends, so a lock file left by a killed run does not block the next one.
+    """
+    from compare.io.lock import FolderLock
+
+    return FolderLock(out_dir, purpose="report").acquire()
+
+
 def _remove_leftovers(out_dir: Path, log) -> None:
-    """Delete staging / trash folders and temporary files a killed run left behind."""
+    """Delete staging / trash folders and temporary files a killed run left
+    behind (call it only while holding :func:`_lock_report_folder`: then no
+    other run's staging folder can be among them)."""
     for p in sorted(out_dir.glob(".*.tmp-*")) + sorted(out_dir.glob(".*.trash-*")):
         if p.is_dir() and not p.is_symlink():
             shutil.rmtree(p, ignore_errors=True)
@@ -322,16 +333,18 @@ def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
     start = time.perf_counter()
     image_files = _write_images(c, folder)
     say(f"images: {len(image_files)} renders as EXR + {len(EV_OFFSETS)} PNG exposures "
-        f"({time.perf_counter() - start:.1f} s)")
+        f"({time.perf_counter() - start:.2f} s)")
 
     start = time.perf_counter()
-    maps = _write_error_maps(c, folder)
+    arrays, reused = comparison_maps(c)
+    maps = _write_error_maps(c, folder, arrays)
+    source = "the comparison's" if reused else "computed once"
     say(f"error maps: {sum(len(v['files']) for v in maps['variants'])} false-colour maps "
-        f"({time.perf_counter() - start:.1f} s)")
+        f"({source}; {time.perf_counter() - start:.2f} s)")
 
     start = time.perf_counter()
-    plots = _write_plots(c, folder, maps.pop("maps"))
-    say(f"plots: {len(plots)} ({time.perf_counter() - start:.1f} s)")
+    plots = _write_plots(c, folder, arrays)
+    say(f"plots: {len(plots)} SVG charts ({time.perf_counter() - start:.2f} s)")
 
     if scene.path and Path(scene.path).is_file():
         shutil.copyfile(scene.path, folder / "scene.toml")
@@ -390,12 +403,32 @@ def _map_vmax(values: list[np.ndarray], floor: float | None) -> tuple[float, boo
     return top, floored
 
 
-def _write_error_maps(c, folder: Path) -> dict:
+def comparison_maps(c) -> tuple[dict, bool]:
+    """The per-pixel error maps of every Phong variant against R3, and whether
+    they came from the comparison.
+
+    Returns ``({variant: {kind: array (H, W) float64}}, reused)`` with the
+    kinds of :func:`compare.analysis.metrics.error_maps` (absolute, relative,
+    delta_e, flip) at the comparison's exposure. When the comparison carries
+    ``maps`` (the arrays its metrics were computed from:
+    ``compute_all(..., return_maps=True)``) they are used as they are;
+    otherwise each variant's maps are computed here, once per page.
+    """
+    variants = [k for k, e in c.images.items() if e.kind == "variant"]
+    own = getattr(c, "maps", None) or {}
+    kinds = [k for k, _, _, _ in ERROR_MAPS]
+    if variants and all(v in own and all(k in own[v] for k in kinds) for v in variants):
+        return {v: own[v] for v in variants}, True
+    ref = c.reference
+    return {v: own[v] if v in own and all(k in own[v] for k in kinds)
+            else error_maps(ref, c.image(v), exposure=c.exposure) for v in variants}, False
+
+
+def _write_error_maps(c, folder: Path, maps: dict) -> dict:
     from compare.report.plots import colour_bar, false_colour_pixels
 
     ref = c.reference
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
-    maps = {k: error_maps(ref, c.image(k), exposure=c.exposure) for k in variants}
     abs_floor = 0.01 * float(np.quantile(luminance(ref.astype(np.float64))[c.mask], 0.99)) \
         if c.mask.any() else None
     scales = {}
@@ -408,7 +441,7 @@ def _write_error_maps(c, folder: Path) -> dict:
     for kind, title, label, _ in ERROR_MAPS:
         vmax, _floored = scales[kind]
         over = any(bool((maps[v][kind][c.mask] > vmax).any()) for v in variants)
-        bars[kind] = f"maps/bar_{kind}.png"
+        bars[kind] = f"maps/bar_{kind}.svg"
         colour_bar(folder / bars[kind], label=label, vmax=vmax, extend="max" if over else "neither")
     rows = []
     for v in variants:
@@ -421,7 +454,7 @@ def _write_error_maps(c, folder: Path) -> dict:
             files.append({"kind": kind, "title": title, "file": name, "bar": bars[kind],
                           "mean": mean})
         rows.append({"key": v, "label": c.images[v].label, "files": files})
-    return {"variants": rows, "maps": maps,
+    return {"variants": rows,
             "scales": [{"kind": k, "title": t, "vmax": scales[k][0], "floored": scales[k][1]}
                        for k, t, _, _ in ERROR_MAPS]}
 
@@ -433,22 +466,22 @@ def _write_plots(c, folder: Path, maps: dict) -> dict:
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
     labels = {k: c.images[k].label for k in variants}
     out = {}
-    out["attribution"] = "plots/attribution.png"
+    out["attribution"] = "plots/attribution.svg"
     plots.attribution_bars(c.attribution, folder / out["attribution"])
     y_ref = luminance(ref)
     signed_err = {labels[k]: luminance(c.image(k).astype(np.float64)) - y_ref for k in variants}
-    out["histogram_luminance"] = "plots/histogram_luminance.png"
+    out["histogram_luminance"] = "plots/histogram_luminance.svg"
     plots.error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
                           symmetric=True,
-                          xlabel="signed luminance error, test − R3, W m$^{-2}$ sr$^{-1}$",
+                          xlabel="signed luminance error, test − R3, W m⁻² sr⁻¹",
                           title="Per-pixel signed luminance error")
     de = {labels[k]: maps[k]["delta_e"] for k in variants}
-    out["histogram_delta_e"] = "plots/histogram_delta_e.png"
+    out["histogram_delta_e"] = "plots/histogram_delta_e.svg"
     plots.error_histogram(de, folder / out["histogram_delta_e"], mask=c.mask,
                           xlabel="ΔE00 (CIEDE2000) of the displayed images",
                           title="Per-pixel colour difference")
     if c.noise:
-        out["convergence"] = "plots/convergence.png"
+        out["convergence"] = "plots/convergence.svg"
         plots.convergence_plot(c.noise, c.images[REFERENCE].render.spp,
                                folder / out["convergence"], labels=labels)
     return out
@@ -456,24 +489,46 @@ def _write_plots(c, folder: Path, maps: dict) -> dict:
 
 def _best(values: list, rule: str):
     vals = [(i, v) for i, v in enumerate(values) if v is not None and math.isfinite(v)]
-    if len(vals) < 2:
-        return None
+    if len(vals) < 2 or len({v for _, v in vals}) == 1:
+        return None  # nothing to choose between: no variant is marked best
     score = {"lower": lambda v: v, "higher": lambda v: -v, "one": lambda v: abs(v - 1.0),
              "zero": lambda v: abs(v)}[rule]
     return min(vals, key=lambda iv: score(iv[1]))[0]
 
 
+def _undefined_notes():
+    """Numbered notes for undefined values: ``note(label, result)`` -> its number."""
+    notes: list[dict] = []
+
+    def note(label: str, result) -> int:
+        for n in notes:
+            if n["reason"] == result.reason and n["label"] == label:
+                return n["n"]
+        notes.append({"n": len(notes) + 1, "label": label, "reason": result.reason})
+        return len(notes)
+
+    return notes, note
+
+
 def _metrics_table(c) -> dict:
+    """Rows of the page's metric table (registry order, ``table`` metrics), each
+    cell ``{"value", "best", "ci", "reason", "note"}``; an undefined value has
+    value None, its reason and the number of its note in ``"undefined"``."""
     variants = [k for k, e in c.images.items() if e.kind == "variant" and k in c.metrics]
+    undefined, note = _undefined_notes()
     rows = []
     for key, label, unit, better in METRICS:
-        values = [c.metrics[v][key].value if key in c.metrics[v] else None for v in variants]
+        results = [c.metrics[v].get(key) for v in variants]
+        values = [None if r is None else r.value for r in results]
         best = _best(values, better)
         cells = []
         for i, v in enumerate(variants):
             ci = c.intervals.get(v, {}).get(key)
+            r = results[i]
+            why = r.reason if r is not None and r.value is None else None
             cells.append({"value": values[i], "best": i == best,
-                          "ci": (ci.low, ci.high) if ci is not None and key == "rmse" else None})
+                          "ci": (ci.low, ci.high) if ci is not None and key == "rmse" else None,
+                          "reason": why, "note": note(label, r) if why else None})
         rows.append({"key": key, "label": label, "unit": unit, "better": better, "cells": cells})
     first = c.metrics[variants[0]] if variants else {}
 
@@ -492,12 +547,12 @@ def _metrics_table(c) -> dict:
         "lab_white": param("delta_e_mean", "illuminant"),
         "lab_white_xy": param("delta_e_mean", "illuminant_xy"),
         "ssim_win": param("ssim", "win_size"), "ssim_gaussian": param("ssim", "gaussian_weights"),
-        "luminance": param("energy_ratio", "luminance_weights"),
+        "luminance": list(LUMINANCE_WEIGHTS),
         "ci_method": (c.intervals.get(variants[0], {}).get("rmse").method
                       if variants and "rmse" in c.intervals.get(variants[0], {}) else None),
     }
     return {"variants": [{"key": v, "label": c.images[v].label} for v in variants],
-            "rows": rows, "notes": notes}
+            "rows": rows, "notes": notes, "undefined": undefined}
 
 
 def _noise_rows(c) -> list:
@@ -542,7 +597,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
     materials = [{"name": m.name, "kd": _short(m.kd), "ks": _short(m.ks), "ka": _short(m.ka),
                   "n": m.shininess, "physical": _short(m.physical) if m.physical else "—"}
                  for m in s.materials.values()]
-    lights = [{"type": getattr(light, "type", "?"), "text": _short(light)} for light in s.lights]
+    lights = light_rows(s.lights)
     v = c.validation
     fa = c.fitted_ambient
     a = c.attribution
@@ -567,8 +622,14 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "step_keys": [st.key for st in a.steps], "step_labels": {st.key: st.label for st in a.steps},
         "fitted": fa, "validation": v, "skipped": c.skipped, "noise_rows": _noise_rows(c),
         "plots": plots, "provenance": prov, "cached_rungs": cached, "renders": renders,
-        "timings": c.timings, "headline": c.headline(),
+        "timings": c.timings, "headline": c.headline(), "headline_reasons": _reasons(c),
     }
+
+
+def _reasons(c, variant: str = "classic") -> dict:
+    """``{metric key: reason}`` of a variant's undefined metrics (the headline's)."""
+    return {k: r.reason for k, r in c.metrics.get(variant, {}).items()
+            if getattr(r, "reason", None)}
 
 
 # ----------------------------------------------------------------------------
@@ -598,7 +659,9 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
 
     Values are the :class:`compare.analysis.metrics.MetricResult` values themselves
     (``rmse_ci_low`` / ``rmse_ci_high``: the RMSE interval's ends; None where
-    a metric is absent).
+    a metric is absent or undefined). ``undefined``: ``{key: reason}`` of the
+    row's undefined metrics (empty when all are defined; in the CSV one
+    ``key: reason; ...`` cell).
     """
     slugs = slugs or _unique_slugs(c.scene.name for c in comparisons)
     rows = []
@@ -617,6 +680,8 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
             row["rmse_ci_high"] = ci.high if ci is not None else None
             row["noise_share_luminance"] = c.noise.get(v, {}).get("noise_share")
             row["validation"] = valid
+            row["undefined"] = {k: r.reason for k, r in m.items()
+                                if getattr(r, "reason", None)}
             rows.append(row)
     return rows
 
@@ -628,7 +693,9 @@ def _csv_text(rows) -> str:
     w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v)
+        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float)
+                        else "; ".join(f"{a}: {b}" for a, b in v.items()) if isinstance(v, dict)
+                        else v)
                     for k, v in r.items()})
     return buf.getvalue()
 
@@ -646,23 +713,38 @@ def summary_markdown(comparisons, slugs=None) -> str:
     q = sorted({c.quality.name for c in comparisons})
     lines.append("## Phong variants against the physical reference (R3)")
     lines.append("")
-    lines.append(f"Quality: {', '.join(q)}. Linear metrics in radiance units (W m^-2 sr^-1); "
+    lines.append(f"Quality: {', '.join(q)}. Radiance metrics in W m⁻² sr⁻¹; "
                  "display metrics (PSNR, SSIM, ΔE00, FLIP) after each scene's exposure and "
                  "sRGB encoding. Values rounded to 4 significant digits; full precision in "
                  "summary.csv / summary.json.")
     lines.append("")
-    head = ["scene", "variant", "RMSE", "RMSE 95 % CI", "MAE", "bias", "rel. MSE",
-            "energy ratio", "PSNR (dB)", "SSIM", "ΔE00 mean", "ΔE00 median", "ΔE00 p95", "FLIP",
-            "HDR-FLIP"]
-    lines.append("| " + " | ".join(head) + " |")
+    keys = [k for k, _, _, _ in METRICS]
+    head = ["scene", "variant"]
+    for k in keys:
+        head.append(METRIC_REGISTRY[k].short)
+        if k == "rmse":
+            head.append("RMSE 95 % CI")
+    lines.append("| " + " | ".join(_md_cell(h) for h in head) + " |")
     lines.append("|" + "|".join([":---", ":---"] + ["---:"] * (len(head) - 2)) + "|")
+    notes: list[str] = []
     for r in summary_rows(comparisons, slugs):
-        ci = ("—" if r["rmse_ci_low"] is None
-              else f"[{fmt(r['rmse_ci_low'])}, {fmt(r['rmse_ci_high'])}]")
-        cells = [r["scene"], r["label"], r["rmse"], ci, r["mae"], r["bias"],
-                 r["relative_mse"], r["energy_ratio"], r["psnr"], r["ssim"], r["delta_e_mean"],
-                 r["delta_e_median"], r["delta_e_p95"], r["flip"], r["hdr_flip"]]
-        lines.append("| " + " | ".join(_md_cell(x) for x in cells) + " |")
+        cells = [_md_cell(r["scene"]), _md_cell(r["label"])]
+        for k in keys:
+            why = r["undefined"].get(k)
+            if why:
+                text = f"{METRIC_REGISTRY[k].label}: {why}"
+                if text not in notes:
+                    notes.append(text)
+                cells.append(f"{NO_VALUE} [{notes.index(text) + 1}]")
+            else:
+                cells.append(_md_cell(r[k]))
+            if k == "rmse":
+                cells.append(NO_VALUE if r["rmse_ci_low"] is None else _md_cell(
+                    f"[{fmt(r['rmse_ci_low'])}, {fmt(r['rmse_ci_high'])}]"))
+        lines.append("| " + " | ".join(cells) + " |")
+    if notes:
+        lines.append("")
+        lines += [f"[{i}] undefined: {_md_cell(t)}  " for i, t in enumerate(notes, start=1)]
     lines.append("")
     lines.append("## Attribution of the classic Phong error (P − R3), share of the summed step MSE")
     lines.append("")
@@ -720,7 +802,7 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
                      "spp": c.images[REFERENCE].render.spp,
                      "thumb_ref": f"{slug}/images/{_resolve(c, REFERENCE)}.png",
                      "thumb_phong": f"{slug}/images/classic.png" if "classic" in c.images else None,
-                     "seconds": c.timings.get("total")})
+                     "seconds": c.timings.get("total"), "reasons": _reasons(c)})
     prov = comparisons[0].provenance if comparisons else {}
     html = _environment().get_template("index.html").render(
         rows=rows, generated=_now(), version=__version__, provenance=prov,
@@ -731,6 +813,22 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
 
 # ----------------------------------------------------------------------------
 # The whole report
+
+
+def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
+    """Make ``exc`` name the scene it failed on, keeping its type (and so the
+    command line's exit code):
+    ``scene 'dark' (scenes/dark.toml) failed while comparing: <message>``.
+
+    The message is prefixed where it is the exception's first argument (every
+    exception whose text comes from its arguments); the same words are also
+    added as a note, which tracebacks show for any exception.
+    """
+    where = f"scene {scene.name!r} ({scene.path or 'not from a file'}) failed while {doing}"
+    exc.add_note(where)
+    if (type(exc).__str__ is BaseException.__str__ and exc.args
+            and isinstance(exc.args[0], str) and not exc.args[0].startswith("scene ")):
+        exc.args = (f"{where}: {exc.args[0]}",) + exc.args[1:]
 
 
 def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
@@ -760,8 +858,10 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
     scenes = [load_scene(p) for p in scene_paths]
     if not scenes:
         raise ValueError("build_report needs at least one scene file")
+    from compare.io.paths import check_writable_folder
+
+    check_writable_folder(out, what="report folder")  # before any rendering; names the path
     out.mkdir(parents=True, exist_ok=True)
-    _remove_leftovers(out, log)
     slugs = _unique_slugs(s.name for s in scenes)
     work = []
     for s in scenes:
@@ -779,26 +879,36 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
         left = done_seconds / done_work * remaining_work
         return f"about {left:.0f} s left (estimated from {len(comparisons)} finished scene(s))"
 
+    lock = _lock_report_folder(out)  # a second writer of `out` refuses here, touching nothing
     try:
+        _remove_leftovers(out, log)
         for i, (scene, slug) in enumerate(zip(scenes, slugs), start=1):
             prefix = f"[{i}/{n}]"
             sc = scaled_scene(scene, q)
             log(f"{prefix} {scene.name}: {sc.camera.width}x{sc.camera.height}, "
                 f"{sc.render.spp} spp, quality {q.name}; {eta(sum(work[i - 1:]))}")
             start = time.perf_counter()
-            c = compare_scene(scene, quality=q, cache=cache, progress=progress,
-                              log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            try:
+                c = compare_scene(scene, quality=q, cache=cache, progress=progress,
+                                  log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            except Exception as exc:
+                _name_the_scene(exc, scene, "comparing")
+                raise
             compared = time.perf_counter() - start
             tmp = _stage_dir(out, slug)
             staged.append((tmp, out / slug))
-            _write_scene_folder(c, tmp, index_href="../index.html",
-                                log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            try:
+                _write_scene_folder(c, tmp, index_href="../index.html",
+                                    log=lambda msg, p=prefix: log(f"{p} {msg}"))
+            except Exception as exc:
+                _name_the_scene(exc, scene, "writing its page")
+                raise
             comparisons.append(c)
             seconds = time.perf_counter() - start
             done_work += work[i - 1]
             done_seconds += seconds
             log(f"{prefix} {scene.name}: done in {seconds:.1f} s (comparison {compared:.1f} s, "
-                f"page {seconds - compared:.1f} s); {eta(sum(work[i:]))}"
+                f"page {seconds - compared:.2f} s); {eta(sum(work[i:]))}"
                 if i < n else f"{prefix} {scene.name}: done in {seconds:.1f} s")
         swapping = True
         for tmp, target in staged:
@@ -813,6 +923,8 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
                 if swapping else f"nothing was replaced: the report in {out} is as it was")
         log(f"report: stopped ({type(exc).__name__}{': ' + str(exc) if str(exc) else ''}); {what}")
         raise
+    finally:
+        lock.release()
     log(f"report: {len(comparisons)} scene(s) in {time.perf_counter() - t0:.1f} s")
     log(str(index.resolve()))
     return index

@@ -1,20 +1,34 @@
-"""Plots for the report: pure functions that write one PNG each.
+"""Plots for the report: pure functions that write one image file each.
 
 Every function takes plain data (arrays, dicts, the attribution value) and a
-target path, draws with matplotlib's Agg canvas (no display, no pyplot, no
-global backend switch), writes the PNG atomically
-(:func:`compare.io.images.atomic_path`) and returns its path. What a plot's
-scale means is stored next to the pixels, in PNG text chunks: ``lc.plot``
-(the function), and for :func:`false_colour` ``lc.vmin``, ``lc.vmax`` and
-``lc.colormap`` (``repr`` of the floats), so a test or a reader can check the
-colour bar without reading pixels.
+target path, writes atomically (:func:`compare.io.images.atomic_path` /
+:func:`~compare.io.images.atomic_write_text`) and returns the path.
+
+Two kinds of output:
+
+- **SVG charts** for the report page (:func:`attribution_bars`,
+  :func:`error_histogram`, :func:`convergence_plot`, :func:`colour_bar`),
+  drawn as SVG text by :mod:`compare.report.svg`: a few milliseconds each.
+  What a chart's scale means is stored on its root element as attributes
+  ``data-lc-plot`` (the function) and, for :func:`colour_bar`,
+  ``data-lc-vmin`` / ``data-lc-vmax`` / ``data-lc-colormap`` (``repr`` of
+  the floats).
+- **PNG images**: :func:`false_colour_pixels` (one PNG pixel per image
+  pixel, through the colour map's table: numpy and Pillow, no figure) for
+  the report's error maps, and matplotlib's Agg canvas (no display, no
+  pyplot, no global backend switch) for the command line's
+  :func:`false_colour` (``diff --maps``) and :func:`sweep_lines`
+  (``sweep --plot``). Their scale is in PNG text chunks ``lc.plot``,
+  ``lc.vmin``, ``lc.vmax``, ``lc.colormap``.
 
 Arrays follow the project's conventions: images (H, W, 3) linear RGB
 radiance, error maps (H, W) float, masks (H, W) bool (True = compared).
+Units in labels are written with Unicode superscripts (W m⁻² sr⁻¹).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -22,11 +36,14 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from compare.io.images import atomic_path
+from compare.report.format import fmt
+from compare.report.svg import Canvas, Scale, text_width, tick_label
 
-__all__ = ["false_colour", "false_colour_pixels", "colour_bar", "attribution_bars", "error_histogram", "convergence_plot",
-           "sweep_lines", "predicted_mse", "DPI"]
+__all__ = ["false_colour", "false_colour_pixels", "colour_bar", "colormap_lut",
+           "attribution_bars", "error_histogram", "convergence_plot", "sweep_lines",
+           "predicted_mse", "DPI"]
 
-#: Resolution of every plot (pixels per inch of the figure size).
+#: Resolution of the matplotlib PNG plots (pixels per inch of the figure size).
 DPI = 110
 
 #: Colour of pixels that are not compared (emitters seen directly), in false-colour maps.
@@ -68,7 +85,82 @@ def _label_axes(ax, xlabel: str, ylabel: str, title: str | None) -> None:
 
 
 def _finite(x) -> bool:
-    return x is not None and isinstance(x, (int, float, np.floating)) and math.isfinite(float(x))
+    return (x is not None and isinstance(x, (int, float, np.floating))
+            and not isinstance(x, bool) and math.isfinite(float(x)))
+
+
+@functools.lru_cache(maxsize=8)
+def colormap_lut(cmap: str = "magma") -> np.ndarray:
+    """The 256-entry sRGB table of a matplotlib colour map, array (256, 3) uint8 (read-only)."""
+    from matplotlib import colormaps
+
+    lut = (np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5)
+    lut = lut.astype(np.uint8)
+    lut.setflags(write=False)
+    return lut
+
+
+def _hex(rgb) -> str:
+    return "#" + "".join(f"{int(c):02x}" for c in rgb)
+
+
+# ----------------------------------------------------------------------------
+# SVG chart pieces
+
+
+def _frame(cv: Canvas, x0, y0, x1, y1):
+    """The plot area's border."""
+    cv.rect(x0, y0, x1 - x0, y1 - y0, fill="none", stroke="#444", width=0.8)
+
+
+def _x_axis(cv: Canvas, sx: Scale, y_bottom, y_top, *, label: str | None, size=11.0,
+            grid=True, percent=False):
+    for t in sx.ticks():
+        x = sx(t)
+        if grid:
+            cv.line(x, y_top, x, y_bottom, stroke="#000", width=0.6, opacity=0.12)
+        cv.line(x, y_bottom, x, y_bottom + 4, stroke="#444", width=0.8)
+        text = f"{fmt(100 * t, 3)} %" if percent else tick_label(t, log=sx.log)
+        cv.text(x, y_bottom + 6 + size, text, size=size - 1, anchor="middle")
+    if label:
+        cv.text((sx.px0 + sx.px1) / 2, y_bottom + 2 * size + 14, label, size=size,
+                anchor="middle")
+
+
+def _y_axis(cv: Canvas, sy: Scale, x_left, x_right, *, label: str | None, size=11.0,
+            grid=True, label_x: float | None = None):
+    for t in sy.ticks():
+        y = sy(t)
+        if grid:
+            cv.line(x_left, y, x_right, y, stroke="#000", width=0.6, opacity=0.12)
+        cv.line(x_left - 4, y, x_left, y, stroke="#444", width=0.8)
+        cv.text(x_left - 6, y, tick_label(t, log=sy.log), size=size - 1, anchor="end",
+                baseline="middle")
+    if label:
+        lx = label_x if label_x is not None else 14
+        cv.text(lx, (sy.px0 + sy.px1) / 2, label, size=size, anchor="middle", rotate=-90)
+
+
+def _legend(cv: Canvas, entries, *, x, y, corner="top-right", size=10.5):
+    """``entries``: [(label, colour, dash)] drawn as line samples with text."""
+    if not entries:
+        return
+    w = 24 + max(text_width(e[0], size) for e in entries) + 10
+    h = len(entries) * (size + 5) + 6
+    if corner.endswith("right"):
+        x = x - w
+    if corner.startswith("bottom"):
+        y = y - h
+    cv.rect(x, y, w, h, fill="#fff", opacity=0.85)
+    for i, (label, colour, dash) in enumerate(entries):
+        yy = y + 4 + (i + 0.5) * (size + 5)
+        cv.line(x + 5, yy, x + 23, yy, stroke=colour, width=1.6, dash=dash)
+        cv.text(x + 28, yy, label, size=size, baseline="middle")
+
+
+def _title(cv: Canvas, title: str | None, size=12.5):
+    if title:
+        cv.text(cv.width / 2, 16, title, size=size, anchor="middle", weight="600")
 
 
 # ----------------------------------------------------------------------------
@@ -162,20 +254,19 @@ def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: flo
     """The map alone, one PNG pixel per image pixel, through ``cmap``'s 256-entry table.
 
     The fast path for reports, where many maps share one colour scale and
-    :func:`colour_bar` draws that scale once. Values are clipped to
+    :func:`colour_bar` draws that scale once (numpy and Pillow, no figure). Values are clipped to
     [vmin, vmax] (``vmax=None``: as :func:`false_colour`); masked and NaN
     pixels are grey. Text chunks ``lc.vmin`` / ``lc.vmax`` / ``lc.colormap``
     hold the scale.
     """
-    from matplotlib import colormaps
     from PIL import Image, PngImagePlugin
 
     data = _masked_map(error_map, mask)
     vmax = _map_range(data, vmin, vmax)
-    lut = (np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5).astype(np.uint8)
+    lut = colormap_lut(cmap)
     t = np.clip((data.filled(vmin) - vmin) / (vmax - vmin), 0.0, 1.0)
     rgb = lut[np.rint(t * 255).astype(np.intp)]
-    grey = (np.asarray(_rgb_of(MASKED_COLOUR)) * 255 + 0.5).astype(np.uint8)
+    grey = np.frombuffer(bytes.fromhex(MASKED_COLOUR[1:]), dtype=np.uint8)
     rgb[np.ma.getmaskarray(data)] = grey
     info = PngImagePlugin.PngInfo()
     for key, value in (("lc.plot", "false_colour_pixels"), ("lc.vmin", repr(float(vmin))),
@@ -184,35 +275,48 @@ def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: flo
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
-        Image.fromarray(rgb, "RGB").save(tmp, format="PNG", pnginfo=info)
+        # zlib level 1: half the encoding time of the default 6, files ~5 % larger
+        Image.fromarray(rgb, "RGB").save(tmp, format="PNG", pnginfo=info, compress_level=1)
     return path
 
 
-def _rgb_of(colour) -> tuple:
-    from matplotlib.colors import to_rgb
-
-    return to_rgb(colour)
-
-
 def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = "magma",
-               extend: str = "neither", width_in: float = 3.0) -> Path:
-    """A horizontal colour bar from ``vmin`` to ``vmax`` with ``label`` (units),
-    for maps drawn by :func:`false_colour_pixels`; ``extend`` "max" draws the
-    arrow that says brighter values were clipped."""
-    from matplotlib import colormaps
-    from matplotlib.cm import ScalarMappable
-    from matplotlib.colors import Normalize
+               extend: str = "neither", width_px: float = 300.0) -> Path:
+    """A horizontal colour bar from ``vmin`` to ``vmax`` with ``label`` (units), as SVG,
+    for maps drawn by :func:`false_colour_pixels`.
 
+    ``extend`` "max" draws the arrow that says brighter values were clipped
+    ("min" / "both" likewise). The root element carries ``data-lc-vmin``,
+    ``data-lc-vmax``, ``data-lc-colormap`` and ``data-lc-label``.
+    """
     if not (math.isfinite(vmin) and math.isfinite(vmax) and vmax > vmin):
         raise ValueError(f"need finite vmin < vmax, got vmin={vmin!r}, vmax={vmax!r}")
-    fig = _figure(width_in, 0.62, layout=None)
-    cax = fig.add_axes((0.05, 0.62, 0.9, 0.3))
-    bar = fig.colorbar(ScalarMappable(norm=Normalize(vmin=vmin, vmax=vmax), cmap=colormaps[cmap]),
-                       cax=cax, orientation="horizontal", extend=extend, extendfrac=0.04)
-    bar.set_label(label, fontsize=7.5, labelpad=2)
-    bar.ax.tick_params(labelsize=7, length=2, pad=1.5)
-    return _save(fig, path, "colour_bar", **{"lc.vmin": float(vmin), "lc.vmax": float(vmax),
-                                              "lc.colormap": cmap, "lc.label": label})
+    if extend not in ("neither", "min", "max", "both"):
+        raise ValueError(f"extend must be neither, min, max or both, got {extend!r}")
+    lut = colormap_lut(cmap)
+    cv = Canvas(width_px, 64, desc=f"colour bar: {label}, {fmt(vmin)} to {fmt(vmax)}",
+                meta={"lc-plot": "colour_bar", "lc-vmin": repr(float(vmin)),
+                      "lc-vmax": repr(float(vmax)), "lc-colormap": cmap, "lc-label": label})
+    arrow = 9.0
+    x0 = 12 + (arrow if extend in ("min", "both") else 0)
+    x1 = width_px - 12 - (arrow if extend in ("max", "both") else 0)
+    y0, h = 6.0, 13.0
+    grad = cv.gradient("lc-bar", [_hex(lut[i]) for i in np.linspace(0, 255, 33).astype(int)])
+    cv.rect(x0, y0, x1 - x0, h, fill=f"url(#{grad})")
+    if extend in ("max", "both"):
+        cv.path(f"M{x1:.2f},{y0:.2f} L{x1 + arrow:.2f},{y0 + h / 2:.2f} L{x1:.2f},{y0 + h:.2f} Z",
+                fill=_hex(lut[-1]))
+    if extend in ("min", "both"):
+        cv.path(f"M{x0:.2f},{y0:.2f} L{x0 - arrow:.2f},{y0 + h / 2:.2f} L{x0:.2f},{y0 + h:.2f} Z",
+                fill=_hex(lut[0]))
+    cv.rect(x0, y0, x1 - x0, h, fill="none", stroke="#444", width=0.6)
+    sx = Scale(vmin, vmax, x0, x1)
+    for t in sx.ticks(4):
+        x = sx(t)
+        cv.line(x, y0 + h, x, y0 + h + 3, stroke="#444", width=0.8)
+        cv.text(x, y0 + h + 14, tick_label(t), size=10.5, anchor="middle")
+    cv.text(width_px / 2, 58, label, size=11, anchor="middle")
+    return cv.save(path)
 
 
 # ----------------------------------------------------------------------------
@@ -220,40 +324,73 @@ def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = 
 
 
 def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
-    """Bar chart of an :class:`compare.analysis.attribution.Attribution`.
+    """Bar chart (SVG) of an :class:`compare.analysis.attribution.Attribution`.
 
     Left: each step's signed energy (mean luminance of the step image,
-    W m^-2 sr^-1) with +-1 standard error where known, and the total
-    P - R3 (the energies add up to it). Right: each step's share of the
-    summed step MSE.
+    W m⁻² sr⁻¹) with ±1 standard error where known, and the total P − R3 (the
+    energies add up to it). Right: each step's share of the summed step MSE.
+    Steps whose numbers are undefined (None / NaN: a scene without light)
+    draw no bar and print a dash.
     """
     steps = list(attribution.steps)
-    labels = [f"{s.label}\n({s.definition})" for s in steps]
-    energies = [s.energy for s in steps]
-    errs = [s.energy_stderr if _finite(s.energy_stderr) else 0.0 for s in steps]
-    fig = _figure(8.6, 0.55 * (len(steps) + 1) + 1.2)
-    ax_e, ax_m = fig.subplots(1, 2, sharey=True, width_ratios=(1.25, 1))
-    y = np.arange(len(steps) + 1)
-    colours = [PALETTE[0] if e >= 0 else PALETTE[1] for e in energies] + ["#444444"]
-    ax_e.barh(y, energies + [attribution.total_energy], xerr=errs + [0.0], color=colours,
-              capsize=3, error_kw={"elinewidth": 1})
-    ax_e.axvline(0.0, color="black", linewidth=0.8)
-    ax_e.set_yticks(y, labels + ["total\n(P - R3)"], fontsize=8)
-    ax_e.invert_yaxis()
-    ax_e.set_xlabel("energy: mean luminance, W m$^{-2}$ sr$^{-1}$ (+-1 s.e.)", fontsize=8)
-    ax_e.tick_params(axis="x", labelsize=7)
-    ax_e.grid(axis="x", alpha=0.3)
-    shares = [s.mse_share for s in steps]
-    ax_m.barh(y[:-1], shares, color=PALETTE[2])
-    for yi, sh in zip(y[:-1], shares):
-        ax_m.text(sh, yi, f" {100 * sh:.1f} %", va="center", fontsize=7)
-    ax_m.set_xlim(0, max(1.0, max(shares, default=0) * 1.2))
-    ax_m.set_xlabel("share of the summed step MSE", fontsize=8)
-    ax_m.tick_params(axis="x", labelsize=7)
-    ax_m.grid(axis="x", alpha=0.3)
-    fig.suptitle(title or "What each effect contributes to the error of classic Phong vs R3",
-                 fontsize=9)
-    return _save(fig, path, "attribution_bars")
+    rows = [(s.label, f"({s.definition})") for s in steps] + [("total", "(P − R3)")]
+    energies = [float(s.energy) if _finite(s.energy) else None for s in steps]
+    energies.append(float(attribution.total_energy) if _finite(attribution.total_energy) else None)
+    errs = [float(s.energy_stderr) if _finite(s.energy_stderr) else 0.0 for s in steps] + [0.0]
+    shares = [float(s.mse_share) if _finite(s.mse_share) else None for s in steps]
+
+    size = 11.0
+    row_h = 40.0
+    label_w = max(text_width(t, size) for pair in rows for t in pair) + 14
+    width = 860.0
+    top, bottom = 30.0, 48.0
+    height = top + row_h * len(rows) + bottom
+    gap = 26.0
+    left0 = label_w
+    avail = width - left0 - 16 - gap
+    left1 = left0 + avail * 0.56
+    right0 = left1 + gap
+    right1 = width - 16
+    y0, y1 = top, top + row_h * len(rows)
+    cv = Canvas(width, height, meta={"lc-plot": "attribution_bars"},
+                desc="attribution of the classic Phong error: energy and MSE share per step")
+    _title(cv, title or "What each effect contributes to the error of classic Phong vs R3")
+
+    lo = min([0.0] + [e - d for e, d in zip(energies, errs) if e is not None])
+    hi = max([0.0] + [e + d for e, d in zip(energies, errs) if e is not None])
+    pad = 0.08 * (hi - lo) if hi > lo else 1.0
+    sx = Scale(lo - pad if lo < 0 else lo, hi + pad if hi > 0 else hi + (pad if lo == hi else 0),
+               left0, left1)
+    _x_axis(cv, sx, y1, y0, label="energy: mean luminance, W m⁻² sr⁻¹ (±1 s.e.)", size=size)
+    for i, ((label, definition), e, d) in enumerate(zip(rows, energies, errs)):
+        yc = y0 + (i + 0.5) * row_h
+        cv.text(left0 - 8, yc - 6, label, size=size, anchor="end", baseline="middle")
+        cv.text(left0 - 8, yc + 7, definition, size=size - 1, anchor="end", baseline="middle",
+                fill="#555")
+        if e is None:
+            cv.text(sx(0.0) + 4, yc, "—", size=size, baseline="middle")
+            continue
+        colour = "#444444" if i == len(rows) - 1 else (PALETTE[0] if e >= 0 else PALETTE[1])
+        cv.rect(sx(0.0), yc - row_h * 0.3, sx(e) - sx(0.0), row_h * 0.6, fill=colour)
+        if d > 0:
+            cv.line(sx(e - d), yc, sx(e + d), yc, stroke="#000", width=1)
+            for xe in (sx(e - d), sx(e + d)):
+                cv.line(xe, yc - 4, xe, yc + 4, stroke="#000", width=1)
+    cv.line(sx(0.0), y0, sx(0.0), y1, stroke="#000", width=0.9)
+    _frame(cv, left0, y0, left1, y1)
+
+    top_share = max([1.0] + [s * 1.2 for s in shares if s is not None])
+    ss = Scale(0.0, top_share, right0, right1)
+    _x_axis(cv, ss, y1, y0, label="share of the summed step MSE", size=size, percent=True)
+    for i, sh in enumerate(shares):
+        yc = y0 + (i + 0.5) * row_h
+        if sh is None:
+            cv.text(right0 + 4, yc, "—", size=size, baseline="middle")
+            continue
+        cv.rect(right0, yc - row_h * 0.3, ss(sh) - right0, row_h * 0.6, fill=PALETTE[2])
+        cv.text(ss(sh) + 4, yc, f"{fmt(100 * sh, 3)} %", size=size - 1, baseline="middle")
+    _frame(cv, right0, y0, right1, y1)
+    return cv.save(path)
 
 
 # ----------------------------------------------------------------------------
@@ -261,20 +398,19 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
 
 
 def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "per-pixel error",
-                    mask=None,
-                    bins: int = 80, symmetric: bool = False,
+                    mask=None, bins: int = 80, symmetric: bool = False,
                     log: bool = True, title: str | None = None) -> Path:
-    """Overlaid histograms (step lines) of per-pixel errors, one line per entry.
+    """Overlaid histograms (step lines, SVG) of per-pixel errors, one line per entry.
 
     Parameters
     ----------
-    errors : {label: array (H, W)}, e.g. the signed luminance error test - ref
+    errors : {label: array (H, W)}, e.g. the signed luminance error test − ref
         of each Phong variant, or its Delta E map. NaN / Inf values are left out.
     xlabel : the x axis, with units.
     mask : bool (H, W) or None, pixels to include.
     bins : number of bins, shared by all entries.
     symmetric : bins symmetric around 0 (for signed errors; a line marks 0).
-    log : logarithmic counts.
+    log : logarithmic counts (empty bins drop to the axis).
 
     The range ends at the 99.9th percentile of the pooled values (of |value|
     when symmetric); values beyond are counted in the outermost bins.
@@ -288,7 +424,7 @@ def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "pe
             a = a[np.asarray(mask, bool)]
         a = a.ravel()
         values[name] = a[np.isfinite(a)]
-    pooled = np.concatenate([v for v in values.values()]) if values else np.zeros(0)
+    pooled = np.concatenate(list(values.values()))
     if pooled.size == 0:
         lo, hi = -1.0, 1.0
     elif symmetric:
@@ -299,17 +435,34 @@ def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "pe
         if hi <= lo:
             hi = lo + 1.0
     edges = np.linspace(lo, hi, bins + 1)
-    fig = _figure(5.6, 3.4)
-    ax = fig.add_subplot()
-    for i, (name, v) in enumerate(values.items()):
-        counts, _ = np.histogram(np.clip(v, lo, hi), bins=edges)
-        ax.stairs(counts, edges, label=name, color=PALETTE[i % len(PALETTE)], linewidth=1.4)
+    counts = {name: np.histogram(np.clip(v, lo, hi), bins=edges)[0] for name, v in values.items()}
+    top = max([1] + [int(c.max()) for c in counts.values() if c.size])
+
+    width, height = 560.0, 340.0
+    x0, x1, y0, y1 = 64.0, width - 14, 28.0, height - 48
+    cv = Canvas(width, height, meta={"lc-plot": "error_histogram"},
+                desc=f"histogram: {xlabel}")
+    _title(cv, title)
+    sx = Scale(lo, hi, x0, x1)
+    sy = Scale(0.7, top * 1.6, y1, y0, log=True) if log else Scale(0.0, top * 1.08, y1, y0)
+    _x_axis(cv, sx, y1, y0, label=xlabel)
+    _y_axis(cv, sy, x0, x1, label="pixels" + (" (log)" if log else ""))
+    clip = cv.clip_rect("lc-area", x0, y0, x1 - x0, y1 - y0)
     if symmetric:
-        ax.axvline(0.0, color="black", linewidth=0.8)
-    if log:
-        ax.set_yscale("log")
-    _label_axes(ax, xlabel, "pixels" + (" (log)" if log else ""), title)
-    return _save(fig, path, "error_histogram")
+        cv.line(sx(0.0), y0, sx(0.0), y1, stroke="#000", width=0.9)
+    xs = sx(edges)
+    entries = []
+    for i, (name, c) in enumerate(counts.items()):
+        colour = PALETTE[i % len(PALETTE)]
+        ys = sy(np.maximum(c, 0.7)) if log else sy(c)
+        d = [f"M{xs[0]:.2f},{y1:.2f}"]
+        d += [f"V{yk:.2f}H{xk:.2f}" for yk, xk in zip(ys.tolist(), xs[1:].tolist())]
+        d.append(f"V{y1:.2f}")
+        cv.path("".join(d), stroke=colour, width=1.4, clip=clip)
+        entries.append((name, colour, None))
+    _frame(cv, x0, y0, x1, y1)
+    _legend(cv, entries, x=x1 - 6, y=y0 + 6)
+    return cv.save(path)
 
 
 # ----------------------------------------------------------------------------
@@ -330,7 +483,7 @@ def predicted_mse(debiased: float, noise_term: float, spp_now: float, spp) -> np
 def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
                      labels: Mapping[str, str] | None = None, span: tuple = (1 / 16, 1024),
                      title: str | None = None) -> Path:
-    """Luminance RMSE against the reference's spp, predicted from the measured variance.
+    """Luminance RMSE against the reference's spp, predicted from the measured variance (SVG).
 
     Parameters
     ----------
@@ -345,41 +498,65 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
     Each variant's solid line is ``sqrt(debiased + noise * spp / s)``
     (:func:`predicted_mse`), its dashed line the converged error
     ``sqrt(debiased)`` it tends to; the dotted black line is the reference's
-    noise alone ``sqrt(noise * spp / s)``. Dots: the measured values at ``spp``.
+    noise alone ``sqrt(noise * spp / s)``. Dots: the measured values at
+    ``spp``. Variants with undefined numbers are left out. The root element
+    carries ``data-lc-spp``.
     """
     if not spp > 0:
         raise ValueError(f"spp must be > 0, got {spp!r}")
-    s = np.geomspace(spp * span[0], spp * span[1], 200)
-    fig = _figure(5.8, 3.8)
-    ax = fig.add_subplot()
-    noise_values = []
-    for i, (key, n) in enumerate(noise.items()):
-        c = PALETTE[i % len(PALETTE)]
-        name = (labels or {}).get(key, key)
-        deb = float(n["debiased_mse_luminance"])
-        nt = float(n["noise_luminance"])
-        noise_values.append(nt)
-        ax.plot(s, np.sqrt(predicted_mse(deb, nt, spp, s)), color=c, linewidth=1.5, label=name)
+    s = np.geomspace(spp * span[0], spp * span[1], 120)
+    series = []
+    for key, n in noise.items():
+        deb, nt, m = (n.get("debiased_mse_luminance"), n.get("noise_luminance"),
+                      n.get("mse_luminance"))
+        if not (_finite(deb) and _finite(nt)):
+            continue
+        series.append((key, float(deb), float(nt), float(m) if _finite(m) else None))
+    ys_all = []
+    for _, deb, nt, m in series:
+        ys_all.append(np.sqrt(predicted_mse(deb, nt, spp, s)))
         if deb > 0:
-            ax.axhline(math.sqrt(deb), color=c, linestyle="--", linewidth=0.9, alpha=0.8)
-        ax.plot([spp], [math.sqrt(max(float(n["mse_luminance"]), 0.0)) or np.nan], "o", color=c,
-                markersize=4)
-    if noise_values:
-        nt = float(np.max(noise_values))
-        if nt > 0:
-            ax.plot(s, np.sqrt(nt * spp / s), color="black", linestyle=":", linewidth=1.2,
-                    label="reference noise alone")
-    ax.axvline(spp, color="#777777", linewidth=0.8, label=f"now: {spp:g} spp (dots: measured)")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("reference samples per pixel", fontsize=8)
-    ax.set_ylabel("luminance RMSE vs reference, W m$^{-2}$ sr$^{-1}$", fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, frameon=False, loc="lower left")
-    ax.set_title(title or "Predicted from the measured variance (dashed: converged error)",
-                 fontsize=9)
-    return _save(fig, path, "convergence_plot", **{"lc.spp": float(spp)})
+            ys_all.append(np.array([math.sqrt(deb)]))
+        if m is not None and m > 0:
+            ys_all.append(np.array([math.sqrt(m)]))
+    nt_max = max([nt for _, _, nt, _ in series], default=0.0)
+    noise_line = np.sqrt(nt_max * spp / s) if nt_max > 0 else None
+    if noise_line is not None:
+        ys_all.append(noise_line)
+    pos = np.concatenate(ys_all) if ys_all else np.zeros(0)
+    pos = pos[np.isfinite(pos) & (pos > 0)]
+    ylo, yhi = (float(pos.min()) / 1.3, float(pos.max()) * 1.3) if pos.size else (1e-3, 1.0)
+
+    width, height = 580.0, 380.0
+    x0, x1, y0, y1 = 70.0, width - 14, 28.0, height - 48
+    cv = Canvas(width, height, meta={"lc-plot": "convergence_plot", "lc-spp": repr(float(spp))},
+                desc="predicted luminance RMSE against the reference's samples per pixel")
+    _title(cv, title or "Predicted from the measured variance (dashed: converged error)")
+    sx = Scale(float(s[0]), float(s[-1]), x0, x1, log=True)
+    sy = Scale(ylo, yhi, y1, y0, log=True)
+    _x_axis(cv, sx, y1, y0, label="reference samples per pixel")
+    _y_axis(cv, sy, x0, x1, label="luminance RMSE vs reference, W m⁻² sr⁻¹")
+    clip = cv.clip_rect("lc-area", x0, y0, x1 - x0, y1 - y0)
+    entries = []
+    xs = sx(s)
+    for i, (key, deb, nt, m) in enumerate(series):
+        colour = PALETTE[i % len(PALETTE)]
+        cv.polyline(xs, sy(np.sqrt(predicted_mse(deb, nt, spp, s))), stroke=colour, width=1.5,
+                    clip=clip)
+        if deb > 0:
+            yf = sy(math.sqrt(deb))
+            cv.line(x0, yf, x1, yf, stroke=colour, width=0.9, dash="5 3", opacity=0.8)
+        if m is not None and m > 0:
+            cv.circle(sx(spp), sy(math.sqrt(m)), 3.2, fill=colour)
+        entries.append(((labels or {}).get(key, key), colour, None))
+    if noise_line is not None:
+        cv.polyline(xs, sy(noise_line), stroke="#000", width=1.2, dash="1.5 2.5", clip=clip)
+        entries.append(("reference noise alone", "#000", "1.5 2.5"))
+    cv.line(sx(spp), y0, sx(spp), y1, stroke="#777", width=0.8)
+    entries.append((f"now: {fmt(spp)} spp (dots: measured)", "#777", None))
+    _frame(cv, x0, y0, x1, y1)
+    _legend(cv, entries, x=x0 + 6, y=y1 - 6, corner="bottom-left")
+    return cv.save(path)
 
 
 # ----------------------------------------------------------------------------

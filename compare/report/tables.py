@@ -1,43 +1,43 @@
 """Plain-text tables for the terminal (``diff``, ``compare``): what pbrt's
 ``imgtool diff`` or tev's statistics show, with the settings beside the
-numbers. Pure formatting of results computed elsewhere."""
+numbers. Pure formatting of results computed elsewhere.
+
+Metric names, labels and units come from the registry
+(:data:`compare.analysis.metrics.METRICS`); numbers from the one formatter
+(:mod:`compare.report.format`). An undefined metric prints a dash, and the
+reason follows the table as a numbered note (``[1] energy_ratio: ...``).
+"""
 
 from __future__ import annotations
 
-import math
+from compare.analysis.metrics import METRICS, metric
+from compare.report.format import NO_VALUE, fmt, pct, signed
 
 __all__ = ["metrics_table", "variants_table", "attribution_table", "regions_table",
-           "ambient_table", "comparison_text", "fmt"]
+           "ambient_table", "comparison_text", "fmt", "VARIANT_COLUMNS"]
 
-#: Display names and units of :func:`compare.analysis.metrics.compute_all`'s results.
-METRIC_LABELS = {
-    "mse": ("MSE", "(W m^-2 sr^-1)^2"),
-    "rmse": ("RMSE", "W m^-2 sr^-1"),
-    "mae": ("MAE", "W m^-2 sr^-1"),
-    "relative_mse": ("relative MSE", "1"),
-    "bias": ("bias (test - ref)", "W m^-2 sr^-1"),
-    "energy_ratio": ("energy ratio (test / ref)", "1"),
-    "psnr": ("PSNR", "dB"),
-    "ssim": ("SSIM", "1"),
-    "delta_e_mean": ("Delta E 2000 mean", "1"),
-    "delta_e_median": ("Delta E 2000 median", "1"),
-    "delta_e_p95": ("Delta E 2000 p95", "1"),
-    "flip": ("FLIP (LDR)", "1"),
-    "hdr_flip": ("HDR-FLIP", "1"),
-}
+#: The metrics of :func:`variants_table`, one column each (keys of the registry).
+VARIANT_COLUMNS = ("rmse", "bias", "energy_ratio", "psnr", "ssim", "delta_e_mean", "flip")
 
 
-def fmt(value, digits: int = 4) -> str:
-    """Numbers for tables: None -> '-', inf -> 'inf', else ``digits`` significant."""
-    if value is None:
-        return "-"
-    if isinstance(value, str):
-        return value
-    if math.isinf(value):
-        return "inf" if value > 0 else "-inf"
-    if math.isnan(value):
-        return "nan"
-    return f"{value:.{digits}g}"
+class _Notes:
+    """Numbered footnotes for undefined values: ``cell(result)`` -> "— [1]"."""
+
+    def __init__(self):
+        self.reasons: list[str] = []
+
+    def cell(self, result, digits: int = 4) -> str:
+        if result is None:
+            return NO_VALUE
+        if result.value is None:
+            reason = f"{result.name}: {result.reason}"
+            if reason not in self.reasons:
+                self.reasons.append(reason)
+            return f"{NO_VALUE} [{self.reasons.index(reason) + 1}]"
+        return fmt(result.value, digits)
+
+    def lines(self) -> list[str]:
+        return [f"[{i}] undefined: {r}" for i, r in enumerate(self.reasons, start=1)]
 
 
 def _param_note(result) -> str:
@@ -46,59 +46,65 @@ def _param_note(result) -> str:
     bits = [f"{k}={p[k]}" for k in ("exposure", "eps", "win_size", "illuminant") if k in p]
     if isinstance(p.get("flip"), dict):
         f = p["flip"]
-        bits.append(f"ppd={f['ppd']:.1f}")
+        bits.append(f"ppd={fmt(f['ppd'])}")
         if p.get("mode") == "HDR":
-            bits.append(f"exposures [{f['startExposure']:.2f}, {f['stopExposure']:.2f}] "
+            bits.append(f"exposures [{fmt(f['startExposure'], 3)}, {fmt(f['stopExposure'], 3)}] "
                         f"x{int(f['numExposures'])}")
-    if result.name == "energy_ratio":
-        bits.append("Rec.709 Y")
+    if result.name == "energy_ratio" and "luminance_weights" in p:
+        bits.append("Y = " + " ".join(fmt(w, 6) for w in p["luminance_weights"]))
     return ", ".join(bits)
 
 
 def metrics_table(results: dict, intervals: dict | None = None) -> str:
-    """One row per metric: name, value, 95 % CI (where given), unit, parameters."""
+    """One row per metric: label, value, 95 % CI (where given), unit, parameters.
+
+    ``results``: ``{key: MetricResult}`` as :func:`compare.analysis.metrics.compute_all`
+    returns; ``intervals``: ``{key: Interval}`` (statistics). Labels and units
+    from the registry; keys it does not know print as themselves.
+    """
     intervals = intervals or {}
-    lines = [f"{'metric':<26} {'value':>12} {'95% CI':>25}  {'unit':<18} parameters"]
+    notes = _Notes()
+    lines = [f"{'metric':<26} {'value':>12} {'95% CI':>25}  {'unit':<16} parameters"]
     lines.append("-" * len(lines[0]))
     for name, res in results.items():
-        label, unit = METRIC_LABELS.get(name, (name, ""))
+        spec = METRICS.get(name)
+        label, unit = (spec.label, spec.unit) if spec else (name, "")
         ci = intervals.get(name)
         ci_text = f"[{fmt(ci.low)}, {fmt(ci.high)}]" if ci is not None else ""
-        lines.append(f"{label:<26} {fmt(res.value):>12} {ci_text:>25}  {unit:<18} {_param_note(res)}")
-    return "\n".join(lines)
+        lines.append(f"{label:<26} {notes.cell(res):>12} {ci_text:>25}  {unit:<16} "
+                     f"{_param_note(res)}".rstrip())
+    return "\n".join(lines + notes.lines())
 
 
 def variants_table(comparison) -> str:
-    """Every Phong variant against R3: the headline metrics side by side."""
-    columns = {"rmse": "RMSE", "bias": "bias", "energy_ratio": "energy ratio", "psnr": "PSNR dB",
-               "ssim": "SSIM", "delta_e_mean": "dE00 mean", "flip": "FLIP"}
-    keys = tuple(columns)
-    head = f"{'variant vs R3':<30}" + "".join(f"{columns[k]:>13}" for k in keys)
+    """Every Phong variant against R3: the :data:`VARIANT_COLUMNS` metrics side by side."""
+    notes = _Notes()
+    head = f"{'variant vs R3':<30}" + "".join(f"{metric(k).short:>14}" for k in VARIANT_COLUMNS)
     lines = [head, "-" * len(head)]
     for key, results in comparison.metrics.items():
         label = comparison.images[key].label
-        lines.append(f"{label:<30}" + "".join(f"{fmt(results[k].value):>13}" for k in keys))
+        lines.append(f"{label:<30}" + "".join(f"{notes.cell(results.get(k)):>14}"
+                                              for k in VARIANT_COLUMNS))
     for key, why in comparison.skipped.items():
         lines.append(f"{key:<30} skipped: {why}")
-    return "\n".join(lines)
+    return "\n".join(lines + notes.lines())
 
 
 def attribution_table(attribution) -> str:
-    head = (f"{'step':<32} {'definition':<10} {'RMSE':>9} {'energy':>11} {'+/-':>9} "
-            f"{'energy %':>9} {'MSE %':>7} {'noise':>9}")
+    head = (f"{'step':<32} {'definition':<10} {'RMSE':>10} {'energy':>11} {'+/-':>9} "
+            f"{'E share':>9} {'MSE share':>9} {'noise':>9}")
     lines = [head, "-" * len(head)]
     for s in attribution.steps:
-        share = "-" if s.energy_share is None else f"{100 * s.energy_share:.1f}"
-        lines.append(f"{s.label:<32} {s.definition:<10} {s.rmse:>9.4f} {s.energy:>11.5f} "
-                     f"{fmt(s.energy_stderr, 2):>9} {share:>9} {100 * s.mse_share:>7.1f} "
-                     f"{fmt(s.noise_rmse, 2):>9}{'' if s.beyond_noise else '  (within noise)'}")
-    lines.append(f"{'total (P - R3)':<32} {'':<10} {attribution.total_rmse:>9.4f} "
-                 f"{attribution.total_energy:>11.5f}")
-    rec = attribution.ambient_recovers
-    lines.append(f"ambient recovers {fmt(None if rec is None else 100 * rec, 3)} % of the missing "
-                 f"indirect energy; indirect RMSE with ambient: "
-                 f"{attribution.indirect_rmse_after_ambient:.4f}")
-    lines.append("energy: signed mean luminance of the step image (W m^-2 sr^-1); "
+        lines.append(f"{s.label:<32} {s.definition:<10} {fmt(s.rmse):>10} {signed(s.energy):>11} "
+                     f"{fmt(s.energy_stderr, 2):>9} {pct(s.energy_share):>9} "
+                     f"{pct(s.mse_share):>9} {fmt(s.noise_rmse, 2):>9}"
+                     f"{'' if s.beyond_noise else '  (within noise)'}")
+    lines.append(f"{'total (P - R3)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
+                 f"{signed(attribution.total_energy):>11}")
+    lines.append(f"ambient recovers {pct(attribution.ambient_recovers)} of the missing indirect "
+                 f"energy; indirect RMSE with ambient: "
+                 f"{fmt(attribution.indirect_rmse_after_ambient)}")
+    lines.append("energy: signed mean luminance of the step image (W m⁻² sr⁻¹); "
                  "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
                  "luminance (a step is within noise when its luminance RMSE is below twice that and "
                  "its energy within 4 standard errors of 0)")
@@ -106,21 +112,21 @@ def attribution_table(attribution) -> str:
 
 
 def regions_table(rows) -> str:
-    head = f"{'region':<10} {'pixels':>7} {'share':>7} {'RMSE':>9} {'MAE':>9} {'bias':>10} {'rel. bias':>10}"
+    head = (f"{'region':<10} {'pixels':>7} {'share':>8} {'RMSE':>10} {'MAE':>10} {'bias':>11} "
+            f"{'rel. bias':>10}")
     lines = [head, "-" * len(head)]
     for r in rows:
-        rel = "-" if r.relative_bias is None else f"{100 * r.relative_bias:+.1f}%"
-        lines.append(f"{r.region:<10} {r.pixels:>7} {100 * r.fraction:>6.1f}% {r.rmse:>9.4f} "
-                     f"{r.mae:>9.4f} {r.bias:>+10.5f} {rel:>10}")
+        lines.append(f"{r.region:<10} {r.pixels:>7} {pct(r.fraction):>8} {fmt(r.rmse):>10} "
+                     f"{fmt(r.mae):>10} {signed(r.bias):>11} {pct(r.relative_bias):>10}")
     return "\n".join(lines)
 
 
 def ambient_table(fitted) -> str:
-    ia = ", ".join(f"{x:.4f}" for x in fitted.ia)
-    scene = ", ".join(f"{x:.4f}" for x in fitted.scene_ia)
+    ia = ", ".join(fmt(x) for x in fitted.ia)
+    scene = ", ".join(fmt(x) for x in fitted.scene_ia)
     return (f"fitted Ia = ({ia}) (scene: ({scene}))\n"
-            f"RMSE vs R2: no ambient {fitted.rmse_none:.4f}, scene's {fitted.rmse_scene:.4f}, "
-            f"fitted {fitted.rmse_fitted:.4f}  (what is left no constant can model)")
+            f"RMSE vs R2: no ambient {fmt(fitted.rmse_none)}, scene's {fmt(fitted.rmse_scene)}, "
+            f"fitted {fmt(fitted.rmse_fitted)}  (what is left no constant can model)")
 
 
 def comparison_text(c) -> str:
@@ -128,7 +134,7 @@ def comparison_text(c) -> str:
     p = c.provenance
     parts = [
         f"== {c.scene.name}  ({p['width']}x{p['height']}, {p['spp']} spp, seed {p['seed']}, "
-        f"quality {p['quality']}, {c.timings.get('total', 0):.1f} s)",
+        f"quality {p['quality']}, {fmt(c.timings.get('total', 0), 3)} s)",
         "",
         variants_table(c),
         "",

@@ -27,7 +27,7 @@ The BSDF is one-sided: zero where cos_theta_i <= 0 or cos_theta_o <= 0.  The
 project wraps every material in ``twosided`` so both faces shade alike.
 
 Sampling is a mixture, chosen with ``sample1``: with probability
-``p_spec = Y(ks) / (Y(kd) + Y(ks))`` (Y = Rec. 709 luminance; 0 when both are
+``p_spec = Y(ks) / (Y(kd) + Y(ks))`` (Y = Mitsuba's luminance, ``mi.luminance``; 0 when both are
 black) a direction from the cos^n lobe about r = reflect(wi),
 pdf (n + 1) / (2 pi) cos^n(alpha); otherwise cosine-weighted hemisphere
 sampling, pdf cos_theta_o / pi.  ``pdf`` returns the mixture density; lobe

@@ -240,9 +240,12 @@ def test13_keys_are_what_cache_key_makes(tmp_path):
 
 
 def _fake_module(monkeypatch, name, **attrs):
-    module = types.ModuleType(name)
-    module.__dict__.update(attrs)
-    monkeypatch.setitem(sys.modules, name, module)
+    """Patch ``attrs`` onto the real module ``name`` (undone after the test)."""
+    import importlib
+
+    module = importlib.import_module(name)
+    for key, value in attrs.items():
+        monkeypatch.setattr(module, key, value, raising=False)
     return module
 
 

@@ -1,4 +1,6 @@
-"""compare.report.plots: every plot function writes a sane PNG; scales are the ones asked for."""
+"""compare.report.plots: every plot function writes a sane PNG or SVG; scales are the ones asked for."""
+
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -6,6 +8,8 @@ from PIL import Image
 
 from compare.report import plots as plots
 from compare.analysis.attribution import attribute
+
+SVG = "{http://www.w3.org/2000/svg}"
 
 
 def _png(path):
@@ -16,6 +20,22 @@ def _png(path):
         assert 200 <= w <= 2500 and 120 <= h <= 2500, f"{path.name}: odd size {im.size}"
         assert im.getextrema() != ((255, 255),) * len(im.getbands()), "blank (all white) image"
         return dict(im.text)
+
+
+def _svg(path):
+    """Parse an SVG chart: a well-formed document with a size, a white background
+    and drawn content; returns (root, {tag: count}, [texts])."""
+    assert path.is_file() and path.suffix == ".svg", path
+    root = ET.parse(path).getroot()  # raises on malformed XML (e.g. unescaped text)
+    assert root.tag == SVG + "svg"
+    w, h = float(root.get("width")), float(root.get("height"))
+    assert 200 <= w <= 2500 and 50 <= h <= 2500, f"{path.name}: odd size {w} x {h}"
+    assert root.get("viewBox") == f"0 0 {root.get('width')} {root.get('height')}"
+    tags = {}
+    for el in root.iter():
+        tags[el.tag.removeprefix(SVG)] = tags.get(el.tag.removeprefix(SVG), 0) + 1
+    texts = [el.text for el in root.iter(SVG + "text")]
+    return root, tags, texts
 
 
 def test01_false_colour_range_is_vmax(tmp_path):
@@ -64,8 +84,26 @@ def _attribution():
 
 
 def test04_attribution_bars(tmp_path):
-    text = _png(plots.attribution_bars(_attribution(), tmp_path / "attr.png"))
-    assert text["lc.plot"] == "attribution_bars"
+    a = _attribution()
+    root, tags, texts = _svg(plots.attribution_bars(a, tmp_path / "attr.svg"))
+    assert root.get("data-lc-plot") == "attribution_bars"
+    for s in a.steps:
+        assert s.label in texts and f"({s.definition})" in texts
+        assert f"{100 * s.mse_share:.3g} %" in texts, s.key  # each step's MSE share
+    assert "total" in texts
+    # one energy bar per step and the total, one share bar per step (plus frames, background)
+    assert tags["rect"] >= 2 * len(a.steps) + 1
+
+
+def test04_attribution_bars_with_undefined_numbers(tmp_path):
+    """A scene without light: energies and shares may be None or NaN; dashes, no crash."""
+    import dataclasses
+
+    a = _attribution()
+    steps = [dataclasses.replace(s, energy_share=None, mse_share=float("nan")) for s in a.steps]
+    a = dataclasses.replace(a, steps=steps, total_energy=float("nan"))
+    _, _, texts = _svg(plots.attribution_bars(a, tmp_path / "attr.svg"))
+    assert texts.count("—") >= len(steps)
 
 
 def test05_error_histogram(tmp_path):
@@ -73,11 +111,17 @@ def test05_error_histogram(tmp_path):
     errors = {"classic": rng.normal(0.02, 0.05, (20, 30)), "normalized": rng.normal(0, 0.01, (20, 30))}
     errors["classic"][0, 0] = np.inf  # left out, no crash
     mask = np.ones((20, 30), bool)
-    _png(plots.error_histogram(errors, tmp_path / "h.png", xlabel="test - ref", mask=mask,
-                               symmetric=True))
-    _png(plots.error_histogram({"zero": np.zeros((5, 5))}, tmp_path / "z.png", xlabel="x"))
+    root, tags, texts = _svg(plots.error_histogram(errors, tmp_path / "h.svg",
+                                                   xlabel="test − ref, W m⁻² sr⁻¹", mask=mask,
+                                                   symmetric=True, title="<b>t</b>"))
+    assert root.get("data-lc-plot") == "error_histogram"
+    assert {"classic", "normalized", "test − ref, W m⁻² sr⁻¹", "<b>t</b>"} <= set(texts)
+    assert "<b>" not in (tmp_path / "h.svg").read_text()  # text is escaped
+    assert tags["path"] == 2  # one step line per entry
+    _svg(plots.error_histogram({"zero": np.zeros((5, 5))}, tmp_path / "z.svg", xlabel="x"))
+    _svg(plots.error_histogram({"none": np.full((5, 5), np.nan)}, tmp_path / "n.svg", xlabel="x"))
     with pytest.raises(ValueError):
-        plots.error_histogram({}, tmp_path / "e.png", xlabel="x")
+        plots.error_histogram({}, tmp_path / "e.svg", xlabel="x")
 
 
 def test06_predicted_mse_formula():
@@ -93,11 +137,38 @@ def test07_convergence_plot(tmp_path):
                          "debiased_mse_luminance": 0.010, "noise_share": 1 / 6},
              "normalized": {"mse_luminance": 0.0015, "noise_luminance": 0.002,
                             "debiased_mse_luminance": -0.0005, "noise_share": 1.33}}
-    text = _png(plots.convergence_plot(noise, 64, tmp_path / "c.png",
-                                       labels={"classic": "Phong"}))
-    assert float(text["lc.spp"]) == 64.0
+    root, tags, texts = _svg(plots.convergence_plot(noise, 64, tmp_path / "c.svg",
+                                                    labels={"classic": "Phong"}))
+    assert float(root.get("data-lc-spp")) == 64.0
+    assert "Phong" in texts and "normalized" in texts and "reference noise alone" in texts
+    assert tags["polyline"] == 3  # two variants and the noise line
+    assert tags["circle"] == 2  # the measured dots
     with pytest.raises(ValueError):
-        plots.convergence_plot(noise, 0, tmp_path / "d.png")
+        plots.convergence_plot(noise, 0, tmp_path / "d.svg")
+    # undefined numbers (a scene without light) leave their variant out, no crash
+    noise["classic"] = {"mse_luminance": 0.0, "noise_luminance": None,
+                        "debiased_mse_luminance": None, "noise_share": None}
+    _, tags, _ = _svg(plots.convergence_plot(noise, 64, tmp_path / "e.svg"))
+    assert tags["polyline"] == 2
+
+
+def test07_colour_bar_records_its_scale(tmp_path):
+    root, tags, texts = _svg(plots.colour_bar(tmp_path / "b.svg", label="|test − R3|, W m⁻² sr⁻¹",
+                                              vmax=0.25, extend="max"))
+    assert root.get("data-lc-plot") == "colour_bar"
+    assert float(root.get("data-lc-vmin")) == 0.0 and float(root.get("data-lc-vmax")) == 0.25
+    assert root.get("data-lc-colormap") == "magma"
+    assert "|test − R3|, W m⁻² sr⁻¹" in texts
+    ticks = [float(t) for t in texts if t.replace(".", "", 1).isdigit()]
+    assert min(ticks) == 0.0 and max(ticks) <= 0.25 and len(ticks) >= 3
+    stops = list(root.iter(SVG + "stop"))
+    lut = plots.colormap_lut("magma")
+    assert stops[0].get("stop-color") == "#%02x%02x%02x" % tuple(lut[0])
+    assert stops[-1].get("stop-color") == "#%02x%02x%02x" % tuple(lut[-1])
+    assert tags["path"] == 1  # the arrow for clipped values
+    for bad in (dict(vmax=0.0), dict(vmax=float("inf")), dict(vmax=1.0, extend="up")):
+        with pytest.raises(ValueError):
+            plots.colour_bar(tmp_path / "x.svg", label="x", **bad)
 
 
 def test08_sweep_lines(tmp_path):
