@@ -125,9 +125,12 @@ def cmd_render(args) -> int:
     spp = args.spp or scene.render.spp
     seed = scene.render.seed if args.seed is None else args.seed
     if args.renderer == "mitsuba":
+        from compare.analysis.budget import estimate_scene_render
         from compare.render.compile import compile_scene
         from compare.render.passes import render_mitsuba
 
+        _check_memory(args, "render", lambda: estimate_scene_render(scene, renderer="mitsuba",
+                                                                    spp=spp))
         compiled = compile_scene(scene, materials=args.materials)
         integrator = {"type": args.integrator, "max_depth": scene.render.max_depth} \
             if args.integrator == "path" else {"type": args.integrator}
@@ -141,6 +144,10 @@ def cmd_render(args) -> int:
                                                 area_lights=args.area_lights, ambient=args.ambient)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
+        from compare.analysis.budget import estimate_scene_render
+
+        _check_memory(args, "render", lambda: estimate_scene_render(
+            scene, renderer="phong", spp=spp, area_lights=options.area_lights))
         render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
     exposure = scene.render.exposure if args.exposure is None else args.exposure
     exr, png = write_render(out, scene, render, exposure=exposure)
@@ -156,6 +163,14 @@ def cmd_validate(args) -> int:
     if not paths:
         raise UsageError("no validation scenes given and none found under scenes/")
     _cache(args)  # the cache location is checked before any rendering
+
+    def estimate():
+        from compare.analysis.budget import estimate_validate_bytes
+        from compare.scene import load_scene
+
+        return estimate_validate_bytes([load_scene(p) for p in paths], spp=args.spp)
+
+    _check_memory(args, "validate", estimate)
     results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
                              progress=not args.quiet)
     if args.json:
@@ -284,12 +299,36 @@ def _cache(args):
     return Cache(enabled=not getattr(args, "no_cache", False)).check()
 
 
+def _check_memory(args, what: str, estimate) -> None:
+    """Refuse, before any work, what would not fit in memory: ``estimate()``
+    (a :class:`compare.analysis.budget.Estimate`) against ``--memory-limit``,
+    else ``$LIGHTING_COMPARE_MEMORY_LIMIT``, else the memory available now.
+    Too much: UsageError (exit 2), one line with the estimate and the limit."""
+    from compare.analysis.budget import BudgetError, check_budget
+
+    try:
+        check_budget(estimate(), what=what, limit=getattr(args, "memory_limit", None))
+    except BudgetError as exc:
+        raise UsageError(str(exc)) from None
+
+
 def cmd_compare(args) -> int:
     from compare.analysis.comparison import compare_scene
     from compare.report.tables import comparison_text
 
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
-    comparison = compare_scene(args.scene, quality=args.quality, cache=_cache(args), log=log)
+    cache = _cache(args)
+    from compare.scene import load_scene
+
+    scene = load_scene(args.scene)
+
+    def estimate():
+        from compare.analysis.budget import estimate_comparison_bytes
+
+        return estimate_comparison_bytes(scene, args.quality)
+
+    _check_memory(args, "compare", estimate)
+    comparison = compare_scene(scene, quality=args.quality, cache=cache, log=log)
     if args.json:
         from compare.report.build import comparison_json
 
@@ -307,7 +346,15 @@ def cmd_sweep(args) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
-    result = run_sweep(args.scene, spec, quality=args.quality, cache=_cache(args), log=log)
+    cache = _cache(args)
+
+    def estimate():
+        from compare.analysis.sweep import sweep_estimate
+
+        return sweep_estimate(args.scene, spec, quality=args.quality)
+
+    _check_memory(args, "sweep", estimate)
+    result = run_sweep(args.scene, spec, quality=args.quality, cache=cache, log=log)
     if args.plot:
         plot_sweep(result, Path(args.plot), logx=args.log)
     if args.json:
@@ -351,7 +398,16 @@ def cmd_report(args) -> int:
     from compare.report.build import build_report
 
     paths = _scene_paths(args.scenes)
-    index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=_cache(args),
+    cache = _cache(args)
+
+    def estimate():
+        from compare.analysis.budget import estimate_report_bytes
+        from compare.scene import load_scene
+
+        return estimate_report_bytes([load_scene(p) for p in paths], args.quality)
+
+    _check_memory(args, "report", estimate)
+    index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
                          log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
@@ -401,6 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--area-lights", default="center", metavar="center|samples:N")
     g.add_argument("--ambient", default="scene", metavar="scene|off|R,G,B",
                    help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_render)
 
     p = sub.add_parser("validate", help="test the Phong renderer against Mitsuba where both must agree")
@@ -412,6 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="render Phong with a deliberately wrong model (the test must fail)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("diff", help="every metric of TEST.exr against REF.exr")
@@ -432,6 +490,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true", help="render every rung anew")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("sweep", help="the comparison across a range of one scene parameter")
@@ -444,6 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("report", help="HTML comparison report for scenes (default: the suite)")
@@ -452,6 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("cache", help="the reference cache: info or clear")
@@ -500,6 +561,22 @@ def _exposure(text):
         raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of stops from "
                                          f"{lo:g} to {hi:g}")
     return value
+
+
+def _memory_limit(text):
+    """An argparse type: ``--memory-limit`` in GiB (2^30 B), a finite number > 0, as bytes."""
+    from compare.analysis.budget import BudgetError, parse_gib
+
+    try:
+        return parse_gib(text, what=None)
+    except BudgetError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+_MEMORY_LIMIT = dict(
+    type=_memory_limit, metavar="GIB",
+    help="refuse work estimated to need more memory than GIB (2^30 bytes); default: "
+         "$LIGHTING_COMPARE_MEMORY_LIMIT, else the memory available now")
 
 
 def _flush_c_stdio() -> None:

@@ -266,7 +266,196 @@ class TestClass2RendererLimits:
 
 
 # ----------------------------------------------------------------------------
-# Class 3: work that cannot fit (memory estimates) -- the render side's tests
+# Class 3: work that cannot fit is refused before it starts (memory estimates:
+# compare.analysis.budget; the estimates themselves: tests/render/test_budget.py)
+# ----------------------------------------------------------------------------
+
+import os  # noqa: E402  (this section's own imports)
+import time  # noqa: E402
+
+#: What the refusals are judged against: a machine with this much memory
+#: available (the issue's had about 20 GiB), so that the tests do not depend
+#: on the machine they run on.
+CLASS3_AVAILABLE_GIB = 16
+
+#: The work each command would start, replaced by stand-ins that fail if called.
+CLASS3_WORK = [
+    ("compare.render.phong", "render_phong"), ("compare.render.phong", "render_phong_pass"),
+    ("compare.render.passes", "run_moment"), ("compare.render.passes", "render_mitsuba"),
+    ("compare.render.compile", "compile_scene"), ("compare.analysis.comparison", "compare_scene"),
+    ("compare.analysis.sweep", "run_sweep"), ("compare.report.build", "build_report"),
+    ("compare.analysis.validation", "validate_files"),
+]
+
+
+class WorkStarted(Exception):
+    """Raised by the stand-ins: the command went past its memory check."""
+
+
+class TestClass3WorkThatCannotFit:
+    """Memory is estimated before any work; too much gives exit 2, one line with
+    the estimate, the limit and how to override it, and nothing written."""
+
+    @pytest.fixture
+    def place(self, tmp_path, monkeypatch):
+        """(scenes folder, the empty working folder): the CLI runs in the second,
+        the cache points into it, every render is a stand-in, and the machine
+        has CLASS3_AVAILABLE_GIB available."""
+        import importlib
+
+        from compare.analysis import budget
+
+        def started(*args, **kw):
+            raise WorkStarted("work started")
+
+        for module, name in CLASS3_WORK:
+            monkeypatch.setattr(importlib.import_module(module), name, started)
+        monkeypatch.setattr(budget, "available_bytes", lambda: CLASS3_AVAILABLE_GIB * budget.GIB)
+        monkeypatch.delenv(budget.MEMORY_LIMIT_ENV, raising=False)
+        scenes, work = tmp_path / "scenes", tmp_path / "work"
+        scenes.mkdir()
+        work.mkdir()
+        data = _raw("soft_shadows")
+        write_scene(scenes, data)
+        (scenes / "scene.toml").rename(scenes / "soft.toml")
+        data["camera"].update(width=16384, height=16384)   # the largest the schema allows
+        write_scene(scenes, data)
+        (scenes / "scene.toml").rename(scenes / "big.toml")
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(work / "cache"))
+        monkeypatch.chdir(work)
+        return scenes, work
+
+    def refused(self, place, argv, what, part=None):
+        """``argv`` exits 2 within a second, before any work, with one line
+        ``error: WHAT: estimated X GiB ... (--memory-limit GIB to override)``,
+        and writes nothing."""
+        scenes, work = place
+        before = _snapshot(scenes)
+        start = time.perf_counter()
+        rc, out, err = run_cli([str(scenes / a) if a.endswith(".toml") else a for a in argv])
+        seconds = time.perf_counter() - start
+        assert (rc, out) == (2, ""), (rc, out, err)
+        assert err.count("\n") == 1 and "Traceback" not in err, err
+        assert re.match(rf"error: {what}: estimated \d+\.\d GiB for .+, more than the "
+                        rf"{CLASS3_AVAILABLE_GIB}\.0 GiB available \(--memory-limit GIB to "
+                        r"override\)$", err.strip()), err
+        if part:
+            assert f", {part} " in err, err
+        assert seconds < 1.0, f"refused only after {seconds:.2f} s"
+        assert list(work.iterdir()) == [] and _snapshot(scenes) == before
+        return err
+
+    def test_area_light_samples(self, place):
+        err = self.refused(place, ["render", "soft.toml", "--renderer", "phong",
+                                   "--area-lights", "samples:100000000"], "render",
+                           "area-light points")
+        assert "for 128 x 96 with 9 channels" in err
+
+    def test_sweep_count(self, place):
+        """``0:0.5:1000000000``: COUNT itself is bounded, before a value is made."""
+        scenes, work = place
+        start = time.perf_counter()
+        rc, out, err = run_cli(["sweep", scenes / "soft.toml", "--set",
+                                "lights[0].shape.size=0:0.5:1000000000"])
+        assert time.perf_counter() - start < 1.0
+        assert (rc, out) == (2, "") and err == ("error: --set: COUNT: found 1000000000, expected an "
+                                                "integer from 2 to 1000 (each value is a full "
+                                                "comparison)\n")
+        assert list(work.iterdir()) == []
+
+    @pytest.mark.parametrize("argv, what, part", [
+        (["render", "big.toml"], "render", "render film"),
+        (["render", "big.toml", "--renderer", "phong"], "render", "render film"),
+        (["render", "big.toml", "--renderer", "phong", "--spp", "1"], "render",
+         "writing the EXR and PNG"),
+        (["compare", "big.toml"], "compare", "Phong pass film"),
+        (["compare", "big.toml", "--quality", "tiny", "--no-cache"], "compare", None),
+        (["report", "big.toml", "--out", "out"], "report", "Phong pass film"),
+        (["report", "soft.toml", "big.toml", "--out", "out"], "report", None),
+        (["sweep", "big.toml", "--set", "camera.fov=30:40:2"], "sweep", "Phong pass film"),
+        (["validate", "big.toml"], "validate", None),
+    ], ids=lambda x: "-".join(x) if isinstance(x, list) else None)
+    def test_largest_resolution(self, place, argv, what, part):
+        err = self.refused(place, argv, what, part)
+        assert "16384 x 16384" in err or "4096 x 4096" in err       # tiny: a quarter
+
+    def test_sweep_to_the_largest_resolution(self, place):
+        """The sweep's estimate is its largest point's, named with its value."""
+        err = self.refused(place, ["sweep", "big.toml", "--set", "camera.height=96:16384:5"], "sweep")
+        assert "for 5 values of camera.height, at most at camera.height = 16384: 16384 x 16384" in err
+
+    def test_limit_overrides(self, place, monkeypatch):
+        """``--memory-limit`` and the environment override what is available:
+        above the estimate the work starts (here: the stand-in), below it the
+        message names the limit given."""
+        scenes, work = place
+        argv = ["render", scenes / "soft.toml", "--renderer", "phong", "--area-lights",
+                "samples:100000000", "--quiet"]
+        rc, out, err = run_cli(argv + ["--memory-limit", "100000"])
+        assert rc == 1 and "work started" in err
+        monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "100000")
+        rc, out, err = run_cli(argv)
+        assert rc == 1 and "work started" in err
+        rc, out, err = run_cli(argv + ["--memory-limit", "8"])     # the option wins
+        assert rc == 2 and err.strip().endswith("more than the --memory-limit of 8.0 GiB (raise it "
+                                                "to override)"), err
+        monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "0.01")
+        rc, out, err = run_cli(["compare", scenes / "soft.toml"])
+        assert rc == 2 and "more than the LIGHTING_COMPARE_MEMORY_LIMIT of 0.01 GiB" in err
+        monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "plenty")
+        rc, out, err = run_cli(["compare", scenes / "soft.toml"])
+        assert rc == 2 and err == ("error: LIGHTING_COMPARE_MEMORY_LIMIT: found 'plenty', expected "
+                                   "a number of GiB > 0 (1 GiB = 2^30 bytes)\n")
+        assert list(work.iterdir()) == []
+
+    @pytest.mark.parametrize("value", ["nan", "inf", "0", "-2", "lots"])
+    @pytest.mark.parametrize("command", ["render", "compare", "sweep", "report", "validate"])
+    def test_memory_limit_is_bounded_at_parse_time(self, command, value):
+        argv = [command, "s.toml", "--memory-limit", value] + (
+            ["--set", "x=1:2:2"] if command == "sweep" else [])
+        rc, out, err = run_cli(argv)
+        assert rc == 2 and not out
+        assert f"argument --memory-limit: found '{value}', expected a number of GiB > 0" in err
+
+    @pytest.mark.parametrize("argv", [
+        ["render", "lambert_plane.toml"], ["render", "soft_shadows.toml", "--renderer", "phong"],
+        ["render", "soft_shadows.toml", "--renderer", "phong", "--area-lights", "samples:4096"],
+        ["compare", "cornell_box.toml"], ["compare", "mesh_torus.toml", "--quality", "final"],
+        ["sweep", "soft_shadows.toml", "--set", "lights[0].shape.size=0.2:2.0:5"],
+        ["report"], ["report", "--quality", "final"], ["validate"],
+    ], ids=lambda a: "-".join(a))
+    def test_the_suite_is_accepted(self, monkeypatch, argv):
+        """With what this machine really has, every command on the suite passes
+        its memory check and starts its work (the stand-in)."""
+        import importlib
+
+        def started(*args, **kw):
+            raise WorkStarted("work started")
+
+        for module, name in CLASS3_WORK:
+            monkeypatch.setattr(importlib.import_module(module), name, started)
+        monkeypatch.delenv("LIGHTING_COMPARE_MEMORY_LIMIT", raising=False)
+        monkeypatch.chdir(ROOT)                        # report / validate: the default scenes
+        rc, out, err = run_cli([f"scenes/{a}" if a.endswith(".toml") else a for a in argv]
+                               + ["--out", str(ROOT / "reports" / "unused.exr")] * (argv[0] == "render"))
+        assert rc == 1 and "work started" in err, err
+
+    def test_refused_in_a_fresh_process(self, tmp_path):
+        """The command that ran the machine out of memory, as a user runs it:
+        exit 2 and one line on stderr, at once (the limit fixed by the
+        environment, so that a larger machine refuses it too)."""
+        env = {**os.environ, "LIGHTING_COMPARE_MEMORY_LIMIT": str(CLASS3_AVAILABLE_GIB),
+               "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
+        res = subprocess.run([sys.executable, "-m", "compare", "render", str(SCENES / "soft_shadows.toml"),
+                              "--renderer", "phong", "--area-lights", "samples:100000000"],
+                             capture_output=True, text=True, cwd=tmp_path, env=env, timeout=60)
+        assert res.returncode == 2 and not res.stdout, res
+        assert res.stderr.startswith("error: render: estimated 60.") and res.stderr.count("\n") == 1
+        assert f"more than the LIGHTING_COMPARE_MEMORY_LIMIT of {CLASS3_AVAILABLE_GIB}.0 GiB" in res.stderr
+        assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------
 # Class 4: scenes where no light reaches the camera -- the comparison's tests
 # Class 5: the cache trusts more than it checks -- tests/render/test_cache.py
 # Class 6: output paths -- the io and report tests

@@ -13,6 +13,7 @@ specular error against shininess.
 from __future__ import annotations
 
 import copy
+import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -20,14 +21,23 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.analysis.attribution import STEPS
 from compare.analysis.comparison import compare_scene
-from compare.scene import SceneError, field_path, parse_scene
+from compare.scene import SceneError, field_path, load_scene, parse_scene
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
-           "format_sweep", "plot_sweep", "STEP_KEYS"]
+           "format_sweep", "plot_sweep", "STEP_KEYS", "MAX_POINTS", "point_scene",
+           "sweep_estimate"]
 
-#: The attribution steps, in the order of the tables.
-STEP_KEYS = ("model", "area", "indirect", "material", "ambient")
+#: The attribution steps, in the order of the tables: the registry's keys
+#: (:data:`compare.analysis.attribution.STEPS`).
+STEP_KEYS = tuple(step.key for step in STEPS)
+
+#: The most values one sweep takes: each is a full comparison (ladder, Phong
+#: pass, metrics), seconds to minutes apiece.
+MAX_POINTS = 1000
+
+_FORMS = "expected FIELD=START:STOP:COUNT or FIELD=V1,V2,..."
 
 
 @dataclass(frozen=True)
@@ -38,31 +48,79 @@ class SweepSpec:
     values: tuple
 
 
+def _finite(text: str, what: str) -> float:
+    """``text`` as a finite float; ValueError naming ``what`` (START, STOP, value 2)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise ValueError(f"--set: {what}: found {text.strip()!r}, expected a number") from None
+    if not math.isfinite(value):
+        raise ValueError(f"--set: {what}: found {text.strip()!r}, expected a finite number")
+    return value
+
+
+def _count(text: str) -> int:
+    """COUNT as an integer from 2 to :data:`MAX_POINTS`, checked before any
+    value is made (a COUNT of 10^9 must not allocate 10^9 values)."""
+    bound = f"expected an integer from 2 to {MAX_POINTS} (each value is a full comparison)"
+    try:
+        count = int(text)
+    except ValueError:
+        raise ValueError(f"--set: COUNT: found {text.strip()!r}, {bound}") from None
+    if not 2 <= count <= MAX_POINTS:
+        raise ValueError(f"--set: COUNT: found {count}, {bound}")
+    return count
+
+
 def parse_sweep(text: str, *, log: bool = False) -> SweepSpec:
-    """``"lights[0].shape.size=0.1:2.0:8"`` or ``"materials.m.shininess=5,50,500"``."""
+    """``"lights[0].shape.size=0.1:2.0:8"`` or ``"materials.m.shininess=5,50,500"``.
+
+    START, STOP and every listed value must be finite numbers, COUNT an
+    integer from 2 to :data:`MAX_POINTS` (a list holds at most as many
+    values), and with ``log`` START and STOP > 0. Raises ValueError with one
+    line naming ``--set`` and the part at fault; nothing is allocated for a
+    COUNT out of range.
+    """
     if "=" not in text:
-        raise ValueError(f"--set: found {text!r}, expected FIELD=START:STOP:COUNT or FIELD=V1,V2,...")
+        raise ValueError(f"--set: found {text!r}, {_FORMS}")
     field, spec = (part.strip() for part in text.split("=", 1))
     if not re.fullmatch(r"[A-Za-z_][\w]*(\[\d+\])*(\.[A-Za-z_][\w]*(\[\d+\])*)*", field):
         raise ValueError(f"--set: {field!r} is not a field path like lights[0].shape.size")
-    try:
-        if ":" in spec:
-            start, stop, count = spec.split(":")
-            values = sweep_values(float(start), float(stop), int(count), log=log)
-        else:
-            values = tuple(float(v) for v in spec.split(","))
-    except ValueError:
-        raise ValueError(f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, COUNT >= 2) "
-                         "or a comma-separated list of numbers") from None
-    if not values:
-        raise ValueError("--set: no values")
+    if ":" in spec:
+        parts = spec.split(":")
+        if len(parts) != 3:
+            raise ValueError(f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
+                             "COUNT >= 2) or a comma-separated list of numbers")
+        start, stop = _finite(parts[0], "START"), _finite(parts[1], "STOP")
+        count = _count(parts[2])
+        if log and (start <= 0 or stop <= 0):
+            raise ValueError(f"--set: --log needs START and STOP > 0 (geometric spacing), found "
+                             f"START {start:g} and STOP {stop:g}")
+        values = sweep_values(start, stop, count, log=log)
+    else:
+        if spec.count(",") + 1 > MAX_POINTS:
+            raise ValueError(f"--set: found {spec.count(',') + 1} values, expected at most "
+                             f"{MAX_POINTS} (each value is a full comparison)")
+        items = spec.split(",")
+        if not spec or any(not v.strip() for v in items):
+            raise ValueError(f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
+                             "COUNT >= 2) or a comma-separated list of numbers")
+        values = tuple(_finite(v, f"value {i}") for i, v in enumerate(items, start=1))
+        if log and any(v <= 0 for v in values):
+            raise ValueError("--set: --log needs every value > 0 (a logarithmic axis), found "
+                             f"{min(values):g}")
     return SweepSpec(field, values)
 
 
 def sweep_values(start: float, stop: float, count: int, *, log: bool = False) -> tuple:
-    """COUNT values from START to STOP inclusive, evenly (or geometrically) spaced."""
-    if count < 2:
-        raise ValueError(f"COUNT must be >= 2, got {count}")
+    """COUNT values from START to STOP inclusive, evenly (or geometrically) spaced.
+
+    START and STOP must be finite (and > 0 with ``log``), COUNT from 2 to
+    :data:`MAX_POINTS`; ValueError with the specific reason otherwise."""
+    if not (math.isfinite(start) and math.isfinite(stop)):
+        raise ValueError(f"START and STOP must be finite, got {start} and {stop}")
+    if not 2 <= count <= MAX_POINTS:
+        raise ValueError(f"COUNT must be from 2 to {MAX_POINTS}, got {count}")
     if log:
         if start <= 0 or stop <= 0:
             raise ValueError("--log needs START and STOP > 0")
@@ -119,22 +177,54 @@ class SweepResult:
         return {"scene": self.scene, "field": self.field, "rows": list(self.rows)}
 
 
+def _raw_scene(path: Path) -> dict:
+    """The raw TOML data of the scene file ``path``, once the file has passed
+    :func:`compare.scene.load_scene` (a missing file or bad TOML: SceneError)."""
+    load_scene(path)
+    return tomllib.loads(path.read_text(encoding="utf-8"))
+
+
+def point_scene(data: dict, path: Path, field: str, value):
+    """The scene of one sweep point: raw scene ``data`` (from ``path``) with
+    ``field`` set to ``value``, validated like a file; SceneError naming the
+    field and value otherwise."""
+    try:
+        changed = set_field(data, field, value)
+    except KeyError as exc:
+        raise SceneError(path, [str(exc.args[0])]) from None
+    try:
+        return parse_scene(changed, path=path)
+    except SceneError as exc:
+        raise SceneError(path, [f"with {field} = {value:g}: {p}" for p in exc.problems]) \
+            from None
+
+
+def sweep_estimate(path, spec: SweepSpec, *, quality="preview"):
+    """The estimated peak memory of :func:`run_sweep` (a
+    :class:`compare.analysis.budget.Estimate`, bytes), from the points at the
+    smallest and the largest value: a swept number changes the memory of a
+    comparison, if at all, monotonically (resolution, spp), and the sweep
+    keeps only one row of numbers per point. Raises SceneError for a value
+    the scene format refuses, before any rendering."""
+    from compare.analysis.budget import estimate_comparison_bytes, estimate_sweep_bytes
+
+    path = Path(path)
+    data = _raw_scene(path)
+    ends = dict.fromkeys((min(spec.values), max(spec.values)))
+    estimates = {v: estimate_comparison_bytes(point_scene(data, path, spec.field, v), quality)
+                 for v in ends}
+    return estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
+
+
 def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None) -> SweepResult:
     """Compare the scene at every value of ``spec``; raises SceneError for a
-    value the scene format refuses (the message names field and value)."""
+    value the scene format refuses (the message names field and value).
+    Only each point's row of numbers is kept, never its comparison."""
     path = Path(path)
-    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    data = _raw_scene(path)
     rows = []
     for value in spec.values:
-        try:
-            changed = set_field(data, spec.field, value)
-        except KeyError as exc:
-            raise SceneError(path, [str(exc.args[0])]) from None
-        try:
-            scene = parse_scene(changed, path=path)
-        except SceneError as exc:
-            raise SceneError(path, [f"with {spec.field} = {value:g}: {p}" for p in exc.problems]) \
-                from None
+        scene = point_scene(data, path, spec.field, value)
         if log:
             log(f"[{scene.name}] {spec.field} = {value:g}")
         c = compare_scene(scene, quality=quality, cache=cache, log=log)
@@ -145,6 +235,7 @@ def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None)
         row["total_rmse"] = c.attribution.total_rmse
         row["total_energy"] = c.attribution.total_energy
         rows.append(row)
+        del c
     return SweepResult(path.stem, spec.field, tuple(rows))
 
 

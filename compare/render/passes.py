@@ -36,7 +36,8 @@ from compare import backend
 from compare.io.jsonable import as_metadata
 from compare.progress import progress as show_progress
 
-__all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "pass_seed",
+__all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "PassPlan",
+           "pass_seed",
            "MAX_SAMPLES_PER_PASS", "XYZ"]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
@@ -86,13 +87,30 @@ class Render:
         return moment_layers(self.m1_xyz, self.m2_xyz)
 
 
-def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_PASS) -> list[int]:
+@dataclass(frozen=True)
+class PassPlan:
+    """How a render's spp are split into passes: ``full`` passes of ``per_pass``
+    spp, then one of ``rest`` spp if ``rest`` > 0. Iterating yields each pass's
+    spp; nothing is materialised, whatever the spp."""
+
+    per_pass: int
+    full: int
+    rest: int
+
+    def __iter__(self):
+        for _ in range(self.full):
+            yield self.per_pass
+        if self.rest:
+            yield self.rest
+
+    def __len__(self) -> int:
+        return self.full + (1 if self.rest else 0)
+
+
+def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_PASS) -> PassPlan:
     """Split ``spp`` into passes of at most ``max_samples`` samples (>= 1 spp each)."""
     per_pass = max(1, min(spp, max_samples // max(1, width * height)))
-    plan = [per_pass] * (spp // per_pass)
-    if spp % per_pass:
-        plan.append(spp % per_pass)
-    return plan
+    return PassPlan(per_pass, spp // per_pass, spp % per_pass)
 
 
 def pass_seed(seed: int, index: int) -> int:

@@ -11,8 +11,11 @@ from compare.scene import parse_scene
 def test01_pass_plan_covers_spp():
     assert sum(pass_plan(512, 512, 64, max_samples=1 << 20)) == 64
     assert max(pass_plan(512, 512, 64, max_samples=1 << 20)) == 4
-    assert pass_plan(4, 4, 3) == [3]
-    assert pass_plan(2048, 2048, 2, max_samples=1000) == [1, 1]
+    assert list(pass_plan(4, 4, 3)) == [3]
+    assert list(pass_plan(2048, 2048, 2, max_samples=1000)) == [1, 1]
+    assert list(pass_plan(10, 10, 7, max_samples=300)) == [3, 3, 1]
+    huge = pass_plan(16384, 16384, 2 ** 32 - 1)           # nothing materialised
+    assert (huge.per_pass, len(huge)) == (1, 2 ** 32 - 1)
     seeds = {pass_seed(s, i) for s in range(4) for i in range(16)}
     assert len(seeds) == 64
 
