@@ -346,10 +346,26 @@ class TestClass3WorkThatCannotFit:
         return err
 
     def test_area_light_samples(self, place):
-        err = self.refused(place, ["render", "soft.toml", "--renderer", "phong",
-                                   "--area-lights", "samples:100000000"], "render",
-                           "area-light points")
-        assert "for 128 x 96 with 9 channels" in err
+        """``samples:100000000`` is past the strategy's bound: exit 2 at parse time,
+        one line, before any work; within the bound, the points count in the estimate."""
+        scenes, work = place
+        start = time.perf_counter()
+        rc, out, err = run_cli(["render", scenes / "soft.toml", "--renderer", "phong",
+                                "--area-lights", "samples:100000000"])
+        assert time.perf_counter() - start < 1.0
+        assert (rc, out) == (2, "") and err == (
+            "error: area-light strategy must be 'center' or 'samples:N' with 1 <= N <= 65536, "
+            "got 'samples:100000000'\n")
+        assert list(work.iterdir()) == []
+        from compare.analysis.budget import estimate_scene_render
+        from compare.scene import load_scene
+
+        points = estimate_scene_render(load_scene(scenes / "soft.toml"), renderer="phong",
+                                       area_lights="samples:65536").parts["area-light points"]
+        limit = f"{(estimate_scene_render(load_scene(scenes / 'soft.toml'), renderer='phong').total + points / 2) / 2 ** 30:.4f}"
+        rc, out, err = run_cli(["render", scenes / "soft.toml", "--renderer", "phong",
+                                "--area-lights", "samples:65536", "--memory-limit", limit])
+        assert rc == 2 and "estimated" in err and list(work.iterdir()) == [], err
 
     def test_sweep_count(self, place):
         """``0:0.5:1000000000``: COUNT itself is bounded, before a value is made."""
@@ -389,8 +405,7 @@ class TestClass3WorkThatCannotFit:
         above the estimate the work starts (here: the stand-in), below it the
         message names the limit given."""
         scenes, work = place
-        argv = ["render", scenes / "soft.toml", "--renderer", "phong", "--area-lights",
-                "samples:100000000", "--quiet"]
+        argv = ["render", scenes / "big.toml", "--renderer", "phong", "--quiet"]
         rc, out, err = run_cli(argv + ["--memory-limit", "100000"])
         assert rc == 1 and "work started" in err
         monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "100000")
@@ -446,13 +461,19 @@ class TestClass3WorkThatCannotFit:
         environment, so that a larger machine refuses it too)."""
         env = {**os.environ, "LIGHTING_COMPARE_MEMORY_LIMIT": str(CLASS3_AVAILABLE_GIB),
                "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
-        res = subprocess.run([sys.executable, "-m", "compare", "render", str(SCENES / "soft_shadows.toml"),
-                              "--renderer", "phong", "--area-lights", "samples:100000000"],
+        big = _raw("soft_shadows")
+        big["camera"].update(width=16384, height=16384)
+        (tmp_path / "scenes").mkdir()
+        write_scene(tmp_path / "scenes", big)
+        scene = tmp_path / "scenes" / "scene.toml"
+        before = sorted(tmp_path.rglob("*"))
+        res = subprocess.run([sys.executable, "-m", "compare", "render", str(scene),
+                              "--renderer", "phong", "--area-lights", "samples:64"],
                              capture_output=True, text=True, cwd=tmp_path, env=env, timeout=60)
         assert res.returncode == 2 and not res.stdout, res
-        assert res.stderr.startswith("error: render: estimated 60.") and res.stderr.count("\n") == 1
+        assert res.stderr.startswith("error: render: estimated ") and res.stderr.count("\n") == 1
         assert f"more than the LIGHTING_COMPARE_MEMORY_LIMIT of {CLASS3_AVAILABLE_GIB}.0 GiB" in res.stderr
-        assert list(tmp_path.iterdir()) == []
+        assert sorted(tmp_path.rglob("*")) == before
 
 
 # ----------------------------------------------------------------------------

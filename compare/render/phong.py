@@ -66,6 +66,9 @@ MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
 AMBIENT_MODES = ("scene", "off")
 
+#: The largest finite float32: the renderer computes in float32.
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
 #: Up to this many point sources of one strategy are unrolled into the
 #: kernel; more run in a symbolic Dr.Jit loop over arrays of sources.
 UNROLL_LIMIT = 8
@@ -123,8 +126,9 @@ class PhongOptions:
             except (TypeError, ValueError):
                 raise ValueError(f"ambient must be 'scene', 'off' or an (r, g, b) tuple, "
                                  f"got {a!r}") from None
-            if len(values) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in values):
-                raise ValueError(f"ambient Ia must be 3 finite values >= 0, got {a!r}")
+            if len(values) != 3 or not all(0.0 <= x <= FLOAT32_MAX for x in values):
+                raise ValueError(f"ambient Ia must be 3 values >= 0, finite in float32 "
+                                 f"(<= {FLOAT32_MAX:.4g}), got {a!r}")
             object.__setattr__(self, "ambient", values)
 
     @classmethod

@@ -22,7 +22,7 @@ import numpy as np
 from compare.scene.model import Shape
 
 __all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points",
-           "parse_strategy", "center_point", "EMITTER_SHAPES", "CENTER_OFFSET"]
+           "parse_strategy", "center_point", "MAX_STRATEGY_SAMPLES", "EMITTER_SHAPES", "CENTER_OFFSET"]
 
 #: Shapes an area light may have.
 EMITTER_SHAPES = ("rectangle", "disk", "sphere")
@@ -132,8 +132,16 @@ def stratified_points(shape: Shape, n: int):
     return pos, normals, geo.area / n
 
 
+#: The most points ``samples:N`` may put on one area light. The stratified
+#: points' error in the direct light falls like 1/N for a smooth integrand, so
+#: at this N it is far below any reference's noise; more only costs time
+#: (each point is a shadow ray per camera sample).
+MAX_STRATEGY_SAMPLES = 1 << 16
+
+
 def parse_strategy(text: str):
-    """``"center"`` -> ("center", 1); ``"samples:16"`` -> ("samples", 16)."""
+    """``"center"`` -> ("center", 1); ``"samples:16"`` -> ("samples", 16).
+    ``ValueError`` naming the accepted forms (1 <= N <= :data:`MAX_STRATEGY_SAMPLES`)."""
     if text == "center":
         return "center", 1
     if text.startswith("samples:"):
@@ -141,6 +149,7 @@ def parse_strategy(text: str):
             n = int(text.split(":", 1)[1])
         except ValueError:
             n = 0
-        if n >= 1:
+        if 1 <= n <= MAX_STRATEGY_SAMPLES:
             return "samples", n
-    raise ValueError(f"area-light strategy must be 'center' or 'samples:N' with N >= 1, got {text!r}")
+    raise ValueError(f"area-light strategy must be 'center' or 'samples:N' with 1 <= N <= "
+                     f"{MAX_STRATEGY_SAMPLES}, got {text!r}")

@@ -99,9 +99,10 @@ def test05_render_parts():
 
 def test06_area_light_points():
     scene = load_scene(SCENES / "soft_shadows.toml")            # one area light
-    e = estimate_scene_render(scene, renderer="phong", area_lights="samples:100000000")
-    assert e.parts["area-light points"] == 100_000_000 * budget.AREA_POINT_BYTES
-    assert e.largest()[0] == "area-light points"
+    e = estimate_scene_render(scene, renderer="phong", area_lights="samples:65536")
+    assert e.parts["area-light points"] == 65536 * budget.AREA_POINT_BYTES
+    base = estimate_scene_render(scene, renderer="phong", area_lights="center")
+    assert e.total - base.total == e.parts["area-light points"] - base.parts.get("area-light points", 0)
     assert "area-light points" not in estimate_scene_render(scene, renderer="mitsuba").parts
 
 

@@ -110,6 +110,8 @@ def test01_options_defaults_and_strings():
     ({"ambient": "0.1,0.2"}, "expected 1 or 3"),
     ({"ambient": "-0.1"}, ">= 0"),
     ({"ambient": "nan"}, "finite"),
+    ({"ambient": "1e300"}, "finite in float32"),
+    ({"area_lights": "samples:65537"}, "1 <= N <= 65536"),
 ])
 def test02_option_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
