@@ -4,17 +4,24 @@ For each scene of the default suite (or the scenes given), at one quality:
 
 ``rung``        each rendered rung through the project
                 (:func:`compare.render.ladder.render_ladder` with no cache), against
-                its **limit**: Mitsuba's own ``mi.render`` of the same compiled
-                scene with the same integrator inside ``moment``, the same spp,
-                resolution and passes (one ``mi.render`` per pass of
+                its **limit**: Mitsuba alone rendering the same compiled scene with
+                the same integrator inside ``moment``, the same spp, resolution
+                and passes (the integrator's own ``render`` once per pass of
                 :func:`compare.render.passes.pass_plan`), its tensor delivered to
                 numpy. R0's limit is Mitsuba's ``direct`` with one emitter sample per
                 light (``emitter_samples`` = the number of emitters, no BSDF
                 samples). Target: each rung <= 1.15 x its limit, R0 <= 1.5 x.
+``phong``       the comparison's one Phong pass (every variant and mask), against
+                its limit, the bare ray casts it needs: an integrator in ``moment``
+                that only intersects each camera ray and casts the pass's shadow rays
+                (one per point, directional and ``center`` light, N per area light
+                for ``samples:N``), same spp, seed and passes. Reported, and part of
+                the comparison's limits (the issue names no target of its own).
 ``comparison``  :func:`compare.analysis.comparison.compare_scene` with no cache
-                (the whole comparison: ladder, the one Phong pass of every variant
-                and mask, metrics, attribution, validation), against the sum of the
-                rungs' limits plus the comparison's own metric time. Target <= 1.3 x.
+                (the whole comparison: ladder, the Phong pass, metrics, attribution,
+                validation), against the sum of its renders' limits (the rungs' and
+                the Phong pass's) plus the comparison's own metric time.
+                Target <= 1.3 x.
 
 Each figure is the median of ``--repeats`` runs after one warm-up (kernels
 traced, compiled and cached), the project's and Mitsuba's runs interleaved so
@@ -56,8 +63,9 @@ def _limit_integrator(mi, rung, scene, compiled):
     return rung.integrator_dict(scene)
 
 
-def _limit(mi, compiled, integrator: dict, spp: int, seed: int):
-    """Mitsuba alone: moment around ``integrator``, one mi.render per pass."""
+def _limit(mi, compiled, integrator, spp: int, seed: int):
+    """Mitsuba alone: moment around ``integrator`` (a dict or an integrator),
+    the integrator's own render() per pass, its tensor delivered to numpy."""
     import numpy as np
 
     from compare.render.passes import pass_plan, pass_seed
@@ -65,8 +73,33 @@ def _limit(mi, compiled, integrator: dict, spp: int, seed: int):
     moment = mi.load_dict({"type": "moment", "nested": integrator})
     cam = compiled.scene.camera
     for index, n in enumerate(pass_plan(cam.width, cam.height, spp)):
-        np.asarray(mi.render(compiled.mi_scene, integrator=moment, spp=n,
-                             seed=pass_seed(seed, index)))
+        np.asarray(moment.render(compiled.mi_scene, 0, pass_seed(seed, index), n))
+
+
+def _rays_integrator(mi, scene, samples: int):
+    """The bare ray casts of the comparison's Phong pass (module docstring)."""
+    import drjit as dr
+
+    from compare.render.phong import DirectionalSource, area_sources, scene_sources
+
+    points = [s for s in scene_sources(scene) if not isinstance(s, DirectionalSource)]
+    points += area_sources(scene, "center") + area_sources(scene, f"samples:{samples}")
+    directions = [s.direction for s in scene_sources(scene) if isinstance(s, DirectionalSource)]
+
+    class Rays(mi.SamplingIntegrator):
+        def sample(self, mi_scene, sampler, ray, medium=None, active=True):
+            si = mi_scene.ray_intersect(ray, mi.RayFlags.All, True, active)
+            valid = si.is_valid()
+            seen = dr.zeros(mi.Float, dr.width(si.p))
+            for p in points:
+                seen += dr.select(valid & ~mi_scene.ray_test(si.spawn_ray_to(mi.Point3f(p.position)),
+                                                             valid), 1.0, 0.0)
+            for d in directions:
+                seen += dr.select(valid & ~mi_scene.ray_test(si.spawn_ray(-mi.Vector3f(d)), valid),
+                                  1.0, 0.0)
+            return mi.Color3f(seen), valid, []
+
+    return Rays(mi.Properties())
 
 
 def _median_pair(ours, limit, repeats):
@@ -111,6 +144,22 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
                      "target": target, "ok": ours / limit <= target})
         limits_total += limit
 
+    from compare.analysis.comparison import NO_AMBIENT, variant_specs
+    from compare.render.phong import PhongOptions, render_phong_pass
+
+    samples = QUALITIES[quality].samples
+    variants = {v.key: v.options for v in variant_specs(samples)}
+    variants[NO_AMBIENT] = PhongOptions("phong", "hard", "center", "off")
+    masks = ("emitter", "ka") + (("visibility",) if scene.lights_of("area") else ())
+    area = compiles.get("phong", "area")
+    rays = _rays_integrator(mi, scene, samples)
+    ours, limit = _median_pair(
+        lambda: render_phong_pass(scene, variants, spp=spp, seed=seed, masks=masks,
+                                  visibility_samples=samples, compiled=area),
+        lambda: _limit(mi, area, rays, spp, seed), repeats)
+    phong_row = {"ours_s": ours, "limit_s": limit, "ratio": ours / limit}
+    limits_total += limit
+
     def whole():
         return compare_scene(raw, quality=quality, cache=Cache(enabled=False))
 
@@ -129,7 +178,7 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
             "rungs": rows, "comparison_s": total, "limits_s": limits_total, "metrics_s": metrics,
             "comparison_ratio": total / budget, "comparison_target": TARGET_COMPARISON,
             "comparison_ok": total / budget <= TARGET_COMPARISON,
-            "phong_s": statistics.median(phong_times)}
+            "phong_s": statistics.median(phong_times), "phong": phong_row}
 
 
 def _memory_child(quality: str, paths):
@@ -175,10 +224,12 @@ def main(argv=None) -> int:
                   f"   ratio {row['ratio']:.3f} (target <= {row['target']}) "
                   f"{'ok' if row['ok'] else 'MISSED'}")
             ok &= row["ok"]
+        ph = r["phong"]
+        print(f"  Phong pass {ph['ours_s'] * 1e3:7.1f} ms   bare ray casts {ph['limit_s'] * 1e3:9.1f} ms"
+              f"   ratio {ph['ratio']:.3f}")
         print(f"  comparison {r['comparison_s']:.2f} s   limits {r['limits_s']:.2f} s + metrics "
               f"{r['metrics_s']:.2f} s   ratio {r['comparison_ratio']:.3f} "
-              f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}"
-              f"   [Phong pass {r['phong_s']:.2f} s]")
+              f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}")
         ok &= r["comparison_ok"]
     out = {"quality": args.quality, "scenes": results}
     if args.memory:

@@ -71,7 +71,7 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 #: Up to this many point sources of one strategy are unrolled into the
 #: kernel; more run in a symbolic Dr.Jit loop over arrays of sources.
-UNROLL_LIMIT = 8
+UNROLL_LIMIT = 16
 
 #: Per-pixel masks the Phong pass can write beside its images, each the mean
 #: over the pixel's samples of per-sample AOV channels:

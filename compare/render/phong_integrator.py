@@ -33,8 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare.backend import mitsuba, register_plugin
-from compare.render.phong import (MASKS, UNROLL_LIMIT, DirectionalSource, PointSource,
-                                  area_sources, scene_sources)
+from compare.render import phong
+from compare.render.phong import MASKS, DirectionalSource, area_sources, scene_sources
 from compare.scene.emitters import parse_strategy
 from compare.shading.model import TRUE
 
@@ -211,7 +211,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
         for strategy, sources in s.area.items():
             users = tuple(v for v in s.variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None
-            if len(sources) > UNROLL_LIMIT:
+            if len(sources) > phong.UNROLL_LIMIT:      # read at trace time (tests change it)
                 self._point_loop(scene, hit, sources, users, acc, counted)
             else:
                 for p in sources:
