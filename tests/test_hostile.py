@@ -22,6 +22,7 @@ import struct
 import subprocess
 import sys
 import tempfile
+import time
 import tomllib
 import dataclasses
 from dataclasses import replace
@@ -308,8 +309,11 @@ class TestClass3WorkThatCannotFit:
         def started(*args, **kw):
             raise WorkStarted("work started")
 
-        for module, name in CLASS3_WORK:
-            monkeypatch.setattr(importlib.import_module(module), name, started)
+        # Import every module first: one imported while another is patched would
+        # bind the stand-in by name and keep it after the test.
+        modules = [importlib.import_module(module) for module, _ in CLASS3_WORK]
+        for module, (_, name) in zip(modules, CLASS3_WORK):
+            monkeypatch.setattr(module, name, started)
         monkeypatch.setattr(budget, "available_bytes", lambda: CLASS3_AVAILABLE_GIB * budget.GIB)
         monkeypatch.delenv(budget.MEMORY_LIMIT_ENV, raising=False)
         scenes, work = tmp_path / "scenes", tmp_path / "work"
@@ -447,8 +451,11 @@ class TestClass3WorkThatCannotFit:
         def started(*args, **kw):
             raise WorkStarted("work started")
 
-        for module, name in CLASS3_WORK:
-            monkeypatch.setattr(importlib.import_module(module), name, started)
+        # Import every module first: one imported while another is patched would
+        # bind the stand-in by name and keep it after the test.
+        modules = [importlib.import_module(module) for module, _ in CLASS3_WORK]
+        for module, (_, name) in zip(modules, CLASS3_WORK):
+            monkeypatch.setattr(module, name, started)
         monkeypatch.delenv("LIGHTING_COMPARE_MEMORY_LIMIT", raising=False)
         monkeypatch.chdir(ROOT)                        # report / validate: the default scenes
         rc, out, err = run_cli([f"scenes/{a}" if a.endswith(".toml") else a for a in argv]
@@ -477,11 +484,162 @@ class TestClass3WorkThatCannotFit:
 
 
 # ----------------------------------------------------------------------------
-# Class 4: scenes where no light reaches the camera -- the comparison's tests
-# Class 5: the cache trusts more than it checks -- tests/render/test_cache.py
-# Class 6: output paths -- the io and report tests
-# Class 7: machine-readable output stays machine-readable -- the CLI / report tests
+# Class 4: scenes where no light reaches the camera
 # ----------------------------------------------------------------------------
+
+def _dark(kind: str) -> dict:
+    """lambert_plane made dark in one of the issue's four ways."""
+    data = _raw("lambert_plane")
+    if kind == "every light zero":
+        data["lights"][0]["intensity"] = 0.0
+    elif kind == "no shapes":
+        data["shapes"] = []
+    elif kind == "only ambient":
+        data["lights"] = [{"type": "ambient", "Ia": 0.1}]
+    elif kind == "camera inside an object":
+        data["shapes"].append({"type": "sphere", "material": "grey",
+                               "center": data["camera"]["origin"], "radius": 0.5})
+    return data
+
+
+DARK = ("every light zero", "no shapes", "only ambient", "camera inside an object")
+
+
+@pytest.mark.slow
+class TestClass4NoLightReachesTheCamera:
+    """compare and report succeed; an undefined metric is a dash and its reason,
+    the page is written, and validate does not PASS on nothing."""
+
+    @pytest.mark.parametrize("kind", DARK)
+    def test_compare_succeeds_with_undefined_metrics(self, kind, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        scene = write_scene(tmp_path, _dark(kind))
+        rc, out, err = run_cli(["compare", scene, "--quality", "tiny", "--json", "--quiet"])
+        assert rc == 0 and "Traceback" not in err, err
+        data = json.loads(out)
+        ratio = data["metrics"]["classic"]["energy_ratio"]
+        assert ratio["value"] is None and "undefined" in ratio["reason"]
+
+    def test_report_writes_the_page(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        scene = write_scene(tmp_path, _dark("every light zero"))
+        rc, out, err = run_cli(["report", scene, "--out", tmp_path / "out", "--quality", "tiny",
+                                "--quiet"])
+        assert rc == 0, err
+        (page,) = [p.read_text() for p in (tmp_path / "out").glob("*/index.html")]
+        assert "undefined" in page and "—" in page
+
+    def test_validate_does_not_pass_on_nothing(self, tmp_path):
+        data = _raw("lambert_plane")
+        data["camera"].update(origin=[0.0, 2.9, 0.0], target=[0.0, 5.0, 0.0], up=[0.0, 0.0, 1.0])
+        data["lights"] = [{"type": "area", "radiance": 1.0, "shape": {
+            "type": "rectangle", "size": 50.0,
+            "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                          {"translate": [0.0, 3.0, 0.0]}]}}]
+        rc, out, err = run_cli(["validate", write_scene(tmp_path, data), "--spp", "2", "--quiet"])
+        assert rc == 1 and "nothing tested" in out and "pass" not in out.split("\n", 2)[2]
+
+
+# ----------------------------------------------------------------------------
+# Class 5: the cache trusts more than it checks (one case per example here;
+# the mechanisms in detail: tests/render/test_cache.py)
+# ----------------------------------------------------------------------------
+
+class TestClass5Cache:
+    def _entry(self, tmp_path):
+        from compare.render.cache import Cache, render_key
+        from compare.render.passes import Render
+        from compare.scene import parse_scene
+
+        scene = parse_scene(_raw("lambert_plane"))
+        cache = Cache(tmp_path)
+        key = render_key("rung", scene, spp=4, seed=1, name="R0")
+        other = render_key("rung", scene, spp=4, seed=1, name="R2")
+        render = Render(np.full((4, 4, 3), 0.5, np.float32), 4, 1, 0.1, {"rung": "R0"},
+                        np.full((4, 4, 3), 0.5, np.float32), np.full((4, 4, 3), 0.3, np.float32))
+        return cache, key, other, cache.store(key, render)
+
+    def test_one_changed_metadata_byte_is_a_miss(self, tmp_path):
+        cache, key, _, path = self._entry(tmp_path)
+        data = path.read_bytes()
+        field = b"lc.spp\x00string\x00\x01\x00\x00\x004"       # the attribute: "4"
+        at = data.index(field) + len(field) - 1
+        path.write_bytes(data[:at] + b"8" + data[at + 1:])
+        assert cache.load(key) is None and not path.exists()
+
+    def test_a_copy_under_another_key_is_not_used(self, tmp_path):
+        cache, key, other, path = self._entry(tmp_path)
+        shutil.copy(path, cache.path(other))
+        assert cache.load(other) is None and cache.load(key) is not None
+
+    def test_clear_removes_only_its_own_entries(self, tmp_path):
+        from compare.io.images import write_exr
+
+        cache, key, _, path = self._entry(tmp_path)
+        mine = write_exr(tmp_path / "my_render.exr", np.zeros((2, 2, 3), np.float32))
+        assert cache.clear() == 1 and mine.exists() and not path.exists()
+
+    def test_a_cache_path_that_is_a_file_fails_before_work(self, tmp_path, monkeypatch):
+        blocker = tmp_path / "cache"
+        blocker.write_text("not a folder")
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(blocker))
+        start = time.perf_counter()
+        rc, out, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--quality", "tiny"])
+        assert rc == 2 and str(blocker) in err and time.perf_counter() - start < 2.0
+
+
+# ----------------------------------------------------------------------------
+# Class 6: output paths (one case per example here; in detail:
+# tests/test_cli_outputs.py and tests/io/)
+# ----------------------------------------------------------------------------
+
+class TestClass6OutputPaths:
+    def test_a_scene_name_cannot_escape_the_output_folder(self, tmp_path, monkeypatch):
+        from compare.io.paths import safe_name
+
+        assert "/" not in safe_name("../../../x") and ".." not in safe_name("../../../x")
+
+    def test_an_unwritable_out_fails_before_the_render(self, tmp_path):
+        blocker = tmp_path / "file"
+        blocker.write_text("x")
+        start = time.perf_counter()
+        rc, out, err = run_cli(["render", SCENES / "lambert_plane.toml", "--quiet",
+                                "--out", blocker / "r.exr"])
+        assert rc == 2 and str(blocker / "r.exr") in err and ".tmp-" not in err
+        assert time.perf_counter() - start < 2.0
+
+    def test_a_second_report_writer_is_refused(self, tmp_path):
+        from compare.io.lock import FolderBusyError, FolderLock
+
+        first = FolderLock(tmp_path, purpose="report").acquire()
+        try:
+            with pytest.raises(FolderBusyError):
+                FolderLock(tmp_path, purpose="report").acquire()
+        finally:
+            first.release()
+        FolderLock(tmp_path, purpose="report").acquire().release()   # free again
+
+
+# ----------------------------------------------------------------------------
+# Class 7: machine-readable output stays machine-readable (the corrupt-entry
+# case end to end: tests/test_cli_outputs.py::test06)
+# ----------------------------------------------------------------------------
+
+@pytest.mark.slow
+class TestClass7JsonStaysJson:
+    def test_compare_json_after_a_corrupt_cache_entry(self, tmp_path):
+        env = {**__import__("os").environ, "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
+        cmd = [sys.executable, "-m", "compare", "compare", str(SCENES / "lambert_plane.toml"),
+               "--quality", "tiny", "--json", "--quiet"]
+        assert subprocess.run(cmd, capture_output=True, env=env, cwd=ROOT).returncode == 0
+        for entry in (tmp_path / "cache").glob("*.exr"):
+            entry.write_bytes(entry.read_bytes()[: entry.stat().st_size // 2])
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
+        assert res.returncode == 0, res.stderr
+        json.loads(res.stdout)                       # nothing but the document
+        assert "re-render" in res.stderr or "unreadable" in res.stderr
+
+
 
 
 # ----------------------------------------------------------------------------
