@@ -195,3 +195,40 @@ def test11_mesh_scene_renders_and_compares(tmp_path, capsys):
     assert main(["compare", torus, "--quality", "tiny", "--json", "--no-cache", "--quiet"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["validation"]["passed"] is True
+
+
+@pytest.mark.slow
+def test12_every_documented_option_runs(tmp_path, capsys):
+    """Each option the README's command table documents, once: the Mitsuba
+    render options, the Phong options, diff --maps, sweep --log --plot,
+    validate --json."""
+    for i, extra in enumerate([
+            ["--integrator", "direct", "--materials", "diffuse"],
+            ["--integrator", "path", "--materials", "physical"],
+            ["--renderer", "phong", "--model", "normalized", "--shadows", "none",
+             "--ambient", "off"],
+            ["--renderer", "phong", "--model", "blinn", "--area-lights", "samples:4",
+             "--ambient", "0.1,0.2,0.3", "--exposure", "1"]]):
+        out = tmp_path / f"r{i}.exr"
+        assert main(["render", PLANE, "--spp", "2", "--quiet", "--out", str(out), *extra]) == 0
+        meta = read_exr(out).metadata
+        assert np.isfinite(read_exr(out).image).all()
+        if "--renderer" in extra:
+            assert meta["settings"]["model"] == extra[extra.index("--model") + 1]
+        else:
+            assert meta["settings"]["materials"] == extra[3]
+    maps = tmp_path / "maps"
+    assert main(["diff", str(tmp_path / "r0.exr"), str(tmp_path / "r1.exr"), "--maps",
+                 str(maps)]) == 0
+    assert sorted(p.suffix for p in maps.iterdir()) and all(p.stat().st_size > 0
+                                                             for p in maps.iterdir())
+    plot = tmp_path / "sweep.png"
+    assert main(["sweep", str(SCENES / "soft_shadows.toml"), "--set",
+                 "lights[0].shape.size=0.5:2.0:2", "--log", "--plot", str(plot),
+                 "--quality", "tiny", "--no-cache", "--quiet"]) == 0
+    assert plot.stat().st_size > 0
+    capsys.readouterr()
+    assert main(["validate", PLANE, "--spp", "4", "--json", "--quiet"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert [r["mode"] for r in rows] == ["shared", "independent"]
+    assert all(r["verdict"] == "pass" for r in rows)
