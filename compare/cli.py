@@ -339,7 +339,9 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from compare.analysis.sweep import format_sweep, parse_sweep, plot_sweep, run_sweep
+    from compare.analysis.sweep import parse_sweep, run_sweep
+    from compare.report.plots import plot_sweep
+    from compare.report.tables import format_sweep
 
     try:
         spec = parse_sweep(args.set, log=args.log)

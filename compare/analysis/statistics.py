@@ -55,6 +55,7 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as _st
 
+from compare.render.moments import spp_array, variance_of_mean
 from compare.analysis.metrics import (LUMINANCE_WEIGHTS, UndefinedMetricError, check_images,
                                       luminance, to_jsonable)
 
@@ -156,43 +157,6 @@ def split_moments(image, *, spp, channel_names: Sequence[str] | None = None) -> 
 def rgb_to_xyz(rgb) -> np.ndarray:
     """Linear Rec.709 RGB (..., 3) -> CIE XYZ (..., 3) with Mitsuba's :data:`RGB_TO_XYZ`."""
     return np.asarray(rgb, dtype=np.float64) @ RGB_TO_XYZ.T
-
-
-def _spp_array(spp, hw, name="spp", minimum=1) -> np.ndarray:
-    s = np.asarray(spp, dtype=np.float64)
-    if s.ndim not in (0, 2) or (s.ndim == 2 and s.shape != tuple(hw)):
-        raise ValueError(f"{name} must be a scalar or an (H, W) = {tuple(hw)} array, "
-                         f"got shape {s.shape}")
-    if not np.all(np.isfinite(s)) or np.any(s < minimum):
-        raise ValueError(f"{name} must be finite and >= {minimum}, got min {s.min()!r}")
-    return np.broadcast_to(s, tuple(hw))[..., None]
-
-
-def variance_of_mean(m1, m2, spp, *, ddof: int = 1) -> np.ndarray:
-    """Variance of each pixel's Monte Carlo mean from its sample moments.
-
-    ``max(m2 - m1^2, 0) / (spp - ddof)``: ``m1`` and ``m2`` are the per-pixel
-    means of the samples and of their squares (arrays (H, W, C), e.g. XYZ
-    from Mitsuba's ``moment`` integrator), ``spp`` a scalar or (H, W) array.
-    ``ddof = 1`` (default) is the unbiased estimate; ``ddof = 0`` is
-    ``(m2 - m1^2) / spp``. The clamp at 0 removes float32 round-off.
-    Returns float64 (H, W, C), units: (radiance)^2.
-    """
-    a = np.asarray(m1, dtype=np.float64)
-    b = np.asarray(m2, dtype=np.float64)
-    if a.shape != b.shape or a.ndim != 3:
-        raise ValueError(f"m1 and m2 must be H x W x C arrays of one shape, got {a.shape} and {b.shape}")
-    for arr, name in ((a, "m1"), (b, "m2")):
-        if not np.isfinite(arr).all():
-            bad = ~np.isfinite(arr).all(axis=-1)
-            raise ValueError(f"{name} has non-finite values in {int(bad.sum())} pixel(s)")
-    if (b < 0).any():
-        raise ValueError(f"m2 (mean of squares) is negative in "
-                         f"{int((b < 0).any(axis=-1).sum())} pixel(s)")
-    if ddof not in (0, 1):
-        raise ValueError(f"ddof must be 0 or 1, got {ddof!r}")
-    s = _spp_array(spp, a.shape[:2], minimum=ddof + 1)
-    return np.maximum(b - a * a, 0.0) / (s - ddof)
 
 
 def mean_and_variance_of_passes(passes) -> tuple[np.ndarray, np.ndarray]:
@@ -717,8 +681,8 @@ def welch_test(reference, var_reference, test, var_test, *, spp_reference, spp_t
     r, t, m = check_images(reference, test, mask=mask, channels=None)
     vr = _check_variance(var_reference, r.shape, "var_reference")
     vt = _check_variance(var_test, r.shape, "var_test")
-    nr = _spp_array(spp_reference, r.shape[:2], "spp_reference", minimum=2)
-    nt = _spp_array(spp_test, r.shape[:2], "spp_test", minimum=2)
+    nr = spp_array(spp_reference, r.shape[:2], "spp_reference", minimum=2)
+    nt = spp_array(spp_test, r.shape[:2], "spp_test", minimum=2)
     return _run_test("welch", r, vr, nr, t, vt, nt, m, block=block, alpha=alpha,
                      correction=correction, max_rejected_fraction=max_rejected_fraction,
                      zero_variance=zero_variance, rtol=rtol, atol=atol)

@@ -26,7 +26,7 @@ from compare.analysis.comparison import compare_scene
 from compare.scene import SceneError, field_path, load_scene, parse_scene
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
-           "format_sweep", "plot_sweep", "STEP_KEYS", "MAX_POINTS", "point_scene",
+           "STEP_KEYS", "MAX_POINTS", "point_scene",
            "sweep_estimate"]
 
 #: The attribution steps, in the order of the tables: the registry's keys
@@ -237,26 +237,3 @@ def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None)
         rows.append(row)
         del c
     return SweepResult(path.stem, spec.field, tuple(rows))
-
-
-def format_sweep(result: SweepResult) -> str:
-    """A text table: value, total RMSE, and RMSE of each attribution step."""
-    keys = STEP_KEYS
-    head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
-    lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R3, "
-             "and of each attribution step", head, "-" * len(head)]
-    for row in result.rows:
-        lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
-                     + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys))
-    return "\n".join(lines)
-
-
-def plot_sweep(result: SweepResult, path, *, logx: bool = False):
-    """Line plot of the total and per-step RMSE against the swept value (PNG)."""
-    from compare.report.plots import sweep_lines
-
-    rows = [{"value": r["value"], "total": r["total_rmse"],
-             **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
-    return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
-                       title=f"{result.scene}: classic Phong vs R3, by attribution step",
-                       logx=logx)

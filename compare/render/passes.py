@@ -71,8 +71,8 @@ class Render:
 
     def variance_of_mean_xyz(self) -> np.ndarray:
         """(H, W, 3) variance of each pixel's mean in XYZ, unbiased:
-        max(0, m2 - m1^2) / (spp - 1) (:func:`compare.analysis.statistics.variance_of_mean`)."""
-        from compare.analysis.statistics import variance_of_mean
+        max(0, m2 - m1^2) / (spp - 1) (:func:`compare.render.moments.variance_of_mean`)."""
+        from compare.render.moments import variance_of_mean
 
         if not self.has_moments:
             raise ValueError("this render carries no moments")

@@ -40,7 +40,7 @@ from compare.report.format import fmt
 from compare.report.svg import Canvas, Scale, text_width, tick_label
 
 __all__ = ["false_colour", "false_colour_pixels", "colour_bar", "colormap_lut",
-           "attribution_bars", "error_histogram", "convergence_plot", "sweep_lines",
+           "attribution_bars", "error_histogram", "convergence_plot", "sweep_lines", "plot_sweep",
            "predicted_mse", "DPI"]
 
 #: Resolution of the matplotlib PNG plots (pixels per inch of the figure size).
@@ -618,3 +618,15 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
         ax.axhline(0.0, color="black", linewidth=0.6)
     _label_axes(ax, xlabel or x, ylabel, title)
     return _save(fig, path, "sweep_lines")
+
+
+def plot_sweep(result, path, *, logx: bool = False):
+    """Line plot of the total and per-step RMSE of a
+    :class:`~compare.analysis.sweep.SweepResult` against the swept value (PNG)."""
+    from compare.analysis.sweep import STEP_KEYS
+
+    rows = [{"value": r["value"], "total": r["total_rmse"],
+             **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
+    return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
+                       title=f"{result.scene}: classic Phong vs R3, by attribution step",
+                       logx=logx)

@@ -14,7 +14,7 @@ from compare.analysis.metrics import METRICS, metric
 from compare.report.format import NO_VALUE, fmt, pct, signed
 
 __all__ = ["metrics_table", "variants_table", "attribution_table", "regions_table",
-           "ambient_table", "comparison_text", "fmt", "VARIANT_COLUMNS"]
+           "ambient_table", "comparison_text", "format_sweep", "fmt", "VARIANT_COLUMNS"]
 
 #: The metrics of :func:`variants_table`, one column each (keys of the registry).
 VARIANT_COLUMNS = ("rmse", "bias", "energy_ratio", "psnr", "ssim", "delta_e_mean", "flip")
@@ -149,3 +149,18 @@ def comparison_text(c) -> str:
     if c.validation is not None:
         parts += ["", f"validation, normalized Phong vs R0: {c.validation.verdict}"]
     return "\n".join(parts)
+
+
+def format_sweep(result) -> str:
+    """A text table of a :class:`~compare.analysis.sweep.SweepResult`: value,
+    total RMSE, and RMSE of each attribution step."""
+    from compare.analysis.sweep import STEP_KEYS
+
+    keys = STEP_KEYS
+    head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
+    lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R3, "
+             "and of each attribution step", head, "-" * len(head)]
+    for row in result.rows:
+        lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
+                     + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys))
+    return "\n".join(lines)

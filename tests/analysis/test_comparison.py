@@ -80,7 +80,8 @@ def test08_sweep_field_errors():
 
 
 def test09_sweep_plot(tmp_path):
-    from compare.analysis.sweep import SweepResult, plot_sweep
+    from compare.analysis.sweep import SweepResult
+    from compare.report.plots import plot_sweep
 
     rows = tuple({"value": v, "total_rmse": 0.1 * v,
                   **{f"{k}_rmse": 0.01 * v for k in ("model", "area", "indirect", "material",

@@ -239,10 +239,18 @@ def test13_keys_are_what_cache_key_makes(tmp_path):
 # ---------------------------------------------------------------- through the command line
 
 
+#: The modules the command line reaches: imported before anything is patched,
+#: so that none binds a stand-in by name at its own import and keeps it.
+_CLI_MODULES = ("compare.analysis.comparison", "compare.analysis.sweep",
+                "compare.analysis.validation", "compare.report.tables", "compare.report.build")
+
+
 def _fake_module(monkeypatch, name, **attrs):
     """Patch ``attrs`` onto the real module ``name`` (undone after the test)."""
     import importlib
 
+    for other in _CLI_MODULES:
+        importlib.import_module(other)
     module = importlib.import_module(name)
     for key, value in attrs.items():
         monkeypatch.setattr(module, key, value, raising=False)
@@ -271,7 +279,7 @@ def test14_cli_refuses_a_cache_path_that_is_a_file(argv, tmp_path, monkeypatch, 
     _fake_module(monkeypatch, "compare.analysis.comparison", compare_scene=_must_not_run)
     _fake_module(monkeypatch, "compare.report.tables", comparison_text=_must_not_run)
     _fake_module(monkeypatch, "compare.analysis.sweep", parse_sweep=lambda *a, **k: object(),
-                 run_sweep=_must_not_run, format_sweep=_must_not_run, plot_sweep=_must_not_run)
+                 run_sweep=_must_not_run)
     _fake_module(monkeypatch, "compare.report.build", build_report=_must_not_run)
     _fake_module(monkeypatch, "compare.analysis.validation", validate_files=_must_not_run,
                  default_validation_scenes=lambda: [], format_table=_must_not_run)
