@@ -174,7 +174,7 @@ def cmd_validate(args) -> int:
     results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
                              progress=not args.quiet)
     if args.json:
-        from compare.analysis.metrics import to_jsonable
+        from compare.io.jsonable import to_jsonable
 
         print(json.dumps(to_jsonable([{**row, "test": r.tests[row["mode"]].to_dict()
                                        if row["mode"] in r.tests else None}
@@ -240,7 +240,8 @@ def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
 
 def cmd_diff(args) -> int:
     from compare.io.images import ImageIOError, read_mask
-    from compare.analysis.metrics import results_to_json, to_jsonable
+    from compare.analysis.metrics import results_to_json
+    from compare.io.jsonable import to_jsonable
     from compare.report.tables import metrics_table
 
     ref = _read_image(args.reference, "REF")
@@ -360,7 +361,7 @@ def cmd_sweep(args) -> int:
     if args.plot:
         plot_sweep(result, Path(args.plot), logx=args.log)
     if args.json:
-        from compare.analysis.metrics import to_jsonable
+        from compare.io.jsonable import to_jsonable
 
         print(json.dumps(to_jsonable(result.to_dict()), indent=2))
     else:

@@ -68,7 +68,7 @@ problem and how many pixels have it.
 
 JSON
 ----
-:func:`to_jsonable` turns results into plain dicts. Non-finite floats become
+:func:`compare.io.jsonable.to_jsonable` turns results into plain dicts. Non-finite floats become
 the strings ``"inf"``, ``"-inf"`` and ``"nan"`` (so a PSNR of identical
 images is stored as ``"inf"``; ``float("inf")`` reads it back), because
 strict JSON has no infinity.
@@ -102,6 +102,7 @@ import colour
 import numpy as np
 
 from compare.io.display import to_display
+from compare.io.jsonable import to_jsonable
 
 __all__ = [
     "LUMINANCE_WEIGHTS",
@@ -137,7 +138,6 @@ __all__ = [
     "error_maps",
     "ERROR_MAP_KINDS",
     "compute_all",
-    "to_jsonable",
     "results_to_json",
 ]
 
@@ -213,35 +213,6 @@ class MetricResult:
         an undefined value as None (JSON null) with its reason."""
         return {"name": self.name, "value": to_jsonable(self.value),
                 "params": to_jsonable(self.params), "reason": self.reason}
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Plain JSON-able copy of results, dicts, lists, numpy scalars and arrays.
-
-    Non-finite floats become the strings ``"inf"``, ``"-inf"`` or ``"nan"``;
-    objects with a ``to_dict`` method are converted with it; numpy arrays
-    become nested lists.
-    """
-    if hasattr(obj, "to_dict") and callable(obj.to_dict):
-        return to_jsonable(obj.to_dict())
-    if isinstance(obj, Mapping):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, (bool, np.bool_)):
-        return bool(obj)
-    if isinstance(obj, (int, np.integer)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        x = float(obj)
-        if math.isnan(x):
-            return "nan"
-        if math.isinf(x):
-            return "inf" if x > 0 else "-inf"
-        return x
-    return obj
 
 
 def results_to_json(results) -> dict:

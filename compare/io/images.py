@@ -8,7 +8,6 @@ The stage's names in one place. The pieces live in:
   checksum over all of them), :func:`write_exr`, :func:`read_exr`;
 - :mod:`compare.io.png`: :func:`write_png`, :func:`read_png`,
   :func:`read_mask` (checked with Pillow's ``verify()``);
-- :mod:`compare.io.jsonable`: :func:`as_metadata`;
 - :mod:`compare.io.errors`: :class:`ImageIOError`.
 
 :func:`write_exr_and_png` writes a render's EXR and its display PNG as a pair:
@@ -26,7 +25,6 @@ from compare.io.atomic import atomic_path, atomic_paths, atomic_write_text
 from compare.io.errors import ImageIOError
 from compare.io.exr import (MOMENT_M1_LAYER, MOMENT_M2_LAYER, XYZ, ExrImage, moment_layers,
                             read_exr, read_exr_metadata, write_exr)
-from compare.io.jsonable import as_metadata
 from compare.io.png import read_mask, read_png, write_png
 
 __all__ = [
@@ -46,7 +44,6 @@ __all__ = [
     "atomic_path",
     "atomic_paths",
     "atomic_write_text",
-    "as_metadata",
 ]
 
 

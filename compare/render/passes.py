@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from compare import backend
-from compare.io.jsonable import as_metadata
+from compare.io.jsonable import to_jsonable
 from compare.progress import progress as show_progress
 
 __all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "PassPlan",
@@ -217,5 +217,5 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
     out = run_moment(compiled.mi_scene, nested, spp=spp, seed=seed, progress=progress,
                      label=label, max_samples_per_pass=max_samples_per_pass)
-    return out.render({"renderer": "mitsuba", "integrator": as_metadata(nested),
+    return out.render({"renderer": "mitsuba", "integrator": to_jsonable(nested),
                        "materials": compiled.materials, "area_lights": compiled.area_lights})

@@ -81,7 +81,8 @@ from pathlib import Path
 import numpy as np
 
 from compare import __version__
-from compare.io.images import as_metadata, atomic_write_text, write_exr, write_png
+from compare.io.images import atomic_write_text, write_exr, write_png
+from compare.io.jsonable import to_jsonable
 from compare.analysis.metrics import (LUMINANCE_WEIGHTS, METRICS as METRIC_REGISTRY,
                                       RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys,
                                       to_jsonable)
@@ -360,7 +361,7 @@ def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
 def _exr_metadata(c, entry) -> dict:
     r = entry.render
     p = c.provenance
-    return as_metadata({
+    return to_jsonable({
         "scene": c.scene.name, "scene_file": str(c.scene.path), "scene_hash": c.scene.source_hash,
         "image": entry.key, "label": entry.label, "kind": entry.kind,
         "description": entry.description, "renderer": r.settings.get("renderer", "?"),
@@ -650,7 +651,7 @@ def comparison_json(c) -> dict:
         "timings": c.timings,
         "images": {k: {"label": e.label, "kind": e.kind, "same_as": e.same_as,
                        "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                       "settings": as_metadata(e.render.settings)} for k, e in c.images.items()},
+                       "settings": to_jsonable(e.render.settings)} for k, e in c.images.items()},
     })
 
 

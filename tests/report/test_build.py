@@ -21,7 +21,8 @@ import pytest
 from compare.report import build as report_mod
 from compare.render.cache import Cache
 from compare.io.images import read_exr, read_png
-from compare.analysis.metrics import compute_all, to_jsonable
+from compare.analysis.metrics import compute_all
+from compare.io.jsonable import to_jsonable
 from compare.analysis.comparison import compare_scene
 from compare.report.build import (EV_OFFSETS, SECTIONS, build_report, fmt, render_index,
                             render_scene_page)
