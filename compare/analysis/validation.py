@@ -26,7 +26,9 @@ implementation independent of ours) with the classic ``phong`` model;
 scenes with specular materials against the Phong BSDF plugin with the
 ``normalized`` model. ``fault`` renders the Phong side with a deliberately
 wrong :class:`~compare.shading.model.ShadingModel` (:data:`FAULTS`): both
-tests must then fail.
+tests must then fail. Lights with a Phong-only choice (distance
+attenuation, the ``opengl`` spot falloff) are refused with exit 2
+(:func:`phong_only_problems`): Mitsuba has neither.
 """
 
 from __future__ import annotations
@@ -44,7 +46,7 @@ from compare.shading.model import FAULTS as FAULT_MODELS, fault_model
 from compare.analysis.statistics import HypothesisTest, welch_test, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "validate_files", "check_against", "format_table", "write_evidence", "FAULTS", "ALPHA",
+           "validate_files", "phong_only_problems", "check_against", "format_table", "write_evidence", "FAULTS", "ALPHA",
            "MODES", "independent_seed", "resolved_variance", "shared_test"]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
@@ -122,6 +124,32 @@ class ValidationResult:
         return out
 
 
+def phong_only_problems(scene: Scene) -> list[str]:
+    """Why ``scene`` cannot be validated: one message per light that carries a
+    Phong-only choice (distance ``attenuation``, the ``opengl`` spot falloff).
+    Mitsuba has neither (R0 keeps the inverse square and its own spot
+    profile), so the two renderers are not meant to agree there: validation
+    refuses such a scene rather than skip the light (which would test another scene)."""
+    out = []
+    for i, light in enumerate(scene.lights):
+        if getattr(light, "attenuation", None) is not None:
+            out.append(f"lights[{i}].attenuation: found {list(light.attenuation)}, expected none "
+                       "for validate (distance attenuation is the Phong renderer's only; R0 keeps "
+                       "the inverse square)")
+        if getattr(light, "falloff", "mitsuba") != "mitsuba":
+            out.append(f"lights[{i}].falloff: found {light.falloff!r}, expected 'mitsuba' for "
+                       "validate (R0 renders Mitsuba's spot profile)")
+    return out
+
+
+def _refuse_phong_only(scene: Scene):
+    from compare.scene import SceneError
+
+    problems = phong_only_problems(scene)
+    if problems:
+        raise SceneError(scene.path or scene.name, problems)
+
+
 def validation_setup(scene: Scene) -> tuple[str, str]:
     """(Phong model, Mitsuba materials) for a validation scene (see module doc)."""
     specular = any(max(m.ks) > 0 for m in scene.materials.values())
@@ -142,6 +170,7 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
     deliberately wrong model: the tests must then fail. ``cache`` keeps the
     reference between runs (it is stored in float32, as every reference).
     """
+    _refuse_phong_only(scene)
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
     model, default_materials = validation_setup(scene)
@@ -242,7 +271,11 @@ def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:
 
 
 def validate_files(paths, **kw) -> list[ValidationResult]:
-    return [validate_scene(load_scene(p), **kw) for p in paths]
+    """Every scene loaded and checked (:func:`phong_only_problems`) before the first render."""
+    scenes = [load_scene(p) for p in paths]
+    for scene in scenes:
+        _refuse_phong_only(scene)
+    return [validate_scene(scene, **kw) for scene in scenes]
 
 
 def format_table(results) -> str:

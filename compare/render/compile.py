@@ -44,7 +44,7 @@ from compare.scene.emitters import center_point, emitter_geometry
 from compare.scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
-           "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX"]
+           "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX", "spot_emitter"]
 
 MATERIAL_MODES = ("phong", "diffuse", "physical")
 AREA_LIGHT_MODES = ("area", "center")
@@ -199,6 +199,24 @@ def _center_proxy(mi, light, matrix) -> dict:
     return d
 
 
+def spot_emitter(mi, light) -> dict:
+    """Mitsuba's own ``spot`` for a :class:`~compare.scene.model.SpotLight`.
+
+    Mitsuba's spot sits at the origin of its ``to_world`` and points along
+    its +z; ``look_at(position, position + direction, up)`` maps +z to the
+    axis (``up`` is any vector off the axis: the profile is symmetric about
+    it). Mitsuba always renders its own profile (the scene's ``falloff`` is
+    the Phong renderer's choice) and the inverse square (``attenuation`` is
+    Phong's only)."""
+    pos = np.asarray(light.position, dtype=np.float64)
+    axis = np.asarray(light.direction, dtype=np.float64)
+    up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
+    to_world = mi.ScalarTransform4f().look_at(origin=pos.tolist(), target=(pos + axis).tolist(),
+                                              up=up)
+    return {"type": "spot", "to_world": to_world, "intensity": _rgb_spec(light.intensity),
+            "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam_width)}
+
+
 def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area"
                   ) -> CompiledScene:
     """Build the Mitsuba scene for ``scene`` (module docstring for the modes).
@@ -240,6 +258,8 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         if light.type == "point":
             d[key] = {"type": "point", "position": list(light.position),
                       "intensity": _rgb_spec(light.intensity)}
+        elif light.type == "spot":
+            d[key] = spot_emitter(mi, light)
         elif light.type == "directional":
             d[key] = {"type": "directional", "direction": list(light.direction),
                       "irradiance": _rgb_spec(light.irradiance)}

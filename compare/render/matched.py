@@ -21,7 +21,8 @@ sphere, and its shadow rays stop at the shell (``shells``).
 Conventions: ``ds.d`` (unit, world) points from the shading point toward the
 emitter sample; ``bsdf.eval(ctx, si, wo)`` returns f cos(theta_o) with
 ``wo = si.to_local(ds.d)``; the emitter's sample weight is radiance over
-the solid-angle pdf (for a point emitter I / r^2).
+the solid-angle pdf (for a point emitter I / r^2, for a ``spot`` I f(gamma) / r^2
+with Mitsuba's own profile: spots need nothing here).
 """
 
 from __future__ import annotations

@@ -25,7 +25,13 @@ never reflects more than it receives (:attr:`~compare.scene.model.Material.conse
 the classic models use ks as given. Ambient Ia ka is added at every surface
 hit in every model (``ambient="off"`` removes it).
 
-Lights: any number of point, directional and area lights. An area light is
+Lights: any number of point, spot, directional and area lights. A spot is a
+point light of peak intensity I times its angular factor f(gamma)
+(:class:`Spot`); a point or spot light's ``attenuation`` (kc, kl, kq)
+replaces the inverse square by 1 / (kc + kl d + kq d^2). Both Phong-only
+choices (the ``opengl`` falloff, attenuation) shape the classic and Blinn
+models; the normalized model keeps Mitsuba's spot profile and 1 / r^2, as
+R0 does. An area light is
 turned into point lights by the ``area_lights`` strategy
 (:mod:`compare.scene.emitters`): ``center`` (one lobe Le A max(0, ne.w) at
 the centroid; a sphere: isotropic Le pi R^2 at its centre, its shadow rays
@@ -59,7 +65,7 @@ from compare.scene import Scene
 from compare.scene.emitters import center_point, emitter_geometry, parse_strategy, stratified_points
 from compare.shading.model import TRUE, ShadingModel
 
-__all__ = ["PhongOptions", "PointSource", "DirectionalSource", "light_sources", "render_phong",
+__all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "light_sources", "render_phong",
            "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
 
 MODELS = ("phong", "blinn", "normalized")
@@ -174,6 +180,10 @@ class PhongOptions:
 class PointSource:
     """A point light at ``position`` (world, m).
 
+    ``spot``: a :class:`Spot` profile (the intensity is then its peak);
+    ``attenuation``: OpenGL's (kc, kl, kq) replacing the inverse square
+    (:func:`~compare.shading.phong.attenuated_light_term`), None for 1 / r^2.
+
     ``intensity`` (RGB, W/sr): isotropic, or with ``normal`` (unit, the side
     that emits) the peak of the lobe I(w) = intensity max(0, normal.w), w the
     unit direction from the light toward the receiver. ``radius`` > 0: the
@@ -184,6 +194,25 @@ class PointSource:
     intensity: tuple
     normal: tuple | None = None
     radius: float = 0.0
+    spot: "Spot | None" = None
+    attenuation: tuple | None = None
+
+
+@dataclass(frozen=True)
+class Spot:
+    """A point source's spot profile: I f(gamma) toward a receiver, cos(gamma) = axis.w.
+
+    ``axis`` (unit, world): where the spot points; ``cutoff`` / ``beam``:
+    cutoff angle and beam width in radians; ``exponent``: the opengl
+    falloff's e; ``falloff``: ``"mitsuba"`` or ``"opengl"``
+    (:func:`~compare.shading.phong.spot_falloff_mitsuba`,
+    :func:`~compare.shading.phong.spot_falloff_opengl`)."""
+
+    axis: tuple
+    cutoff: float
+    beam: float
+    exponent: float = 0.0
+    falloff: str = "mitsuba"
 
 
 @dataclass(frozen=True)
@@ -203,7 +232,13 @@ def scene_sources(scene: Scene) -> list:
     out = []
     for light in scene.lights:
         if light.type == "point":
-            out.append(PointSource(_t(light.position), _t(light.intensity)))
+            out.append(PointSource(_t(light.position), _t(light.intensity),
+                                   attenuation=light.attenuation))
+        elif light.type == "spot":
+            spot = Spot(_t(light.direction), math.radians(light.cutoff_angle),
+                        math.radians(light.beam_width), float(light.spot_exponent), light.falloff)
+            out.append(PointSource(_t(light.position), _t(light.intensity), spot=spot,
+                                   attenuation=light.attenuation))
         elif light.type == "directional":
             out.append(DirectionalSource(_t(light.direction), _t(light.irradiance)))
     return out

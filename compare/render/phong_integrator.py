@@ -28,6 +28,7 @@ Importing this module sets Mitsuba up (through :mod:`compare.backend`).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,7 +208,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 self._directional(scene, hit, source, s.variants, acc)
             else:
                 self._point(scene, hit, source.position, source.intensity, source.normal,
-                            source.radius, s.variants, acc, None)
+                            source.radius, s.variants, acc, None, spot=source.spot,
+                            attenuation=source.attenuation)
         for strategy, sources in s.area.items():
             users = tuple(v for v in s.variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None
@@ -239,16 +241,22 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 masks += [ray.d.x, ray.d.y, ray.d.z]
         return acc, masks, si.is_valid()
 
-    def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional):
-        """Radiance reflected toward the eye from one light (no visibility)."""
+    def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional, attenuation=None):
+        """Radiance reflected toward the eye from one light (no visibility);
+        ``attenuation`` (kc, kl, kq) replaces a point light's inverse square in
+        the classic and Blinn models (the normalized model is never given one)."""
         sh = self._setup.shading
         if model == "normalized":
             f = sh.normalized_brdf(hit.kd, hit.ks_conserving, hit.shininess, hit.n, l, hit.v)
             e = (sh.directional_irradiance(intensity, n_dot_l) if directional
                  else sh.point_irradiance(intensity, n_dot_l, dist))
             return f * e
-        term = sh.directional_light_term(intensity) if directional \
-            else sh.point_light_term(intensity, dist)
+        if directional:
+            term = sh.directional_light_term(intensity)
+        elif attenuation is not None:
+            term = sh.attenuated_light_term(intensity, dist, attenuation)
+        else:
+            term = sh.point_light_term(intensity, dist)
         return sh.classic(hit.kd, hit.ks, hit.shininess, hit.n, l, hit.v, term,
                           blinn=model == "blinn")
 
@@ -258,12 +266,17 @@ class PhongIntegrator(mi.SamplingIntegrator):
             acc[v.key] = acc[v.key] + dr.select(lit, values[v.model], 0.0)
 
     def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
-               has_normal=None):
+               has_normal=None, spot=None, attenuation=None):
         """One point source's contribution to every variant in ``users``.
         ``position`` / ``intensity`` / ``normal`` / ``radius`` are Python
         constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal`` masks
         the lobe and ``radius`` 0 means no sphere). ``stats`` (visible,
-        facing) counts the source for the visibility mask."""
+        facing) counts the source for the visibility mask. ``spot`` (a
+        :class:`~compare.render.phong.Spot`, unrolled sources only): I f(gamma),
+        cos(gamma) = axis.w with w = -l from the light toward the hit, nothing
+        beyond the cutoff. ``attenuation``: (kc, kl, kq) or None. The spot's
+        ``falloff`` and the attenuation apply to the classic and Blinn models;
+        the normalized model always takes Mitsuba's profile and 1 / r^2."""
         sh = self._setup.shading
         light = mi.Point3f(position)
         to_light = light - hit.p                            # world, hit -> light
@@ -282,6 +295,13 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 front = front | ~has_normal
             emitted = emitted * lobe
             facing &= front
+        physical = emitted                                  # what the normalized model sees
+        if spot is not None:                                # I f(gamma), cos(gamma) = a.w, w = -l
+            cos_g = dr.dot(mi.Vector3f(spot.axis), -l)
+            physical = emitted * sh.spot_mitsuba(cos_g, spot.cutoff, spot.beam)
+            emitted = (emitted * sh.spot_opengl(cos_g, spot.cutoff, spot.exponent)
+                       if spot.falloff == "opengl" else physical)
+            facing &= cos_g > math.cos(spot.cutoff)         # both falloffs: 0 beyond the cutoff
         visible = facing
         if stats is not None or any(v.shadows == "hard" for v in users):
             ray = hit.si.spawn_ray_to(light)                # maxt = |light - o| (1 - eps)
@@ -291,7 +311,11 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
                 ray.maxt = dr.select(radius > 0.0, to_sphere, ray.maxt)
             visible = facing & ~scene.ray_test(ray, facing)
-        values = {m: self._reflected(m, hit, l, n_dot_l, emitted, dist, False)
+        # The scene's Phong-only choices (the opengl falloff, distance attenuation)
+        # shape the classic and Blinn models; the normalized model is the physical
+        # one, Mitsuba's spot profile and the inverse square (R0's, for validation).
+        values = {m: (self._reflected(m, hit, l, n_dot_l, physical, dist, False) if m == "normalized"
+                      else self._reflected(m, hit, l, n_dot_l, emitted, dist, False, attenuation))
                   for m in dict.fromkeys(v.model for v in users)}
         self._add(users, acc, facing, visible, values)
         if stats is not None:

@@ -7,6 +7,7 @@ irradiance W/m², linear Rec.709 RGB)::
 
     area light: rectangle 1.6 x 1.6 m at (0.6, 2.8, 0.3), facing -y, radiance 4 W m⁻² sr⁻¹
     point light at (1, 3, 1), 5 W/sr
+    spot light at (0, 3, 0) pointing -y, 10 W/sr on the axis, cutoff 30°, beam 20°, mitsuba falloff
     directional light travelling (0, -1, 0), 1 W/m²
     ambient Ia 0.05
 
@@ -81,10 +82,20 @@ def _area_shape(shape) -> str:
     return shape.type
 
 
+def _attenuation_text(light) -> str:
+    """``, attenuation 1 / (kc + kl d + kq d²)`` with the numbers, or nothing (1 / d²)."""
+    k = getattr(light, "attenuation", None)
+    if k is None:
+        return ""
+    kc, kl, kq = (fmt(x) for x in k)
+    return f", attenuation 1 / ({kc} + {kl} d + {kq} d²) (Phong only)"
+
+
 def describe_light(light) -> str:
     """One light as a sentence in the scene's terms (see the module doc).
 
     ``light``: a :class:`~compare.scene.model.PointLight`,
+    :class:`~compare.scene.model.SpotLight`,
     :class:`~compare.scene.model.DirectionalLight`,
     :class:`~compare.scene.model.AreaLight` or
     :class:`~compare.scene.model.AmbientLight`; any other record prints as its
@@ -93,7 +104,14 @@ def describe_light(light) -> str:
     kind = getattr(light, "type", type(light).__name__)
     if kind == "point":
         return (f"point light at {vector_text(light.position)}, "
-                f"{colour_text(light.intensity, 'W/sr')}")
+                f"{colour_text(light.intensity, 'W/sr')}{_attenuation_text(light)}")
+    if kind == "spot":
+        profile = f"beam {fmt(light.beam_width)}°, " + (
+            f"opengl falloff cos^{fmt(light.spot_exponent)}" if light.falloff == "opengl"
+            else "mitsuba falloff")
+        return (f"spot light at {vector_text(light.position)} pointing "
+                f"{_facing(light.direction)}, {colour_text(light.intensity, 'W/sr')} on the axis, "
+                f"cutoff {fmt(light.cutoff_angle)}°, {profile}{_attenuation_text(light)}")
     if kind == "directional":
         return (f"directional light travelling {vector_text(light.direction, 3)}, "
                 f"{colour_text(light.irradiance, 'W/m²')}")

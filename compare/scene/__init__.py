@@ -10,10 +10,10 @@ stage's public face.
 
 from compare.scene.load import load_scene, parse_scene
 from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
-                                 PointLight, RenderSettings, Scene, Shape, rotation_matrix,
-                                 transform_matrix)
+                                 PointLight, RenderSettings, Scene, Shape, SpotLight,
+                                 rotation_matrix,                                  transform_matrix)
 from compare.scene.schema import LIGHT_TYPES, SCHEMA, SHAPE_TYPES, SceneError, field_path
 
 __all__ = ["load_scene", "parse_scene", "AmbientLight", "AreaLight", "Camera", "DirectionalLight",
-           "Material", "PointLight", "RenderSettings", "Scene", "Shape", "rotation_matrix",
+           "Material", "PointLight", "SpotLight", "RenderSettings", "Scene", "Shape", "rotation_matrix",
            "transform_matrix", "LIGHT_TYPES", "SCHEMA", "SHAPE_TYPES", "SceneError", "field_path"]

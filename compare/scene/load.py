@@ -33,7 +33,7 @@ import numpy as np
 
 from compare.scene.assets import conductor_names, mesh_problems
 from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
-                                 PointLight, RenderSettings, Scene, Shape, rgb3)
+                                 PointLight, RenderSettings, Scene, Shape, SpotLight, rgb3)
 from compare.scene.schema import SceneError, field_path, schema_problems
 
 __all__ = ["load_scene", "parse_scene", "SceneError", "field_path"]
@@ -123,6 +123,50 @@ def _camera(raw: dict, problems: list) -> Camera:
                   raw.get("fov_axis", "y"), int(raw["width"]), int(raw["height"]))
 
 
+def _attenuation(raw: dict, where: str, problems: list) -> tuple | None:
+    """(kc, kl, kq) of a point or spot light, None without the key; the
+    denominator kc + kl d + kq d^2 must be positive at every d > 0, so not
+    all three may be 0 (the schema makes each >= 0)."""
+    if "attenuation" not in raw:
+        return None
+    k = tuple(float(x) for x in raw["attenuation"])
+    if not any(x > 0.0 for x in k):
+        problems.append(f"{where}.attenuation: found {raw['attenuation']}, expected [kc, kl, kq] "
+                        "with at least one > 0 (1 / (kc + kl d + kq d^2) must be finite)")
+    return k
+
+
+def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
+    """A spot light: exactly one of direction / target, a non-zero axis,
+    beam_width <= cutoff_angle (default: Mitsuba's 20 and 3/4 of the cutoff),
+    spot_exponent only with the opengl falloff."""
+    position = np.asarray(raw["position"], dtype=float)
+    count = ("direction" in raw) + ("target" in raw)
+    if count != 1:
+        found = "both" if count == 2 else "neither"
+        problems.append(f"{where}: found {found} of direction and target, expected exactly one")
+        return None
+    axis = (np.asarray(raw["direction"], dtype=float) if "direction" in raw
+            else np.asarray(raw["target"], dtype=float) - position)
+    if not np.linalg.norm(axis) > 0.0:
+        key = "direction" if "direction" in raw else "target"
+        what = "[0, 0, 0]" if key == "direction" else f"{raw['target']}, equal to the position"
+        problems.append(f"{where}.{key}: found {what}, expected a non-zero spot axis")
+        return None
+    cutoff = float(raw.get("cutoff_angle", 20.0))
+    beam = float(raw.get("beam_width", cutoff * 3.0 / 4.0))
+    if beam > cutoff:
+        problems.append(f"{where}.beam_width: found {raw['beam_width']}, expected a number "
+                        f"<= cutoff_angle ({cutoff:g})")
+    falloff = raw.get("falloff", "mitsuba")
+    if "spot_exponent" in raw and falloff != "opengl":
+        problems.append(f"{where}.spot_exponent: found {raw['spot_exponent']} with falloff "
+                        f"{falloff!r}, expected it only with falloff = 'opengl'")
+    return SpotLight(tuple(map(float, position)), tuple(float(x) for x in axis / np.linalg.norm(axis)),
+                     rgb3(raw["intensity"]), cutoff, beam, falloff,
+                     float(raw.get("spot_exponent", 0.0)), _attenuation(raw, where, problems))
+
+
 def parse_scene(data: dict, *, path=None, name=None) -> Scene:
     """Validate parsed TOML ``data``; raises :class:`SceneError` listing every problem.
 
@@ -161,7 +205,12 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
     for i, raw in enumerate(data["lights"]):
         kind = raw["type"]
         if kind == "point":
-            lights.append(PointLight(tuple(map(float, raw["position"])), rgb3(raw["intensity"])))
+            lights.append(PointLight(tuple(map(float, raw["position"])), rgb3(raw["intensity"]),
+                                     _attenuation(raw, f"lights[{i}]", problems)))
+        elif kind == "spot":
+            spot = _spot(raw, f"lights[{i}]", problems)
+            if spot is not None:
+                lights.append(spot)
         elif kind == "directional":
             d = np.asarray(raw["direction"], dtype=float)
             if np.linalg.norm(d) == 0:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Camera", "Material", "Shape", "PointLight", "DirectionalLight", "AreaLight",
+__all__ = ["Camera", "Material", "Shape", "PointLight", "SpotLight", "DirectionalLight", "AreaLight",
            "AmbientLight", "RenderSettings", "Scene", "rotation_matrix", "transform_matrix", "rgb3"]
 
 
@@ -103,11 +103,40 @@ class Shape:
 
 @dataclass(frozen=True)
 class PointLight:
-    """Isotropic point light: ``intensity`` I in W/sr (RGB) at ``position``."""
+    """Isotropic point light: ``intensity`` I in W/sr (RGB) at ``position``.
+
+    ``attenuation``: None (the physical inverse square 1 / d^2) or OpenGL's
+    (kc, kl, kq), 1 / (kc + kl d + kq d^2) in its place: the Phong renderer
+    only (Mitsuba and validation keep the inverse square)."""
 
     position: tuple
     intensity: RGB
+    attenuation: tuple | None = None
     type: str = "point"
+
+
+@dataclass(frozen=True)
+class SpotLight:
+    """Spot light at ``position`` pointing along ``direction`` (unit, world).
+
+    ``intensity`` I (W/sr, RGB) is the peak, on the axis: I f(gamma) toward a
+    receiver at angle gamma off the axis. ``cutoff_angle`` and ``beam_width``
+    (degrees, 0 < beam_width <= cutoff_angle <= 90): f is 0 beyond the cutoff.
+    ``falloff``: ``"mitsuba"`` (Mitsuba's ``spot``: 1 inside the beam, linear
+    in gamma to 0 at the cutoff) or ``"opengl"`` (cos(gamma)^``spot_exponent``
+    inside the cutoff), the Phong renderer's choice; Mitsuba always renders
+    its own profile. ``attenuation`` as :class:`PointLight`.
+    """
+
+    position: tuple
+    direction: tuple
+    intensity: RGB
+    cutoff_angle: float = 20.0
+    beam_width: float = 15.0
+    falloff: str = "mitsuba"
+    spot_exponent: float = 0.0
+    attenuation: tuple | None = None
+    type: str = "spot"
 
 
 @dataclass(frozen=True)

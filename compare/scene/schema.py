@@ -111,8 +111,19 @@ def _shape_schema(*, with_material: bool):
             "allOf": branches}
 
 
+#: OpenGL's distance attenuation [kc, kl, kq]: 1 / (kc + kl d + kq d^2), Phong renderer only.
+_ATTENUATION = _vec3(minimum=0)
+_ANGLE = {"type": "number", "exclusiveMinimum": 0, "maximum": 90}
+
 _LIGHTS = {
-    "point": ({"position": _vec3(), "intensity": _rgb()}, ["position", "intensity"]),
+    "point": ({"position": _vec3(), "intensity": _rgb(), "attenuation": _ATTENUATION},
+              ["position", "intensity"]),
+    "spot": ({"position": _vec3(), "direction": _vec3(), "target": _vec3(), "intensity": _rgb(),
+              "cutoff_angle": _ANGLE, "beam_width": _ANGLE,
+              "falloff": {"enum": ["mitsuba", "opengl"]},
+              "spot_exponent": {"type": "number", "minimum": 0},
+              "attenuation": _ATTENUATION},
+             ["position", "intensity"]),
     "directional": ({"direction": _vec3(), "irradiance": _rgb()}, ["direction", "irradiance"]),
     "area": ({"shape": _shape_schema(with_material=False), "radiance": _rgb()},
              ["shape", "radiance"]),

@@ -18,6 +18,7 @@ W/sr, irradiance E in W/m^2, radiance in W/(m^2 sr), cosines clamped at 0.
 
 from __future__ import annotations
 
+import math
 import sys
 from dataclasses import dataclass, replace
 from typing import Callable
@@ -40,6 +41,10 @@ class ShadingModel:
     ``emitter_lobe(cos_e)``: an area light's point-light lobe, max(0, ne.w).
     ``diffuse(kd, cos)``: the classic diffuse factor kd max(0, n.l).
     ``diffuse_brdf(kd)``: the Lambertian BRDF kd / pi, 1/sr.
+    ``attenuated_light_term(I, r, k)``: I / (pi (kc + kl r + kq r^2)) (OpenGL's attenuation).
+    ``spot_mitsuba(cos_g, cutoff, beam)``: Mitsuba's spot profile (angles in radians).
+    ``spot_opengl(cos_g, cutoff, e)``: cos(gamma)^e inside the cutoff.
+    A spot's I f(gamma) then passes through the point-light functions above.
     """
 
     name: str = "true"
@@ -50,6 +55,9 @@ class ShadingModel:
     emitter_lobe: Callable = pm.emitter_lobe
     diffuse: Callable = pm.lambert
     diffuse_brdf: Callable = pm.lambert_brdf
+    attenuated_light_term: Callable = pm.attenuated_light_term
+    spot_mitsuba: Callable = pm.spot_falloff_mitsuba
+    spot_opengl: Callable = pm.spot_falloff_opengl
 
     def classic(self, kd, ks, shininess, n, l, v, light_term, *, blinn: bool = False):
         """Classic Phong (or Blinn-Phong) radiance from one light, W/(m^2 sr):
@@ -78,26 +86,41 @@ def _step(cos):
     return np.where(np.asarray(cos) > 0.0, 1.0, 0.0)
 
 
+def _opengl_no_cos(cos, cutoff, exponent):
+    """The opengl spot factor with its cos(gamma)^e left out: 1 inside the cutoff."""
+    return pm.spot_falloff_opengl(cos, cutoff, 0.0)
+
+
 #: Deliberately wrong models, by name (``validate --inject-fault``):
 #: ``no-pi``   the 1/pi left out (I_i = I / r^2 and E0, f_d = kd);
 #: ``no-cos``  every cosine left out: the receiver's n.l in the diffuse
-#:             factor and both irradiances, and the emitter lobe's ne.w;
-#: ``light+2%`` every light 2 % too bright (light terms and irradiances).
+#:             factor and both irradiances, the emitter lobe's ne.w, and the
+#:             opengl spot factor's cos(gamma)^e (its cutoff kept, as the
+#:             lobe's horizon is); Mitsuba's spot profile is linear in the
+#:             angle, not a cosine, and stays (a spot is still rejected through n.l);
+#: ``light+2%`` every light 2 % too bright (light terms and irradiances; a
+#:             spot's I f(gamma) passes through them, so its falloff is not
+#:             brightened a second time).
+#: Attenuated lights (classic and Blinn models only) get no-pi and light+2% too
+#: (validation refuses them: they are not physical).
 FAULTS = {
     "no-pi": replace(TRUE, name="no-pi",
                      point_light_term=lambda i, r: i / (r * r),
                      directional_light_term=lambda e: e,
+                     attenuated_light_term=lambda i, r, k: math.pi * pm.attenuated_light_term(i, r, k),
                      diffuse_brdf=lambda kd: kd),
     "no-cos": replace(TRUE, name="no-cos",
                       point_irradiance=lambda i, c, r: i / (r * r),
                       directional_irradiance=lambda e, c: e,
                       emitter_lobe=_step,
+                      spot_opengl=_opengl_no_cos,
                       diffuse=lambda kd, c: kd),
     "light+2%": replace(TRUE, name="light+2%",
                         point_light_term=_brighter(pm.point_light_term),
                         directional_light_term=_brighter(pm.directional_light_term),
                         point_irradiance=_brighter(pm.point_irradiance),
-                        directional_irradiance=_brighter(pm.directional_irradiance)),
+                        directional_irradiance=_brighter(pm.directional_irradiance),
+                        attenuated_light_term=_brighter(pm.attenuated_light_term)),
 }
 
 

@@ -61,6 +61,10 @@ __all__ = [
     "classic_phong",
     "blinn_phong",
     "point_light_term",
+    "attenuated_light_term",
+    "attenuated_irradiance",
+    "spot_falloff_mitsuba",
+    "spot_falloff_opengl",
     "directional_light_term",
     "point_irradiance",
     "directional_irradiance",
@@ -288,6 +292,79 @@ def point_light_term(intensity, distance):
     the shaded point.  Parameter ``distance`` (scalar per point, m): r > 0.
     """
     return intensity * INV_PI / (distance * distance)
+
+
+def _attenuation_denominator(distance, attenuation):
+    """kc + kl d + kq d^2 (m^2 when it replaces d^2); [0, 0, 1] gives d * d exactly."""
+    kc, kl, kq = (float(k) for k in attenuation)
+    return kc + kl * distance + kq * (distance * distance)
+
+
+def attenuated_light_term(intensity, distance, attenuation):
+    """Phong's light term with OpenGL's distance attenuation, W/(m^2 sr):
+
+        I_i = I / (pi (kc + kl d + kq d^2))
+
+    replacing the inverse square of :func:`point_light_term` (DESIGN.md's
+    1/pi convention kept). ``intensity`` (RGB or float, W/sr) toward the
+    shaded point, ``distance`` d (scalar per point, m, > 0), ``attenuation``
+    (kc, kl, kq) >= 0, not all 0. Not physical unless (0, 0, 1), which gives
+    the inverse square bit for bit.
+    """
+    return intensity * INV_PI / _attenuation_denominator(distance, attenuation)
+
+
+def attenuated_irradiance(intensity, cos_theta, distance, attenuation):
+    """Irradiance with OpenGL's attenuation, E = I max(0, cos_theta) / (kc + kl d + kq d^2), W/m^2.
+
+    As :func:`point_irradiance` with the inverse square replaced; arguments
+    as :func:`attenuated_light_term`.
+    """
+    dr = _drjit(intensity, cos_theta, distance)
+    return intensity * _max0(dr, cos_theta) / _attenuation_denominator(distance, attenuation)
+
+
+def spot_falloff_mitsuba(cos_gamma, cutoff_angle, beam_width):
+    """Mitsuba 3's ``spot`` profile f(gamma), dimensionless in [0, 1]:
+
+        f = 1                                               gamma <= beam_width
+        f = (cutoff - gamma) / (cutoff - beam_width)        beam_width < gamma < cutoff
+        f = 0                                               gamma >= cutoff
+
+    linear in the angle across the transition band (Mitsuba's
+    ``falloff_curve``: 1 where cos(gamma) >= cos(beam_width), 0 where
+    cos(gamma) <= cos(cutoff), else the ramp with gamma = acos(cos(gamma))).
+    ``cos_gamma`` (scalar per point) = a.w, a the spot's unit axis (the
+    direction it points) and w the unit direction from the light toward the
+    receiver (w = -l). ``cutoff_angle``, ``beam_width``: radians,
+    0 < beam_width <= cutoff_angle <= pi / 2 (Python floats). The spot's
+    intensity toward w is I f, I the peak on the axis.
+    """
+    dr = _drjit(cos_gamma)
+    cos_beam, cos_cutoff = math.cos(beam_width), math.cos(cutoff_angle)
+    width = cutoff_angle - beam_width
+    inv_width = 1.0 / width if width > 0.0 else 0.0    # no band: the ramp is never used
+    if dr is not None:
+        ramp = (cutoff_angle - dr.acos(dr.clip(cos_gamma, -1.0, 1.0))) * inv_width
+    else:
+        ramp = (cutoff_angle - np.arccos(np.clip(_np(cos_gamma), -1.0, 1.0))) * inv_width
+    inner = _select(dr, cos_gamma >= cos_beam, 1.0, ramp)
+    return _select(dr, cos_gamma > cos_cutoff, inner, 0.0)
+
+
+def spot_falloff_opengl(cos_gamma, cutoff_angle, exponent):
+    """OpenGL's fixed-function spot factor, dimensionless in [0, 1]:
+
+        f = max(0, cos gamma)^e   where gamma < cutoff (cos gamma > cos cutoff), else 0
+
+    ``cos_gamma`` = a.w as :func:`spot_falloff_mitsuba` (a the unit spot axis,
+    w the unit direction from the light toward the receiver); ``cutoff_angle``
+    in radians (0, pi / 2]; ``exponent`` e >= 0 (``GL_SPOT_EXPONENT``; e = 0
+    gives a hard-edged uniform cone). The peak intensity I is on the axis.
+    """
+    dr = _drjit(cos_gamma)
+    inside = cos_gamma > math.cos(cutoff_angle)
+    return _select(dr, inside, _clamped_power(dr, cos_gamma, float(exponent)), 0.0)
 
 
 def directional_light_term(irradiance):

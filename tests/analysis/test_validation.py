@@ -18,7 +18,8 @@ DIFFUSE = ["lambert_plane.toml", "lambert_sphere.toml", "validation/sphere_light
 SPECULAR = "validation/specular_spheres.toml"
 #: Every light type the renderer shades, each with the normalized model
 #: (the faults once missed directional lights and emitter lobes).
-LIGHT_TYPES = ["validation/disk_light.toml", "validation/directional_glossy.toml"]
+LIGHT_TYPES = ["validation/disk_light.toml", "validation/directional_glossy.toml",
+               "validation/spot_light.toml"]
 
 
 def _small(name, spp=16):
@@ -65,7 +66,9 @@ def test03_wrong_models_rejected_by_both_tests(name, fault):
     result = validate_scene(_small(name), fault=fault)
     for mode, t in result.tests.items():
         assert not t.passed, f"{fault} on {name} was not rejected by the {mode} test: {t.verdict}"
-        assert t.fraction_rejected > INDEPENDENT_MAX_REJECTED, (mode, t.verdict)
+        # rejected by the statistics, not by one stray pixel: more tests reject
+        # than the independent test's rule lets pass
+        assert t.n_rejected > INDEPENDENT_MAX_REJECTED * t.n_tests, (mode, t.verdict)
 
 
 def test04_a_fault_is_another_model_not_a_patched_module():
@@ -125,3 +128,41 @@ def test08_nothing_tested_is_not_a_pass():
     assert result.tests == {} and not result.passed
     assert [row["verdict"] for row in result.rows()] == ["FAIL (nothing tested)"]
     assert "no pixel to test" in result.verdict
+
+
+@pytest.mark.parametrize("extra, field", [
+    ({"attenuation": [1.0, 0.0, 0.5]}, "lights[0].attenuation"),
+    ({"falloff": "opengl", "spot_exponent": 4.0}, "lights[0].falloff"),
+])
+def test_phong_only_lights_are_refused(tmp_path, extra, field):
+    """Distance attenuation and the opengl falloff are not Mitsuba's: validate
+    refuses them with exit 2, before any render, naming the field."""
+    import subprocess
+    import sys
+    import tomllib
+
+    from compare.analysis.validation import phong_only_problems
+    from compare.scene import SceneError, parse_scene
+
+    data = tomllib.loads((SCENES / "validation/spot_light.toml").read_text())
+    data["lights"][0].update(extra)
+    if "falloff" not in extra:
+        data["lights"][0].pop("falloff")
+    scene = parse_scene(data, name="refused")
+    assert [p.split(":")[0] for p in phong_only_problems(scene)] == [field]
+    with pytest.raises(SceneError, match=field.replace("[", r"\[").replace("]", r"\]")):
+        validate_scene(scene)
+    assert phong_only_problems(load_scene(SCENES / "validation/spot_light.toml")) == []
+    # the command line: exit 2, naming the file and the field, nothing rendered
+    text = (SCENES / "validation/spot_light.toml").read_text()
+    if "falloff" in extra:
+        text = text.replace('falloff = "mitsuba"', 'falloff = "opengl"\nspot_exponent = 4.0')
+    else:
+        text += "attenuation = [1.0, 0.0, 0.5]\n"
+    path = tmp_path / "refused.toml"
+    path.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "compare", "validate", str(path)],
+                         capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 2, res.stderr
+    assert f"{path}: {field}:" in res.stderr and "Traceback" not in res.stderr
+    assert "R0:" not in res.stderr and "spp" not in res.stdout

@@ -74,12 +74,12 @@ def test03_zero_and_unknown_lights_do_not_break_the_list():
     from dataclasses import dataclass
 
     @dataclass(frozen=True)
-    class SpotLight:  # a kind this module does not know yet
+    class LaserLight:  # a kind this module does not know yet
         position: tuple
         cutoff: float
-        type: str = "spot"
+        type: str = "laser"
 
-    assert describe_light(SpotLight((0, 1, 0), 30.0)) == "spot light: position (0, 1, 0), cutoff 30.0"
+    assert describe_light(LaserLight((0, 1, 0), 30.0)) == "laser light: position (0, 1, 0), cutoff 30.0"
 
 
 @pytest.mark.parametrize("path", sorted((ROOT / "scenes").rglob("*.toml")), ids=lambda p: p.stem)
@@ -90,3 +90,21 @@ def test04_the_suite_reads_as_sentences(path):
         text = describe_light(light)
         assert "(" not in text.split(" ")[0] and "=" not in text and "{" not in text, text
         assert "params" not in text and "material=None" not in text, text
+
+
+def test_spot_lights_and_attenuation_in_words():
+    s = _scene([
+        {"type": "spot", "position": [0, 3, 0], "direction": [0, -2, 0], "intensity": 10.0,
+         "cutoff_angle": 30, "beam_width": 20},
+        {"type": "spot", "position": [1, 2, 0], "target": [1, 2, 5], "intensity": [4, 3, 2],
+         "cutoff_angle": 40, "falloff": "opengl", "spot_exponent": 8, "attenuation": [1, 0.5, 0.25]},
+        {"type": "point", "position": [1.0, 3.0, 1.0], "intensity": 5.0, "attenuation": [0, 0, 1]},
+    ])
+    assert [describe_light(light) for light in s.lights] == [
+        "spot light at (0, 3, 0) pointing -y, 10 W/sr on the axis, cutoff 30°, beam 20°, "
+        "mitsuba falloff",
+        "spot light at (1, 2, 0) pointing +z, (4, 3, 2) W/sr on the axis, cutoff 40°, "
+        "beam 30°, opengl falloff cos^8, attenuation 1 / (1 + 0.5 d + 0.25 d²) (Phong only)",
+        "point light at (1, 3, 1), 5 W/sr, attenuation 1 / (0 + 0 d + 1 d²) (Phong only)",
+    ]
+    assert [r["type"] for r in light_rows(s.lights)] == ["spot", "spot", "point"]

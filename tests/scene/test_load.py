@@ -192,3 +192,62 @@ def test12_mesh_checked_as_the_shape_loads_it(tmp_path, lambert_plane_data):
     problems, _ = _problems(lambert_plane_data, path=tmp_path / "s.toml")
     assert problems == ["shapes[1].file: found 'verts.obj' with no triangles, expected a mesh "
                         "with at least one triangle"]
+
+
+_SPOT = {"type": "spot", "position": [0, 2, 0], "direction": [0, -1, 0], "intensity": 5.0}
+
+
+@pytest.mark.parametrize("spot, field, expected", [
+    ({"cutoff_angle": 20, "beam_width": 25}, "lights[1].beam_width",
+     "found 25, expected a number <= cutoff_angle (20)"),
+    ({"beam_width": 21}, "lights[1].beam_width", "<= cutoff_angle (20)"),   # Mitsuba's default cutoff
+    ({"target": [0, 0, 0]}, "lights[1]", "found both of direction and target, expected exactly one"),
+    ({"direction": [0, 0, 0]}, "lights[1].direction", "expected a non-zero spot axis"),
+    ({"direction": None, "target": [0, 2, 0]}, "lights[1].target", "equal to the position"),
+    ({"direction": None}, "lights[1]", "found neither of direction and target"),
+    ({"spot_exponent": 4}, "lights[1].spot_exponent", "only with falloff = 'opengl'"),
+    ({"attenuation": [0, 0, 0]}, "lights[1].attenuation", "at least one > 0"),
+    ({"cutoff_angle": 95}, "lights[1].cutoff_angle", "found 95, expected number > 0 and <= 90"),
+    ({"cutoff_angle": 0}, "lights[1].cutoff_angle", "expected number > 0"),
+    ({"falloff": "pbrt"}, "lights[1].falloff", "expected one of 'mitsuba', 'opengl'"),
+    ({"falloff": "opengl", "spot_exponent": -1}, "lights[1].spot_exponent", "expected number >= 0"),
+    ({"attenuation": [1, -0.5, 0]}, "lights[1].attenuation[1]", "found -0.5, expected number >= 0"),
+])
+def test13_bad_spot_lights(lambert_plane_data, spot, field, expected):
+    raw = {**_SPOT, **spot}
+    raw = {k: v for k, v in raw.items() if v is not None}
+    lambert_plane_data["lights"].append(raw)
+    problems, text = _problems(lambert_plane_data)
+    assert any(p.startswith(field + ":") and expected in p for p in problems), problems
+
+
+def test14_spot_light_defaults_and_target(lambert_plane_data):
+    lambert_plane_data["lights"] = [{**_SPOT, "direction": None, "target": [0, 0, 2]},
+                                    {**_SPOT, "falloff": "opengl", "spot_exponent": 3,
+                                     "attenuation": [1, 0, 0.5], "cutoff_angle": 40}]
+    for raw in lambert_plane_data["lights"]:
+        raw.pop("direction") if raw["direction"] is None else None
+    a, b = parse_scene(lambert_plane_data).lights
+    assert a.type == "spot" and (a.cutoff_angle, a.beam_width) == (20.0, 15.0)   # Mitsuba's defaults
+    assert a.falloff == "mitsuba" and a.attenuation is None
+    assert a.direction == pytest.approx((0, -2 / 8 ** 0.5, 2 / 8 ** 0.5))
+    assert (b.beam_width, b.falloff, b.spot_exponent, b.attenuation) == (30.0, "opengl", 3.0,
+                                                                          (1.0, 0.0, 0.5))
+
+
+def test15_cli_check_refuses_a_bad_spot(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENES / "lambert_plane.toml").read_text() + """
+[[lights]]
+type = "spot"
+position = [0, 2, 0]
+direction = [0, -1, 0]
+target = [0, 0, 0]
+intensity = 5.0
+cutoff_angle = 20
+beam_width = 30
+""")
+    res = subprocess.run([sys.executable, "-m", "compare", "check", str(bad)], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    assert f"{bad}: lights[1]: found both of direction and target" in res.stderr

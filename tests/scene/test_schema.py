@@ -38,7 +38,7 @@ def _problems(data, path=SCENES / "lambert_plane.toml"):
     (lambda d: d["shapes"][0].update(transform=[{"scale": 1.0, "translate": [0, 0, 0]}]),
      "shapes[0].transform[0]", "exactly one of translate, rotate, scale"),
     (lambda d: d.pop("description"), "(top level)", "missing required field 'description'"),
-    (lambda d: d["lights"].append({"type": "spot"}), "lights[1].type", "one of"),
+    (lambda d: d["lights"].append({"type": "laser"}), "lights[1].type", "one of"),
     # Mitsuba's integer limits
     (lambda d: d["render"].update(spp=UINT32_MAX + 1), "render.spp", "<= 4294967295 (2^32 - 1"),
     (lambda d: d["render"].update(seed=2**32), "render.seed", "<= 4294967295 (2^32 - 1"),

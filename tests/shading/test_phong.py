@@ -303,3 +303,57 @@ def test20_drjit_inputs_give_the_numpy_answer():
     assert np.array(pm.phong_specular(1.0, mi.Float([0.0, 0.5]), mi.Float(0.0))).tolist() == [0.0, 1.0]
     h = pm.halfway(mi.Vector3f(0, 0, 1), mi.Vector3f(0, 0, -1))
     assert np.array(h).ravel().tolist() == [0.0, 0.0, 0.0]
+
+
+# ---------------------------------------------------------- spots, attenuation
+
+def test21_spot_falloffs_closed_forms():
+    """opengl: cos(gamma)^e inside the cutoff, 0 outside; mitsuba: 1 in the beam,
+    linear in gamma to 0 at the cutoff (Mitsuba's falloff_curve)."""
+    gamma = np.radians(np.linspace(0.0, 89.0, 891))[:, None]
+    cos = np.cos(gamma)
+    cut, beam = math.radians(40.0), math.radians(25.0)
+    for e in (0.0, 1.0, 7.5, 100.0):
+        f = pm.spot_falloff_opengl(cos, cut, e)
+        expected = np.where(gamma < cut - 1e-12, np.cos(gamma) ** e, 0.0)
+        np.testing.assert_allclose(f, expected, rtol=1e-12, atol=0)
+    f = pm.spot_falloff_mitsuba(cos, cut, beam)
+    expected = np.clip((cut - gamma) / (cut - beam), 0.0, 1.0)
+    np.testing.assert_allclose(f, expected, rtol=0, atol=1e-12)
+    assert f.shape == cos.shape and (f[gamma <= beam] == 1).all() and (f[gamma >= cut] == 0).all()
+    # no band (beam = cutoff): a hard edge, finite everywhere
+    hard = pm.spot_falloff_mitsuba(cos, cut, cut)
+    np.testing.assert_array_equal(hard, np.where(gamma < cut - 1e-12, 1.0, 0.0))
+    # the two differ: the band is linear in the angle, not a power of the cosine
+    assert np.abs(pm.spot_falloff_opengl(cos, cut, 4.0) - f).max() > 0.2
+
+
+def test22_attenuated_terms():
+    """I / (pi (kc + kl d + kq d^2)) and I cos / (kc + kl d + kq d^2); (0, 0, 1)
+    is the inverse square bit for bit."""
+    d = np.array([[0.3], [1.0], [2.7]])
+    cos = np.array([[0.5], [-0.2], [1.0]])
+    k = (0.5, 0.25, 2.0)
+    denom = 0.5 + 0.25 * d + 2.0 * d * d
+    np.testing.assert_allclose(pm.attenuated_light_term(6.0, d, k), 6.0 / (math.pi * denom), rtol=1e-14)
+    np.testing.assert_allclose(pm.attenuated_irradiance(6.0, cos, d, k),
+                               6.0 * np.maximum(cos, 0) / denom, rtol=1e-14)
+    assert (pm.attenuated_light_term(6.0, d, (0, 0, 1)) == pm.point_light_term(6.0, d)).all()
+    assert (pm.attenuated_irradiance(6.0, cos, d, (0, 0, 1)) == pm.point_irradiance(6.0, cos, d)).all()
+
+
+def test23_spot_and_attenuation_drjit_match_numpy():
+    from compare.backend import mitsuba
+
+    mi = mitsuba()
+    cos = np.cos(np.radians(np.linspace(0.0, 50.0, 101)))
+    cut, beam = math.radians(40.0), math.radians(25.0)
+    c32 = mi.Float(cos.astype(np.float32))
+    np.testing.assert_allclose(np.array(pm.spot_falloff_mitsuba(c32, cut, beam)),
+                               pm.spot_falloff_mitsuba(cos, cut, beam), atol=2e-5)
+    np.testing.assert_allclose(np.array(pm.spot_falloff_opengl(c32, cut, 5.0)),
+                               pm.spot_falloff_opengl(cos, cut, 5.0), atol=2e-6)
+    d = mi.Float([0.5, 1.0, 3.0])
+    np.testing.assert_allclose(np.array(pm.attenuated_light_term(2.0, d, (1, 0.5, 0.25))),
+                               pm.attenuated_light_term(2.0, np.array([0.5, 1.0, 3.0]), (1, 0.5, 0.25)),
+                               rtol=1e-6)
