@@ -421,6 +421,15 @@ def cmd_report(args) -> int:
 # Parser and entry point
 # ----------------------------------------------------------------------------
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``PROG: error: MESSAGE (see PROG --help)``
+    and exit 2, instead of the usage block before the message. Subcommands
+    inherit it (add_subparsers makes parsers of the parent's class)."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     # The choices come from the registries (light modules: no Mitsuba, no colour science).
     from compare.analysis.quality import QUALITIES
@@ -428,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     from compare.render.phong import MODELS, SHADOWS
     from compare.shading.model import FAULTS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="lighting-compare",
         description="Compare the Phong / Blinn-Phong lighting models with Mitsuba 3 path tracing.")
     parser.add_argument("--version", action="version", version=f"lighting-compare {__version__}")

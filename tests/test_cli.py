@@ -59,9 +59,16 @@ def test03_bad_input_exits_2_with_one_message(args, expected, capsys, tmp_path, 
     assert expected in err and "Traceback" not in err and err.startswith("error:")
 
 
-def test04_argparse_errors_exit_2():
-    res = _run("render", PLANE, "--spp", "0")
-    assert res.returncode == 2 and "expected an integer >= 1" in res.stderr
+@pytest.mark.parametrize("args, expected", [
+    (["render", PLANE, "--spp", "0"], "expected an integer >= 1"),
+    (["render"], "the following arguments are required: SCENE"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+    (["diff", "a.exr", "b.exr", "--exposure", "nan"], "expected a number of stops"),
+])
+def test04_argparse_errors_exit_2_in_one_line(args, expected):
+    res = _run(*args)
+    assert res.returncode == 2 and expected in res.stderr
+    assert res.stderr.count("\n") == 1 and res.stderr.rstrip().endswith("--help)"), res.stderr
 
 
 def _pair(tmp_path, offset=0.1, shape=(8, 8, 3)):
