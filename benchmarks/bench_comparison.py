@@ -15,7 +15,8 @@ For each scene of the default suite (or the scenes given), at one quality:
                 its limit, the bare ray casts it needs: an integrator in ``moment``
                 that only intersects each camera ray and casts the pass's shadow rays
                 (one per point, directional and ``center`` light, N per area light
-                for ``samples:N``), same spp, seed and passes. Reported, and part of
+                for ``samples:N``, and on mesh scenes three more per light for the
+                Gouraud variant's vertices), same spp, seed and passes. Reported, and part of
                 the comparison's limits (the issue names no target of its own).
 ``comparison``  :func:`compare.analysis.comparison.compare_scene` with no cache
                 (the whole comparison: ladder, the Phong pass, metrics, attribution,
@@ -76,15 +77,19 @@ def _limit(mi, compiled, integrator, spp: int, seed: int):
         np.asarray(moment.render(compiled.mi_scene, 0, pass_seed(seed, index), n))
 
 
-def _rays_integrator(mi, scene, samples: int):
-    """The bare ray casts of the comparison's Phong pass (module docstring)."""
+def _rays_integrator(mi, scene, samples: int, *, gouraud: bool = False):
+    """The bare ray casts of the comparison's Phong pass (module docstring); with
+    ``gouraud`` also the Gouraud variant's three vertices' shadow rays per light
+    (cast from the hit point here: the same number of rays)."""
     import drjit as dr
 
     from compare.render.phong import DirectionalSource, area_sources, scene_sources
 
-    points = [s for s in scene_sources(scene) if not isinstance(s, DirectionalSource)]
-    points += area_sources(scene, "center") + area_sources(scene, f"samples:{samples}")
+    centre = [s for s in scene_sources(scene) if not isinstance(s, DirectionalSource)]
+    centre += area_sources(scene, "center")
     directions = [s.direction for s in scene_sources(scene) if isinstance(s, DirectionalSource)]
+    points = centre * (4 if gouraud else 1) + area_sources(scene, f"samples:{samples}")
+    directions = directions * (4 if gouraud else 1)
 
     class Rays(mi.SamplingIntegrator):
         def sample(self, mi_scene, sampler, ray, medium=None, active=True):
@@ -144,15 +149,15 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
                      "target": target, "ok": ours / limit <= target})
         limits_total += limit
 
-    from compare.analysis.comparison import NO_AMBIENT, variant_specs
+    from compare.analysis.comparison import NO_AMBIENT, has_mesh, variant_specs
     from compare.render.phong import PhongOptions, render_phong_pass
 
     samples = QUALITIES[quality].samples
-    variants = {v.key: v.options for v in variant_specs(samples)}
+    variants = {v.key: v.options for v in variant_specs(samples, meshes=has_mesh(scene))}
     variants[NO_AMBIENT] = PhongOptions("phong", "hard", "center", "off")
     masks = ("emitter", "ka") + (("visibility",) if scene.lights_of("area") else ())
     area = compiles.get("phong", "area")
-    rays = _rays_integrator(mi, scene, samples)
+    rays = _rays_integrator(mi, scene, samples, gouraud="gouraud" in variants)
     ours, limit = _median_pair(
         lambda: render_phong_pass(scene, variants, spp=spp, seed=seed, masks=masks,
                                   visibility_samples=samples, compiled=area),

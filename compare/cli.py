@@ -141,7 +141,8 @@ def cmd_render(args) -> int:
 
         try:
             options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
-                                                area_lights=args.area_lights, ambient=args.ambient)
+                                                area_lights=args.area_lights, ambient=args.ambient,
+                                                shading=args.shading)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         from compare.analysis.budget import estimate_scene_render
@@ -469,6 +470,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--area-lights", default="center", metavar="center|samples:N")
     g.add_argument("--ambient", default="scene", metavar="scene|off|R,G,B",
                    help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)")
+    g.add_argument("--shading", default="phong", metavar="phong|flat|gouraud",
+                   help="phong: interpolated normals (default); flat: face normals; gouraud: "
+                        "the model at a mesh's vertices, colours interpolated")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_render)
 

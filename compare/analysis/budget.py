@@ -275,7 +275,7 @@ def estimate_comparison_bytes(scene, quality="preview") -> Estimate:
     (``variant_specs``, :data:`compare.render.ladder.RUNG_NAMES`); the analysis
     layer is imported here lazily, as the one place that needs its shape.
     """
-    from compare.analysis.comparison import scaled_scene, variant_specs
+    from compare.analysis.comparison import has_mesh, scaled_scene, variant_specs
     from compare.render.ladder import RUNG_NAMES
 
     q = _quality(quality)
@@ -283,7 +283,7 @@ def estimate_comparison_bytes(scene, quality="preview") -> Estimate:
     w, h, spp = sc.camera.width, sc.camera.height, sc.render.spp
     pixels = w * h
     has_area = bool(sc.lights_of("area"))
-    variants = len(variant_specs(q.samples)) + 1          # + the classic image without ambient
+    variants = len(variant_specs(q.samples, meshes=has_mesh(sc))) + 1          # + the classic image without ambient
     masks = ("emitter", "ka") + (("visibility",) if has_area else ())
     channels = phong_pass_channels(variants, masks)
     rungs = len(RUNG_NAMES)

@@ -30,7 +30,7 @@ from compare.provenance import machine, versions
 from compare.analysis.quality import QUALITIES, Quality, scaled_scene
 from compare.scene import Scene, load_scene
 
-__all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "ImageEntry",
+__all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "has_mesh", "ImageEntry",
            "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
 
 #: The rung every Phong variant is measured against.
@@ -50,9 +50,15 @@ class VariantSpec:
     description: str
 
 
-def variant_specs(samples: int = 16) -> list[VariantSpec]:
-    """The Phong variants of every comparison; ``classic`` is the headline one."""
-    return [
+def has_mesh(scene) -> bool:
+    """Whether ``scene`` has a ``mesh`` shape (where the Gouraud variant differs)."""
+    return any(shape.type == "mesh" for shape in scene.shapes)
+
+
+def variant_specs(samples: int = 16, *, meshes: bool = False) -> list[VariantSpec]:
+    """The Phong variants of every comparison; ``classic`` is the headline one.
+    ``meshes`` (:func:`has_mesh` of the scene) adds the Gouraud variant."""
+    specs = [
         VariantSpec("classic", "Phong, hard shadows",
                     PhongOptions("phong", "hard", "center", "scene"),
                     "the lecture's model: one point light per area light, shadow rays, ambient"),
@@ -69,6 +75,13 @@ def variant_specs(samples: int = 16) -> list[VariantSpec]:
                     PhongOptions("phong", "hard", f"samples:{samples}", "scene"),
                     f"each area light as {samples} stratified point lights"),
     ]
+    if meshes:
+        specs.append(VariantSpec(
+            "gouraud", "Phong, Gouraud shading",
+            PhongOptions("phong", "hard", "center", "scene", shading="gouraud"),
+            "the model at each mesh vertex (vertex normals, shadows at the vertices), "
+            "colours interpolated across the triangle"))
+    return specs
 
 
 @dataclass(frozen=True)
@@ -187,7 +200,7 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
                                                    progress=progress, on_rung=on_rung,
                                                    compiles=compiles))
 
-    specs = variant_specs(q.samples)
+    specs = variant_specs(q.samples, meshes=has_mesh(scene))
     has_area = bool(scene.lights_of("area"))
     classic = next(s for s in specs if s.key == "classic").options
     wanted = {s.key: s.options for s in specs}

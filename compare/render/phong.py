@@ -66,10 +66,13 @@ from compare.scene.emitters import center_point, emitter_geometry, parse_strateg
 from compare.shading.model import TRUE, ShadingModel
 
 __all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "light_sources", "render_phong",
-           "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "UNROLL_LIMIT"]
+           "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "SHADING_MODES",
+           "UNROLL_LIMIT"]
 
 MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
+#: Which normal / where the model is evaluated (:class:`PhongOptions` ``shading``).
+SHADING_MODES = ("phong", "flat", "gouraud")
 AMBIENT_MODES = ("scene", "off")
 
 #: The largest finite float32: the renderer computes in float32.
@@ -109,18 +112,33 @@ class PhongOptions:
     ``area_lights``: ``"center"`` or ``"samples:N"``. ``ambient``:
     ``"scene"`` (the scene's total Ia), ``"off"`` or an (r, g, b) tuple of Ia
     in radiance units.
+
+    ``shading`` (the lecture's shading step, how colours reach pixels):
+    ``"phong"`` (default) evaluates the model at every hit with the
+    interpolated shading normal; ``"flat"`` with the geometric (face) normal
+    ``si.n``; ``"gouraud"`` evaluates it at a mesh triangle's three vertices
+    (their positions and vertex normals, shadow rays from the vertices, the
+    view vector from each vertex toward the camera ray's origin) and
+    interpolates the colours barycentrically at the hit. Shapes that are not
+    scene meshes (sphere, rectangle, disk, cube) shade as ``"phong"`` in
+    ``"gouraud"`` mode. Ambient is constant per material, so it is the same
+    in every mode. Normals are always flipped toward the eye (two-sided).
     """
 
     model: str = "phong"
     shadows: str = "hard"
     area_lights: str = "center"
     ambient: str | tuple = "scene"
+    shading: str = "phong"
 
     def __post_init__(self):
         if self.model not in MODELS:
             raise ValueError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
         if self.shadows not in SHADOWS:
             raise ValueError(f"shadows must be one of {', '.join(SHADOWS)}, got {self.shadows!r}")
+        if self.shading not in SHADING_MODES:
+            raise ValueError(f"shading must be one of {', '.join(SHADING_MODES)}, "
+                             f"got {self.shading!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
         a = self.ambient
         if isinstance(a, str):
@@ -139,7 +157,8 @@ class PhongOptions:
 
     @classmethod
     def from_strings(cls, *, model: str = "phong", shadows: str = "hard",
-                     area_lights: str = "center", ambient: str = "scene") -> "PhongOptions":
+                     area_lights: str = "center", ambient: str = "scene",
+                     shading: str = "phong") -> "PhongOptions":
         """Options from command-line strings; ``ambient`` is ``scene``, ``off``,
         one value (``"0.1"``: grey) or three (``"0.1,0.2,0.3"``).
         Raises ``ValueError`` naming the bad value."""
@@ -157,7 +176,8 @@ class PhongOptions:
                 raise ValueError(f"--ambient: found {len(numbers)} numbers in {ambient!r}, "
                                  "expected 1 or 3 (r,g,b)")
             value = tuple(numbers * 3 if len(numbers) == 1 else numbers)
-        return cls(model=model, shadows=shadows, area_lights=area_lights, ambient=value)
+        return cls(model=model, shadows=shadows, area_lights=area_lights, ambient=value,
+                   shading=shading.strip())
 
     def ambient_ia(self, scene: Scene) -> tuple:
         """The ambient Ia (r, g, b) these options give for ``scene``."""
@@ -169,7 +189,8 @@ class PhongOptions:
 
     def as_dict(self) -> dict:
         return {"model": self.model, "shadows": self.shadows, "area_lights": self.area_lights,
-                "ambient": self.ambient if isinstance(self.ambient, str) else list(self.ambient)}
+                "ambient": self.ambient if isinstance(self.ambient, str) else list(self.ambient),
+                "shading_mode": self.shading}
 
 
 # ----------------------------------------------------------------------------

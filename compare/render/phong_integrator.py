@@ -18,6 +18,14 @@ colour), so that ``moment`` returns per-pixel first and second moments of
 each variant. The masks of :data:`compare.render.phong.MASKS` are further
 AOVs of the same pass.
 
+Shading modes (:class:`~compare.render.phong.PhongOptions` ``shading``):
+``phong`` variants shade the hit with its interpolated shading normal,
+``flat`` variants the same hit with its face normal ``si.n``, ``gouraud``
+variants the hit triangle's three vertices (:func:`_vertex_hits`, buffers
+from :func:`_mesh_tables`), interpolated with the hit's barycentrics; off
+scene meshes ``gouraud`` is ``phong``. Each mode group shares the camera
+ray; shadow rays are shared within a group.
+
 Shape lookups: ``dr.reinterpret_array(mi.UInt32, si.shape)`` is the per-load
 shape id that indexes the material tables of the
 :class:`~compare.render.compile.CompiledScene` (DESIGN.md); the tables are
@@ -28,6 +36,7 @@ Importing this module sets Mitsuba up (through :mod:`compare.backend`).
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass
 
@@ -57,6 +66,7 @@ class _Variant:
     shadows: str
     strategy: str
     ia: tuple
+    shading: str = "phong"
 
     @property
     def has_ambient(self) -> bool:
@@ -77,6 +87,7 @@ class _Setup:
     need_ka: bool
     need_conserving: bool
     aov_names: tuple
+    meshes: dict | None = None   # Gouraud's vertex buffers (:func:`_mesh_tables`), None if unused
 
 
 def _tables(compiled, *, need_conserving: bool) -> dict:
@@ -97,6 +108,113 @@ def _tables(compiled, *, need_conserving: bool) -> dict:
         "radiance": mi.Float(radiance.ravel()) if radiance.any() else None,
         "surface": None if only_surfaces else mi.Bool(surface),
     }
+
+
+def _mesh_tables(compiled) -> dict | None:
+    """The scene meshes' triangles as flat Dr.Jit buffers for Gouraud shading,
+    None when the scene has no mesh shape.
+
+    ``positions`` / ``normals``: every mesh's world-space vertex positions (m)
+    and unit vertex normals, concatenated (3 floats a vertex); ``faces``: 3
+    indices a triangle into those buffers (each mesh's indices offset by its
+    first vertex); per shape id: ``face_offset`` (the shape's first triangle
+    in ``faces``), ``is_mesh`` (a scene ``mesh`` shape: Mitsuba's cube is a
+    mesh too but shades as ``phong``) and ``vertex_normals`` (False where the
+    mesh has none, ``face_normals = true``: its vertices then take the face
+    normal ``si.n``)."""
+    size = max(compiled.records, default=0) + 1
+    face_offset = np.zeros(size, dtype=np.uint32)
+    is_mesh = np.zeros(size, dtype=bool)
+    has_vn = np.zeros(size, dtype=bool)
+    positions, normals, faces = [], [], []
+    vertices = triangles = 0
+    by_id = {shape.id(): shape for shape in compiled.mi_scene.shapes()}
+    for sid, rec in compiled.records.items():
+        if rec.role != "surface" or compiled.scene.shapes[rec.index].type != "mesh":
+            continue
+        params = mi.traverse(by_id[rec.key])
+        pos = np.asarray(params["vertex_positions"], dtype=np.float32).reshape(-1, 3)
+        fac = np.asarray(params["faces"], dtype=np.uint32).reshape(-1, 3)
+        vn = np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3) \
+            if "vertex_normals" in params else np.zeros((0, 3), np.float32)
+        has_vn[sid] = len(vn) == len(pos)
+        if not has_vn[sid]:
+            vn = np.zeros_like(pos)
+        is_mesh[sid] = True
+        face_offset[sid] = triangles
+        positions.append(pos)
+        normals.append(vn)
+        faces.append(fac + vertices)
+        vertices += len(pos)
+        triangles += len(fac)
+    if not positions:
+        return None
+    return {"positions": mi.Float(np.concatenate(positions).ravel()),
+            "normals": mi.Float(np.concatenate(normals).ravel()),
+            "faces": mi.UInt32(np.concatenate(faces).ravel()),
+            "face_offset": mi.UInt32(face_offset), "is_mesh": mi.Bool(is_mesh),
+            "vertex_normals": mi.Bool(has_vn)}
+
+
+def _barycentric(p, p0, p1, p2):
+    """Barycentric coordinates (b0, b1, b2) of ``p`` in the triangle p0 p1 p2
+    (all world, m): p = b0 p0 + b1 p1 + b2 p2 for p in the triangle's plane,
+    solved by Cramer's rule on the edges e1 = p1 - p0, e2 = p2 - p0; clamped
+    to [0, 1] and renormalised so that they sum to 1 despite float error."""
+    e1, e2, d = p1 - p0, p2 - p0, p - p0
+    d00, d01, d11 = dr.dot(e1, e1), dr.dot(e1, e2), dr.dot(e2, e2)
+    d20, d21 = dr.dot(d, e1), dr.dot(d, e2)
+    denom = d00 * d11 - d01 * d01
+    inv = dr.select(denom > 0.0, dr.rcp(denom), 0.0)
+    b1 = dr.clip((d11 * d20 - d01 * d21) * inv, 0.0, 1.0)
+    b2 = dr.clip((d00 * d21 - d01 * d20) * inv, 0.0, 1.0)
+    b0 = dr.maximum(1.0 - b1 - b2, 0.0)
+    total = b0 + b1 + b2
+    return b0 / total, b1 / total, b2 / total
+
+
+def _flat_hit(hit):
+    """``hit`` with the geometric (face) normal si.n, flipped toward the eye."""
+    out = copy.copy(hit)
+    ng = mi.Vector3f(hit.si.n)
+    out.n = dr.select(dr.dot(ng, hit.v) > 0.0, ng, -ng)
+    return out
+
+
+def _vertex_hits(hit, ray, meshes):
+    """Gouraud: the three vertices of the hit triangle as hits of their own,
+    and the hit's barycentrics (b0, b1, b2) and whether it is on a mesh.
+
+    Vertex k: p = its position (world, m), n = its vertex normal flipped to the
+    side the eye sees at the hit (the face normal where the mesh has none),
+    v = (o - p) / |o - p| toward the camera ray's origin o; its shadow rays
+    leave from p, offset by ``spawn_ray``'s epsilon along the triangle's face
+    normal as the hit's own are (so that at a vertex Gouraud is Phong, shadow
+    terminator included). Material and ``surface`` are the hit's."""
+    si = hit.si
+    sid = dr.reinterpret_array(mi.UInt32, si.shape)
+    on_mesh = si.is_valid() & dr.gather(mi.Bool, meshes["is_mesh"], sid)
+    has_vn = dr.gather(mi.Bool, meshes["vertex_normals"], sid, on_mesh)
+    face = dr.gather(mi.UInt32, meshes["face_offset"], sid, on_mesh) + si.prim_index
+    ng = mi.Vector3f(si.n)
+    out, points = [], []
+    for k in range(3):
+        idx = dr.gather(mi.UInt32, meshes["faces"], face * 3 + k, on_mesh)
+        p = dr.gather(mi.Point3f, meshes["positions"], idx, on_mesh)
+        n = dr.select(has_vn, dr.normalize(dr.gather(mi.Vector3f, meshes["normals"], idx, on_mesh)), ng)
+        n = dr.select(hit.front, n, -n)   # the side the eye sees, as the hit's own normal
+        v = dr.normalize(ray.o - p)
+        vsi = dr.zeros(mi.SurfaceInteraction3f, dr.width(si.p))
+        vsi.p = dr.select(on_mesh, p, si.p)
+        vsi.n = si.n           # shadow rays offset along the triangle's face normal, as the hit's
+        vsi.time = si.time
+        vsi.wavelengths = si.wavelengths
+        vh = copy.copy(hit)
+        vh.si, vh.p, vh.n, vh.v = vsi, vsi.p, dr.select(on_mesh, n, hit.n), dr.select(on_mesh, v, hit.v)
+        vh.surface = hit.surface & on_mesh
+        out.append(vh)
+        points.append(p)
+    return out, _barycentric(si.p, *points), on_mesh
 
 
 class _Hit:
@@ -145,7 +263,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
              shading=TRUE):
         """Build the kernel's tables and light lists for ``compiled`` (one load)."""
         scene = compiled.scene
-        chosen = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene))
+        chosen = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene),
+                                o.shading)
                        for key, o in variants.items())
         visibility = f"samples:{int(visibility_samples)}" if "visibility" in masks else None
         if visibility is not None:
@@ -164,7 +283,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
             area={s: tuple(area_sources(scene, s)) for s in strategies},
             visibility_strategy=visibility, shading=shading,
             tables=_tables(compiled, need_conserving=need_conserving),
-            need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names))
+            need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names),
+            meshes=(_mesh_tables(compiled) if any(v.shading == "gouraud" for v in chosen)
+                    else None))
 
     # -- Mitsuba's integrator interface -------------------------------------
 
@@ -203,22 +324,25 @@ class PhongIntegrator(mi.SamplingIntegrator):
         width = dr.width(hit.p)
         acc = {v.key: dr.zeros(mi.Color3f, width) for v in s.variants}
         stats = [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]   # visible, facing
-        for source in s.fixed:
-            if isinstance(source, DirectionalSource):
-                self._directional(scene, hit, source, s.variants, acc)
-            else:
-                self._point(scene, hit, source.position, source.intensity, source.normal,
-                            source.radius, s.variants, acc, None, spot=source.spot,
-                            attenuation=source.attenuation)
-        for strategy, sources in s.area.items():
-            users = tuple(v for v in s.variants if v.strategy == strategy)
-            counted = stats if strategy == s.visibility_strategy else None
-            if len(sources) > phong.UNROLL_LIMIT:      # read at trace time (tests change it)
-                self._point_loop(scene, hit, sources, users, acc, counted)
-            else:
-                for p in sources:
-                    self._point(scene, hit, p.position, p.intensity, p.normal, p.radius,
-                                users, acc, counted)
+        # Shading modes: "phong" variants (and "gouraud" off meshes) shade the hit
+        # itself; "flat" the hit with its face normal; "gouraud" on meshes the
+        # three vertices, whose colours are interpolated at the hit.
+        base = tuple(v for v in s.variants if v.shading != "flat")
+        flat = tuple(v for v in s.variants if v.shading == "flat")
+        gouraud = tuple(v for v in s.variants if v.shading == "gouraud") if s.meshes else ()
+        self._lights(scene, hit, base, acc, stats)
+        if flat:
+            self._lights(scene, _flat_hit(hit), flat, acc, None)
+        if gouraud:
+            vertices, (b0, b1, b2), on_mesh = _vertex_hits(hit, ray, s.meshes)
+            parts = []
+            for vh in vertices:
+                part = {v.key: dr.zeros(mi.Color3f, width) for v in gouraud}
+                self._lights(scene, vh, gouraud, part, None)
+                parts.append(part)
+            for v in gouraud:
+                inside = b0 * parts[0][v.key] + b1 * parts[1][v.key] + b2 * parts[2][v.key]
+                acc[v.key] = dr.select(on_mesh, inside, acc[v.key])
         seen = (dr.select(si.is_valid() & hit.front, hit.radiance, 0.0)
                 if hit.radiance is not None else None)
         for v in s.variants:
@@ -240,6 +364,27 @@ class PhongIntegrator(mi.SamplingIntegrator):
             elif name == "ray":
                 masks += [ray.d.x, ray.d.y, ray.d.z]
         return acc, masks, si.is_valid()
+
+    def _lights(self, scene, hit, variants, acc, stats):
+        """Every light's contribution at ``hit`` to ``variants`` (into ``acc``);
+        ``stats`` counts the visibility mask's sources (or None)."""
+        s = self._setup
+        for source in s.fixed:
+            if isinstance(source, DirectionalSource):
+                self._directional(scene, hit, source, variants, acc)
+            else:
+                self._point(scene, hit, source.position, source.intensity, source.normal,
+                            source.radius, variants, acc, None, spot=source.spot,
+                            attenuation=source.attenuation)
+        for strategy, sources in s.area.items():
+            users = tuple(v for v in variants if v.strategy == strategy)
+            counted = stats if strategy == s.visibility_strategy else None
+            if len(sources) > phong.UNROLL_LIMIT:      # read at trace time (tests change it)
+                self._point_loop(scene, hit, sources, users, acc, counted)
+            else:
+                for p in sources:
+                    self._point(scene, hit, p.position, p.intensity, p.normal, p.radius,
+                                users, acc, counted)
 
     def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional, attenuation=None):
         """Radiance reflected toward the eye from one light (no visibility);
