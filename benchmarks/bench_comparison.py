@@ -24,9 +24,10 @@ For each scene of the default suite (or the scenes given), at one quality:
                 the Phong pass's) plus the comparison's own metric time.
                 Target <= 1.3 x.
 
-Each figure is the median of ``--repeats`` runs after one warm-up (kernels
-traced, compiled and cached), the project's and Mitsuba's runs interleaved so
-that load from elsewhere slows both alike. Absolute times on a shared machine
+Each figure is the median of ``--repeats`` runs (more for renders shorter
+than a second, up to 50, so that each side runs about a second) after one
+warm-up (kernels traced, compiled and cached), the project's and Mitsuba's
+runs interleaved so that load from elsewhere slows both alike. Absolute times on a shared machine
 are noise; the ratios are the result. ``--memory`` also runs the whole suite
 at the chosen quality in a fresh process and prints its peak resident memory.
 
@@ -107,8 +108,16 @@ def _rays_integrator(mi, scene, samples: int, *, gouraud: bool = False):
     return Rays(mi.Properties())
 
 
+#: Short renders are repeated until each side has run about this long (s), so
+#: that a few milliseconds of scheduling noise do not decide a ratio.
+MIN_SECONDS = 1.0
+
+
 def _median_pair(ours, limit, repeats):
+    start = time.perf_counter()
     ours(), limit()                                    # warm-up: trace and compile
+    warm = (time.perf_counter() - start) / 2
+    repeats = max(repeats, min(50, int(MIN_SECONDS / max(warm, 1e-3)) + 1))
     a, b = [], []
     for _ in range(repeats):
         start = time.perf_counter()
