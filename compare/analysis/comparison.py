@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -260,7 +259,3 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     timings["total"] = time.perf_counter() - start
     return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
                            masks, fitted, validation, {}, provenance, timings, exposure, maps)
-
-
-def compare_files(paths, **kw) -> list[SceneComparison]:
-    return [compare_scene(Path(p), **kw) for p in paths]

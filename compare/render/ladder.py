@@ -82,8 +82,8 @@ RUNGS = (
     Rung("R2", "R2 global illumination", "phong", "area", "path", "indirect light, colour bleeding"),
     Rung("R3", "R3 physical materials", "physical", "area", "path",
          "Fresnel, microfacet shadowing", "R2", _all_diffuse,
-         "every material is diffuse with no physical override (the Phong BSDF with ks = 0 "
-         "is Lambertian)"),
+         "every material is diffuse with no physical override, and the Phong BSDF with "
+         "ks = 0 is Lambertian"),
 )
 RUNG_NAMES = tuple(r.name for r in RUNGS)
 
@@ -107,10 +107,6 @@ class RungSpec:
     @property
     def adds(self) -> str:
         return self.rung.adds
-
-    @property
-    def same_as_reason(self) -> str:
-        return self.rung.repeat_reason if self.same_as else ""
 
 
 def rung_specs(scene: Scene) -> list[RungSpec]:

@@ -65,7 +65,7 @@ from compare.scene import Scene
 from compare.scene.emitters import center_point, emitter_geometry, parse_strategy, stratified_points
 from compare.shading.model import TRUE, ShadingModel
 
-__all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "light_sources", "render_phong",
+__all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "render_phong",
            "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "SHADING_MODES",
            "UNROLL_LIMIT"]
 
@@ -201,14 +201,13 @@ class PhongOptions:
 class PointSource:
     """A point light at ``position`` (world, m).
 
-    ``spot``: a :class:`Spot` profile (the intensity is then its peak);
-    ``attenuation``: OpenGL's (kc, kl, kq) replacing the inverse square
-    (:func:`~compare.shading.phong.attenuated_light_term`), None for 1 / r^2.
-
     ``intensity`` (RGB, W/sr): isotropic, or with ``normal`` (unit, the side
     that emits) the peak of the lobe I(w) = intensity max(0, normal.w), w the
     unit direction from the light toward the receiver. ``radius`` > 0: the
     light is a sphere light's centre and shadow rays stop at the sphere.
+    ``spot``: a :class:`Spot` profile (the intensity is then its peak);
+    ``attenuation``: OpenGL's (kc, kl, kq) replacing the inverse square
+    (:func:`~compare.shading.phong.attenuated_light_term`), None for 1 / r^2.
     """
 
     position: tuple
@@ -282,12 +281,6 @@ def area_sources(scene: Scene, area_lights: str) -> list:
             pos, normals, area = stratified_points(light.shape, count)
             out.extend(PointSource(_t(p), _t(le * area), _t(nk)) for p, nk in zip(pos, normals))
     return out
-
-
-def light_sources(scene: Scene, area_lights: str = "center") -> list:
-    """All the scene's lights but ambient, as :class:`PointSource` /
-    :class:`DirectionalSource` records (area lights by ``area_lights`` strategy)."""
-    return scene_sources(scene) + area_sources(scene, area_lights)
 
 
 # ----------------------------------------------------------------------------

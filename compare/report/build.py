@@ -83,6 +83,7 @@ import numpy as np
 from compare import __version__
 from compare.io.images import atomic_write_text, write_exr, write_png
 from compare.io.jsonable import to_jsonable
+from compare.render.ladder import RUNGS
 from compare.analysis.metrics import (LUMINANCE_WEIGHTS, METRICS as METRIC_REGISTRY,
                                       RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys,
                                       to_jsonable)
@@ -140,11 +141,9 @@ REGION_LABELS = {
     "indirect": "indirect-dominated (R2 − R1 > R1)",
 }
 
-SAME_AS_REASON = {
-    "R1": "the scene has no area light, so true area lights change nothing",
-    "R3": "every material is diffuse with no physical override, so the physical "
-          "material equals the Phong BSDF",
-}
+
+#: Why a rung repeats the one below, from the rung registry.
+REPEAT_REASONS = {r.name: r.repeat_reason for r in RUNGS if r.repeats}
 
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 
@@ -575,7 +574,7 @@ def _image_cards(c, files) -> dict:
     for key, e in c.images.items():
         card = {"key": key, "label": e.label, "description": e.description, "kind": e.kind,
                 "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                "same_as": e.same_as, "reason": SAME_AS_REASON.get(key, "")}
+                "same_as": e.same_as, "reason": REPEAT_REASONS.get(key, "") if e.same_as else ""}
         if not e.same_as:
             card.update(png=files[key]["png"][0], exr=files[key]["exr"])
         groups[e.kind].append(card)
