@@ -15,7 +15,10 @@ moments), on the same compiled scene and seed, its output delivered to numpy:
             visibility (Mitsuba alone, like ``direct``).
 
 Targets (DESIGN.md puts the Phong renderer in the speed class of ``direct``):
-phong / direct <= 1.25, phong / rays <= 1.3. Then the peak resident memory of
+phong / direct <= 1.25, phong / rays <= 1.3. Then transparency on the suite's
+``glass_sphere`` at 256 x 192, 16 spp: the classic model in ``refract`` mode
+(depth 4) against the same render in ``opaque`` mode (issue 12's target:
+refract / opaque <= 3), ``alpha`` mode beside it. Then the peak resident memory of
 a 2048 x 2048, 64 spp Phong render, measured in a fresh subprocess with
 ``resource.getrusage`` (target < 4 GiB). Exits 1 when a target is missed.
 
@@ -40,6 +43,7 @@ if str(ROOT) not in sys.path:
 TARGET_DIRECT = 1.25
 TARGET_RAYS = 1.3
 TARGET_MEMORY_GIB = 4.0
+TARGET_REFRACT = 3.0
 
 
 def bench_scene(width=512, height=512, spp=4):
@@ -128,6 +132,30 @@ def speed(repeats: int) -> dict:
     return out
 
 
+def transparency(repeats: int) -> dict:
+    """Median times of the glass_sphere scene's Phong render in the three
+    transparency modes (same compile, seed, spp), and refract / opaque."""
+    from dataclasses import replace
+
+    from compare.render.compile import compile_scene
+    from compare.render.phong import PhongOptions, render_phong
+    from compare.scene import load_scene
+
+    scene = load_scene(ROOT / "scenes" / "glass_sphere.toml")
+    scene = replace(scene, camera=replace(scene.camera, width=256, height=192))
+    compiled = compile_scene(scene, materials="phong", area_lights="area")
+
+    def run(mode):
+        options = PhongOptions("phong", "hard", "center", "scene", transparency=mode, depth=4)
+        return lambda: render_phong(scene, options, spp=16, seed=3, compiled=compiled).image
+
+    times = timed({m: run(m) for m in ("opaque", "alpha", "refract")}, repeats)
+    out = {m + "_ms": statistics.median(ts) * 1e3 for m, ts in times.items()}
+    out["refract_over_opaque"] = out["refract_ms"] / out["opaque_ms"]
+    out["alpha_over_opaque"] = out["alpha_ms"] / out["opaque_ms"]
+    return out
+
+
 def _memory_child(width, height, spp):
     """Run in the subprocess: one big render, then report the peak RSS."""
     from compare.render.phong import PhongOptions, render_phong
@@ -173,7 +201,13 @@ def main(argv=None) -> int:
           f"{'ok' if ok1 else 'MISSED'}")
     print(f"  phong / rays   = {s['phong_over_rays']:.3f} (target <= {TARGET_RAYS}) "
           f"{'ok' if ok2 else 'MISSED'}")
-    result = {"speed": s}
+    t = transparency(args.repeats)
+    ok4 = t["refract_over_opaque"] <= TARGET_REFRACT
+    print(f"  glass_sphere 256x192, 16 spp: opaque {t['opaque_ms']:.1f} ms, alpha {t['alpha_ms']:.1f} ms, "
+          f"refract (depth 4) {t['refract_ms']:.1f} ms")
+    print(f"  refract / opaque = {t['refract_over_opaque']:.3f} (target <= {TARGET_REFRACT}) "
+          f"{'ok' if ok4 else 'MISSED'}; alpha / opaque = {t['alpha_over_opaque']:.3f}")
+    result = {"speed": s, "transparency": t}
     ok3 = True
     if not args.no_memory:
         m = memory()
@@ -184,7 +218,7 @@ def main(argv=None) -> int:
         result["memory"] = m
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))
-    return 0 if (ok1 and ok2 and ok3) else 1
+    return 0 if (ok1 and ok2 and ok3 and ok4) else 1
 
 
 if __name__ == "__main__":

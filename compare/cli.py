@@ -131,9 +131,12 @@ def cmd_render(args) -> int:
 
         _check_memory(args, "render", lambda: estimate_scene_render(scene, renderer="mitsuba",
                                                                     spp=spp))
+        from compare.render.ladder import has_transparency
+
         compiled = compile_scene(scene, materials=args.materials)
-        integrator = {"type": args.integrator, "max_depth": scene.render.max_depth} \
-            if args.integrator == "path" else {"type": args.integrator}
+        kind = args.integrator or ("volpath" if has_transparency(scene) else "path")
+        integrator = ({"type": kind} if kind == "direct"
+                      else {"type": kind, "max_depth": scene.render.max_depth})
         render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
                                 progress=not args.quiet, label=f"{scene.name} mitsuba")
     else:
@@ -142,7 +145,10 @@ def cmd_render(args) -> int:
         try:
             options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
                                                 area_lights=args.area_lights, ambient=args.ambient,
-                                                shading=args.shading)
+                                                shading=args.shading,
+                                                transparency=args.transparency,
+                                                transparent_shadows=args.transparent_shadows,
+                                                depth=args.depth)
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         from compare.analysis.budget import estimate_scene_render
@@ -435,7 +441,8 @@ def build_parser() -> argparse.ArgumentParser:
     # The choices come from the registries (light modules: no Mitsuba, no colour science).
     from compare.analysis.quality import QUALITIES
     from compare.render.compile import MATERIAL_MODES
-    from compare.render.phong import MODELS, SHADOWS
+    from compare.render.phong import (MODELS, SHADOWS, TRANSPARENCY_DEPTH, TRANSPARENCY_MODES,
+                                      TRANSPARENT_SHADOWS)
     from compare.shading.model import FAULTS
 
     parser = _Parser(
@@ -461,7 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exposure", type=_exposure, help="PNG exposure in stops (default: the scene's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
-    g.add_argument("--integrator", choices=["path", "direct"], default="path")
+    g.add_argument("--integrator", choices=["path", "direct", "volpath"],
+                   help="default: path, or volpath in a scene with a transparent material "
+                        "(path's shadow rays stop at a mask surface)")
     g.add_argument("--materials", choices=MATERIAL_MODES, default="phong",
                    help="the normalized Phong BSDF plugin (default), Lambertian kd, or rung R3's")
     g = p.add_argument_group("phong options")
@@ -473,6 +482,14 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--shading", default="phong", metavar="phong|flat|gouraud",
                    help="phong: interpolated normals (default); flat: face normals; gouraud: "
                         "the model at a mesh's vertices, colours interpolated")
+    g.add_argument("--transparency", choices=TRANSPARENCY_MODES, default="alpha",
+                   help="surfaces with transmission kt > 0: opaque (kt ignored), alpha (default: "
+                        "blended over what lies straight behind) or refract (Snell's law, no Fresnel)")
+    g.add_argument("--transparent-shadows", choices=TRANSPARENT_SHADOWS, default="scaled",
+                   help="shadow rays through a transparent surface: scaled by its kt (default, "
+                        "what rungs R0-R2 trace) or blocked (a shadow map)")
+    g.add_argument("--depth", type=_positive_int, default=TRANSPARENCY_DEPTH,
+                   help=f"transparent surfaces / refractions per camera ray (default {TRANSPARENCY_DEPTH})")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_render)
 

@@ -7,7 +7,8 @@ the total error against the physical reference telescopes into steps::
     P - R3 = (P0 - R0)    model mismatch      (empirical model vs the BRDF, matched lights)
            + (R0 - R1)    soft shadows and light extent
            + (R1 - R2)    indirect light
-           + (R2 - R3)    material model
+           + (R2 - R2T)   transparency: refraction, Fresnel, caustics (0 in an opaque scene)
+           + (R2T - R3)   material model
            + (P - P0)     the ambient term
 
 Every step is "what Phong would gain by ignoring this effect": a negative
@@ -76,7 +77,8 @@ STEPS = (
     StepSpec("model", "model mismatch", "P0", "R0"),
     StepSpec("area", "soft shadows and light extent", "R0", "R1"),
     StepSpec("indirect", "indirect light", "R1", "R2"),
-    StepSpec("material", "material model", "R2", "R3"),
+    StepSpec("transparency", "transparency (dielectric)", "R2", "R2T"),
+    StepSpec("material", "material model", "R2T", "R3"),
     StepSpec("ambient", "ambient term", "P", "P0"),
 )
 
@@ -100,7 +102,7 @@ ENERGY_RTOL = 1e-9
 def step_images(images: dict) -> dict:
     """``{step key: minuend - subtrahend}`` for every step of :data:`STEPS`.
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R3"} -> (H, W, 3) radiance
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3"} -> (H, W, 3) radiance
     (extra keys are ignored). Returns float64 (H, W, 3) difference images,
     W/(m^2 sr), in the registry's order; a missing image raises ``KeyError``
     naming the step.
@@ -203,7 +205,7 @@ class Attribution:
 def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attribution:
     """Split P - R3 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R3"} -> (H, W, 3) radiance,
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3"} -> (H, W, 3) radiance,
     W/(m^2 sr); energies and RMSEs come out in W/(m^2 sr), shares dimensionless.
     ``variances``: optional {name: (H, W) variance of each pixel's mean
     luminance} (Y of the moment integrator) for the energies' standard errors.

@@ -276,6 +276,7 @@ def estimate_comparison_bytes(scene, quality="preview") -> Estimate:
     layer is imported here lazily, as the one place that needs its shape.
     """
     from compare.analysis.comparison import has_mesh, scaled_scene, variant_specs
+    from compare.render.ladder import has_transparency
     from compare.render.ladder import RUNG_NAMES
 
     q = _quality(quality)
@@ -283,7 +284,8 @@ def estimate_comparison_bytes(scene, quality="preview") -> Estimate:
     w, h, spp = sc.camera.width, sc.camera.height, sc.render.spp
     pixels = w * h
     has_area = bool(sc.lights_of("area"))
-    variants = len(variant_specs(q.samples, meshes=has_mesh(sc))) + 1          # + the classic image without ambient
+    variants = len(variant_specs(q.samples, meshes=has_mesh(sc),
+                                 transparent=has_transparency(sc))) + 1          # + the classic image without ambient
     masks = ("emitter", "ka") + (("visibility",) if has_area else ())
     channels = phong_pass_channels(variants, masks)
     rungs = len(RUNG_NAMES)

@@ -23,7 +23,7 @@ from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.statistics import confidence_intervals, luminance_noise
 from compare.analysis.validation import shared_test
 from compare.render.cache import Cache
-from compare.render.ladder import RUNG_NAMES, Compiles, render_ladder
+from compare.render.ladder import RUNG_NAMES, Compiles, has_transparency, render_ladder
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.provenance import machine, versions
 from compare.analysis.quality import QUALITIES, Quality, scaled_scene
@@ -54,9 +54,13 @@ def has_mesh(scene) -> bool:
     return any(shape.type == "mesh" for shape in scene.shapes)
 
 
-def variant_specs(samples: int = 16, *, meshes: bool = False) -> list[VariantSpec]:
+def variant_specs(samples: int = 16, *, meshes: bool = False, transparent: bool = False
+                  ) -> list[VariantSpec]:
     """The Phong variants of every comparison; ``classic`` is the headline one.
-    ``meshes`` (:func:`has_mesh` of the scene) adds the Gouraud variant."""
+    ``meshes`` (:func:`has_mesh` of the scene) adds the Gouraud variant,
+    ``transparent`` (:func:`~compare.render.ladder.has_transparency`) the
+    refracting one. Every variant without its own ``transparency`` blends
+    transparent surfaces in ``alpha`` mode (what R0-R2 trace)."""
     specs = [
         VariantSpec("classic", "Phong, hard shadows",
                     PhongOptions("phong", "hard", "center", "scene"),
@@ -80,6 +84,12 @@ def variant_specs(samples: int = 16, *, meshes: bool = False) -> list[VariantSpe
             PhongOptions("phong", "hard", "center", "scene", shading="gouraud"),
             "the model at each mesh vertex (vertex normals, shadows at the vertices), "
             "colours interpolated across the triangle"))
+    if transparent:
+        specs.append(VariantSpec(
+            "refract", "Phong, refraction",
+            PhongOptions("phong", "hard", "center", "scene", transparency="refract"),
+            "view rays refracted by Snell's law through transparent surfaces (Whitted, no "
+            "Fresnel); shadow rays still straight"))
     return specs
 
 
@@ -199,7 +209,7 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
                                                    progress=progress, on_rung=on_rung,
                                                    compiles=compiles))
 
-    specs = variant_specs(q.samples, meshes=has_mesh(scene))
+    specs = variant_specs(q.samples, meshes=has_mesh(scene), transparent=has_transparency(scene))
     has_area = bool(scene.lights_of("area"))
     classic = next(s for s in specs if s.key == "classic").options
     wanted = {s.key: s.options for s in specs}

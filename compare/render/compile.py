@@ -9,7 +9,20 @@ changes between uses is the material model and how area lights appear:
     ``"diffuse"`` - Mitsuba's own Lambertian ``diffuse`` with kd, ks ignored
     (an independent check of the Phong diffuse term);
     ``"physical"`` - rung R3: ``diffuse`` where ks = 0, else GGX ``roughplastic``
-    with alpha = sqrt(2 / (n + 2)) and IOR 1.5, or the material's own override.
+    with alpha = sqrt(2 / (n + 2)) and IOR 1.5, or the material's own override;
+    ``"dielectric"`` - rung R2T: ``"phong"``, except that each transparent
+    material's kt part is R3's dielectric (below).
+
+Transparent materials (``transmission`` kt > 0): in ``"phong"`` and
+``"diffuse"`` the BSDF is Mitsuba's ``mask`` with opacity 1 - kt over the
+two-sided BSDF: a fraction kt of the light passes straight through, as the
+Phong renderer's ``alpha`` mode, traced physically (shadows scaled by kt).
+In ``"physical"`` and ``"dielectric"`` it is ``blendbsdf`` with weight kt
+between the two-sided opaque BSDF and a dielectric of index ``ior``
+(outside 1): ``dielectric`` when the shininess rule gives GGX alpha <
+:data:`SMOOTH_ALPHA`, else ``roughdielectric`` with that alpha. That is
+refraction, Fresnel and caustics; the twosided adapter cannot hold a
+transmitting BSDF, so the dielectric part is one BSDF for both sides.
 ``area_lights``
     ``"area"`` - true area emitters (one-sided, radiance Le);
     ``"center"`` - rung R0: each flat area light becomes a tiny emitter of
@@ -44,9 +57,13 @@ from compare.scene.emitters import center_point, emitter_geometry
 from compare.scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
+           "dielectric_bsdf", "SMOOTH_ALPHA",
            "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX", "spot_emitter"]
 
-MATERIAL_MODES = ("phong", "diffuse", "physical")
+MATERIAL_MODES = ("phong", "diffuse", "physical", "dielectric")
+
+#: Below this GGX alpha (shininess n > 798) a transparent material's dielectric is smooth.
+SMOOTH_ALPHA = 0.05
 AREA_LIGHT_MODES = ("area", "center")
 
 #: R0: the tiny emitter is this fraction of the original's size, centred on
@@ -89,14 +106,15 @@ class CompiledScene:
     area_lights: str
 
     def table(self, field: str, *, default=0.0) -> np.ndarray:
-        """Per-shape-id table, shape (max_id + 1, 3) float32 (``shininess``: (max_id + 1,)).
+        """Per-shape-id table, shape (max_id + 1, 3) float32 (scalars: (max_id + 1,)).
 
-        ``field`` is a Material attribute (kd, ks, ka, shininess) or
+        ``field`` is a Material attribute (kd, ks, ka, shininess, transmission, ior;
+        the last three scalar) or
         ``radiance`` (emitted Le of emitter shapes). Id 0 (no hit) and shapes
         without the field hold ``default``.
         """
         size = max(self.records, default=0) + 1
-        scalar = field == "shininess"
+        scalar = field in ("shininess", "transmission", "ior")
         out = np.full((size,) if scalar else (size, 3), default, dtype=np.float32)
         for sid, rec in self.records.items():
             if field == "radiance":
@@ -135,8 +153,18 @@ def _rgb_spec(value):
     return {"type": "rgb", "value": [float(v) for v in value]}
 
 
+def dielectric_bsdf(material: Material) -> dict:
+    """The transmitting part of a transparent material in rungs R2T and R3:
+    a smooth or GGX-rough dielectric (module docstring), int_ior = ``ior``, ext_ior = 1."""
+    alpha = ggx_alpha(material.shininess)
+    out = {"type": "dielectric", "int_ior": float(material.ior), "ext_ior": 1.0}
+    if alpha >= SMOOTH_ALPHA:
+        out |= {"type": "roughdielectric", "distribution": "ggx", "alpha": alpha}
+    return out
+
+
 def _bsdf(material: Material, mode: str) -> dict:
-    if mode == "phong":
+    if mode in ("phong", "dielectric"):
         from compare.shading.bsdf import register
 
         inner = {"type": register(), "kd": _rgb_spec(material.kd),
@@ -146,7 +174,13 @@ def _bsdf(material: Material, mode: str) -> dict:
         inner = {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
     else:
         inner = physical_bsdf(material)
-    return {"type": "twosided", "bsdf": inner}
+    opaque = {"type": "twosided", "bsdf": inner}
+    if not material.transparent:
+        return opaque
+    if mode in ("phong", "diffuse"):
+        return {"type": "mask", "opacity": 1.0 - float(material.transmission), "bsdf": opaque}
+    return {"type": "blendbsdf", "weight": float(material.transmission),
+            "bsdf_0": opaque, "bsdf_1": dielectric_bsdf(material)}
 
 
 _BLACK = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}

@@ -7,8 +7,21 @@ R0      area lights as       normalized Phong BSDF   direct only   (equals norma
         ``center`` lobes                                           to noise: the validation rung)
 R1      true area lights     normalized Phong BSDF   direct only   soft shadows, light extent
 R2      true area lights     normalized Phong BSDF   full paths    indirect light, colour bleeding
+R2T     true area lights     R2's, transparent parts full paths    refraction, Fresnel and caustics
+                             as R3's dielectric                    of transparent surfaces
 R3      true area lights     physically based        full paths    Fresnel, microfacet shadowing
 ======  ===================  ======================  ============  ===============================
+
+Transparent materials (kt > 0) are Mitsuba's ``mask`` (opacity 1 - kt) over
+the Phong BSDF in R0-R2 (:mod:`compare.render.compile`): the Phong
+renderer's ``alpha`` mode traced physically. Mitsuba's ``direct`` and
+``path`` cannot see a light through such a surface (their shadow rays stop
+at it), so in scenes with a transparent material R1 is ``volpath`` with
+max_depth 2 (direct light; its shadow rays pass ``mask`` surfaces scaled by
+kt, and passing one does not count as a bounce) and R2, R2T and R3 are
+``volpath`` with the scene's max_depth: the same estimands as ``direct`` and
+``path`` on opaque scenes. R2T repeats R2 in a scene with no transparent
+material.
 
 :data:`RUNGS` is the registry: every other module (the comparison, the
 tables, the report) reads the rungs, their labels and the reason a rung
@@ -33,7 +46,7 @@ from compare.render.passes import Render, run_moment
 from compare.scene import Scene
 
 __all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
-           "Ladder", "Compiles", "render_matched"]
+           "Ladder", "Compiles", "render_matched", "has_transparency"]
 
 #: Mitsuba's default depth at which Russian roulette starts.
 RR_DEPTH = 5
@@ -41,6 +54,15 @@ RR_DEPTH = 5
 
 def _has_no_area_light(scene: Scene) -> bool:
     return not scene.lights_of("area")
+
+
+def has_transparency(scene: Scene) -> bool:
+    """Some material of the scene lets light through (kt > 0)."""
+    return any(m.transparent for m in scene.materials.values())
+
+
+def _opaque(scene: Scene) -> bool:
+    return not has_transparency(scene)
 
 
 def _all_diffuse(scene: Scene) -> bool:
@@ -69,9 +91,15 @@ class Rung:
     repeat_reason: str = ""
 
     def integrator_dict(self, scene: Scene) -> dict:
-        """The Mitsuba integrator as data (for the cache key and the metadata)."""
+        """The Mitsuba integrator as data (for the cache key and the metadata);
+        ``volpath`` in place of ``direct`` and ``path`` where the scene has a
+        transparent material (module docstring)."""
+        transparent = has_transparency(scene)
         if self.integrator == "path":
-            return {"type": "path", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+            return {"type": "volpath" if transparent else "path",
+                    "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+        if self.integrator == "direct" and transparent:
+            return {"type": "volpath", "max_depth": 2, "rr_depth": RR_DEPTH}
         return {"type": self.integrator}
 
 
@@ -80,8 +108,10 @@ RUNGS = (
     Rung("R1", "R1 area lights", "phong", "area", "direct", "soft shadows, light extent",
          "R0", _has_no_area_light, "the scene has no area light"),
     Rung("R2", "R2 global illumination", "phong", "area", "path", "indirect light, colour bleeding"),
+    Rung("R2T", "R2T physical transparency", "dielectric", "area", "path",
+         "refraction, Fresnel, caustics", "R2", _opaque, "the scene has no transparent material"),
     Rung("R3", "R3 physical materials", "physical", "area", "path",
-         "Fresnel, microfacet shadowing", "R2", _all_diffuse,
+         "Fresnel, microfacet shadowing", "R2T", _all_diffuse,
          "every material is diffuse with no physical override, and the Phong BSDF with "
          "ks = 0 is Lambertian"),
 )
@@ -150,7 +180,8 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
     if rung.integrator == "matched":
         from compare.render.matched import MatchedDirectIntegrator
 
-        integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene))
+        integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene),
+                                                    transparent=has_transparency(scene))
     else:
         integrator = rung.integrator_dict(scene)
     out = run_moment(compiled.mi_scene, integrator, spp=spp, seed=seed, progress=progress,

@@ -23,11 +23,23 @@ emitter sample; ``bsdf.eval(ctx, si, wo)`` returns f cos(theta_o) with
 ``wo = si.to_local(ds.d)``; the emitter's sample weight is radiance over
 the solid-angle pdf (for a point emitter I / r^2, for a ``spot`` I f(gamma) / r^2
 with Mitsuba's own profile: spots need nothing here).
+
+Transparent surfaces (``transparent=True``; the scene's materials with kt > 0
+are Mitsuba's ``mask``, opacity 1 - kt): the camera ray goes on through each
+one, as the Phong renderer's ``alpha`` mode does, at most
+:data:`~compare.render.phong.TRANSPARENCY_DEPTH` times, its weight
+multiplied by the surface's ``eval_null_transmission`` (kt); ``mask``'s
+``eval`` already carries the 1 - kt of the surface's own reflection. Shadow
+rays are scaled the same way, by ``eval_null_transmission`` of every surface
+they pass, up to :data:`~compare.render.phong.SHADOW_CROSSINGS` of them
+(opaque surfaces transmit 0).
 """
 
 from __future__ import annotations
 
 from compare.backend import mitsuba, register_plugin
+from compare.render.phong import SHADOW_CROSSINGS, TRANSPARENCY_DEPTH
+from compare.render.rays import continue_ray
 
 __all__ = ["MatchedDirectIntegrator", "PLUGIN_NAME"]
 
@@ -49,13 +61,16 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         super().__init__(props if props is not None else mi.Properties())
         self._shells = {}
         self._aovs = ()
+        self._transparent = False
 
     @classmethod
-    def create(cls, *, shells: dict | None = None, aovs=()) -> "MatchedDirectIntegrator":
+    def create(cls, *, shells: dict | None = None, aovs=(), transparent: bool = False
+               ) -> "MatchedDirectIntegrator":
         register_plugin("integrator", PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator._shells = dict(shells or {})
         integrator._aovs = tuple(aovs)
+        integrator._transparent = bool(transparent)
         return integrator
 
     def aov_names(self):
@@ -64,6 +79,30 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
     def sample(self, scene, sampler, ray, medium=None, active=True):
         si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
         valid = si.is_valid()
+        result = self._direct(scene, sampler, si, ray, valid)
+        if self._transparent:
+            throughput = self._null(si, ray, valid)
+            current, current_ray = si, ray
+            for _ in range(TRANSPARENCY_DEPTH):
+                alive = throughput > 0.0
+                current_ray = continue_ray(current, current_ray.d)
+                current = scene.ray_intersect(current_ray, mi.RayFlags.All, False, alive)
+                alive &= current.is_valid()
+                result += dr.select(alive, throughput * self._direct(scene, sampler, current,
+                                                                      current_ray, alive), 0.0)
+                throughput = dr.select(alive, throughput * self._null(current, current_ray, alive),
+                                       0.0)
+        aovs = [ray.d.x, ray.d.y, ray.d.z] if "ray" in self._aovs else []
+        return result, valid, aovs
+
+    @staticmethod
+    def _null(si, ray, active):
+        """The fraction that passes the surface straight on (mi.Float):
+        ``eval_null_transmission`` (kt for ``mask``, 0 for opaque BSDFs)."""
+        return dr.select(active, si.bsdf(ray).eval_null_transmission(si, active)[0], 0.0)
+
+    def _direct(self, scene, sampler, si, ray, valid):
+        """Emitted radiance seen at ``si`` plus one emitter sample from every emitter."""
         result = dr.zeros(mi.Color3f, dr.width(si.p))
         # A camera ray that hits an emitter sees its radiance (masked from comparisons).
         result += dr.select(valid, si.emitter(scene).eval(si, valid), 0.0)
@@ -76,11 +115,37 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             radius = self._shells.get(emitter.id())
             if radius is not None:
                 shadow.maxt = (dr.norm(ds.p - shadow.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
-            lit &= ~scene.ray_test(shadow, lit)
             f = bsdf.eval(ctx, si, si.to_local(ds.d), lit)
-            result += dr.select(lit, f * weight, 0.0)
-        aovs = [ray.d.x, ray.d.y, ray.d.z] if "ray" in self._aovs else []
-        return result, valid, aovs
+            if self._transparent:
+                passed = self._transmittance(scene, shadow, lit)
+                result += dr.select(lit, passed * f * weight, 0.0)
+            else:
+                lit &= ~scene.ray_test(shadow, lit)
+                result += dr.select(lit, f * weight, 0.0)
+        return result
+
+    @staticmethod
+    def _transmittance(scene, ray, active):
+        """Product of ``eval_null_transmission`` over the surfaces ``ray`` meets
+        before its maxt (0 after SHADOW_CROSSINGS of them)."""
+        def body(o, d, maxt, t, crossings, alive):
+            r = mi.Ray3f(o, d)
+            r.maxt = maxt
+            si = scene.ray_intersect(r, mi.RayFlags.Minimal, False, alive)
+            hit = alive & si.is_valid()
+            kt = si.bsdf(r).eval_null_transmission(si, hit)[0]
+            t = dr.select(hit, t * kt, t)
+            crossings = dr.select(hit, crossings + 1, crossings)
+            t = dr.select(hit & (crossings > SHADOW_CROSSINGS), 0.0, t)
+            onward = continue_ray(si, d)
+            o = dr.select(hit, onward.o, o)
+            maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
+            return o, d, maxt, t, crossings, hit & (t > 0.0)
+
+        start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
+                 dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
+                 mi.Bool(active))
+        return dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)[3]
 
     def to_string(self):
         return f"MatchedDirectIntegrator[shells = {self._shells}]"

@@ -67,13 +67,24 @@ from compare.shading.model import TRUE, ShadingModel
 
 __all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "render_phong",
            "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "SHADING_MODES",
-           "UNROLL_LIMIT"]
+           "UNROLL_LIMIT", "TRANSPARENCY_MODES", "TRANSPARENT_SHADOWS", "TRANSPARENCY_DEPTH",
+           "SHADOW_CROSSINGS"]
 
 MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
 #: Which normal / where the model is evaluated (:class:`PhongOptions` ``shading``).
 SHADING_MODES = ("phong", "flat", "gouraud")
 AMBIENT_MODES = ("scene", "off")
+#: How light passes a transparent surface (kt > 0) (:class:`PhongOptions` ``transparency``).
+TRANSPARENCY_MODES = ("opaque", "alpha", "refract")
+#: What a shadow ray does at a transparent surface (:class:`PhongOptions` ``transparent_shadows``).
+TRANSPARENT_SHADOWS = ("scaled", "blocked")
+#: Transparent surfaces a camera ray passes (alpha) or refractions it takes
+#: (refract) by default; rung R0 passes the same number (:mod:`compare.render.matched`).
+TRANSPARENCY_DEPTH = 4
+#: A shadow ray passes at most this many transparent surfaces (scaling by
+#: each one's kt); one more counts as blocked. R0 uses the same cap.
+SHADOW_CROSSINGS = 8
 
 #: The largest finite float32: the renderer computes in float32.
 FLOAT32_MAX = float(np.finfo(np.float32).max)
@@ -123,6 +134,24 @@ class PhongOptions:
     scene meshes (sphere, rectangle, disk, cube) shade as ``"phong"`` in
     ``"gouraud"`` mode. Ambient is constant per material, so it is the same
     in every mode. Normals are always flipped toward the eye (two-sided).
+
+    ``transparency`` (surfaces with ``transmission`` kt > 0; the lecture's
+    transparency, Whitted 1980 without Fresnel): ``"opaque"`` ignores kt
+    (shadows too: the image is the scene's with kt = 0);
+    ``"alpha"`` (default; fixed-function blending) returns (1 - kt) L_local +
+    kt L_behind, L_behind along the same ray straight through the surface;
+    ``"refract"`` the same with L_behind along the ray refracted by Snell's
+    law (eta = 1 / ior entering the front face, ior leaving; total internal
+    reflection mirrors the ray). L_local is the surface's own colour (its
+    lights and ambient). At most ``depth`` transparent surfaces (alpha) or
+    refractions (refract) per camera ray; beyond, the kt part is black.
+    Surfaces behind a transparent one shade with their interpolated normals
+    whatever ``shading`` says. ``transparent_shadows``: ``"scaled"`` (default)
+    multiplies a shadow ray by kt at each transparent surface it passes,
+    straight through (at most :data:`SHADOW_CROSSINGS`), which is what the
+    alpha model traced physically (rungs R0-R2) does, so the default keeps
+    validation exact; ``"blocked"`` lets every surface cast a full shadow, as
+    an OpenGL shadow map does.
     """
 
     model: str = "phong"
@@ -130,6 +159,9 @@ class PhongOptions:
     area_lights: str = "center"
     ambient: str | tuple = "scene"
     shading: str = "phong"
+    transparency: str = "alpha"
+    transparent_shadows: str = "scaled"
+    depth: int = TRANSPARENCY_DEPTH
 
     def __post_init__(self):
         if self.model not in MODELS:
@@ -139,6 +171,14 @@ class PhongOptions:
         if self.shading not in SHADING_MODES:
             raise ValueError(f"shading must be one of {', '.join(SHADING_MODES)}, "
                              f"got {self.shading!r}")
+        if self.transparency not in TRANSPARENCY_MODES:
+            raise ValueError(f"transparency must be one of {', '.join(TRANSPARENCY_MODES)}, "
+                             f"got {self.transparency!r}")
+        if self.transparent_shadows not in TRANSPARENT_SHADOWS:
+            raise ValueError(f"transparent_shadows must be one of {', '.join(TRANSPARENT_SHADOWS)}, "
+                             f"got {self.transparent_shadows!r}")
+        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or not 1 <= self.depth <= 64:
+            raise ValueError(f"depth must be an integer from 1 to 64, got {self.depth!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
         a = self.ambient
         if isinstance(a, str):
@@ -158,7 +198,9 @@ class PhongOptions:
     @classmethod
     def from_strings(cls, *, model: str = "phong", shadows: str = "hard",
                      area_lights: str = "center", ambient: str = "scene",
-                     shading: str = "phong") -> "PhongOptions":
+                     shading: str = "phong", transparency: str = "alpha",
+                     transparent_shadows: str = "scaled",
+                     depth: int = TRANSPARENCY_DEPTH) -> "PhongOptions":
         """Options from command-line strings; ``ambient`` is ``scene``, ``off``,
         one value (``"0.1"``: grey) or three (``"0.1,0.2,0.3"``).
         Raises ``ValueError`` naming the bad value."""
@@ -177,7 +219,8 @@ class PhongOptions:
                                  "expected 1 or 3 (r,g,b)")
             value = tuple(numbers * 3 if len(numbers) == 1 else numbers)
         return cls(model=model, shadows=shadows, area_lights=area_lights, ambient=value,
-                   shading=shading.strip())
+                   shading=shading.strip(), transparency=transparency.strip(),
+                   transparent_shadows=transparent_shadows.strip(), depth=depth)
 
     def ambient_ia(self, scene: Scene) -> tuple:
         """The ambient Ia (r, g, b) these options give for ``scene``."""
@@ -190,7 +233,8 @@ class PhongOptions:
     def as_dict(self) -> dict:
         return {"model": self.model, "shadows": self.shadows, "area_lights": self.area_lights,
                 "ambient": self.ambient if isinstance(self.ambient, str) else list(self.ambient),
-                "shading_mode": self.shading}
+                "shading_mode": self.shading, "transparency": self.transparency,
+                "transparent_shadows": self.transparent_shadows, "depth": self.depth}
 
 
 # ----------------------------------------------------------------------------

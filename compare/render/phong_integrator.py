@@ -45,8 +45,10 @@ import numpy as np
 from compare.backend import mitsuba, register_plugin
 from compare.render import phong
 from compare.render.phong import MASKS, DirectionalSource, area_sources, scene_sources
+from compare.render.rays import continue_ray
 from compare.scene.emitters import parse_strategy
 from compare.shading.model import TRUE
+from compare.shading.phong import refract
 
 __all__ = ["PhongIntegrator", "PLUGIN_NAME"]
 
@@ -67,10 +69,20 @@ class _Variant:
     strategy: str
     ia: tuple
     shading: str = "phong"
+    transparency: str = "alpha"
+    transparent_shadows: str = "scaled"
+    depth: int = phong.TRANSPARENCY_DEPTH
 
     @property
     def has_ambient(self) -> bool:
         return any(c != 0.0 for c in self.ia)
+
+    @property
+    def scaled_shadows(self) -> bool:
+        """Hard shadows that a transparent surface scales by its kt (never in
+        ``opaque`` mode, where every surface is opaque)."""
+        return (self.shadows == "hard" and self.transparent_shadows == "scaled"
+                and self.transparency != "opaque")
 
 
 @dataclass(frozen=True)
@@ -88,17 +100,22 @@ class _Setup:
     need_conserving: bool
     aov_names: tuple
     meshes: dict | None = None   # Gouraud's vertex buffers (:func:`_mesh_tables`), None if unused
+    transparent: bool = False    # some surface has kt > 0 (tables["kt"], tables["ior"] are set)
 
 
 def _tables(compiled, *, need_conserving: bool) -> dict:
     """Per-shape-id tables as flat Dr.Jit arrays; ``radiance`` / ``surface`` are
-    None when the scene has no emitter shape / nothing but surfaces."""
+    None when the scene has no emitter shape / nothing but surfaces, ``kt`` /
+    ``ior`` None when no surface is transparent."""
     surface = np.zeros(max(compiled.records, default=0) + 1, dtype=bool)
     for sid, rec in compiled.records.items():
         surface[sid] = rec.role == "surface"
     radiance = compiled.table("radiance")
     only_surfaces = all(rec.role == "surface" for rec in compiled.records.values())
+    kt = compiled.table("transmission")
     return {
+        "kt": mi.Float(kt) if kt.any() else None,
+        "ior": mi.Float(compiled.table("ior", default=1.0)) if kt.any() else None,
         "kd": mi.Float(compiled.table("kd").ravel()),
         "ks": mi.Float(compiled.table("ks").ravel()),
         "ks_conserving": (mi.Float(compiled.table("conserving_ks").ravel())
@@ -239,6 +256,9 @@ class _Hit:
         self.surface = si.is_valid()
         if tables["surface"] is not None:
             self.surface &= dr.gather(mi.Bool, tables["surface"], sid)
+        # kt (0 off surfaces and on emitters) and the index of refraction
+        self.kt = dr.gather(mi.Float, tables["kt"], sid) if tables["kt"] is not None else None
+        self.ior = dr.gather(mi.Float, tables["ior"], sid) if tables["ior"] is not None else None
 
 
 class PhongIntegrator(mi.SamplingIntegrator):
@@ -264,7 +284,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
         """Build the kernel's tables and light lists for ``compiled`` (one load)."""
         scene = compiled.scene
         chosen = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene),
-                                o.shading)
+                                o.shading, o.transparency, o.transparent_shadows, o.depth)
                        for key, o in variants.items())
         visibility = f"samples:{int(visibility_samples)}" if "visibility" in masks else None
         if visibility is not None:
@@ -278,11 +298,12 @@ class PhongIntegrator(mi.SamplingIntegrator):
             names += [f"{v.key}.{c}" for c in "RGBXYZ"]
         for m in masks:
             names += list(MASKS[m])
+        tables = _tables(compiled, need_conserving=need_conserving)
         self._setup = _Setup(
             variants=chosen, masks=tuple(masks), fixed=tuple(scene_sources(scene)),
             area={s: tuple(area_sources(scene, s)) for s in strategies},
             visibility_strategy=visibility, shading=shading,
-            tables=_tables(compiled, need_conserving=need_conserving),
+            tables=tables, transparent=tables["kt"] is not None,
             need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names),
             meshes=(_mesh_tables(compiled) if any(v.shading == "gouraud" for v in chosen)
                     else None))
@@ -343,13 +364,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
             for v in gouraud:
                 inside = b0 * parts[0][v.key] + b1 * parts[1][v.key] + b2 * parts[2][v.key]
                 acc[v.key] = dr.select(on_mesh, inside, acc[v.key])
-        seen = (dr.select(si.is_valid() & hit.front, hit.radiance, 0.0)
-                if hit.radiance is not None else None)
-        for v in s.variants:
-            if seen is not None:            # camera rays hitting an emitter's front see Le
-                acc[v.key] = acc[v.key] + seen
-            if v.has_ambient:
-                acc[v.key] = acc[v.key] + dr.select(hit.surface, mi.Color3f(v.ia) * hit.ka, 0.0)
+        self._emitted_and_ambient(hit, s.variants, acc)
+        if s.transparent:
+            self._transparency(scene, ray, hit, acc)
         masks = []
         for name in s.masks:
             if name == "emitter":
@@ -364,6 +381,52 @@ class PhongIntegrator(mi.SamplingIntegrator):
             elif name == "ray":
                 masks += [ray.d.x, ray.d.y, ray.d.z]
         return acc, masks, si.is_valid()
+
+    def _emitted_and_ambient(self, hit, variants, acc):
+        """Add what a hit shows besides its lights: an emitter's front its Le,
+        a surface Ia ka for variants with ambient."""
+        seen = (dr.select(hit.si.is_valid() & hit.front, hit.radiance, 0.0)
+                if hit.radiance is not None else None)
+        for v in variants:
+            if seen is not None:            # camera rays hitting an emitter's front see Le
+                acc[v.key] = acc[v.key] + seen
+            if v.has_ambient:
+                acc[v.key] = acc[v.key] + dr.select(hit.surface, mi.Color3f(v.ia) * hit.ka, 0.0)
+
+    def _transparency(self, scene, ray, hit, acc):
+        """Blend what lies behind transparent surfaces into the ``alpha`` and
+        ``refract`` variants (:class:`~compare.render.phong.PhongOptions`):
+        L = sum_k T_k (1 - kt_k) L_local,k with T_0 = 1, T_k+1 = T_k kt_k over the
+        hits k = 0..depth along the chain of rays (straight on, or refracted by
+        :func:`~compare.shading.phong.refract` at the shading normal). ``acc``
+        holds L_local,0 on entry. Variants with one (mode, depth) share a chain."""
+        s = self._setup
+        chains = {}
+        for v in s.variants:
+            if v.transparency != "opaque":
+                chains.setdefault((v.transparency, v.depth), []).append(v)
+        for (mode, depth), users in chains.items():
+            users = tuple(users)
+            for v in users:
+                acc[v.key] = acc[v.key] * (1.0 - hit.kt)
+            throughput = mi.Float(hit.kt)
+            current, direction = hit, mi.Vector3f(ray.d)
+            for _ in range(depth):
+                alive = current.surface & (throughput > 0.0)
+                if mode == "refract":
+                    direction, _tir = refract(direction, current.si.sh_frame.n, current.ior)
+                next_ray = continue_ray(current.si, direction)
+                si = scene.ray_intersect(next_ray, mi.RayFlags.All, False, alive)
+                nxt = _Hit(si, next_ray, s.tables, need_ka=s.need_ka,
+                           need_conserving=s.need_conserving)
+                part = {v.key: dr.zeros(mi.Color3f, dr.width(nxt.p)) for v in users}
+                self._lights(scene, nxt, users, part, None)
+                self._emitted_and_ambient(nxt, users, part)
+                for v in users:
+                    acc[v.key] = acc[v.key] + dr.select(
+                        alive, throughput * (1.0 - nxt.kt) * part[v.key], 0.0)
+                throughput = dr.select(alive, throughput * nxt.kt, 0.0)
+                current = nxt
 
     def _lights(self, scene, hit, variants, acc, stats):
         """Every light's contribution at ``hit`` to ``variants`` (into ``acc``);
@@ -405,10 +468,61 @@ class PhongIntegrator(mi.SamplingIntegrator):
         return sh.classic(hit.kd, hit.ks, hit.shininess, hit.n, l, hit.v, term,
                           blinn=model == "blinn")
 
-    def _add(self, users, acc, facing, visible, values):
+    def _add(self, users, acc, facing, visible, values, transmittance=None):
+        """Add each variant's ``values[model]`` where it is lit: ``facing``
+        without shadows, ``visible`` with hard shadows, or, for scaled shadows
+        in a scene with transparent surfaces, ``facing`` times the shadow
+        ray's ``transmittance``."""
         for v in users:
+            if transmittance is not None and v.scaled_shadows:
+                acc[v.key] = acc[v.key] + dr.select(facing, transmittance * values[v.model], 0.0)
+                continue
             lit = visible if v.shadows == "hard" else facing
             acc[v.key] = acc[v.key] + dr.select(lit, values[v.model], 0.0)
+
+    def _shadow(self, scene, ray, facing, users, stats):
+        """(visible, transmittance) of one shadow ray: ``visible`` (Bool) where
+        nothing blocks it (None if no variant or mask needs it); in a scene with
+        transparent surfaces, for variants with scaled shadows, the product of
+        the kt of the surfaces it passes (0 once it meets an opaque one, or
+        after :data:`~compare.render.phong.SHADOW_CROSSINGS` transparent ones)."""
+        s = self._setup
+        scaled = s.transparent and any(v.scaled_shadows for v in users)
+        blocked = stats is not None or any(
+            v.shadows == "hard" and not (s.transparent and v.scaled_shadows) for v in users)
+        visible = facing & ~scene.ray_test(ray, facing) if blocked else None
+        transmittance = self._transmittance(scene, ray, facing) if scaled else None
+        return visible, transmittance
+
+    def _transmittance(self, scene, ray, active):
+        """Product of kt over the surfaces ``ray`` meets before its maxt
+        (mi.Float; 1 where it meets none, 0 once it meets an opaque one or
+        passes SHADOW_CROSSINGS transparent ones). Each crossing continues the
+        ray from the hit (``spawn_ray``, offset to the far side) with the
+        distance left; a Dr.Jit loop, so lanes stop as soon as they are done."""
+        kt_table = self._setup.tables["kt"]
+        cap = phong.SHADOW_CROSSINGS
+
+        def body(o, d, maxt, t, crossings, alive):
+            r = mi.Ray3f(o, d)
+            r.maxt = maxt
+            si = scene.ray_intersect(r, mi.RayFlags.Minimal, False, alive)
+            hit = alive & si.is_valid()
+            kt = dr.gather(mi.Float, kt_table, dr.reinterpret_array(mi.UInt32, si.shape), hit)
+            t = dr.select(hit, t * kt, t)
+            crossings = dr.select(hit, crossings + 1, crossings)
+            t = dr.select(hit & (crossings > cap), 0.0, t)
+            onward = continue_ray(si, d)
+            o = dr.select(hit, onward.o, o)
+            maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
+            alive = hit & (t > 0.0)
+            return o, d, maxt, t, crossings, alive
+
+        start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
+                 dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
+                 mi.Bool(active))
+        out = dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)
+        return out[3]
 
     def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
                has_normal=None, spot=None, attenuation=None):
@@ -447,7 +561,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
             emitted = (emitted * sh.spot_opengl(cos_g, spot.cutoff, spot.exponent)
                        if spot.falloff == "opengl" else physical)
             facing &= cos_g > math.cos(spot.cutoff)         # both falloffs: 0 beyond the cutoff
-        visible = facing
+        visible, transmittance = facing, None
         if stats is not None or any(v.shadows == "hard" for v in users):
             ray = hit.si.spawn_ray_to(light)                # maxt = |light - o| (1 - eps)
             if has_normal is not None or radius > 0.0:
@@ -455,14 +569,15 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 # along the ray, short by the same relative epsilon as spawn_ray_to.
                 to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
                 ray.maxt = dr.select(radius > 0.0, to_sphere, ray.maxt)
-            visible = facing & ~scene.ray_test(ray, facing)
+            visible, transmittance = self._shadow(scene, ray, facing, users, stats)
+            visible = facing if visible is None else visible
         # The scene's Phong-only choices (the opengl falloff, distance attenuation)
         # shape the classic and Blinn models; the normalized model is the physical
         # one, Mitsuba's spot profile and the inverse square (R0's, for validation).
         values = {m: (self._reflected(m, hit, l, n_dot_l, physical, dist, False) if m == "normalized"
                       else self._reflected(m, hit, l, n_dot_l, emitted, dist, False, attenuation))
                   for m in dict.fromkeys(v.model for v in users)}
-        self._add(users, acc, facing, visible, values)
+        self._add(users, acc, facing, visible, values, transmittance)
         if stats is not None:
             stats[0] = stats[0] + dr.select(visible, 1.0, 0.0)
             stats[1] = stats[1] + dr.select(facing, 1.0, 0.0)
@@ -471,12 +586,13 @@ class PhongIntegrator(mi.SamplingIntegrator):
         l = -mi.Vector3f(source.direction)                  # world, toward the light
         n_dot_l = dr.dot(hit.n, l)
         facing = hit.surface & (n_dot_l > 0.0)
-        visible = facing
+        visible, transmittance = facing, None
         if any(v.shadows == "hard" for v in users):
-            visible = facing & ~scene.ray_test(hit.si.spawn_ray(l), facing)
+            visible, transmittance = self._shadow(scene, hit.si.spawn_ray(l), facing, users, None)
+            visible = facing if visible is None else visible
         values = {m: self._reflected(m, hit, l, n_dot_l, mi.Color3f(source.irradiance), None, True)
                   for m in dict.fromkeys(v.model for v in users)}
-        self._add(users, acc, facing, visible, values)
+        self._add(users, acc, facing, visible, values, transmittance)
 
     def _point_loop(self, scene, hit, sources, users, acc, stats):
         """All of one strategy's point sources in one symbolic loop over arrays

@@ -188,7 +188,8 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
         kd = rgb3(raw["kd"])
         ks = rgb3(raw.get("ks", 0.0))
         mat = Material(mname, kd, ks, rgb3(raw.get("ka", raw["kd"])),
-                       float(raw.get("shininess", 1.0)), raw.get("physical"))
+                       float(raw.get("shininess", 1.0)), raw.get("physical"),
+                       float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)))
         if not mat.energy_conserving:
             warnings.append(_energy_warning(mat))
         _check_physical(mat, f"materials.{mname}.physical", problems)

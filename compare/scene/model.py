@@ -53,6 +53,14 @@ class Material:
     ``physical`` is an optional physically based override for the R3 rung
     (a dict with a Mitsuba BSDF ``type`` and its parameters).
 
+    ``transmission`` kt in [0, 1] is the fraction of light that passes through
+    the surface (the lecture's transparency), ``ior`` its index of refraction
+    (relative to the outside, > 0). The Phong renderer blends the surface's
+    own colour, weighted 1 - kt, over the kt-weighted light from behind
+    (``alpha``: straight through; ``refract``: along Snell's refracted ray);
+    rungs R0-R2 trace the alpha model (Mitsuba's ``mask``, opacity 1 - kt), the
+    physical rungs a dielectric with the ``ior`` (:mod:`compare.render.compile`).
+
     kd + ks > 1 in a channel is allowed (the scene warns): the classic and
     Blinn models use ``ks`` as given; everything built on the energy-conserving
     BRDF (the normalized variant, the Phong BSDF of rungs R0-R2, validation)
@@ -65,6 +73,13 @@ class Material:
     ka: RGB
     shininess: float
     physical: dict | None = None
+    transmission: float = 0.0
+    ior: float = 1.5
+
+    @property
+    def transparent(self) -> bool:
+        """kt > 0: light passes through the surface."""
+        return self.transmission > 0.0
 
     @property
     def energy_conserving(self) -> bool:

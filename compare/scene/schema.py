@@ -195,6 +195,8 @@ SCHEMA = {
                 "properties": {
                     "kd": _COEFF, "ks": _COEFF, "ka": _COEFF,
                     "shininess": {"type": "number", "minimum": 0},
+                    "transmission": {"type": "number", "minimum": 0, "maximum": 1},
+                    "ior": {"type": "number", "exclusiveMinimum": 0},
                     "physical": _PHYSICAL,
                 },
             },

@@ -50,6 +50,7 @@ import numpy as np
 
 __all__ = [
     "reflect",
+    "refract",
     "halfway",
     "lambert",
     "lambert_brdf",
@@ -137,6 +138,37 @@ def reflect(l, n):
     if dr is None:
         l, n = _np(l), _np(n)
     return 2.0 * _dot(dr, n, l) * n - l
+
+
+def refract(d, n, ior):
+    """Whitted's transmitted direction of a ray crossing a surface (Snell's law, no Fresnel).
+
+    Parameter ``d`` (vector, (..., 3) or mi.Vector3f): unit direction the ray
+    travels (toward the surface, unlike ``l`` and ``v``).
+    Parameter ``n`` (vector): unit normal of the surface's front face (either
+    side of ``d``); the ray enters when d.n < 0 and leaves when d.n > 0.
+    Parameter ``ior`` (scalar or array): the surface's index of refraction
+    relative to the front side; eta = 1 / ior entering, ior leaving.
+    Returns ``(t, tir)``: the unit direction after the surface and whether
+    it was total internal reflection. With n_f the normal turned against d,
+    cos_i = -d.n_f and k = 1 - eta^2 (1 - cos_i^2): t = eta d + (eta cos_i -
+    sqrt(k)) n_f, or, where k < 0, the mirror direction d + 2 cos_i n_f.
+    """
+    dr = _drjit(d, n)
+    if dr is None:
+        d, n = _np(d), _np(n)
+    d_dot_n = _dot(dr, d, n)
+    entering = d_dot_n < 0.0
+    n_f = _select(dr, entering, n, -n)
+    eta = _select(dr, entering, 1.0 / ior, ior * 1.0)
+    cos_i = -_dot(dr, d, n_f)
+    k = 1.0 - eta * eta * (1.0 - cos_i * cos_i)
+    tir = k < 0.0
+    t = eta * d + (eta * cos_i - _sqrt(dr, _max0(dr, k))) * n_f
+    mirror = d + 2.0 * cos_i * n_f
+    if dr is None:
+        return np.where(tir, mirror, t), tir[..., 0]
+    return dr.select(tir, mirror, t), tir
 
 
 def halfway(l, v):

@@ -12,7 +12,7 @@ from compare.analysis.attribution import (STEPS, Step, StepSpec, attribute, ener
 
 def _images(seed=0, shape=(12, 10, 3)):
     rng = np.random.default_rng(seed)
-    names = ("P", "P0", "R0", "R1", "R2", "R3")
+    names = ("P", "P0", "R0", "R1", "R2", "R2T", "R3")
     return {n: rng.uniform(0.0, 2.0, shape) for n in names}
 
 
@@ -29,19 +29,20 @@ def test01_energies_sum_to_total_exactly():
 def test02_known_steps():
     shape = (4, 4, 3)
     r3 = np.full(shape, 1.0)
-    r2 = r3 + 0.1            # material step: R2 - R3 = +0.1
+    r2t = r3 + 0.1           # material step: R2T - R3 = +0.1
+    r2 = r2t - 0.02          # transparency: R2 - R2T = -0.02
     r1 = r2 - 0.4            # indirect: R1 - R2 = -0.4
     r0 = r1 + 0.05           # area: R0 - R1 = +0.05
     p0 = r0.copy()           # model: 0
     p = p0 + 0.3             # ambient: +0.3
-    a = attribute({"P": p, "P0": p0, "R0": r0, "R1": r1, "R2": r2, "R3": r3})
+    a = attribute({"P": p, "P0": p0, "R0": r0, "R1": r1, "R2": r2, "R2T": r2t, "R3": r3})
     got = {s.key: s.energy for s in a.steps}
-    assert got == pytest.approx({"model": 0.0, "area": 0.05, "indirect": -0.4, "material": 0.1,
-                                 "ambient": 0.3}, abs=1e-12)
+    assert got == pytest.approx({"model": 0.0, "area": 0.05, "indirect": -0.4,
+                                 "transparency": -0.02, "material": 0.1, "ambient": 0.3}, abs=1e-12)
     assert a.step("indirect").rmse == pytest.approx(0.4)
     assert a.ambient_recovers == pytest.approx(0.75)
     assert a.indirect_rmse_after_ambient == pytest.approx(0.1)
-    assert a.total_energy == pytest.approx(0.05)
+    assert a.total_energy == pytest.approx(0.03)
 
 
 def test03_mask_and_empty_mask():
@@ -126,13 +127,13 @@ def test06_noise_aware_steps():
     base = np.full(shape, 0.5)
     sigma = 0.01
     noisy = base + rng.normal(0.0, sigma, shape[:2])[..., None]   # grey noise: same in Y
-    images = {"P": base, "P0": base, "R0": base, "R1": base, "R2": noisy, "R3": noisy}
-    var = {k: np.full(shape[:2], sigma ** 2 if k in ("R2", "R3") else 0.0)
-           for k in ("R0", "R1", "R2", "R3")}
+    images = {"P": base, "P0": base, "R0": base, "R1": base, "R2": noisy, "R2T": noisy, "R3": noisy}
+    var = {k: np.full(shape[:2], sigma ** 2 if k in ("R2", "R2T", "R3") else 0.0)
+           for k in ("R0", "R1", "R2", "R2T", "R3")}
     a = attribute(images, variances=var)
     assert not a.step("indirect").beyond_noise            # R1 - R2: noise only
     assert a.step("indirect").noise_rmse == pytest.approx(sigma)
-    shifted = dict(images, R2=noisy + 0.05, R3=noisy + 0.05)
+    shifted = dict(images, R2=noisy + 0.05, R2T=noisy + 0.05, R3=noisy + 0.05)
     assert attribute(shifted, variances=var).step("indirect").beyond_noise
     # Phong - Phong: no noise known; P == P0 here, so the step is exactly 0
     assert a.step("ambient").noise_rmse is None and a.step("ambient").rmse == 0.0
@@ -164,7 +165,8 @@ def test07_an_exactly_zero_step_is_never_beyond_noise():
     rng = np.random.default_rng(7)
     im = {k: rng.uniform(0.2, 1.0, shape) for k in ("P", "P0", "R0", "R2", "R3")}
     im["R1"] = im["R0"]
-    for variances in (None, {k: np.full(shape[:2], 1e-4) for k in ("R0", "R1", "R2", "R3")}):
+    im["R2T"] = im["R2"]
+    for variances in (None, {k: np.full(shape[:2], 1e-4) for k in ("R0", "R1", "R2", "R2T", "R3")}):
         area = attribute(im, variances=variances).step("area")
         assert area.rmse == 0.0 and area.energy == 0.0 and not area.beyond_noise
 
@@ -201,9 +203,10 @@ def test09_steps_are_a_registry_of_step_specs():
     assert all(isinstance(spec, StepSpec) for spec in STEPS)
     assert [(s.key, s.definition) for s in STEPS] == [
         ("model", "P0 - R0"), ("area", "R0 - R1"), ("indirect", "R1 - R2"),
-        ("material", "R2 - R3"), ("ambient", "P - P0")]
+        ("transparency", "R2 - R2T"), ("material", "R2T - R3"), ("ambient", "P - P0")]
     assert [s.label for s in STEPS] == ["model mismatch", "soft shadows and light extent",
-                                        "indirect light", "material model", "ambient term"]
+                                        "indirect light", "transparency (dielectric)",
+                                        "material model", "ambient term"]
     assert [f.name for f in dataclasses.fields(StepSpec)] == ["key", "label", "minuend", "subtrahend"]
     with pytest.raises(dataclasses.FrozenInstanceError):
         STEPS[0].minuend = "P"
@@ -245,7 +248,8 @@ def test10_energy_share_undefined_when_the_total_cancels():
     (None), not 1e10; a small but real total keeps its shares."""
     shape = (4, 4, 3)
     r3 = np.full(shape, 1.0)
-    im = {"R3": r3, "R2": r3 + 0.5, "R1": r3 + 0.5, "R0": r3 + 0.5, "P0": r3 + 0.5, "P": r3 + 0.0}
+    im = {"R3": r3, "R2T": r3 + 0.5, "R2": r3 + 0.5, "R1": r3 + 0.5, "R0": r3 + 0.5, "P0": r3 + 0.5,
+          "P": r3 + 0.0}
     a = attribute(im)
     assert abs(a.total_energy) < 1e-15
     assert all(s.energy_share is None for s in a.steps)

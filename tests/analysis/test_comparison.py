@@ -80,11 +80,10 @@ def test08_sweep_field_errors():
 
 
 def test09_sweep_plot(tmp_path):
-    from compare.analysis.sweep import SweepResult
+    from compare.analysis.sweep import STEP_KEYS, SweepResult
     from compare.report.plots import plot_sweep
 
     rows = tuple({"value": v, "total_rmse": 0.1 * v,
-                  **{f"{k}_rmse": 0.01 * v for k in ("model", "area", "indirect", "material",
-                                                      "ambient")}} for v in (1.0, 2.0, 3.0))
+                  **{f"{k}_rmse": 0.01 * v for k in STEP_KEYS}} for v in (1.0, 2.0, 3.0))
     out = plot_sweep(SweepResult("s", "lights[0].shape.size", rows), tmp_path / "sweep.png")
     assert out.stat().st_size > 1000

@@ -19,7 +19,7 @@ SPECULAR = "validation/specular_spheres.toml"
 #: Every light type the renderer shades, each with the normalized model
 #: (the faults once missed directional lights and emitter lobes).
 LIGHT_TYPES = ["validation/disk_light.toml", "validation/directional_glossy.toml",
-               "validation/spot_light.toml"]
+               "validation/spot_light.toml", "validation/alpha_sphere.toml"]
 
 
 def _small(name, spp=16):
@@ -166,3 +166,18 @@ def test_phong_only_lights_are_refused(tmp_path, extra, field):
     assert res.returncode == 2, res.stderr
     assert f"{path}: {field}:" in res.stderr and "Traceback" not in res.stderr
     assert "R0:" not in res.stderr and "spp" not in res.stdout
+
+
+@pytest.mark.parametrize("wrong", [{"transparent_shadows": "blocked"}, {"transparency": "opaque"},
+                                   {"transparency": "refract"}, {"depth": 1}])
+def test12_other_transparency_models_are_rejected_on_the_alpha_scene(wrong):
+    """R0 traces the alpha model with scaled shadows (mask, opacity 1 - kt):
+    the default Phong options pass (test01); blocking the shadows, ignoring
+    kt, refracting, or passing fewer surfaces are other models and fail."""
+    from dataclasses import replace
+
+    scene = _small("validation/alpha_sphere.toml")
+    options = PhongOptions("normalized", "hard", "center", "off")
+    result = validate_scene(scene, phong_options=replace(options, **wrong))
+    for mode, t in result.tests.items():
+        assert not t.passed, (wrong, mode, t.verdict)

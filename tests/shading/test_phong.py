@@ -357,3 +357,55 @@ def test23_spot_and_attenuation_drjit_match_numpy():
     np.testing.assert_allclose(np.array(pm.attenuated_light_term(2.0, d, (1, 0.5, 0.25))),
                                pm.attenuated_light_term(2.0, np.array([0.5, 1.0, 3.0]), (1, 0.5, 0.25)),
                                rtol=1e-6)
+
+
+# ---------------------------------------------------------------- refraction
+
+@pytest.mark.parametrize("ior, theta_deg", [(1.5, 0.0), (1.5, 30.0), (1.33, 60.0), (2.4, 85.0),
+                                            (0.8, 20.0)])
+def test_refract_obeys_snells_law(ior, theta_deg):
+    """sin(theta_i) = ior sin(theta_t) entering the front face; the ray stays in
+    the plane of d and n; leaving through a parallel face restores d."""
+    theta = math.radians(theta_deg)
+    n = np.array([0.0, 1.0, 0.0])
+    d = np.array([math.sin(theta), -math.cos(theta), 0.0])
+    t, tir = pm.refract(d, n, ior)
+    assert not tir
+    assert np.linalg.norm(t) == pytest.approx(1.0)
+    assert t[1] < 0 and t[2] == 0.0
+    assert math.sin(theta) == pytest.approx(ior * t[0], abs=1e-12)
+    back, tir = pm.refract(t, -n, ior)       # the far face of a slab: its normal points down
+    np.testing.assert_allclose(back, d, atol=1e-12)
+    assert not tir
+
+
+def test_refract_total_internal_reflection_mirrors():
+    """Leaving glass (n = 1.5) beyond the critical angle asin(1 / 1.5) = 41.8
+    degrees the ray is mirrored; just inside it, it grazes out."""
+    n = np.array([0.0, 1.0, 0.0])
+    for deg, expect_tir in [(41.0, False), (42.5, True), (80.0, True)]:
+        th = math.radians(deg)
+        d = np.array([math.sin(th), math.cos(th), 0.0])          # going up, leaving the front
+        t, tir = pm.refract(d, n, 1.5)
+        assert bool(tir) == expect_tir, deg
+        if expect_tir:
+            np.testing.assert_allclose(t, [d[0], -d[1], 0.0], atol=1e-12)
+        else:
+            assert t[1] > 0 and 1.5 * math.sin(th) == pytest.approx(t[0], abs=1e-12)
+
+
+def test_refract_matches_between_numpy_and_drjit():
+    from compare.backend import mitsuba
+
+    mi = mitsuba()
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(50, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    ior = rng.uniform(1.0, 2.5, 50)
+    t_np, tir_np = pm.refract(d, n, ior[:, None])
+    vec = lambda a: mi.Vector3f(*[mi.Float(a[:, k].astype(np.float32)) for k in range(3)])
+    t_dr, tir_dr = pm.refract(vec(d), vec(n), mi.Float(ior.astype(np.float32)))
+    np.testing.assert_allclose(np.asarray(t_dr).T, t_np, atol=2e-5)
+    np.testing.assert_array_equal(np.asarray(tir_dr), tir_np)
