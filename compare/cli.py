@@ -25,13 +25,51 @@ class UsageError(ValueError):
     """Bad command-line input (exit code 2)."""
 
 
+def suite_paths(folder: Path = DEFAULT_SUITE_DIR) -> list[Path]:
+    """The default suite: ``scenes/*.toml`` (not an OBJ's ``*.overlay.toml``) and
+    every imported scene ``scenes/NAME/NAME.xml`` or ``scenes/NAME/NAME.obj``
+    (a folder of its own, so that its includes, meshes and textures stay with it)."""
+    from compare.scene.import_obj import OVERLAY_SUFFIX
+
+    paths = [p for p in folder.glob("*.toml") if not p.name.endswith(OVERLAY_SUFFIX)]
+    for sub in folder.iterdir() if folder.is_dir() else ():
+        paths += [f for f in (sub / f"{sub.name}.xml", sub / f"{sub.name}.obj") if f.is_file()]
+    return sorted(paths)
+
+
 def _scene_paths(args_scenes) -> list[Path]:
     if args_scenes:
         return [Path(p) for p in args_scenes]
-    paths = sorted(DEFAULT_SUITE_DIR.glob("*.toml"))
+    paths = suite_paths()
     if not paths:
         raise UsageError(f"no scene files given and none found in {DEFAULT_SUITE_DIR}/")
     return paths
+
+
+def _load_options(args):
+    """The scene-reading options of the command line (``-D``, ``--allow-outside``)."""
+    from compare.scene import LoadOptions
+
+    params = []
+    for text in getattr(args, "define", None) or ():
+        name, sep, value = text.partition("=")
+        if not sep or not name.strip():
+            raise UsageError(f"-D: found {text!r}, expected NAME=VALUE (a $NAME parameter of a "
+                             "Mitsuba XML scene)")
+        params.append((name.strip(), value))
+    return LoadOptions(tuple(params), bool(getattr(args, "allow_outside", False)))
+
+
+def _load(args, path, *, warn: bool = True):
+    """The scene at ``path`` read with the command line's options; its warnings
+    (suspicious settings, an import's approximations and drops) on stderr."""
+    from compare.scene import load_scene
+
+    scene = load_scene(path, _load_options(args))
+    if warn:
+        for warning in scene.warnings:
+            print(f"{path}: warning: {warning}", file=sys.stderr)
+    return scene
 
 
 # ----------------------------------------------------------------------------
@@ -48,13 +86,34 @@ def cmd_doctor(args) -> int:
     return EXIT_OK
 
 
+def cmd_import(args) -> int:
+    from compare.scene import read_document
+    from compare.scene.export import mapping_table, write_import
+
+    source = Path(args.scene)
+    if source.suffix.lower() not in (".xml", ".obj"):
+        raise UsageError(f"import: found {source}, expected a .xml (Mitsuba 3) or .obj scene file")
+    out = Path(args.out) if args.out else source.with_suffix(".toml")
+    if out.suffix.lower() != ".toml":
+        raise UsageError(f"-o: found {out}, expected a path ending in .toml")
+    if out.exists() and not args.force:
+        raise UsageError(f"-o: {out} exists; pass --force to replace it")
+    document = read_document(source, _load_options(args))
+    document.parse()                       # the imported scene must validate before anything is written
+    written = write_import(document.imported, out)
+    print(mapping_table(document.imported.rows, base=source.resolve().parent))
+    print(f"{source} -> {out} ({len(written) - 1} more file(s): "
+          f"{', '.join(str(p) for p in written[1:]) or 'none'})")
+    return EXIT_OK
+
+
 def cmd_check(args) -> int:
-    from compare.scene import SceneError, load_scene
+    from compare.scene import SceneError
 
     failed = 0
     for path in _scene_paths(args.scenes):
         try:
-            scene = load_scene(path)
+            scene = _load(args, path, warn=False)
         except SceneError as exc:
             failed += 1
             print(str(exc), file=sys.stderr)
@@ -116,11 +175,9 @@ def render_output_path(args, scene) -> Path:
 
 
 def cmd_render(args) -> int:
-    from compare.scene import load_scene
-
     if args.out and not args.out.lower().endswith(".exr"):
         raise UsageError(f"--out: found {args.out}, expected a path ending in .exr")
-    scene = load_scene(args.scene)
+    scene = _load(args, args.scene)
     out = render_output_path(args, scene)  # before the render: an unwritable path fails now
     spp = args.spp or scene.render.spp
     seed = scene.render.seed if args.seed is None else args.seed
@@ -173,13 +230,12 @@ def cmd_validate(args) -> int:
 
     def estimate():
         from compare.analysis.budget import estimate_validate_bytes
-        from compare.scene import load_scene
 
-        return estimate_validate_bytes([load_scene(p) for p in paths], spp=args.spp)
+        return estimate_validate_bytes([_load(args, p, warn=False) for p in paths], spp=args.spp)
 
     _check_memory(args, "validate", estimate)
     results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
-                             progress=not args.quiet)
+                             progress=not args.quiet, options=_load_options(args))
     if args.json:
         from compare.io.jsonable import to_jsonable
 
@@ -326,9 +382,7 @@ def cmd_compare(args) -> int:
 
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     cache = _cache(args)
-    from compare.scene import load_scene
-
-    scene = load_scene(args.scene)
+    scene = _load(args, args.scene)
 
     def estimate():
         from compare.analysis.budget import estimate_comparison_bytes
@@ -361,10 +415,11 @@ def cmd_sweep(args) -> int:
     def estimate():
         from compare.analysis.sweep import sweep_estimate
 
-        return sweep_estimate(args.scene, spec, quality=args.quality)
+        return sweep_estimate(args.scene, spec, quality=args.quality, options=_load_options(args))
 
     _check_memory(args, "sweep", estimate)
-    result = run_sweep(args.scene, spec, quality=args.quality, cache=cache, log=log)
+    result = run_sweep(args.scene, spec, quality=args.quality, cache=cache, log=log,
+                       options=_load_options(args))
     if args.plot:
         plot_sweep(result, Path(args.plot), logx=args.log)
     if args.json:
@@ -412,12 +467,12 @@ def cmd_report(args) -> int:
 
     def estimate():
         from compare.analysis.budget import estimate_report_bytes
-        from compare.scene import load_scene
 
-        return estimate_report_bytes([load_scene(p) for p in paths], args.quality)
+        return estimate_report_bytes([_load(args, p, warn=False) for p in paths], args.quality)
 
     _check_memory(args, "report", estimate)
     index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
+                         options=_load_options(args),
                          log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
@@ -450,15 +505,21 @@ def build_parser() -> argparse.ArgumentParser:
         description="Compare the Phong / Blinn-Phong lighting models with Mitsuba 3 path tracing.")
     parser.add_argument("--version", action="version", version=f"lighting-compare {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    reading = _Parser(add_help=False)
+    g = reading.add_argument_group("scene files (.toml, Mitsuba .xml, .obj + .mtl)")
+    g.add_argument("-D", dest="define", action="append", metavar="NAME=VALUE",
+                   help="a $NAME parameter of a Mitsuba XML scene (wins over its <default>)")
+    g.add_argument("--allow-outside", action="store_true",
+                   help="let a scene name files outside its own folder")
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant, libLLVM and versions, and why")
     p.set_defaults(func=cmd_doctor)
 
-    p = sub.add_parser("check", help="validate scene files without rendering")
+    p = sub.add_parser("check", parents=[reading], help="validate scene files without rendering")
     p.add_argument("scenes", nargs="*", metavar="SCENE", help="scene files (default: scenes/*.toml)")
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("render", help="render one scene with Mitsuba or the Phong renderer")
+    p = sub.add_parser("render", parents=[reading], help="render one scene with Mitsuba or the Phong renderer")
     p.add_argument("scene", metavar="SCENE")
     p.add_argument("--renderer", choices=["mitsuba", "phong"], default="mitsuba")
     p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
@@ -493,7 +554,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("validate", help="test the Phong renderer against Mitsuba where both must agree")
+    p = sub.add_parser("validate", parents=[reading], help="test the Phong renderer against Mitsuba where both must agree")
     p.add_argument("scenes", nargs="*", metavar="SCENE",
                    help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)")
     p.add_argument("--spp", type=_validation_spp)
@@ -517,7 +578,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     quality = dict(choices=tuple(QUALITIES), default="preview",
                    help="preview: the scene files' size and spp; final: 2x size, 4x spp")
-    p = sub.add_parser("compare", help="ladder, Phong variants, attribution and regions for a scene")
+    p = sub.add_parser("compare", parents=[reading], help="ladder, Phong variants, attribution and regions for a scene")
     p.add_argument("scene", metavar="SCENE")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true", help="render every rung anew")
@@ -526,7 +587,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", help="the comparison across a range of one scene parameter")
+    p = sub.add_parser("sweep", parents=[reading], help="the comparison across a range of one scene parameter")
     p.add_argument("scene", metavar="SCENE")
     p.add_argument("--set", required=True, metavar="FIELD=START:STOP:COUNT",
                    help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500")
@@ -539,7 +600,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("report", help="HTML comparison report for scenes (default: the suite)")
+    p = sub.add_parser("report", parents=[reading], help="HTML comparison report for scenes (default: the suite)")
     p.add_argument("scenes", nargs="*", metavar="SCENE")
     p.add_argument("--out", default="reports", metavar="DIR")
     p.add_argument("--quality", **quality)
@@ -547,6 +608,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_report)
+
+    p = sub.add_parser("import", parents=[reading],
+                       help="write a Mitsuba XML or OBJ scene as a project scene file, with its mapping")
+    p.add_argument("scene", metavar="FILE", help="a .xml (Mitsuba 3) or .obj (with its .mtl) scene")
+    p.add_argument("-o", "--out", metavar="SCENE.toml",
+                   help="the scene file to write (default: FILE's name with .toml, beside it); "
+                        "its meshes go to a meshes/ folder beside it, its textures are copied there")
+    p.add_argument("--force", action="store_true", help="replace an existing scene file")
+    p.set_defaults(func=cmd_import)
 
     p = sub.add_parser("cache", help="the reference cache: info or clear")
     p.add_argument("action", choices=["info", "clear"])

@@ -15,7 +15,6 @@ from __future__ import annotations
 import copy
 import math
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,7 +22,7 @@ import numpy as np
 
 from compare.analysis.attribution import STEPS
 from compare.analysis.comparison import compare_scene
-from compare.scene import SceneError, field_path, load_scene, parse_scene
+from compare.scene import SceneError, field_path, read_document
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
            "STEP_KEYS", "MAX_POINTS", "point_scene",
@@ -177,29 +176,31 @@ class SweepResult:
         return {"scene": self.scene, "field": self.field, "rows": list(self.rows)}
 
 
-def _raw_scene(path: Path) -> dict:
-    """The raw TOML data of the scene file ``path``, once the file has passed
-    :func:`compare.scene.load_scene` (a missing file or bad TOML: SceneError)."""
-    load_scene(path)
-    return tomllib.loads(path.read_text(encoding="utf-8"))
+def _raw_scene(path: Path, options=None):
+    """The scene document of file ``path`` (its raw data, any file format),
+    once the file has passed :func:`compare.scene.load_scene` (a missing file
+    or bad content: SceneError)."""
+    document = read_document(path, options)
+    document.parse()
+    return document
 
 
-def point_scene(data: dict, path: Path, field: str, value):
-    """The scene of one sweep point: raw scene ``data`` (from ``path``) with
-    ``field`` set to ``value``, validated like a file; SceneError naming the
-    field and value otherwise."""
+def point_scene(document, path: Path, field: str, value):
+    """The scene of one sweep point: the scene ``document`` (from ``path``)
+    with ``field`` set to ``value``, validated like a file; SceneError naming
+    the field and value otherwise."""
     try:
-        changed = set_field(data, field, value)
+        changed = set_field(document.data, field, value)
     except KeyError as exc:
         raise SceneError(path, [str(exc.args[0])]) from None
     try:
-        return parse_scene(changed, path=path)
+        return document.parse(changed)
     except SceneError as exc:
         raise SceneError(path, [f"with {field} = {value:g}: {p}" for p in exc.problems]) \
             from None
 
 
-def sweep_estimate(path, spec: SweepSpec, *, quality="preview"):
+def sweep_estimate(path, spec: SweepSpec, *, quality="preview", options=None):
     """The estimated peak memory of :func:`run_sweep` (a
     :class:`compare.analysis.budget.Estimate`, bytes), from the points at the
     smallest and the largest value: a swept number changes the memory of a
@@ -209,19 +210,20 @@ def sweep_estimate(path, spec: SweepSpec, *, quality="preview"):
     from compare.analysis.budget import estimate_comparison_bytes, estimate_sweep_bytes
 
     path = Path(path)
-    data = _raw_scene(path)
+    data = _raw_scene(path, options)
     ends = dict.fromkeys((min(spec.values), max(spec.values)))
     estimates = {v: estimate_comparison_bytes(point_scene(data, path, spec.field, v), quality)
                  for v in ends}
     return estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
 
 
-def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None) -> SweepResult:
+def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None,
+              options=None) -> SweepResult:
     """Compare the scene at every value of ``spec``; raises SceneError for a
     value the scene format refuses (the message names field and value).
     Only each point's row of numbers is kept, never its comparison."""
     path = Path(path)
-    data = _raw_scene(path)
+    data = _raw_scene(path, options)
     rows = []
     for value in spec.values:
         scene = point_scene(data, path, spec.field, value)

@@ -270,9 +270,10 @@ def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:
     return [p for p in paths if p.exists()]
 
 
-def validate_files(paths, **kw) -> list[ValidationResult]:
-    """Every scene loaded and checked (:func:`phong_only_problems`) before the first render."""
-    scenes = [load_scene(p) for p in paths]
+def validate_files(paths, *, options=None, **kw) -> list[ValidationResult]:
+    """Every scene loaded (``options``: :class:`~compare.scene.load.LoadOptions`) and
+    checked (:func:`phong_only_problems`) before the first render."""
+    scenes = [load_scene(p, options) for p in paths]
     for scene in scenes:
         _refuse_phong_only(scene)
     return [validate_scene(scene, **kw) for scene in scenes]

@@ -20,7 +20,8 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_paths", "atomic_write_text", "TEMP_PATTERN", "temp_path"]
+__all__ = ["atomic_path", "atomic_paths", "atomic_write_text", "atomic_write_bytes", "TEMP_PATTERN",
+           "temp_path"]
 
 #: The name of a temporary file made by :func:`temp_path` (group 1: the target's stem).
 TEMP_PATTERN = re.compile(r"^\.(.+)\.tmp-[0-9a-f]{8}(\.[^.]*)?$")
@@ -202,4 +203,14 @@ def atomic_write_text(path, text: str, *, encoding: str = "utf-8") -> Path:
     with atomic_path(path) as tmp:
         with open(tmp, "w", encoding=encoding, newline="") as f:
             f.write(text)
+    return path
+
+
+def atomic_write_bytes(path, data: bytes) -> Path:
+    """Write a binary file atomically (see :func:`atomic_path`); returns its path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            f.write(data)
     return path

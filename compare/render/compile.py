@@ -53,11 +53,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare import backend
-from compare.scene.emitters import center_point, emitter_geometry
+from compare.scene.assets import mitsuba_dict, texture_plugin
+from compare.scene.emitters import TRIANGLE_EMITTERS, center_lobes, center_point, emitter_geometry
 from compare.scene import Material, Scene, Shape
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
-           "dielectric_bsdf", "SMOOTH_ALPHA",
+           "dielectric_bsdf", "SMOOTH_ALPHA", "own_shells", "kd_spec",
            "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX", "spot_emitter"]
 
 MATERIAL_MODES = ("phong", "diffuse", "physical", "dielectric")
@@ -132,19 +133,23 @@ def ggx_alpha(shininess: float) -> float:
 
 
 def physical_bsdf(material: Material) -> dict:
-    """Rung R3's physically based BSDF for a Phong material (Mitsuba dict)."""
+    """Rung R3's physically based BSDF for a Phong material (Mitsuba dict): the
+    material's own override (an imported scene's BSDF, kept as the user wrote
+    it), else ``diffuse`` where ks = 0, else GGX ``roughplastic``."""
     if material.physical is not None:
-        raw = dict(material.physical)
-        kind = raw.pop("type")
-        out = {"type": kind}
-        for key, value in raw.items():
-            out[key] = _rgb_spec(value) if key.endswith("reflectance") else value
-        return out
+        return mitsuba_dict(material.physical)
     if max(material.ks) == 0.0:
-        return {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
+        return {"type": "diffuse", "reflectance": kd_spec(material)}
     return {"type": "roughplastic", "distribution": "ggx",
             "alpha": ggx_alpha(material.shininess), "int_ior": 1.5,
-            "diffuse_reflectance": _rgb_spec(material.kd)}
+            "diffuse_reflectance": kd_spec(material)}
+
+
+def kd_spec(material: Material) -> dict:
+    """kd as a Mitsuba texture: its texture plugin where kd is textured, else an RGB."""
+    if material.textured:
+        return texture_plugin(material.kd_texture)
+    return _rgb_spec(material.kd)
 
 
 def _rgb_spec(value):
@@ -167,13 +172,15 @@ def _bsdf(material: Material, mode: str) -> dict:
     if mode in ("phong", "dielectric"):
         from compare.shading.bsdf import register
 
-        inner = {"type": register(), "kd": _rgb_spec(material.kd),
+        inner = {"type": register(), "kd": kd_spec(material),
                  "ks": _rgb_spec(material.conserving_ks),
                  "shininess": float(material.shininess)}
     elif mode == "diffuse":
-        inner = {"type": "diffuse", "reflectance": _rgb_spec(material.kd)}
+        inner = {"type": "diffuse", "reflectance": kd_spec(material)}
     else:
         inner = physical_bsdf(material)
+        if material.physical is not None and not material.twosided:
+            return inner                   # the user's own BSDF, exactly as they wrote it
     opaque = {"type": "twosided", "bsdf": inner}
     if not material.transparent:
         return opaque
@@ -203,14 +210,61 @@ def _object_matrix(shape: Shape) -> np.ndarray:
     return m
 
 
-def _shape_dict(mi, shape: Shape, matrix=None) -> dict:
+def _shape_dict(mi, shape: Shape, matrix=None, key: str = "") -> dict:
     matrix = _object_matrix(shape) if matrix is None else matrix
     to_world = mi.ScalarTransform4f(matrix.tolist())
+    if shape.type == "mesh" and "arrays" in shape.params:
+        return {"__mesh__": _array_mesh(mi, shape, matrix, key)}
     if shape.type == "mesh":
         kind = "obj" if shape.params["file"].lower().endswith(".obj") else "ply"
         return {"type": kind, "filename": shape.params["file"], "to_world": to_world,
                 "face_normals": bool(shape.params.get("face_normals", False))}
+    if shape.type == "cylinder":
+        p = shape.params
+        return {"type": "cylinder", "to_world": to_world, "radius": float(p["radius"]),
+                "p0": [float(x) for x in p["p0"]], "p1": [float(x) for x in p["p1"]]}
     return {"type": shape.type, "to_world": to_world}
+
+
+def _array_mesh(mi, shape: Shape, matrix, key: str):
+    """An importer's in-memory mesh (``params["arrays"]``) as a Mitsuba mesh
+    named ``key``: vertices moved to world space by ``matrix`` (normals by its
+    inverse transpose), its normals dropped with ``face_normals``. The BSDF and
+    emitter are attached by :func:`_instantiate`."""
+    a = shape.params["arrays"]
+    pos = np.asarray(a.positions, dtype=np.float64) @ matrix[:3, :3].T + matrix[:3, 3]
+    normals = None
+    if a.normals is not None and not shape.params.get("face_normals", False):
+        normals = np.asarray(a.normals, dtype=np.float64) @ np.linalg.inv(matrix[:3, :3])
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
+    return {"key": key, "positions": pos.astype(np.float32),
+            "indices": np.asarray(a.indices, dtype=np.uint32), "normals": normals,
+            "uvs": None if a.uvs is None else np.asarray(a.uvs, dtype=np.float32)}
+
+
+def _instantiate(mi, entry: dict):
+    """A scene-dict entry made into a Mitsuba object where it is an in-memory
+    mesh (``{"__mesh__": ..., "bsdf": ..., "emitter": ...}``), else unchanged."""
+    if "__mesh__" not in entry:
+        return entry
+    m = entry["__mesh__"]
+    props = mi.Properties()
+    if "bsdf" in entry:
+        props["bsdf"] = mi.load_dict(entry["bsdf"])
+    if "emitter" in entry:
+        props["emitter"] = mi.load_dict(entry["emitter"])
+    mesh = mi.Mesh(m["key"], len(m["positions"]), len(m["indices"]), props=props,
+                   has_vertex_normals=m["normals"] is not None,
+                   has_vertex_texcoords=m["uvs"] is not None)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(m["positions"].ravel())
+    params["faces"] = mi.UInt32(m["indices"].ravel())
+    if m["normals"] is not None:
+        params["vertex_normals"] = mi.Float(m["normals"].astype(np.float32).ravel())
+    if m["uvs"] is not None:
+        params["vertex_texcoords"] = mi.Float(m["uvs"].ravel())
+    params.update()
+    return mesh
 
 
 def _center_proxy(mi, light, matrix) -> dict:
@@ -231,6 +285,39 @@ def _center_proxy(mi, light, matrix) -> dict:
     d["emitter"] = {"type": "area", "radiance": _rgb_spec([c / k ** 2 for c in light.radiance])}
     d["bsdf"] = _BLACK
     return d
+
+
+def _lobe_proxies(mi, light) -> list:
+    """R0's stand-ins for a triangle emitter's ``center`` lobes
+    (:func:`compare.scene.emitters.center_lobes`): per lobe (n_g, A_g) a tiny
+    square of area CENTER_SHRINK^2 A_g at the lobe's point, facing n_g, of
+    radiance Le / CENTER_SHRINK^2 (the lobe's power)."""
+    geo = emitter_geometry(light.shape)
+    out = []
+    for position, normal, area in center_lobes(geo):
+        side = CENTER_SHRINK * math.sqrt(area)
+        up = [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0]
+        frame = np.asarray(mi.ScalarTransform4f().look_at(
+            origin=[float(x) for x in position], target=[float(x) for x in position + normal],
+            up=up).matrix, dtype=np.float64)
+        matrix = frame @ np.diag([side / 2, side / 2, 1.0, 1.0])
+        out.append({"type": "rectangle", "to_world": mi.ScalarTransform4f(matrix.tolist()),
+                    "bsdf": _BLACK,
+                    "emitter": {"type": "area",
+                                "radiance": _rgb_spec([c / CENTER_SHRINK ** 2 for c in light.radiance])}})
+    return out
+
+
+def own_shells(scene: Scene) -> dict:
+    """{R0 proxy emitter id: the id of its triangle emitter's black original}: a
+    ``center`` compile's lobe proxies sit inside (or on) their mesh, whose own
+    shell must not shadow them (:mod:`compare.render.matched`)."""
+    out = {}
+    for i, light in enumerate(scene.lights):
+        if light.type == "area" and light.shape.type in TRIANGLE_EMITTERS:
+            for j in range(len(emitter_geometry(light.shape).lobes)):
+                out[f"light_{i:03d}{CENTER_SUFFIX}{j:02d}"] = f"light_{i:03d}"
+    return out
 
 
 def spot_emitter(mi, light) -> dict:
@@ -285,7 +372,7 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         key = f"shape_{i:03d}"
         if shape.material not in bsdfs:
             bsdfs[shape.material] = _bsdf(scene.materials[shape.material], materials)
-        d[key] = _shape_dict(mi, shape) | {"bsdf": bsdfs[shape.material]}
+        d[key] = _shape_dict(mi, shape, key=key) | {"bsdf": bsdfs[shape.material]}
         meta[key] = ("surface", i, scene.materials[shape.material], None)
     for i, light in enumerate(scene.lights):
         key = f"light_{i:03d}"
@@ -300,18 +387,27 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         elif light.type == "area":
             matrix = _object_matrix(light.shape)
             if area_lights == "area":
-                d[key] = _shape_dict(mi, light.shape, matrix) | {
+                d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {
                     "bsdf": _BLACK,
                     "emitter": {"type": "area", "radiance": _rgb_spec(light.radiance)}}
                 meta[key] = ("emitter", i, None, light.radiance)
             else:
-                d[key] = _shape_dict(mi, light.shape, matrix) | {"bsdf": _BLACK}
+                d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {"bsdf": _BLACK}
                 meta[key] = ("proxy", i, None, None)
+                if light.shape.type in TRIANGLE_EMITTERS:
+                    for j, proxy in enumerate(_lobe_proxies(mi, light)):
+                        d[f"{key}{CENTER_SUFFIX}{j:02d}"] = proxy
+                        meta[f"{key}{CENTER_SUFFIX}{j:02d}"] = ("proxy", i, None, light.radiance)
+                    continue
                 d[key + CENTER_SUFFIX] = _center_proxy(mi, light, matrix)
                 if light.shape.type != "sphere":
                     meta[key + CENTER_SUFFIX] = ("proxy", i, None, light.radiance)
+        elif light.type == "constant" and area_lights == "area":
+            # R1-R3 see the environment; R0 (center) does not: the Phong side's ambient
+            d[key] = {"type": "constant", "radiance": _rgb_spec(light.radiance)}
         # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
         # for the indirect light that the path tracer computes.
+    d = {k: _instantiate(mi, v) if isinstance(v, dict) else v for k, v in d.items()}
     mi_scene = mi.load_dict(d, optimize=False)
 
     import drjit as dr

@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 from typing import Callable
 
 from compare.render.cache import Cache, render_key
-from compare.render.compile import compile_scene, sphere_shells
+from compare.render.compile import compile_scene, own_shells, sphere_shells
 from compare.render.passes import Render, run_moment
 from compare.scene import Scene
 
@@ -59,6 +59,14 @@ def _has_no_area_light(scene: Scene) -> bool:
 def has_transparency(scene: Scene) -> bool:
     """Some material of the scene lets light through (kt > 0)."""
     return any(m.transparent for m in scene.materials.values())
+
+
+def _sky(scene: Scene):
+    """The summed radiance of the scene's constant lights, None without one."""
+    lights = scene.lights_of("constant")
+    if not lights:
+        return None
+    return tuple(float(sum(l.radiance[c] for l in lights)) for c in range(3))
 
 
 def _opaque(scene: Scene) -> bool:
@@ -181,7 +189,8 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
         from compare.render.matched import MatchedDirectIntegrator
 
         integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene),
-                                                    transparent=has_transparency(scene))
+                                                    transparent=has_transparency(scene),
+                                                    owners=own_shells(scene), sky=_sky(scene))
     else:
         integrator = rung.integrator_dict(scene)
     out = run_moment(compiled.mi_scene, integrator, spp=spp, seed=seed, progress=progress,

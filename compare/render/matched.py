@@ -16,7 +16,9 @@ Everything that makes its numbers is Mitsuba's (emitters, BSDFs,
 intersection), none of it the Phong renderer's: that is what makes R0 an
 independent reference. The one project rule it applies is DESIGN.md's for
 sphere lights: their point emitter sits inside the black shell of the
-sphere, and its shadow rays stop at the shell (``shells``).
+sphere, and its shadow rays stop at the shell (``shells``); the same for a
+triangle emitter's lobe proxies, which its own black mesh does not shadow
+(``owners``).
 
 Conventions: ``ds.d`` (unit, world) points from the shading point toward the
 emitter sample; ``bsdf.eval(ctx, si, wo)`` returns f cos(theta_o) with
@@ -62,15 +64,24 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         self._shells = {}
         self._aovs = ()
         self._transparent = False
+        self._owners = {}
+        self._sky = None
 
     @classmethod
-    def create(cls, *, shells: dict | None = None, aovs=(), transparent: bool = False
-               ) -> "MatchedDirectIntegrator":
+    def create(cls, *, shells: dict | None = None, aovs=(), transparent: bool = False,
+               owners: dict | None = None, sky=None) -> "MatchedDirectIntegrator":
+        """``owners``: {emitter id: shape id} of proxies that their own (black)
+        original shape must not shadow (:func:`compare.render.compile.own_shells`);
+        ``sky``: the (r, g, b) radiance a ray that misses sees (the scene's
+        constant lights, which R0 does not light with: the Phong side's ambient),
+        as the Phong renderer shows it, directly or through transparent surfaces."""
         register_plugin("integrator", PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator._shells = dict(shells or {})
         integrator._aovs = tuple(aovs)
         integrator._transparent = bool(transparent)
+        integrator._owners = dict(owners or {})
+        integrator._sky = tuple(sky) if sky is not None else None
         return integrator
 
     def aov_names(self):
@@ -79,7 +90,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
     def sample(self, scene, sampler, ray, medium=None, active=True):
         si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
         valid = si.is_valid()
-        result = self._direct(scene, sampler, si, ray, valid)
+        result = self._direct(scene, sampler, si, ray, mi.Bool(active))
         if self._transparent:
             throughput = self._null(si, ray, valid)
             current, current_ray = si, ray
@@ -87,13 +98,19 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
                 alive = throughput > 0.0
                 current_ray = continue_ray(current, current_ray.d)
                 current = scene.ray_intersect(current_ray, mi.RayFlags.All, False, alive)
-                alive &= current.is_valid()
                 result += dr.select(alive, throughput * self._direct(scene, sampler, current,
                                                                       current_ray, alive), 0.0)
+                alive &= current.is_valid()
                 throughput = dr.select(alive, throughput * self._null(current, current_ray, alive),
                                        0.0)
         aovs = [ray.d.x, ray.d.y, ray.d.z] if "ray" in self._aovs else []
         return result, valid, aovs
+
+    @staticmethod
+    def _shape_id(emitter) -> str:
+        """The id of the shape an area emitter sits on (the scene key), else its own."""
+        shape = emitter.get_shape() if hasattr(emitter, "get_shape") else None
+        return shape.id() if shape is not None else emitter.id()
 
     @staticmethod
     def _null(si, ray, active):
@@ -101,11 +118,15 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         ``eval_null_transmission`` (kt for ``mask``, 0 for opaque BSDFs)."""
         return dr.select(active, si.bsdf(ray).eval_null_transmission(si, active)[0], 0.0)
 
-    def _direct(self, scene, sampler, si, ray, valid):
-        """Emitted radiance seen at ``si`` plus one emitter sample from every emitter."""
+    def _direct(self, scene, sampler, si, ray, active):
+        """Emitted radiance seen at ``si`` (the sky where the ray missed) plus one
+        emitter sample from every emitter, for the lanes in ``active``."""
+        valid = active & si.is_valid()
         result = dr.zeros(mi.Color3f, dr.width(si.p))
         # A camera ray that hits an emitter sees its radiance (masked from comparisons).
         result += dr.select(valid, si.emitter(scene).eval(si, valid), 0.0)
+        if self._sky is not None:
+            result += dr.select(active & ~si.is_valid(), mi.Color3f(self._sky), 0.0)
         bsdf = si.bsdf(ray)
         ctx = mi.BSDFContext()
         for emitter in scene.emitters():
@@ -116,7 +137,15 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             if radius is not None:
                 shadow.maxt = (dr.norm(ds.p - shadow.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
             f = bsdf.eval(ctx, si, si.to_local(ds.d), lit)
-            if self._transparent:
+            owner = self._owners.get(self._shape_id(emitter))
+            if owner is not None:                        # not shadowed by its own mesh
+                own = next(sh for sh in scene.shapes() if sh.id() == owner)
+                first = scene.ray_intersect(shadow, mi.RayFlags.Minimal, False, lit)
+                same = (dr.reinterpret_array(mi.UInt32, first.shape)
+                        == dr.reinterpret_array(mi.UInt32, mi.ShapePtr(own)))
+                lit &= ~first.is_valid() | same
+                result += dr.select(lit, f * weight, 0.0)
+            elif self._transparent:
                 passed = self._transmittance(scene, shadow, lit)
                 result += dr.select(lit, passed * f * weight, 0.0)
             else:

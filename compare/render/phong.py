@@ -35,7 +35,8 @@ R0 does. An area light is
 turned into point lights by the ``area_lights`` strategy
 (:mod:`compare.scene.emitters`): ``center`` (one lobe Le A max(0, ne.w) at
 the centroid; a sphere: isotropic Le pi R^2 at its centre, its shadow rays
-stopping at the sphere's surface) or ``samples:N`` (N lobes Le (A / N)
+stopping at the sphere's surface; a mesh or cube: a lobe per group of its
+triangles' normals, not shadowed by its own shape) or ``samples:N`` (N lobes Le (A / N)
 max(0, ne_k.w) at stratified points). With ``shadows="hard"`` each point
 light gets one shadow ray (``si.spawn_ray_to``), each directional light an
 infinite one; emitter shapes occlude like any geometry.
@@ -62,7 +63,8 @@ import numpy as np
 
 from compare.render.passes import MAX_SAMPLES_PER_PASS, Render, run_moment
 from compare.scene import Scene
-from compare.scene.emitters import center_point, emitter_geometry, parse_strategy, stratified_points
+from compare.scene.emitters import (center_lobes, center_point, emitter_geometry, parse_strategy,
+                                    stratified_points)
 from compare.shading.model import TRUE, ShadingModel
 
 __all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "render_phong",
@@ -252,6 +254,8 @@ class PointSource:
     ``spot``: a :class:`Spot` profile (the intensity is then its peak);
     ``attenuation``: OpenGL's (kc, kl, kq) replacing the inverse square
     (:func:`~compare.shading.phong.attenuated_light_term`), None for 1 / r^2.
+    ``owner``: the index in ``scene.lights`` of the triangle emitter whose
+    ``center`` lobe this is: its own shape does not shadow it.
     """
 
     position: tuple
@@ -260,6 +264,7 @@ class PointSource:
     radius: float = 0.0
     spot: "Spot | None" = None
     attenuation: tuple | None = None
+    owner: int | None = None
 
 
 @dataclass(frozen=True)
@@ -312,11 +317,16 @@ def area_sources(scene: Scene, area_lights: str) -> list:
     """The scene's area lights as point lights, by ``area_lights`` strategy."""
     kind, count = parse_strategy(area_lights)
     out = []
-    for light in scene.lights_of("area"):
+    for index, light in enumerate(scene.lights):
+        if light.type != "area":
+            continue
         le = np.asarray(light.radiance, dtype=np.float64)
         geo = emitter_geometry(light.shape)
         if kind == "center":
-            if geo.kind == "sphere":
+            if geo.lobes:                                # a triangle emitter: one point per lobe
+                out.extend(PointSource(_t(p), _t(le * a), _t(n), owner=index)
+                           for p, n, a in center_lobes(geo))
+            elif geo.kind == "sphere":
                 out.append(PointSource(_t(geo.centroid), _t(le * math.pi * geo.radius ** 2),
                                        None, float(geo.radius)))
             else:

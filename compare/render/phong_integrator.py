@@ -46,7 +46,7 @@ from compare.backend import mitsuba, register_plugin
 from compare.render import phong
 from compare.render.phong import MASKS, DirectionalSource, area_sources, scene_sources
 from compare.render.rays import continue_ray
-from compare.scene.emitters import parse_strategy
+from compare.scene.emitters import TRIANGLE_EMITTERS, parse_strategy
 from compare.shading.model import TRUE
 from compare.shading.phong import refract
 
@@ -101,6 +101,28 @@ class _Setup:
     aov_names: tuple
     meshes: dict | None = None   # Gouraud's vertex buffers (:func:`_mesh_tables`), None if unused
     transparent: bool = False    # some surface has kt > 0 (tables["kt"], tables["ior"] are set)
+    owners: dict | None = None   # scene light index -> shape id of a triangle emitter
+    sky: tuple | None = None     # the constant lights' summed radiance, seen by rays that miss
+    textures: tuple = ()         # (texture plugin, its ka too) per kd texture, index in tables["texture"]
+
+
+def _textures(compiled) -> tuple:
+    """The scene's kd textures as Mitsuba texture objects, one per textured
+    material, and the per-shape-id table of which one a shape uses (-1:
+    none), as (textures, table or None). ``textures[k]`` is (texture, ka_too)."""
+    from compare.render.compile import kd_spec
+
+    size = max(compiled.records, default=0) + 1
+    index = np.full(size, -1, dtype=np.int32)
+    found = {}
+    for sid, rec in compiled.records.items():
+        m = rec.material
+        if rec.role == "surface" and m is not None and m.textured:
+            if m.name not in found:
+                found[m.name] = (len(found), mi.load_dict(kd_spec(m)), m.ka_texture)
+            index[sid] = found[m.name][0]
+    textures = tuple((tex, ka) for _, tex, ka in sorted(found.values(), key=lambda t: t[0]))
+    return textures, (mi.Int32(index) if textures else None)
 
 
 def _tables(compiled, *, need_conserving: bool) -> dict:
@@ -237,7 +259,7 @@ def _vertex_hits(hit, ray, meshes):
 class _Hit:
     """What the shading of one surface hit needs (Dr.Jit values, world space)."""
 
-    def __init__(self, si, ray, tables, *, need_ka, need_conserving):
+    def __init__(self, si, ray, tables, *, need_ka, need_conserving, textures=()):
         self.si = si
         self.p = si.p                                   # hit point, world
         self.v = -ray.d                                 # toward the eye, unit
@@ -256,6 +278,14 @@ class _Hit:
         self.surface = si.is_valid()
         if tables["surface"] is not None:
             self.surface &= dr.gather(mi.Bool, tables["surface"], sid)
+        if textures:                                    # kd(uv) through Mitsuba's texture plugins
+            which = dr.gather(mi.Int32, tables["texture"], sid)
+            for k, (tex, ka_too) in enumerate(textures):
+                on = self.surface & (which == k)
+                kd = tex.eval(si, on)
+                self.kd = dr.select(on, kd, self.kd)
+                if ka_too and self.ka is not None:
+                    self.ka = dr.select(on, kd, self.ka)
         # kt (0 off surfaces and on emitters) and the index of refraction
         self.kt = dr.gather(mi.Float, tables["kt"], sid) if tables["kt"] is not None else None
         self.ior = dr.gather(mi.Float, tables["ior"], sid) if tables["ior"] is not None else None
@@ -299,11 +329,19 @@ class PhongIntegrator(mi.SamplingIntegrator):
         for m in masks:
             names += list(MASKS[m])
         tables = _tables(compiled, need_conserving=need_conserving)
+        textures, tables["texture"] = _textures(compiled)
+        owners = {rec.index: sid for sid, rec in compiled.records.items()
+                  if rec.role == "emitter" and compiled.scene.lights[rec.index].shape.type
+                  in TRIANGLE_EMITTERS}
         self._setup = _Setup(
             variants=chosen, masks=tuple(masks), fixed=tuple(scene_sources(scene)),
             area={s: tuple(area_sources(scene, s)) for s in strategies},
             visibility_strategy=visibility, shading=shading,
-            tables=tables, transparent=tables["kt"] is not None,
+            tables=tables, transparent=tables["kt"] is not None, owners=owners,
+            sky=(tuple(float(c) for c in np.sum([l.radiance for l in scene.lights_of("constant")],
+                                                axis=0))
+                 if scene.lights_of("constant") else None),
+            textures=textures,
             need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names),
             meshes=(_mesh_tables(compiled) if any(v.shading == "gouraud" for v in chosen)
                     else None))
@@ -341,7 +379,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
             raise RuntimeError("PhongIntegrator.bind() must be called before rendering")
         # Camera rays are coherent (Mitsuba's integrators say so too): Embree's hint.
         si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
-        hit = _Hit(si, ray, s.tables, need_ka=s.need_ka, need_conserving=s.need_conserving)
+        hit = _Hit(si, ray, s.tables, need_ka=s.need_ka, need_conserving=s.need_conserving,
+                   textures=s.textures)
         width = dr.width(hit.p)
         acc = {v.key: dr.zeros(mi.Color3f, width) for v in s.variants}
         stats = [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]   # visible, facing
@@ -369,8 +408,10 @@ class PhongIntegrator(mi.SamplingIntegrator):
             self._transparency(scene, ray, hit, acc)
         masks = []
         for name in s.masks:
-            if name == "emitter":
-                masks.append(dr.select(si.is_valid() & ~hit.surface, 1.0, 0.0))
+            if name == "emitter":               # an emitter's shape, or the sky of a miss
+                sees = (si.is_valid() & ~hit.surface) | (~si.is_valid() if s.sky is not None
+                                                          else False)
+                masks.append(dr.select(sees, 1.0, 0.0))
             elif name == "ka":
                 ka = dr.select(hit.surface, hit.ka, 0.0)
                 masks += [ka[0], ka[1], ka[2]]
@@ -387,6 +428,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
         a surface Ia ka for variants with ambient."""
         seen = (dr.select(hit.si.is_valid() & hit.front, hit.radiance, 0.0)
                 if hit.radiance is not None else None)
+        if self._setup.sky is not None:                 # a miss sees the uniform environment
+            sky = dr.select(hit.si.is_valid(), 0.0, mi.Color3f(self._setup.sky))
+            seen = sky if seen is None else seen + sky
         for v in variants:
             if seen is not None:            # camera rays hitting an emitter's front see Le
                 acc[v.key] = acc[v.key] + seen
@@ -418,7 +462,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 next_ray = continue_ray(current.si, direction)
                 si = scene.ray_intersect(next_ray, mi.RayFlags.All, False, alive)
                 nxt = _Hit(si, next_ray, s.tables, need_ka=s.need_ka,
-                           need_conserving=s.need_conserving)
+                           need_conserving=s.need_conserving, textures=s.textures)
                 part = {v.key: dr.zeros(mi.Color3f, dr.width(nxt.p)) for v in users}
                 self._lights(scene, nxt, users, part, None)
                 self._emitted_and_ambient(nxt, users, part)
@@ -447,7 +491,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
             else:
                 for p in sources:
                     self._point(scene, hit, p.position, p.intensity, p.normal, p.radius,
-                                users, acc, counted)
+                                users, acc, counted, owner=s.owners.get(p.owner))
 
     def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional, attenuation=None):
         """Radiance reflected toward the eye from one light (no visibility);
@@ -525,7 +569,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
         return out[3]
 
     def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
-               has_normal=None, spot=None, attenuation=None):
+               has_normal=None, spot=None, attenuation=None, owner=None):
         """One point source's contribution to every variant in ``users``.
         ``position`` / ``intensity`` / ``normal`` / ``radius`` are Python
         constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal`` masks
@@ -533,7 +577,10 @@ class PhongIntegrator(mi.SamplingIntegrator):
         facing) counts the source for the visibility mask. ``spot`` (a
         :class:`~compare.render.phong.Spot`, unrolled sources only): I f(gamma),
         cos(gamma) = axis.w with w = -l from the light toward the hit, nothing
-        beyond the cutoff. ``attenuation``: (kc, kl, kq) or None. The spot's
+        beyond the cutoff. ``owner``: the shape id (int, or a UInt32 array in
+        the loop, 0 for none) of the triangle emitter this ``center`` lobe
+        belongs to: the shadow ray is not stopped by that shape (it may sit
+        inside it). ``attenuation``: (kc, kl, kq) or None. The spot's
         ``falloff`` and the attenuation apply to the classic and Blinn models;
         the normalized model always takes Mitsuba's profile and 1 / r^2."""
         sh = self._setup.shading
@@ -569,8 +616,13 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 # along the ray, short by the same relative epsilon as spawn_ray_to.
                 to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
                 ray.maxt = dr.select(radius > 0.0, to_sphere, ray.maxt)
-            visible, transmittance = self._shadow(scene, ray, facing, users, stats)
-            visible = facing if visible is None else visible
+            if owner is None:
+                visible, transmittance = self._shadow(scene, ray, facing, users, stats)
+                visible = facing if visible is None else visible
+            else:                                           # its own mesh does not shadow it
+                first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing)
+                own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
+                visible = facing & (~first.is_valid() | (own & (owner != 0)))
         # The scene's Phong-only choices (the opengl falloff, distance attenuation)
         # shape the classic and Blinn models; the normalized model is the physical
         # one, Mitsuba's spot profile and the inverse square (R0's, for validation).
@@ -604,6 +656,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
         inten = flat([p.intensity for p in sources])
         normals = flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
         has_normal = mi.Bool(np.array([p.normal is not None for p in sources]))
+        owned = any(p.owner is not None for p in sources)
+        owners = mi.UInt32(np.array([self._setup.owners.get(p.owner, 0) if p.owner is not None
+                                     else 0 for p in sources], dtype=np.uint32))
         radius = mi.Float(np.array([p.radius for p in sources], dtype=np.float32))
         count = len(sources)
         keys = [v.key for v in users]
@@ -617,7 +672,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
             self._point(scene, hit, dr.gather(mi.Point3f, pos, i), dr.gather(mi.Color3f, inten, i),
                         dr.gather(mi.Vector3f, normals, i), dr.gather(mi.Float, radius, i),
                         users, local, local_counts if stats is not None else None,
-                        has_normal=dr.gather(mi.Bool, has_normal, i))
+                        has_normal=dr.gather(mi.Bool, has_normal, i),
+                        owner=dr.gather(mi.UInt32, owners, i) if owned else None)
             return (i + 1, *[local[k] for k in keys], *local_counts)
 
         start = (dr.zeros(mi.UInt32, width), *[acc[k] for k in keys], *counts)

@@ -832,6 +832,7 @@ def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
 
 
 def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
+                 options=None,
                  progress: bool = False) -> Path:
     """Compare every scene and write the report; returns the path of ``out_dir/index.html``.
 
@@ -855,7 +856,7 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
     q = QUALITIES[quality] if isinstance(quality, str) else quality
     if isinstance(scene_paths, (str, os.PathLike)):
         scene_paths = [scene_paths]
-    scenes = [load_scene(p) for p in scene_paths]
+    scenes = [load_scene(p, options) for p in scene_paths]
     if not scenes:
         raise ValueError("build_report needs at least one scene file")
     from compare.io.paths import check_writable_folder

@@ -79,6 +79,9 @@ def _area_shape(shape) -> str:
         return f"elliptical disk with semi-axes {fmt(a)} and {fmt(b)} m"
     if shape.type == "sphere":
         return f"sphere of radius {fmt(emitter_geometry(shape).radius)} m"
+    if shape.type in ("mesh", "cube"):
+        geo = emitter_geometry(shape)
+        return f"{shape.type} of {fmt(geo.area)} m² ({len(geo.lobes)} normal lobes)"
     return shape.type
 
 
@@ -118,11 +121,15 @@ def describe_light(light) -> str:
     if kind == "area":
         geo = emitter_geometry(light.shape)
         where = f"{_area_shape(light.shape)} at {vector_text(geo.centroid)}"
-        facing = "emitting outward" if geo.normal is None else f"facing {_facing(geo.normal)}"
+        facing = ("emitting along its triangles' normals" if geo.lobes else "emitting outward"
+                  if geo.normal is None else f"facing {_facing(geo.normal)}")
         return (f"area light: {where}, {facing}, "
                 f"radiance {colour_text(light.radiance, RADIANCE_UNIT)}")
     if kind == "ambient":
         return f"ambient Ia {colour_text(light.ia)}"
+    if kind == "constant":
+        return (f"uniform environment, radiance {colour_text(light.radiance, RADIANCE_UNIT)} "
+                "(the path-traced rungs; Phong's ambient Ia)")
     fields = getattr(light, "__dataclass_fields__", {})
     parts = [f"{name} {getattr(light, name)}" for name in fields if name != "type"]
     return f"{kind} light" + (": " + ", ".join(parts) if parts else "")

@@ -8,12 +8,12 @@ Mitsuba's own loaders accept: mesh files, conductor names),
 stage's public face.
 """
 
-from compare.scene.load import load_scene, parse_scene
+from compare.scene.load import LoadOptions, load_scene, parse_scene, read_document
 from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
                                  PointLight, RenderSettings, Scene, Shape, SpotLight,
                                  rotation_matrix,                                  transform_matrix)
 from compare.scene.schema import LIGHT_TYPES, SCHEMA, SHAPE_TYPES, SceneError, field_path
 
-__all__ = ["load_scene", "parse_scene", "AmbientLight", "AreaLight", "Camera", "DirectionalLight",
+__all__ = ["load_scene", "parse_scene", "read_document", "LoadOptions", "AmbientLight", "AreaLight", "Camera", "DirectionalLight",
            "Material", "PointLight", "SpotLight", "RenderSettings", "Scene", "Shape", "rotation_matrix",
            "transform_matrix", "LIGHT_TYPES", "SCHEMA", "SHAPE_TYPES", "SceneError", "field_path"]

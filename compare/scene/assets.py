@@ -12,6 +12,10 @@ that ``check`` refuses what a render would refuse:
   only when a scene has a mesh.
 - :func:`conductor_names`: the names Mitsuba's ``roughconductor`` has
   complex IOR data for (its ``data/ior`` folder), plus ``none``.
+- :func:`arrays_problems`: the same checks on an importer's in-memory mesh.
+- :func:`texture_stats`: a kd texture loaded by Mitsuba's ``bitmap`` /
+  ``checkerboard`` plugin, its mean and maximum; :func:`bsdf_problems`: a
+  user's own BSDF (an imported scene's) loaded by Mitsuba.
 
 Messages are one line each, without the field path (the caller adds it).
 """
@@ -25,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["mesh_problems", "read_ply", "conductor_names", "PlyError"]
+__all__ = ["mesh_problems", "read_ply", "conductor_names", "PlyError", "arrays_problems",
+           "texture_plugin", "texture_stats", "bsdf_problems", "mitsuba_dict", "mesh_buffers"]
 
 
 # ----------------------------------------------------------------------------
@@ -343,3 +348,147 @@ def mesh_problems(path, shown: str | None = None, *, face_normals: bool = False)
     stat = path.stat()
     return list(_mesh_problems(str(path), shown or repr(str(path)), bool(face_normals),
                                stat.st_size, stat.st_mtime_ns))
+
+
+def arrays_problems(arrays, shown: str) -> list[str]:
+    """What is wrong with an importer's in-memory mesh (a
+    :class:`~compare.scene.imported.MeshArrays`), as :func:`mesh_problems` says it
+    of a file: no triangle, non-finite positions or normals, indices out of range,
+    buffers of the wrong shape."""
+    pos = np.asarray(arrays.positions)
+    idx = np.asarray(arrays.indices)
+    if pos.ndim != 2 or pos.shape[1] != 3 or idx.ndim != 2 or idx.shape[1] != 3:
+        return [f"found {shown} with buffers of shape {pos.shape} and {idx.shape}, expected "
+                "(V, 3) positions and (F, 3) indices"]
+    problems = _buffer_problems(pos, arrays.normals, idx.astype(np.int64), len(idx), shown)
+    for name, buf, width in (("normals", arrays.normals, 3), ("uvs", arrays.uvs, 2)):
+        if buf is not None and np.asarray(buf).shape != (len(pos), width):
+            problems.append(f"found {shown} with {name} of shape {np.asarray(buf).shape}, "
+                            f"expected ({len(pos)}, {width}), one per vertex")
+    if arrays.uvs is not None and not np.isfinite(arrays.uvs).all():
+        problems.append(f"found {shown} with non-finite texture coordinates, expected finite numbers")
+    return problems
+
+
+# ----------------------------------------------------------------------------
+# Textures and BSDFs (Mitsuba's plugins)
+# ----------------------------------------------------------------------------
+
+def texture_plugin(spec: dict) -> dict:
+    """The Mitsuba plugin dict of a scene-file texture (``kd = { texture = ... }``,
+    its file already resolved): ``bitmap`` (8-bit images read as sRGB, as Mitsuba
+    does) or ``checkerboard``; ``to_uv`` a 3 x 3 matrix."""
+    from compare import backend
+
+    mi = backend.mitsuba()
+    out = {"type": spec["texture"]}
+    for key, value in spec.items():
+        if key == "texture":
+            continue
+        if key in ("color0", "color1"):
+            v = [float(value)] * 3 if isinstance(value, (int, float)) else [float(x) for x in value]
+            out[key] = {"type": "rgb", "value": v}
+        elif key == "to_uv":
+            out[key] = mi.ScalarTransform3f(np.asarray(value, dtype=np.float64).tolist())
+        else:
+            out[key] = value
+    return out
+
+
+def texture_stats(spec: dict) -> tuple:
+    """(mean, max) linear RGB of a texture, each an (r, g, b) tuple, as Mitsuba
+    evaluates it; ``ValueError`` with a one-line message if Mitsuba cannot load
+    it or a value is outside [0, 1] (kd is an albedo)."""
+    if spec["texture"] == "checkerboard":
+        c0 = np.asarray(_rgb_value(spec.get("color0", 0.4)))
+        c1 = np.asarray(_rgb_value(spec.get("color1", 0.2)))
+        mean, peak = (c0 + c1) / 2, np.maximum(c0, c1)
+    else:
+        from compare import backend
+
+        mi = backend.mitsuba()
+        try:
+            tex = mi.load_dict(texture_plugin(spec))
+        except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
+            raise ValueError(_mitsuba_message(exc, repr(spec["filename"]))
+                             .replace("as a mesh", "as an image")) from None
+        # The plugin's stored data may be raw 8-bit sRGB; Mitsuba's own conversion
+        # gives the linear values that the texture evaluates to.
+        del tex
+        bitmap = mi.Bitmap(spec["filename"]).convert(mi.Bitmap.PixelFormat.RGB,
+                                                      mi.Struct.Type.Float32, srgb_gamma=False)
+        data = np.asarray(bitmap, dtype=np.float64).reshape(-1, 3)
+        if not np.isfinite(data).all():
+            raise ValueError(f"found {spec['filename']!r} with non-finite pixels, expected finite values")
+        mean, peak = data.mean(axis=0), data.max(axis=0)
+        if peak.max() > 1.0 + 1e-6 or data.min() < 0.0:
+            raise ValueError(f"found {spec['filename']!r} with values in [{data.min():.3g}, "
+                             f"{peak.max():.3g}], expected an albedo in [0, 1]")
+    return tuple(float(x) for x in mean), tuple(float(x) for x in peak)
+
+
+def _rgb_value(value):
+    return [float(value)] * 3 if isinstance(value, (int, float)) else [float(x) for x in value]
+
+
+def bsdf_problems(physical: dict) -> list[str]:
+    """What Mitsuba's loader says of a BSDF dict (scene-file form: colours as
+    numbers or {type = "rgb", value = [...]}); [] when it loads."""
+    from compare import backend
+
+    mi = backend.mitsuba()
+    try:
+        mi.load_dict(mitsuba_dict(physical))
+    except Exception as exc:  # noqa: BLE001 - the user's BSDF, Mitsuba's word on it
+        text = str(exc)
+        for noise in _NOISE:
+            text = noise.sub("", text)
+        return [f"Mitsuba cannot load this BSDF: {' '.join(text.split())}"]
+    return []
+
+
+def mitsuba_dict(value):
+    """A scene file's Mitsuba plugin table as ``mi.load_dict`` takes it: nested
+    tables stay tables; a 3-list under a key ending in ``reflectance``,
+    ``transmittance``, ``eta`` or ``k`` becomes an RGB spectrum; a 3 x 3
+    ``to_uv`` list becomes a ``ScalarTransform3f``, any 4 x 4 list a
+    ``ScalarTransform4f`` (row-major)."""
+    from compare import backend
+
+    mi = backend.mitsuba()
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if isinstance(item, dict):
+                out[key] = mitsuba_dict(item)
+            elif key == "to_uv" and isinstance(item, list):
+                out[key] = mi.ScalarTransform3f(np.asarray(item, dtype=np.float64).tolist())
+            elif (isinstance(item, list) and len(item) == 4
+                  and all(isinstance(r, list) and len(r) == 4 for r in item)):
+                out[key] = mi.ScalarTransform4f(np.asarray(item, dtype=np.float64).tolist())
+            elif (isinstance(item, list) and len(item) == 3
+                  and key.endswith(("reflectance", "transmittance", "eta", "k", "base_color"))):
+                out[key] = {"type": "rgb", "value": [float(x) for x in item]}
+            else:
+                out[key] = item
+        return out
+    return value
+
+
+@functools.lru_cache(maxsize=32)
+def _file_buffers(path: str, size: int, mtime_ns: int):
+    from compare import backend
+
+    mi = backend.mitsuba()
+    kind = "ply" if path.lower().endswith(".ply") else "obj"
+    shape = mi.load_dict({"type": kind, "filename": path})
+    positions = np.asarray(shape.vertex_positions_buffer(), dtype=np.float64).reshape(-1, 3)
+    faces = np.asarray(shape.faces_buffer(), dtype=np.int64).reshape(-1, 3)
+    return positions, faces
+
+
+def mesh_buffers(path) -> tuple:
+    """(positions (V, 3) float64, faces (F, 3) int64) of a mesh file as Mitsuba's
+    own loader reads it (object space); cached by path, size and modification time."""
+    stat = Path(path).stat()
+    return _file_buffers(str(path), stat.st_size, stat.st_mtime_ns)

@@ -27,28 +27,52 @@ import hashlib
 import math
 import os
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from compare.scene.assets import conductor_names, mesh_problems
-from compare.scene.model import (AmbientLight, AreaLight, Camera, DirectionalLight, Material,
-                                 PointLight, RenderSettings, Scene, Shape, SpotLight, rgb3)
-from compare.scene.schema import SceneError, field_path, schema_problems
+from compare.scene.emitters import EMITTER_SHAPES
+from compare.scene.assets import (arrays_problems, bsdf_problems, conductor_names, mesh_problems,
+                                  texture_stats)
+from compare.scene.model import (AmbientLight, AreaLight, Camera, ConstantLight, DirectionalLight,
+                                 Material, PointLight, RenderSettings, Scene, Shape, SpotLight, rgb3)
+from compare.scene.schema import MITSUBA_BSDF_TYPES, SceneError, field_path, schema_problems
 
-__all__ = ["load_scene", "parse_scene", "SceneError", "field_path"]
+__all__ = ["load_scene", "parse_scene", "read_document", "LoadOptions", "SceneDocument",
+           "SceneError", "field_path"]
 
 
 # ----------------------------------------------------------------------------
 # Parsing
 # ----------------------------------------------------------------------------
 
-def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
+def _matrix_problem(value) -> str | None:
+    """What is wrong with a transform's 4 x 4 ``matrix`` (None if nothing):
+    it must be affine (last row 0 0 0 1) and invertible."""
+    m = np.asarray(value, dtype=np.float64)
+    if not np.allclose(m[3], [0.0, 0.0, 0.0, 1.0], rtol=0, atol=1e-9):
+        return f"found last row {m[3].tolist()}, expected [0, 0, 0, 1] (an affine transform)"
+    if abs(np.linalg.det(m[:3, :3])) < 1e-12:
+        return "found a singular matrix (determinant 0), expected an invertible transform"
+    return None
+
+
+def _uniform_scale(linear) -> bool:
+    """The 3 x 3 ``linear`` part is a rotation times a uniform scale (no shear)."""
+    g = linear.T @ linear
+    s2 = np.trace(g) / 3.0
+    return bool(np.allclose(g, s2 * np.eye(3), rtol=0, atol=1e-9 * max(s2, 1e-300)))
+
+
+def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=None) -> Shape:
     params = {k: v for k, v in raw.items() if k not in ("type", "material", "transform")}
     steps = tuple((next(iter(s)), next(iter(s.values()))) for s in raw.get("transform", []))
     for i, (op, value) in enumerate(steps):
         if op == "rotate" and np.linalg.norm(value["axis"]) == 0:
             problems.append(f"{where}.transform[{i}].rotate.axis: found [0, 0, 0], expected a non-zero axis")
+        if op == "matrix" and (problem := _matrix_problem(value)):
+            problems.append(f"{where}.transform[{i}].matrix: {problem}")
     kind = raw["type"]
     if kind == "sphere":
         params.setdefault("center", [0.0, 0.0, 0.0])
@@ -57,6 +81,18 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
         if any(max(s) - min(s) > 1e-12 * max(s) for s in scales):
             problems.append(f"{where}.transform: found a non-uniform scale on a sphere, "
                             "expected a uniform scale (use radius)")
+        elif any(op == "matrix" for op, _ in steps) and not problems_in(problems, where):
+            if not _uniform_scale(Shape(kind, None, params, steps).to_world()[:3, :3]):
+                problems.append(f"{where}.transform: found a matrix that scales a sphere "
+                                "non-uniformly or shears it, expected a rotation, uniform scale "
+                                "and translation")
+    elif kind == "cylinder":
+        params.setdefault("radius", 1.0)
+        params.setdefault("p0", [0.0, 0.0, 0.0])
+        params.setdefault("p1", [0.0, 0.0, 1.0])
+        if np.linalg.norm(np.subtract(params["p1"], params["p0"])) == 0:
+            problems.append(f"{where}.p1: found {params['p1']}, equal to p0, expected a "
+                            "cylinder of non-zero length")
     elif kind == "rectangle":
         size = params.get("size", 2.0)
         params["size"] = [float(size)] * 2 if isinstance(size, (int, float)) else [float(s) for s in size]
@@ -66,7 +102,12 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
         params.setdefault("size", 2.0)
     elif kind == "mesh":
         params.setdefault("face_normals", False)
-        if folder is not None:
+        if meshes is not None and params["file"] in meshes:     # an imported mesh, in memory
+            arrays = meshes[params["file"]]
+            problems += [f"{where}.file: {p}" for p in
+                         arrays_problems(arrays, repr(params["file"]))]
+            params["arrays"] = arrays
+        elif folder is not None:
             rel = params["file"]
             target = (folder / rel).resolve()
             if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
@@ -83,6 +124,56 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list) -> Shape:
     return Shape(kind, raw.get("material"), params, steps)
 
 
+def problems_in(problems: list, where: str) -> bool:
+    """Some problem is already recorded for field ``where`` (or inside it)."""
+    return any(p.startswith(where) for p in problems)
+
+
+def _inside(folder: Path, rel: str, where: str, what: str, problems: list) -> Path | None:
+    """``folder / rel`` resolved, if it is a file inside ``folder``; else a
+    problem naming ``where`` (None)."""
+    target = (folder / rel).resolve()
+    if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
+        problems.append(f"{where}: found {rel!r}, expected a path inside the scene's folder {folder}")
+        return None
+    if not target.is_file():
+        problems.append(f"{where}: {what} {rel!r} not found (looked for {target})")
+        return None
+    return target
+
+
+def _texture(raw: dict, where: str, folder: Path | None, problems: list):
+    """A kd texture: (the table with its file resolved, mean RGB, max RGB), or
+    None after a problem. Without ``folder`` (a dict scene) a bitmap's file is
+    taken as given."""
+    spec = dict(raw)
+    if spec["texture"] == "bitmap" and folder is not None:
+        target = _inside(folder, spec["filename"], f"{where}.filename", "texture file", problems)
+        if target is None:
+            return None
+        spec["filename"] = str(target)
+    try:
+        mean, peak = texture_stats(spec)
+    except ValueError as exc:
+        problems.append(f"{where}: {exc}")
+        return None
+    return spec, mean, peak
+
+
+def _resolve_files(value, folder: Path, where: str, problems: list):
+    """A Mitsuba dict with every ``filename`` resolved inside ``folder``."""
+    if isinstance(value, dict):
+        out = {}
+        for key, item in value.items():
+            if key == "filename" and isinstance(item, str):
+                target = _inside(folder, item, f"{where}.filename", "file", problems)
+                out[key] = str(target) if target is not None else item
+            else:
+                out[key] = _resolve_files(item, folder, f"{where}.{key}", problems)
+        return out
+    return value
+
+
 def _rounded(values) -> list:
     return [round(v, 6) for v in values]
 
@@ -96,8 +187,12 @@ def _energy_warning(mat: Material) -> str:
 
 
 def _check_physical(mat: Material, where: str, problems: list):
-    """What Mitsuba's BSDF plugins refuse that the schema cannot see."""
+    """What Mitsuba's BSDF plugins refuse that the schema cannot see; a BSDF
+    type the schema does not spell out (an imported scene's own) is loaded by
+    Mitsuba to see that it can be."""
     phys = mat.physical or {}
+    if phys.get("type") in MITSUBA_BSDF_TYPES:
+        problems += [f"{where}: {p}" for p in bsdf_problems(phys)]
     if phys.get("type") == "roughconductor" and "material" in phys:
         names = conductor_names()
         name = phys["material"]
@@ -167,29 +262,45 @@ def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
                      float(raw.get("spot_exponent", 0.0)), _attenuation(raw, where, problems))
 
 
-def parse_scene(data: dict, *, path=None, name=None) -> Scene:
+def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
+                warnings=()) -> Scene:
     """Validate parsed TOML ``data``; raises :class:`SceneError` listing every problem.
 
-    ``path`` (the file) anchors relative mesh paths and names the scene in
-    messages; without it mesh files are not checked.
+    ``path`` (the file) anchors relative mesh and texture paths and names the
+    scene in messages; without it mesh files are not checked. ``meshes``
+    ({file: :class:`~compare.scene.imported.MeshArrays`}, an importer's) are
+    meshes in memory that mesh shapes name by ``file``; ``warnings`` are the
+    importer's, kept with the scene's own.
     """
     where = str(path) if path is not None else "<scene>"
     problems = schema_problems(data)
     if problems:
         raise SceneError(where, problems)
     folder = Path(path).resolve().parent if path is not None else None
-    warnings = []
+    warnings = list(warnings)
 
     if not data["description"].strip():
         problems.append("description: is blank, expected a non-empty description")
 
     materials = {}
     for mname, raw in data["materials"].items():
-        kd = rgb3(raw["kd"])
+        texture = kd_max = None
+        if isinstance(raw["kd"], dict):
+            found = _texture(raw["kd"], f"materials.{mname}.kd", folder, problems)
+            if found is None:
+                continue
+            texture, kd, kd_max = found
+        else:
+            kd = rgb3(raw["kd"])
         ks = rgb3(raw.get("ks", 0.0))
-        mat = Material(mname, kd, ks, rgb3(raw.get("ka", raw["kd"])),
-                       float(raw.get("shininess", 1.0)), raw.get("physical"),
-                       float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)))
+        physical = raw.get("physical")
+        if physical is not None and folder is not None:
+            physical = _resolve_files(physical, folder, f"materials.{mname}.physical", problems)
+        mat = Material(mname, kd, ks, rgb3(raw["ka"]) if "ka" in raw else kd,
+                       float(raw.get("shininess", 1.0)), physical,
+                       float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)),
+                       texture, kd_max, texture is not None and "ka" not in raw,
+                       bool(raw.get("twosided", True)))
         if not mat.energy_conserving:
             warnings.append(_energy_warning(mat))
         _check_physical(mat, f"materials.{mname}.physical", problems)
@@ -197,10 +308,10 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
 
     shapes = []
     for i, raw in enumerate(data["shapes"]):
-        if raw["material"] not in materials:
+        if raw["material"] not in data["materials"]:
             problems.append(f"shapes[{i}].material: found {raw['material']!r}, expected one of "
-                            f"the materials: {', '.join(sorted(materials))}")
-        shapes.append(_shape(raw, f"shapes[{i}]", folder, problems))
+                            f"the materials: {', '.join(sorted(data['materials']))}")
+        shapes.append(_shape(raw, f"shapes[{i}]", folder, problems, meshes))
 
     lights = []
     for i, raw in enumerate(data["lights"]):
@@ -219,13 +330,15 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
                 continue
             lights.append(DirectionalLight(tuple(d / np.linalg.norm(d)), rgb3(raw["irradiance"])))
         elif kind == "area":
-            if raw["shape"]["type"] not in ("rectangle", "disk", "sphere"):
+            if raw["shape"]["type"] not in EMITTER_SHAPES:
                 problems.append(f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
-                                "'rectangle', 'disk' or 'sphere' for an area light")
-            shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems)
+                                f"one of {', '.join(map(repr, EMITTER_SHAPES))} for an area light")
+            shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems, meshes)
             lights.append(AreaLight(shape, rgb3(raw["radiance"])))
         elif kind == "ambient":
             lights.append(AmbientLight(rgb3(raw["Ia"])))
+        elif kind == "constant":
+            lights.append(ConstantLight(rgb3(raw["radiance"])))
 
     camera = _camera(data["camera"], problems)
     if problems:
@@ -244,32 +357,106 @@ def parse_scene(data: dict, *, path=None, name=None) -> Scene:
         lights=tuple(lights),
         render=render,
         path=str(path) if path is not None else None,
-        source_hash=_source_hash(data, shapes, lights),
+        source_hash=_source_hash(data, shapes, lights, materials),
         warnings=tuple(warnings),
     )
 
 
-def _source_hash(data, shapes, lights) -> str:
+def _source_hash(data, shapes, lights, materials) -> str:
     """SHA-256 over the scene's content (canonical JSON of the parsed TOML, so
-    comments and layout do not count, overrides do) and every mesh it uses."""
+    comments and layout do not count, overrides do) and every mesh and
+    texture it uses (files, or an importer's arrays)."""
     import json
 
     h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
     for s in list(shapes) + [l.shape for l in lights if l.type == "area"]:
-        if s.type == "mesh" and os.path.isfile(s.params["file"]):
+        if s.type != "mesh":
+            continue
+        if "arrays" in s.params:
+            a = s.params["arrays"]
+            for buf in (a.positions, a.indices, a.normals, a.uvs):
+                if buf is not None:
+                    h.update(np.ascontiguousarray(buf).tobytes())
+        elif os.path.isfile(s.params["file"]):
             h.update(Path(s.params["file"]).read_bytes())
+    for m in materials.values():
+        if m.textured and m.kd_texture.get("filename") and os.path.isfile(m.kd_texture["filename"]):
+            h.update(Path(m.kd_texture["filename"]).read_bytes())
     return h.hexdigest()
 
 
-def load_scene(path) -> Scene:
-    """Read and validate a scene file; raises :class:`SceneError` on any problem."""
+@dataclass(frozen=True)
+class LoadOptions:
+    """How scene files other than the project's own are read: ``params``
+    ({name: value} strings for a Mitsuba XML file's ``$name`` parameters,
+    the command line's ``-D name=value``) and ``allow_outside`` (files a
+    scene names may lie outside its folder)."""
+
+    params: tuple = ()
+    allow_outside: bool = False
+
+    @property
+    def params_dict(self) -> dict:
+        return dict(self.params)
+
+
+@dataclass(frozen=True)
+class SceneDocument:
+    """A scene file read but not yet validated: ``data`` (the scene-file dict),
+    ``meshes`` (an importer's in-memory meshes), ``imported`` (the
+    :class:`~compare.scene.imported.ImportResult`, None for a TOML file)."""
+
+    path: Path
+    data: dict
+    meshes: dict
+    imported: object = None
+
+    def parse(self, data: dict | None = None) -> Scene:
+        """The validated scene of ``data`` (default: the file's own)."""
+        warnings = self.imported.warnings if self.imported is not None else ()
+        scene = parse_scene(self.data if data is None else data, path=self.path,
+                            meshes=self.meshes, warnings=warnings)
+        if self.imported is not None:
+            from dataclasses import replace
+
+            scene = replace(scene, origin=self.imported)
+        return scene
+
+
+def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
+    """Read a scene file by its suffix: ``.toml`` (the project's format),
+    ``.xml`` (Mitsuba 3, :mod:`compare.scene.import_xml`) or ``.obj`` (with its
+    MTL and an optional ``<stem>.overlay.toml``, :mod:`compare.scene.import_obj`).
+    Raises :class:`SceneError` (one line naming the file and the element)."""
+    options = options or LoadOptions()
     path = Path(path)
     if not path.is_file():
         raise SceneError(path, ["no such scene file"])
+    suffix = path.suffix.lower()
+    if suffix == ".xml":
+        from compare.scene.import_xml import import_xml
+
+        result = import_xml(path, options.params_dict, allow_outside=options.allow_outside)
+        return SceneDocument(path, result.document, result.meshes, result)
+    if suffix == ".obj":
+        from compare.scene.import_obj import import_obj, read_overlay
+
+        result = import_obj(path, read_overlay(path), allow_outside=options.allow_outside)
+        return SceneDocument(path, result.document, result.meshes, result)
+    if suffix != ".toml":
+        raise SceneError(path, [f"found a {suffix or 'suffix-less'} file, expected a scene file: "
+                                ".toml (the project's format), .xml (Mitsuba 3) or .obj (with its .mtl)"])
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(path, [f"not valid TOML: {exc}"]) from None
     except UnicodeDecodeError as exc:
         raise SceneError(path, [f"not UTF-8 text: {exc}"]) from None
-    return parse_scene(data, path=path)
+    return SceneDocument(path, data, {})
+
+
+def load_scene(path, options: LoadOptions | None = None) -> Scene:
+    """Read and validate a scene file (:func:`read_document`); raises
+    :class:`SceneError` on any problem. An imported scene's ``origin`` is the
+    importer's :class:`~compare.scene.imported.ImportResult` (its mapping rows)."""
+    return read_document(path, options).parse()

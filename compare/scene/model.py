@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 __all__ = ["Camera", "Material", "Shape", "PointLight", "SpotLight", "DirectionalLight", "AreaLight",
-           "AmbientLight", "RenderSettings", "Scene", "rotation_matrix", "transform_matrix", "rgb3"]
+           "AmbientLight", "ConstantLight", "RenderSettings", "Scene", "rotation_matrix",
+           "transform_matrix", "rgb3"]
 
 
 # ----------------------------------------------------------------------------
@@ -75,6 +76,22 @@ class Material:
     physical: dict | None = None
     transmission: float = 0.0
     ior: float = 1.5
+    kd_texture: dict | None = None
+    kd_max: RGB | None = None
+    ka_texture: bool = False
+    twosided: bool = True
+
+    # ``twosided`` False: the ``physical`` BSDF is rendered as given (an imported
+    # scene's own BSDF, one-sided where the user's is), not wrapped in twosided
+    # nor blended with a dielectric; the Phong side stays two-sided.
+
+    @property
+    def textured(self) -> bool:
+        """kd is a texture (``kd_texture``: the scene file's table, its file
+        resolved), evaluated at the hit's uv by both renderers; ``kd`` is then
+        the texture's mean, ``kd_max`` its per-channel maximum, and
+        ``ka_texture`` says ka is the same texture (ka not given)."""
+        return self.kd_texture is not None
 
     @property
     def transparent(self) -> bool:
@@ -84,7 +101,7 @@ class Material:
     @property
     def energy_conserving(self) -> bool:
         """kd + ks <= 1 in every channel (the normalized BRDF requires it)."""
-        return all(d + s <= 1.0 + 1e-9 for d, s in zip(self.kd, self.ks))
+        return all(d + s <= 1.0 + 1e-9 for d, s in zip(self.kd_max or self.kd, self.ks))
 
     @property
     def conserving_ks(self) -> RGB:
@@ -92,7 +109,7 @@ class Material:
         Phong BSDF of rungs R0-R2; the classic and Blinn models use ks as given):
         min(ks, 1 - kd) per channel, never negative; ``ks`` itself when
         :attr:`energy_conserving`."""
-        return tuple(max(0.0, min(s, 1.0 - d)) for d, s in zip(self.kd, self.ks))
+        return tuple(max(0.0, min(s, 1.0 - d)) for d, s in zip(self.kd_max or self.kd, self.ks))
 
 
 @dataclass(frozen=True)
@@ -101,9 +118,12 @@ class Shape:
 
     Object-space definitions (Mitsuba's): sphere of ``radius`` at ``center``;
     rectangle [-w/2, w/2] x [-h/2, h/2] in z = 0, normal +z; disk of ``radius``
-    in z = 0, normal +z; cube [-s/2, s/2]^3; mesh from ``file`` (absolute,
-    resolved). ``transform`` is a tuple of ("translate" | "rotate" | "scale",
-    value) applied in the listed order.
+    in z = 0, normal +z; cube [-s/2, s/2]^3; cylinder of ``radius`` from
+    ``p0`` to ``p1`` (no caps); mesh from ``file`` (absolute, resolved), or,
+    for an imported scene, from arrays (``params["arrays"]``, a
+    :class:`~compare.scene.imported.MeshArrays`). ``transform`` is a tuple of
+    ("translate" | "rotate" | "scale" | "matrix", value) applied in the listed
+    order (a matrix: 4 x 4, row-major, column vectors).
     """
 
     type: str
@@ -183,6 +203,18 @@ class AmbientLight:
 
 
 @dataclass(frozen=True)
+class ConstantLight:
+    """A uniform environment of radiance Le (RGB, W/(m^2 sr)) from every
+    direction (Mitsuba's ``constant``). The path-traced rungs R1-R3 render it;
+    the Phong renderer and R0 take it as the ambient term Ia = Le (with ka = kd,
+    Ia ka is a diffuse surface's response to the unoccluded sky: what the
+    comparison shows is the sky's occlusion)."""
+
+    radiance: RGB
+    type: str = "constant"
+
+
+@dataclass(frozen=True)
 class RenderSettings:
     """Defaults: samples per pixel, seed, the path tracer's max depth, and the
     display exposure (stops) used for the scene's PNGs and display metrics."""
@@ -197,7 +229,10 @@ class RenderSettings:
 class Scene:
     """A validated scene. ``path`` is the source file (None if parsed from a dict);
     ``source_hash`` is the SHA-256 of its content and meshes; ``warnings``
-    lists allowed-but-suspicious settings (kd + ks > 1, see :class:`Material`)."""
+    lists allowed-but-suspicious settings (kd + ks > 1, see :class:`Material`) and
+    an import's approximations; ``origin`` is the
+    :class:`~compare.scene.imported.ImportResult` of a scene read from Mitsuba
+    XML or OBJ (None for the project's TOML)."""
 
     name: str
     description: str
@@ -209,16 +244,19 @@ class Scene:
     path: str | None = None
     source_hash: str = ""
     warnings: tuple = field(default=())
+    origin: object = None
 
     def lights_of(self, kind: str) -> list:
         return [light for light in self.lights if light.type == kind]
 
     @property
     def ambient(self) -> RGB:
-        """Sum of the scene's ambient lights' Ia (zero if none)."""
+        """Sum of the scene's ambient lights' Ia and constant lights' Le (zero if none)."""
         total = np.zeros(3)
         for light in self.lights_of("ambient"):
             total += light.ia
+        for light in self.lights_of("constant"):
+            total += light.radiance
         return tuple(float(x) for x in total)
 
 
@@ -246,6 +284,8 @@ def transform_matrix(steps) -> np.ndarray:
             step[:3, :3] = np.diag(rgb3(value))
         elif op == "rotate":
             step[:3, :3] = rotation_matrix(value["axis"], value["angle"])
+        elif op == "matrix":
+            step = np.asarray(value, dtype=np.float64).reshape(4, 4)
         else:  # pragma: no cover - the schema forbids it
             raise ValueError(f"unknown transform {op!r}")
         m = step @ m

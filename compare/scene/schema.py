@@ -20,6 +20,7 @@ import math
 import jsonschema
 
 __all__ = ["SceneError", "SCHEMA", "SHAPE_TYPES", "LIGHT_TYPES", "PHYSICAL_TYPES", "EXPOSURE_RANGE",
+           "MITSUBA_BSDF_TYPES", "TEXTURE_TYPES",
            "UINT32_MAX", "INT32_MAX", "FLOAT32_MAX", "field_path", "nonfinite_numbers",
            "schema_problems"]
 
@@ -75,8 +76,35 @@ _TRANSFORM = {
                 "required": ["axis", "angle"],
                 "properties": {"axis": _vec3(), "angle": {"type": "number"}},
             },
+            # an affine 4 x 4 matrix, row-major, column vectors (p_world = M p)
+            "matrix": {"type": "array", "minItems": 4, "maxItems": 4,
+                       "items": {"type": "array", "minItems": 4, "maxItems": 4,
+                                 "items": {"type": "number"}}},
         },
     },
+}
+
+#: A texture where a colour may go (``kd``): Mitsuba's ``bitmap`` (an image file
+#: relative to the scene, 8-bit images read as sRGB) or ``checkerboard``.
+_UV = {"type": "array", "minItems": 3, "maxItems": 3,
+       "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}}
+TEXTURE_TYPES = ("bitmap", "checkerboard")
+_TEXTURE = {
+    "type": "object",
+    "required": ["texture"],
+    "properties": {"texture": {"enum": list(TEXTURE_TYPES)}},
+    "allOf": [
+        {"if": {"properties": {"texture": {"const": "bitmap"}}},
+         "then": {"additionalProperties": False, "required": ["filename"],
+                  "properties": {"texture": {}, "filename": {"type": "string", "minLength": 1},
+                                 "filter_type": {"enum": ["bilinear", "nearest"]},
+                                 "wrap_mode": {"enum": ["repeat", "mirror", "clamp"]},
+                                 "to_uv": _UV}}},
+        {"if": {"properties": {"texture": {"const": "checkerboard"}}},
+         "then": {"additionalProperties": False,
+                  "properties": {"texture": {}, "color0": _rgb(0.0, 1.0), "color1": _rgb(0.0, 1.0),
+                                 "to_uv": _UV}}},
+    ],
 }
 
 _GEOMETRY = {
@@ -86,6 +114,7 @@ _GEOMETRY = {
                                       "items": {"type": "number", "exclusiveMinimum": 0}}]}},
     "disk": {"radius": {"type": "number", "exclusiveMinimum": 0}},
     "cube": {"size": {"type": "number", "exclusiveMinimum": 0}},
+    "cylinder": {"radius": {"type": "number", "exclusiveMinimum": 0}, "p0": _vec3(), "p1": _vec3()},
     "mesh": {"file": {"type": "string", "minLength": 1},
              "face_normals": {"type": "boolean"}},
 }
@@ -128,33 +157,57 @@ _LIGHTS = {
     "area": ({"shape": _shape_schema(with_material=False), "radiance": _rgb()},
              ["shape", "radiance"]),
     "ambient": ({"Ia": _rgb()}, ["Ia"]),
+    # a uniform environment of radiance Le (Mitsuba's constant): the Phong side's ambient
+    "constant": ({"radiance": _rgb()}, ["radiance"]),
 }
 LIGHT_TYPES = tuple(_LIGHTS)
 
 PHYSICAL_TYPES = ("diffuse", "roughplastic", "plastic", "roughconductor")
+#: A colour of a physical BSDF: a number or [r, g, b] in [0, 1], or a Mitsuba
+#: plugin table (an RGB, a spectrum or a texture; Mitsuba's loader checks it).
+_SPECTRUM = {"anyOf": [_COEFF, {"type": "object", "required": ["type"]}]}
+#: Mitsuba BSDFs a ``physical`` override may also name (an imported scene keeps
+#: the user's own BSDF): any parameters, checked by Mitsuba's own loader.
+MITSUBA_BSDF_TYPES = ("conductor", "twosided", "principled", "dielectric", "thindielectric",
+                      "roughdielectric", "blendbsdf", "mask", "bumpmap", "normalmap",
+                      "pplastic", "measured", "hair", "null", "polarizer", "retarder",
+                      "circular", "principledthin")
 _PHYSICAL = {
     "type": "object",
     "required": ["type"],
-    "properties": {"type": {"enum": list(PHYSICAL_TYPES)}},
+    "properties": {"type": {"enum": list(PHYSICAL_TYPES + MITSUBA_BSDF_TYPES)}},
     "allOf": [
         {"if": {"properties": {"type": {"const": "diffuse"}}},
          "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "reflectance": _COEFF}}},
+                  "properties": {"type": {}, "reflectance": _SPECTRUM}}},
         {"if": {"properties": {"type": {"const": "roughplastic"}}},
          "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "diffuse_reflectance": _COEFF,
+                  "properties": {"type": {}, "diffuse_reflectance": _SPECTRUM,
+                                 "specular_reflectance": _SPECTRUM,
                                  "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
-                                 "int_ior": {"type": "number", "exclusiveMinimum": 1}}}},
+                                 "distribution": {"enum": ["ggx", "beckmann"]},
+                                 "int_ior": {"type": "number", "exclusiveMinimum": 1},
+                                 "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                                 "nonlinear": {"type": "boolean"},
+                                 "sample_visible": {"type": "boolean"}}}},
         # plastic is Mitsuba's smooth coating: no alpha (roughplastic has one)
         {"if": {"properties": {"type": {"const": "plastic"}}},
          "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "diffuse_reflectance": _COEFF,
-                                 "int_ior": {"type": "number", "exclusiveMinimum": 1}}}},
+                  "properties": {"type": {}, "diffuse_reflectance": _SPECTRUM,
+                                 "specular_reflectance": _SPECTRUM,
+                                 "int_ior": {"type": "number", "exclusiveMinimum": 1},
+                                 "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                                 "nonlinear": {"type": "boolean"}}}},
         {"if": {"properties": {"type": {"const": "roughconductor"}}},
          "then": {"additionalProperties": False,
                   "properties": {"type": {}, "material": {"type": "string"},
-                                 "specular_reflectance": _COEFF,
-                                 "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1}}}},
+                                 "specular_reflectance": _SPECTRUM,
+                                 "eta": _SPECTRUM, "k": _SPECTRUM,
+                                 "distribution": {"enum": ["ggx", "beckmann"]},
+                                 "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                                 "alpha_u": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                                 "alpha_v": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                                 "sample_visible": {"type": "boolean"}}}},
     ],
 }
 
@@ -193,9 +246,10 @@ SCHEMA = {
                 "type": "object", "additionalProperties": False,
                 "required": ["kd"],
                 "properties": {
-                    "kd": _COEFF, "ks": _COEFF, "ka": _COEFF,
+                    "kd": {"anyOf": [_COEFF, _TEXTURE]}, "ks": _COEFF, "ka": _COEFF,
                     "shininess": {"type": "number", "minimum": 0},
                     "transmission": {"type": "number", "minimum": 0, "maximum": 1},
+                    "twosided": {"type": "boolean"},
                     "ior": {"type": "number", "exclusiveMinimum": 0},
                     "physical": _PHYSICAL,
                 },
@@ -326,7 +380,8 @@ def _message(error: jsonschema.ValidationError) -> str:
         missing = error.message.split("'")[1] if "'" in error.message else error.message
         return f"{where}: missing required field '{missing}'"
     if v in ("minProperties", "maxProperties") and error.schema is _TRANSFORM["items"]:
-        return f"{where}: found {_describe(error.instance)}, expected exactly one of translate, rotate, scale"
+        return (f"{where}: found {_describe(error.instance)}, expected exactly one of translate, "
+                "rotate, scale, matrix")
     if v in ("minProperties", "minItems", "minLength") and not error.instance:
         noun = _NOUNS.get(last, f"at least {error.validator_value} entry")
         return f"{where}: is empty, expected {noun}"

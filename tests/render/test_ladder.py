@@ -67,7 +67,8 @@ def test04_corrupted_entry_rerendered(tmp_path):
     victim = sorted(tmp_path.glob("*.exr"))[0]
     victim.write_bytes(victim.read_bytes()[:200])              # truncated
     again = render_ladder(scene, cache=cache)
-    assert sum(not c for c in again.cached.values()) == 1
+    rendered = [s.name for s in again.specs if s.same_as is None]   # an alias shares its rung's flag
+    assert sum(not again.cached[name] for name in rendered) == 1
     assert victim.exists()                                       # re-rendered and stored
 
 

@@ -1,0 +1,146 @@
+"""An imported scene written as the project's own scene file (``lighting-compare import``).
+
+:func:`write_import` turns an :class:`~compare.scene.imported.ImportResult`
+into ``SCENE.toml`` plus its files beside it: every in-memory mesh as a
+binary little-endian PLY under the document's own ``meshes/<key>.ply`` names
+(positions, normals and uvs as float32, faces as uint32 index lists, written
+with numpy in one pass each: no Python loop over vertices or faces), every
+texture the document names copied next to the scene file at the same
+relative path (a path that leaves the source's folder is copied into
+``textures/``). The TOML is written last, each file atomically, so that a
+stopped import leaves no scene file that names missing meshes.
+:func:`mapping_table` is the table ``import`` prints: each source element,
+what it became, and every approximation or drop with its reason.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from compare.io.atomic import atomic_write_bytes, atomic_write_text
+
+__all__ = ["write_import", "write_ply", "mapping_table", "document_toml"]
+
+
+def write_ply(path, arrays) -> Path:
+    """``arrays`` (a :class:`~compare.scene.imported.MeshArrays`) as a binary PLY
+    that Mitsuba's ``ply`` plugin reads back to the same buffers (uvs as
+    ``u``, ``v`` vertex properties, unchanged)."""
+    pos = np.asarray(arrays.positions, dtype="<f4")
+    idx = np.asarray(arrays.indices, dtype="<u4")
+    fields = [("x", "<f4"), ("y", "<f4"), ("z", "<f4")]
+    columns = [pos]
+    if arrays.normals is not None:
+        fields += [("nx", "<f4"), ("ny", "<f4"), ("nz", "<f4")]
+        columns.append(np.asarray(arrays.normals, dtype="<f4"))
+    if arrays.uvs is not None:
+        fields += [("u", "<f4"), ("v", "<f4")]
+        columns.append(np.asarray(arrays.uvs, dtype="<f4"))
+    vertices = np.empty(len(pos), dtype=fields)
+    flat = np.concatenate(columns, axis=1)
+    for k, (name, _) in enumerate(fields):
+        vertices[name] = flat[:, k]
+    faces = np.empty(len(idx), dtype=[("n", "u1"), ("i", "<u4", (3,))])
+    faces["n"] = 3
+    faces["i"] = idx
+    header = ["ply", "format binary_little_endian 1.0", "comment written by lighting-compare import",
+              f"element vertex {len(pos)}"]
+    header += [f"property float {name}" for name, _ in fields]
+    header += [f"element face {len(idx)}", "property list uchar uint vertex_indices", "end_header"]
+    data = ("\n".join(header) + "\n").encode("ascii") + vertices.tobytes() + faces.tobytes()
+    atomic_write_bytes(Path(path), data)
+    return Path(path)
+
+
+def _plain(value):
+    """The document as TOML can hold it: numpy numbers as Python numbers, no None."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value if v is not None]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def document_toml(document: dict) -> str:
+    """The scene document as TOML text (``description`` first, as in the suite)."""
+    import tomli_w
+
+    data = _plain(document)
+    ordered = {k: data[k] for k in ("name", "description") if k in data}
+    ordered.update({k: v for k, v in data.items() if k not in ordered})
+    return tomli_w.dumps(ordered)
+
+
+def _texture_files(document: dict):
+    """Every (container dict, key) whose value is a texture's file name: kd
+    textures and ``filename`` entries anywhere in a ``physical`` BSDF."""
+    def walk(value):
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if key == "filename" and isinstance(item, str):
+                    yield value, key
+                else:
+                    yield from walk(item)
+        elif isinstance(value, list):
+            for item in value:
+                yield from walk(item)
+
+    for material in document.get("materials", {}).values():
+        yield from walk(material)
+
+
+def write_import(result, out) -> list[Path]:
+    """Write ``result`` as the scene file ``out`` (``.toml``) with its meshes and
+    textures beside it; returns the paths written, the scene file first."""
+    import copy
+
+    out = Path(out)
+    folder = out.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    source_folder = Path(result.source).parent
+    document = copy.deepcopy(result.document)
+    written = []
+    for name, arrays in result.meshes.items():
+        written.append(write_ply(folder / name, arrays))
+    for container, key in _texture_files(document):
+        rel = Path(container[key])
+        src = (source_folder / rel).resolve()
+        target_rel = rel if not rel.is_absolute() and ".." not in rel.parts else Path("textures") / rel.name
+        target = folder / target_rel
+        if src != target.resolve():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, target)
+        if target not in written:
+            written.append(target)
+        container[key] = target_rel.as_posix()
+    atomic_write_text(out, document_toml(document))
+    return [out, *written]
+
+
+def mapping_table(rows, base=None) -> str:
+    """The mapping as a fixed-width text table: source, became, status, note;
+    ``base`` (the source file's folder) is left out of the places named."""
+    rows = list(rows)
+    if not rows:
+        return "(nothing to map)"
+    prefix = f"{Path(base)}/" if base is not None else None
+
+    def short(text):
+        return text.replace(prefix, "") if prefix else text
+
+    head = ("source element", "became", "status", "note")
+    cells = [(short(r.source), r.became, r.status, short(r.note)) for r in rows]
+    widths = [min(limit, max(len(head[i]), *(len(c[i]) for c in cells)))
+              for i, limit in enumerate((72, 56, 12))]
+
+    def line(c):
+        return "  ".join(str(x)[:w].ljust(w) for x, w in zip(c[:3], widths)) + "  " + c[3]
+
+    return "\n".join([line(head), "-" * (sum(widths) + 10), *(line(c) for c in cells)])

@@ -1,0 +1,1219 @@
+"""Mitsuba 3 XML scenes as the project's scene documents.
+
+:func:`import_xml` reads a scene file with :mod:`compare.scene.mitsuba_xml`
+(includes, ``$name`` parameters, references and transforms exactly as Mitsuba
+3.6+ reads them) and maps it onto the project's scene format (README, "Scene
+format"), returning an :class:`~compare.scene.imported.ImportResult`: the
+document, the meshes it names (world space, as Mitsuba's own ``obj`` / ``ply``
+/ ``serialized`` plugins load them) and one
+:class:`~compare.scene.imported.MappingRow` per source element saying what it
+became, ``exact``, ``approximated`` (and how) or ``dropped`` (and why).
+
+Every plugin the document keeps is also loaded with Mitsuba (``mi.load_dict``
+on the element's own properties), so what Mitsuba would refuse (an unknown
+property, an unknown IOR or conductor name, a bad colour) is refused here,
+naming the element and its line. The user's BSDF goes unchanged into the
+material's ``physical`` (a Mitsuba dict: colours ``{"type": "rgb", "value":
+[r, g, b]}``, spectra ``{"type": "spectrum", "value": ...}``, file names
+relative to the scene file's folder, a texture's ``to_uv`` as its 3 x 3
+matrix and any other transform as its 4 x 4 matrix, row by row), so that rung
+R3 renders what Mitsuba renders from the user's file. Colours given as
+spectra, and named IORs and conductors, are read back from the loaded
+Mitsuba plugin (its RGB of the spectrum, its IOR table and conductor data),
+as float32 values written with the fewest digits that round-trip.
+
+Conventions of the document: positions in scene units, angles in degrees,
+linear Rec.709 RGB; a transform step ``{"matrix": M}`` is 4 x 4 row-major,
+column-vector convention (``p_world = M @ p``), double precision, so that
+Mitsuba's float32 cast of it is Mitsuba's own matrix. Mitsuba's unit shapes
+keep their own object space: a ``rectangle`` is ``size = 2`` (``[-1, 1]^2``),
+a ``disk`` ``radius = 1``, a ``cube`` ``size = 2``.
+
+Mapping rules
+-------------
+
+| Mitsuba element | becomes | status |
+|---|---|---|
+| `<sensor type='perspective'>` | `camera`: origin = M (0,0,0), target = origin + M (0,0,1), up = M (0,1,0) (M its `to_world`) | exact |
+| `fov` + `fov_axis` `x` / `y` | `camera.fov`, `fov_axis` as given | exact |
+| `fov_axis` `smaller` / `larger` | `smaller`: `y` on a landscape film (width > height), else `x`; `larger`: the other one, as Mitsuba picks | exact |
+| `fov_axis` `diagonal`, `focal_length` | `fov_axis = "x"`, fov = Mitsuba's x fov: focal length f (mm, default 50): diagonal fov 2 atan(sqrt(36^2 + 24^2) / 2f); diagonal d -> x: 2 atan(tan(d/2) / sqrt(1 + 1/aspect^2)) | exact |
+| mirrored `to_world` (det < 0) | the same camera unmirrored | approximated: the image is flipped left to right |
+| scale or shear in the sensor's `to_world` | - | error (Mitsuba refuses it) |
+| `<sensor type='thinlens'>` | a pinhole camera | approximated: no depth of field |
+| other sensors (`orthographic`, ...) | - | error |
+| `<film type='hdrfilm'>` `width`, `height` (default 768 x 576) | `camera.width`, `camera.height` | exact |
+| crop window, `principal_point_offset_*`, `near_clip`/`far_clip` changed | dropped | approximated: the full frame is rendered |
+| `<rfilter type='box'>` | the project's box filter | exact |
+| no `<rfilter>` (Mitsuba's default `gaussian`), any other filter | box | approximated |
+| `<sampler>` `sample_count` (default 4), `seed` (default 0) | `render.spp`, `render.seed` | exact (`independent`), approximated (other samplers: the project's is `independent`) |
+| `<integrator type='path'>` `max_depth` | `render.max_depth`; -1 (unlimited, Mitsuba's default) -> 64 | exact; approximated when capped |
+| other integrators, `rr_depth` != 5, `hide_emitters` | `path` with `max_depth` | approximated |
+| `<shape type='obj' / 'ply' / 'serialized'>` | `{"type": "mesh", "file": "meshes/<key>.ply", "face_normals": ...}`, the mesh in world space in `ImportResult.meshes`; `face_normals` as Mitsuba loads it (a file without normals gets Mitsuba's computed vertex normals) | exact |
+| `rectangle`, `disk`, `cube`, `cylinder` (`radius`, `p0`, `p1`) | the same shape, `to_world` as a matrix step | exact |
+| `sphere` (`center`, `radius`, `to_world`) | `sphere` with `center`, `radius` and the matrix step; a non-uniform, sheared or mirrored `to_world`: the world-space sphere Mitsuba renders | exact / approximated |
+| `flip_normals` | surfaces: nothing (the project's surfaces are two-sided); emitters: a rectangle or disk turned over (a half turn about its x axis), a mesh or cube with its triangles reversed | exact; approximated for sphere and cylinder lights |
+| a mirrored `to_world` (det < 0) on a light | disk: composed with a flip of its v axis, so that the normal the project derives (the cross product of its edges) is Mitsuba's; cube: the mesh Mitsuba builds | exact |
+| shape with an `area` emitter | `lights[]`: `{"type": "area", "radiance": ..., "shape": ...}`; its BSDF is dropped (the project's area lights are black, only emitting) | exact, approximated if its surface reflected light |
+| shape without a BSDF | Mitsuba's default: `diffuse`, reflectance 0.5 | exact |
+| `<emitter type='point'>` (`position` or `to_world`), `directional` (`direction` or `to_world`), `spot` (`to_world`, `cutoff_angle` 20, `beam_width` 3/4 of it) | `point`, `directional`, `spot` with `falloff = "mitsuba"` | exact |
+| `<emitter type='constant'>` | `{"type": "constant", "radiance": ...}` | exact |
+| `envmap` and every other emitter | - | error naming the plugin and its line |
+| a textured emission | its mean | approximated |
+
+Phong coefficients of a BSDF, one rule per plugin (F0(eta) = ((eta - 1) /
+(eta + 1))^2 with eta = int_ior / ext_ior; a conductor's F0 =
+((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2) per channel, from its `eta` and
+`k` or Mitsuba's data for its `material`; the shininess n inverts DESIGN.md's
+alpha = sqrt(2 / (n + 2)), n = 2 / alpha^2 - 2, for either microfacet
+distribution, capped at :data:`SMOOTH_SHININESS`; smooth BSDFs get
+n = :data:`SMOOTH_SHININESS`, alpha = 0.014, a mirror-like lobe):
+
+| BSDF | kd | ks | n | transmission, ior |
+|---|---|---|---|---|
+| `diffuse` | reflectance (0.5) | 0 | - | - |
+| `plastic` | diffuse_reflectance (0.5) | F0(eta) specular_reflectance (polypropylene / air: 0.039) | smooth | - |
+| `roughplastic` | diffuse_reflectance | as plastic | from alpha (0.1) | - |
+| `conductor` | 0 | F0(eta, k) specular_reflectance (default `none`: a mirror, 1) | smooth | - |
+| `roughconductor` | 0 | as conductor | from alpha, or sqrt(alpha_u alpha_v) | - |
+| `dielectric` | 0 | F0(eta) specular_reflectance (bk7 / air: 0.041) | smooth | kt = (1 - F0) mean(specular_transmittance), ior = eta |
+| `thindielectric` | 0 | R = 2 F0 / (1 + F0) (both faces, with interreflection) | smooth | kt = 1 - R, ior = eta |
+| `roughdielectric` | 0 | as dielectric | from alpha | as dielectric |
+| `principled` | base_color (1 - metallic)(1 - spec_trans) | (1 - metallic) F0 + metallic base_color, F0 = ((eta - 1)/(eta + 1))^2 = 0.08 specular | from alpha = roughness^2 | kt = (1 - metallic) spec_trans, ior = eta |
+| `twosided` | its (front) BSDF's | | | |
+
+Every BSDF but `diffuse` is ``approximated`` (a Phong lobe stands for a
+microfacet or smooth one). A bitmap or checkerboard in the diffuse
+reflectance becomes a ``kd`` texture (``{"texture": "bitmap", "filename":
+...}`` or ``{"texture": "checkerboard", "color0": ..., "color1": ...}``, with
+``to_uv`` as a 3 x 3 matrix); every other texture, and any texture in another
+parameter, counts as its mean (``approximated``). Coefficients are clamped to
+[0, 1]. Surfaces are two-sided in the project (Mitsuba's ``twosided``): a
+one-sided BSDF seen from behind, black in Mitsuba, is shaded here.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import struct
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from compare.scene.imported import ImportResult, MappingRow, MeshArrays
+from compare.scene.mitsuba_xml import Node, read_xml
+from compare.scene.schema import INT32_MAX, UINT32_MAX, SceneError
+
+__all__ = ["import_xml", "physical_to_mitsuba", "shininess_from_alpha", "dielectric_f0", "conductor_f0", "mitsuba_x_fov",
+           "SMOOTH_SHININESS", "MAX_DEPTH_CAP", "SHAPE_PLUGINS", "EMITTER_PLUGINS",
+           "BSDF_PLUGINS", "SENSOR_PLUGINS"]
+
+#: The shininess of a smooth (delta) BSDF: GGX alpha = sqrt(2 / 10002) = 0.014.
+SMOOTH_SHININESS = 10000.0
+#: ``max_depth = -1`` (unlimited) becomes this many bounces (Russian roulette
+#: from depth 5 ends almost every path well before).
+MAX_DEPTH_CAP = 64
+SHAPE_PLUGINS = ("obj", "ply", "serialized", "rectangle", "disk", "sphere", "cube", "cylinder")
+EMITTER_PLUGINS = ("point", "directional", "spot", "area", "constant")
+BSDF_PLUGINS = ("diffuse", "plastic", "roughplastic", "conductor", "roughconductor", "twosided",
+                "principled", "dielectric", "thindielectric", "roughdielectric")
+SENSOR_PLUGINS = ("perspective", "thinlens")
+_MESH_PLUGINS = ("obj", "ply", "serialized")
+#: Mitsuba's default IORs (``int_ior`` / ``ext_ior``).
+_DEFAULT_IOR = {"plastic": ("polypropylene", "air"), "roughplastic": ("polypropylene", "air"),
+                "dielectric": ("bk7", "air"), "thindielectric": ("bk7", "air"),
+                "roughdielectric": ("bk7", "air")}
+_IDENTITY = np.eye(4)
+#: Texture samples (per axis) for a texture's mean.
+_MEAN_GRID = 64
+
+
+# ----------------------------------------------------------------------------
+# The rules as functions
+# ----------------------------------------------------------------------------
+
+def shininess_from_alpha(alpha: float) -> float:
+    """Phong exponent n of a microfacet roughness alpha: n = 2 / alpha^2 - 2,
+    the inverse of DESIGN.md's alpha = sqrt(2 / (n + 2)); 0 for alpha >= 1,
+    at most :data:`SMOOTH_SHININESS` (also for alpha = 0)."""
+    if alpha <= 0.0:
+        return SMOOTH_SHININESS
+    return float(min(SMOOTH_SHININESS, max(0.0, 2.0 / (alpha * alpha) - 2.0)))
+
+
+def dielectric_f0(eta: float) -> float:
+    """Fresnel reflectance at normal incidence of a dielectric interface of
+    relative index ``eta``: ((eta - 1) / (eta + 1))^2 (0.04 at 1.5)."""
+    return float(((eta - 1.0) / (eta + 1.0)) ** 2)
+
+
+def conductor_f0(eta, k) -> tuple:
+    """Per-channel normal-incidence reflectance of a conductor of complex
+    index eta + i k: ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2)."""
+    eta, k = np.asarray(eta, dtype=float), np.asarray(k, dtype=float)
+    f0 = ((eta - 1.0) ** 2 + k ** 2) / ((eta + 1.0) ** 2 + k ** 2)
+    return tuple(float(x) for x in np.broadcast_to(f0, (3,)))
+
+
+def mitsuba_x_fov(fov: float, axis: str, aspect: float) -> float:
+    """Mitsuba's ``parse_fov``: the horizontal field of view (degrees) of a
+    ``fov`` along ``axis`` (x, y, diagonal, smaller, larger) on a film of
+    ``aspect`` = width / height, in double precision as Mitsuba computes it."""
+    if axis == "smaller":
+        axis = "y" if aspect > 1 else "x"
+    elif axis == "larger":
+        axis = "x" if aspect > 1 else "y"
+    if axis == "x":
+        return fov
+    if axis == "y":
+        return math.degrees(2.0 * math.atan(math.tan(0.5 * math.radians(fov)) * aspect))
+    if axis == "diagonal":
+        diagonal = 2.0 * math.tan(0.5 * math.radians(fov))
+        width = diagonal / math.sqrt(1.0 + 1.0 / (aspect * aspect))
+        return math.degrees(2.0 * math.atan(width * 0.5))
+    raise ValueError(f"fov_axis must be one of x, y, diagonal, smaller, larger, got {axis!r}")
+
+
+def _focal_fov(focal_mm: float) -> float:
+    """Mitsuba's diagonal field of view of a focal length on a 36 x 24 mm frame."""
+    return 2.0 * math.degrees(math.atan(math.sqrt(36.0 * 36 + 24 * 24) / (2.0 * focal_mm)))
+
+
+# ----------------------------------------------------------------------------
+# Small helpers
+# ----------------------------------------------------------------------------
+
+def _f32(x) -> float:
+    """A float32 value as the shortest double that rounds back to it (numpy's
+    shortest round-trip digits, whatever a library set np.set_printoptions to)."""
+    return float(np.format_float_scientific(np.float32(x), unique=True, trim="-"))
+
+
+def _rgb(values) -> tuple:
+    """(r, g, b) floats from 1 or 3 values."""
+    vals = [float(v) for v in np.asarray(values, dtype=float).ravel()]
+    if len(vals) == 1:
+        vals *= 3
+    if len(vals) != 3:
+        raise ValueError(f"expected 1 or 3 values, got {len(vals)}")
+    return tuple(vals)
+
+
+def _tidy(x: float) -> float:
+    """A derived coefficient without its last-digit noise (12 significant
+    digits, far below float32's resolution)."""
+    return float(f"{float(x):.12g}")
+
+
+def _colour(rgb):
+    """A colour for the document: a number when grey, else [r, g, b]."""
+    rgb = [float(v) for v in rgb]
+    return rgb[0] if rgb[0] == rgb[1] == rgb[2] else rgb
+
+
+def _fmt(value) -> str:
+    """A number, colour or vector for a mapping row (4 significant digits)."""
+    if isinstance(value, dict):
+        return value.get("texture", "texture")
+    if isinstance(value, (list, tuple, np.ndarray)):
+        vals = [float(v) for v in value]
+        if len(vals) == 3 and vals[0] == vals[1] == vals[2]:
+            return f"{vals[0]:.4g}"
+        return "[" + ", ".join(f"{v:.4g}" for v in vals) + "]"
+    return f"{float(value):.4g}"
+
+
+def _clamp01(rgb, what: str, notes: list) -> tuple:
+    """``rgb`` clamped to [0, 1] per channel, with a note when that changed it."""
+    out = tuple(min(1.0, max(0.0, v)) for v in rgb)
+    if out != tuple(rgb):
+        notes.append(f"{what} {_fmt(rgb)} clamped to [0, 1]")
+    return out
+
+
+def _nonneg(rgb, what: str, notes: list) -> tuple:
+    out = tuple(max(0.0, v) for v in rgb)
+    if out != tuple(rgb):
+        notes.append(f"negative {what} {_fmt(rgb)} clamped to 0")
+    return out
+
+
+_NOISE = (re.compile(r"\[[\w.]+:\d+\]\s*"),                      # [parser.cpp:444]
+          re.compile(r'(?:At|While loading) dictionary node "[^"]*":\s*'),
+          re.compile(r'failed to instantiate \w+ plugin of type "\w+":\s*'),
+          re.compile(r"Error while loading[^:]*:\s*"),
+          re.compile(r"\[[A-Z]\w*\]\s*"))                            # [PLYMesh]
+
+
+def _mitsuba_message(exc: Exception) -> str:
+    """Mitsuba's exception text in one line, without its source locations."""
+    try:
+        text = str(exc)
+    except Exception:  # noqa: BLE001 - a message that is not text
+        text = type(exc).__name__
+    for noise in _NOISE:
+        text = noise.sub("", text)
+    lines = [line.strip().lstrip("- ").strip() for line in text.splitlines()]
+    return " ".join(line for line in lines if line).rstrip("!.") or type(exc).__name__
+
+
+def _spectral(node: Node, name: str) -> str:
+    """A row's remark when colour ``name`` was given as a spectrum."""
+    return " (Mitsuba's RGB of its spectrum)" if node.kind(name) == "spectrum" else ""
+
+
+def _matrix_steps(m: np.ndarray) -> list:
+    """The document's transform of a 4 x 4 matrix: none for the identity."""
+    if np.array_equal(m, _IDENTITY):
+        return []
+    return [{"matrix": [[float(x) for x in row] for row in m]}]
+
+
+def _uv_matrix(m: np.ndarray) -> list:
+    """Mitsuba's 3 x 3 ``to_uv`` of a parsed 4 x 4 transform: rows and columns x, y, w."""
+    sub = np.asarray(m)[np.ix_([0, 1, 3], [0, 1, 3])]
+    return [[float(x) for x in row] for row in sub]
+
+
+def _key(text: str) -> str:
+    """A file- and TOML-friendly name."""
+    out = re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._")
+    return out or "mesh"
+
+
+# ----------------------------------------------------------------------------
+# Meshes: index checks Mitsuba's loaders skip
+# ----------------------------------------------------------------------------
+
+def _serialized_faces(path: Path, shape_index: int):
+    """(vertex count, face indices) of one mesh of a Mitsuba ``.serialized``
+    file, read here because Mitsuba's loader does not check the indices.
+    Raises ``ValueError`` saying what is wrong."""
+    data = path.read_bytes()
+    if len(data) < 4 or struct.unpack_from("<HH", data)[0] != 0x041C:
+        raise ValueError("not a Mitsuba .serialized file")
+    version = struct.unpack_from("<H", data, 2)[0]
+    if version not in (3, 4):
+        raise ValueError(f"unsupported .serialized version {version}")
+    offset = 0
+    if shape_index:
+        count = struct.unpack_from("<I", data, len(data) - 4)[0]
+        if shape_index >= count:
+            raise ValueError(f"shape_index {shape_index} out of range (the file holds {count})")
+        size = 8 if version == 4 else 4
+        pos = len(data) - 4 - size * (count - shape_index)
+        offset = struct.unpack_from("<Q" if version == 4 else "<I", data, pos)[0]
+    body = zlib.decompressobj().decompress(data[offset + 4:])
+    flags = struct.unpack_from("<I", body)[0]
+    pos = 4
+    if version == 4:
+        pos = body.index(b"\0", pos) + 1
+    vertices, faces = struct.unpack_from("<QQ", body, pos)
+    pos += 16
+    width = 8 if flags & 0x2000 else 4
+    per_vertex = 3 + 3 * bool(flags & 0x0001) + 2 * bool(flags & 0x0002) + 3 * bool(flags & 0x0008)
+    pos += vertices * per_vertex * width
+    index = np.dtype("<u8" if vertices > 0xFFFFFFFF else "<u4")
+    if len(body) < pos + faces * 3 * index.itemsize:
+        raise ValueError("it ends before the data its header declares")
+    return int(vertices), np.frombuffer(body, index, faces * 3, pos)
+
+
+# ----------------------------------------------------------------------------
+# The importer
+# ----------------------------------------------------------------------------
+
+class _Importer:
+    """One :func:`import_xml` call: the document being built and its rows."""
+
+    def __init__(self, doc):
+        self.doc = doc
+        self._mi = None
+        self.rows: list[MappingRow] = []
+        self.materials: dict = {}
+        self.material_of: dict = {}   # id(bsdf node) -> material key
+        self.shapes: list = []
+        self.lights: list = []
+        self.meshes: dict = {}
+        self.files: list = list(doc.files)
+        self.loaded: dict = {}        # id(node) -> Mitsuba object
+        self.textures_seen: set = set()
+        self.emitter_bsdfs: list = []  # BSDFs of area lights (dropped unless used elsewhere)
+
+    @property
+    def mi(self):
+        if self._mi is None:
+            from compare import backend
+
+            self._mi = backend.mitsuba()
+        return self._mi
+
+    # -- bookkeeping -------------------------------------------------------
+    def row(self, node: Node, became: str, notes=(), status: str | None = None):
+        notes = [n for n in notes if n]
+        if status is None:
+            status = "approximated" if notes else "exact"
+        self.rows.append(MappingRow(node.source(), became, status, "; ".join(notes)))
+
+    def add_file(self, shown: str):
+        if shown not in self.files:
+            self.files.append(shown)
+
+    def unique(self, base: str, taken) -> str:
+        name, i = base, 2
+        while name in taken:
+            name, i = f"{base}_{i}", i + 1
+        return name
+
+    # -- Mitsuba dicts and loads -------------------------------------------
+    def value(self, node: Node, prop, *, physical: bool):
+        """One property as a Mitsuba dict value (module docstring for ``physical``)."""
+        kind, v = prop.kind, prop.value
+        if kind == "rgb":
+            return {"type": "rgb", "value": list(v)}
+        if kind == "spectrum":
+            if isinstance(v, float):
+                return {"type": "spectrum", "value": v}
+            if isinstance(v, tuple):
+                return {"type": "spectrum", "value": [list(p) if physical else tuple(p) for p in v]}
+            self.add_file(v.shown)
+            return {"type": "spectrum", "filename": v.relative if physical else str(v.path)}
+        if kind in ("point", "vector"):
+            return list(v)
+        if kind == "transform":
+            if physical:
+                return (_uv_matrix(v) if prop.name == "to_uv"
+                        else [[float(x) for x in row] for row in v])
+            return self.mi.ScalarAffineTransform4d(v.tolist())
+        if kind == "string" and prop.name == "filename":
+            what = {"texture": "texture", "shape": "mesh file"}.get(node.tag, "file")
+            f = self.doc.resolve_file(node, v, what)
+            self.add_file(f.shown)
+            return f.relative if physical else str(f.path)
+        return v
+
+    def mitsuba_dict(self, node: Node, *, physical: bool, skip=()) -> dict:
+        """``node`` as a Mitsuba dict, nested objects included (except tags in ``skip``)."""
+        d = {"type": node.type}
+        for prop in node.properties.values():
+            d[prop.name] = self.value(node, prop, physical=physical)
+        for slot, child, _ in node.objects():
+            if child.tag in skip:
+                continue
+            key = slot or self.unique(child.tag, d)
+            d[key] = self.mitsuba_dict(child, physical=physical)
+        return d
+
+    def load(self, node: Node, skip=()):
+        """``node`` loaded by Mitsuba (cached); its refusal as a one-line error."""
+        key = (id(node), skip)
+        if key not in self.loaded:
+            d = self.mitsuba_dict(node, physical=False, skip=skip)
+            try:
+                self.loaded[key] = self.mi.load_dict(d)
+            except SceneError:
+                raise
+            except Exception as exc:  # noqa: BLE001 - Mitsuba's refusal is the input's fault
+                raise node.error(f"Mitsuba refuses it: {_mitsuba_message(exc)}") from None
+        return self.loaded[key]
+
+    def params(self, node: Node, skip=()) -> dict:
+        """Mitsuba's parameters of the loaded ``node`` as numpy arrays."""
+        out = {}
+        params = self.mi.traverse(self.load(node, skip))
+        for k in params.keys():
+            try:
+                out[k] = np.asarray(params[k], dtype=float).ravel()
+            except (TypeError, ValueError):
+                continue
+        return out
+
+    # -- values ------------------------------------------------------------
+    def texture_mean(self, tex: Node) -> tuple:
+        """Mean RGB of a texture over its unit uv square (a 64 x 64 grid of
+        cell centres, evaluated by Mitsuba)."""
+        import drjit as dr
+
+        mi = self.mi
+        obj = self.load(tex)
+        n = _MEAN_GRID
+        u, v = np.meshgrid((np.arange(n) + 0.5) / n, (np.arange(n) + 0.5) / n)
+        si = dr.zeros(mi.SurfaceInteraction3f, n * n)
+        si.uv = mi.Point2f(u.ravel().astype(np.float32), v.ravel().astype(np.float32))
+        si.wi = mi.Vector3f(0, 0, 1)
+        try:
+            values = np.asarray(obj.eval(si), dtype=float).reshape(-1, n * n)
+        except Exception as exc:  # noqa: BLE001
+            raise tex.error(f"Mitsuba cannot evaluate it: {_mitsuba_message(exc)}") from None
+        return tuple(_f32(x) for x in np.broadcast_to(values.mean(axis=1), (3,)))
+
+    def colour(self, node: Node, name: str, default, params: dict):
+        """``("rgb", (r, g, b))`` or ``("texture", node)`` for colour parameter ``name``.
+
+        rgb and float properties as written; spectra and constant textures as
+        Mitsuba's loaded plugin holds them; ``default`` (Mitsuba's) if absent."""
+        prop = node.properties.get(name)
+        if prop is not None and prop.kind in ("rgb", "float"):
+            return "rgb", _rgb(prop.value)
+        if f"{name}.value" in params:
+            return "rgb", tuple(_f32(x) for x in _rgb(params[f"{name}.value"]))
+        child = node.child(name)
+        if child is not None:
+            return "texture", child
+        if name in params and params[name].size in (1, 3):
+            return "rgb", tuple(_f32(x) for x in _rgb(params[name]))
+        return "rgb", _rgb(default)
+
+    def constant(self, node: Node, name: str, default, params: dict, where: str,
+                 notes: list) -> tuple:
+        """A colour parameter as a constant: a texture's mean, with a note and a row."""
+        kind, value = self.colour(node, name, default, params)
+        if kind == "rgb":
+            return value
+        mean = self.texture_mean(value)
+        notes.append(f"{name} is a {value.type} texture: its mean {_fmt(mean)}")
+        self.texture_row(value, f"{where}: mean {_fmt(mean)}",
+                         [f"the project has no {value.type} texture here: its mean stands for it"])
+        return mean
+
+    def scalar(self, node: Node, name: str, default: float, params: dict, where: str,
+               notes: list) -> float:
+        """A scalar parameter (roughness, metallic, ...); a texture counts as its
+        mean over the uv square and the three channels (with a note and a row)."""
+        prop = node.properties.get(name)
+        if prop is not None and prop.kind == "float":
+            return float(prop.value)
+        for key in (f"{name}.value", name):
+            if key in params and params[key].size in (1, 3):
+                return _f32(float(np.mean(params[key])))
+        child = node.child(name)
+        if child is not None:
+            mean = float(np.mean(self.texture_mean(child)))
+            notes.append(f"{name} is a {child.type} texture: its mean {mean:.4g}")
+            self.texture_row(child, f"{where}: mean {mean:.4g}",
+                             ["a Phong coefficient is one number: the texture's mean stands for it"])
+            return mean
+        return float(default)
+
+    def texture_row(self, tex: Node, became: str, notes=()):
+        if id(tex) not in self.textures_seen:
+            self.textures_seen.add(id(tex))
+            self.row(tex, became, notes)
+
+    def named_ior(self, name: str) -> float:
+        """Mitsuba's IOR of a material name ("bk7", "air", ...)."""
+        obj = self.mi.load_dict({"type": "dielectric", "int_ior": name, "ext_ior": 1.0})
+        return _f32(float(np.asarray(self.mi.traverse(obj)["eta"]).ravel()[0]))
+
+    def ior(self, node: Node, name: str, default: str) -> float:
+        prop = node.properties.get(name)
+        if prop is not None and prop.kind == "float":
+            return float(prop.value)
+        return self.named_ior(prop.value if prop is not None else default)
+
+    # -- materials ---------------------------------------------------------
+    def default_material(self) -> str:
+        """Mitsuba's BSDF for a shape without one: diffuse, reflectance 0.5."""
+        if "default" not in self.material_of:
+            key = self.unique("default", self.materials)
+            self.materials[key] = {"kd": 0.5, "ks": 0.0, "twosided": False,
+                                   "physical": {"type": "diffuse",
+                                                "reflectance": {"type": "rgb",
+                                                                "value": [0.5, 0.5, 0.5]}}}
+            self.material_of["default"] = key
+        return self.material_of["default"]
+
+    def material(self, bsdf: Node, hint: str | None = None) -> str:
+        """The material key of a BSDF node (mapped once, with its row)."""
+        if id(bsdf) in self.material_of:
+            return self.material_of[id(bsdf)]
+        if bsdf.type not in BSDF_PLUGINS:
+            raise bsdf.error(f"unsupported bsdf plugin {bsdf.type!r}, expected one of "
+                             f"{', '.join(BSDF_PLUGINS)}")
+        key = self.unique(_key(bsdf.id or hint or bsdf.type), self.materials)
+        self.material_of[id(bsdf)] = key
+        self.load(bsdf)
+        notes: list = []
+        entry = self.phong(bsdf, key, notes)
+        entry["physical"] = self.mitsuba_dict(bsdf, physical=True)
+        entry["twosided"] = False          # R3 renders the user's BSDF as Mitsuba does
+        self.materials[key] = entry
+        parts = [f"kd {_fmt(entry['kd'])}", f"ks {_fmt(entry['ks'])}"]
+        if "shininess" in entry:
+            parts.append(f"n {entry['shininess']:.4g}")
+        if "transmission" in entry:
+            parts.append(f"kt {entry['transmission']:.3g}, ior {entry['ior']:.4g}")
+        inner = bsdf
+        while inner.type == "twosided" and inner.children_of("bsdf"):
+            inner = inner.children_of("bsdf")[0]
+        status = "exact" if inner.type == "diffuse" and not notes else "approximated"
+        self.row(bsdf, f"materials.{key}: " + ", ".join(parts), notes, status)
+        return key
+
+    def phong(self, bsdf: Node, key: str, notes: list) -> dict:
+        """The Phong coefficients of one BSDF (module docstring, the rule table)."""
+        t = bsdf.type
+        if t == "twosided":
+            inner = bsdf.children_of("bsdf")
+            if not inner:
+                raise bsdf.error("a twosided BSDF needs a nested <bsdf>")
+            if len(inner) > 1:
+                notes.append("its two faces differ: Phong uses the front's BSDF (physical keeps both)")
+            for node in inner:
+                if node.type not in BSDF_PLUGINS or node.type == "twosided":
+                    raise node.error(f"unsupported bsdf plugin {node.type!r} inside twosided, "
+                                     "expected one of " + ", ".join(p for p in BSDF_PLUGINS
+                                                                      if p != "twosided"))
+            return self.phong(inner[0], key, notes)
+        params = self.params(bsdf)
+        where = f"materials.{key}"
+        entry: dict = {}
+        if t == "diffuse":
+            entry["kd"] = self.kd(bsdf, "reflectance", 0.5, params, key, notes)
+            entry["ks"] = 0.0
+            return entry
+        if t in ("plastic", "roughplastic"):
+            entry["kd"] = self.kd(bsdf, "diffuse_reflectance", 0.5, params, key, notes)
+            eta = self.eta(bsdf)
+            spec = self.constant(bsdf, "specular_reflectance", 1.0, params, where, notes)
+            f0 = dielectric_f0(eta)
+            entry["ks"] = _colour(_clamp01([_tidy(f0 * s) for s in spec], "ks", notes))
+            entry["shininess"] = self.lobe(bsdf, params, where, notes)
+            notes.append(f"the coating's Fresnel lobe (eta {eta:.4g}, F0 {f0:.3g}) as a Phong lobe")
+            if bsdf.get("nonlinear", False):
+                notes.append("nonlinear: Mitsuba's internal scattering darkens and saturates the "
+                             "diffuse part, Phong's kd does not")
+            return entry
+        if t in ("conductor", "roughconductor"):
+            eta = _rgb(params.get("eta.value", 0.0))
+            k = _rgb(params.get("k.value", 1.0))
+            spec = self.constant(bsdf, "specular_reflectance", 1.0, params, where, notes)
+            f0 = conductor_f0(eta, k)
+            entry["kd"] = 0.0
+            entry["ks"] = _colour(_clamp01([_tidy(f * s) for f, s in zip(f0, spec)], "ks", notes))
+            entry["shininess"] = self.lobe(bsdf, params, where, notes)
+            notes.append("a conductor's Fresnel lobe as a Phong lobe of its normal-incidence "
+                         "reflectance")
+            return entry
+        if t in ("dielectric", "thindielectric", "roughdielectric"):
+            eta = self.eta(bsdf)
+            f0 = dielectric_f0(eta)
+            r = 2.0 * f0 / (1.0 + f0) if t == "thindielectric" else f0
+            spec = self.constant(bsdf, "specular_reflectance", 1.0, params, where, notes)
+            trans = self.constant(bsdf, "specular_transmittance", 1.0, params, where, notes)
+            entry["kd"] = 0.0
+            entry["ks"] = _colour(_clamp01([_tidy(r * s) for s in spec], "ks", notes))
+            entry["shininess"] = self.lobe(bsdf, params, where, notes)
+            entry["transmission"] = _tidy(min(1.0, max(0.0, (1.0 - r) * float(np.mean(trans)))))
+            entry["ior"] = float(eta)
+            if max(trans) - min(trans) > 0:
+                notes.append("a coloured specular_transmittance: kt is its mean")
+            notes.append("Phong's transparency (kt = 1 - R) stands for Fresnel-weighted refraction"
+                         if t != "thindielectric" else
+                         "a thin sheet: R = 2 F0 / (1 + F0), kt = 1 - R, no refraction")
+            return entry
+        if t == "principled":
+            return self.principled(bsdf, params, key, notes)
+        raise bsdf.error(f"unsupported bsdf plugin {t!r}, expected one of {', '.join(BSDF_PLUGINS)}")
+
+    def eta(self, bsdf: Node) -> float:
+        """int_ior / ext_ior, Mitsuba's defaults and named IORs included
+        (an IOR given any other way: the ratio Mitsuba's plugin holds)."""
+        if any(bsdf.kind(n) not in (None, "float", "string") for n in ("int_ior", "ext_ior")):
+            return _f32(float(self.params(bsdf)["eta"][0]))
+        int_default, ext_default = _DEFAULT_IOR[bsdf.type]
+        return _tidy(self.ior(bsdf, "int_ior", int_default)
+                     / self.ior(bsdf, "ext_ior", ext_default))
+
+    def lobe(self, bsdf: Node, params: dict, where: str, notes: list) -> float:
+        """Shininess n of a BSDF's specular lobe: smooth, or from its alpha."""
+        if not bsdf.type.startswith("rough"):
+            notes.append(f"a smooth (delta) lobe: n = {SMOOTH_SHININESS:g}, a mirror-like lobe")
+            return SMOOTH_SHININESS
+        if bsdf.has("alpha_u") or bsdf.has("alpha_v"):
+            au = self.scalar(bsdf, "alpha_u", 0.1, params, where, notes)
+            av = self.scalar(bsdf, "alpha_v", 0.1, params, where, notes)
+            alpha = math.sqrt(au * av)
+            if au != av:
+                notes.append(f"anisotropic alpha_u {au:.4g}, alpha_v {av:.4g}: Phong's lobe is "
+                             f"isotropic, alpha = sqrt(alpha_u alpha_v) = {alpha:.4g}")
+        else:
+            alpha = self.scalar(bsdf, "alpha", 0.1, params, where, notes)
+        dist = bsdf.get("distribution", "beckmann")
+        n = _tidy(shininess_from_alpha(alpha))
+        notes.append(f"{dist} alpha {alpha:.4g} -> n = 2 / alpha^2 - 2 = {n:.4g}"
+                     + (" (capped)" if n == SMOOTH_SHININESS and alpha > 0 else "")
+                     + (" (alpha >= 1: n = 0)" if alpha >= 1 else ""))
+        return n
+
+    def principled(self, bsdf: Node, params: dict, key: str, notes: list) -> dict:
+        where = f"materials.{key}"
+        metallic = self.scalar(bsdf, "metallic", 0.0, params, where, notes)
+        spec_trans = self.scalar(bsdf, "spec_trans", 0.0, params, where, notes)
+        roughness = self.scalar(bsdf, "roughness", 0.5, params, where, notes)
+        if bsdf.has("eta"):
+            eta = self.scalar(bsdf, "eta", 1.5, params, where, notes)
+        else:
+            specular = self.scalar(bsdf, "specular", 0.5, params, where, notes)
+            eta = 2.0 / (1.0 - math.sqrt(0.08 * specular)) - 1.0
+        f0 = dielectric_f0(eta)
+        scale = (1.0 - metallic) * (1.0 - spec_trans)
+        kind, base = self.colour(bsdf, "base_color", 0.5, params)
+        if kind == "texture" and scale == 1.0 and metallic == 0.0:
+            kd = self.kd(bsdf, "base_color", 0.5, params, key, notes)
+            base_mean = None
+        else:
+            base_mean = base if kind == "rgb" else self.constant(bsdf, "base_color", 0.5, params,
+                                                                 where, notes)
+            kd = _colour(_clamp01([scale * c for c in base_mean], "kd", notes))
+        base_for_ks = base_mean if base_mean is not None else (0.0, 0.0, 0.0)
+        ks = [_tidy((1.0 - metallic) * f0 + metallic * c) for c in base_for_ks]
+        alpha = max(0.001, roughness * roughness)
+        n = _tidy(shininess_from_alpha(alpha))
+        entry = {"kd": kd, "ks": _colour(_clamp01(ks, "ks", notes)), "shininess": n}
+        kt = (1.0 - metallic) * spec_trans
+        if kt > 0:
+            entry["transmission"] = _tidy(min(1.0, kt))
+            entry["ior"] = _tidy(eta)
+        notes.append(f"Disney's lobes as one Phong lobe: F0 {f0:.3g}, roughness {roughness:.4g} "
+                     f"-> alpha = roughness^2 = {alpha:.4g} -> n = {n:.4g}")
+        for name in ("sheen", "clearcoat", "spec_tint", "anisotropic"):
+            if bsdf.has(name) and self.scalar(bsdf, name, 0.0, params, where, []) != 0.0:
+                notes.append(f"{name} has no Phong counterpart (physical keeps it)")
+        return entry
+
+    def kd(self, bsdf: Node, name: str, default, params: dict, key: str, notes: list):
+        """The diffuse colour: a constant, or a bitmap / checkerboard kd texture."""
+        kind, value = self.colour(bsdf, name, default, params)
+        if kind == "rgb":
+            return _colour(_clamp01(value, "kd", notes))
+        tex = value
+        where = f"materials.{key}.kd"
+        tex_notes: list = []
+        if tex.type == "bitmap":
+            f = self.doc.resolve_file(tex, tex.get("filename", ""), "texture")
+            self.add_file(f.shown)
+            out = {"texture": "bitmap", "filename": f.relative}
+            dropped = [n for n in tex.properties if n not in ("filename", "to_uv")]
+            if dropped:
+                tex_notes.append(f"{', '.join(dropped)}: dropped (the project's bitmap uses "
+                                 "Mitsuba's defaults)")
+            became = f"{where}: bitmap {f.relative!r}"
+        elif tex.type == "checkerboard":
+            tparams = self.params(tex)
+            c0 = _clamp01(self.constant(tex, "color0", 0.4, tparams, where, tex_notes),
+                          "color0", tex_notes)
+            c1 = _clamp01(self.constant(tex, "color1", 0.2, tparams, where, tex_notes),
+                          "color1", tex_notes)
+            out = {"texture": "checkerboard", "color0": _colour(c0), "color1": _colour(c1)}
+            became = f"{where}: checkerboard {_fmt(c0)} / {_fmt(c1)}"
+        else:
+            mean = _clamp01(self.texture_mean(tex), "kd", notes)
+            notes.append(f"{name} is a {tex.type} texture: its mean {_fmt(mean)}")
+            self.texture_row(tex, f"{where}: mean {_fmt(mean)}",
+                             [f"the project has no {tex.type} texture: its mean stands for it"])
+            return _colour(mean)
+        if "to_uv" in tex.properties:
+            out["to_uv"] = _uv_matrix(tex.get("to_uv"))
+        self.texture_row(tex, became, tex_notes)
+        return out
+
+    # -- camera and render settings ---------------------------------------
+    def camera(self, sensors: list) -> tuple[dict, dict]:
+        if not sensors:
+            raise self.doc.root.error("no <sensor>: the project needs a perspective camera")
+        for extra in sensors[1:]:
+            self.row(extra, "-", ["only the first sensor is used"], "dropped")
+        sensor = sensors[0]
+        if sensor.type not in SENSOR_PLUGINS:
+            raise sensor.error(f"unsupported sensor plugin {sensor.type!r}, expected one of "
+                               f"{', '.join(SENSOR_PLUGINS)}")
+        self.load(sensor)
+        notes: list = []
+        films = sensor.children_of("film")
+        film = films[0] if films else None
+        width = int(film.get("width", 768)) if film is not None else 768
+        height = int(film.get("height", 576)) if film is not None else 576
+        aspect = width / height
+        m = sensor.get("to_world", _IDENTITY)
+        lin = m[:3, :3]
+        if not np.allclose(lin.T @ lin, np.eye(3), atol=1e-3):
+            raise sensor.error("its to_world has a scale or shear (Mitsuba refuses scale factors "
+                               "in the camera-to-world transformation)")
+        if np.linalg.det(lin) < 0:
+            notes.append("a mirrored to_world (det < 0): the project's look-at camera is not "
+                         "mirrored, so the image is flipped left to right")
+        origin = m[:3, 3]
+        forward, up = m[:3, 2], m[:3, 1]
+        if sensor.has("fov") and sensor.has("focal_length"):
+            raise sensor.error("give either fov or focal_length, not both (Mitsuba's rule)")
+        if sensor.has("fov"):
+            fov = float(sensor.get("fov"))
+            axis = str(sensor.get("fov_axis", "x")).lower()
+            given = f"fov {fov:g} along {axis}"
+        else:
+            raw = str(sensor.get("focal_length", "50mm"))
+            text = raw[:-2] if raw.endswith("mm") else raw
+            try:
+                focal = float(text)
+            except ValueError:
+                raise sensor.error(f"focal_length {raw!r} is not of the form <x>mm") from None
+            if not focal > 0:
+                raise sensor.error(f"focal_length {raw!r} must be positive")
+            fov, axis = _focal_fov(focal), "diagonal"
+            given = f"focal length {focal:g} mm (diagonal fov {fov:.6g})"
+        try:
+            x_fov = mitsuba_x_fov(fov, axis, aspect)
+        except ValueError as exc:
+            raise sensor.error(str(exc)) from None
+        if not 0.0 < x_fov < 180.0:
+            raise sensor.error(f"horizontal field of view {x_fov:.6g} outside (0, 180)")
+        if axis == "smaller":
+            axis = "y" if aspect > 1 else "x"
+        elif axis == "larger":
+            axis = "x" if aspect > 1 else "y"
+        if axis not in ("x", "y"):
+            fov, axis = x_fov, "x"
+        if sensor.type == "thinlens":
+            notes.append("a thin lens as a pinhole: no depth of field")
+        for name, default in (("near_clip", 0.01), ("far_clip", 10000.0),
+                              ("principal_point_offset_x", 0.0), ("principal_point_offset_y", 0.0)):
+            if sensor.has(name) and float(sensor.get(name)) != default:
+                notes.append(f"{name} {sensor.get(name)} dropped (the project uses {default:g})")
+        camera = {"origin": [float(x) for x in origin],
+                  "target": [float(x) for x in origin + forward],
+                  "up": [float(x) for x in up],
+                  "fov": float(fov), "fov_axis": axis, "width": width, "height": height}
+        self.row(sensor, f"camera: origin {_fmt(origin)}, looking along {_fmt(forward)}, "
+                         f"fov {fov:.6g} ({axis}) from {given}", notes)
+        render = self.film_and_sampler(sensor, film, width, height)
+        return camera, render
+
+    def film_and_sampler(self, sensor: Node, film: Node | None, width: int, height: int) -> dict:
+        render: dict = {}
+        if film is None:
+            self.row(sensor, "camera: 768 x 576 (Mitsuba's default hdrfilm)",
+                     ["no <film>: Mitsuba's default gaussian filter becomes the project's box"])
+        else:
+            notes = []
+            if film.type != "hdrfilm":
+                notes.append(f"a {film.type} film: the project renders linear RGB (hdrfilm)")
+            crop = [n for n in ("crop_offset_x", "crop_offset_y", "crop_width", "crop_height")
+                    if film.has(n)]
+            if crop:
+                notes.append(f"crop window ({', '.join(crop)}) dropped: the full frame is rendered")
+            self.row(film, f"camera.width {width}, camera.height {height}", notes)
+            filters = film.children_of("rfilter")
+            if not filters:
+                self.row(film, "box filter", ["no <rfilter>: Mitsuba's default gaussian becomes "
+                                              "the project's box filter"])
+            for rf in filters:
+                self.row(rf, "box filter", [] if rf.type == "box" else
+                         [f"a {rf.type} filter becomes the project's box filter"])
+        samplers = sensor.children_of("sampler")
+        if samplers:
+            sampler = samplers[0]
+            spp = int(sampler.get("sample_count", 4))
+            seed = int(sampler.get("seed", 0))
+            if not 1 <= spp <= UINT32_MAX:
+                raise sampler.error(f"sample_count {spp} outside [1, 2^32 - 1]")
+            if not 0 <= seed <= UINT32_MAX:
+                raise sampler.error(f"seed {seed} outside [0, 2^32 - 1]")
+            notes = [] if sampler.type == "independent" else [
+                f"a {sampler.type} sampler becomes the project's independent sampler: the same "
+                "mean, other noise"]
+            self.row(sampler, f"render.spp {spp}, render.seed {seed}", notes)
+        else:
+            spp, seed = 4, 0
+            self.row(sensor, "render.spp 4, render.seed 0",
+                     ["no <sampler>: Mitsuba's default independent sampler with 4 samples"],
+                     "exact")
+        render["spp"], render["seed"] = spp, seed
+        return render
+
+    def integrator(self, integrators: list, render: dict):
+        if not integrators:
+            render["max_depth"] = MAX_DEPTH_CAP
+            self.row(self.doc.root, f"render.max_depth {MAX_DEPTH_CAP}",
+                     [f"no <integrator>: Mitsuba's default path tracer has unlimited depth, capped "
+                      f"at {MAX_DEPTH_CAP}"])
+            return
+        for extra in integrators[1:]:
+            self.row(extra, "-", ["only the first integrator is used"], "dropped")
+        node = integrators[0]
+        notes = []
+        outer = node
+        while node.type not in ("path", "direct") and node.children_of("integrator"):
+            notes.append(f"the {node.type} integrator around it is dropped")
+            node = node.children_of("integrator")[0]
+        self.load(outer)
+        depth = int(node.get("max_depth", -1))
+        if node.type == "direct":
+            notes.append("direct lighting only in Mitsuba; the project's rungs trace full paths "
+                         "(R2, R3) with max_depth 2 being direct light")
+            depth = 2
+        elif node.type != "path":
+            notes.append(f"a {node.type} integrator: the project's references use path")
+        if depth < 0:
+            depth = MAX_DEPTH_CAP
+            notes.append(f"unlimited max_depth (-1) capped at {MAX_DEPTH_CAP}")
+        elif depth == 0:
+            depth = 1
+            notes.append("max_depth 0 (nothing rendered) raised to 1, the project's least")
+        depth = min(depth, INT32_MAX)
+        if int(node.get("rr_depth", 5)) != 5:
+            notes.append(f"rr_depth {node.get('rr_depth')}: the project starts Russian roulette at 5")
+        if node.get("hide_emitters", False):
+            notes.append("hide_emitters: the project shows emitters seen directly")
+        render["max_depth"] = depth
+        self.row(outer, f"render.max_depth {depth}", notes)
+
+    # -- shapes ------------------------------------------------------------
+    def shape(self, node: Node):
+        if node.type not in SHAPE_PLUGINS:
+            raise node.error(f"unsupported shape plugin {node.type!r}, expected one of "
+                             f"{', '.join(SHAPE_PLUGINS)}")
+        emitters = node.children_of("emitter")
+        bsdfs = node.children_of("bsdf")
+        if len(emitters) > 1:
+            raise node.error("a shape can hold only one emitter (Mitsuba's rule)")
+        if len(bsdfs) > 1:
+            raise node.error("a shape can hold only one BSDF (Mitsuba's rule)")
+        for _, child, _ in node.objects():
+            if child.tag not in ("emitter", "bsdf"):
+                self.row(child, "-", [f"a <{child.tag}> on a shape (participating media, ...) is "
+                                      "not modelled"], "dropped")
+        emitter = emitters[0] if emitters else None
+        if emitter is not None and emitter.type != "area":
+            raise emitter.error(f"unsupported emitter plugin {emitter.type!r} on a shape, expected "
+                                "'area'")
+        notes: list = []
+        geometry = self.geometry(node, emitting=emitter is not None, notes=notes)
+        if emitter is None:
+            key = (self.material(bsdfs[0], hint=node.id) if bsdfs else self.default_material())
+            self.shapes.append({**geometry, "material": key})
+            where = f"shapes[{len(self.shapes) - 1}]"
+            extra = "" if bsdfs else " (no <bsdf>: Mitsuba's default diffuse 0.5)"
+            self.row(node, f"{where}: {geometry['type']}, material {key!r}{extra}", notes)
+            return
+        self.load(emitter)
+        emitter_notes: list = []
+        radiance = self.emission(emitter, "radiance", emitter_notes)
+        self.lights.append({"type": "area", "radiance": _colour(radiance), "shape": geometry})
+        where = f"lights[{len(self.lights) - 1}]"
+        self.row(emitter, f"{where}.radiance {_fmt(radiance)}{_spectral(emitter, 'radiance')}",
+                 emitter_notes)
+        shape_notes = notes
+        if bsdfs:
+            self.emitter_bsdfs.append(bsdfs[0])
+            shape_notes.append(f"its {bsdfs[0].describe()} is dropped: the project's area lights "
+                               "are black, only emitting (in Mitsuba the surface also reflects)")
+        else:
+            shape_notes.append("its surface is black here; in Mitsuba it also reflects light "
+                               "(the default diffuse 0.5)")
+        self.row(node, f"{where}: area light, {geometry['type']}", shape_notes)
+
+    def geometry(self, node: Node, *, emitting: bool, notes: list) -> dict:
+        """The document's shape (no material) for a Mitsuba shape node."""
+        t = node.type
+        m = node.get("to_world", _IDENTITY)
+        flip = bool(node.get("flip_normals", False))
+        det = float(np.linalg.det(m[:3, :3]))
+        if t in _MESH_PLUGINS:
+            self.check_mesh_indices(node)
+            return self.mesh(node, flip)
+        self.load(node, skip=("bsdf", "emitter", "medium"))
+        if t == "rectangle" or t == "disk":
+            out = {"type": "rectangle", "size": 2.0} if t == "rectangle" else \
+                {"type": "disk", "radius": 1.0}
+            if emitting:
+                if t == "disk" and det < 0:
+                    # Mitsuba's disk normal follows the normal transform; the project's
+                    # (and Mitsuba's rectangle) the cross product: agree again.
+                    m = m @ np.diag([1.0, -1.0, 1.0, 1.0])
+                if flip:
+                    # turned over: a half turn about its x axis, the same surface
+                    m = m @ np.diag([1.0, -1.0, -1.0, 1.0])
+            steps = _matrix_steps(m)
+            if steps:
+                out["transform"] = steps
+            return out
+        if t == "cube":
+            if emitting and (flip or det < 0):
+                return self.mesh(node, flip)
+            out = {"type": "cube", "size": 2.0}
+            if _matrix_steps(m):
+                out["transform"] = _matrix_steps(m)
+            return out
+        if t == "cylinder":
+            out = {"type": "cylinder", "radius": float(node.get("radius", 1.0)),
+                   "p0": [float(x) for x in node.get("p0", (0.0, 0.0, 0.0))],
+                   "p1": [float(x) for x in node.get("p1", (0.0, 0.0, 1.0))]}
+            if _matrix_steps(m):
+                out["transform"] = _matrix_steps(m)
+            if emitting and flip:
+                notes.append("flip_normals: Mitsuba's cylinder light emits inward; the project's "
+                             "emits outward")
+            return out
+        # sphere
+        center = np.asarray(node.get("center", (0.0, 0.0, 0.0)), dtype=float)
+        radius = float(node.get("radius", 1.0))
+        lin = m[:3, :3]
+        gram = lin.T @ lin
+        s2 = float(np.trace(gram) / 3.0)
+        similar = np.allclose(gram, s2 * np.eye(3), rtol=0, atol=1e-9 * max(s2, 1e-300))
+        if similar and det > 0:
+            out = {"type": "sphere", "center": [float(x) for x in center], "radius": radius}
+            if _matrix_steps(m):
+                out["transform"] = _matrix_steps(m)
+            inward = flip
+        else:
+            world = m @ np.block([[np.eye(3) * radius, center[:, None]], [np.zeros((1, 3)), 1.0]])
+            u, sigma, vt = np.linalg.svd(world[:3, :3])
+            stretch = vt.T @ np.diag(sigma) @ vt           # polar decomposition A = Q S
+            out = {"type": "sphere", "center": [float(x) for x in world[:3, 3]],
+                   "radius": float(stretch[0, 0])}
+            if not similar:
+                notes.append("to_world has a non-uniform scale or shear: Mitsuba warns and renders "
+                             f"a sphere of radius {stretch[0, 0]:.4g} (its first scale factor); "
+                             "imported as that sphere")
+            inward = flip != (det < 0)
+        if emitting and inward:
+            notes.append("Mitsuba's sphere light emits inward here (flip_normals or a mirrored "
+                         "to_world); the project's emits outward")
+        return out
+
+    def check_mesh_indices(self, node: Node):
+        """Refuse face indices past the vertices before Mitsuba's PLY and
+        serialized loaders read them (they do not check, and may crash)."""
+        if node.type == "obj":
+            return
+        f = self.doc.resolve_file(node, node.get("filename", ""), "mesh file")
+        shown = f.shown
+        try:
+            if node.type == "ply":
+                from compare.scene.assets import read_ply
+
+                positions, _, indices, _ = read_ply(f.path.read_bytes())
+                vertices = len(positions)
+            else:
+                vertices, indices = _serialized_faces(f.path, int(node.get("shape_index", 0)))
+        except (ValueError, OSError, struct.error, zlib.error) as exc:
+            raise node.error(f"mesh file {shown!r} cannot be read: {exc}") from None
+        if indices.size and (int(indices.max()) >= vertices or int(indices.min()) < 0):
+            bad = int(indices.max()) if int(indices.max()) >= vertices else int(indices.min())
+            raise node.error(f"mesh file {shown!r} has face index {bad}, expected indices from 0 "
+                             f"to {vertices - 1} (its {vertices} vertices)")
+
+    def mesh(self, node: Node, flip: bool) -> dict:
+        """A mesh shape: loaded by Mitsuba in world space, into ``meshes``."""
+        shown = (self.doc.resolve_file(node, node.get("filename", ""), "mesh file").shown
+                 if node.type in _MESH_PLUGINS else node.describe())
+        try:
+            shape = self.load(node, skip=("bsdf", "emitter", "medium"))
+        except SceneError as exc:
+            text = str(exc)
+            for what in ("position", "normal"):
+                if f"invalid vertex {what} data" in text:
+                    raise node.error(f"mesh file {shown!r} has non-finite vertex {what}s "
+                                     "(NaN or inf)") from None
+            if shown not in text and Path(shown).name not in text:
+                raise node.error(f"mesh file {shown!r}: {text.split(': ', 2)[-1]}") from None
+            raise
+        params = self.mi.traverse(shape)
+        positions = np.asarray(params["vertex_positions"], dtype=np.float32).reshape(-1, 3)
+        faces = np.asarray(params["faces"], dtype=np.uint32).reshape(-1, 3)
+        normals = np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3) \
+            if shape.has_vertex_normals() else None
+        uvs = np.asarray(params["vertex_texcoords"], dtype=np.float32).reshape(-1, 2) \
+            if shape.has_vertex_texcoords() else None
+        if faces.shape[0] == 0 or positions.shape[0] == 0:
+            raise node.error(f"mesh file {shown!r} has no triangles")
+        if not np.isfinite(positions).all():
+            raise node.error(f"mesh file {shown!r} has non-finite vertex positions (NaN or inf)")
+        if int(faces.max()) >= positions.shape[0]:
+            raise node.error(f"mesh file {shown!r} has face indices past its "
+                             f"{positions.shape[0]} vertices")
+        if normals is not None:
+            if not np.isfinite(normals).all():
+                raise node.error(f"mesh file {shown!r} has non-finite vertex normals (NaN or inf)")
+            length = np.linalg.norm(normals, axis=1, keepdims=True)
+            normals = np.where(length > 0, normals / np.where(length > 0, length, 1), normals)
+            normals = normals.astype(np.float32)
+        if flip:
+            faces = faces[:, [0, 2, 1]]
+            if normals is not None:
+                normals = -normals
+        stem = Path(str(node.get("filename", node.type))).stem
+        if node.type == "serialized" and node.has("shape_index"):
+            stem = f"{stem}_{int(node.get('shape_index'))}"
+        taken = {Path(k).stem for k in self.meshes}
+        key = self.unique(_key(node.id or stem), taken)
+        file = f"meshes/{key}.ply"
+        self.meshes[file] = MeshArrays(np.ascontiguousarray(positions), np.ascontiguousarray(faces),
+                                       None if normals is None else np.ascontiguousarray(normals),
+                                       None if uvs is None else np.ascontiguousarray(uvs))
+        return {"type": "mesh", "file": file, "face_normals": normals is None}
+
+    # -- emitters ----------------------------------------------------------
+    def emission(self, node: Node, name: str, notes: list) -> tuple:
+        """An emitter's radiance / intensity / irradiance as RGB (Mitsuba's default 1)."""
+        params = self.params(node)
+        kind, value = self.colour(node, name, 1.0, params)
+        if kind == "texture":
+            mean = self.texture_mean(value)
+            notes.append(f"{name}: a {value.type} texture, its mean {_fmt(mean)} (the project's "
+                         "lights are uniform)")
+            self.texture_row(value, f"{name} mean {_fmt(mean)}",
+                             ["the project's lights are uniform: the mean stands for it"])
+            value = mean
+        return _nonneg(value, name, notes)
+
+    def emitter(self, node: Node):
+        t = node.type
+        if t not in EMITTER_PLUGINS:
+            raise node.error(f"unsupported emitter plugin {t!r}, expected one of "
+                             f"{', '.join(EMITTER_PLUGINS)}")
+        if t == "area":
+            raise node.error("an area emitter must be attached to a shape")
+        self.load(node)
+        notes: list = []
+        index = len(self.lights)
+        m = node.get("to_world", _IDENTITY)
+        if t == "point":
+            if node.has("position") and node.has("to_world"):
+                raise node.error("give either position or to_world, not both (Mitsuba's rule)")
+            position = np.asarray(node.get("position"), float) if node.has("position") else m[:3, 3]
+            intensity = self.emission(node, "intensity", notes)
+            light = {"type": "point", "position": [float(x) for x in position],
+                     "intensity": _colour(intensity)}
+            became = (f"lights[{index}]: point at {_fmt(position)}, intensity {_fmt(intensity)}"
+                      + _spectral(node, "intensity"))
+        elif t == "directional":
+            if node.has("direction") and node.has("to_world"):
+                raise node.error("give either direction or to_world, not both (Mitsuba's rule)")
+            d = np.asarray(node.get("direction"), float) if node.has("direction") else m[:3, 2]
+            if not np.linalg.norm(d) > 0:
+                raise node.error("its direction is zero")
+            irradiance = self.emission(node, "irradiance", notes)
+            light = {"type": "directional", "direction": [float(x) for x in d / np.linalg.norm(d)],
+                     "irradiance": _colour(irradiance)}
+            became = (f"lights[{index}]: directional along {_fmt(d / np.linalg.norm(d))}, "
+                      f"irradiance {_fmt(irradiance)}" + _spectral(node, "irradiance"))
+        elif t == "spot":
+            position, axis = m[:3, 3], m[:3, 2]
+            if not np.linalg.norm(axis) > 0:
+                raise node.error("its to_world maps +z to zero: no spot axis")
+            intensity = self.emission(node, "intensity", notes)
+            cutoff = float(node.get("cutoff_angle", 20.0))
+            beam = float(node.get("beam_width", cutoff * 3.0 / 4.0))
+            if node.has("texture"):
+                notes.append("its projected texture is dropped")
+            if cutoff > 90.0:
+                notes.append(f"cutoff_angle {cutoff:g} capped at 90 (the project's limit)")
+                cutoff = 90.0
+            if beam > cutoff:
+                beam = cutoff   # Mitsuba: full intensity up to the cutoff, the same profile
+            light = {"type": "spot", "position": [float(x) for x in position],
+                     "direction": [float(x) for x in axis / np.linalg.norm(axis)],
+                     "intensity": _colour(intensity), "cutoff_angle": cutoff,
+                     "beam_width": beam, "falloff": "mitsuba"}
+            became = (f"lights[{index}]: spot at {_fmt(position)} along "
+                      f"{_fmt(axis / np.linalg.norm(axis))}, intensity {_fmt(intensity)}, "
+                      f"cutoff {cutoff:g}, beam {beam:g}" + _spectral(node, "intensity"))
+        else:  # constant
+            radiance = self.emission(node, "radiance", notes)
+            light = {"type": "constant", "radiance": _colour(radiance)}
+            became = (f"lights[{index}]: constant environment, radiance {_fmt(radiance)}"
+                      + _spectral(node, "radiance"))
+        self.lights.append(light)
+        self.row(node, became, notes)
+
+    # -- the whole scene ---------------------------------------------------
+    def run(self) -> ImportResult:
+        doc, root = self.doc, self.doc.root
+        for file, line, name, value, used, source in doc.defaults:
+            self.rows.append(MappingRow(f"<default name='{name}' value='{value}'> ({file}:{line})",
+                                        f"${name} = {used!r}" + ("" if source == "default"
+                                                                  else f" (from the {source})")))
+        for file, line, filename, shown in doc.includes:
+            self.rows.append(MappingRow(f"<include filename='{filename}'> ({file}:{line})",
+                                        f"the elements of {shown}, read in place"))
+        for name, value in doc.unused_params.items():
+            self.rows.append(MappingRow(f"parameter {name}={value!r}", "-", "dropped",
+                                        "no attribute of the file uses it"))
+        top: list = []
+        for _, node, _ in root.objects():
+            if not any(node is n for n in top):
+                top.append(node)
+        sensors = [n for n in top if n.tag == "sensor"]
+        camera, render = self.camera(sensors)
+        self.integrator([n for n in top if n.tag == "integrator"], render)
+        for node in top:
+            if node.tag == "shape":
+                self.shape(node)
+            elif node.tag == "emitter":
+                self.emitter(node)
+        dropped: set = set()
+        for bsdf in self.emitter_bsdfs:
+            if id(bsdf) not in self.material_of and id(bsdf) not in dropped:
+                dropped.add(id(bsdf))
+                self.row(bsdf, "-", ["the BSDF of an area light: the project's area lights are "
+                                     "black, only emitting"], "dropped")
+        for node in top:
+            if id(node) in dropped:
+                continue
+            if node.tag in ("bsdf", "texture", "spectrum") and id(node) not in self.material_of \
+                    and id(node) not in self.textures_seen:
+                self.row(node, "-", ["declared but used by no shape"], "dropped")
+            elif node.tag in ("medium", "volume", "phase"):
+                self.row(node, "-", ["participating media are not modelled"], "dropped")
+            elif node.tag in ("film", "sampler", "rfilter") and not any(
+                    node is n for s in sensors for _, n, _ in s.objects()):
+                self.row(node, "-", ["not attached to the sensor"], "dropped")
+        if not self.lights:
+            raise root.error("no emitter: the project needs at least one light (one of "
+                             f"{', '.join(EMITTER_PLUGINS)})")
+        if not self.materials:
+            self.default_material()
+        name = Path(doc.path).stem
+        description = f"Imported from {Path(doc.path).name} (Mitsuba 3 XML)"
+        if doc.comment:
+            description += f". {doc.comment}"
+        document = {"name": name, "description": description, "camera": camera, "render": render,
+                    "materials": self.materials, "shapes": self.shapes, "lights": self.lights}
+        return ImportResult(document=document, meshes=self.meshes, rows=tuple(self.rows),
+                            source=doc.path, format="xml", files=tuple(self.files))
+
+
+def physical_to_mitsuba(physical: dict, folder) -> dict:
+    """A material's ``physical`` dict (as :func:`import_xml` writes it) as
+    ``mi.load_dict`` takes it: every ``filename`` made absolute under ``folder``
+    (the scene file's folder), a ``to_uv`` 3 x 3 list as ``ScalarTransform3f``,
+    any other 4 x 4 list as ``ScalarTransform4f``; everything else as is."""
+    from compare.scene.assets import mitsuba_dict
+
+    def resolve(key, value):
+        if isinstance(value, dict):
+            return {k: resolve(k, v) for k, v in value.items()}
+        if key == "filename" and isinstance(value, str):
+            return str(Path(folder) / value)
+        return value
+
+    return mitsuba_dict(resolve(None, physical))
+
+
+def import_xml(path, params: dict | None = None, *, allow_outside: bool = False) -> ImportResult:
+    """Import Mitsuba 3 scene XML file ``path`` (module docstring for the rules).
+
+    ``params``: values for the file's ``$name`` parameters (strings, as on
+    Mitsuba's command line; they win over its ``<default>``\\ s).
+    ``allow_outside``: let includes, meshes and textures lie outside the
+    scene file's folder. Returns an :class:`ImportResult`; raises a one-line
+    :class:`~compare.scene.schema.SceneError` (``FILE:LINE: <element>: ...``)
+    on the first problem.
+    """
+    doc = read_xml(path, params, allow_outside=allow_outside)
+    return _Importer(doc).run()
