@@ -208,7 +208,7 @@ def _memory_child(quality: str, paths):
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("scenes", nargs="*", help="scene files (default: scenes/*.toml)")
+    p.add_argument("scenes", nargs="*", help="scene files (default: the suite)")
     p.add_argument("--quality", default="preview", choices=["preview", "final", "tiny"])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--memory", action="store_true",
@@ -216,7 +216,9 @@ def main(argv=None) -> int:
     p.add_argument("--json", help="also write the figures to this file")
     p.add_argument("--memory-child", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    paths = [Path(s) for s in args.scenes] or sorted((ROOT / "scenes").glob("*.toml"))
+    from compare.cli import suite_paths
+
+    paths = [Path(s) for s in args.scenes] or suite_paths(ROOT / "scenes")
     if args.memory_child:
         _memory_child(args.quality, paths)
         return 0

@@ -89,9 +89,10 @@ def main(argv=None) -> int:
     from compare.analysis.comparison import compare_scene
     from compare.render.cache import Cache
     from compare.report import build as report_mod
+    from compare.cli import suite_paths
 
     limits = TARGETS.get(args.quality, {})
-    scenes = sorted((ROOT / "scenes").glob("*.toml"))
+    scenes = suite_paths(ROOT / "scenes")
     met = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

@@ -347,11 +347,13 @@ def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
     say(f"plots: {len(plots)} SVG charts ({time.perf_counter() - start:.2f} s)")
 
     if scene.path and Path(scene.path).is_file():
-        shutil.copyfile(scene.path, folder / "scene.toml")
+        # the project's own file as scene.toml; an imported scene's source as source.xml / .obj
+        name = "scene.toml" if scene.origin is None else "source" + Path(scene.path).suffix.lower()
+        shutil.copyfile(scene.path, folder / name)
     atomic_write_text(folder / "comparison.json",
                       json.dumps(comparison_json(c), indent=1, allow_nan=False) + "\n")
     ctx = _scene_context(c, image_files, maps, plots, index_href=index_href,
-                         has_toml=(folder / "scene.toml").exists())
+                         has_toml=(folder / "scene.toml").exists() or scene.origin is not None)
     html = _environment().get_template("scene.html").render(**ctx, **_assets())
     atomic_write_text(folder / "index.html", html)
     say("page written")
@@ -584,6 +586,26 @@ def _image_cards(c, files) -> dict:
     return groups
 
 
+#: The words for an imported scene's source format.
+ORIGIN_FORMATS = {"xml": "Mitsuba 3 XML", "obj": "OBJ + MTL"}
+
+
+def _origin(scene) -> dict | None:
+    """Where an imported scene came from and its mapping table (None for TOML):
+    ``{"format", "file", "copy", "rows": [{source, became, status, note}]}``,
+    places given relative to the source file's folder."""
+    if scene.origin is None:
+        return None
+    result = scene.origin
+    base = f"{Path(result.source).resolve().parent}/"
+    rows = [{"source": r.source.replace(base, ""), "became": r.became, "status": r.status,
+             "note": r.note.replace(base, "")} for r in result.rows]
+    return {"format": ORIGIN_FORMATS.get(result.format, result.format),
+            "file": str(scene.path), "copy_name": "source" + Path(scene.path).suffix.lower(),
+            "rows": rows, "counts": {k: sum(r["status"] == k for r in rows)
+                                     for k in ("exact", "approximated", "dropped")}}
+
+
 def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
     s = c.scene
     cam = s.camera
@@ -594,7 +616,10 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
                        "png": {str(o): p for o, p in v["png"].items()}} for k, v in files.items()},
     }
     choices = [{"key": k, "label": c.images[k].label, "kind": c.images[k].kind} for k in files]
-    materials = [{"name": m.name, "kd": _short(m.kd), "ks": _short(m.ks), "ka": _short(m.ka),
+    materials = [{"name": m.name,
+                  "kd": (f"{m.kd_texture['texture']} texture, mean {_short(m.kd)}" if m.textured
+                         else _short(m.kd)),
+                  "ks": _short(m.ks), "ka": _short(m.ka),
                   "n": m.shininess, "physical": _short(m.physical) if m.physical else "—"}
                  for m in s.materials.values()]
     lights = light_rows(s.lights)
@@ -614,6 +639,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "version": __version__, "scene": s, "description": _paragraphs(s.description),
         "quality": c.quality, "camera": cam, "exposure": c.exposure, "ref_spp": ref_spp,
         "materials": materials, "lights": lights, "warnings": list(s.warnings),
+        "origin": _origin(s),
         "has_toml": has_toml, "cards": _image_cards(c, files), "image_data": image_data,
         "choices": choices, "default_a": "classic" if "classic" in files else choices[0]["key"],
         "default_b": _resolve(c, REFERENCE), "aspect": cam.width / cam.height,

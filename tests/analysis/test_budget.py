@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from compare.cli import suite_paths
+
 from compare.analysis import budget
 from compare.analysis.budget import (GIB, MIB, BudgetError, Estimate, check_budget,
                                    estimate_comparison_bytes, estimate_render_bytes,
@@ -21,7 +23,7 @@ from compare.scene import load_scene
 
 from tests.conftest import ROOT, SCENES
 
-SUITE = sorted(SCENES.glob("*.toml"))
+SUITE = suite_paths(SCENES)
 
 
 @pytest.fixture(autouse=True)

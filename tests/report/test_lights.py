@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+from compare.cli import suite_paths
+
 from compare.report.lights import describe_light, light_rows
 from compare.scene import parse_scene
 
@@ -82,7 +84,9 @@ def test03_zero_and_unknown_lights_do_not_break_the_list():
     assert describe_light(LaserLight((0, 1, 0), 30.0)) == "laser light: position (0, 1, 0), cutoff 30.0"
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "scenes").rglob("*.toml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", suite_paths(ROOT / "scenes")
+                         + sorted((ROOT / "scenes" / "validation").glob("*.toml")),
+                         ids=lambda p: p.stem)
 def test04_the_suite_reads_as_sentences(path):
     from compare.scene import load_scene
 
