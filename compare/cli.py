@@ -88,7 +88,7 @@ def cmd_doctor(args) -> int:
 
 def cmd_import(args) -> int:
     from compare.scene import read_document
-    from compare.scene.export import mapping_table, write_import
+    from compare.scene.export import ExportError, mapping_table, write_import
 
     source = Path(args.scene)
     if source.suffix.lower() not in (".xml", ".obj"):
@@ -100,8 +100,11 @@ def cmd_import(args) -> int:
         raise UsageError(f"-o: {out} exists; pass --force to replace it")
     document = read_document(source, _load_options(args))
     document.parse()                       # the imported scene must validate before anything is written
-    written = write_import(document.imported, out)
-    print(mapping_table(document.imported.rows, base=source.resolve().parent))
+    try:
+        written = write_import(document.imported, out, force=args.force)
+    except ExportError as exc:
+        raise UsageError(f"import: {exc}") from None
+    print(mapping_table(document.imported.rows, base=[source.parent, source.resolve().parent]))
     print(f"{source} -> {out} ({len(written) - 1} more file(s): "
           f"{', '.join(str(p) for p in written[1:]) or 'none'})")
     return EXIT_OK

@@ -160,3 +160,37 @@ def test09_report_of_an_imported_scene(source, tmp_path):
     page = (tmp_path / "rep" / source.stem / "index.html").read_text()
     assert "Imported from" in page and "what each element became" in page
     assert (tmp_path / "rep" / source.stem / f"source{source.suffix}").is_file()
+
+
+def test10_import_never_clobbers(tmp_path, capsys):
+    """Two scenes imported into one folder keep their own meshes; an import
+    next to its source whose mesh would land on a file it read is refused;
+    an existing mesh needs --force (found by importing two foreign scenes)."""
+    out = tmp_path / "lib"
+    assert main(["import", str(XML), "-o", str(out / "a.toml")]) == 0
+    assert main(["import", str(OBJ), "-o", str(out / "b.toml")]) == 0
+    a, b = load_scene(out / "a.toml"), load_scene(out / "b.toml")
+    def mesh_files(scene):
+        shapes = list(scene.shapes) + [l.shape for l in scene.lights if l.type == "area"]
+        return {s.params["file"] for s in shapes if s.type == "mesh"}
+
+    files_a, files_b = mesh_files(a), mesh_files(b)
+    assert files_a and files_b and not files_a & files_b
+    assert all("/meshes/a/" in f for f in files_a)
+    # a scene whose own mesh is meshes/<scene>/<name>.ply, imported beside itself
+    src = tmp_path / "own"
+    (src / "meshes" / "s").mkdir(parents=True)
+    shutil.copy(ROOT / "tests" / "scene" / "data" / "xml" / "meshes" / "quad.ply", src / "meshes" / "s" / "floor.ply")
+    (src / "s.xml").write_text(_scene_xml(
+        '<shape type="ply" id="floor"><string name="filename" value="meshes/s/floor.ply"/>'
+        '<transform name="to_world"><translate y="0.5"/></transform></shape>' + LIGHT))
+    before = (src / "meshes" / "s" / "floor.ply").read_bytes()
+    capsys.readouterr()
+    assert main(["import", str(src / "s.xml"), "--force"]) == 2
+    assert "its own input" in capsys.readouterr().err
+    assert (src / "meshes" / "s" / "floor.ply").read_bytes() == before and not (src / "s.toml").exists()
+    (tmp_path / "lib2" / "meshes" / "a").mkdir(parents=True)
+    (tmp_path / "lib2" / "meshes" / "a" / "lamp.ply").write_text("mine")
+    assert main(["import", str(XML), "-o", str(tmp_path / "lib2" / "a.toml")]) == 2
+    assert "exists; pass --force" in capsys.readouterr().err
+    assert (tmp_path / "lib2" / "meshes" / "a" / "lamp.ply").read_text() == "mine"

@@ -41,7 +41,7 @@ from __future__ import annotations
 
 from compare.backend import mitsuba, register_plugin
 from compare.render.phong import SHADOW_CROSSINGS, TRANSPARENCY_DEPTH
-from compare.render.rays import continue_ray
+from compare.render.rays import continue_ray, transmittance
 
 __all__ = ["MatchedDirectIntegrator", "PLUGIN_NAME"]
 
@@ -140,13 +140,14 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             owner = self._owners.get(self._shape_id(emitter))
             if owner is not None:                        # not shadowed by its own mesh
                 own = next(sh for sh in scene.shapes() if sh.id() == owner)
+                owner = dr.reinterpret_array(mi.UInt32, mi.ShapePtr(own))[0]
+            if owner is not None and not self._transparent:
                 first = scene.ray_intersect(shadow, mi.RayFlags.Minimal, False, lit)
-                same = (dr.reinterpret_array(mi.UInt32, first.shape)
-                        == dr.reinterpret_array(mi.UInt32, mi.ShapePtr(own)))
+                same = dr.reinterpret_array(mi.UInt32, first.shape) == owner
                 lit &= ~first.is_valid() | same
                 result += dr.select(lit, f * weight, 0.0)
             elif self._transparent:
-                passed = self._transmittance(scene, shadow, lit)
+                passed = self._transmittance(scene, shadow, lit, owner)
                 result += dr.select(lit, passed * f * weight, 0.0)
             else:
                 lit &= ~scene.ray_test(shadow, lit)
@@ -154,27 +155,13 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         return result
 
     @staticmethod
-    def _transmittance(scene, ray, active):
+    def _transmittance(scene, ray, active, owner=None):
         """Product of ``eval_null_transmission`` over the surfaces ``ray`` meets
-        before its maxt (0 after SHADOW_CROSSINGS of them)."""
-        def body(o, d, maxt, t, crossings, alive):
-            r = mi.Ray3f(o, d)
-            r.maxt = maxt
-            si = scene.ray_intersect(r, mi.RayFlags.Minimal, False, alive)
-            hit = alive & si.is_valid()
-            kt = si.bsdf(r).eval_null_transmission(si, hit)[0]
-            t = dr.select(hit, t * kt, t)
-            crossings = dr.select(hit, crossings + 1, crossings)
-            t = dr.select(hit & (crossings > SHADOW_CROSSINGS), 0.0, t)
-            onward = continue_ray(si, d)
-            o = dr.select(hit, onward.o, o)
-            maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
-            return o, d, maxt, t, crossings, hit & (t > 0.0)
-
-        start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
-                 dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
-                 mi.Bool(active))
-        return dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)[3]
+        before its maxt (0 after SHADOW_CROSSINGS of them); ``owner`` (a shape
+        id) ends the ray where it meets that shape."""
+        return transmittance(
+            scene, ray, active, lambda si, r, hit: si.bsdf(r).eval_null_transmission(si, hit)[0],
+            cap=SHADOW_CROSSINGS, owner=owner)
 
     def to_string(self):
         return f"MatchedDirectIntegrator[shells = {self._shells}]"

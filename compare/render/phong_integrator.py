@@ -46,6 +46,7 @@ from compare.backend import mitsuba, register_plugin
 from compare.render import phong
 from compare.render.phong import MASKS, DirectionalSource, area_sources, scene_sources
 from compare.render.rays import continue_ray
+from compare.render.rays import transmittance as through_surfaces
 from compare.scene.emitters import TRIANGLE_EMITTERS, parse_strategy
 from compare.shading.model import TRUE
 from compare.shading.phong import refract
@@ -524,49 +525,38 @@ class PhongIntegrator(mi.SamplingIntegrator):
             lit = visible if v.shadows == "hard" else facing
             acc[v.key] = acc[v.key] + dr.select(lit, values[v.model], 0.0)
 
-    def _shadow(self, scene, ray, facing, users, stats):
+    def _shadow(self, scene, ray, facing, users, stats, owner=None):
         """(visible, transmittance) of one shadow ray: ``visible`` (Bool) where
         nothing blocks it (None if no variant or mask needs it); in a scene with
         transparent surfaces, for variants with scaled shadows, the product of
         the kt of the surfaces it passes (0 once it meets an opaque one, or
-        after :data:`~compare.render.phong.SHADOW_CROSSINGS` transparent ones)."""
+        after :data:`~compare.render.phong.SHADOW_CROSSINGS` transparent ones).
+        ``owner``: a triangle emitter's shape id, which does not block the ray."""
         s = self._setup
         scaled = s.transparent and any(v.scaled_shadows for v in users)
         blocked = stats is not None or any(
             v.shadows == "hard" and not (s.transparent and v.scaled_shadows) for v in users)
-        visible = facing & ~scene.ray_test(ray, facing) if blocked else None
-        transmittance = self._transmittance(scene, ray, facing) if scaled else None
+        visible = None
+        if blocked and owner is None:
+            visible = facing & ~scene.ray_test(ray, facing)
+        elif blocked:                                       # its own mesh does not shadow it
+            first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing)
+            own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
+            visible = facing & (~first.is_valid() | (own & (owner != 0)))
+        transmittance = self._transmittance(scene, ray, facing, owner) if scaled else None
         return visible, transmittance
 
-    def _transmittance(self, scene, ray, active):
+    def _transmittance(self, scene, ray, active, owner=None):
         """Product of kt over the surfaces ``ray`` meets before its maxt
         (mi.Float; 1 where it meets none, 0 once it meets an opaque one or
-        passes SHADOW_CROSSINGS transparent ones). Each crossing continues the
-        ray from the hit (``spawn_ray``, offset to the far side) with the
-        distance left; a Dr.Jit loop, so lanes stop as soon as they are done."""
+        passes SHADOW_CROSSINGS transparent ones); ``owner`` (a shape id) ends
+        the ray where it meets that shape (:func:`compare.render.rays.transmittance`)."""
         kt_table = self._setup.tables["kt"]
-        cap = phong.SHADOW_CROSSINGS
-
-        def body(o, d, maxt, t, crossings, alive):
-            r = mi.Ray3f(o, d)
-            r.maxt = maxt
-            si = scene.ray_intersect(r, mi.RayFlags.Minimal, False, alive)
-            hit = alive & si.is_valid()
-            kt = dr.gather(mi.Float, kt_table, dr.reinterpret_array(mi.UInt32, si.shape), hit)
-            t = dr.select(hit, t * kt, t)
-            crossings = dr.select(hit, crossings + 1, crossings)
-            t = dr.select(hit & (crossings > cap), 0.0, t)
-            onward = continue_ray(si, d)
-            o = dr.select(hit, onward.o, o)
-            maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
-            alive = hit & (t > 0.0)
-            return o, d, maxt, t, crossings, alive
-
-        start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
-                 dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
-                 mi.Bool(active))
-        out = dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)
-        return out[3]
+        return through_surfaces(
+            scene, ray, active,
+            lambda si, r, hit: dr.gather(mi.Float, kt_table,
+                                         dr.reinterpret_array(mi.UInt32, si.shape), hit),
+            cap=phong.SHADOW_CROSSINGS, owner=owner)
 
     def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
                has_normal=None, spot=None, attenuation=None, owner=None):
@@ -616,13 +606,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 # along the ray, short by the same relative epsilon as spawn_ray_to.
                 to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
                 ray.maxt = dr.select(radius > 0.0, to_sphere, ray.maxt)
-            if owner is None:
-                visible, transmittance = self._shadow(scene, ray, facing, users, stats)
-                visible = facing if visible is None else visible
-            else:                                           # its own mesh does not shadow it
-                first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing)
-                own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
-                visible = facing & (~first.is_valid() | (own & (owner != 0)))
+            visible, transmittance = self._shadow(scene, ray, facing, users, stats, owner)
+            visible = facing if visible is None else visible
         # The scene's Phong-only choices (the opengl falloff, distance attenuation)
         # shape the classic and Blinn models; the normalized model is the physical
         # one, Mitsuba's spot profile and the inverse square (R0's, for validation).

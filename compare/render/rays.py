@@ -8,6 +8,8 @@ that offset shifts the line sideways: about 1e-3 m per crossing in a scene
 of a few metres, a visible error against a closed form. :func:`continue_ray`
 keeps the offset's distance from the surface but moves along the ray
 instead, so the continued ray lies on the original line.
+:func:`transmittance` follows a shadow ray through transparent surfaces
+(the Phong renderer's scaled shadows, R0's ``mask`` surfaces) that way.
 
 Importing this module sets Mitsuba up (through :mod:`compare.backend`).
 """
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 from compare.backend import mitsuba
 
-__all__ = ["continue_ray"]
+__all__ = ["continue_ray", "transmittance"]
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402  (after the backend has set the variant)
@@ -37,3 +39,34 @@ def continue_ray(si, d):
     ray = mi.Ray3f(spawned)
     ray.o = si.p + d * (offset / cos)
     return ray
+
+
+def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None):
+    """Product of the transmission of the surfaces ``ray`` meets before its
+    maxt (mi.Float): ``kt_of(si, r, hit)`` (mi.Float, 0 for an opaque surface)
+    at each hit, each crossing continued on the ray's own line
+    (:func:`continue_ray`) with the distance left; 0 after ``cap`` crossings.
+    ``owner`` (a shape id, mi.UInt32 or int, 0 for none): a hit on that shape
+    ends the ray with the product so far (a triangle emitter's own shell does
+    not shadow its ``center`` lobes). A Dr.Jit loop: lanes stop when done."""
+    def body(o, d, maxt, t, crossings, alive):
+        r = mi.Ray3f(o, d)
+        r.maxt = maxt
+        si = scene.ray_intersect(r, mi.RayFlags.Minimal, False, alive)
+        hit = alive & si.is_valid()
+        if owner is not None:
+            own = dr.reinterpret_array(mi.UInt32, si.shape) == owner
+            hit &= ~(own & (owner != 0))
+        kt = kt_of(si, r, hit)
+        t = dr.select(hit, t * kt, t)
+        crossings = dr.select(hit, crossings + 1, crossings)
+        t = dr.select(hit & (crossings > cap), 0.0, t)
+        onward = continue_ray(si, d)
+        o = dr.select(hit, onward.o, o)
+        maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
+        return o, d, maxt, t, crossings, hit & (t > 0.0)
+
+    start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
+             dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
+             mi.Bool(active))
+    return dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)[3]

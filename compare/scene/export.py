@@ -2,13 +2,15 @@
 
 :func:`write_import` turns an :class:`~compare.scene.imported.ImportResult`
 into ``SCENE.toml`` plus its files beside it: every in-memory mesh as a
-binary little-endian PLY under the document's own ``meshes/<key>.ply`` names
-(positions, normals and uvs as float32, faces as uint32 index lists, written
-with numpy in one pass each: no Python loop over vertices or faces), every
-texture the document names copied next to the scene file at the same
-relative path (a path that leaves the source's folder is copied into
-``textures/``). The TOML is written last, each file atomically, so that a
-stopped import leaves no scene file that names missing meshes.
+binary little-endian PLY as ``meshes/<scene>/<name>.ply`` (positions,
+normals and uvs as float32, faces as uint32 index lists, written with numpy
+in one pass each: no Python loop over vertices or faces), every texture the
+document names copied next to the scene file at the same relative path (a
+path that leaves the source's folder is copied into ``textures/``). Nothing
+is written until every target is known not to clobber a file (an existing
+one needs ``force``; the import's own inputs are never overwritten); the
+TOML is written last, each file atomically, so that a stopped import leaves
+no scene file that names missing meshes.
 :func:`mapping_table` is the table ``import`` prints: each source element,
 what it became, and every approximation or drop with its reason.
 """
@@ -22,7 +24,7 @@ import numpy as np
 
 from compare.io.atomic import atomic_write_bytes, atomic_write_text
 
-__all__ = ["write_import", "write_ply", "mapping_table", "document_toml"]
+__all__ = ["write_import", "write_ply", "mapping_table", "document_toml", "ExportError"]
 
 
 def write_ply(path, arrays) -> Path:
@@ -96,44 +98,87 @@ def _texture_files(document: dict):
         yield from walk(material)
 
 
-def write_import(result, out) -> list[Path]:
-    """Write ``result`` as the scene file ``out`` (``.toml``) with its meshes and
-    textures beside it; returns the paths written, the scene file first."""
+class ExportError(ValueError):
+    """An import that would overwrite files (message: which, and what to do)."""
+
+
+def _mesh_entries(document: dict):
+    """Every mesh shape table of the document (surfaces and area lights)."""
+    for shape in document.get("shapes", []):
+        if shape.get("type") == "mesh":
+            yield shape
+    for light in document.get("lights", []):
+        if light.get("type") == "area" and light.get("shape", {}).get("type") == "mesh":
+            yield light["shape"]
+
+
+def write_import(result, out, *, force: bool = False) -> list[Path]:
+    """Write ``result`` as the scene file ``out`` (``.toml``) with its meshes
+    (``meshes/<out stem>/<name>.ply``, so that two scenes imported into one
+    folder never share a mesh file) and textures beside it; returns the paths
+    written, the scene file first. Every target is known before anything is
+    written: one that exists is refused unless ``force``, one that is a file
+    the import read (its source, an include, a mesh, a texture) always
+    (:class:`ExportError`)."""
     import copy
 
     out = Path(out)
     folder = out.parent
-    folder.mkdir(parents=True, exist_ok=True)
     source_folder = Path(result.source).parent
     document = copy.deepcopy(result.document)
-    written = []
+    plan = []                                    # (target, write function)
+    renamed = {}
     for name, arrays in result.meshes.items():
-        written.append(write_ply(folder / name, arrays))
+        rel = Path("meshes") / out.stem / Path(name).name
+        renamed[name] = rel.as_posix()
+        plan.append((folder / rel, lambda t, a=arrays: write_ply(t, a)))
+    for shape in _mesh_entries(document):
+        if shape.get("file") in renamed:
+            shape["file"] = renamed[shape["file"]]
     for container, key in _texture_files(document):
         rel = Path(container[key])
         src = (source_folder / rel).resolve()
         target_rel = rel if not rel.is_absolute() and ".." not in rel.parts else Path("textures") / rel.name
-        target = folder / target_rel
-        if src != target.resolve():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copyfile(src, target)
+        container[key] = target_rel.as_posix()
+        if src != (folder / target_rel).resolve():
+            plan.append((folder / target_rel, lambda t, s=src: _copy(s, t)))
+    plan.append((out, lambda t: atomic_write_text(t, document_toml(document))))   # the scene file last
+    inputs = {Path(f).resolve() for f in (*result.files, result.source) if f}
+    clobbered = sorted({str(t) for t, _ in plan if t.resolve() in inputs})
+    if clobbered:
+        raise ExportError(f"the import would overwrite its own input {clobbered[0]}; "
+                          "choose another -o folder")
+    existing = sorted({str(t) for t, _ in plan if t.exists()})
+    if existing and not force:
+        more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
+        raise ExportError(f"{existing[0]}{more} exists; pass --force to replace")
+    written = []
+    for target, write in plan:
+        write(target)
         if target not in written:
             written.append(target)
-        container[key] = target_rel.as_posix()
-    atomic_write_text(out, document_toml(document))
-    return [out, *written]
+    return [out] + [p for p in written if p != out]
+
+
+def _copy(src: Path, target: Path):
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, target)
 
 
 def mapping_table(rows, base=None) -> str:
     """The mapping as a fixed-width text table: source, became, status, note;
-    ``base`` (the source file's folder) is left out of the places named."""
+    ``base`` (the source file's folder, or several spellings of it) is left
+    out of the places named."""
     rows = list(rows)
     if not rows:
         return "(nothing to map)"
-    prefix = f"{Path(base)}/" if base is not None else None
+    prefixes = sorted({f"{Path(b)}/" for b in (base if isinstance(base, (list, tuple)) else [base])
+                       if b is not None}, key=len, reverse=True)
 
     def short(text):
-        return text.replace(prefix, "") if prefix else text
+        for prefix in prefixes:
+            text = text.replace(prefix, "")
+        return text
 
     head = ("source element", "became", "status", "note")
     cells = [(short(r.source), r.became, r.status, short(r.note)) for r in rows]

@@ -82,7 +82,8 @@ Camera, render settings, lights
 OBJ has none. The default framing (:func:`default_camera`): with c the centre
 of the bounding box of every face and r half its diagonal (the box's bounding
 sphere; r = 1 for a point), the camera looks at c from
-c + d (0, sin 20 deg, cos 20 deg), the +z side raised by 20 degrees, with
+c + d (0, sin 10 deg, cos 10 deg), the +z side raised by 10 degrees (low
+enough to look into a box that is open at +z, as Cornell boxes are), with
 d = r / sin 20 deg so that the sphere just fits the 40 degree vertical
 field of view; up +y, 320 x 240 pixels; ``render`` spp 64, max_depth 8.
 
@@ -142,7 +143,7 @@ OVERLAY_SUFFIX = ".overlay.toml"
 #: Diffuse reflectance of a material the MTL does not give (and of grey defaults).
 DEFAULT_KD = 0.8
 #: Default framing: elevation of the view above the +z axis and vertical fov, degrees.
-FRAMING_ELEVATION = 20.0
+FRAMING_ELEVATION = 10.0
 FRAMING_FOV = 40.0
 DEFAULT_SIZE = (320, 240)
 DEFAULT_RENDER = {"spp": 64, "max_depth": 8}
@@ -1020,7 +1021,7 @@ def _keys(names) -> list:
 def default_camera(lo, hi) -> dict:
     """The default framing of a bounding box [lo, hi] (see the module docstring): the
     bounding sphere (centre c, radius r = |hi - lo| / 2) fills the vertical fov from
-    c + d (0, sin 20 deg, cos 20 deg), d = r / sin(fov / 2)."""
+    c + d (0, sin e, cos e), e = FRAMING_ELEVATION, d = r / sin(fov / 2)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre = (lo + hi) / 2.0
     radius = float(np.linalg.norm(hi - lo)) / 2.0 or 1.0
@@ -1206,7 +1207,9 @@ def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> Imp
         rows.append(MappingRow(f"camera ({path.name} has none)", "camera: the default framing"
                                + (f", overlay keys {', '.join(given)}" if given else ""), "approximated",
                                f"looking at the bounding-box centre from +z raised {FRAMING_ELEVATION:g} "
-                               f"degrees, fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}"))
+                               f"degrees, fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}; "
+                               f"to choose the view, write {overlay_path(path).name} beside it "
+                               "with a [camera] table (origin, target, fov, width, height)"))
     if not document["lights"]:
         light = default_light(document["camera"], (lo + hi) / 2.0)
         document["lights"] = [light]

@@ -1179,9 +1179,9 @@ class _Importer:
         if not self.materials:
             self.default_material()
         name = Path(doc.path).stem
-        description = f"Imported from {Path(doc.path).name} (Mitsuba 3 XML)"
-        if doc.comment:
-            description += f". {doc.comment}"
+        origin = f"Imported from {Path(doc.path).name} (Mitsuba 3 XML)."
+        # the file's own words first (the index shows a scene's first sentence)
+        description = f"{doc.comment.rstrip('.')}. {origin}" if doc.comment else origin
         document = {"name": name, "description": description, "camera": camera, "render": render,
                     "materials": self.materials, "shapes": self.shapes, "lights": self.lights}
         return ImportResult(document=document, meshes=self.meshes, rows=tuple(self.rows),

@@ -392,8 +392,12 @@ class _Reader:
             raise SceneError(shown, [f"cannot be read ({exc.strerror})"]) from None
         root, comments = _parse_bytes(data, shown)
         self.files.append(shown)
-        if first and comments:
-            self.comment = " ".join(comments[0].split()) or None
+        # the file's description: a comment before <scene> or before its first element
+        # (not a section heading further down, like <!-- BSDFs -->)
+        head = root.children[0].line if root.children else float("inf")
+        leading = [text for line, text in comments if line <= head]
+        if first and leading:
+            self.comment = " ".join(leading[0].split()) or None
         if "version" not in root.attrib:
             raise SceneError(f"{shown}:{root.line}",
                              [f"{_describe_element(root)}: missing version attribute in the root "
@@ -723,7 +727,8 @@ def _describe_element(el: _Element) -> str:
 
 
 def _parse_bytes(data: bytes, shown: str):
-    """The root element of XML ``data`` and its comments, via expat (line numbers kept)."""
+    """The root element of XML ``data`` and its comments as (line, text), via
+    expat (line numbers kept)."""
     parser = xml.parsers.expat.ParserCreate()
     stack: list[_Element] = []
     roots: list[_Element] = []
@@ -739,7 +744,7 @@ def _parse_bytes(data: bytes, shown: str):
 
     parser.StartElementHandler = start
     parser.EndElementHandler = end
-    parser.CommentHandler = comments.append
+    parser.CommentHandler = lambda text: comments.append((parser.CurrentLineNumber, text))
     try:
         parser.Parse(data, True)
     except xml.parsers.expat.ExpatError as exc:

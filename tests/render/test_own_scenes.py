@@ -167,3 +167,34 @@ def test06_checkerboard_kd_is_the_same_in_phong_and_r0():
     result = validate_scene(_checker_scene(RECT))
     assert result.passed, result.verdict
     assert not validate_scene(_checker_scene(RECT), fault="no-pi").passed
+
+
+def test07_a_mesh_light_shines_through_a_transparent_surface():
+    """A triangle emitter's center lobes, which its own shell does not shadow,
+    still pass a transparent surface scaled by its kt: the same image as the
+    rectangle light it traces, in the Phong renderer and in R0 (found by
+    trying a foreign scene: the glass sphere's shadow was black)."""
+    def scene(light):
+        data = {"description": "a mesh light over a glassy sphere", "camera": CAMERA,
+                "render": {"spp": 16, "seed": 2},
+                "materials": {"floor": {"kd": 0.6},
+                              "glass": {"kd": 0.1, "transmission": 0.8, "ior": 1.5}},
+                "shapes": [{"type": "rectangle", "material": "floor", "size": 4.0, "transform": FLOOR},
+                           {"type": "sphere", "material": "glass", "center": [0, 0.5, 0], "radius": 0.4}],
+                "lights": [{"type": "area", "radiance": 6.0, "shape": light}]}
+        return parse_scene(data, meshes={"meshes/quad.ply": QUAD})
+
+    mesh, rect = scene(MESH), scene(RECT)
+    options = PhongOptions("phong", "hard", "center", "off")
+    a = render_phong(mesh, options, spp=4).image
+    b = render_phong(rect, options, spp=4).image
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-6)
+    _, _, _, floor = plane_hits(mesh.camera, 2.0)
+    under = floor & ~sphere_hits(mesh.camera, (0, 0.5, 0), 0.4)
+    blocked = render_phong(mesh, replace(options, transparent_shadows="blocked"), spp=4).image
+    assert (blocked[under].sum(-1) == 0).sum() > 10               # the sphere's full shadow ...
+    shadow = under & (blocked.sum(-1) == 0)
+    assert np.all(a[shadow].sum(-1) > 0)                          # ... lit through kt^2 when scaled
+    ra, rb = (render_ladder(s, spp=16, rungs=("R0",)).renders["R0"].image for s in (mesh, rect))
+    np.testing.assert_allclose(ra, rb, rtol=1e-3, atol=1e-6)
+    assert np.all(ra[shadow].sum(-1) > 0)

@@ -305,7 +305,7 @@ def test_default_framing_and_light():
     assert (camera["fov"], camera["fov_axis"], camera["width"], camera["height"]) == (40.0, "y", 320, 240)
     view = origin - centre
     distance = np.linalg.norm(view)
-    # the bounding sphere just fits the vertical fov, seen from +z raised 20 degrees
+    # the bounding sphere just fits the vertical fov, seen from +z raised FRAMING_ELEVATION degrees
     assert math.degrees(math.asin(radius / distance)) == pytest.approx(FRAMING_FOV / 2, abs=1e-4)
     assert math.degrees(math.atan2(view[1], view[2])) == pytest.approx(FRAMING_ELEVATION, abs=1e-4)
     assert view[0] == pytest.approx(0.0)

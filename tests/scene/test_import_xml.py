@@ -548,8 +548,8 @@ def test25_default_bsdf_and_description(tmp_path, fixture_scene):
         "type": "diffuse", "reflectance": {"type": "rgb", "value": [0.5, 0.5, 0.5]}}}
     assert doc["shapes"][5]["material"] == "default"
     assert doc["name"] == "scene"
-    assert doc["description"] == ("Imported from scene.xml (Mitsuba 3 XML). A small test scene: every "
-                                  "supported element once, in Mitsuba 3's own XML.")
+    assert doc["description"] == ("A small test scene: every supported element once, in Mitsuba 3's "
+                                  "own XML. Imported from scene.xml (Mitsuba 3 XML).")
 
 
 # ----------------------------------------------------------------------------

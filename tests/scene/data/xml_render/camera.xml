@@ -1,6 +1,9 @@
 <?xml version="1.0" encoding="utf-8"?>
-<!-- An oblique look-at camera, and a sampler with its own seed. -->
+<!-- An oblique look-at camera; its sampler's own seed is $seed (Mitsuba adds
+     it to the seed it renders with). -->
 <scene version="3.0.0">
+    <default name="seed" value="0"/>
+
     <integrator type="path">
         <integer name="max_depth" value="3"/>
     </integrator>
@@ -11,7 +14,7 @@
         </transform>
         <sampler type="independent">
             <integer name="sample_count" value="64"/>
-            <integer name="seed" value="5"/>
+            <integer name="seed" value="$seed"/>
         </sampler>
         <film type="hdrfilm">
             <integer name="width" value="32"/>

@@ -28,7 +28,7 @@
         <string name="filename" value="meshes/octahedron.ply"/>
         <transform name="to_world">
             <scale value="0.6"/>
-            <rotate value="1 0 1" angle="30"/>
+            <rotate x="0.6" z="0.8" angle="30"/>
             <translate x="1" y="0.2"/>
         </transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.2 0.7 0.3"/></bsdf>

@@ -4,7 +4,7 @@
 <scene version="3.0.0">
     <default name="reflectance" value="0.7 0.3 0.2"/>
     <default name="intensity" value="12"/>
-    <default name="radius" value="0.7"/>
+    <default name="radius" value="0.75"/>
 
     <include filename="parts/sensor.xml"/>
     <include filename="parts/materials.xml"/>
@@ -18,15 +18,14 @@
         <ref id="terracotta"/>
     </shape>
     <shape type="sphere">
-        <point name="center" x="-1" y="-0.2" z="0"/>
+        <point name="center" x="-1" y="-0.25" z="0"/>
         <float name="radius" value="$radius"/>
         <ref name="bsdf" id="glossy"/>
     </shape>
     <shape type="cube">
         <transform name="to_world">
             <scale value="0.5"/>
-            <rotate y="1" angle="30"/>
-            <translate x="1.2" y="-0.5"/>
+            <translate x="1.25" y="-0.5"/>
         </transform>
         <bsdf type="twosided">
             <bsdf type="diffuse">

@@ -14,7 +14,7 @@
     </shape>
     <shape type="cube" id="rotated">
         <transform name="to_world">
-            <rotate value="1 1 0" angle="37"/>
+            <rotate x="0.6" y="0.8" angle="37"/>
         </transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.2 0.8 0.2"/></bsdf>
     </shape>
