@@ -12,6 +12,7 @@ Every other module gets Mitsuba through :func:`mitsuba`; nobody else calls
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import warnings
@@ -21,6 +22,8 @@ from compare import llvm
 
 __all__ = [
     "VARIANT_ENV",
+    "SPECTRAL_VARIANTS",
+    "spectral",
     "PREFERENCE",
     "VariantChoice",
     "BackendError",
@@ -105,6 +108,31 @@ def mitsuba():
     _STATE["mi"] = mi
     _STATE["choice"] = VariantChoice(variant, reason, llvm_choice, cuda)
     return mi
+
+
+#: The spectral variant of each RGB variant (rung R4, :func:`spectral`).
+SPECTRAL_VARIANTS = {"llvm_ad_rgb": "llvm_ad_spectral", "cuda_ad_rgb": "cuda_ad_spectral",
+                     "scalar_rgb": "scalar_spectral"}
+
+
+@contextlib.contextmanager
+def spectral():
+    """Run a block in the spectral variant of the variant in force (rung R4:
+    Mitsuba renders spectra themselves, then develops the film to the same
+    linear Rec.709 as the RGB variants), and set the RGB variant back after
+    it, however the block ends. Mitsuba objects made inside belong to the
+    spectral variant: use them there only. Yields the Mitsuba module."""
+    mi = mitsuba()
+    rgb = mi.variant()
+    target = SPECTRAL_VARIANTS.get(rgb)
+    if target is None or target not in mi.variants():
+        raise BackendError(f"rung R4 needs Mitsuba's {target or 'spectral'} variant, which this "
+                           f"Mitsuba build does not have (variants: {', '.join(mi.variants())})")
+    mi.set_variant(target)
+    try:
+        yield mi
+    finally:
+        mi.set_variant(rgb)
 
 
 def register_plugin(kind: str, name: str, factory) -> str:

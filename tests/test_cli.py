@@ -166,7 +166,7 @@ def test09_compare_json_at_tiny_quality(capsys):
     data = json.loads(capsys.readouterr().out)
     assert {"classic", "normalized"} <= set(data["metrics"])
     assert [s["key"] for s in data["attribution"]["steps"]] == \
-        ["model", "area", "indirect", "transparency", "material", "ambient"]
+        ["model", "area", "indirect", "transparency", "material", "spectra", "ambient"]
     assert data["validation"]["passed"] is True
 
 

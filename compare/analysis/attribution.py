@@ -4,11 +4,12 @@ With P the classic Phong image (hard shadows, scene ambient), P0 the same
 without ambient, and R0..R3 the reference ladder (:mod:`compare.render.ladder`),
 the total error against the physical reference telescopes into steps::
 
-    P - R3 = (P0 - R0)    model mismatch      (empirical model vs the BRDF, matched lights)
+    P - R4 = (P0 - R0)    model mismatch      (empirical model vs the BRDF, matched lights)
            + (R0 - R1)    soft shadows and light extent
            + (R1 - R2)    indirect light
            + (R2 - R2T)   transparency: refraction, Fresnel, caustics (0 in an opaque scene)
            + (R2T - R3)   material model
+           + (R3 - R4)    spectra vs RGB (0 in a scene without spectra: R4 is R3)
            + (P - P0)     the ambient term
 
 Every step is "what Phong would gain by ignoring this effect": a negative
@@ -79,11 +80,12 @@ STEPS = (
     StepSpec("indirect", "indirect light", "R1", "R2"),
     StepSpec("transparency", "transparency (dielectric)", "R2", "R2T"),
     StepSpec("material", "material model", "R2T", "R3"),
+    StepSpec("spectra", "spectra vs RGB", "R3", "R4"),
     StepSpec("ambient", "ambient term", "P", "P0"),
 )
 
 #: The difference the steps split: classic Phong against the physical reference.
-TOTAL = StepSpec("total", "total", "P", "R3")
+TOTAL = StepSpec("total", "total", "P", "R4")
 
 #: Every image the steps and the total read.
 IMAGE_KEYS = tuple(dict.fromkeys(k for s in STEPS + (TOTAL,) for k in (s.minuend, s.subtrahend)))
@@ -102,7 +104,7 @@ ENERGY_RTOL = 1e-9
 def step_images(images: dict) -> dict:
     """``{step key: minuend - subtrahend}`` for every step of :data:`STEPS`.
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3"} -> (H, W, 3) radiance
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4"} -> (H, W, 3) radiance
     (extra keys are ignored). Returns float64 (H, W, 3) difference images,
     W/(m^2 sr), in the registry's order; a missing image raises ``KeyError``
     naming the step.
@@ -205,7 +207,7 @@ class Attribution:
 def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attribution:
     """Split P - R3 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3"} -> (H, W, 3) radiance,
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4"} -> (H, W, 3) radiance,
     W/(m^2 sr); energies and RMSEs come out in W/(m^2 sr), shares dimensionless.
     ``variances``: optional {name: (H, W) variance of each pixel's mean
     luminance} (Y of the moment integrator) for the energies' standard errors.

@@ -5,7 +5,7 @@ what the report is made from; it returns a :class:`SceneComparison` value
 (use it from a notebook as well). Data flows one way: scene -> renders
 (ladder from the cache where possible, Phong variants) -> numbers.
 
-Every metric compares a Phong variant (test) with rung R3 (reference, the
+Every metric compares a Phong variant (test) with rung R4 (reference, the
 physically based path tracer) over the pixels that do not see an emitter
 directly.
 """
@@ -23,7 +23,7 @@ from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.statistics import confidence_intervals, luminance_noise
 from compare.analysis.validation import shared_test
 from compare.render.cache import Cache
-from compare.render.ladder import RUNG_NAMES, Compiles, has_transparency, render_ladder
+from compare.render.ladder import RUNG_NAMES, Compiles, has_spectra, has_transparency, render_ladder
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.provenance import machine, versions
 from compare.analysis.quality import QUALITIES, Quality, scaled_scene
@@ -33,7 +33,7 @@ __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "has_mesh", "
            "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
 
 #: The rung every Phong variant is measured against.
-REFERENCE = "R3"
+REFERENCE = "R4"
 #: The key of the classic variant without its ambient term (P0 of the attribution).
 NO_AMBIENT = "classic_no_ambient"
 #: Below this RMSE, relative to the reference's mean luminance, the headline
@@ -112,9 +112,9 @@ class SceneComparison:
 
     ``images[key]``: an :class:`ImageEntry` per Phong variant and rung (each
     render with its per-pixel XYZ moments); ``metrics[v]`` / ``intervals[v]``: {name: MetricResult} / {name: Interval}
-    of variant ``v`` against R3; ``noise[v]``: luminance MSE, the reference's
+    of variant ``v`` against R4; ``noise[v]``: luminance MSE, the reference's
     noise term and their difference; ``maps[v]``: {"absolute", "relative",
-    "delta_e", "flip": (H, W) float64} error maps against R3, computed once
+    "delta_e", "flip": (H, W) float64} error maps against R4, computed once
     with the metrics and reused by the report; ``mask``: (H, W) pixels compared;
     ``validation``: the shared-sample z-test of the normalized variant
     against R0; ``skipped``: variants not rendered and why (none since every
@@ -138,6 +138,7 @@ class SceneComparison:
     timings: dict = field(default_factory=dict)
     exposure: float = 0.0
     maps: dict = field(default_factory=dict)
+    patches: list = field(default_factory=list)
 
     def image(self, key: str) -> np.ndarray:
         return self.images[key].render.image
@@ -266,6 +267,14 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
         "cached_rungs": [n for n, c in ladder.cached.items() if c],
         "machine": machine(),
     }
+    patches = []
+    if has_spectra(scene) and not ladder.spec("R4").same_as:
+        from compare.analysis.patches import patch_table
+        from compare.render.probe import shape_at_pixels
+
+        patches = patch_table(scene, shape_at_pixels(compiles.get("phong", "area")), rungs["R3"],
+                              rungs["R4"], exposure=exposure)
     timings["total"] = time.perf_counter() - start
     return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
-                           masks, fitted, validation, {}, provenance, timings, exposure, maps)
+                           masks, fitted, validation, {}, provenance, timings, exposure, maps,
+                           patches)

@@ -23,6 +23,9 @@ between the two-sided opaque BSDF and a dielectric of index ``ior``
 :data:`SMOOTH_ALPHA`, else ``roughdielectric`` with that alpha. That is
 refraction, Fresnel and caustics; the twosided adapter cannot hold a
 transmitting BSDF, so the dielectric part is one BSDF for both sides.
+``spectral``
+    rung R4 (inside :func:`compare.backend.spectral`): every colour the scene
+    file gives as a spectrum is that spectrum; the rest their RGB.
 ``area_lights``
     ``"area"`` - true area emitters (one-sided, radiance Le);
     ``"center"`` - rung R0: each flat area light becomes a tiny emitter of
@@ -132,24 +135,37 @@ def ggx_alpha(shininess: float) -> float:
     return float(min(1.0, math.sqrt(2.0 / (shininess + 2.0))))
 
 
-def physical_bsdf(material: Material) -> dict:
+def physical_bsdf(material: Material, *, spectral: bool = False) -> dict:
     """Rung R3's physically based BSDF for a Phong material (Mitsuba dict): the
     material's own override (an imported scene's BSDF, kept as the user wrote
-    it), else ``diffuse`` where ks = 0, else GGX ``roughplastic``."""
+    it), else ``diffuse`` where ks = 0, else GGX ``roughplastic``; with
+    ``spectral`` (rung R4) its kd is the scene file's spectrum where it gives one."""
     if material.physical is not None:
         return mitsuba_dict(material.physical)
     if max(material.ks) == 0.0:
-        return {"type": "diffuse", "reflectance": kd_spec(material)}
+        return {"type": "diffuse", "reflectance": kd_spec(material, spectral=spectral)}
     return {"type": "roughplastic", "distribution": "ggx",
             "alpha": ggx_alpha(material.shininess), "int_ior": 1.5,
-            "diffuse_reflectance": kd_spec(material)}
+            "diffuse_reflectance": kd_spec(material, spectral=spectral)}
 
 
-def kd_spec(material: Material) -> dict:
-    """kd as a Mitsuba texture: its texture plugin where kd is textured, else an RGB."""
+def kd_spec(material: Material, *, spectral: bool = False) -> dict:
+    """kd as a Mitsuba texture: its texture plugin where kd is textured, else an
+    RGB (its spectrum in a spectral compile where the scene file gives one)."""
     if material.textured:
         return texture_plugin(material.kd_texture)
-    return _rgb_spec(material.kd)
+    return colour_spec(material.kd, material.spectra.get("kd"), spectral)
+
+
+def colour_spec(rgb, spectrum, spectral: bool) -> dict:
+    """A colour as Mitsuba takes it: the scene file's spectrum in a spectral
+    compile (rung R4, :func:`compare.scene.spectra.mitsuba_spectrum`), else
+    its RGB (a spectrum's one RGB meaning)."""
+    if spectral and spectrum is not None:
+        from compare.scene.spectra import mitsuba_spectrum
+
+        return mitsuba_spectrum(spectrum)
+    return _rgb_spec(rgb)
 
 
 def _rgb_spec(value):
@@ -168,7 +184,7 @@ def dielectric_bsdf(material: Material) -> dict:
     return out
 
 
-def _bsdf(material: Material, mode: str) -> dict:
+def _bsdf(material: Material, mode: str, spectral: bool = False) -> dict:
     if mode in ("phong", "dielectric"):
         from compare.shading.bsdf import register
 
@@ -178,7 +194,7 @@ def _bsdf(material: Material, mode: str) -> dict:
     elif mode == "diffuse":
         inner = {"type": "diffuse", "reflectance": kd_spec(material)}
     else:
-        inner = physical_bsdf(material)
+        inner = physical_bsdf(material, spectral=spectral)
         if material.physical is not None and not material.twosided:
             return inner                   # the user's own BSDF, exactly as they wrote it
     opaque = {"type": "twosided", "bsdf": inner}
@@ -320,7 +336,7 @@ def own_shells(scene: Scene) -> dict:
     return out
 
 
-def spot_emitter(mi, light) -> dict:
+def spot_emitter(mi, light, spectral: bool = False) -> dict:
     """Mitsuba's own ``spot`` for a :class:`~compare.scene.model.SpotLight`.
 
     Mitsuba's spot sits at the origin of its ``to_world`` and points along
@@ -334,12 +350,13 @@ def spot_emitter(mi, light) -> dict:
     up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
     to_world = mi.ScalarTransform4f().look_at(origin=pos.tolist(), target=(pos + axis).tolist(),
                                               up=up)
-    return {"type": "spot", "to_world": to_world, "intensity": _rgb_spec(light.intensity),
+    return {"type": "spot", "to_world": to_world,
+            "intensity": colour_spec(light.intensity, light.spectrum, spectral),
             "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam_width)}
 
 
-def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area"
-                  ) -> CompiledScene:
+def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area",
+                  spectral: bool = False) -> CompiledScene:
     """Build the Mitsuba scene for ``scene`` (module docstring for the modes).
 
     The sensor is a perspective camera with the scene's film (box filter,
@@ -371,25 +388,26 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     for i, shape in enumerate(scene.shapes):
         key = f"shape_{i:03d}"
         if shape.material not in bsdfs:
-            bsdfs[shape.material] = _bsdf(scene.materials[shape.material], materials)
+            bsdfs[shape.material] = _bsdf(scene.materials[shape.material], materials, spectral)
         d[key] = _shape_dict(mi, shape, key=key) | {"bsdf": bsdfs[shape.material]}
         meta[key] = ("surface", i, scene.materials[shape.material], None)
     for i, light in enumerate(scene.lights):
         key = f"light_{i:03d}"
         if light.type == "point":
             d[key] = {"type": "point", "position": list(light.position),
-                      "intensity": _rgb_spec(light.intensity)}
+                      "intensity": colour_spec(light.intensity, light.spectrum, spectral)}
         elif light.type == "spot":
-            d[key] = spot_emitter(mi, light)
+            d[key] = spot_emitter(mi, light, spectral)
         elif light.type == "directional":
             d[key] = {"type": "directional", "direction": list(light.direction),
-                      "irradiance": _rgb_spec(light.irradiance)}
+                      "irradiance": colour_spec(light.irradiance, light.spectrum, spectral)}
         elif light.type == "area":
             matrix = _object_matrix(light.shape)
             if area_lights == "area":
                 d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {
                     "bsdf": _BLACK,
-                    "emitter": {"type": "area", "radiance": _rgb_spec(light.radiance)}}
+                    "emitter": {"type": "area",
+                                "radiance": colour_spec(light.radiance, light.spectrum, spectral)}}
                 meta[key] = ("emitter", i, None, light.radiance)
             else:
                 d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {"bsdf": _BLACK}
@@ -404,7 +422,8 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
                     meta[key + CENTER_SUFFIX] = ("proxy", i, None, light.radiance)
         elif light.type == "constant" and area_lights == "area":
             # R1-R3 see the environment; R0 (center) does not: the Phong side's ambient
-            d[key] = {"type": "constant", "radiance": _rgb_spec(light.radiance)}
+            d[key] = {"type": "constant",
+                      "radiance": colour_spec(light.radiance, light.spectrum, spectral)}
         # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
         # for the indirect light that the path tracer computes.
     d = {k: _instantiate(mi, v) if isinstance(v, dict) else v for k, v in d.items()}

@@ -10,7 +10,14 @@ R2      true area lights     normalized Phong BSDF   full paths    indirect ligh
 R2T     true area lights     R2's, transparent parts full paths    refraction, Fresnel and caustics
                              as R3's dielectric                    of transparent surfaces
 R3      true area lights     physically based        full paths    Fresnel, microfacet shadowing
+R4      true area lights     R3's, with the scene's  full paths,   spectra instead of RGB triples
+                             spectra                 spectral
 ======  ===================  ======================  ============  ===============================
+
+R4 renders R3 in Mitsuba's spectral variant (:func:`compare.backend.spectral`,
+in this process) with every spectrum the scene file gives (reflectances,
+emission), the film developed to the same linear Rec.709 as the RGB rungs;
+it repeats R3 in a scene without spectra.
 
 Transparent materials (kt > 0) are Mitsuba's ``mask`` (opacity 1 - kt) over
 the Phong BSDF in R0-R2 (:mod:`compare.render.compile`): the Phong
@@ -40,13 +47,15 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Callable
 
+import numpy as np
+
 from compare.render.cache import Cache, render_key
 from compare.render.compile import compile_scene, own_shells, sphere_shells
 from compare.render.passes import Render, run_moment
 from compare.scene import Scene
 
 __all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
-           "Ladder", "Compiles", "render_matched", "has_transparency"]
+           "Ladder", "Compiles", "render_matched", "has_transparency", "has_spectra"]
 
 #: Mitsuba's default depth at which Russian roulette starts.
 RR_DEPTH = 5
@@ -69,6 +78,16 @@ def _sky(scene: Scene):
     return tuple(float(sum(l.radiance[c] for l in lights)) for c in range(3))
 
 
+def has_spectra(scene: Scene) -> bool:
+    """Some colour of the scene file is a spectrum (a material's or a light's)."""
+    return bool(any(m.spectra for m in scene.materials.values())
+                or any(getattr(l, "spectrum", None) is not None for l in scene.lights))
+
+
+def _no_spectra(scene: Scene) -> bool:
+    return not has_spectra(scene)
+
+
 def _opaque(scene: Scene) -> bool:
     return not has_transparency(scene)
 
@@ -85,7 +104,8 @@ class Rung:
     (:func:`~compare.render.compile.compile_scene`); ``integrator``:
     ``"matched"``, ``"direct"`` or ``"path"``; ``adds``: the effect it adds
     over the rung below; ``repeats``: the lower rung it equals when
-    ``repeats_when(scene)`` holds, ``repeat_reason`` says why.
+    ``repeats_when(scene)`` holds, ``repeat_reason`` says why; ``spectral``:
+    rendered in Mitsuba's spectral variant with the scene's spectra.
     """
 
     name: str
@@ -97,6 +117,7 @@ class Rung:
     repeats: str | None = None
     repeats_when: Callable | None = None
     repeat_reason: str = ""
+    spectral: bool = False
 
     def integrator_dict(self, scene: Scene) -> dict:
         """The Mitsuba integrator as data (for the cache key and the metadata);
@@ -122,6 +143,8 @@ RUNGS = (
          "Fresnel, microfacet shadowing", "R2T", _all_diffuse,
          "every material is diffuse with no physical override, and the Phong BSDF with "
          "ks = 0 is Lambertian"),
+    Rung("R4", "R4 spectral", "physical", "area", "path", "spectra instead of RGB triples",
+         "R3", _no_spectra, "the scene file gives no spectrum", spectral=True),
 )
 RUNG_NAMES = tuple(r.name for r in RUNGS)
 
@@ -184,6 +207,23 @@ class Ladder:
 
 def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Render:
     scene = compiles.scene
+    if rung.spectral:                  # its own compile, inside the spectral variant
+        from compare import backend
+
+        with backend.spectral() as mi:
+            compiled = compile_scene(scene, materials=rung.materials,
+                                     area_lights=rung.area_lights, spectral=True)
+            out = run_moment(compiled.mi_scene, rung.integrator_dict(scene), spp=spp, seed=seed,
+                             progress=progress, label=f"{scene.name} {rung.name}")
+            variant = mi.variant()
+        render = out.render({"renderer": "mitsuba", "rung": rung.name, "spectral_variant": variant,
+                             "integrator": rung.integrator_dict(scene), "materials": rung.materials,
+                             "area_lights": rung.area_lights, "gamut": "clipped at 0"})
+        # The film develops spectra to linear Rec.709; a colour outside its gamut
+        # (a saturated cyan under a spiky light) comes out with a negative channel,
+        # which no radiance image can hold: clipped at 0, as the RGB meaning of a
+        # spectrum is (compare.scene.load.colour_of). The XYZ moments are untouched.
+        return replace(render, image=np.maximum(render.image, 0.0))
     compiled = compiles.get(rung.materials, rung.area_lights)
     if rung.integrator == "matched":
         from compare.render.matched import MatchedDirectIntegrator
@@ -205,7 +245,7 @@ def _cached_rung(rung: Rung, compiles: Compiles, *, spp, seed, cache, progress):
     scene = compiles.scene
     key = render_key("rung", scene, spp=spp, seed=seed, materials=rung.materials,
                      area_lights=rung.area_lights, integrator=rung.integrator_dict(scene),
-                     matched=rung.integrator == "matched")
+                     matched=rung.integrator == "matched", spectral=rung.spectral)
     return cache.get_or_render(
         key, lambda: _render_rung(rung, compiles, spp=spp, seed=seed, progress=progress),
         extra={"scene": scene.name, "rung": rung.name})

@@ -126,9 +126,9 @@ CSV_METRICS = metric_keys()
 
 #: (key, title, colour-bar label, floor of the colour scale's top)
 ERROR_MAPS = (
-    ("absolute", "absolute error", "|test − R3|, mean over RGB, W m⁻² sr⁻¹", None),
+    ("absolute", "absolute error", "|test − R4|, mean over RGB, W m⁻² sr⁻¹", None),
     ("relative", "relative error",
-     f"|test − R3| / (R3 + {fmt(RELATIVE_ERROR_EPS)} W m⁻² sr⁻¹), mean over RGB", 0.01),
+     f"|test − R4| / (R4 + {fmt(RELATIVE_ERROR_EPS)} W m⁻² sr⁻¹), mean over RGB", 0.01),
     ("delta_e", "ΔE00", "ΔE00 (CIEDE2000) of the displayed images", 1.0),
     ("flip", "FLIP", "LDR-FLIP error of the displayed images", 0.01),
 )
@@ -406,7 +406,7 @@ def _map_vmax(values: list[np.ndarray], floor: float | None) -> tuple[float, boo
 
 
 def comparison_maps(c) -> tuple[dict, bool]:
-    """The per-pixel error maps of every Phong variant against R3, and whether
+    """The per-pixel error maps of every Phong variant against R4, and whether
     they came from the comparison.
 
     Returns ``({variant: {kind: array (H, W) float64}}, reused)`` with the
@@ -475,7 +475,7 @@ def _write_plots(c, folder: Path, maps: dict) -> dict:
     out["histogram_luminance"] = "plots/histogram_luminance.svg"
     plots.error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
                           symmetric=True,
-                          xlabel="signed luminance error, test − R3, W m⁻² sr⁻¹",
+                          xlabel="signed luminance error, test − R4, W m⁻² sr⁻¹",
                           title="Per-pixel signed luminance error")
     de = {labels[k]: maps[k]["delta_e"] for k in variants}
     out["histogram_delta_e"] = "plots/histogram_delta_e.svg"
@@ -640,6 +640,10 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "quality": c.quality, "camera": cam, "exposure": c.exposure, "ref_spp": ref_spp,
         "materials": materials, "lights": lights, "warnings": list(s.warnings),
         "origin": _origin(s),
+        "patches": [dict(r, rgb_R3=_short(tuple(r["rgb_R3"])), rgb_R4=_short(tuple(r["rgb_R4"])))
+                    for r in getattr(c, "patches", [])],
+        "patches_mean": (sum(r["delta_e"] for r in c.patches) / len(c.patches)
+                         if getattr(c, "patches", None) else None),
         "has_toml": has_toml, "cards": _image_cards(c, files), "image_data": image_data,
         "choices": choices, "default_a": "classic" if "classic" in files else choices[0]["key"],
         "default_b": _resolve(c, REFERENCE), "aspect": cam.width / cam.height,
@@ -672,6 +676,7 @@ def comparison_json(c) -> dict:
         "reference": REFERENCE, "headline": c.headline(),
         "metrics": c.metrics, "intervals": c.intervals, "noise": c.noise,
         "attribution": c.attribution, "regions": c.regions, "fitted_ambient": c.fitted_ambient,
+        "patches": getattr(c, "patches", []),
         "validation": c.validation, "skipped": c.skipped, "provenance": c.provenance,
         "timings": c.timings,
         "images": {k: {"label": e.label, "kind": e.kind, "same_as": e.same_as,
@@ -734,10 +739,10 @@ def _md_cell(x) -> str:
 
 
 def summary_markdown(comparisons, slugs=None) -> str:
-    """Markdown tables (metrics of every variant vs R3; attribution) ready to paste."""
+    """Markdown tables (metrics of every variant vs R4; attribution) ready to paste."""
     lines = []
     q = sorted({c.quality.name for c in comparisons})
-    lines.append("## Phong variants against the physical reference (R3)")
+    lines.append("## Phong variants against the physical reference (R4)")
     lines.append("")
     lines.append(f"Quality: {', '.join(q)}. Radiance metrics in W m⁻² sr⁻¹; "
                  "display metrics (PSNR, SSIM, ΔE00, FLIP) after each scene's exposure and "
@@ -772,7 +777,7 @@ def summary_markdown(comparisons, slugs=None) -> str:
         lines.append("")
         lines += [f"[{i}] undefined: {_md_cell(t)}  " for i, t in enumerate(notes, start=1)]
     lines.append("")
-    lines.append("## Attribution of the classic Phong error (P − R3), share of the summed step MSE")
+    lines.append("## Attribution of the classic Phong error (P − R4), share of the summed step MSE")
     lines.append("")
     if comparisons:
         steps = comparisons[0].attribution.steps

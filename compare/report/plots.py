@@ -327,13 +327,13 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
     """Bar chart (SVG) of an :class:`compare.analysis.attribution.Attribution`.
 
     Left: each step's signed energy (mean luminance of the step image,
-    W m⁻² sr⁻¹) with ±1 standard error where known, and the total P − R3 (the
+    W m⁻² sr⁻¹) with ±1 standard error where known, and the total P − R4 (the
     energies add up to it). Right: each step's share of the summed step MSE.
     Steps whose numbers are undefined (None / NaN: a scene without light)
     draw no bar and print a dash.
     """
     steps = list(attribution.steps)
-    rows = [(s.label, f"({s.definition})") for s in steps] + [("total", "(P − R3)")]
+    rows = [(s.label, f"({s.definition})") for s in steps] + [("total", "(P − R4)")]
     energies = [float(s.energy) if _finite(s.energy) else None for s in steps]
     energies.append(float(attribution.total_energy) if _finite(attribution.total_energy) else None)
     errs = [float(s.energy_stderr) if _finite(s.energy_stderr) else 0.0 for s in steps] + [0.0]
@@ -354,7 +354,7 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
     y0, y1 = top, top + row_h * len(rows)
     cv = Canvas(width, height, meta={"lc-plot": "attribution_bars"},
                 desc="attribution of the classic Phong error: energy and MSE share per step")
-    _title(cv, title or "What each effect contributes to the error of classic Phong vs R3")
+    _title(cv, title or "What each effect contributes to the error of classic Phong vs R4")
 
     lo = min([0.0] + [e - d for e, d in zip(energies, errs) if e is not None])
     hi = max([0.0] + [e + d for e, d in zip(energies, errs) if e is not None])
@@ -628,5 +628,5 @@ def plot_sweep(result, path, *, logx: bool = False):
     rows = [{"value": r["value"], "total": r["total_rmse"],
              **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
     return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
-                       title=f"{result.scene}: classic Phong vs R3, by attribution step",
+                       title=f"{result.scene}: classic Phong vs R4, by attribution step",
                        logx=logx)

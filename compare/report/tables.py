@@ -77,9 +77,9 @@ def metrics_table(results: dict, intervals: dict | None = None) -> str:
 
 
 def variants_table(comparison) -> str:
-    """Every Phong variant against R3: the :data:`VARIANT_COLUMNS` metrics side by side."""
+    """Every Phong variant against R4: the :data:`VARIANT_COLUMNS` metrics side by side."""
     notes = _Notes()
-    head = f"{'variant vs R3':<30}" + "".join(f"{metric(k).short:>14}" for k in VARIANT_COLUMNS)
+    head = f"{'variant vs R4':<30}" + "".join(f"{metric(k).short:>14}" for k in VARIANT_COLUMNS)
     lines = [head, "-" * len(head)]
     for key, results in comparison.metrics.items():
         label = comparison.images[key].label
@@ -99,7 +99,7 @@ def attribution_table(attribution) -> str:
                      f"{fmt(s.energy_stderr, 2):>9} {pct(s.energy_share):>9} "
                      f"{pct(s.mse_share):>9} {fmt(s.noise_rmse, 2):>9}"
                      f"{'' if s.beyond_noise else '  (within noise)'}")
-    lines.append(f"{'total (P - R3)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
+    lines.append(f"{'total (P - R4)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
                  f"{signed(attribution.total_energy):>11}")
     lines.append(f"ambient recovers {pct(attribution.ambient_recovers)} of the missing indirect "
                  f"energy; indirect RMSE with ambient: "
@@ -129,6 +129,25 @@ def ambient_table(fitted) -> str:
             f"fitted {fmt(fitted.rmse_fitted)}  (what is left no constant can model)")
 
 
+def patches_table(rows) -> str:
+    """Per patch: mean radiance of R3 (RGB rendering) and R4 (spectral), their
+    CIEDE2000 and the Delta E the spectra predict (:mod:`compare.analysis.patches`)."""
+    head = (f"{'patch':<40} {'pixels':>6}  {'R3 (RGB) r, g, b':<24} {'R4 (spectral) r, g, b':<24}"
+            f" {'ΔE00':>6} {'predicted':>9}")
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        def rgb(v):
+            return ", ".join(f"{x:.4f}" for x in v)
+        pred = fmt(r["predicted_delta_e"]) if r["predicted_delta_e"] is not None else "—"
+        lines.append(f"{r['patch'][:40]:<40} {r['pixels']:>6}  {rgb(r['rgb_R3']):<24} "
+                     f"{rgb(r['rgb_R4']):<24} {fmt(r['delta_e']):>6} {pred:>9}")
+    if rows:
+        mean = sum(r["delta_e"] for r in rows) / len(rows)
+        lines.append(f"mean ΔE00 {fmt(mean)} over {len(rows)} patches; ΔE00 of the display images "
+                     "at the scene's exposure, RGB (R3) against spectral (R4) rendering")
+    return "\n".join(lines)
+
+
 def comparison_text(c) -> str:
     """The whole ``lighting-compare compare`` printout for one comparison."""
     p = c.provenance
@@ -138,14 +157,17 @@ def comparison_text(c) -> str:
         "",
         variants_table(c),
         "",
-        "attribution of the classic Phong image's error against R3 (physical reference):",
+        "attribution of the classic Phong image's error against R4 (physical reference):",
         attribution_table(c.attribution),
         "",
-        "regions (classic Phong vs R3):",
+        "regions (classic Phong vs R4):",
         regions_table(c.regions),
         "",
         ambient_table(c.fitted_ambient),
     ]
+    if getattr(c, "patches", None):
+        parts += ["", "per patch, RGB rendering (R3) against spectral rendering (R4):",
+                  patches_table(c.patches)]
     if c.validation is not None:
         parts += ["", f"validation, normalized Phong vs R0: {c.validation.verdict}"]
     return "\n".join(parts)
@@ -158,7 +180,7 @@ def format_sweep(result) -> str:
 
     keys = STEP_KEYS
     head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
-    lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R3, "
+    lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R4, "
              "and of each attribution step", head, "-" * len(head)]
     for row in result.rows:
         lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "

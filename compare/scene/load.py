@@ -27,7 +27,7 @@ import hashlib
 import math
 import os
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -174,6 +174,24 @@ def _resolve_files(value, folder: Path, where: str, problems: list):
     return value
 
 
+def colour_of(raw: dict, key: str, where: str, role: str, problems: list, default=0.0):
+    """(RGB, Spectrum or None) of colour field ``key`` of table ``raw``: a
+    number or triple as given, or a spectrum table (:mod:`compare.scene.spectra`)
+    and its one RGB meaning, clamped at 0 (a Rec.709 triple cannot hold a
+    colour outside the gamut, such as the cyan patch's -0.0006 red)."""
+    value = raw.get(key, default)
+    if not isinstance(value, dict):
+        return rgb3(value), None
+    from compare.scene.spectra import SpectrumError, parse_spectrum, spectrum_rgb
+
+    try:
+        spectrum = parse_spectrum(value, role)
+    except SpectrumError as exc:
+        problems.append(exc.at(f"{where}.{key}"))
+        return (0.0, 0.0, 0.0), None
+    return tuple(max(0.0, c) for c in spectrum_rgb(spectrum)), spectrum
+
+
 def _rounded(values) -> list:
     return [round(v, 6) for v in values]
 
@@ -258,7 +276,7 @@ def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
         problems.append(f"{where}.spot_exponent: found {raw['spot_exponent']} with falloff "
                         f"{falloff!r}, expected it only with falloff = 'opengl'")
     return SpotLight(tuple(map(float, position)), tuple(float(x) for x in axis / np.linalg.norm(axis)),
-                     rgb3(raw["intensity"]), cutoff, beam, falloff,
+                     (0.0, 0.0, 0.0), cutoff, beam, falloff,
                      float(raw.get("spot_exponent", 0.0)), _attenuation(raw, where, problems))
 
 
@@ -285,22 +303,30 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
     materials = {}
     for mname, raw in data["materials"].items():
         texture = kd_max = None
-        if isinstance(raw["kd"], dict):
-            found = _texture(raw["kd"], f"materials.{mname}.kd", folder, problems)
+        at = f"materials.{mname}"
+        spectra = {}
+        if isinstance(raw["kd"], dict) and "texture" in raw["kd"]:
+            found = _texture(raw["kd"], f"{at}.kd", folder, problems)
             if found is None:
                 continue
             texture, kd, kd_max = found
         else:
-            kd = rgb3(raw["kd"])
-        ks = rgb3(raw.get("ks", 0.0))
+            kd, spectra["kd"] = colour_of(raw, "kd", at, "reflectance", problems)
+        ks, spectra["ks"] = colour_of(raw, "ks", at, "reflectance", problems)
+        ka = kd
+        if "ka" in raw:
+            ka, spectra["ka"] = colour_of(raw, "ka", at, "reflectance", problems)
+        elif texture is None:
+            spectra["ka"] = spectra["kd"]
+        spectra = {k: v for k, v in spectra.items() if v is not None}
         physical = raw.get("physical")
         if physical is not None and folder is not None:
             physical = _resolve_files(physical, folder, f"materials.{mname}.physical", problems)
-        mat = Material(mname, kd, ks, rgb3(raw["ka"]) if "ka" in raw else kd,
+        mat = Material(mname, kd, ks, ka,
                        float(raw.get("shininess", 1.0)), physical,
                        float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)),
                        texture, kd_max, texture is not None and "ka" not in raw,
-                       bool(raw.get("twosided", True)))
+                       bool(raw.get("twosided", True)), spectra)
         if not mat.energy_conserving:
             warnings.append(_energy_warning(mat))
         _check_physical(mat, f"materials.{mname}.physical", problems)
@@ -316,29 +342,37 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
     lights = []
     for i, raw in enumerate(data["lights"]):
         kind = raw["type"]
+        at = f"lights[{i}]"
         if kind == "point":
-            lights.append(PointLight(tuple(map(float, raw["position"])), rgb3(raw["intensity"]),
-                                     _attenuation(raw, f"lights[{i}]", problems)))
+            intensity, spectrum = colour_of(raw, "intensity", at, "emission", problems)
+            lights.append(PointLight(tuple(map(float, raw["position"])), intensity,
+                                     _attenuation(raw, at, problems), spectrum=spectrum))
         elif kind == "spot":
-            spot = _spot(raw, f"lights[{i}]", problems)
+            spot = _spot(raw, at, problems)
             if spot is not None:
-                lights.append(spot)
+                intensity, spectrum = colour_of(raw, "intensity", at, "emission", problems)
+                lights.append(replace(spot, intensity=intensity, spectrum=spectrum))
         elif kind == "directional":
             d = np.asarray(raw["direction"], dtype=float)
             if np.linalg.norm(d) == 0:
                 problems.append(f"lights[{i}].direction: found [0, 0, 0], expected a non-zero vector")
                 continue
-            lights.append(DirectionalLight(tuple(d / np.linalg.norm(d)), rgb3(raw["irradiance"])))
+            irradiance, spectrum = colour_of(raw, "irradiance", at, "emission", problems)
+            lights.append(DirectionalLight(tuple(d / np.linalg.norm(d)), irradiance,
+                                           spectrum=spectrum))
         elif kind == "area":
             if raw["shape"]["type"] not in EMITTER_SHAPES:
                 problems.append(f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
                                 f"one of {', '.join(map(repr, EMITTER_SHAPES))} for an area light")
             shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems, meshes)
-            lights.append(AreaLight(shape, rgb3(raw["radiance"])))
+            radiance, spectrum = colour_of(raw, "radiance", at, "emission", problems)
+            lights.append(AreaLight(shape, radiance, spectrum=spectrum))
         elif kind == "ambient":
-            lights.append(AmbientLight(rgb3(raw["Ia"])))
+            ia, spectrum = colour_of(raw, "Ia", at, "emission", problems)
+            lights.append(AmbientLight(ia, spectrum=spectrum))
         elif kind == "constant":
-            lights.append(ConstantLight(rgb3(raw["radiance"])))
+            radiance, spectrum = colour_of(raw, "radiance", at, "emission", problems)
+            lights.append(ConstantLight(radiance, spectrum=spectrum))
 
     camera = _camera(data["camera"], problems)
     if problems:

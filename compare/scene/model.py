@@ -80,7 +80,10 @@ class Material:
     kd_max: RGB | None = None
     ka_texture: bool = False
     twosided: bool = True
+    spectra: dict = field(default_factory=dict)
 
+    # ``spectra``: {"kd" | "ks" | "ka": Spectrum} where the scene file gives a
+    # spectrum (compare.scene.spectra); the field itself is then its RGB meaning.
     # ``twosided`` False: the ``physical`` BSDF is rendered as given (an imported
     # scene's own BSDF, one-sided where the user's is), not wrapped in twosided
     # nor blended with a dielectric; the Phong side stays two-sided.
@@ -148,6 +151,7 @@ class PointLight:
     intensity: RGB
     attenuation: tuple | None = None
     type: str = "point"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -172,6 +176,7 @@ class SpotLight:
     spot_exponent: float = 0.0
     attenuation: tuple | None = None
     type: str = "spot"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -182,6 +187,7 @@ class DirectionalLight:
     direction: tuple
     irradiance: RGB
     type: str = "directional"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -192,6 +198,7 @@ class AreaLight:
     shape: Shape
     radiance: RGB
     type: str = "area"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -200,6 +207,7 @@ class AmbientLight:
 
     ia: RGB
     type: str = "ambient"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -212,6 +220,7 @@ class ConstantLight:
 
     radiance: RGB
     type: str = "constant"
+    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)

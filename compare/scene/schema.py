@@ -60,6 +60,16 @@ def _rgb(minimum=0.0, maximum=None):
 
 
 _COEFF = _rgb(0.0, 1.0)
+#: A spectrum where a colour may go (compare.scene.spectra checks its content):
+#: sampled values, a named measured reflectance or a named illuminant.
+SPECTRUM_FORM = {"type": "object", "anyOf": [{"required": ["wavelengths"]},
+                                             {"required": ["colorchecker"]},
+                                             {"required": ["illuminant"]}]}
+
+
+def _colour(base):
+    """A colour schema that also takes a spectrum table."""
+    return {"anyOf": [*base["anyOf"], SPECTRUM_FORM]}
 _TRANSFORM = {
     "type": "array",
     "items": {
@@ -145,20 +155,22 @@ _ATTENUATION = _vec3(minimum=0)
 _ANGLE = {"type": "number", "exclusiveMinimum": 0, "maximum": 90}
 
 _LIGHTS = {
-    "point": ({"position": _vec3(), "intensity": _rgb(), "attenuation": _ATTENUATION},
+    "point": ({"position": _vec3(), "intensity": _colour(_rgb()), "attenuation": _ATTENUATION},
               ["position", "intensity"]),
-    "spot": ({"position": _vec3(), "direction": _vec3(), "target": _vec3(), "intensity": _rgb(),
+    "spot": ({"position": _vec3(), "direction": _vec3(), "target": _vec3(),
+              "intensity": _colour(_rgb()),
               "cutoff_angle": _ANGLE, "beam_width": _ANGLE,
               "falloff": {"enum": ["mitsuba", "opengl"]},
               "spot_exponent": {"type": "number", "minimum": 0},
               "attenuation": _ATTENUATION},
              ["position", "intensity"]),
-    "directional": ({"direction": _vec3(), "irradiance": _rgb()}, ["direction", "irradiance"]),
-    "area": ({"shape": _shape_schema(with_material=False), "radiance": _rgb()},
+    "directional": ({"direction": _vec3(), "irradiance": _colour(_rgb())},
+                    ["direction", "irradiance"]),
+    "area": ({"shape": _shape_schema(with_material=False), "radiance": _colour(_rgb())},
              ["shape", "radiance"]),
-    "ambient": ({"Ia": _rgb()}, ["Ia"]),
+    "ambient": ({"Ia": _colour(_rgb())}, ["Ia"]),
     # a uniform environment of radiance Le (Mitsuba's constant): the Phong side's ambient
-    "constant": ({"radiance": _rgb()}, ["radiance"]),
+    "constant": ({"radiance": _colour(_rgb())}, ["radiance"]),
 }
 LIGHT_TYPES = tuple(_LIGHTS)
 
@@ -246,7 +258,8 @@ SCHEMA = {
                 "type": "object", "additionalProperties": False,
                 "required": ["kd"],
                 "properties": {
-                    "kd": {"anyOf": [_COEFF, _TEXTURE]}, "ks": _COEFF, "ka": _COEFF,
+                    "kd": {"anyOf": [*_COEFF["anyOf"], _TEXTURE, SPECTRUM_FORM]},
+                    "ks": _colour(_COEFF), "ka": _colour(_COEFF),
                     "shininess": {"type": "number", "minimum": 0},
                     "transmission": {"type": "number", "minimum": 0, "maximum": 1},
                     "twosided": {"type": "boolean"},

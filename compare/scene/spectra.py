@@ -47,13 +47,15 @@ in its place:
 - RGB: ``M_709 XYZ`` with ``M_709`` the XYZ -> RGB matrix of
   ``colour.RGB_COLOURSPACES["ITU-R BT.709"]``; no chromatic adaptation.
 - Emission: ``XYZ = sum S(λ) cmf(λ) / sum ȳ(λ)``, ``rgb = M_709 XYZ``. An
-  equal-energy spectrum S = 1 has Y = 1. This is how Mitsuba 3's spectral
-  film normalises: its ``spectrum_to_xyz`` multiplies the CIE curves by
-  ``MI_CIE_Y_NORMALIZATION = 1 / 106.7502593994140625``, "so that a
+  equal-energy spectrum S = 1 has Y = 1. This is the normalisation Mitsuba 3's
+  spectral film intends: its ``spectrum_to_xyz`` multiplies the CIE curves by
+  ``MI_CIE_Y_NORMALIZATION = 1 / 106.7502593994140625`` "to ensure that a
   unit-valued spectrum integrates to a luminance of 1.0" (Mitsuba's
-  ``include/mitsuba/core/spectrum.h``; 106.75 is ∫ȳ of Mitsuba's own 5 nm
-  table, colour-science's 1 nm table gives 106.857, so each normalises its
-  own curves and E = 1 has Y = 1 in both).
+  ``include/mitsuba/core/spectrum.h``). Measured on Mitsuba 3.9.1, its own
+  ȳ (``mi.cie1931_y``) integrates to 106.857 over 360-830 nm, as
+  colour-science's does, so a spectral render of S converges to
+  :func:`mitsuba_spectral_gain` = 106.857 / 106.750 = 1.0010 times this RGB
+  (a unit emitter renders at Y = 1.0010; a test measures it).
 - Reflectance: against the equal-energy white E, per channel,
   ``rgb = (M_709 XYZ_E(R)) / (M_709 XYZ_E(1))`` with
   ``XYZ_E(R) = sum R(λ) cmf(λ) / sum ȳ(λ)``, so a flat reflectance ρ over
@@ -81,10 +83,13 @@ Mitsuba
 :func:`mitsuba_spectrum` gives the ``mi.load_dict`` form
 ``{"type": "spectrum", "value": [(wavelength, value), ...]}`` (Mitsuba 3's
 documented dictionary form for wavelength-value pairs), restricted to
-360-830 nm. In spectral variants Mitsuba makes a ``regular`` or ``irregular``
-spectrum of it; in RGB variants it pre-integrates it to an ``srgb`` colour
-itself, which agrees with :func:`spectrum_rgb` to about 1e-3 (its coarser
-tables).
+360-830 nm: for the spectral variants only. There Mitsuba makes a ``regular``
+or ``irregular`` spectrum of it that evaluates to exactly :meth:`Spectrum.at`.
+Mitsuba's RGB variants pre-integrate such a dictionary themselves: an
+emission as :func:`spectrum_rgb` does (to 0.2 %), but a reflectance under
+D65 rather than E (up to 0.04 apart on the ColorChecker; measured on 3.9.1).
+RGB scenes therefore get ``{"type": "rgb", "value": spectrum_rgb(s)}``, never
+this dictionary.
 
 Errors are :class:`SpectrumError` (a ``ValueError``), one line without the
 field path, which the caller prefixes (:meth:`SpectrumError.at`).
@@ -106,6 +111,7 @@ __all__ = [
     "FORM_KEYS",
     "WAVELENGTH_RANGE",
     "CIE_RANGE",
+    "MITSUBA_CIE_Y_NORMALIZATION",
     "LUMINANCE_WEIGHTS",
     "COLORCHECKER_DATASET",
     "COLORCHECKER_NAMES",
@@ -116,6 +122,7 @@ __all__ = [
     "spectrum_xyz",
     "spectrum_rgb",
     "luminance",
+    "mitsuba_spectral_gain",
     "product_spectrum",
     "rgb_error_prediction",
     "predicted_delta_e",
@@ -145,6 +152,9 @@ _FORMS_HINT = ("{ wavelengths = [...], values = [...] } (optional scale), "
 WAVELENGTH_RANGE = (300.0, 900.0)
 #: The range integrated and the range Mitsuba samples (MI_CIE_MIN, MI_CIE_MAX), nm.
 CIE_RANGE = (360.0, 830.0)
+#: Mitsuba 3's ``MI_CIE_Y_NORMALIZATION`` (include/mitsuba/core/spectrum.h): its
+#: spectral film's XYZ = MI_CIE_Y_NORMALIZATION x the integral of S against its CIE curves.
+MITSUBA_CIE_Y_NORMALIZATION = 1.0 / 106.7502593994140625
 #: Mitsuba's ``mi.luminance`` weights on linear Rec.709 (the project's luminance;
 #: equal to ``compare.analysis.metrics.LUMINANCE_WEIGHTS``).
 LUMINANCE_WEIGHTS = (0.212671, 0.715160, 0.072169)
@@ -305,6 +315,8 @@ def _describe(value) -> str:
         return "a list"
     if value is None:
         return "nothing"
+    if isinstance(value, (int, np.integer)):
+        return f"{value!r} (an integer)"
     return f"{value!r} (a {type(value).__name__})"
 
 
@@ -315,7 +327,7 @@ def _number(value, key: str) -> float:
     try:
         x = float(value)
     except OverflowError:
-        x = math.inf if value > 0 else -math.inf
+        raise SpectrumError("found an integer too large for a float, expected a finite number", key) from None
     if not math.isfinite(x):
         raise SpectrumError(f"found {value!r}, expected a finite number", key)
     if abs(x) > _FLOAT32_MAX:
@@ -352,15 +364,13 @@ def _suggest(name: str, names, n: int = 5) -> list:
     return seen[:n]
 
 
-def _lookup(name, names, key: str, what: str) -> str:
+def _lookup(name, names, key: str, what: str):
+    """``(the name as spelt in names, [])`` for a case-insensitive hit, else
+    ``(None, close names)``."""
     if not isinstance(name, str):
         raise SpectrumError(f"found {_describe(name)}, expected the name of {what}", key)
-    by_lower = {nm.lower(): nm for nm in names}
-    hit = by_lower.get(name.strip().lower())
-    if hit is not None:
-        return hit
-    close = _suggest(name, names)
-    return close  # the caller words the message
+    hit = {nm.lower(): nm for nm in names}.get(name.strip().lower())
+    return (hit, []) if hit is not None else (None, _suggest(name, names))
 
 
 def _form(raw: dict) -> str:
@@ -453,11 +463,13 @@ def _parse_colorchecker(raw: dict, role: str) -> Spectrum:
         raise SpectrumError(f"found {{ colorchecker = {name!r} }} where an emission spectrum goes; "
                             "a ColorChecker patch is a reflectance: use { illuminant = ..., Y = ... } "
                             "or a sampled spectrum here")
-    hit = _lookup(name, COLORCHECKER_NAMES, "colorchecker", "a ColorChecker patch")
-    if isinstance(hit, list):
-        hint = f" (did you mean {', '.join(repr(n) for n in hit)}?)" if hit else ""
-        raise SpectrumError(f"found {name!r}{hint}, expected one of the 24 patches of colour-science's "
-                            f"{COLORCHECKER_DATASET!r} ColorChecker: {', '.join(COLORCHECKER_NAMES)}",
+    hit, close = _lookup(name, COLORCHECKER_NAMES, "colorchecker", "a ColorChecker patch")
+    if hit is None:
+        what = f"one of the 24 patches of colour-science's {COLORCHECKER_DATASET!r} ColorChecker"
+        if close:
+            raise SpectrumError(f"found {name!r} (did you mean {', '.join(repr(n) for n in close)}?), "
+                                f"expected {what}", "colorchecker")
+        raise SpectrumError(f"found {name!r}, expected {what}: {', '.join(COLORCHECKER_NAMES)}",
                             "colorchecker")
     return _colorchecker(hit)
 
@@ -469,9 +481,9 @@ def _parse_illuminant(raw: dict, role: str) -> Spectrum:
                             "is an emission spectrum: use { colorchecker = ... } or a sampled spectrum "
                             "with values in [0, 1] here")
     names = illuminant_names()
-    hit = _lookup(name, names, "illuminant", "an illuminant")
-    if isinstance(hit, list):
-        hint = f" (close names: {', '.join(hit)})" if hit else ""
+    hit, close = _lookup(name, names, "illuminant", "an illuminant")
+    if hit is None:
+        hint = f" (close names: {', '.join(close)})" if close else ""
         raise SpectrumError(f"found {name!r}{hint}, expected one of colour-science's {len(names)} "
                             "illuminants (colour.SDS_ILLUMINANTS), e.g. A, D65, E, FL1-FL12, LED-B1",
                             "illuminant")
@@ -541,6 +553,16 @@ def luminance(rgb) -> float:
     return float(np.dot(LUMINANCE_WEIGHTS, np.asarray(rgb, dtype=np.float64)))
 
 
+def mitsuba_spectral_gain() -> float:
+    """What Mitsuba's spectral film makes of this module's emission RGB:
+    ``sum ȳ x MITSUBA_CIE_Y_NORMALIZATION`` = 1.0010 (its ȳ integrates to
+    106.857, as colour-science's 1 nm table does, but it divides by 106.750).
+    A spectral render of S converges to this times :func:`spectrum_rgb` (S),
+    up to Mitsuba's XYZ -> sRGB matrix, which differs from colour-science's
+    BT.709 matrix in the fourth decimal."""
+    return _observer()[2] * MITSUBA_CIE_Y_NORMALIZATION
+
+
 def product_spectrum(r: Spectrum, e: Spectrum) -> Spectrum:
     """R(λ) S(λ) of a reflectance and an emission, as an emission.
 
@@ -605,6 +627,6 @@ def mitsuba_spectrum(s: Spectrum) -> dict:
     ends = [w for w in (lo, hi) if wl[0] <= w <= wl[-1]]
     grid = np.union1d(inside, ends)
     if grid.size < 2:
-        grid = np.array(CIE_RANGE)
+        return {"type": "spectrum", "value": [(lo, 0.0), (hi, 0.0)]}
     values = s.at(grid)
     return {"type": "spectrum", "value": [(float(w), float(v)) for w, v in zip(grid, values)]}

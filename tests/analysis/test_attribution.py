@@ -12,7 +12,7 @@ from compare.analysis.attribution import (STEPS, Step, StepSpec, attribute, ener
 
 def _images(seed=0, shape=(12, 10, 3)):
     rng = np.random.default_rng(seed)
-    names = ("P", "P0", "R0", "R1", "R2", "R2T", "R3")
+    names = ("P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4")
     return {n: rng.uniform(0.0, 2.0, shape) for n in names}
 
 
@@ -35,10 +35,11 @@ def test02_known_steps():
     r0 = r1 + 0.05           # area: R0 - R1 = +0.05
     p0 = r0.copy()           # model: 0
     p = p0 + 0.3             # ambient: +0.3
-    a = attribute({"P": p, "P0": p0, "R0": r0, "R1": r1, "R2": r2, "R2T": r2t, "R3": r3})
+    a = attribute({"P": p, "P0": p0, "R0": r0, "R1": r1, "R2": r2, "R2T": r2t, "R3": r3, "R4": r3})
     got = {s.key: s.energy for s in a.steps}
     assert got == pytest.approx({"model": 0.0, "area": 0.05, "indirect": -0.4,
-                                 "transparency": -0.02, "material": 0.1, "ambient": 0.3}, abs=1e-12)
+                                 "transparency": -0.02, "material": 0.1, "spectra": 0.0,
+                                 "ambient": 0.3}, abs=1e-12)
     assert a.step("indirect").rmse == pytest.approx(0.4)
     assert a.ambient_recovers == pytest.approx(0.75)
     assert a.indirect_rmse_after_ambient == pytest.approx(0.1)
@@ -51,7 +52,7 @@ def test03_mask_and_empty_mask():
     mask[2:5, 3:7] = True
     a = attribute(images, mask=mask)
     assert a.pixels == 12
-    assert a.total_energy == pytest.approx(energy((images["P"] - images["R3"])[2:5, 3:7]))
+    assert a.total_energy == pytest.approx(energy((images["P"] - images["R4"])[2:5, 3:7]))
     with pytest.raises(ValueError, match="empty"):
         attribute(images, mask=np.zeros((12, 10), bool))
 
@@ -127,13 +128,14 @@ def test06_noise_aware_steps():
     base = np.full(shape, 0.5)
     sigma = 0.01
     noisy = base + rng.normal(0.0, sigma, shape[:2])[..., None]   # grey noise: same in Y
-    images = {"P": base, "P0": base, "R0": base, "R1": base, "R2": noisy, "R2T": noisy, "R3": noisy}
-    var = {k: np.full(shape[:2], sigma ** 2 if k in ("R2", "R2T", "R3") else 0.0)
-           for k in ("R0", "R1", "R2", "R2T", "R3")}
+    images = {"P": base, "P0": base, "R0": base, "R1": base, "R2": noisy, "R2T": noisy, "R3": noisy,
+              "R4": noisy}
+    var = {k: np.full(shape[:2], sigma ** 2 if k in ("R2", "R2T", "R3", "R4") else 0.0)
+           for k in ("R0", "R1", "R2", "R2T", "R3", "R4")}
     a = attribute(images, variances=var)
     assert not a.step("indirect").beyond_noise            # R1 - R2: noise only
     assert a.step("indirect").noise_rmse == pytest.approx(sigma)
-    shifted = dict(images, R2=noisy + 0.05, R2T=noisy + 0.05, R3=noisy + 0.05)
+    shifted = dict(images, R2=noisy + 0.05, R2T=noisy + 0.05, R3=noisy + 0.05, R4=noisy + 0.05)
     assert attribute(shifted, variances=var).step("indirect").beyond_noise
     # Phong - Phong: no noise known; P == P0 here, so the step is exactly 0
     assert a.step("ambient").noise_rmse is None and a.step("ambient").rmse == 0.0
@@ -166,7 +168,8 @@ def test07_an_exactly_zero_step_is_never_beyond_noise():
     im = {k: rng.uniform(0.2, 1.0, shape) for k in ("P", "P0", "R0", "R2", "R3")}
     im["R1"] = im["R0"]
     im["R2T"] = im["R2"]
-    for variances in (None, {k: np.full(shape[:2], 1e-4) for k in ("R0", "R1", "R2", "R2T", "R3")}):
+    im["R4"] = im["R3"]
+    for variances in (None, {k: np.full(shape[:2], 1e-4) for k in ("R0", "R1", "R2", "R2T", "R3", "R4")}):
         area = attribute(im, variances=variances).step("area")
         assert area.rmse == 0.0 and area.energy == 0.0 and not area.beyond_noise
 
@@ -203,10 +206,11 @@ def test09_steps_are_a_registry_of_step_specs():
     assert all(isinstance(spec, StepSpec) for spec in STEPS)
     assert [(s.key, s.definition) for s in STEPS] == [
         ("model", "P0 - R0"), ("area", "R0 - R1"), ("indirect", "R1 - R2"),
-        ("transparency", "R2 - R2T"), ("material", "R2T - R3"), ("ambient", "P - P0")]
+        ("transparency", "R2 - R2T"), ("material", "R2T - R3"), ("spectra", "R3 - R4"),
+        ("ambient", "P - P0")]
     assert [s.label for s in STEPS] == ["model mismatch", "soft shadows and light extent",
                                         "indirect light", "transparency (dielectric)",
-                                        "material model", "ambient term"]
+                                        "material model", "spectra vs RGB", "ambient term"]
     assert [f.name for f in dataclasses.fields(StepSpec)] == ["key", "label", "minuend", "subtrahend"]
     with pytest.raises(dataclasses.FrozenInstanceError):
         STEPS[0].minuend = "P"
@@ -216,8 +220,8 @@ def test09_steps_are_a_registry_of_step_specs():
     np.testing.assert_array_equal(diffs["model"], images["P0"] - images["R0"])
     np.testing.assert_array_equal(diffs["ambient"], images["P"] - images["P0"])
     assert all(d.dtype == np.float64 for d in diffs.values())
-    # the telescoping sum: the steps add up to the total P - R3
-    np.testing.assert_allclose(sum(diffs.values()), images["P"] - images["R3"], rtol=0, atol=1e-12)
+    # the telescoping sum: the steps add up to the total P - R4
+    np.testing.assert_allclose(sum(diffs.values()), images["P"] - images["R4"], rtol=0, atol=1e-12)
     a = attribute(images)
     for spec in STEPS:
         assert a.step(spec.key).rmse == pytest.approx(rmse_of(diffs[spec.key]), rel=1e-12)
@@ -231,13 +235,13 @@ def test09_attribute_reads_the_registry(monkeypatch):
     monkeypatch.setattr(A, "STEPS", (StepSpec("indirect", "indirect light", "R1", "R2"),
                                      StepSpec("ambient", "ambient term", "P", "P0"),
                                      StepSpec("rest", "everything else", "P0", "R1"),
-                                     StepSpec("material", "material model", "R2", "R3")))
+                                     StepSpec("material", "material model", "R2", "R4")))
     a = attribute(images)
     assert [s.key for s in a.steps] == ["indirect", "ambient", "rest", "material"]
     assert a.step("rest").definition == "P0 - R1"
     assert sum(s.energy for s in a.steps) == pytest.approx(a.total_energy, rel=1e-12)
     assert a.ambient_recovers is not None
-    monkeypatch.setattr(A, "STEPS", (StepSpec("all", "everything", "P", "R3"),))
+    monkeypatch.setattr(A, "STEPS", (StepSpec("all", "everything", "P", "R4"),))
     one = attribute(images)
     assert [s.key for s in one.steps] == ["all"] and one.step("all").energy_share == pytest.approx(1.0)
     assert one.ambient_recovers is None and one.indirect_rmse_after_ambient is None
@@ -248,7 +252,7 @@ def test10_energy_share_undefined_when_the_total_cancels():
     (None), not 1e10; a small but real total keeps its shares."""
     shape = (4, 4, 3)
     r3 = np.full(shape, 1.0)
-    im = {"R3": r3, "R2T": r3 + 0.5, "R2": r3 + 0.5, "R1": r3 + 0.5, "R0": r3 + 0.5, "P0": r3 + 0.5,
+    im = {"R4": r3, "R3": r3, "R2T": r3 + 0.5, "R2": r3 + 0.5, "R1": r3 + 0.5, "R0": r3 + 0.5, "P0": r3 + 0.5,
           "P": r3 + 0.0}
     a = attribute(im)
     assert abs(a.total_energy) < 1e-15

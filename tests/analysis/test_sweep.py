@@ -22,7 +22,8 @@ PLANE = SCENES / "lambert_plane.toml"
 
 def test01_step_keys_are_the_registrys():
     assert sweep.STEP_KEYS == tuple(s.key for s in STEPS)
-    assert sweep.STEP_KEYS == ("model", "area", "indirect", "transparency", "material", "ambient")
+    assert sweep.STEP_KEYS == ("model", "area", "indirect", "transparency", "material", "spectra",
+                               "ambient")
 
 
 @pytest.mark.parametrize("text, values", [

@@ -22,11 +22,11 @@ def _tiny(name, spp=8, scale=4):
 
 def test01_aliases():
     plane = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "lambert_plane.toml"))}
-    assert plane == {"R0": None, "R1": "R0", "R2": None, "R2T": "R2", "R3": "R2T"}
+    assert plane == {"R0": None, "R1": "R0", "R2": None, "R2T": "R2", "R3": "R2T", "R4": "R3"}
     box = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "cornell_box.toml"))}
-    assert box == {"R0": None, "R1": None, "R2": None, "R2T": "R2", "R3": None}
+    assert box == {"R0": None, "R1": None, "R2": None, "R2T": "R2", "R3": None, "R4": "R3"}
     glass = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "glass_sphere.toml"))}
-    assert glass == {"R0": None, "R1": None, "R2": None, "R2T": None, "R3": None}
+    assert glass == {"R0": None, "R1": None, "R2": None, "R2T": None, "R3": None, "R4": "R3"}
 
 
 def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
@@ -39,7 +39,7 @@ def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
     # The attribution then has a soft-shadow step of exactly 0, not beyond noise.
     from compare.analysis.attribution import attribute
 
-    images = {n: ladder.renders[n].image for n in ("R0", "R1", "R2", "R2T", "R3")}
+    images = {n: ladder.renders[n].image for n in ("R0", "R1", "R2", "R2T", "R3", "R4")}
     variances = {n: ladder.renders[n].variance_of_mean_xyz()[..., 1] for n in images}
     step = attribute({"P": images["R0"], "P0": images["R0"], **images},
                      variances=variances).step("area")

@@ -198,3 +198,21 @@ def test07_a_mesh_light_shines_through_a_transparent_surface():
     ra, rb = (render_ladder(s, spp=16, rungs=("R0",)).renders["R0"].image for s in (mesh, rect))
     np.testing.assert_allclose(ra, rb, rtol=1e-3, atol=1e-6)
     assert np.all(ra[shadow].sum(-1) > 0)
+
+
+def test08_an_obj_box_with_an_emissive_ceiling_validates():
+    """The OBJ/MTL Cornell-like box (tests/scene/data/obj/box): its light is
+    the MTL's Ke on a mesh, and validate passes on it (and rejects a fault)."""
+    from compare.analysis.validation import validate_scene
+    from compare.scene import load_scene
+
+    from tests.conftest import ROOT
+
+    scene = load_scene(ROOT / "tests" / "scene" / "data" / "obj" / "box" / "box.obj")
+    scene = replace(scene, camera=replace(scene.camera, width=48, height=48),
+                    render=replace(scene.render, spp=16))
+    assert [l.type for l in scene.lights][:1] == ["area"] and scene.lights[0].shape.type == "mesh"
+    assert scene.lights[0].radiance == pytest.approx((18.387, 13.9873, 6.75357))
+    result = validate_scene(scene)
+    assert result.passed, result.verdict
+    assert not validate_scene(scene, fault="no-cos").passed

@@ -77,9 +77,9 @@ def test03_false_colour_refuses_bad_input(tmp_path):
 def _attribution():
     rng = np.random.default_rng(1)
     base = rng.random((16, 16, 3)) * 0.5
-    images = {"R3": base, "R2T": base * 1.02, "R2": base * 1.05, "R1": base * 0.9, "R0": base * 0.85,
+    images = {"R4": base, "R3": base * 0.99, "R2T": base * 1.02, "R2": base * 1.05, "R1": base * 0.9, "R0": base * 0.85,
               "P0": base * 0.8, "P": base * 0.8 + 0.02}
-    var = {k: np.full((16, 16), 1e-5) for k in ("R0", "R1", "R2", "R2T", "R3")}
+    var = {k: np.full((16, 16), 1e-5) for k in ("R0", "R1", "R2", "R2T", "R3", "R4")}
     return attribute(images, variances=var)
 
 

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- Opaque BSDFs on spheres: plastic, roughplastic, conductor (named
-     material), roughconductor (eta and k, GGX), principled, and a twosided
-     plate; a one-sided diffuse plate shows its black back. -->
+     material), roughconductor (eta and k, GGX), principled; a twosided plate
+     shows its back BSDF, a one-sided diffuse plate its black back. -->
 <scene version="3.0.0">
     <include filename="parts/sensor.xml"/>
     <include filename="parts/room.xml"/>
@@ -36,6 +36,7 @@
         <bsdf type="roughconductor">
             <rgb name="eta" value="0.2 0.9 1.1"/>
             <rgb name="k" value="3.9 2.4 2.2"/>
+            <string name="distribution" value="ggx"/>
             <float name="alpha" value="0.125"/>
         </bsdf>
     </shape>
@@ -51,9 +52,8 @@
     </shape>
     <shape type="rectangle">
         <transform name="to_world">
-            <scale value="0.5"/>
-            <rotate y="1" angle="135"/>
-            <translate x="1.5" y="-0.5" z="0.5"/>
+            <!-- a half turn about y: its back faces the camera -->
+            <matrix value="-0.5 0 0 1.5  0 0.5 0 -0.5  0 0 -0.5 0.5  0 0 0 1"/>
         </transform>
         <bsdf type="twosided">
             <bsdf type="diffuse"><rgb name="reflectance" value="0.9 0.9 0.2"/></bsdf>
@@ -62,9 +62,7 @@
     </shape>
     <shape type="rectangle">
         <transform name="to_world">
-            <scale value="0.25"/>
-            <rotate y="1" angle="180"/>
-            <translate x="1.5" y="0.5" z="1.25"/>
+            <matrix value="-0.25 0 0 1.5  0 0.25 0 0.5  0 0 -0.25 1.25  0 0 0 1"/>
         </transform>
         <bsdf type="diffuse"><rgb name="reflectance" value="0.9"/></bsdf>
     </shape>
