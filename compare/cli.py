@@ -63,7 +63,7 @@ def _load_options(args):
 def _load(args, path, *, warn: bool = True):
     """The scene at ``path`` read with the command line's options; its warnings
     (suspicious settings, an import's approximations and drops) on stderr."""
-    from compare.scene import load_scene
+    from compare.api import load_scene
 
     scene = load_scene(path, _load_options(args))
     if warn:
@@ -373,14 +373,17 @@ def _check_memory(args, what: str, estimate) -> None:
     Too much: UsageError (exit 2), one line with the estimate and the limit."""
     from compare.analysis.budget import BudgetError, check_budget
 
+    found = estimate()
+    if found is None:                  # nothing to estimate (every scene fails on its own)
+        return
     try:
-        check_budget(estimate(), what=what, limit=getattr(args, "memory_limit", None))
+        check_budget(found, what=what, limit=getattr(args, "memory_limit", None))
     except BudgetError as exc:
         raise UsageError(str(exc)) from None
 
 
 def cmd_compare(args) -> int:
-    from compare.analysis.comparison import compare_scene
+    from compare.api import compare_scene
     from compare.report.tables import comparison_text
 
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
@@ -404,35 +407,52 @@ def cmd_compare(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from compare.analysis.sweep import parse_sweep, run_sweep
-    from compare.report.plots import plot_sweep
-    from compare.report.tables import format_sweep
+    from compare.analysis.sweep import parse_sweep
+    from compare.api import sweep
+    from compare.distributed import open_executor
+    from compare.report.plots import plot_sweep, plot_sweep_heatmaps
+    from compare.report.tables import format_sweep_grid
 
+    if len(args.set) > 2:
+        raise UsageError(f"--set: found {len(args.set)}, expected one field (a line) or two "
+                         "(a grid)")
     try:
-        spec = parse_sweep(args.set, log=args.log)
+        specs = [parse_sweep(text, log=args.log) for text in args.set]
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    if args.csv and not args.csv.lower().endswith(".csv"):
+        raise UsageError(f"--csv: found {args.csv}, expected a path ending in .csv")
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     cache = _cache(args)
 
     def estimate():
         from compare.analysis.sweep import sweep_estimate
 
-        return sweep_estimate(args.scene, spec, quality=args.quality, options=_load_options(args))
+        return sweep_estimate(args.scene, specs, quality=args.quality, options=_load_options(args))
 
     _check_memory(args, "sweep", estimate)
-    result = run_sweep(args.scene, spec, quality=args.quality, cache=cache, log=log,
-                       options=_load_options(args))
+    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                       log=log) as executor:
+        result = sweep(args.scene, *specs, quality=args.quality, cache=cache, log=log,
+                       options=_load_options(args),
+                       executor=None if args.workers is None and args.scheduler is None
+                       else executor)
     if args.plot:
-        plot_sweep(result, Path(args.plot), logx=args.log)
+        if len(specs) == 2:
+            plot_sweep_heatmaps(result, Path(args.plot))
+        else:
+            plot_sweep(result, Path(args.plot), logx=args.log)
+    if args.csv:
+        result.to_csv(Path(args.csv))
     if args.json:
         from compare.io.jsonable import to_jsonable
 
         print(json.dumps(to_jsonable(result.to_dict()), indent=2))
     else:
-        print(format_sweep(result))
-        if args.plot:
-            print(f"plot: {args.plot}")
+        print(format_sweep_grid(result))
+        for what, path in (("plot", args.plot), ("csv", args.csv)):
+            if path:
+                print(f"{what}: {path}")
     return EXIT_OK
 
 
@@ -463,7 +483,7 @@ def _other_files(cache) -> list:
 
 
 def cmd_report(args) -> int:
-    from compare.report.build import build_report
+    from compare.api import build_report
 
     paths = _scene_paths(args.scenes)
     cache = _cache(args)
@@ -471,12 +491,30 @@ def cmd_report(args) -> int:
     def estimate():
         from compare.analysis.budget import estimate_report_bytes
 
-        return estimate_report_bytes([_load(args, p, warn=False) for p in paths], args.quality)
+        if args.workers is None and args.scheduler is None:
+            return estimate_report_bytes([_load(args, p, warn=False) for p in paths], args.quality)
+        # on a cluster a bad scene fails alone (its task): estimate the ones that load
+        from compare.scene import SceneError
+
+        scenes = []
+        for p in paths:
+            try:
+                scenes.append(_load(args, p, warn=False))
+            except SceneError:
+                pass
+        return estimate_report_bytes(scenes, args.quality) if scenes else None
 
     _check_memory(args, "report", estimate)
-    index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
-                         options=_load_options(args),
-                         log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
+    from compare.distributed import open_executor
+
+    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                       log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+                       ) as executor:
+        index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
+                             options=_load_options(args),
+                             executor=None if args.workers is None and args.scheduler is None
+                             else executor,
+                             log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
     return EXIT_OK
@@ -514,6 +552,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a $NAME parameter of a Mitsuba XML scene (wins over its <default>)")
     g.add_argument("--allow-outside", action="store_true",
                    help="let a scene name files outside its own folder")
+    cluster = _Parser(add_help=False)
+    g = cluster.add_argument_group("where the work runs (default: this process)")
+    g.add_argument("--workers", type=_positive_int, metavar="N",
+                   help="a local Dask cluster of N worker processes (needs the 'cluster' extra)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant, libLLVM and versions, and why")
     p.set_defaults(func=cmd_doctor)
@@ -590,12 +634,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", parents=[reading], help="the comparison across a range of one scene parameter")
+    p = sub.add_parser("sweep", parents=[reading, cluster], help="the comparison across a range of one scene parameter")
     p.add_argument("scene", metavar="SCENE")
-    p.add_argument("--set", required=True, metavar="FIELD=START:STOP:COUNT",
-                   help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500")
+    p.add_argument("--set", required=True, action="append", metavar="FIELD=START:STOP:COUNT",
+                   help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500; "
+                        "twice for a grid of both fields")
     p.add_argument("--log", action="store_true", help="geometric spacing of START:STOP:COUNT")
-    p.add_argument("--plot", metavar="FILE.png", help="also draw the table as a line plot")
+    p.add_argument("--plot", metavar="FILE.png",
+                   help="also draw the table: a line plot, or for a grid a heatmap per step")
+    p.add_argument("--csv", metavar="FILE.csv", help="also write every point as CSV")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--json", action="store_true")
@@ -603,7 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("report", parents=[reading], help="HTML comparison report for scenes (default: the suite)")
+    p = sub.add_parser("report", parents=[reading, cluster], help="HTML comparison report for scenes (default: the suite)")
     p.add_argument("scenes", nargs="*", metavar="SCENE")
     p.add_argument("--out", default="reports", metavar="DIR")
     p.add_argument("--quality", **quality)
@@ -751,8 +798,6 @@ def main(argv=None) -> int:
 
 
 def _run(args) -> int:
-    from compare.backend import BackendError
-    from compare.io.lock import FolderBusyError
     from compare.io.paths import OutputPathError
     from compare.scene import SceneError
 
@@ -761,21 +806,37 @@ def _run(args) -> int:
     except (SceneError, UsageError, OutputPathError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except FolderBusyError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
+    except Exception as exc:
+        from compare.distributed import ClusterUnavailable, TaskFailed
+
+        if isinstance(exc, TaskFailed):       # the other scenes' pages were written
+            for label, error in exc.failures:
+                print(f"error: {error if isinstance(error, SceneError) else f'{label}: {type(error).__name__}: {error}'}",
+                      file=sys.stderr)
+            bad = all(isinstance(e, (SceneError, ValueError)) for _, e in exc.failures)
+            return EXIT_BAD_INPUT if bad else EXIT_FAILURE
+        if isinstance(exc, ClusterUnavailable):
+            print(f"error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        return _last_resort(exc)
     except KeyboardInterrupt:
         print("interrupted: nothing half-written was kept", file=sys.stderr)
         return 130
-    except BackendError as exc:
+
+
+def _last_resort(exc) -> int:
+    """The exit code and one line for an exception no command handled."""
+    from compare.backend import BackendError
+    from compare.io.lock import FolderBusyError
+
+    if isinstance(exc, (FolderBusyError, BackendError)):
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_FAILURE
-    except Exception as exc:  # noqa: BLE001 - the CLI's last line of defence
-        if os.environ.get("LIGHTING_COMPARE_DEBUG"):
-            traceback.print_exc()
-        bad_input = isinstance(exc, ValueError) and getattr(exc, "bad_input", False)
-        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT if bad_input else EXIT_FAILURE
+    if os.environ.get("LIGHTING_COMPARE_DEBUG"):
+        traceback.print_exc()
+    bad_input = isinstance(exc, ValueError) and getattr(exc, "bad_input", False)
+    print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+    return EXIT_BAD_INPUT if bad_input else EXIT_FAILURE
 
 
 if __name__ == "__main__":  # pragma: no cover

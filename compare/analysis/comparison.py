@@ -167,6 +167,22 @@ class SceneComparison:
             "validation": "pass" if self.validation is None or self.validation.passed else "FAIL",
         }
 
+    def __repr__(self) -> str:
+        """One line (the default dataclass repr would print every image)."""
+        h = self.headline()
+        return (f"SceneComparison({self.scene.name!r}, quality {self.quality.name!r}, "
+                f"{len(self.images)} images, RMSE {h.get('rmse')}, "
+                f"validation {h.get('validation')!r})")
+
+    def _repr_html_(self) -> str:
+        from compare.report.notebook import comparison_html
+        return comparison_html(self)
+
+    def to_dataframe(self):
+        """The variants' metrics as a pandas DataFrame (see compare.report.notebook)."""
+        from compare.report.notebook import comparison_dataframe
+        return comparison_dataframe(self)
+
 
 def _rung_variances(render) -> np.ndarray:
     """(H, W) variance of each pixel's mean luminance (Y of the XYZ moments)."""

@@ -1,4 +1,4 @@
-"""Parameter sweeps: the comparison across a range of one scene parameter.
+"""Parameter sweeps: the comparison across a range of one or two scene parameters.
 
 ``--set FIELD=START:STOP:COUNT`` sets ``FIELD`` (a field path into the scene
 file, as the error messages print them: ``lights[0].shape.size``,
@@ -8,11 +8,19 @@ spaces them geometrically). Every value gives a modified scene, validated
 like a file, then the full comparison (ladder, Phong variants, attribution);
 the table has one row per value: soft-shadow error against light size,
 specular error against shininess.
+
+Two ``--set`` make a grid: every (a, b) combination, the first field slowest
+(:func:`sweep_grid`), one row per point. Each point is :func:`sweep_point`, a
+module-level function of plain, picklable arguments that returns plain
+numbers, so that :func:`run_sweep` can hand the points to an executor (a pool
+of workers: ``executor.map(fn, kwargs_list, labels)``) as well as loop over
+them in this process.
 """
 
 from __future__ import annotations
 
 import copy
+import itertools
 import math
 import re
 from dataclasses import dataclass
@@ -23,10 +31,11 @@ import numpy as np
 from compare.analysis.attribution import STEPS
 from compare.analysis.comparison import compare_scene
 from compare.scene import SceneError, field_path, read_document
+from compare.scene.load import SceneDocument
 
 __all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
-           "STEP_KEYS", "MAX_POINTS", "point_scene",
-           "sweep_estimate"]
+           "STEP_KEYS", "MAX_POINTS", "MAX_FIELDS", "MAX_GRID_POINTS", "point_scene",
+           "point_scene_at", "sweep_point", "sweep_grid", "sweep_estimate"]
 
 #: The attribution steps, in the order of the tables: the registry's keys
 #: (:data:`compare.analysis.attribution.STEPS`).
@@ -35,6 +44,12 @@ STEP_KEYS = tuple(step.key for step in STEPS)
 #: The most values one sweep takes: each is a full comparison (ladder, Phong
 #: pass, metrics), seconds to minutes apiece.
 MAX_POINTS = 1000
+
+#: The most fields one sweep varies at once: a line (1) or a grid (2).
+MAX_FIELDS = 2
+
+#: The most points of a grid (the product of the fields' value counts).
+MAX_GRID_POINTS = MAX_POINTS
 
 _FORMS = "expected FIELD=START:STOP:COUNT or FIELD=V1,V2,..."
 
@@ -163,17 +178,205 @@ def set_field(data: dict, field: str, value) -> dict:
     return out
 
 
+def _spec_list(specs) -> tuple:
+    """``specs`` (one :class:`SweepSpec` or a sequence of one or two) as a
+    tuple of specs; ValueError, one line naming ``--set``, otherwise."""
+    if isinstance(specs, SweepSpec):
+        return (specs,)
+    try:
+        specs = tuple(specs)
+    except TypeError:
+        raise ValueError(f"--set: expected a SweepSpec or a sequence of 1 or 2, found "
+                         f"{type(specs).__name__}") from None
+    if not all(isinstance(s, SweepSpec) for s in specs):
+        raise ValueError("--set: expected SweepSpec values (parse_sweep's), found "
+                         + ", ".join(sorted({type(s).__name__ for s in specs
+                                             if not isinstance(s, SweepSpec)})))
+    if not 1 <= len(specs) <= MAX_FIELDS:
+        names = ", ".join(s.field for s in specs)
+        raise ValueError(f"--set: found {len(specs)} fields{f' ({names})' if names else ''}, "
+                         f"expected 1 or {MAX_FIELDS} (a line or a grid of sweep points)")
+    fields = [s.field for s in specs]
+    if len(set(fields)) != len(fields):
+        raise ValueError(f"--set: found {fields[0]} twice, expected each field at most once")
+    return specs
+
+
+def sweep_grid(specs) -> list:
+    """The sweep points of ``specs`` (one :class:`SweepSpec` or a sequence of
+    one or two): a list of assignments ``((field, value), ...)``, the
+    Cartesian product of the values, the first field slowest. ValueError
+    (one line naming ``--set``) for no spec, more than :data:`MAX_FIELDS`,
+    a field twice, or more than :data:`MAX_GRID_POINTS` points in all;
+    nothing is allocated for a grid out of range."""
+    specs = _spec_list(specs)
+    points = math.prod(len(s.values) for s in specs)
+    if points > MAX_GRID_POINTS:
+        sizes = " x ".join(str(len(s.values)) for s in specs)
+        raise ValueError(f"--set: found a grid of {sizes} = {points} points, expected at most "
+                         f"{MAX_GRID_POINTS} (each point is a full comparison)")
+    return [tuple(zip((s.field for s in specs), values))
+            for values in itertools.product(*(s.values for s in specs))]
+
+
+def _where(assignments) -> str:
+    """``"lights[0].shape.size = 0.4, materials.ball.shininess = 5"``."""
+    return ", ".join(f"{field} = {value:g}" for field, value in assignments)
+
+
+def point_scene_at(document, path: Path, assignments):
+    """The scene of one sweep point: the scene ``document`` (a
+    :class:`compare.scene.SceneDocument`, from ``path``) with every
+    ``(field, value)`` of ``assignments`` set, validated like a file;
+    SceneError naming the fields and values otherwise."""
+    data = document.data
+    try:
+        for field, value in assignments:
+            data = set_field(data, field, value)
+    except KeyError as exc:
+        raise SceneError(path, [str(exc.args[0])]) from None
+    try:
+        return document.parse(data)
+    except SceneError as exc:
+        raise SceneError(path, [f"with {_where(assignments)}: {p}" for p in exc.problems]) \
+            from None
+
+
+def point_scene(document, path: Path, field: str, value):
+    """The scene of one point of a sweep of one field: :func:`point_scene_at`
+    with ``((field, value),)``."""
+    return point_scene_at(document, path, ((field, value),))
+
+
+def _plain(value):
+    """A numpy scalar as the Python number it holds; anything else unchanged."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def sweep_point(document_data: dict, path: str, meshes: dict, assignments: tuple, quality="preview",
+                cache=None, *, log=None) -> dict:
+    """The row of one sweep point: compare the scene of ``document_data`` (a
+    :class:`compare.scene.SceneDocument`'s ``data``, read from ``path``, with
+    the importer's in-memory ``meshes``, ``{}`` for a TOML file) with every
+    ``(field, value)`` of ``assignments`` set.
+
+    A pure function of plain, picklable inputs (``cache``: a
+    :class:`compare.render.cache.Cache` or None for the default one), for
+    a worker of another process; ``document_data`` is not changed. Returns a
+    dict of plain Python values: one column per assigned field (its value),
+    the comparison's headline numbers (:meth:`SceneComparison.headline`),
+    ``<key>_rmse`` and ``<key>_energy`` of every attribution step
+    (:data:`STEP_KEYS`), ``total_rmse`` and ``total_energy``. SceneError
+    (naming fields and values) for a point the scene format refuses.
+    ``log(message)``: one line for the point, then the comparison's.
+    """
+    path = Path(path)
+    assignments = tuple((str(field), value) for field, value in assignments)
+    scene = point_scene_at(SceneDocument(path, document_data, dict(meshes or {})), path,
+                           assignments)
+    if log:
+        log(f"[{scene.name}] {_where(assignments)}")
+    c = compare_scene(scene, quality=quality, cache=cache, log=log)
+    row = dict(assignments)
+    row.update({k: _plain(v) for k, v in c.headline().items()})
+    for step in c.attribution.steps:
+        row[f"{step.key}_rmse"] = _plain(step.rmse)
+        row[f"{step.key}_energy"] = _plain(step.energy)
+    row["total_rmse"] = _plain(c.attribution.total_rmse)
+    row["total_energy"] = _plain(c.attribution.total_energy)
+    return row
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+def _csv_number(value) -> str:
+    if value is None:
+        return ""
+    value = _plain(value)
+    return repr(float(value)) if isinstance(value, float) else str(value)
+
+
 @dataclass(frozen=True)
 class SweepResult:
-    """One row per value: the value and that comparison's headline numbers
-    and attribution steps (RMSE and energy per step)."""
+    """One row per sweep point, in sweep order (the first field slowest):
+    the point's values and that comparison's headline numbers and
+    attribution steps (RMSE and energy per step).
+
+    ``fields``: the one or two swept field paths (``field`` is the first,
+    for the one-field code); ``values``: the values of each field, in sweep
+    order (default: each field's distinct values in the rows, in first-seen
+    order). A row has a column per field; a one-field sweep's rows also have
+    ``value`` (the field's value), first, as before."""
 
     scene: str
     field: str
     rows: tuple
+    fields: tuple = ()
+    values: tuple = ()
+
+    def __post_init__(self):
+        fields = tuple(self.fields) or (self.field,)
+        if fields[0] != self.field:
+            raise ValueError(f"SweepResult: field {self.field!r} is not the first of fields "
+                             f"{fields!r}")
+        object.__setattr__(self, "fields", fields)
+        object.__setattr__(self, "rows", tuple(self.rows))
+        if self.values:
+            values = tuple(tuple(v) for v in self.values)
+        else:
+            values = tuple(tuple(dict.fromkeys(r.get(f, r.get("value")) if len(fields) == 1
+                                               else r[f] for r in self.rows))
+                           for f in fields)
+        if len(values) != len(fields):
+            raise ValueError(f"SweepResult: {len(values)} value lists for {len(fields)} fields")
+        object.__setattr__(self, "values", values)
+
+    @property
+    def shape(self) -> tuple:
+        """The number of values of each field: ``(n,)`` or ``(n1, n2)``."""
+        return tuple(len(v) for v in self.values)
 
     def to_dict(self) -> dict:
-        return {"scene": self.scene, "field": self.field, "rows": list(self.rows)}
+        return {"scene": self.scene, "field": self.field, "fields": list(self.fields),
+                "rows": list(self.rows)}
+
+    def numeric_columns(self) -> list:
+        """The columns of the rows, other than the fields (and ``value``), whose
+        every entry is a number or None (undefined), in first-seen order."""
+        skip = set(self.fields) | {"value"}
+        keys = [k for k in dict.fromkeys(k for r in self.rows for k in r) if k not in skip]
+        return [k for k in keys
+                if all(r.get(k) is None or _is_number(r.get(k)) for r in self.rows)]
+
+    def to_csv(self, path) -> Path:
+        """Write every point as a CSV row (atomically): one column per field,
+        then every numeric column (:meth:`numeric_columns`; an undefined value
+        is an empty cell, floats are written exactly). Returns the path."""
+        import csv
+        import io
+
+        from compare.io.atomic import atomic_write_text
+
+        columns = self.numeric_columns()
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(list(self.fields) + columns)
+        for r in self.rows:
+            writer.writerow([_csv_number(r.get(f, r.get("value"))) for f in self.fields]
+                            + [_csv_number(r.get(k)) for k in columns])
+        return atomic_write_text(path, out.getvalue())
+
+    def _repr_html_(self):
+        from compare.report.notebook import sweep_html
+
+        return sweep_html(self)
+
+    def to_dataframe(self):
+        from compare.report.notebook import sweep_dataframe
+
+        return sweep_dataframe(self)
 
 
 def _raw_scene(path: Path, options=None):
@@ -185,57 +388,112 @@ def _raw_scene(path: Path, options=None):
     return document
 
 
-def point_scene(document, path: Path, field: str, value):
-    """The scene of one sweep point: the scene ``document`` (from ``path``)
-    with ``field`` set to ``value``, validated like a file; SceneError naming
-    the field and value otherwise."""
-    try:
-        changed = set_field(document.data, field, value)
-    except KeyError as exc:
-        raise SceneError(path, [str(exc.args[0])]) from None
-    try:
-        return document.parse(changed)
-    except SceneError as exc:
-        raise SceneError(path, [f"with {field} = {value:g}: {p}" for p in exc.problems]) \
-            from None
-
-
-def sweep_estimate(path, spec: SweepSpec, *, quality="preview", options=None):
+def sweep_estimate(path, specs, *, quality="preview", options=None):
     """The estimated peak memory of :func:`run_sweep` (a
     :class:`compare.analysis.budget.Estimate`, bytes), from the points at the
-    smallest and the largest value: a swept number changes the memory of a
-    comparison, if at all, monotonically (resolution, spp), and the sweep
-    keeps only one row of numbers per point. Raises SceneError for a value
-    the scene format refuses, before any rendering."""
-    from compare.analysis.budget import estimate_comparison_bytes, estimate_sweep_bytes
+    smallest and the largest value of each field (the corners of a grid): a
+    swept number changes the memory of a comparison, if at all,
+    monotonically (resolution, spp), and the sweep keeps only one row of
+    numbers per point. ``specs``: as :func:`run_sweep`'s (ValueError
+    likewise). Raises SceneError for a corner the scene format refuses,
+    before any rendering."""
+    from compare.analysis.budget import Estimate, estimate_comparison_bytes, estimate_sweep_bytes
 
+    specs = _spec_list(specs)
+    sweep_grid(specs)          # the grid's bounds, before any file is read
     path = Path(path)
-    data = _raw_scene(path, options)
-    ends = dict.fromkeys((min(spec.values), max(spec.values)))
-    estimates = {v: estimate_comparison_bytes(point_scene(data, path, spec.field, v), quality)
-                 for v in ends}
-    return estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
+    document = _raw_scene(path, options)
+    if len(specs) == 1:
+        spec = specs[0]
+        ends = dict.fromkeys((min(spec.values), max(spec.values)))
+        estimates = {v: estimate_comparison_bytes(point_scene(document, path, spec.field, v),
+                                                  quality)
+                     for v in ends}
+        return estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
+    corners = sweep_grid([SweepSpec(s.field, tuple(dict.fromkeys((min(s.values), max(s.values)))))
+                          for s in specs])
+    estimates = {a: estimate_comparison_bytes(point_scene_at(document, path, a), quality)
+                 for a in corners}
+    worst_at, worst = max(estimates.items(), key=lambda kv: kv[1].total)
+    sizes = " x ".join(str(len(s.values)) for s in specs)
+    points = math.prod(len(s.values) for s in specs)
+    fields = " and ".join(s.field for s in specs)
+    return Estimate(f"{points} points ({sizes}) of {fields}, at most at {_where(worst_at)}: "
+                    f"{worst.subject}", dict(worst.parts))
 
 
-def run_sweep(path, spec: SweepSpec, *, quality="preview", cache=None, log=None,
-              options=None) -> SweepResult:
-    """Compare the scene at every value of ``spec``; raises SceneError for a
-    value the scene format refuses (the message names field and value).
-    Only each point's row of numbers is kept, never its comparison."""
+def _takes_log(method) -> bool:
+    import inspect
+
+    try:
+        return "log" in inspect.signature(method).parameters
+    except (TypeError, ValueError):
+        return False
+
+
+def _mapped(executor, kwargs: list, labels: list, log) -> list:
+    """The rows of ``executor.map(sweep_point, kwargs, labels)`` (with
+    ``log=log`` where its ``map`` takes one), in input order. A result with
+    ``error`` and ``value`` (:class:`compare.distributed.Outcome`) is
+    unwrapped; failed points raise :class:`compare.distributed.TaskFailed`
+    (RuntimeError) naming each, once every point has finished."""
+    extra = {"log": log} if log and _takes_log(executor.map) else {}
+    results = list(executor.map(sweep_point, kwargs, labels, **extra))
+    if len(results) != len(kwargs):
+        raise RuntimeError(f"the executor returned {len(results)} results for {len(kwargs)} "
+                           "sweep points")
+    rows, failures = [], []
+    for label, result in zip(labels, results):
+        if hasattr(result, "error") and hasattr(result, "value"):
+            if result.error is not None:
+                failures.append((label, result.error))
+            result = result.value
+        rows.append(result)
+    if failures:
+        try:
+            from compare.distributed import TaskFailed
+        except ImportError:        # pragma: no cover - the module is part of the package
+            raise RuntimeError("; ".join(f"{label}: {type(exc).__name__}: {exc}"
+                                         for label, exc in failures)) from failures[0][1]
+        raise TaskFailed(failures) from failures[0][1]
+    return rows
+
+
+def run_sweep(path, specs, *, quality="preview", cache=None, log=None, options=None,
+              executor=None) -> SweepResult:
+    """Compare the scene at every point of ``specs`` (one :class:`SweepSpec`
+    or a sequence of one or two: a line or a grid, :func:`sweep_grid`).
+
+    Every point is validated first: SceneError for one the scene format
+    refuses (the message names fields and values), before any rendering;
+    ValueError for specs :func:`sweep_grid` refuses. Each point is then
+    :func:`sweep_point` of plain arguments: with ``executor`` (an object with
+    ``map(fn, kwargs_list, labels)`` returning the results in input order,
+    e.g. a pool of workers), ``executor.map(sweep_point, [kwargs per point],
+    [label per point])`` (also ``log=log`` where its ``map`` takes ``log``;
+    results that are :class:`compare.distributed.Outcome` are unwrapped, and
+    failed points raise its ``TaskFailed``, see :func:`_mapped`); without, a
+    loop in this process (``log`` gets each point's lines). Only each
+    point's row of numbers is kept, never its comparison. The rows are in
+    grid order (the first field slowest); a one-field sweep's rows start
+    with ``value``, as before.
+    """
+    specs = _spec_list(specs)
+    grid = sweep_grid(specs)
     path = Path(path)
-    data = _raw_scene(path, options)
-    rows = []
-    for value in spec.values:
-        scene = point_scene(data, path, spec.field, value)
-        if log:
-            log(f"[{scene.name}] {spec.field} = {value:g}")
-        c = compare_scene(scene, quality=quality, cache=cache, log=log)
-        row = {"value": value, **c.headline()}
-        for step in c.attribution.steps:
-            row[f"{step.key}_rmse"] = step.rmse
-            row[f"{step.key}_energy"] = step.energy
-        row["total_rmse"] = c.attribution.total_rmse
-        row["total_energy"] = c.attribution.total_energy
-        rows.append(row)
-        del c
-    return SweepResult(path.stem, spec.field, tuple(rows))
+    document = _raw_scene(path, options)
+    name = None
+    for assignments in grid:           # every point validated before any is rendered
+        scene = point_scene_at(document, path, assignments)
+        name = name or scene.name
+    kwargs = [{"document_data": document.data, "path": str(path), "meshes": document.meshes,
+               "assignments": assignments, "quality": quality, "cache": cache}
+              for assignments in grid]
+    if executor is None:
+        rows = [sweep_point(**kw, log=log) for kw in kwargs]
+    else:
+        rows = _mapped(executor, kwargs, [f"{name}: {_where(a)}" for a in grid], log)
+    if len(specs) == 1:
+        rows = [{"value": row[specs[0].field], **row} for row in rows]
+    return SweepResult(path.stem, specs[0].field, tuple(rows), tuple(s.field for s in specs),
+                       tuple(s.values for s in specs))

@@ -53,7 +53,7 @@ from compare.io.images import (ImageIOError, MOMENT_M1_LAYER, MOMENT_M2_LAYER, r
 from compare.io.paths import OutputPathError, check_writable_folder
 from compare.render.passes import Render
 
-__all__ = ["Cache", "CacheError", "cache_key", "render_key", "default_cache_dir", "code_hash",
+__all__ = ["MemoryCache", "Cache", "CacheError", "cache_key", "render_key", "default_cache_dir", "code_hash",
            "code_files", "CACHE_ENV", "REFERENCE_FORMAT"]
 
 CACHE_ENV = "LIGHTING_COMPARE_CACHE"
@@ -281,6 +281,44 @@ class Cache:
             return cached, True
         if self.enabled and not self._checked:
             self.check()
+        render = render_fn()
+        self.store(key, render, extra=extra)
+        return render, False
+
+
+class MemoryCache:
+    """A cache in memory with :class:`Cache`'s interface, for a worker process
+    that has no disk of its own (:mod:`compare.distributed`): ``entries``
+    ({key: Render}, what the client's cache held for this task) answer
+    lookups; every render made instead is kept in :attr:`recorded` ({key:
+    (render, extra)}) for the client to store."""
+
+    def __init__(self, entries: dict | None = None):
+        self.entries_given = dict(entries or {})
+        self.recorded: dict = {}
+        self.enabled = True
+        self.hits = 0
+        self.misses = 0
+
+    def check(self, *, write: bool = True) -> "MemoryCache":
+        return self
+
+    def load(self, key: str):
+        found = self.entries_given.get(key)
+        if found is None:
+            self.misses += 1
+        else:
+            self.hits += 1
+        return found
+
+    def store(self, key: str, render: Render, *, extra: dict | None = None):
+        self.recorded[key] = (render, dict(extra or {}))
+        return None
+
+    def get_or_render(self, key: str, render_fn, *, extra=None) -> tuple[Render, bool]:
+        cached = self.load(key)
+        if cached is not None:
+            return cached, True
         render = render_fn()
         self.store(key, render, extra=extra)
         return render, False

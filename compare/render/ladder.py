@@ -55,7 +55,8 @@ from compare.render.passes import Render, run_moment
 from compare.scene import Scene
 
 __all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
-           "Ladder", "Compiles", "render_matched", "has_transparency", "has_spectra"]
+           "Ladder", "Compiles", "render_matched", "has_transparency", "has_spectra", "rung_key",
+           "ladder_keys"]
 
 #: Mitsuba's default depth at which Russian roulette starts.
 RR_DEPTH = 5
@@ -240,12 +241,27 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
                        "area_lights": rung.area_lights})
 
 
+def rung_key(rung: Rung, scene: Scene, *, spp: int, seed: int) -> str:
+    """The cache key of ``rung`` rendered for ``scene`` at ``spp`` and ``seed``."""
+    return render_key("rung", scene, spp=spp, seed=seed, materials=rung.materials,
+                      area_lights=rung.area_lights, integrator=rung.integrator_dict(scene),
+                      matched=rung.integrator == "matched", spectral=rung.spectral)
+
+
+def ladder_keys(scene: Scene, *, spp: int | None = None, seed: int | None = None) -> dict:
+    """{rung name: cache key} of every rung :func:`render_ladder` renders for
+    ``scene`` (not the ones that repeat a lower rung): what a client looks up
+    in its cache before it sends the scene to a worker."""
+    spp = int(spp or scene.render.spp)
+    seed = int(scene.render.seed if seed is None else seed)
+    return {s.name: rung_key(s.rung, scene, spp=spp, seed=seed)
+            for s in rung_specs(scene) if s.same_as is None}
+
+
 def _cached_rung(rung: Rung, compiles: Compiles, *, spp, seed, cache, progress):
     """(render, was_cached) of one rung through ``cache``."""
     scene = compiles.scene
-    key = render_key("rung", scene, spp=spp, seed=seed, materials=rung.materials,
-                     area_lights=rung.area_lights, integrator=rung.integrator_dict(scene),
-                     matched=rung.integrator == "matched", spectral=rung.spectral)
+    key = rung_key(rung, scene, spp=spp, seed=seed)
     return cache.get_or_render(
         key, lambda: _render_rung(rung, compiles, spp=spp, seed=seed, progress=progress),
         extra={"scene": scene.name, "rung": rung.name})

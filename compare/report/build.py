@@ -846,6 +846,85 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
 # The whole report
 
 
+def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, executor) -> Path:
+    """:func:`build_report` with the comparisons as tasks on ``executor``."""
+    from compare.distributed import TaskFailed, compare_task
+    from compare.io.paths import check_writable_folder
+    from compare.render.cache import Cache
+    from compare.render.ladder import ladder_keys
+    from compare.scene import SceneError, read_document
+
+    log = log or (lambda msg: None)
+    t0 = time.perf_counter()
+    out = Path(out_dir)
+    q = QUALITIES[quality] if isinstance(quality, str) else quality
+    cache = cache or Cache(enabled=False)
+    if isinstance(scene_paths, (str, os.PathLike)):
+        scene_paths = [scene_paths]
+    check_writable_folder(out, what="report folder")
+    out.mkdir(parents=True, exist_ok=True)
+    failures, items, labels, scenes = [], [], [], []
+    for path in scene_paths:
+        try:
+            document = read_document(path, options)
+            scene = document.parse()
+        except SceneError as exc:                 # this scene fails alone
+            failures.append((str(path), exc))
+            continue
+        scenes.append(scene)
+        keys = ladder_keys(scaled_scene(scene, q))
+        cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
+        items.append({"document": document.data, "path": str(document.path),
+                      "meshes": document.meshes, "origin": document.imported,
+                      "quality": q.name, "cached": cached})
+        labels.append(scene.name)
+    log(f"report: {len(items)} scene(s) as tasks"
+        + (f"; {len(failures)} refused before any rendering" if failures else ""))
+    slugs = _unique_slugs(labels)
+    work = [scaled_scene(s, q).camera.width * scaled_scene(s, q).camera.height
+            * scaled_scene(s, q).render.spp for s in scenes]
+    results: dict = {}
+    staged = []
+    lock = _lock_report_folder(out)
+
+    def write_page(i, outcome):
+        """As each task finishes: store its renders, write its page (staged)."""
+        if not outcome.ok:
+            return
+        for key, (render, extra) in outcome.value["recorded"].items():
+            cache.store(key, render, extra=extra)      # the client's cache, filled from the results
+        c = outcome.value["comparison"]
+        tmp = _stage_dir(out, slugs[i])
+        staged.append((tmp, out / slugs[i]))
+        _write_scene_folder(c, tmp, index_href="../index.html",
+                            log=lambda msg, p=f"[{labels[i]}]": log(f"{p} {msg}"))
+        results[i] = c
+
+    try:
+        _remove_leftovers(out, log)
+        # the biggest scenes first, so that the last task to start is a small one
+        order = sorted(range(len(items)), key=lambda i: -work[i])
+        outcomes = executor.map(compare_task, items, labels, log=log, on_result=write_page,
+                                order=order)
+        failures += [(o.label, o.error) for o in outcomes if not o.ok]
+        comparisons = [results[i] for i in sorted(results)]
+        for tmp, target in sorted(staged, key=lambda t: str(t[1])):
+            _swap_in(tmp, target)
+        staged.clear()
+        index = render_index(comparisons, out, slugs=[slugs[i] for i in sorted(results)],
+                             build_seconds=time.perf_counter() - t0)
+    except BaseException:
+        for tmp, _ in staged:
+            shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    finally:
+        lock.release()
+    log(f"report: {len(comparisons)} scene(s) in {time.perf_counter() - t0:.1f} s")
+    if failures:
+        raise TaskFailed(failures)
+    return index
+
+
 def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
     """Make ``exc`` name the scene it failed on, keeping its type (and so the
     command line's exit code):
@@ -863,7 +942,7 @@ def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
 
 
 def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
-                 options=None,
+                 options=None, executor=None,
                  progress: bool = False) -> Path:
     """Compare every scene and write the report; returns the path of ``out_dir/index.html``.
 
@@ -876,8 +955,18 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
 
     Nothing is swapped in before every scene has finished: an exception or
     Ctrl-C leaves the previous report in ``out_dir`` unchanged (module doc).
+
+    ``executor`` (:mod:`compare.distributed`): the scenes' comparisons run as
+    tasks on it (a Dask cluster), the pages are written here in scene order;
+    a scene that fails (a bad scene file, an error in its comparison) fails
+    alone: every other page is written and swapped in, then
+    :class:`~compare.distributed.TaskFailed` names the failed scenes.
     """
     from compare.scene import load_scene
+
+    if executor is not None:
+        return _build_report_tasks(scene_paths, out_dir=out_dir, quality=quality, cache=cache,
+                                   log=log, options=options, executor=executor)
 
     log = log or (lambda msg: None)
     t0 = time.perf_counter()

@@ -630,3 +630,86 @@ def plot_sweep(result, path, *, logx: bool = False):
     return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
                        title=f"{result.scene}: classic Phong vs R4, by attribution step",
                        logx=logx)
+
+
+def _grid_tick_labels(values) -> tuple:
+    """(positions, labels) of a heatmap axis: every value as it is (``.4g``),
+    at most about 12 of them (every k-th, the last always)."""
+    n = len(values)
+    step = max(1, math.ceil(n / 12))
+    positions = sorted(set(range(0, n, step)) | {n - 1})
+    return positions, [f"{float(values[i]):.4g}" for i in positions]
+
+
+def plot_sweep_heatmaps(result, path) -> Path:
+    """Heatmaps of a two-field :class:`~compare.analysis.sweep.SweepResult`
+    (PNG): one panel per attribution step (its ``<key>_rmse``) and one for
+    the total (``total_rmse``: the RMSE of the classic Phong image against
+    the reference R4), each with its colour bar, in radiance units
+    (W m⁻² sr⁻¹).
+
+    x: the first field, y: the second, one cell per value with the values as
+    tick labels (log-spaced values are shown as they are, evenly spaced
+    cells). A cell without a number is grey. The number of panels is stored
+    in the PNG text chunk ``lc.panels`` (``lc.plot``: ``sweep_heatmaps``,
+    ``lc.fields``: the two fields, ``lc.shape``: the grid's).
+    """
+    from matplotlib import colormaps
+
+    from compare.analysis.attribution import STEPS
+
+    fields = tuple(getattr(result, "fields", (result.field,)))
+    if len(fields) != 2:
+        raise ValueError(f"plot_sweep_heatmaps needs a sweep of two fields, found {len(fields)} "
+                         f"({', '.join(fields)}); plot_sweep draws one field")
+    xs, ys = result.values
+    rows = list(result.rows)
+    if len(rows) != len(xs) * len(ys):
+        raise ValueError(f"plot_sweep_heatmaps: {len(rows)} rows for a grid of "
+                         f"{len(xs)} x {len(ys)} points")
+    panels = [(f"{s.key}_rmse", f"{s.key}: {s.label}") for s in STEPS]
+    panels.append(("total_rmse", "total: classic Phong vs R4"))
+
+    cols = 4
+    nrows = math.ceil(len(panels) / cols)
+    cell_in = 0.32
+    w_in = max(2.6, 1.3 + cell_in * len(xs))
+    h_in = max(2.2, 1.2 + cell_in * len(ys))
+    fig = _figure(cols * w_in, nrows * h_in + 0.4)
+    fig.suptitle(f"{result.scene}: RMSE (W m⁻² sr⁻¹) by attribution step", fontsize=10)
+    cmap = colormaps["magma"].with_extremes(bad=MASKED_COLOUR)
+    xpos, xlab = _grid_tick_labels(xs)
+    ypos, ylab = _grid_tick_labels(ys)
+    heat_axes = []
+    for i, (key, title) in enumerate(panels):
+        ax = fig.add_subplot(nrows, cols, i + 1)
+        heat_axes.append(ax)
+        z = np.array([np.nan if not _finite(r.get(key)) else float(r[key]) for r in rows],
+                     dtype=float).reshape(len(xs), len(ys)).T        # z[y, x]
+        finite = z[np.isfinite(z)]
+        vmax = float(finite.max()) if finite.size else 1.0
+        vmin = min(0.0, float(finite.min())) if finite.size else 0.0
+        if vmax <= vmin:            # every cell the same (a step that is 0 everywhere)
+            vmax = vmin + (abs(vmin) * 0.1 if vmin else 1.0)
+        im = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap,
+                       vmin=vmin, vmax=vmax, interpolation="nearest")
+        if z.size <= 30:
+            for (yi, xi), v in np.ndenumerate(z):
+                if np.isfinite(v):
+                    light = (v - vmin) / (vmax - vmin) > 0.6
+                    ax.text(xi, yi, f"{v:.3g}", ha="center", va="center", fontsize=6,
+                            color="black" if light else "white")
+        ax.set_xticks(xpos, xlab, fontsize=6, rotation=45 if len(xpos) > 4 else 0)
+        ax.set_yticks(ypos, ylab, fontsize=6)
+        ax.set_xlabel(fields[0], fontsize=7)
+        ax.set_ylabel(fields[1], fontsize=7)
+        ax.set_title(title, fontsize=8)
+        bar = fig.colorbar(im, ax=ax, fraction=0.08, pad=0.03)
+        bar.ax.tick_params(labelsize=6)
+        bar.set_label("RMSE (W m⁻² sr⁻¹)", fontsize=6)
+    return _save(fig, path, "sweep_heatmaps", **{"lc.panels": str(len(heat_axes)),
+                                                  "lc.fields": ", ".join(fields),
+                                                  "lc.shape": f"{len(xs)} x {len(ys)}"})
+
+
+__all__ += ["plot_sweep_heatmaps"]

@@ -186,3 +186,40 @@ def format_sweep(result) -> str:
         lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
                      + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys))
     return "\n".join(lines)
+
+
+def format_sweep_grid(result) -> str:
+    """A text table of a :class:`~compare.analysis.sweep.SweepResult` of one
+    or two fields: :func:`format_sweep`'s for one; for two, one row per point
+    (in sweep order, the first field slowest, a blank line between its
+    values): both fields' values, total RMSE and the RMSE of each
+    attribution step."""
+    from compare.analysis.sweep import STEP_KEYS
+
+    fields = tuple(getattr(result, "fields", (result.field,)))
+    if len(fields) == 1:
+        return format_sweep(result)
+    widths = [max(10, len(f)) for f in fields]
+    keys = STEP_KEYS
+    head = (" ".join(f"{f:>{w}}" for f, w in zip(fields, widths)) + f" {'total':>9} "
+            + " ".join(f"{k:>9}" for k in keys))
+    lines = [f"sweep of {result.scene} over {' x '.join(fields)} "
+             f"({' x '.join(str(len(v)) for v in result.values)} points): RMSE (W m^-2 sr^-1) "
+             "of the classic Phong image vs R4, and of each attribution step",
+             head, "-" * len(head)]
+
+    def num(value, spec):
+        return f"{value:{spec}}" if value is not None else f"{NO_VALUE:>{spec.split('.')[0]}}"
+
+    previous = None
+    for row in result.rows:
+        if previous is not None and row[fields[0]] != previous:
+            lines.append("")
+        previous = row[fields[0]]
+        lines.append(" ".join(f"{row[f]:>{w}.4g}" for f, w in zip(fields, widths))
+                     + f" {num(row.get('total_rmse'), '>9.4f')} "
+                     + " ".join(num(row.get(k + '_rmse'), '>9.4f') for k in keys))
+    return "\n".join(lines)
+
+
+__all__ += ["format_sweep_grid"]

@@ -1,10 +1,12 @@
 """Sweeps (compare.analysis.sweep): parsing ``--set`` (finite numbers, a bounded
 COUNT, the specific ``--log`` message: issue 10, classes 8 and 9), the step
-keys from the attribution registry, and the sweep's memory estimate.
-(The sweep's rows and plot are tested in tests/analysis/test_comparison.py.)"""
+keys from the attribution registry, the sweep's memory estimate, and sweeps
+of two fields (a grid: rows, CSV, heatmaps, the executor's tasks).
+(The one-field sweep's rows and plot are tested in tests/analysis/test_comparison.py.)"""
 
 from __future__ import annotations
 
+import re
 import time
 
 import pytest
@@ -164,3 +166,249 @@ def test10_estimate_names_a_value_the_scene_refuses():
 def test11_estimate_of_a_missing_file_is_a_scene_error(tmp_path):
     with pytest.raises(SceneError):
         sweep_estimate(tmp_path / "missing.toml", parse_sweep("camera.fov=30:40:2"))
+
+
+# ----------------------------------------------------------------------------
+# Sweeps of two fields: the grid, its points as plain tasks, CSV, heatmaps
+# ----------------------------------------------------------------------------
+
+SOFT = SCENES / "soft_shadows.toml"
+SIZE, SHINE = "lights[0].shape.size", "materials.ball.shininess"
+#: 40 is the scene file's own shininess: the rows at 40 are the one-field sweep's.
+GRID_SPECS = (parse_sweep(f"{SIZE}=0.4,1.6"), parse_sweep(f"{SHINE}=40,500", log=True))
+GRID = [((SIZE, 0.4), (SHINE, 40.0)), ((SIZE, 0.4), (SHINE, 500.0)),
+        ((SIZE, 1.6), (SHINE, 40.0)), ((SIZE, 1.6), (SHINE, 500.0))]
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory):
+    """(result of the 2 x 2 sweep, its cache) at quality tiny."""
+    from compare.render.cache import Cache
+
+    cache = Cache(tmp_path_factory.mktemp("sweep-cache"))
+    return sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache), cache
+
+
+def _numbers(row, drop):
+    return {k: v for k, v in row.items() if k not in drop}
+
+
+def test12_grid_order_first_field_slowest():
+    assert sweep.sweep_grid(GRID_SPECS) == GRID
+    assert sweep.sweep_grid(GRID_SPECS[0]) == [((SIZE, 0.4),), ((SIZE, 1.6),)]
+
+
+def test13_grid_rows_in_order_with_their_assignments(grid):
+    result, _ = grid
+    assert result.fields == (SIZE, SHINE) and result.field == SIZE
+    assert result.values == ((0.4, 1.6), (40.0, 500.0)) and result.shape == (2, 2)
+    assert len(result.rows) == 4
+    assert [tuple((f, r[f]) for f in result.fields) for r in result.rows] == GRID
+    keys = set(result.rows[0])
+    assert {f"{k}_{m}" for k in sweep.STEP_KEYS for m in ("rmse", "energy")} <= keys
+    assert {"total_rmse", "total_energy", "rmse", "energy_ratio", "largest_step"} <= keys
+    assert "value" not in keys
+    # a larger light: more soft-shadow error at either shininess
+    assert result.rows[2]["area_rmse"] > result.rows[0]["area_rmse"]
+    assert result.rows[3]["area_rmse"] > result.rows[1]["area_rmse"]
+
+
+def test14_rows_are_sweep_point_of_plain_arguments(grid):
+    """Each row is exactly :func:`sweep_point` of the point (a fresh process's
+    worth of inputs: pickled and unpickled); the row is plain and picklable."""
+    import pickle
+
+    from compare.render.cache import Cache
+
+    result, _ = grid
+    document = sweep._raw_scene(SOFT)
+    for assignments, row in zip(GRID[:2], result.rows[:2]):
+        kwargs = pickle.loads(pickle.dumps(
+            {"document_data": document.data, "path": str(SOFT), "meshes": document.meshes,
+             "assignments": assignments, "quality": "tiny", "cache": Cache(enabled=False)}))
+        direct = sweep.sweep_point(**kwargs)
+        assert direct == row
+        assert pickle.loads(pickle.dumps(direct)) == direct
+        assert all(type(v) in (str, int, float, type(None)) for v in direct.values())
+    assert document.data == sweep._raw_scene(SOFT).data          # not changed
+
+
+def test15_grid_matches_the_one_field_sweep_at_the_files_value(grid):
+    result, cache = grid
+    line = sweep.run_sweep(SOFT, GRID_SPECS[0], quality="tiny", cache=cache)
+    assert line.fields == (SIZE,) and line.values == ((0.4, 1.6),)
+    assert [r["value"] for r in line.rows] == [0.4, 1.6]
+    assert [r[SIZE] for r in line.rows] == [0.4, 1.6]
+    at_40 = [r for r in result.rows if r[SHINE] == 40.0]
+    assert [_numbers(r, {SHINE}) for r in at_40] == [_numbers(r, {"value"}) for r in line.rows]
+
+
+def test16_csv_has_every_point(grid, tmp_path):
+    import csv
+
+    result, _ = grid
+    out = result.to_csv(tmp_path / "grid.csv")
+    rows = list(csv.reader(out.open(newline="")))
+    head, data = rows[0], rows[1:]
+    assert head[:2] == [SIZE, SHINE] and len(data) == 4
+    assert "largest_step" not in head and "validation" not in head and "value" not in head
+    assert {"total_rmse", "area_rmse", "ambient_energy", "rmse"} <= set(head)
+    for line, row in zip(data, result.rows):
+        assert [float(x) for x in line[:2]] == [row[SIZE], row[SHINE]]
+        i = head.index("total_rmse")
+        assert float(line[i]) == row["total_rmse"]                  # written exactly
+    assert [p.name for p in tmp_path.iterdir()] == ["grid.csv"]    # no temporary left
+
+
+def test17_one_field_csv(tmp_path):
+    from compare.analysis.sweep import SweepResult
+
+    rows = ({"value": 1.0, "camera.fov": 1.0, "total_rmse": 0.5, "flip": None, "largest_step": "x"},
+            {"value": 2.0, "camera.fov": 2.0, "total_rmse": 0.25, "flip": 0.1, "largest_step": "y"})
+    out = SweepResult("s", "camera.fov", rows).to_csv(tmp_path / "line.csv")
+    assert out.read_text() == "camera.fov,total_rmse,flip\n1.0,0.5,\n2.0,0.25,0.1\n"
+
+
+def test18_heatmaps_one_panel_per_step_and_the_total(grid, tmp_path):
+    from PIL import Image
+
+    from compare.report.plots import plot_sweep_heatmaps
+
+    result, _ = grid
+    out = plot_sweep_heatmaps(result, tmp_path / "grid.png")
+    assert out == tmp_path / "grid.png" and out.stat().st_size > 5000
+    with Image.open(out) as im:
+        meta = dict(im.text)
+    assert meta["lc.plot"] == "sweep_heatmaps"
+    assert meta["lc.panels"] == str(len(STEPS) + 1)
+    assert meta["lc.fields"] == f"{SIZE}, {SHINE}" and meta["lc.shape"] == "2 x 2"
+    line = sweep.SweepResult("s", SIZE, ({"value": 1.0, SIZE: 1.0},))
+    with pytest.raises(ValueError, match="two fields"):
+        plot_sweep_heatmaps(line, tmp_path / "line.png")
+
+
+def test19_text_table_of_a_grid(grid):
+    from compare.report.tables import format_sweep, format_sweep_grid
+
+    result, _ = grid
+    text = format_sweep_grid(result)
+    lines = text.splitlines()
+    assert SIZE in lines[1] and SHINE in lines[1] and "total" in lines[1]
+    body = [l for l in lines[3:] if l.strip()]
+    assert len(body) == 4 and body[1].split()[:2] == ["0.4", "500"]
+    one = sweep.SweepResult("s", SIZE, tuple({"value": v, SIZE: v, "total_rmse": 0.1,
+                                              **{f"{k}_rmse": 0.0 for k in sweep.STEP_KEYS}}
+                                             for v in (1.0, 2.0)))
+    assert format_sweep_grid(one) == format_sweep(one)
+
+
+def test20_executor_gets_the_grids_plain_tasks_in_order(grid, monkeypatch):
+    result, cache = grid
+    calls = []
+
+    class Recorder:
+        def map(self, fn, kwargs_list, labels):
+            calls.append((fn, list(kwargs_list), list(labels)))
+            return [{"echo": kw["assignments"]} for kw in kwargs_list]
+
+    out = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Recorder())
+    assert len(calls) == 1
+    fn, kwargs, labels = calls[0]
+    assert fn is sweep.sweep_point
+    document = sweep._raw_scene(SOFT)
+    assert kwargs == [{"document_data": document.data, "path": str(SOFT), "meshes": {},
+                       "assignments": a, "quality": "tiny", "cache": cache} for a in GRID]
+    assert labels == [f"soft_shadows: {SIZE} = {a[0][1]:g}, {SHINE} = {a[1][1]:g}" for a in GRID]
+    assert [r["echo"] for r in out.rows] == GRID                 # the executor's order kept
+
+    class Serial:
+        def map(self, fn, kwargs_list, labels):
+            return [fn(**kw) for kw in kwargs_list]
+
+    served = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Serial())
+    assert served.rows == result.rows
+
+    class Short:
+        def map(self, fn, kwargs_list, labels):
+            return []
+
+    with pytest.raises(RuntimeError, match="0 results for 4 sweep points"):
+        sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Short())
+
+
+def test20b_outcomes_are_unwrapped_and_failures_raised(grid):
+    """The project's executors return :class:`compare.distributed.Outcome`s and
+    take ``log``: the rows are their values; a failed point raises TaskFailed."""
+    from compare.distributed import Outcome, SerialExecutor, TaskFailed
+
+    result, cache = grid
+    lines = []
+    served = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache,
+                             executor=SerialExecutor(), log=lines.append)
+    assert served.rows == result.rows
+
+    class OneFails:
+        def map(self, fn, kwargs_list, labels, *, log=None):
+            return [Outcome(label, error=ValueError("boom")) if i == 2 else Outcome(label, {})
+                    for i, label in enumerate(labels)]
+
+    label = f"soft_shadows: {SIZE} = 1.6, {SHINE} = 40"
+    with pytest.raises(TaskFailed, match=re.escape(f"{label}: ValueError: boom")):
+        sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=OneFails())
+
+
+@pytest.mark.parametrize("specs, message", [
+    (GRID_SPECS + (parse_sweep("camera.fov=30,40"),),
+     f"--set: found 3 fields ({SIZE}, {SHINE}, camera.fov), expected 1 or 2"),
+    ((), "--set: found 0 fields, expected 1 or 2"),
+    ((GRID_SPECS[0], GRID_SPECS[0]), f"--set: found {SIZE} twice"),
+    ((parse_sweep("camera.fov=1:2:100"), parse_sweep("camera.width=8:64:11")),
+     "--set: found a grid of 100 x 11 = 1100 points, expected at most 1000"),
+])
+def test21_specs_refused(specs, message, monkeypatch):
+    def must_not_run(*a, **k):
+        raise AssertionError("a point was compared")
+
+    monkeypatch.setattr(sweep, "compare_scene", must_not_run)
+    for call in (lambda: sweep.run_sweep(SOFT, specs, quality="tiny"),
+                 lambda: sweep_estimate(SOFT, specs),
+                 lambda: sweep.sweep_grid(specs)):
+        with pytest.raises(ValueError) as err:
+            call()
+        assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+def test22_a_refused_point_names_fields_and_values_before_any_rendering(monkeypatch):
+    def must_not_run(*a, **k):
+        raise AssertionError("a point was compared before the grid was validated")
+
+    monkeypatch.setattr(sweep, "compare_scene", must_not_run)
+    specs = (GRID_SPECS[0], parse_sweep(f"{SHINE}=40,-1"))
+    with pytest.raises(SceneError, match=rf"with lights\[0\]\.shape\.size = 0\.4, "
+                                         rf"materials\.ball\.shininess = -1: "):
+        sweep.run_sweep(SOFT, specs, quality="tiny")
+    with pytest.raises(SceneError, match=r"materials\.ball\.nothing: no such field"):
+        sweep.run_sweep(SOFT, (GRID_SPECS[0], parse_sweep("materials.ball.nothing=1,2")))
+    with pytest.raises(SceneError, match=r"with camera\.width = 20000: camera\.width: "):
+        sweep.run_sweep(PLANE, parse_sweep("camera.width=8,20000"))
+
+
+def test23_estimate_of_a_grid_reads_its_corners(monkeypatch):
+    from compare.analysis import budget
+
+    seen = []
+    real = budget.estimate_comparison_bytes
+
+    def spy(scene, quality):
+        seen.append((scene.camera.width, scene.render.spp))
+        return real(scene, quality)
+
+    monkeypatch.setattr(budget, "estimate_comparison_bytes", spy)
+    specs = (parse_sweep("camera.width=8,2048,4096"), parse_sweep("render.spp=2:256:3"))
+    e = sweep_estimate(PLANE, specs)
+    assert sorted(seen) == [(8, 2), (8, 256), (4096, 2), (4096, 256)]
+    assert e.subject.startswith("9 points (3 x 3) of camera.width and render.spp, at most at "
+                                "camera.width = 4096, render.spp = 256: 4096 x 96 at 256 spp")
+    worst = sweep.point_scene_at(sweep._raw_scene(PLANE), PLANE,
+                                 (("camera.width", 4096), ("render.spp", 256)))
+    assert e.total == real(worst, "preview").total
