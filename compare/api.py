@@ -64,10 +64,11 @@ _LAZY = {
 
 
 def __getattr__(name: str):
+    # Looked up in its module each time (not cached here): ``compare.api.X`` is
+    # always the module's current X, so that a test's monkeypatch of the real
+    # function is seen, and undone, in both places.
     if name in _LAZY:
-        value = getattr(importlib.import_module(_LAZY[name]), name)
-        globals()[name] = value
-        return value
+        return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 

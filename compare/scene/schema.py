@@ -379,6 +379,17 @@ def _message(error: jsonschema.ValidationError) -> str:
     where = field_path(error.absolute_path)
     last = error.absolute_path[-1] if error.absolute_path else None
     v = error.validator
+    if (v in ("type", "anyOf") and isinstance(error.instance, dict)
+            and any(k in error.instance for k in ("wavelengths", "colorchecker", "illuminant"))):
+        from compare.scene.spectra import only_rgb_message
+
+        return only_rgb_message(where)
+    if v == "anyOf" and isinstance(error.instance, dict) and "texture" in error.instance:
+        # a texture table: what is wrong inside it, not the list of every alternative
+        deeper = [e for e in error.context if len(e.absolute_path) > len(error.absolute_path)
+                  or e.validator in ("additionalProperties", "required", "enum")]
+        if deeper:
+            return _message(max(deeper, key=lambda e: len(e.absolute_path)))
     if v == "additionalProperties":
         allowed = sorted(error.schema.get("properties", {}))
         extra = sorted(set(error.instance) - set(allowed))

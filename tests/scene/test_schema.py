@@ -101,3 +101,27 @@ def test04_nonfinite_replaces_the_bound_message(lambert_plane_data):
 def test05_walk_covers_every_number():
     data = {"a": [1.0, {"b": math.nan}], "c": True, "d": "nan", "e": FLOAT32_MAX, "f": -math.inf}
     assert list(nonfinite_numbers(data)) == [(("a", 1, "b"), data["a"][1]["b"]), (("f",), -math.inf)]
+
+
+@pytest.mark.parametrize("mutate, field", [
+    (lambda d: d["lights"][0].update(attenuation={"wavelengths": [400, 500], "values": [1, 1]}),
+     "lights[0].attenuation"),
+    (lambda d: d["materials"]["grey"].update(
+        physical={"type": "diffuse", "reflectance": {"illuminant": "D65", "Y": 1}}),
+     "materials.grey.physical.reflectance"),
+    (lambda d: d["materials"]["grey"].update(
+        kd={"texture": "checkerboard", "color0": {"colorchecker": "orange"}}),
+     "materials.grey.kd.color0"),
+])
+def test06_a_spectrum_where_only_rgb_is_allowed(lambert_plane_data, mutate, field):
+    """Issue 13: a spectrum table where only RGB may go says so, naming the field."""
+    mutate(lambert_plane_data)
+    problems, _ = _problems(lambert_plane_data)
+    assert any(p.startswith(field) and "found a spectrum table, expected an RGB colour" in p
+               for p in problems), problems
+
+
+def test07_a_texture_table_names_what_is_wrong_inside_it(lambert_plane_data):
+    lambert_plane_data["materials"]["grey"]["kd"] = {"texture": "checkerboard", "colour1": 0.1}
+    problems, _ = _problems(lambert_plane_data)
+    assert any("unknown key 'colour1' at materials.grey.kd.colour1" in p for p in problems), problems
