@@ -166,19 +166,12 @@ class PhongOptions:
     depth: int = TRANSPARENCY_DEPTH
 
     def __post_init__(self):
-        if self.model not in MODELS:
-            raise ValueError(f"model must be one of {', '.join(MODELS)}, got {self.model!r}")
-        if self.shadows not in SHADOWS:
-            raise ValueError(f"shadows must be one of {', '.join(SHADOWS)}, got {self.shadows!r}")
-        if self.shading not in SHADING_MODES:
-            raise ValueError(f"shading must be one of {', '.join(SHADING_MODES)}, "
-                             f"got {self.shading!r}")
-        if self.transparency not in TRANSPARENCY_MODES:
-            raise ValueError(f"transparency must be one of {', '.join(TRANSPARENCY_MODES)}, "
-                             f"got {self.transparency!r}")
-        if self.transparent_shadows not in TRANSPARENT_SHADOWS:
-            raise ValueError(f"transparent_shadows must be one of {', '.join(TRANSPARENT_SHADOWS)}, "
-                             f"got {self.transparent_shadows!r}")
+        for name, choices in (("model", MODELS), ("shadows", SHADOWS), ("shading", SHADING_MODES),
+                              ("transparency", TRANSPARENCY_MODES),
+                              ("transparent_shadows", TRANSPARENT_SHADOWS)):
+            if getattr(self, name) not in choices:
+                raise ValueError(f"{name} must be one of {', '.join(choices)}, "
+                                 f"got {getattr(self, name)!r}")
         if isinstance(self.depth, bool) or not isinstance(self.depth, int) or not 1 <= self.depth <= 64:
             raise ValueError(f"depth must be an integer from 1 to 64, got {self.depth!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
