@@ -38,12 +38,16 @@ from compare.scene.model import Shape
 
 __all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points", "center_lobes",
            "parse_strategy", "center_point", "MAX_STRATEGY_SAMPLES", "EMITTER_SHAPES", "CENTER_OFFSET",
-           "MAX_LOBES", "triangles", "TRIANGLE_EMITTERS"]
+           "MAX_LOBES", "triangles", "TRIANGLE_EMITTERS", "CYLINDER_FACETS"]
 
 #: Shapes an area light may have.
-EMITTER_SHAPES = ("rectangle", "disk", "sphere", "mesh", "cube")
+EMITTER_SHAPES = ("rectangle", "disk", "sphere", "mesh", "cube", "cylinder")
 #: Emitters made of triangles (their ``center`` is a set of lobes).
-TRIANGLE_EMITTERS = ("mesh", "cube")
+TRIANGLE_EMITTERS = ("mesh", "cube", "cylinder")
+#: A cylinder light's ``center`` lobes and ``samples:N`` points come from its
+#: side (Mitsuba's cylinder has no caps) cut into this many flat facets; the
+#: path-traced rungs render the true cylinder.
+CYLINDER_FACETS = 64
 #: The most cosine lobes ``center`` gives one triangle emitter.
 MAX_LOBES = 32
 
@@ -119,9 +123,31 @@ def emitter_geometry(shape: Shape) -> EmitterGeometry:
 
 
 def triangles(shape: Shape) -> np.ndarray:
-    """World-space triangles (F, 3 vertices, 3) float64 of a mesh or cube shape,
-    counter-clockwise seen from the side they emit to (their normal)."""
+    """World-space triangles (F, 3 vertices, 3) float64 of a mesh, cube or
+    cylinder (its side as :data:`CYLINDER_FACETS` facets, wound outward)
+    shape, counter-clockwise seen from the side they emit to (their normal)."""
     m = shape.to_world()
+    if shape.type == "cylinder":
+        p0 = np.asarray(shape.params["p0"], dtype=np.float64)
+        p1 = np.asarray(shape.params["p1"], dtype=np.float64)
+        axis = p1 - p0
+        u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 * np.linalg.norm(axis) else
+                     [0.0, 1.0, 0.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(axis / np.linalg.norm(axis), u)
+        phi = np.linspace(0.0, 2 * math.pi, CYLINDER_FACETS, endpoint=False)
+        ring = shape.params["radius"] * (np.cos(phi)[:, None] * u + np.sin(phi)[:, None] * v)
+        positions = np.concatenate([p0 + ring, p1 + ring])
+        k = np.arange(CYLINDER_FACETS)
+        j = (k + 1) % CYLINDER_FACETS
+        n = CYLINDER_FACETS          # counter-clockwise seen from outside: normals point outward
+        faces = np.concatenate([np.stack([k, j, j + n], 1), np.stack([k, j + n, k + n], 1)])
+        m = shape.to_world()
+        world = positions @ m[:3, :3].T + m[:3, 3]
+        tri = world[faces]
+        cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        outward = np.einsum("ij,ij->i", cross, tri.mean(axis=1) - (m[:3, :3] @ (p0 + p1) / 2 + m[:3, 3]))
+        return np.where((outward < 0)[:, None, None], tri[:, ::-1], tri)
     if shape.type == "cube":
         s = shape.params["size"] / 2.0
         corners = np.array([[x, y, z] for x in (-s, s) for y in (-s, s) for z in (-s, s)])

@@ -216,3 +216,23 @@ def test08_an_obj_box_with_an_emissive_ceiling_validates():
     result = validate_scene(scene)
     assert result.passed, result.verdict
     assert not validate_scene(scene, fault="no-cos").passed
+
+
+def test09_a_cylinder_light_validates_and_converges():
+    """Mitsuba's cylinder as an area light: its 64-facet side gives the center
+    lobes (R0's proxies the same, so validation holds) and samples:N points,
+    which converge to R1, the true cylinder."""
+    from compare.analysis.validation import validate_scene
+
+    scene = parse_scene({
+        "description": "a tube light over a floor", "camera": CAMERA, "render": {"spp": 32, "seed": 1},
+        "materials": {"floor": {"kd": 0.6}},
+        "shapes": [{"type": "rectangle", "material": "floor", "size": 4.0, "transform": FLOOR}],
+        "lights": [{"type": "area", "radiance": 3.0,
+                    "shape": {"type": "cylinder", "radius": 0.1, "p0": [-0.5, 1.2, 0], "p1": [0.5, 1.2, 0]}}]})
+    assert validate_scene(scene).passed
+    r1 = render_ladder(scene, spp=256, rungs=("R1",)).renders["R1"]
+    p = render_phong(scene, PhongOptions("normalized", "hard", "samples:256", "off"), spp=256)
+    _, _, _, floor = plane_hits(scene.camera, 2.0)
+    y = np.array([0.2126, 0.7152, 0.0722])
+    assert abs(float((p.image[floor] @ y).mean()) / float((r1.image[floor] @ y).mean()) - 1) < 0.02

@@ -352,10 +352,9 @@ def test06_rotation_about_a_non_unit_axis():
     assert test.passed, test.verdict
 
 
-@pytest.mark.xfail(strict=True, raises=SceneError, reason=(
-    "import_xml maps an area emitter on a cylinder to lights[].shape.type 'cylinder', which "
-    "parse_scene refuses (EMITTER_SHAPES has no cylinder): load_scene fails on the file"))
 def test07_cylinder_area_light():
+    """A cylinder light (found failing here: the project had no cylinder emitter;
+    now its center lobes and samples come from a 64-facet side)."""
     case = Case("area-cylinder", "emit_area_cylinder.xml", kind="order", why="-")
     ours, theirs = _pair(case)
     test = _welch(theirs, ours)

@@ -43,8 +43,6 @@ def test01_valid_scene_loads():
     (lambda d: d["shapes"].append({"type": "sphere", "material": "grey",
                                    "transform": [{"scale": [1, 2, 1]}]}),
      "shapes[1].transform", "uniform scale"),
-    (lambda d: d["lights"].append({"type": "area", "radiance": 1.0, "shape": {"type": "cylinder"}}),
-     "lights[1].shape.type", "for an area light"),
     (lambda d: d["lights"].append({"type": "directional", "direction": [0, 0, 0], "irradiance": 1}),
      "lights[1].direction", "non-zero"),
     (lambda d: d.update(description="  \n "), "description", "is blank, expected a non-empty description"),
