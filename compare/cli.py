@@ -513,7 +513,7 @@ def cmd_report(args) -> int:
         index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
                              options=_load_options(args),
                              executor=None if args.workers is None and args.scheduler is None
-                             else executor,
+                             else executor, shared_cache=args.shared_cache,
                              log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
@@ -558,6 +558,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a local Dask cluster of N worker processes (needs the 'cluster' extra)")
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
+    g.add_argument("--shared-cache", action="store_true",
+                   help="the cache folder is visible to every worker: they read and fill it "
+                        "themselves (default: the client looks up and stores every reference)")
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant, libLLVM and versions, and why")
     p.set_defaults(func=cmd_doctor)

@@ -35,6 +35,8 @@ client looks up the scene's rungs (:func:`compare.render.ladder.ladder_keys`)
 in its :class:`~compare.render.cache.Cache` and sends what it found; the
 worker renders the rest into a :class:`~compare.render.cache.MemoryCache`
 and returns those renders, which the client stores. Workers need no disk.
+With a shared cache folder (``--shared-cache``: one every worker can read
+and write, e.g. on a network file system) the workers use it directly.
 
 ``dask`` and ``distributed`` are an optional extra
 (``pip install lighting-compare[cluster]``); :func:`open_executor` says so
@@ -84,21 +86,23 @@ class Outcome:
 # ----------------------------------------------------------------------------
 
 def compare_task(*, document: dict, path: str, meshes: dict, origin, quality: str,
-                 cached: dict) -> dict:
+                 cached: dict, shared_cache: str | None = None) -> dict:
     """The comparison of one scene, on any process: ``document`` / ``meshes``
     / ``origin`` (a :class:`~compare.scene.load.SceneDocument`'s parts: the
     scene as data, validated here, so that a bad scene fails in its own
     task), ``quality`` a quality name, ``cached`` {cache key: Render} from the
-    client's cache. Returns {"comparison": SceneComparison, "recorded": {key:
-    (Render, extra)}} (the renders the client's cache lacks)."""
+    client's cache; ``shared_cache``: a cache folder every worker sees (then
+    the worker reads and fills it itself, and ``cached`` is empty). Returns
+    {"comparison": SceneComparison, "recorded": {key: (Render, extra)}} (the
+    renders the client's cache lacks; empty with a shared cache)."""
     from compare.analysis.comparison import compare_scene
-    from compare.render.cache import MemoryCache
+    from compare.render.cache import Cache, MemoryCache
     from compare.scene.load import SceneDocument
 
     scene = SceneDocument(path, document, meshes, origin).parse()
-    cache = MemoryCache(cached)
+    cache = Cache(shared_cache) if shared_cache else MemoryCache(cached)
     comparison = compare_scene(scene, quality=quality, cache=cache)
-    return {"comparison": comparison, "recorded": cache.recorded}
+    return {"comparison": comparison, "recorded": getattr(cache, "recorded", {})}
 
 
 # ----------------------------------------------------------------------------

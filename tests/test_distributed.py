@@ -132,3 +132,28 @@ def test07_the_sweep_command_draws_a_grid(tmp_path):
     lines = (tmp_path / "s.csv").read_text().splitlines()
     assert len(lines) == 5 and "lights[0].shape.size" in lines[0] and "materials.ball.shininess" in lines[0]
     assert "2 x 2 points" in res.stdout
+
+
+@pytest.mark.slow
+def test08_the_client_keeps_the_cache_or_shares_it(tmp_path):
+    """Without --shared-cache the client stores what the workers rendered and
+    sends it along the next time (the workers never see the folder); with it
+    the workers read and fill the folder themselves."""
+    from compare.render.cache import Cache
+
+    scenes = TINY[:2]
+    cache = Cache(tmp_path / "cache")
+    with open_executor(workers=2, progress=False) as executor:
+        build_report(scenes, out_dir=tmp_path / "a", quality="tiny", log=None, cache=cache,
+                     executor=executor)
+        stored = sorted(p.name for p in cache.entries())
+        assert stored                                        # filled from the workers' results
+        build_report(scenes, out_dir=tmp_path / "b", quality="tiny", log=None, cache=cache,
+                     executor=executor)
+        again = json.loads((tmp_path / "b" / scenes[1].stem / "comparison.json").read_text())
+        assert again["provenance"]["cached_rungs"]           # sent along, not rendered again
+        shared = Cache(tmp_path / "shared")
+        build_report(scenes, out_dir=tmp_path / "c", quality="tiny", log=None, cache=shared,
+                     executor=executor, shared_cache=True)
+        assert len(shared.entries()) == len(stored)
+    assert _numbers(tmp_path / "c", scenes[1].stem) == _numbers(tmp_path / "a", scenes[1].stem)

@@ -846,8 +846,10 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
 # The whole report
 
 
-def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, executor) -> Path:
-    """:func:`build_report` with the comparisons as tasks on ``executor``."""
+def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, executor,
+                        shared_cache: bool = False) -> Path:
+    """:func:`build_report` with the comparisons as tasks on ``executor``;
+    ``shared_cache``: the workers use ``cache``'s folder themselves."""
     from compare.distributed import TaskFailed, compare_task
     from compare.io.paths import check_writable_folder
     from compare.render.cache import Cache
@@ -872,11 +874,14 @@ def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, e
             failures.append((str(path), exc))
             continue
         scenes.append(scene)
-        keys = ladder_keys(scaled_scene(scene, q))
-        cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
+        shared = str(cache.folder) if shared_cache and cache.enabled else None
+        cached = {}
+        if shared is None:
+            keys = ladder_keys(scaled_scene(scene, q))
+            cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
         items.append({"document": document.data, "path": str(document.path),
                       "meshes": document.meshes, "origin": document.imported,
-                      "quality": q.name, "cached": cached})
+                      "quality": q.name, "cached": cached, "shared_cache": shared})
         labels.append(scene.name)
     log(f"report: {len(items)} scene(s) as tasks"
         + (f"; {len(failures)} refused before any rendering" if failures else ""))
@@ -942,7 +947,7 @@ def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
 
 
 def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
-                 options=None, executor=None,
+                 options=None, executor=None, shared_cache: bool = False,
                  progress: bool = False) -> Path:
     """Compare every scene and write the report; returns the path of ``out_dir/index.html``.
 
@@ -966,7 +971,8 @@ def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=Non
 
     if executor is not None:
         return _build_report_tasks(scene_paths, out_dir=out_dir, quality=quality, cache=cache,
-                                   log=log, options=options, executor=executor)
+                                   log=log, options=options, executor=executor,
+                                   shared_cache=shared_cache)
 
     log = log or (lambda msg: None)
     t0 = time.perf_counter()
