@@ -491,15 +491,15 @@ def cmd_report(args) -> int:
     def estimate():
         from compare.analysis.budget import estimate_report_bytes
 
-        if args.workers is None and args.scheduler is None:
-            return estimate_report_bytes([_load(args, p, warn=False) for p in paths], args.quality)
+        if args.workers is None and args.scheduler is None:   # the scenes' warnings, once
+            return estimate_report_bytes([_load(args, p) for p in paths], args.quality)
         # on a cluster a bad scene fails alone (its task): estimate the ones that load
         from compare.scene import SceneError
 
         scenes = []
         for p in paths:
             try:
-                scenes.append(_load(args, p, warn=False))
+                scenes.append(_load(args, p))
             except SceneError:
                 pass
         return estimate_report_bytes(scenes, args.quality) if scenes else None
