@@ -388,22 +388,57 @@ def cmd_compare(args) -> int:
 
     log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
     cache = _cache(args)
-    scene = _load(args, args.scene)
+    scenes = [_load(args, path) for path in args.scenes]
 
     def estimate():
         from compare.analysis.budget import estimate_comparison_bytes
 
-        return estimate_comparison_bytes(scene, args.quality)
+        return max((estimate_comparison_bytes(s, args.quality) for s in scenes),
+                   key=lambda e: e.total)
 
     _check_memory(args, "compare", estimate)
-    comparison = compare_scene(scene, quality=args.quality, cache=cache, log=log)
+    if args.workers is None and args.scheduler is None:
+        comparisons = [compare_scene(s, quality=args.quality, cache=cache, log=log) for s in scenes]
+    else:
+        comparisons = _compare_on_cluster(args, cache, log)
     if args.json:
         from compare.report.build import comparison_json
 
-        print(json.dumps(comparison_json(comparison), indent=2))
+        out = [comparison_json(c) for c in comparisons]
+        print(json.dumps(out[0] if len(out) == 1 else out, indent=2))
     else:
-        print(comparison_text(comparison))
+        print("\n\n".join(comparison_text(c) for c in comparisons))
     return EXIT_OK
+
+
+def _compare_on_cluster(args, cache, log) -> list:
+    """``compare`` of several scenes as tasks (:func:`compare.distributed.compare_task`),
+    the client's cache consulted before and filled after; in scene order."""
+    from compare.analysis.quality import QUALITIES, scaled_scene
+    from compare.distributed import TaskFailed, compare_task, open_executor
+    from compare.render.ladder import ladder_keys
+    from compare.scene import read_document
+
+    items, labels = [], []
+    for path in args.scenes:
+        document = read_document(path, _load_options(args))
+        scene = document.parse()
+        keys = ladder_keys(scaled_scene(scene, QUALITIES[args.quality]))
+        cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
+        items.append({"document": document.data, "path": str(document.path),
+                      "meshes": document.meshes, "origin": document.imported,
+                      "quality": args.quality, "cached": cached})
+        labels.append(scene.name)
+    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
+                       log=log) as executor:
+        outcomes = executor.map(compare_task, items, labels, log=log)
+    failed = [(o.label, o.error) for o in outcomes if not o.ok]
+    if failed:
+        raise TaskFailed(failed)
+    for o in outcomes:
+        for key, (render, extra) in o.value["recorded"].items():
+            cache.store(key, render, extra=extra)
+    return [o.value["comparison"] for o in outcomes]
 
 
 def cmd_sweep(args) -> int:
@@ -628,8 +663,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     quality = dict(choices=tuple(QUALITIES), default="preview",
                    help="preview: the scene files' size and spp; final: 2x size, 4x spp")
-    p = sub.add_parser("compare", parents=[reading], help="ladder, Phong variants, attribution and regions for a scene")
-    p.add_argument("scene", metavar="SCENE")
+    p = sub.add_parser("compare", parents=[reading, cluster],
+                       help="ladder, Phong variants, attribution and regions for scenes")
+    p.add_argument("scenes", nargs="+", metavar="SCENE")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true", help="render every rung anew")
     p.add_argument("--json", action="store_true")

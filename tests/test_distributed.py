@@ -157,3 +157,26 @@ def test08_the_client_keeps_the_cache_or_shares_it(tmp_path):
                      executor=executor, shared_cache=True)
         assert len(shared.entries()) == len(stored)
     assert _numbers(tmp_path / "c", scenes[1].stem) == _numbers(tmp_path / "a", scenes[1].stem)
+
+
+@pytest.mark.slow
+def test09_compare_of_several_scenes_on_two_workers(tmp_path):
+    """`compare A B --workers 2` prints the serial numbers, in scene order."""
+    args = ["compare", str(TINY[0]), str(TINY[1]), "--quality", "tiny", "--quiet", "--json",
+            "--no-cache"]
+    serial = subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True,
+                            text=True, cwd=ROOT)
+    cluster = subprocess.run([sys.executable, "-m", "compare", *args, "--workers", "2"],
+                             capture_output=True, text=True, cwd=ROOT)
+    assert serial.returncode == 0 and cluster.returncode == 0, cluster.stderr
+
+    def plain(text):
+        out = json.loads(text)
+        for c in out:
+            c.pop("timings", None), c.pop("provenance", None)
+            for entry in c.get("images", {}).values():
+                entry.pop("seconds", None)
+        return out
+
+    a, b = plain(serial.stdout), plain(cluster.stdout)
+    assert [c["scene"] for c in b] == [p.stem for p in TINY[:2]] and a == b
