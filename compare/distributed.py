@@ -6,7 +6,10 @@ plain inputs (the scene as data, the settings, the seed) with plain outputs
 so that they can travel to another process:
 
 - :func:`compare_task`: the comparison of one scene (the report, ``compare``);
-- a sweep point (:func:`compare.analysis.sweep.sweep_point`).
+- a sweep point (:func:`compare.analysis.sweep.sweep_point`);
+- one rung of one scene (:func:`rung_task`), for work finer than a scene
+  (the report and ``compare`` send whole scenes: a scene's rungs share its
+  compiles and JIT kernels, so one task per scene does the least work).
 
 An *executor* maps a task over a list of keyword dicts and returns one
 :class:`Outcome` per item, in input order, whatever order they finished in,
@@ -51,7 +54,7 @@ import os
 import time
 from dataclasses import dataclass
 
-__all__ = ["Outcome", "SerialExecutor", "DaskExecutor", "open_executor", "compare_task",
+__all__ = ["Outcome", "SerialExecutor", "DaskExecutor", "open_executor", "compare_task", "rung_task",
            "ClusterUnavailable", "WorkerSetup", "TaskFailed"]
 
 
@@ -103,6 +106,22 @@ def compare_task(*, document: dict, path: str, meshes: dict, origin, quality: st
     cache = Cache(shared_cache) if shared_cache else MemoryCache(cached)
     comparison = compare_scene(scene, quality=quality, cache=cache)
     return {"comparison": comparison, "recorded": getattr(cache, "recorded", {})}
+
+
+def rung_task(*, document: dict, path: str, meshes: dict, origin, rung: str, quality: str,
+              cached: dict | None = None) -> dict:
+    """One rung (``"R0"`` .. ``"R4"``) of one scene at ``quality``, on any
+    process: {"render": Render, "recorded": {key: (Render, extra)}}; ``cached``
+    as for :func:`compare_task`."""
+    from compare.analysis.quality import QUALITIES, scaled_scene
+    from compare.render.cache import MemoryCache
+    from compare.render.ladder import render_ladder
+    from compare.scene.load import SceneDocument
+
+    scene = scaled_scene(SceneDocument(path, document, meshes, origin).parse(), QUALITIES[quality])
+    cache = MemoryCache(cached)
+    ladder = render_ladder(scene, rungs=(rung,), cache=cache)
+    return {"render": ladder.renders[rung], "recorded": cache.recorded}
 
 
 # ----------------------------------------------------------------------------

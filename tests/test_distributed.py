@@ -180,3 +180,61 @@ def test09_compare_of_several_scenes_on_two_workers(tmp_path):
 
     a, b = plain(serial.stdout), plain(cluster.stdout)
     assert [c["scene"] for c in b] == [p.stem for p in TINY[:2]] and a == b
+
+
+@pytest.mark.slow
+def test10_a_rung_is_a_task_too():
+    """One rung of one scene as a task: the cluster's render is the serial one."""
+    import numpy as np
+
+    from compare.distributed import rung_task
+    from compare.scene import read_document
+
+    doc = read_document(SCENES / "soft_shadows.toml")
+    items = [{"document": doc.data, "path": str(doc.path), "meshes": doc.meshes,
+              "origin": doc.imported, "rung": rung, "quality": "tiny"} for rung in ("R1", "R2")]
+    serial = SerialExecutor().map(rung_task, items, ["R1", "R2"])
+    with open_executor(workers=2, progress=False) as executor:
+        cluster = executor.map(rung_task, items, ["R1", "R2"])
+    for a, b in zip(serial, cluster):
+        assert a.ok and b.ok
+        np.testing.assert_array_equal(a.value["render"].image, b.value["render"].image)
+        np.testing.assert_array_equal(a.value["render"].m2_xyz, b.value["render"].m2_xyz)
+        assert len(b.value["recorded"]) == 1
+
+
+@pytest.mark.slow
+def test11_ctrl_c_on_a_cluster_leaves_the_previous_report(tmp_path):
+    out = tmp_path / "rep"
+    first = subprocess.run([sys.executable, "-m", "compare", "report", str(TINY[0]), "--out",
+                            str(out), "--quality", "tiny", "--quiet"], capture_output=True,
+                           text=True, cwd=ROOT)
+    assert first.returncode == 0, first.stderr
+    before = (out / "index.html").read_bytes()
+    proc = subprocess.Popen([sys.executable, "-m", "compare", "report", *map(str, TINY), "--out",
+                             str(out), "--quality", "preview", "--workers", "2", "--no-cache"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    deadline = time.time() + 120
+    seen = ""
+    while time.time() < deadline and "as tasks" not in seen:
+        line = proc.stderr.readline()
+        if not line:
+            break
+        seen += line
+    time.sleep(1.0)                                   # the tasks are running on the workers
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-2000:]
+    assert (out / "index.html").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [TINY[0].stem]
+
+
+def test12_without_the_extra_the_flags_say_what_is_missing(tmp_path):
+    """dask / distributed missing: --workers is one line naming the extra, exit 2."""
+    code = ("import sys; sys.modules['distributed'] = None; sys.modules['dask'] = None; "
+            "from compare.cli import main; "
+            f"sys.exit(main(['report', {str(TINY[0])!r}, '--out', {str(tmp_path / 'r')!r}, "
+            "'--workers', '2', '--quiet']))")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
+    assert res.returncode == 2, res.stderr
+    assert "lighting-compare[cluster]" in res.stderr and "Traceback" not in res.stderr
