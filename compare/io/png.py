@@ -29,7 +29,9 @@ def _save_png(pixels: np.ndarray, exposure: float, path: Path) -> None:
 
     info = PngImagePlugin.PngInfo()
     info.add_text(_PNG_EXPOSURE_KEY, repr(float(exposure)))
-    Image.fromarray(pixels).save(path, format="PNG", pnginfo=info)
+    # compress_level 1: a report writes dozens of PNGs a page; zlib level 6 (the default)
+    # costs twice the time for files about a fifth smaller
+    Image.fromarray(pixels).save(path, format="PNG", pnginfo=info, compress_level=1)
 
 
 def encode_png(path, image, *, exposure: float = 0.0) -> tuple[np.ndarray, float]:

@@ -465,7 +465,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 nxt = _Hit(si, next_ray, s.tables, need_ka=s.need_ka,
                            need_conserving=s.need_conserving, textures=s.textures)
                 part = {v.key: dr.zeros(mi.Color3f, dr.width(nxt.p)) for v in users}
-                self._lights(scene, nxt, users, part, None)
+                # behind a transparent surface, many-point strategies loop (a smaller kernel)
+                self._lights(scene, nxt, users, part, None, unroll_limit=1)
                 self._emitted_and_ambient(nxt, users, part)
                 for v in users:
                     acc[v.key] = acc[v.key] + dr.select(
@@ -473,10 +474,14 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 throughput = dr.select(alive, throughput * nxt.kt, 0.0)
                 current = nxt
 
-    def _lights(self, scene, hit, variants, acc, stats):
+    def _lights(self, scene, hit, variants, acc, stats, unroll_limit=None):
         """Every light's contribution at ``hit`` to ``variants`` (into ``acc``);
-        ``stats`` counts the visibility mask's sources (or None)."""
+        ``stats`` counts the visibility mask's sources (or None). A strategy
+        no variant uses (and no mask counts) is skipped; more sources than
+        ``unroll_limit`` (default :data:`~compare.render.phong.UNROLL_LIMIT`)
+        run in a symbolic loop."""
         s = self._setup
+        limit = phong.UNROLL_LIMIT if unroll_limit is None else unroll_limit
         for source in s.fixed:
             if isinstance(source, DirectionalSource):
                 self._directional(scene, hit, source, variants, acc)
@@ -487,7 +492,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
         for strategy, sources in s.area.items():
             users = tuple(v for v in variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None
-            if len(sources) > phong.UNROLL_LIMIT:      # read at trace time (tests change it)
+            if not users and counted is None:
+                continue
+            if len(sources) > limit:                   # read at trace time (tests change it)
                 self._point_loop(scene, hit, sources, users, acc, counted)
             else:
                 for p in sources:
