@@ -620,7 +620,8 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
                   "kd": (f"{m.kd_texture['texture']} texture, mean {_short(m.kd)}" if m.textured
                          else _short(m.kd)),
                   "ks": _short(m.ks), "ka": _short(m.ka),
-                  "n": m.shininess, "physical": _short(m.physical) if m.physical else "—"}
+                  "n": m.shininess, "physical": _short(m.physical) if m.physical else "—",
+                  "kt": (f"{fmt(m.transmission)}, ior {fmt(m.ior)}" if m.transparent else "—")}
                  for m in s.materials.values()]
     lights = light_rows(s.lights)
     v = c.validation
