@@ -109,18 +109,15 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
             params["arrays"] = arrays
         elif folder is not None:
             rel = params["file"]
-            target = (folder / rel).resolve()
-            if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
-                problems.append(f"{where}.file: found {rel!r}, expected a path inside the scene's "
-                                f"folder {folder}")
-            elif not target.is_file():
-                problems.append(f"{where}.file: mesh file {rel!r} not found (looked for {target})")
+            target = _inside(folder, rel, f"{where}.file", "mesh file", problems)
+            if target is None:
+                pass
             elif target.suffix.lower() not in (".obj", ".ply"):
                 problems.append(f"{where}.file: found {rel!r}, expected an .obj or .ply file")
             else:
                 problems += [f"{where}.file: {p}" for p in
                              mesh_problems(target, repr(rel), face_normals=params["face_normals"])]
-            params["file"] = str(target)
+            params["file"] = str(target or (folder / rel).resolve())
     return Shape(kind, raw.get("material"), params, steps)
 
 
