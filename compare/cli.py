@@ -414,20 +414,16 @@ def cmd_compare(args) -> int:
 def _compare_on_cluster(args, cache, log) -> list:
     """``compare`` of several scenes as tasks (:func:`compare.distributed.compare_task`),
     the client's cache consulted before and filled after; in scene order."""
-    from compare.analysis.quality import QUALITIES, scaled_scene
-    from compare.distributed import TaskFailed, compare_task, open_executor
-    from compare.render.ladder import ladder_keys
+    from compare.analysis.quality import QUALITIES
+    from compare.distributed import (TaskFailed, compare_task, open_executor, store_recorded,
+                                     task_item)
     from compare.scene import read_document
 
     items, labels = [], []
     for path in args.scenes:
         document = read_document(path, _load_options(args))
         scene = document.parse()
-        keys = ladder_keys(scaled_scene(scene, QUALITIES[args.quality]))
-        cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
-        items.append({"document": document.data, "path": str(document.path),
-                      "meshes": document.meshes, "origin": document.imported,
-                      "quality": args.quality, "cached": cached})
+        items.append(task_item(document, scene, QUALITIES[args.quality], cache))
         labels.append(scene.name)
     with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
                        log=log) as executor:
@@ -436,8 +432,7 @@ def _compare_on_cluster(args, cache, log) -> list:
     if failed:
         raise TaskFailed(failed)
     for o in outcomes:
-        for key, (render, extra) in o.value["recorded"].items():
-            cache.store(key, render, extra=extra)
+        store_recorded(cache, o.value)
     return [o.value["comparison"] for o in outcomes]
 
 

@@ -55,6 +55,7 @@ import time
 from dataclasses import dataclass
 
 __all__ = ["Outcome", "SerialExecutor", "DaskExecutor", "open_executor", "compare_task", "rung_task",
+           "task_item", "store_recorded",
            "ClusterUnavailable", "WorkerSetup", "TaskFailed"]
 
 
@@ -106,6 +107,30 @@ def compare_task(*, document: dict, path: str, meshes: dict, origin, quality: st
     cache = Cache(shared_cache) if shared_cache else MemoryCache(cached)
     comparison = compare_scene(scene, quality=quality, cache=cache)
     return {"comparison": comparison, "recorded": getattr(cache, "recorded", {})}
+
+
+def task_item(document, scene, quality, cache, *, shared_cache: bool = False) -> dict:
+    """The keyword arguments of :func:`compare_task` for a scene read by the
+    client (``document``, a :class:`~compare.scene.load.SceneDocument`, and its
+    validated ``scene``): the scene as data and, unless the workers share
+    ``cache``'s folder, the renders of its rungs the client's cache holds."""
+    from compare.analysis.quality import scaled_scene
+    from compare.render.ladder import ladder_keys
+
+    shared = str(cache.folder) if shared_cache and cache.enabled else None
+    cached = {}
+    if shared is None:
+        keys = ladder_keys(scaled_scene(scene, quality))
+        cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
+    return {"document": document.data, "path": str(document.path), "meshes": document.meshes,
+            "origin": document.imported, "quality": quality.name, "cached": cached,
+            "shared_cache": shared}
+
+
+def store_recorded(cache, result: dict) -> None:
+    """Store in the client's ``cache`` the renders a task made (its ``recorded``)."""
+    for key, (render, extra) in result["recorded"].items():
+        cache.store(key, render, extra=extra)
 
 
 def rung_task(*, document: dict, path: str, meshes: dict, origin, rung: str, quality: str,

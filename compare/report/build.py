@@ -851,10 +851,9 @@ def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, e
                         shared_cache: bool = False) -> Path:
     """:func:`build_report` with the comparisons as tasks on ``executor``;
     ``shared_cache``: the workers use ``cache``'s folder themselves."""
-    from compare.distributed import TaskFailed, compare_task
+    from compare.distributed import TaskFailed, compare_task, store_recorded, task_item
     from compare.io.paths import check_writable_folder
     from compare.render.cache import Cache
-    from compare.render.ladder import ladder_keys
     from compare.scene import SceneError, read_document
 
     log = log or (lambda msg: None)
@@ -875,20 +874,13 @@ def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, e
             failures.append((str(path), exc))
             continue
         scenes.append(scene)
-        shared = str(cache.folder) if shared_cache and cache.enabled else None
-        cached = {}
-        if shared is None:
-            keys = ladder_keys(scaled_scene(scene, q))
-            cached = {k: r for k, r in ((k, cache.load(k)) for k in keys.values()) if r is not None}
-        items.append({"document": document.data, "path": str(document.path),
-                      "meshes": document.meshes, "origin": document.imported,
-                      "quality": q.name, "cached": cached, "shared_cache": shared})
+        items.append(task_item(document, scene, q, cache, shared_cache=shared_cache))
         labels.append(scene.name)
     log(f"report: {len(items)} scene(s) as tasks"
         + (f"; {len(failures)} refused before any rendering" if failures else ""))
     slugs = _unique_slugs(labels)
-    work = [scaled_scene(s, q).camera.width * scaled_scene(s, q).camera.height
-            * scaled_scene(s, q).render.spp for s in scenes]
+    scaled = [scaled_scene(s, q) for s in scenes]
+    work = [s.camera.width * s.camera.height * s.render.spp for s in scaled]
     results: dict = {}
     staged = []
     lock = _lock_report_folder(out)
@@ -897,8 +889,7 @@ def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, e
         """As each task finishes: store its renders, write its page (staged)."""
         if not outcome.ok:
             return
-        for key, (render, extra) in outcome.value["recorded"].items():
-            cache.store(key, render, extra=extra)      # the client's cache, filled from the results
+        store_recorded(cache, outcome.value)            # the client's cache, filled from the results
         c = outcome.value["comparison"]
         tmp = _stage_dir(out, slugs[i])
         staged.append((tmp, out / slugs[i]))
