@@ -239,3 +239,21 @@ def test12_every_documented_option_runs(tmp_path, capsys):
     rows = json.loads(capsys.readouterr().out)
     assert [r["mode"] for r in rows] == ["shared", "independent"]
     assert all(r["verdict"] == "pass" for r in rows)
+
+
+@pytest.mark.parametrize("extra", [
+    ["--renderer", "phong", "--transparency", "refract", "--depth", "2"],
+    ["--renderer", "phong", "--transparency", "alpha", "--transparent-shadows", "blocked"],
+    ["--renderer", "phong", "--transparency", "opaque"],
+    ["--renderer", "mitsuba", "--integrator", "volpath", "--materials", "dielectric"],
+    ["--renderer", "mitsuba"],                     # volpath by default in a transparent scene
+])
+def test20_render_options_of_transparency(tmp_path, extra):
+    out = tmp_path / "t.exr"
+    assert main(["render", str(SCENES / "glass_sphere.toml"), "--spp", "2", "--quiet",
+                 "--out", str(out), *extra]) == 0
+    meta = read_exr(out).metadata
+    if "--transparency" in extra:
+        assert meta["settings"]["transparency"] == extra[extra.index("--transparency") + 1]
+    else:
+        assert meta["settings"]["integrator"]["type"] == "volpath"
