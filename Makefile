@@ -7,6 +7,8 @@ report:
 
 test:
 	@scripts/setup.sh --test
+	.venv/bin/ruff check compare tests benchmarks scripts
+	.venv/bin/mypy
 	.venv/bin/python -m pytest
 
 setup:

@@ -67,8 +67,7 @@ def main(argv=None) -> int:
               f"{two / serial:.2f} (target <= {TARGET}) {'ok' if ok else 'MISSED'}")
 
     from compare.cli import suite_paths
-    from compare.distributed import compare_task, open_executor
-    from compare.scene import read_document
+    from compare.pipeline import open_executor, plan_scenes, run_task
 
     with open_executor(workers=args.simulate, progress=False) as executor:
         client = executor.client
@@ -81,11 +80,10 @@ def main(argv=None) -> int:
 
     rows = []
     for path in suite_paths(ROOT / "scenes"):
-        doc = read_document(path)
-        kwargs = {"document": doc.data, "path": str(doc.path), "meshes": doc.meshes,
-                  "origin": doc.imported, "quality": "preview", "cached": {}}
+        [task] = plan_scenes([path], "preview").tasks
+        kwargs = {"task": task, "cached": {}}
         start = time.perf_counter()
-        result = compare_task(**kwargs)
+        result = run_task(**kwargs)
         seconds = time.perf_counter() - start
         sent = len(pickle.dumps(kwargs, protocol=pickle.HIGHEST_PROTOCOL))
         back = len(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))

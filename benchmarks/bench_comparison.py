@@ -10,19 +10,33 @@ For each scene of the default suite (or the scenes given), at one quality:
                 :func:`compare.render.passes.pass_plan`), its tensor delivered to
                 numpy. R0's limit is Mitsuba's ``direct`` with one emitter sample per
                 light (``emitter_samples`` = the number of emitters, no BSDF
-                samples). Target: each rung <= 1.15 x its limit, R0 <= 1.5 x.
+                samples). R4's is Mitsuba rendering the scene compiled in the
+                spectral variant (the same compile as the project's R4, its
+                ``moment`` made in that variant once, outside the timing): a
+                spectral render itself takes about twice R3's RGB one
+                (measured), which no RGB limit would allow for. Target: each
+                rung <= 1.15 x its limit, R0 <= 1.5 x.
 ``phong``       the comparison's one Phong pass (every variant and mask), against
                 its limit, the bare ray casts it needs: an integrator in ``moment``
                 that only intersects each camera ray and casts the pass's shadow rays
                 (one per point, directional and ``center`` light, N per area light
                 for ``samples:N``, and on mesh scenes three more per light for the
-                Gouraud variant's vertices), same spp, seed and passes. Reported, and part of
-                the comparison's limits (the issue names no target of its own).
+                Gouraud variant's vertices), same spp, seed and passes. Target <= 2 x;
+                also part of the comparison's limits.
 ``comparison``  :func:`compare.analysis.comparison.compare_scene` with no cache
                 (the whole comparison: ladder, the Phong pass, metrics, attribution,
                 validation), against the sum of its renders' limits (the rungs' and
                 the Phong pass's) plus the comparison's own metric time.
                 Target <= 1.3 x.
+``metrics``     the comparison's metric time (every variant's
+                :func:`compare.analysis.metrics.compute_all`, the ``metrics *``
+                entries of its timings) against the sum of its renders' limits
+                (the rungs' and the Phong pass's). What the metrics keep by
+                content across calls (the reference's FLIP halves and display
+                values, the results of equal images) is forgotten before each
+                comparison (:func:`compare.analysis.metrics.clear_caches`), so
+                each pays for its own reference, as one in a run does.
+                Target <= 0.5 x.
 
 Each figure is the median of ``--repeats`` runs (more for renders shorter
 than a second, up to 50, so that each side runs about a second) after one
@@ -55,6 +69,8 @@ if str(ROOT) not in sys.path:
 TARGET_RUNG = 1.15
 TARGET_R0 = 1.5
 TARGET_COMPARISON = 1.3
+TARGET_PHONG = 2.0
+TARGET_METRICS = 0.5
 
 
 def _limit_integrator(mi, rung, scene, compiled):
@@ -65,14 +81,20 @@ def _limit_integrator(mi, rung, scene, compiled):
     return rung.integrator_dict(scene)
 
 
+def _is_moment(integrator) -> bool:
+    return not isinstance(integrator, dict) and integrator.class_name() == "MomentIntegrator"
+
+
 def _limit(mi, compiled, integrator, spp: int, seed: int):
-    """Mitsuba alone: moment around ``integrator`` (a dict or an integrator),
-    the integrator's own render() per pass, its tensor delivered to numpy."""
+    """Mitsuba alone: moment around ``integrator`` (a dict or an integrator;
+    a moment integrator as it is), the integrator's own render() per pass, its
+    tensor delivered to numpy."""
     import numpy as np
 
     from compare.render.passes import pass_plan, pass_seed
 
-    moment = mi.load_dict({"type": "moment", "nested": integrator})
+    moment = integrator if _is_moment(integrator) else mi.load_dict(
+        {"type": "moment", "nested": integrator})
     cam = compiled.scene.camera
     for index, n in enumerate(pass_plan(cam.width, cam.height, spp)):
         np.asarray(moment.render(compiled.mi_scene, 0, pass_seed(seed, index), n))
@@ -147,8 +169,14 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
         if spec.same_as is not None:
             continue
         rung = spec.rung
-        compiled = compiles.get(rung.materials, rung.area_lights)
-        integrator = _limit_integrator(mi, rung, scene, compiled)
+        if rung.spectral:
+            compiled = compiles.spectral(rung)[0]
+            with backend.spectral() as spectral_mi:
+                integrator = spectral_mi.load_dict({"type": "moment",
+                                                    "nested": rung.integrator_dict(scene)})
+        else:
+            compiled = compiles.get(rung.materials, rung.area_lights)
+            integrator = _limit_integrator(mi, rung, scene, compiled)
         ours, limit = _median_pair(
             lambda: render_ladder(scene, rungs=(rung.name,), cache=Cache(enabled=False),
                                   compiles=compiles),
@@ -171,10 +199,17 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
         lambda: render_phong_pass(scene, variants, spp=spp, seed=seed, masks=masks,
                                   visibility_samples=samples, compiled=area),
         lambda: _limit(mi, area, rays, spp, seed), repeats)
-    phong_row = {"ours_s": ours, "limit_s": limit, "ratio": ours / limit}
+    phong_row = {"ours_s": ours, "limit_s": limit, "ratio": ours / limit, "target": TARGET_PHONG,
+                 "ok": ours / limit <= TARGET_PHONG}
     limits_total += limit
 
+    from compare.analysis.metrics import clear_caches
+
     def whole():
+        # what the metrics keep by content (the reference's FLIP halves and
+        # display values, results of equal images) is forgotten first: each
+        # comparison pays for its own reference, as one in a run does
+        clear_caches()
         return compare_scene(raw, quality=quality, cache=Cache(enabled=False))
 
     whole()                                            # warm-up
@@ -192,6 +227,8 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
             "rungs": rows, "comparison_s": total, "limits_s": limits_total, "metrics_s": metrics,
             "comparison_ratio": total / budget, "comparison_target": TARGET_COMPARISON,
             "comparison_ok": total / budget <= TARGET_COMPARISON,
+            "metrics_ratio": metrics / limits_total, "metrics_target": TARGET_METRICS,
+            "metrics_ok": metrics / limits_total <= TARGET_METRICS,
             "phong_s": statistics.median(phong_times), "phong": phong_row}
 
 
@@ -242,11 +279,17 @@ def main(argv=None) -> int:
             ok &= row["ok"]
         ph = r["phong"]
         print(f"  Phong pass {ph['ours_s'] * 1e3:7.1f} ms   bare ray casts {ph['limit_s'] * 1e3:9.1f} ms"
-              f"   ratio {ph['ratio']:.3f}")
+              f"   ratio {ph['ratio']:.3f} (target <= {TARGET_PHONG}) "
+              f"{'ok' if ph['ok'] else 'MISSED'}")
+        ok &= ph["ok"]
         print(f"  comparison {r['comparison_s']:.2f} s   limits {r['limits_s']:.2f} s + metrics "
               f"{r['metrics_s']:.2f} s   ratio {r['comparison_ratio']:.3f} "
               f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}")
         ok &= r["comparison_ok"]
+        print(f"  metrics    {r['metrics_s']:.2f} s   renders' limits {r['limits_s']:.2f} s   ratio "
+              f"{r['metrics_ratio']:.3f} (target <= {TARGET_METRICS}) "
+              f"{'ok' if r['metrics_ok'] else 'MISSED'}")
+        ok &= r["metrics_ok"]
     out = {"quality": args.quality, "scenes": results}
     if args.memory:
         proc = subprocess.run([sys.executable, __file__, "--memory-child", "--quality",

@@ -14,7 +14,8 @@ moments), on the same compiled scene and seed, its output delivered to numpy:
             ray and casts one shadow ray toward the light, returning the
             visibility (Mitsuba alone, like ``direct``).
 
-Targets (DESIGN.md puts the Phong renderer in the speed class of ``direct``):
+Targets (docs/design.md#speed-class-of-the-phong-renderer puts the Phong
+renderer in the speed class of ``direct``):
 phong / direct <= 1.25, phong / rays <= 1.3. Then transparency on the suite's
 ``glass_sphere`` at 256 x 192, 16 spp: the classic model in ``refract`` mode
 (depth 4) against the same render in ``opaque`` mode (issue 12's target:

@@ -86,10 +86,11 @@ def main(argv=None) -> int:
     if args.repeat < 1:
         parser.error("--repeat must be >= 1")
 
+    from compare import pipeline
     from compare.analysis.comparison import compare_scene
-    from compare.render.cache import Cache
-    from compare.report import build as report_mod
     from compare.cli import suite_paths
+    from compare.pipeline import tasks as pipeline_tasks
+    from compare.render.cache import Cache
 
     limits = TARGETS.get(args.quality, {})
     scenes = suite_paths(ROOT / "scenes")
@@ -103,7 +104,7 @@ def main(argv=None) -> int:
             for s in scenes:
                 comparisons.append(compare_scene(s, quality=args.quality, cache=cache))
         else:
-            real = report_mod.compare_scene
+            real = pipeline_tasks.compare_scaled_scene
             for label in ("cold", "warm"):
                 comparisons.clear()
 
@@ -112,14 +113,14 @@ def main(argv=None) -> int:
                     comparisons.append(c)
                     return c
 
-                report_mod.compare_scene = keep
+                pipeline_tasks.compare_scaled_scene = keep
                 try:
                     start = time.perf_counter()
-                    report_mod.build_report(scenes, out_dir=tmp / "reports",
-                                            quality=args.quality, cache=cache, log=None)
+                    pipeline.build_report(scenes, out_dir=tmp / "reports",
+                                          quality=args.quality, cache=cache, log=None)
                     totals[label] = time.perf_counter() - start
                 finally:
-                    report_mod.compare_scene = real
+                    pipeline_tasks.compare_scaled_scene = real
                 print(f"{label}: {totals[label]:.1f} s ({len(scenes)} scenes, quality "
                       f"{args.quality}, cache hits so far {cache.hits})", flush=True)
         pages = _pages(comparisons, tmp / "pages", args.repeat)

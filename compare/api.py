@@ -33,46 +33,76 @@ The quality presets (resolution and spp relative to the scene file)::
 
     lc.QUALITIES["tiny"]        # preview, final, tiny
 
+Arguments are checked at the door, before any file is read or rendered, with
+the command line's words: a ``quality`` that is not a preset's name is a
+ValueError (``quality: found 'ultra', expected one of preview, final,
+tiny``), one of the wrong type (None, a number) a TypeError; so is a
+``cache`` that is not a :class:`~compare.render.cache.Cache` or None, a
+``log`` that is not callable, a scene that is neither a Scene nor a path. A
+scene file the format refuses is a :class:`compare.scene.SceneError`
+(a ValueError) naming the file and the field.
+
 :func:`load_scene`, :func:`compare_scene`, :func:`build_report` and
 :data:`QUALITIES` are the project's own objects (``compare.api.compare_scene
-is compare.analysis.comparison.compare_scene``); :func:`sweep` and
-:func:`sweep_specs` are defined here, over :mod:`compare.analysis.sweep`.
+is compare.analysis.comparison.compare_scene``, ``build_report`` is
+:func:`compare.pipeline.build_report`); :func:`sweep` and :func:`sweep_specs`
+are defined here, over :mod:`compare.analysis.sweep` and
+:func:`compare.pipeline.run_sweep`.
 """
 
 from __future__ import annotations
 
 import importlib
 import numbers
-from typing import TYPE_CHECKING
+import os
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
 
 __all__ = ["load_scene", "compare_scene", "sweep", "sweep_specs", "build_report", "QUALITIES"]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time these load on first use
     from compare.analysis.comparison import compare_scene
-    from compare.analysis.quality import QUALITIES
-    from compare.report.build import build_report
-    from compare.scene import load_scene
+    from compare.analysis.quality import QUALITIES, Quality
+    from compare.analysis.sweep import SweepResult, SweepSpec
+    from compare.pipeline import build_report
+    from compare.render.cache import Cache
+    from compare.scene import LoadOptions, load_scene
+
+
+class Executor(Protocol):
+    """Where tasks run (:mod:`compare.pipeline.executors`): ``SerialExecutor``,
+    ``DaskExecutor`` or anything with their ``in_process`` and ``map``."""
+
+    in_process: bool
+
+    def map(self, fn: Callable[..., Any], items: list[dict[str, Any]], labels: list[str],
+            **kwargs: Any) -> list[Any]: ...
 
 #: The re-exported names and the modules they come from, imported on first
 #: access (PEP 562) so that ``import compare.api`` stays light.
 _LAZY = {
     "load_scene": "compare.scene",
     "compare_scene": "compare.analysis.comparison",
-    "build_report": "compare.report.build",
+    "build_report": "compare.pipeline",
     "QUALITIES": "compare.analysis.quality",
 }
 
+#: The results of these carry a notebook display, which the report stage registers.
+_DISPLAYED = ("compare_scene", "build_report")
 
-def __getattr__(name: str):
+
+def __getattr__(name: str) -> Any:
     # Looked up in its module each time (not cached here): ``compare.api.X`` is
     # always the module's current X, so that a test's monkeypatch of the real
     # function is seen, and undone, in both places.
     if name in _LAZY:
+        if name in _DISPLAYED:
+            importlib.import_module("compare.report.notebook")
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 
 
@@ -82,7 +112,7 @@ def _spec_error(exc: ValueError) -> ValueError:
     return ValueError("sweep: " + (text[len("--set: "):] if text.startswith("--set: ") else text))
 
 
-def _field_spec(field, values, *, geometric: bool):
+def _field_spec(field: object, values: object, *, geometric: bool) -> SweepSpec:
     """One :class:`~compare.analysis.sweep.SweepSpec` from a field path and values."""
     from compare.analysis.sweep import parse_sweep
 
@@ -93,7 +123,7 @@ def _field_spec(field, values, *, geometric: bool):
         text = values
     else:
         try:
-            items = list(values)
+            items = list(values)  # type: ignore[call-overload]
         except TypeError:
             raise TypeError(f"sweep: {field}: expected a list of numbers or a string "
                             f"'START:STOP:COUNT' / 'V1,V2,...', found {values!r}") from None
@@ -109,7 +139,7 @@ def _field_spec(field, values, *, geometric: bool):
         raise _spec_error(exc) from None
 
 
-def sweep_specs(*specs, geometric: bool = False) -> list:
+def sweep_specs(*specs: object, geometric: bool = False) -> list[SweepSpec]:
     """The :class:`~compare.analysis.sweep.SweepSpec` list that :func:`sweep` runs.
 
     Each of ``specs`` is one of
@@ -153,8 +183,10 @@ def sweep_specs(*specs, geometric: bool = False) -> list:
 
 
 
-def sweep(scene, *specs, quality="preview", cache=None, log=None, options=None,
-          geometric: bool = False, executor=None):
+def sweep(scene: str | os.PathLike[str], *specs: object, quality: str | Quality = "preview",
+          cache: Cache | None = None, log: Callable[[str], None] | None = None,
+          options: LoadOptions | None = None, geometric: bool = False,
+          executor: Executor | None = None, shared_cache: bool = False) -> SweepResult:
     """Compare a scene file at every value of one or two fields.
 
     ``scene``: the scene file's path (a sweep changes values of the file's own
@@ -167,21 +199,20 @@ def sweep(scene, *specs, quality="preview", cache=None, log=None, options=None,
     ``quality``, ``cache``, ``log(line)``: as for :func:`compare_scene`;
     ``options``: :class:`compare.scene.LoadOptions` (``-D`` defines,
     ``--allow-outside``); ``geometric``: ranges spaced geometrically;
-    ``executor``: where the points run (:func:`compare.distributed.open_executor`;
-    None: in this process).
-    Returns :func:`compare.analysis.sweep.run_sweep`'s
+    ``executor``: where the points run (:func:`compare.pipeline.open_executor`;
+    None: in this process); ``shared_cache``: the workers read and fill
+    ``cache``'s folder themselves (:func:`compare.pipeline.run_tasks`).
+    Returns :func:`compare.pipeline.run_sweep`'s
     :class:`~compare.analysis.sweep.SweepResult`: one row per value (its
     headline numbers, ``<step>_rmse``, ``<step>_energy``, ``total_rmse``).
     Raises :class:`compare.scene.SceneError` for a value the scene format
     refuses, before anything is rendered for it.
     """
-    import os
-
-    from compare.analysis.sweep import run_sweep
+    from compare.pipeline import run_sweep
 
     if not isinstance(scene, (str, os.PathLike)):
         raise TypeError("sweep: pass the scene file's path (a sweep changes the file's fields), "
                         f"found {type(scene).__name__}; a loaded Scene has it as scene.path")
     built = sweep_specs(*specs, geometric=geometric)
     return run_sweep(scene, built[0] if len(built) == 1 else built, quality=quality, cache=cache,
-                     log=log, options=options, executor=executor)
+                     log=log, options=options, executor=executor, shared_cache=shared_cache)

@@ -1,6 +1,6 @@
 """The one module that chooses and sets the Mitsuba variant.
 
-Order of preference (DESIGN.md): ``cuda_ad_rgb`` where a CUDA GPU works,
+Order of preference (docs/design.md#mitsuba-variants): ``cuda_ad_rgb`` where a CUDA GPU works,
 ``llvm_ad_rgb`` where a compatible libLLVM is found, else ``scalar_rgb``,
 which path-traces about 3x slower and has no vector ray queries, so the Phong
 renderer refuses it (:func:`require_vectorized`). ``LIGHTING_COMPARE_VARIANT``
@@ -121,7 +121,12 @@ def spectral():
     Mitsuba renders spectra themselves, then develops the film to the same
     linear Rec.709 as the RGB variants), and set the RGB variant back after
     it, however the block ends. Mitsuba objects made inside belong to the
-    spectral variant: use them there only. Yields the Mitsuba module."""
+    spectral variant: make them and call Python-side Mitsuba functions on
+    them there; their own C++ methods (an integrator's ``render`` of a scene
+    made with it) run from any variant, which is how rung R4 renders without
+    a switch of variant per render (each switch costs about 0.09 s: Mitsuba
+    reloads its Python integrators; :meth:`compare.render.ladder.Compiles.spectral`).
+    Yields the Mitsuba module."""
     mi = mitsuba()
     rgb = mi.variant()
     target = SPECTRAL_VARIANTS.get(rgb)

@@ -191,12 +191,10 @@ def cmd_render(args) -> int:
 
         _check_memory(args, "render", lambda: estimate_scene_render(scene, renderer="mitsuba",
                                                                     spp=spp))
-        from compare.render.ladder import has_transparency
+        from compare.render.integrators import mitsuba_integrator
 
         compiled = compile_scene(scene, materials=args.materials)
-        kind = args.integrator or ("volpath" if has_transparency(scene) else "path")
-        integrator = ({"type": kind} if kind == "direct"
-                      else {"type": kind, "max_depth": scene.render.max_depth})
+        integrator = mitsuba_integrator(args.integrator or "path", scene)  # the rungs' rule
         render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
                                 progress=not args.quiet, label=f"{scene.name} mitsuba")
     else:
@@ -310,6 +308,10 @@ def cmd_diff(args) -> int:
     from compare.io.jsonable import to_jsonable
     from compare.report.tables import metrics_table
 
+    if args.maps:                          # an unusable --maps folder fails before any work
+        from compare.io.paths import check_writable_folder
+
+        check_writable_folder(args.maps, what="--maps")
     ref = _read_image(args.reference, "REF")
     test = _read_image(args.test, "TEST")
     mask = None
@@ -382,25 +384,48 @@ def _check_memory(args, what: str, estimate) -> None:
         raise UsageError(str(exc)) from None
 
 
+def _progress_log(args):
+    """Progress lines on stderr, or None with ``--quiet``."""
+    return None if args.quiet else (lambda m: print(m, file=sys.stderr))
+
+
+def _executor(args, log):
+    """The executor the cluster flags ask for (:func:`compare.pipeline.open_executor`)."""
+    from compare.pipeline import open_executor
+
+    return open_executor(workers=args.workers, scheduler=args.scheduler,
+                         progress=not args.quiet, log=log, timeout=args.connect_timeout)
+
+
+def _plan(args, paths, *, refuse_alone: bool):
+    """The scenes of ``paths`` read once for the pipeline, their warnings on stderr."""
+    from compare.pipeline import plan_scenes
+
+    plan = plan_scenes(paths, args.quality, options=_load_options(args),
+                       refuse_alone=refuse_alone)
+    for line in plan.warnings():
+        print(line, file=sys.stderr)
+    return plan
+
+
 def cmd_compare(args) -> int:
-    from compare.api import compare_scene
+    from compare.pipeline import compare_scenes
     from compare.report.tables import comparison_text
 
-    log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+    log = _progress_log(args)
     cache = _cache(args)
-    scenes = [_load(args, path) for path in args.scenes]
+    plan = _plan(args, [Path(p) for p in args.scenes], refuse_alone=False)
 
     def estimate():
         from compare.analysis.budget import estimate_comparison_bytes
 
-        return max((estimate_comparison_bytes(s, args.quality) for s in scenes),
+        return max((estimate_comparison_bytes(t.scene, t.quality, scaled=True) for t in plan.tasks),
                    key=lambda e: e.total)
 
     _check_memory(args, "compare", estimate)
-    if args.workers is None and args.scheduler is None:
-        comparisons = [compare_scene(s, quality=args.quality, cache=cache, log=log) for s in scenes]
-    else:
-        comparisons = _compare_on_cluster(args, cache, log)
+    with _executor(args, log) as executor:
+        comparisons = compare_scenes(plan, cache=cache, executor=executor,
+                                     shared_cache=args.shared_cache, log=log)
     if args.json:
         from compare.report.build import comparison_json
 
@@ -411,35 +436,10 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
-def _compare_on_cluster(args, cache, log) -> list:
-    """``compare`` of several scenes as tasks (:func:`compare.distributed.compare_task`),
-    the client's cache consulted before and filled after; in scene order."""
-    from compare.analysis.quality import QUALITIES
-    from compare.distributed import (TaskFailed, compare_task, open_executor, store_recorded,
-                                     task_item)
-    from compare.scene import read_document
-
-    items, labels = [], []
-    for path in args.scenes:
-        document = read_document(path, _load_options(args))
-        scene = document.parse()
-        items.append(task_item(document, scene, QUALITIES[args.quality], cache))
-        labels.append(scene.name)
-    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                       log=log) as executor:
-        outcomes = executor.map(compare_task, items, labels, log=log)
-    failed = [(o.label, o.error) for o in outcomes if not o.ok]
-    if failed:
-        raise TaskFailed(failed)
-    for o in outcomes:
-        store_recorded(cache, o.value)
-    return [o.value["comparison"] for o in outcomes]
-
-
 def cmd_sweep(args) -> int:
-    from compare.analysis.sweep import parse_sweep
+    from compare.analysis.sweep import parse_sweep, sweep_grid
     from compare.api import sweep
-    from compare.distributed import open_executor
+    from compare.io.paths import check_writable_file
     from compare.report.plots import plot_sweep, plot_sweep_heatmaps
     from compare.report.tables import format_sweep_grid
 
@@ -452,8 +452,15 @@ def cmd_sweep(args) -> int:
         raise UsageError(str(exc)) from None
     if args.csv and not args.csv.lower().endswith(".csv"):
         raise UsageError(f"--csv: found {args.csv}, expected a path ending in .csv")
-    log = (lambda m: print(m, file=sys.stderr)) if not args.quiet else None
+    log = _progress_log(args)
     cache = _cache(args)
+    try:
+        sweep_grid(specs)                  # the grid's size and repeated fields, before any file
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    for option, path in (("--plot", args.plot), ("--csv", args.csv)):
+        if path:                           # an output that cannot be written fails now
+            check_writable_file(path, what=option)
 
     def estimate():
         from compare.analysis.sweep import sweep_estimate
@@ -461,12 +468,10 @@ def cmd_sweep(args) -> int:
         return sweep_estimate(args.scene, specs, quality=args.quality, options=_load_options(args))
 
     _check_memory(args, "sweep", estimate)
-    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                       log=log) as executor:
+    with _executor(args, log) as executor:
         result = sweep(args.scene, *specs, quality=args.quality, cache=cache, log=log,
-                       options=_load_options(args),
-                       executor=None if args.workers is None and args.scheduler is None
-                       else executor)
+                       options=_load_options(args), executor=executor,
+                       shared_cache=args.shared_cache)
     if args.plot:
         if len(specs) == 2:
             plot_sweep_heatmaps(result, Path(args.plot))
@@ -513,38 +518,24 @@ def _other_files(cache) -> list:
 
 
 def cmd_report(args) -> int:
-    from compare.api import build_report
+    from compare.pipeline import build_report
 
-    paths = _scene_paths(args.scenes)
+    log = _progress_log(args)
     cache = _cache(args)
+    # A scene file that does not validate fails alone: the others' pages are written.
+    plan = _plan(args, _scene_paths(args.scenes), refuse_alone=True)
 
     def estimate():
         from compare.analysis.budget import estimate_report_bytes
 
-        if args.workers is None and args.scheduler is None:   # the scenes' warnings, once
-            return estimate_report_bytes([_load(args, p) for p in paths], args.quality)
-        # on a cluster a bad scene fails alone (its task): estimate the ones that load
-        from compare.scene import SceneError
-
-        scenes = []
-        for p in paths:
-            try:
-                scenes.append(_load(args, p))
-            except SceneError:
-                pass
-        return estimate_report_bytes(scenes, args.quality) if scenes else None
+        quality = plan.tasks[0].quality if plan.tasks else args.quality
+        return estimate_report_bytes(plan.scenes, quality, scaled=True) if plan.tasks else None
 
     _check_memory(args, "report", estimate)
-    from compare.distributed import open_executor
-
-    with open_executor(workers=args.workers, scheduler=args.scheduler, progress=not args.quiet,
-                       log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None
-                       ) as executor:
-        index = build_report(paths, out_dir=Path(args.out), quality=args.quality, cache=cache,
-                             options=_load_options(args),
-                             executor=None if args.workers is None and args.scheduler is None
-                             else executor, shared_cache=args.shared_cache,
-                             log=(lambda m: print(m, file=sys.stderr)) if not args.quiet else None)
+    with _executor(args, log) as executor:
+        index = build_report(plan, out_dir=Path(args.out), cache=cache,
+                             executor=executor, shared_cache=args.shared_cache, log=log,
+                             force=args.force)
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
     return EXIT_OK
@@ -567,6 +558,7 @@ def build_parser() -> argparse.ArgumentParser:
     # The choices come from the registries (light modules: no Mitsuba, no colour science).
     from compare.analysis.quality import QUALITIES
     from compare.render.compile import MATERIAL_MODES
+    from compare.render.integrators import INTEGRATORS
     from compare.render.phong import (MODELS, SHADOWS, TRANSPARENCY_DEPTH, TRANSPARENCY_MODES,
                                       TRANSPARENT_SHADOWS)
     from compare.shading.model import FAULTS
@@ -588,6 +580,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a local Dask cluster of N worker processes (needs the 'cluster' extra)")
     g.add_argument("--scheduler", metavar="ADDRESS",
                    help="an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
+    g.add_argument("--connect-timeout", type=_seconds, metavar="SECONDS",
+                   help="--scheduler: the connect and handshake time-out (default: "
+                        "$LIGHTING_COMPARE_CONNECT_TIMEOUT, else 10)")
     g.add_argument("--shared-cache", action="store_true",
                    help="the cache folder is visible to every worker: they read and fill it "
                         "themselves (default: the client looks up and stores every reference)")
@@ -596,7 +591,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_doctor)
 
     p = sub.add_parser("check", parents=[reading], help="validate scene files without rendering")
-    p.add_argument("scenes", nargs="*", metavar="SCENE", help="scene files (default: scenes/*.toml)")
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help="scene files (default: the suite, scenes/*.toml and the imported "
+                        "scenes/NAME/NAME.xml or .obj)")
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser("render", parents=[reading], help="render one scene with Mitsuba or the Phong renderer")
@@ -609,9 +606,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--exposure", type=_exposure, help="PNG exposure in stops (default: the scene's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
-    g.add_argument("--integrator", choices=["path", "direct", "volpath"],
-                   help="default: path, or volpath in a scene with a transparent material "
-                        "(path's shadow rays stop at a mask surface)")
+    g.add_argument("--integrator", choices=INTEGRATORS,
+                   help="path (default; R2's), direct (R1's) or volpath; in a scene with a "
+                        "transparent material path and direct run as volpath, as the rungs do "
+                        "(their shadow rays would stop at a mask surface)")
     g.add_argument("--materials", choices=MATERIAL_MODES, default="phong",
                    help="the normalized Phong BSDF plugin (default), Lambertian kd, or rung R3's")
     g = p.add_argument_group("phong options")
@@ -657,7 +655,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_diff)
 
     quality = dict(choices=tuple(QUALITIES), default="preview",
-                   help="preview: the scene files' size and spp; final: 2x size, 4x spp")
+                   help="preview: the scene files' size and spp; final: 2x size, 4x spp; "
+                        "tiny: 1/4 size and spp, for tests and quick looks")
     p = sub.add_parser("compare", parents=[reading, cluster],
                        help="ladder, Phong variants, attribution and regions for scenes")
     p.add_argument("scenes", nargs="+", metavar="SCENE")
@@ -686,7 +685,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("report", parents=[reading, cluster], help="HTML comparison report for scenes (default: the suite)")
     p.add_argument("scenes", nargs="*", metavar="SCENE")
-    p.add_argument("--out", default="reports", metavar="DIR")
+    p.add_argument("--out", default="reports", metavar="DIR",
+                   help="the report folder (default: reports); files there that the report did "
+                        "not write are never deleted")
+    p.add_argument("--force", action="store_true",
+                   help="replace files the report must write that exist and were not written "
+                        "by a report into DIR (nothing else is ever touched)")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--quiet", action="store_true")
@@ -747,6 +751,19 @@ def _exposure(text):
     if not (math.isfinite(value) and lo <= value <= hi):
         raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of stops from "
                                          f"{lo:g} to {hi:g}")
+    return value
+
+
+def _seconds(text):
+    """An argparse type: a finite number of seconds > 0."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of seconds > 0")
     return value
 
 
@@ -841,11 +858,12 @@ def _run(args) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except Exception as exc:
-        from compare.distributed import ClusterUnavailable, TaskFailed
+        from compare.pipeline.executors import ClusterUnavailable, TaskFailed
 
         if isinstance(exc, TaskFailed):       # the other scenes' pages were written
             for label, error in exc.failures:
-                print(f"error: {error if isinstance(error, SceneError) else f'{label}: {type(error).__name__}: {error}'}",
+                named = isinstance(error, SceneError) or str(error).startswith("scene ")
+                print(f"error: {error if named else f'{label}: {type(error).__name__}: {error}'}",
                       file=sys.stderr)
             bad = all(isinstance(e, (SceneError, ValueError)) for _, e in exc.failures)
             return EXIT_BAD_INPUT if bad else EXIT_FAILURE

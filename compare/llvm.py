@@ -33,7 +33,7 @@ __all__ = [
 #: The environment variable Dr.Jit reads to find libLLVM.
 ENV_VAR = "DRJIT_LIBLLVM_PATH"
 
-#: Majors that make Dr.Jit 1.x abort on these machines (measured, DESIGN.md).
+#: Majors that make Dr.Jit 1.x abort on these machines (measured, docs/design.md#libllvm).
 KNOWN_ABORTING_MAJORS = frozenset({14, 15})
 
 #: Oldest major accepted. Anything older than 14 is older than what aborts.

@@ -14,7 +14,7 @@ def progress(total: int, label: str, *, enabled: bool = True, unit: str = "spp")
     if not enabled:
         yield lambda n=1: None
         return
-    from tqdm import tqdm
+    from tqdm import tqdm  # noqa: PLC0415 - ~20 ms; every command's parser loads this module, only a shown bar needs tqdm
 
     bar = tqdm(total=total, desc=label, unit=unit, leave=False)
     try:

@@ -10,18 +10,18 @@ from __future__ import annotations
 
 import platform
 
+import numpy as np
+
+from compare import __version__, backend
+
 __all__ = ["versions", "machine"]
 
 
 def versions() -> dict:
     """{"lighting-compare", "mitsuba", "drjit", "numpy": version strings, "variant": name}."""
-    import numpy as np
-
-    from compare import __version__, backend
-
     backend.mitsuba()
-    import drjit
-    import mitsuba
+    import drjit  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+    import mitsuba  # noqa: PLC0415 - mitsuba loads only after backend.mitsuba() has set libLLVM's path and the variant
 
     return {"lighting-compare": __version__, "mitsuba": mitsuba.__version__,
             "drjit": drjit.__version__, "numpy": np.__version__,

@@ -20,13 +20,14 @@ def test01_names_are_the_real_objects():
     import compare.analysis.comparison
     import compare.analysis.quality
     import compare.analysis.sweep
+    import compare.pipeline
     import compare.report.build
     import compare.scene
 
     assert set(lc.__all__) == set(PUBLIC)
     assert lc.load_scene is compare.scene.load_scene
     assert lc.compare_scene is compare.analysis.comparison.compare_scene
-    assert lc.build_report is compare.report.build.build_report
+    assert lc.build_report is compare.pipeline.build_report
     assert lc.QUALITIES is compare.analysis.quality.QUALITIES
     assert lc.QUALITIES is compare.analysis.comparison.QUALITIES
     assert {"preview", "final", "tiny"} <= set(lc.QUALITIES)
@@ -126,7 +127,7 @@ def test07_bad_specs_name_the_problem(specs, error, match):
 
 
 def test08_sweep_passes_the_specs_and_options_to_run_sweep(monkeypatch):
-    import compare.analysis.sweep as sweep_module
+    import compare.pipeline as sweep_module
 
     calls = []
 
@@ -141,7 +142,8 @@ def test08_sweep_passes_the_specs_and_options_to_run_sweep(monkeypatch):
     path, specs, kw = calls[-1]
     assert path == "scenes/x.toml"
     assert specs == SweepSpec("materials.ball.shininess", (5.0, 50.0, 500.0))  # one spec, as is
-    assert kw == {"quality": "preview", "cache": cache, "log": log, "options": None, "executor": None}
+    assert kw == {"quality": "preview", "cache": cache, "log": log, "options": None, "executor": None,
+                  "shared_cache": False}
 
     lc.sweep(SCENES / "soft_shadows.toml", {"materials.ball.shininess": [5, 50]},
              "lights[0].shape.size=0.5:1.5:2", quality="tiny")
@@ -165,3 +167,49 @@ def test10_a_real_tiny_sweep(tmp_path):
     assert result.field == "materials.orange.kd"
     assert [row["value"] for row in result.rows] == [0.2, 0.5]
     assert all(math.isfinite(row["total_rmse"]) for row in result.rows)
+
+
+# ----------------------------------------------------------------------------
+# Arguments checked at the door (issue "Hostile input, round 2", class 8)
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import example as hypothesis_example  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_BAD_QUALITY = st.one_of(st.none(), st.integers(), st.floats(), st.text(max_size=8).filter(
+    lambda t: t not in ("preview", "final", "tiny")), st.lists(st.integers(), max_size=2))
+_BAD_CACHE = st.one_of(st.text(max_size=8), st.integers(), st.floats(), st.just(object()),
+                       st.dictionaries(st.text(max_size=3), st.integers(), max_size=2))
+_BAD_LOG = st.one_of(st.text(min_size=1, max_size=8), st.integers(), st.just(3.5))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(which=st.sampled_from(["compare_scene", "build_report", "sweep"]),
+       quality=st.one_of(st.just("tiny"), _BAD_QUALITY),
+       cache=st.one_of(st.none(), _BAD_CACHE), log=st.one_of(st.none(), _BAD_LOG))
+@hypothesis_example(which="compare_scene", quality="tiny", cache=None, log="x")
+@hypothesis_example(which="build_report", quality="tiny", cache=None, log=3)
+@hypothesis_example(which="sweep", quality="tiny", cache="cache/", log=None)
+@hypothesis_example(which="compare_scene", quality="ultra", cache=None, log=None)
+def test09_property_bad_arguments_are_value_or_type_errors(which, quality, cache, log,
+                                                           monkeypatch, tmp_path):
+    """Any wrong quality, cache or log: ValueError or TypeError naming the
+    argument, before any work (the comparison is a stand-in that fails)."""
+    from compare.pipeline import tasks as pipeline_tasks
+
+    if quality == "tiny" and cache is None and log is None:
+        return                                            # all valid: nothing to test here
+    monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene",
+                        lambda *a, **k: pytest.fail("work started"))
+    monkeypatch.setattr("compare.analysis.comparison.compare_scaled_scene",
+                        lambda *a, **k: pytest.fail("work started"))
+    path = SCENES / "lambert_plane.toml"
+    call = {"compare_scene": lambda: lc.compare_scene(path, quality=quality, cache=cache, log=log),
+            "build_report": lambda: lc.build_report([path], out_dir=tmp_path / "r",
+                                                    quality=quality, cache=cache, log=log),
+            "sweep": lambda: lc.sweep(path, "camera.fov=30,40", quality=quality, cache=cache,
+                                      log=log)}[which]
+    with pytest.raises((ValueError, TypeError)) as info:
+        call()
+    assert any(word in str(info.value) for word in ("quality", "cache", "log")), info.value
+    assert not (tmp_path / "r").exists()

@@ -257,3 +257,26 @@ def test20_render_options_of_transparency(tmp_path, extra):
         assert meta["settings"]["transparency"] == extra[extra.index("--transparency") + 1]
     else:
         assert meta["settings"]["integrator"]["type"] == "volpath"
+
+
+@pytest.mark.parametrize("integrator", ["direct", "path"])
+def test21_render_integrator_is_the_rungs(tmp_path, integrator):
+    """``render --integrator direct`` on a transparent scene is R1's volpath (its
+    shadow rays pass the glass), ``path`` is R2's; both with the rungs' rr_depth."""
+    from compare.render.ladder import RUNGS
+    from compare.scene import load_scene
+
+    scene = load_scene(SCENES / "glass_sphere.toml")
+    rung = {r.name: r for r in RUNGS}["R1" if integrator == "direct" else "R2"]
+    out = tmp_path / "t.exr"
+    assert main(["render", str(SCENES / "glass_sphere.toml"), "--spp", "1", "--quiet",
+                 "--integrator", integrator, "--out", str(out)]) == 0
+    assert read_exr(out).metadata["settings"]["integrator"] == rung.integrator_dict(scene)
+
+
+def test22_check_help_names_the_whole_default_suite(capsys):
+    """``check`` without files checks the suite, imported scenes included, and says so."""
+    with pytest.raises(SystemExit):
+        main(["check", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "scenes/*.toml and the imported scenes/NAME/NAME.xml or .obj" in text

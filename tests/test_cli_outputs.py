@@ -6,6 +6,7 @@ folder, and stdout that holds only the command's own output.
 Renders are stand-ins (numpy arrays in a ``Render``) wherever the renderer
 itself is not what is tested."""
 
+import importlib
 import json
 import os
 import subprocess
@@ -43,8 +44,12 @@ def fake_render(monkeypatch):
         return Render(_image(state.value), kw.get("spp", 4), kw.get("seed", 0), 0.01,
                       {"renderer": "mitsuba"})
 
+    # Import every module that binds compile_scene by name first: one imported
+    # while it is patched would keep the stand-in after the test.
+    importlib.import_module("compare.render.ladder")
+    importlib.import_module("compare.pipeline")
     monkeypatch.setattr(compile_module, "compile_scene", lambda scene, **kw: object())
-    monkeypatch.setattr(passes, "render_mitsuba", render_mitsuba, raising=False)
+    monkeypatch.setattr(passes, "render_mitsuba", render_mitsuba)
     return state
 
 
@@ -121,14 +126,16 @@ def test03_a_failed_png_step_keeps_the_old_exr_and_png_together(tmp_path, monkey
     monkeypatch.undo()
     fake_render.value = 0.75
     monkeypatch.setattr(compile_module, "compile_scene", lambda s, **k: 0)
-    monkeypatch.setattr(passes, "render_mitsuba", lambda c, **kw: Render(_image(0.75), 2, 0, 0.0, {}), raising=False)
+    monkeypatch.setattr(passes, "render_mitsuba", lambda c, **kw: Render(_image(0.75), 2, 0, 0.0, {}))
     assert main(args) == 0                       # both replaced, together
     assert float(read_exr(out).image[0, 0, 0]) == 0.75 and out.with_suffix(".png").read_bytes() != old["r.png"]
 
 
 def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path, monkeypatch, capsys):
+    from compare import pipeline
     from compare.io.lock import FolderLock
-    from compare.report import build
+    from compare.pipeline import tasks
+    from compare.pipeline.folder import MANIFEST_NAME
 
     out = tmp_path / "reports"
     out.mkdir()
@@ -136,11 +143,12 @@ def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path,
     staging = out / ".lambert_plane.tmp-deadbeef"
     staging.mkdir()
     (staging / "index.html").write_text("the first run's page")
+    (out / MANIFEST_NAME).write_text(json.dumps({"files": [], "pending": [staging.name]}))
 
     def must_not_run(*a, **k):
         raise AssertionError("the second run started work")
 
-    monkeypatch.setattr(build, "compare_scene", must_not_run)
+    monkeypatch.setattr(tasks, "compare_scaled_scene", must_not_run)
     try:
         assert main(["report", str(PLANE), "--out", str(out), "--quiet", "--no-cache"]) == 1
         err = capsys.readouterr().err
@@ -151,15 +159,15 @@ def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path,
     finally:
         first.release()
     # once the first run is done, a later run cleans its leftovers as before
-    with pytest.raises(AssertionError, match="second run started work"):
-        build.build_report([PLANE], out_dir=out, log=None)
+    with pytest.raises(pipeline.TaskFailed, match="second run started work"):
+        pipeline.build_report([PLANE], out_dir=out, log=None)
     assert not staging.exists() and not (out / ".lighting-compare.lock").exists()
 
 
 def test05_an_unwritable_report_folder_fails_before_any_rendering(tmp_path, monkeypatch, capsys):
-    from compare.report import build
+    from compare.pipeline import tasks
 
-    monkeypatch.setattr(build, "compare_scene", lambda *a, **k: pytest.fail("rendered"))
+    monkeypatch.setattr(tasks, "compare_scaled_scene", lambda *a, **k: pytest.fail("rendered"))
     (tmp_path / "f").write_text("x")
     assert main(["report", str(PLANE), "--out", str(tmp_path / "f" / "r"), "--quiet", "--no-cache"]) == 2
     assert capsys.readouterr().err == (f"error: report folder {tmp_path / 'f' / 'r'}: cannot be created: "
@@ -185,16 +193,17 @@ _JSON_AFTER_CORRUPT_ENTRY = textwrap.dedent("""
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])   # cut short inside the pixel data
 
-    def compare_scene(scene, *, cache, **kw):        # the comparison, reduced to one rung
+    def compare_scaled_scene(scene, quality, *, cache, **kw):   # the comparison, reduced to one rung
         os.write(1, b"C-level chatter on file descriptor 1\\n")
         rung, cached = cache.get_or_render(key, render)
         return {"scene": str(getattr(scene, "path", scene)), "cached": cached,
                 "value": float(rung.image[0, 0, 0])}
 
-    import compare.analysis.comparison as comparison
+    import compare.pipeline.tasks as tasks
     import compare.report.build as build
     import compare.report.tables as tables
-    comparison.compare_scene = compare_scene
+    tasks.compare_scaled_scene = compare_scaled_scene
+    tasks.SceneTask.cache_keys = lambda self: [key]    # the client looks the entry up
     tables.comparison_text = str
     build.comparison_json = lambda c: c
     from compare.cli import main

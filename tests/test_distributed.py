@@ -14,8 +14,7 @@ import time
 
 import pytest
 
-from compare.distributed import Outcome, SerialExecutor, open_executor
-from compare.report.build import build_report
+from compare.pipeline import Outcome, SerialExecutor, build_report, open_executor
 
 from tests.conftest import ROOT, SCENES
 
@@ -107,7 +106,8 @@ def test05_no_scheduler_there_is_a_clear_error(tmp_path):
 
 @pytest.mark.slow
 def test06_a_2x2_sweep_on_two_workers_equals_the_serial_one():
-    from compare.analysis.sweep import parse_sweep, run_sweep
+    from compare.analysis.sweep import parse_sweep
+    from compare.pipeline import run_sweep
 
     specs = [parse_sweep("lights[0].shape.size=0.5:2.0:2"), parse_sweep("materials.ball.shininess=5,100")]
     scene = SCENES / "soft_shadows.toml"
@@ -180,27 +180,6 @@ def test09_compare_of_several_scenes_on_two_workers(tmp_path):
 
     a, b = plain(serial.stdout), plain(cluster.stdout)
     assert [c["scene"] for c in b] == [p.stem for p in TINY[:2]] and a == b
-
-
-@pytest.mark.slow
-def test10_a_rung_is_a_task_too():
-    """One rung of one scene as a task: the cluster's render is the serial one."""
-    import numpy as np
-
-    from compare.distributed import rung_task
-    from compare.scene import read_document
-
-    doc = read_document(SCENES / "soft_shadows.toml")
-    items = [{"document": doc.data, "path": str(doc.path), "meshes": doc.meshes,
-              "origin": doc.imported, "rung": rung, "quality": "tiny"} for rung in ("R1", "R2")]
-    serial = SerialExecutor().map(rung_task, items, ["R1", "R2"])
-    with open_executor(workers=2, progress=False) as executor:
-        cluster = executor.map(rung_task, items, ["R1", "R2"])
-    for a, b in zip(serial, cluster):
-        assert a.ok and b.ok
-        np.testing.assert_array_equal(a.value["render"].image, b.value["render"].image)
-        np.testing.assert_array_equal(a.value["render"].m2_xyz, b.value["render"].m2_xyz)
-        assert len(b.value["recorded"]) == 1
 
 
 @pytest.mark.slow

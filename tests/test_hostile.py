@@ -272,7 +272,6 @@ class TestClass2RendererLimits:
 # ----------------------------------------------------------------------------
 
 import os  # noqa: E402  (this section's own imports)
-import time  # noqa: E402
 
 #: What the refusals are judged against: a machine with this much memory
 #: available (the issue's had about 20 GiB), so that the tests do not depend
@@ -284,7 +283,8 @@ CLASS3_WORK = [
     ("compare.render.phong", "render_phong"), ("compare.render.phong", "render_phong_pass"),
     ("compare.render.passes", "run_moment"), ("compare.render.passes", "render_mitsuba"),
     ("compare.render.compile", "compile_scene"), ("compare.analysis.comparison", "compare_scene"),
-    ("compare.analysis.sweep", "run_sweep"), ("compare.report.build", "build_report"),
+    ("compare.pipeline", "run_sweep"), ("compare.pipeline", "build_report"),
+    ("compare.pipeline", "compare_scenes"),
     ("compare.analysis.validation", "validate_files"),
 ]
 
@@ -878,3 +878,254 @@ def test_property_check_accepts_or_names_a_field(mutant_root, mutant):
             _accepted_scene_is_finite(path)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
+
+
+# ----------------------------------------------------------------------------
+# Round 2 (issue "Hostile input, round 2"), class 1: the report deletes files it
+# did not write. The mechanism: compare.pipeline.folder (the manifest); its
+# rules in detail, with a property test over random user folders:
+# tests/pipeline/test_folder.py. Here the real report, end to end.
+# ----------------------------------------------------------------------------
+
+def _digest(root: Path) -> dict:
+    import hashlib
+
+    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(root.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.slow
+class TestRound2Class1ReportFolder:
+    def test_a_users_scene_folder_survives_byte_for_byte(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        user = tmp_path / "my_scene"
+        for rel, data in {"meshes/m.obj": b"v 0 0 0\n", "meshes/README.txt": b"notes",
+                          "textures/wood.png": b"\x89PNG not really", ".thesis.tmp-final": b"x",
+                          ".photos.trash-2024/keep.txt": b"keep",
+                          "scene/notes.txt": b"inside the page folder"}.items():
+            (user / rel).parent.mkdir(parents=True, exist_ok=True)
+            (user / rel).write_bytes(data)
+        shutil.copy(SCENES / "lambert_plane.toml", user / "scene.toml")
+        before = _digest(user)
+        rc, _, err = run_cli(["report", user / "scene.toml", "--out", user, "--quality", "tiny",
+                              "--quiet"])
+        assert rc == 0, err
+        after = _digest(user)
+        assert {k: after.get(k) for k in before} == before
+        assert (user / "scene" / "index.html").is_file()
+
+    def test_the_suites_layout_copied_into_a_folder_scenes(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        shutil.copytree(SCENES / "metal_lamp", tmp_path / "scenes" / "metal_lamp")
+        before = _digest(tmp_path / "scenes")
+        monkeypatch.chdir(tmp_path)
+        rc, _, err = run_cli(["report", "scenes/metal_lamp/metal_lamp.xml", "--out", "scenes",
+                              "--quality", "tiny", "--quiet"])
+        assert rc == 0, err
+        after = _digest(tmp_path / "scenes")
+        assert {k: after.get(k) for k in before} == before
+        assert (tmp_path / "scenes" / "metal_lamp" / "index.html").is_file()
+
+    def test_a_file_in_the_way_is_refused_before_any_rendering(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        out = tmp_path / "out"
+        (out / "lambert_plane").mkdir(parents=True)
+        (out / "lambert_plane" / "index.html").write_text("my page")
+        start = time.perf_counter()
+        rc, _, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", out,
+                              "--quality", "tiny", "--quiet"])
+        assert rc == 2 and err.count("\n") == 1, err
+        assert f"{out / 'lambert_plane' / 'index.html'}: exists and was not written" in err
+        assert (out / "lambert_plane" / "index.html").read_text() == "my page"
+        assert not (tmp_path / "cache").exists() or not list((tmp_path / "cache").glob("*.exr"))
+        assert time.perf_counter() - start < 30
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 2: an input overwritten. Every file the importer read is an
+# input, compared by resolved path and by device and inode
+# (compare.scene.export.write_import).
+# ----------------------------------------------------------------------------
+
+class TestRound2Class2InputsAreNeverOverwritten:
+    @pytest.fixture
+    def table(self, tmp_path):
+        folder = tmp_path / "obj_table"
+        shutil.copytree(SCENES / "obj_table", folder)
+        return folder
+
+    @pytest.mark.parametrize("target", ["obj_table.overlay.toml", "linked.toml"])
+    def test_the_overlay_and_a_hard_link_of_an_input(self, table, target):
+        import os
+
+        if target == "linked.toml":
+            os.link(table / "obj_table.mtl", table / target)
+        before = _digest(table)
+        rc, _, err = run_cli(["import", table / "obj_table.obj", "-o", table / target, "--force"])
+        assert rc == 2 and "would overwrite its own input" in err and err.count("\n") == 1, err
+        assert _digest(table) == before
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 4: hangs. --scheduler is probed (connect and handshake within
+# --connect-timeout) before Dask is given it; --workers is bounded by the cores
+# and the memory (compare.pipeline.executors).
+# ----------------------------------------------------------------------------
+
+@contextlib.contextmanager
+def _peer(reply: bytes | None, *, hang_up: bool = False):
+    """A loopback TCP server that answers each connection with ``reply`` at
+    once (None: accepts and says nothing), then hangs up if ``hang_up``;
+    for a bounded time."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    server.settimeout(0.2)
+    stop = threading.Event()
+    held = []
+
+    def serve():
+        deadline = time.monotonic() + 60
+        while not stop.is_set() and time.monotonic() < deadline:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                continue
+            held.append(conn)
+            if reply is not None:
+                conn.sendall(reply)
+            if hang_up:
+                conn.close()
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join(timeout=2)
+        for conn in held:
+            conn.close()
+        server.close()
+
+
+class TestRound2Class4Hangs:
+    @pytest.fixture(autouse=True)
+    def _needs_the_extra(self):
+        pytest.importorskip("distributed", reason="the optional 'cluster' extra")
+
+    @pytest.mark.parametrize("reply, expected", [
+        (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", "not in Dask's protocol"),
+        (b"HTTP/1.0 200 OK\r\n\r\n<html>", "not in Dask's protocol"),
+        (b"hi", "closed the connection without a Dask handshake"),
+        (None, "did not answer within 1 s"),
+    ], ids=["http-400", "http-200", "short", "silent"])
+    def test_a_peer_that_is_not_a_scheduler(self, tmp_path, reply, expected):
+        with _peer(reply, hang_up=reply == b"hi") as address:
+            start = time.perf_counter()
+            rc, _, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", tmp_path / "r",
+                                  "--scheduler", address, "--connect-timeout", "1", "--quiet"])
+        assert time.perf_counter() - start < 20
+        assert rc == 2 and expected in err and err.count("\n") == 1, err
+        assert "Traceback" not in err and "MemoryError" not in err
+        assert not (tmp_path / "r").exists()
+
+    def test_the_timeout_from_the_environment(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CONNECT_TIMEOUT", "0.5")
+        with _peer(None) as address:
+            rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--scheduler",
+                                  address, "--quiet"])
+        assert rc == 2 and "did not answer within 0.5 s" in err, err
+        monkeypatch.setenv("LIGHTING_COMPARE_CONNECT_TIMEOUT", "soon")
+        rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--scheduler",
+                              "tcp://127.0.0.1:9", "--quiet"])
+        assert rc == 2 and "LIGHTING_COMPARE_CONNECT_TIMEOUT: found 'soon'" in err, err
+
+    @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "x"])
+    def test_connect_timeout_option_bounds(self, value):
+        rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--connect-timeout", value])
+        assert rc == 2 and "expected a number of seconds > 0" in err
+
+    def test_too_many_workers(self, tmp_path):
+        from compare.pipeline.executors import max_local_workers
+
+        most, _ = max_local_workers()
+        start = time.perf_counter()
+        rc, out, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", tmp_path / "r",
+                                "--workers", "10000", "--quiet"])
+        assert rc == 2 and f"--workers: found 10000, expected at most {most} on this machine" in err
+        assert err.count("\n") == 1 and time.perf_counter() - start < 20
+        assert not (tmp_path / "r").exists()
+
+    def test_a_real_scheduler_passes_the_probe(self):
+        import distributed
+
+        from compare.pipeline.executors import probe_scheduler
+
+        with distributed.LocalCluster(n_workers=0, processes=False, dashboard_address=None) as c:
+            probe_scheduler(c.scheduler_address, timeout=5)
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 6 (the examples closed so far): bad input is exit 2 in the
+# user's words, checked before any work, never Python's exception class.
+# ----------------------------------------------------------------------------
+
+class TestRound2Class6BadInputIsExit2:
+    @pytest.mark.parametrize("sets, expected", [
+        (["camera.fov=1:2:100", "camera.width=8:64:11"], "expected at most 1000"),
+        (["camera.fov=30,40", "camera.fov=50,60"], "found camera.fov twice"),
+    ], ids=["grid-over-1000", "same-field-twice"])
+    def test_sweep_grids(self, sets, expected):
+        argv = ["sweep", SCENES / "lambert_plane.toml", "--quiet"]
+        for text in sets:
+            argv += ["--set", text]
+        rc, _, err = run_cli(argv)
+        assert rc == 2 and expected in err and err.count("\n") == 1, err
+        assert "ValueError" not in err
+
+    def test_sweep_plot_to_an_unwritable_path(self, tmp_path):
+        (tmp_path / "file").write_text("x")
+        rc, _, err = run_cli(["sweep", SCENES / "lambert_plane.toml", "--set", "camera.fov=30,40",
+                              "--plot", tmp_path / "file" / "p.png", "--quiet"])
+        assert rc == 2 and err.startswith(f"error: --plot {tmp_path / 'file' / 'p.png'}"), err
+        assert "OSError" not in err
+
+    def test_diff_maps_onto_an_existing_file(self, tmp_path):
+        from compare.io.exr import write_exr
+
+        img = np.full((4, 4, 3), 0.5, np.float32)
+        write_exr(tmp_path / "a.exr", img)
+        (tmp_path / "maps").write_text("x")
+        rc, _, err = run_cli(["diff", tmp_path / "a.exr", tmp_path / "a.exr", "--maps",
+                              tmp_path / "maps"])
+        assert rc == 2 and "--maps" in err and "is a file, not a folder" in err, err
+        assert (tmp_path / "maps").read_text() == "x"
+
+
+class TestRound2Class4IncludeFanOut:
+    def test_an_include_fan_out_is_refused_at_once(self, tmp_path):
+        """Each file includes the next one ten times, 15 deep: 10^15 copies."""
+        from compare.scene.mitsuba_xml import MAX_FILES
+
+        for depth in range(15):
+            body = "".join(f'<include filename="f{depth + 1}.xml"/>' for _ in range(10))
+            (tmp_path / f"f{depth}.xml").write_text(f'<scene version="3.0.0">{body}</scene>')
+        (tmp_path / "f15.xml").write_text('<scene version="3.0.0"><bsdf type="diffuse"/></scene>')
+        start = time.perf_counter()
+        rc, _, err = run_cli(["check", tmp_path / "f0.xml"])
+        assert time.perf_counter() - start < 30
+        assert rc == 2 and f"more than {MAX_FILES} files" in err and err.count("\n") == 1, err
+
+    def test_a_wide_scene_is_refused_by_its_element_count(self, tmp_path):
+        from compare.scene.mitsuba_xml import MAX_ELEMENTS
+
+        body = '<bsdf type="diffuse"/>' * (MAX_ELEMENTS // 2 + 1)
+        (tmp_path / "inc.xml").write_text(f'<scene version="3.0.0">{body}</scene>')
+        (tmp_path / "top.xml").write_text('<scene version="3.0.0"><include filename="inc.xml"/>'
+                                          '<include filename="inc.xml"/></scene>')
+        rc, _, err = run_cli(["check", tmp_path / "top.xml"])
+        assert rc == 2 and f"more than {MAX_ELEMENTS} elements" in err and err.count("\n") == 1, err

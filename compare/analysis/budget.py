@@ -71,13 +71,20 @@ import math
 import os
 from dataclasses import dataclass, field
 
+from compare.render.integrators import has_transparency
+from compare.render.passes import MAX_SAMPLES_PER_PASS, pass_plan
+from compare.render.phong import MASKS
+from compare.scene.emitters import parse_strategy
+
+from compare.analysis.quality import resolve_quality, scaled_scene
+
 __all__ = ["GIB", "MIB", "BudgetError", "Estimate", "moment_channels", "phong_pass_channels",
            "pass_layout", "estimate_render_bytes", "estimate_scene_render", "area_points",
            "estimate_comparison_bytes", "estimate_sweep_bytes", "estimate_report_bytes",
            "estimate_validate_bytes", "available_bytes", "parse_gib", "check_budget",
            "MEMORY_LIMIT_ENV", "PROCESS_BYTES", "COMPARISON_PROCESS_BYTES", "FILM_BYTES",
            "ACCUMULATOR_BYTES", "SAMPLE_BYTES", "AREA_POINT_BYTES", "WRITE_BYTES_PER_PIXEL",
-           "RENDER_KEPT_BYTES", "ANALYSIS_BYTES_PER_PIXEL"]
+           "RENDER_KEPT_BYTES", "ANALYSIS_BYTES_PER_PIXEL", "MAX_SAMPLES_PER_PASS"]
 
 GIB = 1 << 30
 MIB = 1 << 20
@@ -112,10 +119,6 @@ VALIDATION_KEPT_BYTES = 96
 #: A mesh in memory (Mitsuba's buffers and Embree's BVH) per byte of its file, per compile
 #: (measured: a 36.9 MB OBJ of 1 M triangles added 106 MiB, 2.9 B a byte, to an 8 x 8 render).
 MESH_BYTES_PER_FILE_BYTE = 4
-
-#: Samples a pass holds at most (as :data:`compare.render.passes.MAX_SAMPLES_PER_PASS`).
-MAX_SAMPLES_PER_PASS = 1 << 22
-
 
 class BudgetError(ValueError):
     """The estimated memory of some work exceeds the limit (bad input: exit 2).
@@ -173,18 +176,14 @@ def phong_pass_channels(variants: int, masks=()) -> int:
     """Film channels of a Phong pass of ``variants`` images and ``masks``
     (names of :data:`compare.render.phong.MASKS`): 6 AOV channels (RGB, XYZ)
     per variant after the first, plus each mask's channels."""
-    from compare.render.phong import MASKS
-
     return moment_channels(6 * (int(variants) - 1) + sum(len(MASKS[m]) for m in masks))
 
 
 def pass_layout(width: int, height: int, spp: int) -> tuple[int, int]:
-    """(samples of the largest pass, number of passes) of a render, as
-    :func:`compare.render.passes.pass_plan` plans it."""
-    pixels = max(1, int(width) * int(height))
-    spp = max(1, int(spp))
-    per_pass = max(1, min(spp, MAX_SAMPLES_PER_PASS // pixels))
-    return per_pass * pixels, -(-spp // per_pass)
+    """(samples of the largest pass, number of passes) of a render: its
+    :func:`compare.render.passes.pass_plan` (at least 1 spp)."""
+    plan = pass_plan(int(width), int(height), max(1, int(spp)))
+    return plan.per_pass * max(1, int(width) * int(height)), len(plan)
 
 
 def _film_parts(width, height, spp, channels, *, label) -> dict:
@@ -220,8 +219,6 @@ def estimate_render_bytes(width: int, height: int, *, spp: int, channels: int,
 def area_points(scene, strategy: str) -> int:
     """Point sources the area lights of ``scene`` become under ``strategy``
     (``center``: one per light; ``samples:N``: N per light)."""
-    from compare.scene.emitters import parse_strategy
-
     _, count = parse_strategy(strategy)
     return len(scene.lights_of("area")) * count
 
@@ -254,33 +251,22 @@ def estimate_scene_render(scene, *, renderer: str, spp: int | None = None,
 # Comparisons, sweeps, reports, validation
 # ----------------------------------------------------------------------------
 
-def _quality(quality):
-    """A :class:`compare.analysis.comparison.Quality` from a name or a value."""
-    if isinstance(quality, str):
-        from compare.analysis.comparison import QUALITIES
-
-        if quality not in QUALITIES:
-            raise ValueError(f"unknown quality {quality!r}; choose one of {', '.join(QUALITIES)}")
-        return QUALITIES[quality]
-    return quality
-
-
-def estimate_comparison_bytes(scene, quality="preview") -> Estimate:
+def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False) -> Estimate:
     """The peak memory (bytes) of :func:`compare.analysis.comparison.compare_scene`
     for ``scene`` at ``quality`` (a name or a ``Quality``): the ladder, the
     Phong pass of every variant and mask, the analysis. ``kept``: what the
     finished comparison holds (a report keeps it until its index is written).
+    ``scaled``: ``scene`` is at the quality's size already (a pipeline task's).
 
     The comparison's variants, masks and rungs are read from their registries
     (``variant_specs``, :data:`compare.render.ladder.RUNG_NAMES`); the analysis
     layer is imported here lazily, as the one place that needs its shape.
     """
-    from compare.analysis.comparison import has_mesh, scaled_scene, variant_specs
-    from compare.render.ladder import has_transparency
-    from compare.render.ladder import RUNG_NAMES
+    from compare.analysis.comparison import has_mesh, variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
+    from compare.render.ladder import RUNG_NAMES  # noqa: PLC0415 - ~1.4 s (image I/O, colour-science); --memory-limit's parsing imports this module
 
-    q = _quality(quality)
-    sc = scaled_scene(scene, q)
+    q = resolve_quality(quality)
+    sc = scene if scaled else scaled_scene(scene, q)
     w, h, spp = sc.camera.width, sc.camera.height, sc.render.spp
     pixels = w * h
     has_area = bool(sc.lights_of("area"))
@@ -325,22 +311,21 @@ def estimate_sweep_bytes(estimates: dict, *, points: int, field: str) -> Estimat
                     dict(worst.parts))
 
 
-def estimate_report_bytes(scenes, quality="preview") -> Estimate:
-    """The peak memory (bytes) of ``lighting-compare report`` over ``scenes``.
+def estimate_report_bytes(scenes, quality="preview", *, scaled: bool = False) -> Estimate:
+    """The peak memory (bytes) of ``lighting-compare report`` over ``scenes``
+    (``scaled``: as for :func:`estimate_comparison_bytes`).
 
     The report keeps every scene's comparison until the index is written and
     writes each page (images one at a time) after its comparison, so the
     peak is at some scene k: what scenes 1..k-1 keep, plus scene k's
     comparison and the writing of its page."""
-    from compare.analysis.comparison import scaled_scene
-
-    q = _quality(quality)
+    q = resolve_quality(quality)
     kept = 0
     worst, worst_parts, subject, count = -1, {}, "", 0
     for scene in scenes:
         count += 1
-        e = estimate_comparison_bytes(scene, q)
-        sc = scaled_scene(scene, q)
+        e = estimate_comparison_bytes(scene, q, scaled=scaled)
+        sc = scene if scaled else scaled_scene(scene, q)
         parts = dict(e.parts)
         if kept:
             parts["earlier scenes' comparisons"] = kept

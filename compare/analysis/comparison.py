@@ -12,6 +12,7 @@ directly.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -20,17 +21,19 @@ import numpy as np
 from compare.analysis.attribution import (attribute, fit_ambient, region_masks, region_table,
                                           step_images)
 from compare.analysis.metrics import compute_all, luminance
+from compare.analysis.patches import patch_table
 from compare.analysis.statistics import confidence_intervals, luminance_noise
 from compare.analysis.validation import shared_test
-from compare.render.cache import Cache
+from compare.render.cache import Cache, resolve_cache
 from compare.render.ladder import RUNG_NAMES, Compiles, has_spectra, has_transparency, render_ladder
 from compare.render.phong import PhongOptions, render_phong_pass
+from compare.render.probe import shape_at_pixels
 from compare.provenance import machine, versions
-from compare.analysis.quality import QUALITIES, Quality, scaled_scene
+from compare.analysis.quality import QUALITIES, Quality, resolve_quality, scaled_scene
 from compare.scene import Scene, load_scene
 
 __all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "has_mesh", "ImageEntry",
-           "SceneComparison", "compare_scene", "scaled_scene", "REFERENCE"]
+           "SceneComparison", "compare_scene", "compare_scaled_scene", "scaled_scene", "REFERENCE"]
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R4"
@@ -174,14 +177,9 @@ class SceneComparison:
                 f"{len(self.images)} images, RMSE {h.get('rmse')}, "
                 f"validation {h.get('validation')!r})")
 
-    def _repr_html_(self) -> str:
-        from compare.report.notebook import comparison_html
-        return comparison_html(self)
-
-    def to_dataframe(self):
-        """The variants' metrics as a pandas DataFrame (see compare.report.notebook)."""
-        from compare.report.notebook import comparison_dataframe
-        return comparison_dataframe(self)
+    # ``_repr_html_`` (Jupyter's display) and ``to_dataframe`` are registered on
+    # this class by compare.report.notebook: the display belongs to the report
+    # stage, and analysis never imports it.
 
 
 def _rung_variances(render) -> np.ndarray:
@@ -191,22 +189,40 @@ def _rung_variances(render) -> np.ndarray:
 
 def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | None = None,
                   progress: bool = False, log=None) -> SceneComparison:
-    """Run the whole comparison for a scene (a :class:`Scene` or a path).
+    """Run the whole comparison for a scene (a :class:`Scene` or a path), in this process.
 
     Renders (or reads from ``cache``) the ladder, then every Phong variant,
     the no-ambient image P0 and the masks (emitter coverage, ka, area-light
     visibility) in one Phong pass on the same camera samples; then metrics,
     attribution, regions, the fitted ambient and the shared-sample
-    validation of the normalized variant against R0. ``log(message)``
-    receives one line per finished step; ``progress`` adds progress bars.
-    ``cache``: where references are kept (default: the project's cache
-    folder; ``Cache(enabled=False)`` renders everything anew).
+    validation of the normalized variant against R0. ``quality``: a
+    :data:`~compare.analysis.quality.QUALITIES` name or value (ValueError /
+    TypeError otherwise). ``log(message)`` receives one line per finished
+    step; ``progress`` adds progress bars. ``cache``: where references are
+    kept (default: the project's cache folder; ``Cache(enabled=False)``
+    renders everything anew). Several scenes, or a cluster: the pipeline
+    (:func:`compare.pipeline.compare_scenes`) runs this same comparison as
+    tasks.
     """
+    q = resolve_quality(quality)
+    cache = resolve_cache(cache)
+    if log is not None and not callable(log):
+        raise TypeError(f"log: found {log!r}, expected a function of one line (str) or None")
+    if not isinstance(scene, (Scene, str, os.PathLike)):
+        raise TypeError(f"compare_scene: found {type(scene).__name__}, expected a Scene "
+                        "(compare.api.load_scene) or a scene file's path")
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    cache = Cache() if cache is None else cache
-    q = QUALITIES[quality] if isinstance(quality, str) else quality
-    scene = scaled_scene(scene, q)
+    return compare_scaled_scene(scaled_scene(scene, q), q, cache=cache, progress=progress,
+                                log=log)
+
+
+def compare_scaled_scene(scene: Scene, quality: Quality, *, cache, progress: bool = False,
+                         log=None) -> SceneComparison:
+    """:func:`compare_scene` of a scene already scaled to ``quality``
+    (:func:`~compare.analysis.quality.scaled_scene`): what a pipeline task
+    runs, so that the client scales each scene once."""
+    q = quality
     spp, seed = scene.render.spp, scene.render.seed
     say = log or (lambda msg: None)
     timings = {}
@@ -285,9 +301,6 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     }
     patches = []
     if has_spectra(scene) and not ladder.spec("R4").same_as:
-        from compare.analysis.patches import patch_table
-        from compare.render.probe import shape_at_pixels
-
         patches = patch_table(scene, shape_at_pixels(compiles.get("phong", "area")), rungs["R3"],
                               rungs["R4"], exposure=exposure)
     timings["total"] = time.perf_counter() - start

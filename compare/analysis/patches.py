@@ -20,6 +20,7 @@ import numpy as np
 from scipy.ndimage import binary_erosion
 
 from compare.analysis.metrics import delta_e_map
+from compare.scene.spectra import predicted_delta_e
 
 __all__ = ["patch_table", "PATCH_FIELDS"]
 
@@ -33,8 +34,6 @@ def patch_table(scene, shape_index: np.ndarray, r3: np.ndarray, r4: np.ndarray, 
     """One row per shape whose material has a spectral kd (see the module
     docstring); ``shape_index`` (H, W) from :func:`shape_at_pixels`,
     ``r3`` / ``r4`` (H, W, 3) radiance. Rows in shape order."""
-    from compare.scene.spectra import predicted_delta_e
-
     lights = [l for l in scene.lights if getattr(l, "spectrum", None) is not None]
     light = lights[0].spectrum if len(lights) == 1 else None
     rows = []

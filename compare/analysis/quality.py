@@ -8,9 +8,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+from compare.registry import resolve
 from compare.scene import Scene
 
-__all__ = ["Quality", "QUALITIES", "scaled_scene"]
+__all__ = ["Quality", "QUALITIES", "resolve_quality", "scaled_scene"]
 
 
 @dataclass(frozen=True)
@@ -30,6 +31,12 @@ QUALITIES = {
     "final": Quality("final", 2.0, 4.0, 64, "twice the resolution, four times the spp"),
     "tiny": Quality("tiny", 0.25, 0.25, 4, "for tests: a quarter of the resolution and spp"),
 }
+
+
+def resolve_quality(quality: str | Quality) -> Quality:
+    """The :class:`Quality` of a preset name (or a ``Quality``, as it is);
+    ValueError / TypeError naming the choices otherwise."""
+    return resolve(QUALITIES, quality, what="quality", kind=Quality)
 
 
 def scaled_scene(scene: Scene, quality: Quality) -> Scene:

@@ -55,9 +55,10 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as _st
 
+from compare.colorimetry import MITSUBA_RGB_TO_XYZ
 from compare.render.moments import spp_array, variance_of_mean
-from compare.analysis.metrics import (LUMINANCE_WEIGHTS, UndefinedMetricError, check_images,
-                                      luminance, to_jsonable)
+from compare.analysis.metrics import (LUMINANCE_WEIGHTS, RELATIVE_MSE_EPS, UndefinedMetricError,
+                                      check_images, luminance, to_jsonable)
 
 __all__ = [
     "MOMENT_CHANNELS",
@@ -84,19 +85,17 @@ __all__ = [
 MOMENT_CHANNELS = ("R", "G", "B", "nested.X", "nested.Y", "nested.Z",
                    "m2_nested.X", "m2_nested.Y", "m2_nested.Z")
 
-#: Linear Rec.709 RGB -> CIE XYZ as Mitsuba uses it (``srgb_to_xyz``), rows X, Y, Z.
-RGB_TO_XYZ = np.array([[0.412453, 0.357580, 0.180423],
-                       [0.212671, 0.715160, 0.072169],
-                       [0.019334, 0.119193, 0.950227]])
+#: Linear Rec.709 RGB -> CIE XYZ as Mitsuba uses it (``srgb_to_xyz``), rows X, Y, Z:
+#: :data:`compare.colorimetry.MITSUBA_RGB_TO_XYZ` (read-only).
+RGB_TO_XYZ = MITSUBA_RGB_TO_XYZ
 
-#: Epsilon of the relative MSE, ``mean(d^2 / (r^2 + eps))``: it is added to a
-#: squared radiance, so its unit is **radiance squared**, (W m^-2 sr^-1)^2.
-#: Equal to the default ``eps`` of :func:`compare.analysis.metrics.relative_mse`
-#: (a test keeps the two in step), so an interval's value is the metric's value.
-#: Scaling the images by k leaves the relative MSE unchanged only with
-#: ``eps = k^2 RELATIVE_MSE_EPS``. Not to be confused with an epsilon added to a
-#: radiance (``|d| / (r + eps)``, the relative error map), which has the unit radiance.
-RELATIVE_MSE_EPS = 1e-2
+# RELATIVE_MSE_EPS, the epsilon of the relative MSE ``mean(d^2 / (r^2 + eps))``,
+# is the metric's own (imported from compare.analysis.metrics), so an interval's
+# value is the metric's value. It is added to a squared radiance: its unit is
+# **radiance squared**, (W m^-2 sr^-1)^2, and scaling the images by k leaves the
+# relative MSE unchanged only with ``eps = k^2 RELATIVE_MSE_EPS``. Not to be
+# confused with an epsilon added to a radiance (``|d| / (r + eps)``, the relative
+# error map), which has the unit radiance.
 
 
 # ----------------------------------------------------------------------------
@@ -121,7 +120,32 @@ class Moments:
     spp: object
 
     def variance_of_mean(self, *, ddof: int = 1) -> np.ndarray:
-        """XYZ variance of each pixel's mean, :func:`variance_of_mean` of m1, m2."""
+        """XYZ variance of each pixel's mean, :func:`variance_of_mean` of m1, m2.
+
+        Parameters
+        ----------
+        ddof : int, 1 (default, the unbiased ``(m2 - m1^2) / (spp - 1)``) or 0
+            (the plug-in ``(m2 - m1^2) / spp``).
+
+        Returns
+        -------
+        array (H, W, 3) float64, the variance of each pixel's mean per XYZ
+        channel, in radiance^2, >= 0.
+
+        Examples
+        --------
+        Four samples 0, 1, 0, 1: m1 = 1/2, m2 = 1/2, so the variance of their
+        mean is (1/2 - 1/4) / (4 - 1) = 1/12 (1/16 with ``ddof=0``):
+
+        >>> import numpy as np
+        >>> half = np.full((1, 1, 3), 0.5)
+        >>> m = Moments(rgb=np.zeros((1, 1, 3)), m1=half, m2=half, spp=4)
+        >>> v = m.variance_of_mean()
+        >>> v.shape, round(float(v[0, 0, 0]), 6), 1 / 12
+        ((1, 1, 3), 0.083333, 0.08333333333333333)
+        >>> float(m.variance_of_mean(ddof=0)[0, 0, 0])
+        0.0625
+        """
         return variance_of_mean(self.m1, self.m2, self.spp, ddof=ddof)
 
 
@@ -135,6 +159,27 @@ def split_moments(image, *, spp, channel_names: Sequence[str] | None = None) -> 
     channel_names : the C channel names (e.g.
         ``[f.name for f in film.bitmap().struct_()]``, or a saved EXR's); default :data:`MOMENT_CHANNELS`. Names are matched
         as ``R, G, B``, ``<key>.X/Y/Z`` and ``m2_<key>.X/Y/Z`` for any key.
+
+    Returns
+    -------
+    Moments
+        ``rgb``, ``m1``, ``m2`` as float64 (H, W, 3) (RGB radiance, XYZ
+        radiance, XYZ radiance^2) and ``spp`` as given. ``ValueError`` when
+        the shape or the channel names do not fit.
+
+    Examples
+    --------
+    Channels in any order, named after the nested integrator's key ``inner``:
+
+    >>> import numpy as np
+    >>> names = ["m2_inner.X", "m2_inner.Y", "m2_inner.Z",
+    ...          "inner.X", "inner.Y", "inner.Z", "R", "G", "B"]
+    >>> image = np.array([[[0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.25, 0.5, 0.75]]])
+    >>> m = split_moments(image, spp=4, channel_names=names)
+    >>> m.rgb.tolist(), m.m1.tolist(), m.spp
+    ([[[0.25, 0.5, 0.75]]], [[[0.5, 0.5, 0.5]]], 4)
+    >>> round(float(m.variance_of_mean()[0, 0, 1]), 6)    # (0.5 - 0.25) / 3
+    0.083333
     """
     arr = np.asarray(image, dtype=np.float64)
     names = list(MOMENT_CHANNELS if channel_names is None else channel_names)
@@ -155,7 +200,25 @@ def split_moments(image, *, spp, channel_names: Sequence[str] | None = None) -> 
 
 
 def rgb_to_xyz(rgb) -> np.ndarray:
-    """Linear Rec.709 RGB (..., 3) -> CIE XYZ (..., 3) with Mitsuba's :data:`RGB_TO_XYZ`."""
+    """Linear Rec.709 RGB (..., 3) -> CIE XYZ (..., 3) with Mitsuba's :data:`RGB_TO_XYZ`.
+
+    Parameters
+    ----------
+    rgb : array-like (..., 3), linear Rec.709 RGB (radiance or reflectance).
+
+    Returns
+    -------
+    array (..., 3) float64, CIE XYZ in the same unit (``rgb @ RGB_TO_XYZ.T``).
+
+    Examples
+    --------
+    White (1, 1, 1) maps to the sums of the matrix's rows; its Y is 1:
+
+    >>> rgb_to_xyz([1.0, 1.0, 1.0]).round(6).tolist()
+    [0.950456, 1.0, 1.088754]
+    >>> rgb_to_xyz([[0.0, 1.0, 0.0]]).tolist() == [RGB_TO_XYZ[:, 1].tolist()]
+    True
+    """
     return np.asarray(rgb, dtype=np.float64) @ RGB_TO_XYZ.T
 
 
@@ -166,6 +229,25 @@ def mean_and_variance_of_passes(passes) -> tuple[np.ndarray, np.ndarray]:
     equal spp. Returns ``(mean, var)``, both (H, W, C) float64, with
     ``var = sample_variance(ddof=1) / K``; the route to RGB variances.
     Units: mean in radiance (the passes' unit), var in radiance^2.
+
+    Parameters
+    ----------
+    passes : array (K, H, W, C), K >= 2, finite, in radiance.
+
+    Returns
+    -------
+    mean : array (H, W, C) float64, the mean of the K passes (radiance).
+    var : array (H, W, C) float64, the variance of that mean (radiance^2).
+
+    Examples
+    --------
+    Two passes of one pixel, 1 and 3: the mean is 2, the sample variance
+    ((1 - 2)^2 + (3 - 2)^2) / (2 - 1) = 2, and the variance of the mean 2 / 2 = 1:
+
+    >>> import numpy as np
+    >>> mean, var = mean_and_variance_of_passes(np.array([1.0, 3.0]).reshape(2, 1, 1, 1))
+    >>> mean.shape, float(mean[0, 0, 0]), float(var[0, 0, 0])
+    ((1, 1, 1), 2.0, 1.0)
     """
     p = np.asarray(passes, dtype=np.float64)
     if p.ndim != 4 or p.shape[0] < 2:
@@ -348,6 +430,36 @@ def debiased_mse(reference, test, *, var_reference, var_test=None, mask=None,
     and ``noise_term`` = mean(var_reference + var_test). The interval is
     :func:`confidence_intervals`' (analytic or block bootstrap). Units: images
     in radiance, variances and the result in radiance^2.
+
+    Parameters
+    ----------
+    reference, test : array (H, W, C), pixel means in radiance.
+    var_reference : array (H, W, C), variances of the reference's pixel means
+        (radiance^2, >= 0).
+    var_test : array (H, W, C) or None (an exact test image).
+    mask : bool (H, W) or None, the pixels compared.
+    level : float in (0, 1), the interval's confidence level.
+    method : ``"analytic"`` or ``"bootstrap"``; ``block``, ``n_boot``,
+        ``seed``: the bootstrap's tile size (pixels), resamples and seed.
+
+    Returns
+    -------
+    Interval
+        ``value``, ``low``, ``high`` in radiance^2; ``params`` with
+        ``raw_mse`` and ``noise_term``.
+
+    Examples
+    --------
+    Every pixel off by 0.5 (raw MSE 0.25), the reference's variance of the
+    mean 0.0625 everywhere: the converged images differ by 0.25 - 0.0625:
+
+    >>> import numpy as np
+    >>> r, t = np.zeros((2, 2, 3)), np.full((2, 2, 3), 0.5)
+    >>> iv = debiased_mse(r, t, var_reference=np.full((2, 2, 3), 0.0625))
+    >>> iv.value, iv.params["raw_mse"], iv.params["noise_term"]
+    (0.1875, 0.25, 0.0625)
+    >>> iv.low, iv.high          # the same error at every pixel: no spread
+    (0.1875, 0.1875)
     """
     r, t, m = check_images(reference, test, mask=mask, channels=None)
     vr = _check_variance(var_reference, r.shape, "var_reference")
@@ -385,6 +497,42 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
     correlated neighbours (wide filters, denoisers).
 
     Images: (H, W, 3) linear RGB radiance; returns ``{name: Interval}``.
+
+    Parameters
+    ----------
+    reference, test : array (H, W, 3), linear RGB radiance.
+    mask : bool (H, W) or None, the pixels compared.
+    var_reference, var_test : array (H, W, 3) or None, variances of the
+        pixel means (radiance^2), for the ``debiased_mse`` entry.
+    level : float in (0, 1), confidence level (0.95).
+    method : ``"analytic"`` or ``"bootstrap"``.
+    eps : float > 0, the relative MSE's epsilon in radiance^2.
+    block, n_boot, seed : the bootstrap's tile size (pixels), resamples, seed.
+
+    Returns
+    -------
+    dict
+        ``{name: Interval}`` for ``mse``, ``rmse`` (radiance), ``mae``,
+        ``bias`` (radiance), ``relative_mse`` (dimensionless) and
+        ``energy_ratio`` (dimensionless; left out for a black reference),
+        ``mse`` in radiance^2; plus ``debiased_mse`` with ``var_reference``.
+
+    Examples
+    --------
+    Half the pixels 0.5 too bright, half 0.5 too dark: MSE 0.25, bias 0. The
+    bias's analytic interval is 0 +- 1.96 SE with SE^2 = N / (N - 1)
+    sum(d_i^2) / N^2 = 1/12 for N = 4 pixels:
+
+    >>> import numpy as np
+    >>> r = np.ones((2, 2, 3))
+    >>> t = np.array([[1.5, 0.5], [0.5, 1.5]])[..., None] * np.ones(3)
+    >>> ci = confidence_intervals(r, t)
+    >>> list(ci)
+    ['mse', 'rmse', 'mae', 'relative_mse', 'bias', 'energy_ratio']
+    >>> ci["mse"].value, ci["rmse"].value, ci["bias"].value
+    (0.25, 0.5, 0.0)
+    >>> round(ci["bias"].low, 4), round(ci["bias"].high, 4), round(1.959964 / 12 ** 0.5, 4)
+    (-0.5658, 0.5658, 0.5658)
     """
     r, t, m = check_images(reference, test, mask=mask)
     if not eps > 0:
@@ -418,7 +566,25 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
 
 def sidak_alpha(alpha: float, n_tests: int) -> float:
     """Per-test significance ``1 - (1 - alpha)^(1 / n_tests)`` (Sidak), computed stably
-    as ``-expm1(log1p(-alpha) / n_tests)``; probabilities, dimensionless."""
+    as ``-expm1(log1p(-alpha) / n_tests)``; probabilities, dimensionless.
+
+    Parameters
+    ----------
+    alpha : float in (0, 1), the family-wise error rate.
+    n_tests : int >= 1, the number of tests.
+
+    Returns
+    -------
+    float, the per-test level: N independent tests at it reject none with
+    probability 1 - alpha under the null hypothesis.
+
+    Examples
+    --------
+    >>> sidak_alpha(0.01, 1)
+    0.01
+    >>> round(sidak_alpha(0.05, 2), 6), round(1 - 0.95 ** 0.5, 6)
+    (0.025321, 0.025321)
+    """
     if not 0.0 < alpha < 1.0:
         raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
     if n_tests < 1:
@@ -436,6 +602,25 @@ def benjamini_hochberg(p_values, alpha: float) -> tuple[np.ndarray, float]:
     BH-adjusted p-values ``<= alpha``, which is the same set: the k smallest
     p-values (up to rounding when a p-value equals ``j alpha / m`` to the last
     bit, where ``p m / j <= alpha`` and ``p <= j alpha / m`` can round apart).
+
+    Parameters
+    ----------
+    p_values : array-like of m p-values in [0, 1] (raveled).
+    alpha : float in (0, 1), the false-discovery rate.
+
+    Returns
+    -------
+    rejected : bool array (m,), in the order of ``p_values``.
+    threshold : float, the p-value cut-off (NaN for m = 0).
+
+    Examples
+    --------
+    m = 4, cut-offs k 0.05 / 4 = 0.0125, 0.025, 0.0375, 0.05: the three
+    smallest p-values lie under theirs, 0.5 does not:
+
+    >>> rejected, threshold = benjamini_hochberg([0.001, 0.02, 0.03, 0.5], 0.05)
+    >>> rejected.tolist(), round(threshold, 6)
+    ([True, True, True, False], 0.0375)
     """
     p = np.asarray(p_values, dtype=np.float64).ravel()
     if not 0.0 < alpha < 1.0:
@@ -672,6 +857,33 @@ def welch_test(reference, var_reference, test, var_test, *, spp_reference, spp_t
     var_reference, var_test : array (H, W, C), variances of those means.
     spp_reference, spp_test : samples per pixel, >= 2, scalar or (H, W).
     mask : bool (H, W) or None.
+    block : int or None, test b x b tiles of pixel means instead of pixels.
+    alpha, correction, max_rejected_fraction, zero_variance, rtol, atol :
+        as described above.
+
+    Returns
+    -------
+    HypothesisTest
+        ``statistic`` (t), ``p_values``, ``df``, ``rejected``: arrays
+        (H, W, C), or (ceil(H/b), ceil(W/b), C) for blocks; ``passed`` and
+        a one-line ``verdict``.
+
+    Examples
+    --------
+    Both renders with a variance of the mean 0.25 at 16 spp, the test 0.5
+    brighter: t = 0.5 / sqrt(0.25 + 0.25) = 0.7071 and
+    df = 0.5^2 / (2 * 0.25^2 / 15) = 30; p = 0.485 passes. 5 brighter fails:
+
+    >>> import numpy as np
+    >>> r, v = np.ones((2, 2, 3)), np.full((2, 2, 3), 0.25)
+    >>> res = welch_test(r, v, r + 0.5, v, spp_reference=16, spp_test=16)
+    >>> res.passed, res.n_tests, res.n_rejected
+    (True, 12, 0)
+    >>> (round(float(res.statistic[0, 0, 0]), 4), round(float(res.df[0, 0, 0]), 6),
+    ...  round(float(res.p_values[0, 0, 0]), 3))
+    (0.7071, 30.0, 0.485)
+    >>> welch_test(r, v, r + 5.0, v, spp_reference=16, spp_test=16).passed
+    False
 
     References
     ----------
@@ -712,6 +924,42 @@ def z_test(reference, var_reference, test, *, mask=None, block: int | None = Non
     Block tests (``block=8`` or more), a higher reference spp or a
     ``variance_floor`` avoid it.
     Arrays (H, W, C); ``var_reference`` same shape.
+
+    Parameters
+    ----------
+    reference : array (H, W, C), the noisy reference's pixel means (radiance).
+    var_reference : array (H, W, C), the variances of those means (radiance^2).
+    test : array (H, W, C), the exact test image (radiance).
+    mask : bool (H, W) or None; block : int or None (b x b tiles).
+    alpha, correction, max_rejected_fraction, zero_variance, rtol, atol,
+    variance_floor : as described above.
+
+    Returns
+    -------
+    HypothesisTest
+        ``name`` ``"z"``, ``df`` None, arrays (H, W, C) (or per block).
+
+    Examples
+    --------
+    A variance of the mean 0.25 (standard error 0.5) and a test 0.5 off:
+    z = 1 everywhere, two-sided p = 0.3173, far above Sidak's per-test level
+    for 12 tests. At 3 off, z = 6 rejects:
+
+    >>> import numpy as np
+    >>> r, v = np.ones((2, 2, 3)), np.full((2, 2, 3), 0.25)
+    >>> res = z_test(r, v, r + 0.5)
+    >>> res.passed, res.n_tests, res.max_abs_statistic, round(float(res.p_values[0, 0, 0]), 4)
+    (True, 12, 1.0, 0.3173)
+    >>> z_test(r, v, r + 3.0).max_abs_statistic, z_test(r, v, r + 3.0).passed
+    (6.0, False)
+
+    Zero variance: the units are compared exactly instead.
+
+    >>> exact = z_test(r, np.zeros_like(v), r)
+    >>> exact.passed, exact.n_tests, exact.n_exact
+    (True, 0, 12)
+    >>> z_test(r, np.zeros_like(v), r + 0.5).n_exact_mismatch
+    12
     """
     if not (math.isfinite(variance_floor) and variance_floor >= 0):
         raise ValueError(f"variance_floor must be finite and >= 0, got {variance_floor!r}")
@@ -735,6 +983,30 @@ def luminance_noise(reference, test, var_reference, *, var_test=None, mask=None)
     ``noise_luminance`` the mean of the given variances; ``noise_share``
     their ratio (None for a zero MSE). Means over ``mask`` (bool (H, W)).
     Units: luminance variances and the MSEs in radiance^2, the share dimensionless.
+
+    Parameters
+    ----------
+    reference, test : array (H, W, 3), linear RGB radiance.
+    var_reference : array (H, W), variance of each reference pixel's mean
+        luminance (radiance^2).
+    var_test : array (H, W) or None (an exact test image).
+    mask : bool (H, W) or None.
+
+    Returns
+    -------
+    dict
+        ``mse_luminance``, ``noise_luminance``, ``debiased_mse_luminance``
+        (floats, radiance^2) and ``noise_share`` (float or None).
+
+    Examples
+    --------
+    A grey test 0.5 against black (luminance MSE 0.25) and a reference
+    luminance variance of 0.05: a fifth of the MSE is noise.
+
+    >>> import numpy as np
+    >>> out = luminance_noise(np.zeros((2, 2, 3)), np.full((2, 2, 3), 0.5), np.full((2, 2), 0.05))
+    >>> {k: round(v, 6) for k, v in out.items()}
+    {'mse_luminance': 0.25, 'noise_luminance': 0.05, 'debiased_mse_luminance': 0.2, 'noise_share': 0.2}
     """
     dy = luminance(np.asarray(test, np.float64)) - luminance(np.asarray(reference, np.float64))
     m = np.ones(dy.shape, bool) if mask is None else np.asarray(mask, bool)
@@ -764,6 +1036,31 @@ def spp_for_noise(fraction: float, metric_value: float, current_spp: float,
     scales as ``1 / spp``: ``spp = current_spp noise / (fraction metric)``.
     ``fraction`` is a fraction (0.05 for 5 %). Returns the spp rounded up
     (at least 1; can be below ``current_spp`` when the noise is small already).
+
+    Parameters
+    ----------
+    fraction : float > 0, the noise allowed as a fraction of the metric.
+    metric_value : float > 0, the metric (its own unit).
+    current_spp : float >= 1, the reference's spp now.
+    noise_at_current_spp : float >= 0, the noise at ``current_spp``: the
+        metric's unit for ``kind="std"``, the metric's (squared) unit as an
+        additive MSE term for ``kind="variance"``.
+    kind : ``"std"`` or ``"variance"``.
+
+    Returns
+    -------
+    int, the samples per pixel needed (>= 1).
+
+    Examples
+    --------
+    A noise of 0.01 at 64 spp against a metric of 0.1, allowed 5 % (0.005):
+    a standard deviation must halve, so 4 x 64 spp; a variance term halves
+    at 2 x 64:
+
+    >>> spp_for_noise(0.05, 0.1, 64, 0.01)
+    256
+    >>> spp_for_noise(0.05, 0.1, 64, 0.01, kind="variance")
+    128
     """
     if not fraction > 0:
         raise ValueError(f"fraction must be > 0 (e.g. 0.05 for 5 %), got {fraction!r}")

@@ -10,16 +10,18 @@ the table has one row per value: soft-shadow error against light size,
 specular error against shininess.
 
 Two ``--set`` make a grid: every (a, b) combination, the first field slowest
-(:func:`sweep_grid`), one row per point. Each point is :func:`sweep_point`, a
-module-level function of plain, picklable arguments that returns plain
-numbers, so that :func:`run_sweep` can hand the points to an executor (a pool
-of workers: ``executor.map(fn, kwargs_list, labels)``) as well as loop over
-them in this process.
+(:func:`sweep_grid`), one row per point. This module holds what a sweep
+means (the specs, the grid, each point's scene, its row of numbers, the
+result); :func:`compare.pipeline.run_sweep` runs the points, as tasks on an
+executor like every other comparison, and keeps only each point's row
+(:func:`sweep_row`).
 """
 
 from __future__ import annotations
 
 import copy
+import csv
+import io
 import itertools
 import math
 import re
@@ -28,14 +30,15 @@ from pathlib import Path
 
 import numpy as np
 
+from compare.analysis import budget
 from compare.analysis.attribution import STEPS
-from compare.analysis.comparison import compare_scene
+from compare.io.atomic import atomic_write_text
 from compare.scene import SceneError, field_path, read_document
-from compare.scene.load import SceneDocument
 
-__all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "run_sweep",
-           "STEP_KEYS", "MAX_POINTS", "MAX_FIELDS", "MAX_GRID_POINTS", "point_scene",
-           "point_scene_at", "sweep_point", "sweep_grid", "sweep_estimate"]
+__all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "STEP_KEYS",
+           "MAX_POINTS", "MAX_FIELDS", "MAX_GRID_POINTS", "point_scene", "point_scene_at",
+           "sweep_row", "sweep_grid", "sweep_estimate", "read_sweep_document", "spec_list",
+           "point_label"]
 
 #: The attribution steps, in the order of the tables: the registry's keys
 #: (:data:`compare.analysis.attribution.STEPS`).
@@ -178,7 +181,7 @@ def set_field(data: dict, field: str, value) -> dict:
     return out
 
 
-def _spec_list(specs) -> tuple:
+def spec_list(specs) -> tuple:
     """``specs`` (one :class:`SweepSpec` or a sequence of one or two) as a
     tuple of specs; ValueError, one line naming ``--set``, otherwise."""
     if isinstance(specs, SweepSpec):
@@ -209,7 +212,7 @@ def sweep_grid(specs) -> list:
     (one line naming ``--set``) for no spec, more than :data:`MAX_FIELDS`,
     a field twice, or more than :data:`MAX_GRID_POINTS` points in all;
     nothing is allocated for a grid out of range."""
-    specs = _spec_list(specs)
+    specs = spec_list(specs)
     points = math.prod(len(s.values) for s in specs)
     if points > MAX_GRID_POINTS:
         sizes = " x ".join(str(len(s.values)) for s in specs)
@@ -219,7 +222,7 @@ def sweep_grid(specs) -> list:
             for values in itertools.product(*(s.values for s in specs))]
 
 
-def _where(assignments) -> str:
+def point_label(assignments) -> str:
     """``"lights[0].shape.size = 0.4, materials.ball.shininess = 5"``."""
     return ", ".join(f"{field} = {value:g}" for field, value in assignments)
 
@@ -238,7 +241,7 @@ def point_scene_at(document, path: Path, assignments):
     try:
         return document.parse(data)
     except SceneError as exc:
-        raise SceneError(path, [f"with {_where(assignments)}: {p}" for p in exc.problems]) \
+        raise SceneError(path, [f"with {point_label(assignments)}: {p}" for p in exc.problems]) \
             from None
 
 
@@ -253,37 +256,19 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
-def sweep_point(document_data: dict, path: str, meshes: dict, assignments: tuple, quality="preview",
-                cache=None, *, log=None) -> dict:
-    """The row of one sweep point: compare the scene of ``document_data`` (a
-    :class:`compare.scene.SceneDocument`'s ``data``, read from ``path``, with
-    the importer's in-memory ``meshes``, ``{}`` for a TOML file) with every
-    ``(field, value)`` of ``assignments`` set.
-
-    A pure function of plain, picklable inputs (``cache``: a
-    :class:`compare.render.cache.Cache` or None for the default one), for
-    a worker of another process; ``document_data`` is not changed. Returns a
-    dict of plain Python values: one column per assigned field (its value),
-    the comparison's headline numbers (:meth:`SceneComparison.headline`),
-    ``<key>_rmse`` and ``<key>_energy`` of every attribution step
-    (:data:`STEP_KEYS`), ``total_rmse`` and ``total_energy``. SceneError
-    (naming fields and values) for a point the scene format refuses.
-    ``log(message)``: one line for the point, then the comparison's.
-    """
-    path = Path(path)
-    assignments = tuple((str(field), value) for field, value in assignments)
-    scene = point_scene_at(SceneDocument(path, document_data, dict(meshes or {})), path,
-                           assignments)
-    if log:
-        log(f"[{scene.name}] {_where(assignments)}")
-    c = compare_scene(scene, quality=quality, cache=cache, log=log)
-    row = dict(assignments)
-    row.update({k: _plain(v) for k, v in c.headline().items()})
-    for step in c.attribution.steps:
+def sweep_row(comparison, assignments: tuple) -> dict:
+    """The row of one sweep point: a dict of plain Python values, one column
+    per assigned field (its value), the comparison's headline numbers
+    (:meth:`SceneComparison.headline`), ``<key>_rmse`` and ``<key>_energy``
+    of every attribution step (:data:`STEP_KEYS`), ``total_rmse`` and
+    ``total_energy``."""
+    row = {str(f): v for f, v in assignments}
+    row.update({k: _plain(v) for k, v in comparison.headline().items()})
+    for step in comparison.attribution.steps:
         row[f"{step.key}_rmse"] = _plain(step.rmse)
         row[f"{step.key}_energy"] = _plain(step.energy)
-    row["total_rmse"] = _plain(c.attribution.total_rmse)
-    row["total_energy"] = _plain(c.attribution.total_energy)
+    row["total_rmse"] = _plain(comparison.attribution.total_rmse)
+    row["total_energy"] = _plain(comparison.attribution.total_energy)
     return row
 
 
@@ -354,11 +339,6 @@ class SweepResult:
         """Write every point as a CSV row (atomically): one column per field,
         then every numeric column (:meth:`numeric_columns`; an undefined value
         is an empty cell, floats are written exactly). Returns the path."""
-        import csv
-        import io
-
-        from compare.io.atomic import atomic_write_text
-
         columns = self.numeric_columns()
         out = io.StringIO()
         writer = csv.writer(out, lineterminator="\n")
@@ -368,18 +348,10 @@ class SweepResult:
                             + [_csv_number(r.get(k)) for k in columns])
         return atomic_write_text(path, out.getvalue())
 
-    def _repr_html_(self):
-        from compare.report.notebook import sweep_html
-
-        return sweep_html(self)
-
-    def to_dataframe(self):
-        from compare.report.notebook import sweep_dataframe
-
-        return sweep_dataframe(self)
+    # ``_repr_html_`` and ``to_dataframe`` are registered by compare.report.notebook.
 
 
-def _raw_scene(path: Path, options=None):
+def read_sweep_document(path: Path, options=None):
     """The scene document of file ``path`` (its raw data, any file format),
     once the file has passed :func:`compare.scene.load_scene` (a missing file
     or bad content: SceneError)."""
@@ -397,103 +369,24 @@ def sweep_estimate(path, specs, *, quality="preview", options=None):
     numbers per point. ``specs``: as :func:`run_sweep`'s (ValueError
     likewise). Raises SceneError for a corner the scene format refuses,
     before any rendering."""
-    from compare.analysis.budget import Estimate, estimate_comparison_bytes, estimate_sweep_bytes
-
-    specs = _spec_list(specs)
+    specs = spec_list(specs)
     sweep_grid(specs)          # the grid's bounds, before any file is read
     path = Path(path)
-    document = _raw_scene(path, options)
+    document = read_sweep_document(path, options)
     if len(specs) == 1:
         spec = specs[0]
         ends = dict.fromkeys((min(spec.values), max(spec.values)))
-        estimates = {v: estimate_comparison_bytes(point_scene(document, path, spec.field, v),
-                                                  quality)
+        estimates = {v: budget.estimate_comparison_bytes(point_scene(document, path, spec.field, v),
+                                                         quality)
                      for v in ends}
-        return estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
+        return budget.estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
     corners = sweep_grid([SweepSpec(s.field, tuple(dict.fromkeys((min(s.values), max(s.values)))))
                           for s in specs])
-    estimates = {a: estimate_comparison_bytes(point_scene_at(document, path, a), quality)
+    estimates = {a: budget.estimate_comparison_bytes(point_scene_at(document, path, a), quality)
                  for a in corners}
     worst_at, worst = max(estimates.items(), key=lambda kv: kv[1].total)
     sizes = " x ".join(str(len(s.values)) for s in specs)
     points = math.prod(len(s.values) for s in specs)
     fields = " and ".join(s.field for s in specs)
-    return Estimate(f"{points} points ({sizes}) of {fields}, at most at {_where(worst_at)}: "
-                    f"{worst.subject}", dict(worst.parts))
-
-
-def _takes_log(method) -> bool:
-    import inspect
-
-    try:
-        return "log" in inspect.signature(method).parameters
-    except (TypeError, ValueError):
-        return False
-
-
-def _mapped(executor, kwargs: list, labels: list, log) -> list:
-    """The rows of ``executor.map(sweep_point, kwargs, labels)`` (with
-    ``log=log`` where its ``map`` takes one), in input order. A result with
-    ``error`` and ``value`` (:class:`compare.distributed.Outcome`) is
-    unwrapped; failed points raise :class:`compare.distributed.TaskFailed`
-    (RuntimeError) naming each, once every point has finished."""
-    extra = {"log": log} if log and _takes_log(executor.map) else {}
-    results = list(executor.map(sweep_point, kwargs, labels, **extra))
-    if len(results) != len(kwargs):
-        raise RuntimeError(f"the executor returned {len(results)} results for {len(kwargs)} "
-                           "sweep points")
-    rows, failures = [], []
-    for label, result in zip(labels, results):
-        if hasattr(result, "error") and hasattr(result, "value"):
-            if result.error is not None:
-                failures.append((label, result.error))
-            result = result.value
-        rows.append(result)
-    if failures:
-        try:
-            from compare.distributed import TaskFailed
-        except ImportError:        # pragma: no cover - the module is part of the package
-            raise RuntimeError("; ".join(f"{label}: {type(exc).__name__}: {exc}"
-                                         for label, exc in failures)) from failures[0][1]
-        raise TaskFailed(failures) from failures[0][1]
-    return rows
-
-
-def run_sweep(path, specs, *, quality="preview", cache=None, log=None, options=None,
-              executor=None) -> SweepResult:
-    """Compare the scene at every point of ``specs`` (one :class:`SweepSpec`
-    or a sequence of one or two: a line or a grid, :func:`sweep_grid`).
-
-    Every point is validated first: SceneError for one the scene format
-    refuses (the message names fields and values), before any rendering;
-    ValueError for specs :func:`sweep_grid` refuses. Each point is then
-    :func:`sweep_point` of plain arguments: with ``executor`` (an object with
-    ``map(fn, kwargs_list, labels)`` returning the results in input order,
-    e.g. a pool of workers), ``executor.map(sweep_point, [kwargs per point],
-    [label per point])`` (also ``log=log`` where its ``map`` takes ``log``;
-    results that are :class:`compare.distributed.Outcome` are unwrapped, and
-    failed points raise its ``TaskFailed``, see :func:`_mapped`); without, a
-    loop in this process (``log`` gets each point's lines). Only each
-    point's row of numbers is kept, never its comparison. The rows are in
-    grid order (the first field slowest); a one-field sweep's rows start
-    with ``value``, as before.
-    """
-    specs = _spec_list(specs)
-    grid = sweep_grid(specs)
-    path = Path(path)
-    document = _raw_scene(path, options)
-    name = None
-    for assignments in grid:           # every point validated before any is rendered
-        scene = point_scene_at(document, path, assignments)
-        name = name or scene.name
-    kwargs = [{"document_data": document.data, "path": str(path), "meshes": document.meshes,
-               "assignments": assignments, "quality": quality, "cache": cache}
-              for assignments in grid]
-    if executor is None:
-        rows = [sweep_point(**kw, log=log) for kw in kwargs]
-    else:
-        rows = _mapped(executor, kwargs, [f"{name}: {_where(a)}" for a in grid], log)
-    if len(specs) == 1:
-        rows = [{"value": row[specs[0].field], **row} for row in rows]
-    return SweepResult(path.stem, specs[0].field, tuple(rows), tuple(s.field for s in specs),
-                       tuple(s.values for s in specs))
+    return budget.Estimate(f"{points} points ({sizes}) of {fields}, at most at "
+                           f"{point_label(worst_at)}: {worst.subject}", dict(worst.parts))

@@ -41,12 +41,12 @@ import numpy as np
 from compare.render.cache import Cache
 from compare.render.ladder import render_matched
 from compare.render.phong import PhongOptions, render_phong_pass
-from compare.scene import Scene, load_scene
+from compare.scene import Scene, SceneError, load_scene
 from compare.shading.model import FAULTS as FAULT_MODELS, fault_model
 from compare.analysis.statistics import HypothesisTest, welch_test, z_test
 
 __all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "validate_files", "phong_only_problems", "check_against", "format_table", "write_evidence", "FAULTS", "ALPHA",
+           "validate_files", "phong_only_problems", "check_against", "format_table", "FAULTS", "ALPHA",
            "MODES", "independent_seed", "resolved_variance", "shared_test"]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
@@ -143,8 +143,6 @@ def phong_only_problems(scene: Scene) -> list[str]:
 
 
 def _refuse_phong_only(scene: Scene):
-    from compare.scene import SceneError
-
     problems = phong_only_problems(scene)
     if problems:
         raise SceneError(scene.path or scene.name, problems)
@@ -243,24 +241,6 @@ def resolved_variance(render) -> np.ndarray:
     m2 = np.asarray(render.m2_xyz, dtype=np.float64)
     floor = np.finfo(np.float32).eps * m2 / max(render.spp - 1, 1)
     return np.maximum(render.variance_of_mean_xyz(), floor)
-
-
-def write_evidence(result_tests: dict, reference, folder, *, name: str) -> list[Path]:
-    """Write what a failed validation needs for diagnosis, as Mitsuba's render
-    tests do: per mode, the reference's XYZ and variance, and the test's
-    statistic and p-value images (EXR) into ``folder``. Returns the paths."""
-    from compare.io.images import write_exr
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    paths = [write_exr(folder / f"{name}_reference_xyz.exr", reference.m1_xyz),
-             write_exr(folder / f"{name}_reference_variance.exr", reference.variance_of_mean_xyz())]
-    for mode, t in result_tests.items():
-        stat = np.nan_to_num(np.asarray(t.statistic, dtype=np.float32), nan=0.0)
-        pval = np.nan_to_num(np.asarray(t.p_values, dtype=np.float32), nan=1.0)
-        paths.append(write_exr(folder / f"{name}_{mode}_statistic.exr", stat))
-        paths.append(write_exr(folder / f"{name}_{mode}_p_value.exr", pval))
-    return paths
 
 
 def default_validation_scenes(root: Path = Path("scenes")) -> list[Path]:

@@ -21,7 +21,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 __all__ = ["atomic_path", "atomic_paths", "atomic_write_text", "atomic_write_bytes", "TEMP_PATTERN",
-           "temp_path"]
+           "temp_path", "stage_dir", "swap_in", "trash_name"]
 
 #: The name of a temporary file made by :func:`temp_path` (group 1: the target's stem).
 TEMP_PATTERN = re.compile(r"^\.(.+)\.tmp-[0-9a-f]{8}(\.[^.]*)?$")
@@ -214,3 +214,52 @@ def atomic_write_bytes(path, data: bytes) -> Path:
         with open(tmp, "wb") as f:
             f.write(data)
     return path
+
+
+# ----------------------------------------------------------------------------
+# Folders: built in a hidden sibling, then swapped in whole
+
+
+def stage_dir(parent: Path, name: str) -> Path:
+    """A new, empty hidden folder ``parent/.<name>.tmp-<8 hex>`` to build
+    ``parent/<name>`` in (:func:`swap_in` moves it into place)."""
+    parent = Path(parent)
+    parent.mkdir(parents=True, exist_ok=True)
+    while True:
+        tmp = parent / f".{name}.tmp-{secrets.token_hex(4)}"
+        try:
+            tmp.mkdir()
+            return tmp
+        except FileExistsError:
+            continue
+
+
+def trash_name(target: Path) -> Path:
+    """Where :func:`swap_in` moves an old ``target`` before deleting it:
+    ``.<name>.trash-<8 hex>`` beside it."""
+    target = Path(target)
+    return target.parent / f".{target.name}.trash-{secrets.token_hex(4)}"
+
+
+def swap_in(new: Path, target: Path, *, trash: Path | None = None) -> None:
+    """Move the finished folder ``new`` onto ``target``: an existing
+    ``target`` is first renamed to ``trash`` (default :func:`trash_name`),
+    ``new`` renamed in, then the old one deleted; if the second rename fails
+    the old folder is put back. At every moment ``target`` is the old folder
+    or the new one."""
+    new, target = Path(new), Path(target)
+    old = None
+    if target.exists() or target.is_symlink():
+        old = Path(trash) if trash is not None else trash_name(target)
+        os.rename(target, old)
+    try:
+        os.rename(new, target)
+    except BaseException:
+        if old is not None and not target.exists():
+            os.rename(old, target)  # put the old folder back
+        raise
+    if old is not None:
+        if old.is_dir() and not old.is_symlink():
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            old.unlink(missing_ok=True)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["ImageIOError", "check_readable", "check_rgb_image", "save_as"]
 
 
@@ -74,8 +76,6 @@ def save_as(save, tmp: Path, target: Path) -> None:
 def check_rgb_image(path, image):
     """``image`` as an array if it is (H, W, 3) with H, W >= 1, else an
     ImageIOError naming ``path`` (the file it was to be written to)."""
-    import numpy as np
-
     image = np.asarray(image)
     if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
         raise ImageIOError(path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1")

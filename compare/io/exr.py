@@ -46,6 +46,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+import OpenEXR
 
 from compare.io.atomic import atomic_path
 from compare.io.errors import ImageIOError, check_readable, check_rgb_image, save_as
@@ -255,8 +256,6 @@ def _digest(channels: Mapping[str, np.ndarray], header: Mapping) -> str:
 
 def _save_exr(header: dict, channels: dict, path: Path) -> None:
     """Encode and write one EXR file (the one place OpenEXR writes)."""
-    import OpenEXR
-
     with OpenEXR.File(header, channels) as f:
         f.write(str(path))
 
@@ -285,8 +284,6 @@ def encode_exr(path, image, *, layers: Mapping | None = None,
     channels = {c: np.ascontiguousarray(image[:, :, i]) for i, c in enumerate(_RGB)}
     extra, layout = _layer_channels(path, image.shape[:2], layers or {})
     channels.update(extra)
-    import OpenEXR
-
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
     header.update(_check_metadata(path, metadata or {}))
     header[_LAYOUT_ATTR] = json.dumps(layout, ensure_ascii=True)
@@ -383,8 +380,6 @@ def read_exr_metadata(path) -> dict:
     """
     path = Path(path)
     check_readable(path, "OpenEXR")
-    import OpenEXR
-
     try:
         with _warnings_to_stderr(), OpenEXR.File(str(path), header_only=True) as f:
             headers = [dict(part.header) for part in f.parts]
@@ -424,8 +419,6 @@ def read_exr(path) -> ExrImage:
     """
     path = Path(path)
     size = check_readable(path, "OpenEXR")
-    import OpenEXR
-
     try:
         # Everything is taken out inside the ``with``: File.__exit__ empties
         # its parts (headers, channel dicts) in place.

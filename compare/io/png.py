@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from PIL import Image, PngImagePlugin, UnidentifiedImageError
 
 from compare.io.atomic import atomic_path
 from compare.io.display import to_display
@@ -25,8 +26,6 @@ _PNG_EXPOSURE_KEY = "lc.exposure"
 
 def _save_png(pixels: np.ndarray, exposure: float, path: Path) -> None:
     """Encode and write one 8-bit RGB PNG (the one place Pillow writes)."""
-    from PIL import Image, PngImagePlugin
-
     info = PngImagePlugin.PngInfo()
     info.add_text(_PNG_EXPOSURE_KEY, repr(float(exposure)))
     # compress_level 1: a report writes dozens of PNGs a page; zlib level 6 (the default)
@@ -88,8 +87,6 @@ def write_png(path, image, *, exposure: float = 0.0) -> Path:
 
 
 def _pillow_reason(e: Exception) -> str:
-    from PIL import UnidentifiedImageError
-
     if isinstance(e, UnidentifiedImageError):
         return "its header cannot be decoded"
     return str(e) or type(e).__name__
@@ -120,8 +117,6 @@ def read_png(path) -> np.ndarray:
         data = path.read_bytes()
     except OSError as e:
         raise ImageIOError(path, f"cannot be read: {e.strerror or e}") from e
-    from PIL import Image
-
     try:
         with Image.open(io.BytesIO(data), formats=["PNG"]) as im:
             im.verify()  # CRCs and chunks; the image must be opened again afterwards

@@ -45,16 +45,15 @@ import re
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from compare.io.atomic import TEMP_PATTERN
 from compare.io.images import (ImageIOError, MOMENT_M1_LAYER, MOMENT_M2_LAYER, read_exr,
                                read_exr_metadata, write_exr)
 from compare.io.paths import OutputPathError, check_writable_folder
+from compare.provenance import versions
 from compare.render.passes import Render
 
 __all__ = ["MemoryCache", "Cache", "CacheError", "cache_key", "render_key", "default_cache_dir", "code_hash",
-           "code_files", "CACHE_ENV", "REFERENCE_FORMAT"]
+           "code_files", "CACHE_ENV", "REFERENCE_FORMAT", "resolve_cache"]
 
 CACHE_ENV = "LIGHTING_COMPARE_CACHE"
 
@@ -102,8 +101,6 @@ def code_hash() -> str:
 def cache_key(fields: dict) -> str:
     """SHA-256 of the JSON of ``fields`` (sorted keys) plus the versions in
     force, the reference format and the hash of the reference code."""
-    from compare.provenance import versions
-
     payload = dict(fields)
     payload["_versions"] = versions()
     payload["_format"] = REFERENCE_FORMAT
@@ -324,8 +321,15 @@ class MemoryCache:
         return render, False
 
 
-def same_arrays(a: Render, b: Render) -> bool:
-    """Bit-identical images and moments (used by tests of the cache)."""
-    return (np.array_equal(a.image, b.image, equal_nan=True)
-            and np.array_equal(a.m1_xyz, b.m1_xyz, equal_nan=True)
-            and np.array_equal(a.m2_xyz, b.m2_xyz, equal_nan=True))
+def resolve_cache(cache) -> "Cache | MemoryCache":
+    """The cache a comparison uses: ``None`` is the project's cache folder
+    (:class:`Cache`), a :class:`Cache` or :class:`MemoryCache` is taken as it
+    is; anything else is a TypeError naming what was found (checked at the
+    door of the API, before any work)."""
+    if cache is None:
+        return Cache()
+    if isinstance(cache, (Cache, MemoryCache)):
+        return cache
+    raise TypeError(f"cache: found {cache!r} ({type(cache).__name__}), expected a "
+                    "compare.render.cache.Cache (e.g. Cache(folder) or Cache(enabled=False)) "
+                    "or None for the project's cache folder")

@@ -44,7 +44,8 @@ Every material is wrapped in Mitsuba's ``twosided`` adapter: both faces of a
 surface shade alike, the face towards the viewer acting as the front. The
 Phong renderer does the same by flipping the normal towards the eye.
 
-``mi.load_dict(..., optimize=False)`` keeps every shape (DESIGN.md): each
+``mi.load_dict(..., optimize=False)`` keeps every shape
+(docs/design.md#loading-keeps-every-shape): each
 Mitsuba shape maps to a :class:`ShapeRecord` through its per-load integer id.
 """
 
@@ -56,9 +57,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare import backend
+from compare.registry import resolve
 from compare.scene.assets import mitsuba_dict, texture_plugin
 from compare.scene.emitters import TRIANGLE_EMITTERS, center_lobes, center_point, emitter_geometry
 from compare.scene import Material, Scene, Shape
+from compare.scene.spectra import mitsuba_spectrum
 
 __all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
            "dielectric_bsdf", "SMOOTH_ALPHA", "own_shells", "kd_spec",
@@ -162,8 +165,6 @@ def colour_spec(rgb, spectrum, spectral: bool) -> dict:
     compile (rung R4, :func:`compare.scene.spectra.mitsuba_spectrum`), else
     its RGB (a spectrum's one RGB meaning)."""
     if spectral and spectrum is not None:
-        from compare.scene.spectra import mitsuba_spectrum
-
         return mitsuba_spectrum(spectrum)
     return _rgb_spec(rgb)
 
@@ -186,7 +187,7 @@ def dielectric_bsdf(material: Material) -> dict:
 
 def _bsdf(material: Material, mode: str, spectral: bool = False) -> dict:
     if mode in ("phong", "dielectric"):
-        from compare.shading.bsdf import register
+        from compare.shading.bsdf import register  # noqa: PLC0415 - shading.bsdf loads Mitsuba at import (~0.3 s); every command's parser loads this module
 
         inner = {"type": register(), "kd": kd_spec(material),
                  "ks": _rgb_spec(material.conserving_ks),
@@ -226,9 +227,75 @@ def _object_matrix(shape: Shape) -> np.ndarray:
     return m
 
 
+def _size_matrix(shape: Shape) -> np.ndarray | None:
+    """The matrix of a shape's own size parameters (:func:`_object_matrix`'s
+    right factor), None where it is the identity."""
+    m = _object_matrix(shape) if shape.type in ("sphere", "rectangle", "disk", "cube") else None
+    if m is None:
+        return None
+    size = np.linalg.solve(shape.to_world(), m)
+    return None if np.array_equal(size, np.eye(4)) else size
+
+
+def _transform4f(mi, t):
+    """A ``ScalarTransform4d``'s matrix and inverse transpose, each rounded to
+    float32 once, as ``mi.ScalarTransform4f`` (what Mitsuba's XML parser does)."""
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+
+    matrix = np.asarray(t.matrix, dtype=np.float64).reshape(4, 4)
+    inverse_transpose = np.asarray(t.inverse_transpose, dtype=np.float64).reshape(4, 4)
+    return mi.ScalarTransform4f(dr.scalar.Matrix4f(matrix.astype(np.float32).tolist()),
+                                dr.scalar.Matrix4f(inverse_transpose.astype(np.float32).tolist()))
+
+
+def _look_at(mi, *, origin, target, up):
+    """``look_at`` in double precision, rounded once (as an XML ``<lookat>``)."""
+    return _transform4f(mi, mi.ScalarTransform4d().look_at(
+        origin=[float(x) for x in origin], target=[float(x) for x in target],
+        up=[float(x) for x in up]))
+
+
+def shape_transform(mi, shape: Shape):
+    """``mi.ScalarTransform4f`` of a shape's object-to-world transform, built
+    as Mitsuba's XML parser builds a ``<transform>``: each step a
+    ``ScalarTransform4d`` (matrix and inverse transpose in double precision,
+    a rotation's inverse its transpose), composed in order, then the shape's
+    size, and both matrices rounded to float32 once. A transform read from
+    an XML file then becomes the very float32 matrix and inverse that
+    Mitsuba builds, signed zeros included (they choose the tangent frame
+    ``coordinate_system`` makes for a normal); ``ScalarTransform4f(matrix)``
+    would invert the rounded matrix in float32 instead."""
+    t = mi.ScalarTransform4d()
+    for op, value in shape.transform:
+        if op == "translate":
+            step = mi.ScalarTransform4d().translate([float(v) for v in value])
+        elif op == "scale":
+            v = value if isinstance(value, (list, tuple)) else [value] * 3
+            step = mi.ScalarTransform4d().scale([float(x) for x in v])
+        elif op == "rotate":
+            step = mi.ScalarTransform4d().rotate(axis=[float(a) for a in value["axis"]],
+                                                 angle=float(value["angle"]))
+        else:  # "matrix" (the schema allows no other)
+            step = mi.ScalarTransform4d(np.asarray(value, dtype=np.float64).reshape(4, 4).tolist())
+        t = step @ t
+    size = _size_matrix(shape)
+    if size is not None:
+        t = t @ mi.ScalarTransform4d(size.tolist())
+    return _transform4f(mi, t)
+
+
 def _shape_dict(mi, shape: Shape, matrix=None, key: str = "") -> dict:
-    matrix = _object_matrix(shape) if matrix is None else matrix
-    to_world = mi.ScalarTransform4f(matrix.tolist())
+    """The Mitsuba dict of ``shape``; ``matrix``: another object-to-world
+    matrix than the shape's own (an R0 proxy's)."""
+    own = matrix is None
+    matrix = _object_matrix(shape) if own else matrix
+    if own and shape.type == "sphere" and not shape.transform:
+        # Mitsuba's sphere builds its transform from center and radius itself
+        # (in float32): given them, it is the sphere an XML file makes.
+        p = shape.params
+        return {"type": "sphere", "center": [float(c) for c in p["center"]],
+                "radius": float(p["radius"])}
+    to_world = shape_transform(mi, shape) if own else mi.ScalarTransform4f(matrix.tolist())
     if shape.type == "mesh" and "arrays" in shape.params:
         return {"__mesh__": _array_mesh(mi, shape, matrix, key)}
     if shape.type == "mesh":
@@ -348,7 +415,7 @@ def spot_emitter(mi, light, spectral: bool = False) -> dict:
     pos = np.asarray(light.position, dtype=np.float64)
     axis = np.asarray(light.direction, dtype=np.float64)
     up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
-    to_world = mi.ScalarTransform4f().look_at(origin=pos.tolist(), target=(pos + axis).tolist(),
+    to_world = _look_at(mi, origin=pos.tolist(), target=(pos + axis).tolist(),
                                               up=up)
     return {"type": "spot", "to_world": to_world,
             "intensity": colour_spec(light.intensity, light.spectrum, spectral),
@@ -364,10 +431,8 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     (:func:`compare.render.passes.run_moment`). Raises ``ValueError`` for
     an unknown mode.
     """
-    if materials not in MATERIAL_MODES:
-        raise ValueError(f"materials must be one of {MATERIAL_MODES}, got {materials!r}")
-    if area_lights not in AREA_LIGHT_MODES:
-        raise ValueError(f"area_lights must be one of {AREA_LIGHT_MODES}, got {area_lights!r}")
+    resolve(MATERIAL_MODES, materials, what="materials")
+    resolve(AREA_LIGHT_MODES, area_lights, what="area_lights")
     mi = backend.mitsuba()
     cam = scene.camera
     d = {
@@ -376,7 +441,7 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
             "type": "perspective",
             "fov": cam.fov,
             "fov_axis": cam.fov_axis,
-            "to_world": mi.ScalarTransform4f().look_at(origin=cam.origin, target=cam.target, up=cam.up),
+            "to_world": _look_at(mi, origin=cam.origin, target=cam.target, up=cam.up),
             "sampler": {"type": "independent", "sample_count": scene.render.spp},
             "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height,
                      "rfilter": {"type": "box"}, "pixel_format": "rgb",
@@ -404,13 +469,13 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
         elif light.type == "area":
             matrix = _object_matrix(light.shape)
             if area_lights == "area":
-                d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {
+                d[key] = _shape_dict(mi, light.shape, key=key) | {
                     "bsdf": _BLACK,
                     "emitter": {"type": "area",
                                 "radiance": colour_spec(light.radiance, light.spectrum, spectral)}}
                 meta[key] = ("emitter", i, None, light.radiance)
             else:
-                d[key] = _shape_dict(mi, light.shape, matrix, key=key) | {"bsdf": _BLACK}
+                d[key] = _shape_dict(mi, light.shape, key=key) | {"bsdf": _BLACK}
                 meta[key] = ("proxy", i, None, None)
                 if light.shape.type in TRIANGLE_EMITTERS:
                     for j, proxy in enumerate(_lobe_proxies(mi, light)):
@@ -429,7 +494,7 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     d = {k: _instantiate(mi, v) if isinstance(v, dict) else v for k, v in d.items()}
     mi_scene = mi.load_dict(d, optimize=False)
 
-    import drjit as dr
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
 
     records = {}
     for position, shape in enumerate(mi_scene.shapes()):

@@ -1,4 +1,5 @@
-"""The reference ladder (DESIGN.md): Mitsuba renders that each add one effect.
+"""The reference ladder (docs/design.md#the-reference-ladder): Mitsuba renders
+that each add one effect.
 
 ======  ===================  ======================  ============  ===============================
 rung    lights               material                transport     adds over the rung below
@@ -17,7 +18,9 @@ R4      true area lights     R3's, with the scene's  full paths,   spectra inste
 R4 renders R3 in Mitsuba's spectral variant (:func:`compare.backend.spectral`,
 in this process) with every spectrum the scene file gives (reflectances,
 emission), the film developed to the same linear Rec.709 as the RGB rungs;
-it repeats R3 in a scene without spectra.
+it repeats R3 in a scene without spectra. Its scene and integrator are made
+in the spectral variant once per comparison (:meth:`Compiles.spectral`) and
+render from the RGB variant, so the variant is not switched per render.
 
 Transparent materials (kt > 0) are Mitsuba's ``mask`` (opacity 1 - kt) over
 the Phong BSDF in R0-R2 (:mod:`compare.render.compile`): the Phong
@@ -36,7 +39,9 @@ repeats another from it. R0 is rendered by the matched integrator
 (:mod:`compare.render.matched`: every light's contribution per sample), R1
 by Mitsuba's ``direct`` (one emitter and one BSDF sample per sample, MIS),
 R2 and R3 by ``path`` with the scene's ``max_depth`` and Russian roulette
-from depth 5 (Mitsuba's default ``rr_depth``). Every rung runs through
+from depth 5 (Mitsuba's default ``rr_depth``), by the one rule of
+:func:`compare.render.integrators.mitsuba_integrator`, which ``render
+--integrator`` follows too. Every rung runs through
 ``moment`` with the scene's seed and spp (:mod:`compare.render.passes`), so
 all rungs and the Phong renders share their camera samples. A rung that
 would equal the one below it is not rendered again (:attr:`Rung.repeats`).
@@ -49,26 +54,19 @@ from typing import Callable
 
 import numpy as np
 
+from compare import backend
 from compare.render.cache import Cache, render_key
 from compare.render.compile import compile_scene, own_shells, sphere_shells
-from compare.render.passes import Render, run_moment
+from compare.render.integrators import RR_DEPTH, has_transparency, mitsuba_integrator
+from compare.render.passes import Render, moment_integrator, run_moment
 from compare.scene import Scene
 
 __all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
            "Ladder", "Compiles", "render_matched", "has_transparency", "has_spectra", "rung_key",
            "ladder_keys"]
 
-#: Mitsuba's default depth at which Russian roulette starts.
-RR_DEPTH = 5
-
-
 def _has_no_area_light(scene: Scene) -> bool:
     return not scene.lights_of("area")
-
-
-def has_transparency(scene: Scene) -> bool:
-    """Some material of the scene lets light through (kt > 0)."""
-    return any(m.transparent for m in scene.materials.values())
 
 
 def _sky(scene: Scene):
@@ -121,16 +119,14 @@ class Rung:
     spectral: bool = False
 
     def integrator_dict(self, scene: Scene) -> dict:
-        """The Mitsuba integrator as data (for the cache key and the metadata);
-        ``volpath`` in place of ``direct`` and ``path`` where the scene has a
-        transparent material (module docstring)."""
-        transparent = has_transparency(scene)
-        if self.integrator == "path":
-            return {"type": "volpath" if transparent else "path",
-                    "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
-        if self.integrator == "direct" and transparent:
-            return {"type": "volpath", "max_depth": 2, "rr_depth": RR_DEPTH}
-        return {"type": self.integrator}
+        """The Mitsuba integrator as data (for the cache key and the metadata):
+        ``matched`` as it is, ``direct`` and ``path`` by the rule that
+        ``render --integrator`` uses too
+        (:func:`compare.render.integrators.mitsuba_integrator`: ``volpath``
+        where the scene has a transparent material)."""
+        if self.integrator == "matched":
+            return {"type": "matched"}
+        return mitsuba_integrator(self.integrator, scene)
 
 
 RUNGS = (
@@ -179,7 +175,8 @@ def rung_specs(scene: Scene) -> list[RungSpec]:
 
 class Compiles:
     """The scene compiled once per (materials, area_lights) mode, shared by
-    every render of a comparison (ladder and Phong pass)."""
+    every render of a comparison (ladder and Phong pass), and once in Mitsuba's
+    spectral variant for rung R4 (:meth:`spectral`)."""
 
     def __init__(self, scene: Scene):
         self.scene = scene
@@ -190,6 +187,25 @@ class Compiles:
         if key not in self._done:
             self._done[key] = compile_scene(self.scene, materials=materials,
                                             area_lights=area_lights)
+        return self._done[key]
+
+    def spectral(self, rung: "Rung"):
+        """(compiled scene, ``moment`` integrator, variant name) of the spectral
+        ``rung``, made in Mitsuba's spectral variant once: the variant is set
+        once (one :func:`compare.backend.spectral` block) for all of the
+        renders of this scene's spectral rung, which then run from the RGB
+        variant (Mitsuba's objects render in C++ whatever variant is set;
+        ``tests/render/test_spectral.py`` checks the image is the same). Each
+        switch of variant costs about 0.09 s (Mitsuba reloads its Python
+        integrators, measured), as much as half the spectral render itself at
+        preview quality."""
+        key = ("spectral", rung.name, rung.materials, rung.area_lights)
+        if key not in self._done:
+            with backend.spectral() as mi:
+                compiled = compile_scene(self.scene, materials=rung.materials,
+                                         area_lights=rung.area_lights, spectral=True)
+                moment = moment_integrator(rung.integrator_dict(self.scene))
+                self._done[key] = (compiled, moment, mi.variant())
         return self._done[key]
 
 
@@ -208,15 +224,10 @@ class Ladder:
 
 def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Render:
     scene = compiles.scene
-    if rung.spectral:                  # its own compile, inside the spectral variant
-        from compare import backend
-
-        with backend.spectral() as mi:
-            compiled = compile_scene(scene, materials=rung.materials,
-                                     area_lights=rung.area_lights, spectral=True)
-            out = run_moment(compiled.mi_scene, rung.integrator_dict(scene), spp=spp, seed=seed,
-                             progress=progress, label=f"{scene.name} {rung.name}")
-            variant = mi.variant()
+    if rung.spectral:                  # its own compile, made in the spectral variant once
+        compiled, moment, variant = compiles.spectral(rung)
+        out = run_moment(compiled.mi_scene, moment, spp=spp, seed=seed, progress=progress,
+                         label=f"{scene.name} {rung.name}")
         render = out.render({"renderer": "mitsuba", "rung": rung.name, "spectral_variant": variant,
                              "integrator": rung.integrator_dict(scene), "materials": rung.materials,
                              "area_lights": rung.area_lights, "gamut": "clipped at 0"})
@@ -227,7 +238,7 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
         return replace(render, image=np.maximum(render.image, 0.0))
     compiled = compiles.get(rung.materials, rung.area_lights)
     if rung.integrator == "matched":
-        from compare.render.matched import MatchedDirectIntegrator
+        from compare.render.matched import MatchedDirectIntegrator  # noqa: PLC0415 - render.matched loads Mitsuba at import (~0.5 s); compare_scene must import without it
 
         integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene),
                                                     transparent=has_transparency(scene),

@@ -1,6 +1,7 @@
 """Rung R0's integrator: direct light from every emitter, summed per sample.
 
-R0 is the path tracer's side of validation (DESIGN.md): each area light is
+R0 is the path tracer's side of validation
+(docs/design.md#r0-the-matched-reference): each area light is
 replaced by its ``center`` stand-in (:func:`compare.render.compile.compile_scene`
 with ``area_lights="center"``), the material is the Phong BSDF, the transport
 is direct light only. Mitsuba's ``direct`` integrator picks one emitter at
@@ -14,8 +15,9 @@ exact per-pixel moments of the sum in one pass like any other render.
 
 Everything that makes its numbers is Mitsuba's (emitters, BSDFs,
 intersection), none of it the Phong renderer's: that is what makes R0 an
-independent reference. The one project rule it applies is DESIGN.md's for
-sphere lights: their point emitter sits inside the black shell of the
+independent reference. The one project rule it applies is the one of
+docs/design.md#r0-the-matched-reference for sphere lights: their point
+emitter sits inside the black shell of the
 sphere, and its shadow rays stop at the shell (``shells``); the same for a
 triangle emitter's lobe proxies, which its own black mesh does not shadow
 (``owners``).
@@ -92,19 +94,35 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         valid = si.is_valid()
         result = self._direct(scene, sampler, si, ray, mi.Bool(active))
         if self._transparent:
-            throughput = self._null(si, ray, valid)
-            current, current_ray = si, ray
-            for _ in range(TRANSPARENCY_DEPTH):
-                alive = throughput > 0.0
-                current_ray = continue_ray(current, current_ray.d)
-                current = scene.ray_intersect(current_ray, mi.RayFlags.All, False, alive)
-                result += dr.select(alive, throughput * self._direct(scene, sampler, current,
-                                                                      current_ray, alive), 0.0)
-                alive &= current.is_valid()
-                throughput = dr.select(alive, throughput * self._null(current, current_ray, alive),
-                                       0.0)
+            result = self._through(scene, sampler, si, ray, valid, result)
         aovs = [ray.d.x, ray.d.y, ray.d.z] if "ray" in self._aovs else []
         return result, valid, aovs
+
+    def _through(self, scene, sampler, si, ray, valid, result):
+        """``result`` plus the direct light seen through transparent surfaces:
+        the camera ray goes on through each (at most TRANSPARENCY_DEPTH times),
+        weighted by the product of their transmissions. A Dr.Jit loop, so that
+        the lanes (and the CPU's vector packets of them) that met an opaque
+        surface stop at once; unrolled, every lane paid for every crossing
+        (2.3x Mitsuba's ``direct`` on glass_sphere against 1.3x, measured)."""
+        def cond(sampler, result, throughput, current, current_ray, depth):
+            return (throughput > 0.0) & (depth < TRANSPARENCY_DEPTH)
+
+        def body(sampler, result, throughput, current, current_ray, depth):
+            alive = throughput > 0.0
+            current_ray = continue_ray(current, current_ray.d)
+            current = scene.ray_intersect(current_ray, mi.RayFlags.All, False, alive)
+            result += dr.select(alive, throughput * self._direct(scene, sampler, current,
+                                                                  current_ray, alive), 0.0)
+            alive &= current.is_valid()
+            throughput = dr.select(alive, throughput * self._null(current, current_ray, alive), 0.0)
+            return sampler, result, throughput, current, current_ray, depth + 1
+
+        start = (sampler, mi.Color3f(result), self._null(si, ray, valid), si, mi.Ray3f(ray),
+                 dr.zeros(mi.UInt32, dr.width(si.p)))
+        return dr.while_loop(state=start, cond=cond, body=body,
+                             labels=("sampler", "result", "throughput", "si", "ray", "depth"),
+                             label="lc_matched_direct transparency")[1]
 
     @staticmethod
     def _shape_id(emitter) -> str:

@@ -18,9 +18,9 @@ renders is correlated where they compute alike.
 ``moment`` returns, after the nested integrator's RGB, the nested
 integrator's own AOVs and the XYZ of its RGB (``nested.<aov>``,
 ``nested.X/Y/Z``), then the second moment of each (``m2_nested...``): CIE
-XYZ even in ``*_rgb`` variants (DESIGN.md). The variance of a pixel's mean
-is (m2 - m1^2) / (spp - 1) (the unbiased estimate; DESIGN.md's / spp is the
-plug-in value, 25 % low at 4 spp). The passes' per-pixel means are averaged
+XYZ even in ``*_rgb`` variants (docs/design.md#moment-aov-names). The variance of a pixel's mean
+is (m2 - m1^2) / (spp - 1) (the unbiased estimate, docs/design.md#variance-of-a-pixels-mean;
+/ spp would be the plug-in value, 25 % low at 4 spp). The passes' per-pixel means are averaged
 with weights n_pass / spp, so the result is the estimator of one render of
 the total spp.
 """
@@ -35,9 +35,10 @@ import numpy as np
 from compare import backend
 from compare.io.jsonable import to_jsonable
 from compare.progress import progress as show_progress
+from compare.render.integrators import mitsuba_integrator
 
-__all__ = ["Render", "MomentOutput", "run_moment", "render_mitsuba", "pass_plan", "PassPlan",
-           "pass_seed",
+__all__ = ["Render", "MomentOutput", "run_moment", "moment_integrator", "render_mitsuba",
+           "pass_plan", "PassPlan", "pass_seed",
            "MAX_SAMPLES_PER_PASS", "XYZ"]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
@@ -167,20 +168,35 @@ class MomentOutput:
         return Render(f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2))
 
 
+def moment_integrator(integrator):
+    """Mitsuba's ``moment`` around ``integrator`` (a Mitsuba integrator or its
+    dict), made in the variant in force. :func:`run_moment` takes the result as
+    it is: rung R4 makes its own once in the spectral variant and renders it
+    from the RGB variant (Mitsuba's objects render in C++, whatever variant the
+    Python module has set)."""
+    mi = backend.mitsuba()
+    nested = integrator if not isinstance(integrator, dict) else mi.load_dict(integrator)
+    return mi.load_dict({"type": "moment", "nested": nested})
+
+
+def _is_moment(integrator) -> bool:
+    name = getattr(integrator, "class_name", None)
+    return callable(name) and name() == "MomentIntegrator"
+
+
 def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = False,
                label: str = "render", max_samples_per_pass: int = MAX_SAMPLES_PER_PASS
                ) -> MomentOutput:
     """Render ``mi_scene`` with ``integrator`` (a Mitsuba integrator object or
-    dict) nested in ``moment``, pass by pass (module docstring).
+    dict) nested in ``moment``, pass by pass (module docstring); a ``moment``
+    integrator already made (:func:`moment_integrator`) is used as it is.
 
     The pass plan depends only on the film size, ``spp`` and
     ``max_samples_per_pass``: keep the default so that every render of a
     comparison shares its camera samples. ``progress`` shows a bar over the
     samples per pixel on stderr.
     """
-    mi = backend.mitsuba()
-    nested = integrator if not isinstance(integrator, dict) else mi.load_dict(integrator)
-    moment = mi.load_dict({"type": "moment", "nested": nested})
+    moment = integrator if _is_moment(integrator) else moment_integrator(integrator)
     names = ("R", "G", "B") + tuple(moment.aov_names())
     film = mi_scene.sensors()[0].film()
     width, height = (int(x) for x in film.size())
@@ -207,14 +223,15 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
                    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS) -> Render:
     """Path-trace ``compiled`` (a :class:`~compare.render.compile.CompiledScene`).
 
-    ``integrator``: a Mitsuba integrator dict (default ``path`` with the
-    scene's max depth), wrapped in ``moment``. ``spp`` / ``seed`` default to the
+    ``integrator``: a Mitsuba integrator dict (default ``path`` as rung R2
+    renders it, :func:`~compare.render.integrators.mitsuba_integrator`),
+    wrapped in ``moment``. ``spp`` / ``seed`` default to the
     scene's render settings. ``progress`` shows a bar over the passes.
     """
     scene = compiled.scene
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
-    nested = integrator or {"type": "path", "max_depth": scene.render.max_depth}
+    nested = integrator or mitsuba_integrator("path", scene)
     out = run_moment(compiled.mi_scene, nested, spp=spp, seed=seed, progress=progress,
                      label=label, max_samples_per_pass=max_samples_per_pass)
     return out.render({"renderer": "mitsuba", "integrator": to_jsonable(nested),

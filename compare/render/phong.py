@@ -56,61 +56,30 @@ per-pixel XYZ moments. :func:`render_phong` is the one-variant case.
 
 from __future__ import annotations
 
-import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from compare.backend import require_vectorized
+from compare.registry import resolve
+from compare.render.compile import compile_scene
 from compare.render.passes import MAX_SAMPLES_PER_PASS, Render, run_moment
+# The names and light records shared with the integrator live one layer down
+# (compare.render.phong_options), so that the two modules do not import each other.
+from compare.render.phong_options import (AMBIENT_MODES, FLOAT32_MAX, MASKS, MODELS, SHADING_MODES,
+                                          SHADOW_CROSSINGS, SHADOWS, TRANSPARENCY_DEPTH,
+                                          TRANSPARENCY_MODES, TRANSPARENT_SHADOWS, UNROLL_LIMIT,
+                                          DirectionalSource, PointSource, Spot, area_sources,
+                                          scene_sources)
 from compare.scene import Scene
-from compare.scene.emitters import (center_lobes, center_point, emitter_geometry, parse_strategy,
-                                    stratified_points)
+from compare.scene.emitters import parse_strategy
 from compare.shading.model import TRUE, ShadingModel
 
 __all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "render_phong",
            "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "SHADING_MODES",
            "UNROLL_LIMIT", "TRANSPARENCY_MODES", "TRANSPARENT_SHADOWS", "TRANSPARENCY_DEPTH",
-           "SHADOW_CROSSINGS"]
-
-MODELS = ("phong", "blinn", "normalized")
-SHADOWS = ("none", "hard")
-#: Which normal / where the model is evaluated (:class:`PhongOptions` ``shading``).
-SHADING_MODES = ("phong", "flat", "gouraud")
-AMBIENT_MODES = ("scene", "off")
-#: How light passes a transparent surface (kt > 0) (:class:`PhongOptions` ``transparency``).
-TRANSPARENCY_MODES = ("opaque", "alpha", "refract")
-#: What a shadow ray does at a transparent surface (:class:`PhongOptions` ``transparent_shadows``).
-TRANSPARENT_SHADOWS = ("scaled", "blocked")
-#: Transparent surfaces a camera ray passes (alpha) or refractions it takes
-#: (refract) by default; rung R0 passes the same number (:mod:`compare.render.matched`).
-TRANSPARENCY_DEPTH = 4
-#: A shadow ray passes at most this many transparent surfaces (scaling by
-#: each one's kt); one more counts as blocked. R0 uses the same cap.
-SHADOW_CROSSINGS = 8
-
-#: The largest finite float32: the renderer computes in float32.
-FLOAT32_MAX = float(np.finfo(np.float32).max)
-
-#: Up to this many point sources of one strategy are unrolled into the
-#: kernel; more run in a symbolic Dr.Jit loop over arrays of sources.
-UNROLL_LIMIT = 16
-
-#: Per-pixel masks the Phong pass can write beside its images, each the mean
-#: over the pixel's samples of per-sample AOV channels:
-#: ``emitter``     1 where the camera ray hits an area light's shape (either side);
-#: ``ka``          (3) the ambient coefficient hit, 0 off surfaces (what Ia multiplies);
-#: ``visibility``  (2) ``visible``: the unoccluded fraction of the area lights'
-#:                 ``samples:N`` points that the surface faces and that face it,
-#:                 ``facing``: 1 where there is at least one such point;
-#:                 the pixel's visibility is visible / facing;
-#: ``ray``         (3) the camera ray's direction (shows shared camera samples).
-MASKS = {
-    "emitter": ("emitter",),
-    "ka": ("ka.R", "ka.G", "ka.B"),
-    "visibility": ("visible", "facing"),
-    "ray": ("ray.x", "ray.y", "ray.z"),
-}
-
+           "SHADOW_CROSSINGS", "scene_sources", "area_sources"]
 
 # ----------------------------------------------------------------------------
 # Options
@@ -169,9 +138,7 @@ class PhongOptions:
         for name, choices in (("model", MODELS), ("shadows", SHADOWS), ("shading", SHADING_MODES),
                               ("transparency", TRANSPARENCY_MODES),
                               ("transparent_shadows", TRANSPARENT_SHADOWS)):
-            if getattr(self, name) not in choices:
-                raise ValueError(f"{name} must be one of {', '.join(choices)}, "
-                                 f"got {getattr(self, name)!r}")
+            resolve(choices, getattr(self, name), what=name)
         if isinstance(self.depth, bool) or not isinstance(self.depth, int) or not 1 <= self.depth <= 64:
             raise ValueError(f"depth must be an integer from 1 to 64, got {self.depth!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
@@ -233,104 +200,6 @@ class PhongOptions:
 
 
 # ----------------------------------------------------------------------------
-# Lights as the renderer sees them
-# ----------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class PointSource:
-    """A point light at ``position`` (world, m).
-
-    ``intensity`` (RGB, W/sr): isotropic, or with ``normal`` (unit, the side
-    that emits) the peak of the lobe I(w) = intensity max(0, normal.w), w the
-    unit direction from the light toward the receiver. ``radius`` > 0: the
-    light is a sphere light's centre and shadow rays stop at the sphere.
-    ``spot``: a :class:`Spot` profile (the intensity is then its peak);
-    ``attenuation``: OpenGL's (kc, kl, kq) replacing the inverse square
-    (:func:`~compare.shading.phong.attenuated_light_term`), None for 1 / r^2.
-    ``owner``: the index in ``scene.lights`` of the triangle emitter whose
-    ``center`` lobe this is: its own shape does not shadow it.
-    """
-
-    position: tuple
-    intensity: tuple
-    normal: tuple | None = None
-    radius: float = 0.0
-    spot: "Spot | None" = None
-    attenuation: tuple | None = None
-    owner: int | None = None
-
-
-@dataclass(frozen=True)
-class Spot:
-    """A point source's spot profile: I f(gamma) toward a receiver, cos(gamma) = axis.w.
-
-    ``axis`` (unit, world): where the spot points; ``cutoff`` / ``beam``:
-    cutoff angle and beam width in radians; ``exponent``: the opengl
-    falloff's e; ``falloff``: ``"mitsuba"`` or ``"opengl"``
-    (:func:`~compare.shading.phong.spot_falloff_mitsuba`,
-    :func:`~compare.shading.phong.spot_falloff_opengl`)."""
-
-    axis: tuple
-    cutoff: float
-    beam: float
-    exponent: float = 0.0
-    falloff: str = "mitsuba"
-
-
-@dataclass(frozen=True)
-class DirectionalSource:
-    """A distant light travelling along ``direction`` (unit), irradiance E0 (RGB, W/m^2)."""
-
-    direction: tuple
-    irradiance: tuple
-
-
-def _t(x) -> tuple:
-    return tuple(float(v) for v in np.asarray(x, dtype=np.float64).ravel())
-
-
-def scene_sources(scene: Scene) -> list:
-    """The scene's point and directional lights as renderer records."""
-    out = []
-    for light in scene.lights:
-        if light.type == "point":
-            out.append(PointSource(_t(light.position), _t(light.intensity),
-                                   attenuation=light.attenuation))
-        elif light.type == "spot":
-            spot = Spot(_t(light.direction), math.radians(light.cutoff_angle),
-                        math.radians(light.beam_width), float(light.spot_exponent), light.falloff)
-            out.append(PointSource(_t(light.position), _t(light.intensity), spot=spot,
-                                   attenuation=light.attenuation))
-        elif light.type == "directional":
-            out.append(DirectionalSource(_t(light.direction), _t(light.irradiance)))
-    return out
-
-
-def area_sources(scene: Scene, area_lights: str) -> list:
-    """The scene's area lights as point lights, by ``area_lights`` strategy."""
-    kind, count = parse_strategy(area_lights)
-    out = []
-    for index, light in enumerate(scene.lights):
-        if light.type != "area":
-            continue
-        le = np.asarray(light.radiance, dtype=np.float64)
-        geo = emitter_geometry(light.shape)
-        if kind == "center":
-            if geo.lobes:                                # a triangle emitter: one point per lobe
-                out.extend(PointSource(_t(p), _t(le * a), _t(n), owner=index)
-                           for p, n, a in center_lobes(geo))
-            elif geo.kind == "sphere":
-                out.append(PointSource(_t(geo.centroid), _t(le * math.pi * geo.radius ** 2),
-                                       None, float(geo.radius)))
-            else:
-                out.append(PointSource(_t(center_point(geo)), _t(le * geo.area), _t(geo.normal)))
-        else:
-            pos, normals, area = stratified_points(light.shape, count)
-            out.extend(PointSource(_t(p), _t(le * area), _t(nk)) for p, nk in zip(pos, normals))
-    return out
-
-
-# ----------------------------------------------------------------------------
 # Running it
 # ----------------------------------------------------------------------------
 
@@ -348,8 +217,6 @@ class PhongPass:
 
 
 def _phong_compile(scene: Scene):
-    from compare.render.compile import compile_scene
-
     return compile_scene(scene, materials="phong", area_lights="area")
 
 
@@ -369,9 +236,8 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
     ``compiled``: a :class:`~compare.render.compile.CompiledScene` of this scene
     with ``area_lights="area"`` to reuse (its materials do not matter).
     """
-    from compare.backend import require_vectorized
-
     require_vectorized("the Phong renderer")
+    # Imported here: the integrator module starts Mitsuba, which importing this one must not.
     from compare.render.phong_integrator import PhongIntegrator
 
     if not variants:
@@ -397,9 +263,12 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
                      label=label or f"{scene.name} phong",
                      max_samples_per_pass=max_samples_per_pass)
     first = next(iter(variants))      # the integrator's own colour; the others are AOVs
+    # A variant that renders like an earlier one in this scene reads that one's image.
     renders = {key: out.render({"renderer": "phong", **options.as_dict(),
                                 "ambient_ia": list(options.ambient_ia(scene)),
-                                "shading": shading.name}, prefix=None if key == first else key)
+                                "shading": shading.name},
+                               prefix=None if integrator.source(key) == first
+                               else integrator.source(key))
                for key, options in variants.items()}
     found = {}
     for name in masks:
@@ -437,11 +306,8 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
 def _render_pixel_centers(scene: Scene, options: PhongOptions, shading, compiled) -> Render:
     """The integrator evaluated on one ray through each pixel's centre
     (``sensor.sample_ray`` at film position (x + 0.5, y + 0.5) / size)."""
-    import time
-
-    from compare.backend import require_vectorized
-
     mi = require_vectorized("the Phong renderer")
+    # Imported here, after the variant is set: importing this module must not start Mitsuba.
     import drjit as dr
 
     from compare.render.phong_integrator import PhongIntegrator

@@ -28,7 +28,8 @@ ray; shadow rays are shared within a group.
 
 Shape lookups: ``dr.reinterpret_array(mi.UInt32, si.shape)`` is the per-load
 shape id that indexes the material tables of the
-:class:`~compare.render.compile.CompiledScene` (DESIGN.md); the tables are
+:class:`~compare.render.compile.CompiledScene`
+(docs/design.md#loading-keeps-every-shape); the tables are
 built in :meth:`PhongIntegrator.bind` for that one load.
 
 Importing this module sets Mitsuba up (through :mod:`compare.backend`).
@@ -43,8 +44,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare.backend import mitsuba, register_plugin
-from compare.render import phong
-from compare.render.phong import MASKS, DirectionalSource, area_sources, scene_sources
+from compare.render.compile import kd_spec
+from compare.render import phong_options
+from compare.render.phong_options import MASKS, DirectionalSource, Spot, area_sources, scene_sources
 from compare.render.rays import continue_ray
 from compare.render.rays import transmittance as through_surfaces
 from compare.scene.emitters import TRIANGLE_EMITTERS, parse_strategy
@@ -72,7 +74,7 @@ class _Variant:
     shading: str = "phong"
     transparency: str = "alpha"
     transparent_shadows: str = "scaled"
-    depth: int = phong.TRANSPARENCY_DEPTH
+    depth: int = phong_options.TRANSPARENCY_DEPTH
 
     @property
     def has_ambient(self) -> bool:
@@ -105,14 +107,25 @@ class _Setup:
     owners: dict | None = None   # scene light index -> shape id of a triangle emitter
     sky: tuple | None = None     # the constant lights' summed radiance, seen by rays that miss
     textures: tuple = ()         # (texture plugin, its ka too) per kd texture, index in tables["texture"]
+    glass: object = None         # a Mitsuba scene of the transparent surfaces alone (:func:`_glass_scene`)
+
+
+def _same_image(v: _Variant, scene, meshes: bool, transparent: bool) -> tuple:
+    """What makes variant ``v``'s image in ``scene``: two variants with the same
+    tuple compute the same values bit for bit. The area-light strategy matters
+    only with area lights, Gouraud shading only on meshes (elsewhere it is
+    ``phong``), the transparency options only with transparent surfaces."""
+    strategy = v.strategy if scene.lights_of("area") else "center"
+    shading = "phong" if v.shading == "gouraud" and not meshes else v.shading
+    see_through = ((v.transparency, v.transparent_shadows, v.depth) if transparent
+                   else ("opaque",))
+    return (v.model, v.shadows, strategy, v.ia, shading, see_through)
 
 
 def _textures(compiled) -> tuple:
     """The scene's kd textures as Mitsuba texture objects, one per textured
     material, and the per-shape-id table of which one a shape uses (-1:
     none), as (textures, table or None). ``textures[k]`` is (texture, ka_too)."""
-    from compare.render.compile import kd_spec
-
     size = max(compiled.records, default=0) + 1
     index = np.full(size, -1, dtype=np.int32)
     found = {}
@@ -124,6 +137,18 @@ def _textures(compiled) -> tuple:
             index[sid] = found[m.name][0]
     textures = tuple((tex, ka) for _, tex, ka in sorted(found.values(), key=lambda t: t[0]))
     return textures, (mi.Int32(index) if textures else None)
+
+
+def _glass_scene(compiled, kt):
+    """A Mitsuba scene of the compiled scene's transparent surfaces alone (kt > 0,
+    ``kt`` the per-shape-id table), None when there are none: the shadow rays
+    that the whole scene blocks ask it whether a transparent surface is in their
+    way at all. It holds the compiled scene's own shape objects (the same shape
+    ids; each keyed by its own id, which loading sets again)."""
+    shapes = {shape.id(): shape for shape in compiled.mi_scene.shapes()}
+    clear = {rec.key: shapes[rec.key] for sid, rec in compiled.records.items()
+             if rec.role == "surface" and kt[sid] > 0.0}
+    return mi.load_dict({"type": "scene", **clear}) if clear else None
 
 
 def _tables(compiled, *, need_conserving: bool) -> dict:
@@ -222,8 +247,9 @@ def _flat_hit(hit):
 
 
 def _vertex_hits(hit, ray, meshes):
-    """Gouraud: the three vertices of the hit triangle as hits of their own,
-    and the hit's barycentrics (b0, b1, b2) and whether it is on a mesh.
+    """Gouraud: ``vertex(k)``, vertex k of the hit triangle as a hit of its own
+    (k 0, 1, 2: a Python int or a mi.UInt32), the hit's barycentrics
+    (b0, b1, b2) and whether it is on a mesh.
 
     Vertex k: p = its position (world, m), n = its vertex normal flipped to the
     side the eye sees at the hit (the face normal where the mesh has none),
@@ -237,9 +263,12 @@ def _vertex_hits(hit, ray, meshes):
     has_vn = dr.gather(mi.Bool, meshes["vertex_normals"], sid, on_mesh)
     face = dr.gather(mi.UInt32, meshes["face_offset"], sid, on_mesh) + si.prim_index
     ng = mi.Vector3f(si.n)
-    out, points = [], []
-    for k in range(3):
-        idx = dr.gather(mi.UInt32, meshes["faces"], face * 3 + k, on_mesh)
+
+    def index(k):
+        return dr.gather(mi.UInt32, meshes["faces"], face * 3 + k, on_mesh)
+
+    def vertex(k):
+        idx = index(k)
         p = dr.gather(mi.Point3f, meshes["positions"], idx, on_mesh)
         n = dr.select(has_vn, dr.normalize(dr.gather(mi.Vector3f, meshes["normals"], idx, on_mesh)), ng)
         n = dr.select(hit.front, n, -n)   # the side the eye sees, as the hit's own normal
@@ -252,9 +281,10 @@ def _vertex_hits(hit, ray, meshes):
         vh = copy.copy(hit)
         vh.si, vh.p, vh.n, vh.v = vsi, vsi.p, dr.select(on_mesh, n, hit.n), dr.select(on_mesh, v, hit.v)
         vh.surface = hit.surface & on_mesh
-        out.append(vh)
-        points.append(p)
-    return out, _barycentric(si.p, *points), on_mesh
+        return vh
+
+    points = [dr.gather(mi.Point3f, meshes["positions"], index(k), on_mesh) for k in range(3)]
+    return vertex, _barycentric(si.p, *points), on_mesh
 
 
 class _Hit:
@@ -298,6 +328,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
     def __init__(self, props=None):
         super().__init__(props if props is not None else mi.Properties())
         self._setup = None
+        self._sources = {}
 
     @classmethod
     def for_scene(cls, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
@@ -312,11 +343,23 @@ class PhongIntegrator(mi.SamplingIntegrator):
 
     def bind(self, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
              shading=TRUE):
-        """Build the kernel's tables and light lists for ``compiled`` (one load)."""
+        """Build the kernel's tables and light lists for ``compiled`` (one load).
+
+        Variants that this scene renders alike (:func:`_same_image`) are
+        rendered once: :meth:`source` names the variant whose image another's is."""
         scene = compiled.scene
-        chosen = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene),
-                                o.shading, o.transparency, o.transparent_shadows, o.depth)
-                       for key, o in variants.items())
+        given = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene),
+                               o.shading, o.transparency, o.transparent_shadows, o.depth)
+                      for key, o in variants.items())
+        tables = _tables(compiled, need_conserving=any(v.model == "normalized" for v in given))
+        meshes = (_mesh_tables(compiled) if any(v.shading == "gouraud" for v in given) else None)
+        first = {}
+        for v in given:
+            first.setdefault(_same_image(v, scene, meshes is not None, tables["kt"] is not None),
+                             v.key)
+        self._sources = {v.key: first[_same_image(v, scene, meshes is not None,
+                                                  tables["kt"] is not None)] for v in given}
+        chosen = tuple(v for v in given if self._sources[v.key] == v.key)
         visibility = f"samples:{int(visibility_samples)}" if "visibility" in masks else None
         if visibility is not None:
             parse_strategy(visibility)
@@ -329,7 +372,6 @@ class PhongIntegrator(mi.SamplingIntegrator):
             names += [f"{v.key}.{c}" for c in "RGBXYZ"]
         for m in masks:
             names += list(MASKS[m])
-        tables = _tables(compiled, need_conserving=need_conserving)
         textures, tables["texture"] = _textures(compiled)
         owners = {rec.index: sid for sid, rec in compiled.records.items()
                   if rec.role == "emitter" and compiled.scene.lights[rec.index].shape.type
@@ -343,9 +385,16 @@ class PhongIntegrator(mi.SamplingIntegrator):
                                                 axis=0))
                  if scene.lights_of("constant") else None),
             textures=textures,
+            glass=(_glass_scene(compiled, compiled.table("transmission"))
+                   if tables["kt"] is not None else None),
             need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names),
-            meshes=(_mesh_tables(compiled) if any(v.shading == "gouraud" for v in chosen)
-                    else None))
+            meshes=meshes if any(v.shading == "gouraud" for v in chosen) else None)
+
+    def source(self, key: str) -> str:
+        """The variant whose image (AOVs, or the integrator's own colour for the
+        first variant) is variant ``key``'s: ``key`` itself, or an earlier
+        variant that renders alike in this scene."""
+        return self._sources[key]
 
     # -- Mitsuba's integrator interface -------------------------------------
 
@@ -372,7 +421,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
 
     def radiance(self, scene, ray, active=True) -> dict:
         """{variant key: mi.Color3f radiance} along ``ray`` (no AOVs)."""
-        return self._shade(scene, ray, active)[0]
+        colors = self._shade(scene, ray, active)[0]
+        return {key: colors[source] for key, source in self._sources.items()}
 
     def _shade(self, scene, ray, active):
         s = self._setup
@@ -395,15 +445,22 @@ class PhongIntegrator(mi.SamplingIntegrator):
         if flat:
             self._lights(scene, _flat_hit(hit), flat, acc, None)
         if gouraud:
-            vertices, (b0, b1, b2), on_mesh = _vertex_hits(hit, ray, s.meshes)
-            parts = []
-            for vh in vertices:
-                part = {v.key: dr.zeros(mi.Color3f, width) for v in gouraud}
-                self._lights(scene, vh, gouraud, part, None)
-                parts.append(part)
-            for v in gouraud:
-                inside = b0 * parts[0][v.key] + b1 * parts[1][v.key] + b2 * parts[2][v.key]
-                acc[v.key] = dr.select(on_mesh, inside, acc[v.key])
+            # sum_k b_k L(vertex k), in a symbolic loop over k: one vertex's
+            # shading in the kernel, not three; lanes off meshes skip it
+            vertex, (b0, b1, b2), on_mesh = _vertex_hits(hit, ray, s.meshes)
+            keys = [v.key for v in gouraud]
+
+            def corner(k, *sums):
+                part = {key: dr.zeros(mi.Color3f, width) for key in keys}
+                self._lights(scene, vertex(k), gouraud, part, None)
+                b = dr.select(k == 0, b0, dr.select(k == 1, b1, b2))
+                return (k + 1, *[total + b * part[key] for total, key in zip(sums, keys)])
+
+            inside = dr.while_loop(
+                state=(dr.zeros(mi.UInt32, width), *[dr.zeros(mi.Color3f, width) for _ in keys]),
+                cond=lambda k, *sums: (k < 3) & on_mesh, body=corner)[1:]
+            for key, value in zip(keys, inside):
+                acc[key] = dr.select(on_mesh, value, acc[key])
         self._emitted_and_ambient(hit, s.variants, acc)
         if s.transparent:
             self._transparency(scene, ray, hit, acc)
@@ -444,57 +501,93 @@ class PhongIntegrator(mi.SamplingIntegrator):
         L = sum_k T_k (1 - kt_k) L_local,k with T_0 = 1, T_k+1 = T_k kt_k over the
         hits k = 0..depth along the chain of rays (straight on, or refracted by
         :func:`~compare.shading.phong.refract` at the shading normal). ``acc``
-        holds L_local,0 on entry. Variants with one (mode, depth) share a chain."""
+        holds L_local,0 on entry. Variants with one (mode, depth) share a chain.
+
+        The chain is a symbolic loop over k whose lanes stop where the chain
+        ends (no surface, or T_k = 0): the kernel holds one step, not
+        ``depth``, and a wavefront packet in which no ray meets a transparent
+        surface skips it. Its state is what the next step needs of hit k: the
+        point and both normals (``continue_ray`` offsets along the geometric
+        one, ``refract`` bends at the shading one) and the index of refraction."""
         s = self._setup
         chains = {}
         for v in s.variants:
             if v.transparency != "opaque":
                 chains.setdefault((v.transparency, v.depth), []).append(v)
+        width = dr.width(hit.p)
         for (mode, depth), users in chains.items():
             users = tuple(users)
+            keys = [v.key for v in users]
             for v in users:
                 acc[v.key] = acc[v.key] * (1.0 - hit.kt)
-            throughput = mi.Float(hit.kt)
-            current, direction = hit, mi.Vector3f(ray.d)
-            for _ in range(depth):
-                alive = current.surface & (throughput > 0.0)
+
+            def step(k, p, ng, ns, ior, surface, direction, throughput, *colors,
+                     users=users, keys=keys, mode=mode):
+                alive = surface & (throughput > 0.0)
                 if mode == "refract":
-                    direction, _tir = refract(direction, current.si.sh_frame.n, current.ior)
-                next_ray = continue_ray(current.si, direction)
+                    direction, _tir = refract(direction, ns, ior)
+                here = dr.zeros(mi.SurfaceInteraction3f, width)   # hit k, as continue_ray reads it
+                here.p, here.n = p, ng
+                here.time, here.wavelengths = hit.si.time, hit.si.wavelengths
+                next_ray = continue_ray(here, direction)
                 si = scene.ray_intersect(next_ray, mi.RayFlags.All, False, alive)
                 nxt = _Hit(si, next_ray, s.tables, need_ka=s.need_ka,
                            need_conserving=s.need_conserving, textures=s.textures)
-                part = {v.key: dr.zeros(mi.Color3f, dr.width(nxt.p)) for v in users}
+                part = {key: dr.zeros(mi.Color3f, width) for key in keys}
                 # behind a transparent surface, many-point strategies loop (a smaller kernel)
                 self._lights(scene, nxt, users, part, None, unroll_limit=1)
                 self._emitted_and_ambient(nxt, users, part)
-                for v in users:
-                    acc[v.key] = acc[v.key] + dr.select(
-                        alive, throughput * (1.0 - nxt.kt) * part[v.key], 0.0)
+                colors = [c + dr.select(alive, throughput * (1.0 - nxt.kt) * part[key], 0.0)
+                          for c, key in zip(colors, keys)]
                 throughput = dr.select(alive, throughput * nxt.kt, 0.0)
-                current = nxt
+                return (k + 1, mi.Point3f(si.p), mi.Normal3f(si.n), mi.Normal3f(si.sh_frame.n),
+                        mi.Float(nxt.ior), mi.Bool(nxt.surface), mi.Vector3f(direction), throughput,
+                        *colors)
+
+            start = (dr.zeros(mi.UInt32, width), mi.Point3f(hit.p), mi.Normal3f(hit.si.n),
+                     mi.Normal3f(hit.si.sh_frame.n), mi.Float(hit.ior), mi.Bool(hit.surface),
+                     mi.Vector3f(ray.d), mi.Float(hit.kt), *[acc[key] for key in keys])
+            out = dr.while_loop(
+                state=start, body=step,
+                cond=lambda k, p, ng, ns, ior, surface, direction, throughput, *colors, depth=depth:
+                    (k < depth) & surface & (throughput > 0.0))
+            for key, value in zip(keys, out[8:]):
+                acc[key] = value
 
     def _lights(self, scene, hit, variants, acc, stats, unroll_limit=None):
         """Every light's contribution at ``hit`` to ``variants`` (into ``acc``);
         ``stats`` counts the visibility mask's sources (or None). A strategy
-        no variant uses (and no mask counts) is skipped; more sources than
-        ``unroll_limit`` (default :data:`~compare.render.phong.UNROLL_LIMIT`)
-        run in a symbolic loop."""
+        no variant uses (and no mask counts) is skipped; more of its sources
+        than ``unroll_limit`` (default
+        :data:`~compare.render.phong_options.UNROLL_LIMIT`, or
+        ``UNROLL_LIMIT_TRANSPARENT`` in a scene with transparent surfaces) run
+        in a symbolic loop. The scene's own lights go by kind
+        (:func:`_light_kinds`): a kind with more than ``UNROLL_LIMIT`` lights
+        runs in a loop of its own, the others are unrolled in the scene's order."""
         s = self._setup
-        limit = phong.UNROLL_LIMIT if unroll_limit is None else unroll_limit
-        for source in s.fixed:
+        fixed_limit = phong_options.UNROLL_LIMIT        # read at trace time (tests change it)
+        limit = unroll_limit if unroll_limit is not None else (
+            phong_options.UNROLL_LIMIT_TRANSPARENT if s.transparent else fixed_limit)
+        unrolled, looped = _light_kinds(s.fixed, fixed_limit)
+        for source in unrolled:
             if isinstance(source, DirectionalSource):
                 self._directional(scene, hit, source, variants, acc)
             else:
                 self._point(scene, hit, source.position, source.intensity, source.normal,
                             source.radius, variants, acc, None, spot=source.spot,
                             attenuation=source.attenuation)
+        for kind, sources in looped:
+            if kind[0] == "directional":
+                self._directional_loop(scene, hit, sources, variants, acc)
+            else:
+                self._point_loop(scene, hit, sources, variants, acc, None, spot=kind[1],
+                                 attenuation=kind[2])
         for strategy, sources in s.area.items():
             users = tuple(v for v in variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None
             if not users and counted is None:
                 continue
-            if len(sources) > limit:                   # read at trace time (tests change it)
+            if len(sources) > limit:
                 self._point_loop(scene, hit, sources, users, acc, counted)
             else:
                 for p in sources:
@@ -538,41 +631,65 @@ class PhongIntegrator(mi.SamplingIntegrator):
         transparent surfaces, for variants with scaled shadows, the product of
         the kt of the surfaces it passes (0 once it meets an opaque one, or
         after :data:`~compare.render.phong.SHADOW_CROSSINGS` transparent ones).
-        ``owner``: a triangle emitter's shape id, which does not block the ray."""
+        ``owner``: a triangle emitter's shape id, which does not block the ray.
+
+        Most shadow rays meet nothing: an any-hit ``ray_test`` finds them
+        (visible, T = 1), and only the others do more, where they need it (a
+        wavefront packet without such a ray skips that work). For scaled
+        shadows without ``owner``, the blocked rays ask the transparent shapes
+        alone (:func:`_glass_scene`, a few shapes) whether one is in the way
+        (if not, only opaque ones are: T = 0); those that meet one walk through
+        the surfaces, multiplying their kt (:meth:`_transmittance`).
+        With ``owner``, blocked rays walk through the whole scene, or take
+        their first intersection, which may be the owner's. The results are
+        those of walking or intersecting every ray through the whole scene."""
         s = self._setup
         scaled = s.transparent and any(v.scaled_shadows for v in users)
         blocked = stats is not None or any(
             v.shadows == "hard" and not (s.transparent and v.scaled_shadows) for v in users)
-        visible = None
-        if blocked and owner is None:
-            visible = facing & ~scene.ray_test(ray, facing)
-        elif blocked:                                       # its own mesh does not shadow it
-            first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing)
-            own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
-            visible = facing & (~first.is_valid() | (own & (owner != 0)))
-        transmittance = self._transmittance(scene, ray, facing, owner) if scaled else None
-        return visible, transmittance
+        if not (scaled or blocked):
+            return None, None
+        occluded = scene.ray_test(ray, facing)
+        if owner is None:
+            visible = facing & ~occluded
+            if not scaled:
+                return visible, None
+            blocked_here = facing & occluded
+            glassy = (s.glass.ray_test(ray, blocked_here) if s.glass is not None
+                      else blocked_here)
+            through = self._transmittance(scene, ray, glassy)
+            transmittance = dr.select(visible, 1.0, dr.select(glassy, through, 0.0))
+            return (visible if blocked else None), transmittance
+        if scaled:                  # its own mesh does not shadow it: walk past it
+            through, clear = self._transmittance(scene, ray, facing & occluded, owner, clear=True)
+            return (facing & clear if blocked else None), dr.select(facing & ~occluded, 1.0, through)
+        first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing & occluded)
+        own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
+        return facing & (~first.is_valid() | (own & (owner != 0))), None
 
-    def _transmittance(self, scene, ray, active, owner=None):
+    def _transmittance(self, scene, ray, active, owner=None, clear=False):
         """Product of kt over the surfaces ``ray`` meets before its maxt
         (mi.Float; 1 where it meets none, 0 once it meets an opaque one or
         passes SHADOW_CROSSINGS transparent ones); ``owner`` (a shape id) ends
-        the ray where it meets that shape (:func:`compare.render.rays.transmittance`)."""
+        the ray where it meets that shape (:func:`compare.render.rays.transmittance`).
+        ``clear``: return (product, Bool where the ray met no surface)."""
         kt_table = self._setup.tables["kt"]
         return through_surfaces(
             scene, ray, active,
             lambda si, r, hit: dr.gather(mi.Float, kt_table,
                                          dr.reinterpret_array(mi.UInt32, si.shape), hit),
-            cap=phong.SHADOW_CROSSINGS, owner=owner)
+            cap=phong_options.SHADOW_CROSSINGS, owner=owner, clear=clear)
 
     def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
                has_normal=None, spot=None, attenuation=None, owner=None):
         """One point source's contribution to every variant in ``users``.
         ``position`` / ``intensity`` / ``normal`` / ``radius`` are Python
-        constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal`` masks
-        the lobe and ``radius`` 0 means no sphere). ``stats`` (visible,
+        constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal``, if
+        given, masks the lobe, and a ``radius`` array's 0 means no sphere);
+        ``normal`` None: isotropic. ``stats`` (visible,
         facing) counts the source for the visibility mask. ``spot`` (a
-        :class:`~compare.render.phong.Spot`, unrolled sources only): I f(gamma),
+        :class:`~compare.render.phong_options.Spot`; in a loop its ``axis`` is
+        an array, its angles and falloff the kind's constants): I f(gamma),
         cos(gamma) = axis.w with w = -l from the light toward the hit, nothing
         beyond the cutoff. ``owner``: the shape id (int, or a UInt32 array in
         the loop, 0 for none) of the triangle emitter this ``center`` lobe
@@ -608,7 +725,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
         visible, transmittance = facing, None
         if stats is not None or any(v.shadows == "hard" for v in users):
             ray = hit.si.spawn_ray_to(light)                # maxt = |light - o| (1 - eps)
-            if has_normal is not None or radius > 0.0:
+            if not isinstance(radius, (int, float)) or radius > 0.0:
                 # A sphere light's centre: stop at the sphere's surface, |light - o| - R
                 # along the ray, short by the same relative epsilon as spawn_ray_to.
                 to_sphere = (dr.norm(light - ray.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
@@ -638,20 +755,31 @@ class PhongIntegrator(mi.SamplingIntegrator):
                   for m in dict.fromkeys(v.model for v in users)}
         self._add(users, acc, facing, visible, values, transmittance)
 
-    def _point_loop(self, scene, hit, sources, users, acc, stats):
-        """All of one strategy's point sources in one symbolic loop over arrays
-        of their parameters (``samples:N`` with large N)."""
+    def _point_loop(self, scene, hit, sources, users, acc, stats, spot=None, attenuation=None):
+        """Point sources in one symbolic loop over arrays of their parameters:
+        one strategy's points (``samples:N`` with large N), or the scene's
+        point lights of one kind (``spot``: the kind's (cutoff, beam,
+        exponent, falloff) or None; ``attenuation``: its (kc, kl, kq) or None;
+        each light's spot axis is gathered). A parameter that no source has
+        (a lobe normal, a sphere radius, an owner) stays out of the kernel.
+        Lanes off surfaces do not enter the loop (they receive no light)."""
         def flat(rows):
             return mi.Float(np.asarray(rows, dtype=np.float32).ravel())
 
+        with_normal = [p.normal is not None for p in sources]
+        normals = (flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
+                   if any(with_normal) else None)
+        has_normal = (mi.Bool(np.array(with_normal))
+                      if any(with_normal) and not all(with_normal) else None)
+        owned = any(p.owner is not None for p in sources)
+        owners = (mi.UInt32(np.array([self._setup.owners.get(p.owner, 0) if p.owner is not None
+                                      else 0 for p in sources], dtype=np.uint32))
+                  if owned else None)
+        spheres = any(p.radius > 0.0 for p in sources)
+        radius = mi.Float(np.array([p.radius for p in sources], dtype=np.float32)) if spheres else None
         pos = flat([p.position for p in sources])
         inten = flat([p.intensity for p in sources])
-        normals = flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
-        has_normal = mi.Bool(np.array([p.normal is not None for p in sources]))
-        owned = any(p.owner is not None for p in sources)
-        owners = mi.UInt32(np.array([self._setup.owners.get(p.owner, 0) if p.owner is not None
-                                     else 0 for p in sources], dtype=np.uint32))
-        radius = mi.Float(np.array([p.radius for p in sources], dtype=np.float32))
+        axes = flat([p.spot.axis for p in sources]) if spot is not None else None
         count = len(sources)
         keys = [v.key for v in users]
         width = dr.width(hit.p)
@@ -661,17 +789,69 @@ class PhongIntegrator(mi.SamplingIntegrator):
         def body(i, *state):
             local = dict(zip(keys, state[:len(keys)]))
             local_counts = list(state[len(keys):])
+            shape = (None if spot is None else
+                     Spot(dr.gather(mi.Vector3f, axes, i), spot[0], spot[1], spot[2], spot[3]))
             self._point(scene, hit, dr.gather(mi.Point3f, pos, i), dr.gather(mi.Color3f, inten, i),
-                        dr.gather(mi.Vector3f, normals, i), dr.gather(mi.Float, radius, i),
+                        None if normals is None else dr.gather(mi.Vector3f, normals, i),
+                        0.0 if radius is None else dr.gather(mi.Float, radius, i),
                         users, local, local_counts if stats is not None else None,
-                        has_normal=dr.gather(mi.Bool, has_normal, i),
+                        has_normal=None if has_normal is None else dr.gather(mi.Bool, has_normal, i),
+                        spot=shape, attenuation=attenuation,
                         owner=dr.gather(mi.UInt32, owners, i) if owned else None)
             return (i + 1, *[local[k] for k in keys], *local_counts)
 
         start = (dr.zeros(mi.UInt32, width), *[acc[k] for k in keys], *counts)
-        out = dr.while_loop(state=start, cond=lambda i, *state: i < count, body=body)
+        out = dr.while_loop(state=start, body=body,
+                            cond=lambda i, *state: (i < count) & hit.surface)
         for k, value in zip(keys, out[1:1 + len(keys)]):
             acc[k] = value
         if stats is not None:
             stats[0], stats[1] = out[1 + len(keys)], out[2 + len(keys)]
 
+    def _directional_loop(self, scene, hit, sources, users, acc):
+        """The scene's directional lights in one symbolic loop over arrays of
+        their directions and irradiances (more than ``UNROLL_LIMIT`` of them)."""
+        def flat(rows):
+            return mi.Float(np.asarray(rows, dtype=np.float32).ravel())
+
+        directions = flat([d.direction for d in sources])
+        irradiances = flat([d.irradiance for d in sources])
+        count = len(sources)
+        keys = [v.key for v in users]
+
+        def body(i, *colors):
+            local = dict(zip(keys, colors))
+            light = DirectionalSource(dr.gather(mi.Vector3f, directions, i),
+                                      dr.gather(mi.Color3f, irradiances, i))
+            self._directional(scene, hit, light, users, local)
+            return (i + 1, *[local[k] for k in keys])
+
+        start = (dr.zeros(mi.UInt32, dr.width(hit.p)), *[acc[k] for k in keys])
+        out = dr.while_loop(state=start, body=body,
+                            cond=lambda i, *colors: (i < count) & hit.surface)
+        for k, value in zip(keys, out[1:]):
+            acc[k] = value
+
+
+def _light_kinds(sources, limit: int):
+    """The scene's own lights (:func:`~compare.render.phong_options.scene_sources`)
+    as (unrolled, looped): ``looped`` lists (kind, sources) for each kind with
+    more than ``limit`` lights, ``unrolled`` the other lights in the scene's
+    order. A kind is what the kernel must know as a constant: directional, or
+    a point light's spot (cutoff, beam, exponent, falloff; None for none) and
+    attenuation (kc, kl, kq; None for none); positions, intensities and spot
+    axes vary along a loop."""
+    def kind(source):
+        if isinstance(source, DirectionalSource):
+            return ("directional",)
+        spot = source.spot
+        return ("point",
+                None if spot is None else (spot.cutoff, spot.beam, spot.exponent, spot.falloff),
+                None if source.attenuation is None else tuple(float(k) for k in source.attenuation))
+
+    groups = {}
+    for source in sources:
+        groups.setdefault(kind(source), []).append(source)
+    looped = [(k, tuple(g)) for k, g in groups.items() if len(g) > limit]
+    many = {k for k, _ in looped}
+    return tuple(s for s in sources if kind(s) not in many), looped

@@ -21,7 +21,7 @@ def shape_at_pixels(compiled) -> np.ndarray:
     by the ray through each pixel centre (sensor ``sample_ray`` at film
     position ((x + 0.5) / W, (y + 0.5) / H)), -1 where no scene surface is hit."""
     mi = backend.mitsuba()
-    import drjit as dr
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
 
     scene = compiled.scene
     w, h = scene.camera.width, scene.camera.height

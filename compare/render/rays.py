@@ -41,14 +41,17 @@ def continue_ray(si, d):
     return ray
 
 
-def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None):
+def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None, clear: bool = False):
     """Product of the transmission of the surfaces ``ray`` meets before its
     maxt (mi.Float): ``kt_of(si, r, hit)`` (mi.Float, 0 for an opaque surface)
     at each hit, each crossing continued on the ray's own line
     (:func:`continue_ray`) with the distance left; 0 after ``cap`` crossings.
     ``owner`` (a shape id, mi.UInt32 or int, 0 for none): a hit on that shape
     ends the ray with the product so far (a triangle emitter's own shell does
-    not shadow its ``center`` lobes). A Dr.Jit loop: lanes stop when done."""
+    not shadow its ``center`` lobes). A Dr.Jit loop: lanes stop when done.
+    ``clear``: return (product, clear), ``clear`` (mi.Bool) where the ray met
+    no surface before its maxt (or first met ``owner``): what
+    ``~scene.ray_test(ray, active)`` says, without a second ray."""
     def body(o, d, maxt, t, crossings, alive):
         r = mi.Ray3f(o, d)
         r.maxt = maxt
@@ -69,4 +72,5 @@ def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None):
     start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
              dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
              mi.Bool(active))
-    return dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)[3]
+    out = dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)
+    return (out[3], out[4] == 0) if clear else out[3]

@@ -1,7 +1,8 @@
 """The HTML report: one page per scene, an index across scenes, summary tables.
 
-:func:`build_report` runs :func:`compare.analysis.comparison.compare_scene` for every
-scene and writes::
+The pages and tables of a report, from comparisons
+(:class:`~compare.analysis.comparison.SceneComparison` values);
+:func:`compare.pipeline.build_report` runs the comparisons and writes::
 
     out_dir/index.html            one row per scene: headline numbers, thumbnails
     out_dir/summary.csv|json|md   every metric of every variant of every scene
@@ -12,26 +13,17 @@ scene and writes::
     out_dir/<scene>/plots/        attribution bars, histograms, convergence
     out_dir/<scene>/comparison.json, scene.toml (a copy of the scene file)
 
-:func:`render_scene_page` and :func:`render_index` are callable on their own
-(from comparisons computed elsewhere).
+:func:`render_scene_page` and :func:`render_index` write them from
+comparisons computed anywhere.
 
-Atomicity
----------
-A scene's folder is written in full into a hidden sibling
-``out_dir/.<scene>.tmp-<hex>`` and moved into place with :func:`os.rename`
-(an existing folder is first renamed to ``.<scene>.trash-<hex>``, then the new
-one renamed in, then the old one deleted). :func:`build_report` stages every
-scene first and swaps them in only once all scenes have finished, then writes
-the summary files and, last, ``index.html``, each with
-:func:`compare.io.images.atomic_write_text`. A run stopped at any point before
-the swap (an exception, Ctrl-C) removes its staging folders and leaves the
-previous report as it was; a run killed outright leaves at most hidden
-``.*.tmp-*`` folders that no page links to and that the next run deletes.
-One run writes a folder at a time: :func:`build_report` holds
-``out_dir/.lighting-compare.lock`` (:class:`compare.io.lock.FolderLock`) from
-before it deletes leftovers until the index is written, and a second run into
-the same folder refuses at once (``FolderBusyError``, naming the first run's
-pid) instead of deleting the first run's staging folders.
+Writing
+-------
+Every file goes through :mod:`compare.io.atomic`; :func:`render_scene_page`
+builds a scene's folder in a hidden sibling and swaps it in whole. Running
+the comparisons and writing a whole report folder (staging every scene,
+the lock, the swap, then the index) is the pipeline's:
+:func:`compare.pipeline.build_report`. This module only turns results into
+pages and tables.
 
 Numbers
 -------
@@ -69,31 +61,34 @@ import functools
 import io
 import json
 import math
-import os
 import re
-import secrets
 import shutil
 import time
 from dataclasses import fields, is_dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+import jinja2
 import numpy as np
+from markupsafe import Markup
 
 from compare import __version__
+from compare.io.atomic import stage_dir, swap_in
 from compare.io.images import atomic_write_text, write_exr, write_png
 from compare.io.jsonable import to_jsonable
+from compare.io.paths import safe_name
 from compare.render.ladder import RUNGS
 from compare.analysis.metrics import (LUMINANCE_WEIGHTS, METRICS as METRIC_REGISTRY,
-                                      RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys,
-                                      to_jsonable)
-from compare.analysis.comparison import QUALITIES, REFERENCE, compare_scene, scaled_scene
+                                      RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys)
+from compare.analysis.comparison import REFERENCE
 from compare.analysis.statistics import spp_for_noise
 from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed
 from compare.report.lights import light_rows
+from compare.report.plots import (attribution_bars, colour_bar, convergence_plot, error_histogram,
+                                  false_colour_pixels)
 
-__all__ = ["build_report", "render_scene_page", "render_index", "summary_rows",
-           "summary_markdown", "scene_slug", "EV_OFFSETS", "SECTIONS", "METRICS",
+__all__ = ["render_scene_page", "write_scene_folder", "render_index", "summary_rows",
+           "summary_markdown", "scene_slug", "unique_slugs", "EV_OFFSETS", "SECTIONS", "METRICS",
            "CSV_METRICS", "ERROR_MAPS", "fmt", "pct", "signed"]
 
 #: Exposure offsets (stops, relative to the scene's exposure) of the pre-rendered PNGs.
@@ -114,8 +109,6 @@ SECTIONS = (
     ("histograms", "Histograms"),
     ("provenance", "Provenance"),
 )
-
-RADIANCE = "W m⁻² sr⁻¹"
 
 #: (key, label, unit, which value is best: lower / higher / one / zero) of the
 #: page's and summary.md's metric tables, read from the registry.
@@ -155,12 +148,10 @@ _TEMPLATES = Path(__file__).resolve().parent / "templates"
 def scene_slug(name: str) -> str:
     """A folder name for a scene: letters, digits, ``-`` and ``_`` only
     (:func:`compare.io.paths.safe_name`, the one rule for every output name)."""
-    from compare.io.paths import safe_name
-
     return safe_name(name)
 
 
-def _unique_slugs(names) -> list[str]:
+def unique_slugs(names) -> list[str]:
     out, seen = [], set()
     for name in names:
         base = scene_slug(name)
@@ -215,8 +206,6 @@ def _first_sentence(text: str) -> str:
 def _environment():
     """The templates' Jinja environment (built once per process: compiling
     the templates costs more than rendering them)."""
-    import jinja2
-
     env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), autoescape=True,
                              undefined=jinja2.StrictUndefined, trim_blocks=True,
                              lstrip_blocks=True)
@@ -227,8 +216,6 @@ def _environment():
 @functools.lru_cache(maxsize=1)
 def _assets() -> dict:
     """The inlined CSS and JS (read once per process; callers unpack a copy)."""
-    from markupsafe import Markup
-
     css = (_TEMPLATES / "report.css").read_text(encoding="utf-8")
     js = (_TEMPLATES / "report.js").read_text(encoding="utf-8")
     if "</" in js or "</style" in css:
@@ -238,66 +225,6 @@ def _assets() -> dict:
 
 def _now() -> str:
     return datetime.now(timezone.utc).astimezone().strftime("%Y-%m-%d %H:%M:%S %Z")
-
-
-# ----------------------------------------------------------------------------
-# Folders: staging and swapping
-
-
-def _stage_dir(parent: Path, name: str) -> Path:
-    parent.mkdir(parents=True, exist_ok=True)
-    while True:
-        tmp = parent / f".{name}.tmp-{secrets.token_hex(4)}"
-        try:
-            tmp.mkdir()
-            return tmp
-        except FileExistsError:
-            continue
-
-
-def _swap_in(new: Path, target: Path) -> None:
-    """Move the finished folder ``new`` onto ``target`` (replacing an old one)."""
-    trash = None
-    if target.exists() or target.is_symlink():
-        trash = target.parent / f".{target.name}.trash-{secrets.token_hex(4)}"
-        os.rename(target, trash)
-    try:
-        os.rename(new, target)
-    except BaseException:
-        if trash is not None and not target.exists():
-            os.rename(trash, target)  # put the old folder back
-        raise
-    if trash is not None:
-        if trash.is_dir() and not trash.is_symlink():
-            shutil.rmtree(trash, ignore_errors=True)
-        else:
-            trash.unlink(missing_ok=True)
-
-
-def _lock_report_folder(out_dir: Path):
-    """Hold ``out_dir`` for this report run (:class:`compare.io.lock.FolderLock`).
-
-    A second ``report`` into the same folder refuses at once with
-    :class:`compare.io.lock.FolderBusyError` (naming the first run's pid),
-    before it touches anything there: it never deletes the first run's
-    staging folders. The kernel drops the lock when a run ends however it
-    ends, so a lock file left by a killed run does not block the next one.
-    """
-    from compare.io.lock import FolderLock
-
-    return FolderLock(out_dir, purpose="report").acquire()
-
-
-def _remove_leftovers(out_dir: Path, log) -> None:
-    """Delete staging / trash folders and temporary files a killed run left
-    behind (call it only while holding :func:`_lock_report_folder`: then no
-    other run's staging folder can be among them)."""
-    for p in sorted(out_dir.glob(".*.tmp-*")) + sorted(out_dir.glob(".*.trash-*")):
-        if p.is_dir() and not p.is_symlink():
-            shutil.rmtree(p, ignore_errors=True)
-        else:
-            p.unlink(missing_ok=True)
-        log(f"report: removed {p.name}, left over from an interrupted run")
 
 
 # ----------------------------------------------------------------------------
@@ -314,17 +241,20 @@ def render_scene_page(comparison, scene_dir, *, index_href: str = "../index.html
     the old folder or the new one.
     """
     scene_dir = Path(scene_dir)
-    tmp = _stage_dir(scene_dir.parent, scene_dir.name)
+    tmp = stage_dir(scene_dir.parent, scene_dir.name)
     try:
-        _write_scene_folder(comparison, tmp, index_href=index_href, log=log or (lambda m: None))
-        _swap_in(tmp, scene_dir)
+        write_scene_folder(comparison, tmp, index_href=index_href, log=log or (lambda m: None))
+        swap_in(tmp, scene_dir)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return scene_dir / "index.html"
 
 
-def _write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
+def write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
+    """Write the scene folder of comparison ``c`` into the (new, empty)
+    ``folder``: images, error maps, plots, the scene file, comparison.json
+    and, last, index.html. ``log(line)``: one line per part."""
     scene = c.scene
     for sub in ("images", "maps", "plots"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
@@ -427,8 +357,6 @@ def comparison_maps(c) -> tuple[dict, bool]:
 
 
 def _write_error_maps(c, folder: Path, maps: dict) -> dict:
-    from compare.report.plots import colour_bar, false_colour_pixels
-
     ref = c.reference
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
     abs_floor = 0.01 * float(np.quantile(luminance(ref.astype(np.float64))[c.mask], 0.99)) \
@@ -440,7 +368,7 @@ def _write_error_maps(c, folder: Path, maps: dict) -> dict:
     # One colour bar per kind (the scale is shared by every variant), and each
     # map drawn pixel for pixel through the colour table: no figure per map.
     bars = {}
-    for kind, title, label, _ in ERROR_MAPS:
+    for kind, _title, label, _ in ERROR_MAPS:
         vmax, _floored = scales[kind]
         over = any(bool((maps[v][kind][c.mask] > vmax).any()) for v in variants)
         bars[kind] = f"maps/bar_{kind}.svg"
@@ -448,7 +376,7 @@ def _write_error_maps(c, folder: Path, maps: dict) -> dict:
     rows = []
     for v in variants:
         files = []
-        for kind, title, label, _ in ERROR_MAPS:
+        for kind, title, _label, _ in ERROR_MAPS:
             vmax, floored = scales[kind]
             name = f"maps/{v}_{kind}.png"
             false_colour_pixels(maps[v][kind], folder / name, vmax=vmax, mask=c.mask)
@@ -462,30 +390,28 @@ def _write_error_maps(c, folder: Path, maps: dict) -> dict:
 
 
 def _write_plots(c, folder: Path, maps: dict) -> dict:
-    from compare.report import plots
-
     ref = c.reference.astype(np.float64)
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
     labels = {k: c.images[k].label for k in variants}
     out = {}
     out["attribution"] = "plots/attribution.svg"
-    plots.attribution_bars(c.attribution, folder / out["attribution"])
+    attribution_bars(c.attribution, folder / out["attribution"])
     y_ref = luminance(ref)
     signed_err = {labels[k]: luminance(c.image(k).astype(np.float64)) - y_ref for k in variants}
     out["histogram_luminance"] = "plots/histogram_luminance.svg"
-    plots.error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
-                          symmetric=True,
-                          xlabel="signed luminance error, test − R4, W m⁻² sr⁻¹",
-                          title="Per-pixel signed luminance error")
+    error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
+                    symmetric=True,
+                    xlabel="signed luminance error, test − R4, W m⁻² sr⁻¹",
+                    title="Per-pixel signed luminance error")
     de = {labels[k]: maps[k]["delta_e"] for k in variants}
     out["histogram_delta_e"] = "plots/histogram_delta_e.svg"
-    plots.error_histogram(de, folder / out["histogram_delta_e"], mask=c.mask,
-                          xlabel="ΔE00 (CIEDE2000) of the displayed images",
-                          title="Per-pixel colour difference")
+    error_histogram(de, folder / out["histogram_delta_e"], mask=c.mask,
+                    xlabel="ΔE00 (CIEDE2000) of the displayed images",
+                    title="Per-pixel colour difference")
     if c.noise:
         out["convergence"] = "plots/convergence.svg"
-        plots.convergence_plot(c.noise, c.images[REFERENCE].render.spp,
-                               folder / out["convergence"], labels=labels)
+        convergence_plot(c.noise, c.images[REFERENCE].render.spp,
+                         folder / out["convergence"], labels=labels)
     return out
 
 
@@ -695,7 +621,7 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
     row's undefined metrics (empty when all are defined; in the CSV one
     ``key: reason; ...`` cell).
     """
-    slugs = slugs or _unique_slugs(c.scene.name for c in comparisons)
+    slugs = slugs or unique_slugs(c.scene.name for c in comparisons)
     rows = []
     for c, slug in zip(comparisons, slugs):
         ref = c.images[REFERENCE].render
@@ -795,7 +721,7 @@ def summary_markdown(comparisons, slugs=None) -> str:
 
 
 def summary_json(comparisons, slugs=None) -> dict:
-    slugs = slugs or _unique_slugs(c.scene.name for c in comparisons)
+    slugs = slugs or unique_slugs(c.scene.name for c in comparisons)
     return to_jsonable({
         "generated": _now(), "lighting-compare": __version__, "reference": REFERENCE,
         "rows": summary_rows(comparisons, slugs),
@@ -814,7 +740,7 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
     """
     out = Path(out_dir)
     comparisons = list(comparisons)
-    slugs = list(slugs) if slugs is not None else _unique_slugs(c.scene.name for c in comparisons)
+    slugs = list(slugs) if slugs is not None else unique_slugs(c.scene.name for c in comparisons)
     missing = [s for s in slugs if not (out / s / "index.html").is_file()]
     if missing:
         raise FileNotFoundError(f"scene pages missing in {out}: {', '.join(missing)} "
@@ -841,209 +767,3 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
         qualities=sorted({c.quality.name for c in comparisons}), build_seconds=build_seconds,
         **_assets())
     return atomic_write_text(out / "index.html", html)
-
-
-# ----------------------------------------------------------------------------
-# The whole report
-
-
-def _build_report_tasks(scene_paths, *, out_dir, quality, cache, log, options, executor,
-                        shared_cache: bool = False) -> Path:
-    """:func:`build_report` with the comparisons as tasks on ``executor``;
-    ``shared_cache``: the workers use ``cache``'s folder themselves."""
-    from compare.distributed import TaskFailed, compare_task, store_recorded, task_item
-    from compare.io.paths import check_writable_folder
-    from compare.render.cache import Cache
-    from compare.scene import SceneError, read_document
-
-    log = log or (lambda msg: None)
-    t0 = time.perf_counter()
-    out = Path(out_dir)
-    q = QUALITIES[quality] if isinstance(quality, str) else quality
-    cache = cache or Cache(enabled=False)
-    if isinstance(scene_paths, (str, os.PathLike)):
-        scene_paths = [scene_paths]
-    check_writable_folder(out, what="report folder")
-    out.mkdir(parents=True, exist_ok=True)
-    failures, items, labels, scenes = [], [], [], []
-    for path in scene_paths:
-        try:
-            document = read_document(path, options)
-            scene = document.parse()
-        except SceneError as exc:                 # this scene fails alone
-            failures.append((str(path), exc))
-            continue
-        scenes.append(scene)
-        items.append(task_item(document, scene, q, cache, shared_cache=shared_cache))
-        labels.append(scene.name)
-    log(f"report: {len(items)} scene(s) as tasks"
-        + (f"; {len(failures)} refused before any rendering" if failures else ""))
-    slugs = _unique_slugs(labels)
-    scaled = [scaled_scene(s, q) for s in scenes]
-    work = [s.camera.width * s.camera.height * s.render.spp for s in scaled]
-    results: dict = {}
-    staged = []
-    lock = _lock_report_folder(out)
-
-    def write_page(i, outcome):
-        """As each task finishes: store its renders, write its page (staged)."""
-        if not outcome.ok:
-            return
-        store_recorded(cache, outcome.value)            # the client's cache, filled from the results
-        c = outcome.value["comparison"]
-        tmp = _stage_dir(out, slugs[i])
-        staged.append((tmp, out / slugs[i]))
-        _write_scene_folder(c, tmp, index_href="../index.html",
-                            log=lambda msg, p=f"[{labels[i]}]": log(f"{p} {msg}"))
-        results[i] = c
-
-    try:
-        _remove_leftovers(out, log)
-        # the biggest scenes first, so that the last task to start is a small one
-        order = sorted(range(len(items)), key=lambda i: -work[i])
-        outcomes = executor.map(compare_task, items, labels, log=log, on_result=write_page,
-                                order=order)
-        failures += [(o.label, o.error) for o in outcomes if not o.ok]
-        comparisons = [results[i] for i in sorted(results)]
-        for tmp, target in sorted(staged, key=lambda t: str(t[1])):
-            _swap_in(tmp, target)
-        staged.clear()
-        index = render_index(comparisons, out, slugs=[slugs[i] for i in sorted(results)],
-                             build_seconds=time.perf_counter() - t0)
-    except BaseException:
-        for tmp, _ in staged:
-            shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    finally:
-        lock.release()
-    log(f"report: {len(comparisons)} scene(s) in {time.perf_counter() - t0:.1f} s")
-    if failures:
-        raise TaskFailed(failures)
-    return index
-
-
-def _name_the_scene(exc: BaseException, scene, doing: str) -> None:
-    """Make ``exc`` name the scene it failed on, keeping its type (and so the
-    command line's exit code):
-    ``scene 'dark' (scenes/dark.toml) failed while comparing: <message>``.
-
-    The message is prefixed where it is the exception's first argument (every
-    exception whose text comes from its arguments); the same words are also
-    added as a note, which tracebacks show for any exception.
-    """
-    where = f"scene {scene.name!r} ({scene.path or 'not from a file'}) failed while {doing}"
-    exc.add_note(where)
-    if (type(exc).__str__ is BaseException.__str__ and exc.args
-            and isinstance(exc.args[0], str) and not exc.args[0].startswith("scene ")):
-        exc.args = (f"{where}: {exc.args[0]}",) + exc.args[1:]
-
-
-def build_report(scene_paths, *, out_dir="reports", quality="preview", cache=None, log=print,
-                 options=None, executor=None, shared_cache: bool = False,
-                 progress: bool = False) -> Path:
-    """Compare every scene and write the report; returns the path of ``out_dir/index.html``.
-
-    ``scene_paths``: scene TOML files (all are loaded and validated before
-    any rendering). ``quality``: a :data:`compare.analysis.comparison.QUALITIES` name or
-    value. ``cache``: a :class:`compare.render.cache.Cache` for the references.
-    ``log(line)``: one line per scene and stage (rungs with spp and seconds,
-    the time left estimated from the scenes finished so far); the last line
-    is the index page's path. ``progress``: progress bars on the renders.
-
-    Nothing is swapped in before every scene has finished: an exception or
-    Ctrl-C leaves the previous report in ``out_dir`` unchanged (module doc).
-
-    ``executor`` (:mod:`compare.distributed`): the scenes' comparisons run as
-    tasks on it (a Dask cluster), the pages are written here in scene order;
-    a scene that fails (a bad scene file, an error in its comparison) fails
-    alone: every other page is written and swapped in, then
-    :class:`~compare.distributed.TaskFailed` names the failed scenes.
-    """
-    from compare.scene import load_scene
-
-    if executor is not None:
-        return _build_report_tasks(scene_paths, out_dir=out_dir, quality=quality, cache=cache,
-                                   log=log, options=options, executor=executor,
-                                   shared_cache=shared_cache)
-
-    log = log or (lambda msg: None)
-    t0 = time.perf_counter()
-    out = Path(out_dir)
-    if isinstance(quality, str) and quality not in QUALITIES:
-        raise ValueError(f"unknown quality {quality!r}; choose one of {', '.join(QUALITIES)}")
-    q = QUALITIES[quality] if isinstance(quality, str) else quality
-    if isinstance(scene_paths, (str, os.PathLike)):
-        scene_paths = [scene_paths]
-    scenes = [load_scene(p, options) for p in scene_paths]
-    if not scenes:
-        raise ValueError("build_report needs at least one scene file")
-    from compare.io.paths import check_writable_folder
-
-    check_writable_folder(out, what="report folder")  # before any rendering; names the path
-    out.mkdir(parents=True, exist_ok=True)
-    slugs = _unique_slugs(s.name for s in scenes)
-    work = []
-    for s in scenes:
-        sc = scaled_scene(s, q)
-        work.append(sc.camera.width * sc.camera.height * sc.render.spp)
-    n = len(scenes)
-    staged: list[tuple[Path, Path]] = []
-    swapping = False
-    comparisons = []
-    done_work, done_seconds = 0, 0.0
-
-    def eta(remaining_work):
-        if not done_work:
-            return "time left: unknown until a scene has finished"
-        left = done_seconds / done_work * remaining_work
-        return f"about {left:.0f} s left (estimated from {len(comparisons)} finished scene(s))"
-
-    lock = _lock_report_folder(out)  # a second writer of `out` refuses here, touching nothing
-    try:
-        _remove_leftovers(out, log)
-        for i, (scene, slug) in enumerate(zip(scenes, slugs), start=1):
-            prefix = f"[{i}/{n}]"
-            sc = scaled_scene(scene, q)
-            log(f"{prefix} {scene.name}: {sc.camera.width}x{sc.camera.height}, "
-                f"{sc.render.spp} spp, quality {q.name}; {eta(sum(work[i - 1:]))}")
-            start = time.perf_counter()
-            try:
-                c = compare_scene(scene, quality=q, cache=cache, progress=progress,
-                                  log=lambda msg, p=prefix: log(f"{p} {msg}"))
-            except Exception as exc:
-                _name_the_scene(exc, scene, "comparing")
-                raise
-            compared = time.perf_counter() - start
-            tmp = _stage_dir(out, slug)
-            staged.append((tmp, out / slug))
-            try:
-                _write_scene_folder(c, tmp, index_href="../index.html",
-                                    log=lambda msg, p=prefix: log(f"{p} {msg}"))
-            except Exception as exc:
-                _name_the_scene(exc, scene, "writing its page")
-                raise
-            comparisons.append(c)
-            seconds = time.perf_counter() - start
-            done_work += work[i - 1]
-            done_seconds += seconds
-            log(f"{prefix} {scene.name}: done in {seconds:.1f} s (comparison {compared:.1f} s, "
-                f"page {seconds - compared:.2f} s); {eta(sum(work[i:]))}"
-                if i < n else f"{prefix} {scene.name}: done in {seconds:.1f} s")
-        swapping = True
-        for tmp, target in staged:
-            _swap_in(tmp, target)
-        staged.clear()
-        index = render_index(comparisons, out, slugs=slugs,
-                             build_seconds=time.perf_counter() - t0)
-    except BaseException as exc:
-        for tmp, _ in staged:
-            shutil.rmtree(tmp, ignore_errors=True)
-        what = (f"some scene folders were already replaced; {out / 'index.html'} is the old index"
-                if swapping else f"nothing was replaced: the report in {out} is as it was")
-        log(f"report: stopped ({type(exc).__name__}{': ' + str(exc) if str(exc) else ''}); {what}")
-        raise
-    finally:
-        lock.release()
-    log(f"report: {len(comparisons)} scene(s) in {time.perf_counter() - t0:.1f} s")
-    log(str(index.resolve()))
-    return index

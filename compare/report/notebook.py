@@ -27,7 +27,7 @@ well under 100 KB. Numbers read as everywhere else in the project
 (:mod:`compare.report.format`, 4 significant digits).
 
 pandas is needed only by the two ``*_dataframe`` functions (an ImportError
-that names it otherwise); nothing here imports Mitsuba.
+that names it otherwise); nothing here renders.
 """
 
 from __future__ import annotations
@@ -38,11 +38,16 @@ import io
 import math
 
 import numpy as np
+from PIL import Image
 
+from compare.analysis.comparison import SceneComparison
+from compare.analysis.metrics import METRICS
+from compare.analysis.sweep import SweepResult
+from compare.io.png import encode_png
 from compare.report.format import NO_VALUE, fmt, pct, signed
 
 __all__ = ["comparison_html", "comparison_dataframe", "sweep_html", "sweep_dataframe",
-           "png_data_uri", "PICTURES", "IMAGE_BUDGET", "DISPLAY_WIDTH"]
+           "register_display", "png_data_uri", "PICTURES", "IMAGE_BUDGET", "DISPLAY_WIDTH"]
 
 #: The images of :func:`comparison_html`, left to right: (image key, caption).
 PICTURES = (
@@ -72,7 +77,7 @@ def _e(text) -> str:
 
 def _pandas(what: str):
     try:
-        import pandas
+        import pandas  # noqa: PLC0415 - pandas is an optional extra (lighting-compare[notebook])
     except ImportError as exc:
         raise ImportError(
             f"{what} needs pandas, which is not installed; install it into this environment "
@@ -102,10 +107,6 @@ def png_data_uri(image, *, exposure: float = 0.0) -> str:
     (:func:`compare.io.png.encode_png`: exposure in stops, clip, sRGB); NaN
     pixels, which have no display value, are shown black.
     """
-    from PIL import Image
-
-    from compare.io.png import encode_png
-
     image = np.nan_to_num(np.asarray(image, np.float64), nan=0.0)
     pixels, _ = encode_png("<notebook image>", image, exposure=exposure)
     buf = io.BytesIO()
@@ -182,8 +183,6 @@ def _headline_rows(c) -> list[tuple[str, str]]:
 
 
 def _variants_rows(c) -> tuple[list[str], list[list]]:
-    from compare.analysis.metrics import METRICS
-
     head = ["variant vs R4"] + [METRICS[k].short if k in METRICS else k for k in HTML_METRICS]
     rows = []
     for key, results in c.metrics.items():
@@ -282,8 +281,6 @@ def comparison_dataframe(c):
     pandas when it is not installed.
     """
     pd = _pandas("SceneComparison.to_dataframe()")
-    from compare.analysis.metrics import METRICS
-
     columns = list(dict.fromkeys(k for results in c.metrics.values() for k in results))
     data = {key: [_value(results.get(k)) for k in columns] for key, results in c.metrics.items()}
     df = pd.DataFrame.from_dict(data, orient="index", columns=columns, dtype="float64")
@@ -388,3 +385,19 @@ def sweep_html(result) -> str:
                    f'{_e(", ".join(zero))}</div>')
     out.append("</div>")
     return "".join(out)
+
+
+def register_display() -> None:
+    """Put the notebook face on the result types: ``_repr_html_`` (what
+    Jupyter shows) and ``to_dataframe()`` of
+    :class:`~compare.analysis.comparison.SceneComparison` and
+    :class:`~compare.analysis.sweep.SweepResult`. Done when this module is
+    imported (``compare.api`` and the pipeline import it), so that the
+    analysis stage never imports the report stage."""
+    SceneComparison._repr_html_ = comparison_html
+    SceneComparison.to_dataframe = comparison_dataframe
+    SweepResult._repr_html_ = sweep_html
+    SweepResult.to_dataframe = sweep_dataframe
+
+
+register_display()

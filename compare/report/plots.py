@@ -34,7 +34,14 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
+from PIL import Image, PngImagePlugin
 
+from compare.analysis.attribution import STEPS
+from compare.analysis.sweep import STEP_KEYS
 from compare.io.images import atomic_path
 from compare.report.format import fmt
 from compare.report.svg import Canvas, Scale, text_width, tick_label
@@ -55,9 +62,6 @@ PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#0
 
 
 def _figure(width_in: float, height_in: float, layout: str | None = "constrained"):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     fig = Figure(figsize=(width_in, height_in), dpi=DPI, layout=layout)
     FigureCanvasAgg(fig)
     return fig
@@ -92,8 +96,6 @@ def _finite(x) -> bool:
 @functools.lru_cache(maxsize=8)
 def colormap_lut(cmap: str = "magma") -> np.ndarray:
     """The 256-entry sRGB table of a matplotlib colour map, array (256, 3) uint8 (read-only)."""
-    from matplotlib import colormaps
-
     lut = (np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5)
     lut = lut.astype(np.uint8)
     lut.setflags(write=False)
@@ -187,9 +189,6 @@ def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin
 
     The PNG's text chunks ``lc.vmin`` / ``lc.vmax`` hold the range drawn.
     """
-    from matplotlib import colormaps
-    from matplotlib.colors import Normalize
-
     data = _masked_map(error_map, mask)
     m = data.data
     vmax = _map_range(data, vmin, vmax)
@@ -259,8 +258,6 @@ def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: flo
     pixels are grey. Text chunks ``lc.vmin`` / ``lc.vmax`` / ``lc.colormap``
     hold the scale.
     """
-    from PIL import Image, PngImagePlugin
-
     data = _masked_map(error_map, mask)
     vmax = _map_range(data, vmin, vmax)
     lut = colormap_lut(cmap)
@@ -623,8 +620,6 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
 def plot_sweep(result, path, *, logx: bool = False):
     """Line plot of the total and per-step RMSE of a
     :class:`~compare.analysis.sweep.SweepResult` against the swept value (PNG)."""
-    from compare.analysis.sweep import STEP_KEYS
-
     rows = [{"value": r["value"], "total": r["total_rmse"],
              **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
     return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
@@ -654,10 +649,6 @@ def plot_sweep_heatmaps(result, path) -> Path:
     in the PNG text chunk ``lc.panels`` (``lc.plot``: ``sweep_heatmaps``,
     ``lc.fields``: the two fields, ``lc.shape``: the grid's).
     """
-    from matplotlib import colormaps
-
-    from compare.analysis.attribution import STEPS
-
     fields = tuple(getattr(result, "fields", (result.field,)))
     if len(fields) != 2:
         raise ValueError(f"plot_sweep_heatmaps needs a sweep of two fields, found {len(fields)} "

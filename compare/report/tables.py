@@ -11,6 +11,7 @@ reason follows the table as a numbered note (``[1] energy_ratio: ...``).
 from __future__ import annotations
 
 from compare.analysis.metrics import METRICS, metric
+from compare.analysis.sweep import STEP_KEYS
 from compare.report.format import NO_VALUE, fmt, pct, signed
 
 __all__ = ["metrics_table", "variants_table", "attribution_table", "regions_table",
@@ -176,8 +177,6 @@ def comparison_text(c) -> str:
 def format_sweep(result) -> str:
     """A text table of a :class:`~compare.analysis.sweep.SweepResult`: value,
     total RMSE, and RMSE of each attribution step."""
-    from compare.analysis.sweep import STEP_KEYS
-
     keys = STEP_KEYS
     head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
     lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R4, "
@@ -194,8 +193,6 @@ def format_sweep_grid(result) -> str:
     (in sweep order, the first field slowest, a blank line between its
     values): both fields' values, total RMSE and the RMSE of each
     attribution step."""
-    from compare.analysis.sweep import STEP_KEYS
-
     fields = tuple(getattr(result, "fields", (result.field,)))
     if len(fields) == 1:
         return format_sweep(result)

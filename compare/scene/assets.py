@@ -29,6 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
+from compare import backend
+from compare.scene.mitsuba_errors import mitsuba_error_text
+
 __all__ = ["mesh_problems", "read_ply", "conductor_names", "PlyError", "arrays_problems",
            "texture_plugin", "texture_stats", "bsdf_problems", "mitsuba_dict", "mesh_buffers"]
 
@@ -282,12 +285,6 @@ def _buffer_problems(positions, normals, indices, triangles, shown) -> list[str]
     return problems
 
 
-_NOISE = [re.compile(p) for p in (r"\[[\w.]+:\d+\]\s*", r'At dictionary node "[^"]*":\s*',
-                                  r'failed to instantiate shape plugin of type "\w+":\s*',
-                                  r'\[\w+\] Error while loading \w+ file "[^"]*":\s*',
-                                  r"While loading dictionary node \"[^\"]*\":\s*")]
-
-
 def _mitsuba_message(exc: Exception, shown: str) -> str:
     """One line from Mitsuba's loader exception; misleading ones translated."""
     try:
@@ -306,10 +303,7 @@ def _mitsuba_message(exc: Exception, shown: str) -> str:
     if match:
         return (f"found {shown} with a face that refers to {match[1]} {match[2]}, which the file "
                 "does not define, expected indices of the entries it defines")
-    for noise in _NOISE:
-        text = noise.sub("", text)
-    text = " ".join(text.split()).rstrip("!")
-    return f"found {shown}, which Mitsuba cannot load: {text}"
+    return f"found {shown}, which Mitsuba cannot load: {mitsuba_error_text(exc)}"
 
 
 @functools.lru_cache(maxsize=256)
@@ -325,8 +319,6 @@ def _mesh_problems(path: str, shown: str, face_normals: bool, size: int, mtime_n
             return (f"found {shown}, which cannot be read: {exc}",)
         if problems:  # refused before Mitsuba, whose PLY loader would read past its buffers
             return tuple(problems)
-    from compare import backend
-
     mi = backend.mitsuba()
     try:
         shape = mi.load_dict({"type": kind, "filename": str(file), "face_normals": face_normals})
@@ -378,8 +370,6 @@ def texture_plugin(spec: dict) -> dict:
     """The Mitsuba plugin dict of a scene-file texture (``kd = { texture = ... }``,
     its file already resolved): ``bitmap`` (8-bit images read as sRGB, as Mitsuba
     does) or ``checkerboard``; ``to_uv`` a 3 x 3 matrix."""
-    from compare import backend
-
     mi = backend.mitsuba()
     out = {"type": spec["texture"]}
     for key, value in spec.items():
@@ -404,8 +394,6 @@ def texture_stats(spec: dict) -> tuple:
         c1 = np.asarray(_rgb_value(spec.get("color1", 0.2)))
         mean, peak = (c0 + c1) / 2, np.maximum(c0, c1)
     else:
-        from compare import backend
-
         mi = backend.mitsuba()
         try:
             tex = mi.load_dict(texture_plugin(spec))
@@ -434,16 +422,11 @@ def _rgb_value(value):
 def bsdf_problems(physical: dict) -> list[str]:
     """What Mitsuba's loader says of a BSDF dict (scene-file form: colours as
     numbers or {type = "rgb", value = [...]}); [] when it loads."""
-    from compare import backend
-
     mi = backend.mitsuba()
     try:
         mi.load_dict(mitsuba_dict(physical))
     except Exception as exc:  # noqa: BLE001 - the user's BSDF, Mitsuba's word on it
-        text = str(exc)
-        for noise in _NOISE:
-            text = noise.sub("", text)
-        return [f"Mitsuba cannot load this BSDF: {' '.join(text.split())}"]
+        return [f"Mitsuba cannot load this BSDF: {mitsuba_error_text(exc)}"]
     return []
 
 
@@ -453,8 +436,6 @@ def mitsuba_dict(value):
     ``transmittance``, ``eta`` or ``k`` becomes an RGB spectrum; a 3 x 3
     ``to_uv`` list becomes a ``ScalarTransform3f``, any 4 x 4 list a
     ``ScalarTransform4f`` (row-major)."""
-    from compare import backend
-
     mi = backend.mitsuba()
     if isinstance(value, dict):
         out = {}
@@ -477,8 +458,6 @@ def mitsuba_dict(value):
 
 @functools.lru_cache(maxsize=32)
 def _file_buffers(path: str, size: int, mtime_ns: int):
-    from compare import backend
-
     mi = backend.mitsuba()
     kind = "ply" if path.lower().endswith(".ply") else "obj"
     shape = mi.load_dict({"type": kind, "filename": path})

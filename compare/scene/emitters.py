@@ -1,5 +1,5 @@
 """Area-light geometry and the two ways the Phong renderer turns an area light
-into point lights (DESIGN.md, "Area light"):
+into point lights (docs/design.md#area-lights):
 
 - ``center``: one point light at the centroid with the cosine lobe
   I(w) = Le A max(0, ne.w) (rectangle, disk: one-sided), or the isotropic
@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from compare.scene.assets import mesh_buffers
 from compare.scene.model import Shape
 
 __all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points", "center_lobes",
@@ -159,8 +160,6 @@ def triangles(shape: Shape) -> np.ndarray:
         positions = np.asarray(shape.params["arrays"].positions, dtype=np.float64)
         faces = np.asarray(shape.params["arrays"].indices, dtype=np.int64)
     else:
-        from compare.scene.assets import mesh_buffers
-
         positions, faces = mesh_buffers(shape.params["file"])
     world = positions @ m[:3, :3].T + m[:3, 3]
     tri = world[faces]

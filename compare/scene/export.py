@@ -17,10 +17,12 @@ what it became, and every approximation or drop with its reason.
 
 from __future__ import annotations
 
+import copy
 import shutil
 from pathlib import Path
 
 import numpy as np
+import tomli_w
 
 from compare.io.atomic import atomic_write_bytes, atomic_write_text
 
@@ -72,8 +74,6 @@ def _plain(value):
 
 def document_toml(document: dict) -> str:
     """The scene document as TOML text (``description`` first, as in the suite)."""
-    import tomli_w
-
     data = _plain(document)
     ordered = {k: data[k] for k in ("name", "description") if k in data}
     ordered.update({k: v for k, v in data.items() if k not in ordered})
@@ -120,8 +120,6 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
     written: one that exists is refused unless ``force``, one that is a file
     the import read (its source, an include, a mesh, a texture) always
     (:class:`ExportError`)."""
-    import copy
-
     out = Path(out)
     folder = out.parent
     source_folder = Path(result.source).parent
@@ -143,8 +141,8 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
         if src != (folder / target_rel).resolve():
             plan.append((folder / target_rel, lambda t, s=src: _copy(s, t)))
     plan.append((out, lambda t: atomic_write_text(t, document_toml(document))))   # the scene file last
-    inputs = {Path(f).resolve() for f in (*result.files, result.source) if f}
-    clobbered = sorted({str(t) for t, _ in plan if t.resolve() in inputs})
+    inputs = [Path(f) for f in (*result.files, result.source) if f]
+    clobbered = sorted({str(t) for t, _ in plan if _is_one_of(t, inputs)})
     if clobbered:
         raise ExportError(f"the import would overwrite its own input {clobbered[0]}; "
                           "choose another -o folder")
@@ -158,6 +156,28 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
         if target not in written:
             written.append(target)
     return [out] + [p for p in written if p != out]
+
+
+def _is_one_of(target: Path, inputs) -> bool:
+    """Whether writing ``target`` would change one of ``inputs``: the same
+    resolved path, or the same file under another name (a hard link: the
+    same device and inode)."""
+    resolved = target.resolve()
+    try:
+        st = target.stat()
+    except OSError:
+        st = None
+    for f in inputs:
+        if f.resolve() == resolved:
+            return True
+        if st is not None:
+            try:
+                other = f.stat()
+            except OSError:
+                continue
+            if (other.st_dev, other.st_ino) == (st.st_dev, st.st_ino):
+                return True
+    return False
 
 
 def _copy(src: Path, target: Path):

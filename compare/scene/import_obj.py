@@ -50,7 +50,8 @@ MTL rules
 ---------
 A material is the ``newmtl`` block of that name; a missing statement takes
 the default of the middle column of the first row. Colours are one number
-(grey) or three; ``Kd xyz X Y Z`` is converted to linear Rec.709;
+(grey) or three; ``Kd xyz X Y Z`` is converted to linear Rec.709 by the
+BT.709 matrix of a spectrum's RGB meaning (:data:`compare.colorimetry.BT709_XYZ_TO_RGB`);
 ``Kd spectral`` is dropped (default kd). Coefficients outside [0, 1] are
 clamped (approximated). kd + ks > 1 is kept (the loader warns). No
 ``physical`` override is written: the project derives the physically based
@@ -131,6 +132,7 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
+from compare.colorimetry import BT709_XYZ_TO_RGB
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
 from compare.scene.schema import FLOAT32_MAX, SceneError
 
@@ -759,10 +761,6 @@ def _read_libraries(obj: ObjData, path: Path, allow_outside: bool, rows: list, f
     return library
 
 
-_XYZ_TO_REC709 = np.array([[3.2404542, -1.5371385, -0.4985314],
-                           [-0.9692660, 1.8760108, 0.0415560],
-                           [0.0556434, -0.2040259, 1.0572252]])
-
 _ILLUM_DROPS = {
     3: "the ray-traced mirror reflection (weighted by Ks)",
     4: "the glass model's ray-traced reflection",
@@ -827,7 +825,7 @@ class _Mtl:
             self.fail(key, f"found {len(values)} numbers, expected 1 (grey) or 3 (r g b)")
         rgb = values * 3 if len(values) == 1 else values
         if xyz:
-            rgb = list(_XYZ_TO_REC709 @ np.array(rgb))
+            rgb = [float(c) for c in BT709_XYZ_TO_RGB @ np.array(rgb)]  # the one RGB meaning
             self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}",
                                         "approximated", "CIE XYZ converted to linear Rec.709"))
         clamped = [min(max(float(c), lo), hi) for c in rgb]
@@ -986,7 +984,7 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
                                          f"Ni {ni:g} < 1 is not the IOR of a material in air"))
     elif ni is not None:
         notes.append("Ni unused: the material is opaque")
-    for k, (rest, line, keyword) in st.items():
+    for k, (_rest, line, keyword) in st.items():
         if k in _KNOWN:
             continue
         why = ("only the diffuse map (map_Kd) is read" if k in _DROPPED_MAPS or k.startswith("map_")
@@ -1198,6 +1196,7 @@ def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> Imp
     }
     if overlay is not None:
         document = apply_overlay(document, overlay, where=overlay_path(path))
+        files.append(str(overlay_path(path)))            # an input: never written over
         rows.append(MappingRow(f"overlay ({overlay_path(path).name})",
                                ", ".join(sorted(overlay)) or "nothing", "exact"))
     given = sorted((overlay or {}).get("camera", {}))

@@ -64,8 +64,9 @@ Mapping rules
 Phong coefficients of a BSDF, one rule per plugin (F0(eta) = ((eta - 1) /
 (eta + 1))^2 with eta = int_ior / ext_ior; a conductor's F0 =
 ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2) per channel, from its `eta` and
-`k` or Mitsuba's data for its `material`; the shininess n inverts DESIGN.md's
-alpha = sqrt(2 / (n + 2)), n = 2 / alpha^2 - 2, for either microfacet
+`k` or Mitsuba's data for its `material`; the shininess n inverts the rule of
+docs/design.md#material-rules-for-imported-scenes, alpha = sqrt(2 / (n + 2)),
+n = 2 / alpha^2 - 2, for either microfacet
 distribution, capped at :data:`SMOOTH_SHININESS`; smooth BSDFs get
 n = :data:`SMOOTH_SHININESS`, alpha = 0.014, a mirror-like lobe):
 
@@ -102,7 +103,10 @@ from pathlib import Path
 
 import numpy as np
 
+from compare import backend
+from compare.scene.assets import mitsuba_dict, read_ply
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
+from compare.scene.mitsuba_errors import mitsuba_error_text
 from compare.scene.mitsuba_xml import Node, read_xml
 from compare.scene.schema import INT32_MAX, UINT32_MAX, SceneError
 
@@ -136,7 +140,8 @@ _MEAN_GRID = 64
 
 def shininess_from_alpha(alpha: float) -> float:
     """Phong exponent n of a microfacet roughness alpha: n = 2 / alpha^2 - 2,
-    the inverse of DESIGN.md's alpha = sqrt(2 / (n + 2)); 0 for alpha >= 1,
+    the inverse of alpha = sqrt(2 / (n + 2)) (docs/design.md#material-rules-for-imported-scenes);
+    0 for alpha >= 1,
     at most :data:`SMOOTH_SHININESS` (also for alpha = 0)."""
     if alpha <= 0.0:
         return SMOOTH_SHININESS
@@ -240,25 +245,6 @@ def _nonneg(rgb, what: str, notes: list) -> tuple:
     return out
 
 
-_NOISE = (re.compile(r"\[[\w.]+:\d+\]\s*"),                      # [parser.cpp:444]
-          re.compile(r'(?:At|While loading) dictionary node "[^"]*":\s*'),
-          re.compile(r'failed to instantiate \w+ plugin of type "\w+":\s*'),
-          re.compile(r"Error while loading[^:]*:\s*"),
-          re.compile(r"\[[A-Z]\w*\]\s*"))                            # [PLYMesh]
-
-
-def _mitsuba_message(exc: Exception) -> str:
-    """Mitsuba's exception text in one line, without its source locations."""
-    try:
-        text = str(exc)
-    except Exception:  # noqa: BLE001 - a message that is not text
-        text = type(exc).__name__
-    for noise in _NOISE:
-        text = noise.sub("", text)
-    lines = [line.strip().lstrip("- ").strip() for line in text.splitlines()]
-    return " ".join(line for line in lines if line).rstrip("!.") or type(exc).__name__
-
-
 def _spectral(node: Node, name: str) -> str:
     """A row's remark when colour ``name`` was given as a spectrum."""
     return " (Mitsuba's RGB of its spectrum)" if node.kind(name) == "spectrum" else ""
@@ -345,8 +331,6 @@ class _Importer:
     @property
     def mi(self):
         if self._mi is None:
-            from compare import backend
-
             self._mi = backend.mitsuba()
         return self._mi
 
@@ -416,7 +400,7 @@ class _Importer:
             except SceneError:
                 raise
             except Exception as exc:  # noqa: BLE001 - Mitsuba's refusal is the input's fault
-                raise node.error(f"Mitsuba refuses it: {_mitsuba_message(exc)}") from None
+                raise node.error(f"Mitsuba refuses it: {mitsuba_error_text(exc)}") from None
         return self.loaded[key]
 
     def params(self, node: Node, skip=()) -> dict:
@@ -434,9 +418,9 @@ class _Importer:
     def texture_mean(self, tex: Node) -> tuple:
         """Mean RGB of a texture over its unit uv square (a 64 x 64 grid of
         cell centres, evaluated by Mitsuba)."""
-        import drjit as dr
-
         mi = self.mi
+        import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+
         obj = self.load(tex)
         n = _MEAN_GRID
         u, v = np.meshgrid((np.arange(n) + 0.5) / n, (np.arange(n) + 0.5) / n)
@@ -446,7 +430,7 @@ class _Importer:
         try:
             values = np.asarray(obj.eval(si), dtype=float).reshape(-1, n * n)
         except Exception as exc:  # noqa: BLE001
-            raise tex.error(f"Mitsuba cannot evaluate it: {_mitsuba_message(exc)}") from None
+            raise tex.error(f"Mitsuba cannot evaluate it: {mitsuba_error_text(exc)}") from None
         return tuple(_f32(x) for x in np.broadcast_to(values.mean(axis=1), (3,)))
 
     def colour(self, node: Node, name: str, default, params: dict):
@@ -994,8 +978,6 @@ class _Importer:
         shown = f.shown
         try:
             if node.type == "ply":
-                from compare.scene.assets import read_ply
-
                 positions, _, indices, _ = read_ply(f.path.read_bytes())
                 vertices = len(positions)
             else:
@@ -1193,8 +1175,6 @@ def physical_to_mitsuba(physical: dict, folder) -> dict:
     ``mi.load_dict`` takes it: every ``filename`` made absolute under ``folder``
     (the scene file's folder), a ``to_uv`` 3 x 3 list as ``ScalarTransform3f``,
     any other 4 x 4 list as ``ScalarTransform4f``; everything else as is."""
-    from compare.scene.assets import mitsuba_dict
-
     def resolve(key, value):
         if isinstance(value, dict):
             return {k: resolve(k, v) for k, v in value.items()}

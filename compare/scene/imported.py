@@ -27,10 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["MappingRow", "MeshArrays", "ImportResult", "IMPORT_SUFFIXES"]
-
-#: Scene-file suffixes that go through an importer (``.toml`` is the project's own).
-IMPORT_SUFFIXES = (".xml", ".obj")
+__all__ = ["MappingRow", "MeshArrays", "ImportResult"]
 
 
 @dataclass(frozen=True)

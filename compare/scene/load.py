@@ -24,7 +24,7 @@ area-light radiance in W/(m^2 sr).
 from __future__ import annotations
 
 import hashlib
-import math
+import json
 import os
 import tomllib
 from dataclasses import dataclass, replace
@@ -36,8 +36,10 @@ from compare.scene.emitters import EMITTER_SHAPES
 from compare.scene.assets import (arrays_problems, bsdf_problems, conductor_names, mesh_problems,
                                   texture_stats)
 from compare.scene.model import (AmbientLight, AreaLight, Camera, ConstantLight, DirectionalLight,
-                                 Material, PointLight, RenderSettings, Scene, Shape, SpotLight, rgb3)
+                                 DEFAULT_SHININESS, Material, PointLight, RenderSettings, Scene,
+                                 Shape, SpotLight, rgb3)
 from compare.scene.schema import MITSUBA_BSDF_TYPES, SceneError, field_path, schema_problems
+from compare.scene.spectra import SpectrumError, parse_spectrum, spectrum_rgb
 
 __all__ = ["load_scene", "parse_scene", "read_document", "LoadOptions", "SceneDocument",
            "SceneError", "field_path"]
@@ -179,8 +181,6 @@ def colour_of(raw: dict, key: str, where: str, role: str, problems: list, defaul
     value = raw.get(key, default)
     if not isinstance(value, dict):
         return rgb3(value), None
-    from compare.scene.spectra import SpectrumError, parse_spectrum, spectrum_rgb
-
     try:
         spectrum = parse_spectrum(value, role)
     except SpectrumError as exc:
@@ -320,7 +320,7 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
         if physical is not None and folder is not None:
             physical = _resolve_files(physical, folder, f"materials.{mname}.physical", problems)
         mat = Material(mname, kd, ks, ka,
-                       float(raw.get("shininess", 1.0)), physical,
+                       float(raw.get("shininess", DEFAULT_SHININESS)), physical,
                        float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)),
                        texture, kd_max, texture is not None and "ka" not in raw,
                        bool(raw.get("twosided", True)), spectra)
@@ -397,8 +397,6 @@ def _source_hash(data, shapes, lights, materials) -> str:
     """SHA-256 over the scene's content (canonical JSON of the parsed TOML, so
     comments and layout do not count, overrides do) and every mesh and
     texture it uses (files, or an importer's arrays)."""
-    import json
-
     h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
     for s in list(shapes) + [l.shape for l in lights if l.type == "area"]:
         if s.type != "mesh":
@@ -448,8 +446,6 @@ class SceneDocument:
         scene = parse_scene(self.data if data is None else data, path=self.path,
                             meshes=self.meshes, warnings=warnings)
         if self.imported is not None:
-            from dataclasses import replace
-
             scene = replace(scene, origin=self.imported)
         return scene
 
@@ -465,12 +461,12 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
         raise SceneError(path, ["no such scene file"])
     suffix = path.suffix.lower()
     if suffix == ".xml":
-        from compare.scene.import_xml import import_xml
+        from compare.scene.import_xml import import_xml  # noqa: PLC0415 - only .xml scenes need it, ~35 ms to import
 
         result = import_xml(path, options.params_dict, allow_outside=options.allow_outside)
         return SceneDocument(path, result.document, result.meshes, result)
     if suffix == ".obj":
-        from compare.scene.import_obj import import_obj, read_overlay
+        from compare.scene.import_obj import import_obj, read_overlay  # noqa: PLC0415 - only .obj scenes need it, ~20 ms to import
 
         result = import_obj(path, read_overlay(path), allow_outside=options.allow_outside)
         return SceneDocument(path, result.document, result.meshes, result)

@@ -71,10 +71,12 @@ from pathlib import Path
 
 import numpy as np
 
+from compare import backend
 from compare.scene.schema import SceneError
 
 __all__ = ["Node", "Property", "Reference", "ResolvedFile", "XMLDocument", "read_xml",
-           "OBJECT_TAGS", "PROPERTY_KINDS", "MAX_INCLUDE_DEPTH"]
+           "OBJECT_TAGS", "PROPERTY_KINDS", "MAX_INCLUDE_DEPTH", "MAX_ELEMENTS",
+           "MAX_FILES"]
 
 #: Element names of plugin objects (Mitsuba's object tags).
 OBJECT_TAGS = ("scene", "bsdf", "emitter", "film", "integrator", "medium", "phase", "rfilter",
@@ -86,6 +88,14 @@ _OTHER_TAGS = ("ref", "include", "alias", "default", "path")
 _TRANSFORM_OPS = ("translate", "rotate", "scale", "lookat", "matrix")
 #: Includes nested deeper than this are refused (Mitsuba's ``max_include_depth``).
 MAX_INCLUDE_DEPTH = 15
+#: A scene and everything it includes may hold at most this many elements, so
+#: that an include fan-out (a file including another twice, nested: 2^15
+#: copies) is refused at once instead of hanging; the largest scene of
+#: Mitsuba's own repositories holds a few thousand.
+MAX_ELEMENTS = 100_000
+#: ... and be read from at most this many files (includes counted each time
+#: they are read; Mitsuba's scenes include a few dozen at most).
+MAX_FILES = 1_000
 
 _FLOAT = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)\s*",
                     re.IGNORECASE)
@@ -271,6 +281,16 @@ class _Element:
 # Helpers
 # ----------------------------------------------------------------------------
 
+def _count(el: _Element) -> int:
+    """The number of elements in the tree under ``el``, ``el`` included."""
+    total, todo = 0, [el]
+    while todo:
+        node = todo.pop()
+        total += 1
+        todo.extend(node.children)
+    return total
+
+
 def _shown(top: str, folder: Path, path: Path) -> str:
     """``path`` (absolute) as messages show it: relative to the folder of the
     top file as the caller named it."""
@@ -355,6 +375,7 @@ class _Reader:
         self.cli = {f"${k}" for k in (params or {})}
         self.ids: dict[str, Node] = {}
         self.files: list[str] = []
+        self.elements = 0                    # read so far, in every file (MAX_ELEMENTS)
         self.search_paths: list[Path] = []
         self.defaults: list = []
         self.includes: list = []
@@ -369,8 +390,6 @@ class _Reader:
     def mi(self):
         """Mitsuba, for its transform arithmetic (imported on first use)."""
         if self._mi is None:
-            from compare import backend
-
             self._mi = backend.mitsuba()
         return self._mi
 
@@ -386,11 +405,19 @@ class _Reader:
         shown = self.top if first else self.shown(path)
         if len(ctx_chain) > MAX_INCLUDE_DEPTH:
             raise SceneError(shown, [f"includes nested deeper than {MAX_INCLUDE_DEPTH} files"])
+        if len(self.files) >= MAX_FILES:
+            raise SceneError(self.top, [f"the scene and its includes are read from more than "
+                                        f"{MAX_FILES} files (at {shown}): an include fan-out?"])
         try:
             data = path.read_bytes()
         except OSError as exc:
             raise SceneError(shown, [f"cannot be read ({exc.strerror})"]) from None
         root, comments = _parse_bytes(data, shown)
+        self.elements += _count(root)
+        if self.elements > MAX_ELEMENTS:
+            raise SceneError(self.top, [f"the scene and its includes hold more than "
+                                        f"{MAX_ELEMENTS} elements (at {shown}, after "
+                                        f"{len(self.files)} files): an include fan-out?"])
         self.files.append(shown)
         # the file's description: a comment before <scene> or before its first element
         # (not a section heading further down, like <!-- BSDFs -->)

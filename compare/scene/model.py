@@ -16,7 +16,11 @@ import numpy as np
 
 __all__ = ["Camera", "Material", "Shape", "PointLight", "SpotLight", "DirectionalLight", "AreaLight",
            "AmbientLight", "ConstantLight", "RenderSettings", "Scene", "rotation_matrix",
-           "transform_matrix", "rgb3"]
+           "transform_matrix", "rgb3", "DEFAULT_SHININESS"]
+
+#: The Phong exponent n of a material that gives none: a scene file's material
+#: (:mod:`compare.scene.load`) and the ``lc_phong`` plugin (:mod:`compare.shading.bsdf`).
+DEFAULT_SHININESS = 1.0
 
 
 # ----------------------------------------------------------------------------

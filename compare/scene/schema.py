@@ -19,6 +19,8 @@ import math
 
 import jsonschema
 
+from compare.scene.spectra import only_rgb_message
+
 __all__ = ["SceneError", "SCHEMA", "SHAPE_TYPES", "LIGHT_TYPES", "PHYSICAL_TYPES", "EXPOSURE_RANGE",
            "MITSUBA_BSDF_TYPES", "TEXTURE_TYPES",
            "UINT32_MAX", "INT32_MAX", "FLOAT32_MAX", "field_path", "nonfinite_numbers",
@@ -381,8 +383,6 @@ def _message(error: jsonschema.ValidationError) -> str:
     v = error.validator
     if (v in ("type", "anyOf") and isinstance(error.instance, dict)
             and any(k in error.instance for k in ("wavelengths", "colorchecker", "illuminant"))):
-        from compare.scene.spectra import only_rgb_message
-
         return only_rgb_message(where)
     if v == "anyOf" and isinstance(error.instance, dict) and "texture" in error.instance:
         # a texture table: what is wrong inside it, not the list of every alternative

@@ -45,7 +45,8 @@ in its place:
   wavelength range ``MI_CIE_MIN`` - ``MI_CIE_MAX``), the spectrum linearly
   interpolated onto it and zero outside its own range.
 - RGB: ``M_709 XYZ`` with ``M_709`` the XYZ -> RGB matrix of
-  ``colour.RGB_COLOURSPACES["ITU-R BT.709"]``; no chromatic adaptation.
+  ``colour.RGB_COLOURSPACES["ITU-R BT.709"]``
+  (:data:`compare.colorimetry.BT709_XYZ_TO_RGB`); no chromatic adaptation.
 - Emission: ``XYZ = sum S(λ) cmf(λ) / sum ȳ(λ)``, ``rgb = M_709 XYZ``. An
   equal-energy spectrum S = 1 has Y = 1. This is the normalisation Mitsuba 3's
   spectral film intends: its ``spectrum_to_xyz`` multiplies the CIE curves by
@@ -63,8 +64,7 @@ in its place:
 
 Luminance is the project's one luminance, Mitsuba's ``mi.luminance`` weights
 (0.212671, 0.715160, 0.072169) on linear Rec.709 (:data:`LUMINANCE_WEIGHTS`,
-the same numbers as ``compare.analysis.metrics.LUMINANCE_WEIGHTS``, which
-this stage may not import; a test keeps them equal). Because those weights
+:data:`compare.colorimetry.LUMINANCE_WEIGHTS`, as the metrics'). Because those weights
 are not exactly the Y row of colour-science's BT.709 matrix, the luminance of
 E = 1's RGB is 1.0000091, not 1: ``Y =`` scaling uses the project luminance,
 so it is exact in the project's terms.
@@ -103,6 +103,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
+
+from compare.colorimetry import BT709_XYZ_TO_RGB, LUMINANCE_WEIGHTS
 
 __all__ = [
     "Spectrum",
@@ -155,10 +157,6 @@ CIE_RANGE = (360.0, 830.0)
 #: Mitsuba 3's ``MI_CIE_Y_NORMALIZATION`` (include/mitsuba/core/spectrum.h): its
 #: spectral film's XYZ = MI_CIE_Y_NORMALIZATION x the integral of S against its CIE curves.
 MITSUBA_CIE_Y_NORMALIZATION = 1.0 / 106.7502593994140625
-#: Mitsuba's ``mi.luminance`` weights on linear Rec.709 (the project's luminance;
-#: equal to ``compare.analysis.metrics.LUMINANCE_WEIGHTS``).
-LUMINANCE_WEIGHTS = (0.212671, 0.715160, 0.072169)
-
 #: The colour-science dataset behind ``{ colorchecker = ... }``.
 COLORCHECKER_DATASET = "BabelColor Average"
 #: The 24 patch names in chart order (row by row from dark skin to black), as
@@ -173,7 +171,6 @@ COLORCHECKER_NAMES = (
 
 _FLOAT32_MAX = 3.4028234663852886e38
 _OBSERVER = "CIE 1931 2 Degree Standard Observer"
-_COLOURSPACE = "ITU-R BT.709"
 
 
 class SpectrumError(ValueError):
@@ -259,7 +256,7 @@ class Spectrum:
 @lru_cache(maxsize=None)
 def _observer():
     """(grid, cmf (N, 3), sum ȳ, M_709, M_709 XYZ_E(1)) on the 1 nm grid of CIE_RANGE."""
-    import colour
+    import colour  # noqa: PLC0415 - colour-science takes ~1.4 s to import; only spectral scenes need it
 
     cmfs = colour.MSDS_CMFS[_OBSERVER]
     grid = np.arange(CIE_RANGE[0], CIE_RANGE[1] + 0.5, 1.0)
@@ -269,7 +266,7 @@ def _observer():
     else:
         cmf = np.asarray(cmfs.values, dtype=np.float64)
     y_sum = float(cmf[:, 1].sum())
-    m709 = np.asarray(colour.RGB_COLOURSPACES[_COLOURSPACE].matrix_XYZ_to_RGB, dtype=np.float64)
+    m709 = BT709_XYZ_TO_RGB
     rgb_white_e = m709 @ (cmf.sum(axis=0) / y_sum)
     for a in (grid, cmf, m709, rgb_white_e):
         a.setflags(write=False)
@@ -278,7 +275,7 @@ def _observer():
 
 @lru_cache(maxsize=None)
 def _colorchecker(name: str) -> Spectrum:
-    import colour
+    import colour  # noqa: PLC0415 - colour-science takes ~1.4 s to import; only spectral scenes need it
 
     sd = colour.SDS_COLOURCHECKERS[COLORCHECKER_DATASET][name]
     return Spectrum(sd.wavelengths, sd.values, "reflectance", f"colorchecker {name!r}")
@@ -287,14 +284,14 @@ def _colorchecker(name: str) -> Spectrum:
 @lru_cache(maxsize=None)
 def illuminant_names() -> tuple:
     """The names ``{ illuminant = ... }`` accepts: colour-science's ``SDS_ILLUMINANTS``."""
-    import colour
+    import colour  # noqa: PLC0415 - colour-science takes ~1.4 s to import; only spectral scenes need it
 
     return tuple(colour.SDS_ILLUMINANTS.keys())
 
 
 @lru_cache(maxsize=None)
 def _illuminant(name: str):
-    import colour
+    import colour  # noqa: PLC0415 - colour-science takes ~1.4 s to import; only spectral scenes need it
 
     sd = colour.SDS_ILLUMINANTS[name]
     return np.asarray(sd.wavelengths, dtype=np.float64), np.asarray(sd.values, dtype=np.float64)
@@ -598,7 +595,7 @@ def predicted_delta_e(r: Spectrum, e: Spectrum) -> float:
     """CIEDE2000 between the two triples of :func:`rgb_error_prediction`, in
     CIELAB with the light's own white (its XYZ, scaled to Y = 1): the colour
     error an RGB renderer makes on a diffuse patch R under the light e."""
-    import colour
+    import colour  # noqa: PLC0415 - colour-science takes ~1.4 s to import; only spectral scenes need it
 
     m_inv = np.linalg.inv(_observer()[3])
     white = np.asarray(spectrum_xyz(e))

@@ -2,7 +2,7 @@
 
     f(wi, wo) = kd / pi + ks (n + 2) / (2 pi) max(0, r.wi)^n,  r = reflect(wo)
 
-(Lafortune & Willems 1994; DESIGN.md, "Radiometric conventions").  ``eval``
+(Lafortune & Willems 1994; docs/design.md#normalized-phong).  ``eval``
 calls :func:`compare.shading.phong.normalized_phong_brdf`, the very function the
 Phong renderer shades with, so the path tracer and the renderer use one
 material.
@@ -13,7 +13,8 @@ Parameters (``mi.load_dict``):
 ``kd``         diffuse albedo: float, [r, g, b], or any    0.5
                texture ({'type': 'rgb', 'value': [...]})
 ``ks``         specular coefficient, same forms            0
-``shininess``  Phong exponent n >= 0 (float)               10
+``shininess``  Phong exponent n >= 0 (float)               1 (a scene
+                                                           file's default)
 =============  ==========================================  ============
 
 With constant kd and ks, kd + ks <= 1 per channel is enforced (the normalized
@@ -46,6 +47,7 @@ import numpy as np
 
 from compare.shading import phong as pm
 from compare.backend import mitsuba, register_plugin
+from compare.scene.model import DEFAULT_SHININESS
 
 __all__ = ["PLUGIN_NAME", "register", "PhongBSDF"]
 
@@ -83,7 +85,7 @@ class PhongBSDF(mi.BSDF):
         mi.BSDF.__init__(self, props)
         self.kd = _texture(props, "kd", 0.5)
         self.ks = _texture(props, "ks", 0.0)
-        self.shininess = mi.Float(float(props.get("shininess", 10.0)))
+        self.shininess = mi.Float(float(props.get("shininess", DEFAULT_SHININESS)))
         self._check()
         self.m_components = [DIFFUSE | Flags.FrontSide, GLOSSY | Flags.FrontSide]
         self.m_flags = DIFFUSE | GLOSSY | Flags.FrontSide
@@ -184,7 +186,7 @@ class PhongBSDF(mi.BSDF):
         callback.put("ks", self.ks, mi.ParamFlags.Differentiable)
         callback.put("shininess", self.shininess, mi.ParamFlags.NonDifferentiable)
 
-    def parameters_changed(self, keys=[]):
+    def parameters_changed(self, keys=()):
         self._check()
 
     def to_string(self):

@@ -4,7 +4,8 @@ The Phong renderer (:mod:`compare.render.phong`) is handed a
 :class:`ShadingModel` and computes every radiometric term through it: Phong's
 light terms, the irradiance of point and directional lights, the emitter
 lobe of an area light's point light, the diffuse factor and the diffuse BRDF.
-:data:`TRUE` is DESIGN.md's model, built from :mod:`compare.shading.phong`.
+:data:`TRUE` is the model of docs/design.md#radiometric-conventions, built
+from :mod:`compare.shading.phong`.
 
 :data:`FAULTS` are deliberately wrong models. Validation renders with one of
 them to show that its statistical test rejects a wrong renderer: a fault is a
@@ -70,7 +71,7 @@ class ShadingModel:
         return pm.normalized_phong_brdf(kd, ks, shininess, n, l, v, diffuse_brdf=self.diffuse_brdf)
 
 
-#: DESIGN.md's model.
+#: The model of docs/design.md#radiometric-conventions.
 TRUE = ShadingModel()
 
 

@@ -19,7 +19,7 @@ two are not mixed in one call.  This module never imports Dr.Jit itself (so
 importing it does not start Mitsuba, see :mod:`compare.backend`): a Dr.Jit
 array can only exist once ``drjit`` is in ``sys.modules``.
 
-Conventions (DESIGN.md, "Radiometric conventions"):
+Conventions (docs/design.md#radiometric-conventions):
 
 * All direction vectors are unit length and point **away** from the surface
   point: ``l`` toward the light, ``v`` toward the eye, ``n`` the unit shading
@@ -128,11 +128,32 @@ def _clamped_power(dr, x, e):
 def reflect(l, n):
     """Mirror direction of ``l`` about ``n``: r = 2 (n.l) n - l.
 
-    Parameter ``l`` (vector, (..., 3) or mi.Vector3f): unit direction toward
-    the light, pointing away from the surface.
-    Parameter ``n`` (vector): unit shading normal.
-    Returns the unit vector r, pointing away from the surface when n.l > 0.
     No clamping: for l below the horizon r lies below it too.
+
+    Parameters
+    ----------
+    l : array_like, shape (..., 3), or mi.Vector3f
+        Unit direction toward the light, pointing away from the surface.
+    n : array_like, shape (..., 3), or mi.Vector3f
+        Unit shading normal.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), or mi.Vector3f
+        The unit vector r, pointing away from the surface when n.l > 0.
+
+    Examples
+    --------
+    With n = +z and l = (0.6, 0, 0.8): n.l = 0.8, r = 1.6 n - l = (-0.6, 0, 0.8).
+
+    >>> reflect([0.6, 0.0, 0.8], [0.0, 0.0, 1.0]).tolist()
+    [-0.6, 0.0, 0.8]
+
+    Below the horizon (n.l = -0.8) the mirror direction is below it too,
+    r = -1.6 n - l = (-0.6, 0, -0.8):
+
+    >>> float(reflect([0.6, 0.0, -0.8], [0.0, 0.0, 1.0])[2])
+    -0.8
     """
     dr = _drjit(l, n)
     if dr is None:
@@ -143,16 +164,45 @@ def reflect(l, n):
 def refract(d, n, ior):
     """Whitted's transmitted direction of a ray crossing a surface (Snell's law, no Fresnel).
 
-    Parameter ``d`` (vector, (..., 3) or mi.Vector3f): unit direction the ray
-    travels (toward the surface, unlike ``l`` and ``v``).
-    Parameter ``n`` (vector): unit normal of the surface's front face (either
-    side of ``d``); the ray enters when d.n < 0 and leaves when d.n > 0.
-    Parameter ``ior`` (scalar or array): the surface's index of refraction
-    relative to the front side; eta = 1 / ior entering, ior leaving.
-    Returns ``(t, tir)``: the unit direction after the surface and whether
-    it was total internal reflection. With n_f the normal turned against d,
-    cos_i = -d.n_f and k = 1 - eta^2 (1 - cos_i^2): t = eta d + (eta cos_i -
-    sqrt(k)) n_f, or, where k < 0, the mirror direction d + 2 cos_i n_f.
+    With n_f the normal turned against d, cos_i = -d.n_f and
+    k = 1 - eta^2 (1 - cos_i^2): t = eta d + (eta cos_i - sqrt(k)) n_f, or,
+    where k < 0 (total internal reflection), the mirror direction d + 2 cos_i n_f.
+
+    Parameters
+    ----------
+    d : array_like, shape (..., 3), or mi.Vector3f
+        Unit direction the ray travels (toward the surface, unlike ``l`` and ``v``).
+    n : array_like, shape (..., 3), or mi.Vector3f
+        Unit normal of the surface's front face (either side of ``d``); the
+        ray enters when d.n < 0 and leaves when d.n > 0.
+    ior : float or array
+        The surface's index of refraction relative to the front side;
+        eta = 1 / ior entering, ior leaving.
+
+    Returns
+    -------
+    t : numpy.ndarray, shape (..., 3), or mi.Vector3f
+        The unit direction after the surface.
+    tir : numpy.ndarray of bool, shape (...), or mi.Bool
+        Whether it was total internal reflection.
+
+    Examples
+    --------
+    Entering glass (ior 1.5) at 30 degrees: sin(theta_t) = sin(30) / 1.5 = 1/3,
+    the tangential component of t.
+
+    >>> d = [math.sin(math.radians(30)), 0.0, -math.cos(math.radians(30))]
+    >>> t, tir = refract(d, [0.0, 0.0, 1.0], 1.5)
+    >>> round(float(t[0]), 6), bool(tir)
+    (0.333333, False)
+
+    Leaving it at 60 degrees: k = 1 - 1.5^2 (1 - 0.5^2) = -0.6875 < 0, so the
+    ray is mirrored back inside, d + 2 cos_i n_f = (0.866, 0, -0.5).
+
+    >>> d = [math.sin(math.radians(60)), 0.0, 0.5]
+    >>> t, tir = refract(d, [0.0, 0.0, 1.0], 1.5)
+    >>> [round(float(x), 4) for x in t], bool(tir)
+    ([0.866, 0.0, -0.5], True)
     """
     dr = _drjit(d, n)
     if dr is None:
@@ -174,10 +224,26 @@ def refract(d, n, ior):
 def halfway(l, v):
     """Blinn's half vector h = (l + v) / |l + v|.
 
-    Parameters ``l``, ``v`` (vector): unit directions toward the light and
-    toward the eye, both pointing away from the surface.
-    Returns the unit vector h; where l = -v (|l + v| = 0) the zero vector, so
-    that n.h = 0 there and no highlight results.
+    Parameters
+    ----------
+    l, v : array_like, shape (..., 3), or mi.Vector3f
+        Unit directions toward the light and toward the eye, both pointing
+        away from the surface.
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 3), or mi.Vector3f
+        The unit vector h; where l = -v (|l + v| = 0) the zero vector, so
+        that n.h = 0 there and no highlight results.
+
+    Examples
+    --------
+    l = (0.6, 0, 0.8) and its mirror image v = (-0.6, 0, 0.8): l + v = (0, 0, 1.6).
+
+    >>> halfway([0.6, 0.0, 0.8], [-0.6, 0.0, 0.8]).tolist()
+    [0.0, 0.0, 1.0]
+    >>> halfway([1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]).tolist()
+    [0.0, 0.0, 0.0]
     """
     dr = _drjit(l, v)
     if dr is None:
@@ -196,10 +262,27 @@ def halfway(l, v):
 def lambert(kd, cos_theta):
     """Classic diffuse factor kd max(0, cos_theta) (dimensionless).
 
-    Parameter ``kd`` (RGB or float, 0..1): diffuse coefficient.
-    Parameter ``cos_theta`` (scalar per point): n.l, clamped to 0.
     Multiplied by Phong's light term I_i (W/(m^2 sr)) it is the reflected
     radiance, equal to ``lambert_brdf(kd) * E``.
+
+    Parameters
+    ----------
+    kd : float or RGB array
+        Diffuse coefficient, 0..1.
+    cos_theta : float or array, one value per point
+        n.l, clamped to 0.
+
+    Returns
+    -------
+    float or array
+        kd max(0, n.l).
+
+    Examples
+    --------
+    >>> float(lambert(0.5, 0.8))
+    0.4
+    >>> float(lambert(0.5, -0.3))
+    0.0
     """
     dr = _drjit(kd, cos_theta)
     return kd * _max0(dr, cos_theta)
@@ -208,7 +291,22 @@ def lambert(kd, cos_theta):
 def lambert_brdf(kd):
     """Lambertian BRDF kd / pi (1/sr): L = kd / pi * E, E in W/m^2.
 
-    Parameter ``kd`` (RGB or float, 0..1): diffuse albedo.
+    Parameters
+    ----------
+    kd : float or RGB array
+        Diffuse albedo, 0..1.
+
+    Returns
+    -------
+    float or array
+        kd / pi, in 1/sr.
+
+    Examples
+    --------
+    >>> lambert_brdf(math.pi)
+    1.0
+    >>> round(lambert_brdf(0.5), 6)
+    0.159155
     """
     return kd * INV_PI
 
@@ -216,10 +314,29 @@ def lambert_brdf(kd):
 def phong_specular(ks, r_dot_v, shininess):
     """Phong's specular factor ks max(0, r.v)^n (dimensionless).
 
-    Parameter ``ks`` (RGB or float, 0..1): specular coefficient.
-    Parameter ``r_dot_v`` (scalar per point): cosine between the mirror
-    direction r = reflect(l, n) and v; 0 wherever r.v <= 0.
-    Parameter ``shininess`` (float >= 0): Phong exponent n.
+    Parameters
+    ----------
+    ks : float or RGB array
+        Specular coefficient, 0..1.
+    r_dot_v : float or array, one value per point
+        Cosine between the mirror direction r = reflect(l, n) and v; the
+        factor is 0 wherever r.v <= 0, also for n = 0 (no 0^0 = 1).
+    shininess : float >= 0
+        Phong exponent n.
+
+    Returns
+    -------
+    float or array
+        ks max(0, r.v)^n.
+
+    Examples
+    --------
+    0.5 * 0.5^2 = 0.125; nothing where r.v <= 0, whatever the exponent:
+
+    >>> float(phong_specular(0.5, 0.5, 2.0))
+    0.125
+    >>> float(phong_specular(0.5, -0.5, 2.0)), float(phong_specular(1.0, 0.0, 0.0))
+    (0.0, 0.0)
     """
     dr = _drjit(ks, r_dot_v, shininess)
     return ks * _clamped_power(dr, r_dot_v, shininess)
@@ -228,8 +345,26 @@ def phong_specular(ks, r_dot_v, shininess):
 def blinn_specular(ks, n_dot_h, shininess):
     """Blinn's specular factor ks max(0, n.h)^n (dimensionless).
 
-    Parameter ``n_dot_h`` (scalar per point): cosine between the normal and
-    h = halfway(l, v); 0 wherever n.h <= 0.  Others as :func:`phong_specular`.
+    Parameters
+    ----------
+    ks : float or RGB array
+        Specular coefficient, 0..1.
+    n_dot_h : float or array, one value per point
+        Cosine between the normal and h = halfway(l, v); 0 wherever n.h <= 0.
+    shininess : float >= 0
+        Blinn exponent n.
+
+    Returns
+    -------
+    float or array
+        ks max(0, n.h)^n, as :func:`phong_specular`.
+
+    Examples
+    --------
+    0.4 * 0.5^3 = 0.05:
+
+    >>> float(blinn_specular(0.4, 0.5, 3.0))
+    0.05
     """
     return phong_specular(ks, n_dot_h, shininess)
 
@@ -238,8 +373,28 @@ def normalized_phong_lobe(ks, r_dot_v, shininess):
     """Energy-normalized Phong lobe ks (n + 2) / (2 pi) max(0, r.v)^n (1/sr).
 
     The specular half of :func:`normalized_phong_brdf`; its cosine-weighted
-    integral is ks at normal incidence and less elsewhere.  Arguments as
-    :func:`phong_specular`.
+    integral is ks at normal incidence and less elsewhere.
+
+    Parameters
+    ----------
+    ks : float or RGB array
+        Specular coefficient, 0..1.
+    r_dot_v : float or array, one value per point
+        Cosine between r = reflect(l, n) and v; 0 wherever r.v <= 0.
+    shininess : float >= 0
+        Phong exponent n.
+
+    Returns
+    -------
+    float or array
+        The lobe's value in 1/sr.
+
+    Examples
+    --------
+    At the mirror direction (r.v = 1) with n = 2: (2 + 2) / (2 pi) = 2 / pi.
+
+    >>> round(float(normalized_phong_lobe(1.0, 1.0, 2.0)), 6)
+    0.63662
     """
     dr = _drjit(ks, r_dot_v, shininess)
     return ks * ((shininess + 2.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, shininess)
@@ -250,15 +405,41 @@ def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
 
         f = kd / pi + ks (n + 2) / (2 pi) max(0, r.v)^n,  r = 2 (n.l) n - l
 
-    Parameters ``kd``, ``ks`` (RGB (3,)/(..., 3)/mi.Color3f, or float):
-    coefficients, kd + ks <= 1 per channel for energy conservation (see
-    :func:`check_normalized_coefficients`).  ``shininess`` (float >= 0): n.
-    ``n``, ``l``, ``v`` (unit vectors (..., 3) / mi.Vector3f, pointing away
-    from the surface): normal, toward the light, toward the eye.
-    Returns f (RGB, 1/sr), one-sided: 0 where n.l <= 0 or n.v <= 0.
     The reflected radiance is ``f * E`` with E = I max(0, n.l) / r^2.
-    ``diffuse_brdf``: the diffuse half's function (default
-    :func:`lambert_brdf`; :mod:`compare.shading.model` passes its own).
+
+    Parameters
+    ----------
+    kd, ks : float or RGB array ((3,), (..., 3), mi.Color3f)
+        Coefficients, kd + ks <= 1 per channel for energy conservation
+        (see :func:`check_normalized_coefficients`).
+    shininess : float >= 0
+        Phong exponent n.
+    n, l, v : array_like, shape (..., 3), or mi.Vector3f
+        Unit vectors pointing away from the surface: normal, toward the
+        light, toward the eye.
+    diffuse_brdf : callable, optional
+        The diffuse half's function (default :func:`lambert_brdf`;
+        :mod:`compare.shading.model` passes its own).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 1) or (..., 3), or mi.Color3f
+        f in 1/sr, one-sided: 0 where n.l <= 0 or n.v <= 0.
+
+    Examples
+    --------
+    The eye at the light's mirror direction (r.v = 1), kd = ks = 0.5, n = 10:
+    f = 0.5 / pi + 0.5 * 12 / (2 pi) = 3.5 / pi = 1.114085.
+
+    >>> z = np.array([0.0, 0.0, 1.0])
+    >>> l, v = np.array([0.6, 0.0, 0.8]), np.array([-0.6, 0.0, 0.8])
+    >>> np.round(normalized_phong_brdf(0.5, 0.5, 10.0, z, l, v), 6).tolist()
+    [1.114085]
+
+    The eye below the surface sees nothing (a signed zero, 0 (n.l) (n.v)):
+
+    >>> bool(normalized_phong_brdf(0.5, 0.5, 10.0, z, l, -v)[0] == 0.0)
+    True
     """
     dr = _drjit(kd, ks, shininess, n, l, v)
     n_dot_l = _dot(dr, n, l)
@@ -273,9 +454,24 @@ def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
 def ambient(ia, ka):
     """Ambient radiance Ia ka, in W/(m^2 sr).
 
-    Parameter ``ia`` (RGB or float, W/(m^2 sr)): ambient intensity.
-    Parameter ``ka`` (RGB or float, 0..1): ambient coefficient (the project
-    defaults it to kd).
+    Parameters
+    ----------
+    ia : float or RGB array
+        Ambient intensity Ia, W/(m^2 sr).
+    ka : float or RGB array
+        Ambient coefficient, 0..1 (the project defaults it to kd).
+
+    Returns
+    -------
+    float or array
+        Ia ka, W/(m^2 sr).
+
+    Examples
+    --------
+    >>> ambient(0.1, 0.5)
+    0.05
+    >>> ambient(np.array([0.2, 0.2, 0.2]), np.array([1.0, 0.5, 0.0])).tolist()
+    [0.2, 0.1, 0.0]
     """
     return ia * ka
 
@@ -296,20 +492,66 @@ def classic_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
 
         L_i = I_i [kd max(0, n.l) + ks max(0, r.v)^n],  r = reflect(l, n)
 
-    with no specular term where n.l <= 0.  ``light_term`` I_i (W/(m^2 sr),
-    RGB or scalar per point) is :func:`point_light_term` or
-    :func:`directional_light_term`; shadowing is the caller's business.
-    Other arguments as :func:`normalized_phong_brdf` (unit vectors pointing
-    away from the surface).  Not energy-conserving, and not one-sided in v:
-    add :func:`ambient` and sum over lights for the full model.
-    ``diffuse``: the diffuse factor's function (default :func:`lambert`;
-    :mod:`compare.shading.model` passes its own).
+    with no specular term where n.l <= 0. Shadowing is the caller's business.
+    Not energy-conserving, and not one-sided in v: add :func:`ambient` and
+    sum over lights for the full model.
+
+    Parameters
+    ----------
+    kd, ks : float or RGB array
+        Diffuse and specular coefficients.
+    shininess : float >= 0
+        Phong exponent n.
+    n, l, v : array_like, shape (..., 3), or mi.Vector3f
+        Unit vectors pointing away from the surface: normal, toward the
+        light, toward the eye.
+    light_term : float or array
+        I_i (W/(m^2 sr), RGB or one value per point):
+        :func:`point_light_term` or :func:`directional_light_term`.
+    diffuse : callable, optional
+        The diffuse factor's function (default :func:`lambert`;
+        :mod:`compare.shading.model` passes its own).
+
+    Returns
+    -------
+    numpy.ndarray, shape (..., 1) or (..., 3), or mi.Color3f
+        L_i in W/(m^2 sr).
+
+    Examples
+    --------
+    n = +z, l = (0.6, 0, 0.8) (n.l = 0.8), the eye overhead: r = (-0.6, 0, 0.8),
+    r.v = 0.8. With kd = 0.5, ks = 0.25, n = 2, I_i = 2:
+    L = 2 (0.5 * 0.8 + 0.25 * 0.8^2) = 2 (0.4 + 0.16) = 1.12.
+
+    >>> z, l = np.array([0.0, 0.0, 1.0]), np.array([0.6, 0.0, 0.8])
+    >>> classic_phong(0.5, 0.25, 2.0, z, l, z, 2.0).tolist()
+    [1.12]
+
+    The eye at the mirror direction (r.v = 1), n = 1: 2 (0.4 + 0.25) = 1.3.
+
+    >>> classic_phong(0.5, 0.25, 1.0, z, l, np.array([-0.6, 0.0, 0.8]), 2.0).tolist()
+    [1.3]
     """
     return _classic(kd, ks, shininess, n, l, v, light_term, blinn=False, diffuse=diffuse)
 
 
 def blinn_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
-    """As :func:`classic_phong` with (r.v) replaced by (n.h), h = halfway(l, v)."""
+    """As :func:`classic_phong` with (r.v) replaced by (n.h), h = halfway(l, v).
+
+        L_i = I_i [kd max(0, n.l) + ks max(0, n.h)^n]
+
+    Parameters and return value as :func:`classic_phong`.
+
+    Examples
+    --------
+    The geometry of :func:`classic_phong`'s first example: l + v = (0.6, 0, 1.8),
+    n.h = 1.8 / sqrt(3.6) = 3 / sqrt(10), (n.h)^2 = 0.9:
+    L = 2 (0.5 * 0.8 + 0.25 * 0.9) = 2 (0.4 + 0.225) = 1.25.
+
+    >>> z, l = np.array([0.0, 0.0, 1.0]), np.array([0.6, 0.0, 0.8])
+    >>> blinn_phong(0.5, 0.25, 2.0, z, l, z, 2.0).tolist()
+    [1.25]
+    """
     return _classic(kd, ks, shininess, n, l, v, light_term, blinn=True, diffuse=diffuse)
 
 
@@ -320,8 +562,24 @@ def blinn_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
 def point_light_term(intensity, distance):
     """Phong's light term of a point light, I_i = I / (pi r^2), W/(m^2 sr).
 
-    Parameter ``intensity`` (RGB or float, W/sr): radiant intensity I toward
-    the shaded point.  Parameter ``distance`` (scalar per point, m): r > 0.
+    Parameters
+    ----------
+    intensity : float or RGB array
+        Radiant intensity I toward the shaded point, W/sr.
+    distance : float or array, one value per point
+        r > 0, m.
+
+    Returns
+    -------
+    float or array
+        I_i in W/(m^2 sr).
+
+    Examples
+    --------
+    I = pi W/sr at 2 m: pi / (pi * 4) = 0.25.
+
+    >>> point_light_term(math.pi, 2.0)
+    0.25
     """
     return intensity * INV_PI / (distance * distance)
 
@@ -337,11 +595,32 @@ def attenuated_light_term(intensity, distance, attenuation):
 
         I_i = I / (pi (kc + kl d + kq d^2))
 
-    replacing the inverse square of :func:`point_light_term` (DESIGN.md's
-    1/pi convention kept). ``intensity`` (RGB or float, W/sr) toward the
-    shaded point, ``distance`` d (scalar per point, m, > 0), ``attenuation``
-    (kc, kl, kq) >= 0, not all 0. Not physical unless (0, 0, 1), which gives
-    the inverse square bit for bit.
+    replacing the inverse square of :func:`point_light_term` (the 1/pi
+    convention of docs/design.md#phongs-light-term kept). Not physical
+    unless (0, 0, 1), which gives the inverse square bit for bit.
+
+    Parameters
+    ----------
+    intensity : float or RGB array
+        Radiant intensity I toward the shaded point, W/sr.
+    distance : float or array, one value per point
+        d > 0, m.
+    attenuation : (kc, kl, kq)
+        Python floats >= 0, not all 0.
+
+    Returns
+    -------
+    float or array
+        I_i in W/(m^2 sr).
+
+    Examples
+    --------
+    (kc, kl, kq) = (1, 0.5, 0.25) at d = 2: 1 + 1 + 1 = 3, so I = 3 pi gives 1.
+
+    >>> round(attenuated_light_term(3.0 * math.pi, 2.0, (1.0, 0.5, 0.25)), 12)
+    1.0
+    >>> attenuated_light_term(2.0, 3.0, (0, 0, 1)) == point_light_term(2.0, 3.0)
+    True
     """
     return intensity * INV_PI / _attenuation_denominator(distance, attenuation)
 
@@ -349,8 +628,30 @@ def attenuated_light_term(intensity, distance, attenuation):
 def attenuated_irradiance(intensity, cos_theta, distance, attenuation):
     """Irradiance with OpenGL's attenuation, E = I max(0, cos_theta) / (kc + kl d + kq d^2), W/m^2.
 
-    As :func:`point_irradiance` with the inverse square replaced; arguments
-    as :func:`attenuated_light_term`.
+    As :func:`point_irradiance` with the inverse square replaced.
+
+    Parameters
+    ----------
+    intensity : float or RGB array
+        Radiant intensity I toward the shaded point, W/sr.
+    cos_theta : float or array, one value per point
+        n.l at the shaded point, clamped to 0.
+    distance : float or array
+        d > 0, m.
+    attenuation : (kc, kl, kq)
+        As :func:`attenuated_light_term`.
+
+    Returns
+    -------
+    float or array
+        E in W/m^2.
+
+    Examples
+    --------
+    I = 2, n.l = 0.5, d = 2, (1, 0.5, 0.25): 2 * 0.5 / 3 = 1/3.
+
+    >>> round(float(attenuated_irradiance(2.0, 0.5, 2.0, (1.0, 0.5, 0.25))), 6)
+    0.333333
     """
     dr = _drjit(intensity, cos_theta, distance)
     return intensity * _max0(dr, cos_theta) / _attenuation_denominator(distance, attenuation)
@@ -366,11 +667,30 @@ def spot_falloff_mitsuba(cos_gamma, cutoff_angle, beam_width):
     linear in the angle across the transition band (Mitsuba's
     ``falloff_curve``: 1 where cos(gamma) >= cos(beam_width), 0 where
     cos(gamma) <= cos(cutoff), else the ramp with gamma = acos(cos(gamma))).
-    ``cos_gamma`` (scalar per point) = a.w, a the spot's unit axis (the
-    direction it points) and w the unit direction from the light toward the
-    receiver (w = -l). ``cutoff_angle``, ``beam_width``: radians,
-    0 < beam_width <= cutoff_angle <= pi / 2 (Python floats). The spot's
-    intensity toward w is I f, I the peak on the axis.
+    The spot's intensity toward w is I f, I the peak on the axis.
+
+    Parameters
+    ----------
+    cos_gamma : float or array, one value per point
+        a.w, a the spot's unit axis (the direction it points) and w the unit
+        direction from the light toward the receiver (w = -l).
+    cutoff_angle, beam_width : float
+        Radians, 0 < beam_width <= cutoff_angle <= pi / 2 (Python floats).
+
+    Returns
+    -------
+    float or array
+        f(gamma).
+
+    Examples
+    --------
+    Cutoff 30 degrees, beam 20: 1 on the axis, halfway down the ramp at 25
+    degrees, 0 beyond the cutoff.
+
+    >>> cutoff, beam = math.radians(30), math.radians(20)
+    >>> [round(float(spot_falloff_mitsuba(math.cos(math.radians(g)), cutoff, beam)), 6)
+    ...  for g in (0, 25, 35)]
+    [1.0, 0.5, 0.0]
     """
     dr = _drjit(cos_gamma)
     cos_beam, cos_cutoff = math.cos(beam_width), math.cos(cutoff_angle)
@@ -389,10 +709,33 @@ def spot_falloff_opengl(cos_gamma, cutoff_angle, exponent):
 
         f = max(0, cos gamma)^e   where gamma < cutoff (cos gamma > cos cutoff), else 0
 
-    ``cos_gamma`` = a.w as :func:`spot_falloff_mitsuba` (a the unit spot axis,
-    w the unit direction from the light toward the receiver); ``cutoff_angle``
-    in radians (0, pi / 2]; ``exponent`` e >= 0 (``GL_SPOT_EXPONENT``; e = 0
-    gives a hard-edged uniform cone). The peak intensity I is on the axis.
+    The peak intensity I is on the axis.
+
+    Parameters
+    ----------
+    cos_gamma : float or array, one value per point
+        a.w as :func:`spot_falloff_mitsuba` (a the unit spot axis, w the unit
+        direction from the light toward the receiver).
+    cutoff_angle : float
+        Radians, (0, pi / 2].
+    exponent : float
+        e >= 0 (``GL_SPOT_EXPONENT``; e = 0 gives a hard-edged uniform cone).
+
+    Returns
+    -------
+    float or array
+        f(gamma).
+
+    Examples
+    --------
+    gamma = 60 degrees (cos 0.5), e = 2, cutoff 70 degrees: 0.5^2 = 0.25;
+    gamma = 80 degrees is beyond the cutoff.
+
+    >>> cutoff = math.radians(70)
+    >>> float(spot_falloff_opengl(0.5, cutoff, 2.0))
+    0.25
+    >>> float(spot_falloff_opengl(math.cos(math.radians(80)), cutoff, 2.0))
+    0.0
     """
     dr = _drjit(cos_gamma)
     inside = cos_gamma > math.cos(cutoff_angle)
@@ -402,7 +745,20 @@ def spot_falloff_opengl(cos_gamma, cutoff_angle, exponent):
 def directional_light_term(irradiance):
     """Phong's light term of a directional light, I_i = E0 / pi, W/(m^2 sr).
 
-    Parameter ``irradiance`` (RGB or float, W/m^2): E0 on a surface facing it.
+    Parameters
+    ----------
+    irradiance : float or RGB array
+        E0 on a surface facing the light, W/m^2.
+
+    Returns
+    -------
+    float or array
+        I_i in W/(m^2 sr).
+
+    Examples
+    --------
+    >>> directional_light_term(math.pi)
+    1.0
     """
     return irradiance * INV_PI
 
@@ -410,8 +766,26 @@ def directional_light_term(irradiance):
 def point_irradiance(intensity, cos_theta, distance):
     """Irradiance from a point light, E = I max(0, cos_theta) / r^2, W/m^2.
 
-    Parameter ``intensity`` (RGB or float, W/sr).  ``cos_theta``: n.l at the
-    shaded point.  ``distance`` (m): r > 0.
+    Parameters
+    ----------
+    intensity : float or RGB array
+        Radiant intensity I, W/sr.
+    cos_theta : float or array, one value per point
+        n.l at the shaded point, clamped to 0.
+    distance : float or array
+        r > 0, m.
+
+    Returns
+    -------
+    float or array
+        E in W/m^2.
+
+    Examples
+    --------
+    8 W/sr at 2 m, 60 degrees off the normal: 8 * 0.5 / 4 = 1.
+
+    >>> float(point_irradiance(8.0, 0.5, 2.0))
+    1.0
     """
     dr = _drjit(intensity, cos_theta, distance)
     return intensity * _max0(dr, cos_theta) / (distance * distance)
@@ -420,9 +794,23 @@ def point_irradiance(intensity, cos_theta, distance):
 def directional_irradiance(irradiance, cos_theta):
     """Irradiance from a directional light, E = E0 max(0, cos_theta), W/m^2.
 
-    Parameter ``irradiance`` (RGB or float, W/m^2): E0 on a surface facing
-    the light.  ``cos_theta``: n.l at the shaded point, l toward the light
-    (against the light's direction of travel).
+    Parameters
+    ----------
+    irradiance : float or RGB array
+        E0 on a surface facing the light, W/m^2.
+    cos_theta : float or array, one value per point
+        n.l at the shaded point, l toward the light (against the light's
+        direction of travel), clamped to 0.
+
+    Returns
+    -------
+    float or array
+        E in W/m^2.
+
+    Examples
+    --------
+    >>> float(directional_irradiance(2.0, 0.25)), float(directional_irradiance(2.0, -0.3))
+    (0.5, 0.0)
     """
     dr = _drjit(irradiance, cos_theta)
     return irradiance * _max0(dr, cos_theta)
@@ -431,11 +819,25 @@ def directional_irradiance(irradiance, cos_theta):
 def emitter_lobe(cos_emitter):
     """Angular factor of a small one-sided flat emitter, max(0, ne.w) (dimensionless).
 
-    ``cos_emitter`` = ne.w, ne the emitter's unit normal (the side that
-    emits) and w the unit direction from the emitter toward the receiver.
     A flat emitter of radiance Le and area A then has the radiant intensity
-    I(w) = Le A max(0, ne.w) in W/sr (DESIGN.md, the ``center`` strategy):
-    no light behind it.
+    I(w) = Le A max(0, ne.w) in W/sr (docs/design.md#area-lights, the
+    ``center`` strategy): no light behind it.
+
+    Parameters
+    ----------
+    cos_emitter : float or array, one value per point
+        ne.w, ne the emitter's unit normal (the side that emits) and w the
+        unit direction from the emitter toward the receiver.
+
+    Returns
+    -------
+    float or array
+        max(0, ne.w).
+
+    Examples
+    --------
+    >>> float(emitter_lobe(0.5)), float(emitter_lobe(-0.5))
+    (0.5, 0.0)
     """
     dr = _drjit(cos_emitter)
     return _max0(dr, cos_emitter)
@@ -444,10 +846,33 @@ def emitter_lobe(cos_emitter):
 def check_normalized_coefficients(kd, ks, shininess, *, tolerance=1e-6):
     """Refuse coefficients the normalized BRDF cannot take (numpy / floats).
 
-    ``kd``, ``ks``: RGB (3,) or floats in [0, 1] with kd + ks <= 1 per channel
-    (DESIGN.md: above that the normalized BRDF creates energy);
-    ``shininess`` >= 0.  Raises ``ValueError`` naming the offending value;
-    returns None.
+    Parameters
+    ----------
+    kd, ks : float or RGB array (3,)
+        In [0, 1] with kd + ks <= 1 per channel
+        (docs/design.md#energy-conservation: above that the normalized BRDF
+        creates energy).
+    shininess : float
+        >= 0 and finite.
+    tolerance : float, optional
+        How far above 1 kd + ks may be (float rounding).
+
+    Returns
+    -------
+    None
+
+    Raises
+    ------
+    ValueError
+        Naming the offending value.
+
+    Examples
+    --------
+    >>> check_normalized_coefficients([0.5, 0.4, 0.2], 0.5, 20.0)
+    >>> check_normalized_coefficients(0.7, 0.4, 20.0)
+    Traceback (most recent call last):
+    ...
+    ValueError: kd + ks = 1.1 exceeds 1: the normalized Phong BRDF would reflect more energy than it receives (allowed only in classic mode)
     """
     kd, ks = _np(kd), _np(ks)
     if not (np.all(np.isfinite(kd)) and np.all((kd >= 0.0) & (kd <= 1.0))):
@@ -467,10 +892,7 @@ def directional_albedo(kd, ks, shininess, cos_theta_v, *, n_alpha=2000, n_phi=40
 
         rho(v) = integral over the hemisphere of f(l, v) max(0, n.l) dl
 
-    Parameters ``kd``, ``ks`` (float or RGB (3,)), ``shininess`` (float >= 0),
-    ``cos_theta_v`` (float in (0, 1]): n.v of the viewing direction.
-    Returns rho (dimensionless, shape of kd + ks), float64.  For kd + ks <= 1
-    it is <= 1; it equals kd + ks at normal incidence.
+    For kd + ks <= 1 it is <= 1; it equals kd + ks at normal incidence.
 
     Midpoint rule on a (alpha, phi) grid about r = reflect(v, n), alpha in
     [0, pi] (the whole sphere, so the cut at the horizon is taken by the
@@ -478,6 +900,32 @@ def directional_albedo(kd, ks, shininess, cos_theta_v, *, n_alpha=2000, n_phi=40
     continuous (f cos -> 0 at the horizon); the error grows like
     n / n_alpha^2: with the defaults about 1e-4 at n = 1000 (whose lobe,
     ~1/sqrt(n) rad wide, spans ~20 alpha steps), 1e-6 at n = 10.
+
+    Parameters
+    ----------
+    kd, ks : float or RGB array (3,)
+        The BRDF's coefficients.
+    shininess : float >= 0
+        Phong exponent n.
+    cos_theta_v : float in (0, 1]
+        n.v of the viewing direction.
+    n_alpha, n_phi : int, optional
+        The quadrature grid.
+
+    Returns
+    -------
+    float or numpy.ndarray
+        rho (dimensionless, the shape of kd + ks), float64.
+
+    Examples
+    --------
+    At normal incidence the albedo is kd + ks; a Lambertian surface keeps kd
+    at every angle.
+
+    >>> round(float(directional_albedo(0.3, 0.6, 100.0, 1.0)), 3)
+    0.9
+    >>> round(float(directional_albedo(0.5, 0.0, 10.0, 0.5)), 4)
+    0.5
     """
     cos_v = float(cos_theta_v)
     sin_v = math.sqrt(max(0.0, 1.0 - cos_v * cos_v))

@@ -78,6 +78,16 @@ def test03_pass_layout_is_pass_plan(w, h, spp):
     assert pass_layout(w, h, spp) == (max(plan) * w * h, len(plan))
 
 
+def test03_pass_layout_asks_pass_plan(monkeypatch):
+    """The budget plans no passes of its own: it reads passes.pass_plan, whatever
+    that plans (here a stand-in of 3 passes of 2 spp)."""
+    from compare.render import passes
+
+    assert budget.pass_plan is passes.pass_plan
+    monkeypatch.setattr(budget, "pass_plan", lambda w, h, spp: passes.PassPlan(2, 3, 0))
+    assert pass_layout(10, 10, 6) == (200, 3)
+
+
 def test04_pass_layout_of_a_huge_render_is_arithmetic():
     """No plan list: 16384^2 at 2^32 - 1 spp is 2^32 - 1 passes of one spp."""
     assert pass_layout(16384, 16384, 2**32 - 1) == (16384 * 16384, 2**32 - 1)
@@ -123,7 +133,7 @@ def test08_comparison_at_final_quality_is_larger():
     tiny, preview, final = (estimate_comparison_bytes(scene, q) for q in ("tiny", "preview", "final"))
     assert tiny.total < preview.total < final.total
     assert "quality final" in final.subject and "Phong pass of 81 channels" in final.subject
-    with pytest.raises(ValueError, match="unknown quality"):
+    with pytest.raises(ValueError, match="quality: found .huge., expected one of"):
         estimate_comparison_bytes(scene, "huge")
 
 

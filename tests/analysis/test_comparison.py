@@ -6,7 +6,8 @@ import pytest
 from compare.render.cache import Cache
 from compare.analysis.comparison import QUALITIES, compare_scene, scaled_scene
 from compare.scene import load_scene
-from compare.analysis.sweep import parse_sweep, run_sweep, set_field
+from compare.analysis.sweep import parse_sweep, set_field
+from compare.pipeline import run_sweep
 
 from tests.conftest import SCENES
 

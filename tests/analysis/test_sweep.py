@@ -15,6 +15,7 @@ from compare import cli
 from compare.analysis import sweep
 from compare.analysis.attribution import STEPS
 from compare.analysis.sweep import MAX_POINTS, parse_sweep, sweep_estimate, sweep_values
+from compare.pipeline import run_sweep, tasks as pipeline_tasks
 from compare.scene import SceneError
 
 from tests.conftest import SCENES
@@ -152,7 +153,7 @@ def test09_estimate_reads_the_smallest_and_largest_values_only(monkeypatch):
     assert sorted(seen) == [8, 4096]
     assert e.subject.startswith("1000 values of camera.width, at most at camera.width = 4096: "
                                 "4096 x 96 at 64 spp")
-    assert e.total == real(sweep.point_scene(sweep._raw_scene(PLANE), PLANE, "camera.width", 4096),
+    assert e.total == real(sweep.point_scene(sweep.read_sweep_document(PLANE), PLANE, "camera.width", 4096),
                            "preview").total
 
 
@@ -186,7 +187,7 @@ def grid(tmp_path_factory):
     from compare.render.cache import Cache
 
     cache = Cache(tmp_path_factory.mktemp("sweep-cache"))
-    return sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache), cache
+    return run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache), cache
 
 
 def _numbers(row, drop):
@@ -213,29 +214,30 @@ def test13_grid_rows_in_order_with_their_assignments(grid):
     assert result.rows[3]["area_rmse"] > result.rows[1]["area_rmse"]
 
 
-def test14_rows_are_sweep_point_of_plain_arguments(grid):
-    """Each row is exactly :func:`sweep_point` of the point (a fresh process's
-    worth of inputs: pickled and unpickled); the row is plain and picklable."""
+def test14_rows_are_run_task_of_the_points_pickled_task(grid):
+    """Each row is exactly :func:`compare.pipeline.run_task` of the point's
+    task (a fresh process's worth of inputs: pickled and unpickled); the row
+    is plain and picklable."""
     import pickle
 
-    from compare.render.cache import Cache
+    from compare.pipeline import run_task, scene_task
 
     result, _ = grid
-    document = sweep._raw_scene(SOFT)
+    document = sweep.read_sweep_document(SOFT)
     for assignments, row in zip(GRID[:2], result.rows[:2]):
-        kwargs = pickle.loads(pickle.dumps(
-            {"document_data": document.data, "path": str(SOFT), "meshes": document.meshes,
-             "assignments": assignments, "quality": "tiny", "cache": Cache(enabled=False)}))
-        direct = sweep.sweep_point(**kwargs)
+        scene = sweep.point_scene_at(document, SOFT, assignments)
+        task = pickle.loads(pickle.dumps(scene_task(scene, "tiny", assignments=assignments,
+                                                    keep="row")))
+        direct = run_task(task=task).value
         assert direct == row
         assert pickle.loads(pickle.dumps(direct)) == direct
         assert all(type(v) in (str, int, float, type(None)) for v in direct.values())
-    assert document.data == sweep._raw_scene(SOFT).data          # not changed
+    assert document.data == sweep.read_sweep_document(SOFT).data          # not changed
 
 
 def test15_grid_matches_the_one_field_sweep_at_the_files_value(grid):
     result, cache = grid
-    line = sweep.run_sweep(SOFT, GRID_SPECS[0], quality="tiny", cache=cache)
+    line = run_sweep(SOFT, GRID_SPECS[0], quality="tiny", cache=cache)
     assert line.fields == (SIZE,) and line.values == ((0.4, 1.6),)
     assert [r["value"] for r in line.rows] == [0.4, 1.6]
     assert [r[SIZE] for r in line.rows] == [0.4, 1.6]
@@ -302,59 +304,56 @@ def test19_text_table_of_a_grid(grid):
     assert format_sweep_grid(one) == format_sweep(one)
 
 
-def test20_executor_gets_the_grids_plain_tasks_in_order(grid, monkeypatch):
+def test20_executor_gets_the_grids_tasks_in_order(grid):
+    """The sweep's points reach the executor as the pipeline's tasks, one per
+    point in grid order, each the point's scene scaled once and its fields;
+    the rows come back in input order whatever order the tasks ran in."""
+    from compare.pipeline import Outcome, SerialExecutor, TaskResult, run_task
+
     result, cache = grid
     calls = []
 
-    class Recorder:
-        def map(self, fn, kwargs_list, labels):
-            calls.append((fn, list(kwargs_list), list(labels)))
-            return [{"echo": kw["assignments"]} for kw in kwargs_list]
+    class Reversed(SerialExecutor):
+        """Runs the tasks last to first, returns the outcomes in input order."""
 
-    out = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Recorder())
+        def map(self, fn, items, labels, *, log=None, on_result=None, order=None, prepare=None):
+            calls.append((fn, [it["task"] for it in items], list(labels)))
+            out = [None] * len(items)
+            for i in reversed(range(len(items))):
+                out[i] = Outcome(labels[i], TaskResult({"echo": items[i]["task"].assignments}))
+                on_result(i, out[i])
+            return out
+
+    out = run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Reversed())
     assert len(calls) == 1
-    fn, kwargs, labels = calls[0]
-    assert fn is sweep.sweep_point
-    document = sweep._raw_scene(SOFT)
-    assert kwargs == [{"document_data": document.data, "path": str(SOFT), "meshes": {},
-                       "assignments": a, "quality": "tiny", "cache": cache} for a in GRID]
+    fn, tasks, labels = calls[0]
+    assert fn is run_task
+    assert [t.assignments for t in tasks] == GRID and {t.keep for t in tasks} == {"row"}
+    assert {t.quality.name for t in tasks} == {"tiny"}
+    assert [t.scene.camera.width for t in tasks] == [32] * 4          # scaled on the client
     assert labels == [f"soft_shadows: {SIZE} = {a[0][1]:g}, {SHINE} = {a[1][1]:g}" for a in GRID]
-    assert [r["echo"] for r in out.rows] == GRID                 # the executor's order kept
-
-    class Serial:
-        def map(self, fn, kwargs_list, labels):
-            return [fn(**kw) for kw in kwargs_list]
-
-    served = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Serial())
-    assert served.rows == result.rows
-
-    class Short:
-        def map(self, fn, kwargs_list, labels):
-            return []
-
-    with pytest.raises(RuntimeError, match="0 results for 4 sweep points"):
-        sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=Short())
+    assert [r["echo"] for r in out.rows] == GRID                 # the input order kept
 
 
-def test20b_outcomes_are_unwrapped_and_failures_raised(grid):
-    """The project's executors return :class:`compare.distributed.Outcome`s and
-    take ``log``: the rows are their values; a failed point raises TaskFailed."""
-    from compare.distributed import Outcome, SerialExecutor, TaskFailed
+def test20b_failures_are_raised_once_every_point_finished(grid):
+    """The serial executor gives the grid's rows; a failed point raises
+    TaskFailed naming it."""
+    from compare.pipeline import Outcome, SerialExecutor, TaskFailed
 
     result, cache = grid
     lines = []
-    served = sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache,
-                             executor=SerialExecutor(), log=lines.append)
-    assert served.rows == result.rows
+    served = run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache,
+                       executor=SerialExecutor(), log=lines.append)
+    assert served.rows == result.rows and lines
 
-    class OneFails:
-        def map(self, fn, kwargs_list, labels, *, log=None):
+    class OneFails(SerialExecutor):
+        def map(self, fn, items, labels, *, log=None, on_result=None, order=None, prepare=None):
             return [Outcome(label, error=ValueError("boom")) if i == 2 else Outcome(label, {})
                     for i, label in enumerate(labels)]
 
     label = f"soft_shadows: {SIZE} = 1.6, {SHINE} = 40"
     with pytest.raises(TaskFailed, match=re.escape(f"{label}: ValueError: boom")):
-        sweep.run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=OneFails())
+        run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=OneFails())
 
 
 @pytest.mark.parametrize("specs, message", [
@@ -369,8 +368,8 @@ def test21_specs_refused(specs, message, monkeypatch):
     def must_not_run(*a, **k):
         raise AssertionError("a point was compared")
 
-    monkeypatch.setattr(sweep, "compare_scene", must_not_run)
-    for call in (lambda: sweep.run_sweep(SOFT, specs, quality="tiny"),
+    monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", must_not_run)
+    for call in (lambda: run_sweep(SOFT, specs, quality="tiny"),
                  lambda: sweep_estimate(SOFT, specs),
                  lambda: sweep.sweep_grid(specs)):
         with pytest.raises(ValueError) as err:
@@ -382,15 +381,15 @@ def test22_a_refused_point_names_fields_and_values_before_any_rendering(monkeypa
     def must_not_run(*a, **k):
         raise AssertionError("a point was compared before the grid was validated")
 
-    monkeypatch.setattr(sweep, "compare_scene", must_not_run)
+    monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", must_not_run)
     specs = (GRID_SPECS[0], parse_sweep(f"{SHINE}=40,-1"))
-    with pytest.raises(SceneError, match=rf"with lights\[0\]\.shape\.size = 0\.4, "
-                                         rf"materials\.ball\.shininess = -1: "):
-        sweep.run_sweep(SOFT, specs, quality="tiny")
+    with pytest.raises(SceneError, match=r"with lights\[0\]\.shape\.size = 0\.4, "
+                                         r"materials\.ball\.shininess = -1: "):
+        run_sweep(SOFT, specs, quality="tiny")
     with pytest.raises(SceneError, match=r"materials\.ball\.nothing: no such field"):
-        sweep.run_sweep(SOFT, (GRID_SPECS[0], parse_sweep("materials.ball.nothing=1,2")))
+        run_sweep(SOFT, (GRID_SPECS[0], parse_sweep("materials.ball.nothing=1,2")))
     with pytest.raises(SceneError, match=r"with camera\.width = 20000: camera\.width: "):
-        sweep.run_sweep(PLANE, parse_sweep("camera.width=8,20000"))
+        run_sweep(PLANE, parse_sweep("camera.width=8,20000"))
 
 
 def test23_estimate_of_a_grid_reads_its_corners(monkeypatch):
@@ -409,6 +408,6 @@ def test23_estimate_of_a_grid_reads_its_corners(monkeypatch):
     assert sorted(seen) == [(8, 2), (8, 256), (4096, 2), (4096, 256)]
     assert e.subject.startswith("9 points (3 x 3) of camera.width and render.spp, at most at "
                                 "camera.width = 4096, render.spp = 256: 4096 x 96 at 256 spp")
-    worst = sweep.point_scene_at(sweep._raw_scene(PLANE), PLANE,
+    worst = sweep.point_scene_at(sweep.read_sweep_document(PLANE), PLANE,
                                  (("camera.width", 4096), ("render.spp", 256)))
     assert e.total == real(worst, "preview").total

@@ -10,9 +10,10 @@ import pytest
 from compare.render.phong import PhongOptions
 from compare.scene import load_scene
 from compare.analysis.validation import (FAULTS, INDEPENDENT_MAX_REJECTED, MODES, validate_scene,
-                                         validation_setup, write_evidence)
+                                         validation_setup)
 
 from tests.conftest import ROOT, SCENES
+from tests.helpers import write_evidence
 
 DIFFUSE = ["lambert_plane.toml", "lambert_sphere.toml", "validation/sphere_light.toml"]
 SPECULAR = "validation/specular_spheres.toml"

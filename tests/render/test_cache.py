@@ -6,8 +6,6 @@ depend on the renderer."""
 
 import os
 import shutil
-import sys
-import types
 
 import numpy as np
 import pytest
@@ -16,10 +14,11 @@ from compare.cli import main
 from compare.io import exr as exr_module
 from compare.io.images import read_exr, write_exr
 from compare.render import cache as cache_module
-from compare.render.cache import Cache, CacheError, cache_key, code_files, hash_files, same_arrays
+from compare.render.cache import Cache, CacheError, cache_key, code_files, hash_files
 from compare.render.passes import Render
 
 from tests.conftest import SCENES
+from tests.helpers import same_arrays
 
 PLANE = str(SCENES / "lambert_plane.toml")
 
@@ -253,7 +252,7 @@ def _fake_module(monkeypatch, name, **attrs):
         importlib.import_module(other)
     module = importlib.import_module(name)
     for key, value in attrs.items():
-        monkeypatch.setattr(module, key, value, raising=False)
+        monkeypatch.setattr(module, key, value)    # a renamed name fails here, loudly
     return module
 
 
@@ -278,9 +277,9 @@ def test14_cli_refuses_a_cache_path_that_is_a_file(argv, tmp_path, monkeypatch, 
     monkeypatch.chdir(tmp_path)
     _fake_module(monkeypatch, "compare.analysis.comparison", compare_scene=_must_not_run)
     _fake_module(monkeypatch, "compare.report.tables", comparison_text=_must_not_run)
-    _fake_module(monkeypatch, "compare.analysis.sweep", parse_sweep=lambda *a, **k: object(),
-                 run_sweep=_must_not_run)
-    _fake_module(monkeypatch, "compare.report.build", build_report=_must_not_run)
+    _fake_module(monkeypatch, "compare.analysis.sweep", parse_sweep=lambda *a, **k: object())
+    _fake_module(monkeypatch, "compare.pipeline", run_sweep=_must_not_run,
+                 build_report=_must_not_run, compare_scenes=_must_not_run)
     _fake_module(monkeypatch, "compare.analysis.validation", validate_files=_must_not_run,
                  default_validation_scenes=lambda: [], format_table=_must_not_run)
     assert main(argv) == 2

@@ -61,9 +61,9 @@ def test04_physical_material_rule():
 
 def test05_bad_modes():
     scene = load_scene(SCENES / "lambert_plane.toml")
-    with pytest.raises(ValueError, match="materials must be one of"):
+    with pytest.raises(ValueError, match="materials: found .*, expected one of"):
         compile_scene(scene, materials="glass")
-    with pytest.raises(ValueError, match="area_lights must be one of"):
+    with pytest.raises(ValueError, match="area_lights: found .*, expected one of"):
         compile_scene(scene, area_lights="points")
 
 

@@ -6,11 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from compare.render.cache import Cache, same_arrays
+from compare.render.cache import Cache
 from compare.render.ladder import rung_specs, render_ladder
 from compare.scene import load_scene
 
 from tests.conftest import SCENES
+from tests.helpers import same_arrays
 
 
 def _tiny(name, spp=8, scale=4):
@@ -180,3 +181,31 @@ def test08_sphere_light_r0_and_r1_match_the_exact_point_light():
     assert 0 < sigma < 0.005 * expected
     assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
     assert abs(value - 1.02 * expected) > 3 * sigma
+
+
+def test09_render_and_the_rungs_share_one_integrator_rule():
+    """``render --integrator`` and the rungs ask one function: ``direct`` is R1's
+    integrator and ``path`` R2's, ``volpath`` on a transparent scene, always with
+    Russian roulette from RR_DEPTH."""
+    from compare.render.integrators import INTEGRATORS, RR_DEPTH, mitsuba_integrator
+    from compare.render.ladder import RUNGS
+
+    glass = load_scene(SCENES / "glass_sphere.toml")
+    box = load_scene(SCENES / "cornell_box.toml")
+    rung = {r.name: r for r in RUNGS}
+    for scene in (glass, box):
+        assert mitsuba_integrator("direct", scene) == rung["R1"].integrator_dict(scene)
+        for name in ("R2", "R2T", "R3", "R4"):
+            assert mitsuba_integrator("path", scene) == rung[name].integrator_dict(scene)
+    assert mitsuba_integrator("direct", box) == {"type": "direct"}
+    assert mitsuba_integrator("direct", glass) == {"type": "volpath", "max_depth": 2,
+                                                   "rr_depth": RR_DEPTH}
+    assert mitsuba_integrator("path", box) == {"type": "path", "max_depth": box.render.max_depth,
+                                               "rr_depth": RR_DEPTH}
+    for scene in (glass, box):
+        assert mitsuba_integrator("volpath", scene) == {
+            "type": "volpath", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+    assert mitsuba_integrator("path", glass)["type"] == "volpath"
+    assert set(INTEGRATORS) == {"direct", "path", "volpath"}
+    with pytest.raises(ValueError, match="matched"):
+        mitsuba_integrator("matched", box)

@@ -5,7 +5,8 @@ Analytic expectations are computed here in numpy from the camera alone: a
 pinhole ray through each pixel centre, with Mitsuba's perspective
 conventions (film x to the right, y down; ``look_at`` puts the image's left
 edge on cross(up, forward); the fov spans the ``fov_axis``), then the
-closed-form hit point and the formula of DESIGN.md written next to each test.
+closed-form hit point and the formula of docs/design.md#radiometric-conventions
+written next to each test.
 Renders are tiny (at most 40 x 32) so the file runs in seconds.
 """
 
@@ -19,6 +20,7 @@ import pytest
 
 from compare.shading import phong as pm
 from compare.render import phong as pr
+from compare.render import phong_options
 from compare.scene.emitters import CENTER_OFFSET
 from compare.render.compile import compile_scene
 from compare.render.phong import PhongOptions, render_phong
@@ -102,8 +104,8 @@ def test01_options_defaults_and_strings():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"model": "gouraud"}, "model must be one of phong, blinn, normalized"),
-    ({"shadows": "soft"}, "shadows must be one of none, hard"),
+    ({"model": "gouraud"}, "model: found 'gouraud', expected one of phong, blinn, normalized"),
+    ({"shadows": "soft"}, "shadows: found 'soft', expected one of none, hard"),
     ({"area_lights": "samples:0"}, "samples:N"),
     ({"area_lights": "corners"}, "samples:N"),
     ({"ambient": "bright"}, "expected 'scene', 'off', a number"),
@@ -263,14 +265,15 @@ def test10_sphere_light_center_not_shadowed_by_its_own_sphere(monkeypatch):
     expected = np.asarray([0.7, 0.6, 0.5]) * (le * math.pi * rad ** 2 * to_l[..., 1]
                                               / np.sqrt(r2) / (math.pi * r2))[..., None]
     np.testing.assert_allclose(hard[floor], expected[floor], rtol=2e-5)
-    monkeypatch.setattr(pr, "UNROLL_LIMIT", 0)
+    monkeypatch.setattr(phong_options, "UNROLL_LIMIT", 0)
     looped = render_phong(scene, PhongOptions(shadows="hard"), pixel_centers=True).image
     np.testing.assert_allclose(looped, hard, rtol=1e-6, atol=1e-8)
 
 
 def test11_samples_converge_to_the_polygon_formula():
     """Diffuse floor under a square light of half-size a = 0.5 at height h = 1,
-    Le = 1 (DESIGN.md): L = kd E / pi, E = 4 (a / s) atan(a / s),
+    Le = 1 (docs/design.md#a-square-light-over-a-diffuse-floor):
+    L = kd E / pi, E = 4 (a / s) atan(a / s),
     s = sqrt(a^2 + h^2): 0.2395 kd right under its centre. samples:256
     (the symbolic-loop path) gets within 0.2 %; center is far off."""
     a, h, kd = 0.5, 1.0, 0.5
@@ -298,8 +301,8 @@ def test11_samples_converge_to_the_polygon_formula():
 
 
 def test12_point_loop_equals_unrolled_lights(monkeypatch):
-    """samples:12 runs as a symbolic loop over light arrays; unrolled (limit
-    raised) it must give the same image."""
+    """samples:12 as a symbolic loop over light arrays (limit 0) and unrolled
+    (limit raised) must give the same image."""
     light = {"type": "area", "radiance": 3.0,
              "shape": {"type": "disk", "radius": 0.4,
                        "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
@@ -307,8 +310,9 @@ def test12_point_loop_equals_unrolled_lights(monkeypatch):
     scene = scene_of([light, {"type": "area", "radiance": 1.0,
                               "shape": {"type": "sphere", "center": [-1, 1.8, 0], "radius": 0.2}}])
     opts = PhongOptions(area_lights="samples:12", model="blinn")
+    monkeypatch.setattr(phong_options, "UNROLL_LIMIT", 0)
     looped = render_phong(scene, opts, spp=1, seed=4).image
-    monkeypatch.setattr(pr, "UNROLL_LIMIT", 1000)
+    monkeypatch.setattr(phong_options, "UNROLL_LIMIT", 1000)
     unrolled = render_phong(scene, opts, spp=1, seed=4).image
     np.testing.assert_allclose(looped, unrolled, rtol=1e-5, atol=1e-7)
     assert looped.max() > 0

@@ -6,7 +6,6 @@ Renders are at pixel centres (``render_phong(..., pixel_centers=True)``) or
 on hand-made rays through :meth:`PhongIntegrator.radiance`, small and fast.
 """
 
-import copy
 import tomllib
 
 import numpy as np
@@ -74,7 +73,7 @@ def test01_options_validate_and_parse():
     assert PhongOptions().shading == "phong"
     assert PhongOptions.from_strings(shading="gouraud").shading == "gouraud"
     assert PhongOptions.from_strings(shading=" flat ").shading == "flat"
-    with pytest.raises(ValueError, match="shading must be one of phong, flat, gouraud"):
+    with pytest.raises(ValueError, match="shading: found .*, expected one of phong, flat, gouraud"):
         PhongOptions(shading="gourand")
     assert PhongOptions(shading="flat").as_dict()["shading_mode"] == "flat"
 

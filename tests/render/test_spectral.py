@@ -120,7 +120,6 @@ def test03_r4_is_r3_in_an_rgb_scene_and_the_variant_comes_back():
 
 
 def test04_colorchecker_scenes_have_every_patch_in_the_page_table():
-    from dataclasses import replace
 
     from compare.analysis.comparison import compare_scene, QUALITIES
 
@@ -134,3 +133,37 @@ def test04_colorchecker_scenes_have_every_patch_in_the_page_table():
     assert max(r["delta_e"] for r in greys) < min(r["delta_e"] for r in worst)
     step = c.attribution.step("spectra")
     assert step.rmse > 0 and step.definition == "R3 - R4"
+
+
+def test05_the_spectral_variant_is_set_once_and_renders_the_same(monkeypatch):
+    """R4's spectral scene and integrator are made in one switch of variant per
+    comparison (Compiles.spectral) and render from the RGB variant: the same
+    image and moments, bit for bit, as a render inside the spectral variant."""
+    from compare import backend
+    from compare.render.compile import compile_scene
+    from compare.render.ladder import RUNGS, Compiles
+    from compare.render.passes import run_moment
+
+    scene = _scene({"colorchecker": "orange"}, {"illuminant": "FL2", "Y": 4.0}, spp=8)
+    r4 = next(r for r in RUNGS if r.name == "R4")
+    with backend.spectral():
+        inside = run_moment(compile_scene(scene, materials=r4.materials, area_lights=r4.area_lights,
+                                          spectral=True).mi_scene, r4.integrator_dict(scene),
+                            spp=8, seed=scene.render.seed).render({})
+    entered = []
+    real = backend.spectral
+
+    def counting():
+        entered.append(1)
+        return real()
+
+    monkeypatch.setattr(backend, "spectral", counting)
+    compiles = Compiles(scene)
+    renders = [render_ladder(scene, rungs=("R4",), compiles=compiles).renders["R4"]
+               for _ in range(3)]
+    assert len(entered) == 1
+    assert backend.mitsuba().variant() == backend.current().variant
+    for r in renders:
+        np.testing.assert_array_equal(r.image, np.maximum(inside.image, 0.0))
+        np.testing.assert_array_equal(r.m1_xyz, inside.m1_xyz)
+        np.testing.assert_array_equal(r.m2_xyz, inside.m2_xyz)

@@ -94,7 +94,6 @@ def _edge_crossings(options, slab_thickness, ior, theta):
     the emitter x > 0 on the floor through a horizontal glass slab: the ray's
     start x (at y = 3) of the first ray that sees it."""
     mi = mitsuba()
-    import drjit as dr
 
     from compare.render.phong_integrator import PhongIntegrator
 

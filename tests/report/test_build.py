@@ -18,14 +18,16 @@ from urllib.parse import unquote, urlparse
 
 import pytest
 
+from compare.pipeline import folder as pipeline_folder, tasks as pipeline_tasks
 from compare.report import build as report_mod
 from compare.render.cache import Cache
 from compare.io.images import read_exr, read_png
 from compare.analysis.metrics import compute_all
 from compare.io.jsonable import to_jsonable
 from compare.analysis.comparison import compare_scene
-from compare.report.build import (EV_OFFSETS, SECTIONS, build_report, fmt, render_index,
-                            render_scene_page)
+from compare.pipeline import build_report
+from compare.pipeline.folder import MANIFEST_NAME
+from compare.report.build import EV_OFFSETS, SECTIONS, fmt, render_index, render_scene_page
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "scenes"
@@ -79,7 +81,7 @@ def built(tmp_path_factory, cache):
     """build_report of the tiny suite; the comparisons it made are captured by a spy."""
     out = tmp_path_factory.mktemp("report")
     made, lines = [], []
-    real = report_mod.compare_scene
+    real = pipeline_tasks.compare_scaled_scene
 
     def spy(*a, **kw):
         c = real(*a, **kw)
@@ -87,7 +89,7 @@ def built(tmp_path_factory, cache):
         return c
 
     mp = pytest.MonkeyPatch()
-    mp.setattr(report_mod, "compare_scene", spy)
+    mp.setattr(pipeline_tasks, "compare_scaled_scene", spy)
     try:
         index = build_report(SUITE, out_dir=out, quality="tiny", cache=cache, log=lines.append)
     finally:
@@ -119,7 +121,7 @@ def test01_layout_and_sections(built):
                         "regions-table", "ambient-table", "validation-table", "noise-table"):
             assert control in page.ids, f"{slug}: #{control} missing"
         assert f"{slug}/index.html" in index.links
-    assert not list(out.glob(".*")), "no staging or trash folders are left"
+    assert [p.name for p in out.glob(".*")] == [MANIFEST_NAME], "no staging or trash folders are left"
 
 
 def test02_every_link_exists_and_page_is_self_contained(built):
@@ -259,7 +261,7 @@ def test08_scene_page_replaces_an_old_one(tmp_path, built):
 
 
 def _interrupt_second(monkeypatch):
-    real = report_mod.compare_scene
+    real = pipeline_tasks.compare_scaled_scene
     calls = []
 
     def flaky(*a, **kw):
@@ -268,7 +270,7 @@ def _interrupt_second(monkeypatch):
             raise KeyboardInterrupt
         return real(*a, **kw)
 
-    monkeypatch.setattr(report_mod, "compare_scene", flaky)
+    monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", flaky)
     return calls
 
 
@@ -281,7 +283,7 @@ def test09_interrupted_build_keeps_the_previous_report(tmp_path, built, cache, m
     with pytest.raises(KeyboardInterrupt):
         build_report(SUITE, out_dir=out, quality="tiny", cache=cache, log=lines.append)
     assert _tree_digest(out) == before, "the previous report changed"
-    assert not list(out.glob(".*")), "staging folders left behind"
+    assert [p.name for p in out.glob(".*")] == [MANIFEST_NAME], "staging folders left behind"
     assert "nothing was replaced" in lines[-1]
     for link, target in local_targets(out / "index.html"):
         assert target.is_file(), link
@@ -296,12 +298,22 @@ def test10_interrupted_first_build_leaves_no_report(tmp_path, cache, monkeypatch
 
 
 def test11_leftovers_of_a_killed_run_are_removed(tmp_path, built):
+    """A staging folder the manifest lists is a killed run's and goes; one
+    that merely looks like it (the user's) stays, byte for byte."""
     out = tmp_path / "report"
     shutil.copytree(built["out"], out)
     (out / ".soft_shadows.tmp-deadbeef" / "images").mkdir(parents=True)
+    (out / ".thesis.tmp-0badf00d").mkdir()
+    (out / ".thesis.tmp-0badf00d" / "keep.txt").write_text("mine")
+    manifest = json.loads((out / MANIFEST_NAME).read_text())
+    manifest["pending"] = [".soft_shadows.tmp-deadbeef"]
+    (out / MANIFEST_NAME).write_text(json.dumps(manifest))
     lines = []
-    report_mod._remove_leftovers(out, lines.append)
+    with pipeline_folder.ReportFolder(out, lines.append):
+        pass
     assert not (out / ".soft_shadows.tmp-deadbeef").exists() and "left over" in lines[0]
+    assert (out / ".thesis.tmp-0badf00d" / "keep.txt").read_text() == "mine"
+    assert json.loads((out / MANIFEST_NAME).read_text())["pending"] == []
 
 
 # ----------------------------------------------------------------------------

@@ -199,8 +199,8 @@ def test08_sweep_html(result):
 def test09_sweep_result_delegates():
     from compare.analysis.sweep import SweepResult
 
-    if not hasattr(SweepResult, "_repr_html_"):
-        pytest.skip("SweepResult has no _repr_html_ / to_dataframe in this version")
+    assert hasattr(SweepResult, "_repr_html_") and hasattr(SweepResult, "to_dataframe"), \
+        "SweepResult lost its notebook display"        # a failure, never a skip
     result = SweepResult(OLD_1D.scene, OLD_1D.field, OLD_1D.rows)
     assert result._repr_html_() == notebook.sweep_html(result)
     pytest.importorskip("pandas", reason="to_dataframe() needs pandas")

@@ -23,7 +23,8 @@ from compare.analysis.comparison import compare_scene
 from compare.analysis.metrics import compute_all, error_maps
 from compare.render.cache import Cache
 from compare.report import build as report_mod
-from compare.report.build import build_report, render_index, render_scene_page
+from compare.pipeline import TaskFailed, build_report, tasks as pipeline_tasks
+from compare.report.build import render_index, render_scene_page
 from compare.report.format import NO_VALUE
 from compare.scene import parse_scene
 
@@ -157,19 +158,21 @@ def test03_the_whole_pipeline_on_the_dark_scene(tmp_path, cache):
 
 
 def test04_a_failing_scene_is_named(tmp_path, cache, monkeypatch):
-    def broken(scene, **kw):
+    def broken(scene, quality, **kw):
         raise ValueError("energy_ratio: the denominator sums to 0 over the compared pixels")
 
-    monkeypatch.setattr(report_mod, "compare_scene", broken)
+    monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", broken)
     lines = []
     path = ROOT / "scenes" / "lambert_plane.toml"
-    with pytest.raises(ValueError) as info:  # the same type: the CLI's exit code is kept
+    with pytest.raises(TaskFailed) as info:  # it fails alone, once every other scene is done
         build_report([path], out_dir=tmp_path / "r", quality="tiny", cache=cache,
                      log=lines.append)
-    msg = str(info.value)
+    [(label, error)] = info.value.failures
+    assert label == "lambert_plane" and type(error) is ValueError  # its type: the CLI's exit code
+    msg = str(error)
     assert msg.startswith(f"scene 'lambert_plane' ({path}) failed while comparing: "), msg
     assert msg.endswith("the denominator sums to 0 over the compared pixels")
-    assert any("scene 'lambert_plane'" in ln and "report: stopped" in ln for ln in lines)
+    assert any(ln.startswith("[1/1] lambert_plane: failed") for ln in lines), lines
 
 
 def test05_the_page_reuses_the_comparison_s_maps(tmp_path, lit, monkeypatch):

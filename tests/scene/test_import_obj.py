@@ -290,6 +290,23 @@ def test_clamped_coefficients_and_tr_against_d(tmp_path):
     assert statuses["Kd"] == "approximated" and statuses["Tr"] == "dropped"
 
 
+def test_xyz_colours_take_the_bt709_matrix_of_the_spectra(tmp_path):
+    """``Kd xyz`` goes to linear Rec.709 by colour-science's BT.709 matrix, the one
+    a spectrum's RGB meaning uses, not a second matrix (Lindbloom's sRGB one was
+    used before: 5e-4 apart)."""
+    import colour
+
+    xyz = np.array([0.2, 0.21, 0.18])
+    write(tmp_path, "x.mtl", "newmtl m\nKd xyz 0.2 0.21 0.18\n")
+    path = write(tmp_path, "x.obj", "mtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n")
+    kd = np.array(import_obj(path).document["materials"]["m"]["kd"])
+    m709 = colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_XYZ_to_RGB
+    np.testing.assert_allclose(kd, m709 @ xyz, rtol=1e-12, atol=0)
+    lindbloom = np.array([[3.2404542, -1.5371385, -0.4985314], [-0.9692660, 1.8760108, 0.0415560],
+                          [0.0556434, -0.2040259, 1.0572252]])
+    assert np.abs(kd - lindbloom @ xyz).max() > 1e-5
+
+
 # ----------------------------------------------------------------------------
 # Defaults and the overlay
 # ----------------------------------------------------------------------------

@@ -280,7 +280,8 @@ def test07_every_fov_axis_and_focal_length(tmp_path, mi, lens, width, height):
 
 
 def test08_focal_length_rule_and_design_figure():
-    # DESIGN.md: a 50 mm lens on a square film has an x fov of 34.0221 degrees (measured)
+    # docs/design.md#mitsubas-focal-length: a 50 mm lens on a square film has an
+    # x fov of 34.0221 degrees (measured)
     diagonal = 2 * math.degrees(math.atan(math.sqrt(36 ** 2 + 24 ** 2) / 100))
     assert mitsuba_x_fov(diagonal, "diagonal", 1.0) == pytest.approx(34.0221, abs=1e-4)
     assert mitsuba_x_fov(30, "y", 2.0) == pytest.approx(2 * math.degrees(math.atan(2 * math.tan(math.radians(15)))))

@@ -61,11 +61,10 @@ from compare.analysis.statistics import welch_test
 from compare.analysis.validation import (ALPHA, INDEPENDENT_MAX_REJECTED, independent_seed,
                                          resolved_variance)
 from compare.render.compile import compile_scene
-from compare.render.ladder import has_transparency
+from compare.render.integrators import mitsuba_integrator
 from compare.render.passes import run_moment
 from compare.scene.import_xml import import_xml
 from compare.scene.load import LoadOptions, load_scene, parse_scene
-from compare.scene.schema import SceneError
 
 DATA = Path(__file__).resolve().parent / "data" / "xml_render"
 SPP = 64
@@ -73,19 +72,13 @@ SEED = 11
 
 # Why a ``rounding`` case is not bit-identical (each checked by experiment:
 # with the named step done Mitsuba's way the case renders bit-identically).
-FLOAT32_TRANSFORMS = ("compile_scene builds each to_world as mi.ScalarTransform4f(matrix), which "
-                      "inverts it in float32, and the sensor's and a spot's look_at in float32; "
-                      "Mitsuba's XML parser computes both in double and casts (1-ulp differences)")
-SPHERE_BAKED = ("compile_scene folds a sphere's center and radius into its to_world matrix; "
-                "Mitsuba's sphere composes translate(center) scale(radius) in float32 itself, "
-                "so the inverse differs in its last bit")
 NORMALS_RENORMALISED = ("import_xml re-normalises the vertex normals Mitsuba loaded (float32) and "
                         "compile_scene's in-memory mesh re-normalises them again (float64): "
                         "1-ulp changes to Mitsuba's normals")
 DIRECTION_NORMALISED = ("the project normalises a directional light's direction in double; "
                         "Mitsuba's directional normalises the file's vector in float32 "
                         "(1-ulp difference)")
-CAUSES = (FLOAT32_TRANSFORMS, SPHERE_BAKED, NORMALS_RENORMALISED, DIRECTION_NORMALISED)
+CAUSES = (NORMALS_RENORMALISED, DIRECTION_NORMALISED)
 
 
 @dataclass(frozen=True)
@@ -120,15 +113,15 @@ CASES = (
     Case("constant", "emit_constant.xml"),
     # BSDFs: opaque (path) and transparent (volpath)
     Case("bsdfs", "bsdfs.xml"),
-    Case("glass", "glass.xml", kind="rounding", why=FLOAT32_TRANSFORMS),
+    Case("glass", "glass.xml"),
     # to_world from each step, the analytic shapes, the meshes
-    Case("transforms", "transforms.xml", kind="rounding", why=FLOAT32_TRANSFORMS),
-    Case("shapes", "shapes.xml", kind="rounding", why=FLOAT32_TRANSFORMS),
-    Case("sphere-center-radius", "sphere_center.xml", kind="rounding", why=SPHERE_BAKED),
+    Case("transforms", "transforms.xml"),
+    Case("shapes", "shapes.xml"),
+    Case("sphere-center-radius", "sphere_center.xml"),
     Case("meshes", "meshes.xml", kind="rounding", why=NORMALS_RENORMALISED),
     Case("area-mesh", "emit_area_mesh.xml", kind="rounding", why=NORMALS_RENORMALISED),
-    Case("camera-lookat", "camera.xml", kind="rounding", why=FLOAT32_TRANSFORMS),
-    Case("spot", "emit_spot.xml", kind="rounding", why=FLOAT32_TRANSFORMS),
+    Case("camera-lookat", "camera.xml"),
+    Case("spot", "emit_spot.xml"),
     Case("directional", "emit_directional.xml", kind="rounding", why=DIRECTION_NORMALISED),
     # other random numbers, by construction
     Case("camera-sampler-seed", "camera.xml", (("seed", "5"),), kind="order",
@@ -155,8 +148,7 @@ def mi():
 
 
 def _integrator(scene) -> dict:
-    return {"type": "volpath" if has_transparency(scene) else "path",
-            "max_depth": scene.render.max_depth}
+    return mitsuba_integrator("path", scene)     # rung R3's, for both renders
 
 
 def _render(mi_scene, integrator: dict, spp: int, seed: int):
@@ -346,7 +338,7 @@ def test05_a_wrong_import_fails_the_test(fault):
     "cube normals differ from compile_scene's true inverse transpose: the shading differs"))
 def test06_rotation_about_a_non_unit_axis():
     case = Case("rotate-unnormalised", "rotate_unnormalised.xml", kind="rounding",
-                why=FLOAT32_TRANSFORMS)
+                why="Mitsuba's rotate() about a non-unit axis")
     ours, theirs = _pair(case)
     test = _welch(theirs, ours)
     assert test.passed, test.verdict

@@ -6,6 +6,7 @@ the project's RGB variant is checked in process; the spectral variant in a
 child process (LIGHTING_COMPARE_VARIANT, through compare.backend), so this
 session's variant never changes."""
 
+import dataclasses
 import math
 import os
 import subprocess
@@ -62,7 +63,7 @@ def test_a_spectrum_is_immutable_and_checks_itself():
     s = _cc("red")
     with pytest.raises(ValueError):
         s.values[0] = 0.5
-    with pytest.raises(Exception):
+    with pytest.raises(dataclasses.FrozenInstanceError):
         s.role = "emission"
     with pytest.raises(SpectrumError, match="strictly increasing"):
         Spectrum([500, 400], [0.1, 0.2], "reflectance", "x")

@@ -22,6 +22,7 @@ import drjit as dr  # noqa: E402  (after the backend has chosen the variant)
 from mitsuba.chi2 import BSDFAdapter, ChiSquareTest, SphericalDomain  # noqa: E402
 
 from compare.shading import bsdf as pb  # noqa: E402
+from compare.scene.model import DEFAULT_SHININESS  # noqa: E402
 
 ARTIFACTS = Path(__file__).resolve().parents[2] / "test-artifacts"
 Z = np.array([0.0, 0.0, 1.0])
@@ -71,10 +72,22 @@ def test02_create_defaults_flags_params():
     assert not flags & mi.BSDFFlags.BackSide
     params = mi.traverse(b)
     assert set(params.keys()) == {"kd.value", "ks.value", "shininess"}
-    assert params["shininess"][0] == 10.0
+    assert params["shininess"][0] == DEFAULT_SHININESS == 1.0      # a scene file's default too
     assert np.array(params["kd.value"]).ravel()[0] == pytest.approx(0.5)
     assert np.array(params["ks.value"]).ravel()[0] == 0.0
     assert "PhongBSDF" in str(b) and "shininess" in str(b)
+
+
+def test02_one_shininess_default(lambert_plane_data):
+    """A material without shininess has the one default n, in the scene and in the
+    plugin alike (they were 1 and 10)."""
+    from compare.scene import parse_scene
+
+    material = next(iter(lambert_plane_data["materials"].values()))
+    material.pop("shininess", None)
+    scene = parse_scene(lambert_plane_data)
+    assert next(iter(scene.materials.values())).shininess == DEFAULT_SHININESS
+    assert mi.traverse(make())["shininess"][0] == DEFAULT_SHININESS
 
 
 def test03_colour_forms_and_refusals():
@@ -83,7 +96,8 @@ def test03_colour_forms_and_refusals():
         value = rows(b.eval(mi.BSDFContext(), interaction(Z), vectors(Z)))[0]
         np.testing.assert_allclose(value, np.array([0.1, 0.2, 0.3]) / math.pi, rtol=1e-6)
     with pytest.raises(RuntimeError, match="exceeds 1"):
-        make(kd=0.6, ks=0.5)                       # DESIGN.md: refused for the normalized BRDF
+        # docs/design.md#energy-conservation: refused for the normalized BRDF
+        make(kd=0.6, ks=0.5)
     with pytest.raises(RuntimeError, match="shininess"):
         make(shininess=-1.0)
     make(kd=[0.7, 0.2, 0.0], ks=[0.3, 0.8, 1.0])   # kd + ks = 1 per channel is allowed

@@ -12,7 +12,8 @@ I, R, COS, E0 = 8.0, 2.0, 0.6, 3.0
 
 
 def test01_true_terms_by_hand():
-    """DESIGN.md's terms: I / (pi r^2), E0 / pi, I cos / r^2, E0 cos, max(0, ne.w),
+    """The terms of docs/design.md#radiometric-conventions:
+    I / (pi r^2), E0 / pi, I cos / r^2, E0 cos, max(0, ne.w),
     kd cos, kd / pi."""
     assert TRUE.point_light_term(I, R) == pytest.approx(8.0 / (math.pi * 4.0))
     assert TRUE.directional_light_term(E0) == pytest.approx(3.0 / math.pi)

@@ -1,7 +1,7 @@
 """compare.shading.phong: hand-computed values, clamping, units, energy, numpy = Dr.Jit.
 
 Every expected value below is worked out in the comment next to it from the
-formulas of DESIGN.md ("Radiometric conventions"); vectors point away from
+formulas of docs/design.md#radiometric-conventions; vectors point away from
 the surface (l to the light, v to the eye), the normal is +z.
 """
 
@@ -111,7 +111,7 @@ def test08_classic_60_degrees(n):
 @pytest.mark.parametrize("f", [pm.classic_phong, pm.blinn_phong])
 def test09_no_light_from_grazing_or_below(f):
     # grazing l: n.l = 0, the eye sits exactly at the mirror direction (r.v = 1) yet
-    # no specular term is allowed (DESIGN.md: no specular where n.l <= 0)
+    # no specular term is allowed (docs/design.md#phongs-light-term: no specular where n.l <= 0)
     assert one(f(0.5, 0.5, 1.0, Z, np.array([1.0, 0, 0]), np.array([-1.0, 0, 0]), 1.0)) == 0.0
     # light below the horizon, eye at its (below-horizon) mirror direction
     l = np.array([0.6, 0.0, -0.8])
@@ -128,7 +128,8 @@ def test10_classic_negative_rv_clamps():
 
 
 def test11_classic_diffuse_is_lambert():
-    # DESIGN.md: kd (n.l) I / (pi r^2) must equal (kd / pi) E exactly, E = I (n.l) / r^2
+    # docs/design.md#phongs-light-term:
+    # kd (n.l) I / (pi r^2) must equal (kd / pi) E exactly, E = I (n.l) / r^2
     rng = np.random.default_rng(1)
     l = rng.normal(size=(500, 3))
     l /= np.linalg.norm(l, axis=-1, keepdims=True)
