@@ -31,12 +31,7 @@ For each scene of the default suite (or the scenes given), at one quality:
 ``metrics``     the comparison's metric time (every variant's
                 :func:`compare.analysis.metrics.compute_all`, the ``metrics *``
                 entries of its timings) against the sum of its renders' limits
-                (the rungs' and the Phong pass's). What the metrics keep by
-                content across calls (the reference's FLIP halves and display
-                values, the results of equal images) is forgotten before each
-                comparison (:func:`compare.analysis.metrics.clear_caches`), so
-                each pays for its own reference, as one in a run does.
-                Target <= 0.5 x.
+                (the rungs' and the Phong pass's). Target <= 0.5 x.
 
 Each figure is the median of ``--repeats`` runs (more for renders shorter
 than a second, up to 50, so that each side runs about a second) after one
@@ -203,13 +198,7 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
                  "ok": ours / limit <= TARGET_PHONG}
     limits_total += limit
 
-    from compare.analysis.metrics import clear_caches
-
     def whole():
-        # what the metrics keep by content (the reference's FLIP halves and
-        # display values, results of equal images) is forgotten first: each
-        # comparison pays for its own reference, as one in a run does
-        clear_caches()
         return compare_scene(raw, quality=quality, cache=Cache(enabled=False))
 
     whole()                                            # warm-up

@@ -94,8 +94,8 @@ def mitsuba():
         return _STATE["mi"]
     llvm_choice = llvm.configure()
     try:
-        import drjit as dr
-        import mitsuba as mi
+        import drjit as dr  # noqa: PLC0415 - only after llvm.configure() has set libLLVM's path
+        import mitsuba as mi  # noqa: PLC0415 - the same: Dr.Jit loads libLLVM as it is imported
     except ImportError as exc:  # pragma: no cover - depends on the install
         raise BackendError(f"cannot import Mitsuba / Dr.Jit ({exc}); run the README's set-up") from exc
     cuda = bool(dr.has_backend(dr.JitBackend.CUDA))
@@ -170,11 +170,11 @@ def require_vectorized(what: str):
 
 def doctor_report() -> list[tuple[str, str]]:
     """(item, value and why) rows for ``lighting-compare doctor``."""
-    import numpy as np
+    import numpy as np  # noqa: PLC0415 - doctor only; this module stays light for every command's start
 
     choice = current()
     mi = _STATE["mi"]
-    import drjit as dr
+    import drjit as dr  # noqa: PLC0415 - after current() has set libLLVM's path
 
     ll = choice.llvm
     rows = [

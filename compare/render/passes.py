@@ -33,9 +33,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from compare import backend
+from compare.io.images import moment_layers
 from compare.io.jsonable import to_jsonable
 from compare.progress import progress as show_progress
 from compare.render.integrators import mitsuba_integrator
+from compare.render.moments import variance_of_mean
 
 __all__ = ["Render", "MomentOutput", "run_moment", "moment_integrator", "render_mitsuba",
            "pass_plan", "PassPlan", "pass_seed",
@@ -73,8 +75,6 @@ class Render:
     def variance_of_mean_xyz(self) -> np.ndarray:
         """(H, W, 3) variance of each pixel's mean in XYZ, unbiased:
         max(0, m2 - m1^2) / (spp - 1) (:func:`compare.render.moments.variance_of_mean`)."""
-        from compare.render.moments import variance_of_mean
-
         if not self.has_moments:
             raise ValueError("this render carries no moments")
         return variance_of_mean(self.m1_xyz, self.m2_xyz, self.spp)
@@ -83,8 +83,6 @@ class Render:
         """Extra EXR layers: the XYZ moments, when present."""
         if not self.has_moments:
             return {}
-        from compare.io.images import moment_layers
-
         return moment_layers(self.m1_xyz, self.m2_xyz)
 
 

@@ -237,8 +237,7 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
     with ``area_lights="area"`` to reuse (its materials do not matter).
     """
     require_vectorized("the Phong renderer")
-    # Imported here: the integrator module starts Mitsuba, which importing this one must not.
-    from compare.render.phong_integrator import PhongIntegrator
+    from compare.render.phong_integrator import PhongIntegrator  # noqa: PLC0415 - it starts Mitsuba, which importing this module must not
 
     if not variants:
         raise ValueError("render_phong_pass needs at least one variant")
@@ -307,10 +306,9 @@ def _render_pixel_centers(scene: Scene, options: PhongOptions, shading, compiled
     """The integrator evaluated on one ray through each pixel's centre
     (``sensor.sample_ray`` at film position (x + 0.5, y + 0.5) / size)."""
     mi = require_vectorized("the Phong renderer")
-    # Imported here, after the variant is set: importing this module must not start Mitsuba.
-    import drjit as dr
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
 
-    from compare.render.phong_integrator import PhongIntegrator
+    from compare.render.phong_integrator import PhongIntegrator  # noqa: PLC0415 - it starts Mitsuba, which importing this module must not
 
     compiled = compiled or _phong_compile(scene)
     integrator = PhongIntegrator.for_scene(compiled, {"phong": options}, shading=shading)

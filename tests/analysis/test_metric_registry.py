@@ -246,8 +246,6 @@ def test04_flip_and_delta_e_run_once(monkeypatch):
 
     monkeypatch.setattr(M, "_flip_run", flip_run)
     monkeypatch.setattr(M, "display_to_lab", lab)
-    monkeypatch.setattr(M, "_REFERENCE_MEMO", {})   # no reference Lab kept from another test
-    monkeypatch.setattr(M, "_RESULTS", {})          # nor results of the same images
     ref, test = _images()
     M.compute_all(ref, test, include_hdr_flip=False, return_maps=True)
     assert calls == {"flip": 1, "lab": 2}  # one LDR-FLIP; Lab of the two images once

@@ -299,28 +299,6 @@ def test07_ssim_matches_scikit_image():
         got = M.ssim(ref, test, **kw)
         assert got.value == pytest.approx(want, rel=1e-12)
         assert got.params["data_range"] == 1.0
-    # compute_all keeps the reference's window statistics for the next test
-    # image (metrics._ssim_uniform): still scikit-image's number, to the bit
-    for other in (test, np.clip(1.3 * test, 0.0, None), test):
-        want = structural_similarity(to_display(ref), to_display(other), channel_axis=-1,
-                                     data_range=1.0)
-        assert M.compute_all(ref, other, include_hdr_flip=False)["ssim"].value == want
-
-
-def test07_the_same_test_image_again_gets_copies_of_the_same_results():
-    ref, test = _images(24, 20, seed=11)
-    mask = np.ones(ref.shape[:2], bool)
-    mask[0] = False
-    first, maps = M.compute_all(ref, test, mask=mask, return_maps=True)
-    again, maps_again = M.compute_all(ref.copy(), test.copy(), mask=mask.copy(), return_maps=True)
-    assert {k: r.to_dict() for k, r in first.items()} == {k: r.to_dict() for k, r in again.items()}
-    for kind in M.ERROR_MAP_KINDS:
-        np.testing.assert_array_equal(maps[kind], maps_again[kind])
-        assert maps[kind] is not maps_again[kind]
-    again["flip"].params["flip"]["ppd"] = -1.0              # the caller's own copy
-    assert M.compute_all(ref, test, mask=mask, return_maps=True)[0]["flip"].params["flip"]["ppd"] > 0
-    other = M.compute_all(ref, test, mask=mask, exposure=1.0)   # other settings: computed anew
-    assert other["psnr"].params["exposure"] == 1.0
 
 
 # ----------------------------------------------------------------------------
@@ -428,13 +406,6 @@ def test09_delta_e_image_path():
 # 10: FLIP against flip-evaluator
 
 
-#: How far a FLIP map of compare.analysis.flip may be from flip-evaluator's:
-#: float32 rounding of the filtered L*a*b* (about 1e-5 for L* near 100) grows
-#: through FLIP's (.)^0.7 to a few 1e-5 where the two images almost agree
-#: (measured at most 1.2e-4 on the suite's images, tests/analysis/test_flip.py).
-FLIP_MAP_ATOL = 2e-4
-
-
 def test10_ldr_flip_matches_flip_evaluator():
     import flip_evaluator
 
@@ -443,10 +414,9 @@ def test10_ldr_flip_matches_flip_evaluator():
                                                  to_display(test).astype(np.float32), "LDR",
                                                  applyMagma=False)
     got = M.flip(ref, test)
-    # FLIP averages in float32, we in float64 over a float32 map that is
-    # flip-evaluator's to float32 rounding (compare.analysis.flip; FLIP_MAP_ATOL).
+    # FLIP averages in float32, we in float64 over its float32 map.
     assert got.value == pytest.approx(mean, rel=1e-5)
-    np.testing.assert_allclose(M.flip_map(ref, test), fmap[..., 0], rtol=0, atol=FLIP_MAP_ATOL)
+    np.testing.assert_array_equal(M.flip_map(ref, test), fmap[..., 0].astype(np.float64))
     assert got.params["flip"]["ppd"] == pytest.approx(params["ppd"])
     assert got.params["flip"]["tonemapper"] == params["tonemapper"]
     assert M.flip(ref, test, ppd=30.0).params["flip"]["ppd"] == pytest.approx(30.0)
@@ -461,7 +431,7 @@ def test10_hdr_flip_matches_flip_evaluator_and_records_exposures():
                                                  "HDR", applyMagma=False)
     got, gmap = M.hdr_flip(ref, test, return_map=True)
     assert got.value == pytest.approx(mean, rel=1e-5)
-    np.testing.assert_allclose(gmap, fmap[..., 0], rtol=0, atol=FLIP_MAP_ATOL)
+    np.testing.assert_array_equal(gmap, fmap[..., 0].astype(np.float64))
     for key in ("startExposure", "stopExposure", "numExposures"):
         assert got.params["flip"][key] == pytest.approx(params[key])
     fixed = M.hdr_flip(ref, test, start_exposure=-2.0, stop_exposure=1.0)
