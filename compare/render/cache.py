@@ -285,7 +285,7 @@ class Cache:
 
 class MemoryCache:
     """A cache in memory with :class:`Cache`'s interface, for a worker process
-    that has no disk of its own (:mod:`compare.distributed`): ``entries``
+    that has no disk of its own (:mod:`compare.pipeline.tasks`): ``entries``
     ({key: Render}, what the client's cache held for this task) answer
     lookups; every render made instead is kept in :attr:`recorded` ({key:
     (render, extra)}) for the client to store."""
