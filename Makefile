@@ -8,6 +8,7 @@ report:
 test:
 	@scripts/setup.sh --test
 	.venv/bin/ruff check compare tests benchmarks scripts
+	.venv/bin/ruff format --check compare tests benchmarks scripts
 	.venv/bin/mypy
 	.venv/bin/python -m pytest
 

@@ -41,8 +41,22 @@ FINAL_FACTOR = 16
 def _report(extra: list) -> float:
     with tempfile.TemporaryDirectory(prefix="lc-bench-cluster-") as tmp:
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-m", "compare", "report", "--out", tmp, "--quiet",
-                               "--no-cache", *extra], capture_output=True, text=True, cwd=ROOT)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "compare",
+                "report",
+                "--out",
+                tmp,
+                "--quiet",
+                "--no-cache",
+                *extra,
+            ],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
         seconds = time.perf_counter() - start
     if proc.returncode != 0:
         raise RuntimeError(f"report {extra} failed:\n{proc.stderr[-2000:]}")
@@ -63,20 +77,24 @@ def main(argv=None) -> int:
         serial = _report([])
         two = _report(["--workers", "2"])
         ok = two / serial <= TARGET
-        print(f"preview suite report: serial {serial:.1f} s, --workers 2 {two:.1f} s, ratio "
-              f"{two / serial:.2f} (target <= {TARGET}) {'ok' if ok else 'MISSED'}")
+        print(
+            f"preview suite report: serial {serial:.1f} s, --workers 2 {two:.1f} s, ratio "
+            f"{two / serial:.2f} (target <= {TARGET}) {'ok' if ok else 'MISSED'}"
+        )
 
     from compare.cli import suite_paths
     from compare.pipeline import open_executor, plan_scenes, run_task
 
     with open_executor(workers=args.simulate, progress=False) as executor:
         client = executor.client
-        client.gather(client.map(_noop, range(8)))           # warm
+        client.gather(client.map(_noop, range(8)))  # warm
         start = time.perf_counter()
         client.gather(client.map(_noop, range(400), pure=False))
         per_task = (time.perf_counter() - start) / 400
-    print(f"{args.simulate} local workers on this machine: {per_task * 1e3:.2f} ms of scheduling "
-          "per trivial task")
+    print(
+        f"{args.simulate} local workers on this machine: {per_task * 1e3:.2f} ms of scheduling "
+        "per trivial task"
+    )
 
     rows = []
     for path in suite_paths(ROOT / "scenes"):
@@ -88,18 +106,24 @@ def main(argv=None) -> int:
         sent = len(pickle.dumps(kwargs, protocol=pickle.HIGHEST_PROTOCOL))
         back = len(pickle.dumps(result, protocol=pickle.HIGHEST_PROTOCOL))
         rows.append((path.stem, seconds, sent, back))
-        print(f"  {path.stem:<26} {seconds:6.2f} s  in {sent / 1e3:8.1f} kB  out {back / 1e6:6.2f} MB")
+        print(
+            f"  {path.stem:<26} {seconds:6.2f} s  in {sent / 1e3:8.1f} kB  out {back / 1e6:6.2f} MB"
+        )
     total = sum(r[1] for r in rows)
     longest = max(r[1] for r in rows)
     moved = sum(r[3] for r in rows)
-    print(f"preview suite: {len(rows)} tasks, {total:.1f} s of work, longest {longest:.1f} s, "
-          f"{moved / 1e6:.1f} MB back to the client")
+    print(
+        f"preview suite: {len(rows)} tasks, {total:.1f} s of work, longest {longest:.1f} s, "
+        f"{moved / 1e6:.1f} MB back to the client"
+    )
     for n in (8, 64):
         work = total * FINAL_FACTOR
         span = max(longest * FINAL_FACTOR, work / n) + len(rows) * per_task
-        print(f"final quality on {n} workers: about {span:.0f} s (serial {work:.0f} s; longest "
-              f"task {longest * FINAL_FACTOR:.0f} s; {len(rows)} tasks, so at most {len(rows)} "
-              f"workers are busy; {moved * 4 / 1e6:.0f} MB moved)")
+        print(
+            f"final quality on {n} workers: about {span:.0f} s (serial {work:.0f} s; longest "
+            f"task {longest * FINAL_FACTOR:.0f} s; {len(rows)} tasks, so at most {len(rows)} "
+            f"workers are busy; {moved * 4 / 1e6:.0f} MB moved)"
+        )
     return 0 if ok else 1
 
 

@@ -71,8 +71,11 @@ TARGET_METRICS = 0.5
 def _limit_integrator(mi, rung, scene, compiled):
     """The Mitsuba integrator that is the rung's limit (module docstring)."""
     if rung.integrator == "matched":
-        return {"type": "direct", "emitter_samples": len(compiled.mi_scene.emitters()),
-                "bsdf_samples": 0}
+        return {
+            "type": "direct",
+            "emitter_samples": len(compiled.mi_scene.emitters()),
+            "bsdf_samples": 0,
+        }
     return rung.integrator_dict(scene)
 
 
@@ -88,8 +91,11 @@ def _limit(mi, compiled, integrator, spp: int, seed: int):
 
     from compare.render.passes import pass_plan, pass_seed
 
-    moment = integrator if _is_moment(integrator) else mi.load_dict(
-        {"type": "moment", "nested": integrator})
+    moment = (
+        integrator
+        if _is_moment(integrator)
+        else mi.load_dict({"type": "moment", "nested": integrator})
+    )
     cam = compiled.scene.camera
     for index, n in enumerate(pass_plan(cam.width, cam.height, spp)):
         np.asarray(moment.render(compiled.mi_scene, 0, pass_seed(seed, index), n))
@@ -115,11 +121,15 @@ def _rays_integrator(mi, scene, samples: int, *, gouraud: bool = False):
             valid = si.is_valid()
             seen = dr.zeros(mi.Float, dr.width(si.p))
             for p in points:
-                seen += dr.select(valid & ~mi_scene.ray_test(si.spawn_ray_to(mi.Point3f(p.position)),
-                                                             valid), 1.0, 0.0)
+                seen += dr.select(
+                    valid & ~mi_scene.ray_test(si.spawn_ray_to(mi.Point3f(p.position)), valid),
+                    1.0,
+                    0.0,
+                )
             for d in directions:
-                seen += dr.select(valid & ~mi_scene.ray_test(si.spawn_ray(-mi.Vector3f(d)), valid),
-                                  1.0, 0.0)
+                seen += dr.select(
+                    valid & ~mi_scene.ray_test(si.spawn_ray(-mi.Vector3f(d)), valid), 1.0, 0.0
+                )
             return mi.Color3f(seen), valid, []
 
     return Rays(mi.Properties())
@@ -132,7 +142,7 @@ MIN_SECONDS = 1.0
 
 def _median_pair(ours, limit, repeats):
     start = time.perf_counter()
-    ours(), limit()                                    # warm-up: trace and compile
+    ours(), limit()  # warm-up: trace and compile
     warm = (time.perf_counter() - start) / 2
     repeats = max(repeats, min(50, int(MIN_SECONDS / max(warm, 1e-3)) + 1))
     a, b = [], []
@@ -167,18 +177,30 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
         if rung.spectral:
             compiled = compiles.spectral(rung)[0]
             with backend.spectral() as spectral_mi:
-                integrator = spectral_mi.load_dict({"type": "moment",
-                                                    "nested": rung.integrator_dict(scene)})
+                integrator = spectral_mi.load_dict(
+                    {"type": "moment", "nested": rung.integrator_dict(scene)}
+                )
         else:
             compiled = compiles.get(rung.materials, rung.area_lights)
             integrator = _limit_integrator(mi, rung, scene, compiled)
         ours, limit = _median_pair(
-            lambda: render_ladder(scene, rungs=(rung.name,), cache=Cache(enabled=False),
-                                  compiles=compiles),
-            lambda: _limit(mi, compiled, integrator, spp, seed), repeats)
+            lambda: render_ladder(
+                scene, rungs=(rung.name,), cache=Cache(enabled=False), compiles=compiles
+            ),
+            lambda: _limit(mi, compiled, integrator, spp, seed),
+            repeats,
+        )
         target = TARGET_R0 if rung.name == "R0" else TARGET_RUNG
-        rows.append({"rung": rung.name, "ours_s": ours, "limit_s": limit, "ratio": ours / limit,
-                     "target": target, "ok": ours / limit <= target})
+        rows.append(
+            {
+                "rung": rung.name,
+                "ours_s": ours,
+                "limit_s": limit,
+                "ratio": ours / limit,
+                "target": target,
+                "ok": ours / limit <= target,
+            }
+        )
         limits_total += limit
 
     from compare.analysis.comparison import NO_AMBIENT, has_mesh, variant_specs
@@ -191,17 +213,31 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
     area = compiles.get("phong", "area")
     rays = _rays_integrator(mi, scene, samples, gouraud="gouraud" in variants)
     ours, limit = _median_pair(
-        lambda: render_phong_pass(scene, variants, spp=spp, seed=seed, masks=masks,
-                                  visibility_samples=samples, compiled=area),
-        lambda: _limit(mi, area, rays, spp, seed), repeats)
-    phong_row = {"ours_s": ours, "limit_s": limit, "ratio": ours / limit, "target": TARGET_PHONG,
-                 "ok": ours / limit <= TARGET_PHONG}
+        lambda: render_phong_pass(
+            scene,
+            variants,
+            spp=spp,
+            seed=seed,
+            masks=masks,
+            visibility_samples=samples,
+            compiled=area,
+        ),
+        lambda: _limit(mi, area, rays, spp, seed),
+        repeats,
+    )
+    phong_row = {
+        "ours_s": ours,
+        "limit_s": limit,
+        "ratio": ours / limit,
+        "target": TARGET_PHONG,
+        "ok": ours / limit <= TARGET_PHONG,
+    }
     limits_total += limit
 
     def whole():
         return compare_scene(raw, quality=quality, cache=Cache(enabled=False))
 
-    whole()                                            # warm-up
+    whole()  # warm-up
     totals, metric_times, phong_times = [], [], []
     for _ in range(repeats):
         start = time.perf_counter()
@@ -212,13 +248,23 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
     total = statistics.median(totals)
     metrics = statistics.median(metric_times)
     budget = limits_total + metrics
-    return {"scene": scene.name, "size": [scene.camera.width, scene.camera.height], "spp": spp,
-            "rungs": rows, "comparison_s": total, "limits_s": limits_total, "metrics_s": metrics,
-            "comparison_ratio": total / budget, "comparison_target": TARGET_COMPARISON,
-            "comparison_ok": total / budget <= TARGET_COMPARISON,
-            "metrics_ratio": metrics / limits_total, "metrics_target": TARGET_METRICS,
-            "metrics_ok": metrics / limits_total <= TARGET_METRICS,
-            "phong_s": statistics.median(phong_times), "phong": phong_row}
+    return {
+        "scene": scene.name,
+        "size": [scene.camera.width, scene.camera.height],
+        "spp": spp,
+        "rungs": rows,
+        "comparison_s": total,
+        "limits_s": limits_total,
+        "metrics_s": metrics,
+        "comparison_ratio": total / budget,
+        "comparison_target": TARGET_COMPARISON,
+        "comparison_ok": total / budget <= TARGET_COMPARISON,
+        "metrics_ratio": metrics / limits_total,
+        "metrics_target": TARGET_METRICS,
+        "metrics_ok": metrics / limits_total <= TARGET_METRICS,
+        "phong_s": statistics.median(phong_times),
+        "phong": phong_row,
+    }
 
 
 def _memory_child(quality: str, paths):
@@ -228,8 +274,8 @@ def _memory_child(quality: str, paths):
     start = time.perf_counter()
     for p in paths:
         compare_scene(p, quality=quality, cache=Cache(enabled=False))
-    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss   # KiB on Linux
-    print(json.dumps({"peak_gib": peak_kib / 2 ** 20, "seconds": time.perf_counter() - start}))
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
+    print(json.dumps({"peak_gib": peak_kib / 2**20, "seconds": time.perf_counter() - start}))
 
 
 def main(argv=None) -> int:
@@ -237,8 +283,11 @@ def main(argv=None) -> int:
     p.add_argument("scenes", nargs="*", help="scene files (default: the suite)")
     p.add_argument("--quality", default="preview", choices=["preview", "final", "tiny"])
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--memory", action="store_true",
-                   help="also the peak resident memory of the whole suite in a fresh process")
+    p.add_argument(
+        "--memory",
+        action="store_true",
+        help="also the peak resident memory of the whole suite in a fresh process",
+    )
     p.add_argument("--json", help="also write the figures to this file")
     p.add_argument("--memory-child", action="store_true", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -254,42 +303,64 @@ def main(argv=None) -> int:
     import drjit as dr
 
     mi = backend.mitsuba()
-    print(f"{mi.variant()}, {dr.thread_count()} threads, quality {args.quality}, "
-          f"median of {args.repeats} after a warm-up")
+    print(
+        f"{mi.variant()}, {dr.thread_count()} threads, quality {args.quality}, "
+        f"median of {args.repeats} after a warm-up"
+    )
     results, ok = [], True
     for path in paths:
         r = bench_scene(path, args.quality, args.repeats)
         results.append(r)
         print(f"{r['scene']} ({r['size'][0]}x{r['size'][1]}, {r['spp']} spp)")
         for row in r["rungs"]:
-            print(f"  {row['rung']:<3} {row['ours_s'] * 1e3:9.1f} ms   limit {row['limit_s'] * 1e3:9.1f} ms"
-                  f"   ratio {row['ratio']:.3f} (target <= {row['target']}) "
-                  f"{'ok' if row['ok'] else 'MISSED'}")
+            print(
+                f"  {row['rung']:<3} {row['ours_s'] * 1e3:9.1f} ms   limit {row['limit_s'] * 1e3:9.1f} ms"
+                f"   ratio {row['ratio']:.3f} (target <= {row['target']}) "
+                f"{'ok' if row['ok'] else 'MISSED'}"
+            )
             ok &= row["ok"]
         ph = r["phong"]
-        print(f"  Phong pass {ph['ours_s'] * 1e3:7.1f} ms   bare ray casts {ph['limit_s'] * 1e3:9.1f} ms"
-              f"   ratio {ph['ratio']:.3f} (target <= {TARGET_PHONG}) "
-              f"{'ok' if ph['ok'] else 'MISSED'}")
+        print(
+            f"  Phong pass {ph['ours_s'] * 1e3:7.1f} ms   bare ray casts {ph['limit_s'] * 1e3:9.1f} ms"
+            f"   ratio {ph['ratio']:.3f} (target <= {TARGET_PHONG}) "
+            f"{'ok' if ph['ok'] else 'MISSED'}"
+        )
         ok &= ph["ok"]
-        print(f"  comparison {r['comparison_s']:.2f} s   limits {r['limits_s']:.2f} s + metrics "
-              f"{r['metrics_s']:.2f} s   ratio {r['comparison_ratio']:.3f} "
-              f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}")
+        print(
+            f"  comparison {r['comparison_s']:.2f} s   limits {r['limits_s']:.2f} s + metrics "
+            f"{r['metrics_s']:.2f} s   ratio {r['comparison_ratio']:.3f} "
+            f"(target <= {TARGET_COMPARISON}) {'ok' if r['comparison_ok'] else 'MISSED'}"
+        )
         ok &= r["comparison_ok"]
-        print(f"  metrics    {r['metrics_s']:.2f} s   renders' limits {r['limits_s']:.2f} s   ratio "
-              f"{r['metrics_ratio']:.3f} (target <= {TARGET_METRICS}) "
-              f"{'ok' if r['metrics_ok'] else 'MISSED'}")
+        print(
+            f"  metrics    {r['metrics_s']:.2f} s   renders' limits {r['limits_s']:.2f} s   ratio "
+            f"{r['metrics_ratio']:.3f} (target <= {TARGET_METRICS}) "
+            f"{'ok' if r['metrics_ok'] else 'MISSED'}"
+        )
         ok &= r["metrics_ok"]
     out = {"quality": args.quality, "scenes": results}
     if args.memory:
-        proc = subprocess.run([sys.executable, __file__, "--memory-child", "--quality",
-                               args.quality, *map(str, paths)],
-                              capture_output=True, text=True, cwd=ROOT)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                __file__,
+                "--memory-child",
+                "--quality",
+                args.quality,
+                *map(str, paths),
+            ],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
         if proc.returncode != 0:
             print(proc.stderr, file=sys.stderr)
             return 1
         m = json.loads(proc.stdout.strip().splitlines()[-1])
-        print(f"whole suite at {args.quality}, one process, no cache: {m['seconds']:.1f} s, "
-              f"peak resident memory {m['peak_gib']:.2f} GiB")
+        print(
+            f"whole suite at {args.quality}, one process, no cache: {m['seconds']:.1f} s, "
+            f"peak resident memory {m['peak_gib']:.2f} GiB"
+        )
         out["memory"] = m
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2))

@@ -61,11 +61,15 @@ def write_scenes(folder: Path, triangles: int) -> dict:
         np.savetxt(f, pos, fmt="v %.6f %.6f %.6f")
         np.savetxt(f, nrm, fmt="vn %.6f %.6f %.6f")
         k = faces + 1
-        np.savetxt(f, np.stack([k[:, 0], k[:, 0], k[:, 1], k[:, 1], k[:, 2], k[:, 2]], 1),
-                   fmt="f %d//%d %d//%d %d//%d")
+        np.savetxt(
+            f,
+            np.stack([k[:, 0], k[:, 0], k[:, 1], k[:, 1], k[:, 2], k[:, 2]], 1),
+            fmt="f %d//%d %d//%d %d//%d",
+        )
     (obj.parent / "big.overlay.toml").write_text(
         'description = "a million triangles"\n[camera]\norigin = [0, 1, 3.5]\ntarget = [0, 0, 0]\n'
-        'fov = 40\nwidth = 160\nheight = 120\n[render]\nspp = 4\n')
+        "fov = 40\nwidth = 160\nheight = 120\n[render]\nspp = 4\n"
+    )
     xml = folder / "bigxml" / "bigxml.xml"
     (xml.parent / "meshes").mkdir(parents=True)
     write_ply(xml.parent / "meshes" / "big.ply", MeshArrays(pos, faces.astype(np.uint32), nrm))
@@ -79,8 +83,12 @@ def write_scenes(folder: Path, triangles: int) -> dict:
     <bsdf type="diffuse"/></shape>
   <emitter type="point"><point name="position" x="1" y="3" z="2"/><rgb name="intensity" value="10"/></emitter>
 </scene>""")
-    return {"obj": obj, "xml": xml, "triangles": int(len(faces)),
-            "obj_mb": obj.stat().st_size / 1e6}
+    return {
+        "obj": obj,
+        "xml": xml,
+        "triangles": int(len(faces)),
+        "obj_mb": obj.stat().st_size / 1e6,
+    }
 
 
 def _child(job: str, path: str):
@@ -96,13 +104,23 @@ def _child(job: str, path: str):
 
         render_phong(load_scene(path), PhongOptions(), spp=4)
     seconds = time.perf_counter() - start
-    print(json.dumps({"seconds": seconds,
-                      "peak_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}))
+    print(
+        json.dumps(
+            {
+                "seconds": seconds,
+                "peak_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20,
+            }
+        )
+    )
 
 
 def run(job: str, path: Path) -> dict:
-    proc = subprocess.run([sys.executable, __file__, "--child", job, str(path)], capture_output=True,
-                          text=True, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--child", job, str(path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"{job} {path} failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -125,8 +143,10 @@ def main(argv=None) -> int:
                 r = run(job, scenes[fmt])
                 good = r["seconds"] <= TARGET_SECONDS and r["peak_gib"] <= TARGET_GIB
                 ok &= good
-                print(f"  {fmt:<4} {job:<8} {r['seconds']:7.2f} s   peak RSS {r['peak_gib']:.2f} GiB   "
-                      f"{'ok' if good else 'MISSED'} (targets {TARGET_SECONDS:g} s, {TARGET_GIB:g} GiB)")
+                print(
+                    f"  {fmt:<4} {job:<8} {r['seconds']:7.2f} s   peak RSS {r['peak_gib']:.2f} GiB   "
+                    f"{'ok' if good else 'MISSED'} (targets {TARGET_SECONDS:g} s, {TARGET_GIB:g} GiB)"
+                )
     return 0 if ok else 1
 
 

@@ -100,12 +100,17 @@ def scene_toml(count: int) -> str:
         "center = [0.0, 0.7, 0.0]",
         "radius = 0.7",
     ]
-    total = 40.0                                   # W/sr over all the lights
+    total = 40.0  # W/sr over all the lights
     for i in range(count):
-        a = 2.0 * math.pi * i / count              # a ring, heights on a short spiral
+        a = 2.0 * math.pi * i / count  # a ring, heights on a short spiral
         x, z, y = 2.5 * math.cos(a), 2.5 * math.sin(a), 2.5 + 1.0 * (i % 7) / 7
-        lines += ["", "[[lights]]", 'type = "point"',
-                  f"position = [{x:.6f}, {y:.6f}, {z:.6f}]", f"intensity = {total / count:.6g}"]
+        lines += [
+            "",
+            "[[lights]]",
+            'type = "point"',
+            f"position = [{x:.6f}, {y:.6f}, {z:.6f}]",
+            f"intensity = {total / count:.6g}",
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -116,7 +121,7 @@ def _child(which: str, path: str) -> None:
     from compare.render.compile import compile_scene
     from compare.scene import load_scene
 
-    backend.mitsuba()                              # sets the variant (and libLLVM) first
+    backend.mitsuba()  # sets the variant (and libLLVM) first
     import drjit as dr
 
     scene = load_scene(Path(path))
@@ -137,25 +142,42 @@ def _child(which: str, path: str) -> None:
         integrator = {"type": "direct", "emitter_samples": samples, "bsdf_samples": 0}
 
         def run():
-            return run_moment(compiled.mi_scene, integrator, spp=spp,
-                              seed=scene.render.seed).render({}).image
+            return (
+                run_moment(compiled.mi_scene, integrator, spp=spp, seed=scene.render.seed)
+                .render({})
+                .image
+            )
+
     dr.set_flag(dr.JitFlag.KernelHistory, True)
     start = time.perf_counter()
     image = run()
     seconds = time.perf_counter() - start
     kernels = [k for k in dr.kernel_history() if k.get("type") == dr.KernelType.JIT]
     ops = max((int(k.get("operation_count") or 0) for k in kernels), default=0)
-    print(json.dumps({"seconds": seconds, "ops": ops, "kernels": len(kernels),
-                      "cache_hits": sum(int(k.get("cache_hit") or 0) for k in kernels),
-                      "mean": float(image.mean())}))
+    print(
+        json.dumps(
+            {
+                "seconds": seconds,
+                "ops": ops,
+                "kernels": len(kernels),
+                "cache_hits": sum(int(k.get("cache_hit") or 0) for k in kernels),
+                "mean": float(image.mean()),
+            }
+        )
+    )
 
 
 def measure(which: str, path: Path) -> dict:
     """One cold measurement: a fresh process with an empty kernel cache."""
     with tempfile.TemporaryDirectory(prefix="drjit-cold-") as cache:
         env = dict(os.environ, DRJIT_CACHE_DIR=cache)
-        proc = subprocess.run([sys.executable, __file__, "--child", which, str(path)],
-                              capture_output=True, text=True, cwd=ROOT, env=env)
+        proc = subprocess.run(
+            [sys.executable, __file__, "--child", which, str(path)],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env=env,
+        )
     if proc.returncode != 0:
         raise RuntimeError(f"{which} on {path.name} failed:\n{proc.stderr[-4000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -165,8 +187,12 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--counts", default="50,500,2000", help="light counts, comma-separated")
     p.add_argument("--repeats", type=int, default=3)
-    p.add_argument("--literal-max", type=int, default=200,
-                   help="time direct with emitter_samples = N up to this many lights")
+    p.add_argument(
+        "--literal-max",
+        type=int,
+        default=200,
+        help="time direct with emitter_samples = N up to this many lights",
+    )
     p.add_argument("--json", help="also write the figures to this file")
     p.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -174,9 +200,11 @@ def main(argv=None) -> int:
         _child(*args.child)
         return 0
     counts = [int(c) for c in args.counts.split(",")]
-    print(f"{WIDTH}x{HEIGHT}, {SPP} spp, cold kernels (each render in a fresh process with an "
-          f"empty DRJIT_CACHE_DIR: traced and LLVM-compiled inside the timed render call), "
-          f"median of {args.repeats}, interleaved")
+    print(
+        f"{WIDTH}x{HEIGHT}, {SPP} spp, cold kernels (each render in a fresh process with an "
+        f"empty DRJIT_CACHE_DIR: traced and LLVM-compiled inside the timed render call), "
+        f"median of {args.repeats}, interleaved"
+    )
     rows = []
     with tempfile.TemporaryDirectory(prefix="bench-lights-") as tmp:
         for count in counts:
@@ -196,22 +224,30 @@ def main(argv=None) -> int:
                 row[which + "_mean"] = rs[0]["mean"]
             row["ratio"] = row["phong_s"] / row["direct_s"]
             rows.append(row)
-            line = (f"  {count:5d} lights: phong {row['phong_s']:7.2f} s ({row['phong_ops']:6d} ops)"
-                    f"   direct at {SPP}x{count} spp {row['direct_s']:7.2f} s "
-                    f"({row['direct_ops']:6d} ops)   phong / direct {row['ratio']:.2f}")
+            line = (
+                f"  {count:5d} lights: phong {row['phong_s']:7.2f} s ({row['phong_ops']:6d} ops)"
+                f"   direct at {SPP}x{count} spp {row['direct_s']:7.2f} s "
+                f"({row['direct_ops']:6d} ops)   phong / direct {row['ratio']:.2f}"
+            )
             if "direct_N_s" in row:
-                line += (f"   direct, emitter_samples={count}: {row['direct_N_s']:.2f} s "
-                         f"({row['direct_N_ops']} ops), phong / that "
-                         f"{row['phong_s'] / row['direct_N_s']:.2f}")
+                line += (
+                    f"   direct, emitter_samples={count}: {row['direct_N_s']:.2f} s "
+                    f"({row['direct_N_ops']} ops), phong / that "
+                    f"{row['phong_s'] / row['direct_N_s']:.2f}"
+                )
             print(line, flush=True)
     last = rows[-1]
     ok_ratio = last["ratio"] <= TARGET_RATIO
     ops = {r["phong_ops"] for r in rows}
     ok_ops = len(ops) == 1
-    print(f"  {last['lights']} lights: phong / direct = {last['ratio']:.2f} (target <= "
-          f"{TARGET_RATIO}) {'ok' if ok_ratio else 'MISSED'}")
-    print(f"  Phong kernel size over the counts: {sorted(ops)} operations "
-          f"({'constant: ok' if ok_ops else 'grows with the lights: MISSED'})")
+    print(
+        f"  {last['lights']} lights: phong / direct = {last['ratio']:.2f} (target <= "
+        f"{TARGET_RATIO}) {'ok' if ok_ratio else 'MISSED'}"
+    )
+    print(
+        f"  Phong kernel size over the counts: {sorted(ops)} operations "
+        f"({'constant: ok' if ok_ops else 'grows with the lights: MISSED'})"
+    )
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
     return 0 if ok_ratio and ok_ops else 1

@@ -51,23 +51,39 @@ def bench_scene(width=512, height=512, spp=4):
     """The benchmark scene: a sphere on a plane, one point light."""
     from compare.scene import parse_scene
 
-    return parse_scene({
-        "name": "bench_sphere_plane",
-        "description": "A glossy sphere on a diffuse plane under one point light.",
-        "camera": {"origin": [0.0, 2.0, 4.0], "target": [0.0, 0.5, 0.0], "fov": 40,
-                   "width": width, "height": height},
-        "render": {"spp": spp, "seed": 0},
-        "materials": {"floor": {"kd": [0.7, 0.6, 0.5]},
-                      "ball": {"kd": [0.6, 0.2, 0.1], "ks": 0.3, "shininess": 20}},
-        "shapes": [{"type": "rectangle", "material": "floor", "size": 8.0,
-                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]},
-                   {"type": "sphere", "material": "ball", "center": [0, 0.7, 0], "radius": 0.7}],
-        "lights": [{"type": "point", "position": [1.5, 3.0, 1.0], "intensity": 8.0}],
-    })
+    return parse_scene(
+        {
+            "name": "bench_sphere_plane",
+            "description": "A glossy sphere on a diffuse plane under one point light.",
+            "camera": {
+                "origin": [0.0, 2.0, 4.0],
+                "target": [0.0, 0.5, 0.0],
+                "fov": 40,
+                "width": width,
+                "height": height,
+            },
+            "render": {"spp": spp, "seed": 0},
+            "materials": {
+                "floor": {"kd": [0.7, 0.6, 0.5]},
+                "ball": {"kd": [0.6, 0.2, 0.1], "ks": 0.3, "shininess": 20},
+            },
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "floor",
+                    "size": 8.0,
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                },
+                {"type": "sphere", "material": "ball", "center": [0, 0.7, 0], "radius": 0.7},
+            ],
+            "lights": [{"type": "point", "position": [1.5, 3.0, 1.0], "intensity": 8.0}],
+        }
+    )
 
 
 def rays_integrator(mi, dr, light_position):
     """The bare ray casts as a Mitsuba integrator: camera ray, one shadow ray."""
+
     class Rays(mi.SamplingIntegrator):
         def sample(self, scene, sampler, ray, medium=None, active=True):
             si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
@@ -107,10 +123,12 @@ def speed(repeats: int) -> dict:
     scene = bench_scene()
     compiled = compile_scene(scene, materials="phong", area_lights="area")
     options = PhongOptions(model="phong", shadows="hard")
-    direct = mi.load_dict({"type": "moment", "nested": {"type": "direct", "emitter_samples": 1,
-                                                         "bsdf_samples": 0}})
-    rays = mi.load_dict({"type": "moment",
-                         "nested": rays_integrator(mi, dr, scene.lights[0].position)})
+    direct = mi.load_dict(
+        {"type": "moment", "nested": {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}}
+    )
+    rays = mi.load_dict(
+        {"type": "moment", "nested": rays_integrator(mi, dr, scene.lights[0].position)}
+    )
     spp, seed = 4, 5
 
     def run_phong():
@@ -122,8 +140,12 @@ def speed(repeats: int) -> dict:
     def run_rays():
         return np.asarray(rays.render(compiled.mi_scene, 0, seed, spp))
 
-    out = {"variant": mi.variant(), "threads": dr.thread_count(),
-           "size": [scene.camera.width, scene.camera.height], "spp": spp}
+    out = {
+        "variant": mi.variant(),
+        "threads": dr.thread_count(),
+        "size": [scene.camera.width, scene.camera.height],
+        "spp": spp,
+    }
     times = timed({"phong": run_phong, "direct": run_direct, "rays": run_rays}, repeats)
     for name, ts in times.items():
         out[name + "_ms"] = statistics.median(ts) * 1e3
@@ -166,14 +188,25 @@ def _memory_child(width, height, spp):
     render = render_phong(scene, PhongOptions(model="phong", shadows="hard"), spp=spp, seed=1)
     seconds = time.perf_counter() - start
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss  # KiB on Linux
-    print(json.dumps({"peak_gib": peak_kib / 2 ** 20, "seconds": seconds,
-                      "passes": render.settings["passes"],
-                      "finite": bool(__import__("numpy").isfinite(render.image).all())}))
+    print(
+        json.dumps(
+            {
+                "peak_gib": peak_kib / 2**20,
+                "seconds": seconds,
+                "passes": render.settings["passes"],
+                "finite": bool(__import__("numpy").isfinite(render.image).all()),
+            }
+        )
+    )
 
 
 def memory(width=2048, height=2048, spp=64) -> dict:
-    proc = subprocess.run([sys.executable, __file__, "--memory-child", f"{width},{height},{spp}"],
-                          capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--memory-child", f"{width},{height},{spp}"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     if proc.returncode != 0:
         raise RuntimeError(f"memory run failed:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1]) | {"size": [width, height], "spp": spp}
@@ -191,31 +224,43 @@ def main(argv=None) -> int:
         return 0
 
     s = speed(args.repeats)
-    print(f"{s['variant']}, {s['threads']} threads, {s['size'][0]}x{s['size'][1]}, {s['spp']} spp, "
-          f"median of {args.repeats}")
+    print(
+        f"{s['variant']}, {s['threads']} threads, {s['size'][0]}x{s['size'][1]}, {s['spp']} spp, "
+        f"median of {args.repeats}"
+    )
     print(f"  phong  (phong, hard shadows) {s['phong_ms']:8.2f} ms")
     print(f"  direct (Mitsuba, in moment)  {s['direct_ms']:8.2f} ms")
     print(f"  rays   (camera + shadow)     {s['rays_ms']:8.2f} ms")
     ok1 = s["phong_over_direct"] <= TARGET_DIRECT
     ok2 = s["phong_over_rays"] <= TARGET_RAYS
-    print(f"  phong / direct = {s['phong_over_direct']:.3f} (target <= {TARGET_DIRECT}) "
-          f"{'ok' if ok1 else 'MISSED'}")
-    print(f"  phong / rays   = {s['phong_over_rays']:.3f} (target <= {TARGET_RAYS}) "
-          f"{'ok' if ok2 else 'MISSED'}")
+    print(
+        f"  phong / direct = {s['phong_over_direct']:.3f} (target <= {TARGET_DIRECT}) "
+        f"{'ok' if ok1 else 'MISSED'}"
+    )
+    print(
+        f"  phong / rays   = {s['phong_over_rays']:.3f} (target <= {TARGET_RAYS}) "
+        f"{'ok' if ok2 else 'MISSED'}"
+    )
     t = transparency(args.repeats)
     ok4 = t["refract_over_opaque"] <= TARGET_REFRACT
-    print(f"  glass_sphere 256x192, 16 spp: opaque {t['opaque_ms']:.1f} ms, alpha {t['alpha_ms']:.1f} ms, "
-          f"refract (depth 4) {t['refract_ms']:.1f} ms")
-    print(f"  refract / opaque = {t['refract_over_opaque']:.3f} (target <= {TARGET_REFRACT}) "
-          f"{'ok' if ok4 else 'MISSED'}; alpha / opaque = {t['alpha_over_opaque']:.3f}")
+    print(
+        f"  glass_sphere 256x192, 16 spp: opaque {t['opaque_ms']:.1f} ms, alpha {t['alpha_ms']:.1f} ms, "
+        f"refract (depth 4) {t['refract_ms']:.1f} ms"
+    )
+    print(
+        f"  refract / opaque = {t['refract_over_opaque']:.3f} (target <= {TARGET_REFRACT}) "
+        f"{'ok' if ok4 else 'MISSED'}; alpha / opaque = {t['alpha_over_opaque']:.3f}"
+    )
     result = {"speed": s, "transparency": t}
     ok3 = True
     if not args.no_memory:
         m = memory()
         ok3 = m["peak_gib"] < TARGET_MEMORY_GIB
-        print(f"  peak RSS, {m['size'][0]}x{m['size'][1]} at {m['spp']} spp: {m['peak_gib']:.2f} GiB "
-              f"(target < {TARGET_MEMORY_GIB} GiB) {'ok' if ok3 else 'MISSED'}; "
-              f"{m['seconds']:.1f} s, {m['passes']} passes")
+        print(
+            f"  peak RSS, {m['size'][0]}x{m['size'][1]} at {m['spp']} spp: {m['peak_gib']:.2f} GiB "
+            f"(target < {TARGET_MEMORY_GIB} GiB) {'ok' if ok3 else 'MISSED'}; "
+            f"{m['seconds']:.1f} s, {m['passes']} passes"
+        )
         result["memory"] = m
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2))

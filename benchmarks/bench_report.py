@@ -46,15 +46,15 @@ if str(ROOT) not in sys.path:
 TARGETS = {"preview": {"cold": 180.0, "warm": 30.0, "page": 0.5}}
 
 
-def _check(label: str, value: float, limit: float | None, note: str = "",
-           width: int = 28) -> bool:
+def _check(label: str, value: float, limit: float | None, note: str = "", width: int = 28) -> bool:
     """Print one figure against its limit; True when it is met (or has no limit)."""
     if limit is None:
         print(f"{label:<{width}} {value:8.3f} s   (no limit at this quality){note}")
         return True
     met = value < limit
-    print(f"{label:<{width}} {value:8.3f} s   limit {limit:g} s   "
-          f"{'ok' if met else 'MISSED'}{note}")
+    print(
+        f"{label:<{width}} {value:8.3f} s   limit {limit:g} s   {'ok' if met else 'MISSED'}{note}"
+    )
     return met
 
 
@@ -78,10 +78,17 @@ def _pages(comparisons, out: Path, repeat: int) -> dict[str, tuple[float, float]
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quality", default="preview", choices=["preview", "final", "tiny"])
-    parser.add_argument("--pages-only", action="store_true",
-                        help="skip the cold and warm builds; time the pages alone")
-    parser.add_argument("--repeat", type=int, default=3,
-                        help="page writes per scene, the median is reported (default 3)")
+    parser.add_argument(
+        "--pages-only",
+        action="store_true",
+        help="skip the cold and warm builds; time the pages alone",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        help="page writes per scene, the median is reported (default 3)",
+    )
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be >= 1")
@@ -116,25 +123,33 @@ def main(argv=None) -> int:
                 pipeline_tasks.compare_scaled_scene = keep
                 try:
                     start = time.perf_counter()
-                    pipeline.build_report(scenes, out_dir=tmp / "reports",
-                                          quality=args.quality, cache=cache, log=None)
+                    pipeline.build_report(
+                        scenes, out_dir=tmp / "reports", quality=args.quality, cache=cache, log=None
+                    )
                     totals[label] = time.perf_counter() - start
                 finally:
                     pipeline_tasks.compare_scaled_scene = real
-                print(f"{label}: {totals[label]:.1f} s ({len(scenes)} scenes, quality "
-                      f"{args.quality}, cache hits so far {cache.hits})", flush=True)
+                print(
+                    f"{label}: {totals[label]:.1f} s ({len(scenes)} scenes, quality "
+                    f"{args.quality}, cache hits so far {cache.hits})",
+                    flush=True,
+                )
         pages = _pages(comparisons, tmp / "pages", args.repeat)
 
     print()
-    print(f"page alone (render_scene_page of a finished comparison, median of {args.repeat}), "
-          f"quality {args.quality}; the limit is on wall time, CPU time (all threads of "
-          f"this process) shown beside it:")
+    print(
+        f"page alone (render_scene_page of a finished comparison, median of {args.repeat}), "
+        f"quality {args.quality}; the limit is on wall time, CPU time (all threads of "
+        f"this process) shown beside it:"
+    )
     for name, (wall, cpu) in pages.items():
         met.append(_check(f"  page  {name}", wall, limits.get("page"), f"   (CPU {cpu:.3f} s)"))
     walls = [w for w, _ in pages.values()]
-    print(f"  mean {statistics.mean(walls):.3f} s, max {max(walls):.3f} s over {len(pages)} "
-          f"scenes; {os.getloadavg()[0]:.2f} load average on {os.cpu_count()} cores "
-          "(other work on the machine slows every figure)")
+    print(
+        f"  mean {statistics.mean(walls):.3f} s, max {max(walls):.3f} s over {len(pages)} "
+        f"scenes; {os.getloadavg()[0]:.2f} load average on {os.cpu_count()} cores "
+        "(other work on the machine slows every figure)"
+    )
     if totals:
         print()
         print(f"report totals (build_report of {len(scenes)} scenes):")

@@ -50,7 +50,7 @@ def main(argv=None) -> int:
             run_moment(c.mi_scene, integrator, spp=scene.render.spp, seed=scene.render.seed)
 
         times = {"R3": [], "R4": [], "switch": []}
-        for repeat in range(args.repeats + 1):          # the first round warms the kernels up
+        for repeat in range(args.repeats + 1):  # the first round warms the kernels up
             start = time.perf_counter()
             render(False)
             r3 = time.perf_counter() - start
@@ -66,13 +66,18 @@ def main(argv=None) -> int:
         ratio = r4 / r3
         good = ratio <= TARGET or name != "colorchecker_fluorescent"
         ok &= good
-        print(f"{name}: {scene.camera.width}x{scene.camera.height}, {scene.render.spp} spp, median of "
-              f"{args.repeats}: R3 {r3 * 1e3:.0f} ms, R4 {r4 * 1e3:.0f} ms (compile and render), "
-              f"R4 / R3 = {ratio:.2f}"
-              + (f" (target <= {TARGET:g}) {'ok' if good else 'MISSED'}"
-                 if name == "colorchecker_fluorescent" else "")
-              + f"; the two variant switches around R4 add {sw * 1e3:.0f} ms (once per R4 "
-                "render, whatever its size)")
+        print(
+            f"{name}: {scene.camera.width}x{scene.camera.height}, {scene.render.spp} spp, median of "
+            f"{args.repeats}: R3 {r3 * 1e3:.0f} ms, R4 {r4 * 1e3:.0f} ms (compile and render), "
+            f"R4 / R3 = {ratio:.2f}"
+            + (
+                f" (target <= {TARGET:g}) {'ok' if good else 'MISSED'}"
+                if name == "colorchecker_fluorescent"
+                else ""
+            )
+            + f"; the two variant switches around R4 add {sw * 1e3:.0f} ms (once per R4 "
+            "render, whatever its size)"
+        )
     return 0 if ok else 1
 
 

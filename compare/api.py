@@ -75,8 +75,10 @@ class Executor(Protocol):
 
     in_process: bool
 
-    def map(self, fn: Callable[..., Any], items: list[dict[str, Any]], labels: list[str],
-            **kwargs: Any) -> list[Any]: ...
+    def map(
+        self, fn: Callable[..., Any], items: list[dict[str, Any]], labels: list[str], **kwargs: Any
+    ) -> list[Any]: ...
+
 
 #: The re-exported names and the modules they come from, imported on first
 #: access (PEP 562) so that ``import compare.api`` stays light.
@@ -109,7 +111,7 @@ def __dir__() -> list[str]:
 def _spec_error(exc: ValueError) -> ValueError:
     """The sweep parser's message without the CLI's ``--set`` prefix."""
     text = str(exc)
-    return ValueError("sweep: " + (text[len("--set: "):] if text.startswith("--set: ") else text))
+    return ValueError("sweep: " + (text[len("--set: ") :] if text.startswith("--set: ") else text))
 
 
 def _field_spec(field: object, values: object, *, geometric: bool) -> SweepSpec:
@@ -117,16 +119,19 @@ def _field_spec(field: object, values: object, *, geometric: bool) -> SweepSpec:
     from compare.analysis.sweep import parse_sweep
 
     if not isinstance(field, str):
-        raise TypeError(f"sweep: a field path is a string like 'lights[0].shape.size', "
-                        f"found {field!r}")
+        raise TypeError(
+            f"sweep: a field path is a string like 'lights[0].shape.size', found {field!r}"
+        )
     if isinstance(values, str):
         text = values
     else:
         try:
             items = list(values)  # type: ignore[call-overload]
         except TypeError:
-            raise TypeError(f"sweep: {field}: expected a list of numbers or a string "
-                            f"'START:STOP:COUNT' / 'V1,V2,...', found {values!r}") from None
+            raise TypeError(
+                f"sweep: {field}: expected a list of numbers or a string "
+                f"'START:STOP:COUNT' / 'V1,V2,...', found {values!r}"
+            ) from None
         bad = [v for v in items if isinstance(v, bool) or not isinstance(v, numbers.Real)]
         if bad:
             raise TypeError(f"sweep: {field}: every value must be a number, found {bad[0]!r}")
@@ -172,8 +177,10 @@ def sweep_specs(*specs: object, geometric: bool = False) -> list[SweepSpec]:
         elif hasattr(spec, "items"):
             out += [_field_spec(f, v, geometric=geometric) for f, v in spec.items()]
         else:
-            raise TypeError("sweep: a spec is a {field: values} mapping, a 'FIELD=...' string or "
-                            f"a SweepSpec, found {type(spec).__name__}")
+            raise TypeError(
+                "sweep: a spec is a {field: values} mapping, a 'FIELD=...' string or "
+                f"a SweepSpec, found {type(spec).__name__}"
+            )
     if not 1 <= len(out) <= 2:
         raise ValueError(f"sweep: one or two fields to sweep, found {len(out)}")
     names = [s.field for s in out]
@@ -182,11 +189,17 @@ def sweep_specs(*specs: object, geometric: bool = False) -> list[SweepSpec]:
     return out
 
 
-
-def sweep(scene: str | os.PathLike[str], *specs: object, quality: str | Quality = "preview",
-          cache: Cache | None = None, log: Callable[[str], None] | None = None,
-          options: LoadOptions | None = None, geometric: bool = False,
-          executor: Executor | None = None, shared_cache: bool = False) -> SweepResult:
+def sweep(
+    scene: str | os.PathLike[str],
+    *specs: object,
+    quality: str | Quality = "preview",
+    cache: Cache | None = None,
+    log: Callable[[str], None] | None = None,
+    options: LoadOptions | None = None,
+    geometric: bool = False,
+    executor: Executor | None = None,
+    shared_cache: bool = False,
+) -> SweepResult:
     """Compare a scene file at every value of one or two fields.
 
     ``scene``: the scene file's path (a sweep changes values of the file's own
@@ -211,8 +224,18 @@ def sweep(scene: str | os.PathLike[str], *specs: object, quality: str | Quality 
     from compare.pipeline import run_sweep
 
     if not isinstance(scene, (str, os.PathLike)):
-        raise TypeError("sweep: pass the scene file's path (a sweep changes the file's fields), "
-                        f"found {type(scene).__name__}; a loaded Scene has it as scene.path")
+        raise TypeError(
+            "sweep: pass the scene file's path (a sweep changes the file's fields), "
+            f"found {type(scene).__name__}; a loaded Scene has it as scene.path"
+        )
     built = sweep_specs(*specs, geometric=geometric)
-    return run_sweep(scene, built[0] if len(built) == 1 else built, quality=quality, cache=cache,
-                     log=log, options=options, executor=executor, shared_cache=shared_cache)
+    return run_sweep(
+        scene,
+        built[0] if len(built) == 1 else built,
+        quality=quality,
+        cache=cache,
+        log=log,
+        options=options,
+        executor=executor,
+        shared_cache=shared_cache,
+    )

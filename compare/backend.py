@@ -67,12 +67,15 @@ def choose_variant(*, cuda: bool, llvm_ok: bool, available, requested: str | Non
         if requested not in available:
             raise BackendError(
                 f"{VARIANT_ENV}={requested!r} is not a variant of this Mitsuba build "
-                f"(available: {', '.join(available)})")
+                f"(available: {', '.join(available)})"
+            )
         if requested.startswith("cuda") and not cuda:
             raise BackendError(f"{VARIANT_ENV}={requested!r} but no working CUDA GPU was found")
         if requested.startswith("llvm") and not llvm_ok:
-            raise BackendError(f"{VARIANT_ENV}={requested!r} but no compatible libLLVM was found.\n"
-                               + llvm.install_hint())
+            raise BackendError(
+                f"{VARIANT_ENV}={requested!r} but no compatible libLLVM was found.\n"
+                + llvm.install_hint()
+            )
         return requested, f"forced by {VARIANT_ENV}"
     if cuda and "cuda_ad_rgb" in available:
         return "cuda_ad_rgb", "a CUDA GPU works"
@@ -80,8 +83,10 @@ def choose_variant(*, cuda: bool, llvm_ok: bool, available, requested: str | Non
         why = "no working CUDA GPU" if not cuda else "cuda_ad_rgb not in this build"
         return "llvm_ad_rgb", f"{why}; a compatible libLLVM was found"
     if "scalar_rgb" in available:
-        return "scalar_rgb", ("neither a CUDA GPU nor a compatible libLLVM: falling back to the "
-                              "scalar variant (path tracing ~3x slower, no Phong renderer)")
+        return "scalar_rgb", (
+            "neither a CUDA GPU nor a compatible libLLVM: falling back to the "
+            "scalar variant (path tracing ~3x slower, no Phong renderer)"
+        )
     raise BackendError("this Mitsuba build has none of " + ", ".join(PREFERENCE))
 
 
@@ -97,11 +102,17 @@ def mitsuba():
         import drjit as dr  # noqa: PLC0415 - only after llvm.configure() has set libLLVM's path
         import mitsuba as mi  # noqa: PLC0415 - the same: Dr.Jit loads libLLVM as it is imported
     except ImportError as exc:  # pragma: no cover - depends on the install
-        raise BackendError(f"cannot import Mitsuba / Dr.Jit ({exc}); run the README's set-up") from exc
+        raise BackendError(
+            f"cannot import Mitsuba / Dr.Jit ({exc}); run the README's set-up"
+        ) from exc
     cuda = bool(dr.has_backend(dr.JitBackend.CUDA))
     llvm_ok = bool(dr.has_backend(dr.JitBackend.LLVM))
-    variant, reason = choose_variant(cuda=cuda, llvm_ok=llvm_ok, available=mi.variants(),
-                                     requested=os.environ.get(VARIANT_ENV) or None)
+    variant, reason = choose_variant(
+        cuda=cuda,
+        llvm_ok=llvm_ok,
+        available=mi.variants(),
+        requested=os.environ.get(VARIANT_ENV) or None,
+    )
     mi.set_variant(variant)
     if variant.startswith("scalar"):
         warnings.warn(f"Mitsuba runs in scalar_rgb: {reason}.\n{llvm.install_hint()}", stacklevel=2)
@@ -111,8 +122,11 @@ def mitsuba():
 
 
 #: The spectral variant of each RGB variant (rung R4, :func:`spectral`).
-SPECTRAL_VARIANTS = {"llvm_ad_rgb": "llvm_ad_spectral", "cuda_ad_rgb": "cuda_ad_spectral",
-                     "scalar_rgb": "scalar_spectral"}
+SPECTRAL_VARIANTS = {
+    "llvm_ad_rgb": "llvm_ad_spectral",
+    "cuda_ad_rgb": "cuda_ad_spectral",
+    "scalar_rgb": "scalar_spectral",
+}
 
 
 @contextlib.contextmanager
@@ -131,8 +145,10 @@ def spectral():
     rgb = mi.variant()
     target = SPECTRAL_VARIANTS.get(rgb)
     if target is None or target not in mi.variants():
-        raise BackendError(f"rung R4 needs Mitsuba's {target or 'spectral'} variant, which this "
-                           f"Mitsuba build does not have (variants: {', '.join(mi.variants())})")
+        raise BackendError(
+            f"rung R4 needs Mitsuba's {target or 'spectral'} variant, which this "
+            f"Mitsuba build does not have (variants: {', '.join(mi.variants())})"
+        )
     mi.set_variant(target)
     try:
         yield mi
@@ -164,7 +180,8 @@ def require_vectorized(what: str):
     if not choice.vectorized:
         raise BackendError(
             f"{what} needs a vectorised Mitsuba variant (llvm_ad_rgb or cuda_ad_rgb), but "
-            f"{choice.variant} is in use: {choice.reason}.\n{llvm.install_hint()}")
+            f"{choice.variant} is in use: {choice.reason}.\n{llvm.install_hint()}"
+        )
     return _STATE["mi"]
 
 
@@ -180,8 +197,12 @@ def doctor_report() -> list[tuple[str, str]]:
     rows = [
         ("variant", f"{choice.variant} ({choice.reason})"),
         ("CUDA", "working GPU found" if choice.cuda else "no working CUDA GPU"),
-        ("libLLVM", f"{ll.path} ({ll.reason})" if ll and ll.path else
-         f"none ({ll.reason if ll else 'not searched'})"),
+        (
+            "libLLVM",
+            f"{ll.path} ({ll.reason})"
+            if ll and ll.path
+            else f"none ({ll.reason if ll else 'not searched'})",
+        ),
         ("libLLVM version", str(ll.major) if ll and ll.major else "unknown"),
     ]
     if ll and ll.rejected:

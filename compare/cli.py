@@ -54,8 +54,10 @@ def _load_options(args):
     for text in getattr(args, "define", None) or ():
         name, sep, value = text.partition("=")
         if not sep or not name.strip():
-            raise UsageError(f"-D: found {text!r}, expected NAME=VALUE (a $NAME parameter of a "
-                             "Mitsuba XML scene)")
+            raise UsageError(
+                f"-D: found {text!r}, expected NAME=VALUE (a $NAME parameter of a "
+                "Mitsuba XML scene)"
+            )
         params.append((name.strip(), value))
     return LoadOptions(tuple(params), bool(getattr(args, "allow_outside", False)))
 
@@ -75,6 +77,7 @@ def _load(args, path, *, warn: bool = True):
 # ----------------------------------------------------------------------------
 # Commands
 # ----------------------------------------------------------------------------
+
 
 def cmd_doctor(args) -> int:
     from compare import backend
@@ -99,14 +102,16 @@ def cmd_import(args) -> int:
     if out.exists() and not args.force:
         raise UsageError(f"-o: {out} exists; pass --force to replace it")
     document = read_document(source, _load_options(args))
-    document.parse()                       # the imported scene must validate before anything is written
+    document.parse()  # the imported scene must validate before anything is written
     try:
         written = write_import(document.imported, out, force=args.force)
     except ExportError as exc:
         raise UsageError(f"import: {exc}") from None
     print(mapping_table(document.imported.rows, base=[source.parent, source.resolve().parent]))
-    print(f"{source} -> {out} ({len(written) - 1} more file(s): "
-          f"{', '.join(str(p) for p in written[1:]) or 'none'})")
+    print(
+        f"{source} -> {out} ({len(written) - 1} more file(s): "
+        f"{', '.join(str(p) for p in written[1:]) or 'none'})"
+    )
     return EXIT_OK
 
 
@@ -121,8 +126,10 @@ def cmd_check(args) -> int:
             failed += 1
             print(str(exc), file=sys.stderr)
             continue
-        print(f"ok  {path}  ({scene.name}: {len(scene.shapes)} shapes, {len(scene.lights)} lights, "
-              f"{scene.camera.width}x{scene.camera.height})")
+        print(
+            f"ok  {path}  ({scene.name}: {len(scene.shapes)} shapes, {len(scene.lights)} lights, "
+            f"{scene.camera.width}x{scene.camera.height})"
+        )
         for warning in scene.warnings:
             print(f"    warning: {warning}")
     return EXIT_BAD_INPUT if failed else EXIT_OK
@@ -157,8 +164,13 @@ def write_render(path: Path, scene, render, *, exposure: float = 0.0) -> tuple[P
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OutputPathError(path, f"cannot create its folder: {exc.strerror or exc}") from None
-    return write_exr_and_png(path, render.image, layers=render.layers(),
-                             metadata=_render_metadata(scene, render), exposure=exposure)
+    return write_exr_and_png(
+        path,
+        render.image,
+        layers=render.layers(),
+        metadata=_render_metadata(scene, render),
+        exposure=exposure,
+    )
 
 
 def render_output_path(args, scene) -> Path:
@@ -189,35 +201,53 @@ def cmd_render(args) -> int:
         from compare.render.compile import compile_scene
         from compare.render.passes import render_mitsuba
 
-        _check_memory(args, "render", lambda: estimate_scene_render(scene, renderer="mitsuba",
-                                                                    spp=spp))
+        _check_memory(
+            args, "render", lambda: estimate_scene_render(scene, renderer="mitsuba", spp=spp)
+        )
         from compare.render.integrators import mitsuba_integrator
 
         compiled = compile_scene(scene, materials=args.materials)
         integrator = mitsuba_integrator(args.integrator or "path", scene)  # the rungs' rule
-        render = render_mitsuba(compiled, integrator=integrator, spp=spp, seed=seed,
-                                progress=not args.quiet, label=f"{scene.name} mitsuba")
+        render = render_mitsuba(
+            compiled,
+            integrator=integrator,
+            spp=spp,
+            seed=seed,
+            progress=not args.quiet,
+            label=f"{scene.name} mitsuba",
+        )
     else:
         from compare.render.phong import PhongOptions, render_phong
 
         try:
-            options = PhongOptions.from_strings(model=args.model, shadows=args.shadows,
-                                                area_lights=args.area_lights, ambient=args.ambient,
-                                                shading=args.shading,
-                                                transparency=args.transparency,
-                                                transparent_shadows=args.transparent_shadows,
-                                                depth=args.depth)
+            options = PhongOptions.from_strings(
+                model=args.model,
+                shadows=args.shadows,
+                area_lights=args.area_lights,
+                ambient=args.ambient,
+                shading=args.shading,
+                transparency=args.transparency,
+                transparent_shadows=args.transparent_shadows,
+                depth=args.depth,
+            )
         except ValueError as exc:
             raise UsageError(str(exc)) from None
         from compare.analysis.budget import estimate_scene_render
 
-        _check_memory(args, "render", lambda: estimate_scene_render(
-            scene, renderer="phong", spp=spp, area_lights=options.area_lights))
+        _check_memory(
+            args,
+            "render",
+            lambda: estimate_scene_render(
+                scene, renderer="phong", spp=spp, area_lights=options.area_lights
+            ),
+        )
         render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
     exposure = scene.render.exposure if args.exposure is None else args.exposure
     exr, png = write_render(out, scene, render, exposure=exposure)
-    print(f"{scene.name}: {args.renderer}, {render.spp} spp, seed {render.seed}, "
-          f"{render.seconds:.2f} s -> {exr} and {png}")
+    print(
+        f"{scene.name}: {args.renderer}, {render.spp} spp, seed {render.seed}, "
+        f"{render.seconds:.2f} s -> {exr} and {png}"
+    )
     return EXIT_OK
 
 
@@ -235,14 +265,34 @@ def cmd_validate(args) -> int:
         return estimate_validate_bytes([_load(args, p, warn=False) for p in paths], spp=args.spp)
 
     _check_memory(args, "validate", estimate)
-    results = validate_files(paths, spp=args.spp, seed=args.seed, fault=args.inject_fault,
-                             progress=not args.quiet, options=_load_options(args))
+    results = validate_files(
+        paths,
+        spp=args.spp,
+        seed=args.seed,
+        fault=args.inject_fault,
+        progress=not args.quiet,
+        options=_load_options(args),
+    )
     if args.json:
         from compare.io.jsonable import to_jsonable
 
-        print(json.dumps(to_jsonable([{**row, "test": r.tests[row["mode"]].to_dict()
-                                       if row["mode"] in r.tests else None}
-                                      for r in results for row in r.rows()]), indent=2))
+        print(
+            json.dumps(
+                to_jsonable(
+                    [
+                        {
+                            **row,
+                            "test": r.tests[row["mode"]].to_dict()
+                            if row["mode"] in r.tests
+                            else None,
+                        }
+                        for r in results
+                        for row in r.rows()
+                    ]
+                ),
+                indent=2,
+            )
+        )
     else:
         print(format_table(results))
         for r in results:
@@ -275,28 +325,52 @@ def diff_images(ref, test, *, mask=None, exposure=0.0) -> dict:
     """
     from compare.io.images import MOMENT_M1_LAYER, MOMENT_M2_LAYER
     from compare.analysis.metrics import compute_all
-    from compare.analysis.statistics import (confidence_intervals, luminance_noise, rgb_to_xyz, variance_of_mean,
-                             welch_test, z_test)
+    from compare.analysis.statistics import (
+        confidence_intervals,
+        luminance_noise,
+        rgb_to_xyz,
+        variance_of_mean,
+        welch_test,
+        z_test,
+    )
 
     metrics = compute_all(ref.image, test.image, mask=mask, exposure=exposure)
     intervals = confidence_intervals(ref.image, test.image, mask=mask)
     out = {"metrics": metrics, "intervals": intervals, "noise": None, "test": None}
 
     def moments(img):
-        if MOMENT_M1_LAYER in img.layers and MOMENT_M2_LAYER in img.layers and "spp" in img.metadata:
+        if (
+            MOMENT_M1_LAYER in img.layers
+            and MOMENT_M2_LAYER in img.layers
+            and "spp" in img.metadata
+        ):
             spp = int(img.metadata["spp"])
-            return variance_of_mean(img.layers[MOMENT_M1_LAYER], img.layers[MOMENT_M2_LAYER], spp), spp
+            return variance_of_mean(
+                img.layers[MOMENT_M1_LAYER], img.layers[MOMENT_M2_LAYER], spp
+            ), spp
         return None, None
 
     var_ref, spp_ref = moments(ref)
     if var_ref is not None:
         var_test, spp_test = moments(test)
-        out["noise"] = luminance_noise(ref.image, test.image, var_ref[..., 1], mask=mask,
-                                       var_test=None if var_test is None else var_test[..., 1])
+        out["noise"] = luminance_noise(
+            ref.image,
+            test.image,
+            var_ref[..., 1],
+            mask=mask,
+            var_test=None if var_test is None else var_test[..., 1],
+        )
         out["noise"].update(reference_spp=spp_ref, test_noise_included=var_test is not None)
         if var_test is not None and spp_ref > 1 and spp_test > 1:
-            out["test"] = welch_test(rgb_to_xyz(ref.image), var_ref, rgb_to_xyz(test.image),
-                                     var_test, spp_reference=spp_ref, spp_test=spp_test, mask=mask)
+            out["test"] = welch_test(
+                rgb_to_xyz(ref.image),
+                var_ref,
+                rgb_to_xyz(test.image),
+                var_test,
+                spp_reference=spp_ref,
+                spp_test=spp_test,
+                mask=mask,
+            )
         else:
             out["test"] = z_test(rgb_to_xyz(ref.image), var_ref, rgb_to_xyz(test.image), mask=mask)
     return out
@@ -308,7 +382,7 @@ def cmd_diff(args) -> int:
     from compare.io.jsonable import to_jsonable
     from compare.report.tables import metrics_table
 
-    if args.maps:                          # an unusable --maps folder fails before any work
+    if args.maps:  # an unusable --maps folder fails before any work
         from compare.io.paths import check_writable_folder
 
         check_writable_folder(args.maps, what="--maps")
@@ -333,25 +407,32 @@ def cmd_diff(args) -> int:
         for name, emap in error_maps(ref.image, test.image, exposure=args.exposure).items():
             false_colour(emap, folder / f"{name}.png", label=name)
     if args.json:
-        payload = {"reference": str(args.reference), "test": str(args.test),
-                   "exposure": args.exposure, "mask": args.mask,
-                   "metrics": results_to_json(result["metrics"]),
-                   "intervals": {k: v.to_dict() for k, v in result["intervals"].items()},
-                   "noise": result["noise"],
-                   "hypothesis_test": (result["test"].to_dict() if result["test"] is not None
-                                       else None)}
+        payload = {
+            "reference": str(args.reference),
+            "test": str(args.test),
+            "exposure": args.exposure,
+            "mask": args.mask,
+            "metrics": results_to_json(result["metrics"]),
+            "intervals": {k: v.to_dict() for k, v in result["intervals"].items()},
+            "noise": result["noise"],
+            "hypothesis_test": (result["test"].to_dict() if result["test"] is not None else None),
+        }
         print(json.dumps(to_jsonable(payload), indent=2))
         return EXIT_OK
     h, w = ref.image.shape[:2]
-    print(f"reference {args.reference} vs test {args.test}: {w}x{h}"
-          + (f", mask {args.mask} ({int(mask.sum())} pixels)" if mask is not None else ""))
+    print(
+        f"reference {args.reference} vs test {args.test}: {w}x{h}"
+        + (f", mask {args.mask} ({int(mask.sum())} pixels)" if mask is not None else "")
+    )
     print(metrics_table(result["metrics"], result["intervals"]))
     if result["noise"] is not None:
         n = result["noise"]
         whose = "reference + test" if n["test_noise_included"] else "reference"
-        print(f"noise ({whose}; reference {n['reference_spp']} spp): luminance MSE "
-              f"{n['mse_luminance']:.4g}, of which noise {n['noise_luminance']:.4g}; "
-              f"debiased {n['debiased_mse_luminance']:.4g}")
+        print(
+            f"noise ({whose}; reference {n['reference_spp']} spp): luminance MSE "
+            f"{n['mse_luminance']:.4g}, of which noise {n['noise_luminance']:.4g}; "
+            f"debiased {n['debiased_mse_luminance']:.4g}"
+        )
         print(f"same converged image? {result['test'].verdict}")
     else:
         print("the reference has no moment layers: no noise estimate, no hypothesis test")
@@ -376,7 +457,7 @@ def _check_memory(args, what: str, estimate) -> None:
     from compare.analysis.budget import BudgetError, check_budget
 
     found = estimate()
-    if found is None:                  # nothing to estimate (every scene fails on its own)
+    if found is None:  # nothing to estimate (every scene fails on its own)
         return
     try:
         check_budget(found, what=what, limit=getattr(args, "memory_limit", None))
@@ -393,16 +474,20 @@ def _executor(args, log):
     """The executor the cluster flags ask for (:func:`compare.pipeline.open_executor`)."""
     from compare.pipeline import open_executor
 
-    return open_executor(workers=args.workers, scheduler=args.scheduler,
-                         progress=not args.quiet, log=log, timeout=args.connect_timeout)
+    return open_executor(
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+        log=log,
+        timeout=args.connect_timeout,
+    )
 
 
 def _plan(args, paths, *, refuse_alone: bool):
     """The scenes of ``paths`` read once for the pipeline, their warnings on stderr."""
     from compare.pipeline import plan_scenes
 
-    plan = plan_scenes(paths, args.quality, options=_load_options(args),
-                       refuse_alone=refuse_alone)
+    plan = plan_scenes(paths, args.quality, options=_load_options(args), refuse_alone=refuse_alone)
     for line in plan.warnings():
         print(line, file=sys.stderr)
     return plan
@@ -419,13 +504,16 @@ def cmd_compare(args) -> int:
     def estimate():
         from compare.analysis.budget import estimate_comparison_bytes
 
-        return max((estimate_comparison_bytes(t.scene, t.quality, scaled=True) for t in plan.tasks),
-                   key=lambda e: e.total)
+        return max(
+            (estimate_comparison_bytes(t.scene, t.quality, scaled=True) for t in plan.tasks),
+            key=lambda e: e.total,
+        )
 
     _check_memory(args, "compare", estimate)
     with _executor(args, log) as executor:
-        comparisons = compare_scenes(plan, cache=cache, executor=executor,
-                                     shared_cache=args.shared_cache, log=log)
+        comparisons = compare_scenes(
+            plan, cache=cache, executor=executor, shared_cache=args.shared_cache, log=log
+        )
     if args.json:
         from compare.report.build import comparison_json
 
@@ -444,8 +532,9 @@ def cmd_sweep(args) -> int:
     from compare.report.tables import format_sweep_grid
 
     if len(args.set) > 2:
-        raise UsageError(f"--set: found {len(args.set)}, expected one field (a line) or two "
-                         "(a grid)")
+        raise UsageError(
+            f"--set: found {len(args.set)}, expected one field (a line) or two (a grid)"
+        )
     try:
         specs = [parse_sweep(text, log=args.log) for text in args.set]
     except ValueError as exc:
@@ -455,11 +544,11 @@ def cmd_sweep(args) -> int:
     log = _progress_log(args)
     cache = _cache(args)
     try:
-        sweep_grid(specs)                  # the grid's size and repeated fields, before any file
+        sweep_grid(specs)  # the grid's size and repeated fields, before any file
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     for option, path in (("--plot", args.plot), ("--csv", args.csv)):
-        if path:                           # an output that cannot be written fails now
+        if path:  # an output that cannot be written fails now
             check_writable_file(path, what=option)
 
     def estimate():
@@ -469,9 +558,16 @@ def cmd_sweep(args) -> int:
 
     _check_memory(args, "sweep", estimate)
     with _executor(args, log) as executor:
-        result = sweep(args.scene, *specs, quality=args.quality, cache=cache, log=log,
-                       options=_load_options(args), executor=executor,
-                       shared_cache=args.shared_cache)
+        result = sweep(
+            args.scene,
+            *specs,
+            quality=args.quality,
+            cache=cache,
+            log=log,
+            options=_load_options(args),
+            executor=executor,
+            shared_cache=args.shared_cache,
+        )
     if args.plot:
         if len(specs) == 2:
             plot_sweep_heatmaps(result, Path(args.plot))
@@ -498,14 +594,18 @@ def cmd_cache(args) -> int:
     if args.action == "clear":
         removed = cache.clear()
         others = _other_files(cache)
-        print(f"removed {removed} cached render(s) from {cache.folder}"
-              + (f"; left {len(others)} other file(s) there alone" if others else ""))
+        print(
+            f"removed {removed} cached render(s) from {cache.folder}"
+            + (f"; left {len(others)} other file(s) there alone" if others else "")
+        )
     else:
         entries = cache.entries()
         size = sum(p.stat().st_size for p in entries)
         others = _other_files(cache)
-        print(f"{cache.folder}: {len(entries)} cached render(s), {size / 2**20:.1f} MiB"
-              + (f"; {len(others)} other file(s), not the cache's" if others else ""))
+        print(
+            f"{cache.folder}: {len(entries)} cached render(s), {size / 2**20:.1f} MiB"
+            + (f"; {len(others)} other file(s), not the cache's" if others else "")
+        )
     return EXIT_OK
 
 
@@ -533,9 +633,15 @@ def cmd_report(args) -> int:
 
     _check_memory(args, "report", estimate)
     with _executor(args, log) as executor:
-        index = build_report(plan, out_dir=Path(args.out), cache=cache,
-                             executor=executor, shared_cache=args.shared_cache, log=log,
-                             force=args.force)
+        index = build_report(
+            plan,
+            out_dir=Path(args.out),
+            cache=cache,
+            executor=executor,
+            shared_cache=args.shared_cache,
+            log=log,
+            force=args.force,
+        )
     if args.quiet:  # otherwise build_report's last log line names it
         print(index)
     return EXIT_OK
@@ -544,6 +650,7 @@ def cmd_report(args) -> int:
 # ----------------------------------------------------------------------------
 # Parser and entry point
 # ----------------------------------------------------------------------------
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse with one-line errors: ``PROG: error: MESSAGE (see PROG --help)``
@@ -559,86 +666,160 @@ def build_parser() -> argparse.ArgumentParser:
     from compare.analysis.quality import QUALITIES
     from compare.render.compile import MATERIAL_MODES
     from compare.render.integrators import INTEGRATORS
-    from compare.render.phong import (MODELS, SHADOWS, TRANSPARENCY_DEPTH, TRANSPARENCY_MODES,
-                                      TRANSPARENT_SHADOWS)
+    from compare.render.phong import (
+        MODELS,
+        SHADOWS,
+        TRANSPARENCY_DEPTH,
+        TRANSPARENCY_MODES,
+        TRANSPARENT_SHADOWS,
+    )
     from compare.shading.model import FAULTS
 
     parser = _Parser(
         prog="lighting-compare",
-        description="Compare the Phong / Blinn-Phong lighting models with Mitsuba 3 path tracing.")
+        description="Compare the Phong / Blinn-Phong lighting models with Mitsuba 3 path tracing.",
+    )
     parser.add_argument("--version", action="version", version=f"lighting-compare {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     reading = _Parser(add_help=False)
     g = reading.add_argument_group("scene files (.toml, Mitsuba .xml, .obj + .mtl)")
-    g.add_argument("-D", dest="define", action="append", metavar="NAME=VALUE",
-                   help="a $NAME parameter of a Mitsuba XML scene (wins over its <default>)")
-    g.add_argument("--allow-outside", action="store_true",
-                   help="let a scene name files outside its own folder")
+    g.add_argument(
+        "-D",
+        dest="define",
+        action="append",
+        metavar="NAME=VALUE",
+        help="a $NAME parameter of a Mitsuba XML scene (wins over its <default>)",
+    )
+    g.add_argument(
+        "--allow-outside", action="store_true", help="let a scene name files outside its own folder"
+    )
     cluster = _Parser(add_help=False)
     g = cluster.add_argument_group("where the work runs (default: this process)")
-    g.add_argument("--workers", type=_positive_int, metavar="N",
-                   help="a local Dask cluster of N worker processes (needs the 'cluster' extra)")
-    g.add_argument("--scheduler", metavar="ADDRESS",
-                   help="an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
-    g.add_argument("--connect-timeout", type=_seconds, metavar="SECONDS",
-                   help="--scheduler: the connect and handshake time-out (default: "
-                        "$LIGHTING_COMPARE_CONNECT_TIMEOUT, else 10)")
-    g.add_argument("--shared-cache", action="store_true",
-                   help="the cache folder is visible to every worker: they read and fill it "
-                        "themselves (default: the client looks up and stores every reference)")
+    g.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="a local Dask cluster of N worker processes (needs the 'cluster' extra)",
+    )
+    g.add_argument(
+        "--scheduler", metavar="ADDRESS", help="an existing Dask cluster, e.g. tcp://10.0.0.5:8786"
+    )
+    g.add_argument(
+        "--connect-timeout",
+        type=_seconds,
+        metavar="SECONDS",
+        help="--scheduler: the connect and handshake time-out (default: "
+        "$LIGHTING_COMPARE_CONNECT_TIMEOUT, else 10)",
+    )
+    g.add_argument(
+        "--shared-cache",
+        action="store_true",
+        help="the cache folder is visible to every worker: they read and fill it "
+        "themselves (default: the client looks up and stores every reference)",
+    )
 
     p = sub.add_parser("doctor", help="show the Mitsuba variant, libLLVM and versions, and why")
     p.set_defaults(func=cmd_doctor)
 
     p = sub.add_parser("check", parents=[reading], help="validate scene files without rendering")
-    p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help="scene files (default: the suite, scenes/*.toml and the imported "
-                        "scenes/NAME/NAME.xml or .obj)")
+    p.add_argument(
+        "scenes",
+        nargs="*",
+        metavar="SCENE",
+        help="scene files (default: the suite, scenes/*.toml and the imported "
+        "scenes/NAME/NAME.xml or .obj)",
+    )
     p.set_defaults(func=cmd_check)
 
-    p = sub.add_parser("render", parents=[reading], help="render one scene with Mitsuba or the Phong renderer")
+    p = sub.add_parser(
+        "render", parents=[reading], help="render one scene with Mitsuba or the Phong renderer"
+    )
     p.add_argument("scene", metavar="SCENE")
     p.add_argument("--renderer", choices=["mitsuba", "phong"], default="mitsuba")
     p.add_argument("--spp", type=_positive_int, help="samples per pixel (default: the scene's)")
     p.add_argument("--seed", type=_nonnegative_int, help="random seed (default: the scene's)")
-    p.add_argument("--out", metavar="FILE.exr", help=f"output EXR (default: {DEFAULT_RENDER_DIR}/"
-                   "<scene>_<renderer>.exr); a PNG is written beside it")
-    p.add_argument("--exposure", type=_exposure, help="PNG exposure in stops (default: the scene's)")
+    p.add_argument(
+        "--out",
+        metavar="FILE.exr",
+        help=f"output EXR (default: {DEFAULT_RENDER_DIR}/"
+        "<scene>_<renderer>.exr); a PNG is written beside it",
+    )
+    p.add_argument(
+        "--exposure", type=_exposure, help="PNG exposure in stops (default: the scene's)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     g = p.add_argument_group("mitsuba options")
-    g.add_argument("--integrator", choices=INTEGRATORS,
-                   help="path (default; R2's), direct (R1's) or volpath; in a scene with a "
-                        "transparent material path and direct run as volpath, as the rungs do "
-                        "(their shadow rays would stop at a mask surface)")
-    g.add_argument("--materials", choices=MATERIAL_MODES, default="phong",
-                   help="the normalized Phong BSDF plugin (default), Lambertian kd, or rung R3's")
+    g.add_argument(
+        "--integrator",
+        choices=INTEGRATORS,
+        help="path (default; R2's), direct (R1's) or volpath; in a scene with a "
+        "transparent material path and direct run as volpath, as the rungs do "
+        "(their shadow rays would stop at a mask surface)",
+    )
+    g.add_argument(
+        "--materials",
+        choices=MATERIAL_MODES,
+        default="phong",
+        help="the normalized Phong BSDF plugin (default), Lambertian kd, or rung R3's",
+    )
     g = p.add_argument_group("phong options")
     g.add_argument("--model", choices=MODELS, default="phong")
     g.add_argument("--shadows", choices=SHADOWS, default="hard")
     g.add_argument("--area-lights", default="center", metavar="center|samples:N")
-    g.add_argument("--ambient", default="scene", metavar="scene|off|R,G,B",
-                   help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)")
-    g.add_argument("--shading", default="phong", metavar="phong|flat|gouraud",
-                   help="phong: interpolated normals (default); flat: face normals; gouraud: "
-                        "the model at a mesh's vertices, colours interpolated")
-    g.add_argument("--transparency", choices=TRANSPARENCY_MODES, default="alpha",
-                   help="surfaces with transmission kt > 0: opaque (kt ignored), alpha (default: "
-                        "blended over what lies straight behind) or refract (Snell's law, no Fresnel)")
-    g.add_argument("--transparent-shadows", choices=TRANSPARENT_SHADOWS, default="scaled",
-                   help="shadow rays through a transparent surface: scaled by its kt (default, "
-                        "what rungs R0-R2 trace) or blocked (a shadow map)")
-    g.add_argument("--depth", type=_positive_int, default=TRANSPARENCY_DEPTH,
-                   help=f"transparent surfaces / refractions per camera ray (default {TRANSPARENCY_DEPTH})")
+    g.add_argument(
+        "--ambient",
+        default="scene",
+        metavar="scene|off|R,G,B",
+        help="ambient Ia: the scene's, off, or a value (scalar or r,g,b)",
+    )
+    g.add_argument(
+        "--shading",
+        default="phong",
+        metavar="phong|flat|gouraud",
+        help="phong: interpolated normals (default); flat: face normals; gouraud: "
+        "the model at a mesh's vertices, colours interpolated",
+    )
+    g.add_argument(
+        "--transparency",
+        choices=TRANSPARENCY_MODES,
+        default="alpha",
+        help="surfaces with transmission kt > 0: opaque (kt ignored), alpha (default: "
+        "blended over what lies straight behind) or refract (Snell's law, no Fresnel)",
+    )
+    g.add_argument(
+        "--transparent-shadows",
+        choices=TRANSPARENT_SHADOWS,
+        default="scaled",
+        help="shadow rays through a transparent surface: scaled by its kt (default, "
+        "what rungs R0-R2 trace) or blocked (a shadow map)",
+    )
+    g.add_argument(
+        "--depth",
+        type=_positive_int,
+        default=TRANSPARENCY_DEPTH,
+        help=f"transparent surfaces / refractions per camera ray (default {TRANSPARENCY_DEPTH})",
+    )
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_render)
 
-    p = sub.add_parser("validate", parents=[reading], help="test the Phong renderer against Mitsuba where both must agree")
-    p.add_argument("scenes", nargs="*", metavar="SCENE",
-                   help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)")
+    p = sub.add_parser(
+        "validate",
+        parents=[reading],
+        help="test the Phong renderer against Mitsuba where both must agree",
+    )
+    p.add_argument(
+        "scenes",
+        nargs="*",
+        metavar="SCENE",
+        help="scene files (default: lambert_plane, lambert_sphere, scenes/validation/*)",
+    )
     p.add_argument("--spp", type=_validation_spp)
     p.add_argument("--seed", type=_nonnegative_int)
-    p.add_argument("--inject-fault", choices=tuple(FAULTS),
-                   help="render Phong with a deliberately wrong model (the test must fail)")
+    p.add_argument(
+        "--inject-fault",
+        choices=tuple(FAULTS),
+        help="render Phong with a deliberately wrong model (the test must fail)",
+    )
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
@@ -648,17 +829,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("reference", metavar="REF.exr")
     p.add_argument("test", metavar="TEST.exr")
     p.add_argument("--mask", metavar="MASK.png", help="compare only where the mask is non-zero")
-    p.add_argument("--exposure", type=_exposure, default=0.0,
-                   help="stops, for the display-referred metrics (default 0)")
+    p.add_argument(
+        "--exposure",
+        type=_exposure,
+        default=0.0,
+        help="stops, for the display-referred metrics (default 0)",
+    )
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--maps", metavar="DIR", help="write false-colour error maps (PNG) into DIR")
     p.set_defaults(func=cmd_diff)
 
-    quality = dict(choices=tuple(QUALITIES), default="preview",
-                   help="preview: the scene files' size and spp; final: 2x size, 4x spp; "
-                        "tiny: 1/4 size and spp, for tests and quick looks")
-    p = sub.add_parser("compare", parents=[reading, cluster],
-                       help="ladder, Phong variants, attribution and regions for scenes")
+    quality = dict(
+        choices=tuple(QUALITIES),
+        default="preview",
+        help="preview: the scene files' size and spp; final: 2x size, 4x spp; "
+        "tiny: 1/4 size and spp, for tests and quick looks",
+    )
+    p = sub.add_parser(
+        "compare",
+        parents=[reading, cluster],
+        help="ladder, Phong variants, attribution and regions for scenes",
+    )
     p.add_argument("scenes", nargs="+", metavar="SCENE")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true", help="render every rung anew")
@@ -667,14 +858,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_compare)
 
-    p = sub.add_parser("sweep", parents=[reading, cluster], help="the comparison across a range of one scene parameter")
+    p = sub.add_parser(
+        "sweep",
+        parents=[reading, cluster],
+        help="the comparison across a range of one scene parameter",
+    )
     p.add_argument("scene", metavar="SCENE")
-    p.add_argument("--set", required=True, action="append", metavar="FIELD=START:STOP:COUNT",
-                   help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500; "
-                        "twice for a grid of both fields")
+    p.add_argument(
+        "--set",
+        required=True,
+        action="append",
+        metavar="FIELD=START:STOP:COUNT",
+        help="e.g. lights[0].shape.size=0.2:2.0:5 or materials.ball.shininess=5,50,500; "
+        "twice for a grid of both fields",
+    )
     p.add_argument("--log", action="store_true", help="geometric spacing of START:STOP:COUNT")
-    p.add_argument("--plot", metavar="FILE.png",
-                   help="also draw the table: a line plot, or for a grid a heatmap per step")
+    p.add_argument(
+        "--plot",
+        metavar="FILE.png",
+        help="also draw the table: a line plot, or for a grid a heatmap per step",
+    )
     p.add_argument("--csv", metavar="FILE.csv", help="also write every point as CSV")
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
@@ -683,26 +886,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_sweep)
 
-    p = sub.add_parser("report", parents=[reading, cluster], help="HTML comparison report for scenes (default: the suite)")
+    p = sub.add_parser(
+        "report",
+        parents=[reading, cluster],
+        help="HTML comparison report for scenes (default: the suite)",
+    )
     p.add_argument("scenes", nargs="*", metavar="SCENE")
-    p.add_argument("--out", default="reports", metavar="DIR",
-                   help="the report folder (default: reports); files there that the report did "
-                        "not write are never deleted")
-    p.add_argument("--force", action="store_true",
-                   help="replace files the report must write that exist and were not written "
-                        "by a report into DIR (nothing else is ever touched)")
+    p.add_argument(
+        "--out",
+        default="reports",
+        metavar="DIR",
+        help="the report folder (default: reports); files there that the report did "
+        "not write are never deleted",
+    )
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="replace files the report must write that exist and were not written "
+        "by a report into DIR (nothing else is ever touched)",
+    )
     p.add_argument("--quality", **quality)
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_report)
 
-    p = sub.add_parser("import", parents=[reading],
-                       help="write a Mitsuba XML or OBJ scene as a project scene file, with its mapping")
+    p = sub.add_parser(
+        "import",
+        parents=[reading],
+        help="write a Mitsuba XML or OBJ scene as a project scene file, with its mapping",
+    )
     p.add_argument("scene", metavar="FILE", help="a .xml (Mitsuba 3) or .obj (with its .mtl) scene")
-    p.add_argument("-o", "--out", metavar="SCENE.toml",
-                   help="the scene file to write (default: FILE's name with .toml, beside it); "
-                        "its meshes go to a meshes/ folder beside it, its textures are copied there")
+    p.add_argument(
+        "-o",
+        "--out",
+        metavar="SCENE.toml",
+        help="the scene file to write (default: FILE's name with .toml, beside it); "
+        "its meshes go to a meshes/ folder beside it, its textures are copied there",
+    )
     p.add_argument("--force", action="store_true", help="replace an existing scene file")
     p.set_defaults(func=cmd_import)
 
@@ -717,6 +938,7 @@ def _bounded_int(minimum, why=""):
     """An argparse type: an integer from ``minimum`` to 2^32 - 1 (spp and seed:
     Mitsuba's sampler takes 32-bit unsigned values, as the scene's render.spp /
     seed); ``why`` explains the lower bound."""
+
     def parse(text):
         from compare.scene.schema import UINT32_MAX
 
@@ -725,9 +947,12 @@ def _bounded_int(minimum, why=""):
         except ValueError:
             value = None
         if value is None or not minimum <= value <= UINT32_MAX:
-            raise argparse.ArgumentTypeError(f"found {text!r}, expected an integer >= {minimum} "
-                                             f"and <= {UINT32_MAX} (2^32 - 1){why}")
+            raise argparse.ArgumentTypeError(
+                f"found {text!r}, expected an integer >= {minimum} "
+                f"and <= {UINT32_MAX} (2^32 - 1){why}"
+            )
         return value
+
     return parse
 
 
@@ -749,8 +974,9 @@ def _exposure(text):
     except ValueError:
         value = math.nan
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of stops from "
-                                         f"{lo:g} to {hi:g}")
+        raise argparse.ArgumentTypeError(
+            f"found {text!r}, expected a number of stops from {lo:g} to {hi:g}"
+        )
     return value
 
 
@@ -778,9 +1004,11 @@ def _memory_limit(text):
 
 
 _MEMORY_LIMIT = dict(
-    type=_memory_limit, metavar="GIB",
+    type=_memory_limit,
+    metavar="GIB",
     help="refuse work estimated to need more memory than GIB (2^30 bytes); default: "
-         "$LIGHTING_COMPARE_MEMORY_LIMIT, else the memory available now")
+    "$LIGHTING_COMPARE_MEMORY_LIMIT, else the memory available now",
+)
 
 
 def _flush_c_stdio() -> None:
@@ -822,8 +1050,11 @@ class _LibraryOutputToStderr:
         if uses_fd1:
             self.original = sys.stdout
             sys.stdout = io.TextIOWrapper(
-                io.FileIO(self.saved, "w", closefd=False), encoding=self.original.encoding,
-                errors=self.original.errors, line_buffering=self.original.line_buffering)
+                io.FileIO(self.saved, "w", closefd=False),
+                encoding=self.original.encoding,
+                errors=self.original.errors,
+                line_buffering=self.original.line_buffering,
+            )
         return self
 
     def __exit__(self, *exc):
@@ -860,11 +1091,13 @@ def _run(args) -> int:
     except Exception as exc:
         from compare.pipeline.executors import ClusterUnavailable, TaskFailed
 
-        if isinstance(exc, TaskFailed):       # the other scenes' pages were written
+        if isinstance(exc, TaskFailed):  # the other scenes' pages were written
             for label, error in exc.failures:
                 named = isinstance(error, SceneError) or str(error).startswith("scene ")
-                print(f"error: {error if named else f'{label}: {type(error).__name__}: {error}'}",
-                      file=sys.stderr)
+                print(
+                    f"error: {error if named else f'{label}: {type(error).__name__}: {error}'}",
+                    file=sys.stderr,
+                )
             bad = all(isinstance(e, (SceneError, ValueError)) for _, e in exc.failures)
             return EXIT_BAD_INPUT if bad else EXIT_FAILURE
         if isinstance(exc, ClusterUnavailable):

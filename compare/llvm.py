@@ -56,10 +56,10 @@ DEFAULT_SEARCH_GLOBS = (
 )
 
 _VERSION_PATTERNS = (
-    re.compile(r"libLLVM-(\d+)"),             # libLLVM-19.so, libLLVM-14.0.6.so.1
-    re.compile(r"libLLVM\.so\.(\d+)"),        # libLLVM.so.19.1
+    re.compile(r"libLLVM-(\d+)"),  # libLLVM-19.so, libLLVM-14.0.6.so.1
+    re.compile(r"libLLVM\.so\.(\d+)"),  # libLLVM.so.19.1
     re.compile(r"libLLVM\.(\d+)(?:\.\d+)*\.dylib"),
-    re.compile(r"llvm-(\d+)/lib/"),           # /usr/lib/llvm-19/lib/libLLVM.so
+    re.compile(r"llvm-(\d+)/lib/"),  # /usr/lib/llvm-19/lib/libLLVM.so
 )
 
 
@@ -102,8 +102,10 @@ def _acceptable(major: int | None) -> bool:
 
 def candidate_paths(globs=DEFAULT_SEARCH_GLOBS) -> list[str]:
     """Existing libLLVM files matched by ``globs``, newest major first."""
-    found = sorted({p for g in globs for p in glob.glob(g) if os.path.isfile(p)},
-                   key=lambda p: (-(llvm_major_version(p) or -1), p))
+    found = sorted(
+        {p for g in globs for p in glob.glob(g) if os.path.isfile(p)},
+        key=lambda p: (-(llvm_major_version(p) or -1), p),
+    )
     unique, seen = [], set()
     for path in found:  # one entry per real file: links often name the same library
         real = os.path.realpath(path)
@@ -147,8 +149,9 @@ def find_libllvm(environ=None, globs=DEFAULT_SEARCH_GLOBS) -> LLVMChoice:
         else:
             rejected.append(f"{path} (LLVM {major} is older than {MIN_MAJOR})")
     if chosen:
-        return LLVMChoice(chosen[0], chosen[1], f"found LLVM {chosen[1]} on the system",
-                          tuple(rejected))
+        return LLVMChoice(
+            chosen[0], chosen[1], f"found LLVM {chosen[1]} on the system", tuple(rejected)
+        )
     return LLVMChoice(None, None, "no compatible libLLVM (>= 16, not 14/15) found", tuple(rejected))
 
 
@@ -162,8 +165,11 @@ def configure(environ=None, globs=DEFAULT_SEARCH_GLOBS) -> LLVMChoice:
     environ = os.environ if environ is None else environ
     if "drjit" in sys.modules and environ is os.environ:
         # Too late to change anything; report what was chosen.
-        return LLVMChoice(environ.get(ENV_VAR), llvm_major_version(environ.get(ENV_VAR, "")),
-                          "drjit was already imported")
+        return LLVMChoice(
+            environ.get(ENV_VAR),
+            llvm_major_version(environ.get(ENV_VAR, "")),
+            "drjit was already imported",
+        )
     choice = find_libllvm(environ, globs)
     environ[ENV_VAR] = choice.path if choice.path else DISABLED_PATH
     return choice

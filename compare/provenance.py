@@ -23,12 +23,18 @@ def versions() -> dict:
     import drjit  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
     import mitsuba  # noqa: PLC0415 - mitsuba loads only after backend.mitsuba() has set libLLVM's path and the variant
 
-    return {"lighting-compare": __version__, "mitsuba": mitsuba.__version__,
-            "drjit": drjit.__version__, "numpy": np.__version__,
-            "variant": backend.current().variant}
+    return {
+        "lighting-compare": __version__,
+        "mitsuba": mitsuba.__version__,
+        "drjit": drjit.__version__,
+        "numpy": np.__version__,
+        "variant": backend.current().variant,
+    }
 
 
 def machine() -> str:
     """One line: processor architecture, operating system, Python version."""
-    return (f"{platform.machine()}, {platform.system()} {platform.release()}, "
-            f"Python {platform.python_version()}")
+    return (
+        f"{platform.machine()}, {platform.system()} {platform.release()}, "
+        f"Python {platform.python_version()}"
+    )

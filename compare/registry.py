@@ -17,13 +17,28 @@ T = TypeVar("T")
 
 
 @overload
-def resolve(registry: Mapping[str, T], value: object, *, what: str,
-            kind: type | tuple[type, ...] | None = None) -> T: ...
+def resolve(
+    registry: Mapping[str, T],
+    value: object,
+    *,
+    what: str,
+    kind: type | tuple[type, ...] | None = None,
+) -> T: ...
 @overload
-def resolve(registry: tuple[str, ...], value: object, *, what: str,
-            kind: type | tuple[type, ...] | None = None) -> str: ...
-def resolve(registry: Mapping[str, T] | tuple[str, ...], value: object, *, what: str,
-            kind: type | tuple[type, ...] | None = None) -> T | str:
+def resolve(
+    registry: tuple[str, ...],
+    value: object,
+    *,
+    what: str,
+    kind: type | tuple[type, ...] | None = None,
+) -> str: ...
+def resolve(
+    registry: Mapping[str, T] | tuple[str, ...],
+    value: object,
+    *,
+    what: str,
+    kind: type | tuple[type, ...] | None = None,
+) -> T | str:
     """The registry's value for ``value``: a name of ``registry`` (a mapping
     from names to values, or a tuple of names, each its own value), or
     (when ``kind`` is given) already a ``kind`` instance, returned as it is.

@@ -3,12 +3,14 @@
 Used by scripts/setup.sh before the venv exists: imports only compare/llvm.py,
 which needs the standard library alone.
 """
+
 import importlib.util
 import pathlib
 import sys
 
 spec = importlib.util.spec_from_file_location(
-    "llvm", pathlib.Path(__file__).resolve().parent.parent / "compare" / "llvm.py")
+    "llvm", pathlib.Path(__file__).resolve().parent.parent / "compare" / "llvm.py"
+)
 llvm = importlib.util.module_from_spec(spec)
 sys.modules["llvm"] = llvm
 spec.loader.exec_module(llvm)

@@ -21,14 +21,43 @@ DEFAULT_OUT = Path(__file__).resolve().parent.parent / "scenes" / "meshes" / "ic
 def icosphere(subdivisions: int = SUBDIVISIONS):
     """(vertices, faces): unit-length vertex positions and 0-based triangles."""
     t = (1.0 + math.sqrt(5.0)) / 2.0
-    raw = [(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0),
-           (0, -1, t), (0, 1, t), (0, -1, -t), (0, 1, -t),
-           (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)]
+    raw = [
+        (-1, t, 0),
+        (1, t, 0),
+        (-1, -t, 0),
+        (1, -t, 0),
+        (0, -1, t),
+        (0, 1, t),
+        (0, -1, -t),
+        (0, 1, -t),
+        (t, 0, -1),
+        (t, 0, 1),
+        (-t, 0, -1),
+        (-t, 0, 1),
+    ]
     verts = [_unit(v) for v in raw]
-    faces = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11),
-             (1, 5, 9), (5, 11, 4), (11, 10, 2), (10, 7, 6), (7, 1, 8),
-             (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9),
-             (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    faces = [
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
+    ]
     for _ in range(subdivisions):
         cache = {}
 
@@ -54,8 +83,7 @@ def _unit(v):
 
 
 def write_obj(path: Path, verts, faces) -> None:
-    lines = [f"# icosphere: {len(verts)} vertices, {len(faces)} faces "
-             "(scripts/make_icosphere.py)"]
+    lines = [f"# icosphere: {len(verts)} vertices, {len(faces)} faces (scripts/make_icosphere.py)"]
     lines += [f"v {x:.9f} {y:.9f} {z:.9f}" for x, y, z in verts]
     lines += [f"vn {x:.9f} {y:.9f} {z:.9f}" for x, y, z in verts]
     lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in faces]

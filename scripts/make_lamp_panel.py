@@ -17,8 +17,9 @@ import math
 from pathlib import Path
 
 RADIUS, ARC, SEGMENTS, LENGTH = 0.8, 100.0, 6, 0.6
-DEFAULT_OUT = (Path(__file__).resolve().parent.parent / "scenes" / "metal_lamp" / "meshes"
-               / "lamp_panel.obj")
+DEFAULT_OUT = (
+    Path(__file__).resolve().parent.parent / "scenes" / "metal_lamp" / "meshes" / "lamp_panel.obj"
+)
 
 
 def panel():
@@ -31,7 +32,7 @@ def panel():
     faces = []
     for i in range(SEGMENTS):
         a, b, c, d = 2 * i, 2 * i + 1, 2 * i + 2, 2 * i + 3
-        faces += [(a, b, d), (a, d, c)]     # counter-clockwise seen from the axis
+        faces += [(a, b, d), (a, d, c)]  # counter-clockwise seen from the axis
     return verts, faces
 
 

@@ -25,8 +25,16 @@ DEFAULT_OUT = Path(__file__).resolve().parent.parent / "scenes" / "obj_table"
 def _box(lo, hi):
     """8 corners and 6 outward quads (1-based, relative to the first corner)."""
     (x0, y0, z0), (x1, y1, z1) = lo, hi
-    v = [(x0, y0, z0), (x1, y0, z0), (x1, y1, z0), (x0, y1, z0),
-         (x0, y0, z1), (x1, y0, z1), (x1, y1, z1), (x0, y1, z1)]
+    v = [
+        (x0, y0, z0),
+        (x1, y0, z0),
+        (x1, y1, z0),
+        (x0, y1, z0),
+        (x0, y0, z1),
+        (x1, y0, z1),
+        (x1, y1, z1),
+        (x0, y1, z1),
+    ]
     q = [(1, 4, 3, 2), (5, 6, 7, 8), (1, 2, 6, 5), (4, 8, 7, 3), (1, 5, 8, 4), (2, 3, 7, 6)]
     return v, q
 
@@ -44,7 +52,7 @@ def write(out: Path):
             lines.extend(f"vt {u:.6f} {v:.6f}" for u, v in uvs)
         lines.append(f"usemtl {material}")
         for f in faces:
-            if relative:       # -1 is the last vertex written so far
+            if relative:  # -1 is the last vertex written so far
                 idx = [str(i - 1 - len(verts)) for i in f]
             else:
                 idx = [str(n + i) for i in f]
@@ -54,32 +62,50 @@ def write(out: Path):
         n += len(verts)
 
     # the floor: a 4 m square with the checker repeated 4 times (uv 0..4)
-    block("floor", "checker", [(-2, 0, 2), (2, 0, 2), (2, 0, -2), (-2, 0, -2)], [(1, 2, 3, 4)],
-          relative=True, uvs=[(0, 0), (4, 0), (4, 4), (0, 4)])
+    block(
+        "floor",
+        "checker",
+        [(-2, 0, 2), (2, 0, 2), (2, 0, -2), (-2, 0, -2)],
+        [(1, 2, 3, 4)],
+        relative=True,
+        uvs=[(0, 0), (4, 0), (4, 4), (0, 4)],
+    )
     lines.append("g table")
     tv, tq = _box((-0.7, 0.7, -0.45), (0.7, 0.76, 0.45))
     block("table_top", "wood", tv, tq)
     for sx in (-1, 1):
         for sz in (-1, 1):
-            lv, lq = _box((sx * 0.62 - 0.04, 0.0, sz * 0.37 - 0.04), (sx * 0.62 + 0.04, 0.7, sz * 0.37 + 0.04))
+            lv, lq = _box(
+                (sx * 0.62 - 0.04, 0.0, sz * 0.37 - 0.04), (sx * 0.62 + 0.04, 0.7, sz * 0.37 + 0.04)
+            )
             block(f"leg_{sx}_{sz}", "wood", lv, lq)
     # a tumbler: an open cylinder (side walls only) of radius 0.09, height 0.22
     k, r, h, cx, cz = 24, 0.09, 0.22, 0.25, 0.05
     cv = []
     for i in range(k):
         a = 2 * math.pi * i / k
-        cv += [(cx + r * math.cos(a), 0.76, cz + r * math.sin(a)),
-               (cx + r * math.cos(a), 0.76 + h, cz + r * math.sin(a))]
-    cf = [(2 * i + 1, 2 * ((i + 1) % k) + 1, 2 * ((i + 1) % k) + 2, 2 * i + 2)[::-1] for i in range(k)]
+        cv += [
+            (cx + r * math.cos(a), 0.76, cz + r * math.sin(a)),
+            (cx + r * math.cos(a), 0.76 + h, cz + r * math.sin(a)),
+        ]
+    cf = [
+        (2 * i + 1, 2 * ((i + 1) % k) + 1, 2 * ((i + 1) % k) + 2, 2 * i + 2)[::-1] for i in range(k)
+    ]
     block("tumbler", "glass", cv, cf)
     bv, bq = _box((-0.45, 0.76, -0.2), (-0.15, 0.96, 0.1))
     block("red_box", "red", bv, bq, relative=True)
     # the light: a 0.8 x 0.5 panel at y = 2.4 facing down
-    block("light", "lamp", [(-0.4, 2.4, -0.25), (0.4, 2.4, -0.25), (0.4, 2.4, 0.25), (-0.4, 2.4, 0.25)],
-          [(1, 2, 3, 4)])
+    block(
+        "light",
+        "lamp",
+        [(-0.4, 2.4, -0.25), (0.4, 2.4, -0.25), (0.4, 2.4, 0.25), (-0.4, 2.4, 0.25)],
+        [(1, 2, 3, 4)],
+    )
     (out / "obj_table.obj").write_text("\n".join(lines) + "\n")
 
-    (out / "obj_table.mtl").write_text("""# obj_table materials (Kd Ka Ks Ns as the lecture's Phong coefficients)
+    (
+        out / "obj_table.mtl"
+    ).write_text("""# obj_table materials (Kd Ka Ks Ns as the lecture's Phong coefficients)
 newmtl checker
 Kd 1.000000 1.000000 1.000000
 Ka 0.000000 0.000000 0.000000
@@ -118,7 +144,9 @@ illum 1
     from PIL import Image
 
     (out / "textures").mkdir(exist_ok=True)
-    cells = [[(220, 214, 200) if (i + j) % 2 == 0 else (60, 70, 90) for i in range(8)] for j in range(8)]
+    cells = [
+        [(220, 214, 200) if (i + j) % 2 == 0 else (60, 70, 90) for i in range(8)] for j in range(8)
+    ]
     img = Image.new("RGB", (8, 8))
     img.putdata([c for row in cells for c in row])
     img.save(out / "textures" / "checker.png")

@@ -4,6 +4,7 @@ Major radius R (centre to tube centre), minor radius r, in the y = 0 plane
 (y is up). Vertex normals are the analytic torus normals, so the mesh shades
 smoothly; usage: python scripts/make_torus.py [R r n_major n_minor].
 """
+
 import math
 import sys
 from pathlib import Path

@@ -12,9 +12,11 @@ from compare.io.images import write_exr
 def same_arrays(a, b) -> bool:
     """Two :class:`~compare.render.passes.Render` s with bit-identical images and
     moments (NaN equal to NaN)."""
-    return (np.array_equal(a.image, b.image, equal_nan=True)
-            and np.array_equal(a.m1_xyz, b.m1_xyz, equal_nan=True)
-            and np.array_equal(a.m2_xyz, b.m2_xyz, equal_nan=True))
+    return (
+        np.array_equal(a.image, b.image, equal_nan=True)
+        and np.array_equal(a.m1_xyz, b.m1_xyz, equal_nan=True)
+        and np.array_equal(a.m2_xyz, b.m2_xyz, equal_nan=True)
+    )
 
 
 def write_evidence(result_tests: dict, reference, folder, *, name: str) -> list[Path]:
@@ -23,8 +25,10 @@ def write_evidence(result_tests: dict, reference, folder, *, name: str) -> list[
     statistic and p-value images (EXR) into ``folder``. Returns the paths."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [write_exr(folder / f"{name}_reference_xyz.exr", reference.m1_xyz),
-             write_exr(folder / f"{name}_reference_variance.exr", reference.variance_of_mean_xyz())]
+    paths = [
+        write_exr(folder / f"{name}_reference_xyz.exr", reference.m1_xyz),
+        write_exr(folder / f"{name}_reference_variance.exr", reference.variance_of_mean_xyz()),
+    ]
     for mode, t in result_tests.items():
         stat = np.nan_to_num(np.asarray(t.statistic, dtype=np.float32), nan=0.0)
         pval = np.nan_to_num(np.asarray(t.p_values, dtype=np.float32), nan=1.0)

@@ -16,8 +16,10 @@ def test01_prefers_cuda_then_llvm_then_scalar():
 
 
 def test02_forced_variant():
-    assert choose_variant(cuda=False, llvm_ok=True, available=ALL,
-                          requested="scalar_rgb") == ("scalar_rgb", f"forced by {backend.VARIANT_ENV}")
+    assert choose_variant(cuda=False, llvm_ok=True, available=ALL, requested="scalar_rgb") == (
+        "scalar_rgb",
+        f"forced by {backend.VARIANT_ENV}",
+    )
     with pytest.raises(BackendError, match="not a variant"):
         choose_variant(cuda=False, llvm_ok=True, available=ALL, requested="llvm_rgb_typo")
     with pytest.raises(BackendError, match="CUDA"):
@@ -42,8 +44,9 @@ def test04_live_choice_is_vectorized_here():
 
 def test05_scalar_refused_for_vectorized_work(monkeypatch):
     backend.mitsuba()
-    monkeypatch.setitem(backend._STATE, "choice",
-                        backend.VariantChoice("scalar_rgb", "no libLLVM found"))
+    monkeypatch.setitem(
+        backend._STATE, "choice", backend.VariantChoice("scalar_rgb", "no libLLVM found")
+    )
     with pytest.raises(BackendError, match="Phong renderer needs a vectorised"):
         backend.require_vectorized("the Phong renderer")
 
@@ -57,12 +60,26 @@ def test06_scalar_variant_path_traces_and_phong_refuses(tmp_path):
     from tests.conftest import ROOT, SCENES
 
     env = {**__import__("os").environ, backend.VARIANT_ENV: "scalar_rgb"}
-    cmd = [sys.executable, "-m", "compare", "render", str(SCENES / "validation/specular_spheres.toml"),
-           "--spp", "1", "--quiet"]
-    ok = subprocess.run(cmd + ["--out", str(tmp_path / "m.exr")], capture_output=True, text=True,
-                        cwd=ROOT, env=env)
+    cmd = [
+        sys.executable,
+        "-m",
+        "compare",
+        "render",
+        str(SCENES / "validation/specular_spheres.toml"),
+        "--spp",
+        "1",
+        "--quiet",
+    ]
+    ok = subprocess.run(
+        cmd + ["--out", str(tmp_path / "m.exr")], capture_output=True, text=True, cwd=ROOT, env=env
+    )
     assert ok.returncode == 0, ok.stderr
-    assert "scalar_rgb" in ok.stderr                       # the slow-variant warning
-    bad = subprocess.run(cmd + ["--renderer", "phong", "--out", str(tmp_path / "p.exr")],
-                         capture_output=True, text=True, cwd=ROOT, env=env)
+    assert "scalar_rgb" in ok.stderr  # the slow-variant warning
+    bad = subprocess.run(
+        cmd + ["--renderer", "phong", "--out", str(tmp_path / "p.exr")],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+    )
     assert bad.returncode == 1 and "needs a vectorised Mitsuba variant" in bad.stderr

@@ -18,8 +18,13 @@ PLANE = str(SCENES / "lambert_plane.toml")
 
 
 def _run(*args, **kw):
-    return subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True, text=True,
-                          cwd=kw.pop("cwd", ROOT), **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "compare", *args],
+        capture_output=True,
+        text=True,
+        cwd=kw.pop("cwd", ROOT),
+        **kw,
+    )
 
 
 def test01_doctor():
@@ -32,25 +37,56 @@ def test01_doctor():
 def test02_render_both_renderers(tmp_path):
     for renderer in ("mitsuba", "phong"):
         out = tmp_path / f"{renderer}.exr"
-        assert main(["render", PLANE, "--renderer", renderer, "--spp", "4", "--quiet",
-                     "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "render",
+                    PLANE,
+                    "--renderer",
+                    renderer,
+                    "--spp",
+                    "4",
+                    "--quiet",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         exr = read_exr(out)
         assert exr.image.shape == (96, 96, 3) and exr.image.dtype == np.float32
         assert exr.metadata["renderer"] == renderer and exr.metadata["spp"] == 4
         assert exr.metadata["scene"] == "lambert_plane" and "mitsuba" in exr.metadata["versions"]
         assert (tmp_path / f"{renderer}.png").stat().st_size > 0
-    assert "nested" in read_exr(tmp_path / "mitsuba.exr").layers   # moments travel with the EXR
+    assert "nested" in read_exr(tmp_path / "mitsuba.exr").layers  # moments travel with the EXR
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["render", "missing.toml"], "no such scene file"),
-    (["render", PLANE, "--out", "x.png"], "expected a path ending in .exr"),
-    (["render", PLANE, "--renderer", "phong", "--area-lights", "samples:0", "--out", "x.exr"],
-     "samples:N"),
-    (["render", PLANE, "--renderer", "phong", "--ambient", "a,b", "--out", "x.exr"], "--ambient"),
-    (["diff", "missing.exr", "missing2.exr"], "REF"),
-    (["sweep", PLANE, "--set", "camera.fov"], "--set"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["render", "missing.toml"], "no such scene file"),
+        (["render", PLANE, "--out", "x.png"], "expected a path ending in .exr"),
+        (
+            [
+                "render",
+                PLANE,
+                "--renderer",
+                "phong",
+                "--area-lights",
+                "samples:0",
+                "--out",
+                "x.exr",
+            ],
+            "samples:N",
+        ),
+        (
+            ["render", PLANE, "--renderer", "phong", "--ambient", "a,b", "--out", "x.exr"],
+            "--ambient",
+        ),
+        (["diff", "missing.exr", "missing2.exr"], "REF"),
+        (["sweep", PLANE, "--set", "camera.fov"], "--set"),
+    ],
+)
 def test03_bad_input_exits_2_with_one_message(args, expected, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     args = [a if a != PLANE else PLANE for a in args]
@@ -59,12 +95,15 @@ def test03_bad_input_exits_2_with_one_message(args, expected, capsys, tmp_path, 
     assert expected in err and "Traceback" not in err and err.startswith("error:")
 
 
-@pytest.mark.parametrize("args, expected", [
-    (["render", PLANE, "--spp", "0"], "expected an integer >= 1"),
-    (["render"], "the following arguments are required: SCENE"),
-    (["frobnicate"], "invalid choice: 'frobnicate'"),
-    (["diff", "a.exr", "b.exr", "--exposure", "nan"], "expected a number of stops"),
-])
+@pytest.mark.parametrize(
+    "args, expected",
+    [
+        (["render", PLANE, "--spp", "0"], "expected an integer >= 1"),
+        (["render"], "the following arguments are required: SCENE"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+        (["diff", "a.exr", "b.exr", "--exposure", "nan"], "expected a number of stops"),
+    ],
+)
 def test04_argparse_errors_exit_2_in_one_line(args, expected):
     res = _run(*args)
     assert res.returncode == 2 and expected in res.stderr
@@ -104,17 +143,34 @@ def test06_diff_bad_images_exit_2(tmp_path, capsys):
     from PIL import Image
 
     Image.fromarray(np.zeros((8, 8), np.uint8)).save(empty)
-    for args, expected in (([str(ref), str(small)], "shape"), ([str(ref), str(nan)], "non-finite"),
-                           ([str(ref), str(neg)], "negative"),
-                           ([str(ref), str(ref), "--mask", str(empty)], "selects no pixels")):
+    for args, expected in (
+        ([str(ref), str(small)], "shape"),
+        ([str(ref), str(nan)], "non-finite"),
+        ([str(ref), str(neg)], "negative"),
+        ([str(ref), str(ref), "--mask", str(empty)], "selects no pixels"),
+    ):
         assert main(["diff", *args]) == 2
         assert expected in capsys.readouterr().err
 
 
 def test07_diff_of_two_renders_uses_moments(tmp_path, capsys):
     for seed in ("1", "2"):
-        assert main(["render", PLANE, "--spp", "8", "--seed", seed, "--quiet",
-                     "--out", str(tmp_path / f"r{seed}.exr")]) == 0
+        assert (
+            main(
+                [
+                    "render",
+                    PLANE,
+                    "--spp",
+                    "8",
+                    "--seed",
+                    seed,
+                    "--quiet",
+                    "--out",
+                    str(tmp_path / f"r{seed}.exr"),
+                ]
+            )
+            == 0
+        )
     capsys.readouterr()
     assert main(["diff", str(tmp_path / "r1.exr"), str(tmp_path / "r2.exr"), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
@@ -147,9 +203,22 @@ def test08_interrupted_render_leaves_no_file(tmp_path):
     """SIGINT during a long render (sent once its progress bar shows): exit 130,
     nothing at the target path."""
     out = tmp_path / "big.exr"
-    proc = subprocess.Popen([sys.executable, "-m", "compare", "render", str(SCENES / "cornell_box.toml"),
-                             "--spp", "100000", "--out", str(out)], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "render",
+            str(SCENES / "cornell_box.toml"),
+            "--spp",
+            "100000",
+            "--out",
+            str(out),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
     _wait_for_progress(proc, "cornell_box mitsuba")
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
@@ -165,8 +234,15 @@ def test09_compare_json_at_tiny_quality(capsys):
     assert main(["compare", PLANE, "--quality", "tiny", "--json", "--no-cache", "--quiet"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert {"classic", "normalized"} <= set(data["metrics"])
-    assert [s["key"] for s in data["attribution"]["steps"]] == \
-        ["model", "area", "indirect", "transparency", "material", "spectra", "ambient"]
+    assert [s["key"] for s in data["attribution"]["steps"]] == [
+        "model",
+        "area",
+        "indirect",
+        "transparency",
+        "material",
+        "spectra",
+        "ambient",
+    ]
     assert data["validation"]["passed"] is True
 
 
@@ -179,7 +255,7 @@ def test10_report_and_cache_at_tiny_quality(tmp_path, monkeypatch, capsys):
     assert main(["report", PLANE, "--out", str(out), "--quality", "tiny", "--quiet"]) == 0
     assert (out / "index.html").is_file() and (out / "lambert_plane" / "index.html").is_file()
     entries = sorted((tmp_path / "cache").glob("*.exr"))
-    assert len(entries) == 2                     # lambert_plane renders R0 and R2 (R1, R3 alias)
+    assert len(entries) == 2  # lambert_plane renders R0 and R2 (R1, R3 alias)
     assert main(["report", PLANE, "--out", str(out), "--quality", "tiny", "--quiet"]) == 0
     capsys.readouterr()
     assert main(["cache", "info"]) == 0
@@ -194,8 +270,22 @@ def test11_mesh_scene_renders_and_compares(tmp_path, capsys):
     torus = str(SCENES / "mesh_torus.toml")
     for renderer in ("mitsuba", "phong"):
         out = tmp_path / f"{renderer}.exr"
-        assert main(["render", torus, "--renderer", renderer, "--spp", "2", "--quiet",
-                     "--out", str(out)]) == 0
+        assert (
+            main(
+                [
+                    "render",
+                    torus,
+                    "--renderer",
+                    renderer,
+                    "--spp",
+                    "2",
+                    "--quiet",
+                    "--out",
+                    str(out),
+                ]
+            )
+            == 0
+        )
         image = read_exr(out).image
         assert np.isfinite(image).all() and image.mean() > 0.01
     capsys.readouterr()
@@ -209,13 +299,34 @@ def test12_every_documented_option_runs(tmp_path, capsys):
     """Each option the README's command table documents, once: the Mitsuba
     render options, the Phong options, diff --maps, sweep --log --plot,
     validate --json."""
-    for i, extra in enumerate([
+    for i, extra in enumerate(
+        [
             ["--integrator", "direct", "--materials", "diffuse"],
             ["--integrator", "path", "--materials", "physical"],
-            ["--renderer", "phong", "--model", "normalized", "--shadows", "none",
-             "--ambient", "off"],
-            ["--renderer", "phong", "--model", "blinn", "--area-lights", "samples:4",
-             "--ambient", "0.1,0.2,0.3", "--exposure", "1"]]):
+            [
+                "--renderer",
+                "phong",
+                "--model",
+                "normalized",
+                "--shadows",
+                "none",
+                "--ambient",
+                "off",
+            ],
+            [
+                "--renderer",
+                "phong",
+                "--model",
+                "blinn",
+                "--area-lights",
+                "samples:4",
+                "--ambient",
+                "0.1,0.2,0.3",
+                "--exposure",
+                "1",
+            ],
+        ]
+    ):
         out = tmp_path / f"r{i}.exr"
         assert main(["render", PLANE, "--spp", "2", "--quiet", "--out", str(out), *extra]) == 0
         meta = read_exr(out).metadata
@@ -225,14 +336,31 @@ def test12_every_documented_option_runs(tmp_path, capsys):
         else:
             assert meta["settings"]["materials"] == extra[3]
     maps = tmp_path / "maps"
-    assert main(["diff", str(tmp_path / "r0.exr"), str(tmp_path / "r1.exr"), "--maps",
-                 str(maps)]) == 0
-    assert sorted(p.suffix for p in maps.iterdir()) and all(p.stat().st_size > 0
-                                                             for p in maps.iterdir())
+    assert (
+        main(["diff", str(tmp_path / "r0.exr"), str(tmp_path / "r1.exr"), "--maps", str(maps)]) == 0
+    )
+    assert sorted(p.suffix for p in maps.iterdir()) and all(
+        p.stat().st_size > 0 for p in maps.iterdir()
+    )
     plot = tmp_path / "sweep.png"
-    assert main(["sweep", str(SCENES / "soft_shadows.toml"), "--set",
-                 "lights[0].shape.size=0.5:2.0:2", "--log", "--plot", str(plot),
-                 "--quality", "tiny", "--no-cache", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "sweep",
+                str(SCENES / "soft_shadows.toml"),
+                "--set",
+                "lights[0].shape.size=0.5:2.0:2",
+                "--log",
+                "--plot",
+                str(plot),
+                "--quality",
+                "tiny",
+                "--no-cache",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     assert plot.stat().st_size > 0
     capsys.readouterr()
     assert main(["validate", PLANE, "--spp", "4", "--json", "--quiet"]) == 0
@@ -241,17 +369,33 @@ def test12_every_documented_option_runs(tmp_path, capsys):
     assert all(r["verdict"] == "pass" for r in rows)
 
 
-@pytest.mark.parametrize("extra", [
-    ["--renderer", "phong", "--transparency", "refract", "--depth", "2"],
-    ["--renderer", "phong", "--transparency", "alpha", "--transparent-shadows", "blocked"],
-    ["--renderer", "phong", "--transparency", "opaque"],
-    ["--renderer", "mitsuba", "--integrator", "volpath", "--materials", "dielectric"],
-    ["--renderer", "mitsuba"],                     # volpath by default in a transparent scene
-])
+@pytest.mark.parametrize(
+    "extra",
+    [
+        ["--renderer", "phong", "--transparency", "refract", "--depth", "2"],
+        ["--renderer", "phong", "--transparency", "alpha", "--transparent-shadows", "blocked"],
+        ["--renderer", "phong", "--transparency", "opaque"],
+        ["--renderer", "mitsuba", "--integrator", "volpath", "--materials", "dielectric"],
+        ["--renderer", "mitsuba"],  # volpath by default in a transparent scene
+    ],
+)
 def test20_render_options_of_transparency(tmp_path, extra):
     out = tmp_path / "t.exr"
-    assert main(["render", str(SCENES / "glass_sphere.toml"), "--spp", "2", "--quiet",
-                 "--out", str(out), *extra]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(SCENES / "glass_sphere.toml"),
+                "--spp",
+                "2",
+                "--quiet",
+                "--out",
+                str(out),
+                *extra,
+            ]
+        )
+        == 0
+    )
     meta = read_exr(out).metadata
     if "--transparency" in extra:
         assert meta["settings"]["transparency"] == extra[extra.index("--transparency") + 1]
@@ -269,8 +413,22 @@ def test21_render_integrator_is_the_rungs(tmp_path, integrator):
     scene = load_scene(SCENES / "glass_sphere.toml")
     rung = {r.name: r for r in RUNGS}["R1" if integrator == "direct" else "R2"]
     out = tmp_path / "t.exr"
-    assert main(["render", str(SCENES / "glass_sphere.toml"), "--spp", "1", "--quiet",
-                 "--integrator", integrator, "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(SCENES / "glass_sphere.toml"),
+                "--spp",
+                "1",
+                "--quiet",
+                "--integrator",
+                integrator,
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert read_exr(out).metadata["settings"]["integrator"] == rung.integrator_dict(scene)
 
 

@@ -41,8 +41,9 @@ def fake_render(monkeypatch):
 
     def render_mitsuba(compiled, **kw):
         state.calls += 1
-        return Render(_image(state.value), kw.get("spp", 4), kw.get("seed", 0), 0.01,
-                      {"renderer": "mitsuba"})
+        return Render(
+            _image(state.value), kw.get("spp", 4), kw.get("seed", 0), 0.01, {"renderer": "mitsuba"}
+        )
 
     # Import every module that binds compile_scene by name first: one imported
     # while it is patched would keep the stand-in after the test.
@@ -68,24 +69,35 @@ def _files(root):
 
 
 @pytest.mark.parametrize("name", ["../../../x", "/tmp/x", "..", "a/../../x"])
-def test01_a_scene_name_cannot_make_render_write_outside_its_folder(tmp_path, monkeypatch, fake_render, name):
+def test01_a_scene_name_cannot_make_render_write_outside_its_folder(
+    tmp_path, monkeypatch, fake_render, name
+):
     scene = _scene_named(tmp_path / "scenes", name)
     work = tmp_path / "a" / "b" / "work"
     work.mkdir(parents=True)
     monkeypatch.chdir(work)
     assert main(["render", str(scene), "--spp", "2", "--quiet"]) == 0
     written = _files(tmp_path)
-    assert all(f.startswith(os.path.join("a", "b", "work", "reports", "renders") + os.sep)
-               or f.startswith("scenes") for f in written), written
+    assert all(
+        f.startswith(os.path.join("a", "b", "work", "reports", "renders") + os.sep)
+        or f.startswith("scenes")
+        for f in written
+    ), written
     renders = sorted(p.name for p in (work / "reports" / "renders").iterdir())
-    assert len(renders) == 2 and renders[0].endswith("_mitsuba.exr") and renders[1].endswith("_mitsuba.png")
+    assert (
+        len(renders) == 2
+        and renders[0].endswith("_mitsuba.exr")
+        and renders[1].endswith("_mitsuba.png")
+    )
     assert all(".." not in r and "/" not in r for r in renders)
 
 
 # ---------------------------------------------------------------- class 6: destinations
 
 
-def test02_an_unwritable_out_fails_before_the_render_naming_the_users_path(tmp_path, monkeypatch, fake_render, capsys):
+def test02_an_unwritable_out_fails_before_the_render_naming_the_users_path(
+    tmp_path, monkeypatch, fake_render, capsys
+):
     monkeypatch.chdir(tmp_path)
     blocker = tmp_path / "blocker"
     blocker.write_text("a file where a folder should be")
@@ -101,12 +113,16 @@ def test02_an_unwritable_out_fails_before_the_render_naming_the_users_path(tmp_p
     (tmp_path / "reports").write_text("x")
     assert main(["render", str(PLANE), "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: output reports/renders/lambert_plane_mitsuba.exr: cannot be written: "
-                          "reports is a file")
+    assert err.startswith(
+        "error: output reports/renders/lambert_plane_mitsuba.exr: cannot be written: "
+        "reports is a file"
+    )
     assert fake_render.calls == 0 and ".tmp-" not in err
 
 
-def test03_a_failed_png_step_keeps_the_old_exr_and_png_together(tmp_path, monkeypatch, fake_render, capsys):
+def test03_a_failed_png_step_keeps_the_old_exr_and_png_together(
+    tmp_path, monkeypatch, fake_render, capsys
+):
     out = tmp_path / "r.exr"
     args = ["render", str(PLANE), "--spp", "2", "--quiet", "--out", str(out)]
     assert main(args) == 0
@@ -126,12 +142,19 @@ def test03_a_failed_png_step_keeps_the_old_exr_and_png_together(tmp_path, monkey
     monkeypatch.undo()
     fake_render.value = 0.75
     monkeypatch.setattr(compile_module, "compile_scene", lambda s, **k: 0)
-    monkeypatch.setattr(passes, "render_mitsuba", lambda c, **kw: Render(_image(0.75), 2, 0, 0.0, {}))
-    assert main(args) == 0                       # both replaced, together
-    assert float(read_exr(out).image[0, 0, 0]) == 0.75 and out.with_suffix(".png").read_bytes() != old["r.png"]
+    monkeypatch.setattr(
+        passes, "render_mitsuba", lambda c, **kw: Render(_image(0.75), 2, 0, 0.0, {})
+    )
+    assert main(args) == 0  # both replaced, together
+    assert (
+        float(read_exr(out).image[0, 0, 0]) == 0.75
+        and out.with_suffix(".png").read_bytes() != old["r.png"]
+    )
 
 
-def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path, monkeypatch, capsys):
+def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(
+    tmp_path, monkeypatch, capsys
+):
     from compare import pipeline
     from compare.io.lock import FolderLock
     from compare.pipeline import tasks
@@ -139,7 +162,7 @@ def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path,
 
     out = tmp_path / "reports"
     out.mkdir()
-    first = FolderLock(out, purpose="report").acquire()     # the first run, still writing
+    first = FolderLock(out, purpose="report").acquire()  # the first run, still writing
     staging = out / ".lambert_plane.tmp-deadbeef"
     staging.mkdir()
     (staging / "index.html").write_text("the first run's page")
@@ -152,9 +175,11 @@ def test04_a_second_report_into_one_folder_refuses_and_deletes_nothing(tmp_path,
     try:
         assert main(["report", str(PLANE), "--out", str(out), "--quiet", "--no-cache"]) == 1
         err = capsys.readouterr().err
-        assert err == (f"error: {out} is being written by another lighting-compare report "
-                       f"(pid {os.getpid()}, since {json.loads((out / '.lighting-compare.lock').read_text())['since']}); "
-                       "wait for it to finish, or give this report another output folder\n")
+        assert err == (
+            f"error: {out} is being written by another lighting-compare report "
+            f"(pid {os.getpid()}, since {json.loads((out / '.lighting-compare.lock').read_text())['since']}); "
+            "wait for it to finish, or give this report another output folder\n"
+        )
         assert (staging / "index.html").read_text() == "the first run's page"
     finally:
         first.release()
@@ -169,9 +194,14 @@ def test05_an_unwritable_report_folder_fails_before_any_rendering(tmp_path, monk
 
     monkeypatch.setattr(tasks, "compare_scaled_scene", lambda *a, **k: pytest.fail("rendered"))
     (tmp_path / "f").write_text("x")
-    assert main(["report", str(PLANE), "--out", str(tmp_path / "f" / "r"), "--quiet", "--no-cache"]) == 2
-    assert capsys.readouterr().err == (f"error: report folder {tmp_path / 'f' / 'r'}: cannot be created: "
-                                       f"{tmp_path / 'f'} is a file, not a folder\n")
+    assert (
+        main(["report", str(PLANE), "--out", str(tmp_path / "f" / "r"), "--quiet", "--no-cache"])
+        == 2
+    )
+    assert capsys.readouterr().err == (
+        f"error: report folder {tmp_path / 'f' / 'r'}: cannot be created: "
+        f"{tmp_path / 'f'} is a file, not a folder\n"
+    )
 
 
 # ---------------------------------------------------------------- class 7: stdout
@@ -215,11 +245,17 @@ def test06_json_stays_json_after_a_corrupt_cache_entry(tmp_path):
     """OpenEXR prints "Warning: Exception raised reading pixel data ..." for a
     truncated entry, and C code may write to fd 1: both go to stderr."""
     env = {**os.environ, "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
-    res = subprocess.run([sys.executable, "-c", _JSON_AFTER_CORRUPT_ENTRY, str(PLANE)], cwd=ROOT,
-                         capture_output=True, text=True, env=env, timeout=120)
+    res = subprocess.run(
+        [sys.executable, "-c", _JSON_AFTER_CORRUPT_ENTRY, str(PLANE)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout) == {"scene": str(PLANE), "cached": False, "value": 0.5}
-    assert "Warning: Exception raised reading pixel data" in res.stderr      # the library did speak
+    assert "Warning: Exception raised reading pixel data" in res.stderr  # the library did speak
     assert "C-level chatter" in res.stderr
     assert "cache: entry" in res.stderr and "re-rendering" in res.stderr
 
@@ -229,7 +265,17 @@ def test07_compare_json_with_corrupt_cache_entries_end_to_end(tmp_path):
     """The real comparison at tiny quality: fill the cache, cut every entry
     short, run again with --json; stdout must parse."""
     env = {**os.environ, "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
-    cmd = [sys.executable, "-m", "compare", "compare", str(PLANE), "--quality", "tiny", "--json", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "compare",
+        "compare",
+        str(PLANE),
+        "--quality",
+        "tiny",
+        "--json",
+        "--quiet",
+    ]
     first = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env, timeout=600)
     assert first.returncode == 0, first.stderr
     entries = sorted((tmp_path / "cache").glob("*.exr"))

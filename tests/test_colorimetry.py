@@ -57,6 +57,8 @@ def test04_every_user_reads_the_one_module():
 def test05_read_only_and_light():
     with pytest.raises(ValueError):
         C.BT709_XYZ_TO_RGB[0, 0] = 1.0
-    code = "import sys, compare.colorimetry; print(sorted({'colour', 'mitsuba'} & set(sys.modules)))"
+    code = (
+        "import sys, compare.colorimetry; print(sorted({'colour', 'mitsuba'} & set(sys.modules)))"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.stdout.split() == ["[]"], res.stderr

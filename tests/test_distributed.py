@@ -18,7 +18,9 @@ from compare.pipeline import Outcome, SerialExecutor, build_report, open_executo
 
 from tests.conftest import ROOT, SCENES
 
-distributed = pytest.importorskip("distributed", reason="the optional 'cluster' extra (dask, distributed)")
+distributed = pytest.importorskip(
+    "distributed", reason="the optional 'cluster' extra (dask, distributed)"
+)
 
 TINY = [SCENES / "lambert_plane.toml", SCENES / "soft_shadows.toml", SCENES / "glass_sphere.toml"]
 
@@ -39,8 +41,9 @@ def test01_two_workers_give_the_serial_numbers_bit_for_bit(tmp_path):
     lines = []
     with open_executor(workers=2, progress=False, log=lines.append) as executor:
         assert executor.dashboard and "dashboard" in " ".join(lines)
-        build_report(TINY, out_dir=tmp_path / "cluster", quality="tiny", log=lines.append,
-                     executor=executor)
+        build_report(
+            TINY, out_dir=tmp_path / "cluster", quality="tiny", log=lines.append, executor=executor
+        )
     for path in TINY:
         assert _numbers(tmp_path / "cluster", path.stem) == _numbers(tmp_path / "serial", path.stem)
     assert (tmp_path / "cluster" / "index.html").is_file()
@@ -49,20 +52,29 @@ def test01_two_workers_give_the_serial_numbers_bit_for_bit(tmp_path):
 
 @pytest.mark.slow
 def test02_a_killed_worker_has_its_task_run_again(tmp_path):
-    scenes = [SCENES / "cornell_box.toml", SCENES / "glossy_spheres.toml", SCENES / "soft_shadows.toml"]
+    scenes = [
+        SCENES / "cornell_box.toml",
+        SCENES / "glossy_spheres.toml",
+        SCENES / "soft_shadows.toml",
+    ]
     build_report(scenes, out_dir=tmp_path / "serial", quality="preview", log=None)
     lines = []
     with open_executor(workers=2, progress=False, log=lines.append) as executor:
         pids = list(executor.client.run(os.getpid).values())
 
         def kill_one():
-            time.sleep(2.0)                          # the first tasks are running by now
+            time.sleep(2.0)  # the first tasks are running by now
             os.kill(pids[0], signal.SIGKILL)
 
         killer = threading.Thread(target=kill_one)
         killer.start()
-        build_report(scenes, out_dir=tmp_path / "cluster", quality="preview", log=lines.append,
-                     executor=executor)
+        build_report(
+            scenes,
+            out_dir=tmp_path / "cluster",
+            quality="preview",
+            log=lines.append,
+            executor=executor,
+        )
         killer.join()
     for path in scenes:
         assert _numbers(tmp_path / "cluster", path.stem) == _numbers(tmp_path / "serial", path.stem)
@@ -73,10 +85,28 @@ def test02_a_killed_worker_has_its_task_run_again(tmp_path):
 def test03_a_bad_scene_fails_alone(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text((SCENES / "lambert_plane.toml").read_text().replace("fov = ", "fov = -"))
-    res = subprocess.run([sys.executable, "-m", "compare", "report", str(TINY[0]), str(bad),
-                          str(TINY[1]), "--out", str(tmp_path / "rep"), "--quality", "tiny",
-                          "--workers", "2", "--quiet", "--no-cache"],
-                         capture_output=True, text=True, cwd=ROOT)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "report",
+            str(TINY[0]),
+            str(bad),
+            str(TINY[1]),
+            "--out",
+            str(tmp_path / "rep"),
+            "--quality",
+            "tiny",
+            "--workers",
+            "2",
+            "--quiet",
+            "--no-cache",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert res.returncode == 2, res.stderr
     assert "bad.toml" in res.stderr and "camera.fov" in res.stderr and "Traceback" not in res.stderr
     for good in TINY[:2]:
@@ -98,9 +128,24 @@ def test04_the_serial_executor_keeps_order_and_failures():
 
 
 def test05_no_scheduler_there_is_a_clear_error(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "compare", "report", str(TINY[0]), "--out",
-                          str(tmp_path / "r"), "--scheduler", "tcp://127.0.0.1:9", "--quiet"],
-                         capture_output=True, text=True, cwd=ROOT, timeout=120)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "report",
+            str(TINY[0]),
+            "--out",
+            str(tmp_path / "r"),
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=120,
+    )
     assert res.returncode == 2 and "no Dask scheduler answers at tcp://127.0.0.1:9" in res.stderr
 
 
@@ -109,7 +154,10 @@ def test06_a_2x2_sweep_on_two_workers_equals_the_serial_one():
     from compare.analysis.sweep import parse_sweep
     from compare.pipeline import run_sweep
 
-    specs = [parse_sweep("lights[0].shape.size=0.5:2.0:2"), parse_sweep("materials.ball.shininess=5,100")]
+    specs = [
+        parse_sweep("lights[0].shape.size=0.5:2.0:2"),
+        parse_sweep("materials.ball.shininess=5,100"),
+    ]
     scene = SCENES / "soft_shadows.toml"
     serial = run_sweep(scene, specs, quality="tiny")
     with open_executor(workers=2, progress=False) as executor:
@@ -122,15 +170,38 @@ def test06_a_2x2_sweep_on_two_workers_equals_the_serial_one():
 
 
 def test07_the_sweep_command_draws_a_grid(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "compare", "sweep", str(SCENES / "soft_shadows.toml"),
-                          "--set", "lights[0].shape.size=0.5:2.0:2", "--set",
-                          "materials.ball.shininess=5,100", "--quality", "tiny", "--quiet",
-                          "--no-cache", "--plot", str(tmp_path / "h.png"), "--csv",
-                          str(tmp_path / "s.csv")], capture_output=True, text=True, cwd=ROOT)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "sweep",
+            str(SCENES / "soft_shadows.toml"),
+            "--set",
+            "lights[0].shape.size=0.5:2.0:2",
+            "--set",
+            "materials.ball.shininess=5,100",
+            "--quality",
+            "tiny",
+            "--quiet",
+            "--no-cache",
+            "--plot",
+            str(tmp_path / "h.png"),
+            "--csv",
+            str(tmp_path / "s.csv"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "h.png").stat().st_size > 10_000
     lines = (tmp_path / "s.csv").read_text().splitlines()
-    assert len(lines) == 5 and "lights[0].shape.size" in lines[0] and "materials.ball.shininess" in lines[0]
+    assert (
+        len(lines) == 5
+        and "lights[0].shape.size" in lines[0]
+        and "materials.ball.shininess" in lines[0]
+    )
     assert "2 x 2 points" in res.stdout
 
 
@@ -144,17 +215,26 @@ def test08_the_client_keeps_the_cache_or_shares_it(tmp_path):
     scenes = TINY[:2]
     cache = Cache(tmp_path / "cache")
     with open_executor(workers=2, progress=False) as executor:
-        build_report(scenes, out_dir=tmp_path / "a", quality="tiny", log=None, cache=cache,
-                     executor=executor)
+        build_report(
+            scenes, out_dir=tmp_path / "a", quality="tiny", log=None, cache=cache, executor=executor
+        )
         stored = sorted(p.name for p in cache.entries())
-        assert stored                                        # filled from the workers' results
-        build_report(scenes, out_dir=tmp_path / "b", quality="tiny", log=None, cache=cache,
-                     executor=executor)
+        assert stored  # filled from the workers' results
+        build_report(
+            scenes, out_dir=tmp_path / "b", quality="tiny", log=None, cache=cache, executor=executor
+        )
         again = json.loads((tmp_path / "b" / scenes[1].stem / "comparison.json").read_text())
-        assert again["provenance"]["cached_rungs"]           # sent along, not rendered again
+        assert again["provenance"]["cached_rungs"]  # sent along, not rendered again
         shared = Cache(tmp_path / "shared")
-        build_report(scenes, out_dir=tmp_path / "c", quality="tiny", log=None, cache=shared,
-                     executor=executor, shared_cache=True)
+        build_report(
+            scenes,
+            out_dir=tmp_path / "c",
+            quality="tiny",
+            log=None,
+            cache=shared,
+            executor=executor,
+            shared_cache=True,
+        )
         assert len(shared.entries()) == len(stored)
     assert _numbers(tmp_path / "c", scenes[1].stem) == _numbers(tmp_path / "a", scenes[1].stem)
 
@@ -162,12 +242,25 @@ def test08_the_client_keeps_the_cache_or_shares_it(tmp_path):
 @pytest.mark.slow
 def test09_compare_of_several_scenes_on_two_workers(tmp_path):
     """`compare A B --workers 2` prints the serial numbers, in scene order."""
-    args = ["compare", str(TINY[0]), str(TINY[1]), "--quality", "tiny", "--quiet", "--json",
-            "--no-cache"]
-    serial = subprocess.run([sys.executable, "-m", "compare", *args], capture_output=True,
-                            text=True, cwd=ROOT)
-    cluster = subprocess.run([sys.executable, "-m", "compare", *args, "--workers", "2"],
-                             capture_output=True, text=True, cwd=ROOT)
+    args = [
+        "compare",
+        str(TINY[0]),
+        str(TINY[1]),
+        "--quality",
+        "tiny",
+        "--quiet",
+        "--json",
+        "--no-cache",
+    ]
+    serial = subprocess.run(
+        [sys.executable, "-m", "compare", *args], capture_output=True, text=True, cwd=ROOT
+    )
+    cluster = subprocess.run(
+        [sys.executable, "-m", "compare", *args, "--workers", "2"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert serial.returncode == 0 and cluster.returncode == 0, cluster.stderr
 
     def plain(text):
@@ -185,14 +278,45 @@ def test09_compare_of_several_scenes_on_two_workers(tmp_path):
 @pytest.mark.slow
 def test11_ctrl_c_on_a_cluster_leaves_the_previous_report(tmp_path):
     out = tmp_path / "rep"
-    first = subprocess.run([sys.executable, "-m", "compare", "report", str(TINY[0]), "--out",
-                            str(out), "--quality", "tiny", "--quiet"], capture_output=True,
-                           text=True, cwd=ROOT)
+    first = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "report",
+            str(TINY[0]),
+            "--out",
+            str(out),
+            "--quality",
+            "tiny",
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert first.returncode == 0, first.stderr
     before = (out / "index.html").read_bytes()
-    proc = subprocess.Popen([sys.executable, "-m", "compare", "report", *map(str, TINY), "--out",
-                             str(out), "--quality", "preview", "--workers", "2", "--no-cache"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "compare",
+            "report",
+            *map(str, TINY),
+            "--out",
+            str(out),
+            "--quality",
+            "preview",
+            "--workers",
+            "2",
+            "--no-cache",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
     deadline = time.time() + 120
     seen = ""
     while time.time() < deadline and "as tasks" not in seen:
@@ -200,7 +324,7 @@ def test11_ctrl_c_on_a_cluster_leaves_the_previous_report(tmp_path):
         if not line:
             break
         seen += line
-    time.sleep(1.0)                                   # the tasks are running on the workers
+    time.sleep(1.0)  # the tasks are running on the workers
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
@@ -210,10 +334,12 @@ def test11_ctrl_c_on_a_cluster_leaves_the_previous_report(tmp_path):
 
 def test12_without_the_extra_the_flags_say_what_is_missing(tmp_path):
     """dask / distributed missing: --workers is one line naming the extra, exit 2."""
-    code = ("import sys; sys.modules['distributed'] = None; sys.modules['dask'] = None; "
-            "from compare.cli import main; "
-            f"sys.exit(main(['report', {str(TINY[0])!r}, '--out', {str(tmp_path / 'r')!r}, "
-            "'--workers', '2', '--quiet']))")
+    code = (
+        "import sys; sys.modules['distributed'] = None; sys.modules['dask'] = None; "
+        "from compare.cli import main; "
+        f"sys.exit(main(['report', {str(TINY[0])!r}, '--out', {str(tmp_path / 'r')!r}, "
+        "'--workers', '2', '--quiet']))"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 2, res.stderr
     assert "lighting-compare[cluster]" in res.stderr and "Traceback" not in res.stderr

@@ -24,8 +24,8 @@ def slug(text: str) -> str:
     """GitHub's anchor of a heading: markup removed, lowercase, every
     character that is not a letter, digit, ``_``, ``-`` or space dropped,
     each space made a ``-`` (``"Phong's light term"`` -> ``phongs-light-term``)."""
-    text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", text)    # [text](url) -> text
-    text = re.sub(r"<[^>]+>", "", text)                        # inline HTML tags
+    text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", text)  # [text](url) -> text
+    text = re.sub(r"<[^>]+>", "", text)  # inline HTML tags
     return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
 
 
@@ -79,8 +79,12 @@ def _source_files():
         base = ROOT / name
         files = [base] if base.is_file() else sorted(base.rglob("*")) if base.is_dir() else []
         for path in files:
-            if (path.is_file() and path.suffix in SUFFIXES and path.resolve() != this
-                    and "__pycache__" not in path.parts):
+            if (
+                path.is_file()
+                and path.suffix in SUFFIXES
+                and path.resolve() != this
+                and "__pycache__" not in path.parts
+            ):
                 yield path
 
 
@@ -97,22 +101,29 @@ def test01_every_docs_reference_names_a_file_and_a_heading():
 def test02_the_code_cites_the_design():
     """docs/design.md exists and is cited from the package (not only the tests)."""
     assert (ROOT / "docs" / "design.md").is_file()
-    cited = [p for p in _source_files() if p.is_relative_to(ROOT / "compare")
-             and any(path == "docs/design.md" for path, _ in references(p.read_text()))]
+    cited = [
+        p
+        for p in _source_files()
+        if p.is_relative_to(ROOT / "compare")
+        and any(path == "docs/design.md" for path, _ in references(p.read_text()))
+    ]
     assert cited
 
 
-@pytest.mark.parametrize("heading, expected", [
-    ("Radiometric conventions", "radiometric-conventions"),
-    ("Identical scenes, identical pixels", "identical-scenes-identical-pixels"),
-    ("Phong's light term", "phongs-light-term"),
-    ("R0, the matched reference", "r0-the-matched-reference"),
-    ("Variance of a pixel's mean", "variance-of-a-pixels-mean"),
-    ("`moment` AOV names", "moment-aov-names"),
-    ("load_dict and optimize=False", "load_dict-and-optimizefalse"),
-    ("A - B", "a---b"),
-    ("[Linked](https://example.org) text", "linked-text"),
-])
+@pytest.mark.parametrize(
+    "heading, expected",
+    [
+        ("Radiometric conventions", "radiometric-conventions"),
+        ("Identical scenes, identical pixels", "identical-scenes-identical-pixels"),
+        ("Phong's light term", "phongs-light-term"),
+        ("R0, the matched reference", "r0-the-matched-reference"),
+        ("Variance of a pixel's mean", "variance-of-a-pixels-mean"),
+        ("`moment` AOV names", "moment-aov-names"),
+        ("load_dict and optimize=False", "load_dict-and-optimizefalse"),
+        ("A - B", "a---b"),
+        ("[Linked](https://example.org) text", "linked-text"),
+    ],
+)
 def test03_slug_is_githubs(heading, expected):
     assert slug(heading) == expected
 
@@ -122,14 +133,18 @@ def test04_the_checker_rejects_bad_references(tmp_path):
     fenced code is no heading, duplicate headings are numbered, HTML anchors count."""
     (tmp_path / "docs").mkdir()
     (tmp_path / "docs" / "x.md").write_text(
-        "# Title\n\n## Same\n\n## Same\n\n<a id=\"custom\"></a>\n\n```\n## Not a heading\n```\n")
-    d = "docs"      # built here so that this file holds no reference itself
+        '# Title\n\n## Same\n\n## Same\n\n<a id="custom"></a>\n\n```\n## Not a heading\n```\n'
+    )
+    d = "docs"  # built here so that this file holds no reference itself
     good = f"see {d}/x.md, {d}/x.md#title, {d}/x.md#same-1 and ({d}/x.md#custom)."
-    assert references(good) == [("docs/x.md", None), ("docs/x.md", "title"),
-                                ("docs/x.md", "same-1"), ("docs/x.md", "custom")]
+    assert references(good) == [
+        ("docs/x.md", None),
+        ("docs/x.md", "title"),
+        ("docs/x.md", "same-1"),
+        ("docs/x.md", "custom"),
+    ]
     assert problems(good, "good", tmp_path) == []
-    bad = (f"{d}/missing.md and {d}/x.md#nope, {d}/x.md#same-2, "
-           f"{d}/x.md#not-a-heading, {d}/x.md#")
+    bad = f"{d}/missing.md and {d}/x.md#nope, {d}/x.md#same-2, {d}/x.md#not-a-heading, {d}/x.md#"
     found = problems(bad, "bad", tmp_path)
     assert len(found) == 5, found
     assert "docs/missing.md does not exist" in found[0]
@@ -144,6 +159,9 @@ def test05_links_inside_the_docs_resolve():
     for page in sorted((ROOT / "docs").rglob("*.md")):
         text = page.read_text(encoding="utf-8")
         own = anchors(text)
-        bad += [f"{page.relative_to(ROOT)}: #{a}" for a in re.findall(r"\]\(#([^)]+)\)", text)
-                if a not in own]
+        bad += [
+            f"{page.relative_to(ROOT)}: #{a}"
+            for a in re.findall(r"\]\(#([^)]+)\)", text)
+            if a not in own
+        ]
     assert not bad, "\n".join(bad)

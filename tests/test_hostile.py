@@ -47,6 +47,7 @@ NAN, INF = math.nan, math.inf
 # Helpers: scene data to TOML, the CLI in-process
 # ----------------------------------------------------------------------------
 
+
 class DupDict(dict):
     """A table whose keys in ``dups`` are written twice (a duplicated TOML key)."""
 
@@ -60,11 +61,16 @@ def _key(k) -> str:
 def to_toml(data: dict) -> str:
     """Scene data as TOML text: one ``key = value`` line per top-level key,
     inline tables below; floats as TOML writes them (nan, inf, -inf)."""
+
     def value(v):
         if isinstance(v, bool):
             return "true" if v else "false"
         if isinstance(v, float):
-            return "nan" if math.isnan(v) else ("inf" if v == INF else "-inf" if v == -INF else repr(v))
+            return (
+                "nan"
+                if math.isnan(v)
+                else ("inf" if v == INF else "-inf" if v == -INF else repr(v))
+            )
         if isinstance(v, (int, str)):
             return json.dumps(v) if isinstance(v, str) else str(v)
         if isinstance(v, list):
@@ -120,18 +126,23 @@ def refused(path: Path, field: str, expected: str) -> list[str]:
     problems = err.strip().splitlines()
     assert rc == 2, (rc, out, err)
     assert "Traceback" not in err and all(p.startswith(f"{path}: ") for p in problems), err
-    rest = [p[len(f"{path}: "):] for p in problems]
+    rest = [p[len(f"{path}: ") :] for p in problems]
     assert all(names_a_field(p) for p in rest), rest
     assert any(p.startswith(f"{field}: ") and expected in p for p in rest), rest
     return rest
 
 
 def _binary_ply(verts, faces) -> bytes:
-    head = ("ply\nformat binary_little_endian 1.0\nelement vertex {}\nproperty float x\n"
-            "property float y\nproperty float z\nelement face {}\n"
-            "property list uchar int vertex_indices\nend_header\n").format(len(verts), len(faces))
-    return (head.encode() + b"".join(struct.pack("<3f", *v) for v in verts)
-            + b"".join(struct.pack("<B3i", 3, *f) for f in faces))
+    head = (
+        "ply\nformat binary_little_endian 1.0\nelement vertex {}\nproperty float x\n"
+        "property float y\nproperty float z\nelement face {}\n"
+        "property list uchar int vertex_indices\nend_header\n"
+    ).format(len(verts), len(faces))
+    return (
+        head.encode()
+        + b"".join(struct.pack("<3f", *v) for v in verts)
+        + b"".join(struct.pack("<B3i", 3, *f) for f in faces)
+    )
 
 
 _TRI = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
@@ -141,30 +152,56 @@ _TRI = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
 # Class 1: non-finite numbers
 # ----------------------------------------------------------------------------
 
+
 class TestClass1NonFinite:
     """TOML allows nan and inf; every number the scene reads must be finite,
     checked at load with its field path."""
 
-    @pytest.mark.parametrize("mutate, field, found", [
-        (lambda d: d["shapes"][0]["transform"][0]["rotate"].update(angle=NAN),
-         "shapes[0].transform[0].rotate.angle", "nan"),
-        (lambda d: d["shapes"][0].update(size=INF), "shapes[0].size", "inf"),
-        (lambda d: d["shapes"].append({"type": "sphere", "material": "grey", "radius": NAN}),
-         "shapes[1].radius", "nan"),
-        (lambda d: d["lights"].append({"type": "directional", "direction": [NAN, -1, 0], "irradiance": 1}),
-         "lights[1].direction[0]", "nan"),
-        (lambda d: d["camera"].update(fov=NAN), "camera.fov", "nan"),
-        (lambda d: d["lights"].append({"type": "area", "radiance": NAN, "shape": {"type": "disk"}}),
-         "lights[1].radiance", "nan"),
-        (lambda d: d["render"].update(exposure=NAN), "render.exposure", "nan"),
-        (lambda d: d["materials"]["grey"].update(shininess=INF), "materials.grey.shininess", "inf"),
-        (lambda d: d["lights"][0].update(intensity=-INF), "lights[0].intensity", "-inf"),
-        (lambda d: d["camera"].update(origin=[0.0, 1e300, 3.0]), "camera.origin[1]", "1e+300"),
-    ])
+    @pytest.mark.parametrize(
+        "mutate, field, found",
+        [
+            (
+                lambda d: d["shapes"][0]["transform"][0]["rotate"].update(angle=NAN),
+                "shapes[0].transform[0].rotate.angle",
+                "nan",
+            ),
+            (lambda d: d["shapes"][0].update(size=INF), "shapes[0].size", "inf"),
+            (
+                lambda d: d["shapes"].append({"type": "sphere", "material": "grey", "radius": NAN}),
+                "shapes[1].radius",
+                "nan",
+            ),
+            (
+                lambda d: d["lights"].append(
+                    {"type": "directional", "direction": [NAN, -1, 0], "irradiance": 1}
+                ),
+                "lights[1].direction[0]",
+                "nan",
+            ),
+            (lambda d: d["camera"].update(fov=NAN), "camera.fov", "nan"),
+            (
+                lambda d: d["lights"].append(
+                    {"type": "area", "radiance": NAN, "shape": {"type": "disk"}}
+                ),
+                "lights[1].radiance",
+                "nan",
+            ),
+            (lambda d: d["render"].update(exposure=NAN), "render.exposure", "nan"),
+            (
+                lambda d: d["materials"]["grey"].update(shininess=INF),
+                "materials.grey.shininess",
+                "inf",
+            ),
+            (lambda d: d["lights"][0].update(intensity=-INF), "lights[0].intensity", "-inf"),
+            (lambda d: d["camera"].update(origin=[0.0, 1e300, 3.0]), "camera.origin[1]", "1e+300"),
+        ],
+    )
     def test_refused_with_field_path(self, tmp_path, mutate, field, found):
         data = _raw("lambert_plane")
         mutate(data)
-        problems = refused(write_scene(tmp_path, data), field, f"found {found}, expected a finite number")
+        problems = refused(
+            write_scene(tmp_path, data), field, f"found {found}, expected a finite number"
+        )
         assert len(problems) == 1, problems
 
 
@@ -172,17 +209,21 @@ class TestClass1NonFinite:
 # Class 2: what the renderers cannot take fails `check` (the scene side)
 # ----------------------------------------------------------------------------
 
+
 class TestClass2RendererLimits:
     """``check`` finds everything a render would refuse, by Mitsuba's own limits
     and loaders."""
 
-    @pytest.mark.parametrize("key, value, expected", [
-        ("spp", UINT32_MAX + 1, "expected integer >= 1 and <= 4294967295 (2^32 - 1"),
-        ("max_depth", INT32_MAX + 1, "<= 2147483647 (2^31 - 1"),
-        ("max_depth", 2**32, "<= 2147483647 (2^31 - 1"),
-        ("seed", 2**32, "<= 4294967295 (2^32 - 1"),
-        ("seed", 2**40 + 1, "<= 4294967295 (2^32 - 1"),
-    ])
+    @pytest.mark.parametrize(
+        "key, value, expected",
+        [
+            ("spp", UINT32_MAX + 1, "expected integer >= 1 and <= 4294967295 (2^32 - 1"),
+            ("max_depth", INT32_MAX + 1, "<= 2147483647 (2^31 - 1"),
+            ("max_depth", 2**32, "<= 2147483647 (2^31 - 1"),
+            ("seed", 2**32, "<= 4294967295 (2^32 - 1"),
+            ("seed", 2**40 + 1, "<= 4294967295 (2^32 - 1"),
+        ],
+    )
     def test_integer_limits(self, tmp_path, key, value, expected):
         data = _raw("lambert_plane")
         data["render"][key] = value
@@ -195,28 +236,58 @@ class TestClass2RendererLimits:
         mi = backend.mitsuba()
         mi.load_dict({"type": "independent", "sample_count": UINT32_MAX, "seed": UINT32_MAX})
         mi.load_dict({"type": "path", "max_depth": INT32_MAX})
-        for d in ({"type": "independent", "sample_count": UINT32_MAX + 1},
-                  {"type": "independent", "seed": UINT32_MAX + 1},
-                  {"type": "path", "max_depth": INT32_MAX + 1}):
+        for d in (
+            {"type": "independent", "sample_count": UINT32_MAX + 1},
+            {"type": "independent", "seed": UINT32_MAX + 1},
+            {"type": "path", "max_depth": INT32_MAX + 1},
+        ):
             with pytest.raises(RuntimeError, match="out of bounds"):
                 mi.load_dict(d)
 
-    @pytest.mark.parametrize("name, content, expected", [
-        ("empty.obj", b"", "an empty file (0 bytes), expected an OBJ or PLY mesh"),
-        ("noise.obj", bytes(np.random.default_rng(1).integers(0, 256, 4000, dtype=np.uint8)),
-         "with no triangles Mitsuba can read"),
-        ("noise.ply", b"ply\n" + bytes(np.random.default_rng(2).integers(0, 256, 4000, dtype=np.uint8)),
-         "which cannot be read"),
-        ("nan.obj", b"v 0 nan 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "with non-finite vertex positions (NaN or inf)"),
-        ("nan.ply", _binary_ply([(0, NAN, 0)] + _TRI[1:], [(0, 1, 2)]), "with non-finite vertex positions"),
-        ("index.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", "refers to vertex 4, which the file does not define"),
-        ("index.ply", _binary_ply(_TRI, [(0, 1, 10**6)]), "with face index 1000000 (1 out of range)"),
-    ])
+    @pytest.mark.parametrize(
+        "name, content, expected",
+        [
+            ("empty.obj", b"", "an empty file (0 bytes), expected an OBJ or PLY mesh"),
+            (
+                "noise.obj",
+                bytes(np.random.default_rng(1).integers(0, 256, 4000, dtype=np.uint8)),
+                "with no triangles Mitsuba can read",
+            ),
+            (
+                "noise.ply",
+                b"ply\n" + bytes(np.random.default_rng(2).integers(0, 256, 4000, dtype=np.uint8)),
+                "which cannot be read",
+            ),
+            (
+                "nan.obj",
+                b"v 0 nan 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+                "with non-finite vertex positions (NaN or inf)",
+            ),
+            (
+                "nan.ply",
+                _binary_ply([(0, NAN, 0)] + _TRI[1:], [(0, 1, 2)]),
+                "with non-finite vertex positions",
+            ),
+            (
+                "index.obj",
+                b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+                "refers to vertex 4, which the file does not define",
+            ),
+            (
+                "index.ply",
+                _binary_ply(_TRI, [(0, 1, 10**6)]),
+                "with face index 1000000 (1 out of range)",
+            ),
+        ],
+    )
     def test_bad_meshes(self, tmp_path, name, content, expected):
         data = _raw("mesh_torus")
         data["shapes"][1]["file"] = f"meshes/{name}"
-        problems = refused(write_scene(tmp_path, data, {f"meshes/{name}": content}),
-                           "shapes[1].file", f"found 'meshes/{name}'")
+        problems = refused(
+            write_scene(tmp_path, data, {f"meshes/{name}": content}),
+            "shapes[1].file",
+            f"found 'meshes/{name}'",
+        )
         assert len(problems) == 1 and expected in problems[0], problems
 
     def test_ply_index_out_of_range_in_a_process(self, tmp_path):
@@ -225,25 +296,34 @@ class TestClass2RendererLimits:
         data = _raw("mesh_torus")
         data["shapes"][1]["file"] = "meshes/bad.ply"
         path = write_scene(tmp_path, data, {"meshes/bad.ply": _binary_ply(_TRI, [(0, 1, 10**6)])})
-        res = subprocess.run([sys.executable, "-m", "compare", "check", str(path)], capture_output=True,
-                             text=True, cwd=ROOT)
+        res = subprocess.run(
+            [sys.executable, "-m", "compare", "check", str(path)],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+        )
         assert res.returncode == 2 and not res.stdout, res
-        assert res.stderr == (f"{path}: shapes[1].file: found 'meshes/bad.ply' with face index 1000000 "
-                              "(1 out of range), expected indices from 0 to 2 (its 3 vertices)\n")
+        assert res.stderr == (
+            f"{path}: shapes[1].file: found 'meshes/bad.ply' with face index 1000000 "
+            "(1 out of range), expected indices from 0 to 2 (its 3 vertices)\n"
+        )
 
     def test_truncated_mesh_with_vertices_only(self, tmp_path):
         """Cut before its faces, an OBJ loads in Mitsuba as an empty mesh: refused."""
         torus = (SCENES / "meshes" / "torus.obj").read_bytes()
         data = _raw("mesh_torus")
-        path = write_scene(tmp_path, data, {"meshes/torus.obj": torus[:torus.index(b"\nf ")]})
+        path = write_scene(tmp_path, data, {"meshes/torus.obj": torus[: torus.index(b"\nf ")]})
         problems = refused(path, "shapes[1].file", "found 'meshes/torus.obj' with no triangles")
         assert len(problems) == 1
 
     def test_conductor_without_data(self, tmp_path):
         data = _raw("lambert_plane")
         data["materials"]["grey"]["physical"] = {"type": "roughconductor", "material": "gold"}
-        refused(write_scene(tmp_path, data), "materials.grey.physical.material",
-                "found 'gold', expected one of the conductors Mitsuba has data for: a-C, Ag, Al,")
+        refused(
+            write_scene(tmp_path, data),
+            "materials.grey.physical.material",
+            "found 'gold', expected one of the conductors Mitsuba has data for: a-C, Ag, Al,",
+        )
 
     def test_plastic_with_alpha(self, tmp_path):
         data = _raw("lambert_plane")
@@ -258,9 +338,11 @@ class TestClass2RendererLimits:
         path = write_scene(tmp_path, data)
         rc, out, err = run_cli(["check", path])
         assert rc == 0 and not err
-        assert ("warning: materials.grey: kd + ks = [1.2, 0.8, 1.1] > 1: the classic and Blinn "
-                "models use it as given; the energy-conserving BRDF (normalized variant, rungs "
-                "R0-R2) uses ks = min(ks, 1 - kd) = [0.3, 0.2, 0.5]") in out
+        assert (
+            "warning: materials.grey: kd + ks = [1.2, 0.8, 1.1] > 1: the classic and Blinn "
+            "models use it as given; the energy-conserving BRDF (normalized variant, rungs "
+            "R0-R2) uses ks = min(ks, 1 - kd) = [0.3, 0.2, 0.5]"
+        ) in out
         mat = load_scene(path).materials["grey"]
         np.testing.assert_allclose(mat.conserving_ks, [0.3, 0.2, 0.5], atol=1e-12)
         assert mat.ks == (0.5, 0.2, 0.6)
@@ -280,10 +362,14 @@ CLASS3_AVAILABLE_GIB = 16
 
 #: The work each command would start, replaced by stand-ins that fail if called.
 CLASS3_WORK = [
-    ("compare.render.phong", "render_phong"), ("compare.render.phong", "render_phong_pass"),
-    ("compare.render.passes", "run_moment"), ("compare.render.passes", "render_mitsuba"),
-    ("compare.render.compile", "compile_scene"), ("compare.analysis.comparison", "compare_scene"),
-    ("compare.pipeline", "run_sweep"), ("compare.pipeline", "build_report"),
+    ("compare.render.phong", "render_phong"),
+    ("compare.render.phong", "render_phong_pass"),
+    ("compare.render.passes", "run_moment"),
+    ("compare.render.passes", "render_mitsuba"),
+    ("compare.render.compile", "compile_scene"),
+    ("compare.analysis.comparison", "compare_scene"),
+    ("compare.pipeline", "run_sweep"),
+    ("compare.pipeline", "build_report"),
     ("compare.pipeline", "compare_scenes"),
     ("compare.analysis.validation", "validate_files"),
 ]
@@ -322,7 +408,7 @@ class TestClass3WorkThatCannotFit:
         data = _raw("soft_shadows")
         write_scene(scenes, data)
         (scenes / "scene.toml").rename(scenes / "soft.toml")
-        data["camera"].update(width=16384, height=16384)   # the largest the schema allows
+        data["camera"].update(width=16384, height=16384)  # the largest the schema allows
         write_scene(scenes, data)
         (scenes / "scene.toml").rename(scenes / "big.toml")
         monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(work / "cache"))
@@ -340,9 +426,12 @@ class TestClass3WorkThatCannotFit:
         seconds = time.perf_counter() - start
         assert (rc, out) == (2, ""), (rc, out, err)
         assert err.count("\n") == 1 and "Traceback" not in err, err
-        assert re.match(rf"error: {what}: estimated \d+\.\d GiB for .+, more than the "
-                        rf"{CLASS3_AVAILABLE_GIB}\.0 GiB available \(--memory-limit GIB to "
-                        r"override\)$", err.strip()), err
+        assert re.match(
+            rf"error: {what}: estimated \d+\.\d GiB for .+, more than the "
+            rf"{CLASS3_AVAILABLE_GIB}\.0 GiB available \(--memory-limit GIB to "
+            r"override\)$",
+            err.strip(),
+        ), err
         if part:
             assert f", {part} " in err, err
         assert seconds < 1.0, f"refused only after {seconds:.2f} s"
@@ -354,55 +443,89 @@ class TestClass3WorkThatCannotFit:
         one line, before any work; within the bound, the points count in the estimate."""
         scenes, work = place
         start = time.perf_counter()
-        rc, out, err = run_cli(["render", scenes / "soft.toml", "--renderer", "phong",
-                                "--area-lights", "samples:100000000"])
+        rc, out, err = run_cli(
+            [
+                "render",
+                scenes / "soft.toml",
+                "--renderer",
+                "phong",
+                "--area-lights",
+                "samples:100000000",
+            ]
+        )
         assert time.perf_counter() - start < 1.0
         assert (rc, out) == (2, "") and err == (
             "error: area-light strategy must be 'center' or 'samples:N' with 1 <= N <= 65536, "
-            "got 'samples:100000000'\n")
+            "got 'samples:100000000'\n"
+        )
         assert list(work.iterdir()) == []
         from compare.analysis.budget import estimate_scene_render
         from compare.scene import load_scene
 
-        points = estimate_scene_render(load_scene(scenes / "soft.toml"), renderer="phong",
-                                       area_lights="samples:65536").parts["area-light points"]
-        limit = f"{(estimate_scene_render(load_scene(scenes / 'soft.toml'), renderer='phong').total + points / 2) / 2 ** 30:.4f}"
-        rc, out, err = run_cli(["render", scenes / "soft.toml", "--renderer", "phong",
-                                "--area-lights", "samples:65536", "--memory-limit", limit])
+        points = estimate_scene_render(
+            load_scene(scenes / "soft.toml"), renderer="phong", area_lights="samples:65536"
+        ).parts["area-light points"]
+        limit = f"{(estimate_scene_render(load_scene(scenes / 'soft.toml'), renderer='phong').total + points / 2) / 2**30:.4f}"
+        rc, out, err = run_cli(
+            [
+                "render",
+                scenes / "soft.toml",
+                "--renderer",
+                "phong",
+                "--area-lights",
+                "samples:65536",
+                "--memory-limit",
+                limit,
+            ]
+        )
         assert rc == 2 and "estimated" in err and list(work.iterdir()) == [], err
 
     def test_sweep_count(self, place):
         """``0:0.5:1000000000``: COUNT itself is bounded, before a value is made."""
         scenes, work = place
         start = time.perf_counter()
-        rc, out, err = run_cli(["sweep", scenes / "soft.toml", "--set",
-                                "lights[0].shape.size=0:0.5:1000000000"])
+        rc, out, err = run_cli(
+            ["sweep", scenes / "soft.toml", "--set", "lights[0].shape.size=0:0.5:1000000000"]
+        )
         assert time.perf_counter() - start < 1.0
-        assert (rc, out) == (2, "") and err == ("error: --set: COUNT: found 1000000000, expected an "
-                                                "integer from 2 to 1000 (each value is a full "
-                                                "comparison)\n")
+        assert (rc, out) == (2, "") and err == (
+            "error: --set: COUNT: found 1000000000, expected an "
+            "integer from 2 to 1000 (each value is a full "
+            "comparison)\n"
+        )
         assert list(work.iterdir()) == []
 
-    @pytest.mark.parametrize("argv, what, part", [
-        (["render", "big.toml"], "render", "render film"),
-        (["render", "big.toml", "--renderer", "phong"], "render", "render film"),
-        (["render", "big.toml", "--renderer", "phong", "--spp", "1"], "render",
-         "writing the EXR and PNG"),
-        (["compare", "big.toml"], "compare", "Phong pass film"),
-        (["compare", "big.toml", "--quality", "tiny", "--no-cache"], "compare", None),
-        (["report", "big.toml", "--out", "out"], "report", "Phong pass film"),
-        (["report", "soft.toml", "big.toml", "--out", "out"], "report", None),
-        (["sweep", "big.toml", "--set", "camera.fov=30:40:2"], "sweep", "Phong pass film"),
-        (["validate", "big.toml"], "validate", None),
-    ], ids=lambda x: "-".join(x) if isinstance(x, list) else None)
+    @pytest.mark.parametrize(
+        "argv, what, part",
+        [
+            (["render", "big.toml"], "render", "render film"),
+            (["render", "big.toml", "--renderer", "phong"], "render", "render film"),
+            (
+                ["render", "big.toml", "--renderer", "phong", "--spp", "1"],
+                "render",
+                "writing the EXR and PNG",
+            ),
+            (["compare", "big.toml"], "compare", "Phong pass film"),
+            (["compare", "big.toml", "--quality", "tiny", "--no-cache"], "compare", None),
+            (["report", "big.toml", "--out", "out"], "report", "Phong pass film"),
+            (["report", "soft.toml", "big.toml", "--out", "out"], "report", None),
+            (["sweep", "big.toml", "--set", "camera.fov=30:40:2"], "sweep", "Phong pass film"),
+            (["validate", "big.toml"], "validate", None),
+        ],
+        ids=lambda x: "-".join(x) if isinstance(x, list) else None,
+    )
     def test_largest_resolution(self, place, argv, what, part):
         err = self.refused(place, argv, what, part)
-        assert "16384 x 16384" in err or "4096 x 4096" in err       # tiny: a quarter
+        assert "16384 x 16384" in err or "4096 x 4096" in err  # tiny: a quarter
 
     def test_sweep_to_the_largest_resolution(self, place):
         """The sweep's estimate is its largest point's, named with its value."""
-        err = self.refused(place, ["sweep", "big.toml", "--set", "camera.height=96:16384:5"], "sweep")
-        assert "for 5 values of camera.height, at most at camera.height = 16384: 16384 x 16384" in err
+        err = self.refused(
+            place, ["sweep", "big.toml", "--set", "camera.height=96:16384:5"], "sweep"
+        )
+        assert (
+            "for 5 values of camera.height, at most at camera.height = 16384: 16384 x 16384" in err
+        )
 
     def test_limit_overrides(self, place, monkeypatch):
         """``--memory-limit`` and the environment override what is available:
@@ -415,34 +538,46 @@ class TestClass3WorkThatCannotFit:
         monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "100000")
         rc, out, err = run_cli(argv)
         assert rc == 1 and "work started" in err
-        rc, out, err = run_cli(argv + ["--memory-limit", "8"])     # the option wins
-        assert rc == 2 and err.strip().endswith("more than the --memory-limit of 8.0 GiB (raise it "
-                                                "to override)"), err
+        rc, out, err = run_cli(argv + ["--memory-limit", "8"])  # the option wins
+        assert rc == 2 and err.strip().endswith(
+            "more than the --memory-limit of 8.0 GiB (raise it to override)"
+        ), err
         monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "0.01")
         rc, out, err = run_cli(["compare", scenes / "soft.toml"])
         assert rc == 2 and "more than the LIGHTING_COMPARE_MEMORY_LIMIT of 0.01 GiB" in err
         monkeypatch.setenv("LIGHTING_COMPARE_MEMORY_LIMIT", "plenty")
         rc, out, err = run_cli(["compare", scenes / "soft.toml"])
-        assert rc == 2 and err == ("error: LIGHTING_COMPARE_MEMORY_LIMIT: found 'plenty', expected "
-                                   "a number of GiB > 0 (1 GiB = 2^30 bytes)\n")
+        assert rc == 2 and err == (
+            "error: LIGHTING_COMPARE_MEMORY_LIMIT: found 'plenty', expected "
+            "a number of GiB > 0 (1 GiB = 2^30 bytes)\n"
+        )
         assert list(work.iterdir()) == []
 
     @pytest.mark.parametrize("value", ["nan", "inf", "0", "-2", "lots"])
     @pytest.mark.parametrize("command", ["render", "compare", "sweep", "report", "validate"])
     def test_memory_limit_is_bounded_at_parse_time(self, command, value):
         argv = [command, "s.toml", "--memory-limit", value] + (
-            ["--set", "x=1:2:2"] if command == "sweep" else [])
+            ["--set", "x=1:2:2"] if command == "sweep" else []
+        )
         rc, out, err = run_cli(argv)
         assert rc == 2 and not out
         assert f"argument --memory-limit: found '{value}', expected a number of GiB > 0" in err
 
-    @pytest.mark.parametrize("argv", [
-        ["render", "lambert_plane.toml"], ["render", "soft_shadows.toml", "--renderer", "phong"],
-        ["render", "soft_shadows.toml", "--renderer", "phong", "--area-lights", "samples:4096"],
-        ["compare", "cornell_box.toml"], ["compare", "mesh_torus.toml", "--quality", "final"],
-        ["sweep", "soft_shadows.toml", "--set", "lights[0].shape.size=0.2:2.0:5"],
-        ["report"], ["report", "--quality", "final"], ["validate"],
-    ], ids=lambda a: "-".join(a))
+    @pytest.mark.parametrize(
+        "argv",
+        [
+            ["render", "lambert_plane.toml"],
+            ["render", "soft_shadows.toml", "--renderer", "phong"],
+            ["render", "soft_shadows.toml", "--renderer", "phong", "--area-lights", "samples:4096"],
+            ["compare", "cornell_box.toml"],
+            ["compare", "mesh_torus.toml", "--quality", "final"],
+            ["sweep", "soft_shadows.toml", "--set", "lights[0].shape.size=0.2:2.0:5"],
+            ["report"],
+            ["report", "--quality", "final"],
+            ["validate"],
+        ],
+        ids=lambda a: "-".join(a),
+    )
     def test_the_suite_is_accepted(self, monkeypatch, argv):
         """With what this machine really has, every command on the suite passes
         its memory check and starts its work (the stand-in)."""
@@ -457,35 +592,59 @@ class TestClass3WorkThatCannotFit:
         for module, (_, name) in zip(modules, CLASS3_WORK):
             monkeypatch.setattr(module, name, started)
         monkeypatch.delenv("LIGHTING_COMPARE_MEMORY_LIMIT", raising=False)
-        monkeypatch.chdir(ROOT)                        # report / validate: the default scenes
-        rc, out, err = run_cli([f"scenes/{a}" if a.endswith(".toml") else a for a in argv]
-                               + ["--out", str(ROOT / "reports" / "unused.exr")] * (argv[0] == "render"))
+        monkeypatch.chdir(ROOT)  # report / validate: the default scenes
+        rc, out, err = run_cli(
+            [f"scenes/{a}" if a.endswith(".toml") else a for a in argv]
+            + ["--out", str(ROOT / "reports" / "unused.exr")] * (argv[0] == "render")
+        )
         assert rc == 1 and "work started" in err, err
 
     def test_refused_in_a_fresh_process(self, tmp_path):
         """The command that ran the machine out of memory, as a user runs it:
         exit 2 and one line on stderr, at once (the limit fixed by the
         environment, so that a larger machine refuses it too)."""
-        env = {**os.environ, "LIGHTING_COMPARE_MEMORY_LIMIT": str(CLASS3_AVAILABLE_GIB),
-               "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
+        env = {
+            **os.environ,
+            "LIGHTING_COMPARE_MEMORY_LIMIT": str(CLASS3_AVAILABLE_GIB),
+            "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache"),
+        }
         big = _raw("soft_shadows")
         big["camera"].update(width=16384, height=16384)
         (tmp_path / "scenes").mkdir()
         write_scene(tmp_path / "scenes", big)
         scene = tmp_path / "scenes" / "scene.toml"
         before = sorted(tmp_path.rglob("*"))
-        res = subprocess.run([sys.executable, "-m", "compare", "render", str(scene),
-                              "--renderer", "phong", "--area-lights", "samples:64"],
-                             capture_output=True, text=True, cwd=tmp_path, env=env, timeout=60)
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "compare",
+                "render",
+                str(scene),
+                "--renderer",
+                "phong",
+                "--area-lights",
+                "samples:64",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            env=env,
+            timeout=60,
+        )
         assert res.returncode == 2 and not res.stdout, res
         assert res.stderr.startswith("error: render: estimated ") and res.stderr.count("\n") == 1
-        assert f"more than the LIGHTING_COMPARE_MEMORY_LIMIT of {CLASS3_AVAILABLE_GIB}.0 GiB" in res.stderr
+        assert (
+            f"more than the LIGHTING_COMPARE_MEMORY_LIMIT of {CLASS3_AVAILABLE_GIB}.0 GiB"
+            in res.stderr
+        )
         assert sorted(tmp_path.rglob("*")) == before
 
 
 # ----------------------------------------------------------------------------
 # Class 4: scenes where no light reaches the camera
 # ----------------------------------------------------------------------------
+
 
 def _dark(kind: str) -> dict:
     """lambert_plane made dark in one of the issue's four ways."""
@@ -497,8 +656,14 @@ def _dark(kind: str) -> dict:
     elif kind == "only ambient":
         data["lights"] = [{"type": "ambient", "Ia": 0.1}]
     elif kind == "camera inside an object":
-        data["shapes"].append({"type": "sphere", "material": "grey",
-                               "center": data["camera"]["origin"], "radius": 0.5})
+        data["shapes"].append(
+            {
+                "type": "sphere",
+                "material": "grey",
+                "center": data["camera"]["origin"],
+                "radius": 0.5,
+            }
+        )
     return data
 
 
@@ -523,8 +688,9 @@ class TestClass4NoLightReachesTheCamera:
     def test_report_writes_the_page(self, tmp_path, monkeypatch):
         monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
         scene = write_scene(tmp_path, _dark("every light zero"))
-        rc, out, err = run_cli(["report", scene, "--out", tmp_path / "out", "--quality", "tiny",
-                                "--quiet"])
+        rc, out, err = run_cli(
+            ["report", scene, "--out", tmp_path / "out", "--quality", "tiny", "--quiet"]
+        )
         assert rc == 0, err
         (page,) = [p.read_text() for p in (tmp_path / "out").glob("*/index.html")]
         assert "undefined" in page and "—" in page
@@ -532,10 +698,20 @@ class TestClass4NoLightReachesTheCamera:
     def test_validate_does_not_pass_on_nothing(self, tmp_path):
         data = _raw("lambert_plane")
         data["camera"].update(origin=[0.0, 2.9, 0.0], target=[0.0, 5.0, 0.0], up=[0.0, 0.0, 1.0])
-        data["lights"] = [{"type": "area", "radiance": 1.0, "shape": {
-            "type": "rectangle", "size": 50.0,
-            "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                          {"translate": [0.0, 3.0, 0.0]}]}}]
+        data["lights"] = [
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "shape": {
+                    "type": "rectangle",
+                    "size": 50.0,
+                    "transform": [
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [0.0, 3.0, 0.0]},
+                    ],
+                },
+            }
+        ]
         rc, out, err = run_cli(["validate", write_scene(tmp_path, data), "--spp", "2", "--quiet"])
         assert rc == 1 and "nothing tested" in out and "pass" not in out.split("\n", 2)[2]
 
@@ -544,6 +720,7 @@ class TestClass4NoLightReachesTheCamera:
 # Class 5: the cache trusts more than it checks (one case per example here;
 # the mechanisms in detail: tests/render/test_cache.py)
 # ----------------------------------------------------------------------------
+
 
 class TestClass5Cache:
     def _entry(self, tmp_path):
@@ -555,16 +732,23 @@ class TestClass5Cache:
         cache = Cache(tmp_path)
         key = render_key("rung", scene, spp=4, seed=1, name="R0")
         other = render_key("rung", scene, spp=4, seed=1, name="R2")
-        render = Render(np.full((4, 4, 3), 0.5, np.float32), 4, 1, 0.1, {"rung": "R0"},
-                        np.full((4, 4, 3), 0.5, np.float32), np.full((4, 4, 3), 0.3, np.float32))
+        render = Render(
+            np.full((4, 4, 3), 0.5, np.float32),
+            4,
+            1,
+            0.1,
+            {"rung": "R0"},
+            np.full((4, 4, 3), 0.5, np.float32),
+            np.full((4, 4, 3), 0.3, np.float32),
+        )
         return cache, key, other, cache.store(key, render)
 
     def test_one_changed_metadata_byte_is_a_miss(self, tmp_path):
         cache, key, _, path = self._entry(tmp_path)
         data = path.read_bytes()
-        field = b"lc.spp\x00string\x00\x01\x00\x00\x004"       # the attribute: "4"
+        field = b"lc.spp\x00string\x00\x01\x00\x00\x004"  # the attribute: "4"
         at = data.index(field) + len(field) - 1
-        path.write_bytes(data[:at] + b"8" + data[at + 1:])
+        path.write_bytes(data[:at] + b"8" + data[at + 1 :])
         assert cache.load(key) is None and not path.exists()
 
     def test_a_copy_under_another_key_is_not_used(self, tmp_path):
@@ -593,6 +777,7 @@ class TestClass5Cache:
 # tests/test_cli_outputs.py and tests/io/)
 # ----------------------------------------------------------------------------
 
+
 class TestClass6OutputPaths:
     def test_a_scene_name_cannot_escape_the_output_folder(self, tmp_path, monkeypatch):
         from compare.io.paths import safe_name
@@ -603,8 +788,9 @@ class TestClass6OutputPaths:
         blocker = tmp_path / "file"
         blocker.write_text("x")
         start = time.perf_counter()
-        rc, out, err = run_cli(["render", SCENES / "lambert_plane.toml", "--quiet",
-                                "--out", blocker / "r.exr"])
+        rc, out, err = run_cli(
+            ["render", SCENES / "lambert_plane.toml", "--quiet", "--out", blocker / "r.exr"]
+        )
         assert rc == 2 and str(blocker / "r.exr") in err and ".tmp-" not in err
         assert time.perf_counter() - start < 2.0
 
@@ -617,7 +803,7 @@ class TestClass6OutputPaths:
                 FolderLock(tmp_path, purpose="report").acquire()
         finally:
             first.release()
-        FolderLock(tmp_path, purpose="report").acquire().release()   # free again
+        FolderLock(tmp_path, purpose="report").acquire().release()  # free again
 
 
 # ----------------------------------------------------------------------------
@@ -625,44 +811,56 @@ class TestClass6OutputPaths:
 # case end to end: tests/test_cli_outputs.py::test06)
 # ----------------------------------------------------------------------------
 
+
 @pytest.mark.slow
 class TestClass7JsonStaysJson:
     def test_compare_json_after_a_corrupt_cache_entry(self, tmp_path):
         env = {**__import__("os").environ, "LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
-        cmd = [sys.executable, "-m", "compare", "compare", str(SCENES / "lambert_plane.toml"),
-               "--quality", "tiny", "--json", "--quiet"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "compare",
+            "compare",
+            str(SCENES / "lambert_plane.toml"),
+            "--quality",
+            "tiny",
+            "--json",
+            "--quiet",
+        ]
         assert subprocess.run(cmd, capture_output=True, env=env, cwd=ROOT).returncode == 0
         for entry in (tmp_path / "cache").glob("*.exr"):
             entry.write_bytes(entry.read_bytes()[: entry.stat().st_size // 2])
         res = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=ROOT)
         assert res.returncode == 0, res.stderr
-        json.loads(res.stdout)                       # nothing but the document
+        json.loads(res.stdout)  # nothing but the document
         assert "re-render" in res.stderr or "unreadable" in res.stderr
-
-
 
 
 # ----------------------------------------------------------------------------
 # Class 8: numeric options have a bound at parse time
 # ----------------------------------------------------------------------------
 
+
 class TestClass8NumericOptions:
     """argparse refuses the value (exit 2, the option named) before any work.
     ``sweep --set x=nan:1:2`` is parsed by compare.analysis.sweep: its tests."""
 
-    @pytest.mark.parametrize("argv, option, found", [
-        (["diff", "a.exr", "b.exr", "--exposure", "nan"], "--exposure", "'nan'"),
-        (["diff", "a.exr", "b.exr", "--exposure", "1e6"], "--exposure", "'1e6'"),
-        (["diff", "a.exr", "b.exr", "--exposure=-inf"], "--exposure", "'-inf'"),
-        (["render", "s.toml", "--exposure", "inf"], "--exposure", "'inf'"),
-        (["render", "s.toml", "--exposure", "20.5"], "--exposure", "'20.5'"),
-        (["validate", "--spp", "1"], "--spp", "'1'"),
-        (["render", "s.toml", "--spp", str(2**32)], "--spp", f"'{2**32}'"),
-        (["render", "s.toml", "--spp", "0"], "--spp", "'0'"),
-        (["render", "s.toml", "--seed", str(2**32)], "--seed", f"'{2**32}'"),
-        (["validate", "--seed=-1"], "--seed", "'-1'"),
-        (["render", "s.toml", "--spp", "1e3"], "--spp", "'1e3'"),
-    ])
+    @pytest.mark.parametrize(
+        "argv, option, found",
+        [
+            (["diff", "a.exr", "b.exr", "--exposure", "nan"], "--exposure", "'nan'"),
+            (["diff", "a.exr", "b.exr", "--exposure", "1e6"], "--exposure", "'1e6'"),
+            (["diff", "a.exr", "b.exr", "--exposure=-inf"], "--exposure", "'-inf'"),
+            (["render", "s.toml", "--exposure", "inf"], "--exposure", "'inf'"),
+            (["render", "s.toml", "--exposure", "20.5"], "--exposure", "'20.5'"),
+            (["validate", "--spp", "1"], "--spp", "'1'"),
+            (["render", "s.toml", "--spp", str(2**32)], "--spp", f"'{2**32}'"),
+            (["render", "s.toml", "--spp", "0"], "--spp", "'0'"),
+            (["render", "s.toml", "--seed", str(2**32)], "--seed", f"'{2**32}'"),
+            (["validate", "--seed=-1"], "--seed", "'-1'"),
+            (["render", "s.toml", "--spp", "1e3"], "--spp", "'1e3'"),
+        ],
+    )
     def test_refused_at_parse_time(self, tmp_path, monkeypatch, argv, option, found):
         monkeypatch.chdir(tmp_path)
         rc, out, err = run_cli(argv)
@@ -670,13 +868,16 @@ class TestClass8NumericOptions:
         assert f"argument {option}: found {found}, expected" in err, err
         assert list(tmp_path.iterdir()) == []
 
-    @pytest.mark.parametrize("argv, attr, value", [
-        (["diff", "a.exr", "b.exr", "--exposure", "-20"], "exposure", -20.0),
-        (["render", "s.toml", "--exposure", "20"], "exposure", 20.0),
-        (["validate", "--spp", "2"], "spp", 2),
-        (["render", "s.toml", "--spp", str(UINT32_MAX)], "spp", UINT32_MAX),
-        (["render", "s.toml", "--seed", str(UINT32_MAX)], "seed", UINT32_MAX),
-    ])
+    @pytest.mark.parametrize(
+        "argv, attr, value",
+        [
+            (["diff", "a.exr", "b.exr", "--exposure", "-20"], "exposure", -20.0),
+            (["render", "s.toml", "--exposure", "20"], "exposure", 20.0),
+            (["validate", "--spp", "2"], "spp", 2),
+            (["render", "s.toml", "--spp", str(UINT32_MAX)], "spp", UINT32_MAX),
+            (["render", "s.toml", "--seed", str(UINT32_MAX)], "seed", UINT32_MAX),
+        ],
+    )
     def test_bounds_are_inclusive(self, argv, attr, value):
         assert getattr(cli.build_parser().parse_args(argv), attr) == value
 
@@ -686,11 +887,14 @@ class TestClass8NumericOptions:
 # are the io and sweep tests')
 # ----------------------------------------------------------------------------
 
+
 class TestClass9Messages:
     def test_empty_description(self, tmp_path):
         data = _raw("lambert_plane")
         data["description"] = ""
-        refused(write_scene(tmp_path, data), "description", "is empty, expected a non-empty description")
+        refused(
+            write_scene(tmp_path, data), "description", "is empty, expected a non-empty description"
+        )
 
     def test_no_lights(self, tmp_path):
         data = _raw("lambert_plane")
@@ -699,8 +903,11 @@ class TestClass9Messages:
 
     def test_empty_mesh_is_not_a_memory_map_error(self, tmp_path):
         data = _raw("mesh_torus")
-        problems = refused(write_scene(tmp_path, data, {"meshes/torus.obj": b""}), "shapes[1].file",
-                           "an empty file (0 bytes), expected an OBJ or PLY mesh")
+        problems = refused(
+            write_scene(tmp_path, data, {"meshes/torus.obj": b""}),
+            "shapes[1].file",
+            "an empty file (0 bytes), expected an OBJ or PLY mesh",
+        )
         assert not any("map" in p for p in problems)
 
 
@@ -710,13 +917,39 @@ class TestClass9Messages:
 
 _BASES = {name: _raw(name) for name in ("lambert_plane", "mesh_torus")}
 _TORUS = (SCENES / "meshes" / "torus.obj").read_bytes()
-_NUMBERS = [NAN, INF, -INF, 1e300, 3.5e38, 1e30, 1e15, -1.0, -1, 0, 0.0, 1e-30, 1e-300,
-            2**31, 2**32, 2**63 - 1, -(2**63), 0.5, 1, 7]
+_NUMBERS = [
+    NAN,
+    INF,
+    -INF,
+    1e300,
+    3.5e38,
+    1e30,
+    1e15,
+    -1.0,
+    -1,
+    0,
+    0.0,
+    1e-30,
+    1e-300,
+    2**31,
+    2**32,
+    2**63 - 1,
+    -(2**63),
+    0.5,
+    1,
+    7,
+]
 
 
 def _leaves(data, parts=()):
     """(path, value) of every scalar in ``data``."""
-    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    items = (
+        data.items()
+        if isinstance(data, dict)
+        else enumerate(data)
+        if isinstance(data, list)
+        else ()
+    )
     if not items and not isinstance(data, (dict, list)):
         yield parts, data
     for key, value in items:
@@ -725,7 +958,13 @@ def _leaves(data, parts=()):
 
 def _entries(data, parts=()):
     """Path of every table entry and list item in ``data``."""
-    items = data.items() if isinstance(data, dict) else enumerate(data) if isinstance(data, list) else ()
+    items = (
+        data.items()
+        if isinstance(data, dict)
+        else enumerate(data)
+        if isinstance(data, list)
+        else ()
+    )
     for key, value in items:
         yield parts + (key,)
         yield from _entries(value, parts + (key,))
@@ -742,18 +981,32 @@ def mutants(draw):
     strings = [p for p, v in leaves if isinstance(v, str)]
     entries = list(_entries(data))
     ops = [
-        st.tuples(st.just("number"), st.sampled_from(numbers),
-                  st.sampled_from(_NUMBERS) | st.floats(allow_nan=True, allow_infinity=True)
-                  | st.integers(-(2**63), 2**63 - 1)),
-        st.tuples(st.just("string"), st.sampled_from(strings), st.sampled_from(["", "  ", "x", "nan"])),
-        st.tuples(st.just("type"), st.sampled_from([p for p, _ in leaves]),
-                  st.sampled_from(["1", [], {}, True, [1.0], [NAN, 0, 0]])),
+        st.tuples(
+            st.just("number"),
+            st.sampled_from(numbers),
+            st.sampled_from(_NUMBERS)
+            | st.floats(allow_nan=True, allow_infinity=True)
+            | st.integers(-(2**63), 2**63 - 1),
+        ),
+        st.tuples(
+            st.just("string"), st.sampled_from(strings), st.sampled_from(["", "  ", "x", "nan"])
+        ),
+        st.tuples(
+            st.just("type"),
+            st.sampled_from([p for p, _ in leaves]),
+            st.sampled_from(["1", [], {}, True, [1.0], [NAN, 0, 0]]),
+        ),
         st.tuples(st.just("drop"), st.sampled_from(entries)),
         st.tuples(st.just("duplicate"), st.sampled_from(entries)),
     ]
     if base == "mesh_torus":
-        ops.append(st.tuples(st.just("mesh"), st.sampled_from(["truncate", "empty", "noise", "nan", "index"]),
-                             st.floats(0.0, 1.0)))
+        ops.append(
+            st.tuples(
+                st.just("mesh"),
+                st.sampled_from(["truncate", "empty", "noise", "nan", "index"]),
+                st.floats(0.0, 1.0),
+            )
+        )
     return base, tuple(draw(st.lists(st.one_of(ops), min_size=1, max_size=3)))
 
 
@@ -772,10 +1025,15 @@ def apply(base: str, mutations) -> tuple[dict, dict]:
     for op, *args in mutations:
         if op == "mesh":
             kind, x = args
-            mesh = {"truncate": _TORUS[:int(x * len(_TORUS))], "empty": b"",
-                    "noise": bytes(np.random.default_rng(int(x * 1000)).integers(0, 256, 3000, dtype=np.uint8)),
-                    "nan": _TORUS.replace(b"v 0.980000", b"v nan", 1),
-                    "index": _TORUS + b"f 1 2 99999\n"}[kind]
+            mesh = {
+                "truncate": _TORUS[: int(x * len(_TORUS))],
+                "empty": b"",
+                "noise": bytes(
+                    np.random.default_rng(int(x * 1000)).integers(0, 256, 3000, dtype=np.uint8)
+                ),
+                "nan": _TORUS.replace(b"v 0.980000", b"v nan", 1),
+                "index": _TORUS + b"f 1 2 99999\n",
+            }[kind]
             continue
         path = args[0]
         try:
@@ -836,14 +1094,20 @@ def _accepted_scene_is_finite(path: Path):
     assert image.shape == (8, 8, 3) and np.isfinite(image).all()
 
 
-@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow],
-          database=DirectoryBasedExampleDatabase(str(ROOT / "tests" / "hypothesis-db")))
+@settings(
+    max_examples=100,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    database=DirectoryBasedExampleDatabase(str(ROOT / "tests" / "hypothesis-db")),
+)
 @given(mutant=mutants())
 # Kept examples. These failed before the checks they name: the finiteness walk
 # (a NaN angle was accepted, the floor silently gone), the mesh checks (a torus
 # cut before its faces, a face index past the vertices, random bytes: accepted,
 # then the render raised).
-@example(mutant=("lambert_plane", (("number", ("shapes", 0, "transform", 0, "rotate", "angle"), NAN),)))
+@example(
+    mutant=("lambert_plane", (("number", ("shapes", 0, "transform", 0, "rotate", "angle"), NAN),))
+)
 @example(mutant=("mesh_torus", (("mesh", "truncate", 0.3),)))
 @example(mutant=("mesh_torus", (("mesh", "index", 0.0),)))
 @example(mutant=("mesh_torus", (("mesh", "noise", 0.5),)))
@@ -872,7 +1136,7 @@ def test_property_check_accepts_or_names_a_field(mutant_root, mutant):
         if rc == 2:
             lines = err.strip().splitlines()
             assert lines and all(line.startswith(f"{path}: ") for line in lines), err
-            assert all(names_a_field(line[len(f"{path}: "):]) for line in lines), err
+            assert all(names_a_field(line[len(f"{path}: ") :]) for line in lines), err
         else:
             assert out.startswith(f"ok  {path}") and not err
             _accepted_scene_is_finite(path)
@@ -887,11 +1151,15 @@ def test_property_check_accepts_or_names_a_field(mutant_root, mutant):
 # tests/pipeline/test_folder.py. Here the real report, end to end.
 # ----------------------------------------------------------------------------
 
+
 def _digest(root: Path) -> dict:
     import hashlib
 
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.mark.slow
@@ -899,16 +1167,21 @@ class TestRound2Class1ReportFolder:
     def test_a_users_scene_folder_survives_byte_for_byte(self, tmp_path, monkeypatch):
         monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
         user = tmp_path / "my_scene"
-        for rel, data in {"meshes/m.obj": b"v 0 0 0\n", "meshes/README.txt": b"notes",
-                          "textures/wood.png": b"\x89PNG not really", ".thesis.tmp-final": b"x",
-                          ".photos.trash-2024/keep.txt": b"keep",
-                          "scene/notes.txt": b"inside the page folder"}.items():
+        for rel, data in {
+            "meshes/m.obj": b"v 0 0 0\n",
+            "meshes/README.txt": b"notes",
+            "textures/wood.png": b"\x89PNG not really",
+            ".thesis.tmp-final": b"x",
+            ".photos.trash-2024/keep.txt": b"keep",
+            "scene/notes.txt": b"inside the page folder",
+        }.items():
             (user / rel).parent.mkdir(parents=True, exist_ok=True)
             (user / rel).write_bytes(data)
         shutil.copy(SCENES / "lambert_plane.toml", user / "scene.toml")
         before = _digest(user)
-        rc, _, err = run_cli(["report", user / "scene.toml", "--out", user, "--quality", "tiny",
-                              "--quiet"])
+        rc, _, err = run_cli(
+            ["report", user / "scene.toml", "--out", user, "--quality", "tiny", "--quiet"]
+        )
         assert rc == 0, err
         after = _digest(user)
         assert {k: after.get(k) for k in before} == before
@@ -919,8 +1192,17 @@ class TestRound2Class1ReportFolder:
         shutil.copytree(SCENES / "metal_lamp", tmp_path / "scenes" / "metal_lamp")
         before = _digest(tmp_path / "scenes")
         monkeypatch.chdir(tmp_path)
-        rc, _, err = run_cli(["report", "scenes/metal_lamp/metal_lamp.xml", "--out", "scenes",
-                              "--quality", "tiny", "--quiet"])
+        rc, _, err = run_cli(
+            [
+                "report",
+                "scenes/metal_lamp/metal_lamp.xml",
+                "--out",
+                "scenes",
+                "--quality",
+                "tiny",
+                "--quiet",
+            ]
+        )
         assert rc == 0, err
         after = _digest(tmp_path / "scenes")
         assert {k: after.get(k) for k in before} == before
@@ -932,8 +1214,9 @@ class TestRound2Class1ReportFolder:
         (out / "lambert_plane").mkdir(parents=True)
         (out / "lambert_plane" / "index.html").write_text("my page")
         start = time.perf_counter()
-        rc, _, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", out,
-                              "--quality", "tiny", "--quiet"])
+        rc, _, err = run_cli(
+            ["report", SCENES / "lambert_plane.toml", "--out", out, "--quality", "tiny", "--quiet"]
+        )
         assert rc == 2 and err.count("\n") == 1, err
         assert f"{out / 'lambert_plane' / 'index.html'}: exists and was not written" in err
         assert (out / "lambert_plane" / "index.html").read_text() == "my page"
@@ -946,6 +1229,7 @@ class TestRound2Class1ReportFolder:
 # input, compared by resolved path and by device and inode
 # (compare.scene.export.write_import).
 # ----------------------------------------------------------------------------
+
 
 class TestRound2Class2InputsAreNeverOverwritten:
     @pytest.fixture
@@ -971,6 +1255,7 @@ class TestRound2Class2InputsAreNeverOverwritten:
 # --connect-timeout) before Dask is given it; --workers is bounded by the cores
 # and the memory (compare.pipeline.executors).
 # ----------------------------------------------------------------------------
+
 
 @contextlib.contextmanager
 def _peer(reply: bytes | None, *, hang_up: bool = False):
@@ -1017,17 +1302,32 @@ class TestRound2Class4Hangs:
     def _needs_the_extra(self):
         pytest.importorskip("distributed", reason="the optional 'cluster' extra")
 
-    @pytest.mark.parametrize("reply, expected", [
-        (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", "not in Dask's protocol"),
-        (b"HTTP/1.0 200 OK\r\n\r\n<html>", "not in Dask's protocol"),
-        (b"hi", "closed the connection without a Dask handshake"),
-        (None, "did not answer within 1 s"),
-    ], ids=["http-400", "http-200", "short", "silent"])
+    @pytest.mark.parametrize(
+        "reply, expected",
+        [
+            (b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n", "not in Dask's protocol"),
+            (b"HTTP/1.0 200 OK\r\n\r\n<html>", "not in Dask's protocol"),
+            (b"hi", "closed the connection without a Dask handshake"),
+            (None, "did not answer within 1 s"),
+        ],
+        ids=["http-400", "http-200", "short", "silent"],
+    )
     def test_a_peer_that_is_not_a_scheduler(self, tmp_path, reply, expected):
         with _peer(reply, hang_up=reply == b"hi") as address:
             start = time.perf_counter()
-            rc, _, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", tmp_path / "r",
-                                  "--scheduler", address, "--connect-timeout", "1", "--quiet"])
+            rc, _, err = run_cli(
+                [
+                    "report",
+                    SCENES / "lambert_plane.toml",
+                    "--out",
+                    tmp_path / "r",
+                    "--scheduler",
+                    address,
+                    "--connect-timeout",
+                    "1",
+                    "--quiet",
+                ]
+            )
         assert time.perf_counter() - start < 20
         assert rc == 2 and expected in err and err.count("\n") == 1, err
         assert "Traceback" not in err and "MemoryError" not in err
@@ -1036,12 +1336,20 @@ class TestRound2Class4Hangs:
     def test_the_timeout_from_the_environment(self, tmp_path, monkeypatch):
         monkeypatch.setenv("LIGHTING_COMPARE_CONNECT_TIMEOUT", "0.5")
         with _peer(None) as address:
-            rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--scheduler",
-                                  address, "--quiet"])
+            rc, _, err = run_cli(
+                ["compare", SCENES / "lambert_plane.toml", "--scheduler", address, "--quiet"]
+            )
         assert rc == 2 and "did not answer within 0.5 s" in err, err
         monkeypatch.setenv("LIGHTING_COMPARE_CONNECT_TIMEOUT", "soon")
-        rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--scheduler",
-                              "tcp://127.0.0.1:9", "--quiet"])
+        rc, _, err = run_cli(
+            [
+                "compare",
+                SCENES / "lambert_plane.toml",
+                "--scheduler",
+                "tcp://127.0.0.1:9",
+                "--quiet",
+            ]
+        )
         assert rc == 2 and "LIGHTING_COMPARE_CONNECT_TIMEOUT: found 'soon'" in err, err
 
     @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "x"])
@@ -1054,8 +1362,17 @@ class TestRound2Class4Hangs:
 
         most, _ = max_local_workers()
         start = time.perf_counter()
-        rc, out, err = run_cli(["report", SCENES / "lambert_plane.toml", "--out", tmp_path / "r",
-                                "--workers", "10000", "--quiet"])
+        rc, out, err = run_cli(
+            [
+                "report",
+                SCENES / "lambert_plane.toml",
+                "--out",
+                tmp_path / "r",
+                "--workers",
+                "10000",
+                "--quiet",
+            ]
+        )
         assert rc == 2 and f"--workers: found 10000, expected at most {most} on this machine" in err
         assert err.count("\n") == 1 and time.perf_counter() - start < 20
         assert not (tmp_path / "r").exists()
@@ -1074,11 +1391,16 @@ class TestRound2Class4Hangs:
 # user's words, checked before any work, never Python's exception class.
 # ----------------------------------------------------------------------------
 
+
 class TestRound2Class6BadInputIsExit2:
-    @pytest.mark.parametrize("sets, expected", [
-        (["camera.fov=1:2:100", "camera.width=8:64:11"], "expected at most 1000"),
-        (["camera.fov=30,40", "camera.fov=50,60"], "found camera.fov twice"),
-    ], ids=["grid-over-1000", "same-field-twice"])
+    @pytest.mark.parametrize(
+        "sets, expected",
+        [
+            (["camera.fov=1:2:100", "camera.width=8:64:11"], "expected at most 1000"),
+            (["camera.fov=30,40", "camera.fov=50,60"], "found camera.fov twice"),
+        ],
+        ids=["grid-over-1000", "same-field-twice"],
+    )
     def test_sweep_grids(self, sets, expected):
         argv = ["sweep", SCENES / "lambert_plane.toml", "--quiet"]
         for text in sets:
@@ -1089,8 +1411,17 @@ class TestRound2Class6BadInputIsExit2:
 
     def test_sweep_plot_to_an_unwritable_path(self, tmp_path):
         (tmp_path / "file").write_text("x")
-        rc, _, err = run_cli(["sweep", SCENES / "lambert_plane.toml", "--set", "camera.fov=30,40",
-                              "--plot", tmp_path / "file" / "p.png", "--quiet"])
+        rc, _, err = run_cli(
+            [
+                "sweep",
+                SCENES / "lambert_plane.toml",
+                "--set",
+                "camera.fov=30,40",
+                "--plot",
+                tmp_path / "file" / "p.png",
+                "--quiet",
+            ]
+        )
         assert rc == 2 and err.startswith(f"error: --plot {tmp_path / 'file' / 'p.png'}"), err
         assert "OSError" not in err
 
@@ -1100,8 +1431,9 @@ class TestRound2Class6BadInputIsExit2:
         img = np.full((4, 4, 3), 0.5, np.float32)
         write_exr(tmp_path / "a.exr", img)
         (tmp_path / "maps").write_text("x")
-        rc, _, err = run_cli(["diff", tmp_path / "a.exr", tmp_path / "a.exr", "--maps",
-                              tmp_path / "maps"])
+        rc, _, err = run_cli(
+            ["diff", tmp_path / "a.exr", tmp_path / "a.exr", "--maps", tmp_path / "maps"]
+        )
         assert rc == 2 and "--maps" in err and "is a file, not a folder" in err, err
         assert (tmp_path / "maps").read_text() == "x"
 
@@ -1125,7 +1457,9 @@ class TestRound2Class4IncludeFanOut:
 
         body = '<bsdf type="diffuse"/>' * (MAX_ELEMENTS // 2 + 1)
         (tmp_path / "inc.xml").write_text(f'<scene version="3.0.0">{body}</scene>')
-        (tmp_path / "top.xml").write_text('<scene version="3.0.0"><include filename="inc.xml"/>'
-                                          '<include filename="inc.xml"/></scene>')
+        (tmp_path / "top.xml").write_text(
+            '<scene version="3.0.0"><include filename="inc.xml"/>'
+            '<include filename="inc.xml"/></scene>'
+        )
         rc, _, err = run_cli(["check", tmp_path / "top.xml"])
         assert rc == 2 and f"more than {MAX_ELEMENTS} elements" in err and err.count("\n") == 1, err

@@ -47,9 +47,15 @@ def _imports(path: Path) -> list[tuple[int, str]]:
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
             names = [node.module]
-            if node.module == "compare":   # ``from compare import x``: a module, or a name of compare/__init__
-                names = [f"compare.{a.name}" if (PACKAGE / a.name).is_dir()
-                         or (PACKAGE / f"{a.name}.py").is_file() else "compare" for a in node.names]
+            if (
+                node.module == "compare"
+            ):  # ``from compare import x``: a module, or a name of compare/__init__
+                names = [
+                    f"compare.{a.name}"
+                    if (PACKAGE / a.name).is_dir() or (PACKAGE / f"{a.name}.py").is_file()
+                    else "compare"
+                    for a in node.names
+                ]
             out += [(node.lineno, n) for n in names if n.split(".")[0] == "compare"]
         elif isinstance(node, ast.Import):
             out += [(node.lineno, a.name) for a in node.names if a.name.split(".")[0] == "compare"]
@@ -71,8 +77,11 @@ def _violations(root: Path = PACKAGE) -> list[str]:
 
 
 def test01_every_module_is_in_a_stage():
-    found = {p.stem if p.parent == PACKAGE else p.parent.name
-             for p in PACKAGE.rglob("*.py") if p.parent == PACKAGE or p.parent.parent == PACKAGE}
+    found = {
+        p.stem if p.parent == PACKAGE else p.parent.name
+        for p in PACKAGE.rglob("*.py")
+        if p.parent == PACKAGE or p.parent.parent == PACKAGE
+    }
     assert found <= set(RANK), sorted(found - set(RANK))
 
 
@@ -84,23 +93,30 @@ def test03_the_checker_sees_an_import_up_the_flow(tmp_path):
     pkg = tmp_path / "compare"
     (pkg / "analysis").mkdir(parents=True)
     (pkg / "analysis" / "x.py").write_text("def f():\n    from compare.report.notebook import g\n")
-    assert _violations(pkg) == ["compare/analysis/x:2: analysis imports compare.report.notebook, "
-                                "a later stage"]
+    assert _violations(pkg) == [
+        "compare/analysis/x:2: analysis imports compare.report.notebook, a later stage"
+    ]
 
 
-@pytest.mark.parametrize("module", ["compare.analysis.comparison", "compare.analysis.sweep",
-                                    "compare.pipeline", "compare.cli"])
+@pytest.mark.parametrize(
+    "module",
+    ["compare.analysis.comparison", "compare.analysis.sweep", "compare.pipeline", "compare.cli"],
+)
 def test04_the_serial_road_loads_no_cluster_code(module):
-    code = (f"import sys, {module}; "
-            "print(sorted(m for m in ('distributed', 'dask') if m in sys.modules))")
+    code = (
+        f"import sys, {module}; "
+        "print(sorted(m for m in ('distributed', 'dask') if m in sys.modules))"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"
 
 
 def test05_analysis_does_not_load_the_report_stage():
-    code = ("import sys, compare.analysis.comparison, compare.analysis.sweep; "
-            "print(sorted(m for m in sys.modules if m.startswith('compare.report')))")
+    code = (
+        "import sys, compare.analysis.comparison, compare.analysis.sweep; "
+        "print(sorted(m for m in sys.modules if m.startswith('compare.report')))"
+    )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip() == "[]"

@@ -13,10 +13,17 @@ def _touch(path):
     return path
 
 
-@pytest.mark.parametrize("name, major", [
-    ("libLLVM.so.19.1", 19), ("libLLVM-19.so", 19), ("libLLVM-14.0.6.so.1", 14),
-    ("libLLVM-15.so.1", 15), ("libLLVM.18.dylib", 18), ("libLLVM.so", None),
-])
+@pytest.mark.parametrize(
+    "name, major",
+    [
+        ("libLLVM.so.19.1", 19),
+        ("libLLVM-19.so", 19),
+        ("libLLVM-14.0.6.so.1", 14),
+        ("libLLVM-15.so.1", 15),
+        ("libLLVM.18.dylib", 18),
+        ("libLLVM.so", None),
+    ],
+)
 def test01_version_from_name(name, major):
     assert llvm.llvm_major_version(f"/x/{name}", resolve=False) == major
 

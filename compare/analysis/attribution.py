@@ -36,9 +36,25 @@ import numpy as np
 
 from compare.analysis.metrics import LUMINANCE_WEIGHTS, luminance
 
-__all__ = ["StepSpec", "STEPS", "TOTAL", "IMAGE_KEYS", "ENERGY_ATOL", "ENERGY_RTOL",
-           "step_images", "Step", "Attribution", "attribute", "FittedAmbient", "fit_ambient",
-           "region_masks", "RegionRow", "region_table", "energy", "rmse_of"]
+__all__ = [
+    "StepSpec",
+    "STEPS",
+    "TOTAL",
+    "IMAGE_KEYS",
+    "ENERGY_ATOL",
+    "ENERGY_RTOL",
+    "step_images",
+    "Step",
+    "Attribution",
+    "attribute",
+    "FittedAmbient",
+    "fit_ambient",
+    "region_masks",
+    "RegionRow",
+    "region_table",
+    "energy",
+    "rmse_of",
+]
 
 
 @dataclass(frozen=True)
@@ -65,10 +81,13 @@ class StepSpec:
         """``images[minuend] - images[subtrahend]`` in float64 (radiance, W/(m^2 sr))."""
         missing = [k for k in (self.minuend, self.subtrahend) if k not in images]
         if missing:
-            raise KeyError(f"step {self.key!r} ({self.definition}) needs image(s) "
-                           f"{', '.join(missing)}; got {sorted(images)}")
-        return (np.asarray(images[self.minuend], np.float64)
-                - np.asarray(images[self.subtrahend], np.float64))
+            raise KeyError(
+                f"step {self.key!r} ({self.definition}) needs image(s) "
+                f"{', '.join(missing)}; got {sorted(images)}"
+            )
+        return np.asarray(images[self.minuend], np.float64) - np.asarray(
+            images[self.subtrahend], np.float64
+        )
 
 
 #: The registry of attribution steps, in table order. :func:`attribute` and
@@ -214,7 +233,9 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
     """
     missing = [k for k in IMAGE_KEYS if k not in images]
     if missing:
-        raise KeyError(f"attribution needs images {', '.join(IMAGE_KEYS)}; missing {', '.join(missing)}")
+        raise KeyError(
+            f"attribution needs images {', '.join(IMAGE_KEYS)}; missing {', '.join(missing)}"
+        )
     im = {k: np.asarray(images[k], np.float64) for k in IMAGE_KEYS}
     m = _mask(im[TOTAL.minuend].shape, mask)
     n = int(m.sum())
@@ -230,26 +251,37 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
         if not variances or a not in variances and b not in variances:
             return None
         zero = np.zeros(m.shape)
-        return (np.asarray(variances.get(a, zero), np.float64)[m]
-                + np.asarray(variances.get(b, zero), np.float64)[m])
+        return (
+            np.asarray(variances.get(a, zero), np.float64)[m]
+            + np.asarray(variances.get(b, zero), np.float64)[m]
+        )
 
     energies = {spec.key: energy(diffs[spec.key], m) for spec in STEPS}
     # the shares are undefined when the total is ~0: below round-off of the
     # steps' energies (ENERGY_RTOL) or ENERGY_ATOL in radiance units
-    share_defined = abs(total_energy) > (ENERGY_RTOL * sum(abs(e) for e in energies.values())
-                                         + ENERGY_ATOL)
+    share_defined = abs(total_energy) > (
+        ENERGY_RTOL * sum(abs(e) for e in energies.values()) + ENERGY_ATOL
+    )
     steps = []
     for spec in STEPS:
         d = diffs[spec.key]
         e = energies[spec.key]
         v = summed_variance(spec.minuend, spec.subtrahend)
         dy = luminance(d)[m]
-        steps.append(Step(spec.key, spec.label, spec.definition, float(np.sqrt(mses[spec.key])), e,
-                          e / total_energy if share_defined else None,
-                          mses[spec.key] / mse_sum if mse_sum > 0 else 0.0,
-                          None if v is None else float(np.sqrt(v.sum()) / n),
-                          float(np.sqrt(np.mean(dy * dy))),
-                          None if v is None else float(np.sqrt(v.mean()))))
+        steps.append(
+            Step(
+                spec.key,
+                spec.label,
+                spec.definition,
+                float(np.sqrt(mses[spec.key])),
+                e,
+                e / total_energy if share_defined else None,
+                mses[spec.key] / mse_sum if mse_sum > 0 else 0.0,
+                None if v is None else float(np.sqrt(v.sum()) / n),
+                float(np.sqrt(np.mean(dy * dy))),
+                None if v is None else float(np.sqrt(v.mean())),
+            )
+        )
     indirect = energies.get("indirect", 0.0)
     ambient_e = energies.get("ambient", 0.0)
     both = "indirect" in diffs and "ambient" in diffs
@@ -258,8 +290,9 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
         total_rmse=rmse_of(total, m),
         total_energy=total_energy,
         ambient_recovers=(ambient_e / -indirect) if both and abs(indirect) > ENERGY_ATOL else None,
-        indirect_rmse_after_ambient=(rmse_of(diffs["indirect"] + diffs["ambient"], m) if both
-                                     else None),
+        indirect_rmse_after_ambient=(
+            rmse_of(diffs["indirect"] + diffs["ambient"], m) if both else None
+        ),
         pixels=n,
         params={"luminance_weights": list(LUMINANCE_WEIGHTS), "mask_pixels": n},
     )
@@ -307,11 +340,15 @@ def fit_ambient(phong_no_ambient, ka_image, target, *, mask=None, scene_ia=(0.0,
     with_scene = p0 + scene * ka
     fitted = p0 + ia * ka
     return FittedAmbient(
-        ia=tuple(float(x) for x in ia), scene_ia=tuple(float(x) for x in scene),
-        rmse_none=rmse_of(p0 - t, m), rmse_scene=rmse_of(with_scene - t, m),
+        ia=tuple(float(x) for x in ia),
+        scene_ia=tuple(float(x) for x in scene),
+        rmse_none=rmse_of(p0 - t, m),
+        rmse_scene=rmse_of(with_scene - t, m),
         rmse_fitted=rmse_of(fitted - t, m),
-        energy_none=energy(p0 - t, m), energy_scene=energy(with_scene - t, m),
-        energy_fitted=energy(fitted - t, m))
+        energy_none=energy(p0 - t, m),
+        energy_scene=energy(with_scene - t, m),
+        energy_fitted=energy(fitted - t, m),
+    )
 
 
 def region_masks(visibility, *, r1=None, r2=None, mask=None, lit=0.98, umbra=0.02) -> dict:
@@ -355,8 +392,9 @@ class RegionRow:
         return dict(self.__dict__)
 
 
-def region_table(reference, test, regions: dict, *, step_images: dict | None = None,
-                 mask=None) -> list:
+def region_table(
+    reference, test, regions: dict, *, step_images: dict | None = None, mask=None
+) -> list:
     """One :class:`RegionRow` per non-empty region.
 
     ``fraction``: the region's share of the *compared* pixels, n_region / n_mask
@@ -389,9 +427,16 @@ def region_table(reference, test, regions: dict, *, step_images: dict | None = N
             continue
         ref_y = float(np.mean(ref_lum[m]))
         b = energy(d, m)
-        rows.append(RegionRow(
-            region=name, pixels=n, fraction=n / total, rmse=rmse_of(d, m),
-            mae=float(np.mean(np.abs(d[m]))), bias=b,
-            relative_bias=b / ref_y if ref_y > 0 else None,
-            step_energy={k: energy(img, m) for k, img in (step_images or {}).items()}))
+        rows.append(
+            RegionRow(
+                region=name,
+                pixels=n,
+                fraction=n / total,
+                rmse=rmse_of(d, m),
+                mae=float(np.mean(np.abs(d[m]))),
+                bias=b,
+                relative_bias=b / ref_y if ref_y > 0 else None,
+                step_energy={k: energy(img, m) for k, img in (step_images or {}).items()},
+            )
+        )
     return rows

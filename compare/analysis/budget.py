@@ -78,13 +78,36 @@ from compare.scene.emitters import parse_strategy
 
 from compare.analysis.quality import resolve_quality, scaled_scene
 
-__all__ = ["GIB", "MIB", "BudgetError", "Estimate", "moment_channels", "phong_pass_channels",
-           "pass_layout", "estimate_render_bytes", "estimate_scene_render", "area_points",
-           "estimate_comparison_bytes", "estimate_sweep_bytes", "estimate_report_bytes",
-           "estimate_validate_bytes", "available_bytes", "parse_gib", "check_budget",
-           "MEMORY_LIMIT_ENV", "PROCESS_BYTES", "COMPARISON_PROCESS_BYTES", "FILM_BYTES",
-           "ACCUMULATOR_BYTES", "SAMPLE_BYTES", "AREA_POINT_BYTES", "WRITE_BYTES_PER_PIXEL",
-           "RENDER_KEPT_BYTES", "ANALYSIS_BYTES_PER_PIXEL", "MAX_SAMPLES_PER_PASS"]
+__all__ = [
+    "GIB",
+    "MIB",
+    "BudgetError",
+    "Estimate",
+    "moment_channels",
+    "phong_pass_channels",
+    "pass_layout",
+    "estimate_render_bytes",
+    "estimate_scene_render",
+    "area_points",
+    "estimate_comparison_bytes",
+    "estimate_sweep_bytes",
+    "estimate_report_bytes",
+    "estimate_validate_bytes",
+    "available_bytes",
+    "parse_gib",
+    "check_budget",
+    "MEMORY_LIMIT_ENV",
+    "PROCESS_BYTES",
+    "COMPARISON_PROCESS_BYTES",
+    "FILM_BYTES",
+    "ACCUMULATOR_BYTES",
+    "SAMPLE_BYTES",
+    "AREA_POINT_BYTES",
+    "WRITE_BYTES_PER_PIXEL",
+    "RENDER_KEPT_BYTES",
+    "ANALYSIS_BYTES_PER_PIXEL",
+    "MAX_SAMPLES_PER_PASS",
+]
 
 GIB = 1 << 30
 MIB = 1 << 20
@@ -119,6 +142,7 @@ VALIDATION_KEPT_BYTES = 96
 #: A mesh in memory (Mitsuba's buffers and Embree's BVH) per byte of its file, per compile
 #: (measured: a 36.9 MB OBJ of 1 M triangles added 106 MiB, 2.9 B a byte, to an 8 x 8 render).
 MESH_BYTES_PER_FILE_BYTE = 4
+
 
 class BudgetError(ValueError):
     """The estimated memory of some work exceeds the limit (bad input: exit 2).
@@ -166,6 +190,7 @@ def _gib(n: float) -> str:
 # Channels and passes
 # ----------------------------------------------------------------------------
 
+
 def moment_channels(aovs: int) -> int:
     """Film channels of ``moment`` around an integrator with ``aovs`` AOV
     channels: its RGB, then first and second moments of the AOVs and XYZ."""
@@ -191,14 +216,24 @@ def _film_parts(width, height, spp, channels, *, label) -> dict:
     pixels = int(width) * int(height)
     samples, passes = pass_layout(width, height, spp)
     per_channel = FILM_BYTES + (ACCUMULATOR_BYTES if passes > 1 else 0)
-    parts = {f"{label} film": pixels * channels * per_channel,
-             f"{label} wavefront": samples * SAMPLE_BYTES}
+    parts = {
+        f"{label} film": pixels * channels * per_channel,
+        f"{label} wavefront": samples * SAMPLE_BYTES,
+    }
     return parts
 
 
-def estimate_render_bytes(width: int, height: int, *, spp: int, channels: int,
-                          area_points: int = 0, write: bool = True, mesh_bytes: int = 0,
-                          process: int = PROCESS_BYTES) -> Estimate:
+def estimate_render_bytes(
+    width: int,
+    height: int,
+    *,
+    spp: int,
+    channels: int,
+    area_points: int = 0,
+    write: bool = True,
+    mesh_bytes: int = 0,
+    process: int = PROCESS_BYTES,
+) -> Estimate:
     """The peak memory (bytes) of one render of ``width`` x ``height`` at ``spp``
     with ``channels`` film channels (:func:`moment_channels`), ``area_points``
     point sources from ``samples:N``, ``mesh_bytes`` of mesh files, and
@@ -234,22 +269,30 @@ def _mesh_bytes(scene) -> int:
     return total
 
 
-def estimate_scene_render(scene, *, renderer: str, spp: int | None = None,
-                          area_lights: str = "center", write: bool = True) -> Estimate:
+def estimate_scene_render(
+    scene, *, renderer: str, spp: int | None = None, area_lights: str = "center", write: bool = True
+) -> Estimate:
     """:func:`estimate_render_bytes` of ``lighting-compare render``: ``scene``
     at its resolution with ``renderer`` ``"mitsuba"`` or ``"phong"`` (one
     variant, no masks: 9 channels, like ``path`` and ``direct``), ``spp``
     (default the scene's) and, for Phong, the ``area_lights`` strategy."""
     cam = scene.camera
     points = area_points(scene, area_lights) if renderer == "phong" else 0
-    return estimate_render_bytes(cam.width, cam.height, spp=int(spp or scene.render.spp),
-                                 channels=moment_channels(0), area_points=points, write=write,
-                                 mesh_bytes=_mesh_bytes(scene))
+    return estimate_render_bytes(
+        cam.width,
+        cam.height,
+        spp=int(spp or scene.render.spp),
+        channels=moment_channels(0),
+        area_points=points,
+        write=write,
+        mesh_bytes=_mesh_bytes(scene),
+    )
 
 
 # ----------------------------------------------------------------------------
 # Comparisons, sweeps, reports, validation
 # ----------------------------------------------------------------------------
+
 
 def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False) -> Estimate:
     """The peak memory (bytes) of :func:`compare.analysis.comparison.compare_scene`
@@ -270,8 +313,9 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     w, h, spp = sc.camera.width, sc.camera.height, sc.render.spp
     pixels = w * h
     has_area = bool(sc.lights_of("area"))
-    variants = len(variant_specs(q.samples, meshes=has_mesh(sc),
-                                 transparent=has_transparency(sc))) + 1          # + the classic image without ambient
+    variants = (
+        len(variant_specs(q.samples, meshes=has_mesh(sc), transparent=has_transparency(sc))) + 1
+    )  # + the classic image without ambient
     masks = ("emitter", "ka") + (("visibility",) if has_area else ())
     channels = phong_pass_channels(variants, masks)
     rungs = len(RUNG_NAMES)
@@ -288,14 +332,15 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
         parts["area-light points"] = points * AREA_POINT_BYTES
     mesh = _mesh_bytes(sc)
     if mesh:
-        parts["meshes"] = 3 * mesh * MESH_BYTES_PER_FILE_BYTE   # three compiles
+        parts["meshes"] = 3 * mesh * MESH_BYTES_PER_FILE_BYTE  # three compiles
     parts["analysis"] = pixels * ANALYSIS_BYTES_PER_PIXEL
     # Kept: the rungs; the variants (one pass: views of the film's channels;
     # several: float32 copies); masks, regions and maps.
-    variant_kept = (channels * 4 if passes == 1 else variants * RENDER_KEPT_BYTES)
+    variant_kept = channels * 4 if passes == 1 else variants * RENDER_KEPT_BYTES
     kept = pixels * (rungs * RENDER_KEPT_BYTES + variant_kept + COMPARISON_EXTRA_KEPT_BYTES)
-    return Estimate(f"{w} x {h} at {spp} spp (quality {q.name}, Phong pass of {channels} channels)",
-                    parts, kept)
+    return Estimate(
+        f"{w} x {h} at {spp} spp (quality {q.name}, Phong pass of {channels} channels)", parts, kept
+    )
 
 
 def estimate_sweep_bytes(estimates: dict, *, points: int, field: str) -> Estimate:
@@ -307,8 +352,10 @@ def estimate_sweep_bytes(estimates: dict, *, points: int, field: str) -> Estimat
     if not estimates:
         raise ValueError("estimate_sweep_bytes needs at least one point's estimate")
     value, worst = max(estimates.items(), key=lambda kv: kv[1].total)
-    return Estimate(f"{points} values of {field}, at most at {field} = {value:g}: {worst.subject}",
-                    dict(worst.parts))
+    return Estimate(
+        f"{points} values of {field}, at most at {field} = {value:g}: {worst.subject}",
+        dict(worst.parts),
+    )
 
 
 def estimate_report_bytes(scenes, quality="preview", *, scaled: bool = False) -> Estimate:
@@ -378,6 +425,7 @@ def estimate_validate_bytes(scenes, *, spp: int | None = None) -> Estimate:
 # The limit and the check
 # ----------------------------------------------------------------------------
 
+
 def available_bytes() -> int | None:
     """Memory the machine can give now, in bytes: /proc/meminfo's
     ``MemAvailable``, else ``os.sysconf`` free pages x page size; None when
@@ -386,7 +434,7 @@ def available_bytes() -> int | None:
         with open("/proc/meminfo", encoding="ascii") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024          # kB
+                    return int(line.split()[1]) * 1024  # kB
     except (OSError, ValueError, IndexError):
         pass
     try:
@@ -403,14 +451,15 @@ def parse_gib(text, *, what: str | None = "--memory-limit") -> int:
         value = float(str(text).strip())
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0) or value * GIB > 2.0 ** 63:
+    if not (math.isfinite(value) and value > 0) or value * GIB > 2.0**63:
         reason = f"found {str(text)!r}, expected a number of GiB > 0 (1 GiB = 2^30 bytes)"
         raise BudgetError(reason if what is None else f"{what}: {reason}")
     return int(value * GIB)
 
 
-def check_budget(estimate: Estimate, *, what: str, limit: int | None = None,
-                 source: str | None = None) -> Estimate:
+def check_budget(
+    estimate: Estimate, *, what: str, limit: int | None = None, source: str | None = None
+) -> Estimate:
     """Raise :class:`BudgetError` if ``estimate`` (bytes) exceeds ``limit``
     (bytes; default: :func:`available_bytes`, or ``$LIGHTING_COMPARE_MEMORY_LIMIT``
     in GiB when set). ``what`` names the command in the message; ``source``
@@ -429,6 +478,8 @@ def check_budget(estimate: Estimate, *, what: str, limit: int | None = None,
         bound = f"the {source} of {_gib(limit)} (raise it to override)"
     if estimate.total > limit:
         name, size = estimate.largest()
-        raise BudgetError(f"{what}: estimated {_gib(estimate.total)} for {estimate.subject}, "
-                          f"{name} {_gib(size)} of it, more than {bound}")
+        raise BudgetError(
+            f"{what}: estimated {_gib(estimate.total)} for {estimate.subject}, "
+            f"{name} {_gib(size)} of it, more than {bound}"
+        )
     return estimate

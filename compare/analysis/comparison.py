@@ -18,8 +18,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.analysis.attribution import (attribute, fit_ambient, region_masks, region_table,
-                                          step_images)
+from compare.analysis.attribution import (
+    attribute,
+    fit_ambient,
+    region_masks,
+    region_table,
+    step_images,
+)
 from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.patches import patch_table
 from compare.analysis.statistics import confidence_intervals, luminance_noise
@@ -32,8 +37,19 @@ from compare.provenance import machine, versions
 from compare.analysis.quality import QUALITIES, Quality, resolve_quality, scaled_scene
 from compare.scene import Scene, load_scene
 
-__all__ = ["Quality", "QUALITIES", "VariantSpec", "variant_specs", "has_mesh", "ImageEntry",
-           "SceneComparison", "compare_scene", "compare_scaled_scene", "scaled_scene", "REFERENCE"]
+__all__ = [
+    "Quality",
+    "QUALITIES",
+    "VariantSpec",
+    "variant_specs",
+    "has_mesh",
+    "ImageEntry",
+    "SceneComparison",
+    "compare_scene",
+    "compare_scaled_scene",
+    "scaled_scene",
+    "REFERENCE",
+]
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R4"
@@ -57,42 +73,66 @@ def has_mesh(scene) -> bool:
     return any(shape.type == "mesh" for shape in scene.shapes)
 
 
-def variant_specs(samples: int = 16, *, meshes: bool = False, transparent: bool = False
-                  ) -> list[VariantSpec]:
+def variant_specs(
+    samples: int = 16, *, meshes: bool = False, transparent: bool = False
+) -> list[VariantSpec]:
     """The Phong variants of every comparison; ``classic`` is the headline one.
     ``meshes`` (:func:`has_mesh` of the scene) adds the Gouraud variant,
     ``transparent`` (:func:`~compare.render.ladder.has_transparency`) the
     refracting one. Every variant without its own ``transparency`` blends
     transparent surfaces in ``alpha`` mode (what R0-R2 trace)."""
     specs = [
-        VariantSpec("classic", "Phong, hard shadows",
-                    PhongOptions("phong", "hard", "center", "scene"),
-                    "the lecture's model: one point light per area light, shadow rays, ambient"),
-        VariantSpec("fixed_function", "Phong, no shadows",
-                    PhongOptions("phong", "none", "center", "scene"),
-                    "the fixed-function pipeline: no shadows at all"),
-        VariantSpec("blinn", "Blinn-Phong, hard shadows",
-                    PhongOptions("blinn", "hard", "center", "scene"),
-                    "(n.h)^n instead of (r.v)^n"),
-        VariantSpec("normalized", "normalized Phong, no ambient",
-                    PhongOptions("normalized", "hard", "center", "off"),
-                    "the energy-conserving BRDF of the path tracer's rungs R0-R2"),
-        VariantSpec("area_samples", f"Phong, samples:{samples}",
-                    PhongOptions("phong", "hard", f"samples:{samples}", "scene"),
-                    f"each area light as {samples} stratified point lights"),
+        VariantSpec(
+            "classic",
+            "Phong, hard shadows",
+            PhongOptions("phong", "hard", "center", "scene"),
+            "the lecture's model: one point light per area light, shadow rays, ambient",
+        ),
+        VariantSpec(
+            "fixed_function",
+            "Phong, no shadows",
+            PhongOptions("phong", "none", "center", "scene"),
+            "the fixed-function pipeline: no shadows at all",
+        ),
+        VariantSpec(
+            "blinn",
+            "Blinn-Phong, hard shadows",
+            PhongOptions("blinn", "hard", "center", "scene"),
+            "(n.h)^n instead of (r.v)^n",
+        ),
+        VariantSpec(
+            "normalized",
+            "normalized Phong, no ambient",
+            PhongOptions("normalized", "hard", "center", "off"),
+            "the energy-conserving BRDF of the path tracer's rungs R0-R2",
+        ),
+        VariantSpec(
+            "area_samples",
+            f"Phong, samples:{samples}",
+            PhongOptions("phong", "hard", f"samples:{samples}", "scene"),
+            f"each area light as {samples} stratified point lights",
+        ),
     ]
     if meshes:
-        specs.append(VariantSpec(
-            "gouraud", "Phong, Gouraud shading",
-            PhongOptions("phong", "hard", "center", "scene", shading="gouraud"),
-            "the model at each mesh vertex (vertex normals, shadows at the vertices), "
-            "colours interpolated across the triangle"))
+        specs.append(
+            VariantSpec(
+                "gouraud",
+                "Phong, Gouraud shading",
+                PhongOptions("phong", "hard", "center", "scene", shading="gouraud"),
+                "the model at each mesh vertex (vertex normals, shadows at the vertices), "
+                "colours interpolated across the triangle",
+            )
+        )
     if transparent:
-        specs.append(VariantSpec(
-            "refract", "Phong, refraction",
-            PhongOptions("phong", "hard", "center", "scene", transparency="refract"),
-            "view rays refracted by Snell's law through transparent surfaces (Whitted, no "
-            "Fresnel); shadow rays still straight"))
+        specs.append(
+            VariantSpec(
+                "refract",
+                "Phong, refraction",
+                PhongOptions("phong", "hard", "center", "scene", transparency="refract"),
+                "view rays refracted by Snell's law through transparent surfaces (Whitted, no "
+                "Fresnel); shadow rays still straight",
+            )
+        )
     return specs
 
 
@@ -173,9 +213,11 @@ class SceneComparison:
     def __repr__(self) -> str:
         """One line (the default dataclass repr would print every image)."""
         h = self.headline()
-        return (f"SceneComparison({self.scene.name!r}, quality {self.quality.name!r}, "
-                f"{len(self.images)} images, RMSE {h.get('rmse')}, "
-                f"validation {h.get('validation')!r})")
+        return (
+            f"SceneComparison({self.scene.name!r}, quality {self.quality.name!r}, "
+            f"{len(self.images)} images, RMSE {h.get('rmse')}, "
+            f"validation {h.get('validation')!r})"
+        )
 
     # ``_repr_html_`` (Jupyter's display) and ``to_dataframe`` are registered on
     # this class by compare.report.notebook: the display belongs to the report
@@ -187,8 +229,14 @@ def _rung_variances(render) -> np.ndarray:
     return render.variance_of_mean_xyz()[..., 1]
 
 
-def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | None = None,
-                  progress: bool = False, log=None) -> SceneComparison:
+def compare_scene(
+    scene,
+    *,
+    quality: str | Quality = "preview",
+    cache: Cache | None = None,
+    progress: bool = False,
+    log=None,
+) -> SceneComparison:
     """Run the whole comparison for a scene (a :class:`Scene` or a path), in this process.
 
     Renders (or reads from ``cache``) the ladder, then every Phong variant,
@@ -209,16 +257,18 @@ def compare_scene(scene, *, quality: str | Quality = "preview", cache: Cache | N
     if log is not None and not callable(log):
         raise TypeError(f"log: found {log!r}, expected a function of one line (str) or None")
     if not isinstance(scene, (Scene, str, os.PathLike)):
-        raise TypeError(f"compare_scene: found {type(scene).__name__}, expected a Scene "
-                        "(compare.api.load_scene) or a scene file's path")
+        raise TypeError(
+            f"compare_scene: found {type(scene).__name__}, expected a Scene "
+            "(compare.api.load_scene) or a scene file's path"
+        )
     if not isinstance(scene, Scene):
         scene = load_scene(scene)
-    return compare_scaled_scene(scaled_scene(scene, q), q, cache=cache, progress=progress,
-                                log=log)
+    return compare_scaled_scene(scaled_scene(scene, q), q, cache=cache, progress=progress, log=log)
 
 
-def compare_scaled_scene(scene: Scene, quality: Quality, *, cache, progress: bool = False,
-                         log=None) -> SceneComparison:
+def compare_scaled_scene(
+    scene: Scene, quality: Quality, *, cache, progress: bool = False, log=None
+) -> SceneComparison:
     """:func:`compare_scene` of a scene already scaled to ``quality``
     (:func:`~compare.analysis.quality.scaled_scene`): what a pipeline task
     runs, so that the client scales each scene once."""
@@ -238,27 +288,48 @@ def compare_scaled_scene(scene: Scene, quality: Quality, *, cache, progress: boo
 
     start = time.perf_counter()
     compiles = Compiles(scene)
-    ladder = timed("ladder", lambda: render_ladder(scene, spp=spp, seed=seed, cache=cache,
-                                                   progress=progress, on_rung=on_rung,
-                                                   compiles=compiles))
+    ladder = timed(
+        "ladder",
+        lambda: render_ladder(
+            scene,
+            spp=spp,
+            seed=seed,
+            cache=cache,
+            progress=progress,
+            on_rung=on_rung,
+            compiles=compiles,
+        ),
+    )
 
     specs = variant_specs(q.samples, meshes=has_mesh(scene), transparent=has_transparency(scene))
     has_area = bool(scene.lights_of("area"))
     classic = next(s for s in specs if s.key == "classic").options
     wanted = {s.key: s.options for s in specs}
     wanted[NO_AMBIENT] = PhongOptions(classic.model, classic.shadows, classic.area_lights, "off")
-    phong = timed("phong", lambda: render_phong_pass(
-        scene, wanted, spp=spp, seed=seed,
-        masks=("emitter", "ka") + (("visibility",) if has_area else ()),
-        visibility_samples=q.samples, compiled=compiles.get("phong", "area"), progress=progress,
-        label=f"{scene.name} phong"))
+    phong = timed(
+        "phong",
+        lambda: render_phong_pass(
+            scene,
+            wanted,
+            spp=spp,
+            seed=seed,
+            masks=("emitter", "ka") + (("visibility",) if has_area else ()),
+            visibility_samples=q.samples,
+            compiled=compiles.get("phong", "area"),
+            progress=progress,
+            label=f"{scene.name} phong",
+        ),
+    )
     say(f"[{scene.name}] Phong variants and masks: one pass, {phong.seconds:.1f} s")
 
-    images = {s.key: ImageEntry(s.key, s.label, "variant", s.description, phong.renders[s.key])
-              for s in specs}
+    images = {
+        s.key: ImageEntry(s.key, s.label, "variant", s.description, phong.renders[s.key])
+        for s in specs
+    }
     for s in ladder.specs:
-        images[s.name] = ImageEntry(s.name, s.label, "rung", s.adds, ladder.renders[s.name],
-                                    s.same_as)
+        images[s.name] = ImageEntry(
+            s.name, s.label, "rung", s.adds, ladder.renders[s.name], s.same_as
+        )
     p0 = phong.renders[NO_AMBIENT].image
     mask = phong.masks["emitter"] == 0.0
     visibility = phong.masks["visibility"] if has_area else np.full(mask.shape, np.nan)
@@ -272,38 +343,78 @@ def compare_scaled_scene(scene: Scene, quality: Quality, *, cache, progress: boo
         if entry.kind != "variant":
             continue
         img = entry.render.image
-        metrics[key], maps[key] = timed(f"metrics {key}", lambda: compute_all(
-            reference, img, mask=mask, exposure=exposure, return_maps=True))
+        metrics[key], maps[key] = timed(
+            f"metrics {key}",
+            lambda: compute_all(reference, img, mask=mask, exposure=exposure, return_maps=True),
+        )
         intervals[key] = confidence_intervals(reference, img, mask=mask)
         noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
 
     classic_image = images["classic"].render.image
-    attribution = attribute({"P": classic_image, "P0": p0, **rungs}, mask=mask,
-                            variances={n: _rung_variances(ladder.renders[n]) for n in RUNG_NAMES})
+    attribution = attribute(
+        {"P": classic_image, "P0": p0, **rungs},
+        mask=mask,
+        variances={n: _rung_variances(ladder.renders[n]) for n in RUNG_NAMES},
+    )
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
-    regions = region_table(reference, classic_image, masks, mask=mask,
-                           step_images=step_images({"P": classic_image, "P0": p0, **rungs}))
+    regions = region_table(
+        reference,
+        classic_image,
+        masks,
+        mask=mask,
+        step_images=step_images({"P": classic_image, "P0": p0, **rungs}),
+    )
     fitted = fit_ambient(p0, phong.masks["ka"], rungs["R2"], mask=mask, scene_ia=scene.ambient)
 
     # The normalized variant was rendered on R0's camera samples: the
     # shared-sample validation test (compare.analysis.validation).
-    validation = timed("validation", lambda: shared_test(ladder.renders["R0"],
-                                                         images["normalized"].render, mask=mask))
+    validation = timed(
+        "validation",
+        lambda: shared_test(ladder.renders["R0"], images["normalized"].render, mask=mask),
+    )
     say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
     provenance = {
-        **versions(), "quality": q.name,
-        "width": scene.camera.width, "height": scene.camera.height, "spp": spp, "seed": seed,
-        "max_depth": scene.render.max_depth, "samples": q.samples,
-        "scene_file": str(scene.path), "scene_hash": scene.source_hash,
+        **versions(),
+        "quality": q.name,
+        "width": scene.camera.width,
+        "height": scene.camera.height,
+        "spp": spp,
+        "seed": seed,
+        "max_depth": scene.render.max_depth,
+        "samples": q.samples,
+        "scene_file": str(scene.path),
+        "scene_hash": scene.source_hash,
         "cached_rungs": [n for n, c in ladder.cached.items() if c],
         "machine": machine(),
     }
     patches = []
     if has_spectra(scene) and not ladder.spec("R4").same_as:
-        patches = patch_table(scene, shape_at_pixels(compiles.get("phong", "area")), rungs["R3"],
-                              rungs["R4"], exposure=exposure)
+        patches = patch_table(
+            scene,
+            shape_at_pixels(compiles.get("phong", "area")),
+            rungs["R3"],
+            rungs["R4"],
+            exposure=exposure,
+        )
     timings["total"] = time.perf_counter() - start
-    return SceneComparison(scene, q, images, mask, metrics, intervals, noise, attribution, regions,
-                           masks, fitted, validation, {}, provenance, timings, exposure, maps,
-                           patches)
+    return SceneComparison(
+        scene,
+        q,
+        images,
+        mask,
+        metrics,
+        intervals,
+        noise,
+        attribution,
+        regions,
+        masks,
+        fitted,
+        validation,
+        {},
+        provenance,
+        timings,
+        exposure,
+        maps,
+        patches,
+    )

@@ -151,7 +151,8 @@ from compare.colorimetry import LUMINANCE_WEIGHTS  # noqa: E402  (a re-export)
 
 #: White for CIELAB: CIE 1931 2 degree observer, illuminant D65, as xy.
 LAB_ILLUMINANT = tuple(
-    float(v) for v in colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
+    float(v) for v in colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+)
 
 #: Epsilon of :func:`relative_mse`, ``mean(d^2 / (r^2 + eps))``: added to a
 #: squared radiance, so its unit is radiance squared, (W m^-2 sr^-1)^2 (as in
@@ -202,9 +203,11 @@ class MetricResult:
 
     def __post_init__(self):
         if (self.value is None) != (self.reason is not None):
-            raise ValueError(f"MetricResult {self.name!r}: an undefined value (None) needs a "
-                             f"reason and a defined one must have none, got value="
-                             f"{self.value!r}, reason={self.reason!r}")
+            raise ValueError(
+                f"MetricResult {self.name!r}: an undefined value (None) needs a "
+                f"reason and a defined one must have none, got value="
+                f"{self.value!r}, reason={self.reason!r}"
+            )
 
     @property
     def defined(self) -> bool:
@@ -214,8 +217,12 @@ class MetricResult:
     def to_dict(self) -> dict:
         """``{"name", "value", "params", "reason"}``: non-finite floats as strings,
         an undefined value as None (JSON null) with its reason."""
-        return {"name": self.name, "value": to_jsonable(self.value),
-                "params": to_jsonable(self.params), "reason": self.reason}
+        return {
+            "name": self.name,
+            "value": to_jsonable(self.value),
+            "params": to_jsonable(self.params),
+            "reason": self.reason,
+        }
 
 
 def results_to_json(results) -> dict:
@@ -235,8 +242,9 @@ def _where(bad: np.ndarray) -> str:
 
 def _check_one(img, name: str, channels: int | None, allow_negative: bool) -> np.ndarray:
     arr = np.asarray(img)
-    if arr.dtype == object or not (np.issubdtype(arr.dtype, np.floating)
-                                   or np.issubdtype(arr.dtype, np.integer)):
+    if arr.dtype == object or not (
+        np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)
+    ):
         raise ValueError(f"{name} must be a numeric array, got dtype {arr.dtype}")
     want = f"H x W x {channels}" if channels else "H x W x C"
     if arr.ndim != 3 or (channels is not None and arr.shape[-1] != channels):
@@ -251,18 +259,27 @@ def _check_one(img, name: str, channels: int | None, allow_negative: bool) -> np
         bad_px = ~finite.all(axis=-1)
         raise ValueError(
             f"{name} has non-finite values in {int(bad_px.sum())} pixel(s) "
-            f"({n_nan} NaN, {n_inf} +/-Inf channel values), {_where(bad_px)}")
+            f"({n_nan} NaN, {n_inf} +/-Inf channel values), {_where(bad_px)}"
+        )
     if not allow_negative:
         neg_px = (arr < 0).any(axis=-1)
         if neg_px.any():
             raise ValueError(
                 f"{name} has negative radiance in {int(neg_px.sum())} pixel(s) "
-                f"(min {arr.min():.6g}), {_where(neg_px)}; radiance must be >= 0")
+                f"(min {arr.min():.6g}), {_where(neg_px)}; radiance must be >= 0"
+            )
     return arr
 
 
-def check_images(reference, test, *, mask=None, channels: int | None = 3,
-                 names=("reference", "test"), allow_negative: bool = False):
+def check_images(
+    reference,
+    test,
+    *,
+    mask=None,
+    channels: int | None = 3,
+    names=("reference", "test"),
+    allow_negative: bool = False,
+):
     """Validate a reference / test pair and an optional mask.
 
     Parameters
@@ -302,11 +319,14 @@ def check_mask(mask, hw) -> np.ndarray | None:
         return None
     m = np.asarray(mask)
     if m.shape != tuple(hw):
-        raise ValueError(f"mask must have shape (H, W) = {tuple(hw)} to match the images, "
-                         f"got {m.shape}")
+        raise ValueError(
+            f"mask must have shape (H, W) = {tuple(hw)} to match the images, got {m.shape}"
+        )
     if m.dtype != np.bool_:
-        raise ValueError(f"mask must be boolean, got dtype {m.dtype}; "
-                         "pass mask.astype(bool) if 0/1 values are meant")
+        raise ValueError(
+            f"mask must be boolean, got dtype {m.dtype}; "
+            "pass mask.astype(bool) if 0/1 values are meant"
+        )
     if not m.any():
         raise ValueError("mask selects no pixels (all False): nothing to compare")
     return m
@@ -363,8 +383,9 @@ def rmse(reference, test, *, mask=None) -> MetricResult:
 def mae(reference, test, *, mask=None) -> MetricResult:
     """Mean absolute error, ``mean(|test - reference|)`` over pixels and channels; radiance."""
     r, t, m = check_images(reference, test, mask=mask)
-    return MetricResult("mae", float(np.mean(np.abs(_select(t - r, m)))),
-                        _base_params("radiance", r.shape, m))
+    return MetricResult(
+        "mae", float(np.mean(np.abs(_select(t - r, m)))), _base_params("radiance", r.shape, m)
+    )
 
 
 def relative_mse(reference, test, *, mask=None, eps: float = RELATIVE_MSE_EPS) -> MetricResult:
@@ -377,16 +398,19 @@ def relative_mse(reference, test, *, mask=None, eps: float = RELATIVE_MSE_EPS) -
         raise ValueError(f"eps must be > 0, got {eps!r}")
     r, t, m = check_images(reference, test, mask=mask)
     rs, d = _select(r, m), _select(t - r, m)
-    return MetricResult("relative_mse", float(np.mean(d * d / (rs * rs + eps))),
-                        _base_params("radiance", r.shape, m, eps=float(eps),
-                                     eps_unit="radiance^2"))
+    return MetricResult(
+        "relative_mse",
+        float(np.mean(d * d / (rs * rs + eps))),
+        _base_params("radiance", r.shape, m, eps=float(eps), eps_unit="radiance^2"),
+    )
 
 
 def bias(reference, test, *, mask=None) -> MetricResult:
     """Mean signed error, ``mean(test - reference)``; radiance; > 0: test brighter."""
     r, t, m = check_images(reference, test, mask=mask)
-    return MetricResult("bias", float(np.mean(_select(t - r, m))),
-                        _base_params("radiance", r.shape, m))
+    return MetricResult(
+        "bias", float(np.mean(_select(t - r, m))), _base_params("radiance", r.shape, m)
+    )
 
 
 def energy_ratio(reference, test, *, mask=None) -> MetricResult:
@@ -402,10 +426,20 @@ def energy_ratio(reference, test, *, mask=None) -> MetricResult:
     if yr <= 0.0:
         raise UndefinedMetricError(
             "energy_ratio: the reference's mean luminance is 0 over the compared pixels "
-            "(no light reaches the camera), so the ratio is undefined")
-    return MetricResult("energy_ratio", yt / yr, _base_params(
-        "radiance", r.shape, m, luminance_weights=list(LUMINANCE_WEIGHTS),
-        mean_luminance_reference=yr, mean_luminance_test=yt))
+            "(no light reaches the camera), so the ratio is undefined"
+        )
+    return MetricResult(
+        "energy_ratio",
+        yt / yr,
+        _base_params(
+            "radiance",
+            r.shape,
+            m,
+            luminance_weights=list(LUMINANCE_WEIGHTS),
+            mean_luminance_reference=yr,
+            mean_luminance_test=yt,
+        ),
+    )
 
 
 # ----------------------------------------------------------------------------
@@ -428,13 +462,30 @@ def psnr(reference, test, *, mask=None, exposure: float = 0.0) -> MetricResult:
     d = _select(dt - dr, m)
     err = float(np.mean(d * d))
     value = math.inf if err == 0.0 else 10.0 * math.log10(1.0 / err)
-    return MetricResult("psnr", value, _base_params(
-        "display", dr.shape, m, exposure=float(exposure), data_range=1.0,
-        display_mse=err, unit="dB"))
+    return MetricResult(
+        "psnr",
+        value,
+        _base_params(
+            "display",
+            dr.shape,
+            m,
+            exposure=float(exposure),
+            data_range=1.0,
+            display_mse=err,
+            unit="dB",
+        ),
+    )
 
 
-def ssim(reference, test, *, mask=None, exposure: float = 0.0, win_size: int | None = None,
-         gaussian_weights: bool = False) -> MetricResult:
+def ssim(
+    reference,
+    test,
+    *,
+    mask=None,
+    exposure: float = 0.0,
+    win_size: int | None = None,
+    gaussian_weights: bool = False,
+) -> MetricResult:
     """Structural similarity of the display images (scikit-image), in [-1, 1].
 
     ``skimage.metrics.structural_similarity(ref, test, channel_axis=-1,
@@ -455,27 +506,50 @@ def ssim(reference, test, *, mask=None, exposure: float = 0.0, win_size: int | N
         raise ValueError(f"ssim: win_size must be an odd integer >= 3, got {win_size!r}")
     win_size = int(win_size)
     if min(dr.shape[:2]) < win_size:
-        raise UndefinedMetricError(f"ssim needs images of at least {win_size} x {win_size} pixels "
-                         f"(win_size), got {dr.shape[0]} x {dr.shape[1]}")
-    mean, smap = structural_similarity(dr, dt, channel_axis=-1, data_range=1.0,
-                                       win_size=win_size, gaussian_weights=gaussian_weights,
-                                       full=True)
+        raise UndefinedMetricError(
+            f"ssim needs images of at least {win_size} x {win_size} pixels "
+            f"(win_size), got {dr.shape[0]} x {dr.shape[1]}"
+        )
+    mean, smap = structural_similarity(
+        dr,
+        dt,
+        channel_axis=-1,
+        data_range=1.0,
+        win_size=win_size,
+        gaussian_weights=gaussian_weights,
+        full=True,
+    )
     pad = (win_size - 1) // 2
     if m is None:
         value = float(mean)
     else:
         inner = np.zeros_like(m)
-        inner[pad:m.shape[0] - pad, pad:m.shape[1] - pad] = True
+        inner[pad : m.shape[0] - pad, pad : m.shape[1] - pad] = True
         sel = m & inner
         if not sel.any():
-            raise UndefinedMetricError(f"ssim: the mask selects no pixel farther than {pad} pixels "
-                             "from the image border, where SSIM is not defined")
+            raise UndefinedMetricError(
+                f"ssim: the mask selects no pixel farther than {pad} pixels "
+                "from the image border, where SSIM is not defined"
+            )
         value = float(np.mean(smap[sel], dtype=np.float64))
-    return MetricResult("ssim", value, _base_params(
-        "display", dr.shape, m, exposure=float(exposure), data_range=1.0,
-        win_size=int(win_size), gaussian_weights=bool(gaussian_weights),
-        border_excluded=pad, K1=0.01, K2=0.03, use_sample_covariance=True,
-        implementation="skimage.metrics.structural_similarity"))
+    return MetricResult(
+        "ssim",
+        value,
+        _base_params(
+            "display",
+            dr.shape,
+            m,
+            exposure=float(exposure),
+            data_range=1.0,
+            win_size=int(win_size),
+            gaussian_weights=bool(gaussian_weights),
+            border_excluded=pad,
+            K1=0.01,
+            K2=0.03,
+            use_sample_covariance=True,
+            implementation="skimage.metrics.structural_similarity",
+        ),
+    )
 
 
 def display_to_lab(display) -> np.ndarray:
@@ -486,10 +560,12 @@ def display_to_lab(display) -> np.ndarray:
     :data:`LAB_ILLUMINANT` (D65, CIE 1931 2 degree). L* in [0, 100]. (Display
     white maps to L* = 100 with |a*|, |b*| < 0.01: the sRGB matrix's rounding.)
     """
-    xyz = colour.sRGB_to_XYZ(np.asarray(display, dtype=np.float64),
-                             illuminant=np.asarray(LAB_ILLUMINANT))
-    return np.asarray(colour.XYZ_to_Lab(xyz, illuminant=np.asarray(LAB_ILLUMINANT)),
-                      dtype=np.float64)
+    xyz = colour.sRGB_to_XYZ(
+        np.asarray(display, dtype=np.float64), illuminant=np.asarray(LAB_ILLUMINANT)
+    )
+    return np.asarray(
+        colour.XYZ_to_Lab(xyz, illuminant=np.asarray(LAB_ILLUMINANT)), dtype=np.float64
+    )
 
 
 def delta_e_lab(lab_reference, lab_test) -> np.ndarray:
@@ -508,15 +584,18 @@ def delta_e_lab(lab_reference, lab_test) -> np.ndarray:
     a = np.asarray(lab_reference, dtype=np.float64)
     b = np.asarray(lab_test, dtype=np.float64)
     if a.shape[-1:] != (3,) or b.shape[-1:] != (3,):
-        raise ValueError(f"delta_e_lab needs L*a*b* arrays of shape (..., 3), "
-                         f"got {a.shape} and {b.shape}")
+        raise ValueError(
+            f"delta_e_lab needs L*a*b* arrays of shape (..., 3), got {a.shape} and {b.shape}"
+        )
     a, b = np.broadcast_arrays(a, b)
     return np.asarray(colour.delta_E(a, b, method="CIE 2000"), dtype=np.float64)
 
 
 def _delta_e_map_checked(r, t, exposure) -> np.ndarray:
-    return delta_e_lab(display_to_lab(to_display(r, exposure=exposure)),
-                       display_to_lab(to_display(t, exposure=exposure)))
+    return delta_e_lab(
+        display_to_lab(to_display(r, exposure=exposure)),
+        display_to_lab(to_display(t, exposure=exposure)),
+    )
 
 
 def delta_e_map(reference, test, *, exposure: float = 0.0) -> np.ndarray:
@@ -543,14 +622,25 @@ def delta_e(reference, test, *, mask=None, exposure: float = 0.0) -> dict[str, M
 def _delta_e_summary(dmap, shape, m, exposure) -> dict[str, MetricResult]:
     """The three :func:`delta_e` results from its (H, W) map."""
     vals = _select(dmap, m)
-    p = _base_params("display", shape, m, exposure=float(exposure),
-                     difference_space="CIELAB", method="CIE 2000", illuminant="D65 (CIE 1931 2 degree)",
-                     illuminant_xy=list(LAB_ILLUMINANT), colourspace="sRGB")
+    p = _base_params(
+        "display",
+        shape,
+        m,
+        exposure=float(exposure),
+        difference_space="CIELAB",
+        method="CIE 2000",
+        illuminant="D65 (CIE 1931 2 degree)",
+        illuminant_xy=list(LAB_ILLUMINANT),
+        colourspace="sRGB",
+    )
     return {
         "delta_e_mean": MetricResult("delta_e_mean", float(np.mean(vals)), dict(p)),
         "delta_e_median": MetricResult("delta_e_median", float(np.median(vals)), dict(p)),
-        "delta_e_p95": MetricResult("delta_e_p95", float(np.percentile(vals, 95.0)),
-                                    dict(p, percentile=95.0, interpolation="linear")),
+        "delta_e_p95": MetricResult(
+            "delta_e_p95",
+            float(np.percentile(vals, 95.0)),
+            dict(p, percentile=95.0, interpolation="linear"),
+        ),
     }
 
 
@@ -587,13 +677,15 @@ def _flip_run(ref, test, mode: str, parameters: dict):
 def flip_map(reference, test, *, exposure: float = 0.0, ppd: float | None = None) -> np.ndarray:
     """LDR-FLIP error map of the display images, array (H, W) float64 in [0, 1]."""
     r, t, _ = check_images(reference, test)
-    fmap, _ = _flip_run(to_display(r, exposure=exposure), to_display(t, exposure=exposure),
-                        "LDR", _flip_params(ppd))
+    fmap, _ = _flip_run(
+        to_display(r, exposure=exposure), to_display(t, exposure=exposure), "LDR", _flip_params(ppd)
+    )
     return fmap
 
 
-def flip(reference, test, *, mask=None, exposure: float = 0.0,
-         ppd: float | None = None) -> MetricResult:
+def flip(
+    reference, test, *, mask=None, exposure: float = 0.0, ppd: float | None = None
+) -> MetricResult:
     """Mean LDR-FLIP error of the display images, in [0, 1] (0: identical).
 
     ``flip_evaluator.evaluate(to_display(ref), to_display(test), "LDR")`` on
@@ -608,16 +700,28 @@ def flip(reference, test, *, mask=None, exposure: float = 0.0,
 
 def _flip_with_map(r, t, *, mask, exposure, ppd):
     """(:func:`flip` result, its (H, W) map) of checked images."""
-    fmap, used = _flip_run(to_display(r, exposure=exposure), to_display(t, exposure=exposure),
-                           "LDR", _flip_params(ppd))
-    return MetricResult("flip", float(np.mean(_select(fmap, mask))), _base_params(
-        "display", r.shape, mask, exposure=float(exposure), mode="LDR", flip=used)), fmap
+    fmap, used = _flip_run(
+        to_display(r, exposure=exposure), to_display(t, exposure=exposure), "LDR", _flip_params(ppd)
+    )
+    return MetricResult(
+        "flip",
+        float(np.mean(_select(fmap, mask))),
+        _base_params("display", r.shape, mask, exposure=float(exposure), mode="LDR", flip=used),
+    ), fmap
 
 
-def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
-             start_exposure: float | None = None, stop_exposure: float | None = None,
-             num_exposures: int | None = None, tonemapper: str | None = None,
-             return_map: bool = False):
+def hdr_flip(
+    reference,
+    test,
+    *,
+    mask=None,
+    ppd: float | None = None,
+    start_exposure: float | None = None,
+    stop_exposure: float | None = None,
+    num_exposures: int | None = None,
+    tonemapper: str | None = None,
+    return_map: bool = False,
+):
     """Mean HDR-FLIP error of the linear images, in [0, 1] (0: identical).
 
     ``flip_evaluator.evaluate(ref, test, "HDR")`` on float32 copies of the
@@ -641,8 +745,10 @@ def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
     if (start_exposure is None) != (stop_exposure is None):
         raise ValueError("hdr_flip: give both start_exposure and stop_exposure, or neither")
     if start_exposure is not None and start_exposure > stop_exposure:
-        raise ValueError(f"hdr_flip: start_exposure ({start_exposure}) must be <= "
-                         f"stop_exposure ({stop_exposure})")
+        raise ValueError(
+            f"hdr_flip: start_exposure ({start_exposure}) must be <= "
+            f"stop_exposure ({stop_exposure})"
+        )
     if num_exposures is not None:
         extra["numExposures"] = int(num_exposures)
     if tonemapper is not None:
@@ -650,10 +756,14 @@ def hdr_flip(reference, test, *, mask=None, ppd: float | None = None,
     if start_exposure is None and not (luminance(r) > 0).any():
         raise UndefinedMetricError(
             "hdr_flip: the reference is black everywhere, so FLIP has no exposure range to "
-            "choose (give start_exposure and stop_exposure to compute it anyway)")
+            "choose (give start_exposure and stop_exposure to compute it anyway)"
+        )
     fmap, used = _flip_run(r, t, "HDR", _flip_params(ppd, extra))
-    res = MetricResult("hdr_flip", float(np.mean(_select(fmap, m))), _base_params(
-        "radiance", r.shape, m, mode="HDR", flip=used))
+    res = MetricResult(
+        "hdr_flip",
+        float(np.mean(_select(fmap, m))),
+        _base_params("radiance", r.shape, m, mode="HDR", flip=used),
+    )
     return (res, fmap) if return_map else res
 
 
@@ -678,8 +788,14 @@ def relative_error_map(reference, test, *, eps: float = RELATIVE_ERROR_EPS) -> n
     return np.mean(np.abs(t - r) / (r + eps), axis=-1)
 
 
-def error_maps(reference, test, *, exposure: float = 0.0, eps: float = RELATIVE_ERROR_EPS,
-               ppd: float | None = None) -> dict[str, np.ndarray]:
+def error_maps(
+    reference,
+    test,
+    *,
+    exposure: float = 0.0,
+    eps: float = RELATIVE_ERROR_EPS,
+    ppd: float | None = None,
+) -> dict[str, np.ndarray]:
     """All per-pixel error maps, each an (H, W) float64 array.
 
     Keys: ``"absolute"`` (:func:`absolute_error_map`), ``"relative"``
@@ -739,11 +855,13 @@ class Metric:
 
     def __post_init__(self):
         if self.domain not in DOMAINS:
-            raise ValueError(f"metric {self.key!r}: domain must be one of {DOMAINS}, "
-                             f"got {self.domain!r}")
+            raise ValueError(
+                f"metric {self.key!r}: domain must be one of {DOMAINS}, got {self.domain!r}"
+            )
         if self.better not in BETTER:
-            raise ValueError(f"metric {self.key!r}: better must be one of {BETTER}, "
-                             f"got {self.better!r}")
+            raise ValueError(
+                f"metric {self.key!r}: better must be one of {BETTER}, got {self.better!r}"
+            )
 
 
 #: The two domains a metric can live in (module doc).
@@ -756,36 +874,145 @@ _RADIANCE_UNIT = "W m⁻² sr⁻¹"
 
 def _registry() -> dict[str, Metric]:
     rows = (
-        Metric("mse", mse, "radiance", f"({_RADIANCE_UNIT})²", "lower", "MSE", "MSE",
-               table=False, description="mean squared error of the radiance"),
-        Metric("rmse", rmse, "radiance", _RADIANCE_UNIT, "lower", "RMSE", "RMSE",
-               description="root mean squared error of the radiance"),
-        Metric("mae", mae, "radiance", _RADIANCE_UNIT, "lower", "MAE", "MAE",
-               description="mean absolute error of the radiance"),
-        Metric("relative_mse", relative_mse, "radiance", "1", "lower", "relative MSE",
-               "rel. MSE", ("eps",),
-               description="mean of (test − ref)² / (ref² + ε)"),
-        Metric("bias", bias, "radiance", _RADIANCE_UNIT, "zero", "bias (mean of test − ref)",
-               "bias", description="mean signed error; > 0: the test is brighter"),
-        Metric("energy_ratio", energy_ratio, "radiance", "Y test / Y ref", "one",
-               "energy ratio", "energy ratio",
-               description="mean luminance of the test over the reference's"),
-        Metric("psnr", psnr, "display", "dB", "higher", "PSNR", "PSNR (dB)", ("exposure",),
-               description="peak signal-to-noise ratio of the displayed images"),
-        Metric("ssim", ssim, "display", "1", "higher", "SSIM", "SSIM",
-               ("exposure", "win_size"),
-               description="structural similarity of the displayed images"),
-        Metric("delta_e_mean", delta_e, "display", "ΔE00", "lower", "ΔE00 mean", "ΔE00 mean",
-               ("exposure",), description="mean CIEDE2000 colour difference"),
-        Metric("delta_e_median", delta_e, "display", "ΔE00", "lower", "ΔE00 median",
-               "ΔE00 median", ("exposure",), description="median CIEDE2000 colour difference"),
-        Metric("delta_e_p95", delta_e, "display", "ΔE00", "lower", "ΔE00 95th percentile",
-               "ΔE00 p95", ("exposure",),
-               description="95th percentile of the CIEDE2000 colour difference"),
-        Metric("flip", flip, "display", "0–1", "lower", "FLIP (LDR)", "FLIP",
-               ("exposure", "ppd"), description="mean LDR-FLIP error of the displayed images"),
-        Metric("hdr_flip", hdr_flip, "radiance", "0–1", "lower", "HDR-FLIP", "HDR-FLIP",
-               ("ppd",), description="mean HDR-FLIP error of the radiance"),
+        Metric(
+            "mse",
+            mse,
+            "radiance",
+            f"({_RADIANCE_UNIT})²",
+            "lower",
+            "MSE",
+            "MSE",
+            table=False,
+            description="mean squared error of the radiance",
+        ),
+        Metric(
+            "rmse",
+            rmse,
+            "radiance",
+            _RADIANCE_UNIT,
+            "lower",
+            "RMSE",
+            "RMSE",
+            description="root mean squared error of the radiance",
+        ),
+        Metric(
+            "mae",
+            mae,
+            "radiance",
+            _RADIANCE_UNIT,
+            "lower",
+            "MAE",
+            "MAE",
+            description="mean absolute error of the radiance",
+        ),
+        Metric(
+            "relative_mse",
+            relative_mse,
+            "radiance",
+            "1",
+            "lower",
+            "relative MSE",
+            "rel. MSE",
+            ("eps",),
+            description="mean of (test − ref)² / (ref² + ε)",
+        ),
+        Metric(
+            "bias",
+            bias,
+            "radiance",
+            _RADIANCE_UNIT,
+            "zero",
+            "bias (mean of test − ref)",
+            "bias",
+            description="mean signed error; > 0: the test is brighter",
+        ),
+        Metric(
+            "energy_ratio",
+            energy_ratio,
+            "radiance",
+            "Y test / Y ref",
+            "one",
+            "energy ratio",
+            "energy ratio",
+            description="mean luminance of the test over the reference's",
+        ),
+        Metric(
+            "psnr",
+            psnr,
+            "display",
+            "dB",
+            "higher",
+            "PSNR",
+            "PSNR (dB)",
+            ("exposure",),
+            description="peak signal-to-noise ratio of the displayed images",
+        ),
+        Metric(
+            "ssim",
+            ssim,
+            "display",
+            "1",
+            "higher",
+            "SSIM",
+            "SSIM",
+            ("exposure", "win_size"),
+            description="structural similarity of the displayed images",
+        ),
+        Metric(
+            "delta_e_mean",
+            delta_e,
+            "display",
+            "ΔE00",
+            "lower",
+            "ΔE00 mean",
+            "ΔE00 mean",
+            ("exposure",),
+            description="mean CIEDE2000 colour difference",
+        ),
+        Metric(
+            "delta_e_median",
+            delta_e,
+            "display",
+            "ΔE00",
+            "lower",
+            "ΔE00 median",
+            "ΔE00 median",
+            ("exposure",),
+            description="median CIEDE2000 colour difference",
+        ),
+        Metric(
+            "delta_e_p95",
+            delta_e,
+            "display",
+            "ΔE00",
+            "lower",
+            "ΔE00 95th percentile",
+            "ΔE00 p95",
+            ("exposure",),
+            description="95th percentile of the CIEDE2000 colour difference",
+        ),
+        Metric(
+            "flip",
+            flip,
+            "display",
+            "0–1",
+            "lower",
+            "FLIP (LDR)",
+            "FLIP",
+            ("exposure", "ppd"),
+            description="mean LDR-FLIP error of the displayed images",
+        ),
+        Metric(
+            "hdr_flip",
+            hdr_flip,
+            "radiance",
+            "0–1",
+            "lower",
+            "HDR-FLIP",
+            "HDR-FLIP",
+            ("ppd",),
+            description="mean HDR-FLIP error of the radiance",
+        ),
     )
     return {m.key: m for m in rows}
 
@@ -805,14 +1032,25 @@ def metric(key: str) -> Metric:
 def metric_keys(*, table_only: bool = False, domain: str | None = None) -> tuple[str, ...]:
     """Registered keys in order; ``table_only``: those shown in metric tables;
     ``domain``: only ``"radiance"`` or ``"display"`` ones (e.g. for CLI choices)."""
-    return tuple(k for k, m in METRICS.items()
-                 if (not table_only or m.table) and (domain is None or m.domain == domain))
+    return tuple(
+        k
+        for k, m in METRICS.items()
+        if (not table_only or m.table) and (domain is None or m.domain == domain)
+    )
 
 
-def compute_all(reference, test, *, mask=None, exposure: float = 0.0,
-                eps: float = RELATIVE_MSE_EPS, ssim_win_size: int | None = None,
-                ppd: float | None = None,
-                include_hdr_flip: bool = True, return_maps: bool = False):
+def compute_all(
+    reference,
+    test,
+    *,
+    mask=None,
+    exposure: float = 0.0,
+    eps: float = RELATIVE_MSE_EPS,
+    ssim_win_size: int | None = None,
+    ppd: float | None = None,
+    include_hdr_flip: bool = True,
+    return_maps: bool = False,
+):
     """Every registered metric (:data:`METRICS`), as ``{key: MetricResult}`` in registry order.
 
     mse, rmse, mae, relative_mse (``eps``), bias, energy_ratio (radiance);
@@ -847,9 +1085,12 @@ def compute_all(reference, test, *, mask=None, exposure: float = 0.0,
             families[fid] = _run_metric(spec, r, t, m, settings, maps)
         got = families[fid]
         if isinstance(got, UndefinedMetricError):
-            params = _base_params(spec.domain, r.shape, m,
-                                  **{o: settings[o] for o in spec.options
-                                     if settings[o] is not None})
+            params = _base_params(
+                spec.domain,
+                r.shape,
+                m,
+                **{o: settings[o] for o in spec.options if settings[o] is not None},
+            )
             reason = str(got)
             for prefix in (f"{key}: ", f"{spec.function.__name__}: "):
                 reason = reason.removeprefix(prefix)

@@ -25,12 +25,21 @@ from compare.scene.spectra import predicted_delta_e
 __all__ = ["patch_table", "PATCH_FIELDS"]
 
 #: The columns of a patch row.
-PATCH_FIELDS = ("shape", "material", "patch", "pixels", "rgb_R3", "rgb_R4", "delta_e",
-                "predicted_delta_e")
+PATCH_FIELDS = (
+    "shape",
+    "material",
+    "patch",
+    "pixels",
+    "rgb_R3",
+    "rgb_R4",
+    "delta_e",
+    "predicted_delta_e",
+)
 
 
-def patch_table(scene, shape_index: np.ndarray, r3: np.ndarray, r4: np.ndarray, *,
-                exposure: float = 0.0) -> list[dict]:
+def patch_table(
+    scene, shape_index: np.ndarray, r3: np.ndarray, r4: np.ndarray, *, exposure: float = 0.0
+) -> list[dict]:
     """One row per shape whose material has a spectral kd (see the module
     docstring); ``shape_index`` (H, W) from :func:`shape_at_pixels`,
     ``r3`` / ``r4`` (H, W, 3) radiance. Rows in shape order."""
@@ -48,9 +57,18 @@ def patch_table(scene, shape_index: np.ndarray, r3: np.ndarray, r4: np.ndarray, 
         a = np.asarray(r3, np.float64)[mask].mean(axis=0)
         b = np.asarray(r4, np.float64)[mask].mean(axis=0)
         de = float(delta_e_map(b[None, None], a[None, None], exposure=exposure)[0, 0])
-        rows.append({"shape": i, "material": material.name, "patch": spectrum.label,
-                     "pixels": int(mask.sum()), "rgb_R3": a.tolist(), "rgb_R4": b.tolist(),
-                     "delta_e": de,
-                     "predicted_delta_e": (predicted_delta_e(spectrum, light)
-                                           if light is not None else None)})
+        rows.append(
+            {
+                "shape": i,
+                "material": material.name,
+                "patch": spectrum.label,
+                "pixels": int(mask.sum()),
+                "rgb_R3": a.tolist(),
+                "rgb_R4": b.tolist(),
+                "delta_e": de,
+                "predicted_delta_e": (
+                    predicted_delta_e(spectrum, light) if light is not None else None
+                ),
+            }
+        )
     return rows

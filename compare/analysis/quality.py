@@ -45,5 +45,6 @@ def scaled_scene(scene: Scene, quality: Quality) -> Scene:
     w = max(8, int(round(cam.width * quality.scale)))
     h = max(8, int(round(cam.height * quality.scale)))
     spp = max(2, int(round(scene.render.spp * quality.spp_factor)))
-    return replace(scene, camera=replace(cam, width=w, height=h),
-                   render=replace(scene.render, spp=spp))
+    return replace(
+        scene, camera=replace(cam, width=w, height=h), render=replace(scene.render, spp=spp)
+    )

@@ -57,8 +57,14 @@ from scipy import stats as _st
 
 from compare.colorimetry import MITSUBA_RGB_TO_XYZ
 from compare.render.moments import spp_array, variance_of_mean
-from compare.analysis.metrics import (LUMINANCE_WEIGHTS, RELATIVE_MSE_EPS, UndefinedMetricError,
-                                      check_images, luminance, to_jsonable)
+from compare.analysis.metrics import (
+    LUMINANCE_WEIGHTS,
+    RELATIVE_MSE_EPS,
+    UndefinedMetricError,
+    check_images,
+    luminance,
+    to_jsonable,
+)
 
 __all__ = [
     "MOMENT_CHANNELS",
@@ -82,8 +88,17 @@ __all__ = [
 ]
 
 #: Channel order of ``mi.render`` with ``{"type": "moment", "nested": ...}``.
-MOMENT_CHANNELS = ("R", "G", "B", "nested.X", "nested.Y", "nested.Z",
-                   "m2_nested.X", "m2_nested.Y", "m2_nested.Z")
+MOMENT_CHANNELS = (
+    "R",
+    "G",
+    "B",
+    "nested.X",
+    "nested.Y",
+    "nested.Z",
+    "m2_nested.X",
+    "m2_nested.Y",
+    "m2_nested.Z",
+)
 
 #: Linear Rec.709 RGB -> CIE XYZ as Mitsuba uses it (``srgb_to_xyz``), rows X, Y, Z:
 #: :data:`compare.colorimetry.MITSUBA_RGB_TO_XYZ` (read-only).
@@ -184,9 +199,12 @@ def split_moments(image, *, spp, channel_names: Sequence[str] | None = None) -> 
     arr = np.asarray(image, dtype=np.float64)
     names = list(MOMENT_CHANNELS if channel_names is None else channel_names)
     if arr.ndim != 3 or arr.shape[-1] != len(names):
-        raise ValueError(f"moment image must be H x W x {len(names)} (channels {names}), "
-                         f"got shape {arr.shape}")
-    m2_idx = [i for i, n in enumerate(names) if n.startswith("m2_") and n[-2:] in (".X", ".Y", ".Z")]
+        raise ValueError(
+            f"moment image must be H x W x {len(names)} (channels {names}), got shape {arr.shape}"
+        )
+    m2_idx = [
+        i for i, n in enumerate(names) if n.startswith("m2_") and n[-2:] in (".X", ".Y", ".Z")
+    ]
     if len(m2_idx) != 3:
         raise ValueError(f"no m2_<key>.X/Y/Z channels among {names}")
     key = names[m2_idx[0]][3:-2]
@@ -265,8 +283,10 @@ def _check_variance(var, shape, name) -> np.ndarray:
         bad = ~np.isfinite(v).all(axis=-1)
         raise ValueError(f"{name} has non-finite values in {int(bad.sum())} pixel(s)")
     if (v < 0).any():
-        raise ValueError(f"{name} is negative in {int((v < 0).any(axis=-1).sum())} pixel(s); "
-                         "variances must be >= 0")
+        raise ValueError(
+            f"{name} is negative in {int((v < 0).any(axis=-1).sum())} pixel(s); "
+            "variances must be >= 0"
+        )
     return v
 
 
@@ -302,9 +322,17 @@ class Interval:
 
     def to_dict(self) -> dict:
         """Plain dict; non-finite floats as strings (see :func:`compare.analysis.metrics.to_jsonable`)."""
-        return to_jsonable({"name": self.name, "value": self.value, "low": self.low,
-                            "high": self.high, "level": self.level, "method": self.method,
-                            "params": self.params})
+        return to_jsonable(
+            {
+                "name": self.name,
+                "value": self.value,
+                "low": self.low,
+                "high": self.high,
+                "level": self.level,
+                "method": self.method,
+                "params": self.params,
+            }
+        )
 
 
 def _block_sums(a: np.ndarray, weight: np.ndarray, block: int):
@@ -317,8 +345,9 @@ def _block_sums(a: np.ndarray, weight: np.ndarray, block: int):
     return sa, sw
 
 
-def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
-                    transform=None, params=None) -> Interval:
+def _ratio_interval(
+    name, num, den, mask, *, level, method, block, n_boot, seed, transform=None, params=None
+) -> Interval:
     """Interval for R = sum(num) / sum(den) over masked pixels (num, den: (H, W)).
 
     analytic: normal approximation with the ratio-estimator standard error
@@ -358,11 +387,14 @@ def _ratio_interval(name, num, den, mask, *, level, method, block, n_boot, seed,
         sa, sb = sa[keep], sb[keep]
         nb = sa.size
         if nb < 2:
-            raise ValueError(f"{name}: the bootstrap needs at least 2 blocks of {block} x {block} "
-                             f"pixels with masked pixels in them, got {nb}")
+            raise ValueError(
+                f"{name}: the bootstrap needs at least 2 blocks of {block} x {block} "
+                f"pixels with masked pixels in them, got {nb}"
+            )
         low, high = _block_bootstrap_ratio(sa, sb, level=level, n_boot=int(n_boot), seed=seed)
-        p.update(block=int(block), blocks=int(nb), n_boot=int(n_boot), seed=seed,
-                 interval="percentile")
+        p.update(
+            block=int(block), blocks=int(nb), n_boot=int(n_boot), seed=seed, interval="percentile"
+        )
     else:
         raise ValueError(f"method must be 'analytic' or 'bootstrap', got {method!r}")
     if transform is not None:
@@ -398,10 +430,17 @@ def _block_bootstrap_ratio(block_num, block_den, *, level, n_boot, seed) -> tupl
         # scipy warns when a percentile is NaN (a zero-denominator replicate);
         # those replicates are dropped below instead.
         warnings.simplefilter("ignore", _st.DegenerateDataWarning)
-        res = _st.bootstrap((block_num, block_den), ratio, paired=True, vectorized=True,
-                            n_resamples=int(n_boot), batch=max(1, 2_000_000 // nb),
-                            confidence_level=level, method="percentile",
-                            rng=np.random.default_rng(seed))
+        res = _st.bootstrap(
+            (block_num, block_den),
+            ratio,
+            paired=True,
+            vectorized=True,
+            n_resamples=int(n_boot),
+            batch=max(1, 2_000_000 // nb),
+            confidence_level=level,
+            method="percentile",
+            rng=np.random.default_rng(seed),
+        )
     low, high = float(res.confidence_interval.low), float(res.confidence_interval.high)
     reps = np.asarray(res.bootstrap_distribution, dtype=np.float64)
     if not np.isfinite(reps).all():
@@ -416,9 +455,19 @@ def _sqrt0(x: float) -> float:
     return math.sqrt(max(x, 0.0))
 
 
-def debiased_mse(reference, test, *, var_reference, var_test=None, mask=None,
-                 level: float = 0.95, method: str = "analytic", block: int = 8,
-                 n_boot: int = 2000, seed: int = 0) -> Interval:
+def debiased_mse(
+    reference,
+    test,
+    *,
+    var_reference,
+    var_test=None,
+    mask=None,
+    level: float = 0.95,
+    method: str = "analytic",
+    block: int = 8,
+    n_boot: int = 2000,
+    seed: int = 0,
+) -> Interval:
     """MSE with the Monte Carlo noise removed, and its confidence interval.
 
     ``mean((test - reference)^2 - var_reference - var_test)`` over masked
@@ -468,16 +517,40 @@ def debiased_mse(reference, test, *, var_reference, var_test=None, mask=None,
     raw = np.mean(d * d, axis=-1)
     noise = np.mean(vr + vt, axis=-1)
     sel = (lambda x: x.ravel()) if m is None else (lambda x: x[m])
-    params = {"raw_mse": float(np.mean(sel(raw))), "noise_term": float(np.mean(sel(noise))),
-              "var_test_given": var_test is not None, "channels": int(r.shape[-1])}
-    return _ratio_interval("debiased_mse", raw - noise, np.ones(raw.shape), m, level=level,
-                           method=method, block=block, n_boot=n_boot, seed=seed, params=params)
+    params = {
+        "raw_mse": float(np.mean(sel(raw))),
+        "noise_term": float(np.mean(sel(noise))),
+        "var_test_given": var_test is not None,
+        "channels": int(r.shape[-1]),
+    }
+    return _ratio_interval(
+        "debiased_mse",
+        raw - noise,
+        np.ones(raw.shape),
+        m,
+        level=level,
+        method=method,
+        block=block,
+        n_boot=n_boot,
+        seed=seed,
+        params=params,
+    )
 
 
-def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_test=None,
-                         level: float = 0.95, method: str = "analytic",
-                         eps: float = RELATIVE_MSE_EPS, block: int = 8, n_boot: int = 2000,
-                         seed: int = 0) -> dict[str, Interval]:
+def confidence_intervals(
+    reference,
+    test,
+    *,
+    mask=None,
+    var_reference=None,
+    var_test=None,
+    level: float = 0.95,
+    method: str = "analytic",
+    eps: float = RELATIVE_MSE_EPS,
+    block: int = 8,
+    n_boot: int = 2000,
+    seed: int = 0,
+) -> dict[str, Interval]:
     """Confidence intervals of the linear metrics of :mod:`compare.analysis.metrics`.
 
     Every linear metric is a ratio of per-pixel sums ``sum(a_i) / sum(b_i)``:
@@ -544,19 +617,30 @@ def confidence_intervals(reference, test, *, mask=None, var_reference=None, var_
     out["mse"] = _ratio_interval("mse", np.mean(d * d, axis=-1), ones, m, **kw)
     out["rmse"] = _ratio_interval("rmse", np.mean(d * d, axis=-1), ones, m, transform=_sqrt0, **kw)
     out["mae"] = _ratio_interval("mae", np.mean(np.abs(d), axis=-1), ones, m, **kw)
-    out["relative_mse"] = _ratio_interval("relative_mse", np.mean(d * d / (r * r + eps), axis=-1),
-                                          ones, m, params={"eps": float(eps), "eps_unit": "radiance^2"},
-                                          **kw)
+    out["relative_mse"] = _ratio_interval(
+        "relative_mse",
+        np.mean(d * d / (r * r + eps), axis=-1),
+        ones,
+        m,
+        params={"eps": float(eps), "eps_unit": "radiance^2"},
+        **kw,
+    )
     out["bias"] = _ratio_interval("bias", np.mean(d, axis=-1), ones, m, **kw)
-    try:    # undefined for a black reference: no interval then (the metric says why)
-        out["energy_ratio"] = _ratio_interval("energy_ratio", luminance(t), luminance(r), m,
-                                              params={"luminance_weights": list(LUMINANCE_WEIGHTS)},
-                                              **kw)
+    try:  # undefined for a black reference: no interval then (the metric says why)
+        out["energy_ratio"] = _ratio_interval(
+            "energy_ratio",
+            luminance(t),
+            luminance(r),
+            m,
+            params={"luminance_weights": list(LUMINANCE_WEIGHTS)},
+            **kw,
+        )
     except UndefinedMetricError:
         pass
     if var_reference is not None:
-        out["debiased_mse"] = debiased_mse(r, t, var_reference=var_reference, var_test=var_test,
-                                           mask=m, **kw)
+        out["debiased_mse"] = debiased_mse(
+            r, t, var_reference=var_reference, var_test=var_test, mask=m, **kw
+        )
     return out
 
 
@@ -693,9 +777,24 @@ class HypothesisTest:
 
     def to_dict(self) -> dict:
         """The scalar fields (no arrays), JSON-able."""
-        keys = ("name", "unit", "n_tests", "n_pixels", "n_exact", "n_exact_mismatch",
-                "n_skipped", "n_rejected", "max_abs_statistic", "alpha", "threshold",
-                "correction", "fraction_rejected", "passed", "verdict", "params")
+        keys = (
+            "name",
+            "unit",
+            "n_tests",
+            "n_pixels",
+            "n_exact",
+            "n_exact_mismatch",
+            "n_skipped",
+            "n_rejected",
+            "max_abs_statistic",
+            "alpha",
+            "threshold",
+            "correction",
+            "fraction_rejected",
+            "passed",
+            "verdict",
+            "params",
+        )
         return to_jsonable({k: getattr(self, k) for k in keys})
 
 
@@ -729,8 +828,25 @@ def _aggregate(mean, var, spp, mask, block):
     return m_u, v_u, d_u, np.broadcast_to(n, (hb, wb, c))
 
 
-def _run_test(name, ref, var_r, spp_r, tst, var_t, spp_t, mask, *, block, alpha, correction,
-              max_rejected_fraction, zero_variance, rtol, atol, variance_floor=0.0):
+def _run_test(
+    name,
+    ref,
+    var_r,
+    spp_r,
+    tst,
+    var_t,
+    spp_t,
+    mask,
+    *,
+    block,
+    alpha,
+    correction,
+    max_rejected_fraction,
+    zero_variance,
+    rtol,
+    atol,
+    variance_floor=0.0,
+):
     if zero_variance not in ("exact", "skip"):
         raise ValueError(f"zero_variance must be 'exact' or 'skip', got {zero_variance!r}")
     if correction not in ("sidak", "bh"):
@@ -794,11 +910,16 @@ def _run_test(name, ref, var_r, spp_r, tst, var_t, spp_t, mask, *, block, alpha,
 
     letter = "t" if name == "welch" else "z"
     unit = "pixel" if block is None else f"{block}x{block}-block"
-    corr = (f"Sidak, per-test {threshold:.3g}" if correction == "sidak"
-            else f"Benjamini-Hochberg FDR, cut-off {threshold:.3g}")
-    text = (f"{n_rejected} of {n_tests} {unit} x channel tests reject "
-            f"({'Welch t' if name == 'welch' else 'z'}, alpha={alpha:g}, {corr}); "
-            f"max |{letter}| = {max_abs:.3g}")
+    corr = (
+        f"Sidak, per-test {threshold:.3g}"
+        if correction == "sidak"
+        else f"Benjamini-Hochberg FDR, cut-off {threshold:.3g}"
+    )
+    text = (
+        f"{n_rejected} of {n_tests} {unit} x channel tests reject "
+        f"({'Welch t' if name == 'welch' else 'z'}, alpha={alpha:g}, {corr}); "
+        f"max |{letter}| = {max_abs:.3g}"
+    )
     if n_tests and n_rejected:
         worst = np.unravel_index(np.nanargmax(np.where(tested, np.abs(stat), -1.0)), stat.shape)
         text += f" at (y, x, c) = {tuple(int(i) for i in worst)}"
@@ -808,29 +929,67 @@ def _run_test(name, ref, var_r, spp_r, tst, var_t, spp_t, mask, *, block, alpha,
         text += f"; {n_skipped} zero-variance units skipped"
     if max_rejected_fraction:
         text += f"; allowed rejected fraction {max_rejected_fraction:g}"
-    verdict = ("PASS: no evidence the images differ: " if passed
-               else "FAIL: the images differ: ") + text
-    params = {"alpha": float(alpha), "correction": correction, "block": block,
-              "zero_variance": zero_variance, "rtol": float(rtol), "atol": float(atol),
-              "max_rejected_fraction": float(max_rejected_fraction),
-              "variance_floor": float(variance_floor),
-              "distribution": ("Student t, Welch-Satterthwaite df" if name == "welch"
-                               else "standard normal")}
-    return HypothesisTest(name, "pixel" if block is None else "block", stat, pval, df, rejected,
-                          n_tests, n_pixels, n_exact, n_mismatch, n_skipped, n_rejected, max_abs,
-                          float(alpha), float(threshold), correction, float(frac), bool(passed),
-                          verdict, params)
+    verdict = (
+        "PASS: no evidence the images differ: " if passed else "FAIL: the images differ: "
+    ) + text
+    params = {
+        "alpha": float(alpha),
+        "correction": correction,
+        "block": block,
+        "zero_variance": zero_variance,
+        "rtol": float(rtol),
+        "atol": float(atol),
+        "max_rejected_fraction": float(max_rejected_fraction),
+        "variance_floor": float(variance_floor),
+        "distribution": (
+            "Student t, Welch-Satterthwaite df" if name == "welch" else "standard normal"
+        ),
+    }
+    return HypothesisTest(
+        name,
+        "pixel" if block is None else "block",
+        stat,
+        pval,
+        df,
+        rejected,
+        n_tests,
+        n_pixels,
+        n_exact,
+        n_mismatch,
+        n_skipped,
+        n_rejected,
+        max_abs,
+        float(alpha),
+        float(threshold),
+        correction,
+        float(frac),
+        bool(passed),
+        verdict,
+        params,
+    )
 
 
 def _n_in(mask, shape) -> int:
     return int(shape[0] * shape[1]) if mask is None else int(mask.sum())
 
 
-def welch_test(reference, var_reference, test, var_test, *, spp_reference, spp_test,
-               mask=None, block: int | None = None, alpha: float = 0.01,
-               correction: str = "sidak", max_rejected_fraction: float = 0.0,
-               zero_variance: str = "exact", rtol: float = 1e-5,
-               atol: float = 1e-7) -> HypothesisTest:
+def welch_test(
+    reference,
+    var_reference,
+    test,
+    var_test,
+    *,
+    spp_reference,
+    spp_test,
+    mask=None,
+    block: int | None = None,
+    alpha: float = 0.01,
+    correction: str = "sidak",
+    max_rejected_fraction: float = 0.0,
+    zero_variance: str = "exact",
+    rtol: float = 1e-5,
+    atol: float = 1e-7,
+) -> HypothesisTest:
     """Welch's t-test, per pixel or per block, of two noisy renders.
 
     Jung, Hanika and Dachsbacher (JCGT 2020): for each pixel (or each
@@ -895,15 +1054,40 @@ def welch_test(reference, var_reference, test, var_test, *, spp_reference, spp_t
     vt = _check_variance(var_test, r.shape, "var_test")
     nr = spp_array(spp_reference, r.shape[:2], "spp_reference", minimum=2)
     nt = spp_array(spp_test, r.shape[:2], "spp_test", minimum=2)
-    return _run_test("welch", r, vr, nr, t, vt, nt, m, block=block, alpha=alpha,
-                     correction=correction, max_rejected_fraction=max_rejected_fraction,
-                     zero_variance=zero_variance, rtol=rtol, atol=atol)
+    return _run_test(
+        "welch",
+        r,
+        vr,
+        nr,
+        t,
+        vt,
+        nt,
+        m,
+        block=block,
+        alpha=alpha,
+        correction=correction,
+        max_rejected_fraction=max_rejected_fraction,
+        zero_variance=zero_variance,
+        rtol=rtol,
+        atol=atol,
+    )
 
 
-def z_test(reference, var_reference, test, *, mask=None, block: int | None = None,
-           alpha: float = 0.01, correction: str = "sidak", max_rejected_fraction: float = 0.0,
-           zero_variance: str = "exact", rtol: float = 1e-5, atol: float = 1e-7,
-           variance_floor: float = 0.0) -> HypothesisTest:
+def z_test(
+    reference,
+    var_reference,
+    test,
+    *,
+    mask=None,
+    block: int | None = None,
+    alpha: float = 0.01,
+    correction: str = "sidak",
+    max_rejected_fraction: float = 0.0,
+    zero_variance: str = "exact",
+    rtol: float = 1e-5,
+    atol: float = 1e-7,
+    variance_floor: float = 0.0,
+) -> HypothesisTest:
     """Per-pixel (or per-block) z-test of an exact test image against a noisy reference.
 
     As in Mitsuba's render tests: the test image (e.g. a deterministic Phong
@@ -966,10 +1150,24 @@ def z_test(reference, var_reference, test, *, mask=None, block: int | None = Non
     r, t, m = check_images(reference, test, mask=mask, channels=None)
     vr = _check_variance(var_reference, r.shape, "var_reference")
     ones = np.full(r.shape[:2] + (1,), 2.0)
-    return _run_test("z", r, vr, ones, t, np.zeros_like(vr), ones, m, block=block, alpha=alpha,
-                     correction=correction, max_rejected_fraction=max_rejected_fraction,
-                     zero_variance=zero_variance, rtol=rtol, atol=atol,
-                     variance_floor=variance_floor)
+    return _run_test(
+        "z",
+        r,
+        vr,
+        ones,
+        t,
+        np.zeros_like(vr),
+        ones,
+        m,
+        block=block,
+        alpha=alpha,
+        correction=correction,
+        max_rejected_fraction=max_rejected_fraction,
+        zero_variance=zero_variance,
+        rtol=rtol,
+        atol=atol,
+        variance_floor=variance_floor,
+    )
 
 
 def luminance_noise(reference, test, var_reference, *, var_test=None, mask=None) -> dict:
@@ -1014,17 +1212,26 @@ def luminance_noise(reference, test, var_reference, *, var_test=None, mask=None)
     noise_y = float(np.mean(np.asarray(var_reference, np.float64)[m]))
     if var_test is not None:
         noise_y += float(np.mean(np.asarray(var_test, np.float64)[m]))
-    return {"mse_luminance": mse_y, "noise_luminance": noise_y,
-            "debiased_mse_luminance": mse_y - noise_y,
-            "noise_share": noise_y / mse_y if mse_y > 0 else None}
+    return {
+        "mse_luminance": mse_y,
+        "noise_luminance": noise_y,
+        "debiased_mse_luminance": mse_y - noise_y,
+        "noise_share": noise_y / mse_y if mse_y > 0 else None,
+    }
 
 
 # ----------------------------------------------------------------------------
 # Planning
 
 
-def spp_for_noise(fraction: float, metric_value: float, current_spp: float,
-                  noise_at_current_spp: float, *, kind: str = "std") -> int:
+def spp_for_noise(
+    fraction: float,
+    metric_value: float,
+    current_spp: float,
+    noise_at_current_spp: float,
+    *,
+    kind: str = "std",
+) -> int:
     """Reference spp until its noise is below ``fraction`` of a metric value.
 
     ``kind="std"``: ``noise_at_current_spp`` is a standard-deviation-like
@@ -1069,7 +1276,9 @@ def spp_for_noise(fraction: float, metric_value: float, current_spp: float,
     if not current_spp >= 1:
         raise ValueError(f"current_spp must be >= 1, got {current_spp!r}")
     if not (math.isfinite(noise_at_current_spp) and noise_at_current_spp >= 0):
-        raise ValueError(f"noise_at_current_spp must be finite and >= 0, got {noise_at_current_spp!r}")
+        raise ValueError(
+            f"noise_at_current_spp must be finite and >= 0, got {noise_at_current_spp!r}"
+        )
     ratio = noise_at_current_spp / (fraction * metric_value)
     if kind == "std":
         need = current_spp * ratio * ratio

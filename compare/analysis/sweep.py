@@ -35,10 +35,25 @@ from compare.analysis.attribution import STEPS
 from compare.io.atomic import atomic_write_text
 from compare.scene import SceneError, field_path, read_document
 
-__all__ = ["SweepSpec", "parse_sweep", "sweep_values", "set_field", "SweepResult", "STEP_KEYS",
-           "MAX_POINTS", "MAX_FIELDS", "MAX_GRID_POINTS", "point_scene", "point_scene_at",
-           "sweep_row", "sweep_grid", "sweep_estimate", "read_sweep_document", "spec_list",
-           "point_label"]
+__all__ = [
+    "SweepSpec",
+    "parse_sweep",
+    "sweep_values",
+    "set_field",
+    "SweepResult",
+    "STEP_KEYS",
+    "MAX_POINTS",
+    "MAX_FIELDS",
+    "MAX_GRID_POINTS",
+    "point_scene",
+    "point_scene_at",
+    "sweep_row",
+    "sweep_grid",
+    "sweep_estimate",
+    "read_sweep_document",
+    "spec_list",
+    "point_label",
+]
 
 #: The attribution steps, in the order of the tables: the registry's keys
 #: (:data:`compare.analysis.attribution.STEPS`).
@@ -106,26 +121,35 @@ def parse_sweep(text: str, *, log: bool = False) -> SweepSpec:
     if ":" in spec:
         parts = spec.split(":")
         if len(parts) != 3:
-            raise ValueError(f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
-                             "COUNT >= 2) or a comma-separated list of numbers")
+            raise ValueError(
+                f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
+                "COUNT >= 2) or a comma-separated list of numbers"
+            )
         start, stop = _finite(parts[0], "START"), _finite(parts[1], "STOP")
         count = _count(parts[2])
         if log and (start <= 0 or stop <= 0):
-            raise ValueError(f"--set: --log needs START and STOP > 0 (geometric spacing), found "
-                             f"START {start:g} and STOP {stop:g}")
+            raise ValueError(
+                f"--set: --log needs START and STOP > 0 (geometric spacing), found "
+                f"START {start:g} and STOP {stop:g}"
+            )
         values = sweep_values(start, stop, count, log=log)
     else:
         if spec.count(",") + 1 > MAX_POINTS:
-            raise ValueError(f"--set: found {spec.count(',') + 1} values, expected at most "
-                             f"{MAX_POINTS} (each value is a full comparison)")
+            raise ValueError(
+                f"--set: found {spec.count(',') + 1} values, expected at most "
+                f"{MAX_POINTS} (each value is a full comparison)"
+            )
         items = spec.split(",")
         if not spec or any(not v.strip() for v in items):
-            raise ValueError(f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
-                             "COUNT >= 2) or a comma-separated list of numbers")
+            raise ValueError(
+                f"--set: found {spec!r}, expected START:STOP:COUNT (numbers, "
+                "COUNT >= 2) or a comma-separated list of numbers"
+            )
         values = tuple(_finite(v, f"value {i}") for i, v in enumerate(items, start=1))
         if log and any(v <= 0 for v in values):
-            raise ValueError("--set: --log needs every value > 0 (a logarithmic axis), found "
-                             f"{min(values):g}")
+            raise ValueError(
+                f"--set: --log needs every value > 0 (a logarithmic axis), found {min(values):g}"
+            )
     return SweepSpec(field, values)
 
 
@@ -168,13 +192,16 @@ def set_field(data: dict, field: str, value) -> dict:
         try:
             node = node[part]
         except (KeyError, IndexError, TypeError):
-            raise KeyError(f"{field}: the scene has no field {field_path(parts[:i + 1])}") from None
+            raise KeyError(
+                f"{field}: the scene has no field {field_path(parts[: i + 1])}"
+            ) from None
     last = parts[-1]
     try:
         old = node[last]
     except (KeyError, IndexError, TypeError):
-        raise KeyError(f"{field}: no such field in the scene file (a sweep changes an existing "
-                       "value)") from None
+        raise KeyError(
+            f"{field}: no such field in the scene file (a sweep changes an existing value)"
+        ) from None
     if isinstance(old, bool):
         raise KeyError(f"{field}: is a boolean, not a number")
     node[last] = int(round(value)) if isinstance(old, int) else value
@@ -189,16 +216,20 @@ def spec_list(specs) -> tuple:
     try:
         specs = tuple(specs)
     except TypeError:
-        raise ValueError(f"--set: expected a SweepSpec or a sequence of 1 or 2, found "
-                         f"{type(specs).__name__}") from None
+        raise ValueError(
+            f"--set: expected a SweepSpec or a sequence of 1 or 2, found {type(specs).__name__}"
+        ) from None
     if not all(isinstance(s, SweepSpec) for s in specs):
-        raise ValueError("--set: expected SweepSpec values (parse_sweep's), found "
-                         + ", ".join(sorted({type(s).__name__ for s in specs
-                                             if not isinstance(s, SweepSpec)})))
+        raise ValueError(
+            "--set: expected SweepSpec values (parse_sweep's), found "
+            + ", ".join(sorted({type(s).__name__ for s in specs if not isinstance(s, SweepSpec)}))
+        )
     if not 1 <= len(specs) <= MAX_FIELDS:
         names = ", ".join(s.field for s in specs)
-        raise ValueError(f"--set: found {len(specs)} fields{f' ({names})' if names else ''}, "
-                         f"expected 1 or {MAX_FIELDS} (a line or a grid of sweep points)")
+        raise ValueError(
+            f"--set: found {len(specs)} fields{f' ({names})' if names else ''}, "
+            f"expected 1 or {MAX_FIELDS} (a line or a grid of sweep points)"
+        )
     fields = [s.field for s in specs]
     if len(set(fields)) != len(fields):
         raise ValueError(f"--set: found {fields[0]} twice, expected each field at most once")
@@ -216,10 +247,14 @@ def sweep_grid(specs) -> list:
     points = math.prod(len(s.values) for s in specs)
     if points > MAX_GRID_POINTS:
         sizes = " x ".join(str(len(s.values)) for s in specs)
-        raise ValueError(f"--set: found a grid of {sizes} = {points} points, expected at most "
-                         f"{MAX_GRID_POINTS} (each point is a full comparison)")
-    return [tuple(zip((s.field for s in specs), values))
-            for values in itertools.product(*(s.values for s in specs))]
+        raise ValueError(
+            f"--set: found a grid of {sizes} = {points} points, expected at most "
+            f"{MAX_GRID_POINTS} (each point is a full comparison)"
+        )
+    return [
+        tuple(zip((s.field for s in specs), values))
+        for values in itertools.product(*(s.values for s in specs))
+    ]
 
 
 def point_label(assignments) -> str:
@@ -241,8 +276,9 @@ def point_scene_at(document, path: Path, assignments):
     try:
         return document.parse(data)
     except SceneError as exc:
-        raise SceneError(path, [f"with {point_label(assignments)}: {p}" for p in exc.problems]) \
-            from None
+        raise SceneError(
+            path, [f"with {point_label(assignments)}: {p}" for p in exc.problems]
+        ) from None
 
 
 def point_scene(document, path: Path, field: str, value):
@@ -304,16 +340,22 @@ class SweepResult:
     def __post_init__(self):
         fields = tuple(self.fields) or (self.field,)
         if fields[0] != self.field:
-            raise ValueError(f"SweepResult: field {self.field!r} is not the first of fields "
-                             f"{fields!r}")
+            raise ValueError(
+                f"SweepResult: field {self.field!r} is not the first of fields {fields!r}"
+            )
         object.__setattr__(self, "fields", fields)
         object.__setattr__(self, "rows", tuple(self.rows))
         if self.values:
             values = tuple(tuple(v) for v in self.values)
         else:
-            values = tuple(tuple(dict.fromkeys(r.get(f, r.get("value")) if len(fields) == 1
-                                               else r[f] for r in self.rows))
-                           for f in fields)
+            values = tuple(
+                tuple(
+                    dict.fromkeys(
+                        r.get(f, r.get("value")) if len(fields) == 1 else r[f] for r in self.rows
+                    )
+                )
+                for f in fields
+            )
         if len(values) != len(fields):
             raise ValueError(f"SweepResult: {len(values)} value lists for {len(fields)} fields")
         object.__setattr__(self, "values", values)
@@ -324,16 +366,19 @@ class SweepResult:
         return tuple(len(v) for v in self.values)
 
     def to_dict(self) -> dict:
-        return {"scene": self.scene, "field": self.field, "fields": list(self.fields),
-                "rows": list(self.rows)}
+        return {
+            "scene": self.scene,
+            "field": self.field,
+            "fields": list(self.fields),
+            "rows": list(self.rows),
+        }
 
     def numeric_columns(self) -> list:
         """The columns of the rows, other than the fields (and ``value``), whose
         every entry is a number or None (undefined), in first-seen order."""
         skip = set(self.fields) | {"value"}
         keys = [k for k in dict.fromkeys(k for r in self.rows for k in r) if k not in skip]
-        return [k for k in keys
-                if all(r.get(k) is None or _is_number(r.get(k)) for r in self.rows)]
+        return [k for k in keys if all(r.get(k) is None or _is_number(r.get(k)) for r in self.rows)]
 
     def to_csv(self, path) -> Path:
         """Write every point as a CSV row (atomically): one column per field,
@@ -344,8 +389,10 @@ class SweepResult:
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow(list(self.fields) + columns)
         for r in self.rows:
-            writer.writerow([_csv_number(r.get(f, r.get("value"))) for f in self.fields]
-                            + [_csv_number(r.get(k)) for k in columns])
+            writer.writerow(
+                [_csv_number(r.get(f, r.get("value"))) for f in self.fields]
+                + [_csv_number(r.get(k)) for k in columns]
+            )
         return atomic_write_text(path, out.getvalue())
 
     # ``_repr_html_`` and ``to_dataframe`` are registered by compare.report.notebook.
@@ -370,23 +417,30 @@ def sweep_estimate(path, specs, *, quality="preview", options=None):
     likewise). Raises SceneError for a corner the scene format refuses,
     before any rendering."""
     specs = spec_list(specs)
-    sweep_grid(specs)          # the grid's bounds, before any file is read
+    sweep_grid(specs)  # the grid's bounds, before any file is read
     path = Path(path)
     document = read_sweep_document(path, options)
     if len(specs) == 1:
         spec = specs[0]
         ends = dict.fromkeys((min(spec.values), max(spec.values)))
-        estimates = {v: budget.estimate_comparison_bytes(point_scene(document, path, spec.field, v),
-                                                         quality)
-                     for v in ends}
+        estimates = {
+            v: budget.estimate_comparison_bytes(point_scene(document, path, spec.field, v), quality)
+            for v in ends
+        }
         return budget.estimate_sweep_bytes(estimates, points=len(spec.values), field=spec.field)
-    corners = sweep_grid([SweepSpec(s.field, tuple(dict.fromkeys((min(s.values), max(s.values)))))
-                          for s in specs])
-    estimates = {a: budget.estimate_comparison_bytes(point_scene_at(document, path, a), quality)
-                 for a in corners}
+    corners = sweep_grid(
+        [SweepSpec(s.field, tuple(dict.fromkeys((min(s.values), max(s.values))))) for s in specs]
+    )
+    estimates = {
+        a: budget.estimate_comparison_bytes(point_scene_at(document, path, a), quality)
+        for a in corners
+    }
     worst_at, worst = max(estimates.items(), key=lambda kv: kv[1].total)
     sizes = " x ".join(str(len(s.values)) for s in specs)
     points = math.prod(len(s.values) for s in specs)
     fields = " and ".join(s.field for s in specs)
-    return budget.Estimate(f"{points} points ({sizes}) of {fields}, at most at "
-                           f"{point_label(worst_at)}: {worst.subject}", dict(worst.parts))
+    return budget.Estimate(
+        f"{points} points ({sizes}) of {fields}, at most at "
+        f"{point_label(worst_at)}: {worst.subject}",
+        dict(worst.parts),
+    )

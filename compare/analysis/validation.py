@@ -45,9 +45,22 @@ from compare.scene import Scene, SceneError, load_scene
 from compare.shading.model import FAULTS as FAULT_MODELS, fault_model
 from compare.analysis.statistics import HypothesisTest, welch_test, z_test
 
-__all__ = ["ValidationResult", "validate_scene", "validation_setup", "default_validation_scenes",
-           "validate_files", "phong_only_problems", "check_against", "format_table", "FAULTS", "ALPHA",
-           "MODES", "independent_seed", "resolved_variance", "shared_test"]
+__all__ = [
+    "ValidationResult",
+    "validate_scene",
+    "validation_setup",
+    "default_validation_scenes",
+    "validate_files",
+    "phong_only_problems",
+    "check_against",
+    "format_table",
+    "FAULTS",
+    "ALPHA",
+    "MODES",
+    "independent_seed",
+    "resolved_variance",
+    "shared_test",
+]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
 ALPHA = 0.01
@@ -94,8 +107,9 @@ class ValidationResult:
     @property
     def passed(self) -> bool:
         """Every test passed and tested something (0 of 0 tests is no evidence)."""
-        return bool(self.tests) and all(t.passed and t.n_tests + t.n_exact > 0
-                                        for t in self.tests.values())
+        return bool(self.tests) and all(
+            t.passed and t.n_tests + t.n_exact > 0 for t in self.tests.values()
+        )
 
     @property
     def verdict(self) -> str:
@@ -107,20 +121,40 @@ class ValidationResult:
         """One table row per test (one row saying so when nothing could be tested)."""
         if not self.tests:
             model = self.model + (f" [{self.fault}]" if self.fault else "")
-            return [{"scene": self.scene, "model": model, "mode": "-",
-                     "reference": f"R0 matched, {self.materials}", "spp": self.spp, "pixels": 0,
-                     "tests": 0, "max_abs_stat": 0.0, "rejected": 0.0,
-                     "verdict": "FAIL (nothing tested)"}]
+            return [
+                {
+                    "scene": self.scene,
+                    "model": model,
+                    "mode": "-",
+                    "reference": f"R0 matched, {self.materials}",
+                    "spp": self.spp,
+                    "pixels": 0,
+                    "tests": 0,
+                    "max_abs_stat": 0.0,
+                    "rejected": 0.0,
+                    "verdict": "FAIL (nothing tested)",
+                }
+            ]
         out = []
         for mode, t in self.tests.items():
             tested = t.n_tests + t.n_exact
             model = self.model + (f" [{self.fault}]" if self.fault else "")
-            out.append({"scene": self.scene, "model": model, "mode": mode,
-                        "reference": f"R0 matched, {self.materials}", "spp": self.spp,
-                        "pixels": t.n_pixels, "tests": tested,
-                        "max_abs_stat": t.max_abs_statistic, "rejected": t.fraction_rejected,
-                        "verdict": "pass" if t.passed and tested else
-                        ("FAIL" if tested else "FAIL (nothing tested)")})
+            out.append(
+                {
+                    "scene": self.scene,
+                    "model": model,
+                    "mode": mode,
+                    "reference": f"R0 matched, {self.materials}",
+                    "spp": self.spp,
+                    "pixels": t.n_pixels,
+                    "tests": tested,
+                    "max_abs_stat": t.max_abs_statistic,
+                    "rejected": t.fraction_rejected,
+                    "verdict": "pass"
+                    if t.passed and tested
+                    else ("FAIL" if tested else "FAIL (nothing tested)"),
+                }
+            )
         return out
 
 
@@ -133,12 +167,16 @@ def phong_only_problems(scene: Scene) -> list[str]:
     out = []
     for i, light in enumerate(scene.lights):
         if getattr(light, "attenuation", None) is not None:
-            out.append(f"lights[{i}].attenuation: found {list(light.attenuation)}, expected none "
-                       "for validate (distance attenuation is the Phong renderer's only; R0 keeps "
-                       "the inverse square)")
+            out.append(
+                f"lights[{i}].attenuation: found {list(light.attenuation)}, expected none "
+                "for validate (distance attenuation is the Phong renderer's only; R0 keeps "
+                "the inverse square)"
+            )
         if getattr(light, "falloff", "mitsuba") != "mitsuba":
-            out.append(f"lights[{i}].falloff: found {light.falloff!r}, expected 'mitsuba' for "
-                       "validate (R0 renders Mitsuba's spot profile)")
+            out.append(
+                f"lights[{i}].falloff: found {light.falloff!r}, expected 'mitsuba' for "
+                "validate (R0 renders Mitsuba's spot profile)"
+            )
     return out
 
 
@@ -154,11 +192,19 @@ def validation_setup(scene: Scene) -> tuple[str, str]:
     return ("normalized", "phong") if specular else ("phong", "diffuse")
 
 
-def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = None,
-                   alpha: float = ALPHA, phong_options: PhongOptions | None = None,
-                   materials: str | None = None, fault: str | None = None,
-                   cache: Cache | None = None, progress: bool = False,
-                   modes=MODES) -> ValidationResult:
+def validate_scene(
+    scene: Scene,
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    alpha: float = ALPHA,
+    phong_options: PhongOptions | None = None,
+    materials: str | None = None,
+    fault: str | None = None,
+    cache: Cache | None = None,
+    progress: bool = False,
+    modes=MODES,
+) -> ValidationResult:
     """Render ``scene`` both ways and run the tests of ``modes``.
 
     ``phong_options`` overrides the Phong side; by default shadows ``hard``,
@@ -173,16 +219,26 @@ def validate_scene(scene: Scene, *, spp: int | None = None, seed: int | None = N
     seed = int(scene.render.seed if seed is None else seed)
     model, default_materials = validation_setup(scene)
     materials = materials or default_materials
-    options = phong_options or PhongOptions(model=model, shadows="hard", area_lights="center",
-                                            ambient="off")
-    reference, _ = render_matched(scene, materials=materials, spp=spp, seed=seed, cache=cache,
-                                  progress=progress)
+    options = phong_options or PhongOptions(
+        model=model, shadows="hard", area_lights="center", ambient="off"
+    )
+    reference, _ = render_matched(
+        scene, materials=materials, spp=spp, seed=seed, cache=cache, progress=progress
+    )
     tests = check_against(scene, reference, options, alpha=alpha, fault=fault, modes=modes)
     return ValidationResult(scene.name, options.model, materials, spp, tests, fault)
 
 
-def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: float = ALPHA,
-                  fault: str | None = None, modes=MODES, compiled=None) -> dict:
+def check_against(
+    scene: Scene,
+    reference,
+    options: PhongOptions,
+    *,
+    alpha: float = ALPHA,
+    fault: str | None = None,
+    modes=MODES,
+    compiled=None,
+) -> dict:
     """{mode: HypothesisTest} of Phong renders against the matched reference R0
     ({} when no pixel is left to test: :data:`NOTHING_TO_TEST`).
 
@@ -195,28 +251,42 @@ def check_against(scene: Scene, reference, options: PhongOptions, *, alpha: floa
     if unknown:
         raise ValueError(f"unknown validation mode(s) {unknown}; expected some of {MODES}")
     spp, seed = reference.spp, reference.seed
-    shading = fault_model(fault)   # the reference is rendered with the true model
+    shading = fault_model(fault)  # the reference is rendered with the true model
 
     def phong(own_seed):
-        return render_phong_pass(scene, {"phong": options}, spp=spp, seed=own_seed,
-                                 masks=("emitter",), shading=shading, compiled=compiled)
+        return render_phong_pass(
+            scene,
+            {"phong": options},
+            spp=spp,
+            seed=own_seed,
+            masks=("emitter",),
+            shading=shading,
+            compiled=compiled,
+        )
 
     # The shared pass traces R0's camera samples: its emitter mask is R0's too.
     shared = phong(seed)
     mask = shared.masks["emitter"] == 0.0
     if not mask.any():
-        return {}                     # every pixel sees an emitter: NOTHING_TO_TEST
+        return {}  # every pixel sees an emitter: NOTHING_TO_TEST
     out = {}
     if "shared" in modes:
         out["shared"] = shared_test(reference, shared.renders["phong"], mask=mask, alpha=alpha)
     if "independent" in modes:
         own = phong(independent_seed(seed))
-        both = mask & (own.masks["emitter"] == 0.0)     # no emitter in either sample set
+        both = mask & (own.masks["emitter"] == 0.0)  # no emitter in either sample set
         render = own.renders["phong"]
         out["independent"] = welch_test(
-            reference.m1_xyz, resolved_variance(reference), render.m1_xyz,
-            resolved_variance(render), spp_reference=spp, spp_test=spp, mask=both, alpha=alpha,
-            max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
+            reference.m1_xyz,
+            resolved_variance(reference),
+            render.m1_xyz,
+            resolved_variance(render),
+            spp_reference=spp,
+            spp_test=spp,
+            mask=both,
+            alpha=alpha,
+            max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
+        )
     return {mode: out[mode] for mode in modes}
 
 
@@ -224,8 +294,9 @@ def shared_test(reference, render, *, mask=None, alpha: float = ALPHA) -> Hypoth
     """The ``shared`` test: a per-pixel z-test of ``render`` (a Phong render
     on ``reference``'s camera samples) against R0 ``reference``, in XYZ with
     the reference's variance of the mean; ``mask`` (H, W) the pixels tested."""
-    return z_test(reference.m1_xyz, reference.variance_of_mean_xyz(), render.m1_xyz, mask=mask,
-                  alpha=alpha)
+    return z_test(
+        reference.m1_xyz, reference.variance_of_mean_xyz(), render.m1_xyz, mask=mask, alpha=alpha
+    )
 
 
 def resolved_variance(render) -> np.ndarray:
@@ -261,12 +332,16 @@ def validate_files(paths, *, options=None, **kw) -> list[ValidationResult]:
 
 def format_table(results) -> str:
     """The `lighting-compare validate` table, one row per scene and test."""
-    head = f"{'scene':<22} {'model':<20} {'test':<12} {'reference':<22} {'spp':>5} {'pixels':>7} " \
-           f"{'max |z|,|t|':>11} {'rejected':>9}  verdict"
+    head = (
+        f"{'scene':<22} {'model':<20} {'test':<12} {'reference':<22} {'spp':>5} {'pixels':>7} "
+        f"{'max |z|,|t|':>11} {'rejected':>9}  verdict"
+    )
     lines = [head, "-" * len(head)]
     for r in results:
         for row in r.rows():
-            lines.append(f"{row['scene']:<22} {row['model']:<20} {row['mode']:<12} "
-                         f"{row['reference']:<22} {row['spp']:>5} {row['pixels']:>7} "
-                         f"{row['max_abs_stat']:>11.2f} {row['rejected']:>9.2%}  {row['verdict']}")
+            lines.append(
+                f"{row['scene']:<22} {row['model']:<20} {row['mode']:<12} "
+                f"{row['reference']:<22} {row['spp']:>5} {row['pixels']:>7} "
+                f"{row['max_abs_stat']:>11.2f} {row['rejected']:>9.2%}  {row['verdict']}"
+            )
     return "\n".join(lines)

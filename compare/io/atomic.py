@@ -20,8 +20,17 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["atomic_path", "atomic_paths", "atomic_write_text", "atomic_write_bytes", "TEMP_PATTERN",
-           "temp_path", "stage_dir", "swap_in", "trash_name"]
+__all__ = [
+    "atomic_path",
+    "atomic_paths",
+    "atomic_write_text",
+    "atomic_write_bytes",
+    "TEMP_PATTERN",
+    "temp_path",
+    "stage_dir",
+    "swap_in",
+    "trash_name",
+]
 
 #: The name of a temporary file made by :func:`temp_path` (group 1: the target's stem).
 TEMP_PATTERN = re.compile(r"^\.(.+)\.tmp-[0-9a-f]{8}(\.[^.]*)?$")

@@ -15,7 +15,7 @@ __all__ = ["to_display", "exposure_scale"]
 
 def exposure_scale(exposure: float) -> float:
     """Linear factor of an exposure given in stops (EV): ``2 ** exposure``."""
-    return float(2.0 ** exposure)
+    return float(2.0**exposure)
 
 
 def to_display(radiance, *, exposure: float = 0.0):

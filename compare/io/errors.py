@@ -56,10 +56,18 @@ def check_readable(path: Path, kind: str | None) -> int:
         magic = MAGIC[kind]
         if not head.startswith(magic):
             other = next((k for k, m in MAGIC.items() if k != kind and head.startswith(m)), None)
-            what = f"it is an {other} file" if other == "OpenEXR" else \
-                f"it is a {other} file" if other else f"starts with {head[:len(magic)]!r}"
-            raise ImageIOError(path, f"not a{'n' if kind[0] in 'AEIOU' else ''} {kind} file ({what}; "
-                                     f"a {kind} file starts with {magic!r})")
+            what = (
+                f"it is an {other} file"
+                if other == "OpenEXR"
+                else f"it is a {other} file"
+                if other
+                else f"starts with {head[: len(magic)]!r}"
+            )
+            raise ImageIOError(
+                path,
+                f"not a{'n' if kind[0] in 'AEIOU' else ''} {kind} file ({what}; "
+                f"a {kind} file starts with {magic!r})",
+            )
     return size
 
 
@@ -78,5 +86,7 @@ def check_rgb_image(path, image):
     ImageIOError naming ``path`` (the file it was to be written to)."""
     image = np.asarray(image)
     if image.ndim != 3 or image.shape[2] != 3 or image.shape[0] < 1 or image.shape[1] < 1:
-        raise ImageIOError(path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1")
+        raise ImageIOError(
+            path, f"image has shape {image.shape}; expected (H, W, 3) with H, W >= 1"
+        )
     return image

@@ -72,8 +72,8 @@ MOMENT_M2_LAYER = "m2_nested"
 
 METADATA_PREFIX = "lc."
 _LAYOUT_ATTR = "lc_layers"
-_DIGEST_ATTR = "lc_digest"        # channels + layout + metadata (this version)
-_CHECKSUM_ATTR = "lc_sha256"      # channels only (files of earlier versions)
+_DIGEST_ATTR = "lc_digest"  # channels + layout + metadata (this version)
+_CHECKSUM_ATTR = "lc_sha256"  # channels only (files of earlier versions)
 _DIGEST_VERSION = b"lc_digest 1\0"
 _RGB = ("R", "G", "B")
 _MAX_ATTR_NAME = 255  # OpenEXR's limit on attribute names (bytes)
@@ -174,7 +174,9 @@ def _plain(path, key: str, value):
     if isinstance(value, dict):
         for k in value:
             if not isinstance(k, str):
-                raise ImageIOError(path, f"metadata {key!r}: dict key {k!r} is not a str (JSON keys are)")
+                raise ImageIOError(
+                    path, f"metadata {key!r}: dict key {k!r} is not a str (JSON keys are)"
+                )
         return {k: _plain(path, key, v) for k, v in value.items()}
     raise ImageIOError(
         path,
@@ -190,7 +192,9 @@ def _layer_channels(path, image_shape, layers: Mapping) -> tuple[dict, dict]:
     layout: dict = {}
     for name, spec in layers.items():
         if not isinstance(name, str) or not name or "" in name.split("."):
-            raise ImageIOError(path, f"layer name {name!r} must be a non-empty string without empty '.' parts")
+            raise ImageIOError(
+                path, f"layer name {name!r} must be a non-empty string without empty '.' parts"
+            )
         if isinstance(spec, tuple):
             if len(spec) != 2:
                 raise ImageIOError(path, f"layer {name!r}: give an array or (array, channel names)")
@@ -199,24 +203,38 @@ def _layer_channels(path, image_shape, layers: Mapping) -> tuple[dict, dict]:
             array, names = np.asarray(spec), None
         if array.ndim == 2:
             if names:
-                raise ImageIOError(path, f"layer {name!r} is (H, W): it is one channel named {name!r}, without channel names")
+                raise ImageIOError(
+                    path,
+                    f"layer {name!r} is (H, W): it is one channel named {name!r}, without channel names",
+                )
             planes = {name: array}
             names = ()
         elif array.ndim == 3:
             count = array.shape[2]
             names = _default_channel_names(count) if names is None else names
             if count < 1 or len(names) != count:
-                raise ImageIOError(path, f"layer {name!r} has {count} channels but {len(names)} channel names {names!r}")
+                raise ImageIOError(
+                    path,
+                    f"layer {name!r} has {count} channels but {len(names)} channel names {names!r}",
+                )
             for c in names:
                 if not isinstance(c, str) or not c or "." in c:
-                    raise ImageIOError(path, f"layer {name!r}: channel name {c!r} must be a non-empty str without '.'")
+                    raise ImageIOError(
+                        path,
+                        f"layer {name!r}: channel name {c!r} must be a non-empty str without '.'",
+                    )
             if len(set(names)) != len(names):
                 raise ImageIOError(path, f"layer {name!r}: channel names {names!r} repeat")
             planes = {f"{name}.{c}": array[:, :, i] for i, c in enumerate(names)}
         else:
-            raise ImageIOError(path, f"layer {name!r} has shape {array.shape}; expected (H, W) or (H, W, C)")
+            raise ImageIOError(
+                path, f"layer {name!r} has shape {array.shape}; expected (H, W) or (H, W, C)"
+            )
         if array.shape[:2] != (height, width):
-            raise ImageIOError(path, f"layer {name!r} is {array.shape[0]} x {array.shape[1]}, the image {height} x {width}")
+            raise ImageIOError(
+                path,
+                f"layer {name!r} is {array.shape[0]} x {array.shape[1]}, the image {height} x {width}",
+            )
         for full, plane in planes.items():
             if full in _RGB or full in channels:
                 raise ImageIOError(path, f"layer {name!r}: channel {full!r} is already taken")
@@ -237,9 +255,13 @@ def _checksum(channels: Mapping[str, np.ndarray]) -> str:
 
 def _digested_attributes(header: Mapping) -> list[tuple[str, str]]:
     """The header attributes that :func:`read_exr` reads back: layout and ``lc.<key>`` strings."""
-    return sorted((k, v) for k, v in header.items()
-                  if isinstance(k, str) and isinstance(v, str)
-                  and (k.startswith(METADATA_PREFIX) or k == _LAYOUT_ATTR))
+    return sorted(
+        (k, v)
+        for k, v in header.items()
+        if isinstance(k, str)
+        and isinstance(v, str)
+        and (k.startswith(METADATA_PREFIX) or k == _LAYOUT_ATTR)
+    )
 
 
 def _digest(channels: Mapping[str, np.ndarray], header: Mapping) -> str:
@@ -267,8 +289,9 @@ def save_encoded(encoded: tuple[dict, dict], tmp: Path, target: Path) -> None:
     save_as(lambda path: _save_exr(header, channels, path), tmp, target)
 
 
-def encode_exr(path, image, *, layers: Mapping | None = None,
-               metadata: Mapping | None = None) -> tuple[dict, dict]:
+def encode_exr(
+    path, image, *, layers: Mapping | None = None, metadata: Mapping | None = None
+) -> tuple[dict, dict]:
     """Check and encode what :func:`write_exr` writes: (header, channels).
 
     Raises ImageIOError (naming ``path``) for what :func:`write_exr` refuses;
@@ -291,7 +314,9 @@ def encode_exr(path, image, *, layers: Mapping | None = None,
     return header, channels
 
 
-def write_exr(path, image, *, layers: Mapping | None = None, metadata: Mapping | None = None) -> Path:
+def write_exr(
+    path, image, *, layers: Mapping | None = None, metadata: Mapping | None = None
+) -> Path:
     """Write radiance, layers and metadata to an OpenEXR file, atomically.
 
     Parameters
@@ -366,9 +391,11 @@ def _decode_metadata(path: Path, header: Mapping) -> dict:
     for key, value in header.items():
         if isinstance(key, str) and key.startswith(METADATA_PREFIX) and isinstance(value, str):
             try:
-                metadata[key[len(METADATA_PREFIX):]] = json.loads(value)
+                metadata[key[len(METADATA_PREFIX) :]] = json.loads(value)
             except json.JSONDecodeError as e:
-                raise ImageIOError(path, f"metadata attribute {key!r} is not valid JSON: {e}") from e
+                raise ImageIOError(
+                    path, f"metadata attribute {key!r} is not valid JSON: {e}"
+                ) from e
     return metadata
 
 
@@ -384,7 +411,9 @@ def read_exr_metadata(path) -> dict:
         with _warnings_to_stderr(), OpenEXR.File(str(path), header_only=True) as f:
             headers = [dict(part.header) for part in f.parts]
     except Exception as e:  # OpenEXR raises bare RuntimeError / ValueError
-        raise ImageIOError(path, f"OpenEXR cannot read its header (truncated or corrupt?): {e}") from e
+        raise ImageIOError(
+            path, f"OpenEXR cannot read its header (truncated or corrupt?): {e}"
+        ) from e
     if len(headers) != 1:
         raise ImageIOError(path, f"{len(headers)} parts; one part expected")
     return _decode_metadata(path, headers[0])
@@ -434,7 +463,9 @@ def read_exr(path) -> ExrImage:
     if n_parts == 0:
         # What OpenEXR 3.5 does with a file cut short inside the pixel data:
         # it prints a warning (sent to stderr above) and returns a File without parts.
-        raise ImageIOError(path, f"pixel data cannot be read: file truncated or corrupt ({size} bytes)")
+        raise ImageIOError(
+            path, f"pixel data cannot be read: file truncated or corrupt ({size} bytes)"
+        )
     if n_parts > 1:
         raise ImageIOError(path, f"multi-part EXR ({n_parts} parts); one part expected")
     declared = [c.name for c in header.get("channels", [])]
@@ -444,17 +475,25 @@ def read_exr(path) -> ExrImage:
             raise ImageIOError(path, f"channel {c.name!r} is subsampled; not supported")
         pixels = found.get(c.name)
         if pixels is None or pixels.shape != (height, width):
-            raise ImageIOError(path, f"channel {c.name!r} cannot be read: file truncated or corrupt ({size} bytes)")
+            raise ImageIOError(
+                path, f"channel {c.name!r} cannot be read: file truncated or corrupt ({size} bytes)"
+            )
         planes[c.name] = pixels
     verified = None
     if isinstance(header.get(_DIGEST_ATTR), str):
         if _digest(planes, header) != header[_DIGEST_ATTR]:
-            raise ImageIOError(path, "pixels, layers or metadata do not match the checksum stored "
-                                     "when it was written (file corrupt)")
+            raise ImageIOError(
+                path,
+                "pixels, layers or metadata do not match the checksum stored "
+                "when it was written (file corrupt)",
+            )
         verified = "all"
     elif isinstance(header.get(_CHECKSUM_ATTR), str):
         if _checksum(planes) != header[_CHECKSUM_ATTR]:
-            raise ImageIOError(path, "pixel data do not match the checksum stored when it was written (file corrupt)")
+            raise ImageIOError(
+                path,
+                "pixel data do not match the checksum stored when it was written (file corrupt)",
+            )
         verified = "pixels"
     missing = [c for c in _RGB if c not in planes]
     if missing:
@@ -466,7 +505,9 @@ def read_exr(path) -> ExrImage:
 
     layout_json = header.get(_LAYOUT_ATTR)
     try:
-        layout = json.loads(layout_json) if isinstance(layout_json, str) else _group_layers(declared)
+        layout = (
+            json.loads(layout_json) if isinstance(layout_json, str) else _group_layers(declared)
+        )
     except json.JSONDecodeError as e:
         raise ImageIOError(path, f"attribute {_LAYOUT_ATTR!r} is not valid JSON: {e}") from e
     layers, layer_channels = {}, {}
@@ -479,5 +520,11 @@ def read_exr(path) -> ExrImage:
         layer_channels[name] = tuple(names)
 
     metadata = _decode_metadata(path, header)
-    return ExrImage(image=image, layers=layers, layer_channels=layer_channels, metadata=metadata,
-                    channels=declared, verified=verified)
+    return ExrImage(
+        image=image,
+        layers=layers,
+        layer_channels=layer_channels,
+        metadata=metadata,
+        channels=declared,
+        verified=verified,
+    )

@@ -23,8 +23,16 @@ from compare.io import exr as _exr
 from compare.io import png as _png
 from compare.io.atomic import atomic_path, atomic_paths, atomic_write_text
 from compare.io.errors import ImageIOError
-from compare.io.exr import (MOMENT_M1_LAYER, MOMENT_M2_LAYER, XYZ, ExrImage, moment_layers,
-                            read_exr, read_exr_metadata, write_exr)
+from compare.io.exr import (
+    MOMENT_M1_LAYER,
+    MOMENT_M2_LAYER,
+    XYZ,
+    ExrImage,
+    moment_layers,
+    read_exr,
+    read_exr_metadata,
+    write_exr,
+)
 from compare.io.png import read_mask, read_png, write_png
 
 __all__ = [
@@ -47,9 +55,15 @@ __all__ = [
 ]
 
 
-def write_exr_and_png(exr_path, image, *, layers: Mapping | None = None,
-                      metadata: Mapping | None = None, png_path=None,
-                      exposure: float = 0.0) -> tuple[Path, Path]:
+def write_exr_and_png(
+    exr_path,
+    image,
+    *,
+    layers: Mapping | None = None,
+    metadata: Mapping | None = None,
+    png_path=None,
+    exposure: float = 0.0,
+) -> tuple[Path, Path]:
     """Write an EXR (as :func:`write_exr`) and its display PNG (as
     :func:`write_png`, of the same image) as one pair.
 
@@ -70,6 +84,7 @@ def write_exr_and_png(exr_path, image, *, layers: Mapping | None = None,
             _exr.save_encoded(encoded_exr, tmp_exr, exr_path)
             _png.save_encoded(encoded_png, tmp_png, png_path)
     except OSError as e:  # creating the temporaries, or renaming them
-        raise ImageIOError(exr_path, f"cannot be written (with {png_path.name}): "
-                                     f"{e.strerror or e}") from e
+        raise ImageIOError(
+            exr_path, f"cannot be written (with {png_path.name}): {e.strerror or e}"
+        ) from e
     return exr_path, png_path

@@ -33,8 +33,10 @@ class FolderBusyError(RuntimeError):
         if self.holder.get("pid"):
             who = f"another lighting-compare {self.holder.get('purpose', 'run')} (pid {self.holder['pid']}"
             who += f", since {self.holder['since']})" if self.holder.get("since") else ")"
-        super().__init__(f"{self.folder} is being written by {who}; wait for it to finish, "
-                         f"or give this {purpose} another output folder")
+        super().__init__(
+            f"{self.folder} is being written by {who}; wait for it to finish, "
+            f"or give this {purpose} another output folder"
+        )
 
 
 class FolderLock:
@@ -89,8 +91,11 @@ class FolderLock:
             if not same:
                 os.close(fd)
                 continue
-            info = {"pid": os.getpid(), "purpose": self.purpose,
-                    "since": datetime.now(timezone.utc).astimezone().strftime("%Y-%m-%d %H:%M:%S %Z")}
+            info = {
+                "pid": os.getpid(),
+                "purpose": self.purpose,
+                "since": datetime.now(timezone.utc).astimezone().strftime("%Y-%m-%d %H:%M:%S %Z"),
+            }
             os.ftruncate(fd, 0)
             os.write(fd, json.dumps(info).encode())
             self._fd = fd

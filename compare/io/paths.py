@@ -101,8 +101,11 @@ def check_writable_folder(folder, *, what: str = "") -> Path:
     problem = _folder_problem(folder)
     if problem is not None:
         culprit, reason = problem
-        raise OutputPathError(folder, reason if culprit == folder
-                              else f"cannot be created: {culprit} {reason}", what=what)
+        raise OutputPathError(
+            folder,
+            reason if culprit == folder else f"cannot be created: {culprit} {reason}",
+            what=what,
+        )
     return folder
 
 

@@ -135,7 +135,9 @@ def read_png(path) -> np.ndarray:
     except ImageIOError:
         raise
     except Exception as e:
-        raise ImageIOError(path, f"PNG cannot be decoded (truncated or corrupt?): {_pillow_reason(e)}") from e
+        raise ImageIOError(
+            path, f"PNG cannot be decoded (truncated or corrupt?): {_pillow_reason(e)}"
+        ) from e
 
 
 def read_mask(path, *, shape: tuple[int, int] | None = None) -> np.ndarray:
@@ -164,5 +166,7 @@ def read_mask(path, *, shape: tuple[int, int] | None = None) -> np.ndarray:
         colour_channels = 1 if pixels.shape[2] in (1, 2) else 3
         mask = (pixels[:, :, :colour_channels] != 0).any(axis=-1)
     if shape is not None and mask.shape != tuple(shape):
-        raise ImageIOError(path, f"mask is {mask.shape[0]} x {mask.shape[1]}, expected {shape[0]} x {shape[1]}")
+        raise ImageIOError(
+            path, f"mask is {mask.shape[0]} x {mask.shape[1]}, expected {shape[0]} x {shape[1]}"
+        )
     return mask

@@ -24,13 +24,34 @@ executor; the results are the same, bit for bit.
 from __future__ import annotations
 
 import compare.report.notebook  # noqa: F401 - registers the results' notebook display
-from compare.pipeline.executors import (ClusterUnavailable, DaskExecutor, Outcome,
-                                        SerialExecutor, TaskFailed, open_executor)
+from compare.pipeline.executors import (
+    ClusterUnavailable,
+    DaskExecutor,
+    Outcome,
+    SerialExecutor,
+    TaskFailed,
+    open_executor,
+)
 from compare.pipeline.report import build_report
 from compare.pipeline.run import Plan, compare_scenes, plan_scenes, run_tasks
 from compare.pipeline.sweep import run_sweep
 from compare.pipeline.tasks import SceneTask, TaskResult, run_task, scene_task
 
-__all__ = ["plan_scenes", "Plan", "run_tasks", "compare_scenes", "run_sweep", "build_report",
-           "SceneTask", "TaskResult", "scene_task", "run_task", "Outcome", "SerialExecutor",
-           "DaskExecutor", "open_executor", "TaskFailed", "ClusterUnavailable"]
+__all__ = [
+    "plan_scenes",
+    "Plan",
+    "run_tasks",
+    "compare_scenes",
+    "run_sweep",
+    "build_report",
+    "SceneTask",
+    "TaskResult",
+    "scene_task",
+    "run_task",
+    "Outcome",
+    "SerialExecutor",
+    "DaskExecutor",
+    "open_executor",
+    "TaskFailed",
+    "ClusterUnavailable",
+]

@@ -53,9 +53,20 @@ from tqdm import tqdm
 
 from compare.analysis.budget import COMPARISON_PROCESS_BYTES, available_bytes
 
-__all__ = ["Outcome", "SerialExecutor", "DaskExecutor", "open_executor", "ClusterUnavailable",
-           "TaskFailed", "probe_scheduler", "connect_timeout", "max_local_workers",
-           "check_worker_count", "CONNECT_TIMEOUT", "CONNECT_TIMEOUT_ENV"]
+__all__ = [
+    "Outcome",
+    "SerialExecutor",
+    "DaskExecutor",
+    "open_executor",
+    "ClusterUnavailable",
+    "TaskFailed",
+    "probe_scheduler",
+    "connect_timeout",
+    "max_local_workers",
+    "check_worker_count",
+    "CONNECT_TIMEOUT",
+    "CONNECT_TIMEOUT_ENV",
+]
 
 
 class ClusterUnavailable(RuntimeError):
@@ -88,14 +99,24 @@ class Outcome:
 # Executors
 # ----------------------------------------------------------------------------
 
+
 class SerialExecutor:
     """Each task in this process, in order (the default)."""
 
     dashboard = None
     in_process = True
 
-    def map(self, fn, items: list[dict], labels: list[str], *, log=None, on_result=None,
-            order=None, prepare=None) -> list[Outcome]:
+    def map(
+        self,
+        fn,
+        items: list[dict],
+        labels: list[str],
+        *,
+        log=None,
+        on_result=None,
+        order=None,
+        prepare=None,
+    ) -> list[Outcome]:
         """See the module doc; ``order`` is ignored here (the tasks run in
         input order). A task's Exception is its Outcome's ``error``; anything
         else (KeyboardInterrupt) stops the loop."""
@@ -132,8 +153,10 @@ class _WorkerWatch:
         while not self._stop.wait(self.period):
             now = set(self._workers())
             for gone in sorted(self._known - now):
-                self.log(f"cluster: worker {gone} left while tasks were running (killed or out of "
-                         "memory); the scheduler runs its tasks again on another worker")
+                self.log(
+                    f"cluster: worker {gone} left while tasks were running (killed or out of "
+                    "memory); the scheduler runs its tasks again on another worker"
+                )
             self._known = now | self._known if not (self._known - now) else now
 
     def __enter__(self):
@@ -155,8 +178,17 @@ class DaskExecutor:
         self.progress = progress
         self.dashboard = getattr(client, "dashboard_link", None)
 
-    def map(self, fn, items: list[dict], labels: list[str], *, log=None, on_result=None,
-            order=None, prepare=None) -> list[Outcome]:
+    def map(
+        self,
+        fn,
+        items: list[dict],
+        labels: list[str],
+        *,
+        log=None,
+        on_result=None,
+        order=None,
+        prepare=None,
+    ) -> list[Outcome]:
         """Submit every task in ``order`` (see the module doc); the results
         keep the input order."""
         from distributed import as_completed  # noqa: PLC0415 - distributed is an optional extra, never loaded on the serial road
@@ -164,10 +196,15 @@ class DaskExecutor:
         log = log or (lambda msg: None)
         watch = _WorkerWatch(self.client, log).__enter__()
         order = list(order) if order is not None else list(range(len(items)))
-        submitted = {i: self.client.submit(fn, **(prepare(i, items[i]) if prepare else items[i]),
-                                           key=f"{labels[i]}-{i}-{os.getpid()}-{time.time_ns()}",
-                                           pure=False)
-                     for i in order}
+        submitted = {
+            i: self.client.submit(
+                fn,
+                **(prepare(i, items[i]) if prepare else items[i]),
+                key=f"{labels[i]}-{i}-{os.getpid()}-{time.time_ns()}",
+                pure=False,
+            )
+            for i in order
+        }
         futures = [submitted[i] for i in range(len(items))]
         index = {f.key: i for i, f in enumerate(futures)}
         outcomes: list[Outcome | None] = [None] * len(futures)
@@ -189,13 +226,16 @@ class DaskExecutor:
                 elapsed = time.perf_counter() - start
                 eta = elapsed / done * (len(futures) - done)
                 if bar is not None:
-                    bar.set_postfix_str(f"in flight: {', '.join(left[:3])}"
-                                        + ("..." if len(left) > 3 else ""))
+                    bar.set_postfix_str(
+                        f"in flight: {', '.join(left[:3])}" + ("..." if len(left) > 3 else "")
+                    )
                     bar.update(1)
-                log(f"cluster: {labels[i]} {'done' if outcomes[i].ok else 'failed'} "
-                    f"({done}/{len(futures)}; about {eta:.0f} s left)")
+                log(
+                    f"cluster: {labels[i]} {'done' if outcomes[i].ok else 'failed'} "
+                    f"({done}/{len(futures)}; about {eta:.0f} s left)"
+                )
         except BaseException:
-            self.client.cancel(futures)                   # Ctrl-C: the cluster stops this work
+            self.client.cancel(futures)  # Ctrl-C: the cluster stops this work
             raise
         finally:
             if bar is not None:
@@ -234,8 +274,9 @@ def connect_timeout() -> float:
     except ValueError:
         value = float("nan")
     if not (value > 0 and value < float("inf")):
-        raise ClusterUnavailable(f"{CONNECT_TIMEOUT_ENV}: found {text!r}, expected a number of "
-                                 "seconds > 0")
+        raise ClusterUnavailable(
+            f"{CONNECT_TIMEOUT_ENV}: found {text!r}, expected a number of seconds > 0"
+        )
     return value
 
 
@@ -253,11 +294,13 @@ def _host_port(address: str) -> tuple[str, int] | None:
     try:
         number = int(port)
     except ValueError:
-        raise ClusterUnavailable(f"--scheduler: found {address!r}, expected tcp://HOST:PORT "
-                                 "with a port number") from None
+        raise ClusterUnavailable(
+            f"--scheduler: found {address!r}, expected tcp://HOST:PORT with a port number"
+        ) from None
     if not 0 < number < 65536:
-        raise ClusterUnavailable(f"--scheduler: found port {number} in {address!r}, expected "
-                                 "1 to 65535")
+        raise ClusterUnavailable(
+            f"--scheduler: found port {number} in {address!r}, expected 1 to 65535"
+        )
     return host.strip("[]"), number
 
 
@@ -286,19 +329,25 @@ def probe_scheduler(address: str, *, timeout: float) -> None:
                     break
                 first += chunk
     except TimeoutError:
-        raise ClusterUnavailable(f"--scheduler: {address} did not answer within {timeout:g} s: "
-                                 f"not a Dask scheduler, or one too busy to answer {change}"
-                                 ) from None
+        raise ClusterUnavailable(
+            f"--scheduler: {address} did not answer within {timeout:g} s: "
+            f"not a Dask scheduler, or one too busy to answer {change}"
+        ) from None
     except OSError as exc:
-        raise ClusterUnavailable(f"--scheduler: no Dask scheduler answers at {address} "
-                                 f"({exc.strerror or exc})") from None
+        raise ClusterUnavailable(
+            f"--scheduler: no Dask scheduler answers at {address} ({exc.strerror or exc})"
+        ) from None
     if len(first) < 8:
-        raise ClusterUnavailable(f"--scheduler: {address} closed the connection without a Dask "
-                                 f"handshake (it sent {first!r}): not a Dask scheduler")
+        raise ClusterUnavailable(
+            f"--scheduler: {address} closed the connection without a Dask "
+            f"handshake (it sent {first!r}): not a Dask scheduler"
+        )
     (length,) = struct.unpack("<Q", first)
     if length == 0 or length > HANDSHAKE_MAX_BYTES:
-        raise ClusterUnavailable(f"--scheduler: {address} answers, but not in Dask's protocol "
-                                 f"(it sent {first!r}): not a Dask scheduler")
+        raise ClusterUnavailable(
+            f"--scheduler: {address} answers, but not in Dask's protocol "
+            f"(it sent {first!r}): not a Dask scheduler"
+        )
 
 
 def max_local_workers() -> tuple[int, str]:
@@ -309,9 +358,11 @@ def max_local_workers() -> tuple[int, str]:
     by_cores = WORKERS_PER_CORE * cores
     free = available_bytes()
     by_memory = max(1, int(free // WORKER_BYTES)) if free else by_cores
-    why = (f"{cores} core(s), at most {WORKERS_PER_CORE} workers each"
-           + (f"; {free / 2**30:.1f} GiB available, {WORKER_BYTES / 2**30:.1f} GiB per worker"
-              if free else ""))
+    why = f"{cores} core(s), at most {WORKERS_PER_CORE} workers each" + (
+        f"; {free / 2**30:.1f} GiB available, {WORKER_BYTES / 2**30:.1f} GiB per worker"
+        if free
+        else ""
+    )
     return min(by_cores, by_memory), why
 
 
@@ -319,13 +370,20 @@ def check_worker_count(workers: int) -> None:
     """ClusterUnavailable (exit 2) for more local workers than :func:`max_local_workers`."""
     most, why = max_local_workers()
     if workers > most:
-        raise ClusterUnavailable(f"--workers: found {workers}, expected at most {most} on this "
-                                 f"machine ({why})")
+        raise ClusterUnavailable(
+            f"--workers: found {workers}, expected at most {most} on this machine ({why})"
+        )
 
 
 @contextlib.contextmanager
-def open_executor(*, workers: int | None = None, scheduler: str | None = None,
-                  progress: bool = True, log=None, timeout: float | None = None):
+def open_executor(
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = True,
+    log=None,
+    timeout: float | None = None,
+):
     """The executor the flags ask for: ``SerialExecutor`` without either,
     a ``LocalCluster`` of ``workers`` processes (at most
     :func:`max_local_workers`), or the cluster at ``scheduler``, checked by
@@ -352,15 +410,20 @@ def open_executor(*, workers: int | None = None, scheduler: str | None = None,
         try:
             client = distributed.Client(scheduler, timeout=f"{wait}s")
         except (OSError, TimeoutError) as exc:
-            raise ClusterUnavailable(f"--scheduler: no Dask scheduler answers at {scheduler} "
-                                     f"({exc})") from None
+            raise ClusterUnavailable(
+                f"--scheduler: no Dask scheduler answers at {scheduler} ({exc})"
+            ) from None
         threads = None
     else:
         cores = os.cpu_count() or 1
         threads = max(1, cores // int(workers))
-        cluster = distributed.LocalCluster(n_workers=int(workers), threads_per_worker=1,
-                                           processes=True, dashboard_address=":0",
-                                           silence_logs=logging.ERROR)
+        cluster = distributed.LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",
+            silence_logs=logging.ERROR,
+        )
         client = distributed.Client(cluster)
     try:
         from compare.pipeline.worker import WorkerSetup  # noqa: PLC0415 - it imports distributed, an optional extra never loaded on the serial road

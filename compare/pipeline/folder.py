@@ -43,8 +43,14 @@ from compare.io.atomic import atomic_write_text, swap_in, trash_name
 from compare.io.lock import LOCK_NAME, FolderLock
 from compare.io.paths import OutputPathError, check_writable_folder
 
-__all__ = ["ReportFolder", "MANIFEST_NAME", "ForeignFileError", "TOP_FILES", "PAGE_FILES",
-           "PAGE_FOLDERS"]
+__all__ = [
+    "ReportFolder",
+    "MANIFEST_NAME",
+    "ForeignFileError",
+    "TOP_FILES",
+    "PAGE_FILES",
+    "PAGE_FOLDERS",
+]
 
 #: The manifest's file name, inside the report folder.
 MANIFEST_NAME = ".lighting-compare-report.json"
@@ -60,12 +66,14 @@ class ForeignFileError(OutputPathError):
     """A file the report must write exists and its manifest does not list it (exit 2)."""
 
     def __init__(self, path: Path, *, forceable: bool = True):
-        why = ("exists and was not written by a report into this folder (its manifest does not "
-               "list it); move it away, choose another --out, or pass --force to replace it"
-               if forceable else
-               "is in the way of what the report writes there (a file where it makes a folder "
-               "or a folder where it writes a file) and was not written by it; move it away or "
-               "choose another --out")
+        why = (
+            "exists and was not written by a report into this folder (its manifest does not "
+            "list it); move it away, choose another --out, or pass --force to replace it"
+            if forceable
+            else "is in the way of what the report writes there (a file where it makes a folder "
+            "or a folder where it writes a file) and was not written by it; move it away or "
+            "choose another --out"
+        )
         super().__init__(path, why)
 
 
@@ -89,8 +97,9 @@ def _relative_files(root: Path) -> list[str]:
 def _page_writes(rel: str) -> bool:
     """Whether a scene page writes the file at ``rel`` (relative to its folder)."""
     first = rel.split("/", 1)[0]
-    return (rel in PAGE_FILES or first in PAGE_FOLDERS
-            or (rel.startswith("source.") and "/" not in rel))
+    return (
+        rel in PAGE_FILES or first in PAGE_FOLDERS or (rel.startswith("source.") and "/" not in rel)
+    )
 
 
 class ReportFolder:
@@ -120,19 +129,34 @@ class ReportFolder:
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             files, pending = data["files"], data.get("pending", [])
-            if not (isinstance(files, list) and all(isinstance(f, str) for f in files)
-                    and isinstance(pending, list) and all(isinstance(f, str) for f in pending)):
+            if not (
+                isinstance(files, list)
+                and all(isinstance(f, str) for f in files)
+                and isinstance(pending, list)
+                and all(isinstance(f, str) for f in pending)
+            ):
                 raise ValueError("'files' and 'pending' must be lists of strings")
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise OutputPathError(path, f"is not a report manifest ({exc}); move it away or "
-                                  "choose another --out") from None
+            raise OutputPathError(
+                path, f"is not a report manifest ({exc}); move it away or choose another --out"
+            ) from None
         self.files = set(files)
         self.pending = list(pending)
 
     def _write_manifest(self) -> None:
-        atomic_write_text(self.manifest_path, json.dumps(
-            {"format": 1, "written_by": "lighting-compare report",
-             "files": sorted(self.files), "pending": self.pending}, indent=1) + "\n")
+        atomic_write_text(
+            self.manifest_path,
+            json.dumps(
+                {
+                    "format": 1,
+                    "written_by": "lighting-compare report",
+                    "files": sorted(self.files),
+                    "pending": self.pending,
+                },
+                indent=1,
+            )
+            + "\n",
+        )
 
     def _ours(self, rel: str) -> bool:
         return rel in self.files
@@ -220,7 +244,7 @@ class ReportFolder:
             if rel in written:
                 if not self.force:
                     raise ForeignFileError(old / rel)
-                continue                              # --force: the page's file replaces it
+                continue  # --force: the page's file replaces it
             target = new / rel
             target.parent.mkdir(parents=True, exist_ok=True)
             os.rename(old / rel, target)
@@ -231,7 +255,7 @@ class ReportFolder:
         self.swapping = True
         for tmp, target in sorted(self.staged, key=lambda t: str(t[1])):
             slug = target.name
-            page = {f"{slug}/{rel}" for rel in _relative_files(tmp)}   # before the carry-over
+            page = {f"{slug}/{rel}" for rel in _relative_files(tmp)}  # before the carry-over
             if target.exists() or target.is_symlink():
                 self._carry_over(target, tmp, slug)
             trash = trash_name(target)
@@ -261,16 +285,21 @@ class ReportFolder:
                     self.pending = [n for n in self.pending if n != tmp.name]
                 try:
                     if not (self.files or self.pending or self._had_manifest):
-                        self.manifest_path.unlink(missing_ok=True)   # a first run: leave nothing
+                        self.manifest_path.unlink(missing_ok=True)  # a first run: leave nothing
                     else:
                         self._write_manifest()
                 except OSError:
                     pass
-                what = (f"some scene folders were already replaced; {self.out / 'index.html'} is "
-                        "the old index" if self.swapping
-                        else f"nothing was replaced: the report in {self.out} is as it was")
-                self.log(f"report: stopped ({kind.__name__}{': ' + str(exc) if str(exc) else ''}); "
-                         f"{what}")
+                what = (
+                    f"some scene folders were already replaced; {self.out / 'index.html'} is "
+                    "the old index"
+                    if self.swapping
+                    else f"nothing was replaced: the report in {self.out} is as it was"
+                )
+                self.log(
+                    f"report: stopped ({kind.__name__}{': ' + str(exc) if str(exc) else ''}); "
+                    f"{what}"
+                )
         finally:
             self._lock.release()
         return False

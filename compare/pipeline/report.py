@@ -32,9 +32,19 @@ from compare.report.build import render_index, unique_slugs, write_scene_folder
 __all__ = ["build_report"]
 
 
-def build_report(scenes, *, out_dir="reports", quality="preview", cache=None, log=print,
-                 options=None, executor=None, shared_cache: bool = False,
-                 progress: bool = False, force: bool = False) -> Path:
+def build_report(
+    scenes,
+    *,
+    out_dir="reports",
+    quality="preview",
+    cache=None,
+    log=print,
+    options=None,
+    executor=None,
+    shared_cache: bool = False,
+    progress: bool = False,
+    force: bool = False,
+) -> Path:
     """Compare every scene and write the report; returns ``out_dir/index.html``.
 
     ``scenes``: scene files (TOML, Mitsuba XML, OBJ), all read and
@@ -71,8 +81,10 @@ def build_report(scenes, *, out_dir="reports", quality="preview", cache=None, lo
     tasks = plan.tasks
     labels = [t.label for t in tasks]
     slugs = unique_slugs(labels)
-    log(f"report: {len(tasks)} scene(s) as tasks"
-        + (f"; {len(plan.refused)} refused before any rendering" if plan.refused else ""))
+    log(
+        f"report: {len(tasks)} scene(s) as tasks"
+        + (f"; {len(plan.refused)} refused before any rendering" if plan.refused else "")
+    )
     results: dict = {}
     failures = list(plan.refused)
     with ReportFolder(Path(out_dir), log, force=force) as folder:
@@ -84,22 +96,31 @@ def build_report(scenes, *, out_dir="reports", quality="preview", cache=None, lo
                 return
             c = outcome.value
             try:
-                write_scene_folder(c, folder.stage(slugs[i]), index_href="../index.html",
-                                   log=log)
+                write_scene_folder(c, folder.stage(slugs[i]), index_href="../index.html", log=log)
             except Exception as exc:
                 name_the_scene(exc, c.scene, "writing its page")
                 raise
             results[i] = c
 
-        outcomes = run_tasks(tasks, executor=executor, cache=cache, shared_cache=shared_cache,
-                             log=log, progress=progress, on_result=write_page)
+        outcomes = run_tasks(
+            tasks,
+            executor=executor,
+            cache=cache,
+            shared_cache=shared_cache,
+            log=log,
+            progress=progress,
+            on_result=write_page,
+        )
         failures += [(o.label, o.error) for o in outcomes if not o.ok]
         done = sorted(results)
         folder.swap_all()
         folder.will_write(*TOP_FILES)
-        index = render_index([results[i] for i in done], folder.out,
-                             slugs=[slugs[i] for i in done],
-                             build_seconds=time.perf_counter() - t0)
+        index = render_index(
+            [results[i] for i in done],
+            folder.out,
+            slugs=[slugs[i] for i in done],
+            build_seconds=time.perf_counter() - t0,
+        )
     log(f"report: {len(done)} scene(s) in {time.perf_counter() - t0:.1f} s")
     if failures:
         raise TaskFailed(failures)

@@ -23,8 +23,14 @@ from compare.pipeline.tasks import SceneTask, TaskResult, run_task, scene_task
 from compare.render.cache import resolve_cache
 from compare.scene import SceneError, load_scene
 
-__all__ = ["Plan", "plan_scenes", "run_tasks", "compare_scenes", "name_the_scene",
-           "check_arguments"]
+__all__ = [
+    "Plan",
+    "plan_scenes",
+    "run_tasks",
+    "compare_scenes",
+    "name_the_scene",
+    "check_arguments",
+]
 
 
 def name_the_scene(exc: BaseException, scene, doing: str) -> None:
@@ -38,8 +44,12 @@ def name_the_scene(exc: BaseException, scene, doing: str) -> None:
     """
     where = f"scene {scene.name!r} ({scene.path or 'not from a file'}) failed while {doing}"
     exc.add_note(where)
-    if (type(exc).__str__ is BaseException.__str__ and exc.args
-            and isinstance(exc.args[0], str) and not exc.args[0].startswith("scene ")):
+    if (
+        type(exc).__str__ is BaseException.__str__
+        and exc.args
+        and isinstance(exc.args[0], str)
+        and not exc.args[0].startswith("scene ")
+    ):
         exc.args = (f"{where}: {exc.args[0]}",) + exc.args[1:]
 
 
@@ -59,8 +69,9 @@ class Plan:
 
     def warnings(self) -> list[str]:
         """``PATH: warning: TEXT`` for every scene's warnings (an import's approximations)."""
-        return [f"{t.scene.path or t.label}: warning: {w}" for t in self.tasks
-                for w in t.scene.warnings]
+        return [
+            f"{t.scene.path or t.label}: warning: {w}" for t in self.tasks for w in t.scene.warnings
+        ]
 
 
 def check_arguments(*, quality, cache=None, log=None) -> None:
@@ -78,7 +89,7 @@ def plan_scenes(paths, quality, *, options=None, refuse_alone: bool = True) -> P
     and make its task at ``quality``. ``refuse_alone``: a file that fails
     validation goes into :attr:`Plan.refused` (the report: the others still
     run); False: its SceneError is raised at once (``compare``: nothing runs)."""
-    quality = resolve_quality(quality)       # at the door: before any file is read
+    quality = resolve_quality(quality)  # at the door: before any file is read
     tasks, refused = [], []
     for path in paths:
         try:
@@ -92,8 +103,16 @@ def plan_scenes(paths, quality, *, options=None, refuse_alone: bool = True) -> P
     return Plan(tasks, refused)
 
 
-def run_tasks(tasks: list[SceneTask], *, executor=None, cache=None, shared_cache: bool = False,
-              log=None, progress: bool = False, on_result=None) -> list[Outcome]:
+def run_tasks(
+    tasks: list[SceneTask],
+    *,
+    executor=None,
+    cache=None,
+    shared_cache: bool = False,
+    log=None,
+    progress: bool = False,
+    on_result=None,
+) -> list[Outcome]:
     """Run ``tasks`` on ``executor`` (default :class:`SerialExecutor`) and
     return one Outcome per task, in input order, its ``value`` the task's
     comparison or row (:attr:`TaskResult.value`); a task that raised has its
@@ -127,13 +146,16 @@ def run_tasks(tasks: list[SceneTask], *, executor=None, cache=None, shared_cache
         task = tasks[i]
         if local:
             cam = task.scene.camera
-            say(f"[{i + 1}/{n}] {task.label}: {cam.width}x{cam.height}, {task.scene.render.spp} "
-                f"spp, quality {task.quality.name}; {time_left(sum(t.work for t in tasks[i:]))}")
+            say(
+                f"[{i + 1}/{n}] {task.label}: {cam.width}x{cam.height}, {task.scene.render.spp} "
+                f"spp, quality {task.quality.name}; {time_left(sum(t.work for t in tasks[i:]))}"
+            )
             started[i] = time.perf_counter()
         if shared is not None:
             return kwargs
-        found = {key: render for key in task.cache_keys()
-                 if (render := cache.load(key)) is not None}
+        found = {
+            key: render for key in task.cache_keys() if (render := cache.load(key)) is not None
+        }
         return {**kwargs, "cached": found}
 
     def finished(i: int, outcome: Outcome) -> None:
@@ -149,26 +171,49 @@ def run_tasks(tasks: list[SceneTask], *, executor=None, cache=None, shared_cache
             done["work"] += tasks[i].work
             done["seconds"] += seconds
             done["count"] += 1
-            rest = sum(t.work for t in tasks[i + 1:])
+            rest = sum(t.work for t in tasks[i + 1 :])
             state = "done" if outcome.ok else "failed"
-            say(f"[{i + 1}/{n}] {tasks[i].label}: {state} in {seconds:.1f} s"
-                + (f"; {time_left(rest)}" if i + 1 < n else ""))
+            say(
+                f"[{i + 1}/{n}] {tasks[i].label}: {state} in {seconds:.1f} s"
+                + (f"; {time_left(rest)}" if i + 1 < n else "")
+            )
         if on_result is not None:
             on_result(i, outcome)
 
     def task_log(i: int):
         return lambda msg: say(f"[{i + 1}/{n}] {msg}")
 
-    items = [{"task": t, "shared_cache": shared,
-              "log": task_log(i) if local and log else None, "progress": progress and local}
-             for i, t in enumerate(tasks)]
+    items = [
+        {
+            "task": t,
+            "shared_cache": shared,
+            "log": task_log(i) if local and log else None,
+            "progress": progress and local,
+        }
+        for i, t in enumerate(tasks)
+    ]
     order = sorted(range(n), key=lambda i: -tasks[i].work)
-    return executor.map(run_task, items, [t.label for t in tasks], log=log, on_result=finished,
-                        order=order, prepare=prepare)
+    return executor.map(
+        run_task,
+        items,
+        [t.label for t in tasks],
+        log=log,
+        on_result=finished,
+        order=order,
+        prepare=prepare,
+    )
 
 
-def compare_scenes(scenes, *, quality="preview", cache=None, options=None, executor=None,
-                   shared_cache: bool = False, log=None) -> list:
+def compare_scenes(
+    scenes,
+    *,
+    quality="preview",
+    cache=None,
+    options=None,
+    executor=None,
+    shared_cache: bool = False,
+    log=None,
+) -> list:
     """The comparison of every scene, in their order (the ``compare``
     command). ``scenes``: scene file paths, read here (a bad file refuses
     the run before any work: SceneError), or a :class:`Plan` already made
@@ -176,10 +221,14 @@ def compare_scenes(scenes, *, quality="preview", cache=None, options=None, execu
     memory estimate too; ``quality`` and ``options`` are then the plan's).
     A comparison that fails makes :class:`TaskFailed` name it, once the
     others have finished."""
-    plan = scenes if isinstance(scenes, Plan) else plan_scenes(
-        [Path(p) for p in scenes], quality, options=options, refuse_alone=False)
-    outcomes = run_tasks(plan.tasks, executor=executor, cache=cache, shared_cache=shared_cache,
-                         log=log)
+    plan = (
+        scenes
+        if isinstance(scenes, Plan)
+        else plan_scenes([Path(p) for p in scenes], quality, options=options, refuse_alone=False)
+    )
+    outcomes = run_tasks(
+        plan.tasks, executor=executor, cache=cache, shared_cache=shared_cache, log=log
+    )
     failed = [(o.label, o.error) for o in outcomes if not o.ok]
     if failed:
         raise TaskFailed(failed)

@@ -5,8 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 from compare.analysis.quality import resolve_quality
-from compare.analysis.sweep import (SweepResult, spec_list, point_label, point_scene_at,
-                                    read_sweep_document, sweep_grid)
+from compare.analysis.sweep import (
+    SweepResult,
+    spec_list,
+    point_label,
+    point_scene_at,
+    read_sweep_document,
+    sweep_grid,
+)
 from compare.pipeline.executors import TaskFailed
 from compare.pipeline.run import check_arguments, run_tasks
 from compare.pipeline.tasks import scene_task
@@ -14,8 +20,17 @@ from compare.pipeline.tasks import scene_task
 __all__ = ["run_sweep"]
 
 
-def run_sweep(path, specs, *, quality="preview", cache=None, log=None, options=None,
-              executor=None, shared_cache: bool = False) -> SweepResult:
+def run_sweep(
+    path,
+    specs,
+    *,
+    quality="preview",
+    cache=None,
+    log=None,
+    options=None,
+    executor=None,
+    shared_cache: bool = False,
+) -> SweepResult:
     """Compare the scene file at ``path`` at every point of ``specs`` (one
     :class:`~compare.analysis.sweep.SweepSpec` or a sequence of one or two:
     a line or a grid, :func:`~compare.analysis.sweep.sweep_grid`).
@@ -30,24 +45,35 @@ def run_sweep(path, specs, *, quality="preview", cache=None, log=None, options=N
     point has finished. The rows are in grid order (the first field
     slowest); a one-field sweep's rows start with ``value``.
     """
-    check_arguments(quality=quality, cache=cache, log=log)    # at the door: before any file
+    check_arguments(quality=quality, cache=cache, log=log)  # at the door: before any file
     quality = resolve_quality(quality)
     specs = spec_list(specs)
     grid = sweep_grid(specs)
     path = Path(path)
     document = read_sweep_document(path, options)
     tasks = []
-    for assignments in grid:           # every point validated before any is rendered
+    for assignments in grid:  # every point validated before any is rendered
         scene = point_scene_at(document, path, assignments)
-        tasks.append(scene_task(scene, quality, label=f"{scene.name}: {point_label(assignments)}",
-                                assignments=assignments, keep="row"))
-    outcomes = run_tasks(tasks, executor=executor, cache=cache, shared_cache=shared_cache,
-                         log=log)
+        tasks.append(
+            scene_task(
+                scene,
+                quality,
+                label=f"{scene.name}: {point_label(assignments)}",
+                assignments=assignments,
+                keep="row",
+            )
+        )
+    outcomes = run_tasks(tasks, executor=executor, cache=cache, shared_cache=shared_cache, log=log)
     failed = [(o.label, o.error) for o in outcomes if not o.ok]
     if failed:
         raise TaskFailed(failed) from failed[0][1]
     rows = [o.value for o in outcomes]
     if len(specs) == 1:
         rows = [{"value": row[specs[0].field], **row} for row in rows]
-    return SweepResult(path.stem, specs[0].field, tuple(rows), tuple(s.field for s in specs),
-                       tuple(s.values for s in specs))
+    return SweepResult(
+        path.stem,
+        specs[0].field,
+        tuple(rows),
+        tuple(s.field for s in specs),
+        tuple(s.values for s in specs),
+    )

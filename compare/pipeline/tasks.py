@@ -67,9 +67,14 @@ class SceneTask:
         return list(ladder_keys(self.scene).values())
 
 
-def scene_task(scene: Scene, quality: str | Quality, *, label: str | None = None,
-               assignments: tuple[tuple[str, float], ...] = (),
-               keep: str = "comparison") -> SceneTask:
+def scene_task(
+    scene: Scene,
+    quality: str | Quality,
+    *,
+    label: str | None = None,
+    assignments: tuple[tuple[str, float], ...] = (),
+    keep: str = "comparison",
+) -> SceneTask:
     """The task of a validated ``scene`` at ``quality`` (a name or a value):
     the one place a scene is scaled for the pipeline."""
     q = resolve_quality(quality)
@@ -86,15 +91,21 @@ class TaskResult:
     recorded: dict[str, Any] = field(default_factory=dict)
 
 
-def run_task(*, task: SceneTask, cached: dict[str, Any] | None = None,
-             shared_cache: str | None = None, log: Callable[[str], None] | None = None,
-             progress: bool = False) -> TaskResult:
+def run_task(
+    *,
+    task: SceneTask,
+    cached: dict[str, Any] | None = None,
+    shared_cache: str | None = None,
+    log: Callable[[str], None] | None = None,
+    progress: bool = False,
+) -> TaskResult:
     """Run one task, in any process. ``cached``: {cache key: Render} the
     client found; ``shared_cache``: a cache folder this process reads and
     fills itself (then ``cached`` is unused and nothing is recorded).
     ``log`` / ``progress``: only where the task runs in the client's process."""
     cache: Cache | MemoryCache = Cache(shared_cache) if shared_cache else MemoryCache(cached)
-    comparison = compare_scaled_scene(task.scene, task.quality, cache=cache, progress=progress,
-                                      log=log)
+    comparison = compare_scaled_scene(
+        task.scene, task.quality, cache=cache, progress=progress, log=log
+    )
     value = comparison if task.keep == "comparison" else sweep_row(comparison, task.assignments)
     return TaskResult(value, getattr(cache, "recorded", {}))

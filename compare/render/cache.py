@@ -46,14 +46,31 @@ import sys
 from pathlib import Path
 
 from compare.io.atomic import TEMP_PATTERN
-from compare.io.images import (ImageIOError, MOMENT_M1_LAYER, MOMENT_M2_LAYER, read_exr,
-                               read_exr_metadata, write_exr)
+from compare.io.images import (
+    ImageIOError,
+    MOMENT_M1_LAYER,
+    MOMENT_M2_LAYER,
+    read_exr,
+    read_exr_metadata,
+    write_exr,
+)
 from compare.io.paths import OutputPathError, check_writable_folder
 from compare.provenance import versions
 from compare.render.passes import Render
 
-__all__ = ["MemoryCache", "Cache", "CacheError", "cache_key", "render_key", "default_cache_dir", "code_hash",
-           "code_files", "CACHE_ENV", "REFERENCE_FORMAT", "resolve_cache"]
+__all__ = [
+    "MemoryCache",
+    "Cache",
+    "CacheError",
+    "cache_key",
+    "render_key",
+    "default_cache_dir",
+    "code_hash",
+    "code_files",
+    "CACHE_ENV",
+    "REFERENCE_FORMAT",
+    "resolve_cache",
+]
 
 CACHE_ENV = "LIGHTING_COMPARE_CACHE"
 
@@ -112,9 +129,17 @@ def cache_key(fields: dict) -> str:
 def render_key(kind: str, scene, *, spp: int, seed: int, **fields) -> str:
     """The key of a render of ``scene``: its content hash, resolution, spp,
     seed, ``kind`` and whatever else ``fields`` name (modes, integrator)."""
-    return cache_key({"kind": kind, "scene": scene.source_hash or repr(scene),
-                      "width": scene.camera.width, "height": scene.camera.height,
-                      "spp": spp, "seed": seed, **fields})
+    return cache_key(
+        {
+            "kind": kind,
+            "scene": scene.source_hash or repr(scene),
+            "width": scene.camera.width,
+            "height": scene.camera.height,
+            "spp": spp,
+            "seed": seed,
+            **fields,
+        }
+    )
 
 
 def _one_line(text) -> str:
@@ -151,8 +176,11 @@ class Cache:
             elif self.folder.exists() and not self.folder.is_dir():
                 raise OutputPathError(self.folder, "is a file, not a folder")
         except OutputPathError as e:
-            raise CacheError(self.folder, f"{e.reason}; set ${CACHE_ENV} to a folder, or "
-                             "use --no-cache", what="cache folder") from None
+            raise CacheError(
+                self.folder,
+                f"{e.reason}; set ${CACHE_ENV} to a folder, or use --no-cache",
+                what="cache folder",
+            ) from None
         self._checked = self._checked or write
         return self
 
@@ -178,14 +206,23 @@ class Cache:
             if exr.verified != "all":
                 raise _NotUsable("it carries no checksum over its metadata (an older format)")
             if meta.get("cache_key") != key:
-                raise _NotUsable(f"it records the key {str(meta.get('cache_key'))[:12]}..., "
-                                 f"not {key[:12]}... (copied or renamed)")
+                raise _NotUsable(
+                    f"it records the key {str(meta.get('cache_key'))[:12]}..., "
+                    f"not {key[:12]}... (copied or renamed)"
+                )
             if meta.get("cache_format") != REFERENCE_FORMAT:
-                raise _NotUsable(f"format {meta.get('cache_format')!r}, expected {REFERENCE_FORMAT}")
+                raise _NotUsable(
+                    f"format {meta.get('cache_format')!r}, expected {REFERENCE_FORMAT}"
+                )
             render = Render(
-                image=exr.image, spp=int(meta["spp"]), seed=int(meta["seed"]),
-                seconds=float(meta["seconds"]), settings=dict(meta["settings"]),
-                m1_xyz=exr.layers.get(MOMENT_M1_LAYER), m2_xyz=exr.layers.get(MOMENT_M2_LAYER))
+                image=exr.image,
+                spp=int(meta["spp"]),
+                seed=int(meta["seed"]),
+                seconds=float(meta["seconds"]),
+                settings=dict(meta["settings"]),
+                m1_xyz=exr.layers.get(MOMENT_M1_LAYER),
+                m2_xyz=exr.layers.get(MOMENT_M2_LAYER),
+            )
         except _NotUsable as exc:
             self._discard(path, f"is not used: {exc}")
             return None
@@ -212,20 +249,31 @@ class Cache:
             return None
         path = self.path(key)
         meta = dict(extra or {})
-        meta.update({"spp": render.spp, "seed": render.seed, "seconds": render.seconds,
-                     "settings": render.settings, "cache_key": key,
-                     "cache_format": REFERENCE_FORMAT})
+        meta.update(
+            {
+                "spp": render.spp,
+                "seed": render.seed,
+                "seconds": render.seconds,
+                "settings": render.settings,
+                "cache_key": key,
+                "cache_format": REFERENCE_FORMAT,
+            }
+        )
         try:
             self.folder.mkdir(parents=True, exist_ok=True)
             write_exr(path, render.image, layers=render.layers(), metadata=meta)
         except OSError as exc:
-            print(f"cache: cannot store {path} ({_one_line(exc)}); continuing without it",
-                  file=sys.stderr)
+            print(
+                f"cache: cannot store {path} ({_one_line(exc)}); continuing without it",
+                file=sys.stderr,
+            )
             return None
         except ImageIOError as exc:
             if exc.reason.startswith("cannot be written"):
-                print(f"cache: cannot store {path} ({_one_line(exc.reason)}); continuing without it",
-                      file=sys.stderr)
+                print(
+                    f"cache: cannot store {path} ({_one_line(exc.reason)}); continuing without it",
+                    file=sys.stderr,
+                )
                 return None
             raise
         return path
@@ -236,8 +284,11 @@ class Cache:
             return []
         found = []
         for path in sorted(self.folder.iterdir()):
-            if not (path.suffix == ".exr" and _KEY.fullmatch(path.stem)) or path.is_symlink() \
-                    or not path.is_file():
+            if (
+                not (path.suffix == ".exr" and _KEY.fullmatch(path.stem))
+                or path.is_symlink()
+                or not path.is_file()
+            ):
                 continue
             try:
                 if read_exr_metadata(path).get("cache_key") == path.stem:
@@ -330,6 +381,8 @@ def resolve_cache(cache) -> "Cache | MemoryCache":
         return Cache()
     if isinstance(cache, (Cache, MemoryCache)):
         return cache
-    raise TypeError(f"cache: found {cache!r} ({type(cache).__name__}), expected a "
-                    "compare.render.cache.Cache (e.g. Cache(folder) or Cache(enabled=False)) "
-                    "or None for the project's cache folder")
+    raise TypeError(
+        f"cache: found {cache!r} ({type(cache).__name__}), expected a "
+        "compare.render.cache.Cache (e.g. Cache(folder) or Cache(enabled=False)) "
+        "or None for the project's cache folder"
+    )

@@ -63,9 +63,22 @@ from compare.scene.emitters import TRIANGLE_EMITTERS, center_lobes, center_point
 from compare.scene import Material, Scene, Shape
 from compare.scene.spectra import mitsuba_spectrum
 
-__all__ = ["ShapeRecord", "CompiledScene", "compile_scene", "physical_bsdf", "ggx_alpha",
-           "dielectric_bsdf", "SMOOTH_ALPHA", "own_shells", "kd_spec",
-           "MATERIAL_MODES", "AREA_LIGHT_MODES", "sphere_shells", "CENTER_SUFFIX", "spot_emitter"]
+__all__ = [
+    "ShapeRecord",
+    "CompiledScene",
+    "compile_scene",
+    "physical_bsdf",
+    "ggx_alpha",
+    "dielectric_bsdf",
+    "SMOOTH_ALPHA",
+    "own_shells",
+    "kd_spec",
+    "MATERIAL_MODES",
+    "AREA_LIGHT_MODES",
+    "sphere_shells",
+    "CENTER_SUFFIX",
+    "spot_emitter",
+]
 
 MATERIAL_MODES = ("phong", "diffuse", "physical", "dielectric")
 
@@ -147,9 +160,13 @@ def physical_bsdf(material: Material, *, spectral: bool = False) -> dict:
         return mitsuba_dict(material.physical)
     if max(material.ks) == 0.0:
         return {"type": "diffuse", "reflectance": kd_spec(material, spectral=spectral)}
-    return {"type": "roughplastic", "distribution": "ggx",
-            "alpha": ggx_alpha(material.shininess), "int_ior": 1.5,
-            "diffuse_reflectance": kd_spec(material, spectral=spectral)}
+    return {
+        "type": "roughplastic",
+        "distribution": "ggx",
+        "alpha": ggx_alpha(material.shininess),
+        "int_ior": 1.5,
+        "diffuse_reflectance": kd_spec(material, spectral=spectral),
+    }
 
 
 def kd_spec(material: Material, *, spectral: bool = False) -> dict:
@@ -189,22 +206,29 @@ def _bsdf(material: Material, mode: str, spectral: bool = False) -> dict:
     if mode in ("phong", "dielectric"):
         from compare.shading.bsdf import register  # noqa: PLC0415 - shading.bsdf loads Mitsuba at import (~0.3 s); every command's parser loads this module
 
-        inner = {"type": register(), "kd": kd_spec(material),
-                 "ks": _rgb_spec(material.conserving_ks),
-                 "shininess": float(material.shininess)}
+        inner = {
+            "type": register(),
+            "kd": kd_spec(material),
+            "ks": _rgb_spec(material.conserving_ks),
+            "shininess": float(material.shininess),
+        }
     elif mode == "diffuse":
         inner = {"type": "diffuse", "reflectance": kd_spec(material)}
     else:
         inner = physical_bsdf(material, spectral=spectral)
         if material.physical is not None and not material.twosided:
-            return inner                   # the user's own BSDF, exactly as they wrote it
+            return inner  # the user's own BSDF, exactly as they wrote it
     opaque = {"type": "twosided", "bsdf": inner}
     if not material.transparent:
         return opaque
     if mode in ("phong", "diffuse"):
         return {"type": "mask", "opacity": 1.0 - float(material.transmission), "bsdf": opaque}
-    return {"type": "blendbsdf", "weight": float(material.transmission),
-            "bsdf_0": opaque, "bsdf_1": dielectric_bsdf(material)}
+    return {
+        "type": "blendbsdf",
+        "weight": float(material.transmission),
+        "bsdf_0": opaque,
+        "bsdf_1": dielectric_bsdf(material),
+    }
 
 
 _BLACK = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
@@ -244,15 +268,22 @@ def _transform4f(mi, t):
 
     matrix = np.asarray(t.matrix, dtype=np.float64).reshape(4, 4)
     inverse_transpose = np.asarray(t.inverse_transpose, dtype=np.float64).reshape(4, 4)
-    return mi.ScalarTransform4f(dr.scalar.Matrix4f(matrix.astype(np.float32).tolist()),
-                                dr.scalar.Matrix4f(inverse_transpose.astype(np.float32).tolist()))
+    return mi.ScalarTransform4f(
+        dr.scalar.Matrix4f(matrix.astype(np.float32).tolist()),
+        dr.scalar.Matrix4f(inverse_transpose.astype(np.float32).tolist()),
+    )
 
 
 def _look_at(mi, *, origin, target, up):
     """``look_at`` in double precision, rounded once (as an XML ``<lookat>``)."""
-    return _transform4f(mi, mi.ScalarTransform4d().look_at(
-        origin=[float(x) for x in origin], target=[float(x) for x in target],
-        up=[float(x) for x in up]))
+    return _transform4f(
+        mi,
+        mi.ScalarTransform4d().look_at(
+            origin=[float(x) for x in origin],
+            target=[float(x) for x in target],
+            up=[float(x) for x in up],
+        ),
+    )
 
 
 def shape_transform(mi, shape: Shape):
@@ -273,8 +304,9 @@ def shape_transform(mi, shape: Shape):
             v = value if isinstance(value, (list, tuple)) else [value] * 3
             step = mi.ScalarTransform4d().scale([float(x) for x in v])
         elif op == "rotate":
-            step = mi.ScalarTransform4d().rotate(axis=[float(a) for a in value["axis"]],
-                                                 angle=float(value["angle"]))
+            step = mi.ScalarTransform4d().rotate(
+                axis=[float(a) for a in value["axis"]], angle=float(value["angle"])
+            )
         else:  # "matrix" (the schema allows no other)
             step = mi.ScalarTransform4d(np.asarray(value, dtype=np.float64).reshape(4, 4).tolist())
         t = step @ t
@@ -293,19 +325,31 @@ def _shape_dict(mi, shape: Shape, matrix=None, key: str = "") -> dict:
         # Mitsuba's sphere builds its transform from center and radius itself
         # (in float32): given them, it is the sphere an XML file makes.
         p = shape.params
-        return {"type": "sphere", "center": [float(c) for c in p["center"]],
-                "radius": float(p["radius"])}
+        return {
+            "type": "sphere",
+            "center": [float(c) for c in p["center"]],
+            "radius": float(p["radius"]),
+        }
     to_world = shape_transform(mi, shape) if own else mi.ScalarTransform4f(matrix.tolist())
     if shape.type == "mesh" and "arrays" in shape.params:
         return {"__mesh__": _array_mesh(mi, shape, matrix, key)}
     if shape.type == "mesh":
         kind = "obj" if shape.params["file"].lower().endswith(".obj") else "ply"
-        return {"type": kind, "filename": shape.params["file"], "to_world": to_world,
-                "face_normals": bool(shape.params.get("face_normals", False))}
+        return {
+            "type": kind,
+            "filename": shape.params["file"],
+            "to_world": to_world,
+            "face_normals": bool(shape.params.get("face_normals", False)),
+        }
     if shape.type == "cylinder":
         p = shape.params
-        return {"type": "cylinder", "to_world": to_world, "radius": float(p["radius"]),
-                "p0": [float(x) for x in p["p0"]], "p1": [float(x) for x in p["p1"]]}
+        return {
+            "type": "cylinder",
+            "to_world": to_world,
+            "radius": float(p["radius"]),
+            "p0": [float(x) for x in p["p0"]],
+            "p1": [float(x) for x in p["p1"]],
+        }
     return {"type": shape.type, "to_world": to_world}
 
 
@@ -320,9 +364,13 @@ def _array_mesh(mi, shape: Shape, matrix, key: str):
     if a.normals is not None and not shape.params.get("face_normals", False):
         normals = np.asarray(a.normals, dtype=np.float64) @ np.linalg.inv(matrix[:3, :3])
         normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-30)
-    return {"key": key, "positions": pos.astype(np.float32),
-            "indices": np.asarray(a.indices, dtype=np.uint32), "normals": normals,
-            "uvs": None if a.uvs is None else np.asarray(a.uvs, dtype=np.float32)}
+    return {
+        "key": key,
+        "positions": pos.astype(np.float32),
+        "indices": np.asarray(a.indices, dtype=np.uint32),
+        "normals": normals,
+        "uvs": None if a.uvs is None else np.asarray(a.uvs, dtype=np.float32),
+    }
 
 
 def _instantiate(mi, entry: dict):
@@ -336,9 +384,14 @@ def _instantiate(mi, entry: dict):
         props["bsdf"] = mi.load_dict(entry["bsdf"])
     if "emitter" in entry:
         props["emitter"] = mi.load_dict(entry["emitter"])
-    mesh = mi.Mesh(m["key"], len(m["positions"]), len(m["indices"]), props=props,
-                   has_vertex_normals=m["normals"] is not None,
-                   has_vertex_texcoords=m["uvs"] is not None)
+    mesh = mi.Mesh(
+        m["key"],
+        len(m["positions"]),
+        len(m["indices"]),
+        props=props,
+        has_vertex_normals=m["normals"] is not None,
+        has_vertex_texcoords=m["uvs"] is not None,
+    )
     params = mi.traverse(mesh)
     params["vertex_positions"] = mi.Float(m["positions"].ravel())
     params["faces"] = mi.UInt32(m["indices"].ravel())
@@ -358,14 +411,17 @@ def _center_proxy(mi, light, matrix) -> dict:
     cone sampling of spheres, and its own shell would hide it)."""
     geo = emitter_geometry(light.shape)
     if geo.kind == "sphere":
-        return {"type": "point", "position": [float(x) for x in geo.centroid],
-                "intensity": _rgb_spec([c * math.pi * geo.radius ** 2 for c in light.radiance])}
+        return {
+            "type": "point",
+            "position": [float(x) for x in geo.centroid],
+            "intensity": _rgb_spec([c * math.pi * geo.radius**2 for c in light.radiance]),
+        }
     k = CENTER_SHRINK
     shrink = np.eye(4)
     shrink[:3, :3] *= k
     shrink[:3, 3] = center_point(geo) - k * geo.centroid
     d = _shape_dict(mi, light.shape, shrink @ matrix)
-    d["emitter"] = {"type": "area", "radiance": _rgb_spec([c / k ** 2 for c in light.radiance])}
+    d["emitter"] = {"type": "area", "radiance": _rgb_spec([c / k**2 for c in light.radiance])}
     d["bsdf"] = _BLACK
     return d
 
@@ -380,14 +436,28 @@ def _lobe_proxies(mi, light) -> list:
     for position, normal, area in center_lobes(geo):
         side = CENTER_SHRINK * math.sqrt(area)
         up = [0.0, 1.0, 0.0] if abs(normal[1]) < 0.9 else [1.0, 0.0, 0.0]
-        frame = np.asarray(mi.ScalarTransform4f().look_at(
-            origin=[float(x) for x in position], target=[float(x) for x in position + normal],
-            up=up).matrix, dtype=np.float64)
+        frame = np.asarray(
+            mi.ScalarTransform4f()
+            .look_at(
+                origin=[float(x) for x in position],
+                target=[float(x) for x in position + normal],
+                up=up,
+            )
+            .matrix,
+            dtype=np.float64,
+        )
         matrix = frame @ np.diag([side / 2, side / 2, 1.0, 1.0])
-        out.append({"type": "rectangle", "to_world": mi.ScalarTransform4f(matrix.tolist()),
-                    "bsdf": _BLACK,
-                    "emitter": {"type": "area",
-                                "radiance": _rgb_spec([c / CENTER_SHRINK ** 2 for c in light.radiance])}})
+        out.append(
+            {
+                "type": "rectangle",
+                "to_world": mi.ScalarTransform4f(matrix.tolist()),
+                "bsdf": _BLACK,
+                "emitter": {
+                    "type": "area",
+                    "radiance": _rgb_spec([c / CENTER_SHRINK**2 for c in light.radiance]),
+                },
+            }
+        )
     return out
 
 
@@ -415,15 +485,19 @@ def spot_emitter(mi, light, spectral: bool = False) -> dict:
     pos = np.asarray(light.position, dtype=np.float64)
     axis = np.asarray(light.direction, dtype=np.float64)
     up = [0.0, 1.0, 0.0] if abs(axis[1]) < 0.9 else [1.0, 0.0, 0.0]
-    to_world = _look_at(mi, origin=pos.tolist(), target=(pos + axis).tolist(),
-                                              up=up)
-    return {"type": "spot", "to_world": to_world,
-            "intensity": colour_spec(light.intensity, light.spectrum, spectral),
-            "cutoff_angle": float(light.cutoff_angle), "beam_width": float(light.beam_width)}
+    to_world = _look_at(mi, origin=pos.tolist(), target=(pos + axis).tolist(), up=up)
+    return {
+        "type": "spot",
+        "to_world": to_world,
+        "intensity": colour_spec(light.intensity, light.spectrum, spectral),
+        "cutoff_angle": float(light.cutoff_angle),
+        "beam_width": float(light.beam_width),
+    }
 
 
-def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = "area",
-                  spectral: bool = False) -> CompiledScene:
+def compile_scene(
+    scene: Scene, *, materials: str = "phong", area_lights: str = "area", spectral: bool = False
+) -> CompiledScene:
     """Build the Mitsuba scene for ``scene`` (module docstring for the modes).
 
     The sensor is a perspective camera with the scene's film (box filter,
@@ -443,9 +517,14 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
             "fov_axis": cam.fov_axis,
             "to_world": _look_at(mi, origin=cam.origin, target=cam.target, up=cam.up),
             "sampler": {"type": "independent", "sample_count": scene.render.spp},
-            "film": {"type": "hdrfilm", "width": cam.width, "height": cam.height,
-                     "rfilter": {"type": "box"}, "pixel_format": "rgb",
-                     "component_format": "float32"},
+            "film": {
+                "type": "hdrfilm",
+                "width": cam.width,
+                "height": cam.height,
+                "rfilter": {"type": "box"},
+                "pixel_format": "rgb",
+                "component_format": "float32",
+            },
         },
     }
     meta = {}
@@ -459,20 +538,29 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     for i, light in enumerate(scene.lights):
         key = f"light_{i:03d}"
         if light.type == "point":
-            d[key] = {"type": "point", "position": list(light.position),
-                      "intensity": colour_spec(light.intensity, light.spectrum, spectral)}
+            d[key] = {
+                "type": "point",
+                "position": list(light.position),
+                "intensity": colour_spec(light.intensity, light.spectrum, spectral),
+            }
         elif light.type == "spot":
             d[key] = spot_emitter(mi, light, spectral)
         elif light.type == "directional":
-            d[key] = {"type": "directional", "direction": list(light.direction),
-                      "irradiance": colour_spec(light.irradiance, light.spectrum, spectral)}
+            d[key] = {
+                "type": "directional",
+                "direction": list(light.direction),
+                "irradiance": colour_spec(light.irradiance, light.spectrum, spectral),
+            }
         elif light.type == "area":
             matrix = _object_matrix(light.shape)
             if area_lights == "area":
                 d[key] = _shape_dict(mi, light.shape, key=key) | {
                     "bsdf": _BLACK,
-                    "emitter": {"type": "area",
-                                "radiance": colour_spec(light.radiance, light.spectrum, spectral)}}
+                    "emitter": {
+                        "type": "area",
+                        "radiance": colour_spec(light.radiance, light.spectrum, spectral),
+                    },
+                }
                 meta[key] = ("emitter", i, None, light.radiance)
             else:
                 d[key] = _shape_dict(mi, light.shape, key=key) | {"bsdf": _BLACK}
@@ -487,8 +575,10 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
                     meta[key + CENTER_SUFFIX] = ("proxy", i, None, light.radiance)
         elif light.type == "constant" and area_lights == "area":
             # R1-R3 see the environment; R0 (center) does not: the Phong side's ambient
-            d[key] = {"type": "constant",
-                      "radiance": colour_spec(light.radiance, light.spectrum, spectral)}
+            d[key] = {
+                "type": "constant",
+                "radiance": colour_spec(light.radiance, light.spectrum, spectral),
+            }
         # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
         # for the indirect light that the path tracer computes.
     d = {k: _instantiate(mi, v) if isinstance(v, dict) else v for k, v in d.items()}
@@ -500,8 +590,11 @@ def compile_scene(scene: Scene, *, materials: str = "phong", area_lights: str = 
     for position, shape in enumerate(mi_scene.shapes()):
         # Scalar variants have no shape pointers to gather with (and no Phong
         # renderer): number the records in load order there.
-        sid = (int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
-               if hasattr(mi, "ShapePtr") else position + 1)
+        sid = (
+            int(dr.reinterpret_array(mi.UInt32, mi.ShapePtr(shape))[0])
+            if hasattr(mi, "ShapePtr")
+            else position + 1
+        )
         role, index, material, radiance = meta[shape.id()]
         records[sid] = ShapeRecord(sid, shape.id(), role, index, material, radiance)
     return CompiledScene(scene, mi_scene, records, materials, area_lights)

@@ -48,5 +48,8 @@ def mitsuba_integrator(kind: str, scene) -> dict:
         if not transparent:
             return {"type": "direct"}
         return {"type": "volpath", "max_depth": 2, "rr_depth": RR_DEPTH}
-    return {"type": "volpath" if transparent or kind == "volpath" else "path",
-            "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+    return {
+        "type": "volpath" if transparent or kind == "volpath" else "path",
+        "max_depth": scene.render.max_depth,
+        "rr_depth": RR_DEPTH,
+    }

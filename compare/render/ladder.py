@@ -61,9 +61,23 @@ from compare.render.integrators import RR_DEPTH, has_transparency, mitsuba_integ
 from compare.render.passes import Render, moment_integrator, run_moment
 from compare.scene import Scene
 
-__all__ = ["RUNGS", "RUNG_NAMES", "Rung", "RungSpec", "rung_specs", "render_ladder", "RR_DEPTH",
-           "Ladder", "Compiles", "render_matched", "has_transparency", "has_spectra", "rung_key",
-           "ladder_keys"]
+__all__ = [
+    "RUNGS",
+    "RUNG_NAMES",
+    "Rung",
+    "RungSpec",
+    "rung_specs",
+    "render_ladder",
+    "RR_DEPTH",
+    "Ladder",
+    "Compiles",
+    "render_matched",
+    "has_transparency",
+    "has_spectra",
+    "rung_key",
+    "ladder_keys",
+]
+
 
 def _has_no_area_light(scene: Scene) -> bool:
     return not scene.lights_of("area")
@@ -79,8 +93,10 @@ def _sky(scene: Scene):
 
 def has_spectra(scene: Scene) -> bool:
     """Some colour of the scene file is a spectrum (a material's or a light's)."""
-    return bool(any(m.spectra for m in scene.materials.values())
-                or any(getattr(l, "spectrum", None) is not None for l in scene.lights))
+    return bool(
+        any(m.spectra for m in scene.materials.values())
+        or any(getattr(l, "spectrum", None) is not None for l in scene.lights)
+    )
 
 
 def _no_spectra(scene: Scene) -> bool:
@@ -131,17 +147,55 @@ class Rung:
 
 RUNGS = (
     Rung("R0", "R0 matched", "phong", "center", "matched", "the Phong renderer's lights"),
-    Rung("R1", "R1 area lights", "phong", "area", "direct", "soft shadows, light extent",
-         "R0", _has_no_area_light, "the scene has no area light"),
-    Rung("R2", "R2 global illumination", "phong", "area", "path", "indirect light, colour bleeding"),
-    Rung("R2T", "R2T physical transparency", "dielectric", "area", "path",
-         "refraction, Fresnel, caustics", "R2", _opaque, "the scene has no transparent material"),
-    Rung("R3", "R3 physical materials", "physical", "area", "path",
-         "Fresnel, microfacet shadowing", "R2T", _all_diffuse,
-         "every material is diffuse with no physical override, and the Phong BSDF with "
-         "ks = 0 is Lambertian"),
-    Rung("R4", "R4 spectral", "physical", "area", "path", "spectra instead of RGB triples",
-         "R3", _no_spectra, "the scene file gives no spectrum", spectral=True),
+    Rung(
+        "R1",
+        "R1 area lights",
+        "phong",
+        "area",
+        "direct",
+        "soft shadows, light extent",
+        "R0",
+        _has_no_area_light,
+        "the scene has no area light",
+    ),
+    Rung(
+        "R2", "R2 global illumination", "phong", "area", "path", "indirect light, colour bleeding"
+    ),
+    Rung(
+        "R2T",
+        "R2T physical transparency",
+        "dielectric",
+        "area",
+        "path",
+        "refraction, Fresnel, caustics",
+        "R2",
+        _opaque,
+        "the scene has no transparent material",
+    ),
+    Rung(
+        "R3",
+        "R3 physical materials",
+        "physical",
+        "area",
+        "path",
+        "Fresnel, microfacet shadowing",
+        "R2T",
+        _all_diffuse,
+        "every material is diffuse with no physical override, and the Phong BSDF with "
+        "ks = 0 is Lambertian",
+    ),
+    Rung(
+        "R4",
+        "R4 spectral",
+        "physical",
+        "area",
+        "path",
+        "spectra instead of RGB triples",
+        "R3",
+        _no_spectra,
+        "the scene file gives no spectrum",
+        spectral=True,
+    ),
 )
 RUNG_NAMES = tuple(r.name for r in RUNGS)
 
@@ -169,8 +223,10 @@ class RungSpec:
 
 def rung_specs(scene: Scene) -> list[RungSpec]:
     """The rungs for ``scene``, with ``same_as`` set where a rung repeats one below."""
-    return [RungSpec(r, r.repeats if r.repeats_when is not None and r.repeats_when(scene) else None)
-            for r in RUNGS]
+    return [
+        RungSpec(r, r.repeats if r.repeats_when is not None and r.repeats_when(scene) else None)
+        for r in RUNGS
+    ]
 
 
 class Compiles:
@@ -185,8 +241,9 @@ class Compiles:
     def get(self, materials: str, area_lights: str):
         key = (materials, area_lights)
         if key not in self._done:
-            self._done[key] = compile_scene(self.scene, materials=materials,
-                                            area_lights=area_lights)
+            self._done[key] = compile_scene(
+                self.scene, materials=materials, area_lights=area_lights
+            )
         return self._done[key]
 
     def spectral(self, rung: "Rung"):
@@ -202,8 +259,12 @@ class Compiles:
         key = ("spectral", rung.name, rung.materials, rung.area_lights)
         if key not in self._done:
             with backend.spectral() as mi:
-                compiled = compile_scene(self.scene, materials=rung.materials,
-                                         area_lights=rung.area_lights, spectral=True)
+                compiled = compile_scene(
+                    self.scene,
+                    materials=rung.materials,
+                    area_lights=rung.area_lights,
+                    spectral=True,
+                )
                 moment = moment_integrator(rung.integrator_dict(self.scene))
                 self._done[key] = (compiled, moment, mi.variant())
         return self._done[key]
@@ -224,13 +285,27 @@ class Ladder:
 
 def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Render:
     scene = compiles.scene
-    if rung.spectral:                  # its own compile, made in the spectral variant once
+    if rung.spectral:  # its own compile, made in the spectral variant once
         compiled, moment, variant = compiles.spectral(rung)
-        out = run_moment(compiled.mi_scene, moment, spp=spp, seed=seed, progress=progress,
-                         label=f"{scene.name} {rung.name}")
-        render = out.render({"renderer": "mitsuba", "rung": rung.name, "spectral_variant": variant,
-                             "integrator": rung.integrator_dict(scene), "materials": rung.materials,
-                             "area_lights": rung.area_lights, "gamut": "clipped at 0"})
+        out = run_moment(
+            compiled.mi_scene,
+            moment,
+            spp=spp,
+            seed=seed,
+            progress=progress,
+            label=f"{scene.name} {rung.name}",
+        )
+        render = out.render(
+            {
+                "renderer": "mitsuba",
+                "rung": rung.name,
+                "spectral_variant": variant,
+                "integrator": rung.integrator_dict(scene),
+                "materials": rung.materials,
+                "area_lights": rung.area_lights,
+                "gamut": "clipped at 0",
+            }
+        )
         # The film develops spectra to linear Rec.709; a colour outside its gamut
         # (a saturated cyan under a spiky light) comes out with a negative channel,
         # which no radiance image can hold: clipped at 0, as the RGB meaning of a
@@ -240,23 +315,46 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
     if rung.integrator == "matched":
         from compare.render.matched import MatchedDirectIntegrator  # noqa: PLC0415 - render.matched loads Mitsuba at import (~0.5 s); compare_scene must import without it
 
-        integrator = MatchedDirectIntegrator.create(shells=sphere_shells(scene),
-                                                    transparent=has_transparency(scene),
-                                                    owners=own_shells(scene), sky=_sky(scene))
+        integrator = MatchedDirectIntegrator.create(
+            shells=sphere_shells(scene),
+            transparent=has_transparency(scene),
+            owners=own_shells(scene),
+            sky=_sky(scene),
+        )
     else:
         integrator = rung.integrator_dict(scene)
-    out = run_moment(compiled.mi_scene, integrator, spp=spp, seed=seed, progress=progress,
-                     label=f"{scene.name} {rung.name}")
-    return out.render({"renderer": "mitsuba", "rung": rung.name,
-                       "integrator": rung.integrator_dict(scene), "materials": rung.materials,
-                       "area_lights": rung.area_lights})
+    out = run_moment(
+        compiled.mi_scene,
+        integrator,
+        spp=spp,
+        seed=seed,
+        progress=progress,
+        label=f"{scene.name} {rung.name}",
+    )
+    return out.render(
+        {
+            "renderer": "mitsuba",
+            "rung": rung.name,
+            "integrator": rung.integrator_dict(scene),
+            "materials": rung.materials,
+            "area_lights": rung.area_lights,
+        }
+    )
 
 
 def rung_key(rung: Rung, scene: Scene, *, spp: int, seed: int) -> str:
     """The cache key of ``rung`` rendered for ``scene`` at ``spp`` and ``seed``."""
-    return render_key("rung", scene, spp=spp, seed=seed, materials=rung.materials,
-                      area_lights=rung.area_lights, integrator=rung.integrator_dict(scene),
-                      matched=rung.integrator == "matched", spectral=rung.spectral)
+    return render_key(
+        "rung",
+        scene,
+        spp=spp,
+        seed=seed,
+        materials=rung.materials,
+        area_lights=rung.area_lights,
+        integrator=rung.integrator_dict(scene),
+        matched=rung.integrator == "matched",
+        spectral=rung.spectral,
+    )
 
 
 def ladder_keys(scene: Scene, *, spp: int | None = None, seed: int | None = None) -> dict:
@@ -265,8 +363,11 @@ def ladder_keys(scene: Scene, *, spp: int | None = None, seed: int | None = None
     in its cache before it sends the scene to a worker."""
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
-    return {s.name: rung_key(s.rung, scene, spp=spp, seed=seed)
-            for s in rung_specs(scene) if s.same_as is None}
+    return {
+        s.name: rung_key(s.rung, scene, spp=spp, seed=seed)
+        for s in rung_specs(scene)
+        if s.same_as is None
+    }
 
 
 def _cached_rung(rung: Rung, compiles: Compiles, *, spp, seed, cache, progress):
@@ -274,26 +375,48 @@ def _cached_rung(rung: Rung, compiles: Compiles, *, spp, seed, cache, progress):
     scene = compiles.scene
     key = rung_key(rung, scene, spp=spp, seed=seed)
     return cache.get_or_render(
-        key, lambda: _render_rung(rung, compiles, spp=spp, seed=seed, progress=progress),
-        extra={"scene": scene.name, "rung": rung.name})
+        key,
+        lambda: _render_rung(rung, compiles, spp=spp, seed=seed, progress=progress),
+        extra={"scene": scene.name, "rung": rung.name},
+    )
 
 
-def render_matched(scene: Scene, *, materials: str = "phong", spp: int | None = None,
-                   seed: int | None = None, cache: Cache | None = None, progress: bool = False,
-                   compiles: Compiles | None = None) -> tuple[Render, bool]:
+def render_matched(
+    scene: Scene,
+    *,
+    materials: str = "phong",
+    spp: int | None = None,
+    seed: int | None = None,
+    cache: Cache | None = None,
+    progress: bool = False,
+    compiles: Compiles | None = None,
+) -> tuple[Render, bool]:
     """(render, was_cached) of rung R0 with ``materials`` (``"phong"``: R0
     itself; ``"diffuse"``: Mitsuba's own Lambertian, to validate the classic
     model against an implementation independent of the project's)."""
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
-    return _cached_rung(replace(RUNGS[0], materials=materials), compiles or Compiles(scene),
-                        spp=spp, seed=seed, cache=cache or Cache(enabled=False),
-                        progress=progress)
+    return _cached_rung(
+        replace(RUNGS[0], materials=materials),
+        compiles or Compiles(scene),
+        spp=spp,
+        seed=seed,
+        cache=cache or Cache(enabled=False),
+        progress=progress,
+    )
 
 
-def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = None,
-                  cache: Cache | None = None, progress: bool = False,
-                  rungs=RUNG_NAMES, on_rung=None, compiles: Compiles | None = None) -> Ladder:
+def render_ladder(
+    scene: Scene,
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    cache: Cache | None = None,
+    progress: bool = False,
+    rungs=RUNG_NAMES,
+    on_rung=None,
+    compiles: Compiles | None = None,
+) -> Ladder:
     """Render (or read from ``cache``) the requested rungs of ``scene``.
 
     ``spp`` / ``seed`` default to the scene's; each rung gets the same seed,
@@ -314,8 +437,9 @@ def render_ladder(scene: Scene, *, spp: int | None = None, seed: int | None = No
             renders[spec.name] = renders[spec.same_as]
             cached[spec.name] = cached[spec.same_as]
             continue
-        render, was_cached = _cached_rung(spec.rung, compiles, spp=spp, seed=seed, cache=cache,
-                                          progress=progress)
+        render, was_cached = _cached_rung(
+            spec.rung, compiles, spp=spp, seed=seed, cache=cache, progress=progress
+        )
         renders[spec.name] = render
         cached[spec.name] = was_cached
         if on_rung is not None:

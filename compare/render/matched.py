@@ -70,8 +70,15 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         self._sky = None
 
     @classmethod
-    def create(cls, *, shells: dict | None = None, aovs=(), transparent: bool = False,
-               owners: dict | None = None, sky=None) -> "MatchedDirectIntegrator":
+    def create(
+        cls,
+        *,
+        shells: dict | None = None,
+        aovs=(),
+        transparent: bool = False,
+        owners: dict | None = None,
+        sky=None,
+    ) -> "MatchedDirectIntegrator":
         """``owners``: {emitter id: shape id} of proxies that their own (black)
         original shape must not shadow (:func:`compare.render.compile.own_shells`);
         ``sky``: the (r, g, b) radiance a ray that misses sees (the scene's
@@ -105,6 +112,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         the lanes (and the CPU's vector packets of them) that met an opaque
         surface stop at once; unrolled, every lane paid for every crossing
         (2.3x Mitsuba's ``direct`` on glass_sphere against 1.3x, measured)."""
+
         def cond(sampler, result, throughput, current, current_ray, depth):
             return (throughput > 0.0) & (depth < TRANSPARENCY_DEPTH)
 
@@ -112,17 +120,28 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             alive = throughput > 0.0
             current_ray = continue_ray(current, current_ray.d)
             current = scene.ray_intersect(current_ray, mi.RayFlags.All, False, alive)
-            result += dr.select(alive, throughput * self._direct(scene, sampler, current,
-                                                                  current_ray, alive), 0.0)
+            result += dr.select(
+                alive, throughput * self._direct(scene, sampler, current, current_ray, alive), 0.0
+            )
             alive &= current.is_valid()
             throughput = dr.select(alive, throughput * self._null(current, current_ray, alive), 0.0)
             return sampler, result, throughput, current, current_ray, depth + 1
 
-        start = (sampler, mi.Color3f(result), self._null(si, ray, valid), si, mi.Ray3f(ray),
-                 dr.zeros(mi.UInt32, dr.width(si.p)))
-        return dr.while_loop(state=start, cond=cond, body=body,
-                             labels=("sampler", "result", "throughput", "si", "ray", "depth"),
-                             label="lc_matched_direct transparency")[1]
+        start = (
+            sampler,
+            mi.Color3f(result),
+            self._null(si, ray, valid),
+            si,
+            mi.Ray3f(ray),
+            dr.zeros(mi.UInt32, dr.width(si.p)),
+        )
+        return dr.while_loop(
+            state=start,
+            cond=cond,
+            body=body,
+            labels=("sampler", "result", "throughput", "si", "ray", "depth"),
+            label="lc_matched_direct transparency",
+        )[1]
 
     @staticmethod
     def _shape_id(emitter) -> str:
@@ -150,13 +169,13 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         for emitter in scene.emitters():
             ds, weight = emitter.sample_direction(si, sampler.next_2d(valid), valid)
             lit = valid & (ds.pdf > 0.0)
-            shadow = si.spawn_ray_to(ds.p)               # maxt = |p - o| (1 - eps)
+            shadow = si.spawn_ray_to(ds.p)  # maxt = |p - o| (1 - eps)
             radius = self._shells.get(emitter.id())
             if radius is not None:
                 shadow.maxt = (dr.norm(ds.p - shadow.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
             f = bsdf.eval(ctx, si, si.to_local(ds.d), lit)
             owner = self._owners.get(self._shape_id(emitter))
-            if owner is not None:                        # not shadowed by its own mesh
+            if owner is not None:  # not shadowed by its own mesh
                 own = next(sh for sh in scene.shapes() if sh.id() == owner)
                 owner = dr.reinterpret_array(mi.UInt32, mi.ShapePtr(own))[0]
             if owner is not None and not self._transparent:
@@ -178,9 +197,13 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         before its maxt (0 after SHADOW_CROSSINGS of them); ``owner`` (a shape
         id) ends the ray where it meets that shape."""
         return transmittance(
-            scene, ray, active, lambda si, r, hit: si.bsdf(r).eval_null_transmission(si, hit)[0],
-            cap=SHADOW_CROSSINGS, owner=owner)
+            scene,
+            ray,
+            active,
+            lambda si, r, hit: si.bsdf(r).eval_null_transmission(si, hit)[0],
+            cap=SHADOW_CROSSINGS,
+            owner=owner,
+        )
 
     def to_string(self):
         return f"MatchedDirectIntegrator[shells = {self._shells}]"
-

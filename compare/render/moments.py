@@ -18,8 +18,9 @@ __all__ = ["variance_of_mean", "spp_array"]
 def spp_array(spp, hw, name="spp", minimum=1) -> np.ndarray:
     s = np.asarray(spp, dtype=np.float64)
     if s.ndim not in (0, 2) or (s.ndim == 2 and s.shape != tuple(hw)):
-        raise ValueError(f"{name} must be a scalar or an (H, W) = {tuple(hw)} array, "
-                         f"got shape {s.shape}")
+        raise ValueError(
+            f"{name} must be a scalar or an (H, W) = {tuple(hw)} array, got shape {s.shape}"
+        )
     if not np.all(np.isfinite(s)) or np.any(s < minimum):
         raise ValueError(f"{name} must be finite and >= {minimum}, got min {s.min()!r}")
     return np.broadcast_to(s, tuple(hw))[..., None]
@@ -38,14 +39,17 @@ def variance_of_mean(m1, m2, spp, *, ddof: int = 1) -> np.ndarray:
     a = np.asarray(m1, dtype=np.float64)
     b = np.asarray(m2, dtype=np.float64)
     if a.shape != b.shape or a.ndim != 3:
-        raise ValueError(f"m1 and m2 must be H x W x C arrays of one shape, got {a.shape} and {b.shape}")
+        raise ValueError(
+            f"m1 and m2 must be H x W x C arrays of one shape, got {a.shape} and {b.shape}"
+        )
     for arr, name in ((a, "m1"), (b, "m2")):
         if not np.isfinite(arr).all():
             bad = ~np.isfinite(arr).all(axis=-1)
             raise ValueError(f"{name} has non-finite values in {int(bad.sum())} pixel(s)")
     if (b < 0).any():
-        raise ValueError(f"m2 (mean of squares) is negative in "
-                         f"{int((b < 0).any(axis=-1).sum())} pixel(s)")
+        raise ValueError(
+            f"m2 (mean of squares) is negative in {int((b < 0).any(axis=-1).sum())} pixel(s)"
+        )
     if ddof not in (0, 1):
         raise ValueError(f"ddof must be 0 or 1, got {ddof!r}")
     s = spp_array(spp, a.shape[:2], minimum=ddof + 1)

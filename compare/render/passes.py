@@ -39,9 +39,18 @@ from compare.progress import progress as show_progress
 from compare.render.integrators import mitsuba_integrator
 from compare.render.moments import variance_of_mean
 
-__all__ = ["Render", "MomentOutput", "run_moment", "moment_integrator", "render_mitsuba",
-           "pass_plan", "PassPlan", "pass_seed",
-           "MAX_SAMPLES_PER_PASS", "XYZ"]
+__all__ = [
+    "Render",
+    "MomentOutput",
+    "run_moment",
+    "moment_integrator",
+    "render_mitsuba",
+    "pass_plan",
+    "PassPlan",
+    "pass_seed",
+    "MAX_SAMPLES_PER_PASS",
+    "XYZ",
+]
 
 #: Samples (pixels x spp) per pass; bounds the wavefront's memory (~100 B a sample).
 MAX_SAMPLES_PER_PASS = 1 << 22
@@ -141,7 +150,7 @@ class MomentOutput:
             raise KeyError(f"no channel(s) {missing} in this render (has {list(self.names)})")
         where = [index[n] for n in names]
         if where == list(range(where[0], where[0] + len(where))):
-            return self.data[..., where[0]:where[0] + len(where)]     # a view: no gather
+            return self.data[..., where[0] : where[0] + len(where)]  # a view: no gather
         return self.data[..., where]
 
     def aov(self, name: str) -> np.ndarray:
@@ -160,7 +169,8 @@ class MomentOutput:
             m1 = self.channels([f"nested.{prefix}.{c}" for c in XYZ])
             m2 = self.channels([f"m2_nested.{prefix}.{c}" for c in XYZ])
         settings = {**settings, "variant": backend.current().variant, "passes": self.passes}
-        def f32(x):                   # a view of the output when it is float32 already
+
+        def f32(x):  # a view of the output when it is float32 already
             return np.asarray(x, dtype=np.float32)
 
         return Render(f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2))
@@ -182,9 +192,16 @@ def _is_moment(integrator) -> bool:
     return callable(name) and name() == "MomentIntegrator"
 
 
-def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = False,
-               label: str = "render", max_samples_per_pass: int = MAX_SAMPLES_PER_PASS
-               ) -> MomentOutput:
+def run_moment(
+    mi_scene,
+    integrator,
+    *,
+    spp: int,
+    seed: int,
+    progress: bool = False,
+    label: str = "render",
+    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+) -> MomentOutput:
     """Render ``mi_scene`` with ``integrator`` (a Mitsuba integrator object or
     dict) nested in ``moment``, pass by pass (module docstring); a ``moment``
     integrator already made (:func:`moment_integrator`) is used as it is.
@@ -207,7 +224,7 @@ def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = Fa
             # wrapper around it, so Ctrl-C between passes arrives as KeyboardInterrupt.
             out = np.asarray(moment.render(mi_scene, 0, pass_seed(seed, index), n))
             if len(plan) == 1:
-                total = out                       # one pass: the film's float32 means as they are
+                total = out  # one pass: the film's float32 means as they are
             elif total is None:
                 total = (n / spp) * out.astype(np.float64)
             else:
@@ -216,9 +233,16 @@ def run_moment(mi_scene, integrator, *, spp: int, seed: int, progress: bool = Fa
     return MomentOutput(names, total, spp, seed, time.perf_counter() - start, len(plan))
 
 
-def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None = None,
-                   seed: int | None = None, progress: bool = False, label: str = "mitsuba",
-                   max_samples_per_pass: int = MAX_SAMPLES_PER_PASS) -> Render:
+def render_mitsuba(
+    compiled,
+    *,
+    integrator: dict | None = None,
+    spp: int | None = None,
+    seed: int | None = None,
+    progress: bool = False,
+    label: str = "mitsuba",
+    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+) -> Render:
     """Path-trace ``compiled`` (a :class:`~compare.render.compile.CompiledScene`).
 
     ``integrator``: a Mitsuba integrator dict (default ``path`` as rung R2
@@ -230,7 +254,20 @@ def render_mitsuba(compiled, *, integrator: dict | None = None, spp: int | None 
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
     nested = integrator or mitsuba_integrator("path", scene)
-    out = run_moment(compiled.mi_scene, nested, spp=spp, seed=seed, progress=progress,
-                     label=label, max_samples_per_pass=max_samples_per_pass)
-    return out.render({"renderer": "mitsuba", "integrator": to_jsonable(nested),
-                       "materials": compiled.materials, "area_lights": compiled.area_lights})
+    out = run_moment(
+        compiled.mi_scene,
+        nested,
+        spp=spp,
+        seed=seed,
+        progress=progress,
+        label=label,
+        max_samples_per_pass=max_samples_per_pass,
+    )
+    return out.render(
+        {
+            "renderer": "mitsuba",
+            "integrator": to_jsonable(nested),
+            "materials": compiled.materials,
+            "area_lights": compiled.area_lights,
+        }
+    )

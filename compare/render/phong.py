@@ -65,25 +65,56 @@ from compare.backend import require_vectorized
 from compare.registry import resolve
 from compare.render.compile import compile_scene
 from compare.render.passes import MAX_SAMPLES_PER_PASS, Render, run_moment
+
 # The names and light records shared with the integrator live one layer down
 # (compare.render.phong_options), so that the two modules do not import each other.
-from compare.render.phong_options import (AMBIENT_MODES, FLOAT32_MAX, MASKS, MODELS, SHADING_MODES,
-                                          SHADOW_CROSSINGS, SHADOWS, TRANSPARENCY_DEPTH,
-                                          TRANSPARENCY_MODES, TRANSPARENT_SHADOWS, UNROLL_LIMIT,
-                                          DirectionalSource, PointSource, Spot, area_sources,
-                                          scene_sources)
+from compare.render.phong_options import (
+    AMBIENT_MODES,
+    FLOAT32_MAX,
+    MASKS,
+    MODELS,
+    SHADING_MODES,
+    SHADOW_CROSSINGS,
+    SHADOWS,
+    TRANSPARENCY_DEPTH,
+    TRANSPARENCY_MODES,
+    TRANSPARENT_SHADOWS,
+    UNROLL_LIMIT,
+    DirectionalSource,
+    PointSource,
+    Spot,
+    area_sources,
+    scene_sources,
+)
 from compare.scene import Scene
 from compare.scene.emitters import parse_strategy
 from compare.shading.model import TRUE, ShadingModel
 
-__all__ = ["PhongOptions", "PointSource", "Spot", "DirectionalSource", "render_phong",
-           "render_phong_pass", "PhongPass", "MASKS", "MODELS", "SHADOWS", "SHADING_MODES",
-           "UNROLL_LIMIT", "TRANSPARENCY_MODES", "TRANSPARENT_SHADOWS", "TRANSPARENCY_DEPTH",
-           "SHADOW_CROSSINGS", "scene_sources", "area_sources"]
+__all__ = [
+    "PhongOptions",
+    "PointSource",
+    "Spot",
+    "DirectionalSource",
+    "render_phong",
+    "render_phong_pass",
+    "PhongPass",
+    "MASKS",
+    "MODELS",
+    "SHADOWS",
+    "SHADING_MODES",
+    "UNROLL_LIMIT",
+    "TRANSPARENCY_MODES",
+    "TRANSPARENT_SHADOWS",
+    "TRANSPARENCY_DEPTH",
+    "SHADOW_CROSSINGS",
+    "scene_sources",
+    "area_sources",
+]
 
 # ----------------------------------------------------------------------------
 # Options
 # ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class PhongOptions:
@@ -135,11 +166,19 @@ class PhongOptions:
     depth: int = TRANSPARENCY_DEPTH
 
     def __post_init__(self):
-        for name, choices in (("model", MODELS), ("shadows", SHADOWS), ("shading", SHADING_MODES),
-                              ("transparency", TRANSPARENCY_MODES),
-                              ("transparent_shadows", TRANSPARENT_SHADOWS)):
+        for name, choices in (
+            ("model", MODELS),
+            ("shadows", SHADOWS),
+            ("shading", SHADING_MODES),
+            ("transparency", TRANSPARENCY_MODES),
+            ("transparent_shadows", TRANSPARENT_SHADOWS),
+        ):
             resolve(choices, getattr(self, name), what=name)
-        if isinstance(self.depth, bool) or not isinstance(self.depth, int) or not 1 <= self.depth <= 64:
+        if (
+            isinstance(self.depth, bool)
+            or not isinstance(self.depth, int)
+            or not 1 <= self.depth <= 64
+        ):
             raise ValueError(f"depth must be an integer from 1 to 64, got {self.depth!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
         a = self.ambient
@@ -150,19 +189,29 @@ class PhongOptions:
             try:
                 values = tuple(float(x) for x in a)
             except (TypeError, ValueError):
-                raise ValueError(f"ambient must be 'scene', 'off' or an (r, g, b) tuple, "
-                                 f"got {a!r}") from None
+                raise ValueError(
+                    f"ambient must be 'scene', 'off' or an (r, g, b) tuple, got {a!r}"
+                ) from None
             if len(values) != 3 or not all(0.0 <= x <= FLOAT32_MAX for x in values):
-                raise ValueError(f"ambient Ia must be 3 values >= 0, finite in float32 "
-                                 f"(<= {FLOAT32_MAX:.4g}), got {a!r}")
+                raise ValueError(
+                    f"ambient Ia must be 3 values >= 0, finite in float32 "
+                    f"(<= {FLOAT32_MAX:.4g}), got {a!r}"
+                )
             object.__setattr__(self, "ambient", values)
 
     @classmethod
-    def from_strings(cls, *, model: str = "phong", shadows: str = "hard",
-                     area_lights: str = "center", ambient: str = "scene",
-                     shading: str = "phong", transparency: str = "alpha",
-                     transparent_shadows: str = "scaled",
-                     depth: int = TRANSPARENCY_DEPTH) -> "PhongOptions":
+    def from_strings(
+        cls,
+        *,
+        model: str = "phong",
+        shadows: str = "hard",
+        area_lights: str = "center",
+        ambient: str = "scene",
+        shading: str = "phong",
+        transparency: str = "alpha",
+        transparent_shadows: str = "scaled",
+        depth: int = TRANSPARENCY_DEPTH,
+    ) -> "PhongOptions":
         """Options from command-line strings; ``ambient`` is ``scene``, ``off``,
         one value (``"0.1"``: grey) or three (``"0.1,0.2,0.3"``).
         Raises ``ValueError`` naming the bad value."""
@@ -174,15 +223,26 @@ class PhongOptions:
             try:
                 numbers = [float(p) for p in parts]
             except ValueError:
-                raise ValueError(f"--ambient: found {ambient!r}, expected 'scene', 'off', a number "
-                                 "or three comma-separated numbers (r,g,b)") from None
+                raise ValueError(
+                    f"--ambient: found {ambient!r}, expected 'scene', 'off', a number "
+                    "or three comma-separated numbers (r,g,b)"
+                ) from None
             if len(numbers) not in (1, 3):
-                raise ValueError(f"--ambient: found {len(numbers)} numbers in {ambient!r}, "
-                                 "expected 1 or 3 (r,g,b)")
+                raise ValueError(
+                    f"--ambient: found {len(numbers)} numbers in {ambient!r}, "
+                    "expected 1 or 3 (r,g,b)"
+                )
             value = tuple(numbers * 3 if len(numbers) == 1 else numbers)
-        return cls(model=model, shadows=shadows, area_lights=area_lights, ambient=value,
-                   shading=shading.strip(), transparency=transparency.strip(),
-                   transparent_shadows=transparent_shadows.strip(), depth=depth)
+        return cls(
+            model=model,
+            shadows=shadows,
+            area_lights=area_lights,
+            ambient=value,
+            shading=shading.strip(),
+            transparency=transparency.strip(),
+            transparent_shadows=transparent_shadows.strip(),
+            depth=depth,
+        )
 
     def ambient_ia(self, scene: Scene) -> tuple:
         """The ambient Ia (r, g, b) these options give for ``scene``."""
@@ -193,15 +253,22 @@ class PhongOptions:
         return tuple(self.ambient)
 
     def as_dict(self) -> dict:
-        return {"model": self.model, "shadows": self.shadows, "area_lights": self.area_lights,
-                "ambient": self.ambient if isinstance(self.ambient, str) else list(self.ambient),
-                "shading_mode": self.shading, "transparency": self.transparency,
-                "transparent_shadows": self.transparent_shadows, "depth": self.depth}
+        return {
+            "model": self.model,
+            "shadows": self.shadows,
+            "area_lights": self.area_lights,
+            "ambient": self.ambient if isinstance(self.ambient, str) else list(self.ambient),
+            "shading_mode": self.shading,
+            "transparency": self.transparency,
+            "transparent_shadows": self.transparent_shadows,
+            "depth": self.depth,
+        }
 
 
 # ----------------------------------------------------------------------------
 # Running it
 # ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class PhongPass:
@@ -220,11 +287,20 @@ def _phong_compile(scene: Scene):
     return compile_scene(scene, materials="phong", area_lights="area")
 
 
-def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
-                      seed: int | None = None, masks=(), visibility_samples: int = 16,
-                      shading: ShadingModel = TRUE, compiled=None, progress: bool = False,
-                      label: str | None = None,
-                      max_samples_per_pass: int = MAX_SAMPLES_PER_PASS) -> PhongPass:
+def render_phong_pass(
+    scene: Scene,
+    variants: dict,
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    masks=(),
+    visibility_samples: int = 16,
+    shading: ShadingModel = TRUE,
+    compiled=None,
+    progress: bool = False,
+    label: str | None = None,
+    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+) -> PhongPass:
     """Render every variant of ``variants`` ({key: PhongOptions}) and the
     ``masks`` (names of :data:`MASKS`) of ``scene`` in one Mitsuba render.
 
@@ -243,8 +319,9 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
         raise ValueError("render_phong_pass needs at least one variant")
     for key, options in variants.items():
         if not isinstance(options, PhongOptions):
-            raise TypeError(f"variant {key!r}: options must be a PhongOptions, "
-                            f"got {type(options).__name__}")
+            raise TypeError(
+                f"variant {key!r}: options must be a PhongOptions, got {type(options).__name__}"
+            )
     unknown = [m for m in masks if m not in MASKS]
     if unknown:
         raise ValueError(f"unknown mask(s) {unknown}; expected some of {', '.join(MASKS)}")
@@ -254,21 +331,40 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
         raise ValueError(f"spp must be >= 1, got {spp}")
     compiled = compiled or _phong_compile(scene)
     if compiled.area_lights != "area":
-        raise ValueError("the Phong renderer needs a scene compiled with area_lights='area' "
-                         f"(emitter shapes present), got {compiled.area_lights!r}")
-    integrator = PhongIntegrator.for_scene(compiled, variants, masks=tuple(masks),
-                                           visibility_samples=visibility_samples, shading=shading)
-    out = run_moment(compiled.mi_scene, integrator, spp=spp, seed=seed, progress=progress,
-                     label=label or f"{scene.name} phong",
-                     max_samples_per_pass=max_samples_per_pass)
-    first = next(iter(variants))      # the integrator's own colour; the others are AOVs
+        raise ValueError(
+            "the Phong renderer needs a scene compiled with area_lights='area' "
+            f"(emitter shapes present), got {compiled.area_lights!r}"
+        )
+    integrator = PhongIntegrator.for_scene(
+        compiled,
+        variants,
+        masks=tuple(masks),
+        visibility_samples=visibility_samples,
+        shading=shading,
+    )
+    out = run_moment(
+        compiled.mi_scene,
+        integrator,
+        spp=spp,
+        seed=seed,
+        progress=progress,
+        label=label or f"{scene.name} phong",
+        max_samples_per_pass=max_samples_per_pass,
+    )
+    first = next(iter(variants))  # the integrator's own colour; the others are AOVs
     # A variant that renders like an earlier one in this scene reads that one's image.
-    renders = {key: out.render({"renderer": "phong", **options.as_dict(),
-                                "ambient_ia": list(options.ambient_ia(scene)),
-                                "shading": shading.name},
-                               prefix=None if integrator.source(key) == first
-                               else integrator.source(key))
-               for key, options in variants.items()}
+    renders = {
+        key: out.render(
+            {
+                "renderer": "phong",
+                **options.as_dict(),
+                "ambient_ia": list(options.ambient_ia(scene)),
+                "shading": shading.name,
+            },
+            prefix=None if integrator.source(key) == first else integrator.source(key),
+        )
+        for key, options in variants.items()
+    }
     found = {}
     for name in masks:
         values = out.channels([f"nested.{c}" for c in MASKS[name]])
@@ -282,10 +378,18 @@ def render_phong_pass(scene: Scene, variants: dict, *, spp: int | None = None,
     return PhongPass(renders, found, out.seconds)
 
 
-def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: int | None = None,
-                 seed: int | None = None, shading: ShadingModel = TRUE, progress: bool = False,
-                 compiled=None, max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
-                 pixel_centers: bool = False) -> Render:
+def render_phong(
+    scene: Scene,
+    options: PhongOptions = PhongOptions(),
+    *,
+    spp: int | None = None,
+    seed: int | None = None,
+    shading: ShadingModel = TRUE,
+    progress: bool = False,
+    compiled=None,
+    max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+    pixel_centers: bool = False,
+) -> Render:
     """Render ``scene`` with the Phong renderer (module docstring): one variant.
 
     ``spp`` / ``seed`` default to the scene's render settings.
@@ -296,9 +400,16 @@ def render_phong(scene: Scene, options: PhongOptions = PhongOptions(), *, spp: i
     """
     if pixel_centers:
         return _render_pixel_centers(scene, options, shading, compiled)
-    result = render_phong_pass(scene, {"phong": options}, spp=spp, seed=seed, shading=shading,
-                               compiled=compiled, progress=progress,
-                               max_samples_per_pass=max_samples_per_pass)
+    result = render_phong_pass(
+        scene,
+        {"phong": options},
+        spp=spp,
+        seed=seed,
+        shading=shading,
+        compiled=compiled,
+        progress=progress,
+        max_samples_per_pass=max_samples_per_pass,
+    )
     return result.renders["phong"]
 
 
@@ -322,8 +433,17 @@ def _render_pixel_centers(scene: Scene, options: PhongOptions, shading, compiled
     ray, _ = sensor.sample_ray(0.0, 0.0, film, mi.Point2f(0.5))
     value = integrator.radiance(compiled.mi_scene, ray)["phong"]
     image = np.stack([np.asarray(value[c]) for c in range(3)], axis=-1)
-    settings = {"renderer": "phong", **options.as_dict(), "pixel_centers": True,
-                "ambient_ia": list(options.ambient_ia(scene)), "shading": shading.name}
-    return Render(image.reshape(height, width, 3).astype(np.float32), 1, 0,
-                  time.perf_counter() - start, settings)
-
+    settings = {
+        "renderer": "phong",
+        **options.as_dict(),
+        "pixel_centers": True,
+        "ambient_ia": list(options.ambient_ia(scene)),
+        "shading": shading.name,
+    }
+    return Render(
+        image.reshape(height, width, 3).astype(np.float32),
+        1,
+        0,
+        time.perf_counter() - start,
+        settings,
+    )

@@ -84,8 +84,11 @@ class _Variant:
     def scaled_shadows(self) -> bool:
         """Hard shadows that a transparent surface scales by its kt (never in
         ``opaque`` mode, where every surface is opaque)."""
-        return (self.shadows == "hard" and self.transparent_shadows == "scaled"
-                and self.transparency != "opaque")
+        return (
+            self.shadows == "hard"
+            and self.transparent_shadows == "scaled"
+            and self.transparency != "opaque"
+        )
 
 
 @dataclass(frozen=True)
@@ -94,20 +97,20 @@ class _Setup:
 
     variants: tuple
     masks: tuple
-    fixed: tuple                 # the scene's point and directional lights
-    area: dict                   # strategy -> tuple of PointSource
+    fixed: tuple  # the scene's point and directional lights
+    area: dict  # strategy -> tuple of PointSource
     visibility_strategy: str | None
     shading: object
     tables: dict
     need_ka: bool
     need_conserving: bool
     aov_names: tuple
-    meshes: dict | None = None   # Gouraud's vertex buffers (:func:`_mesh_tables`), None if unused
-    transparent: bool = False    # some surface has kt > 0 (tables["kt"], tables["ior"] are set)
-    owners: dict | None = None   # scene light index -> shape id of a triangle emitter
-    sky: tuple | None = None     # the constant lights' summed radiance, seen by rays that miss
-    textures: tuple = ()         # (texture plugin, its ka too) per kd texture, index in tables["texture"]
-    glass: object = None         # a Mitsuba scene of the transparent surfaces alone (:func:`_glass_scene`)
+    meshes: dict | None = None  # Gouraud's vertex buffers (:func:`_mesh_tables`), None if unused
+    transparent: bool = False  # some surface has kt > 0 (tables["kt"], tables["ior"] are set)
+    owners: dict | None = None  # scene light index -> shape id of a triangle emitter
+    sky: tuple | None = None  # the constant lights' summed radiance, seen by rays that miss
+    textures: tuple = ()  # (texture plugin, its ka too) per kd texture, index in tables["texture"]
+    glass: object = None  # a Mitsuba scene of the transparent surfaces alone (:func:`_glass_scene`)
 
 
 def _same_image(v: _Variant, scene, meshes: bool, transparent: bool) -> tuple:
@@ -117,8 +120,7 @@ def _same_image(v: _Variant, scene, meshes: bool, transparent: bool) -> tuple:
     ``phong``), the transparency options only with transparent surfaces."""
     strategy = v.strategy if scene.lights_of("area") else "center"
     shading = "phong" if v.shading == "gouraud" and not meshes else v.shading
-    see_through = ((v.transparency, v.transparent_shadows, v.depth) if transparent
-                   else ("opaque",))
+    see_through = (v.transparency, v.transparent_shadows, v.depth) if transparent else ("opaque",)
     return (v.model, v.shadows, strategy, v.ia, shading, see_through)
 
 
@@ -146,8 +148,11 @@ def _glass_scene(compiled, kt):
     way at all. It holds the compiled scene's own shape objects (the same shape
     ids; each keyed by its own id, which loading sets again)."""
     shapes = {shape.id(): shape for shape in compiled.mi_scene.shapes()}
-    clear = {rec.key: shapes[rec.key] for sid, rec in compiled.records.items()
-             if rec.role == "surface" and kt[sid] > 0.0}
+    clear = {
+        rec.key: shapes[rec.key]
+        for sid, rec in compiled.records.items()
+        if rec.role == "surface" and kt[sid] > 0.0
+    }
     return mi.load_dict({"type": "scene", **clear}) if clear else None
 
 
@@ -166,8 +171,9 @@ def _tables(compiled, *, need_conserving: bool) -> dict:
         "ior": mi.Float(compiled.table("ior", default=1.0)) if kt.any() else None,
         "kd": mi.Float(compiled.table("kd").ravel()),
         "ks": mi.Float(compiled.table("ks").ravel()),
-        "ks_conserving": (mi.Float(compiled.table("conserving_ks").ravel())
-                          if need_conserving else None),
+        "ks_conserving": (
+            mi.Float(compiled.table("conserving_ks").ravel()) if need_conserving else None
+        ),
         "ka": mi.Float(compiled.table("ka").ravel()),
         "shininess": mi.Float(compiled.table("shininess")),
         "radiance": mi.Float(radiance.ravel()) if radiance.any() else None,
@@ -200,8 +206,11 @@ def _mesh_tables(compiled) -> dict | None:
         params = mi.traverse(by_id[rec.key])
         pos = np.asarray(params["vertex_positions"], dtype=np.float32).reshape(-1, 3)
         fac = np.asarray(params["faces"], dtype=np.uint32).reshape(-1, 3)
-        vn = np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3) \
-            if "vertex_normals" in params else np.zeros((0, 3), np.float32)
+        vn = (
+            np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3)
+            if "vertex_normals" in params
+            else np.zeros((0, 3), np.float32)
+        )
         has_vn[sid] = len(vn) == len(pos)
         if not has_vn[sid]:
             vn = np.zeros_like(pos)
@@ -214,11 +223,14 @@ def _mesh_tables(compiled) -> dict | None:
         triangles += len(fac)
     if not positions:
         return None
-    return {"positions": mi.Float(np.concatenate(positions).ravel()),
-            "normals": mi.Float(np.concatenate(normals).ravel()),
-            "faces": mi.UInt32(np.concatenate(faces).ravel()),
-            "face_offset": mi.UInt32(face_offset), "is_mesh": mi.Bool(is_mesh),
-            "vertex_normals": mi.Bool(has_vn)}
+    return {
+        "positions": mi.Float(np.concatenate(positions).ravel()),
+        "normals": mi.Float(np.concatenate(normals).ravel()),
+        "faces": mi.UInt32(np.concatenate(faces).ravel()),
+        "face_offset": mi.UInt32(face_offset),
+        "is_mesh": mi.Bool(is_mesh),
+        "vertex_normals": mi.Bool(has_vn),
+    }
 
 
 def _barycentric(p, p0, p1, p2):
@@ -270,16 +282,23 @@ def _vertex_hits(hit, ray, meshes):
     def vertex(k):
         idx = index(k)
         p = dr.gather(mi.Point3f, meshes["positions"], idx, on_mesh)
-        n = dr.select(has_vn, dr.normalize(dr.gather(mi.Vector3f, meshes["normals"], idx, on_mesh)), ng)
-        n = dr.select(hit.front, n, -n)   # the side the eye sees, as the hit's own normal
+        n = dr.select(
+            has_vn, dr.normalize(dr.gather(mi.Vector3f, meshes["normals"], idx, on_mesh)), ng
+        )
+        n = dr.select(hit.front, n, -n)  # the side the eye sees, as the hit's own normal
         v = dr.normalize(ray.o - p)
         vsi = dr.zeros(mi.SurfaceInteraction3f, dr.width(si.p))
         vsi.p = dr.select(on_mesh, p, si.p)
-        vsi.n = si.n           # shadow rays offset along the triangle's face normal, as the hit's
+        vsi.n = si.n  # shadow rays offset along the triangle's face normal, as the hit's
         vsi.time = si.time
         vsi.wavelengths = si.wavelengths
         vh = copy.copy(hit)
-        vh.si, vh.p, vh.n, vh.v = vsi, vsi.p, dr.select(on_mesh, n, hit.n), dr.select(on_mesh, v, hit.v)
+        vh.si, vh.p, vh.n, vh.v = (
+            vsi,
+            vsi.p,
+            dr.select(on_mesh, n, hit.n),
+            dr.select(on_mesh, v, hit.v),
+        )
         vh.surface = hit.surface & on_mesh
         return vh
 
@@ -292,24 +311,28 @@ class _Hit:
 
     def __init__(self, si, ray, tables, *, need_ka, need_conserving, textures=()):
         self.si = si
-        self.p = si.p                                   # hit point, world
-        self.v = -ray.d                                 # toward the eye, unit
-        n = si.sh_frame.n                               # shading normal, world
-        self.front = dr.dot(n, self.v) > 0.0            # the viewer sees the front face
-        self.n = dr.select(self.front, n, -n)           # two-sided: flipped toward the eye
+        self.p = si.p  # hit point, world
+        self.v = -ray.d  # toward the eye, unit
+        n = si.sh_frame.n  # shading normal, world
+        self.front = dr.dot(n, self.v) > 0.0  # the viewer sees the front face
+        self.n = dr.select(self.front, n, -n)  # two-sided: flipped toward the eye
         sid = dr.reinterpret_array(mi.UInt32, si.shape)
         self.kd = dr.gather(mi.Color3f, tables["kd"], sid)
         self.ks = dr.gather(mi.Color3f, tables["ks"], sid)
-        self.ks_conserving = (dr.gather(mi.Color3f, tables["ks_conserving"], sid)
-                              if need_conserving else None)
+        self.ks_conserving = (
+            dr.gather(mi.Color3f, tables["ks_conserving"], sid) if need_conserving else None
+        )
         self.shininess = dr.gather(mi.Float, tables["shininess"], sid)
         self.ka = dr.gather(mi.Color3f, tables["ka"], sid) if need_ka else None
-        self.radiance = (dr.gather(mi.Color3f, tables["radiance"], sid)
-                         if tables["radiance"] is not None else None)
+        self.radiance = (
+            dr.gather(mi.Color3f, tables["radiance"], sid)
+            if tables["radiance"] is not None
+            else None
+        )
         self.surface = si.is_valid()
         if tables["surface"] is not None:
             self.surface &= dr.gather(mi.Bool, tables["surface"], sid)
-        if textures:                                    # kd(uv) through Mitsuba's texture plugins
+        if textures:  # kd(uv) through Mitsuba's texture plugins
             which = dr.gather(mi.Int32, tables["texture"], sid)
             for k, (tex, ka_too) in enumerate(textures):
                 on = self.surface & (which == k)
@@ -331,64 +354,101 @@ class PhongIntegrator(mi.SamplingIntegrator):
         self._sources = {}
 
     @classmethod
-    def for_scene(cls, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
-                  shading=TRUE) -> "PhongIntegrator":
+    def for_scene(
+        cls, compiled, variants: dict, *, masks=(), visibility_samples: int = 16, shading=TRUE
+    ) -> "PhongIntegrator":
         """A bound integrator for ``compiled`` rendering ``variants``
         ({key: :class:`~compare.render.phong.PhongOptions`}) and ``masks``."""
         register_plugin("integrator", PLUGIN_NAME, lambda props: PhongIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
-        integrator.bind(compiled, variants, masks=masks, visibility_samples=visibility_samples,
-                        shading=shading)
+        integrator.bind(
+            compiled, variants, masks=masks, visibility_samples=visibility_samples, shading=shading
+        )
         return integrator
 
-    def bind(self, compiled, variants: dict, *, masks=(), visibility_samples: int = 16,
-             shading=TRUE):
+    def bind(
+        self, compiled, variants: dict, *, masks=(), visibility_samples: int = 16, shading=TRUE
+    ):
         """Build the kernel's tables and light lists for ``compiled`` (one load).
 
         Variants that this scene renders alike (:func:`_same_image`) are
         rendered once: :meth:`source` names the variant whose image another's is."""
         scene = compiled.scene
-        given = tuple(_Variant(key, o.model, o.shadows, o.area_lights, o.ambient_ia(scene),
-                               o.shading, o.transparency, o.transparent_shadows, o.depth)
-                      for key, o in variants.items())
+        given = tuple(
+            _Variant(
+                key,
+                o.model,
+                o.shadows,
+                o.area_lights,
+                o.ambient_ia(scene),
+                o.shading,
+                o.transparency,
+                o.transparent_shadows,
+                o.depth,
+            )
+            for key, o in variants.items()
+        )
         tables = _tables(compiled, need_conserving=any(v.model == "normalized" for v in given))
-        meshes = (_mesh_tables(compiled) if any(v.shading == "gouraud" for v in given) else None)
+        meshes = _mesh_tables(compiled) if any(v.shading == "gouraud" for v in given) else None
         first = {}
         for v in given:
-            first.setdefault(_same_image(v, scene, meshes is not None, tables["kt"] is not None),
-                             v.key)
-        self._sources = {v.key: first[_same_image(v, scene, meshes is not None,
-                                                  tables["kt"] is not None)] for v in given}
+            first.setdefault(
+                _same_image(v, scene, meshes is not None, tables["kt"] is not None), v.key
+            )
+        self._sources = {
+            v.key: first[_same_image(v, scene, meshes is not None, tables["kt"] is not None)]
+            for v in given
+        }
         chosen = tuple(v for v in given if self._sources[v.key] == v.key)
         visibility = f"samples:{int(visibility_samples)}" if "visibility" in masks else None
         if visibility is not None:
             parse_strategy(visibility)
-        strategies = list(dict.fromkeys([v.strategy for v in chosen]
-                                        + ([visibility] if visibility else [])))
+        strategies = list(
+            dict.fromkeys([v.strategy for v in chosen] + ([visibility] if visibility else []))
+        )
         need_conserving = any(v.model == "normalized" for v in chosen)
         need_ka = "ka" in masks or any(v.has_ambient for v in chosen)
         names = []
-        for v in chosen[1:]:          # the first variant is the integrator's own colour
+        for v in chosen[1:]:  # the first variant is the integrator's own colour
             names += [f"{v.key}.{c}" for c in "RGBXYZ"]
         for m in masks:
             names += list(MASKS[m])
         textures, tables["texture"] = _textures(compiled)
-        owners = {rec.index: sid for sid, rec in compiled.records.items()
-                  if rec.role == "emitter" and compiled.scene.lights[rec.index].shape.type
-                  in TRIANGLE_EMITTERS}
+        owners = {
+            rec.index: sid
+            for sid, rec in compiled.records.items()
+            if rec.role == "emitter"
+            and compiled.scene.lights[rec.index].shape.type in TRIANGLE_EMITTERS
+        }
         self._setup = _Setup(
-            variants=chosen, masks=tuple(masks), fixed=tuple(scene_sources(scene)),
+            variants=chosen,
+            masks=tuple(masks),
+            fixed=tuple(scene_sources(scene)),
             area={s: tuple(area_sources(scene, s)) for s in strategies},
-            visibility_strategy=visibility, shading=shading,
-            tables=tables, transparent=tables["kt"] is not None, owners=owners,
-            sky=(tuple(float(c) for c in np.sum([l.radiance for l in scene.lights_of("constant")],
-                                                axis=0))
-                 if scene.lights_of("constant") else None),
+            visibility_strategy=visibility,
+            shading=shading,
+            tables=tables,
+            transparent=tables["kt"] is not None,
+            owners=owners,
+            sky=(
+                tuple(
+                    float(c)
+                    for c in np.sum([l.radiance for l in scene.lights_of("constant")], axis=0)
+                )
+                if scene.lights_of("constant")
+                else None
+            ),
             textures=textures,
-            glass=(_glass_scene(compiled, compiled.table("transmission"))
-                   if tables["kt"] is not None else None),
-            need_ka=need_ka, need_conserving=need_conserving, aov_names=tuple(names),
-            meshes=meshes if any(v.shading == "gouraud" for v in chosen) else None)
+            glass=(
+                _glass_scene(compiled, compiled.table("transmission"))
+                if tables["kt"] is not None
+                else None
+            ),
+            need_ka=need_ka,
+            need_conserving=need_conserving,
+            aov_names=tuple(names),
+            meshes=meshes if any(v.shading == "gouraud" for v in chosen) else None,
+        )
 
     def source(self, key: str) -> str:
         """The variant whose image (AOVs, or the integrator's own colour for the
@@ -430,11 +490,17 @@ class PhongIntegrator(mi.SamplingIntegrator):
             raise RuntimeError("PhongIntegrator.bind() must be called before rendering")
         # Camera rays are coherent (Mitsuba's integrators say so too): Embree's hint.
         si = scene.ray_intersect(ray, mi.RayFlags.All, True, active)
-        hit = _Hit(si, ray, s.tables, need_ka=s.need_ka, need_conserving=s.need_conserving,
-                   textures=s.textures)
+        hit = _Hit(
+            si,
+            ray,
+            s.tables,
+            need_ka=s.need_ka,
+            need_conserving=s.need_conserving,
+            textures=s.textures,
+        )
         width = dr.width(hit.p)
         acc = {v.key: dr.zeros(mi.Color3f, width) for v in s.variants}
-        stats = [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]   # visible, facing
+        stats = [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]  # visible, facing
         # Shading modes: "phong" variants (and "gouraud" off meshes) shade the hit
         # itself; "flat" the hit with its face normal; "gouraud" on meshes the
         # three vertices, whose colours are interpolated at the hit.
@@ -458,7 +524,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
 
             inside = dr.while_loop(
                 state=(dr.zeros(mi.UInt32, width), *[dr.zeros(mi.Color3f, width) for _ in keys]),
-                cond=lambda k, *sums: (k < 3) & on_mesh, body=corner)[1:]
+                cond=lambda k, *sums: (k < 3) & on_mesh,
+                body=corner,
+            )[1:]
             for key, value in zip(keys, inside):
                 acc[key] = dr.select(on_mesh, value, acc[key])
         self._emitted_and_ambient(hit, s.variants, acc)
@@ -466,17 +534,20 @@ class PhongIntegrator(mi.SamplingIntegrator):
             self._transparency(scene, ray, hit, acc)
         masks = []
         for name in s.masks:
-            if name == "emitter":               # an emitter's shape, or the sky of a miss
-                sees = (si.is_valid() & ~hit.surface) | (~si.is_valid() if s.sky is not None
-                                                          else False)
+            if name == "emitter":  # an emitter's shape, or the sky of a miss
+                sees = (si.is_valid() & ~hit.surface) | (
+                    ~si.is_valid() if s.sky is not None else False
+                )
                 masks.append(dr.select(sees, 1.0, 0.0))
             elif name == "ka":
                 ka = dr.select(hit.surface, hit.ka, 0.0)
                 masks += [ka[0], ka[1], ka[2]]
             elif name == "visibility":
                 faces = stats[1] > 0.0
-                masks += [dr.select(faces, stats[0] / dr.maximum(stats[1], 1.0), 0.0),
-                          dr.select(faces, 1.0, 0.0)]
+                masks += [
+                    dr.select(faces, stats[0] / dr.maximum(stats[1], 1.0), 0.0),
+                    dr.select(faces, 1.0, 0.0),
+                ]
             elif name == "ray":
                 masks += [ray.d.x, ray.d.y, ray.d.z]
         return acc, masks, si.is_valid()
@@ -484,13 +555,16 @@ class PhongIntegrator(mi.SamplingIntegrator):
     def _emitted_and_ambient(self, hit, variants, acc):
         """Add what a hit shows besides its lights: an emitter's front its Le,
         a surface Ia ka for variants with ambient."""
-        seen = (dr.select(hit.si.is_valid() & hit.front, hit.radiance, 0.0)
-                if hit.radiance is not None else None)
-        if self._setup.sky is not None:                 # a miss sees the uniform environment
+        seen = (
+            dr.select(hit.si.is_valid() & hit.front, hit.radiance, 0.0)
+            if hit.radiance is not None
+            else None
+        )
+        if self._setup.sky is not None:  # a miss sees the uniform environment
             sky = dr.select(hit.si.is_valid(), 0.0, mi.Color3f(self._setup.sky))
             seen = sky if seen is None else seen + sky
         for v in variants:
-            if seen is not None:            # camera rays hitting an emitter's front see Le
+            if seen is not None:  # camera rays hitting an emitter's front see Le
                 acc[v.key] = acc[v.key] + seen
             if v.has_ambient:
                 acc[v.key] = acc[v.key] + dr.select(hit.surface, mi.Color3f(v.ia) * hit.ka, 0.0)
@@ -521,36 +595,75 @@ class PhongIntegrator(mi.SamplingIntegrator):
             for v in users:
                 acc[v.key] = acc[v.key] * (1.0 - hit.kt)
 
-            def step(k, p, ng, ns, ior, surface, direction, throughput, *colors,
-                     users=users, keys=keys, mode=mode):
+            def step(
+                k,
+                p,
+                ng,
+                ns,
+                ior,
+                surface,
+                direction,
+                throughput,
+                *colors,
+                users=users,
+                keys=keys,
+                mode=mode,
+            ):
                 alive = surface & (throughput > 0.0)
                 if mode == "refract":
                     direction, _tir = refract(direction, ns, ior)
-                here = dr.zeros(mi.SurfaceInteraction3f, width)   # hit k, as continue_ray reads it
+                here = dr.zeros(mi.SurfaceInteraction3f, width)  # hit k, as continue_ray reads it
                 here.p, here.n = p, ng
                 here.time, here.wavelengths = hit.si.time, hit.si.wavelengths
                 next_ray = continue_ray(here, direction)
                 si = scene.ray_intersect(next_ray, mi.RayFlags.All, False, alive)
-                nxt = _Hit(si, next_ray, s.tables, need_ka=s.need_ka,
-                           need_conserving=s.need_conserving, textures=s.textures)
+                nxt = _Hit(
+                    si,
+                    next_ray,
+                    s.tables,
+                    need_ka=s.need_ka,
+                    need_conserving=s.need_conserving,
+                    textures=s.textures,
+                )
                 part = {key: dr.zeros(mi.Color3f, width) for key in keys}
                 # behind a transparent surface, many-point strategies loop (a smaller kernel)
                 self._lights(scene, nxt, users, part, None, unroll_limit=1)
                 self._emitted_and_ambient(nxt, users, part)
-                colors = [c + dr.select(alive, throughput * (1.0 - nxt.kt) * part[key], 0.0)
-                          for c, key in zip(colors, keys)]
+                colors = [
+                    c + dr.select(alive, throughput * (1.0 - nxt.kt) * part[key], 0.0)
+                    for c, key in zip(colors, keys)
+                ]
                 throughput = dr.select(alive, throughput * nxt.kt, 0.0)
-                return (k + 1, mi.Point3f(si.p), mi.Normal3f(si.n), mi.Normal3f(si.sh_frame.n),
-                        mi.Float(nxt.ior), mi.Bool(nxt.surface), mi.Vector3f(direction), throughput,
-                        *colors)
+                return (
+                    k + 1,
+                    mi.Point3f(si.p),
+                    mi.Normal3f(si.n),
+                    mi.Normal3f(si.sh_frame.n),
+                    mi.Float(nxt.ior),
+                    mi.Bool(nxt.surface),
+                    mi.Vector3f(direction),
+                    throughput,
+                    *colors,
+                )
 
-            start = (dr.zeros(mi.UInt32, width), mi.Point3f(hit.p), mi.Normal3f(hit.si.n),
-                     mi.Normal3f(hit.si.sh_frame.n), mi.Float(hit.ior), mi.Bool(hit.surface),
-                     mi.Vector3f(ray.d), mi.Float(hit.kt), *[acc[key] for key in keys])
+            start = (
+                dr.zeros(mi.UInt32, width),
+                mi.Point3f(hit.p),
+                mi.Normal3f(hit.si.n),
+                mi.Normal3f(hit.si.sh_frame.n),
+                mi.Float(hit.ior),
+                mi.Bool(hit.surface),
+                mi.Vector3f(ray.d),
+                mi.Float(hit.kt),
+                *[acc[key] for key in keys],
+            )
             out = dr.while_loop(
-                state=start, body=step,
-                cond=lambda k, p, ng, ns, ior, surface, direction, throughput, *colors, depth=depth:
-                    (k < depth) & surface & (throughput > 0.0))
+                state=start,
+                body=step,
+                cond=lambda k, p, ng, ns, ior, surface, direction, throughput, *colors, depth=depth: (
+                    (k < depth) & surface & (throughput > 0.0)
+                ),
+            )
             for key, value in zip(keys, out[8:]):
                 acc[key] = value
 
@@ -565,23 +678,37 @@ class PhongIntegrator(mi.SamplingIntegrator):
         (:func:`_light_kinds`): a kind with more than ``UNROLL_LIMIT`` lights
         runs in a loop of its own, the others are unrolled in the scene's order."""
         s = self._setup
-        fixed_limit = phong_options.UNROLL_LIMIT        # read at trace time (tests change it)
-        limit = unroll_limit if unroll_limit is not None else (
-            phong_options.UNROLL_LIMIT_TRANSPARENT if s.transparent else fixed_limit)
+        fixed_limit = phong_options.UNROLL_LIMIT  # read at trace time (tests change it)
+        limit = (
+            unroll_limit
+            if unroll_limit is not None
+            else (phong_options.UNROLL_LIMIT_TRANSPARENT if s.transparent else fixed_limit)
+        )
         unrolled, looped = _light_kinds(s.fixed, fixed_limit)
         for source in unrolled:
             if isinstance(source, DirectionalSource):
                 self._directional(scene, hit, source, variants, acc)
             else:
-                self._point(scene, hit, source.position, source.intensity, source.normal,
-                            source.radius, variants, acc, None, spot=source.spot,
-                            attenuation=source.attenuation)
+                self._point(
+                    scene,
+                    hit,
+                    source.position,
+                    source.intensity,
+                    source.normal,
+                    source.radius,
+                    variants,
+                    acc,
+                    None,
+                    spot=source.spot,
+                    attenuation=source.attenuation,
+                )
         for kind, sources in looped:
             if kind[0] == "directional":
                 self._directional_loop(scene, hit, sources, variants, acc)
             else:
-                self._point_loop(scene, hit, sources, variants, acc, None, spot=kind[1],
-                                 attenuation=kind[2])
+                self._point_loop(
+                    scene, hit, sources, variants, acc, None, spot=kind[1], attenuation=kind[2]
+                )
         for strategy, sources in s.area.items():
             users = tuple(v for v in variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None
@@ -591,8 +718,18 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 self._point_loop(scene, hit, sources, users, acc, counted)
             else:
                 for p in sources:
-                    self._point(scene, hit, p.position, p.intensity, p.normal, p.radius,
-                                users, acc, counted, owner=s.owners.get(p.owner))
+                    self._point(
+                        scene,
+                        hit,
+                        p.position,
+                        p.intensity,
+                        p.normal,
+                        p.radius,
+                        users,
+                        acc,
+                        counted,
+                        owner=s.owners.get(p.owner),
+                    )
 
     def _reflected(self, model, hit, l, n_dot_l, intensity, dist, directional, attenuation=None):
         """Radiance reflected toward the eye from one light (no visibility);
@@ -601,8 +738,11 @@ class PhongIntegrator(mi.SamplingIntegrator):
         sh = self._setup.shading
         if model == "normalized":
             f = sh.normalized_brdf(hit.kd, hit.ks_conserving, hit.shininess, hit.n, l, hit.v)
-            e = (sh.directional_irradiance(intensity, n_dot_l) if directional
-                 else sh.point_irradiance(intensity, n_dot_l, dist))
+            e = (
+                sh.directional_irradiance(intensity, n_dot_l)
+                if directional
+                else sh.point_irradiance(intensity, n_dot_l, dist)
+            )
             return f * e
         if directional:
             term = sh.directional_light_term(intensity)
@@ -610,8 +750,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
             term = sh.attenuated_light_term(intensity, dist, attenuation)
         else:
             term = sh.point_light_term(intensity, dist)
-        return sh.classic(hit.kd, hit.ks, hit.shininess, hit.n, l, hit.v, term,
-                          blinn=model == "blinn")
+        return sh.classic(
+            hit.kd, hit.ks, hit.shininess, hit.n, l, hit.v, term, blinn=model == "blinn"
+        )
 
     def _add(self, users, acc, facing, visible, values, transmittance=None):
         """Add each variant's ``values[model]`` where it is lit: ``facing``
@@ -646,7 +787,8 @@ class PhongIntegrator(mi.SamplingIntegrator):
         s = self._setup
         scaled = s.transparent and any(v.scaled_shadows for v in users)
         blocked = stats is not None or any(
-            v.shadows == "hard" and not (s.transparent and v.scaled_shadows) for v in users)
+            v.shadows == "hard" and not (s.transparent and v.scaled_shadows) for v in users
+        )
         if not (scaled or blocked):
             return None, None
         occluded = scene.ray_test(ray, facing)
@@ -655,14 +797,15 @@ class PhongIntegrator(mi.SamplingIntegrator):
             if not scaled:
                 return visible, None
             blocked_here = facing & occluded
-            glassy = (s.glass.ray_test(ray, blocked_here) if s.glass is not None
-                      else blocked_here)
+            glassy = s.glass.ray_test(ray, blocked_here) if s.glass is not None else blocked_here
             through = self._transmittance(scene, ray, glassy)
             transmittance = dr.select(visible, 1.0, dr.select(glassy, through, 0.0))
             return (visible if blocked else None), transmittance
-        if scaled:                  # its own mesh does not shadow it: walk past it
+        if scaled:  # its own mesh does not shadow it: walk past it
             through, clear = self._transmittance(scene, ray, facing & occluded, owner, clear=True)
-            return (facing & clear if blocked else None), dr.select(facing & ~occluded, 1.0, through)
+            return (facing & clear if blocked else None), dr.select(
+                facing & ~occluded, 1.0, through
+            )
         first = scene.ray_intersect(ray, mi.RayFlags.Minimal, False, facing & occluded)
         own = dr.reinterpret_array(mi.UInt32, first.shape) == owner
         return facing & (~first.is_valid() | (own & (owner != 0))), None
@@ -675,13 +818,33 @@ class PhongIntegrator(mi.SamplingIntegrator):
         ``clear``: return (product, Bool where the ray met no surface)."""
         kt_table = self._setup.tables["kt"]
         return through_surfaces(
-            scene, ray, active,
-            lambda si, r, hit: dr.gather(mi.Float, kt_table,
-                                         dr.reinterpret_array(mi.UInt32, si.shape), hit),
-            cap=phong_options.SHADOW_CROSSINGS, owner=owner, clear=clear)
+            scene,
+            ray,
+            active,
+            lambda si, r, hit: dr.gather(
+                mi.Float, kt_table, dr.reinterpret_array(mi.UInt32, si.shape), hit
+            ),
+            cap=phong_options.SHADOW_CROSSINGS,
+            owner=owner,
+            clear=clear,
+        )
 
-    def _point(self, scene, hit, position, intensity, normal, radius, users, acc, stats,
-               has_normal=None, spot=None, attenuation=None, owner=None):
+    def _point(
+        self,
+        scene,
+        hit,
+        position,
+        intensity,
+        normal,
+        radius,
+        users,
+        acc,
+        stats,
+        has_normal=None,
+        spot=None,
+        attenuation=None,
+        owner=None,
+    ):
         """One point source's contribution to every variant in ``users``.
         ``position`` / ``intensity`` / ``normal`` / ``radius`` are Python
         constants (unrolled) or Dr.Jit arrays (loop; then ``has_normal``, if
@@ -699,32 +862,35 @@ class PhongIntegrator(mi.SamplingIntegrator):
         the normalized model always takes Mitsuba's profile and 1 / r^2."""
         sh = self._setup.shading
         light = mi.Point3f(position)
-        to_light = light - hit.p                            # world, hit -> light
+        to_light = light - hit.p  # world, hit -> light
         dist2 = dr.squared_norm(to_light)
         dist = dr.sqrt(dist2)
-        l = to_light / dist                                 # unit, toward the light
+        l = to_light / dist  # unit, toward the light
         n_dot_l = dr.dot(hit.n, l)
         emitted = mi.Color3f(intensity)
         facing = hit.surface & (dist2 > 0.0) & (n_dot_l > 0.0)
-        if normal is not None:                              # I(w) = I max(0, ne.w), w = -l
+        if normal is not None:  # I(w) = I max(0, ne.w), w = -l
             cos_e = dr.dot(mi.Vector3f(normal), -l)
             lobe = sh.emitter_lobe(cos_e)
             front = cos_e > 0.0
-            if has_normal is not None:                      # loop: a lobe where a normal is given
+            if has_normal is not None:  # loop: a lobe where a normal is given
                 lobe = dr.select(has_normal, lobe, 1.0)
                 front = front | ~has_normal
             emitted = emitted * lobe
             facing &= front
-        physical = emitted                                  # what the normalized model sees
-        if spot is not None:                                # I f(gamma), cos(gamma) = a.w, w = -l
+        physical = emitted  # what the normalized model sees
+        if spot is not None:  # I f(gamma), cos(gamma) = a.w, w = -l
             cos_g = dr.dot(mi.Vector3f(spot.axis), -l)
             physical = emitted * sh.spot_mitsuba(cos_g, spot.cutoff, spot.beam)
-            emitted = (emitted * sh.spot_opengl(cos_g, spot.cutoff, spot.exponent)
-                       if spot.falloff == "opengl" else physical)
-            facing &= cos_g > math.cos(spot.cutoff)         # both falloffs: 0 beyond the cutoff
+            emitted = (
+                emitted * sh.spot_opengl(cos_g, spot.cutoff, spot.exponent)
+                if spot.falloff == "opengl"
+                else physical
+            )
+            facing &= cos_g > math.cos(spot.cutoff)  # both falloffs: 0 beyond the cutoff
         visible, transmittance = facing, None
         if stats is not None or any(v.shadows == "hard" for v in users):
-            ray = hit.si.spawn_ray_to(light)                # maxt = |light - o| (1 - eps)
+            ray = hit.si.spawn_ray_to(light)  # maxt = |light - o| (1 - eps)
             if not isinstance(radius, (int, float)) or radius > 0.0:
                 # A sphere light's centre: stop at the sphere's surface, |light - o| - R
                 # along the ray, short by the same relative epsilon as spawn_ray_to.
@@ -735,24 +901,31 @@ class PhongIntegrator(mi.SamplingIntegrator):
         # The scene's Phong-only choices (the opengl falloff, distance attenuation)
         # shape the classic and Blinn models; the normalized model is the physical
         # one, Mitsuba's spot profile and the inverse square (R0's, for validation).
-        values = {m: (self._reflected(m, hit, l, n_dot_l, physical, dist, False) if m == "normalized"
-                      else self._reflected(m, hit, l, n_dot_l, emitted, dist, False, attenuation))
-                  for m in dict.fromkeys(v.model for v in users)}
+        values = {
+            m: (
+                self._reflected(m, hit, l, n_dot_l, physical, dist, False)
+                if m == "normalized"
+                else self._reflected(m, hit, l, n_dot_l, emitted, dist, False, attenuation)
+            )
+            for m in dict.fromkeys(v.model for v in users)
+        }
         self._add(users, acc, facing, visible, values, transmittance)
         if stats is not None:
             stats[0] = stats[0] + dr.select(visible, 1.0, 0.0)
             stats[1] = stats[1] + dr.select(facing, 1.0, 0.0)
 
     def _directional(self, scene, hit, source, users, acc):
-        l = -mi.Vector3f(source.direction)                  # world, toward the light
+        l = -mi.Vector3f(source.direction)  # world, toward the light
         n_dot_l = dr.dot(hit.n, l)
         facing = hit.surface & (n_dot_l > 0.0)
         visible, transmittance = facing, None
         if any(v.shadows == "hard" for v in users):
             visible, transmittance = self._shadow(scene, hit.si.spawn_ray(l), facing, users, None)
             visible = facing if visible is None else visible
-        values = {m: self._reflected(m, hit, l, n_dot_l, mi.Color3f(source.irradiance), None, True)
-                  for m in dict.fromkeys(v.model for v in users)}
+        values = {
+            m: self._reflected(m, hit, l, n_dot_l, mi.Color3f(source.irradiance), None, True)
+            for m in dict.fromkeys(v.model for v in users)
+        }
         self._add(users, acc, facing, visible, values, transmittance)
 
     def _point_loop(self, scene, hit, sources, users, acc, stats, spot=None, attenuation=None):
@@ -763,47 +936,77 @@ class PhongIntegrator(mi.SamplingIntegrator):
         each light's spot axis is gathered). A parameter that no source has
         (a lobe normal, a sphere radius, an owner) stays out of the kernel.
         Lanes off surfaces do not enter the loop (they receive no light)."""
+
         def flat(rows):
             return mi.Float(np.asarray(rows, dtype=np.float32).ravel())
 
         with_normal = [p.normal is not None for p in sources]
-        normals = (flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
-                   if any(with_normal) else None)
-        has_normal = (mi.Bool(np.array(with_normal))
-                      if any(with_normal) and not all(with_normal) else None)
+        normals = (
+            flat([p.normal if p.normal is not None else (0.0, 0.0, 0.0) for p in sources])
+            if any(with_normal)
+            else None
+        )
+        has_normal = (
+            mi.Bool(np.array(with_normal)) if any(with_normal) and not all(with_normal) else None
+        )
         owned = any(p.owner is not None for p in sources)
-        owners = (mi.UInt32(np.array([self._setup.owners.get(p.owner, 0) if p.owner is not None
-                                      else 0 for p in sources], dtype=np.uint32))
-                  if owned else None)
+        owners = (
+            mi.UInt32(
+                np.array(
+                    [
+                        self._setup.owners.get(p.owner, 0) if p.owner is not None else 0
+                        for p in sources
+                    ],
+                    dtype=np.uint32,
+                )
+            )
+            if owned
+            else None
+        )
         spheres = any(p.radius > 0.0 for p in sources)
-        radius = mi.Float(np.array([p.radius for p in sources], dtype=np.float32)) if spheres else None
+        radius = (
+            mi.Float(np.array([p.radius for p in sources], dtype=np.float32)) if spheres else None
+        )
         pos = flat([p.position for p in sources])
         inten = flat([p.intensity for p in sources])
         axes = flat([p.spot.axis for p in sources]) if spot is not None else None
         count = len(sources)
         keys = [v.key for v in users]
         width = dr.width(hit.p)
-        counts = stats if stats is not None else [dr.zeros(mi.Float, width),
-                                                  dr.zeros(mi.Float, width)]
+        counts = (
+            stats if stats is not None else [dr.zeros(mi.Float, width), dr.zeros(mi.Float, width)]
+        )
 
         def body(i, *state):
-            local = dict(zip(keys, state[:len(keys)]))
-            local_counts = list(state[len(keys):])
-            shape = (None if spot is None else
-                     Spot(dr.gather(mi.Vector3f, axes, i), spot[0], spot[1], spot[2], spot[3]))
-            self._point(scene, hit, dr.gather(mi.Point3f, pos, i), dr.gather(mi.Color3f, inten, i),
-                        None if normals is None else dr.gather(mi.Vector3f, normals, i),
-                        0.0 if radius is None else dr.gather(mi.Float, radius, i),
-                        users, local, local_counts if stats is not None else None,
-                        has_normal=None if has_normal is None else dr.gather(mi.Bool, has_normal, i),
-                        spot=shape, attenuation=attenuation,
-                        owner=dr.gather(mi.UInt32, owners, i) if owned else None)
+            local = dict(zip(keys, state[: len(keys)]))
+            local_counts = list(state[len(keys) :])
+            shape = (
+                None
+                if spot is None
+                else Spot(dr.gather(mi.Vector3f, axes, i), spot[0], spot[1], spot[2], spot[3])
+            )
+            self._point(
+                scene,
+                hit,
+                dr.gather(mi.Point3f, pos, i),
+                dr.gather(mi.Color3f, inten, i),
+                None if normals is None else dr.gather(mi.Vector3f, normals, i),
+                0.0 if radius is None else dr.gather(mi.Float, radius, i),
+                users,
+                local,
+                local_counts if stats is not None else None,
+                has_normal=None if has_normal is None else dr.gather(mi.Bool, has_normal, i),
+                spot=shape,
+                attenuation=attenuation,
+                owner=dr.gather(mi.UInt32, owners, i) if owned else None,
+            )
             return (i + 1, *[local[k] for k in keys], *local_counts)
 
         start = (dr.zeros(mi.UInt32, width), *[acc[k] for k in keys], *counts)
-        out = dr.while_loop(state=start, body=body,
-                            cond=lambda i, *state: (i < count) & hit.surface)
-        for k, value in zip(keys, out[1:1 + len(keys)]):
+        out = dr.while_loop(
+            state=start, body=body, cond=lambda i, *state: (i < count) & hit.surface
+        )
+        for k, value in zip(keys, out[1 : 1 + len(keys)]):
             acc[k] = value
         if stats is not None:
             stats[0], stats[1] = out[1 + len(keys)], out[2 + len(keys)]
@@ -811,6 +1014,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
     def _directional_loop(self, scene, hit, sources, users, acc):
         """The scene's directional lights in one symbolic loop over arrays of
         their directions and irradiances (more than ``UNROLL_LIMIT`` of them)."""
+
         def flat(rows):
             return mi.Float(np.asarray(rows, dtype=np.float32).ravel())
 
@@ -821,14 +1025,16 @@ class PhongIntegrator(mi.SamplingIntegrator):
 
         def body(i, *colors):
             local = dict(zip(keys, colors))
-            light = DirectionalSource(dr.gather(mi.Vector3f, directions, i),
-                                      dr.gather(mi.Color3f, irradiances, i))
+            light = DirectionalSource(
+                dr.gather(mi.Vector3f, directions, i), dr.gather(mi.Color3f, irradiances, i)
+            )
             self._directional(scene, hit, light, users, local)
             return (i + 1, *[local[k] for k in keys])
 
         start = (dr.zeros(mi.UInt32, dr.width(hit.p)), *[acc[k] for k in keys])
-        out = dr.while_loop(state=start, body=body,
-                            cond=lambda i, *colors: (i < count) & hit.surface)
+        out = dr.while_loop(
+            state=start, body=body, cond=lambda i, *colors: (i < count) & hit.surface
+        )
         for k, value in zip(keys, out[1:]):
             acc[k] = value
 
@@ -841,13 +1047,16 @@ def _light_kinds(sources, limit: int):
     a point light's spot (cutoff, beam, exponent, falloff; None for none) and
     attenuation (kc, kl, kq; None for none); positions, intensities and spot
     axes vary along a loop."""
+
     def kind(source):
         if isinstance(source, DirectionalSource):
             return ("directional",)
         spot = source.spot
-        return ("point",
-                None if spot is None else (spot.cutoff, spot.beam, spot.exponent, spot.falloff),
-                None if source.attenuation is None else tuple(float(k) for k in source.attenuation))
+        return (
+            "point",
+            None if spot is None else (spot.cutoff, spot.beam, spot.exponent, spot.falloff),
+            None if source.attenuation is None else tuple(float(k) for k in source.attenuation),
+        )
 
     groups = {}
     for source in sources:

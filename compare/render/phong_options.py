@@ -18,13 +18,33 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare.scene import Scene
-from compare.scene.emitters import center_lobes, center_point, emitter_geometry, parse_strategy, \
-    stratified_points
+from compare.scene.emitters import (
+    center_lobes,
+    center_point,
+    emitter_geometry,
+    parse_strategy,
+    stratified_points,
+)
 
-__all__ = ["MODELS", "SHADOWS", "SHADING_MODES", "AMBIENT_MODES", "TRANSPARENCY_MODES",
-           "TRANSPARENT_SHADOWS", "TRANSPARENCY_DEPTH", "SHADOW_CROSSINGS", "FLOAT32_MAX",
-           "UNROLL_LIMIT", "UNROLL_LIMIT_TRANSPARENT", "MASKS", "PointSource", "Spot",
-           "DirectionalSource", "scene_sources", "area_sources"]
+__all__ = [
+    "MODELS",
+    "SHADOWS",
+    "SHADING_MODES",
+    "AMBIENT_MODES",
+    "TRANSPARENCY_MODES",
+    "TRANSPARENT_SHADOWS",
+    "TRANSPARENCY_DEPTH",
+    "SHADOW_CROSSINGS",
+    "FLOAT32_MAX",
+    "UNROLL_LIMIT",
+    "UNROLL_LIMIT_TRANSPARENT",
+    "MASKS",
+    "PointSource",
+    "Spot",
+    "DirectionalSource",
+    "scene_sources",
+    "area_sources",
+]
 
 MODELS = ("phong", "blinn", "normalized")
 SHADOWS = ("none", "hard")
@@ -79,6 +99,7 @@ MASKS = {
 # ----------------------------------------------------------------------------
 # Lights as the renderer sees them
 # ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class PointSource:
@@ -138,13 +159,25 @@ def scene_sources(scene: Scene) -> list:
     out = []
     for light in scene.lights:
         if light.type == "point":
-            out.append(PointSource(_t(light.position), _t(light.intensity),
-                                   attenuation=light.attenuation))
+            out.append(
+                PointSource(_t(light.position), _t(light.intensity), attenuation=light.attenuation)
+            )
         elif light.type == "spot":
-            spot = Spot(_t(light.direction), math.radians(light.cutoff_angle),
-                        math.radians(light.beam_width), float(light.spot_exponent), light.falloff)
-            out.append(PointSource(_t(light.position), _t(light.intensity), spot=spot,
-                                   attenuation=light.attenuation))
+            spot = Spot(
+                _t(light.direction),
+                math.radians(light.cutoff_angle),
+                math.radians(light.beam_width),
+                float(light.spot_exponent),
+                light.falloff,
+            )
+            out.append(
+                PointSource(
+                    _t(light.position),
+                    _t(light.intensity),
+                    spot=spot,
+                    attenuation=light.attenuation,
+                )
+            )
         elif light.type == "directional":
             out.append(DirectionalSource(_t(light.direction), _t(light.irradiance)))
     return out
@@ -160,16 +193,20 @@ def area_sources(scene: Scene, area_lights: str) -> list:
         le = np.asarray(light.radiance, dtype=np.float64)
         geo = emitter_geometry(light.shape)
         if kind == "center":
-            if geo.lobes:                                # a triangle emitter: one point per lobe
-                out.extend(PointSource(_t(p), _t(le * a), _t(n), owner=index)
-                           for p, n, a in center_lobes(geo))
+            if geo.lobes:  # a triangle emitter: one point per lobe
+                out.extend(
+                    PointSource(_t(p), _t(le * a), _t(n), owner=index)
+                    for p, n, a in center_lobes(geo)
+                )
             elif geo.kind == "sphere":
-                out.append(PointSource(_t(geo.centroid), _t(le * math.pi * geo.radius ** 2),
-                                       None, float(geo.radius)))
+                out.append(
+                    PointSource(
+                        _t(geo.centroid), _t(le * math.pi * geo.radius**2), None, float(geo.radius)
+                    )
+                )
             else:
                 out.append(PointSource(_t(center_point(geo)), _t(le * geo.area), _t(geo.normal)))
         else:
             pos, normals, area = stratified_points(light.shape, count)
             out.extend(PointSource(_t(p), _t(le * area), _t(nk)) for p, nk in zip(pos, normals))
     return out
-

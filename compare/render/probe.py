@@ -29,8 +29,9 @@ def shape_at_pixels(compiled) -> np.ndarray:
     u = ((xs + 0.5) / w).ravel().astype(np.float32)
     v = ((ys + 0.5) / h).ravel().astype(np.float32)
     sensor = compiled.mi_scene.sensors()[0]
-    ray, _ = sensor.sample_ray(mi.Float(0.0), mi.Float(0.0), mi.Point2f(mi.Float(u), mi.Float(v)),
-                               mi.Point2f(0.5, 0.5))
+    ray, _ = sensor.sample_ray(
+        mi.Float(0.0), mi.Float(0.0), mi.Point2f(mi.Float(u), mi.Float(v)), mi.Point2f(0.5, 0.5)
+    )
     si = compiled.mi_scene.ray_intersect(ray)
     sid = np.asarray(dr.select(si.is_valid(), dr.reinterpret_array(mi.UInt32, si.shape), 0))
     table = np.full(max(compiled.records, default=0) + 1, -1, dtype=np.int64)

@@ -34,7 +34,7 @@ def continue_ray(si, d):
     ``spawn_ray`` would start it: si.p + d (offset / max(|d.n|, MIN_COS)),
     with n the geometric normal ``si.n``. ``maxt`` is infinite."""
     spawned = si.spawn_ray(d)
-    offset = dr.norm(spawned.o - si.p)                 # Mitsuba's distance from the surface
+    offset = dr.norm(spawned.o - si.p)  # Mitsuba's distance from the surface
     cos = dr.maximum(dr.abs(dr.dot(d, si.n)), MIN_COS)
     ray = mi.Ray3f(spawned)
     ray.o = si.p + d * (offset / cos)
@@ -52,6 +52,7 @@ def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None, clear: boo
     ``clear``: return (product, clear), ``clear`` (mi.Bool) where the ray met
     no surface before its maxt (or first met ``owner``): what
     ``~scene.ray_test(ray, active)`` says, without a second ray."""
+
     def body(o, d, maxt, t, crossings, alive):
         r = mi.Ray3f(o, d)
         r.maxt = maxt
@@ -69,8 +70,13 @@ def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None, clear: boo
         maxt = dr.select(hit, maxt - dr.norm(onward.o - r.o), maxt)
         return o, d, maxt, t, crossings, hit & (t > 0.0)
 
-    start = (mi.Point3f(ray.o), mi.Vector3f(ray.d), mi.Float(ray.maxt),
-             dr.select(active, mi.Float(1.0), 0.0), dr.zeros(mi.UInt32, dr.width(ray.o)),
-             mi.Bool(active))
+    start = (
+        mi.Point3f(ray.o),
+        mi.Vector3f(ray.d),
+        mi.Float(ray.maxt),
+        dr.select(active, mi.Float(1.0), 0.0),
+        dr.zeros(mi.UInt32, dr.width(ray.o)),
+        mi.Bool(active),
+    )
     out = dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)
     return (out[3], out[4] == 0) if clear else out[3]

@@ -78,18 +78,43 @@ from compare.io.images import atomic_write_text, write_exr, write_png
 from compare.io.jsonable import to_jsonable
 from compare.io.paths import safe_name
 from compare.render.ladder import RUNGS
-from compare.analysis.metrics import (LUMINANCE_WEIGHTS, METRICS as METRIC_REGISTRY,
-                                      RELATIVE_ERROR_EPS, error_maps, luminance, metric_keys)
+from compare.analysis.metrics import (
+    LUMINANCE_WEIGHTS,
+    METRICS as METRIC_REGISTRY,
+    RELATIVE_ERROR_EPS,
+    error_maps,
+    luminance,
+    metric_keys,
+)
 from compare.analysis.comparison import REFERENCE
 from compare.analysis.statistics import spp_for_noise
 from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed
 from compare.report.lights import light_rows
-from compare.report.plots import (attribution_bars, colour_bar, convergence_plot, error_histogram,
-                                  false_colour_pixels)
+from compare.report.plots import (
+    attribution_bars,
+    colour_bar,
+    convergence_plot,
+    error_histogram,
+    false_colour_pixels,
+)
 
-__all__ = ["render_scene_page", "write_scene_folder", "render_index", "summary_rows",
-           "summary_markdown", "scene_slug", "unique_slugs", "EV_OFFSETS", "SECTIONS", "METRICS",
-           "CSV_METRICS", "ERROR_MAPS", "fmt", "pct", "signed"]
+__all__ = [
+    "render_scene_page",
+    "write_scene_folder",
+    "render_index",
+    "summary_rows",
+    "summary_markdown",
+    "scene_slug",
+    "unique_slugs",
+    "EV_OFFSETS",
+    "SECTIONS",
+    "METRICS",
+    "CSV_METRICS",
+    "ERROR_MAPS",
+    "fmt",
+    "pct",
+    "signed",
+]
 
 #: Exposure offsets (stops, relative to the scene's exposure) of the pre-rendered PNGs.
 EV_OFFSETS = (-2, -1, 0, 1, 2)
@@ -120,8 +145,12 @@ CSV_METRICS = metric_keys()
 #: (key, title, colour-bar label, floor of the colour scale's top)
 ERROR_MAPS = (
     ("absolute", "absolute error", "|test − R4|, mean over RGB, W m⁻² sr⁻¹", None),
-    ("relative", "relative error",
-     f"|test − R4| / (R4 + {fmt(RELATIVE_ERROR_EPS)} W m⁻² sr⁻¹), mean over RGB", 0.01),
+    (
+        "relative",
+        "relative error",
+        f"|test − R4| / (R4 + {fmt(RELATIVE_ERROR_EPS)} W m⁻² sr⁻¹), mean over RGB",
+        0.01,
+    ),
     ("delta_e", "ΔE00", "ΔE00 (CIEDE2000) of the displayed images", 1.0),
     ("flip", "FLIP", "LDR-FLIP error of the displayed images", 0.01),
 )
@@ -179,8 +208,9 @@ def _resolve(comparison, key: str) -> str:
 def _short(value) -> str:
     """Compact text of a scene value (tuples, dicts, dataclasses)."""
     if is_dataclass(value) and not isinstance(value, type):
-        inner = ", ".join(f"{f.name}={_short(getattr(value, f.name))}" for f in fields(value)
-                          if f.name != "type")
+        inner = ", ".join(
+            f"{f.name}={_short(getattr(value, f.name))}" for f in fields(value) if f.name != "type"
+        )
         return f"{getattr(value, 'type', type(value).__name__)}({inner})"
     if isinstance(value, float):
         return fmt(value, 6)
@@ -206,9 +236,13 @@ def _first_sentence(text: str) -> str:
 def _environment():
     """The templates' Jinja environment (built once per process: compiling
     the templates costs more than rendering them)."""
-    env = jinja2.Environment(loader=jinja2.FileSystemLoader(str(_TEMPLATES)), autoescape=True,
-                             undefined=jinja2.StrictUndefined, trim_blocks=True,
-                             lstrip_blocks=True)
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(_TEMPLATES)),
+        autoescape=True,
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
     env.filters.update(FILTERS)
     return env
 
@@ -231,8 +265,9 @@ def _now() -> str:
 # The scene page
 
 
-def render_scene_page(comparison, scene_dir, *, index_href: str = "../index.html",
-                      log=None) -> Path:
+def render_scene_page(
+    comparison, scene_dir, *, index_href: str = "../index.html", log=None
+) -> Path:
     """Write a scene's folder (page, images, maps, plots) and return its index.html.
 
     ``comparison``: a :class:`compare.analysis.comparison.SceneComparison`. The folder
@@ -262,15 +297,19 @@ def write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
 
     start = time.perf_counter()
     image_files = _write_images(c, folder)
-    say(f"images: {len(image_files)} renders as EXR + {len(EV_OFFSETS)} PNG exposures "
-        f"({time.perf_counter() - start:.2f} s)")
+    say(
+        f"images: {len(image_files)} renders as EXR + {len(EV_OFFSETS)} PNG exposures "
+        f"({time.perf_counter() - start:.2f} s)"
+    )
 
     start = time.perf_counter()
     arrays, reused = comparison_maps(c)
     maps = _write_error_maps(c, folder, arrays)
     source = "the comparison's" if reused else "computed once"
-    say(f"error maps: {sum(len(v['files']) for v in maps['variants'])} false-colour maps "
-        f"({source}; {time.perf_counter() - start:.2f} s)")
+    say(
+        f"error maps: {sum(len(v['files']) for v in maps['variants'])} false-colour maps "
+        f"({source}; {time.perf_counter() - start:.2f} s)"
+    )
 
     start = time.perf_counter()
     plots = _write_plots(c, folder, arrays)
@@ -280,10 +319,17 @@ def write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
         # the project's own file as scene.toml; an imported scene's source as source.xml / .obj
         name = "scene.toml" if scene.origin is None else "source" + Path(scene.path).suffix.lower()
         shutil.copyfile(scene.path, folder / name)
-    atomic_write_text(folder / "comparison.json",
-                      json.dumps(comparison_json(c), indent=1, allow_nan=False) + "\n")
-    ctx = _scene_context(c, image_files, maps, plots, index_href=index_href,
-                         has_toml=(folder / "scene.toml").exists() or scene.origin is not None)
+    atomic_write_text(
+        folder / "comparison.json", json.dumps(comparison_json(c), indent=1, allow_nan=False) + "\n"
+    )
+    ctx = _scene_context(
+        c,
+        image_files,
+        maps,
+        plots,
+        index_href=index_href,
+        has_toml=(folder / "scene.toml").exists() or scene.origin is not None,
+    )
     html = _environment().get_template("scene.html").render(**ctx, **_assets())
     atomic_write_text(folder / "index.html", html)
     say("page written")
@@ -292,17 +338,29 @@ def write_scene_folder(c, folder: Path, *, index_href: str, log) -> None:
 def _exr_metadata(c, entry) -> dict:
     r = entry.render
     p = c.provenance
-    return to_jsonable({
-        "scene": c.scene.name, "scene_file": str(c.scene.path), "scene_hash": c.scene.source_hash,
-        "image": entry.key, "label": entry.label, "kind": entry.kind,
-        "description": entry.description, "renderer": r.settings.get("renderer", "?"),
-        "settings": r.settings, "spp": r.spp, "seed": r.seed, "seconds": r.seconds,
-        "quality": c.quality.name, "width": c.scene.camera.width,
-        "height": c.scene.camera.height, "display_exposure": c.exposure,
-        "units": "radiance, W m^-2 sr^-1, linear Rec.709 RGB",
-        "versions": {k: p.get(k) for k in ("lighting-compare", "mitsuba", "drjit", "numpy")},
-        "variant": p.get("variant"),
-    })
+    return to_jsonable(
+        {
+            "scene": c.scene.name,
+            "scene_file": str(c.scene.path),
+            "scene_hash": c.scene.source_hash,
+            "image": entry.key,
+            "label": entry.label,
+            "kind": entry.kind,
+            "description": entry.description,
+            "renderer": r.settings.get("renderer", "?"),
+            "settings": r.settings,
+            "spp": r.spp,
+            "seed": r.seed,
+            "seconds": r.seconds,
+            "quality": c.quality.name,
+            "width": c.scene.camera.width,
+            "height": c.scene.camera.height,
+            "display_exposure": c.exposure,
+            "units": "radiance, W m^-2 sr^-1, linear Rec.709 RGB",
+            "versions": {k: p.get(k) for k in ("lighting-compare", "mitsuba", "drjit", "numpy")},
+            "variant": p.get("variant"),
+        }
+    )
 
 
 def _write_images(c, folder: Path) -> dict:
@@ -312,8 +370,12 @@ def _write_images(c, folder: Path) -> dict:
         if entry.same_as:
             continue
         exr = f"images/{key}.exr"
-        write_exr(folder / exr, entry.render.image, layers=entry.render.layers(),
-                  metadata=_exr_metadata(c, entry))
+        write_exr(
+            folder / exr,
+            entry.render.image,
+            layers=entry.render.layers(),
+            metadata=_exr_metadata(c, entry),
+        )
         pngs = {}
         for off in EV_OFFSETS:
             name = f"images/{key}{_ev_name(off)}.png"
@@ -352,15 +414,22 @@ def comparison_maps(c) -> tuple[dict, bool]:
     if variants and all(v in own and all(k in own[v] for k in kinds) for v in variants):
         return {v: own[v] for v in variants}, True
     ref = c.reference
-    return {v: own[v] if v in own and all(k in own[v] for k in kinds)
-            else error_maps(ref, c.image(v), exposure=c.exposure) for v in variants}, False
+    return {
+        v: own[v]
+        if v in own and all(k in own[v] for k in kinds)
+        else error_maps(ref, c.image(v), exposure=c.exposure)
+        for v in variants
+    }, False
 
 
 def _write_error_maps(c, folder: Path, maps: dict) -> dict:
     ref = c.reference
     variants = [k for k, e in c.images.items() if e.kind == "variant"]
-    abs_floor = 0.01 * float(np.quantile(luminance(ref.astype(np.float64))[c.mask], 0.99)) \
-        if c.mask.any() else None
+    abs_floor = (
+        0.01 * float(np.quantile(luminance(ref.astype(np.float64))[c.mask], 0.99))
+        if c.mask.any()
+        else None
+    )
     scales = {}
     for kind, _, _, floor in ERROR_MAPS:
         fl = abs_floor if kind == "absolute" else floor
@@ -381,12 +450,17 @@ def _write_error_maps(c, folder: Path, maps: dict) -> dict:
             name = f"maps/{v}_{kind}.png"
             false_colour_pixels(maps[v][kind], folder / name, vmax=vmax, mask=c.mask)
             mean = float(np.mean(maps[v][kind][c.mask])) if c.mask.any() else float("nan")
-            files.append({"kind": kind, "title": title, "file": name, "bar": bars[kind],
-                          "mean": mean})
+            files.append(
+                {"kind": kind, "title": title, "file": name, "bar": bars[kind], "mean": mean}
+            )
         rows.append({"key": v, "label": c.images[v].label, "files": files})
-    return {"variants": rows,
-            "scales": [{"kind": k, "title": t, "vmax": scales[k][0], "floored": scales[k][1]}
-                       for k, t, _, _ in ERROR_MAPS]}
+    return {
+        "variants": rows,
+        "scales": [
+            {"kind": k, "title": t, "vmax": scales[k][0], "floored": scales[k][1]}
+            for k, t, _, _ in ERROR_MAPS
+        ],
+    }
 
 
 def _write_plots(c, folder: Path, maps: dict) -> dict:
@@ -399,19 +473,28 @@ def _write_plots(c, folder: Path, maps: dict) -> dict:
     y_ref = luminance(ref)
     signed_err = {labels[k]: luminance(c.image(k).astype(np.float64)) - y_ref for k in variants}
     out["histogram_luminance"] = "plots/histogram_luminance.svg"
-    error_histogram(signed_err, folder / out["histogram_luminance"], mask=c.mask,
-                    symmetric=True,
-                    xlabel="signed luminance error, test − R4, W m⁻² sr⁻¹",
-                    title="Per-pixel signed luminance error")
+    error_histogram(
+        signed_err,
+        folder / out["histogram_luminance"],
+        mask=c.mask,
+        symmetric=True,
+        xlabel="signed luminance error, test − R4, W m⁻² sr⁻¹",
+        title="Per-pixel signed luminance error",
+    )
     de = {labels[k]: maps[k]["delta_e"] for k in variants}
     out["histogram_delta_e"] = "plots/histogram_delta_e.svg"
-    error_histogram(de, folder / out["histogram_delta_e"], mask=c.mask,
-                    xlabel="ΔE00 (CIEDE2000) of the displayed images",
-                    title="Per-pixel colour difference")
+    error_histogram(
+        de,
+        folder / out["histogram_delta_e"],
+        mask=c.mask,
+        xlabel="ΔE00 (CIEDE2000) of the displayed images",
+        title="Per-pixel colour difference",
+    )
     if c.noise:
         out["convergence"] = "plots/convergence.svg"
-        convergence_plot(c.noise, c.images[REFERENCE].render.spp,
-                         folder / out["convergence"], labels=labels)
+        convergence_plot(
+            c.noise, c.images[REFERENCE].render.spp, folder / out["convergence"], labels=labels
+        )
     return out
 
 
@@ -419,8 +502,12 @@ def _best(values: list, rule: str):
     vals = [(i, v) for i, v in enumerate(values) if v is not None and math.isfinite(v)]
     if len(vals) < 2 or len({v for _, v in vals}) == 1:
         return None  # nothing to choose between: no variant is marked best
-    score = {"lower": lambda v: v, "higher": lambda v: -v, "one": lambda v: abs(v - 1.0),
-             "zero": lambda v: abs(v)}[rule]
+    score = {
+        "lower": lambda v: v,
+        "higher": lambda v: -v,
+        "one": lambda v: abs(v - 1.0),
+        "zero": lambda v: abs(v),
+    }[rule]
     return min(vals, key=lambda iv: score(iv[1]))[0]
 
 
@@ -454,9 +541,15 @@ def _metrics_table(c) -> dict:
             ci = c.intervals.get(v, {}).get(key)
             r = results[i]
             why = r.reason if r is not None and r.value is None else None
-            cells.append({"value": values[i], "best": i == best,
-                          "ci": (ci.low, ci.high) if ci is not None and key == "rmse" else None,
-                          "reason": why, "note": note(label, r) if why else None})
+            cells.append(
+                {
+                    "value": values[i],
+                    "best": i == best,
+                    "ci": (ci.low, ci.high) if ci is not None and key == "rmse" else None,
+                    "reason": why,
+                    "note": note(label, r) if why else None,
+                }
+            )
         rows.append({"key": key, "label": label, "unit": unit, "better": better, "cells": cells})
     first = c.metrics[variants[0]] if variants else {}
 
@@ -467,20 +560,30 @@ def _metrics_table(c) -> dict:
         return None if d == {} else d
 
     notes = {
-        "exposure": c.exposure, "pixels": param("rmse", "pixels"),
-        "eps": param("relative_mse", "eps"), "flip_ppd": param("flip", "flip", "ppd"),
+        "exposure": c.exposure,
+        "pixels": param("rmse", "pixels"),
+        "eps": param("relative_mse", "eps"),
+        "flip_ppd": param("flip", "flip", "ppd"),
         "flip_tonemapper": param("hdr_flip", "flip", "tonemapper"),
         "hdr_start": param("hdr_flip", "flip", "startExposure"),
         "hdr_stop": param("hdr_flip", "flip", "stopExposure"),
         "lab_white": param("delta_e_mean", "illuminant"),
         "lab_white_xy": param("delta_e_mean", "illuminant_xy"),
-        "ssim_win": param("ssim", "win_size"), "ssim_gaussian": param("ssim", "gaussian_weights"),
+        "ssim_win": param("ssim", "win_size"),
+        "ssim_gaussian": param("ssim", "gaussian_weights"),
         "luminance": list(LUMINANCE_WEIGHTS),
-        "ci_method": (c.intervals.get(variants[0], {}).get("rmse").method
-                      if variants and "rmse" in c.intervals.get(variants[0], {}) else None),
+        "ci_method": (
+            c.intervals.get(variants[0], {}).get("rmse").method
+            if variants and "rmse" in c.intervals.get(variants[0], {})
+            else None
+        ),
     }
-    return {"variants": [{"key": v, "label": c.images[v].label} for v in variants],
-            "rows": rows, "notes": notes, "undefined": undefined}
+    return {
+        "variants": [{"key": v, "label": c.images[v].label} for v in variants],
+        "rows": rows,
+        "notes": notes,
+        "undefined": undefined,
+    }
 
 
 def _noise_rows(c) -> list:
@@ -491,24 +594,48 @@ def _noise_rows(c) -> list:
         need = None
         if deb is not None and deb > 0 and n["noise_luminance"] >= 0:
             need = spp_for_noise(0.05, deb, spp, n["noise_luminance"], kind="variance")
-        rows.append({"key": v, "label": c.images[v].label, "mse": n["mse_luminance"],
-                     "noise": n["noise_luminance"], "debiased": deb,
-                     "share": n["noise_share"], "spp_5": need})
+        rows.append(
+            {
+                "key": v,
+                "label": c.images[v].label,
+                "mse": n["mse_luminance"],
+                "noise": n["noise_luminance"],
+                "debiased": deb,
+                "share": n["noise_share"],
+                "spp_5": need,
+            }
+        )
     return rows
 
 
 def _image_cards(c, files) -> dict:
     groups = {"variant": [], "rung": []}
     for key, e in c.images.items():
-        card = {"key": key, "label": e.label, "description": e.description, "kind": e.kind,
-                "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                "same_as": e.same_as, "reason": REPEAT_REASONS.get(key, "") if e.same_as else ""}
+        card = {
+            "key": key,
+            "label": e.label,
+            "description": e.description,
+            "kind": e.kind,
+            "spp": e.render.spp,
+            "seed": e.render.seed,
+            "seconds": e.render.seconds,
+            "same_as": e.same_as,
+            "reason": REPEAT_REASONS.get(key, "") if e.same_as else "",
+        }
         if not e.same_as:
             card.update(png=files[key]["png"][0], exr=files[key]["exr"])
         groups[e.kind].append(card)
     for key, why in c.skipped.items():
-        groups["variant"].append({"key": key, "label": key, "description": "", "kind": "variant",
-                                  "skipped": why, "same_as": None})
+        groups["variant"].append(
+            {
+                "key": key,
+                "label": key,
+                "description": "",
+                "kind": "variant",
+                "skipped": why,
+                "same_as": None,
+            }
+        )
     return groups
 
 
@@ -524,12 +651,24 @@ def _origin(scene) -> dict | None:
         return None
     result = scene.origin
     base = f"{Path(result.source).resolve().parent}/"
-    rows = [{"source": r.source.replace(base, ""), "became": r.became, "status": r.status,
-             "note": r.note.replace(base, "")} for r in result.rows]
-    return {"format": ORIGIN_FORMATS.get(result.format, result.format),
-            "file": str(scene.path), "copy_name": "source" + Path(scene.path).suffix.lower(),
-            "rows": rows, "counts": {k: sum(r["status"] == k for r in rows)
-                                     for k in ("exact", "approximated", "dropped")}}
+    rows = [
+        {
+            "source": r.source.replace(base, ""),
+            "became": r.became,
+            "status": r.status,
+            "note": r.note.replace(base, ""),
+        }
+        for r in result.rows
+    ]
+    return {
+        "format": ORIGIN_FORMATS.get(result.format, result.format),
+        "file": str(scene.path),
+        "copy_name": "source" + Path(scene.path).suffix.lower(),
+        "rows": rows,
+        "counts": {
+            k: sum(r["status"] == k for r in rows) for k in ("exact", "approximated", "dropped")
+        },
+    }
 
 
 def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
@@ -537,56 +676,114 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
     cam = s.camera
     ref_spp = c.images[REFERENCE].render.spp
     image_data = {
-        "offsets": list(EV_OFFSETS), "exposure": c.exposure,
-        "images": {k: {"label": c.images[k].label,
-                       "png": {str(o): p for o, p in v["png"].items()}} for k, v in files.items()},
+        "offsets": list(EV_OFFSETS),
+        "exposure": c.exposure,
+        "images": {
+            k: {"label": c.images[k].label, "png": {str(o): p for o, p in v["png"].items()}}
+            for k, v in files.items()
+        },
     }
     choices = [{"key": k, "label": c.images[k].label, "kind": c.images[k].kind} for k in files]
-    materials = [{"name": m.name,
-                  "kd": (f"{m.kd_texture['texture']} texture, mean {_short(m.kd)}" if m.textured
-                         else _short(m.kd)),
-                  "ks": _short(m.ks), "ka": _short(m.ka),
-                  "n": m.shininess, "physical": _short(m.physical) if m.physical else "—",
-                  "kt": (f"{fmt(m.transmission)}, ior {fmt(m.ior)}" if m.transparent else "—")}
-                 for m in s.materials.values()]
+    materials = [
+        {
+            "name": m.name,
+            "kd": (
+                f"{m.kd_texture['texture']} texture, mean {_short(m.kd)}"
+                if m.textured
+                else _short(m.kd)
+            ),
+            "ks": _short(m.ks),
+            "ka": _short(m.ka),
+            "n": m.shininess,
+            "physical": _short(m.physical) if m.physical else "—",
+            "kt": (f"{fmt(m.transmission)}, ior {fmt(m.ior)}" if m.transparent else "—"),
+        }
+        for m in s.materials.values()
+    ]
     lights = light_rows(s.lights)
     v = c.validation
     fa = c.fitted_ambient
     a = c.attribution
     prov = dict(c.provenance)
     cached = prov.pop("cached_rungs", [])
-    renders = [{"key": k, "label": e.label, "renderer": e.render.settings.get("renderer", "?"),
-                "how": _short({k2: v2 for k2, v2 in e.render.settings.items()
-                               if k2 not in ("renderer", "variant", "materials_table")}),
-                "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                "cached": k in cached}
-               for k, e in c.images.items() if not e.same_as]
+    renders = [
+        {
+            "key": k,
+            "label": e.label,
+            "renderer": e.render.settings.get("renderer", "?"),
+            "how": _short(
+                {
+                    k2: v2
+                    for k2, v2 in e.render.settings.items()
+                    if k2 not in ("renderer", "variant", "materials_table")
+                }
+            ),
+            "spp": e.render.spp,
+            "seed": e.render.seed,
+            "seconds": e.render.seconds,
+            "cached": k in cached,
+        }
+        for k, e in c.images.items()
+        if not e.same_as
+    ]
     return {
-        "sections": SECTIONS, "index_href": index_href, "generated": _now(),
-        "version": __version__, "scene": s, "description": _paragraphs(s.description),
-        "quality": c.quality, "camera": cam, "exposure": c.exposure, "ref_spp": ref_spp,
-        "materials": materials, "lights": lights, "warnings": list(s.warnings),
+        "sections": SECTIONS,
+        "index_href": index_href,
+        "generated": _now(),
+        "version": __version__,
+        "scene": s,
+        "description": _paragraphs(s.description),
+        "quality": c.quality,
+        "camera": cam,
+        "exposure": c.exposure,
+        "ref_spp": ref_spp,
+        "materials": materials,
+        "lights": lights,
+        "warnings": list(s.warnings),
         "origin": _origin(s),
-        "patches": [dict(r, rgb_R3=_short(tuple(r["rgb_R3"])), rgb_R4=_short(tuple(r["rgb_R4"])))
-                    for r in getattr(c, "patches", [])],
-        "patches_mean": (sum(r["delta_e"] for r in c.patches) / len(c.patches)
-                         if getattr(c, "patches", None) else None),
-        "has_toml": has_toml, "cards": _image_cards(c, files), "image_data": image_data,
-        "choices": choices, "default_a": "classic" if "classic" in files else choices[0]["key"],
-        "default_b": _resolve(c, REFERENCE), "aspect": cam.width / cam.height,
-        "ev_offsets": EV_OFFSETS, "maps": maps, "metrics": _metrics_table(c),
-        "attribution": a, "regions": c.regions, "region_labels": REGION_LABELS,
-        "step_keys": [st.key for st in a.steps], "step_labels": {st.key: st.label for st in a.steps},
-        "fitted": fa, "validation": v, "skipped": c.skipped, "noise_rows": _noise_rows(c),
-        "plots": plots, "provenance": prov, "cached_rungs": cached, "renders": renders,
-        "timings": c.timings, "headline": c.headline(), "headline_reasons": _reasons(c),
+        "patches": [
+            dict(r, rgb_R3=_short(tuple(r["rgb_R3"])), rgb_R4=_short(tuple(r["rgb_R4"])))
+            for r in getattr(c, "patches", [])
+        ],
+        "patches_mean": (
+            sum(r["delta_e"] for r in c.patches) / len(c.patches)
+            if getattr(c, "patches", None)
+            else None
+        ),
+        "has_toml": has_toml,
+        "cards": _image_cards(c, files),
+        "image_data": image_data,
+        "choices": choices,
+        "default_a": "classic" if "classic" in files else choices[0]["key"],
+        "default_b": _resolve(c, REFERENCE),
+        "aspect": cam.width / cam.height,
+        "ev_offsets": EV_OFFSETS,
+        "maps": maps,
+        "metrics": _metrics_table(c),
+        "attribution": a,
+        "regions": c.regions,
+        "region_labels": REGION_LABELS,
+        "step_keys": [st.key for st in a.steps],
+        "step_labels": {st.key: st.label for st in a.steps},
+        "fitted": fa,
+        "validation": v,
+        "skipped": c.skipped,
+        "noise_rows": _noise_rows(c),
+        "plots": plots,
+        "provenance": prov,
+        "cached_rungs": cached,
+        "renders": renders,
+        "timings": c.timings,
+        "headline": c.headline(),
+        "headline_reasons": _reasons(c),
     }
 
 
 def _reasons(c, variant: str = "classic") -> dict:
     """``{metric key: reason}`` of a variant's undefined metrics (the headline's)."""
-    return {k: r.reason for k, r in c.metrics.get(variant, {}).items()
-            if getattr(r, "reason", None)}
+    return {
+        k: r.reason for k, r in c.metrics.get(variant, {}).items() if getattr(r, "reason", None)
+    }
 
 
 # ----------------------------------------------------------------------------
@@ -595,21 +792,44 @@ def _reasons(c, variant: str = "classic") -> dict:
 
 def comparison_json(c) -> dict:
     """Everything numeric about one comparison, JSON-able (no images)."""
-    return to_jsonable({
-        "scene": c.scene.name, "description": c.scene.description,
-        "scene_file": str(c.scene.path), "quality": c.quality.name, "exposure": c.exposure,
-        "width": c.scene.camera.width, "height": c.scene.camera.height,
-        "spp": c.images[REFERENCE].render.spp, "seed": c.images[REFERENCE].render.seed,
-        "reference": REFERENCE, "headline": c.headline(),
-        "metrics": c.metrics, "intervals": c.intervals, "noise": c.noise,
-        "attribution": c.attribution, "regions": c.regions, "fitted_ambient": c.fitted_ambient,
-        "patches": getattr(c, "patches", []),
-        "validation": c.validation, "skipped": c.skipped, "provenance": c.provenance,
-        "timings": c.timings,
-        "images": {k: {"label": e.label, "kind": e.kind, "same_as": e.same_as,
-                       "spp": e.render.spp, "seed": e.render.seed, "seconds": e.render.seconds,
-                       "settings": to_jsonable(e.render.settings)} for k, e in c.images.items()},
-    })
+    return to_jsonable(
+        {
+            "scene": c.scene.name,
+            "description": c.scene.description,
+            "scene_file": str(c.scene.path),
+            "quality": c.quality.name,
+            "exposure": c.exposure,
+            "width": c.scene.camera.width,
+            "height": c.scene.camera.height,
+            "spp": c.images[REFERENCE].render.spp,
+            "seed": c.images[REFERENCE].render.seed,
+            "reference": REFERENCE,
+            "headline": c.headline(),
+            "metrics": c.metrics,
+            "intervals": c.intervals,
+            "noise": c.noise,
+            "attribution": c.attribution,
+            "regions": c.regions,
+            "fitted_ambient": c.fitted_ambient,
+            "patches": getattr(c, "patches", []),
+            "validation": c.validation,
+            "skipped": c.skipped,
+            "provenance": c.provenance,
+            "timings": c.timings,
+            "images": {
+                k: {
+                    "label": e.label,
+                    "kind": e.kind,
+                    "same_as": e.same_as,
+                    "spp": e.render.spp,
+                    "seed": e.render.seed,
+                    "seconds": e.render.seconds,
+                    "settings": to_jsonable(e.render.settings),
+                }
+                for k, e in c.images.items()
+            },
+        }
+    )
 
 
 def summary_rows(comparisons, slugs=None) -> list[dict]:
@@ -627,10 +847,18 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
         ref = c.images[REFERENCE].render
         valid = None if c.validation is None else ("pass" if c.validation.passed else "FAIL")
         for v, m in c.metrics.items():
-            row = {"scene": c.scene.name, "slug": slug, "variant": v,
-                   "label": c.images[v].label, "quality": c.quality.name,
-                   "width": c.scene.camera.width, "height": c.scene.camera.height,
-                   "spp": ref.spp, "seed": ref.seed, "exposure": c.exposure}
+            row = {
+                "scene": c.scene.name,
+                "slug": slug,
+                "variant": v,
+                "label": c.images[v].label,
+                "quality": c.quality.name,
+                "width": c.scene.camera.width,
+                "height": c.scene.camera.height,
+                "spp": ref.spp,
+                "seed": ref.seed,
+                "exposure": c.exposure,
+            }
             for key in CSV_METRICS:
                 row[key] = m[key].value if key in m else None
             ci = c.intervals.get(v, {}).get("rmse")
@@ -638,8 +866,7 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
             row["rmse_ci_high"] = ci.high if ci is not None else None
             row["noise_share_luminance"] = c.noise.get(v, {}).get("noise_share")
             row["validation"] = valid
-            row["undefined"] = {k: r.reason for k, r in m.items()
-                                if getattr(r, "reason", None)}
+            row["undefined"] = {k: r.reason for k, r in m.items() if getattr(r, "reason", None)}
             rows.append(row)
     return rows
 
@@ -651,10 +878,20 @@ def _csv_text(rows) -> str:
     w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
     w.writeheader()
     for r in rows:
-        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float)
-                        else "; ".join(f"{a}: {b}" for a, b in v.items()) if isinstance(v, dict)
-                        else v)
-                    for k, v in r.items()})
+        w.writerow(
+            {
+                k: (
+                    ""
+                    if v is None
+                    else repr(v)
+                    if isinstance(v, float)
+                    else "; ".join(f"{a}: {b}" for a, b in v.items())
+                    if isinstance(v, dict)
+                    else v
+                )
+                for k, v in r.items()
+            }
+        )
     return buf.getvalue()
 
 
@@ -671,10 +908,12 @@ def summary_markdown(comparisons, slugs=None) -> str:
     q = sorted({c.quality.name for c in comparisons})
     lines.append("## Phong variants against the physical reference (R4)")
     lines.append("")
-    lines.append(f"Quality: {', '.join(q)}. Radiance metrics in W m⁻² sr⁻¹; "
-                 "display metrics (PSNR, SSIM, ΔE00, FLIP) after each scene's exposure and "
-                 "sRGB encoding. Values rounded to 4 significant digits; full precision in "
-                 "summary.csv / summary.json.")
+    lines.append(
+        f"Quality: {', '.join(q)}. Radiance metrics in W m⁻² sr⁻¹; "
+        "display metrics (PSNR, SSIM, ΔE00, FLIP) after each scene's exposure and "
+        "sRGB encoding. Values rounded to 4 significant digits; full precision in "
+        "summary.csv / summary.json."
+    )
     lines.append("")
     keys = [k for k, _, _, _ in METRICS]
     head = ["scene", "variant"]
@@ -697,8 +936,11 @@ def summary_markdown(comparisons, slugs=None) -> str:
             else:
                 cells.append(_md_cell(r[k]))
             if k == "rmse":
-                cells.append(NO_VALUE if r["rmse_ci_low"] is None else _md_cell(
-                    f"[{fmt(r['rmse_ci_low'])}, {fmt(r['rmse_ci_high'])}]"))
+                cells.append(
+                    NO_VALUE
+                    if r["rmse_ci_low"] is None
+                    else _md_cell(f"[{fmt(r['rmse_ci_low'])}, {fmt(r['rmse_ci_high'])}]")
+                )
         lines.append("| " + " | ".join(cells) + " |")
     if notes:
         lines.append("")
@@ -722,12 +964,18 @@ def summary_markdown(comparisons, slugs=None) -> str:
 
 def summary_json(comparisons, slugs=None) -> dict:
     slugs = slugs or unique_slugs(c.scene.name for c in comparisons)
-    return to_jsonable({
-        "generated": _now(), "lighting-compare": __version__, "reference": REFERENCE,
-        "rows": summary_rows(comparisons, slugs),
-        "scenes": [dict(comparison_json(c), slug=slug, page=f"{slug}/index.html")
-                   for c, slug in zip(comparisons, slugs)],
-    })
+    return to_jsonable(
+        {
+            "generated": _now(),
+            "lighting-compare": __version__,
+            "reference": REFERENCE,
+            "rows": summary_rows(comparisons, slugs),
+            "scenes": [
+                dict(comparison_json(c), slug=slug, page=f"{slug}/index.html")
+                for c, slug in zip(comparisons, slugs)
+            ],
+        }
+    )
 
 
 def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | None = None) -> Path:
@@ -743,27 +991,47 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
     slugs = list(slugs) if slugs is not None else unique_slugs(c.scene.name for c in comparisons)
     missing = [s for s in slugs if not (out / s / "index.html").is_file()]
     if missing:
-        raise FileNotFoundError(f"scene pages missing in {out}: {', '.join(missing)} "
-                                "(write them with render_scene_page first)")
+        raise FileNotFoundError(
+            f"scene pages missing in {out}: {', '.join(missing)} "
+            "(write them with render_scene_page first)"
+        )
     atomic_write_text(out / "summary.csv", _csv_text(summary_rows(comparisons, slugs)))
-    atomic_write_text(out / "summary.json",
-                      json.dumps(summary_json(comparisons, slugs), indent=1, allow_nan=False) + "\n")
+    atomic_write_text(
+        out / "summary.json",
+        json.dumps(summary_json(comparisons, slugs), indent=1, allow_nan=False) + "\n",
+    )
     atomic_write_text(out / "summary.md", summary_markdown(comparisons, slugs))
     rows = []
     for c, slug in zip(comparisons, slugs):
         h = c.headline()
-        rows.append({"slug": slug, "name": c.scene.name,
-                     "summary": _first_sentence(c.scene.description),
-                     "description": " ".join(_paragraphs(c.scene.description)),
-                     "headline": h, "width": c.scene.camera.width,
-                     "height": c.scene.camera.height,
-                     "spp": c.images[REFERENCE].render.spp,
-                     "thumb_ref": f"{slug}/images/{_resolve(c, REFERENCE)}.png",
-                     "thumb_phong": f"{slug}/images/classic.png" if "classic" in c.images else None,
-                     "seconds": c.timings.get("total"), "reasons": _reasons(c)})
+        rows.append(
+            {
+                "slug": slug,
+                "name": c.scene.name,
+                "summary": _first_sentence(c.scene.description),
+                "description": " ".join(_paragraphs(c.scene.description)),
+                "headline": h,
+                "width": c.scene.camera.width,
+                "height": c.scene.camera.height,
+                "spp": c.images[REFERENCE].render.spp,
+                "thumb_ref": f"{slug}/images/{_resolve(c, REFERENCE)}.png",
+                "thumb_phong": f"{slug}/images/classic.png" if "classic" in c.images else None,
+                "seconds": c.timings.get("total"),
+                "reasons": _reasons(c),
+            }
+        )
     prov = comparisons[0].provenance if comparisons else {}
-    html = _environment().get_template("index.html").render(
-        rows=rows, generated=_now(), version=__version__, provenance=prov,
-        qualities=sorted({c.quality.name for c in comparisons}), build_seconds=build_seconds,
-        **_assets())
+    html = (
+        _environment()
+        .get_template("index.html")
+        .render(
+            rows=rows,
+            generated=_now(),
+            version=__version__,
+            provenance=prov,
+            qualities=sorted({c.quality.name for c in comparisons}),
+            build_seconds=build_seconds,
+            **_assets(),
+        )
+    )
     return atomic_write_text(out / "index.html", html)

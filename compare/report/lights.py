@@ -106,30 +106,46 @@ def describe_light(light) -> str:
     """
     kind = getattr(light, "type", type(light).__name__)
     if kind == "point":
-        return (f"point light at {vector_text(light.position)}, "
-                f"{colour_text(light.intensity, 'W/sr')}{_attenuation_text(light)}")
+        return (
+            f"point light at {vector_text(light.position)}, "
+            f"{colour_text(light.intensity, 'W/sr')}{_attenuation_text(light)}"
+        )
     if kind == "spot":
         profile = f"beam {fmt(light.beam_width)}°, " + (
-            f"opengl falloff cos^{fmt(light.spot_exponent)}" if light.falloff == "opengl"
-            else "mitsuba falloff")
-        return (f"spot light at {vector_text(light.position)} pointing "
-                f"{_facing(light.direction)}, {colour_text(light.intensity, 'W/sr')} on the axis, "
-                f"cutoff {fmt(light.cutoff_angle)}°, {profile}{_attenuation_text(light)}")
+            f"opengl falloff cos^{fmt(light.spot_exponent)}"
+            if light.falloff == "opengl"
+            else "mitsuba falloff"
+        )
+        return (
+            f"spot light at {vector_text(light.position)} pointing "
+            f"{_facing(light.direction)}, {colour_text(light.intensity, 'W/sr')} on the axis, "
+            f"cutoff {fmt(light.cutoff_angle)}°, {profile}{_attenuation_text(light)}"
+        )
     if kind == "directional":
-        return (f"directional light travelling {vector_text(light.direction, 3)}, "
-                f"{colour_text(light.irradiance, 'W/m²')}")
+        return (
+            f"directional light travelling {vector_text(light.direction, 3)}, "
+            f"{colour_text(light.irradiance, 'W/m²')}"
+        )
     if kind == "area":
         geo = emitter_geometry(light.shape)
         where = f"{_area_shape(light.shape)} at {vector_text(geo.centroid)}"
-        facing = ("emitting along its triangles' normals" if geo.lobes else "emitting outward"
-                  if geo.normal is None else f"facing {_facing(geo.normal)}")
-        return (f"area light: {where}, {facing}, "
-                f"radiance {colour_text(light.radiance, RADIANCE_UNIT)}")
+        facing = (
+            "emitting along its triangles' normals"
+            if geo.lobes
+            else "emitting outward"
+            if geo.normal is None
+            else f"facing {_facing(geo.normal)}"
+        )
+        return (
+            f"area light: {where}, {facing}, radiance {colour_text(light.radiance, RADIANCE_UNIT)}"
+        )
     if kind == "ambient":
         return f"ambient Ia {colour_text(light.ia)}"
     if kind == "constant":
-        return (f"uniform environment, radiance {colour_text(light.radiance, RADIANCE_UNIT)} "
-                "(the path-traced rungs; Phong's ambient Ia)")
+        return (
+            f"uniform environment, radiance {colour_text(light.radiance, RADIANCE_UNIT)} "
+            "(the path-traced rungs; Phong's ambient Ia)"
+        )
     fields = getattr(light, "__dataclass_fields__", {})
     parts = [f"{name} {getattr(light, name)}" for name in fields if name != "type"]
     return f"{kind} light" + (": " + ", ".join(parts) if parts else "")
@@ -137,5 +153,7 @@ def describe_light(light) -> str:
 
 def light_rows(lights) -> list[dict]:
     """``[{"type", "text"}]`` for the page's Lights list, in scene order."""
-    return [{"type": getattr(light, "type", type(light).__name__), "text": describe_light(light)}
-            for light in lights]
+    return [
+        {"type": getattr(light, "type", type(light).__name__), "text": describe_light(light)}
+        for light in lights
+    ]

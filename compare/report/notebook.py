@@ -46,8 +46,17 @@ from compare.analysis.sweep import SweepResult
 from compare.io.png import encode_png
 from compare.report.format import NO_VALUE, fmt, pct, signed
 
-__all__ = ["comparison_html", "comparison_dataframe", "sweep_html", "sweep_dataframe",
-           "register_display", "png_data_uri", "PICTURES", "IMAGE_BUDGET", "DISPLAY_WIDTH"]
+__all__ = [
+    "comparison_html",
+    "comparison_dataframe",
+    "sweep_html",
+    "sweep_dataframe",
+    "register_display",
+    "png_data_uri",
+    "PICTURES",
+    "IMAGE_BUDGET",
+    "DISPLAY_WIDTH",
+]
 
 #: The images of :func:`comparison_html`, left to right: (image key, caption).
 PICTURES = (
@@ -65,8 +74,7 @@ DISPLAY_WIDTH = 240
 #: The variants table of :func:`comparison_html`: metric keys, in order.
 HTML_METRICS = ("rmse", "bias", "energy_ratio", "flip", "delta_e_mean")
 
-_CELL = ("padding:2px 8px;border-bottom:1px solid rgba(127,127,127,0.35);"
-         "white-space:nowrap;")
+_CELL = "padding:2px 8px;border-bottom:1px solid rgba(127,127,127,0.35);white-space:nowrap;"
 _TABLE = "border-collapse:collapse;margin:4px 0 10px 0;font-size:90%;"
 
 
@@ -81,7 +89,8 @@ def _pandas(what: str):
     except ImportError as exc:
         raise ImportError(
             f"{what} needs pandas, which is not installed; install it into this environment "
-            "(pip install pandas, or .venv/bin/pip install pandas)") from exc
+            "(pip install pandas, or .venv/bin/pip install pandas)"
+        ) from exc
     return pandas
 
 
@@ -96,8 +105,9 @@ def _shrink(image: np.ndarray, factor: int) -> np.ndarray:
     h, w = image.shape[:2]
     ph, pw = -h % factor, -w % factor
     padded = np.pad(image, ((0, ph), (0, pw), (0, 0)), mode="edge")
-    return padded.reshape((h + ph) // factor, factor, (w + pw) // factor, factor,
-                          image.shape[2]).mean(axis=(1, 3))
+    return padded.reshape(
+        (h + ph) // factor, factor, (w + pw) // factor, factor, image.shape[2]
+    ).mean(axis=(1, 3))
 
 
 def png_data_uri(image, *, exposure: float = 0.0) -> str:
@@ -120,8 +130,9 @@ def _pictures(c) -> tuple[list[tuple[str, str, str]], int, int]:
     for key, caption in PICTURES:
         if key in getattr(c, "images", {}):
             entry = c.images[key]
-            title = f"{key}: {entry.label}" + (f" (same render as {entry.same_as})"
-                                                if entry.same_as else "")
+            title = f"{key}: {entry.label}" + (
+                f" (same render as {entry.same_as})" if entry.same_as else ""
+            )
             images.append((caption, title, np.asarray(c.image(key), np.float64)))
     if not images:
         return [], 1, 1
@@ -144,6 +155,7 @@ def _pictures(c) -> tuple[list[tuple[str, str, str]], int, int]:
 def _table(head, rows) -> str:
     """An HTML table: ``head`` texts, ``rows`` of cell texts (escaped here);
     a cell may be a (text, title) pair (the title shows on hover)."""
+
     def cell(tag, value, align):
         text, title = value if isinstance(value, tuple) else (value, None)
         attr = f' title="{_e(title)}"' if title else ""
@@ -153,8 +165,11 @@ def _table(head, rows) -> str:
     out += [cell("th", h, "left" if i == 0 else "right") for i, h in enumerate(head)]
     out.append("</tr></thead><tbody>")
     for row in rows:
-        out.append("<tr>" + "".join(cell("td", v, "left" if i == 0 else "right")
-                                    for i, v in enumerate(row)) + "</tr>")
+        out.append(
+            "<tr>"
+            + "".join(cell("td", v, "left" if i == 0 else "right") for i, v in enumerate(row))
+            + "</tr>"
+        )
     out.append("</tbody></table>")
     return "".join(out)
 
@@ -176,8 +191,10 @@ def _headline_rows(c) -> list[tuple[str, str]]:
         ("energy ratio (classic / R4)", fmt(h.get("energy_ratio"))),
         ("FLIP (LDR)", fmt(h.get("flip"))),
         ("ΔE00 mean", fmt(h.get("delta_e_mean"))),
-        ("largest effect", f"{largest}" + (f" ({pct(share)} of the MSE)" if share is not None
-                                             else "")),
+        (
+            "largest effect",
+            f"{largest}" + (f" ({pct(share)} of the MSE)" if share is not None else ""),
+        ),
         ("validation (normalized vs R0)", str(h.get("validation"))),
     ]
 
@@ -196,9 +213,17 @@ def _attribution_rows(a) -> tuple[list[str], list[list]]:
     head = ["step", "definition", "RMSE", "energy", "energy share", "MSE share", "noise"]
     rows = []
     for s in a.steps:
-        rows.append([s.label, s.definition, fmt(s.rmse), signed(s.energy), pct(s.energy_share),
-                     pct(s.mse_share), "exactly 0" if s.is_zero else
-                     "beyond noise" if s.beyond_noise else "within noise"])
+        rows.append(
+            [
+                s.label,
+                s.definition,
+                fmt(s.rmse),
+                signed(s.energy),
+                pct(s.energy_share),
+                pct(s.mse_share),
+                "exactly 0" if s.is_zero else "beyond noise" if s.beyond_noise else "within noise",
+            ]
+        )
     rows.append(["total (P − R4)", "", fmt(a.total_rmse), signed(a.total_energy), "", "", ""])
     return head, rows
 
@@ -217,18 +242,29 @@ def comparison_html(c) -> str:
     HTML fragment (see the module doc): pictures, headline, variants,
     attribution, validation. All text is escaped; images are data URIs."""
     p = getattr(c, "provenance", {}) or {}
-    size = (f"{p['width']}×{p['height']}, {p['spp']} spp, seed {p['seed']}"
-            if all(k in p for k in ("width", "height", "spp", "seed")) else "")
+    size = (
+        f"{p['width']}×{p['height']}, {p['spp']} spp, seed {p['seed']}"
+        if all(k in p for k in ("width", "height", "spp", "seed"))
+        else ""
+    )
     quality = getattr(getattr(c, "quality", None), "name", p.get("quality", ""))
     total = (getattr(c, "timings", {}) or {}).get("total")
-    facts = ", ".join(x for x in (size, f"quality {quality}" if quality else "",
-                                  f"{fmt(total, 3)} s" if total is not None else "") if x)
-    out = ['<div class="lighting-compare-comparison" style="font-family:sans-serif;'
-           'line-height:1.35;max-width:100%;">',
-           f'<div style="font-size:120%;font-weight:bold;margin-bottom:2px;">'
-           f'{_e(c.scene.name)}</div>',
-           f'<div style="opacity:0.75;margin-bottom:6px;">{_e(facts)}; '
-           f'display exposure {_e(fmt(c.exposure))} EV</div>']
+    facts = ", ".join(
+        x
+        for x in (
+            size,
+            f"quality {quality}" if quality else "",
+            f"{fmt(total, 3)} s" if total is not None else "",
+        )
+        if x
+    )
+    out = [
+        '<div class="lighting-compare-comparison" style="font-family:sans-serif;'
+        'line-height:1.35;max-width:100%;">',
+        f'<div style="font-size:120%;font-weight:bold;margin-bottom:2px;">{_e(c.scene.name)}</div>',
+        f'<div style="opacity:0.75;margin-bottom:6px;">{_e(facts)}; '
+        f"display exposure {_e(fmt(c.exposure))} EV</div>",
+    ]
 
     pictures, factor, scale = _pictures(c)
     if pictures:
@@ -236,30 +272,40 @@ def comparison_html(c) -> str:
         h, w = c.reference.shape[:2]
         shown_w, shown_h = -(-w // factor) * scale, -(-h // factor) * scale
         for caption, title, uri in pictures:
-            out.append(f'<figure style="margin:0;"><img src="{uri}" alt="{_e(caption)}" '
-                       f'title="{_e(title)}" width="{shown_w}" height="{shown_h}" '
-                       'style="image-rendering:pixelated;display:block;">'
-                       f'<figcaption style="font-size:85%;text-align:center;">{_e(caption)}'
-                       '</figcaption></figure>')
+            out.append(
+                f'<figure style="margin:0;"><img src="{uri}" alt="{_e(caption)}" '
+                f'title="{_e(title)}" width="{shown_w}" height="{shown_h}" '
+                'style="image-rendering:pixelated;display:block;">'
+                f'<figcaption style="font-size:85%;text-align:center;">{_e(caption)}'
+                "</figcaption></figure>"
+            )
         out.append("</div>")
         if factor > 1:
-            out.append(f'<div style="font-size:80%;opacity:0.7;">images shown at 1/{factor} '
-                       'of the rendered resolution (box filter in linear radiance)</div>')
+            out.append(
+                f'<div style="font-size:80%;opacity:0.7;">images shown at 1/{factor} '
+                "of the rendered resolution (box filter in linear radiance)</div>"
+            )
 
     out.append(_table(["headline", ""], _headline_rows(c)))
     head, rows = _variants_rows(c)
     out.append(_table(head, rows))
     a = c.attribution
-    out.append('<div style="font-weight:bold;">Attribution of the classic Phong image\'s error '
-               'against R4</div>')
+    out.append(
+        '<div style="font-weight:bold;">Attribution of the classic Phong image\'s error '
+        "against R4</div>"
+    )
     head, rows = _attribution_rows(a)
     out.append(_table(head, rows))
-    out.append(f'<div style="font-size:85%;">ambient recovers {_e(pct(a.ambient_recovers))} of '
-               'the missing indirect energy; indirect RMSE with ambient: '
-               f'{_e(fmt(a.indirect_rmse_after_ambient))}. Energy: signed mean luminance of the '
-               'step image (W m⁻² sr⁻¹).</div>')
-    out.append(f'<div style="margin-top:6px;"><b>Validation</b> (normalized Phong vs R0, shared '
-               f'samples): {_e(_validation_text(c))}</div>')
+    out.append(
+        f'<div style="font-size:85%;">ambient recovers {_e(pct(a.ambient_recovers))} of '
+        "the missing indirect energy; indirect RMSE with ambient: "
+        f"{_e(fmt(a.indirect_rmse_after_ambient))}. Energy: signed mean luminance of the "
+        "step image (W m⁻² sr⁻¹).</div>"
+    )
+    out.append(
+        f'<div style="margin-top:6px;"><b>Validation</b> (normalized Phong vs R0, shared '
+        f"samples): {_e(_validation_text(c))}</div>"
+    )
     out.append("</div>")
     return "".join(out)
 
@@ -287,11 +333,17 @@ def comparison_dataframe(c):
     df.index.name = "variant"
     df.columns.name = "metric"
     df.attrs.update(
-        scene=c.scene.name, reference="R4",
+        scene=c.scene.name,
+        reference="R4",
         labels={k: c.images[k].label for k in c.metrics if k in c.images},
         units={k: METRICS[k].unit for k in columns if k in METRICS},
-        undefined={(v, k): r.reason for v, results in c.metrics.items()
-                   for k, r in results.items() if getattr(r, "reason", None)})
+        undefined={
+            (v, k): r.reason
+            for v, results in c.metrics.items()
+            for k, r in results.items()
+            if getattr(r, "reason", None)
+        },
+    )
     return df
 
 
@@ -338,15 +390,19 @@ def sweep_dataframe(result):
     when it is not installed."""
     pd = _pandas("SweepResult.to_dataframe()")
     records = _sweep_records(result)
-    df = pd.DataFrame.from_records(records) if records else pd.DataFrame(
-        columns=list(_sweep_fields(result)))
+    df = (
+        pd.DataFrame.from_records(records)
+        if records
+        else pd.DataFrame(columns=list(_sweep_fields(result)))
+    )
     df.attrs.update(scene=result.scene, fields=_sweep_fields(result))
     return df
 
 
 def _step_keys(records) -> list[str]:
-    keys = dict.fromkeys(k[:-5] for r in records for k in r
-                         if k.endswith("_rmse") and k != "total_rmse")
+    keys = dict.fromkeys(
+        k[:-5] for r in records for k in r if k.endswith("_rmse") and k != "total_rmse"
+    )
     return list(keys)
 
 
@@ -361,28 +417,39 @@ def sweep_html(result) -> str:
     steps = _step_keys(records)
     zero = [s for s in steps if all(r.get(f"{s}_rmse") in (0, 0.0, None) for r in records)]
     shown = [s for s in steps if s not in zero]
-    extra = [(k, label) for k, label in (("energy_ratio", "energy ratio"), ("flip", "FLIP"),
-                                         ("largest_step", "largest effect"),
-                                         ("validation", "validation"))
-             if any(k in r for r in records)]
+    extra = [
+        (k, label)
+        for k, label in (
+            ("energy_ratio", "energy ratio"),
+            ("flip", "FLIP"),
+            ("largest_step", "largest effect"),
+            ("validation", "validation"),
+        )
+        if any(k in r for r in records)
+    ]
     head = list(fields) + ["total RMSE"] + [f"{s} RMSE" for s in shown] + [l for _, l in extra]
     rows = []
     for r in records:
         cells = [fmt(r.get(f), 6) for f in fields]
         cells.append(fmt(r.get("total_rmse")))
         cells += [fmt(r.get(f"{s}_rmse")) for s in shown]
-        cells += [fmt(r.get(k)) if k != "largest_step" else str(r.get(k, NO_VALUE))
-                  for k, _ in extra]
+        cells += [
+            fmt(r.get(k)) if k != "largest_step" else str(r.get(k, NO_VALUE)) for k, _ in extra
+        ]
         rows.append(cells)
-    out = ['<div class="lighting-compare-sweep" style="font-family:sans-serif;line-height:1.35;">',
-           f'<div style="font-weight:bold;">sweep of {_e(result.scene)}: '
-           f'{_e(" × ".join(fields))}, {len(records)} point(s)</div>',
-           '<div style="font-size:85%;opacity:0.75;">RMSE (W m⁻² sr⁻¹) of the classic Phong '
-           'image against R4 and of each attribution step</div>',
-           _table(head, rows)]
+    out = [
+        '<div class="lighting-compare-sweep" style="font-family:sans-serif;line-height:1.35;">',
+        f'<div style="font-weight:bold;">sweep of {_e(result.scene)}: '
+        f"{_e(' × '.join(fields))}, {len(records)} point(s)</div>",
+        '<div style="font-size:85%;opacity:0.75;">RMSE (W m⁻² sr⁻¹) of the classic Phong '
+        "image against R4 and of each attribution step</div>",
+        _table(head, rows),
+    ]
     if zero:
-        out.append(f'<div style="font-size:80%;opacity:0.7;">0 at every point, left out: '
-                   f'{_e(", ".join(zero))}</div>')
+        out.append(
+            f'<div style="font-size:80%;opacity:0.7;">0 at every point, left out: '
+            f"{_e(', '.join(zero))}</div>"
+        )
     out.append("</div>")
     return "".join(out)
 

@@ -46,9 +46,19 @@ from compare.io.images import atomic_path
 from compare.report.format import fmt
 from compare.report.svg import Canvas, Scale, text_width, tick_label
 
-__all__ = ["false_colour", "false_colour_pixels", "colour_bar", "colormap_lut",
-           "attribution_bars", "error_histogram", "convergence_plot", "sweep_lines", "plot_sweep",
-           "predicted_mse", "DPI"]
+__all__ = [
+    "false_colour",
+    "false_colour_pixels",
+    "colour_bar",
+    "colormap_lut",
+    "attribution_bars",
+    "error_histogram",
+    "convergence_plot",
+    "sweep_lines",
+    "plot_sweep",
+    "predicted_mse",
+    "DPI",
+]
 
 #: Resolution of the matplotlib PNG plots (pixels per inch of the figure size).
 DPI = 110
@@ -57,8 +67,7 @@ DPI = 110
 MASKED_COLOUR = "#8c8c8c"
 
 #: Line colours, one per series (colour-blind safe, Okabe-Ito).
-PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000",
-           "#F0E442")
+PALETTE = ("#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#F0E442")
 
 
 def _figure(width_in: float, height_in: float, layout: str | None = "constrained"):
@@ -89,14 +98,18 @@ def _label_axes(ax, xlabel: str, ylabel: str, title: str | None) -> None:
 
 
 def _finite(x) -> bool:
-    return (x is not None and isinstance(x, (int, float, np.floating))
-            and not isinstance(x, bool) and math.isfinite(float(x)))
+    return (
+        x is not None
+        and isinstance(x, (int, float, np.floating))
+        and not isinstance(x, bool)
+        and math.isfinite(float(x))
+    )
 
 
 @functools.lru_cache(maxsize=8)
 def colormap_lut(cmap: str = "magma") -> np.ndarray:
     """The 256-entry sRGB table of a matplotlib colour map, array (256, 3) uint8 (read-only)."""
-    lut = (np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5)
+    lut = np.asarray(colormaps[cmap](np.linspace(0.0, 1.0, 256)))[:, :3] * 255 + 0.5
     lut = lut.astype(np.uint8)
     lut.setflags(write=False)
     return lut
@@ -115,8 +128,17 @@ def _frame(cv: Canvas, x0, y0, x1, y1):
     cv.rect(x0, y0, x1 - x0, y1 - y0, fill="none", stroke="#444", width=0.8)
 
 
-def _x_axis(cv: Canvas, sx: Scale, y_bottom, y_top, *, label: str | None, size=11.0,
-            grid=True, percent=False):
+def _x_axis(
+    cv: Canvas,
+    sx: Scale,
+    y_bottom,
+    y_top,
+    *,
+    label: str | None,
+    size=11.0,
+    grid=True,
+    percent=False,
+):
     for t in sx.ticks():
         x = sx(t)
         if grid:
@@ -125,19 +147,28 @@ def _x_axis(cv: Canvas, sx: Scale, y_bottom, y_top, *, label: str | None, size=1
         text = f"{fmt(100 * t, 3)} %" if percent else tick_label(t, log=sx.log)
         cv.text(x, y_bottom + 6 + size, text, size=size - 1, anchor="middle")
     if label:
-        cv.text((sx.px0 + sx.px1) / 2, y_bottom + 2 * size + 14, label, size=size,
-                anchor="middle")
+        cv.text((sx.px0 + sx.px1) / 2, y_bottom + 2 * size + 14, label, size=size, anchor="middle")
 
 
-def _y_axis(cv: Canvas, sy: Scale, x_left, x_right, *, label: str | None, size=11.0,
-            grid=True, label_x: float | None = None):
+def _y_axis(
+    cv: Canvas,
+    sy: Scale,
+    x_left,
+    x_right,
+    *,
+    label: str | None,
+    size=11.0,
+    grid=True,
+    label_x: float | None = None,
+):
     for t in sy.ticks():
         y = sy(t)
         if grid:
             cv.line(x_left, y, x_right, y, stroke="#000", width=0.6, opacity=0.12)
         cv.line(x_left - 4, y, x_left, y, stroke="#444", width=0.8)
-        cv.text(x_left - 6, y, tick_label(t, log=sy.log), size=size - 1, anchor="end",
-                baseline="middle")
+        cv.text(
+            x_left - 6, y, tick_label(t, log=sy.log), size=size - 1, anchor="end", baseline="middle"
+        )
     if label:
         lx = label_x if label_x is not None else 14
         cv.text(lx, (sy.px0 + sy.px1) / 2, label, size=size, anchor="middle", rotate=-90)
@@ -169,8 +200,17 @@ def _title(cv: Canvas, title: str | None, size=12.5):
 # False-colour error map
 
 
-def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin: float = 0.0,
-                 mask=None, title: str | None = None, cmap: str = "magma") -> Path:
+def false_colour(
+    error_map,
+    path,
+    *,
+    label: str,
+    vmax: float | None = None,
+    vmin: float = 0.0,
+    mask=None,
+    title: str | None = None,
+    cmap: str = "magma",
+) -> Path:
     """A per-pixel error map in false colour with a colour bar from ``vmin`` to ``vmax``.
 
     Parameters
@@ -204,8 +244,13 @@ def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin
     fig = _figure(fig_w, fig_h, layout=None)
     left = (fig_w - map_w) / 2 / fig_w
     ax = fig.add_axes((left, map_y / fig_h, map_w / fig_w, map_h / fig_h))
-    im = ax.imshow(data, cmap=colormap, norm=Normalize(vmin=vmin, vmax=vmax),
-                   interpolation="nearest", aspect="auto")
+    im = ax.imshow(
+        data,
+        cmap=colormap,
+        norm=Normalize(vmin=vmin, vmax=vmax),
+        interpolation="nearest",
+        aspect="auto",
+    )
     ax.set_axis_off()
     if title:
         ax.set_title(title, fontsize=8, pad=3)
@@ -214,13 +259,16 @@ def false_colour(error_map, path, *, label: str, vmax: float | None = None, vmin
     under = bool(shown.size and shown.min() < vmin)
     extend = "both" if over and under else "max" if over else "min" if under else "neither"
     cax = fig.add_axes((left, bar_y / fig_h, map_w / fig_w, bar_h / fig_h))
-    bar = fig.colorbar(im, cax=cax, orientation="horizontal", extend=extend,
-                       extendfrac=0.04)
+    bar = fig.colorbar(im, cax=cax, orientation="horizontal", extend=extend, extendfrac=0.04)
     bar.set_label(label, fontsize=7.5, labelpad=2)
     bar.ax.tick_params(labelsize=7, length=2, pad=1.5)
     lo, hi = bar.mappable.norm.vmin, bar.mappable.norm.vmax
-    return _save(fig, path, "false_colour", **{"lc.vmin": float(lo), "lc.vmax": float(hi),
-                                                "lc.colormap": cmap, "lc.label": label})
+    return _save(
+        fig,
+        path,
+        "false_colour",
+        **{"lc.vmin": float(lo), "lc.vmax": float(hi), "lc.colormap": cmap, "lc.label": label},
+    )
 
 
 def _map_range(data, vmin: float, vmax: float | None) -> float:
@@ -248,8 +296,9 @@ def _masked_map(error_map, mask):
     return data
 
 
-def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: float = 0.0,
-                        mask=None, cmap: str = "magma") -> Path:
+def false_colour_pixels(
+    error_map, path, *, vmax: float | None = None, vmin: float = 0.0, mask=None, cmap: str = "magma"
+) -> Path:
     """The map alone, one PNG pixel per image pixel, through ``cmap``'s 256-entry table.
 
     The fast path for reports, where many maps share one colour scale and
@@ -266,8 +315,12 @@ def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: flo
     grey = np.frombuffer(bytes.fromhex(MASKED_COLOUR[1:]), dtype=np.uint8)
     rgb[np.ma.getmaskarray(data)] = grey
     info = PngImagePlugin.PngInfo()
-    for key, value in (("lc.plot", "false_colour_pixels"), ("lc.vmin", repr(float(vmin))),
-                       ("lc.vmax", repr(float(vmax))), ("lc.colormap", cmap)):
+    for key, value in (
+        ("lc.plot", "false_colour_pixels"),
+        ("lc.vmin", repr(float(vmin))),
+        ("lc.vmax", repr(float(vmax))),
+        ("lc.colormap", cmap),
+    ):
         info.add_text(key, value)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -277,8 +330,16 @@ def false_colour_pixels(error_map, path, *, vmax: float | None = None, vmin: flo
     return path
 
 
-def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = "magma",
-               extend: str = "neither", width_px: float = 300.0) -> Path:
+def colour_bar(
+    path,
+    *,
+    label: str,
+    vmax: float,
+    vmin: float = 0.0,
+    cmap: str = "magma",
+    extend: str = "neither",
+    width_px: float = 300.0,
+) -> Path:
     """A horizontal colour bar from ``vmin`` to ``vmax`` with ``label`` (units), as SVG,
     for maps drawn by :func:`false_colour_pixels`.
 
@@ -291,9 +352,18 @@ def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = 
     if extend not in ("neither", "min", "max", "both"):
         raise ValueError(f"extend must be neither, min, max or both, got {extend!r}")
     lut = colormap_lut(cmap)
-    cv = Canvas(width_px, 64, desc=f"colour bar: {label}, {fmt(vmin)} to {fmt(vmax)}",
-                meta={"lc-plot": "colour_bar", "lc-vmin": repr(float(vmin)),
-                      "lc-vmax": repr(float(vmax)), "lc-colormap": cmap, "lc-label": label})
+    cv = Canvas(
+        width_px,
+        64,
+        desc=f"colour bar: {label}, {fmt(vmin)} to {fmt(vmax)}",
+        meta={
+            "lc-plot": "colour_bar",
+            "lc-vmin": repr(float(vmin)),
+            "lc-vmax": repr(float(vmax)),
+            "lc-colormap": cmap,
+            "lc-label": label,
+        },
+    )
     arrow = 9.0
     x0 = 12 + (arrow if extend in ("min", "both") else 0)
     x1 = width_px - 12 - (arrow if extend in ("max", "both") else 0)
@@ -301,11 +371,15 @@ def colour_bar(path, *, label: str, vmax: float, vmin: float = 0.0, cmap: str = 
     grad = cv.gradient("lc-bar", [_hex(lut[i]) for i in np.linspace(0, 255, 33).astype(int)])
     cv.rect(x0, y0, x1 - x0, h, fill=f"url(#{grad})")
     if extend in ("max", "both"):
-        cv.path(f"M{x1:.2f},{y0:.2f} L{x1 + arrow:.2f},{y0 + h / 2:.2f} L{x1:.2f},{y0 + h:.2f} Z",
-                fill=_hex(lut[-1]))
+        cv.path(
+            f"M{x1:.2f},{y0:.2f} L{x1 + arrow:.2f},{y0 + h / 2:.2f} L{x1:.2f},{y0 + h:.2f} Z",
+            fill=_hex(lut[-1]),
+        )
     if extend in ("min", "both"):
-        cv.path(f"M{x0:.2f},{y0:.2f} L{x0 - arrow:.2f},{y0 + h / 2:.2f} L{x0:.2f},{y0 + h:.2f} Z",
-                fill=_hex(lut[0]))
+        cv.path(
+            f"M{x0:.2f},{y0:.2f} L{x0 - arrow:.2f},{y0 + h / 2:.2f} L{x0:.2f},{y0 + h:.2f} Z",
+            fill=_hex(lut[0]),
+        )
     cv.rect(x0, y0, x1 - x0, h, fill="none", stroke="#444", width=0.6)
     sx = Scale(vmin, vmax, x0, x1)
     for t in sx.ticks(4):
@@ -349,21 +423,36 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
     right0 = left1 + gap
     right1 = width - 16
     y0, y1 = top, top + row_h * len(rows)
-    cv = Canvas(width, height, meta={"lc-plot": "attribution_bars"},
-                desc="attribution of the classic Phong error: energy and MSE share per step")
+    cv = Canvas(
+        width,
+        height,
+        meta={"lc-plot": "attribution_bars"},
+        desc="attribution of the classic Phong error: energy and MSE share per step",
+    )
     _title(cv, title or "What each effect contributes to the error of classic Phong vs R4")
 
     lo = min([0.0] + [e - d for e, d in zip(energies, errs) if e is not None])
     hi = max([0.0] + [e + d for e, d in zip(energies, errs) if e is not None])
     pad = 0.08 * (hi - lo) if hi > lo else 1.0
-    sx = Scale(lo - pad if lo < 0 else lo, hi + pad if hi > 0 else hi + (pad if lo == hi else 0),
-               left0, left1)
+    sx = Scale(
+        lo - pad if lo < 0 else lo,
+        hi + pad if hi > 0 else hi + (pad if lo == hi else 0),
+        left0,
+        left1,
+    )
     _x_axis(cv, sx, y1, y0, label="energy: mean luminance, W m⁻² sr⁻¹ (±1 s.e.)", size=size)
     for i, ((label, definition), e, d) in enumerate(zip(rows, energies, errs)):
         yc = y0 + (i + 0.5) * row_h
         cv.text(left0 - 8, yc - 6, label, size=size, anchor="end", baseline="middle")
-        cv.text(left0 - 8, yc + 7, definition, size=size - 1, anchor="end", baseline="middle",
-                fill="#555")
+        cv.text(
+            left0 - 8,
+            yc + 7,
+            definition,
+            size=size - 1,
+            anchor="end",
+            baseline="middle",
+            fill="#555",
+        )
         if e is None:
             cv.text(sx(0.0) + 4, yc, "—", size=size, baseline="middle")
             continue
@@ -394,9 +483,17 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
 # Histograms
 
 
-def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "per-pixel error",
-                    mask=None, bins: int = 80, symmetric: bool = False,
-                    log: bool = True, title: str | None = None) -> Path:
+def error_histogram(
+    errors: Mapping[str, np.ndarray],
+    path,
+    *,
+    xlabel: str = "per-pixel error",
+    mask=None,
+    bins: int = 80,
+    symmetric: bool = False,
+    log: bool = True,
+    title: str | None = None,
+) -> Path:
     """Overlaid histograms (step lines, SVG) of per-pixel errors, one line per entry.
 
     Parameters
@@ -437,8 +534,7 @@ def error_histogram(errors: Mapping[str, np.ndarray], path, *, xlabel: str = "pe
 
     width, height = 560.0, 340.0
     x0, x1, y0, y1 = 64.0, width - 14, 28.0, height - 48
-    cv = Canvas(width, height, meta={"lc-plot": "error_histogram"},
-                desc=f"histogram: {xlabel}")
+    cv = Canvas(width, height, meta={"lc-plot": "error_histogram"}, desc=f"histogram: {xlabel}")
     _title(cv, title)
     sx = Scale(lo, hi, x0, x1)
     sy = Scale(0.7, top * 1.6, y1, y0, log=True) if log else Scale(0.0, top * 1.08, y1, y0)
@@ -477,9 +573,15 @@ def predicted_mse(debiased: float, noise_term: float, spp_now: float, spp) -> np
     return max(float(debiased), 0.0) + float(noise_term) * float(spp_now) / s
 
 
-def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
-                     labels: Mapping[str, str] | None = None, span: tuple = (1 / 16, 1024),
-                     title: str | None = None) -> Path:
+def convergence_plot(
+    noise: Mapping[str, Mapping],
+    spp: float,
+    path,
+    *,
+    labels: Mapping[str, str] | None = None,
+    span: tuple = (1 / 16, 1024),
+    title: str | None = None,
+) -> Path:
     """Luminance RMSE against the reference's spp, predicted from the measured variance (SVG).
 
     Parameters
@@ -504,8 +606,11 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
     s = np.geomspace(spp * span[0], spp * span[1], 120)
     series = []
     for key, n in noise.items():
-        deb, nt, m = (n.get("debiased_mse_luminance"), n.get("noise_luminance"),
-                      n.get("mse_luminance"))
+        deb, nt, m = (
+            n.get("debiased_mse_luminance"),
+            n.get("noise_luminance"),
+            n.get("mse_luminance"),
+        )
         if not (_finite(deb) and _finite(nt)):
             continue
         series.append((key, float(deb), float(nt), float(m) if _finite(m) else None))
@@ -526,8 +631,12 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
 
     width, height = 580.0, 380.0
     x0, x1, y0, y1 = 70.0, width - 14, 28.0, height - 48
-    cv = Canvas(width, height, meta={"lc-plot": "convergence_plot", "lc-spp": repr(float(spp))},
-                desc="predicted luminance RMSE against the reference's samples per pixel")
+    cv = Canvas(
+        width,
+        height,
+        meta={"lc-plot": "convergence_plot", "lc-spp": repr(float(spp))},
+        desc="predicted luminance RMSE against the reference's samples per pixel",
+    )
     _title(cv, title or "Predicted from the measured variance (dashed: converged error)")
     sx = Scale(float(s[0]), float(s[-1]), x0, x1, log=True)
     sy = Scale(ylo, yhi, y1, y0, log=True)
@@ -538,8 +647,9 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
     xs = sx(s)
     for i, (key, deb, nt, m) in enumerate(series):
         colour = PALETTE[i % len(PALETTE)]
-        cv.polyline(xs, sy(np.sqrt(predicted_mse(deb, nt, spp, s))), stroke=colour, width=1.5,
-                    clip=clip)
+        cv.polyline(
+            xs, sy(np.sqrt(predicted_mse(deb, nt, spp, s))), stroke=colour, width=1.5, clip=clip
+        )
         if deb > 0:
             yf = sy(math.sqrt(deb))
             cv.line(x0, yf, x1, yf, stroke=colour, width=0.9, dash="5 3", opacity=0.8)
@@ -560,9 +670,18 @@ def convergence_plot(noise: Mapping[str, Mapping], spp: float, path, *,
 # Parameter sweeps
 
 
-def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequence[str] | None = None,
-                xlabel: str | None = None, ylabel: str = "", title: str | None = None,
-                logx: bool = False, logy: bool = False) -> Path:
+def sweep_lines(
+    rows: Sequence[Mapping],
+    path,
+    *,
+    x: str = "value",
+    series: Sequence[str] | None = None,
+    xlabel: str | None = None,
+    ylabel: str = "",
+    title: str | None = None,
+    logx: bool = False,
+    logy: bool = False,
+) -> Path:
     """Lines of quantities against a swept parameter.
 
     Parameters
@@ -588,7 +707,11 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
             for k, v in r.items():
                 if k == x or k.endswith("_stderr") or k in seen:
                     continue
-                if v is None or isinstance(v, (int, float, np.floating)) and not isinstance(v, bool):
+                if (
+                    v is None
+                    or isinstance(v, (int, float, np.floating))
+                    and not isinstance(v, bool)
+                ):
                     seen.append(k)
         series = seen
     if not series:
@@ -605,8 +728,9 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
         err = col(f"{name}_stderr") if any(f"{name}_stderr" in r for r in rows) else None
         ax.plot(xs, ys, marker="o", markersize=3, color=c, label=name, linewidth=1.4)
         if err is not None:
-            ax.errorbar(xs, ys, yerr=np.nan_to_num(err), fmt="none", ecolor=c, capsize=2,
-                        linewidth=0.8)
+            ax.errorbar(
+                xs, ys, yerr=np.nan_to_num(err), fmt="none", ecolor=c, capsize=2, linewidth=0.8
+            )
     if logx:
         ax.set_xscale("log")
     if logy:
@@ -620,11 +744,18 @@ def sweep_lines(rows: Sequence[Mapping], path, *, x: str = "value", series: Sequ
 def plot_sweep(result, path, *, logx: bool = False):
     """Line plot of the total and per-step RMSE of a
     :class:`~compare.analysis.sweep.SweepResult` against the swept value (PNG)."""
-    rows = [{"value": r["value"], "total": r["total_rmse"],
-             **{k: r[f"{k}_rmse"] for k in STEP_KEYS}} for r in result.rows]
-    return sweep_lines(rows, path, xlabel=result.field, ylabel="RMSE (W m^-2 sr^-1)",
-                       title=f"{result.scene}: classic Phong vs R4, by attribution step",
-                       logx=logx)
+    rows = [
+        {"value": r["value"], "total": r["total_rmse"], **{k: r[f"{k}_rmse"] for k in STEP_KEYS}}
+        for r in result.rows
+    ]
+    return sweep_lines(
+        rows,
+        path,
+        xlabel=result.field,
+        ylabel="RMSE (W m^-2 sr^-1)",
+        title=f"{result.scene}: classic Phong vs R4, by attribution step",
+        logx=logx,
+    )
 
 
 def _grid_tick_labels(values) -> tuple:
@@ -651,13 +782,16 @@ def plot_sweep_heatmaps(result, path) -> Path:
     """
     fields = tuple(getattr(result, "fields", (result.field,)))
     if len(fields) != 2:
-        raise ValueError(f"plot_sweep_heatmaps needs a sweep of two fields, found {len(fields)} "
-                         f"({', '.join(fields)}); plot_sweep draws one field")
+        raise ValueError(
+            f"plot_sweep_heatmaps needs a sweep of two fields, found {len(fields)} "
+            f"({', '.join(fields)}); plot_sweep draws one field"
+        )
     xs, ys = result.values
     rows = list(result.rows)
     if len(rows) != len(xs) * len(ys):
-        raise ValueError(f"plot_sweep_heatmaps: {len(rows)} rows for a grid of "
-                         f"{len(xs)} x {len(ys)} points")
+        raise ValueError(
+            f"plot_sweep_heatmaps: {len(rows)} rows for a grid of {len(xs)} x {len(ys)} points"
+        )
     panels = [(f"{s.key}_rmse", f"{s.key}: {s.label}") for s in STEPS]
     panels.append(("total_rmse", "total: classic Phong vs R4"))
 
@@ -675,21 +809,40 @@ def plot_sweep_heatmaps(result, path) -> Path:
     for i, (key, title) in enumerate(panels):
         ax = fig.add_subplot(nrows, cols, i + 1)
         heat_axes.append(ax)
-        z = np.array([np.nan if not _finite(r.get(key)) else float(r[key]) for r in rows],
-                     dtype=float).reshape(len(xs), len(ys)).T        # z[y, x]
+        z = (
+            np.array(
+                [np.nan if not _finite(r.get(key)) else float(r[key]) for r in rows], dtype=float
+            )
+            .reshape(len(xs), len(ys))
+            .T
+        )  # z[y, x]
         finite = z[np.isfinite(z)]
         vmax = float(finite.max()) if finite.size else 1.0
         vmin = min(0.0, float(finite.min())) if finite.size else 0.0
-        if vmax <= vmin:            # every cell the same (a step that is 0 everywhere)
+        if vmax <= vmin:  # every cell the same (a step that is 0 everywhere)
             vmax = vmin + (abs(vmin) * 0.1 if vmin else 1.0)
-        im = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap=cmap,
-                       vmin=vmin, vmax=vmax, interpolation="nearest")
+        im = ax.imshow(
+            np.ma.masked_invalid(z),
+            origin="lower",
+            aspect="auto",
+            cmap=cmap,
+            vmin=vmin,
+            vmax=vmax,
+            interpolation="nearest",
+        )
         if z.size <= 30:
             for (yi, xi), v in np.ndenumerate(z):
                 if np.isfinite(v):
                     light = (v - vmin) / (vmax - vmin) > 0.6
-                    ax.text(xi, yi, f"{v:.3g}", ha="center", va="center", fontsize=6,
-                            color="black" if light else "white")
+                    ax.text(
+                        xi,
+                        yi,
+                        f"{v:.3g}",
+                        ha="center",
+                        va="center",
+                        fontsize=6,
+                        color="black" if light else "white",
+                    )
         ax.set_xticks(xpos, xlab, fontsize=6, rotation=45 if len(xpos) > 4 else 0)
         ax.set_yticks(ypos, ylab, fontsize=6)
         ax.set_xlabel(fields[0], fontsize=7)
@@ -698,9 +851,16 @@ def plot_sweep_heatmaps(result, path) -> Path:
         bar = fig.colorbar(im, ax=ax, fraction=0.08, pad=0.03)
         bar.ax.tick_params(labelsize=6)
         bar.set_label("RMSE (W m⁻² sr⁻¹)", fontsize=6)
-    return _save(fig, path, "sweep_heatmaps", **{"lc.panels": str(len(heat_axes)),
-                                                  "lc.fields": ", ".join(fields),
-                                                  "lc.shape": f"{len(xs)} x {len(ys)}"})
+    return _save(
+        fig,
+        path,
+        "sweep_heatmaps",
+        **{
+            "lc.panels": str(len(heat_axes)),
+            "lc.fields": ", ".join(fields),
+            "lc.shape": f"{len(xs)} x {len(ys)}",
+        },
+    )
 
 
 __all__ += ["plot_sweep_heatmaps"]

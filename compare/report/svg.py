@@ -49,8 +49,9 @@ class Canvas:
     without reading pixels; ``desc``: the chart's description for screen readers.
     """
 
-    def __init__(self, width: float, height: float, *, meta: dict | None = None,
-                 desc: str | None = None):
+    def __init__(
+        self, width: float, height: float, *, meta: dict | None = None, desc: str | None = None
+    ):
         self.width, self.height = float(width), float(height)
         self.meta = dict(meta or {})
         self.desc = desc
@@ -75,26 +76,35 @@ class Canvas:
         return " ".join(out)
 
     def line(self, x1, y1, x2, y2, *, stroke="#000", width=1.0, dash=None, opacity=None):
-        self.parts.append(f'<line x1="{_n(x1)}" y1="{_n(y1)}" x2="{_n(x2)}" y2="{_n(y2)}" '
-                          f'{self._style(stroke, width, None, dash, opacity)}/>')
+        self.parts.append(
+            f'<line x1="{_n(x1)}" y1="{_n(y1)}" x2="{_n(x2)}" y2="{_n(y2)}" '
+            f"{self._style(stroke, width, None, dash, opacity)}/>"
+        )
 
     def rect(self, x, y, w, h, *, fill="#000", stroke=None, width=None, opacity=None):
         if w < 0:
             x, w = x + w, -w
         if h < 0:
             y, h = y + h, -h
-        self.parts.append(f'<rect x="{_n(x)}" y="{_n(y)}" width="{_n(w)}" height="{_n(h)}" '
-                          f'{self._style(stroke, width, fill, None, opacity)}/>')
+        self.parts.append(
+            f'<rect x="{_n(x)}" y="{_n(y)}" width="{_n(w)}" height="{_n(h)}" '
+            f"{self._style(stroke, width, fill, None, opacity)}/>"
+        )
 
     def polyline(self, xs, ys, *, stroke="#000", width=1.4, dash=None, clip: str | None = None):
-        pts = " ".join(f"{_n(x)},{_n(y)}" for x, y in zip(xs, ys)
-                       if math.isfinite(x) and math.isfinite(y))
+        pts = " ".join(
+            f"{_n(x)},{_n(y)}" for x, y in zip(xs, ys) if math.isfinite(x) and math.isfinite(y)
+        )
         if not pts:
             return
-        extra = f'clip-path="url(#{clip})" stroke-linejoin="round"' if clip else \
-            'stroke-linejoin="round"'
-        self.parts.append(f'<polyline points="{pts}" '
-                          f'{self._style(stroke, width, "none", dash, None, extra)}/>')
+        extra = (
+            f'clip-path="url(#{clip})" stroke-linejoin="round"'
+            if clip
+            else 'stroke-linejoin="round"'
+        )
+        self.parts.append(
+            f'<polyline points="{pts}" {self._style(stroke, width, "none", dash, None, extra)}/>'
+        )
 
     def path(self, d: str, *, stroke=None, width=None, fill="none", clip: str | None = None):
         extra = f'clip-path="url(#{clip})"' if clip else ""
@@ -103,8 +113,19 @@ class Canvas:
     def circle(self, cx, cy, r, *, fill="#000"):
         self.parts.append(f'<circle cx="{_n(cx)}" cy="{_n(cy)}" r="{_n(r)}" fill="{fill}"/>')
 
-    def text(self, x, y, s: str, *, size=11.0, anchor="start", fill="#222", weight=None,
-             baseline="auto", rotate: float | None = None):
+    def text(
+        self,
+        x,
+        y,
+        s: str,
+        *,
+        size=11.0,
+        anchor="start",
+        fill="#222",
+        weight=None,
+        baseline="auto",
+        rotate: float | None = None,
+    ):
         attrs = [f'x="{_n(x)}"', f'y="{_n(y)}"', f'font-size="{_n(size)}"']
         if anchor != "start":
             attrs.append(f'text-anchor="{anchor}"')
@@ -120,24 +141,31 @@ class Canvas:
 
     def clip_rect(self, ident: str, x, y, w, h) -> str:
         """Define a rectangular clip path ``ident``; returns the id."""
-        self.defs.append(f'<clipPath id="{ident}"><rect x="{_n(x)}" y="{_n(y)}" '
-                         f'width="{_n(w)}" height="{_n(h)}"/></clipPath>')
+        self.defs.append(
+            f'<clipPath id="{ident}"><rect x="{_n(x)}" y="{_n(y)}" '
+            f'width="{_n(w)}" height="{_n(h)}"/></clipPath>'
+        )
         return ident
 
     def gradient(self, ident: str, colours) -> str:
         """A left-to-right linear gradient through ``colours`` (hex strings); returns the id."""
         n = len(colours)
-        stops = "".join(f'<stop offset="{_n(100 * i / max(n - 1, 1))}%" stop-color="{c}"/>'
-                        for i, c in enumerate(colours))
-        self.defs.append(f'<linearGradient id="{ident}" x1="0" y1="0" x2="1" y2="0">'
-                         f'{stops}</linearGradient>')
+        stops = "".join(
+            f'<stop offset="{_n(100 * i / max(n - 1, 1))}%" stop-color="{c}"/>'
+            for i, c in enumerate(colours)
+        )
+        self.defs.append(
+            f'<linearGradient id="{ident}" x1="0" y1="0" x2="1" y2="0">{stops}</linearGradient>'
+        )
         return ident
 
     def to_string(self) -> str:
         meta = "".join(f" data-{k}={quoteattr(str(v))}" for k, v in self.meta.items())
-        head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{_n(self.width)}" '
-                f'height="{_n(self.height)}" viewBox="0 0 {_n(self.width)} {_n(self.height)}" '
-                f'font-family="{FONT}"{meta}>')
+        head = (
+            f'<svg xmlns="http://www.w3.org/2000/svg" width="{_n(self.width)}" '
+            f'height="{_n(self.height)}" viewBox="0 0 {_n(self.width)} {_n(self.height)}" '
+            f'font-family="{FONT}"{meta}>'
+        )
         body = []
         if self.desc:
             body.append(f"<desc>{escape(self.desc)}</desc>")
@@ -193,13 +221,17 @@ def linear_ticks(lo: float, hi: float, n: int = 5) -> list[float]:
 def log_ticks(lo: float, hi: float) -> list[float]:
     """Decades inside [lo, hi]; with fewer than two, also 2x and 5x; else linear ticks."""
     a, b = math.ceil(math.log10(lo) - 1e-9), math.floor(math.log10(hi) + 1e-9)
-    ticks = [10.0 ** k for k in range(a, b + 1)]
+    ticks = [10.0**k for k in range(a, b + 1)]
     if len(ticks) > 8:  # every other decade on long axes
         step = math.ceil(len(ticks) / 6)
         ticks = ticks[::step]
     if len(ticks) < 2:
-        ticks = sorted(m * 10.0 ** k for k in range(a - 1, b + 1) for m in (1, 2, 5)
-                       if lo * (1 - 1e-9) <= m * 10.0 ** k <= hi * (1 + 1e-9))
+        ticks = sorted(
+            m * 10.0**k
+            for k in range(a - 1, b + 1)
+            for m in (1, 2, 5)
+            if lo * (1 - 1e-9) <= m * 10.0**k <= hi * (1 + 1e-9)
+        )
     if len(ticks) < 2:
         ticks = [t for t in linear_ticks(lo, hi, 4) if t > 0]
     return [float(f"{t:.12g}") for t in ticks]

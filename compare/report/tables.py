@@ -14,8 +14,17 @@ from compare.analysis.metrics import METRICS, metric
 from compare.analysis.sweep import STEP_KEYS
 from compare.report.format import NO_VALUE, fmt, pct, signed
 
-__all__ = ["metrics_table", "variants_table", "attribution_table", "regions_table",
-           "ambient_table", "comparison_text", "format_sweep", "fmt", "VARIANT_COLUMNS"]
+__all__ = [
+    "metrics_table",
+    "variants_table",
+    "attribution_table",
+    "regions_table",
+    "ambient_table",
+    "comparison_text",
+    "format_sweep",
+    "fmt",
+    "VARIANT_COLUMNS",
+]
 
 #: The metrics of :func:`variants_table`, one column each (keys of the registry).
 VARIANT_COLUMNS = ("rmse", "bias", "energy_ratio", "psnr", "ssim", "delta_e_mean", "flip")
@@ -49,8 +58,10 @@ def _param_note(result) -> str:
         f = p["flip"]
         bits.append(f"ppd={fmt(f['ppd'])}")
         if p.get("mode") == "HDR":
-            bits.append(f"exposures [{fmt(f['startExposure'], 3)}, {fmt(f['stopExposure'], 3)}] "
-                        f"x{int(f['numExposures'])}")
+            bits.append(
+                f"exposures [{fmt(f['startExposure'], 3)}, {fmt(f['stopExposure'], 3)}] "
+                f"x{int(f['numExposures'])}"
+            )
     if result.name == "energy_ratio" and "luminance_weights" in p:
         bits.append("Y = " + " ".join(fmt(w, 6) for w in p["luminance_weights"]))
     return ", ".join(bits)
@@ -72,8 +83,10 @@ def metrics_table(results: dict, intervals: dict | None = None) -> str:
         label, unit = (spec.label, spec.unit) if spec else (name, "")
         ci = intervals.get(name)
         ci_text = f"[{fmt(ci.low)}, {fmt(ci.high)}]" if ci is not None else ""
-        lines.append(f"{label:<26} {notes.cell(res):>12} {ci_text:>25}  {unit:<16} "
-                     f"{_param_note(res)}".rstrip())
+        lines.append(
+            f"{label:<26} {notes.cell(res):>12} {ci_text:>25}  {unit:<16} "
+            f"{_param_note(res)}".rstrip()
+        )
     return "\n".join(lines + notes.lines())
 
 
@@ -84,68 +97,93 @@ def variants_table(comparison) -> str:
     lines = [head, "-" * len(head)]
     for key, results in comparison.metrics.items():
         label = comparison.images[key].label
-        lines.append(f"{label:<30}" + "".join(f"{notes.cell(results.get(k)):>14}"
-                                              for k in VARIANT_COLUMNS))
+        lines.append(
+            f"{label:<30}" + "".join(f"{notes.cell(results.get(k)):>14}" for k in VARIANT_COLUMNS)
+        )
     for key, why in comparison.skipped.items():
         lines.append(f"{key:<30} skipped: {why}")
     return "\n".join(lines + notes.lines())
 
 
 def attribution_table(attribution) -> str:
-    head = (f"{'step':<32} {'definition':<10} {'RMSE':>10} {'energy':>11} {'+/-':>9} "
-            f"{'E share':>9} {'MSE share':>9} {'noise':>9}")
+    head = (
+        f"{'step':<32} {'definition':<10} {'RMSE':>10} {'energy':>11} {'+/-':>9} "
+        f"{'E share':>9} {'MSE share':>9} {'noise':>9}"
+    )
     lines = [head, "-" * len(head)]
     for s in attribution.steps:
-        lines.append(f"{s.label:<32} {s.definition:<10} {fmt(s.rmse):>10} {signed(s.energy):>11} "
-                     f"{fmt(s.energy_stderr, 2):>9} {pct(s.energy_share):>9} "
-                     f"{pct(s.mse_share):>9} {fmt(s.noise_rmse, 2):>9}"
-                     f"{'' if s.beyond_noise else '  (within noise)'}")
-    lines.append(f"{'total (P - R4)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
-                 f"{signed(attribution.total_energy):>11}")
-    lines.append(f"ambient recovers {pct(attribution.ambient_recovers)} of the missing indirect "
-                 f"energy; indirect RMSE with ambient: "
-                 f"{fmt(attribution.indirect_rmse_after_ambient)}")
-    lines.append("energy: signed mean luminance of the step image (W m⁻² sr⁻¹); "
-                 "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
-                 "luminance (a step is within noise when its luminance RMSE is below twice that and "
-                 "its energy within 4 standard errors of 0)")
+        lines.append(
+            f"{s.label:<32} {s.definition:<10} {fmt(s.rmse):>10} {signed(s.energy):>11} "
+            f"{fmt(s.energy_stderr, 2):>9} {pct(s.energy_share):>9} "
+            f"{pct(s.mse_share):>9} {fmt(s.noise_rmse, 2):>9}"
+            f"{'' if s.beyond_noise else '  (within noise)'}"
+        )
+    lines.append(
+        f"{'total (P - R4)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
+        f"{signed(attribution.total_energy):>11}"
+    )
+    lines.append(
+        f"ambient recovers {pct(attribution.ambient_recovers)} of the missing indirect "
+        f"energy; indirect RMSE with ambient: "
+        f"{fmt(attribution.indirect_rmse_after_ambient)}"
+    )
+    lines.append(
+        "energy: signed mean luminance of the step image (W m⁻² sr⁻¹); "
+        "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
+        "luminance (a step is within noise when its luminance RMSE is below twice that and "
+        "its energy within 4 standard errors of 0)"
+    )
     return "\n".join(lines)
 
 
 def regions_table(rows) -> str:
-    head = (f"{'region':<10} {'pixels':>7} {'share':>8} {'RMSE':>10} {'MAE':>10} {'bias':>11} "
-            f"{'rel. bias':>10}")
+    head = (
+        f"{'region':<10} {'pixels':>7} {'share':>8} {'RMSE':>10} {'MAE':>10} {'bias':>11} "
+        f"{'rel. bias':>10}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
-        lines.append(f"{r.region:<10} {r.pixels:>7} {pct(r.fraction):>8} {fmt(r.rmse):>10} "
-                     f"{fmt(r.mae):>10} {signed(r.bias):>11} {pct(r.relative_bias):>10}")
+        lines.append(
+            f"{r.region:<10} {r.pixels:>7} {pct(r.fraction):>8} {fmt(r.rmse):>10} "
+            f"{fmt(r.mae):>10} {signed(r.bias):>11} {pct(r.relative_bias):>10}"
+        )
     return "\n".join(lines)
 
 
 def ambient_table(fitted) -> str:
     ia = ", ".join(fmt(x) for x in fitted.ia)
     scene = ", ".join(fmt(x) for x in fitted.scene_ia)
-    return (f"fitted Ia = ({ia}) (scene: ({scene}))\n"
-            f"RMSE vs R2: no ambient {fmt(fitted.rmse_none)}, scene's {fmt(fitted.rmse_scene)}, "
-            f"fitted {fmt(fitted.rmse_fitted)}  (what is left no constant can model)")
+    return (
+        f"fitted Ia = ({ia}) (scene: ({scene}))\n"
+        f"RMSE vs R2: no ambient {fmt(fitted.rmse_none)}, scene's {fmt(fitted.rmse_scene)}, "
+        f"fitted {fmt(fitted.rmse_fitted)}  (what is left no constant can model)"
+    )
 
 
 def patches_table(rows) -> str:
     """Per patch: mean radiance of R3 (RGB rendering) and R4 (spectral), their
     CIEDE2000 and the Delta E the spectra predict (:mod:`compare.analysis.patches`)."""
-    head = (f"{'patch':<40} {'pixels':>6}  {'R3 (RGB) r, g, b':<24} {'R4 (spectral) r, g, b':<24}"
-            f" {'ΔE00':>6} {'predicted':>9}")
+    head = (
+        f"{'patch':<40} {'pixels':>6}  {'R3 (RGB) r, g, b':<24} {'R4 (spectral) r, g, b':<24}"
+        f" {'ΔE00':>6} {'predicted':>9}"
+    )
     lines = [head, "-" * len(head)]
     for r in rows:
+
         def rgb(v):
             return ", ".join(f"{x:.4f}" for x in v)
+
         pred = fmt(r["predicted_delta_e"]) if r["predicted_delta_e"] is not None else "—"
-        lines.append(f"{r['patch'][:40]:<40} {r['pixels']:>6}  {rgb(r['rgb_R3']):<24} "
-                     f"{rgb(r['rgb_R4']):<24} {fmt(r['delta_e']):>6} {pred:>9}")
+        lines.append(
+            f"{r['patch'][:40]:<40} {r['pixels']:>6}  {rgb(r['rgb_R3']):<24} "
+            f"{rgb(r['rgb_R4']):<24} {fmt(r['delta_e']):>6} {pred:>9}"
+        )
     if rows:
         mean = sum(r["delta_e"] for r in rows) / len(rows)
-        lines.append(f"mean ΔE00 {fmt(mean)} over {len(rows)} patches; ΔE00 of the display images "
-                     "at the scene's exposure, RGB (R3) against spectral (R4) rendering")
+        lines.append(
+            f"mean ΔE00 {fmt(mean)} over {len(rows)} patches; ΔE00 of the display images "
+            "at the scene's exposure, RGB (R3) against spectral (R4) rendering"
+        )
     return "\n".join(lines)
 
 
@@ -167,8 +205,11 @@ def comparison_text(c) -> str:
         ambient_table(c.fitted_ambient),
     ]
     if getattr(c, "patches", None):
-        parts += ["", "per patch, RGB rendering (R3) against spectral rendering (R4):",
-                  patches_table(c.patches)]
+        parts += [
+            "",
+            "per patch, RGB rendering (R3) against spectral rendering (R4):",
+            patches_table(c.patches),
+        ]
     if c.validation is not None:
         parts += ["", f"validation, normalized Phong vs R0: {c.validation.verdict}"]
     return "\n".join(parts)
@@ -179,11 +220,17 @@ def format_sweep(result) -> str:
     total RMSE, and RMSE of each attribution step."""
     keys = STEP_KEYS
     head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
-    lines = [f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R4, "
-             "and of each attribution step", head, "-" * len(head)]
+    lines = [
+        f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R4, "
+        "and of each attribution step",
+        head,
+        "-" * len(head),
+    ]
     for row in result.rows:
-        lines.append(f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
-                     + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys))
+        lines.append(
+            f"{row['value']:>24.4g} {row['total_rmse']:>9.4f} "
+            + " ".join(f"{row[k + '_rmse']:>9.4f}" for k in keys)
+        )
     return "\n".join(lines)
 
 
@@ -198,12 +245,18 @@ def format_sweep_grid(result) -> str:
         return format_sweep(result)
     widths = [max(10, len(f)) for f in fields]
     keys = STEP_KEYS
-    head = (" ".join(f"{f:>{w}}" for f, w in zip(fields, widths)) + f" {'total':>9} "
-            + " ".join(f"{k:>9}" for k in keys))
-    lines = [f"sweep of {result.scene} over {' x '.join(fields)} "
-             f"({' x '.join(str(len(v)) for v in result.values)} points): RMSE (W m^-2 sr^-1) "
-             "of the classic Phong image vs R4, and of each attribution step",
-             head, "-" * len(head)]
+    head = (
+        " ".join(f"{f:>{w}}" for f, w in zip(fields, widths))
+        + f" {'total':>9} "
+        + " ".join(f"{k:>9}" for k in keys)
+    )
+    lines = [
+        f"sweep of {result.scene} over {' x '.join(fields)} "
+        f"({' x '.join(str(len(v)) for v in result.values)} points): RMSE (W m^-2 sr^-1) "
+        "of the classic Phong image vs R4, and of each attribution step",
+        head,
+        "-" * len(head),
+    ]
 
     def num(value, spec):
         return f"{value:{spec}}" if value is not None else f"{NO_VALUE:>{spec.split('.')[0]}}"
@@ -213,9 +266,11 @@ def format_sweep_grid(result) -> str:
         if previous is not None and row[fields[0]] != previous:
             lines.append("")
         previous = row[fields[0]]
-        lines.append(" ".join(f"{row[f]:>{w}.4g}" for f, w in zip(fields, widths))
-                     + f" {num(row.get('total_rmse'), '>9.4f')} "
-                     + " ".join(num(row.get(k + '_rmse'), '>9.4f') for k in keys))
+        lines.append(
+            " ".join(f"{row[f]:>{w}.4g}" for f, w in zip(fields, widths))
+            + f" {num(row.get('total_rmse'), '>9.4f')} "
+            + " ".join(num(row.get(k + "_rmse"), ">9.4f") for k in keys)
+        )
     return "\n".join(lines)
 
 

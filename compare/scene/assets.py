@@ -32,13 +32,24 @@ import numpy as np
 from compare import backend
 from compare.scene.mitsuba_errors import mitsuba_error_text
 
-__all__ = ["mesh_problems", "read_ply", "conductor_names", "PlyError", "arrays_problems",
-           "texture_plugin", "texture_stats", "bsdf_problems", "mitsuba_dict", "mesh_buffers"]
+__all__ = [
+    "mesh_problems",
+    "read_ply",
+    "conductor_names",
+    "PlyError",
+    "arrays_problems",
+    "texture_plugin",
+    "texture_stats",
+    "bsdf_problems",
+    "mitsuba_dict",
+    "mesh_buffers",
+]
 
 
 # ----------------------------------------------------------------------------
 # Conductors
 # ----------------------------------------------------------------------------
+
 
 @functools.lru_cache(maxsize=1)
 def conductor_names() -> tuple:
@@ -48,8 +59,8 @@ def conductor_names() -> tuple:
     spec = importlib.util.find_spec("mitsuba")  # once imported, Mitsuba's spec is an alias's
     folders = [Path(spec.origin).parent / "data" / "ior"] if spec and spec.origin else []
     for folder in folders:
-        eta = {p.name[:-len(".eta.spd")] for p in folder.glob("*.eta.spd")}
-        k = {p.name[:-len(".k.spd")] for p in folder.glob("*.k.spd")}
+        eta = {p.name[: -len(".eta.spd")] for p in folder.glob("*.eta.spd")}
+        k = {p.name[: -len(".k.spd")] for p in folder.glob("*.k.spd")}
         if eta & k:
             return tuple(sorted(eta & k, key=str.lower)) + ("none",)
     return ()
@@ -59,15 +70,35 @@ def conductor_names() -> tuple:
 # PLY
 # ----------------------------------------------------------------------------
 
+
 class PlyError(ValueError):
     """A PLY file that cannot be read (message: what is wrong)."""
 
 
-_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2",
-              "int16": "i2", "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4",
-              "uint": "u4", "uint32": "u4", "float": "f4", "float32": "f4", "double": "f8",
-              "float64": "f8", "long": "i8", "int64": "i8", "ulong": "u8", "uint64": "u8",
-              "half": "f2", "float16": "f2"}
+_PLY_TYPES = {
+    "char": "i1",
+    "int8": "i1",
+    "uchar": "u1",
+    "uint8": "u1",
+    "short": "i2",
+    "int16": "i2",
+    "ushort": "u2",
+    "uint16": "u2",
+    "int": "i4",
+    "int32": "i4",
+    "uint": "u4",
+    "uint32": "u4",
+    "float": "f4",
+    "float32": "f4",
+    "double": "f8",
+    "float64": "f8",
+    "long": "i8",
+    "int64": "i8",
+    "ulong": "u8",
+    "uint64": "u8",
+    "half": "f2",
+    "float16": "f2",
+}
 _FACE_LISTS = ("vertex_indices", "vertex_index")
 
 
@@ -78,7 +109,7 @@ def _ply_header(data: bytes):
     if end is None:
         raise PlyError("not a PLY file (no 'end_header' line)")
     try:
-        lines = data[:end.start()].decode("ascii").splitlines()[1:]
+        lines = data[: end.start()].decode("ascii").splitlines()[1:]
     except UnicodeDecodeError:
         raise PlyError("its PLY header is not ASCII text") from None
     fmt, elements = None, []
@@ -100,10 +131,12 @@ def _ply_header(data: bytes):
         except (IndexError, KeyError, ValueError):
             raise PlyError(f"its PLY header line {line.strip()!r} is not valid") from None
     if fmt not in ("ascii", "binary_little_endian", "binary_big_endian"):
-        raise PlyError(f"its PLY format {fmt!r} is not ascii, binary_little_endian or binary_big_endian")
+        raise PlyError(
+            f"its PLY format {fmt!r} is not ascii, binary_little_endian or binary_big_endian"
+        )
     if any(count < 0 for _, count, _ in elements):
         raise PlyError("its PLY header declares a negative element count")
-    return fmt, elements, data[end.end():]
+    return fmt, elements, data[end.end() :]
 
 
 def _row_layout(props, counts):
@@ -119,6 +152,7 @@ def _row_layout(props, counts):
 
 def _read_binary(body, offset, props, count, order):
     """(rows as a structured array or a list of dicts, new offset)."""
+
     def dtype(counts):
         return np.dtype([(n, order + k, *shape) for n, k, *shape in _row_layout(props, counts)])
 
@@ -171,7 +205,7 @@ def _read_ascii(tokens, offset, props, count):
         if not lists or (len(props) == 1 and count and offset < len(tokens)):
             n = int(tokens[offset]) if lists else 0  # the first row fixes the layout
             width = 1 + n if lists else len(props)
-            block = tokens[offset:offset + count * width]
+            block = tokens[offset : offset + count * width]
             if len(block) == count * width:
                 values = np.array(block, dtype=float).reshape(count, width)
                 if not lists:
@@ -189,7 +223,7 @@ def _read_ascii(tokens, offset, props, count):
                     pos += 1
                 else:
                     n = int(tokens[pos])
-                    row[name] = np.array(tokens[pos + 1:pos + 1 + n], dtype=np.int64)
+                    row[name] = np.array(tokens[pos + 1 : pos + 1 + n], dtype=np.int64)
                     if n < 0 or len(row[name]) < n:
                         raise IndexError
                     pos += 1 + n
@@ -242,7 +276,9 @@ def _read_ply(data: bytes):
         rows, props = found.get("vertex", ([], []))
         if not all(n in props for n in names):
             return None
-        return np.stack([np.asarray(_column(rows, n), dtype=float).reshape(-1) for n in names], axis=1)
+        return np.stack(
+            [np.asarray(_column(rows, n), dtype=float).reshape(-1) for n in names], axis=1
+        )
 
     positions = vectors(("x", "y", "z"))
     if positions is None:
@@ -266,6 +302,7 @@ def _read_ply(data: bytes):
 # Mesh files
 # ----------------------------------------------------------------------------
 
+
 def _buffer_problems(positions, normals, indices, triangles, shown) -> list[str]:
     """Checks shared by the PLY reader and Mitsuba's loaded buffers."""
     n_vertices = len(positions)
@@ -273,15 +310,19 @@ def _buffer_problems(positions, normals, indices, triangles, shown) -> list[str]
         return [f"found {shown} with no triangles, expected a mesh with at least one triangle"]
     problems = []
     if not np.isfinite(positions).all():
-        problems.append(f"found {shown} with non-finite vertex positions (NaN or inf), "
-                        "expected finite numbers")
+        problems.append(
+            f"found {shown} with non-finite vertex positions (NaN or inf), expected finite numbers"
+        )
     if normals is not None and len(normals) and not np.isfinite(normals).all():
-        problems.append(f"found {shown} with non-finite vertex normals (NaN or inf), "
-                        "expected finite numbers")
+        problems.append(
+            f"found {shown} with non-finite vertex normals (NaN or inf), expected finite numbers"
+        )
     bad = indices[(indices < 0) | (indices >= n_vertices)]
     if bad.size:
-        problems.append(f"found {shown} with face index {int(bad[0])} ({bad.size} out of range), "
-                        f"expected indices from 0 to {n_vertices - 1} (its {n_vertices} vertices)")
+        problems.append(
+            f"found {shown} with face index {int(bad[0])} ({bad.size} out of range), "
+            f"expected indices from 0 to {n_vertices - 1} (its {n_vertices} vertices)"
+        )
     return problems
 
 
@@ -296,13 +337,17 @@ def _mitsuba_message(exc: Exception, shown: str) -> str:
     if "Storing new normals" in text or "incompatible sizes" in text:
         return f"found {shown} with no triangles Mitsuba can read, expected a mesh with at least one triangle"
     if "invalid vertex position data" in text:
-        return f"found {shown} with non-finite vertex positions (NaN or inf), expected finite numbers"
+        return (
+            f"found {shown} with non-finite vertex positions (NaN or inf), expected finite numbers"
+        )
     if "invalid vertex normal data" in text:
         return f"found {shown} with non-finite vertex normals (NaN or inf), expected finite numbers"
     match = re.search(r"reference to invalid (vertex|normal|texture coordinate) (\d+)", text)
     if match:
-        return (f"found {shown} with a face that refers to {match[1]} {match[2]}, which the file "
-                "does not define, expected indices of the entries it defines")
+        return (
+            f"found {shown} with a face that refers to {match[1]} {match[2]}, which the file "
+            "does not define, expected indices of the entries it defines"
+        )
     return f"found {shown}, which Mitsuba cannot load: {mitsuba_error_text(exc)}"
 
 
@@ -325,8 +370,11 @@ def _mesh_problems(path: str, shown: str, face_normals: bool, size: int, mtime_n
     except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
         return (_mitsuba_message(exc, shown),)
     positions = np.asarray(shape.vertex_positions_buffer(), dtype=float).reshape(-1, 3)
-    normals = (np.asarray(shape.vertex_normals_buffer(), dtype=float).reshape(-1, 3)
-               if shape.has_vertex_normals() else None)
+    normals = (
+        np.asarray(shape.vertex_normals_buffer(), dtype=float).reshape(-1, 3)
+        if shape.has_vertex_normals()
+        else None
+    )
     indices = np.asarray(shape.faces_buffer(), dtype=np.int64)
     return tuple(_buffer_problems(positions, normals, indices, int(shape.face_count()), shown))
 
@@ -338,8 +386,11 @@ def mesh_problems(path, shown: str | None = None, *, face_normals: bool = False)
     and modification time."""
     path = Path(path)
     stat = path.stat()
-    return list(_mesh_problems(str(path), shown or repr(str(path)), bool(face_normals),
-                               stat.st_size, stat.st_mtime_ns))
+    return list(
+        _mesh_problems(
+            str(path), shown or repr(str(path)), bool(face_normals), stat.st_size, stat.st_mtime_ns
+        )
+    )
 
 
 def arrays_problems(arrays, shown: str) -> list[str]:
@@ -350,21 +401,28 @@ def arrays_problems(arrays, shown: str) -> list[str]:
     pos = np.asarray(arrays.positions)
     idx = np.asarray(arrays.indices)
     if pos.ndim != 2 or pos.shape[1] != 3 or idx.ndim != 2 or idx.shape[1] != 3:
-        return [f"found {shown} with buffers of shape {pos.shape} and {idx.shape}, expected "
-                "(V, 3) positions and (F, 3) indices"]
+        return [
+            f"found {shown} with buffers of shape {pos.shape} and {idx.shape}, expected "
+            "(V, 3) positions and (F, 3) indices"
+        ]
     problems = _buffer_problems(pos, arrays.normals, idx.astype(np.int64), len(idx), shown)
     for name, buf, width in (("normals", arrays.normals, 3), ("uvs", arrays.uvs, 2)):
         if buf is not None and np.asarray(buf).shape != (len(pos), width):
-            problems.append(f"found {shown} with {name} of shape {np.asarray(buf).shape}, "
-                            f"expected ({len(pos)}, {width}), one per vertex")
+            problems.append(
+                f"found {shown} with {name} of shape {np.asarray(buf).shape}, "
+                f"expected ({len(pos)}, {width}), one per vertex"
+            )
     if arrays.uvs is not None and not np.isfinite(arrays.uvs).all():
-        problems.append(f"found {shown} with non-finite texture coordinates, expected finite numbers")
+        problems.append(
+            f"found {shown} with non-finite texture coordinates, expected finite numbers"
+        )
     return problems
 
 
 # ----------------------------------------------------------------------------
 # Textures and BSDFs (Mitsuba's plugins)
 # ----------------------------------------------------------------------------
+
 
 def texture_plugin(spec: dict) -> dict:
     """The Mitsuba plugin dict of a scene-file texture (``kd = { texture = ... }``,
@@ -398,20 +456,26 @@ def texture_stats(spec: dict) -> tuple:
         try:
             tex = mi.load_dict(texture_plugin(spec))
         except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
-            raise ValueError(_mitsuba_message(exc, repr(spec["filename"]))
-                             .replace("as a mesh", "as an image")) from None
+            raise ValueError(
+                _mitsuba_message(exc, repr(spec["filename"])).replace("as a mesh", "as an image")
+            ) from None
         # The plugin's stored data may be raw 8-bit sRGB; Mitsuba's own conversion
         # gives the linear values that the texture evaluates to.
         del tex
-        bitmap = mi.Bitmap(spec["filename"]).convert(mi.Bitmap.PixelFormat.RGB,
-                                                      mi.Struct.Type.Float32, srgb_gamma=False)
+        bitmap = mi.Bitmap(spec["filename"]).convert(
+            mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False
+        )
         data = np.asarray(bitmap, dtype=np.float64).reshape(-1, 3)
         if not np.isfinite(data).all():
-            raise ValueError(f"found {spec['filename']!r} with non-finite pixels, expected finite values")
+            raise ValueError(
+                f"found {spec['filename']!r} with non-finite pixels, expected finite values"
+            )
         mean, peak = data.mean(axis=0), data.max(axis=0)
         if peak.max() > 1.0 + 1e-6 or data.min() < 0.0:
-            raise ValueError(f"found {spec['filename']!r} with values in [{data.min():.3g}, "
-                             f"{peak.max():.3g}], expected an albedo in [0, 1]")
+            raise ValueError(
+                f"found {spec['filename']!r} with values in [{data.min():.3g}, "
+                f"{peak.max():.3g}], expected an albedo in [0, 1]"
+            )
     return tuple(float(x) for x in mean), tuple(float(x) for x in peak)
 
 
@@ -444,11 +508,17 @@ def mitsuba_dict(value):
                 out[key] = mitsuba_dict(item)
             elif key == "to_uv" and isinstance(item, list):
                 out[key] = mi.ScalarTransform3f(np.asarray(item, dtype=np.float64).tolist())
-            elif (isinstance(item, list) and len(item) == 4
-                  and all(isinstance(r, list) and len(r) == 4 for r in item)):
+            elif (
+                isinstance(item, list)
+                and len(item) == 4
+                and all(isinstance(r, list) and len(r) == 4 for r in item)
+            ):
                 out[key] = mi.ScalarTransform4f(np.asarray(item, dtype=np.float64).tolist())
-            elif (isinstance(item, list) and len(item) == 3
-                  and key.endswith(("reflectance", "transmittance", "eta", "k", "base_color"))):
+            elif (
+                isinstance(item, list)
+                and len(item) == 3
+                and key.endswith(("reflectance", "transmittance", "eta", "k", "base_color"))
+            ):
                 out[key] = {"type": "rgb", "value": [float(x) for x in item]}
             else:
                 out[key] = item

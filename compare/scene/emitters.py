@@ -37,9 +37,21 @@ import numpy as np
 from compare.scene.assets import mesh_buffers
 from compare.scene.model import Shape
 
-__all__ = ["EmitterGeometry", "emitter_geometry", "stratified_points", "center_lobes",
-           "parse_strategy", "center_point", "MAX_STRATEGY_SAMPLES", "EMITTER_SHAPES", "CENTER_OFFSET",
-           "MAX_LOBES", "triangles", "TRIANGLE_EMITTERS", "CYLINDER_FACETS"]
+__all__ = [
+    "EmitterGeometry",
+    "emitter_geometry",
+    "stratified_points",
+    "center_lobes",
+    "parse_strategy",
+    "center_point",
+    "MAX_STRATEGY_SAMPLES",
+    "EMITTER_SHAPES",
+    "CENTER_OFFSET",
+    "MAX_LOBES",
+    "triangles",
+    "TRIANGLE_EMITTERS",
+    "CYLINDER_FACETS",
+]
 
 #: Shapes an area light may have.
 EMITTER_SHAPES = ("rectangle", "disk", "sphere", "mesh", "cube", "cylinder")
@@ -99,18 +111,26 @@ def emitter_geometry(shape: Shape) -> EmitterGeometry:
         w, h = shape.params["size"]
         ex, ey = lin @ [w / 2, 0, 0], lin @ [0, h / 2, 0]
         cross = np.cross(ex, ey)
-        return EmitterGeometry("rectangle", offset.copy(), cross / np.linalg.norm(cross),
-                               4.0 * float(np.linalg.norm(cross)))
+        return EmitterGeometry(
+            "rectangle",
+            offset.copy(),
+            cross / np.linalg.norm(cross),
+            4.0 * float(np.linalg.norm(cross)),
+        )
     if shape.type == "disk":
         r = shape.params["radius"]
         cross = np.cross(lin @ [r, 0, 0], lin @ [0, r, 0])
-        return EmitterGeometry("disk", offset.copy(), cross / np.linalg.norm(cross),
-                               math.pi * float(np.linalg.norm(cross)))
+        return EmitterGeometry(
+            "disk",
+            offset.copy(),
+            cross / np.linalg.norm(cross),
+            math.pi * float(np.linalg.norm(cross)),
+        )
     if shape.type == "sphere":
         scale = float(np.cbrt(abs(np.linalg.det(lin))))
         radius = shape.params["radius"] * scale
         centre = lin @ np.asarray(shape.params["center"], dtype=float) + offset
-        return EmitterGeometry("sphere", centre, None, 4.0 * math.pi * radius ** 2, radius)
+        return EmitterGeometry("sphere", centre, None, 4.0 * math.pi * radius**2, radius)
     if shape.type in TRIANGLE_EMITTERS:
         tri = triangles(shape)
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -132,8 +152,9 @@ def triangles(shape: Shape) -> np.ndarray:
         p0 = np.asarray(shape.params["p0"], dtype=np.float64)
         p1 = np.asarray(shape.params["p1"], dtype=np.float64)
         axis = p1 - p0
-        u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 * np.linalg.norm(axis) else
-                     [0.0, 1.0, 0.0])
+        u = np.cross(
+            axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 * np.linalg.norm(axis) else [0.0, 1.0, 0.0]
+        )
         u /= np.linalg.norm(u)
         v = np.cross(axis / np.linalg.norm(axis), u)
         phi = np.linspace(0.0, 2 * math.pi, CYLINDER_FACETS, endpoint=False)
@@ -141,20 +162,23 @@ def triangles(shape: Shape) -> np.ndarray:
         positions = np.concatenate([p0 + ring, p1 + ring])
         k = np.arange(CYLINDER_FACETS)
         j = (k + 1) % CYLINDER_FACETS
-        n = CYLINDER_FACETS          # counter-clockwise seen from outside: normals point outward
+        n = CYLINDER_FACETS  # counter-clockwise seen from outside: normals point outward
         faces = np.concatenate([np.stack([k, j, j + n], 1), np.stack([k, j + n, k + n], 1)])
         m = shape.to_world()
         world = positions @ m[:3, :3].T + m[:3, 3]
         tri = world[faces]
         cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-        outward = np.einsum("ij,ij->i", cross, tri.mean(axis=1) - (m[:3, :3] @ (p0 + p1) / 2 + m[:3, 3]))
+        outward = np.einsum(
+            "ij,ij->i", cross, tri.mean(axis=1) - (m[:3, :3] @ (p0 + p1) / 2 + m[:3, 3])
+        )
         return np.where((outward < 0)[:, None, None], tri[:, ::-1], tri)
     if shape.type == "cube":
         s = shape.params["size"] / 2.0
         corners = np.array([[x, y, z] for x in (-s, s) for y in (-s, s) for z in (-s, s)])
         quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-        faces = np.array([(a, b, c) for q in quads for (a, b, c) in ((q[0], q[1], q[2]),
-                                                                   (q[0], q[2], q[3]))])
+        faces = np.array(
+            [(a, b, c) for q in quads for (a, b, c) in ((q[0], q[1], q[2]), (q[0], q[2], q[3]))]
+        )
         positions = corners
     elif "arrays" in shape.params:
         positions = np.asarray(shape.params["arrays"].positions, dtype=np.float64)
@@ -163,7 +187,7 @@ def triangles(shape: Shape) -> np.ndarray:
         positions, faces = mesh_buffers(shape.params["file"])
     world = positions @ m[:3, :3].T + m[:3, 3]
     tri = world[faces]
-    if np.linalg.det(m[:3, :3]) < 0:          # a mirroring transform flips the winding
+    if np.linalg.det(m[:3, :3]) < 0:  # a mirroring transform flips the winding
         tri = tri[:, ::-1]
     return tri
 
@@ -182,13 +206,16 @@ def _lobes(cross: np.ndarray, areas: np.ndarray) -> tuple:
     group = group.ravel()
     if group.max() + 1 > MAX_LOBES:
         octa = normals / np.abs(normals).sum(axis=1, keepdims=True)
-        u = np.where(octa[:, 2] >= 0, octa[:, 0],
-                     (1 - np.abs(octa[:, 1])) * np.sign(octa[:, 0] + 1e-30))
-        v = np.where(octa[:, 2] >= 0, octa[:, 1],
-                     (1 - np.abs(octa[:, 0])) * np.sign(octa[:, 1] + 1e-30))
+        u = np.where(
+            octa[:, 2] >= 0, octa[:, 0], (1 - np.abs(octa[:, 1])) * np.sign(octa[:, 0] + 1e-30)
+        )
+        v = np.where(
+            octa[:, 2] >= 0, octa[:, 1], (1 - np.abs(octa[:, 0])) * np.sign(octa[:, 1] + 1e-30)
+        )
         side = 4 if MAX_LOBES >= 32 else 2
-        cell = (np.clip(((u + 1) / 2 * side).astype(int), 0, side - 1) * side
-                + np.clip(((v + 1) / 2 * side).astype(int), 0, side - 1))
+        cell = np.clip(((u + 1) / 2 * side).astype(int), 0, side - 1) * side + np.clip(
+            ((v + 1) / 2 * side).astype(int), 0, side - 1
+        )
         group = cell * 2 + (octa[:, 2] >= 0)
         _, group = np.unique(group, return_inverse=True)
         group = group.ravel()
@@ -274,8 +301,12 @@ def _triangle_points(shape: Shape, uv: np.ndarray):
     b0, b1 = 1.0 - su, uv[:, 1] * su
     t = tri[pick]
     normals = cross[pick] / np.maximum(np.linalg.norm(cross[pick], axis=1, keepdims=True), 1e-300)
-    pos = (b0[:, None] * t[:, 0] + b1[:, None] * t[:, 1] + (1 - b0 - b1)[:, None] * t[:, 2]
-           + normals * (CENTER_OFFSET * np.sqrt(areas[pick]))[:, None])
+    pos = (
+        b0[:, None] * t[:, 0]
+        + b1[:, None] * t[:, 1]
+        + (1 - b0 - b1)[:, None] * t[:, 2]
+        + normals * (CENTER_OFFSET * np.sqrt(areas[pick]))[:, None]
+    )
     return pos, normals, total / len(uv)
 
 
@@ -298,5 +329,7 @@ def parse_strategy(text: str):
             n = 0
         if 1 <= n <= MAX_STRATEGY_SAMPLES:
             return "samples", n
-    raise ValueError(f"area-light strategy must be 'center' or 'samples:N' with 1 <= N <= "
-                     f"{MAX_STRATEGY_SAMPLES}, got {text!r}")
+    raise ValueError(
+        f"area-light strategy must be 'center' or 'samples:N' with 1 <= N <= "
+        f"{MAX_STRATEGY_SAMPLES}, got {text!r}"
+    )

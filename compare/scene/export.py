@@ -50,8 +50,12 @@ def write_ply(path, arrays) -> Path:
     faces = np.empty(len(idx), dtype=[("n", "u1"), ("i", "<u4", (3,))])
     faces["n"] = 3
     faces["i"] = idx
-    header = ["ply", "format binary_little_endian 1.0", "comment written by lighting-compare import",
-              f"element vertex {len(pos)}"]
+    header = [
+        "ply",
+        "format binary_little_endian 1.0",
+        "comment written by lighting-compare import",
+        f"element vertex {len(pos)}",
+    ]
     header += [f"property float {name}" for name, _ in fields]
     header += [f"element face {len(idx)}", "property list uchar uint vertex_indices", "end_header"]
     data = ("\n".join(header) + "\n").encode("ascii") + vertices.tobytes() + faces.tobytes()
@@ -83,6 +87,7 @@ def document_toml(document: dict) -> str:
 def _texture_files(document: dict):
     """Every (container dict, key) whose value is a texture's file name: kd
     textures and ``filename`` entries anywhere in a ``physical`` BSDF."""
+
     def walk(value):
         if isinstance(value, dict):
             for key, item in value.items():
@@ -124,7 +129,7 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
     folder = out.parent
     source_folder = Path(result.source).parent
     document = copy.deepcopy(result.document)
-    plan = []                                    # (target, write function)
+    plan = []  # (target, write function)
     renamed = {}
     for name, arrays in result.meshes.items():
         rel = Path("meshes") / out.stem / Path(name).name
@@ -136,16 +141,21 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
     for container, key in _texture_files(document):
         rel = Path(container[key])
         src = (source_folder / rel).resolve()
-        target_rel = rel if not rel.is_absolute() and ".." not in rel.parts else Path("textures") / rel.name
+        target_rel = (
+            rel if not rel.is_absolute() and ".." not in rel.parts else Path("textures") / rel.name
+        )
         container[key] = target_rel.as_posix()
         if src != (folder / target_rel).resolve():
             plan.append((folder / target_rel, lambda t, s=src: _copy(s, t)))
-    plan.append((out, lambda t: atomic_write_text(t, document_toml(document))))   # the scene file last
+    plan.append(
+        (out, lambda t: atomic_write_text(t, document_toml(document)))
+    )  # the scene file last
     inputs = [Path(f) for f in (*result.files, result.source) if f]
     clobbered = sorted({str(t) for t, _ in plan if _is_one_of(t, inputs)})
     if clobbered:
-        raise ExportError(f"the import would overwrite its own input {clobbered[0]}; "
-                          "choose another -o folder")
+        raise ExportError(
+            f"the import would overwrite its own input {clobbered[0]}; choose another -o folder"
+        )
     existing = sorted({str(t) for t, _ in plan if t.exists()})
     if existing and not force:
         more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
@@ -192,8 +202,15 @@ def mapping_table(rows, base=None) -> str:
     rows = list(rows)
     if not rows:
         return "(nothing to map)"
-    prefixes = sorted({f"{Path(b)}/" for b in (base if isinstance(base, (list, tuple)) else [base])
-                       if b is not None}, key=len, reverse=True)
+    prefixes = sorted(
+        {
+            f"{Path(b)}/"
+            for b in (base if isinstance(base, (list, tuple)) else [base])
+            if b is not None
+        },
+        key=len,
+        reverse=True,
+    )
 
     def short(text):
         for prefix in prefixes:
@@ -202,8 +219,10 @@ def mapping_table(rows, base=None) -> str:
 
     head = ("source element", "became", "status", "note")
     cells = [(short(r.source), r.became, r.status, short(r.note)) for r in rows]
-    widths = [min(limit, max(len(head[i]), *(len(c[i]) for c in cells)))
-              for i, limit in enumerate((72, 56, 12))]
+    widths = [
+        min(limit, max(len(head[i]), *(len(c[i]) for c in cells)))
+        for i, limit in enumerate((72, 56, 12))
+    ]
 
     def line(c):
         return "  ".join(str(x)[:w].ljust(w) for x, w in zip(c[:3], widths)) + "  " + c[3]

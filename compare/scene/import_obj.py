@@ -136,9 +136,22 @@ from compare.colorimetry import BT709_XYZ_TO_RGB
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
 from compare.scene.schema import FLOAT32_MAX, SceneError
 
-__all__ = ["import_obj", "read_obj", "ObjData", "OVERLAY_SUFFIX", "overlay_path", "read_overlay",
-           "apply_overlay", "default_camera", "default_light", "DEFAULT_KD", "FRAMING_ELEVATION",
-           "FRAMING_FOV", "DEFAULT_RENDER", "DEFAULT_IRRADIANCE"]
+__all__ = [
+    "import_obj",
+    "read_obj",
+    "ObjData",
+    "OVERLAY_SUFFIX",
+    "overlay_path",
+    "read_overlay",
+    "apply_overlay",
+    "default_camera",
+    "default_light",
+    "DEFAULT_KD",
+    "FRAMING_ELEVATION",
+    "FRAMING_FOV",
+    "DEFAULT_RENDER",
+    "DEFAULT_IRRADIANCE",
+]
 
 #: The overlay beside ``scene.obj`` is ``scene.overlay.toml``.
 OVERLAY_SUFFIX = ".overlay.toml"
@@ -157,23 +170,67 @@ _CAMERA_KEYS = ("fov", "fov_axis", "height", "origin", "target", "up", "width")
 _RENDER_KEYS = ("exposure", "max_depth", "seed", "spp")
 _MATERIAL_KEYS = ("ior", "ka", "kd", "ks", "physical", "shininess", "transmission")
 #: Image formats Mitsuba's ``bitmap`` texture reads.
-_BITMAP_SUFFIXES = (".bmp", ".exr", ".hdr", ".jpeg", ".jpg", ".pfm", ".png", ".ppm", ".rgbe", ".tga")
+_BITMAP_SUFFIXES = (
+    ".bmp",
+    ".exr",
+    ".hdr",
+    ".jpeg",
+    ".jpg",
+    ".pfm",
+    ".png",
+    ".ppm",
+    ".rgbe",
+    ".tga",
+)
 
 # Statement kinds of the OBJ reader.
 _OTHER, _V, _VT, _VN, _F, _USEMTL, _MTLLIB, _G, _O, _S = range(10)
-_KEYWORDS = {b"v": _V, b"vt": _VT, b"vn": _VN, b"f": _F, b"usemtl": _USEMTL, b"mtllib": _MTLLIB,
-             b"g": _G, b"o": _O, b"s": _S}
+_KEYWORDS = {
+    b"v": _V,
+    b"vt": _VT,
+    b"vn": _VN,
+    b"f": _F,
+    b"usemtl": _USEMTL,
+    b"mtllib": _MTLLIB,
+    b"g": _G,
+    b"o": _O,
+    b"s": _S,
+}
 _DROPPED_WHY = {
-    "l": "polylines are not surfaces", "p": "points are not surfaces",
+    "l": "polylines are not surfaces",
+    "p": "points are not surfaces",
     "vp": "free-form curves and surfaces are not supported",
-    **{k: "free-form curves and surfaces are not supported" for k in
-       ("cstype", "deg", "bmat", "step", "curv", "curv2", "surf", "parm", "trim", "hole", "scrv",
-        "sp", "end", "con", "ctech", "stech")},
-    "mg": "merging groups are not supported", "lod": "level of detail is not supported",
-    "bevel": "display attributes are not supported", "c_interp": "display attributes are not supported",
-    "d_interp": "display attributes are not supported", "usemap": "texture maps are set in the MTL",
-    "maplib": "texture maps are set in the MTL", "shadow_obj": "shadow objects are not supported",
-    "trace_obj": "ray-tracing objects are not supported", "call": "calling other files is not supported",
+    **{
+        k: "free-form curves and surfaces are not supported"
+        for k in (
+            "cstype",
+            "deg",
+            "bmat",
+            "step",
+            "curv",
+            "curv2",
+            "surf",
+            "parm",
+            "trim",
+            "hole",
+            "scrv",
+            "sp",
+            "end",
+            "con",
+            "ctech",
+            "stech",
+        )
+    },
+    "mg": "merging groups are not supported",
+    "lod": "level of detail is not supported",
+    "bevel": "display attributes are not supported",
+    "c_interp": "display attributes are not supported",
+    "d_interp": "display attributes are not supported",
+    "usemap": "texture maps are set in the MTL",
+    "maplib": "texture maps are set in the MTL",
+    "shadow_obj": "shadow objects are not supported",
+    "trace_obj": "ray-tracing objects are not supported",
+    "call": "calling other files is not supported",
     "csh": "shell commands are not run",
 }
 
@@ -208,8 +265,13 @@ def _read_bytes(path: Path, what: str) -> bytearray:
         raise SceneError(path, [f"cannot read the {what} file: {exc.strerror or exc}"]) from None
     control = _CONTROL.search(data)
     if control:
-        raise SceneError(path, [f"not a text file (byte {data[control.start()]:#04x} at offset "
-                                f"{control.start()}); expected a Wavefront {what} text file"])
+        raise SceneError(
+            path,
+            [
+                f"not a text file (byte {data[control.start()]:#04x} at offset "
+                f"{control.start()}); expected a Wavefront {what} text file"
+            ],
+        )
     return data
 
 
@@ -320,7 +382,7 @@ class _Text:
     def line_text(self, line: int) -> str:
         """The file's line ``line`` (from 1) without its comment, stripped, at most 80 characters."""
         begin = self.file_nl[line - 2] + 1 if line >= 2 else 0
-        text = _decode(self.buf[begin:self.file_nl[line - 1]].tobytes()).strip()
+        text = _decode(self.buf[begin : self.file_nl[line - 1]].tobytes()).strip()
         return text if len(text) <= 80 else text[:77] + "..."
 
     def rest(self, stmt: int) -> str:
@@ -332,7 +394,7 @@ class _Text:
     def keyword(self, stmt: int) -> str:
         """A statement's keyword as written."""
         tok = self.stmt_tok[stmt]
-        return _decode(self.buf[self.starts[tok]:self.ends[tok]].tobytes())
+        return _decode(self.buf[self.starts[tok] : self.ends[tok]].tobytes())
 
     def argument_bytes(self, stmts: np.ndarray) -> bytes:
         """The arguments of ``stmts`` (after their keywords, through their newlines), joined."""
@@ -341,7 +403,9 @@ class _Text:
         return self.buf[_ranges_mask(len(self.buf), begin, end)]
 
 
-def _numbers(text: _Text, stmts: np.ndarray, dtype, where: Path, what: str, slash=False) -> np.ndarray:
+def _numbers(
+    text: _Text, stmts: np.ndarray, dtype, where: Path, what: str, slash=False
+) -> np.ndarray:
     """Every argument of ``stmts`` as one flat array of ``dtype`` (``slash``: '/'
     separates numbers, as in faces); a :class:`SceneError` at the first line
     with an argument that is not a number of that kind."""
@@ -364,15 +428,20 @@ def _numbers(text: _Text, stmts: np.ndarray, dtype, where: Path, what: str, slas
     convert = int if np.issubdtype(dtype, np.integer) else float
     for stmt in stmts:
         for token in text.rest(int(stmt)).split():
-            for part in (token.split("/") if slash else [token]):
+            for part in token.split("/") if slash else [token]:
                 try:
                     if part or not slash:
                         convert(part)
                 except ValueError:
                     line = int(text.line[stmt])
-                    raise SceneError(where, [f"line {line}: {text.line_text(line)!r}: {part!r} is "
-                                             f"not {'an integer' if convert is int else 'a number'} "
-                                             f"({what})"]) from None
+                    raise SceneError(
+                        where,
+                        [
+                            f"line {line}: {text.line_text(line)!r}: {part!r} is "
+                            f"not {'an integer' if convert is int else 'a number'} "
+                            f"({what})"
+                        ],
+                    ) from None
     raise SceneError(where, [f"{what}: the numbers could not be read"])
 
 
@@ -385,6 +454,7 @@ def _first_bad(text: _Text, where: Path, stmts: np.ndarray, bad: np.ndarray, mes
 # ----------------------------------------------------------------------------
 # The OBJ reader
 # ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True, eq=False)
 class ObjData:
@@ -436,8 +506,9 @@ def _names(text: _Text, stmts: np.ndarray) -> tuple:
     if not len(stmts):
         return [], np.zeros(0, np.int64), np.zeros(0, np.int64)
     parts = [p.strip() for p in text.argument_bytes(stmts).tobytes().split(b"\n")[:-1]]
-    distinct, first, inverse = np.unique(np.array(parts, dtype=object), return_index=True,
-                                         return_inverse=True)
+    distinct, first, inverse = np.unique(
+        np.array(parts, dtype=object), return_index=True, return_inverse=True
+    )
     order = np.argsort(first)  # in order of first use
     rank = np.empty(len(order), np.int64)
     rank[order] = np.arange(len(order))
@@ -458,16 +529,26 @@ def _indices(raw, present, before, total_what, where, text, face_stmts, corner_f
     resolved[~present] = -1
     zero = present & (raw == 0)
     if zero.any():
-        _first_bad(text, where, face_stmts, np.bincount(corner_face[zero], minlength=len(face_stmts)) > 0,
-                   f"{total_what} index 0 (OBJ counts from 1)")
+        _first_bad(
+            text,
+            where,
+            face_stmts,
+            np.bincount(corner_face[zero], minlength=len(face_stmts)) > 0,
+            f"{total_what} index 0 (OBJ counts from 1)",
+        )
     bad = present & ((resolved < 0) | (resolved >= before))
     if bad.any():
         at = int(np.argmax(bad))
         face = int(corner_face[at])
         line = int(text.line[face_stmts[face]])
         count = int(before[at])
-        raise SceneError(where, [f"line {line}: {text.line_text(line)!r}: {total_what} {int(raw[at])} "
-                                 f"refers to a missing {total_what} ({count} defined before this line)"])
+        raise SceneError(
+            where,
+            [
+                f"line {line}: {text.line_text(line)!r}: {total_what} {int(raw[at])} "
+                f"refers to a missing {total_what} ({count} defined before this line)"
+            ],
+        )
     return resolved
 
 
@@ -491,18 +572,40 @@ def read_obj(path) -> ObjData:
     positions = values[offset[:, None] + np.arange(3)]
     finite = np.all(np.abs(positions) <= FLOAT32_MAX, axis=1)  # False for NaN too
     if not finite.all():
-        _first_bad(text, path, v_stmts, ~finite, "the vertex is not finite in float32 (NaN, inf or "
-                   f"beyond {FLOAT32_MAX:.4g}; Mitsuba computes in float32)")
+        _first_bad(
+            text,
+            path,
+            v_stmts,
+            ~finite,
+            "the vertex is not finite in float32 (NaN, inf or "
+            f"beyond {FLOAT32_MAX:.4g}; Mitsuba computes in float32)",
+        )
     colours = (count == 6) | (count == 7)
     if colours.any():
         line = int(text.line[v_stmts[int(np.argmax(colours))]])
-        rows.append(MappingRow(f"vertex colours ({name}:{line}, {int(colours.sum())} vertices)", "nothing",
-                               "dropped", "per-vertex colours are not a material the project has"))
-    weighted = (count == 4) & (values[np.minimum(offset + 3, len(values) - 1)] != 1.0) if len(values) else []
+        rows.append(
+            MappingRow(
+                f"vertex colours ({name}:{line}, {int(colours.sum())} vertices)",
+                "nothing",
+                "dropped",
+                "per-vertex colours are not a material the project has",
+            )
+        )
+    weighted = (
+        (count == 4) & (values[np.minimum(offset + 3, len(values) - 1)] != 1.0)
+        if len(values)
+        else []
+    )
     if np.any(weighted):
         line = int(text.line[v_stmts[int(np.argmax(weighted))]])
-        rows.append(MappingRow(f"vertex weights w ({name}:{line})", "nothing", "dropped",
-                               "rational weights only matter for free-form geometry"))
+        rows.append(
+            MappingRow(
+                f"vertex weights w ({name}:{line})",
+                "nothing",
+                "dropped",
+                "rational weights only matter for free-form geometry",
+            )
+        )
     del values
 
     count = text.ntok[vt_stmts] - 1
@@ -530,7 +633,9 @@ def read_obj(path) -> ObjData:
     # faces
     f_stmts = text.statements(_F)
     if not len(f_stmts):
-        what = f"{len(v_stmts)} vertices but no faces" if len(v_stmts) else "no vertices and no faces"
+        what = (
+            f"{len(v_stmts)} vertices but no faces" if len(v_stmts) else "no vertices and no faces"
+        )
         raise SceneError(path, [f"the OBJ has {what} (f statements): nothing to import"])
     corners = text.ntok[f_stmts] - 1
     if (corners < 3).any():
@@ -542,9 +647,13 @@ def read_obj(path) -> ObjData:
     corner_face = np.repeat(np.arange(len(f_stmts)), corners)
     buf = text.buf
     if (buf[t_start] == 47).any():
-        _first_bad(text, path, f_stmts, np.bincount(corner_face[buf[t_start] == 47],
-                                                    minlength=len(f_stmts)) > 0,
-                   "a face vertex without its vertex index ('/...')")
+        _first_bad(
+            text,
+            path,
+            f_stmts,
+            np.bincount(corner_face[buf[t_start] == 47], minlength=len(f_stmts)) > 0,
+            "a face vertex without its vertex index ('/...')",
+        )
     slash = np.flatnonzero(buf == 47)
     slash_tok = np.searchsorted(text.starts, slash, "right") - 1
     slash_corner = np.searchsorted(tok, slash_tok)  # the face corner (token) of each slash
@@ -553,14 +662,23 @@ def read_obj(path) -> ObjData:
     del slash_tok, keep
     n_slash = np.bincount(slash_corner, minlength=len(tok))
     if (n_slash > 2).any():
-        _first_bad(text, path, f_stmts, np.bincount(corner_face[n_slash > 2], minlength=len(f_stmts)) > 0,
-                   "a face vertex has more than v/vt/vn")
+        _first_bad(
+            text,
+            path,
+            f_stmts,
+            np.bincount(corner_face[n_slash > 2], minlength=len(f_stmts)) > 0,
+            "a face vertex has more than v/vt/vn",
+        )
     group = np.cumsum(n_slash) - n_slash
-    first_slash = np.where(n_slash >= 1, slash[np.minimum(group, max(len(slash) - 1, 0))] if len(slash)
-                           else 0, -1)
-    second_slash = np.where(n_slash == 2, slash[np.minimum(group + 1, max(len(slash) - 1, 0))] if len(slash)
-                            else 0, -1)
-    has_vt = (n_slash >= 1) & (first_slash + 1 < t_end) & (buf[np.maximum(first_slash, 0) + 1] != 47)
+    first_slash = np.where(
+        n_slash >= 1, slash[np.minimum(group, max(len(slash) - 1, 0))] if len(slash) else 0, -1
+    )
+    second_slash = np.where(
+        n_slash == 2, slash[np.minimum(group + 1, max(len(slash) - 1, 0))] if len(slash) else 0, -1
+    )
+    has_vt = (
+        (n_slash >= 1) & (first_slash + 1 < t_end) & (buf[np.maximum(first_slash, 0) + 1] != 47)
+    )
     has_vn = (n_slash == 2) & (second_slash + 1 < t_end)
     del first_slash, second_slash, group, slash, n_slash, t_start, t_end, tok
     values = _numbers(text, f_stmts, np.int64, path, "face indices", slash=True)
@@ -575,9 +693,12 @@ def read_obj(path) -> ObjData:
     del values, offset
     kinds = text.kind
     before = {k: np.cumsum(kinds == k)[f_stmts][corner_face] for k in (_V, _VT, _VN)}
-    corner_v = _indices(v_raw, np.ones(len(v_raw), bool), before[_V], "vertex", path, text, f_stmts,
-                        corner_face)
-    corner_vt = _indices(vt_raw, has_vt, before[_VT], "texture coordinate", path, text, f_stmts, corner_face)
+    corner_v = _indices(
+        v_raw, np.ones(len(v_raw), bool), before[_V], "vertex", path, text, f_stmts, corner_face
+    )
+    corner_vt = _indices(
+        vt_raw, has_vt, before[_VT], "texture coordinate", path, text, f_stmts, corner_face
+    )
     corner_vn = _indices(vn_raw, has_vn, before[_VN], "normal", path, text, f_stmts, corner_face)
     del before, v_raw, vt_raw, vn_raw, corner_face
 
@@ -606,9 +727,14 @@ def read_obj(path) -> ObjData:
             continue
         labels, label_ids, label_firsts = _names(text, stmts)
         if len(labels) > 50:
-            rows.append(MappingRow(f"{len(labels)} distinct {label} names ({name})",
-                                   "merged into the per-material meshes", "exact",
-                                   "group names are not kept"))
+            rows.append(
+                MappingRow(
+                    f"{len(labels)} distinct {label} names ({name})",
+                    "merged into the per-material meshes",
+                    "exact",
+                    "group names are not kept",
+                )
+            )
             continue
         tri_label = _state_of(f_stmts, stmts, label_ids, -1)[tri_face]
         for k, lab in enumerate(labels):
@@ -616,9 +742,14 @@ def read_obj(path) -> ObjData:
             used = [m for m in np.unique(tri_mat[mask])]
             used.sort(key=lambda m: -1 if m < 0 else int(firsts[m]))
             mats = ", ".join("(no usemtl)" if m < 0 else names[m] for m in used) or "no faces"
-            rows.append(MappingRow(f"{label} {lab or '(unnamed)'} ({name}:{int(text.line[label_firsts[k]])})",
-                                   f"{int(mask.sum())} triangles of the meshes of {mats}", "exact",
-                                   "merged into the per-material meshes; the name is not kept"))
+            rows.append(
+                MappingRow(
+                    f"{label} {lab or '(unnamed)'} ({name}:{int(text.line[label_firsts[k]])})",
+                    f"{int(mask.sum())} triangles of the meshes of {mats}",
+                    "exact",
+                    "merged into the per-material meshes; the name is not kept",
+                )
+            )
 
     mtllibs = []
     for stmt in text.statements(_MTLLIB):
@@ -632,23 +763,45 @@ def read_obj(path) -> ObjData:
             stmt = int(other[at])
             keyword = text.keyword(stmt)
             why = _DROPPED_WHY.get(keyword, "not an OBJ statement the importer knows")
-            rows.append(MappingRow(f"{keyword} ({name}:{int(text.line[stmt])}, {int(n)} statements)",
-                                   "nothing", "dropped", why))
+            rows.append(
+                MappingRow(
+                    f"{keyword} ({name}:{int(text.line[stmt])}, {int(n)} statements)",
+                    "nothing",
+                    "dropped",
+                    why,
+                )
+            )
 
-    summary = (f"{len(v_stmts)} v, {len(vt_stmts)} vt, {len(vn_stmts)} vn, {len(f_stmts)} f")
-    note = (f"{polygons} polygons of more than 3 vertices split into triangle fans (exact for convex "
-            "planar polygons)" if polygons else "")
+    summary = f"{len(v_stmts)} v, {len(vt_stmts)} vt, {len(vn_stmts)} vn, {len(f_stmts)} f"
+    note = (
+        f"{polygons} polygons of more than 3 vertices split into triangle fans (exact for convex "
+        "planar polygons)"
+        if polygons
+        else ""
+    )
     rows.insert(0, MappingRow(f"{name}: {summary}", f"{len(triangles)} triangles", "exact", note))
-    return ObjData(positions=positions, texcoords=texcoords, normals=normals, corner_v=corner_v,
-                   corner_vt=corner_vt, corner_vn=corner_vn, triangles=triangles,
-                   triangle_material=face_material[tri_face], triangle_smooth=face_smooth[tri_face],
-                   material_names=tuple(names), material_lines=tuple(int(text.line[f]) for f in firsts),
-                   mtllibs=tuple(mtllibs), rows=tuple(rows), face_count=len(f_stmts))
+    return ObjData(
+        positions=positions,
+        texcoords=texcoords,
+        normals=normals,
+        corner_v=corner_v,
+        corner_vt=corner_vt,
+        corner_vn=corner_vn,
+        triangles=triangles,
+        triangle_material=face_material[tri_face],
+        triangle_smooth=face_smooth[tri_face],
+        material_names=tuple(names),
+        material_lines=tuple(int(text.line[f]) for f in firsts),
+        mtllibs=tuple(mtllibs),
+        rows=tuple(rows),
+        face_count=len(f_stmts),
+    )
 
 
 # ----------------------------------------------------------------------------
 # Splitting by material
 # ----------------------------------------------------------------------------
+
 
 def _mesh(obj: ObjData, mask: np.ndarray, label: str) -> tuple:
     """The triangles ``mask`` selects (a boolean mask or indices) as :class:`MeshArrays` (see
@@ -665,7 +818,11 @@ def _mesh(obj: ObjData, mask: np.ndarray, label: str) -> tuple:
         notes.append(f"{label}: only some faces have texture coordinates (vt): uvs dropped")
     if not use_n and (cn >= 0).any():
         notes.append(f"{label}: only some faces have normals (vn): normals dropped")
-    sizes = [len(obj.positions), len(obj.texcoords) if use_t else 1, len(obj.normals) if use_n else 1]
+    sizes = [
+        len(obj.positions),
+        len(obj.texcoords) if use_t else 1,
+        len(obj.normals) if use_n else 1,
+    ]
     if math.prod(max(s, 1) for s in sizes) < 2**62:
         key = cv.copy()
         if use_t:
@@ -674,7 +831,9 @@ def _mesh(obj: ObjData, mask: np.ndarray, label: str) -> tuple:
             key = key * sizes[2] + cn
         _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     else:
-        stacked = np.stack([cv, ct if use_t else np.zeros_like(cv), cn if use_n else np.zeros_like(cv)], 1)
+        stacked = np.stack(
+            [cv, ct if use_t else np.zeros_like(cv), cn if use_n else np.zeros_like(cv)], 1
+        )
         _, first, inverse = np.unique(stacked, axis=0, return_index=True, return_inverse=True)
     positions = obj.positions[cv[first]].astype(np.float32)
     normals = uvs = None
@@ -691,6 +850,7 @@ def _mesh(obj: ObjData, mask: np.ndarray, label: str) -> tuple:
 # ----------------------------------------------------------------------------
 # MTL
 # ----------------------------------------------------------------------------
+
 
 @dataclass
 class _MtlMaterial:
@@ -723,13 +883,24 @@ def _read_mtl(path: Path, rows: list) -> dict:
                 raise SceneError(path, [f"line {number}: {raw.strip()!r}: newmtl without a name"])
             if name in materials:
                 first = materials[name].line
-                rows.append(MappingRow(f"newmtl {name} ({path.name}:{number})", f"materials.{name}",
-                                       "approximated", f"defined again (first at line {first}): the "
-                                       "later definition is used"))
+                rows.append(
+                    MappingRow(
+                        f"newmtl {name} ({path.name}:{number})",
+                        f"materials.{name}",
+                        "approximated",
+                        f"defined again (first at line {first}): the later definition is used",
+                    )
+                )
             current = materials[name] = _MtlMaterial(name, path, number, {})
         elif current is None:
-            rows.append(MappingRow(f"{keyword} ({path.name}:{number})", "nothing", "dropped",
-                                   "a statement before any newmtl belongs to no material"))
+            rows.append(
+                MappingRow(
+                    f"{keyword} ({path.name}:{number})",
+                    "nothing",
+                    "dropped",
+                    "a statement before any newmtl belongs to no material",
+                )
+            )
         else:
             current.statements[key] = (rest.strip(), number, keyword)
     return materials
@@ -749,12 +920,23 @@ def _read_libraries(obj: ObjData, path: Path, allow_outside: bool, rows: list, f
         rel = name.replace("\\", "/")
         target = folder / rel
         if (os.path.isabs(rel) or not _inside(target, folder)) and not allow_outside:
-            raise SceneError(path, [f"line {line}: mtllib {name!r}: the MTL file is outside the OBJ's "
-                                    f"folder {folder} (allow_outside reads it)"])
+            raise SceneError(
+                path,
+                [
+                    f"line {line}: mtllib {name!r}: the MTL file is outside the OBJ's "
+                    f"folder {folder} (allow_outside reads it)"
+                ],
+            )
         if not target.is_file():
-            rows.append(MappingRow(f"mtllib {name} ({path.name}:{line})", "nothing", "dropped",
-                                   f"the MTL file does not exist (looked for {target}); its materials are "
-                                   f"grey (kd {DEFAULT_KD})"))
+            rows.append(
+                MappingRow(
+                    f"mtllib {name} ({path.name}:{line})",
+                    "nothing",
+                    "dropped",
+                    f"the MTL file does not exist (looked for {target}); its materials are "
+                    f"grey (kd {DEFAULT_KD})",
+                )
+            )
             continue
         files.append(str(target))
         library.update(_read_mtl(target, rows))
@@ -771,10 +953,40 @@ _ILLUM_DROPS = {
     9: "the glass model's mapped reflection",
     10: "the shadow matte (shadows cast onto invisible surfaces)",
 }
-_DROPPED_MAPS = ("map_ka", "map_ks", "map_ns", "map_d", "map_ke", "map_bump", "bump", "disp", "decal",
-                 "refl", "norm", "map_tr", "map_pr", "map_pm", "map_ps", "map_refl", "map_disp")
-_MAP_OPTIONS = {"-blendu": 1, "-blendv": 1, "-bm": 1, "-boost": 1, "-cc": 1, "-clamp": 1, "-imfchan": 1,
-                "-mm": 2, "-o": 3, "-s": 3, "-t": 3, "-texres": 1, "-type": 1}
+_DROPPED_MAPS = (
+    "map_ka",
+    "map_ks",
+    "map_ns",
+    "map_d",
+    "map_ke",
+    "map_bump",
+    "bump",
+    "disp",
+    "decal",
+    "refl",
+    "norm",
+    "map_tr",
+    "map_pr",
+    "map_pm",
+    "map_ps",
+    "map_refl",
+    "map_disp",
+)
+_MAP_OPTIONS = {
+    "-blendu": 1,
+    "-blendv": 1,
+    "-bm": 1,
+    "-boost": 1,
+    "-cc": 1,
+    "-clamp": 1,
+    "-imfchan": 1,
+    "-mm": 2,
+    "-o": 3,
+    "-s": 3,
+    "-t": 3,
+    "-texres": 1,
+    "-type": 1,
+}
 _KNOWN = {"kd", "ka", "ks", "ke", "ns", "d", "tr", "ni", "illum", "map_kd"}
 
 
@@ -798,7 +1010,7 @@ class _Mtl:
         """``tokens`` (default: statement ``key``'s arguments) as finite float32 numbers."""
         rest = self.entry.statements[key][0]
         out = []
-        for token in (rest.split() if tokens is None else tokens):
+        for token in rest.split() if tokens is None else tokens:
             try:
                 value = float(token)
             except ValueError:
@@ -816,8 +1028,14 @@ class _Mtl:
         rest, line, keyword = self.entry.statements[key]
         tokens = rest.split()
         if tokens and tokens[0].lower() == "spectral":
-            self.rows.append(MappingRow(self.source(keyword, line), "nothing", "dropped",
-                                        "spectral curves (.rfl files) are not read; the default is used"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    "nothing",
+                    "dropped",
+                    "spectral curves (.rfl files) are not read; the default is used",
+                )
+            )
             return None
         xyz = bool(tokens) and tokens[0].lower() == "xyz"
         values = self.numbers(key, tokens[1:] if xyz else tokens)
@@ -826,13 +1044,25 @@ class _Mtl:
         rgb = values * 3 if len(values) == 1 else values
         if xyz:
             rgb = [float(c) for c in BT709_XYZ_TO_RGB @ np.array(rgb)]  # the one RGB meaning
-            self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}",
-                                        "approximated", "CIE XYZ converted to linear Rec.709"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}",
+                    "approximated",
+                    "CIE XYZ converted to linear Rec.709",
+                )
+            )
         clamped = [min(max(float(c), lo), hi) for c in rgb]
         if clamped != rgb:
             bound = f"[{lo:g}, {hi:g}]" if hi != math.inf else f">= {lo:g}"
-            self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}",
-                                        "approximated", f"{rgb} clamped to {bound}"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}",
+                    "approximated",
+                    f"{rgb} clamped to {bound}",
+                )
+            )
         return clamped
 
     def scalar(self, key: str, lo: float, hi: float, options=()) -> float | None:
@@ -843,16 +1073,28 @@ class _Mtl:
         tokens = rest.split()
         dropped = [t for t in tokens if t.lower() in options]
         if dropped:
-            self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}", "dropped",
-                                        f"option {' '.join(dropped)} is not supported"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}",
+                    "dropped",
+                    f"option {' '.join(dropped)} is not supported",
+                )
+            )
             tokens = [t for t in tokens if t.lower() not in options]
         values = self.numbers(key, tokens)
         if len(values) != 1:
             self.fail(key, f"found {len(values)} numbers, expected one")
         value = min(max(values[0], lo), hi)
         if value != values[0]:
-            self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}",
-                                        "approximated", f"{values[0]:g} clamped to [{lo:g}, {hi:g}]"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}",
+                    "approximated",
+                    f"{values[0]:g} clamped to [{lo:g}, {hi:g}]",
+                )
+            )
         return value
 
     def texture(self, obj_folder: Path, allow_outside: bool, files: list) -> dict | None:
@@ -877,25 +1119,47 @@ class _Mtl:
         target = Path(name) if os.path.isabs(name) else mtl_folder / name
         where = f"line {line}: {keyword} {rest}"
         if not allow_outside and (os.path.isabs(name) or not _inside(target, obj_folder)):
-            raise SceneError(self.entry.file, [f"{where}: the texture {name!r} is outside the OBJ's folder "
-                                               f"{obj_folder} (allow_outside reads it)"])
+            raise SceneError(
+                self.entry.file,
+                [
+                    f"{where}: the texture {name!r} is outside the OBJ's folder "
+                    f"{obj_folder} (allow_outside reads it)"
+                ],
+            )
         if not target.is_file():
-            raise SceneError(self.entry.file, [f"{where}: texture file {name!r} not found (looked for "
-                                               f"{target})"])
+            raise SceneError(
+                self.entry.file, [f"{where}: texture file {name!r} not found (looked for {target})"]
+            )
         if target.suffix.lower() not in _BITMAP_SUFFIXES:
-            raise SceneError(self.entry.file, [f"{where}: texture {name!r} is not an image format Mitsuba's "
-                                               f"bitmap reads ({', '.join(_BITMAP_SUFFIXES)})"])
+            raise SceneError(
+                self.entry.file,
+                [
+                    f"{where}: texture {name!r} is not an image format Mitsuba's "
+                    f"bitmap reads ({', '.join(_BITMAP_SUFFIXES)})"
+                ],
+            )
         files.append(os.path.normpath(target))
         rel = PurePosixPath(*Path(os.path.relpath(target, obj_folder)).parts).as_posix()
         if options:
-            self.rows.append(MappingRow(self.source(keyword, line), f"materials.{self.key}.kd",
-                                        "dropped", f"texture options {'; '.join(options)} are not supported"))
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}.kd",
+                    "dropped",
+                    f"texture options {'; '.join(options)} are not supported",
+                )
+            )
         if "kd" in self.entry.statements:
             kd_line = self.entry.statements["kd"][1]
-            self.rows.append(MappingRow(self.source(self.entry.statements["kd"][2], kd_line),
-                                        f"materials.{self.key}.kd", "exact",
-                                        "the texture replaces Kd (MTL multiplies them; exporters write Kd "
-                                        "as the texture's fallback)"))
+            self.rows.append(
+                MappingRow(
+                    self.source(self.entry.statements["kd"][2], kd_line),
+                    f"materials.{self.key}.kd",
+                    "exact",
+                    "the texture replaces Kd (MTL multiplies them; exporters write Kd "
+                    "as the texture's fallback)",
+                )
+            )
         return {"texture": "bitmap", "filename": rel}
 
 
@@ -933,8 +1197,15 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
         note = "emits on the counter-clockwise front of its faces"
         if unused:
             note += f"; {', '.join(unused)} unused (an area light in the project does not reflect)"
-        m.rows.insert(0, MappingRow(source, f"an area light of radiance {_rounded(ke)} on meshes/{key}.ply"
-                                    + renamed, "exact", note))
+        m.rows.insert(
+            0,
+            MappingRow(
+                source,
+                f"an area light of radiance {_rounded(ke)} on meshes/{key}.ply" + renamed,
+                "exact",
+                note,
+            ),
+        )
         return "light", ke, m.rows
 
     illum = None
@@ -952,18 +1223,24 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
     tr = m.scalar("tr", 0.0, 1.0)
     ni = m.scalar("ni", 0.0, math.inf) if "ni" in st else None
 
-    material = {"kd": texture if texture is not None else (kd if kd is not None else [DEFAULT_KD] * 3)}
+    material = {
+        "kd": texture if texture is not None else (kd if kd is not None else [DEFAULT_KD] * 3)
+    }
     status, notes = "exact", []
     if illum == 0:
         status = "approximated"
-        notes.append("illum 0 (colour without lighting) rendered as kd under the scene's lights, ks 0")
+        notes.append(
+            "illum 0 (colour without lighting) rendered as kd under the scene's lights, ks 0"
+        )
     elif illum == 1:
         if ks is not None and any(ks):
             notes.append(f"illum 1 (diffuse): Ks {_rounded(ks)} ignored")
     elif illum is not None and illum > 2:
         status = "approximated"
-        notes.append(f"illum {illum} as illum 2 (Phong): dropped "
-                     + _ILLUM_DROPS.get(illum, "what this illumination model adds to illum 2"))
+        notes.append(
+            f"illum {illum} as illum 2 (Phong): dropped "
+            + _ILLUM_DROPS.get(illum, "what this illumination model adds to illum 2")
+        )
     if illum not in (0, 1) and ks is not None:
         material["ks"] = ks
     if ka is not None:
@@ -971,8 +1248,14 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
     if ns is not None and illum not in (0, 1):
         material["shininess"] = ns
     if d is not None and tr is not None and abs((1.0 - tr) - d) > 1e-6:
-        m.rows.append(MappingRow(m.source(st["tr"][2], st["tr"][1]), f"materials.{key}", "dropped",
-                                 f"Tr {tr:g} disagrees with d {d:g}: d is used"))
+        m.rows.append(
+            MappingRow(
+                m.source(st["tr"][2], st["tr"][1]),
+                f"materials.{key}",
+                "dropped",
+                f"Tr {tr:g} disagrees with d {d:g}: d is used",
+            )
+        )
     opacity = d if d is not None else (1.0 - tr if tr is not None else 1.0)
     if opacity < 1.0:
         material["transmission"] = 1.0 - opacity
@@ -980,20 +1263,32 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
             if ni >= 1.0:
                 material["ior"] = ni
             else:
-                m.rows.append(MappingRow(m.source(st["ni"][2], st["ni"][1]), f"materials.{key}", "dropped",
-                                         f"Ni {ni:g} < 1 is not the IOR of a material in air"))
+                m.rows.append(
+                    MappingRow(
+                        m.source(st["ni"][2], st["ni"][1]),
+                        f"materials.{key}",
+                        "dropped",
+                        f"Ni {ni:g} < 1 is not the IOR of a material in air",
+                    )
+                )
     elif ni is not None:
         notes.append("Ni unused: the material is opaque")
     for k, (_rest, line, keyword) in st.items():
         if k in _KNOWN:
             continue
-        why = ("only the diffuse map (map_Kd) is read" if k in _DROPPED_MAPS or k.startswith("map_")
-               else "transmission filters are not supported" if k == "tf"
-               else "a physically based extension: the project derives its physical material itself"
-               if k in ("pr", "pm", "ps", "pc", "pcr", "aniso", "anisor")
-               else "not an MTL statement the importer uses")
+        why = (
+            "only the diffuse map (map_Kd) is read"
+            if k in _DROPPED_MAPS or k.startswith("map_")
+            else "transmission filters are not supported"
+            if k == "tf"
+            else "a physically based extension: the project derives its physical material itself"
+            if k in ("pr", "pm", "ps", "pc", "pcr", "aniso", "anisor")
+            else "not an MTL statement the importer uses"
+        )
         m.rows.append(MappingRow(m.source(keyword, line), "nothing", "dropped", why))
-    became = f"materials.{key}{renamed}: " + ", ".join(f"{k} {_shown(v)}" for k, v in material.items())
+    became = f"materials.{key}{renamed}: " + ", ".join(
+        f"{k} {_shown(v)}" for k, v in material.items()
+    )
     m.rows.insert(0, MappingRow(source, became, status, "; ".join(notes)))
     return "material", material, m.rows
 
@@ -1016,6 +1311,7 @@ def _keys(names) -> list:
 # Camera, default light, overlay
 # ----------------------------------------------------------------------------
 
+
 def default_camera(lo, hi) -> dict:
     """The default framing of a bounding box [lo, hi] (see the module docstring): the
     bounding sphere (centre c, radius r = |hi - lo| / 2) fills the vertical fov from
@@ -1026,8 +1322,15 @@ def default_camera(lo, hi) -> dict:
     distance = radius / math.sin(math.radians(FRAMING_FOV / 2.0))
     elevation = math.radians(FRAMING_ELEVATION)
     origin = centre + distance * np.array([0.0, math.sin(elevation), math.cos(elevation)])
-    return {"origin": _rounded(origin), "target": _rounded(centre), "up": [0.0, 1.0, 0.0],
-            "fov": FRAMING_FOV, "fov_axis": "y", "width": DEFAULT_SIZE[0], "height": DEFAULT_SIZE[1]}
+    return {
+        "origin": _rounded(origin),
+        "target": _rounded(centre),
+        "up": [0.0, 1.0, 0.0],
+        "fov": FRAMING_FOV,
+        "fov_axis": "y",
+        "width": DEFAULT_SIZE[0],
+        "height": DEFAULT_SIZE[1],
+    }
 
 
 def default_light(camera: dict, centre) -> dict:
@@ -1066,16 +1369,20 @@ def read_overlay(path) -> dict | None:
 def _unknown(keys, allowed, where: str) -> list:
     """One message per key of ``keys`` not in ``allowed`` (``where``: the table, '' at the top)."""
     at = f" at {where}" if where else ""
-    return [f"unknown key {k!r}{at} (expected one of: {', '.join(allowed)})"
-            for k in sorted(set(keys) - set(allowed))]
+    return [
+        f"unknown key {k!r}{at} (expected one of: {', '.join(allowed)})"
+        for k in sorted(set(keys) - set(allowed))
+    ]
 
 
 def apply_overlay(document: dict, overlay: dict, *, where) -> dict:
     """``document`` with ``overlay`` applied (see the module docstring), a new dict;
     a :class:`SceneError` at ``where`` (the overlay file) listing every unknown key or
     material and every table that is not one."""
-    doc = {k: (dict(v) if isinstance(v, dict) else list(v) if isinstance(v, list) else v)
-           for k, v in document.items()}
+    doc = {
+        k: (dict(v) if isinstance(v, dict) else list(v) if isinstance(v, list) else v)
+        for k, v in document.items()
+    }
     doc["materials"] = {k: dict(v) for k, v in document["materials"].items()}
     problems = _unknown(overlay, _OVERLAY_KEYS, "")
     for key, allowed in (("camera", _CAMERA_KEYS), ("render", _RENDER_KEYS)):
@@ -1093,7 +1400,9 @@ def apply_overlay(document: dict, overlay: dict, *, where) -> dict:
                 problems.append(f"{key}: found {overlay[key]!r}, expected a string")
     if "lights" in overlay:
         lights = overlay["lights"]
-        if not isinstance(lights, list) or not all(isinstance(x, dict) and "type" in x for x in lights):
+        if not isinstance(lights, list) or not all(
+            isinstance(x, dict) and "type" in x for x in lights
+        ):
             problems.append("lights: expected an array of tables ([[lights]]), each with a type")
         else:
             doc["lights"] = doc["lights"] + [dict(x) for x in lights]
@@ -1104,8 +1413,10 @@ def apply_overlay(document: dict, overlay: dict, *, where) -> dict:
         else:
             for name, values in materials.items():
                 if name not in doc["materials"]:
-                    problems.append(f"unknown material {name!r} at materials.{name} (the imported materials: "
-                                    f"{', '.join(sorted(doc['materials']))})")
+                    problems.append(
+                        f"unknown material {name!r} at materials.{name} (the imported materials: "
+                        f"{', '.join(sorted(doc['materials']))})"
+                    )
                 elif not isinstance(values, dict):
                     problems.append(f"materials.{name}: found {values!r}, expected a table")
                 else:
@@ -1119,6 +1430,7 @@ def apply_overlay(document: dict, overlay: dict, *, where) -> dict:
 # ----------------------------------------------------------------------------
 # The importer
 # ----------------------------------------------------------------------------
+
 
 def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> ImportResult:
     """Import the OBJ at ``path`` and its MTL files as an :class:`ImportResult`.
@@ -1148,16 +1460,27 @@ def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> Imp
         label = "the faces before any usemtl" if name is None else f"the faces of {name}"
         if m < 0:
             kind, value = "material", {"kd": [DEFAULT_KD] * 3}
-            rows.append(MappingRow(f"faces before any usemtl ({path.name})",
-                                   f"materials.{key}: kd {DEFAULT_KD}", "approximated", "no material: grey"))
+            rows.append(
+                MappingRow(
+                    f"faces before any usemtl ({path.name})",
+                    f"materials.{key}: kd {DEFAULT_KD}",
+                    "approximated",
+                    "no material: grey",
+                )
+            )
         elif name in library:
             kind, value, mat_rows = _material(library[name], key, folder, allow_outside, files)
             rows += mat_rows
         else:
             kind, value = "material", {"kd": [DEFAULT_KD] * 3}
-            rows.append(MappingRow(f"usemtl {name} ({path.name}:{obj.material_lines[m]})",
-                                   f"materials.{key}: kd {DEFAULT_KD}", "approximated",
-                                   "no MTL defines this material: grey"))
+            rows.append(
+                MappingRow(
+                    f"usemtl {name} ({path.name}:{obj.material_lines[m]})",
+                    f"materials.{key}: kd {DEFAULT_KD}",
+                    "approximated",
+                    "no MTL defines this material: grey",
+                )
+            )
         file = f"meshes/{key}.ply"
         mesh, notes = _mesh(obj, mask, f"materials.{key}")
         meshes[file] = mesh
@@ -1165,29 +1488,46 @@ def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> Imp
         shape = {"type": "mesh", "file": file}
         if mesh.normals is None:
             if obj.triangle_smooth[mask].any():
-                rows.append(MappingRow(f"s (smoothing groups) of {label}", file, "approximated",
-                                       "no vn: Mitsuba computes smooth vertex normals over shared vertices; "
-                                       "smoothing-group boundaries are not kept"))
+                rows.append(
+                    MappingRow(
+                        f"s (smoothing groups) of {label}",
+                        file,
+                        "approximated",
+                        "no vn: Mitsuba computes smooth vertex normals over shared vertices; "
+                        "smoothing-group boundaries are not kept",
+                    )
+                )
             else:
                 shape["face_normals"] = True
         if kind == "light":
             lights.append({"type": "area", "radiance": value, "shape": shape})
         else:
             materials[key] = value
-            shapes.append({"type": "mesh", "material": key,
-                           **{k: v for k, v in shape.items() if k != "type"}})
+            shapes.append(
+                {"type": "mesh", "material": key, **{k: v for k, v in shape.items() if k != "type"}}
+            )
     for name, entry in library.items():
         if name not in names:
-            rows.append(MappingRow(f"newmtl {name} ({entry.file.name}:{entry.line})", "nothing", "dropped",
-                                   "no face uses it"))
+            rows.append(
+                MappingRow(
+                    f"newmtl {name} ({entry.file.name}:{entry.line})",
+                    "nothing",
+                    "dropped",
+                    "no face uses it",
+                )
+            )
     if not materials:
-        raise SceneError(path, ["every face belongs to an emissive material (Ke): nothing for the light "
-                                "to fall on"])
+        raise SceneError(
+            path,
+            ["every face belongs to an emissive material (Ke): nothing for the light to fall on"],
+        )
 
     triangles = len(obj.triangles)
     document = {
-        "description": (f"Imported from {path.name} (Wavefront OBJ + MTL): {triangles} triangles, "
-                        f"{len(materials)} materials, {len(lights)} area lights."),
+        "description": (
+            f"Imported from {path.name} (Wavefront OBJ + MTL): {triangles} triangles, "
+            f"{len(materials)} materials, {len(lights)} area lights."
+        ),
         "camera": default_camera(lo, hi),
         "render": dict(DEFAULT_RENDER),
         "materials": materials,
@@ -1196,26 +1536,48 @@ def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> Imp
     }
     if overlay is not None:
         document = apply_overlay(document, overlay, where=overlay_path(path))
-        files.append(str(overlay_path(path)))            # an input: never written over
-        rows.append(MappingRow(f"overlay ({overlay_path(path).name})",
-                               ", ".join(sorted(overlay)) or "nothing", "exact"))
+        files.append(str(overlay_path(path)))  # an input: never written over
+        rows.append(
+            MappingRow(
+                f"overlay ({overlay_path(path).name})",
+                ", ".join(sorted(overlay)) or "nothing",
+                "exact",
+            )
+        )
     given = sorted((overlay or {}).get("camera", {}))
     if {"origin", "target"} <= set(given):
-        rows.append(MappingRow(f"camera ({path.name} has none)", "camera: from the overlay", "exact"))
+        rows.append(
+            MappingRow(f"camera ({path.name} has none)", "camera: from the overlay", "exact")
+        )
     else:
-        rows.append(MappingRow(f"camera ({path.name} has none)", "camera: the default framing"
-                               + (f", overlay keys {', '.join(given)}" if given else ""), "approximated",
-                               f"looking at the bounding-box centre from +z raised {FRAMING_ELEVATION:g} "
-                               f"degrees, fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}; "
-                               f"to choose the view, write {overlay_path(path).name} beside it "
-                               "with a [camera] table (origin, target, fov, width, height)"))
+        rows.append(
+            MappingRow(
+                f"camera ({path.name} has none)",
+                "camera: the default framing"
+                + (f", overlay keys {', '.join(given)}" if given else ""),
+                "approximated",
+                f"looking at the bounding-box centre from +z raised {FRAMING_ELEVATION:g} "
+                f"degrees, fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}; "
+                f"to choose the view, write {overlay_path(path).name} beside it "
+                "with a [camera] table (origin, target, fov, width, height)",
+            )
+        )
     if not document["lights"]:
         light = default_light(document["camera"], (lo + hi) / 2.0)
         document["lights"] = [light]
-        rows.append(MappingRow(f"lights ({path.name} has no emissive material, no overlay light)",
-                               f"lights[0]: point light at {light['position']}, "
-                               f"intensity {light['intensity']}",
-                               "approximated", "a default light near the camera: 1 W/m^2 at the "
-                               "bounding-box centre"))
-    return ImportResult(document=document, meshes=meshes, rows=tuple(rows), source=str(path), format="obj",
-                        files=tuple(dict.fromkeys(files)))
+        rows.append(
+            MappingRow(
+                f"lights ({path.name} has no emissive material, no overlay light)",
+                f"lights[0]: point light at {light['position']}, intensity {light['intensity']}",
+                "approximated",
+                "a default light near the camera: 1 W/m^2 at the bounding-box centre",
+            )
+        )
+    return ImportResult(
+        document=document,
+        meshes=meshes,
+        rows=tuple(rows),
+        source=str(path),
+        format="obj",
+        files=tuple(dict.fromkeys(files)),
+    )

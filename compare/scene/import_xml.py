@@ -110,9 +110,20 @@ from compare.scene.mitsuba_errors import mitsuba_error_text
 from compare.scene.mitsuba_xml import Node, read_xml
 from compare.scene.schema import INT32_MAX, UINT32_MAX, SceneError
 
-__all__ = ["import_xml", "physical_to_mitsuba", "shininess_from_alpha", "dielectric_f0", "conductor_f0", "mitsuba_x_fov",
-           "SMOOTH_SHININESS", "MAX_DEPTH_CAP", "SHAPE_PLUGINS", "EMITTER_PLUGINS",
-           "BSDF_PLUGINS", "SENSOR_PLUGINS"]
+__all__ = [
+    "import_xml",
+    "physical_to_mitsuba",
+    "shininess_from_alpha",
+    "dielectric_f0",
+    "conductor_f0",
+    "mitsuba_x_fov",
+    "SMOOTH_SHININESS",
+    "MAX_DEPTH_CAP",
+    "SHAPE_PLUGINS",
+    "EMITTER_PLUGINS",
+    "BSDF_PLUGINS",
+    "SENSOR_PLUGINS",
+]
 
 #: The shininess of a smooth (delta) BSDF: GGX alpha = sqrt(2 / 10002) = 0.014.
 SMOOTH_SHININESS = 10000.0
@@ -121,14 +132,28 @@ SMOOTH_SHININESS = 10000.0
 MAX_DEPTH_CAP = 64
 SHAPE_PLUGINS = ("obj", "ply", "serialized", "rectangle", "disk", "sphere", "cube", "cylinder")
 EMITTER_PLUGINS = ("point", "directional", "spot", "area", "constant")
-BSDF_PLUGINS = ("diffuse", "plastic", "roughplastic", "conductor", "roughconductor", "twosided",
-                "principled", "dielectric", "thindielectric", "roughdielectric")
+BSDF_PLUGINS = (
+    "diffuse",
+    "plastic",
+    "roughplastic",
+    "conductor",
+    "roughconductor",
+    "twosided",
+    "principled",
+    "dielectric",
+    "thindielectric",
+    "roughdielectric",
+)
 SENSOR_PLUGINS = ("perspective", "thinlens")
 _MESH_PLUGINS = ("obj", "ply", "serialized")
 #: Mitsuba's default IORs (``int_ior`` / ``ext_ior``).
-_DEFAULT_IOR = {"plastic": ("polypropylene", "air"), "roughplastic": ("polypropylene", "air"),
-                "dielectric": ("bk7", "air"), "thindielectric": ("bk7", "air"),
-                "roughdielectric": ("bk7", "air")}
+_DEFAULT_IOR = {
+    "plastic": ("polypropylene", "air"),
+    "roughplastic": ("polypropylene", "air"),
+    "dielectric": ("bk7", "air"),
+    "thindielectric": ("bk7", "air"),
+    "roughdielectric": ("bk7", "air"),
+}
 _IDENTITY = np.eye(4)
 #: Texture samples (per axis) for a texture's mean.
 _MEAN_GRID = 64
@@ -137,6 +162,7 @@ _MEAN_GRID = 64
 # ----------------------------------------------------------------------------
 # The rules as functions
 # ----------------------------------------------------------------------------
+
 
 def shininess_from_alpha(alpha: float) -> float:
     """Phong exponent n of a microfacet roughness alpha: n = 2 / alpha^2 - 2,
@@ -158,7 +184,7 @@ def conductor_f0(eta, k) -> tuple:
     """Per-channel normal-incidence reflectance of a conductor of complex
     index eta + i k: ((eta - 1)^2 + k^2) / ((eta + 1)^2 + k^2)."""
     eta, k = np.asarray(eta, dtype=float), np.asarray(k, dtype=float)
-    f0 = ((eta - 1.0) ** 2 + k ** 2) / ((eta + 1.0) ** 2 + k ** 2)
+    f0 = ((eta - 1.0) ** 2 + k**2) / ((eta + 1.0) ** 2 + k**2)
     return tuple(float(x) for x in np.broadcast_to(f0, (3,)))
 
 
@@ -189,6 +215,7 @@ def _focal_fov(focal_mm: float) -> float:
 # ----------------------------------------------------------------------------
 # Small helpers
 # ----------------------------------------------------------------------------
+
 
 def _f32(x) -> float:
     """A float32 value as the shortest double that rounds back to it (numpy's
@@ -273,6 +300,7 @@ def _key(text: str) -> str:
 # Meshes: index checks Mitsuba's loaders skip
 # ----------------------------------------------------------------------------
 
+
 def _serialized_faces(path: Path, shape_index: int):
     """(vertex count, face indices) of one mesh of a Mitsuba ``.serialized``
     file, read here because Mitsuba's loader does not check the indices.
@@ -291,7 +319,7 @@ def _serialized_faces(path: Path, shape_index: int):
         size = 8 if version == 4 else 4
         pos = len(data) - 4 - size * (count - shape_index)
         offset = struct.unpack_from("<Q" if version == 4 else "<I", data, pos)[0]
-    body = zlib.decompressobj().decompress(data[offset + 4:])
+    body = zlib.decompressobj().decompress(data[offset + 4 :])
     flags = struct.unpack_from("<I", body)[0]
     pos = 4
     if version == 4:
@@ -311,6 +339,7 @@ def _serialized_faces(path: Path, shape_index: int):
 # The importer
 # ----------------------------------------------------------------------------
 
+
 class _Importer:
     """One :func:`import_xml` call: the document being built and its rows."""
 
@@ -319,12 +348,12 @@ class _Importer:
         self._mi = None
         self.rows: list[MappingRow] = []
         self.materials: dict = {}
-        self.material_of: dict = {}   # id(bsdf node) -> material key
+        self.material_of: dict = {}  # id(bsdf node) -> material key
         self.shapes: list = []
         self.lights: list = []
         self.meshes: dict = {}
         self.files: list = list(doc.files)
-        self.loaded: dict = {}        # id(node) -> Mitsuba object
+        self.loaded: dict = {}  # id(node) -> Mitsuba object
         self.textures_seen: set = set()
         self.emitter_bsdfs: list = []  # BSDFs of area lights (dropped unless used elsewhere)
 
@@ -368,8 +397,11 @@ class _Importer:
             return list(v)
         if kind == "transform":
             if physical:
-                return (_uv_matrix(v) if prop.name == "to_uv"
-                        else [[float(x) for x in row] for row in v])
+                return (
+                    _uv_matrix(v)
+                    if prop.name == "to_uv"
+                    else [[float(x) for x in row] for row in v]
+                )
             return self.mi.ScalarAffineTransform4d(v.tolist())
         if kind == "string" and prop.name == "filename":
             what = {"texture": "texture", "shape": "mesh file"}.get(node.tag, "file")
@@ -450,20 +482,25 @@ class _Importer:
             return "rgb", tuple(_f32(x) for x in _rgb(params[name]))
         return "rgb", _rgb(default)
 
-    def constant(self, node: Node, name: str, default, params: dict, where: str,
-                 notes: list) -> tuple:
+    def constant(
+        self, node: Node, name: str, default, params: dict, where: str, notes: list
+    ) -> tuple:
         """A colour parameter as a constant: a texture's mean, with a note and a row."""
         kind, value = self.colour(node, name, default, params)
         if kind == "rgb":
             return value
         mean = self.texture_mean(value)
         notes.append(f"{name} is a {value.type} texture: its mean {_fmt(mean)}")
-        self.texture_row(value, f"{where}: mean {_fmt(mean)}",
-                         [f"the project has no {value.type} texture here: its mean stands for it"])
+        self.texture_row(
+            value,
+            f"{where}: mean {_fmt(mean)}",
+            [f"the project has no {value.type} texture here: its mean stands for it"],
+        )
         return mean
 
-    def scalar(self, node: Node, name: str, default: float, params: dict, where: str,
-               notes: list) -> float:
+    def scalar(
+        self, node: Node, name: str, default: float, params: dict, where: str, notes: list
+    ) -> float:
         """A scalar parameter (roughness, metallic, ...); a texture counts as its
         mean over the uv square and the three channels (with a note and a row)."""
         prop = node.properties.get(name)
@@ -476,8 +513,11 @@ class _Importer:
         if child is not None:
             mean = float(np.mean(self.texture_mean(child)))
             notes.append(f"{name} is a {child.type} texture: its mean {mean:.4g}")
-            self.texture_row(child, f"{where}: mean {mean:.4g}",
-                             ["a Phong coefficient is one number: the texture's mean stands for it"])
+            self.texture_row(
+                child,
+                f"{where}: mean {mean:.4g}",
+                ["a Phong coefficient is one number: the texture's mean stands for it"],
+            )
             return mean
         return float(default)
 
@@ -502,10 +542,15 @@ class _Importer:
         """Mitsuba's BSDF for a shape without one: diffuse, reflectance 0.5."""
         if "default" not in self.material_of:
             key = self.unique("default", self.materials)
-            self.materials[key] = {"kd": 0.5, "ks": 0.0, "twosided": False,
-                                   "physical": {"type": "diffuse",
-                                                "reflectance": {"type": "rgb",
-                                                                "value": [0.5, 0.5, 0.5]}}}
+            self.materials[key] = {
+                "kd": 0.5,
+                "ks": 0.0,
+                "twosided": False,
+                "physical": {
+                    "type": "diffuse",
+                    "reflectance": {"type": "rgb", "value": [0.5, 0.5, 0.5]},
+                },
+            }
             self.material_of["default"] = key
         return self.material_of["default"]
 
@@ -514,15 +559,16 @@ class _Importer:
         if id(bsdf) in self.material_of:
             return self.material_of[id(bsdf)]
         if bsdf.type not in BSDF_PLUGINS:
-            raise bsdf.error(f"unsupported bsdf plugin {bsdf.type!r}, expected one of "
-                             f"{', '.join(BSDF_PLUGINS)}")
+            raise bsdf.error(
+                f"unsupported bsdf plugin {bsdf.type!r}, expected one of {', '.join(BSDF_PLUGINS)}"
+            )
         key = self.unique(_key(bsdf.id or hint or bsdf.type), self.materials)
         self.material_of[id(bsdf)] = key
         self.load(bsdf)
         notes: list = []
         entry = self.phong(bsdf, key, notes)
         entry["physical"] = self.mitsuba_dict(bsdf, physical=True)
-        entry["twosided"] = False          # R3 renders the user's BSDF as Mitsuba does
+        entry["twosided"] = False  # R3 renders the user's BSDF as Mitsuba does
         self.materials[key] = entry
         parts = [f"kd {_fmt(entry['kd'])}", f"ks {_fmt(entry['ks'])}"]
         if "shininess" in entry:
@@ -544,12 +590,15 @@ class _Importer:
             if not inner:
                 raise bsdf.error("a twosided BSDF needs a nested <bsdf>")
             if len(inner) > 1:
-                notes.append("its two faces differ: Phong uses the front's BSDF (physical keeps both)")
+                notes.append(
+                    "its two faces differ: Phong uses the front's BSDF (physical keeps both)"
+                )
             for node in inner:
                 if node.type not in BSDF_PLUGINS or node.type == "twosided":
-                    raise node.error(f"unsupported bsdf plugin {node.type!r} inside twosided, "
-                                     "expected one of " + ", ".join(p for p in BSDF_PLUGINS
-                                                                      if p != "twosided"))
+                    raise node.error(
+                        f"unsupported bsdf plugin {node.type!r} inside twosided, "
+                        "expected one of " + ", ".join(p for p in BSDF_PLUGINS if p != "twosided")
+                    )
             return self.phong(inner[0], key, notes)
         params = self.params(bsdf)
         where = f"materials.{key}"
@@ -567,8 +616,10 @@ class _Importer:
             entry["shininess"] = self.lobe(bsdf, params, where, notes)
             notes.append(f"the coating's Fresnel lobe (eta {eta:.4g}, F0 {f0:.3g}) as a Phong lobe")
             if bsdf.get("nonlinear", False):
-                notes.append("nonlinear: Mitsuba's internal scattering darkens and saturates the "
-                             "diffuse part, Phong's kd does not")
+                notes.append(
+                    "nonlinear: Mitsuba's internal scattering darkens and saturates the "
+                    "diffuse part, Phong's kd does not"
+                )
             return entry
         if t in ("conductor", "roughconductor"):
             eta = _rgb(params.get("eta.value", 0.0))
@@ -578,8 +629,9 @@ class _Importer:
             entry["kd"] = 0.0
             entry["ks"] = _colour(_clamp01([_tidy(f * s) for f, s in zip(f0, spec)], "ks", notes))
             entry["shininess"] = self.lobe(bsdf, params, where, notes)
-            notes.append("a conductor's Fresnel lobe as a Phong lobe of its normal-incidence "
-                         "reflectance")
+            notes.append(
+                "a conductor's Fresnel lobe as a Phong lobe of its normal-incidence reflectance"
+            )
             return entry
         if t in ("dielectric", "thindielectric", "roughdielectric"):
             eta = self.eta(bsdf)
@@ -594,13 +646,17 @@ class _Importer:
             entry["ior"] = float(eta)
             if max(trans) - min(trans) > 0:
                 notes.append("a coloured specular_transmittance: kt is its mean")
-            notes.append("Phong's transparency (kt = 1 - R) stands for Fresnel-weighted refraction"
-                         if t != "thindielectric" else
-                         "a thin sheet: R = 2 F0 / (1 + F0), kt = 1 - R, no refraction")
+            notes.append(
+                "Phong's transparency (kt = 1 - R) stands for Fresnel-weighted refraction"
+                if t != "thindielectric"
+                else "a thin sheet: R = 2 F0 / (1 + F0), kt = 1 - R, no refraction"
+            )
             return entry
         if t == "principled":
             return self.principled(bsdf, params, key, notes)
-        raise bsdf.error(f"unsupported bsdf plugin {t!r}, expected one of {', '.join(BSDF_PLUGINS)}")
+        raise bsdf.error(
+            f"unsupported bsdf plugin {t!r}, expected one of {', '.join(BSDF_PLUGINS)}"
+        )
 
     def eta(self, bsdf: Node) -> float:
         """int_ior / ext_ior, Mitsuba's defaults and named IORs included
@@ -608,8 +664,9 @@ class _Importer:
         if any(bsdf.kind(n) not in (None, "float", "string") for n in ("int_ior", "ext_ior")):
             return _f32(float(self.params(bsdf)["eta"][0]))
         int_default, ext_default = _DEFAULT_IOR[bsdf.type]
-        return _tidy(self.ior(bsdf, "int_ior", int_default)
-                     / self.ior(bsdf, "ext_ior", ext_default))
+        return _tidy(
+            self.ior(bsdf, "int_ior", int_default) / self.ior(bsdf, "ext_ior", ext_default)
+        )
 
     def lobe(self, bsdf: Node, params: dict, where: str, notes: list) -> float:
         """Shininess n of a BSDF's specular lobe: smooth, or from its alpha."""
@@ -621,15 +678,19 @@ class _Importer:
             av = self.scalar(bsdf, "alpha_v", 0.1, params, where, notes)
             alpha = math.sqrt(au * av)
             if au != av:
-                notes.append(f"anisotropic alpha_u {au:.4g}, alpha_v {av:.4g}: Phong's lobe is "
-                             f"isotropic, alpha = sqrt(alpha_u alpha_v) = {alpha:.4g}")
+                notes.append(
+                    f"anisotropic alpha_u {au:.4g}, alpha_v {av:.4g}: Phong's lobe is "
+                    f"isotropic, alpha = sqrt(alpha_u alpha_v) = {alpha:.4g}"
+                )
         else:
             alpha = self.scalar(bsdf, "alpha", 0.1, params, where, notes)
         dist = bsdf.get("distribution", "beckmann")
         n = _tidy(shininess_from_alpha(alpha))
-        notes.append(f"{dist} alpha {alpha:.4g} -> n = 2 / alpha^2 - 2 = {n:.4g}"
-                     + (" (capped)" if n == SMOOTH_SHININESS and alpha > 0 else "")
-                     + (" (alpha >= 1: n = 0)" if alpha >= 1 else ""))
+        notes.append(
+            f"{dist} alpha {alpha:.4g} -> n = 2 / alpha^2 - 2 = {n:.4g}"
+            + (" (capped)" if n == SMOOTH_SHININESS and alpha > 0 else "")
+            + (" (alpha >= 1: n = 0)" if alpha >= 1 else "")
+        )
         return n
 
     def principled(self, bsdf: Node, params: dict, key: str, notes: list) -> dict:
@@ -649,8 +710,11 @@ class _Importer:
             kd = self.kd(bsdf, "base_color", 0.5, params, key, notes)
             base_mean = None
         else:
-            base_mean = base if kind == "rgb" else self.constant(bsdf, "base_color", 0.5, params,
-                                                                 where, notes)
+            base_mean = (
+                base
+                if kind == "rgb"
+                else self.constant(bsdf, "base_color", 0.5, params, where, notes)
+            )
             kd = _colour(_clamp01([scale * c for c in base_mean], "kd", notes))
         base_for_ks = base_mean if base_mean is not None else (0.0, 0.0, 0.0)
         ks = [_tidy((1.0 - metallic) * f0 + metallic * c) for c in base_for_ks]
@@ -661,8 +725,10 @@ class _Importer:
         if kt > 0:
             entry["transmission"] = _tidy(min(1.0, kt))
             entry["ior"] = _tidy(eta)
-        notes.append(f"Disney's lobes as one Phong lobe: F0 {f0:.3g}, roughness {roughness:.4g} "
-                     f"-> alpha = roughness^2 = {alpha:.4g} -> n = {n:.4g}")
+        notes.append(
+            f"Disney's lobes as one Phong lobe: F0 {f0:.3g}, roughness {roughness:.4g} "
+            f"-> alpha = roughness^2 = {alpha:.4g} -> n = {n:.4g}"
+        )
         for name in ("sheen", "clearcoat", "spec_tint", "anisotropic"):
             if bsdf.has(name) and self.scalar(bsdf, name, 0.0, params, where, []) != 0.0:
                 notes.append(f"{name} has no Phong counterpart (physical keeps it)")
@@ -682,22 +748,28 @@ class _Importer:
             out = {"texture": "bitmap", "filename": f.relative}
             dropped = [n for n in tex.properties if n not in ("filename", "to_uv")]
             if dropped:
-                tex_notes.append(f"{', '.join(dropped)}: dropped (the project's bitmap uses "
-                                 "Mitsuba's defaults)")
+                tex_notes.append(
+                    f"{', '.join(dropped)}: dropped (the project's bitmap uses Mitsuba's defaults)"
+                )
             became = f"{where}: bitmap {f.relative!r}"
         elif tex.type == "checkerboard":
             tparams = self.params(tex)
-            c0 = _clamp01(self.constant(tex, "color0", 0.4, tparams, where, tex_notes),
-                          "color0", tex_notes)
-            c1 = _clamp01(self.constant(tex, "color1", 0.2, tparams, where, tex_notes),
-                          "color1", tex_notes)
+            c0 = _clamp01(
+                self.constant(tex, "color0", 0.4, tparams, where, tex_notes), "color0", tex_notes
+            )
+            c1 = _clamp01(
+                self.constant(tex, "color1", 0.2, tparams, where, tex_notes), "color1", tex_notes
+            )
             out = {"texture": "checkerboard", "color0": _colour(c0), "color1": _colour(c1)}
             became = f"{where}: checkerboard {_fmt(c0)} / {_fmt(c1)}"
         else:
             mean = _clamp01(self.texture_mean(tex), "kd", notes)
             notes.append(f"{name} is a {tex.type} texture: its mean {_fmt(mean)}")
-            self.texture_row(tex, f"{where}: mean {_fmt(mean)}",
-                             [f"the project has no {tex.type} texture: its mean stands for it"])
+            self.texture_row(
+                tex,
+                f"{where}: mean {_fmt(mean)}",
+                [f"the project has no {tex.type} texture: its mean stands for it"],
+            )
             return _colour(mean)
         if "to_uv" in tex.properties:
             out["to_uv"] = _uv_matrix(tex.get("to_uv"))
@@ -712,8 +784,10 @@ class _Importer:
             self.row(extra, "-", ["only the first sensor is used"], "dropped")
         sensor = sensors[0]
         if sensor.type not in SENSOR_PLUGINS:
-            raise sensor.error(f"unsupported sensor plugin {sensor.type!r}, expected one of "
-                               f"{', '.join(SENSOR_PLUGINS)}")
+            raise sensor.error(
+                f"unsupported sensor plugin {sensor.type!r}, expected one of "
+                f"{', '.join(SENSOR_PLUGINS)}"
+            )
         self.load(sensor)
         notes: list = []
         films = sensor.children_of("film")
@@ -724,11 +798,15 @@ class _Importer:
         m = sensor.get("to_world", _IDENTITY)
         lin = m[:3, :3]
         if not np.allclose(lin.T @ lin, np.eye(3), atol=1e-3):
-            raise sensor.error("its to_world has a scale or shear (Mitsuba refuses scale factors "
-                               "in the camera-to-world transformation)")
+            raise sensor.error(
+                "its to_world has a scale or shear (Mitsuba refuses scale factors "
+                "in the camera-to-world transformation)"
+            )
         if np.linalg.det(lin) < 0:
-            notes.append("a mirrored to_world (det < 0): the project's look-at camera is not "
-                         "mirrored, so the image is flipped left to right")
+            notes.append(
+                "a mirrored to_world (det < 0): the project's look-at camera is not "
+                "mirrored, so the image is flipped left to right"
+            )
         origin = m[:3, 3]
         forward, up = m[:3, 2], m[:3, 1]
         if sensor.has("fov") and sensor.has("focal_length"):
@@ -762,40 +840,67 @@ class _Importer:
             fov, axis = x_fov, "x"
         if sensor.type == "thinlens":
             notes.append("a thin lens as a pinhole: no depth of field")
-        for name, default in (("near_clip", 0.01), ("far_clip", 10000.0),
-                              ("principal_point_offset_x", 0.0), ("principal_point_offset_y", 0.0)):
+        for name, default in (
+            ("near_clip", 0.01),
+            ("far_clip", 10000.0),
+            ("principal_point_offset_x", 0.0),
+            ("principal_point_offset_y", 0.0),
+        ):
             if sensor.has(name) and float(sensor.get(name)) != default:
                 notes.append(f"{name} {sensor.get(name)} dropped (the project uses {default:g})")
-        camera = {"origin": [float(x) for x in origin],
-                  "target": [float(x) for x in origin + forward],
-                  "up": [float(x) for x in up],
-                  "fov": float(fov), "fov_axis": axis, "width": width, "height": height}
-        self.row(sensor, f"camera: origin {_fmt(origin)}, looking along {_fmt(forward)}, "
-                         f"fov {fov:.6g} ({axis}) from {given}", notes)
+        camera = {
+            "origin": [float(x) for x in origin],
+            "target": [float(x) for x in origin + forward],
+            "up": [float(x) for x in up],
+            "fov": float(fov),
+            "fov_axis": axis,
+            "width": width,
+            "height": height,
+        }
+        self.row(
+            sensor,
+            f"camera: origin {_fmt(origin)}, looking along {_fmt(forward)}, "
+            f"fov {fov:.6g} ({axis}) from {given}",
+            notes,
+        )
         render = self.film_and_sampler(sensor, film, width, height)
         return camera, render
 
     def film_and_sampler(self, sensor: Node, film: Node | None, width: int, height: int) -> dict:
         render: dict = {}
         if film is None:
-            self.row(sensor, "camera: 768 x 576 (Mitsuba's default hdrfilm)",
-                     ["no <film>: Mitsuba's default gaussian filter becomes the project's box"])
+            self.row(
+                sensor,
+                "camera: 768 x 576 (Mitsuba's default hdrfilm)",
+                ["no <film>: Mitsuba's default gaussian filter becomes the project's box"],
+            )
         else:
             notes = []
             if film.type != "hdrfilm":
                 notes.append(f"a {film.type} film: the project renders linear RGB (hdrfilm)")
-            crop = [n for n in ("crop_offset_x", "crop_offset_y", "crop_width", "crop_height")
-                    if film.has(n)]
+            crop = [
+                n
+                for n in ("crop_offset_x", "crop_offset_y", "crop_width", "crop_height")
+                if film.has(n)
+            ]
             if crop:
                 notes.append(f"crop window ({', '.join(crop)}) dropped: the full frame is rendered")
             self.row(film, f"camera.width {width}, camera.height {height}", notes)
             filters = film.children_of("rfilter")
             if not filters:
-                self.row(film, "box filter", ["no <rfilter>: Mitsuba's default gaussian becomes "
-                                              "the project's box filter"])
+                self.row(
+                    film,
+                    "box filter",
+                    ["no <rfilter>: Mitsuba's default gaussian becomes the project's box filter"],
+                )
             for rf in filters:
-                self.row(rf, "box filter", [] if rf.type == "box" else
-                         [f"a {rf.type} filter becomes the project's box filter"])
+                self.row(
+                    rf,
+                    "box filter",
+                    []
+                    if rf.type == "box"
+                    else [f"a {rf.type} filter becomes the project's box filter"],
+                )
         samplers = sensor.children_of("sampler")
         if samplers:
             sampler = samplers[0]
@@ -805,24 +910,37 @@ class _Importer:
                 raise sampler.error(f"sample_count {spp} outside [1, 2^32 - 1]")
             if not 0 <= seed <= UINT32_MAX:
                 raise sampler.error(f"seed {seed} outside [0, 2^32 - 1]")
-            notes = [] if sampler.type == "independent" else [
-                f"a {sampler.type} sampler becomes the project's independent sampler: the same "
-                "mean, other noise"]
+            notes = (
+                []
+                if sampler.type == "independent"
+                else [
+                    f"a {sampler.type} sampler becomes the project's independent sampler: the same "
+                    "mean, other noise"
+                ]
+            )
             self.row(sampler, f"render.spp {spp}, render.seed {seed}", notes)
         else:
             spp, seed = 4, 0
-            self.row(sensor, "render.spp 4, render.seed 0",
-                     ["no <sampler>: Mitsuba's default independent sampler with 4 samples"],
-                     "exact")
+            self.row(
+                sensor,
+                "render.spp 4, render.seed 0",
+                ["no <sampler>: Mitsuba's default independent sampler with 4 samples"],
+                "exact",
+            )
         render["spp"], render["seed"] = spp, seed
         return render
 
     def integrator(self, integrators: list, render: dict):
         if not integrators:
             render["max_depth"] = MAX_DEPTH_CAP
-            self.row(self.doc.root, f"render.max_depth {MAX_DEPTH_CAP}",
-                     [f"no <integrator>: Mitsuba's default path tracer has unlimited depth, capped "
-                      f"at {MAX_DEPTH_CAP}"])
+            self.row(
+                self.doc.root,
+                f"render.max_depth {MAX_DEPTH_CAP}",
+                [
+                    f"no <integrator>: Mitsuba's default path tracer has unlimited depth, capped "
+                    f"at {MAX_DEPTH_CAP}"
+                ],
+            )
             return
         for extra in integrators[1:]:
             self.row(extra, "-", ["only the first integrator is used"], "dropped")
@@ -835,8 +953,10 @@ class _Importer:
         self.load(outer)
         depth = int(node.get("max_depth", -1))
         if node.type == "direct":
-            notes.append("direct lighting only in Mitsuba; the project's rungs trace full paths "
-                         "(R2, R3) with max_depth 2 being direct light")
+            notes.append(
+                "direct lighting only in Mitsuba; the project's rungs trace full paths "
+                "(R2, R3) with max_depth 2 being direct light"
+            )
             depth = 2
         elif node.type != "path":
             notes.append(f"a {node.type} integrator: the project's references use path")
@@ -848,7 +968,9 @@ class _Importer:
             notes.append("max_depth 0 (nothing rendered) raised to 1, the project's least")
         depth = min(depth, INT32_MAX)
         if int(node.get("rr_depth", 5)) != 5:
-            notes.append(f"rr_depth {node.get('rr_depth')}: the project starts Russian roulette at 5")
+            notes.append(
+                f"rr_depth {node.get('rr_depth')}: the project starts Russian roulette at 5"
+            )
         if node.get("hide_emitters", False):
             notes.append("hide_emitters: the project shows emitters seen directly")
         render["max_depth"] = depth
@@ -857,8 +979,10 @@ class _Importer:
     # -- shapes ------------------------------------------------------------
     def shape(self, node: Node):
         if node.type not in SHAPE_PLUGINS:
-            raise node.error(f"unsupported shape plugin {node.type!r}, expected one of "
-                             f"{', '.join(SHAPE_PLUGINS)}")
+            raise node.error(
+                f"unsupported shape plugin {node.type!r}, expected one of "
+                f"{', '.join(SHAPE_PLUGINS)}"
+            )
         emitters = node.children_of("emitter")
         bsdfs = node.children_of("bsdf")
         if len(emitters) > 1:
@@ -867,16 +991,21 @@ class _Importer:
             raise node.error("a shape can hold only one BSDF (Mitsuba's rule)")
         for _, child, _ in node.objects():
             if child.tag not in ("emitter", "bsdf"):
-                self.row(child, "-", [f"a <{child.tag}> on a shape (participating media, ...) is "
-                                      "not modelled"], "dropped")
+                self.row(
+                    child,
+                    "-",
+                    [f"a <{child.tag}> on a shape (participating media, ...) is not modelled"],
+                    "dropped",
+                )
         emitter = emitters[0] if emitters else None
         if emitter is not None and emitter.type != "area":
-            raise emitter.error(f"unsupported emitter plugin {emitter.type!r} on a shape, expected "
-                                "'area'")
+            raise emitter.error(
+                f"unsupported emitter plugin {emitter.type!r} on a shape, expected 'area'"
+            )
         notes: list = []
         geometry = self.geometry(node, emitting=emitter is not None, notes=notes)
         if emitter is None:
-            key = (self.material(bsdfs[0], hint=node.id) if bsdfs else self.default_material())
+            key = self.material(bsdfs[0], hint=node.id) if bsdfs else self.default_material()
             self.shapes.append({**geometry, "material": key})
             where = f"shapes[{len(self.shapes) - 1}]"
             extra = "" if bsdfs else " (no <bsdf>: Mitsuba's default diffuse 0.5)"
@@ -887,16 +1016,23 @@ class _Importer:
         radiance = self.emission(emitter, "radiance", emitter_notes)
         self.lights.append({"type": "area", "radiance": _colour(radiance), "shape": geometry})
         where = f"lights[{len(self.lights) - 1}]"
-        self.row(emitter, f"{where}.radiance {_fmt(radiance)}{_spectral(emitter, 'radiance')}",
-                 emitter_notes)
+        self.row(
+            emitter,
+            f"{where}.radiance {_fmt(radiance)}{_spectral(emitter, 'radiance')}",
+            emitter_notes,
+        )
         shape_notes = notes
         if bsdfs:
             self.emitter_bsdfs.append(bsdfs[0])
-            shape_notes.append(f"its {bsdfs[0].describe()} is dropped: the project's area lights "
-                               "are black, only emitting (in Mitsuba the surface also reflects)")
+            shape_notes.append(
+                f"its {bsdfs[0].describe()} is dropped: the project's area lights "
+                "are black, only emitting (in Mitsuba the surface also reflects)"
+            )
         else:
-            shape_notes.append("its surface is black here; in Mitsuba it also reflects light "
-                               "(the default diffuse 0.5)")
+            shape_notes.append(
+                "its surface is black here; in Mitsuba it also reflects light "
+                "(the default diffuse 0.5)"
+            )
         self.row(node, f"{where}: area light, {geometry['type']}", shape_notes)
 
     def geometry(self, node: Node, *, emitting: bool, notes: list) -> dict:
@@ -910,8 +1046,11 @@ class _Importer:
             return self.mesh(node, flip)
         self.load(node, skip=("bsdf", "emitter", "medium"))
         if t == "rectangle" or t == "disk":
-            out = {"type": "rectangle", "size": 2.0} if t == "rectangle" else \
-                {"type": "disk", "radius": 1.0}
+            out = (
+                {"type": "rectangle", "size": 2.0}
+                if t == "rectangle"
+                else {"type": "disk", "radius": 1.0}
+            )
             if emitting:
                 if t == "disk" and det < 0:
                     # Mitsuba's disk normal follows the normal transform; the project's
@@ -932,14 +1071,19 @@ class _Importer:
                 out["transform"] = _matrix_steps(m)
             return out
         if t == "cylinder":
-            out = {"type": "cylinder", "radius": float(node.get("radius", 1.0)),
-                   "p0": [float(x) for x in node.get("p0", (0.0, 0.0, 0.0))],
-                   "p1": [float(x) for x in node.get("p1", (0.0, 0.0, 1.0))]}
+            out = {
+                "type": "cylinder",
+                "radius": float(node.get("radius", 1.0)),
+                "p0": [float(x) for x in node.get("p0", (0.0, 0.0, 0.0))],
+                "p1": [float(x) for x in node.get("p1", (0.0, 0.0, 1.0))],
+            }
             if _matrix_steps(m):
                 out["transform"] = _matrix_steps(m)
             if emitting and flip:
-                notes.append("flip_normals: Mitsuba's cylinder light emits inward; the project's "
-                             "emits outward")
+                notes.append(
+                    "flip_normals: Mitsuba's cylinder light emits inward; the project's "
+                    "emits outward"
+                )
             return out
         # sphere
         center = np.asarray(node.get("center", (0.0, 0.0, 0.0)), dtype=float)
@@ -956,17 +1100,24 @@ class _Importer:
         else:
             world = m @ np.block([[np.eye(3) * radius, center[:, None]], [np.zeros((1, 3)), 1.0]])
             u, sigma, vt = np.linalg.svd(world[:3, :3])
-            stretch = vt.T @ np.diag(sigma) @ vt           # polar decomposition A = Q S
-            out = {"type": "sphere", "center": [float(x) for x in world[:3, 3]],
-                   "radius": float(stretch[0, 0])}
+            stretch = vt.T @ np.diag(sigma) @ vt  # polar decomposition A = Q S
+            out = {
+                "type": "sphere",
+                "center": [float(x) for x in world[:3, 3]],
+                "radius": float(stretch[0, 0]),
+            }
             if not similar:
-                notes.append("to_world has a non-uniform scale or shear: Mitsuba warns and renders "
-                             f"a sphere of radius {stretch[0, 0]:.4g} (its first scale factor); "
-                             "imported as that sphere")
+                notes.append(
+                    "to_world has a non-uniform scale or shear: Mitsuba warns and renders "
+                    f"a sphere of radius {stretch[0, 0]:.4g} (its first scale factor); "
+                    "imported as that sphere"
+                )
             inward = flip != (det < 0)
         if emitting and inward:
-            notes.append("Mitsuba's sphere light emits inward here (flip_normals or a mirrored "
-                         "to_world); the project's emits outward")
+            notes.append(
+                "Mitsuba's sphere light emits inward here (flip_normals or a mirrored "
+                "to_world); the project's emits outward"
+            )
         return out
 
     def check_mesh_indices(self, node: Node):
@@ -986,38 +1137,51 @@ class _Importer:
             raise node.error(f"mesh file {shown!r} cannot be read: {exc}") from None
         if indices.size and (int(indices.max()) >= vertices or int(indices.min()) < 0):
             bad = int(indices.max()) if int(indices.max()) >= vertices else int(indices.min())
-            raise node.error(f"mesh file {shown!r} has face index {bad}, expected indices from 0 "
-                             f"to {vertices - 1} (its {vertices} vertices)")
+            raise node.error(
+                f"mesh file {shown!r} has face index {bad}, expected indices from 0 "
+                f"to {vertices - 1} (its {vertices} vertices)"
+            )
 
     def mesh(self, node: Node, flip: bool) -> dict:
         """A mesh shape: loaded by Mitsuba in world space, into ``meshes``."""
-        shown = (self.doc.resolve_file(node, node.get("filename", ""), "mesh file").shown
-                 if node.type in _MESH_PLUGINS else node.describe())
+        shown = (
+            self.doc.resolve_file(node, node.get("filename", ""), "mesh file").shown
+            if node.type in _MESH_PLUGINS
+            else node.describe()
+        )
         try:
             shape = self.load(node, skip=("bsdf", "emitter", "medium"))
         except SceneError as exc:
             text = str(exc)
             for what in ("position", "normal"):
                 if f"invalid vertex {what} data" in text:
-                    raise node.error(f"mesh file {shown!r} has non-finite vertex {what}s "
-                                     "(NaN or inf)") from None
+                    raise node.error(
+                        f"mesh file {shown!r} has non-finite vertex {what}s (NaN or inf)"
+                    ) from None
             if shown not in text and Path(shown).name not in text:
                 raise node.error(f"mesh file {shown!r}: {text.split(': ', 2)[-1]}") from None
             raise
         params = self.mi.traverse(shape)
         positions = np.asarray(params["vertex_positions"], dtype=np.float32).reshape(-1, 3)
         faces = np.asarray(params["faces"], dtype=np.uint32).reshape(-1, 3)
-        normals = np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3) \
-            if shape.has_vertex_normals() else None
-        uvs = np.asarray(params["vertex_texcoords"], dtype=np.float32).reshape(-1, 2) \
-            if shape.has_vertex_texcoords() else None
+        normals = (
+            np.asarray(params["vertex_normals"], dtype=np.float32).reshape(-1, 3)
+            if shape.has_vertex_normals()
+            else None
+        )
+        uvs = (
+            np.asarray(params["vertex_texcoords"], dtype=np.float32).reshape(-1, 2)
+            if shape.has_vertex_texcoords()
+            else None
+        )
         if faces.shape[0] == 0 or positions.shape[0] == 0:
             raise node.error(f"mesh file {shown!r} has no triangles")
         if not np.isfinite(positions).all():
             raise node.error(f"mesh file {shown!r} has non-finite vertex positions (NaN or inf)")
         if int(faces.max()) >= positions.shape[0]:
-            raise node.error(f"mesh file {shown!r} has face indices past its "
-                             f"{positions.shape[0]} vertices")
+            raise node.error(
+                f"mesh file {shown!r} has face indices past its {positions.shape[0]} vertices"
+            )
         if normals is not None:
             if not np.isfinite(normals).all():
                 raise node.error(f"mesh file {shown!r} has non-finite vertex normals (NaN or inf)")
@@ -1034,9 +1198,12 @@ class _Importer:
         taken = {Path(k).stem for k in self.meshes}
         key = self.unique(_key(node.id or stem), taken)
         file = f"meshes/{key}.ply"
-        self.meshes[file] = MeshArrays(np.ascontiguousarray(positions), np.ascontiguousarray(faces),
-                                       None if normals is None else np.ascontiguousarray(normals),
-                                       None if uvs is None else np.ascontiguousarray(uvs))
+        self.meshes[file] = MeshArrays(
+            np.ascontiguousarray(positions),
+            np.ascontiguousarray(faces),
+            None if normals is None else np.ascontiguousarray(normals),
+            None if uvs is None else np.ascontiguousarray(uvs),
+        )
         return {"type": "mesh", "file": file, "face_normals": normals is None}
 
     # -- emitters ----------------------------------------------------------
@@ -1046,18 +1213,24 @@ class _Importer:
         kind, value = self.colour(node, name, 1.0, params)
         if kind == "texture":
             mean = self.texture_mean(value)
-            notes.append(f"{name}: a {value.type} texture, its mean {_fmt(mean)} (the project's "
-                         "lights are uniform)")
-            self.texture_row(value, f"{name} mean {_fmt(mean)}",
-                             ["the project's lights are uniform: the mean stands for it"])
+            notes.append(
+                f"{name}: a {value.type} texture, its mean {_fmt(mean)} (the project's "
+                "lights are uniform)"
+            )
+            self.texture_row(
+                value,
+                f"{name} mean {_fmt(mean)}",
+                ["the project's lights are uniform: the mean stands for it"],
+            )
             value = mean
         return _nonneg(value, name, notes)
 
     def emitter(self, node: Node):
         t = node.type
         if t not in EMITTER_PLUGINS:
-            raise node.error(f"unsupported emitter plugin {t!r}, expected one of "
-                             f"{', '.join(EMITTER_PLUGINS)}")
+            raise node.error(
+                f"unsupported emitter plugin {t!r}, expected one of {', '.join(EMITTER_PLUGINS)}"
+            )
         if t == "area":
             raise node.error("an area emitter must be attached to a shape")
         self.load(node)
@@ -1069,10 +1242,15 @@ class _Importer:
                 raise node.error("give either position or to_world, not both (Mitsuba's rule)")
             position = np.asarray(node.get("position"), float) if node.has("position") else m[:3, 3]
             intensity = self.emission(node, "intensity", notes)
-            light = {"type": "point", "position": [float(x) for x in position],
-                     "intensity": _colour(intensity)}
-            became = (f"lights[{index}]: point at {_fmt(position)}, intensity {_fmt(intensity)}"
-                      + _spectral(node, "intensity"))
+            light = {
+                "type": "point",
+                "position": [float(x) for x in position],
+                "intensity": _colour(intensity),
+            }
+            became = (
+                f"lights[{index}]: point at {_fmt(position)}, intensity {_fmt(intensity)}"
+                + _spectral(node, "intensity")
+            )
         elif t == "directional":
             if node.has("direction") and node.has("to_world"):
                 raise node.error("give either direction or to_world, not both (Mitsuba's rule)")
@@ -1080,10 +1258,15 @@ class _Importer:
             if not np.linalg.norm(d) > 0:
                 raise node.error("its direction is zero")
             irradiance = self.emission(node, "irradiance", notes)
-            light = {"type": "directional", "direction": [float(x) for x in d / np.linalg.norm(d)],
-                     "irradiance": _colour(irradiance)}
-            became = (f"lights[{index}]: directional along {_fmt(d / np.linalg.norm(d))}, "
-                      f"irradiance {_fmt(irradiance)}" + _spectral(node, "irradiance"))
+            light = {
+                "type": "directional",
+                "direction": [float(x) for x in d / np.linalg.norm(d)],
+                "irradiance": _colour(irradiance),
+            }
+            became = (
+                f"lights[{index}]: directional along {_fmt(d / np.linalg.norm(d))}, "
+                f"irradiance {_fmt(irradiance)}" + _spectral(node, "irradiance")
+            )
         elif t == "spot":
             position, axis = m[:3, 3], m[:3, 2]
             if not np.linalg.norm(axis) > 0:
@@ -1097,19 +1280,28 @@ class _Importer:
                 notes.append(f"cutoff_angle {cutoff:g} capped at 90 (the project's limit)")
                 cutoff = 90.0
             if beam > cutoff:
-                beam = cutoff   # Mitsuba: full intensity up to the cutoff, the same profile
-            light = {"type": "spot", "position": [float(x) for x in position],
-                     "direction": [float(x) for x in axis / np.linalg.norm(axis)],
-                     "intensity": _colour(intensity), "cutoff_angle": cutoff,
-                     "beam_width": beam, "falloff": "mitsuba"}
-            became = (f"lights[{index}]: spot at {_fmt(position)} along "
-                      f"{_fmt(axis / np.linalg.norm(axis))}, intensity {_fmt(intensity)}, "
-                      f"cutoff {cutoff:g}, beam {beam:g}" + _spectral(node, "intensity"))
+                beam = cutoff  # Mitsuba: full intensity up to the cutoff, the same profile
+            light = {
+                "type": "spot",
+                "position": [float(x) for x in position],
+                "direction": [float(x) for x in axis / np.linalg.norm(axis)],
+                "intensity": _colour(intensity),
+                "cutoff_angle": cutoff,
+                "beam_width": beam,
+                "falloff": "mitsuba",
+            }
+            became = (
+                f"lights[{index}]: spot at {_fmt(position)} along "
+                f"{_fmt(axis / np.linalg.norm(axis))}, intensity {_fmt(intensity)}, "
+                f"cutoff {cutoff:g}, beam {beam:g}" + _spectral(node, "intensity")
+            )
         else:  # constant
             radiance = self.emission(node, "radiance", notes)
             light = {"type": "constant", "radiance": _colour(radiance)}
-            became = (f"lights[{index}]: constant environment, radiance {_fmt(radiance)}"
-                      + _spectral(node, "radiance"))
+            became = (
+                f"lights[{index}]: constant environment, radiance {_fmt(radiance)}"
+                + _spectral(node, "radiance")
+            )
         self.lights.append(light)
         self.row(node, became, notes)
 
@@ -1117,15 +1309,29 @@ class _Importer:
     def run(self) -> ImportResult:
         doc, root = self.doc, self.doc.root
         for file, line, name, value, used, source in doc.defaults:
-            self.rows.append(MappingRow(f"<default name='{name}' value='{value}'> ({file}:{line})",
-                                        f"${name} = {used!r}" + ("" if source == "default"
-                                                                  else f" (from the {source})")))
+            self.rows.append(
+                MappingRow(
+                    f"<default name='{name}' value='{value}'> ({file}:{line})",
+                    f"${name} = {used!r}"
+                    + ("" if source == "default" else f" (from the {source})"),
+                )
+            )
         for file, line, filename, shown in doc.includes:
-            self.rows.append(MappingRow(f"<include filename='{filename}'> ({file}:{line})",
-                                        f"the elements of {shown}, read in place"))
+            self.rows.append(
+                MappingRow(
+                    f"<include filename='{filename}'> ({file}:{line})",
+                    f"the elements of {shown}, read in place",
+                )
+            )
         for name, value in doc.unused_params.items():
-            self.rows.append(MappingRow(f"parameter {name}={value!r}", "-", "dropped",
-                                        "no attribute of the file uses it"))
+            self.rows.append(
+                MappingRow(
+                    f"parameter {name}={value!r}",
+                    "-",
+                    "dropped",
+                    "no attribute of the file uses it",
+                )
+            )
         top: list = []
         for _, node, _ in root.objects():
             if not any(node is n for n in top):
@@ -1142,32 +1348,58 @@ class _Importer:
         for bsdf in self.emitter_bsdfs:
             if id(bsdf) not in self.material_of and id(bsdf) not in dropped:
                 dropped.add(id(bsdf))
-                self.row(bsdf, "-", ["the BSDF of an area light: the project's area lights are "
-                                     "black, only emitting"], "dropped")
+                self.row(
+                    bsdf,
+                    "-",
+                    [
+                        "the BSDF of an area light: the project's area lights are "
+                        "black, only emitting"
+                    ],
+                    "dropped",
+                )
         for node in top:
             if id(node) in dropped:
                 continue
-            if node.tag in ("bsdf", "texture", "spectrum") and id(node) not in self.material_of \
-                    and id(node) not in self.textures_seen:
+            if (
+                node.tag in ("bsdf", "texture", "spectrum")
+                and id(node) not in self.material_of
+                and id(node) not in self.textures_seen
+            ):
                 self.row(node, "-", ["declared but used by no shape"], "dropped")
             elif node.tag in ("medium", "volume", "phase"):
                 self.row(node, "-", ["participating media are not modelled"], "dropped")
             elif node.tag in ("film", "sampler", "rfilter") and not any(
-                    node is n for s in sensors for _, n, _ in s.objects()):
+                node is n for s in sensors for _, n, _ in s.objects()
+            ):
                 self.row(node, "-", ["not attached to the sensor"], "dropped")
         if not self.lights:
-            raise root.error("no emitter: the project needs at least one light (one of "
-                             f"{', '.join(EMITTER_PLUGINS)})")
+            raise root.error(
+                "no emitter: the project needs at least one light (one of "
+                f"{', '.join(EMITTER_PLUGINS)})"
+            )
         if not self.materials:
             self.default_material()
         name = Path(doc.path).stem
         origin = f"Imported from {Path(doc.path).name} (Mitsuba 3 XML)."
         # the file's own words first (the index shows a scene's first sentence)
         description = f"{doc.comment.rstrip('.')}. {origin}" if doc.comment else origin
-        document = {"name": name, "description": description, "camera": camera, "render": render,
-                    "materials": self.materials, "shapes": self.shapes, "lights": self.lights}
-        return ImportResult(document=document, meshes=self.meshes, rows=tuple(self.rows),
-                            source=doc.path, format="xml", files=tuple(self.files))
+        document = {
+            "name": name,
+            "description": description,
+            "camera": camera,
+            "render": render,
+            "materials": self.materials,
+            "shapes": self.shapes,
+            "lights": self.lights,
+        }
+        return ImportResult(
+            document=document,
+            meshes=self.meshes,
+            rows=tuple(self.rows),
+            source=doc.path,
+            format="xml",
+            files=tuple(self.files),
+        )
 
 
 def physical_to_mitsuba(physical: dict, folder) -> dict:
@@ -1175,6 +1407,7 @@ def physical_to_mitsuba(physical: dict, folder) -> dict:
     ``mi.load_dict`` takes it: every ``filename`` made absolute under ``folder``
     (the scene file's folder), a ``to_uv`` 3 x 3 list as ``ScalarTransform3f``,
     any other 4 x 4 list as ``ScalarTransform4f``; everything else as is."""
+
     def resolve(key, value):
         if isinstance(value, dict):
             return {k: resolve(k, v) for k, v in value.items()}

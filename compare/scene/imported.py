@@ -51,7 +51,11 @@ class MappingRow:
         """The one-line warning a command prints for this row (None if exact)."""
         if self.status == "exact":
             return None
-        return f"{self.source}: {self.status}: {self.note}" if self.note else f"{self.source}: {self.status}"
+        return (
+            f"{self.source}: {self.status}: {self.note}"
+            if self.note
+            else f"{self.source}: {self.status}"
+        )
 
 
 @dataclass(frozen=True, eq=False)

@@ -33,21 +33,46 @@ from pathlib import Path
 import numpy as np
 
 from compare.scene.emitters import EMITTER_SHAPES
-from compare.scene.assets import (arrays_problems, bsdf_problems, conductor_names, mesh_problems,
-                                  texture_stats)
-from compare.scene.model import (AmbientLight, AreaLight, Camera, ConstantLight, DirectionalLight,
-                                 DEFAULT_SHININESS, Material, PointLight, RenderSettings, Scene,
-                                 Shape, SpotLight, rgb3)
+from compare.scene.assets import (
+    arrays_problems,
+    bsdf_problems,
+    conductor_names,
+    mesh_problems,
+    texture_stats,
+)
+from compare.scene.model import (
+    AmbientLight,
+    AreaLight,
+    Camera,
+    ConstantLight,
+    DirectionalLight,
+    DEFAULT_SHININESS,
+    Material,
+    PointLight,
+    RenderSettings,
+    Scene,
+    Shape,
+    SpotLight,
+    rgb3,
+)
 from compare.scene.schema import MITSUBA_BSDF_TYPES, SceneError, field_path, schema_problems
 from compare.scene.spectra import SpectrumError, parse_spectrum, spectrum_rgb
 
-__all__ = ["load_scene", "parse_scene", "read_document", "LoadOptions", "SceneDocument",
-           "SceneError", "field_path"]
+__all__ = [
+    "load_scene",
+    "parse_scene",
+    "read_document",
+    "LoadOptions",
+    "SceneDocument",
+    "SceneError",
+    "field_path",
+]
 
 
 # ----------------------------------------------------------------------------
 # Parsing
 # ----------------------------------------------------------------------------
+
 
 def _matrix_problem(value) -> str | None:
     """What is wrong with a transform's 4 x 4 ``matrix`` (None if nothing):
@@ -72,7 +97,9 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
     steps = tuple((next(iter(s)), next(iter(s.values()))) for s in raw.get("transform", []))
     for i, (op, value) in enumerate(steps):
         if op == "rotate" and np.linalg.norm(value["axis"]) == 0:
-            problems.append(f"{where}.transform[{i}].rotate.axis: found [0, 0, 0], expected a non-zero axis")
+            problems.append(
+                f"{where}.transform[{i}].rotate.axis: found [0, 0, 0], expected a non-zero axis"
+            )
         if op == "matrix" and (problem := _matrix_problem(value)):
             problems.append(f"{where}.transform[{i}].matrix: {problem}")
     kind = raw["type"]
@@ -81,33 +108,42 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
         params.setdefault("radius", 1.0)
         scales = [rgb3(v) for op, v in steps if op == "scale"]
         if any(max(s) - min(s) > 1e-12 * max(s) for s in scales):
-            problems.append(f"{where}.transform: found a non-uniform scale on a sphere, "
-                            "expected a uniform scale (use radius)")
+            problems.append(
+                f"{where}.transform: found a non-uniform scale on a sphere, "
+                "expected a uniform scale (use radius)"
+            )
         elif any(op == "matrix" for op, _ in steps) and not problems_in(problems, where):
             if not _uniform_scale(Shape(kind, None, params, steps).to_world()[:3, :3]):
-                problems.append(f"{where}.transform: found a matrix that scales a sphere "
-                                "non-uniformly or shears it, expected a rotation, uniform scale "
-                                "and translation")
+                problems.append(
+                    f"{where}.transform: found a matrix that scales a sphere "
+                    "non-uniformly or shears it, expected a rotation, uniform scale "
+                    "and translation"
+                )
     elif kind == "cylinder":
         params.setdefault("radius", 1.0)
         params.setdefault("p0", [0.0, 0.0, 0.0])
         params.setdefault("p1", [0.0, 0.0, 1.0])
         if np.linalg.norm(np.subtract(params["p1"], params["p0"])) == 0:
-            problems.append(f"{where}.p1: found {params['p1']}, equal to p0, expected a "
-                            "cylinder of non-zero length")
+            problems.append(
+                f"{where}.p1: found {params['p1']}, equal to p0, expected a "
+                "cylinder of non-zero length"
+            )
     elif kind == "rectangle":
         size = params.get("size", 2.0)
-        params["size"] = [float(size)] * 2 if isinstance(size, (int, float)) else [float(s) for s in size]
+        params["size"] = (
+            [float(size)] * 2 if isinstance(size, (int, float)) else [float(s) for s in size]
+        )
     elif kind == "disk":
         params.setdefault("radius", 1.0)
     elif kind == "cube":
         params.setdefault("size", 2.0)
     elif kind == "mesh":
         params.setdefault("face_normals", False)
-        if meshes is not None and params["file"] in meshes:     # an imported mesh, in memory
+        if meshes is not None and params["file"] in meshes:  # an imported mesh, in memory
             arrays = meshes[params["file"]]
-            problems += [f"{where}.file: {p}" for p in
-                         arrays_problems(arrays, repr(params["file"]))]
+            problems += [
+                f"{where}.file: {p}" for p in arrays_problems(arrays, repr(params["file"]))
+            ]
             params["arrays"] = arrays
         elif folder is not None:
             rel = params["file"]
@@ -117,8 +153,10 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
             elif target.suffix.lower() not in (".obj", ".ply"):
                 problems.append(f"{where}.file: found {rel!r}, expected an .obj or .ply file")
             else:
-                problems += [f"{where}.file: {p}" for p in
-                             mesh_problems(target, repr(rel), face_normals=params["face_normals"])]
+                problems += [
+                    f"{where}.file: {p}"
+                    for p in mesh_problems(target, repr(rel), face_normals=params["face_normals"])
+                ]
             params["file"] = str(target or (folder / rel).resolve())
     return Shape(kind, raw.get("material"), params, steps)
 
@@ -133,7 +171,9 @@ def _inside(folder: Path, rel: str, where: str, what: str, problems: list) -> Pa
     problem naming ``where`` (None)."""
     target = (folder / rel).resolve()
     if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
-        problems.append(f"{where}: found {rel!r}, expected a path inside the scene's folder {folder}")
+        problems.append(
+            f"{where}: found {rel!r}, expected a path inside the scene's folder {folder}"
+        )
         return None
     if not target.is_file():
         problems.append(f"{where}: {what} {rel!r} not found (looked for {target})")
@@ -196,9 +236,11 @@ def _rounded(values) -> list:
 def _energy_warning(mat: Material) -> str:
     """What kd + ks > 1 means, for every model (the team's decision, see Material)."""
     total = [d + s for d, s in zip(mat.kd, mat.ks)]
-    return (f"materials.{mat.name}: kd + ks = {_rounded(total)} > 1: the classic and Blinn models "
-            "use it as given; the energy-conserving BRDF (normalized variant, rungs R0-R2) uses "
-            f"ks = min(ks, 1 - kd) = {_rounded(mat.conserving_ks)}")
+    return (
+        f"materials.{mat.name}: kd + ks = {_rounded(total)} > 1: the classic and Blinn models "
+        "use it as given; the energy-conserving BRDF (normalized variant, rungs R0-R2) uses "
+        f"ks = min(ks, 1 - kd) = {_rounded(mat.conserving_ks)}"
+    )
 
 
 def _check_physical(mat: Material, where: str, problems: list):
@@ -214,8 +256,10 @@ def _check_physical(mat: Material, where: str, problems: list):
         if names and name not in names:
             close = [n for n in names if n.lower() == name.strip().lower()]
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            problems.append(f"{where}.material: found {name!r}{hint}, expected one of the conductors "
-                            f"Mitsuba has data for: {', '.join(names)}")
+            problems.append(
+                f"{where}.material: found {name!r}{hint}, expected one of the conductors "
+                f"Mitsuba has data for: {', '.join(names)}"
+            )
 
 
 def _camera(raw: dict, problems: list) -> Camera:
@@ -224,13 +268,24 @@ def _camera(raw: dict, problems: list) -> Camera:
     up = np.asarray(raw.get("up", [0.0, 1.0, 0.0]), dtype=float)
     view = target - origin
     if np.linalg.norm(view) < 1e-9:
-        problems.append(f"camera.target: found {raw['target']}, equal to camera.origin; "
-                        "expected a target away from the origin")
+        problems.append(
+            f"camera.target: found {raw['target']}, equal to camera.origin; "
+            "expected a target away from the origin"
+        )
     elif np.linalg.norm(np.cross(view / np.linalg.norm(view), up)) < 1e-6:
-        problems.append(f"camera.up: found {raw.get('up')}, parallel to the view direction; "
-                        "expected an up vector not parallel to target - origin")
-    return Camera(tuple(map(float, origin)), tuple(map(float, target)), tuple(map(float, up)), float(raw["fov"]),
-                  raw.get("fov_axis", "y"), int(raw["width"]), int(raw["height"]))
+        problems.append(
+            f"camera.up: found {raw.get('up')}, parallel to the view direction; "
+            "expected an up vector not parallel to target - origin"
+        )
+    return Camera(
+        tuple(map(float, origin)),
+        tuple(map(float, target)),
+        tuple(map(float, up)),
+        float(raw["fov"]),
+        raw.get("fov_axis", "y"),
+        int(raw["width"]),
+        int(raw["height"]),
+    )
 
 
 def _attenuation(raw: dict, where: str, problems: list) -> tuple | None:
@@ -241,8 +296,10 @@ def _attenuation(raw: dict, where: str, problems: list) -> tuple | None:
         return None
     k = tuple(float(x) for x in raw["attenuation"])
     if not any(x > 0.0 for x in k):
-        problems.append(f"{where}.attenuation: found {raw['attenuation']}, expected [kc, kl, kq] "
-                        "with at least one > 0 (1 / (kc + kl d + kq d^2) must be finite)")
+        problems.append(
+            f"{where}.attenuation: found {raw['attenuation']}, expected [kc, kl, kq] "
+            "with at least one > 0 (1 / (kc + kl d + kq d^2) must be finite)"
+        )
     return k
 
 
@@ -256,8 +313,11 @@ def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
         found = "both" if count == 2 else "neither"
         problems.append(f"{where}: found {found} of direction and target, expected exactly one")
         return None
-    axis = (np.asarray(raw["direction"], dtype=float) if "direction" in raw
-            else np.asarray(raw["target"], dtype=float) - position)
+    axis = (
+        np.asarray(raw["direction"], dtype=float)
+        if "direction" in raw
+        else np.asarray(raw["target"], dtype=float) - position
+    )
     if not np.linalg.norm(axis) > 0.0:
         key = "direction" if "direction" in raw else "target"
         what = "[0, 0, 0]" if key == "direction" else f"{raw['target']}, equal to the position"
@@ -266,19 +326,31 @@ def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
     cutoff = float(raw.get("cutoff_angle", 20.0))
     beam = float(raw.get("beam_width", cutoff * 3.0 / 4.0))
     if beam > cutoff:
-        problems.append(f"{where}.beam_width: found {raw['beam_width']}, expected a number "
-                        f"<= cutoff_angle ({cutoff:g})")
+        problems.append(
+            f"{where}.beam_width: found {raw['beam_width']}, expected a number "
+            f"<= cutoff_angle ({cutoff:g})"
+        )
     falloff = raw.get("falloff", "mitsuba")
     if "spot_exponent" in raw and falloff != "opengl":
-        problems.append(f"{where}.spot_exponent: found {raw['spot_exponent']} with falloff "
-                        f"{falloff!r}, expected it only with falloff = 'opengl'")
-    return SpotLight(tuple(map(float, position)), tuple(float(x) for x in axis / np.linalg.norm(axis)),
-                     (0.0, 0.0, 0.0), cutoff, beam, falloff,
-                     float(raw.get("spot_exponent", 0.0)), _attenuation(raw, where, problems))
+        problems.append(
+            f"{where}.spot_exponent: found {raw['spot_exponent']} with falloff "
+            f"{falloff!r}, expected it only with falloff = 'opengl'"
+        )
+    return SpotLight(
+        tuple(map(float, position)),
+        tuple(float(x) for x in axis / np.linalg.norm(axis)),
+        (0.0, 0.0, 0.0),
+        cutoff,
+        beam,
+        falloff,
+        float(raw.get("spot_exponent", 0.0)),
+        _attenuation(raw, where, problems),
+    )
 
 
-def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
-                warnings=()) -> Scene:
+def parse_scene(
+    data: dict, *, path=None, name=None, meshes: dict | None = None, warnings=()
+) -> Scene:
     """Validate parsed TOML ``data``; raises :class:`SceneError` listing every problem.
 
     ``path`` (the file) anchors relative mesh and texture paths and names the
@@ -319,11 +391,21 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
         physical = raw.get("physical")
         if physical is not None and folder is not None:
             physical = _resolve_files(physical, folder, f"materials.{mname}.physical", problems)
-        mat = Material(mname, kd, ks, ka,
-                       float(raw.get("shininess", DEFAULT_SHININESS)), physical,
-                       float(raw.get("transmission", 0.0)), float(raw.get("ior", 1.5)),
-                       texture, kd_max, texture is not None and "ka" not in raw,
-                       bool(raw.get("twosided", True)), spectra)
+        mat = Material(
+            mname,
+            kd,
+            ks,
+            ka,
+            float(raw.get("shininess", DEFAULT_SHININESS)),
+            physical,
+            float(raw.get("transmission", 0.0)),
+            float(raw.get("ior", 1.5)),
+            texture,
+            kd_max,
+            texture is not None and "ka" not in raw,
+            bool(raw.get("twosided", True)),
+            spectra,
+        )
         if not mat.energy_conserving:
             warnings.append(_energy_warning(mat))
         _check_physical(mat, f"materials.{mname}.physical", problems)
@@ -332,8 +414,10 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
     shapes = []
     for i, raw in enumerate(data["shapes"]):
         if raw["material"] not in data["materials"]:
-            problems.append(f"shapes[{i}].material: found {raw['material']!r}, expected one of "
-                            f"the materials: {', '.join(sorted(data['materials']))}")
+            problems.append(
+                f"shapes[{i}].material: found {raw['material']!r}, expected one of "
+                f"the materials: {', '.join(sorted(data['materials']))}"
+            )
         shapes.append(_shape(raw, f"shapes[{i}]", folder, problems, meshes))
 
     lights = []
@@ -342,8 +426,14 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
         at = f"lights[{i}]"
         if kind == "point":
             intensity, spectrum = colour_of(raw, "intensity", at, "emission", problems)
-            lights.append(PointLight(tuple(map(float, raw["position"])), intensity,
-                                     _attenuation(raw, at, problems), spectrum=spectrum))
+            lights.append(
+                PointLight(
+                    tuple(map(float, raw["position"])),
+                    intensity,
+                    _attenuation(raw, at, problems),
+                    spectrum=spectrum,
+                )
+            )
         elif kind == "spot":
             spot = _spot(raw, at, problems)
             if spot is not None:
@@ -352,15 +442,20 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
         elif kind == "directional":
             d = np.asarray(raw["direction"], dtype=float)
             if np.linalg.norm(d) == 0:
-                problems.append(f"lights[{i}].direction: found [0, 0, 0], expected a non-zero vector")
+                problems.append(
+                    f"lights[{i}].direction: found [0, 0, 0], expected a non-zero vector"
+                )
                 continue
             irradiance, spectrum = colour_of(raw, "irradiance", at, "emission", problems)
-            lights.append(DirectionalLight(tuple(d / np.linalg.norm(d)), irradiance,
-                                           spectrum=spectrum))
+            lights.append(
+                DirectionalLight(tuple(d / np.linalg.norm(d)), irradiance, spectrum=spectrum)
+            )
         elif kind == "area":
             if raw["shape"]["type"] not in EMITTER_SHAPES:
-                problems.append(f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
-                                f"one of {', '.join(map(repr, EMITTER_SHAPES))} for an area light")
+                problems.append(
+                    f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
+                    f"one of {', '.join(map(repr, EMITTER_SHAPES))} for an area light"
+                )
             shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems, meshes)
             radiance, spectrum = colour_of(raw, "radiance", at, "emission", problems)
             lights.append(AreaLight(shape, radiance, spectrum=spectrum))
@@ -376,8 +471,12 @@ def parse_scene(data: dict, *, path=None, name=None, meshes: dict | None = None,
         raise SceneError(where, problems)
 
     r = data.get("render", {})
-    render = RenderSettings(int(r.get("spp", 64)), int(r.get("seed", 0)), int(r.get("max_depth", 8)),
-                            float(r.get("exposure", 0.0)))
+    render = RenderSettings(
+        int(r.get("spp", 64)),
+        int(r.get("seed", 0)),
+        int(r.get("max_depth", 8)),
+        float(r.get("exposure", 0.0)),
+    )
     default_name = Path(path).stem if path is not None else "scene"
     return Scene(
         name=data.get("name", name or default_name),
@@ -443,8 +542,12 @@ class SceneDocument:
     def parse(self, data: dict | None = None) -> Scene:
         """The validated scene of ``data`` (default: the file's own)."""
         warnings = self.imported.warnings if self.imported is not None else ()
-        scene = parse_scene(self.data if data is None else data, path=self.path,
-                            meshes=self.meshes, warnings=warnings)
+        scene = parse_scene(
+            self.data if data is None else data,
+            path=self.path,
+            meshes=self.meshes,
+            warnings=warnings,
+        )
         if self.imported is not None:
             scene = replace(scene, origin=self.imported)
         return scene
@@ -471,8 +574,13 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
         result = import_obj(path, read_overlay(path), allow_outside=options.allow_outside)
         return SceneDocument(path, result.document, result.meshes, result)
     if suffix != ".toml":
-        raise SceneError(path, [f"found a {suffix or 'suffix-less'} file, expected a scene file: "
-                                ".toml (the project's format), .xml (Mitsuba 3) or .obj (with its .mtl)"])
+        raise SceneError(
+            path,
+            [
+                f"found a {suffix or 'suffix-less'} file, expected a scene file: "
+                ".toml (the project's format), .xml (Mitsuba 3) or .obj (with its .mtl)"
+            ],
+        )
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

@@ -17,14 +17,14 @@ __all__ = ["NOISE", "mitsuba_error_text"]
 
 #: What :func:`mitsuba_error_text` removes, in order.
 NOISE = (
-    re.compile(r"\[[\w.]+:\d+\]\s*"),                                 # [parser.cpp:444]
+    re.compile(r"\[[\w.]+:\d+\]\s*"),  # [parser.cpp:444]
     re.compile(r'(?:At|While loading) dictionary node "[^"]*":\s*'),
     re.compile(r'failed to instantiate \w+ plugin of type "\w+":\s*'),
     re.compile(r'Error while loading (?:\w+ file "[^"]*"|[^:]*):\s*'),  # ... OBJ file "x.obj":
-    re.compile(r"\[[A-Z]\w*\]\s*"),                                   # [PLYMesh]
+    re.compile(r"\[[A-Z]\w*\]\s*"),  # [PLYMesh]
 )
 
-_BULLET = re.compile(r"^-\s+")                                        # "  - float ..." list items
+_BULLET = re.compile(r"^-\s+")  # "  - float ..." list items
 
 
 def mitsuba_error_text(exc: BaseException) -> str:

@@ -74,16 +74,48 @@ import numpy as np
 from compare import backend
 from compare.scene.schema import SceneError
 
-__all__ = ["Node", "Property", "Reference", "ResolvedFile", "XMLDocument", "read_xml",
-           "OBJECT_TAGS", "PROPERTY_KINDS", "MAX_INCLUDE_DEPTH", "MAX_ELEMENTS",
-           "MAX_FILES"]
+__all__ = [
+    "Node",
+    "Property",
+    "Reference",
+    "ResolvedFile",
+    "XMLDocument",
+    "read_xml",
+    "OBJECT_TAGS",
+    "PROPERTY_KINDS",
+    "MAX_INCLUDE_DEPTH",
+    "MAX_ELEMENTS",
+    "MAX_FILES",
+]
 
 #: Element names of plugin objects (Mitsuba's object tags).
-OBJECT_TAGS = ("scene", "bsdf", "emitter", "film", "integrator", "medium", "phase", "rfilter",
-               "sampler", "sensor", "shape", "texture", "volume")
+OBJECT_TAGS = (
+    "scene",
+    "bsdf",
+    "emitter",
+    "film",
+    "integrator",
+    "medium",
+    "phase",
+    "rfilter",
+    "sampler",
+    "sensor",
+    "shape",
+    "texture",
+    "volume",
+)
 #: Element names of typed properties.
-PROPERTY_KINDS = ("float", "integer", "boolean", "string", "rgb", "spectrum", "point", "vector",
-                  "transform")
+PROPERTY_KINDS = (
+    "float",
+    "integer",
+    "boolean",
+    "string",
+    "rgb",
+    "spectrum",
+    "point",
+    "vector",
+    "transform",
+)
 _OTHER_TAGS = ("ref", "include", "alias", "default", "path")
 _TRANSFORM_OPS = ("translate", "rotate", "scale", "lookat", "matrix")
 #: Includes nested deeper than this are refused (Mitsuba's ``max_include_depth``).
@@ -97,8 +129,9 @@ MAX_ELEMENTS = 100_000
 #: they are read; Mitsuba's scenes include a few dozen at most).
 MAX_FILES = 1_000
 
-_FLOAT = re.compile(r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)\s*",
-                    re.IGNORECASE)
+_FLOAT = re.compile(
+    r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)\s*", re.IGNORECASE
+)
 _INTEGER = re.compile(r"\s*-?\d+\s*")
 _VERSION = re.compile(r"(\d+)\.(\d+)\.(\d+)")
 
@@ -106,6 +139,7 @@ _VERSION = re.compile(r"(\d+)\.(\d+)\.(\d+)")
 # ----------------------------------------------------------------------------
 # The tree
 # ----------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Property:
@@ -252,18 +286,19 @@ class XMLDocument:
         :class:`SceneError` naming ``node`` when the file is outside that
         folder (unless ``allow_outside``) or does not exist; ``what`` names
         the file in the message ("mesh file", "texture")."""
-        return _resolve(node.where, node.describe(), filename, what,
-                        self.search_paths + [self.folder], self)
+        return _resolve(
+            node.where, node.describe(), filename, what, self.search_paths + [self.folder], self
+        )
 
 
 @dataclass(frozen=True)
 class _Context:
     """What the reader needs to know about the file it is in."""
 
-    path: Path          # absolute
+    path: Path  # absolute
     shown: str
     version: tuple
-    chain: tuple        # absolute paths of the including files, top first
+    chain: tuple  # absolute paths of the including files, top first
 
 
 @dataclass
@@ -280,6 +315,7 @@ class _Element:
 # ----------------------------------------------------------------------------
 # Helpers
 # ----------------------------------------------------------------------------
+
 
 def _count(el: _Element) -> int:
     """The number of elements in the tree under ``el``, ``el`` included."""
@@ -299,7 +335,9 @@ def _shown(top: str, folder: Path, path: Path) -> str:
     except ValueError:  # another drive (Windows)
         return str(path)
     base = os.path.dirname(top)
-    return Path(os.path.normpath(os.path.join(base, rel))).as_posix() if base else Path(rel).as_posix()
+    return (
+        Path(os.path.normpath(os.path.join(base, rel))).as_posix() if base else Path(rel).as_posix()
+    )
 
 
 def _inside(path: Path, folder: Path) -> bool:
@@ -322,8 +360,13 @@ def _resolve(where, element, filename, what, bases, doc_like) -> ResolvedFile:
     target = Path(os.path.abspath(target))
     folder = doc_like.folder
     if not doc_like.allow_outside and not _inside(target, folder):
-        raise SceneError(where, [f"{element}: {what} {filename!r} is outside the scene's folder "
-                                 f"(pass allow_outside=True to read it)"])
+        raise SceneError(
+            where,
+            [
+                f"{element}: {what} {filename!r} is outside the scene's folder "
+                f"(pass allow_outside=True to read it)"
+            ],
+        )
     if found is None or not target.is_file():
         raise SceneError(where, [f"{element}: {what} {filename!r} not found"])
     rel = Path(os.path.relpath(target, folder)).as_posix()
@@ -375,7 +418,7 @@ class _Reader:
         self.cli = {f"${k}" for k in (params or {})}
         self.ids: dict[str, Node] = {}
         self.files: list[str] = []
-        self.elements = 0                    # read so far, in every file (MAX_ELEMENTS)
+        self.elements = 0  # read so far, in every file (MAX_ELEMENTS)
         self.search_paths: list[Path] = []
         self.defaults: list = []
         self.includes: list = []
@@ -406,8 +449,13 @@ class _Reader:
         if len(ctx_chain) > MAX_INCLUDE_DEPTH:
             raise SceneError(shown, [f"includes nested deeper than {MAX_INCLUDE_DEPTH} files"])
         if len(self.files) >= MAX_FILES:
-            raise SceneError(self.top, [f"the scene and its includes are read from more than "
-                                        f"{MAX_FILES} files (at {shown}): an include fan-out?"])
+            raise SceneError(
+                self.top,
+                [
+                    f"the scene and its includes are read from more than "
+                    f"{MAX_FILES} files (at {shown}): an include fan-out?"
+                ],
+            )
         try:
             data = path.read_bytes()
         except OSError as exc:
@@ -415,9 +463,14 @@ class _Reader:
         root, comments = _parse_bytes(data, shown)
         self.elements += _count(root)
         if self.elements > MAX_ELEMENTS:
-            raise SceneError(self.top, [f"the scene and its includes hold more than "
-                                        f"{MAX_ELEMENTS} elements (at {shown}, after "
-                                        f"{len(self.files)} files): an include fan-out?"])
+            raise SceneError(
+                self.top,
+                [
+                    f"the scene and its includes hold more than "
+                    f"{MAX_ELEMENTS} elements (at {shown}, after "
+                    f"{len(self.files)} files): an include fan-out?"
+                ],
+            )
         self.files.append(shown)
         # the file's description: a comment before <scene> or before its first element
         # (not a section heading further down, like <!-- BSDFs -->)
@@ -426,16 +479,25 @@ class _Reader:
         if first and leading:
             self.comment = " ".join(leading[0].split()) or None
         if "version" not in root.attrib:
-            raise SceneError(f"{shown}:{root.line}",
-                             [f"{_describe_element(root)}: missing version attribute in the root "
-                              "element (Mitsuba requires e.g. version=\"3.0.0\")"])
-        text = self.substitute(root.attrib["version"], _Context(path, shown, (3, 0, 0), ctx_chain),
-                               root)
+            raise SceneError(
+                f"{shown}:{root.line}",
+                [
+                    f"{_describe_element(root)}: missing version attribute in the root "
+                    'element (Mitsuba requires e.g. version="3.0.0")'
+                ],
+            )
+        text = self.substitute(
+            root.attrib["version"], _Context(path, shown, (3, 0, 0), ctx_chain), root
+        )
         match = _VERSION.fullmatch(text.strip())
         if not match:
-            raise SceneError(f"{shown}:{root.line}",
-                             [f"{_describe_element(root)}: invalid version number {text!r}, "
-                              "expected MAJOR.MINOR.PATCH such as 3.0.0"])
+            raise SceneError(
+                f"{shown}:{root.line}",
+                [
+                    f"{_describe_element(root)}: invalid version number {text!r}, "
+                    "expected MAJOR.MINOR.PATCH such as 3.0.0"
+                ],
+            )
         version = tuple(int(g) for g in match.groups())
         return root, _Context(path, shown, version, ctx_chain)
 
@@ -454,14 +516,17 @@ class _Reader:
                 if pos > 0 and value[pos - 1] == "\\":
                     pos += len(key)
                     continue
-                value = value[:pos] + text + value[pos + len(key):]
+                value = value[:pos] + text + value[pos + len(key) :]
                 param[2] = True
                 pos += len(text)
         for match in re.finditer(r"\$(\w*)", value):
             if match.start() > 0 and value[match.start() - 1] == "\\":
                 continue
-            raise self.fail(ctx, el, f"undefined parameter ${match.group(1)} (no <default> for it "
-                                     "and no value given)")
+            raise self.fail(
+                ctx,
+                el,
+                f"undefined parameter ${match.group(1)} (no <default> for it and no value given)",
+            )
         return value.replace("\\$", "$")
 
     def add_default(self, name: str, value: str, ctx: _Context, el: _Element):
@@ -469,8 +534,9 @@ class _Reader:
         key = f"${name}"
         current = next((p for p in self.params if p[0] == key), None)
         if current is None:
-            index = next((i for i, p in enumerate(self.params) if len(key) > len(p[0])),
-                         len(self.params))
+            index = next(
+                (i for i, p in enumerate(self.params) if len(key) > len(p[0])), len(self.params)
+            )
             self.params.insert(index, [key, value, True])
             used, source = value, "default"
         else:
@@ -486,8 +552,9 @@ class _Reader:
         """Mitsuba's check_attributes: no unknown attribute, every required one."""
         for name in attrs:
             if name not in allowed:
-                raise self.fail(ctx, el, f"unexpected attribute {name!r} (allowed: "
-                                         f"{', '.join(allowed)})")
+                raise self.fail(
+                    ctx, el, f"unexpected attribute {name!r} (allowed: {', '.join(allowed)})"
+                )
         for name in required:
             if name not in attrs:
                 raise self.fail(ctx, el, f"missing required attribute {name!r}")
@@ -500,13 +567,24 @@ class _Reader:
         else:
             self.check(el, ctx, attrs, ("type", "id", "name"), ("type",))
         kind = attrs.get("type", "scene" if el.tag == "scene" else "")
-        node = Node(el.tag, kind, attrs.get("id"), attrs.get("name"), ctx.shown, el.line,
-                    version=ctx.version)
+        node = Node(
+            el.tag,
+            kind,
+            attrs.get("id"),
+            attrs.get("name"),
+            ctx.shown,
+            el.line,
+            version=ctx.version,
+        )
         if node.id is not None:
             previous = self.ids.get(node.id)
             if previous is not None:
-                raise self.fail(ctx, el, f"duplicate id {node.id!r} (first at {previous.where})",
-                                node.describe())
+                raise self.fail(
+                    ctx,
+                    el,
+                    f"duplicate id {node.id!r} (first at {previous.where})",
+                    node.describe(),
+                )
             self.ids[node.id] = node
         for child in el.children:
             self.parse_child(child, node, ctx)
@@ -526,12 +604,17 @@ class _Reader:
             parent.children.append(self.parse_object(el, ctx, root=False))
             return
         if tag in _TRANSFORM_OPS:
-            raise self.fail(ctx, el, f"transform operation <{tag}> can only appear inside a "
-                                     "<transform>")
+            raise self.fail(
+                ctx, el, f"transform operation <{tag}> can only appear inside a <transform>"
+            )
         if tag not in PROPERTY_KINDS and tag not in _OTHER_TAGS:
-            raise self.fail(ctx, el, "unsupported XML element (expected an object such as "
-                                     "<shape>, <bsdf>, <emitter>, a property such as <float>, "
-                                     "<rgb>, <transform>, or <ref>, <include>, <default>)")
+            raise self.fail(
+                ctx,
+                el,
+                "unsupported XML element (expected an object such as "
+                "<shape>, <bsdf>, <emitter>, a property such as <float>, "
+                "<rgb>, <transform>, or <ref>, <include>, <default>)",
+            )
         if tag != "transform":
             for sub in el.children:
                 raise self.fail(ctx, sub, f"<{sub.tag}> cannot occur inside a property (<{tag}>)")
@@ -562,8 +645,12 @@ class _Reader:
                 folder = ctx.path.parent / folder
             folder = Path(os.path.abspath(folder))
             if not self.allow_outside and not _inside(folder, self.folder):
-                raise self.fail(ctx, el, f"folder {attrs['value']!r} is outside the scene's folder "
-                                         "(pass allow_outside=True to use it)")
+                raise self.fail(
+                    ctx,
+                    el,
+                    f"folder {attrs['value']!r} is outside the scene's folder "
+                    "(pass allow_outside=True to use it)",
+                )
             if not folder.is_dir():
                 raise self.fail(ctx, el, f"folder {attrs['value']!r} not found")
             self.search_paths.insert(0, folder)
@@ -574,9 +661,14 @@ class _Reader:
         """``<include>``: read the file, then merge its objects into ``parent``."""
         self.check(el, ctx, attrs, ("filename", "name"), ("filename",))
         chain_folders = [ctx.path.parent] + [p.parent for p in reversed(ctx.chain)]
-        resolved = _resolve(f"{ctx.shown}:{el.line}", "<include>", attrs["filename"],
-                            "included file", chain_folders + self.search_paths + [self.folder],
-                            self)
+        resolved = _resolve(
+            f"{ctx.shown}:{el.line}",
+            "<include>",
+            attrs["filename"],
+            "included file",
+            chain_folders + self.search_paths + [self.folder],
+            self,
+        )
         here = ctx.chain + (ctx.path,)
         key = resolved.path.resolve()
         if any(key == p.resolve() for p in here):
@@ -585,10 +677,14 @@ class _Reader:
             raise self.fail(ctx, el, "include cycle: " + " -> ".join(names), "<include>")
         self.includes.append((ctx.shown, el.line, attrs["filename"], resolved.shown))
         root_el, inc_ctx = self.read_file(resolved.path, here)
-        if root_el.tag not in OBJECT_TAGS and not (root_el.tag == "spectrum"
-                                                   and "type" in root_el.attrib):
-            raise self.fail(inc_ctx, root_el, "the root element of an included file must be an "
-                                              "object such as <scene>")
+        if root_el.tag not in OBJECT_TAGS and not (
+            root_el.tag == "spectrum" and "type" in root_el.attrib
+        ):
+            raise self.fail(
+                inc_ctx,
+                root_el,
+                "the root element of an included file must be an object such as <scene>",
+            )
         node = self.parse_object(root_el, inc_ctx, root=True)
         if node.tag == "scene":
             # Mitsuba copies the included scene's objects (not its other
@@ -624,8 +720,11 @@ class _Reader:
                 value = int(text)
             elif tag == "boolean":
                 if text.lower() not in ("true", "false"):
-                    raise self.fail(ctx, el, f"could not parse boolean value {text!r}, expected "
-                                             "'true' or 'false'")
+                    raise self.fail(
+                        ctx,
+                        el,
+                        f"could not parse boolean value {text!r}, expected 'true' or 'false'",
+                    )
                 value = text.lower() == "true"
             elif tag == "string":
                 value = text
@@ -637,8 +736,12 @@ class _Reader:
                 value = tuple(numbers * 3 if len(numbers) == 1 else numbers)
         name = attrs["name"]
         if name.startswith("_"):
-            raise self.fail(ctx, el, f"invalid property name {name!r}: a leading underscore is "
-                                     "reserved for Mitsuba's internal names")
+            raise self.fail(
+                ctx,
+                el,
+                f"invalid property name {name!r}: a leading underscore is "
+                "reserved for Mitsuba's internal names",
+            )
         previous = parent.properties.get(name)
         if previous is not None or parent.child(name) is not None:
             first = f" (first at line {previous.line})" if previous is not None else ""
@@ -675,8 +778,14 @@ class _Reader:
         if has_value == has_file:
             raise self.fail(ctx, el, "<spectrum> needs either 'value' or 'filename' (not both)")
         if has_file:
-            return _resolve(f"{ctx.shown}:{el.line}", _describe_element(el), attrs["filename"],
-                            "spectrum file", self.search_paths + [self.folder], self)
+            return _resolve(
+                f"{ctx.shown}:{el.line}",
+                _describe_element(el),
+                attrs["filename"],
+                "spectrum file",
+                self.search_paths + [self.folder],
+                self,
+            )
         tokens = _tokens(attrs["value"])
         if len(tokens) == 1 and ":" not in tokens[0]:
             return self.number(el, ctx, tokens[0])
@@ -684,8 +793,9 @@ class _Reader:
         for token in tokens:
             parts = token.split(":")
             if len(parts) != 2:
-                raise self.fail(ctx, el, f"invalid spectrum entry {token!r}, expected "
-                                         "wavelength:value pairs")
+                raise self.fail(
+                    ctx, el, f"invalid spectrum entry {token!r}, expected wavelength:value pairs"
+                )
             pairs.append((self.number(el, ctx, parts[0]), self.number(el, ctx, parts[1])))
         return tuple(pairs)
 
@@ -697,8 +807,12 @@ class _Reader:
         for op in el.children:
             attrs = self.attributes(op, ctx)
             if op.tag not in _TRANSFORM_OPS:
-                raise self.fail(ctx, op, "only translate, rotate, scale, matrix and lookat can "
-                                         "appear inside a <transform>")
+                raise self.fail(
+                    ctx,
+                    op,
+                    "only translate, rotate, scale, matrix and lookat can "
+                    "appear inside a <transform>",
+                )
             for sub in op.children:
                 raise self.fail(ctx, sub, f"<{sub.tag}> cannot occur inside <{op.tag}>")
             if op.tag in ("translate", "rotate", "scale"):
@@ -722,16 +836,23 @@ class _Reader:
                 self.check(op, ctx, attrs, ("origin", "target", "up"), ("origin", "target"))
                 origin = self.vector3(op, ctx, attrs["origin"], "origin")
                 target = self.vector3(op, ctx, attrs["target"], "target")
-                up = self.vector3(op, ctx, attrs["up"], "up") if attrs.get("up") else (0.0, 0.0, 0.0)
+                up = (
+                    self.vector3(op, ctx, attrs["up"], "up") if attrs.get("up") else (0.0, 0.0, 0.0)
+                )
                 if all(u == 0.0 for u in up):
                     d = np.subtract(target, origin)
                     norm = float(np.linalg.norm(d))
                     up = _coordinate_system(d / norm) if norm > 0 else (math.nan,) * 3
-                step = T().look_at(mi.ScalarPoint3d(*origin), mi.ScalarPoint3d(*target),
-                                   mi.ScalarVector3d(*up))
+                step = T().look_at(
+                    mi.ScalarPoint3d(*origin), mi.ScalarPoint3d(*target), mi.ScalarVector3d(*up)
+                )
                 if not np.isfinite(np.array(step.matrix)).all():
-                    raise self.fail(ctx, op, "invalid lookat transformation (origin equals "
-                                             "target, or up is parallel to the view direction)")
+                    raise self.fail(
+                        ctx,
+                        op,
+                        "invalid lookat transformation (origin equals "
+                        "target, or up is parallel to the view direction)",
+                    )
             else:  # matrix
                 self.check(op, ctx, attrs, ("value",), ("value",))
                 tokens = _tokens(attrs["value"])
@@ -776,8 +897,9 @@ def _parse_bytes(data: bytes, shown: str):
         parser.Parse(data, True)
     except xml.parsers.expat.ExpatError as exc:
         reason = xml.parsers.expat.ErrorString(exc.code)
-        raise SceneError(f"{shown}:{exc.lineno}",
-                         [f"malformed XML: {reason} (column {exc.offset + 1})"]) from None
+        raise SceneError(
+            f"{shown}:{exc.lineno}", [f"malformed XML: {reason} (column {exc.offset + 1})"]
+        ) from None
     if not roots:
         raise SceneError(shown, ["malformed XML: no root element"])
     return roots[0], comments
@@ -795,8 +917,9 @@ def _upgrade_v1(node: Node):
             child.name = _camel_to_snake(child.name)
     if node.type == "diffuse" and "diffuse_reflectance" in node.properties:
         prop = node.properties.pop("diffuse_reflectance")
-        node.properties["reflectance"] = Property("reflectance", prop.kind, prop.value, prop.file,
-                                                  prop.line)
+        node.properties["reflectance"] = Property(
+            "reflectance", prop.kind, prop.value, prop.file, prop.line
+        )
     for child in node.children:
         if child.name == "diffuse_reflectance" and node.type == "diffuse":
             child.name = "reflectance"
@@ -823,9 +946,13 @@ def _resolve_references(root: Node, ids: dict):
             if isinstance(child, Reference):
                 target = ids.get(child.id)
                 if target is None:
-                    raise SceneError(f"{child.file}:{child.line}",
-                                     [f"<ref id='{child.id}'>: unresolved reference: no object "
-                                      f"has id={child.id!r}"])
+                    raise SceneError(
+                        f"{child.file}:{child.line}",
+                        [
+                            f"<ref id='{child.id}'>: unresolved reference: no object "
+                            f"has id={child.id!r}"
+                        ],
+                    )
                 child.target = target
                 stack.append(target)
             else:
@@ -862,13 +989,23 @@ def read_xml(path, params: dict | None = None, *, allow_outside: bool = False) -
         raise SceneError(str(path), ["no such scene file"])
     root_el, ctx = reader.read_file(reader.top_abs, (), first=True)
     if root_el.tag != "scene":
-        raise SceneError(f"{ctx.shown}:{root_el.line}",
-                         [f"{_describe_element(root_el)}: the root element must be <scene>"])
+        raise SceneError(
+            f"{ctx.shown}:{root_el.line}",
+            [f"{_describe_element(root_el)}: the root element must be <scene>"],
+        )
     root = reader.parse_object(root_el, ctx, root=True)
     _resolve_references(root, reader.ids)
     unused = {p[0][1:]: p[1] for p in reader.params if p[0] in reader.cli and not p[2]}
     return XMLDocument(
-        root=root, path=reader.top, folder=reader.folder, files=list(reader.files),
-        comment=reader.comment, params={p[0][1:]: p[1] for p in reader.params},
-        unused_params=unused, defaults=list(reader.defaults), includes=list(reader.includes),
-        search_paths=list(reader.search_paths), allow_outside=allow_outside)
+        root=root,
+        path=reader.top,
+        folder=reader.folder,
+        files=list(reader.files),
+        comment=reader.comment,
+        params={p[0][1:]: p[1] for p in reader.params},
+        unused_params=unused,
+        defaults=list(reader.defaults),
+        includes=list(reader.includes),
+        search_paths=list(reader.search_paths),
+        allow_outside=allow_outside,
+    )

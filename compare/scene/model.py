@@ -14,9 +14,23 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Camera", "Material", "Shape", "PointLight", "SpotLight", "DirectionalLight", "AreaLight",
-           "AmbientLight", "ConstantLight", "RenderSettings", "Scene", "rotation_matrix",
-           "transform_matrix", "rgb3", "DEFAULT_SHININESS"]
+__all__ = [
+    "Camera",
+    "Material",
+    "Shape",
+    "PointLight",
+    "SpotLight",
+    "DirectionalLight",
+    "AreaLight",
+    "AmbientLight",
+    "ConstantLight",
+    "RenderSettings",
+    "Scene",
+    "rotation_matrix",
+    "transform_matrix",
+    "rgb3",
+    "DEFAULT_SHININESS",
+]
 
 #: The Phong exponent n of a material that gives none: a scene file's material
 #: (:mod:`compare.scene.load`) and the ``lc_phong`` plugin (:mod:`compare.shading.bsdf`).
@@ -155,7 +169,7 @@ class PointLight:
     intensity: RGB
     attenuation: tuple | None = None
     type: str = "point"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -180,7 +194,7 @@ class SpotLight:
     spot_exponent: float = 0.0
     attenuation: tuple | None = None
     type: str = "spot"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -191,7 +205,7 @@ class DirectionalLight:
     direction: tuple
     irradiance: RGB
     type: str = "directional"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -202,7 +216,7 @@ class AreaLight:
     shape: Shape
     radiance: RGB
     type: str = "area"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -211,7 +225,7 @@ class AmbientLight:
 
     ia: RGB
     type: str = "ambient"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -224,7 +238,7 @@ class ConstantLight:
 
     radiance: RGB
     type: str = "constant"
-    spectrum: object = None     # the colour's Spectrum where the file gives one (RGB: its meaning)
+    spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
 
 
 @dataclass(frozen=True)
@@ -277,6 +291,7 @@ class Scene:
 # Transforms
 # ----------------------------------------------------------------------------
 
+
 def rotation_matrix(axis, angle_deg) -> np.ndarray:
     """3 x 3 right-handed rotation by ``angle_deg`` about ``axis`` (Rodrigues)."""
     a = np.asarray(axis, dtype=np.float64)
@@ -303,5 +318,3 @@ def transform_matrix(steps) -> np.ndarray:
             raise ValueError(f"unknown transform {op!r}")
         m = step @ m
     return m
-
-

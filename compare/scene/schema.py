@@ -21,10 +21,22 @@ import jsonschema
 
 from compare.scene.spectra import only_rgb_message
 
-__all__ = ["SceneError", "SCHEMA", "SHAPE_TYPES", "LIGHT_TYPES", "PHYSICAL_TYPES", "EXPOSURE_RANGE",
-           "MITSUBA_BSDF_TYPES", "TEXTURE_TYPES",
-           "UINT32_MAX", "INT32_MAX", "FLOAT32_MAX", "field_path", "nonfinite_numbers",
-           "schema_problems"]
+__all__ = [
+    "SceneError",
+    "SCHEMA",
+    "SHAPE_TYPES",
+    "LIGHT_TYPES",
+    "PHYSICAL_TYPES",
+    "EXPOSURE_RANGE",
+    "MITSUBA_BSDF_TYPES",
+    "TEXTURE_TYPES",
+    "UINT32_MAX",
+    "INT32_MAX",
+    "FLOAT32_MAX",
+    "field_path",
+    "nonfinite_numbers",
+    "schema_problems",
+]
 
 #: Mitsuba's limits: sampler ``sample_count`` and ``seed`` are uint32, the
 #: integrators' ``max_depth`` is int32; float32 is the largest finite float.
@@ -49,6 +61,7 @@ class SceneError(ValueError):
 # Schema
 # ----------------------------------------------------------------------------
 
+
 def _vec3(**extra):
     return {"type": "array", "items": {"type": "number", **extra}, "minItems": 3, "maxItems": 3}
 
@@ -64,14 +77,21 @@ def _rgb(minimum=0.0, maximum=None):
 _COEFF = _rgb(0.0, 1.0)
 #: A spectrum where a colour may go (compare.scene.spectra checks its content):
 #: sampled values, a named measured reflectance or a named illuminant.
-SPECTRUM_FORM = {"type": "object", "anyOf": [{"required": ["wavelengths"]},
-                                             {"required": ["colorchecker"]},
-                                             {"required": ["illuminant"]}]}
+SPECTRUM_FORM = {
+    "type": "object",
+    "anyOf": [
+        {"required": ["wavelengths"]},
+        {"required": ["colorchecker"]},
+        {"required": ["illuminant"]},
+    ],
+}
 
 
 def _colour(base):
     """A colour schema that also takes a spectrum table."""
     return {"anyOf": [*base["anyOf"], SPECTRUM_FORM]}
+
+
 _TRANSFORM = {
     "type": "array",
     "items": {
@@ -81,54 +101,93 @@ _TRANSFORM = {
         "maxProperties": 1,
         "properties": {
             "translate": _vec3(),
-            "scale": {"anyOf": [{"type": "number", "exclusiveMinimum": 0},
-                                _vec3(exclusiveMinimum=0)]},
+            "scale": {
+                "anyOf": [{"type": "number", "exclusiveMinimum": 0}, _vec3(exclusiveMinimum=0)]
+            },
             "rotate": {
-                "type": "object", "additionalProperties": False,
+                "type": "object",
+                "additionalProperties": False,
                 "required": ["axis", "angle"],
                 "properties": {"axis": _vec3(), "angle": {"type": "number"}},
             },
             # an affine 4 x 4 matrix, row-major, column vectors (p_world = M p)
-            "matrix": {"type": "array", "minItems": 4, "maxItems": 4,
-                       "items": {"type": "array", "minItems": 4, "maxItems": 4,
-                                 "items": {"type": "number"}}},
+            "matrix": {
+                "type": "array",
+                "minItems": 4,
+                "maxItems": 4,
+                "items": {
+                    "type": "array",
+                    "minItems": 4,
+                    "maxItems": 4,
+                    "items": {"type": "number"},
+                },
+            },
         },
     },
 }
 
 #: A texture where a colour may go (``kd``): Mitsuba's ``bitmap`` (an image file
 #: relative to the scene, 8-bit images read as sRGB) or ``checkerboard``.
-_UV = {"type": "array", "minItems": 3, "maxItems": 3,
-       "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}}
+_UV = {
+    "type": "array",
+    "minItems": 3,
+    "maxItems": 3,
+    "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}},
+}
 TEXTURE_TYPES = ("bitmap", "checkerboard")
 _TEXTURE = {
     "type": "object",
     "required": ["texture"],
     "properties": {"texture": {"enum": list(TEXTURE_TYPES)}},
     "allOf": [
-        {"if": {"properties": {"texture": {"const": "bitmap"}}},
-         "then": {"additionalProperties": False, "required": ["filename"],
-                  "properties": {"texture": {}, "filename": {"type": "string", "minLength": 1},
-                                 "filter_type": {"enum": ["bilinear", "nearest"]},
-                                 "wrap_mode": {"enum": ["repeat", "mirror", "clamp"]},
-                                 "to_uv": _UV}}},
-        {"if": {"properties": {"texture": {"const": "checkerboard"}}},
-         "then": {"additionalProperties": False,
-                  "properties": {"texture": {}, "color0": _rgb(0.0, 1.0), "color1": _rgb(0.0, 1.0),
-                                 "to_uv": _UV}}},
+        {
+            "if": {"properties": {"texture": {"const": "bitmap"}}},
+            "then": {
+                "additionalProperties": False,
+                "required": ["filename"],
+                "properties": {
+                    "texture": {},
+                    "filename": {"type": "string", "minLength": 1},
+                    "filter_type": {"enum": ["bilinear", "nearest"]},
+                    "wrap_mode": {"enum": ["repeat", "mirror", "clamp"]},
+                    "to_uv": _UV,
+                },
+            },
+        },
+        {
+            "if": {"properties": {"texture": {"const": "checkerboard"}}},
+            "then": {
+                "additionalProperties": False,
+                "properties": {
+                    "texture": {},
+                    "color0": _rgb(0.0, 1.0),
+                    "color1": _rgb(0.0, 1.0),
+                    "to_uv": _UV,
+                },
+            },
+        },
     ],
 }
 
 _GEOMETRY = {
     "sphere": {"center": _vec3(), "radius": {"type": "number", "exclusiveMinimum": 0}},
-    "rectangle": {"size": {"anyOf": [{"type": "number", "exclusiveMinimum": 0},
-                                     {"type": "array", "minItems": 2, "maxItems": 2,
-                                      "items": {"type": "number", "exclusiveMinimum": 0}}]}},
+    "rectangle": {
+        "size": {
+            "anyOf": [
+                {"type": "number", "exclusiveMinimum": 0},
+                {
+                    "type": "array",
+                    "minItems": 2,
+                    "maxItems": 2,
+                    "items": {"type": "number", "exclusiveMinimum": 0},
+                },
+            ]
+        }
+    },
     "disk": {"radius": {"type": "number", "exclusiveMinimum": 0}},
     "cube": {"size": {"type": "number", "exclusiveMinimum": 0}},
     "cylinder": {"radius": {"type": "number", "exclusiveMinimum": 0}, "p0": _vec3(), "p1": _vec3()},
-    "mesh": {"file": {"type": "string", "minLength": 1},
-             "face_normals": {"type": "boolean"}},
+    "mesh": {"file": {"type": "string", "minLength": 1}, "face_normals": {"type": "boolean"}},
 }
 SHAPE_TYPES = tuple(_GEOMETRY)
 _REQUIRED_GEOMETRY = {"mesh": ["file"]}
@@ -141,15 +200,23 @@ def _shape_schema(*, with_material: bool):
         if with_material:
             properties["material"] = {"type": "string"}
         required = list(_REQUIRED_GEOMETRY.get(kind, []))
-        branches.append({
-            "if": {"properties": {"type": {"const": kind}}, "required": ["type"]},
-            "then": {"additionalProperties": False, "properties": properties,
-                     "required": required},
-        })
+        branches.append(
+            {
+                "if": {"properties": {"type": {"const": kind}}, "required": ["type"]},
+                "then": {
+                    "additionalProperties": False,
+                    "properties": properties,
+                    "required": required,
+                },
+            }
+        )
     required = ["type", "material"] if with_material else ["type"]
-    return {"type": "object", "required": required,
-            "properties": {"type": {"enum": list(SHAPE_TYPES)}},
-            "allOf": branches}
+    return {
+        "type": "object",
+        "required": required,
+        "properties": {"type": {"enum": list(SHAPE_TYPES)}},
+        "allOf": branches,
+    }
 
 
 #: OpenGL's distance attenuation [kc, kl, kq]: 1 / (kc + kl d + kq d^2), Phong renderer only.
@@ -157,19 +224,32 @@ _ATTENUATION = _vec3(minimum=0)
 _ANGLE = {"type": "number", "exclusiveMinimum": 0, "maximum": 90}
 
 _LIGHTS = {
-    "point": ({"position": _vec3(), "intensity": _colour(_rgb()), "attenuation": _ATTENUATION},
-              ["position", "intensity"]),
-    "spot": ({"position": _vec3(), "direction": _vec3(), "target": _vec3(),
-              "intensity": _colour(_rgb()),
-              "cutoff_angle": _ANGLE, "beam_width": _ANGLE,
-              "falloff": {"enum": ["mitsuba", "opengl"]},
-              "spot_exponent": {"type": "number", "minimum": 0},
-              "attenuation": _ATTENUATION},
-             ["position", "intensity"]),
-    "directional": ({"direction": _vec3(), "irradiance": _colour(_rgb())},
-                    ["direction", "irradiance"]),
-    "area": ({"shape": _shape_schema(with_material=False), "radiance": _colour(_rgb())},
-             ["shape", "radiance"]),
+    "point": (
+        {"position": _vec3(), "intensity": _colour(_rgb()), "attenuation": _ATTENUATION},
+        ["position", "intensity"],
+    ),
+    "spot": (
+        {
+            "position": _vec3(),
+            "direction": _vec3(),
+            "target": _vec3(),
+            "intensity": _colour(_rgb()),
+            "cutoff_angle": _ANGLE,
+            "beam_width": _ANGLE,
+            "falloff": {"enum": ["mitsuba", "opengl"]},
+            "spot_exponent": {"type": "number", "minimum": 0},
+            "attenuation": _ATTENUATION,
+        },
+        ["position", "intensity"],
+    ),
+    "directional": (
+        {"direction": _vec3(), "irradiance": _colour(_rgb())},
+        ["direction", "irradiance"],
+    ),
+    "area": (
+        {"shape": _shape_schema(with_material=False), "radiance": _colour(_rgb())},
+        ["shape", "radiance"],
+    ),
     "ambient": ({"Ia": _colour(_rgb())}, ["Ia"]),
     # a uniform environment of radiance Le (Mitsuba's constant): the Phong side's ambient
     "constant": ({"radiance": _colour(_rgb())}, ["radiance"]),
@@ -182,46 +262,88 @@ PHYSICAL_TYPES = ("diffuse", "roughplastic", "plastic", "roughconductor")
 _SPECTRUM = {"anyOf": [_COEFF, {"type": "object", "required": ["type"]}]}
 #: Mitsuba BSDFs a ``physical`` override may also name (an imported scene keeps
 #: the user's own BSDF): any parameters, checked by Mitsuba's own loader.
-MITSUBA_BSDF_TYPES = ("conductor", "twosided", "principled", "dielectric", "thindielectric",
-                      "roughdielectric", "blendbsdf", "mask", "bumpmap", "normalmap",
-                      "pplastic", "measured", "hair", "null", "polarizer", "retarder",
-                      "circular", "principledthin")
+MITSUBA_BSDF_TYPES = (
+    "conductor",
+    "twosided",
+    "principled",
+    "dielectric",
+    "thindielectric",
+    "roughdielectric",
+    "blendbsdf",
+    "mask",
+    "bumpmap",
+    "normalmap",
+    "pplastic",
+    "measured",
+    "hair",
+    "null",
+    "polarizer",
+    "retarder",
+    "circular",
+    "principledthin",
+)
 _PHYSICAL = {
     "type": "object",
     "required": ["type"],
     "properties": {"type": {"enum": list(PHYSICAL_TYPES + MITSUBA_BSDF_TYPES)}},
     "allOf": [
-        {"if": {"properties": {"type": {"const": "diffuse"}}},
-         "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "reflectance": _SPECTRUM}}},
-        {"if": {"properties": {"type": {"const": "roughplastic"}}},
-         "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "diffuse_reflectance": _SPECTRUM,
-                                 "specular_reflectance": _SPECTRUM,
-                                 "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
-                                 "distribution": {"enum": ["ggx", "beckmann"]},
-                                 "int_ior": {"type": "number", "exclusiveMinimum": 1},
-                                 "ext_ior": {"type": "number", "exclusiveMinimum": 0},
-                                 "nonlinear": {"type": "boolean"},
-                                 "sample_visible": {"type": "boolean"}}}},
+        {
+            "if": {"properties": {"type": {"const": "diffuse"}}},
+            "then": {
+                "additionalProperties": False,
+                "properties": {"type": {}, "reflectance": _SPECTRUM},
+            },
+        },
+        {
+            "if": {"properties": {"type": {"const": "roughplastic"}}},
+            "then": {
+                "additionalProperties": False,
+                "properties": {
+                    "type": {},
+                    "diffuse_reflectance": _SPECTRUM,
+                    "specular_reflectance": _SPECTRUM,
+                    "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                    "distribution": {"enum": ["ggx", "beckmann"]},
+                    "int_ior": {"type": "number", "exclusiveMinimum": 1},
+                    "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                    "nonlinear": {"type": "boolean"},
+                    "sample_visible": {"type": "boolean"},
+                },
+            },
+        },
         # plastic is Mitsuba's smooth coating: no alpha (roughplastic has one)
-        {"if": {"properties": {"type": {"const": "plastic"}}},
-         "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "diffuse_reflectance": _SPECTRUM,
-                                 "specular_reflectance": _SPECTRUM,
-                                 "int_ior": {"type": "number", "exclusiveMinimum": 1},
-                                 "ext_ior": {"type": "number", "exclusiveMinimum": 0},
-                                 "nonlinear": {"type": "boolean"}}}},
-        {"if": {"properties": {"type": {"const": "roughconductor"}}},
-         "then": {"additionalProperties": False,
-                  "properties": {"type": {}, "material": {"type": "string"},
-                                 "specular_reflectance": _SPECTRUM,
-                                 "eta": _SPECTRUM, "k": _SPECTRUM,
-                                 "distribution": {"enum": ["ggx", "beckmann"]},
-                                 "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
-                                 "alpha_u": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
-                                 "alpha_v": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
-                                 "sample_visible": {"type": "boolean"}}}},
+        {
+            "if": {"properties": {"type": {"const": "plastic"}}},
+            "then": {
+                "additionalProperties": False,
+                "properties": {
+                    "type": {},
+                    "diffuse_reflectance": _SPECTRUM,
+                    "specular_reflectance": _SPECTRUM,
+                    "int_ior": {"type": "number", "exclusiveMinimum": 1},
+                    "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                    "nonlinear": {"type": "boolean"},
+                },
+            },
+        },
+        {
+            "if": {"properties": {"type": {"const": "roughconductor"}}},
+            "then": {
+                "additionalProperties": False,
+                "properties": {
+                    "type": {},
+                    "material": {"type": "string"},
+                    "specular_reflectance": _SPECTRUM,
+                    "eta": _SPECTRUM,
+                    "k": _SPECTRUM,
+                    "distribution": {"enum": ["ggx", "beckmann"]},
+                    "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                    "alpha_u": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                    "alpha_v": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
+                    "sample_visible": {"type": "boolean"},
+                },
+            },
+        },
     ],
 }
 
@@ -233,10 +355,13 @@ SCHEMA = {
         "name": {"type": "string", "minLength": 1},
         "description": {"type": "string", "minLength": 1},
         "camera": {
-            "type": "object", "additionalProperties": False,
+            "type": "object",
+            "additionalProperties": False,
             "required": ["origin", "target", "fov", "width", "height"],
             "properties": {
-                "origin": _vec3(), "target": _vec3(), "up": _vec3(),
+                "origin": _vec3(),
+                "target": _vec3(),
+                "up": _vec3(),
                 "fov": {"type": "number", "exclusiveMinimum": 0, "exclusiveMaximum": 180},
                 "fov_axis": {"enum": ["x", "y"]},
                 "width": {"type": "integer", "minimum": 1, "maximum": 16384},
@@ -244,24 +369,30 @@ SCHEMA = {
             },
         },
         "render": {
-            "type": "object", "additionalProperties": False,
+            "type": "object",
+            "additionalProperties": False,
             "properties": {
                 "spp": {"type": "integer", "minimum": 1, "maximum": UINT32_MAX},
                 "seed": {"type": "integer", "minimum": 0, "maximum": UINT32_MAX},
                 "max_depth": {"type": "integer", "minimum": 1, "maximum": INT32_MAX},
-                "exposure": {"type": "number", "minimum": EXPOSURE_RANGE[0],
-                             "maximum": EXPOSURE_RANGE[1]},
+                "exposure": {
+                    "type": "number",
+                    "minimum": EXPOSURE_RANGE[0],
+                    "maximum": EXPOSURE_RANGE[1],
+                },
             },
         },
         "materials": {
             "type": "object",
             "minProperties": 1,
             "additionalProperties": {
-                "type": "object", "additionalProperties": False,
+                "type": "object",
+                "additionalProperties": False,
                 "required": ["kd"],
                 "properties": {
                     "kd": {"anyOf": [*_COEFF["anyOf"], _TEXTURE, SPECTRUM_FORM]},
-                    "ks": _colour(_COEFF), "ka": _colour(_COEFF),
+                    "ks": _colour(_COEFF),
+                    "ka": _colour(_COEFF),
                     "shininess": {"type": "number", "minimum": 0},
                     "transmission": {"type": "number", "minimum": 0, "maximum": 1},
                     "twosided": {"type": "boolean"},
@@ -275,12 +406,18 @@ SCHEMA = {
             "type": "array",
             "minItems": 1,
             "items": {
-                "type": "object", "required": ["type"],
+                "type": "object",
+                "required": ["type"],
                 "properties": {"type": {"enum": list(LIGHT_TYPES)}},
                 "allOf": [
-                    {"if": {"properties": {"type": {"const": kind}}, "required": ["type"]},
-                     "then": {"additionalProperties": False, "required": req,
-                              "properties": {"type": {}, **props}}}
+                    {
+                        "if": {"properties": {"type": {"const": kind}}, "required": ["type"]},
+                        "then": {
+                            "additionalProperties": False,
+                            "required": req,
+                            "properties": {"type": {}, **props},
+                        },
+                    }
                     for kind, (props, req) in _LIGHTS.items()
                 ],
             },
@@ -327,8 +464,10 @@ def _nonfinite_message(parts, value) -> str:
     where = field_path(parts)
     if isinstance(value, float) and not math.isfinite(value):
         return f"{where}: found {value!r}, expected a finite number"
-    return (f"{where}: found {value:.4g}, expected a finite number "
-            f"(|x| <= {FLOAT32_MAX:.4g}: Mitsuba computes in float32)")
+    return (
+        f"{where}: found {value:.4g}, expected a finite number "
+        f"(|x| <= {FLOAT32_MAX:.4g}: Mitsuba computes in float32)"
+    )
 
 
 def _has_nonfinite(value) -> bool:
@@ -336,9 +475,13 @@ def _has_nonfinite(value) -> bool:
 
 
 #: What an empty string or list at a field is missing, by the field's name.
-_NOUNS = {"description": "a non-empty description", "name": "a non-empty name",
-          "file": "a mesh file path", "lights": "at least one light",
-          "materials": "at least one material"}
+_NOUNS = {
+    "description": "a non-empty description",
+    "name": "a non-empty name",
+    "file": "a mesh file path",
+    "lights": "at least one light",
+    "materials": "at least one material",
+}
 _LIMITS = {UINT32_MAX: "2^32 - 1, Mitsuba's limit", INT32_MAX: "2^31 - 1, Mitsuba's limit"}
 
 
@@ -371,8 +514,13 @@ def _expected(schema) -> str:
         bounds.append(_bound("<=", schema["maximum"]))
     if "exclusiveMaximum" in schema:
         bounds.append(_bound("<", schema["exclusiveMaximum"]))
-    names = {"number": "number", "integer": "integer", "string": "string",
-             "boolean": "boolean (true/false)", "object": "table"}
+    names = {
+        "number": "number",
+        "integer": "integer",
+        "string": "string",
+        "boolean": "boolean (true/false)",
+        "object": "table",
+    }
     base = names.get(kind, kind or "value")
     return base + (" " + " and ".join(bounds) if bounds else "")
 
@@ -381,13 +529,20 @@ def _message(error: jsonschema.ValidationError) -> str:
     where = field_path(error.absolute_path)
     last = error.absolute_path[-1] if error.absolute_path else None
     v = error.validator
-    if (v in ("type", "anyOf") and isinstance(error.instance, dict)
-            and any(k in error.instance for k in ("wavelengths", "colorchecker", "illuminant"))):
+    if (
+        v in ("type", "anyOf")
+        and isinstance(error.instance, dict)
+        and any(k in error.instance for k in ("wavelengths", "colorchecker", "illuminant"))
+    ):
         return only_rgb_message(where)
     if v == "anyOf" and isinstance(error.instance, dict) and "texture" in error.instance:
         # a texture table: what is wrong inside it, not the list of every alternative
-        deeper = [e for e in error.context if len(e.absolute_path) > len(error.absolute_path)
-                  or e.validator in ("additionalProperties", "required", "enum")]
+        deeper = [
+            e
+            for e in error.context
+            if len(e.absolute_path) > len(error.absolute_path)
+            or e.validator in ("additionalProperties", "required", "enum")
+        ]
         if deeper:
             return _message(max(deeper, key=lambda e: len(e.absolute_path)))
     if v == "additionalProperties":
@@ -398,14 +553,18 @@ def _message(error: jsonschema.ValidationError) -> str:
         hint = ""
         if error.instance.get("type") == "plastic" and "alpha" in extra:
             hint = "; plastic is smooth, use type = 'roughplastic' for a rough coating with alpha"
-        return (f"unknown key {keys} at {prefix}{extra[0] if len(extra) == 1 else '*'}"
-                f" (expected one of: {', '.join(allowed)}{hint})")
+        return (
+            f"unknown key {keys} at {prefix}{extra[0] if len(extra) == 1 else '*'}"
+            f" (expected one of: {', '.join(allowed)}{hint})"
+        )
     if v == "required":
         missing = error.message.split("'")[1] if "'" in error.message else error.message
         return f"{where}: missing required field '{missing}'"
     if v in ("minProperties", "maxProperties") and error.schema is _TRANSFORM["items"]:
-        return (f"{where}: found {_describe(error.instance)}, expected exactly one of translate, "
-                "rotate, scale, matrix")
+        return (
+            f"{where}: found {_describe(error.instance)}, expected exactly one of translate, "
+            "rotate, scale, matrix"
+        )
     if v in ("minProperties", "minItems", "minLength") and not error.instance:
         noun = _NOUNS.get(last, f"at least {error.validator_value} entry")
         return f"{where}: is empty, expected {noun}"

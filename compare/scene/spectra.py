@@ -147,8 +147,10 @@ _ALLOWED = {
     "illuminant": ("illuminant", "Y", "scale"),
 }
 _ALL_FORM_KEYS = frozenset(k for keys in FORM_KEYS.values() for k in keys)
-_FORMS_HINT = ("{ wavelengths = [...], values = [...] } (optional scale), "
-               "{ colorchecker = \"dark skin\" } or { illuminant = \"D65\", Y = 1 } (or scale = ...)")
+_FORMS_HINT = (
+    "{ wavelengths = [...], values = [...] } (optional scale), "
+    '{ colorchecker = "dark skin" } or { illuminant = "D65", Y = 1 } (or scale = ...)'
+)
 
 #: Wavelengths a sampled spectrum in a scene file may have (nm, inclusive).
 WAVELENGTH_RANGE = (300.0, 900.0)
@@ -162,11 +164,30 @@ COLORCHECKER_DATASET = "BabelColor Average"
 #: The 24 patch names in chart order (row by row from dark skin to black), as
 #: colour-science spells them.
 COLORCHECKER_NAMES = (
-    "dark skin", "light skin", "blue sky", "foliage", "blue flower", "bluish green",
-    "orange", "purplish blue", "moderate red", "purple", "yellow green", "orange yellow",
-    "blue", "green", "red", "yellow", "magenta", "cyan",
-    "white 9.5 (.05 D)", "neutral 8 (.23 D)", "neutral 6.5 (.44 D)", "neutral 5 (.70 D)",
-    "neutral 3.5 (1.05 D)", "black 2 (1.5 D)",
+    "dark skin",
+    "light skin",
+    "blue sky",
+    "foliage",
+    "blue flower",
+    "bluish green",
+    "orange",
+    "purplish blue",
+    "moderate red",
+    "purple",
+    "yellow green",
+    "orange yellow",
+    "blue",
+    "green",
+    "red",
+    "yellow",
+    "magenta",
+    "cyan",
+    "white 9.5 (.05 D)",
+    "neutral 8 (.23 D)",
+    "neutral 6.5 (.44 D)",
+    "neutral 5 (.70 D)",
+    "neutral 3.5 (1.05 D)",
+    "black 2 (1.5 D)",
 )
 
 _FLOAT32_MAX = 3.4028234663852886e38
@@ -212,27 +233,39 @@ class Spectrum:
         wl = np.array(self.wavelengths, dtype=np.float64).reshape(-1)
         v = np.array(self.values, dtype=np.float64).reshape(-1)
         if wl.size < 2:
-            raise SpectrumError(f"found {wl.size} wavelength(s), expected at least 2", "wavelengths")
+            raise SpectrumError(
+                f"found {wl.size} wavelength(s), expected at least 2", "wavelengths"
+            )
         if v.size != wl.size:
-            raise SpectrumError(f"found {v.size} values for {wl.size} wavelengths, "
-                                "expected one value per wavelength", "values")
+            raise SpectrumError(
+                f"found {v.size} values for {wl.size} wavelengths, "
+                "expected one value per wavelength",
+                "values",
+            )
         if not (np.all(np.isfinite(wl)) and np.all(np.isfinite(v))):
             raise SpectrumError("found a non-finite number, expected finite wavelengths and values")
         bad = np.flatnonzero(np.diff(wl) <= 0)
         if bad.size:
             i = int(bad[0]) + 1
-            raise SpectrumError(f"found {wl[i]:g} after {wl[i - 1]:g}, expected strictly increasing "
-                                "wavelengths (nm)", f"wavelengths[{i}]")
+            raise SpectrumError(
+                f"found {wl[i]:g} after {wl[i - 1]:g}, expected strictly increasing "
+                "wavelengths (nm)",
+                f"wavelengths[{i}]",
+            )
         bad = np.flatnonzero(v < 0)
         if bad.size:
             i = int(bad[0])
-            raise SpectrumError(f"found {v[i]:g} (at {wl[i]:g} nm), expected values >= 0", f"values[{i}]")
+            raise SpectrumError(
+                f"found {v[i]:g} (at {wl[i]:g} nm), expected values >= 0", f"values[{i}]"
+            )
         if self.role == "reflectance":
             bad = np.flatnonzero(v > 1)
             if bad.size:
                 i = int(bad[0])
-                raise SpectrumError(f"found {v[i]:g} (at {wl[i]:g} nm), expected a reflectance in [0, 1]",
-                                    f"values[{i}]")
+                raise SpectrumError(
+                    f"found {v[i]:g} (at {wl[i]:g} nm), expected a reflectance in [0, 1]",
+                    f"values[{i}]",
+                )
         wl.setflags(write=False)
         v.setflags(write=False)
         object.__setattr__(self, "wavelengths", wl)
@@ -240,18 +273,26 @@ class Spectrum:
         object.__setattr__(self, "label", str(self.label))
 
     def __repr__(self):
-        return (f"Spectrum({self.label!r}, {self.role}, {self.wavelengths.size} samples, "
-                f"{self.wavelengths[0]:g}-{self.wavelengths[-1]:g} nm)")
+        return (
+            f"Spectrum({self.label!r}, {self.role}, {self.wavelengths.size} samples, "
+            f"{self.wavelengths[0]:g}-{self.wavelengths[-1]:g} nm)"
+        )
 
     def at(self, wavelengths) -> np.ndarray:
         """The spectrum at ``wavelengths`` (nm): linear between samples, 0 outside."""
-        return np.interp(np.asarray(wavelengths, dtype=np.float64), self.wavelengths, self.values,
-                         left=0.0, right=0.0)
+        return np.interp(
+            np.asarray(wavelengths, dtype=np.float64),
+            self.wavelengths,
+            self.values,
+            left=0.0,
+            right=0.0,
+        )
 
 
 # ----------------------------------------------------------------------------
 # Data (colour-science, loaded on first use)
 # ----------------------------------------------------------------------------
+
 
 @lru_cache(maxsize=None)
 def _observer():
@@ -262,7 +303,9 @@ def _observer():
     grid = np.arange(CIE_RANGE[0], CIE_RANGE[1] + 0.5, 1.0)
     wl = np.asarray(cmfs.wavelengths, dtype=np.float64)
     if not np.array_equal(wl, grid):  # colour-science tabulates exactly this grid; be safe anyway
-        cmf = np.stack([np.interp(grid, wl, cmfs.values[:, c], left=0.0, right=0.0) for c in range(3)], 1)
+        cmf = np.stack(
+            [np.interp(grid, wl, cmfs.values[:, c], left=0.0, right=0.0) for c in range(3)], 1
+        )
     else:
         cmf = np.asarray(cmfs.values, dtype=np.float64)
     y_sum = float(cmf[:, 1].sum())
@@ -301,6 +344,7 @@ def _illuminant(name: str):
 # Parsing
 # ----------------------------------------------------------------------------
 
+
 def _describe(value) -> str:
     if isinstance(value, bool):
         return f"{value!r} (a boolean)"
@@ -324,12 +368,17 @@ def _number(value, key: str) -> float:
     try:
         x = float(value)
     except OverflowError:
-        raise SpectrumError("found an integer too large for a float, expected a finite number", key) from None
+        raise SpectrumError(
+            "found an integer too large for a float, expected a finite number", key
+        ) from None
     if not math.isfinite(x):
         raise SpectrumError(f"found {value!r}, expected a finite number", key)
     if abs(x) > _FLOAT32_MAX:
-        raise SpectrumError(f"found {x:.4g}, expected a finite number "
-                            f"(|x| <= {_FLOAT32_MAX:.4g}: Mitsuba computes in float32)", key)
+        raise SpectrumError(
+            f"found {x:.4g}, expected a finite number "
+            f"(|x| <= {_FLOAT32_MAX:.4g}: Mitsuba computes in float32)",
+            key,
+        )
     return x
 
 
@@ -377,15 +426,19 @@ def _form(raw: dict) -> str:
         raise SpectrumError(f"found a table with keys {keys}, expected a spectrum: {_FORMS_HINT}")
     if len(forms) > 1:
         keys = ", ".join(repr(k) for k in raw if k in _ALL_FORM_KEYS)
-        raise SpectrumError(f"found keys of {len(forms)} spectrum forms ({keys}), expected exactly one "
-                            f"form: {_FORMS_HINT}")
+        raise SpectrumError(
+            f"found keys of {len(forms)} spectrum forms ({keys}), expected exactly one "
+            f"form: {_FORMS_HINT}"
+        )
     form = forms[0]
     unknown = [k for k in raw if k not in _ALLOWED[form]]
     if unknown:
         allowed = ", ".join(_ALLOWED[form])
         words = ", ".join(repr(str(k)) for k in unknown)
-        raise SpectrumError(f"unknown key{'s' if len(unknown) > 1 else ''} {words} in a {form} spectrum, "
-                            f"expected only {allowed}")
+        raise SpectrumError(
+            f"unknown key{'s' if len(unknown) > 1 else ''} {words} in a {form} spectrum, "
+            f"expected only {allowed}"
+        )
     return form
 
 
@@ -413,34 +466,47 @@ def parse_spectrum(raw: dict, role: str) -> Spectrum:
 def _parse_sampled(raw: dict, role: str) -> Spectrum:
     for key in ("wavelengths", "values"):
         if key not in raw:
-            raise SpectrumError(f"missing required field {key!r}: a sampled spectrum needs both "
-                                "wavelengths (nm) and values")
+            raise SpectrumError(
+                f"missing required field {key!r}: a sampled spectrum needs both "
+                "wavelengths (nm) and values"
+            )
     wl = _numbers(raw["wavelengths"], "wavelengths")
     v = _numbers(raw["values"], "values")
     if wl.size < 2:
-        raise SpectrumError(f"found {wl.size} wavelength{'' if wl.size == 1 else 's'}, expected at least 2",
-                            "wavelengths")
+        raise SpectrumError(
+            f"found {wl.size} wavelength{'' if wl.size == 1 else 's'}, expected at least 2",
+            "wavelengths",
+        )
     if v.size != wl.size:
-        raise SpectrumError(f"found {v.size} values for {wl.size} wavelengths, expected one value per "
-                            "wavelength", "values")
+        raise SpectrumError(
+            f"found {v.size} values for {wl.size} wavelengths, expected one value per wavelength",
+            "values",
+        )
     lo, hi = WAVELENGTH_RANGE
     for i, w in enumerate(wl):
         if not lo <= w <= hi:
-            raise SpectrumError(f"found {w:g} nm, expected wavelengths within {lo:g}-{hi:g} nm",
-                                f"wavelengths[{i}]")
+            raise SpectrumError(
+                f"found {w:g} nm, expected wavelengths within {lo:g}-{hi:g} nm", f"wavelengths[{i}]"
+            )
         if i and w <= wl[i - 1]:
-            raise SpectrumError(f"found {w:g} after {wl[i - 1]:g}, expected strictly increasing "
-                                "wavelengths (nm)", f"wavelengths[{i}]")
+            raise SpectrumError(
+                f"found {w:g} after {wl[i - 1]:g}, expected strictly increasing wavelengths (nm)",
+                f"wavelengths[{i}]",
+            )
     for i, x in enumerate(v):
         if x < 0:
-            raise SpectrumError(f"found {x:g} (at {wl[i]:g} nm), expected values >= 0", f"values[{i}]")
+            raise SpectrumError(
+                f"found {x:g} (at {wl[i]:g} nm), expected values >= 0", f"values[{i}]"
+            )
     label = f"sampled ({v.size} values)"
     if "scale" in raw:
         s = _scale(raw, "scale")
         scaled = v * s
         if not np.all(np.isfinite(scaled)) or np.any(scaled > _FLOAT32_MAX):
-            raise SpectrumError(f"found {s:g}, which makes values beyond float32 "
-                                f"(|x| <= {_FLOAT32_MAX:.4g})", "scale")
+            raise SpectrumError(
+                f"found {s:g}, which makes values beyond float32 (|x| <= {_FLOAT32_MAX:.4g})",
+                "scale",
+            )
         label += f" scaled by {s:g}"
     else:
         s, scaled = None, v
@@ -449,46 +515,59 @@ def _parse_sampled(raw: dict, role: str) -> Spectrum:
         if bad.size:
             i = int(bad[0])
             how = f"{scaled[i]:g} = {v[i]:g} x scale {s:g}" if s is not None else f"{v[i]:g}"
-            raise SpectrumError(f"found {how} (at {wl[i]:g} nm), expected a reflectance in [0, 1]",
-                                f"values[{i}]")
+            raise SpectrumError(
+                f"found {how} (at {wl[i]:g} nm), expected a reflectance in [0, 1]", f"values[{i}]"
+            )
     return Spectrum(wl, scaled, role, label)
 
 
 def _parse_colorchecker(raw: dict, role: str) -> Spectrum:
     name = raw["colorchecker"]
     if role != "reflectance":
-        raise SpectrumError(f"found {{ colorchecker = {name!r} }} where an emission spectrum goes; "
-                            "a ColorChecker patch is a reflectance: use { illuminant = ..., Y = ... } "
-                            "or a sampled spectrum here")
+        raise SpectrumError(
+            f"found {{ colorchecker = {name!r} }} where an emission spectrum goes; "
+            "a ColorChecker patch is a reflectance: use { illuminant = ..., Y = ... } "
+            "or a sampled spectrum here"
+        )
     hit, close = _lookup(name, COLORCHECKER_NAMES, "colorchecker", "a ColorChecker patch")
     if hit is None:
         what = f"one of the 24 patches of colour-science's {COLORCHECKER_DATASET!r} ColorChecker"
         if close:
-            raise SpectrumError(f"found {name!r} (did you mean {', '.join(repr(n) for n in close)}?), "
-                                f"expected {what}", "colorchecker")
-        raise SpectrumError(f"found {name!r}, expected {what}: {', '.join(COLORCHECKER_NAMES)}",
-                            "colorchecker")
+            raise SpectrumError(
+                f"found {name!r} (did you mean {', '.join(repr(n) for n in close)}?), "
+                f"expected {what}",
+                "colorchecker",
+            )
+        raise SpectrumError(
+            f"found {name!r}, expected {what}: {', '.join(COLORCHECKER_NAMES)}", "colorchecker"
+        )
     return _colorchecker(hit)
 
 
 def _parse_illuminant(raw: dict, role: str) -> Spectrum:
     name = raw["illuminant"]
     if role != "emission":
-        raise SpectrumError(f"found {{ illuminant = {name!r} }} where a reflectance goes; an illuminant "
-                            "is an emission spectrum: use { colorchecker = ... } or a sampled spectrum "
-                            "with values in [0, 1] here")
+        raise SpectrumError(
+            f"found {{ illuminant = {name!r} }} where a reflectance goes; an illuminant "
+            "is an emission spectrum: use { colorchecker = ... } or a sampled spectrum "
+            "with values in [0, 1] here"
+        )
     names = illuminant_names()
     hit, close = _lookup(name, names, "illuminant", "an illuminant")
     if hit is None:
         hint = f" (close names: {', '.join(close)})" if close else ""
-        raise SpectrumError(f"found {name!r}{hint}, expected one of colour-science's {len(names)} "
-                            "illuminants (colour.SDS_ILLUMINANTS), e.g. A, D65, E, FL1-FL12, LED-B1",
-                            "illuminant")
+        raise SpectrumError(
+            f"found {name!r}{hint}, expected one of colour-science's {len(names)} "
+            "illuminants (colour.SDS_ILLUMINANTS), e.g. A, D65, E, FL1-FL12, LED-B1",
+            "illuminant",
+        )
     has_y, has_scale = "Y" in raw, "scale" in raw
     if has_y == has_scale:
         found = "both" if has_y else "neither"
-        raise SpectrumError(f"found {found} of Y and scale, expected exactly one: Y = the luminance of "
-                            "its RGB, or scale = a factor on colour-science's tabulated values")
+        raise SpectrumError(
+            f"found {found} of Y and scale, expected exactly one: Y = the luminance of "
+            "its RGB, or scale = a factor on colour-science's tabulated values"
+        )
     wl, v = _illuminant(hit)
     if has_scale:
         s = _scale(raw, "scale")
@@ -496,8 +575,11 @@ def _parse_illuminant(raw: dict, role: str) -> Spectrum:
     y = _scale(raw, "Y")
     base = luminance(spectrum_rgb(Spectrum(wl, v, "emission", hit)))
     if not base > 0:  # pragma: no cover - every tabulated illuminant is visible
-        raise SpectrumError(f"illuminant {hit} has no luminance between {CIE_RANGE[0]:g} and "
-                            f"{CIE_RANGE[1]:g} nm and cannot be scaled to Y = {y:g}", "Y")
+        raise SpectrumError(
+            f"illuminant {hit} has no luminance between {CIE_RANGE[0]:g} and "
+            f"{CIE_RANGE[1]:g} nm and cannot be scaled to Y = {y:g}",
+            "Y",
+        )
     return Spectrum(wl, v * (y / base), "emission", f"illuminant {hit} scaled to Y = {y:g}")
 
 
@@ -506,20 +588,27 @@ def is_spectrum(raw) -> bool:
     forms (``wavelengths``, ``values``, ``colorchecker``, ``illuminant``) and no
     ``texture`` or ``type`` key (the project's textures, Mitsuba's plugin tables).
     It says nothing about validity: :func:`parse_spectrum` does."""
-    return (isinstance(raw, dict) and any(k in raw for k in _ALL_FORM_KEYS)
-            and "texture" not in raw and "type" not in raw)
+    return (
+        isinstance(raw, dict)
+        and any(k in raw for k in _ALL_FORM_KEYS)
+        and "texture" not in raw
+        and "type" not in raw
+    )
 
 
 def only_rgb_message(field: str) -> str:
     """The message for a spectrum table where only an RGB colour may go."""
-    return (f"{field}: found a spectrum table, expected an RGB colour (a number or [r, g, b]); "
-            "a spectrum may stand only for a material's kd, ks, ka or a light's intensity, "
-            "radiance, irradiance or Ia")
+    return (
+        f"{field}: found a spectrum table, expected an RGB colour (a number or [r, g, b]); "
+        "a spectrum may stand only for a material's kd, ks, ka or a light's intensity, "
+        "radiance, irradiance or Ia"
+    )
 
 
 # ----------------------------------------------------------------------------
 # The one RGB meaning
 # ----------------------------------------------------------------------------
+
 
 def _on_grid(s: Spectrum) -> np.ndarray:
     grid = _observer()[0]
@@ -603,13 +692,17 @@ def predicted_delta_e(r: Spectrum, e: Spectrum) -> float:
         raise ValueError(f"predicted_delta_e: {e.label} has no luminance, so no white for CIELAB")
     xy_white = white[:2] / white.sum()
     true, rgb = rgb_error_prediction(r, e)
-    lab = [colour.XYZ_to_Lab(m_inv @ np.asarray(c) / white[1], illuminant=xy_white) for c in (true, rgb)]
+    lab = [
+        colour.XYZ_to_Lab(m_inv @ np.asarray(c) / white[1], illuminant=xy_white)
+        for c in (true, rgb)
+    ]
     return float(colour.delta_E(lab[0], lab[1], method="CIE 2000"))
 
 
 # ----------------------------------------------------------------------------
 # Mitsuba
 # ----------------------------------------------------------------------------
+
 
 def mitsuba_spectrum(s: Spectrum) -> dict:
     """``{"type": "spectrum", "value": [(wavelength, value), ...]}`` for

@@ -93,9 +93,11 @@ class PhongBSDF(mi.BSDF):
     def _check(self):
         """Refuse constant kd + ks > 1 and shininess < 0 (ValueError)."""
         kd_c, ks_c = _constant_value(self.kd), _constant_value(self.ks)
-        pm.check_normalized_coefficients(kd_c if kd_c is not None else 0.0,
-                                         ks_c if ks_c is not None else 0.0,
-                                         float(np.asarray(self.shininess).ravel()[0]))
+        pm.check_normalized_coefficients(
+            kd_c if kd_c is not None else 0.0,
+            ks_c if ks_c is not None else 0.0,
+            float(np.asarray(self.shininess).ravel()[0]),
+        )
 
     # -- pieces -----------------------------------------------------------
 
@@ -118,15 +120,17 @@ class PhongBSDF(mi.BSDF):
     def _lobe_pdf(self, cos_alpha):
         """Density of the lobe sampler, (n + 1) / (2 pi) cos^n(alpha), per sr."""
         n = self.shininess
-        return dr.select(cos_alpha > 0.0,
-                         (n + 1.0) * (0.5 / math.pi) * dr.power(dr.maximum(cos_alpha, 0.0), n),
-                         0.0)
+        return dr.select(
+            cos_alpha > 0.0,
+            (n + 1.0) * (0.5 / math.pi) * dr.power(dr.maximum(cos_alpha, 0.0), n),
+            0.0,
+        )
 
     def _pdf(self, kd, ks, si, wo):
         cos_i = mi.Frame3f.cos_theta(si.wi)
         cos_o = mi.Frame3f.cos_theta(wo)
         p_spec = self._spec_probability(kd, ks)
-        pdf_d = mi.warp.square_to_cosine_hemisphere_pdf(wo)   # negative below!
+        pdf_d = mi.warp.square_to_cosine_hemisphere_pdf(wo)  # negative below!
         pdf_s = self._lobe_pdf(dr.dot(mi.reflect(si.wi), wo))
         pdf = (1.0 - p_spec) * pdf_d + p_spec * pdf_s
         return dr.select((cos_i > 0.0) & (cos_o > 0.0), pdf, 0.0)
@@ -190,8 +194,9 @@ class PhongBSDF(mi.BSDF):
         self._check()
 
     def to_string(self):
-        return (f"PhongBSDF[\n  kd = {self.kd},\n  ks = {self.ks},\n"
-                f"  shininess = {self.shininess}\n]")
+        return (
+            f"PhongBSDF[\n  kd = {self.kd},\n  ks = {self.ks},\n  shininess = {self.shininess}\n]"
+        )
 
 
 def register() -> str:

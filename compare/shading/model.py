@@ -105,23 +105,32 @@ def _opengl_no_cos(cos, cutoff, exponent):
 #: Attenuated lights (classic and Blinn models only) get no-pi and light+2% too
 #: (validation refuses them: they are not physical).
 FAULTS = {
-    "no-pi": replace(TRUE, name="no-pi",
-                     point_light_term=lambda i, r: i / (r * r),
-                     directional_light_term=lambda e: e,
-                     attenuated_light_term=lambda i, r, k: math.pi * pm.attenuated_light_term(i, r, k),
-                     diffuse_brdf=lambda kd: kd),
-    "no-cos": replace(TRUE, name="no-cos",
-                      point_irradiance=lambda i, c, r: i / (r * r),
-                      directional_irradiance=lambda e, c: e,
-                      emitter_lobe=_step,
-                      spot_opengl=_opengl_no_cos,
-                      diffuse=lambda kd, c: kd),
-    "light+2%": replace(TRUE, name="light+2%",
-                        point_light_term=_brighter(pm.point_light_term),
-                        directional_light_term=_brighter(pm.directional_light_term),
-                        point_irradiance=_brighter(pm.point_irradiance),
-                        directional_irradiance=_brighter(pm.directional_irradiance),
-                        attenuated_light_term=_brighter(pm.attenuated_light_term)),
+    "no-pi": replace(
+        TRUE,
+        name="no-pi",
+        point_light_term=lambda i, r: i / (r * r),
+        directional_light_term=lambda e: e,
+        attenuated_light_term=lambda i, r, k: math.pi * pm.attenuated_light_term(i, r, k),
+        diffuse_brdf=lambda kd: kd,
+    ),
+    "no-cos": replace(
+        TRUE,
+        name="no-cos",
+        point_irradiance=lambda i, c, r: i / (r * r),
+        directional_irradiance=lambda e, c: e,
+        emitter_lobe=_step,
+        spot_opengl=_opengl_no_cos,
+        diffuse=lambda kd, c: kd,
+    ),
+    "light+2%": replace(
+        TRUE,
+        name="light+2%",
+        point_light_term=_brighter(pm.point_light_term),
+        directional_light_term=_brighter(pm.directional_light_term),
+        point_irradiance=_brighter(pm.point_irradiance),
+        directional_irradiance=_brighter(pm.directional_irradiance),
+        attenuated_light_term=_brighter(pm.attenuated_light_term),
+    ),
 }
 
 

@@ -82,6 +82,7 @@ INV_TWO_PI = 0.5 / math.pi
 # The handful of operations everything below is written with
 # --------------------------------------------------------------------------
 
+
 def _drjit(*xs):
     """The ``drjit`` module if any of ``xs`` is a Dr.Jit array, else None."""
     dr = sys.modules.get("drjit")
@@ -124,6 +125,7 @@ def _clamped_power(dr, x, e):
 # --------------------------------------------------------------------------
 # Geometry
 # --------------------------------------------------------------------------
+
 
 def reflect(l, n):
     """Mirror direction of ``l`` about ``n``: r = 2 (n.l) n - l.
@@ -258,6 +260,7 @@ def halfway(l, v):
 # --------------------------------------------------------------------------
 # Terms
 # --------------------------------------------------------------------------
+
 
 def lambert(kd, cos_theta):
     """Classic diffuse factor kd max(0, cos_theta) (dimensionless).
@@ -559,6 +562,7 @@ def blinn_phong(kd, ks, shininess, n, l, v, light_term, *, diffuse=None):
 # Lights
 # --------------------------------------------------------------------------
 
+
 def point_light_term(intensity, distance):
     """Phong's light term of a point light, I_i = I / (pi r^2), W/(m^2 sr).
 
@@ -695,7 +699,7 @@ def spot_falloff_mitsuba(cos_gamma, cutoff_angle, beam_width):
     dr = _drjit(cos_gamma)
     cos_beam, cos_cutoff = math.cos(beam_width), math.cos(cutoff_angle)
     width = cutoff_angle - beam_width
-    inv_width = 1.0 / width if width > 0.0 else 0.0    # no band: the ramp is never used
+    inv_width = 1.0 / width if width > 0.0 else 0.0  # no band: the ramp is never used
     if dr is not None:
         ramp = (cutoff_angle - dr.acos(dr.clip(cos_gamma, -1.0, 1.0))) * inv_width
     else:
@@ -882,7 +886,8 @@ def check_normalized_coefficients(kd, ks, shininess, *, tolerance=1e-6):
     if np.any(kd + ks > 1.0 + tolerance):
         raise ValueError(
             f"kd + ks = {(kd + ks).tolist()} exceeds 1: the normalized Phong BRDF would "
-            "reflect more energy than it receives (allowed only in classic mode)")
+            "reflect more energy than it receives (allowed only in classic mode)"
+        )
     if not (math.isfinite(float(shininess)) and float(shininess) >= 0.0):
         raise ValueError(f"shininess must be a finite number >= 0, got {shininess}")
 
@@ -941,9 +946,9 @@ def directional_albedo(kd, ks, shininess, cos_theta_v, *, n_alpha=2000, n_phi=40
     phi = (np.arange(n_phi) + 0.5) * d_phi
     sa, ca = np.sin(alpha)[:, None, None], np.cos(alpha)[:, None, None]
     sp, cp = np.sin(phi)[None, :, None], np.cos(phi)[None, :, None]
-    l = sa * cp * t + sa * sp * b + ca * r                     # (n_alpha, n_phi, 3)
+    l = sa * cp * t + sa * sp * b + ca * r  # (n_alpha, n_phi, 3)
     cos_l = np.maximum(l[..., 2:3], 0.0)
-    weight = cos_l * sa * (d_alpha * d_phi)                    # cos(theta_l) dl
+    weight = cos_l * sa * (d_alpha * d_phi)  # cos(theta_l) dl
     kd_, ks_ = _np(kd), _np(ks)
     diffuse = normalized_phong_brdf(1.0, 0.0, shininess, normal, l, v)
     lobe = normalized_phong_brdf(0.0, 1.0, shininess, normal, l, v)

@@ -14,8 +14,9 @@ from tests.conftest import SCENES
 
 @pytest.fixture(scope="module")
 def soft(tmp_path_factory):
-    return compare_scene(SCENES / "soft_shadows.toml", quality="tiny",
-                         cache=Cache(tmp_path_factory.mktemp("cache")))
+    return compare_scene(
+        SCENES / "soft_shadows.toml", quality="tiny", cache=Cache(tmp_path_factory.mktemp("cache"))
+    )
 
 
 def test01_everything_present(soft):
@@ -84,7 +85,9 @@ def test09_sweep_plot(tmp_path):
     from compare.analysis.sweep import STEP_KEYS, SweepResult
     from compare.report.plots import plot_sweep
 
-    rows = tuple({"value": v, "total_rmse": 0.1 * v,
-                  **{f"{k}_rmse": 0.01 * v for k in STEP_KEYS}} for v in (1.0, 2.0, 3.0))
+    rows = tuple(
+        {"value": v, "total_rmse": 0.1 * v, **{f"{k}_rmse": 0.01 * v for k in STEP_KEYS}}
+        for v in (1.0, 2.0, 3.0)
+    )
     out = plot_sweep(SweepResult("s", "lights[0].shape.size", rows), tmp_path / "sweep.png")
     assert out.stat().st_size > 1000

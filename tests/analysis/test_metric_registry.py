@@ -61,7 +61,13 @@ def test01_every_record_is_complete():
         assert key in M.METRICS
     assert M.metric_keys(table_only=True) == tuple(k for k in M.METRICS if k != "mse")
     assert set(M.metric_keys(domain="display")) == {
-        "psnr", "ssim", "delta_e_mean", "delta_e_median", "delta_e_p95", "flip"}
+        "psnr",
+        "ssim",
+        "delta_e_mean",
+        "delta_e_median",
+        "delta_e_p95",
+        "flip",
+    }
     with pytest.raises(KeyError, match="unknown metric 'rmsee'; known: mse, rmse"):
         M.metric("rmsee")
 
@@ -140,8 +146,9 @@ def test02_the_check_rejects_the_rounded_weights(monkeypatch):
 def test02_statistics_uses_the_same_y():
     from compare.analysis import statistics
 
-    np.testing.assert_allclose(np.asarray(statistics.RGB_TO_XYZ)[1], M.LUMINANCE_WEIGHTS,
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(statistics.RGB_TO_XYZ)[1], M.LUMINANCE_WEIGHTS, rtol=0, atol=1e-12
+    )
 
 
 # ----------------------------------------------------------------------------
@@ -195,7 +202,11 @@ def test03_result_invariants():
     with pytest.raises(ValueError, match="must have none"):
         M.MetricResult("x", 1.0, reason="why")
     assert M.MetricResult("x", None, reason="why").to_dict() == {
-        "name": "x", "value": None, "params": {}, "reason": "why"}
+        "name": "x",
+        "value": None,
+        "params": {},
+        "reason": "why",
+    }
 
 
 def test03_undefined_prints_a_dash_with_its_reason():
@@ -227,8 +238,9 @@ def test04_compute_all_returns_its_maps():
         np.testing.assert_array_equal(maps[kind], again[kind])
     # the means in the results are the masked means of these very maps
     assert res["flip"].value == pytest.approx(float(np.mean(maps["flip"][mask])), rel=1e-12)
-    assert res["delta_e_mean"].value == pytest.approx(float(np.mean(maps["delta_e"][mask])),
-                                                      rel=1e-12)
+    assert res["delta_e_mean"].value == pytest.approx(
+        float(np.mean(maps["delta_e"][mask])), rel=1e-12
+    )
     assert M.compute_all(ref, test, mask=mask, exposure=0.5).keys() == res.keys()
 
 
@@ -260,8 +272,11 @@ def test05_each_relative_metric_has_its_own_epsilon():
 
     assert inspect.signature(M.relative_mse).parameters["eps"].default == M.RELATIVE_MSE_EPS
     assert inspect.signature(M.compute_all).parameters["eps"].default == M.RELATIVE_MSE_EPS
-    assert (inspect.signature(M.relative_error_map).parameters["eps"].default
-            == inspect.signature(M.error_maps).parameters["eps"].default == M.RELATIVE_ERROR_EPS)
+    assert (
+        inspect.signature(M.relative_error_map).parameters["eps"].default
+        == inspect.signature(M.error_maps).parameters["eps"].default
+        == M.RELATIVE_ERROR_EPS
+    )
     ref, test = _images()
     r = M.relative_mse(ref, test)
     assert r.params["eps"] == M.RELATIVE_MSE_EPS and r.params["eps_unit"] == "radiance^2"

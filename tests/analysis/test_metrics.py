@@ -42,16 +42,22 @@ def _srgb(x):
 @pytest.mark.parametrize("func", ALL_FUNCS)
 def test01_mismatched_shapes(func):
     ref, test = _images()
-    with pytest.raises(ValueError, match=r"reference and test differ in shape: \(24, 20, 3\) vs \(24, 19, 3\)"):
+    with pytest.raises(
+        ValueError, match=r"reference and test differ in shape: \(24, 20, 3\) vs \(24, 19, 3\)"
+    ):
         func(ref, test[:, :19])
 
 
 @pytest.mark.parametrize("func", ALL_FUNCS)
 def test01_not_rgb(func):
     ref, _ = _images()
-    with pytest.raises(ValueError, match=r"reference must be an H x W x 3 image, got shape \(24, 20\)"):
+    with pytest.raises(
+        ValueError, match=r"reference must be an H x W x 3 image, got shape \(24, 20\)"
+    ):
         func(ref[..., 0], ref[..., 0])
-    with pytest.raises(ValueError, match=r"test must be an H x W x 3 image, got shape \(24, 20, 4\)"):
+    with pytest.raises(
+        ValueError, match=r"test must be an H x W x 3 image, got shape \(24, 20, 4\)"
+    ):
         func(ref, np.concatenate([ref, ref[..., :1]], axis=-1))
 
 
@@ -64,8 +70,11 @@ def test01_non_finite(func, which):
     bad[2, 3, 1] = np.inf
     bad[5, 7, 2] = -np.inf
     args = (bad, test) if which == "reference" else (ref, bad)
-    with pytest.raises(ValueError, match=rf"{which} has non-finite values in 2 pixel\(s\) "
-                                         r"\(1 NaN, 2 \+/-Inf channel values\), first at \(y, x\) = \(2, 3\)"):
+    with pytest.raises(
+        ValueError,
+        match=rf"{which} has non-finite values in 2 pixel\(s\) "
+        r"\(1 NaN, 2 \+/-Inf channel values\), first at \(y, x\) = \(2, 3\)",
+    ):
         func(*args)
 
 
@@ -75,19 +84,27 @@ def test01_negative(func):
     test = test.copy()
     test[4, 1, 1] = -0.25
     test[9, 9, 0] = -0.5
-    with pytest.raises(ValueError, match=r"test has negative radiance in 2 pixel\(s\) \(min -0.5\), "
-                                         r"first at \(y, x\) = \(4, 1\); radiance must be >= 0"):
+    with pytest.raises(
+        ValueError,
+        match=r"test has negative radiance in 2 pixel\(s\) \(min -0.5\), "
+        r"first at \(y, x\) = \(4, 1\); radiance must be >= 0",
+    ):
         func(ref, test)
 
 
 @pytest.mark.parametrize("func", ALL_FUNCS)
 def test01_bad_masks(func):
     ref, test = _images()
-    with pytest.raises(ValueError, match=r"mask must have shape \(H, W\) = \(24, 20\) to match the images, got \(24, 20, 3\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"mask must have shape \(H, W\) = \(24, 20\) to match the images, got \(24, 20, 3\)",
+    ):
         func(ref, test, mask=np.ones(ref.shape, bool))
     with pytest.raises(ValueError, match=r"mask must be boolean, got dtype float64"):
         func(ref, test, mask=np.ones(ref.shape[:2]))
-    with pytest.raises(ValueError, match=r"mask selects no pixels \(all False\): nothing to compare"):
+    with pytest.raises(
+        ValueError, match=r"mask selects no pixels \(all False\): nothing to compare"
+    ):
         func(ref, test, mask=np.zeros(ref.shape[:2], bool))
 
 
@@ -111,8 +128,18 @@ def test01_degenerate_references():
 def test02_identical_images_give_zero_error():
     ref, _ = _images()
     res = M.compute_all(ref, ref.copy())
-    for name in ("mse", "rmse", "mae", "relative_mse", "bias", "delta_e_mean", "delta_e_median",
-                 "delta_e_p95", "flip", "hdr_flip"):
+    for name in (
+        "mse",
+        "rmse",
+        "mae",
+        "relative_mse",
+        "bias",
+        "delta_e_mean",
+        "delta_e_median",
+        "delta_e_p95",
+        "flip",
+        "hdr_flip",
+    ):
         assert res[name].value == 0.0, name
     assert res["psnr"].value == math.inf
     assert res["ssim"].value == pytest.approx(1.0, abs=1e-12)
@@ -158,6 +185,7 @@ def test03_constant_offset_exact_values():
 
 def test03_wrong_mse_is_rejected():
     """The constant-offset check must be able to fail: sum instead of mean, no square."""
+
     def mse_sum(r, t):
         return M.MetricResult("mse", float(np.sum((t - r) ** 2)))
 
@@ -188,7 +216,9 @@ def test04_mask_equals_cropping_for_pointwise_metrics():
     mask[3:11, 4:15] = True
     sub_r, sub_t = ref[3:11, 4:15], test[3:11, 4:15]
     for f in LINEAR + [M.psnr]:
-        assert f(ref, test, mask=mask).value == pytest.approx(f(sub_r, sub_t).value, rel=1e-12), f.__name__
+        assert f(ref, test, mask=mask).value == pytest.approx(f(sub_r, sub_t).value, rel=1e-12), (
+            f.__name__
+        )
         assert f(ref, test, mask=mask).params["pixels"] == mask.sum()
     full, sub = M.delta_e(ref, test, mask=mask), M.delta_e(sub_r, sub_t)
     for k in full:
@@ -202,15 +232,18 @@ def test04_changes_outside_the_mask_do_not_matter():
     other = test.copy()
     other[:, :5] = 7.0
     for f in LINEAR + [M.psnr]:
-        assert f(ref, test, mask=mask).value == pytest.approx(f(ref, other, mask=mask).value, rel=1e-12)
+        assert f(ref, test, mask=mask).value == pytest.approx(
+            f(ref, other, mask=mask).value, rel=1e-12
+        )
 
 
 def test04_all_true_mask_equals_no_mask():
     ref, test = _images()
     everything = np.ones(ref.shape[:2], bool)
     for f in LINEAR + DISPLAY + [M.hdr_flip]:
-        assert f(ref, test, mask=everything).value == pytest.approx(f(ref, test).value, rel=1e-12,
-                                                                    abs=1e-12), f.__name__
+        assert f(ref, test, mask=everything).value == pytest.approx(
+            f(ref, test).value, rel=1e-12, abs=1e-12
+        ), f.__name__
 
 
 def test04_masked_ssim_and_flip_average_their_maps():
@@ -239,16 +272,23 @@ def test04_masked_ssim_and_flip_average_their_maps():
 def test05_scale_behaviour():
     ref, test = _images()
     k = 3.0
-    assert M.mse(k * ref, k * test).value == pytest.approx(k * k * M.mse(ref, test).value, rel=1e-12)
+    assert M.mse(k * ref, k * test).value == pytest.approx(
+        k * k * M.mse(ref, test).value, rel=1e-12
+    )
     for f in (M.rmse, M.mae, M.bias):
         assert f(k * ref, k * test).value == pytest.approx(k * f(ref, test).value, rel=1e-12)
-    assert M.energy_ratio(k * ref, k * test).value == pytest.approx(M.energy_ratio(ref, test).value, rel=1e-12)
+    assert M.energy_ratio(k * ref, k * test).value == pytest.approx(
+        M.energy_ratio(ref, test).value, rel=1e-12
+    )
     # relative MSE is scale-free once eps carries radiance-squared units.
-    assert (M.relative_mse(k * ref, k * test, eps=k * k * 1e-2).value
-            == pytest.approx(M.relative_mse(ref, test).value, rel=1e-12))
+    assert M.relative_mse(k * ref, k * test, eps=k * k * 1e-2).value == pytest.approx(
+        M.relative_mse(ref, test).value, rel=1e-12
+    )
     # exposure E stops on the display metrics == radiance times 2**E.
     for f in (M.psnr, M.ssim, M.flip):
-        assert f(ref, test, exposure=-1.0).value == pytest.approx(f(0.5 * ref, 0.5 * test).value, rel=1e-9)
+        assert f(ref, test, exposure=-1.0).value == pytest.approx(
+            f(0.5 * ref, 0.5 * test).value, rel=1e-9
+        )
     dk = M.delta_e(ref, test, exposure=-1.0)["delta_e_mean"].value
     assert dk == pytest.approx(M.delta_e(0.5 * ref, 0.5 * test)["delta_e_mean"].value, rel=1e-12)
 
@@ -260,11 +300,19 @@ def test05_the_two_epsilons_carry_two_units():
     ref, test = _images()
     k = 5.0
     base_mse = M.relative_mse(ref, test, eps=0.02).value
-    assert M.relative_mse(k * ref, k * test, eps=k * k * 0.02).value == pytest.approx(base_mse, rel=1e-12)
-    assert M.relative_mse(k * ref, k * test, eps=k * 0.02).value != pytest.approx(base_mse, rel=1e-3)
+    assert M.relative_mse(k * ref, k * test, eps=k * k * 0.02).value == pytest.approx(
+        base_mse, rel=1e-12
+    )
+    assert M.relative_mse(k * ref, k * test, eps=k * 0.02).value != pytest.approx(
+        base_mse, rel=1e-3
+    )
     base_map = M.relative_error_map(ref, test, eps=0.02)
-    np.testing.assert_allclose(M.relative_error_map(k * ref, k * test, eps=k * 0.02), base_map, rtol=1e-12)
-    assert not np.allclose(M.relative_error_map(k * ref, k * test, eps=k * k * 0.02), base_map, rtol=1e-3)
+    np.testing.assert_allclose(
+        M.relative_error_map(k * ref, k * test, eps=k * 0.02), base_map, rtol=1e-12
+    )
+    assert not np.allclose(
+        M.relative_error_map(k * ref, k * test, eps=k * k * 0.02), base_map, rtol=1e-3
+    )
 
 
 def test05_float32_input_accumulates_in_float64():
@@ -284,8 +332,9 @@ def test06_psnr_matches_scikit_image():
 
     ref, test = _images()
     for e in (0.0, 1.5):
-        want = peak_signal_noise_ratio(to_display(ref, exposure=e), to_display(test, exposure=e),
-                                       data_range=1.0)
+        want = peak_signal_noise_ratio(
+            to_display(ref, exposure=e), to_display(test, exposure=e), data_range=1.0
+        )
         assert M.psnr(ref, test, exposure=e).value == pytest.approx(want, rel=1e-12)
 
 
@@ -294,8 +343,9 @@ def test07_ssim_matches_scikit_image():
 
     ref, test = _images(32, 40, seed=3)
     for kw in ({}, {"win_size": 5}, {"gaussian_weights": True}):
-        want = structural_similarity(to_display(ref), to_display(test), channel_axis=-1,
-                                     data_range=1.0, **kw)
+        want = structural_similarity(
+            to_display(ref), to_display(test), channel_axis=-1, data_range=1.0, **kw
+        )
         got = M.ssim(ref, test, **kw)
         assert got.value == pytest.approx(want, rel=1e-12)
         assert got.params["data_range"] == 1.0
@@ -375,7 +425,9 @@ def test08_delta_e_lab_n_dimensional_and_non_finite():
     assert got.shape == (2, 17)
     np.testing.assert_allclose(got.ravel(), M.delta_e_lab(lab1, lab2), rtol=0, atol=1e-12)
     # broadcasting one colour against many
-    np.testing.assert_allclose(M.delta_e_lab(lab1[0], lab2[:1].repeat(3, 0)), [want[0]] * 3, atol=5e-5)
+    np.testing.assert_allclose(
+        M.delta_e_lab(lab1[0], lab2[:1].repeat(3, 0)), [want[0]] * 3, atol=5e-5
+    )
     with np.errstate(invalid="ignore"):
         out = M.delta_e_lab([[np.nan, 0, 0], [np.inf, 0, 0]], [[50, 0, 0], [50, 0, 0]])
     assert out.shape == (2,) and not np.isfinite(out).any()  # no crash, no fake number
@@ -390,7 +442,9 @@ def test09_delta_e_image_path():
     assert abs(lab_white[1]) < 0.01 and abs(lab_white[2]) < 0.01
     # a uniform image pair goes through to_display -> Lab -> delta_e_lab
     ref, test = np.full((8, 8, 3), [0.2, 0.3, 0.4]), np.full((8, 8, 3), [0.25, 0.3, 0.35])
-    want = M.delta_e_lab(M.display_to_lab(to_display(ref[0, 0])), M.display_to_lab(to_display(test[0, 0])))
+    want = M.delta_e_lab(
+        M.display_to_lab(to_display(ref[0, 0])), M.display_to_lab(to_display(test[0, 0]))
+    )
     emap = M.delta_e_map(ref, test)
     np.testing.assert_allclose(emap, want, rtol=1e-12)
     ref, test = _images()
@@ -410,9 +464,12 @@ def test10_ldr_flip_matches_flip_evaluator():
     import flip_evaluator
 
     ref, test = _images(32, 40, seed=5)
-    fmap, mean, params = flip_evaluator.evaluate(to_display(ref).astype(np.float32),
-                                                 to_display(test).astype(np.float32), "LDR",
-                                                 applyMagma=False)
+    fmap, mean, params = flip_evaluator.evaluate(
+        to_display(ref).astype(np.float32),
+        to_display(test).astype(np.float32),
+        "LDR",
+        applyMagma=False,
+    )
     got = M.flip(ref, test)
     # FLIP averages in float32, we in float64 over its float32 map.
     assert got.value == pytest.approx(mean, rel=1e-5)
@@ -427,15 +484,19 @@ def test10_hdr_flip_matches_flip_evaluator_and_records_exposures():
 
     ref, test = _images(32, 40, seed=6)
     ref, test = 4.0 * ref, 4.0 * test  # HDR: values above 1
-    fmap, mean, params = flip_evaluator.evaluate(ref.astype(np.float32), test.astype(np.float32),
-                                                 "HDR", applyMagma=False)
+    fmap, mean, params = flip_evaluator.evaluate(
+        ref.astype(np.float32), test.astype(np.float32), "HDR", applyMagma=False
+    )
     got, gmap = M.hdr_flip(ref, test, return_map=True)
     assert got.value == pytest.approx(mean, rel=1e-5)
     np.testing.assert_array_equal(gmap, fmap[..., 0].astype(np.float64))
     for key in ("startExposure", "stopExposure", "numExposures"):
         assert got.params["flip"][key] == pytest.approx(params[key])
     fixed = M.hdr_flip(ref, test, start_exposure=-2.0, stop_exposure=1.0)
-    assert fixed.params["flip"]["startExposure"] == -2.0 and fixed.params["flip"]["stopExposure"] == 1.0
+    assert (
+        fixed.params["flip"]["startExposure"] == -2.0
+        and fixed.params["flip"]["stopExposure"] == 1.0
+    )
     with pytest.raises(ValueError, match="give both"):
         M.hdr_flip(ref, test, start_exposure=-2.0)
     with pytest.raises(ValueError, match="must be <="):
@@ -451,7 +512,9 @@ def test11_error_maps():
     maps = M.error_maps(ref, test, exposure=0.5)
     assert set(maps) == {"absolute", "relative", "delta_e", "flip"}
     np.testing.assert_allclose(maps["absolute"], np.abs(test - ref).mean(-1), rtol=1e-15)
-    np.testing.assert_allclose(maps["relative"], (np.abs(test - ref) / (ref + 1e-2)).mean(-1), rtol=1e-15)
+    np.testing.assert_allclose(
+        maps["relative"], (np.abs(test - ref) / (ref + 1e-2)).mean(-1), rtol=1e-15
+    )
     np.testing.assert_array_equal(maps["delta_e"], M.delta_e_map(ref, test, exposure=0.5))
     np.testing.assert_array_equal(maps["flip"], M.flip_map(ref, test, exposure=0.5))
     for emap in maps.values():
@@ -463,8 +526,21 @@ def test11_error_maps():
 def test12_compute_all_and_json():
     ref, test = _images()
     res = M.compute_all(ref, test, exposure=0.5)
-    assert list(res) == ["mse", "rmse", "mae", "relative_mse", "bias", "energy_ratio", "psnr",
-                         "ssim", "delta_e_mean", "delta_e_median", "delta_e_p95", "flip", "hdr_flip"]
+    assert list(res) == [
+        "mse",
+        "rmse",
+        "mae",
+        "relative_mse",
+        "bias",
+        "energy_ratio",
+        "psnr",
+        "ssim",
+        "delta_e_mean",
+        "delta_e_median",
+        "delta_e_p95",
+        "flip",
+        "hdr_flip",
+    ]
     assert all(r.name == k for k, r in res.items())
     assert res["psnr"].params["exposure"] == 0.5 and res["flip"].params["exposure"] == 0.5
     text = json.dumps(M.results_to_json(res), allow_nan=False)

@@ -34,18 +34,28 @@ def _scene_dict(mi, res=64, key="nested"):
         "type": "scene",
         "integrator": {"type": "moment", key: {"type": "direct"}},
         "sensor": {
-            "type": "perspective", "fov": 45,
+            "type": "perspective",
+            "fov": 45,
             "to_world": T().look_at(origin=[0, 3, 2.5], target=[0, 0.2, 0], up=[0, 1, 0]),
             "film": {"type": "hdrfilm", "width": res, "height": res, "rfilter": {"type": "box"}},
             "sampler": {"type": "independent", "sample_count": 4},
         },
-        "sphere": {"type": "sphere", "center": [0, 0.5, 0], "radius": 0.5,
-                   "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.5, 0.3]}}},
-        "plane": {"type": "rectangle", "to_world": T().rotate([1, 0, 0], -90).scale(10),
-                  "bsdf": {"type": "diffuse"}},
-        "light": {"type": "rectangle",
-                  "to_world": T().translate([1, 2.5, 0.5]).rotate([1, 0, 0], 90).scale(0.5),
-                  "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [10, 10, 10]}}},
+        "sphere": {
+            "type": "sphere",
+            "center": [0, 0.5, 0],
+            "radius": 0.5,
+            "bsdf": {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.8, 0.5, 0.3]}},
+        },
+        "plane": {
+            "type": "rectangle",
+            "to_world": T().rotate([1, 0, 0], -90).scale(10),
+            "bsdf": {"type": "diffuse"},
+        },
+        "light": {
+            "type": "rectangle",
+            "to_world": T().translate([1, 2.5, 0.5]).rotate([1, 0, 0], 90).scale(0.5),
+            "emitter": {"type": "area", "radiance": {"type": "rgb", "value": [10, 10, 10]}},
+        },
     }
 
 
@@ -65,13 +75,20 @@ def _render(mi, scene, seed, spp) -> S.Moments:
 def test01_variance_of_mean_from_samples():
     rng = np.random.default_rng(1)
     samples = rng.gamma(2.0, 0.3, size=(6, 5, 3, 16))  # (H, W, C, spp)
-    m1, m2 = samples.mean(-1), (samples ** 2).mean(-1)
-    np.testing.assert_allclose(S.variance_of_mean(m1, m2, 16), samples.var(-1, ddof=1) / 16, rtol=1e-10)
-    np.testing.assert_allclose(S.variance_of_mean(m1, m2, 16, ddof=0), (m2 - m1 ** 2) / 16, rtol=1e-10)
+    m1, m2 = samples.mean(-1), (samples**2).mean(-1)
+    np.testing.assert_allclose(
+        S.variance_of_mean(m1, m2, 16), samples.var(-1, ddof=1) / 16, rtol=1e-10
+    )
+    np.testing.assert_allclose(
+        S.variance_of_mean(m1, m2, 16, ddof=0), (m2 - m1**2) / 16, rtol=1e-10
+    )
     spp = np.full((6, 5), 16.0)
     np.testing.assert_allclose(S.variance_of_mean(m1, m2, spp), S.variance_of_mean(m1, m2, 16))
     # float32 round-off can make m2 - m1^2 slightly negative: clamped to 0
-    assert S.variance_of_mean(np.full((1, 1, 1), 0.3), np.full((1, 1, 1), 0.09 - 1e-9), 4)[0, 0, 0] == 0.0
+    assert (
+        S.variance_of_mean(np.full((1, 1, 1), 0.3), np.full((1, 1, 1), 0.09 - 1e-9), 4)[0, 0, 0]
+        == 0.0
+    )
 
 
 def test01_variance_of_mean_bad_input():
@@ -108,7 +125,17 @@ def test02_split_moments_and_names():
     np.testing.assert_array_equal(mo.rgb, img[..., 0:3])
     np.testing.assert_array_equal(mo.m1, img[..., 3:6])
     np.testing.assert_array_equal(mo.m2, img[..., 6:9])
-    names = ["inner.X", "inner.Y", "inner.Z", "R", "G", "B", "m2_inner.X", "m2_inner.Y", "m2_inner.Z"]
+    names = [
+        "inner.X",
+        "inner.Y",
+        "inner.Z",
+        "R",
+        "G",
+        "B",
+        "m2_inner.X",
+        "m2_inner.Y",
+        "m2_inner.Z",
+    ]
     mo = S.split_moments(img, spp=8, channel_names=names)
     np.testing.assert_array_equal(mo.rgb, img[..., 3:6])
     np.testing.assert_array_equal(mo.m1, img[..., 0:3])
@@ -189,6 +216,7 @@ def test05_intervals_structure_and_bootstrap_reproducible():
     rng = np.random.default_rng(4)
     _, ref, test = _gaussian_pair(rng, offset=0.02)
     from compare.analysis import metrics as M
+
     ana = S.confidence_intervals(ref, test)
     assert set(ana) == {"mse", "rmse", "mae", "relative_mse", "bias", "energy_ratio"}
     for name in ana:
@@ -236,7 +264,7 @@ def _former_block_bootstrap(num, den, block, n_boot, seed, level=0.95):
     chunk = max(1, 2_000_000 // nb)
     for s in range(0, n_boot, chunk):
         idx = rng.integers(0, nb, size=(min(chunk, n_boot - s), nb))
-        reps[s:s + idx.shape[0]] = sa[idx].sum(axis=1) / sb[idx].sum(axis=1)
+        reps[s : s + idx.shape[0]] = sa[idx].sum(axis=1) / sb[idx].sum(axis=1)
     return tuple(np.quantile(reps, [0.5 - level / 2.0, 0.5 + level / 2.0]))
 
 
@@ -248,14 +276,17 @@ def test05_scipy_block_bootstrap_equals_the_former_loop():
     ref = rng.uniform(0.1, 1.0, (30, 27, 3))
     test = ref * rng.uniform(0.8, 1.3, ref.shape)
     for level in (0.95, 0.9):
-        got = S.confidence_intervals(ref, test, method="bootstrap", block=4, n_boot=600, seed=3,
-                                     level=level)
+        got = S.confidence_intervals(
+            ref, test, method="bootstrap", block=4, n_boot=600, seed=3, level=level
+        )
         d = test - ref
         from compare.analysis.metrics import luminance
 
-        for name, num, den in (("mse", np.mean(d * d, -1), np.ones(ref.shape[:2])),
-                               ("bias", np.mean(d, -1), np.ones(ref.shape[:2])),
-                               ("energy_ratio", luminance(test), luminance(ref))):
+        for name, num, den in (
+            ("mse", np.mean(d * d, -1), np.ones(ref.shape[:2])),
+            ("bias", np.mean(d, -1), np.ones(ref.shape[:2])),
+            ("energy_ratio", luminance(test), luminance(ref)),
+        ):
             low, high = _former_block_bootstrap(num, den, 4, 600, 3, level)
             assert got[name].low == pytest.approx(low, rel=1e-12), name
             assert got[name].high == pytest.approx(high, rel=1e-12), name
@@ -273,10 +304,13 @@ def test05_iid_bootstrap_equals_scipy_on_the_pixels():
     test = ref + rng.normal(0.02, 0.05, ref.shape).clip(-0.09, None)
     got = S.confidence_intervals(ref, test, method="bootstrap", block=1, n_boot=800, seed=11)["mae"]
     x = np.mean(np.abs(test - ref), axis=-1).ravel()
-    want = bootstrap((x,), np.mean, n_resamples=800, method="percentile",
-                     rng=np.random.default_rng(11)).confidence_interval
+    want = bootstrap(
+        (x,), np.mean, n_resamples=800, method="percentile", rng=np.random.default_rng(11)
+    ).confidence_interval
     assert (got.low, got.high) == pytest.approx((want.low, want.high), rel=1e-12)
-    other = S.confidence_intervals(ref, test, method="bootstrap", block=1, n_boot=800, seed=12)["mae"]
+    other = S.confidence_intervals(ref, test, method="bootstrap", block=1, n_boot=800, seed=12)[
+        "mae"
+    ]
     assert other.low != got.low
 
 
@@ -311,7 +345,9 @@ def test05_relative_mse_eps_is_radiance_squared():
     k = 4.0
     sq = S.confidence_intervals(k * ref, k * test, eps=k * k * S.RELATIVE_MSE_EPS)["relative_mse"]
     lin = S.confidence_intervals(k * ref, k * test, eps=k * S.RELATIVE_MSE_EPS)["relative_mse"]
-    assert (sq.value, sq.low, sq.high) == pytest.approx((base.value, base.low, base.high), rel=1e-12)
+    assert (sq.value, sq.low, sq.high) == pytest.approx(
+        (base.value, base.low, base.high), rel=1e-12
+    )
     assert lin.value != pytest.approx(base.value, rel=1e-3)
 
 
@@ -335,13 +371,21 @@ def test05_debiased_mse_of_independent_renders_is_consistent_with_zero(mi, scene
     the noise of both renders), which shows the check can fail.
     """
     a, b = _render(mi, scene, 11, 16), _render(mi, scene, 12, 16)
-    d = S.debiased_mse(a.m1, b.m1, var_reference=a.variance_of_mean(), var_test=b.variance_of_mean())
+    d = S.debiased_mse(
+        a.m1, b.m1, var_reference=a.variance_of_mean(), var_test=b.variance_of_mean()
+    )
     assert d.contains(0.0), d
     assert d.params["noise_term"] > 0
     raw = S.confidence_intervals(S.rgb_to_xyz(a.rgb), S.rgb_to_xyz(b.rgb))["mse"]
     assert not raw.contains(0.0)
-    boot = S.debiased_mse(a.m1, b.m1, var_reference=a.variance_of_mean(), var_test=b.variance_of_mean(),
-                          method="bootstrap", n_boot=500)
+    boot = S.debiased_mse(
+        a.m1,
+        b.m1,
+        var_reference=a.variance_of_mean(),
+        var_test=b.variance_of_mean(),
+        method="bootstrap",
+        n_boot=500,
+    )
     assert boot.contains(0.0)
 
 
@@ -352,7 +396,7 @@ def test05_debiased_mse_of_independent_renders_is_consistent_with_zero(mi, scene
 def test06_sidak_and_benjamini_hochberg():
     assert S.sidak_alpha(0.01, 1) == pytest.approx(0.01)
     assert S.sidak_alpha(0.01, 1000) == pytest.approx(1 - 0.99 ** (1 / 1000), rel=1e-12)
-    assert S.sidak_alpha(0.01, 10 ** 6) == pytest.approx(1.00503e-8, rel=1e-4)
+    assert S.sidak_alpha(0.01, 10**6) == pytest.approx(1.00503e-8, rel=1e-4)
     p = np.array([0.01, 0.04, 0.03, 0.20, 0.002])
     rej, thr = S.benjamini_hochberg(p, 0.05)
     # sorted 0.002 0.01 0.03 0.04 0.2 vs k*0.01: largest k with p_(k) <= k alpha / m is 4
@@ -410,16 +454,21 @@ def test06_sidak_hand_values_in_the_z_test():
     test = ref + np.array([0.224, 0.22]).reshape(1, 2, 1)
     z = S.z_test(ref, var, test, alpha=0.05)
     np.testing.assert_allclose(z.statistic.ravel(), [2.24, 2.2], rtol=1e-12)
-    np.testing.assert_allclose(z.p_values.ravel(), [0.0250909228718931, 0.0278068950269972], rtol=1e-9)
+    np.testing.assert_allclose(
+        z.p_values.ravel(), [0.0250909228718931, 0.0278068950269972], rtol=1e-9
+    )
     assert z.threshold == pytest.approx(0.0253205655191037, rel=1e-12)
     assert z.rejected.ravel().tolist() == [True, False] and z.n_rejected == 1 and not z.passed
     assert z.max_abs_statistic == pytest.approx(2.24, rel=1e-12)
     # more z hand values: |z| = 1 -> p = 0.317310507862914, |z| = 3 -> 0.00269979606326019
     ref3 = np.ones((1, 3, 1))
-    z3 = S.z_test(ref3, np.full(ref3.shape, 0.04), ref3 + np.array([0.2, -0.6, 0.0]).reshape(1, 3, 1))
+    z3 = S.z_test(
+        ref3, np.full(ref3.shape, 0.04), ref3 + np.array([0.2, -0.6, 0.0]).reshape(1, 3, 1)
+    )
     np.testing.assert_allclose(z3.statistic.ravel(), [1.0, -3.0, 0.0], rtol=1e-12, atol=1e-15)
-    np.testing.assert_allclose(z3.p_values.ravel(), [0.317310507862914, 0.00269979606326019, 1.0],
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        z3.p_values.ravel(), [0.317310507862914, 0.00269979606326019, 1.0], rtol=1e-9
+    )
     # Sidak at alpha 0.01 over 3 tests: 0.0027 <= 0.00334 rejects |z| = 3
     assert z3.rejected.ravel().tolist() == [False, True, False]
 
@@ -438,9 +487,14 @@ def _false_positive_rate(pairs, scale_var=1.0, alpha=0.05):
     """Pooled fraction of Y-channel pixel Welch tests with p < alpha (no correction)."""
     hits = n = 0
     for a, b in pairs:
-        t = S.welch_test(a.m1[..., 1:2], a.variance_of_mean()[..., 1:2] * scale_var,
-                         b.m1[..., 1:2], b.variance_of_mean()[..., 1:2] * scale_var,
-                         spp_reference=16, spp_test=16)
+        t = S.welch_test(
+            a.m1[..., 1:2],
+            a.variance_of_mean()[..., 1:2] * scale_var,
+            b.m1[..., 1:2],
+            b.variance_of_mean()[..., 1:2] * scale_var,
+            spp_reference=16,
+            spp_test=16,
+        )
         tested = np.isfinite(t.statistic)
         hits += int((t.p_values[tested] < alpha).sum())
         n += int(tested.sum())
@@ -457,7 +511,9 @@ def test07_welch_false_positive_rate_is_alpha(mi, scene):
     variance of the mean that forgot one factor 1 / spp (or used the per-sample
     variance) is rejected by the same bound.
     """
-    pairs = [(_render(mi, scene, 100 + 2 * i, 16), _render(mi, scene, 101 + 2 * i, 16)) for i in range(3)]
+    pairs = [
+        (_render(mi, scene, 100 + 2 * i, 16), _render(mi, scene, 101 + 2 * i, 16)) for i in range(3)
+    ]
     rate, n = _false_positive_rate(pairs)
     assert n > 10000
     assert abs(rate - 0.05) <= _rate_bound(n, 0.05), rate
@@ -466,8 +522,9 @@ def test07_welch_false_positive_rate_is_alpha(mi, scene):
     assert abs(_false_positive_rate(pairs, scale_var=16)[0] - 0.05) > _rate_bound(n, 0.05)
     # with the Sidak correction the family-wise verdict passes (all channels)
     a, b = pairs[0]
-    verdict = S.welch_test(a.m1, a.variance_of_mean(), b.m1, b.variance_of_mean(),
-                           spp_reference=16, spp_test=16)
+    verdict = S.welch_test(
+        a.m1, a.variance_of_mean(), b.m1, b.variance_of_mean(), spp_reference=16, spp_test=16
+    )
     assert verdict.passed, verdict.verdict
     assert verdict.verdict.startswith("PASS") and verdict.n_exact_mismatch == 0
     assert verdict.threshold == pytest.approx(S.sidak_alpha(0.01, verdict.n_tests))
@@ -481,17 +538,39 @@ def test07_welch_detects_a_two_percent_bias(mi, scene):
     more; the unbiased pair passes the same test.
     """
     a, b = _render(mi, scene, 21, 16), _render(mi, scene, 22, 16)
-    same = S.welch_test(a.m1, a.variance_of_mean(), b.m1, b.variance_of_mean(),
-                        spp_reference=16, spp_test=16, block=16)
+    same = S.welch_test(
+        a.m1,
+        a.variance_of_mean(),
+        b.m1,
+        b.variance_of_mean(),
+        spp_reference=16,
+        spp_test=16,
+        block=16,
+    )
     assert same.passed, same.verdict
     assert same.unit == "block" and same.statistic.shape == (4, 4, 3) and same.n_tests == 48
     k = 1.02
-    biased = S.welch_test(a.m1, a.variance_of_mean(), b.m1 * k, b.variance_of_mean() * k * k,
-                          spp_reference=16, spp_test=16, block=16)
+    biased = S.welch_test(
+        a.m1,
+        a.variance_of_mean(),
+        b.m1 * k,
+        b.variance_of_mean() * k * k,
+        spp_reference=16,
+        spp_test=16,
+        block=16,
+    )
     assert not biased.passed and biased.verdict.startswith("FAIL")
     assert biased.n_rejected > 0 and biased.max_abs_statistic > 4
-    bh = S.welch_test(a.m1, a.variance_of_mean(), b.m1 * k, b.variance_of_mean() * k * k,
-                      spp_reference=16, spp_test=16, block=16, correction="bh")
+    bh = S.welch_test(
+        a.m1,
+        a.variance_of_mean(),
+        b.m1 * k,
+        b.variance_of_mean() * k * k,
+        spp_reference=16,
+        spp_test=16,
+        block=16,
+        correction="bh",
+    )
     assert not bh.passed and bh.correction == "bh"
 
 
@@ -513,15 +592,17 @@ def test07_welch_per_pixel_matches_scipy_ttest_ind_from_stats():
     nt = 12.0
     w = S.welch_test(ref, vr, test, vt, spp_reference=nr, spp_test=nt, alpha=0.05)
     nr3 = np.broadcast_to(nr[..., None], shape)
-    want = ttest_ind_from_stats(test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3,
-                                equal_var=False)
+    want = ttest_ind_from_stats(
+        test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3, equal_var=False
+    )
     np.testing.assert_allclose(w.statistic, want.statistic, rtol=1e-10)
     np.testing.assert_allclose(w.p_values, want.pvalue, rtol=1e-10, atol=1e-300)
-    df = (vr + vt) ** 2 / (vr ** 2 / (nr3 - 1) + vt ** 2 / (nt - 1))
+    df = (vr + vt) ** 2 / (vr**2 / (nr3 - 1) + vt**2 / (nt - 1))
     np.testing.assert_allclose(w.df, df, rtol=1e-10)
     assert w.n_tests == ref.size
-    pooled = ttest_ind_from_stats(test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3,
-                                  equal_var=True)
+    pooled = ttest_ind_from_stats(
+        test, np.sqrt(vt * nt), nt, ref, np.sqrt(vr * nr3), nr3, equal_var=True
+    )
     assert not np.allclose(w.p_values, pooled.pvalue, rtol=1e-3)
 
 
@@ -617,7 +698,9 @@ def test10_bad_input_messages(name):
     for bad_value, what in ((np.nan, r"1 NaN"), (np.inf, r"1 \+/-Inf")):
         bad = good.copy()
         bad[1, 2, 0] = bad_value
-        with pytest.raises(ValueError, match=rf"test has non-finite values in 1 pixel\(s\) \(.*{what}"):
+        with pytest.raises(
+            ValueError, match=rf"test has non-finite values in 1 pixel\(s\) \(.*{what}"
+        ):
             f(good, bad)
     neg = good.copy()
     neg[3, 3, 1] = -1.0

@@ -25,17 +25,27 @@ PLANE = SCENES / "lambert_plane.toml"
 
 def test01_step_keys_are_the_registrys():
     assert sweep.STEP_KEYS == tuple(s.key for s in STEPS)
-    assert sweep.STEP_KEYS == ("model", "area", "indirect", "transparency", "material", "spectra",
-                               "ambient")
+    assert sweep.STEP_KEYS == (
+        "model",
+        "area",
+        "indirect",
+        "transparency",
+        "material",
+        "spectra",
+        "ambient",
+    )
 
 
-@pytest.mark.parametrize("text, values", [
-    ("camera.fov=30:40:3", (30.0, 35.0, 40.0)),
-    ("materials.m.shininess=5,50,500", (5.0, 50.0, 500.0)),
-    ("lights[0].shape.size = 0.2 : 2.0 : 2", (0.2, 2.0)),
-    ("x=1e-3,-2", (1e-3, -2.0)),
-    (f"x=0:1:{MAX_POINTS}", None),
-])
+@pytest.mark.parametrize(
+    "text, values",
+    [
+        ("camera.fov=30:40:3", (30.0, 35.0, 40.0)),
+        ("materials.m.shininess=5,50,500", (5.0, 50.0, 500.0)),
+        ("lights[0].shape.size = 0.2 : 2.0 : 2", (0.2, 2.0)),
+        ("x=1e-3,-2", (1e-3, -2.0)),
+        (f"x=0:1:{MAX_POINTS}", None),
+    ],
+)
 def test02_valid(text, values):
     spec = parse_sweep(text)
     if values is not None:
@@ -49,31 +59,43 @@ def test03_log_spacing():
     assert parse_sweep("x=1,10", log=True).values == (1.0, 10.0)
 
 
-@pytest.mark.parametrize("text, message", [
-    # class 8: every number finite
-    ("x=nan:1:2", "--set: START: found 'nan', expected a finite number"),
-    ("x=0:inf:2", "--set: STOP: found 'inf', expected a finite number"),
-    ("x=-inf:1:2", "--set: START: found '-inf', expected a finite number"),
-    ("x=1,nan,3", "--set: value 2: found 'nan', expected a finite number"),
-    ("x=inf", "--set: value 1: found 'inf', expected a finite number"),
-    ("x=a:1:2", "--set: START: found 'a', expected a number"),
-    ("x=1,b", "--set: value 2: found 'b', expected a number"),
-    # COUNT bounded
-    ("x=0:0.5:1000000000", f"--set: COUNT: found 1000000000, expected an integer from 2 to {MAX_POINTS}"),
-    (f"x=0:1:{MAX_POINTS + 1}", f"--set: COUNT: found {MAX_POINTS + 1}, expected an integer from 2"),
-    ("x=0:1:1", "--set: COUNT: found 1, expected an integer from 2"),
-    ("x=0:1:-5", "--set: COUNT: found -5, expected an integer from 2"),
-    ("x=0:1:2.5", "--set: COUNT: found '2.5', expected an integer from 2"),
-    ("x=0:1:1e9", "--set: COUNT: found '1e9', expected an integer from 2"),
-    ("x=" + ",".join(["1"] * (MAX_POINTS + 1)), f"--set: found {MAX_POINTS + 1} values, expected at most"),
-    # the forms
-    ("x", "--set: found 'x', expected FIELD=START:STOP:COUNT or FIELD=V1,V2,..."),
-    ("x=1:2", "expected START:STOP:COUNT (numbers, COUNT >= 2)"),
-    ("x=1:2:3:4", "expected START:STOP:COUNT"),
-    ("x=", "expected START:STOP:COUNT"),
-    ("x=1,,2", "expected START:STOP:COUNT"),
-    ("1x=1:2:3", "is not a field path"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        # class 8: every number finite
+        ("x=nan:1:2", "--set: START: found 'nan', expected a finite number"),
+        ("x=0:inf:2", "--set: STOP: found 'inf', expected a finite number"),
+        ("x=-inf:1:2", "--set: START: found '-inf', expected a finite number"),
+        ("x=1,nan,3", "--set: value 2: found 'nan', expected a finite number"),
+        ("x=inf", "--set: value 1: found 'inf', expected a finite number"),
+        ("x=a:1:2", "--set: START: found 'a', expected a number"),
+        ("x=1,b", "--set: value 2: found 'b', expected a number"),
+        # COUNT bounded
+        (
+            "x=0:0.5:1000000000",
+            f"--set: COUNT: found 1000000000, expected an integer from 2 to {MAX_POINTS}",
+        ),
+        (
+            f"x=0:1:{MAX_POINTS + 1}",
+            f"--set: COUNT: found {MAX_POINTS + 1}, expected an integer from 2",
+        ),
+        ("x=0:1:1", "--set: COUNT: found 1, expected an integer from 2"),
+        ("x=0:1:-5", "--set: COUNT: found -5, expected an integer from 2"),
+        ("x=0:1:2.5", "--set: COUNT: found '2.5', expected an integer from 2"),
+        ("x=0:1:1e9", "--set: COUNT: found '1e9', expected an integer from 2"),
+        (
+            "x=" + ",".join(["1"] * (MAX_POINTS + 1)),
+            f"--set: found {MAX_POINTS + 1} values, expected at most",
+        ),
+        # the forms
+        ("x", "--set: found 'x', expected FIELD=START:STOP:COUNT or FIELD=V1,V2,..."),
+        ("x=1:2", "expected START:STOP:COUNT (numbers, COUNT >= 2)"),
+        ("x=1:2:3:4", "expected START:STOP:COUNT"),
+        ("x=", "expected START:STOP:COUNT"),
+        ("x=1,,2", "expected START:STOP:COUNT"),
+        ("1x=1:2:3", "is not a field path"),
+    ],
+)
 def test04_refused_with_one_line_naming_set(text, message):
     with pytest.raises(ValueError) as err:
         parse_sweep(text)
@@ -81,11 +103,20 @@ def test04_refused_with_one_line_naming_set(text, message):
     assert "\n" not in str(err.value)
 
 
-@pytest.mark.parametrize("text, message", [
-    ("x=0:1:3", "--set: --log needs START and STOP > 0 (geometric spacing), found START 0 and STOP 1"),
-    ("x=1:-1:3", "--set: --log needs START and STOP > 0 (geometric spacing), found START 1 and STOP -1"),
-    ("x=0,1", "--set: --log needs every value > 0 (a logarithmic axis), found 0"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (
+            "x=0:1:3",
+            "--set: --log needs START and STOP > 0 (geometric spacing), found START 0 and STOP 1",
+        ),
+        (
+            "x=1:-1:3",
+            "--set: --log needs START and STOP > 0 (geometric spacing), found START 1 and STOP -1",
+        ),
+        ("x=0,1", "--set: --log needs every value > 0 (a logarithmic axis), found 0"),
+    ],
+)
 def test05_log_message_is_the_specific_one(text, message):
     """Class 9: ``--log`` with START <= 0 says so, not the generic range message."""
     with pytest.raises(ValueError) as err:
@@ -117,14 +148,24 @@ def test07_sweep_values_direct():
         sweep_values(0, 1, 2, log=True)
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["sweep", PLANE, "--set", "x=nan:1:2"], "error: --set: START: found 'nan', expected a finite number\n"),
-    (["sweep", PLANE, "--set", "camera.fov=0:40:3", "--log"],
-     "error: --set: --log needs START and STOP > 0 (geometric spacing), found START 0 and STOP 40\n"),
-    (["sweep", PLANE, "--set", "camera.fov=30:40:1000000000"],
-     f"error: --set: COUNT: found 1000000000, expected an integer from 2 to {MAX_POINTS} "
-     "(each value is a full comparison)\n"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["sweep", PLANE, "--set", "x=nan:1:2"],
+            "error: --set: START: found 'nan', expected a finite number\n",
+        ),
+        (
+            ["sweep", PLANE, "--set", "camera.fov=0:40:3", "--log"],
+            "error: --set: --log needs START and STOP > 0 (geometric spacing), found START 0 and STOP 40\n",
+        ),
+        (
+            ["sweep", PLANE, "--set", "camera.fov=30:40:1000000000"],
+            f"error: --set: COUNT: found 1000000000, expected an integer from 2 to {MAX_POINTS} "
+            "(each value is a full comparison)\n",
+        ),
+    ],
+)
 def test08_cli_exit_2_one_line(argv, message, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert cli.main([str(a) for a in argv]) == 2
@@ -136,6 +177,7 @@ def test08_cli_exit_2_one_line(argv, message, capsys, tmp_path, monkeypatch):
 # ----------------------------------------------------------------------------
 # The memory estimate of a sweep
 # ----------------------------------------------------------------------------
+
 
 def test09_estimate_reads_the_smallest_and_largest_values_only(monkeypatch):
     from compare.analysis import budget
@@ -151,10 +193,16 @@ def test09_estimate_reads_the_smallest_and_largest_values_only(monkeypatch):
     spec = parse_sweep("camera.width=8:4096:1000")
     e = sweep_estimate(PLANE, spec)
     assert sorted(seen) == [8, 4096]
-    assert e.subject.startswith("1000 values of camera.width, at most at camera.width = 4096: "
-                                "4096 x 96 at 64 spp")
-    assert e.total == real(sweep.point_scene(sweep.read_sweep_document(PLANE), PLANE, "camera.width", 4096),
-                           "preview").total
+    assert e.subject.startswith(
+        "1000 values of camera.width, at most at camera.width = 4096: 4096 x 96 at 64 spp"
+    )
+    assert (
+        e.total
+        == real(
+            sweep.point_scene(sweep.read_sweep_document(PLANE), PLANE, "camera.width", 4096),
+            "preview",
+        ).total
+    )
 
 
 def test10_estimate_names_a_value_the_scene_refuses():
@@ -177,8 +225,12 @@ SOFT = SCENES / "soft_shadows.toml"
 SIZE, SHINE = "lights[0].shape.size", "materials.ball.shininess"
 #: 40 is the scene file's own shininess: the rows at 40 are the one-field sweep's.
 GRID_SPECS = (parse_sweep(f"{SIZE}=0.4,1.6"), parse_sweep(f"{SHINE}=40,500", log=True))
-GRID = [((SIZE, 0.4), (SHINE, 40.0)), ((SIZE, 0.4), (SHINE, 500.0)),
-        ((SIZE, 1.6), (SHINE, 40.0)), ((SIZE, 1.6), (SHINE, 500.0))]
+GRID = [
+    ((SIZE, 0.4), (SHINE, 40.0)),
+    ((SIZE, 0.4), (SHINE, 500.0)),
+    ((SIZE, 1.6), (SHINE, 40.0)),
+    ((SIZE, 1.6), (SHINE, 500.0)),
+]
 
 
 @pytest.fixture(scope="module")
@@ -226,13 +278,14 @@ def test14_rows_are_run_task_of_the_points_pickled_task(grid):
     document = sweep.read_sweep_document(SOFT)
     for assignments, row in zip(GRID[:2], result.rows[:2]):
         scene = sweep.point_scene_at(document, SOFT, assignments)
-        task = pickle.loads(pickle.dumps(scene_task(scene, "tiny", assignments=assignments,
-                                                    keep="row")))
+        task = pickle.loads(
+            pickle.dumps(scene_task(scene, "tiny", assignments=assignments, keep="row"))
+        )
         direct = run_task(task=task).value
         assert direct == row
         assert pickle.loads(pickle.dumps(direct)) == direct
         assert all(type(v) in (str, int, float, type(None)) for v in direct.values())
-    assert document.data == sweep.read_sweep_document(SOFT).data          # not changed
+    assert document.data == sweep.read_sweep_document(SOFT).data  # not changed
 
 
 def test15_grid_matches_the_one_field_sweep_at_the_files_value(grid):
@@ -258,15 +311,17 @@ def test16_csv_has_every_point(grid, tmp_path):
     for line, row in zip(data, result.rows):
         assert [float(x) for x in line[:2]] == [row[SIZE], row[SHINE]]
         i = head.index("total_rmse")
-        assert float(line[i]) == row["total_rmse"]                  # written exactly
-    assert [p.name for p in tmp_path.iterdir()] == ["grid.csv"]    # no temporary left
+        assert float(line[i]) == row["total_rmse"]  # written exactly
+    assert [p.name for p in tmp_path.iterdir()] == ["grid.csv"]  # no temporary left
 
 
 def test17_one_field_csv(tmp_path):
     from compare.analysis.sweep import SweepResult
 
-    rows = ({"value": 1.0, "camera.fov": 1.0, "total_rmse": 0.5, "flip": None, "largest_step": "x"},
-            {"value": 2.0, "camera.fov": 2.0, "total_rmse": 0.25, "flip": 0.1, "largest_step": "y"})
+    rows = (
+        {"value": 1.0, "camera.fov": 1.0, "total_rmse": 0.5, "flip": None, "largest_step": "x"},
+        {"value": 2.0, "camera.fov": 2.0, "total_rmse": 0.25, "flip": 0.1, "largest_step": "y"},
+    )
     out = SweepResult("s", "camera.fov", rows).to_csv(tmp_path / "line.csv")
     assert out.read_text() == "camera.fov,total_rmse,flip\n1.0,0.5,\n2.0,0.25,0.1\n"
 
@@ -298,9 +353,14 @@ def test19_text_table_of_a_grid(grid):
     assert SIZE in lines[1] and SHINE in lines[1] and "total" in lines[1]
     body = [l for l in lines[3:] if l.strip()]
     assert len(body) == 4 and body[1].split()[:2] == ["0.4", "500"]
-    one = sweep.SweepResult("s", SIZE, tuple({"value": v, SIZE: v, "total_rmse": 0.1,
-                                              **{f"{k}_rmse": 0.0 for k in sweep.STEP_KEYS}}
-                                             for v in (1.0, 2.0)))
+    one = sweep.SweepResult(
+        "s",
+        SIZE,
+        tuple(
+            {"value": v, SIZE: v, "total_rmse": 0.1, **{f"{k}_rmse": 0.0 for k in sweep.STEP_KEYS}}
+            for v in (1.0, 2.0)
+        ),
+    )
     assert format_sweep_grid(one) == format_sweep(one)
 
 
@@ -330,9 +390,9 @@ def test20_executor_gets_the_grids_tasks_in_order(grid):
     assert fn is run_task
     assert [t.assignments for t in tasks] == GRID and {t.keep for t in tasks} == {"row"}
     assert {t.quality.name for t in tasks} == {"tiny"}
-    assert [t.scene.camera.width for t in tasks] == [32] * 4          # scaled on the client
+    assert [t.scene.camera.width for t in tasks] == [32] * 4  # scaled on the client
     assert labels == [f"soft_shadows: {SIZE} = {a[0][1]:g}, {SHINE} = {a[1][1]:g}" for a in GRID]
-    assert [r["echo"] for r in out.rows] == GRID                 # the input order kept
+    assert [r["echo"] for r in out.rows] == GRID  # the input order kept
 
 
 def test20b_failures_are_raised_once_every_point_finished(grid):
@@ -342,36 +402,48 @@ def test20b_failures_are_raised_once_every_point_finished(grid):
 
     result, cache = grid
     lines = []
-    served = run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache,
-                       executor=SerialExecutor(), log=lines.append)
+    served = run_sweep(
+        SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=SerialExecutor(), log=lines.append
+    )
     assert served.rows == result.rows and lines
 
     class OneFails(SerialExecutor):
         def map(self, fn, items, labels, *, log=None, on_result=None, order=None, prepare=None):
-            return [Outcome(label, error=ValueError("boom")) if i == 2 else Outcome(label, {})
-                    for i, label in enumerate(labels)]
+            return [
+                Outcome(label, error=ValueError("boom")) if i == 2 else Outcome(label, {})
+                for i, label in enumerate(labels)
+            ]
 
     label = f"soft_shadows: {SIZE} = 1.6, {SHINE} = 40"
     with pytest.raises(TaskFailed, match=re.escape(f"{label}: ValueError: boom")):
         run_sweep(SOFT, GRID_SPECS, quality="tiny", cache=cache, executor=OneFails())
 
 
-@pytest.mark.parametrize("specs, message", [
-    (GRID_SPECS + (parse_sweep("camera.fov=30,40"),),
-     f"--set: found 3 fields ({SIZE}, {SHINE}, camera.fov), expected 1 or 2"),
-    ((), "--set: found 0 fields, expected 1 or 2"),
-    ((GRID_SPECS[0], GRID_SPECS[0]), f"--set: found {SIZE} twice"),
-    ((parse_sweep("camera.fov=1:2:100"), parse_sweep("camera.width=8:64:11")),
-     "--set: found a grid of 100 x 11 = 1100 points, expected at most 1000"),
-])
+@pytest.mark.parametrize(
+    "specs, message",
+    [
+        (
+            GRID_SPECS + (parse_sweep("camera.fov=30,40"),),
+            f"--set: found 3 fields ({SIZE}, {SHINE}, camera.fov), expected 1 or 2",
+        ),
+        ((), "--set: found 0 fields, expected 1 or 2"),
+        ((GRID_SPECS[0], GRID_SPECS[0]), f"--set: found {SIZE} twice"),
+        (
+            (parse_sweep("camera.fov=1:2:100"), parse_sweep("camera.width=8:64:11")),
+            "--set: found a grid of 100 x 11 = 1100 points, expected at most 1000",
+        ),
+    ],
+)
 def test21_specs_refused(specs, message, monkeypatch):
     def must_not_run(*a, **k):
         raise AssertionError("a point was compared")
 
     monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", must_not_run)
-    for call in (lambda: run_sweep(SOFT, specs, quality="tiny"),
-                 lambda: sweep_estimate(SOFT, specs),
-                 lambda: sweep.sweep_grid(specs)):
+    for call in (
+        lambda: run_sweep(SOFT, specs, quality="tiny"),
+        lambda: sweep_estimate(SOFT, specs),
+        lambda: sweep.sweep_grid(specs),
+    ):
         with pytest.raises(ValueError) as err:
             call()
         assert str(err.value).startswith(message) and "\n" not in str(err.value)
@@ -383,8 +455,11 @@ def test22_a_refused_point_names_fields_and_values_before_any_rendering(monkeypa
 
     monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", must_not_run)
     specs = (GRID_SPECS[0], parse_sweep(f"{SHINE}=40,-1"))
-    with pytest.raises(SceneError, match=r"with lights\[0\]\.shape\.size = 0\.4, "
-                                         r"materials\.ball\.shininess = -1: "):
+    with pytest.raises(
+        SceneError,
+        match=r"with lights\[0\]\.shape\.size = 0\.4, "
+        r"materials\.ball\.shininess = -1: ",
+    ):
         run_sweep(SOFT, specs, quality="tiny")
     with pytest.raises(SceneError, match=r"materials\.ball\.nothing: no such field"):
         run_sweep(SOFT, (GRID_SPECS[0], parse_sweep("materials.ball.nothing=1,2")))
@@ -406,8 +481,11 @@ def test23_estimate_of_a_grid_reads_its_corners(monkeypatch):
     specs = (parse_sweep("camera.width=8,2048,4096"), parse_sweep("render.spp=2:256:3"))
     e = sweep_estimate(PLANE, specs)
     assert sorted(seen) == [(8, 2), (8, 256), (4096, 2), (4096, 256)]
-    assert e.subject.startswith("9 points (3 x 3) of camera.width and render.spp, at most at "
-                                "camera.width = 4096, render.spp = 256: 4096 x 96 at 256 spp")
-    worst = sweep.point_scene_at(sweep.read_sweep_document(PLANE), PLANE,
-                                 (("camera.width", 4096), ("render.spp", 256)))
+    assert e.subject.startswith(
+        "9 points (3 x 3) of camera.width and render.spp, at most at "
+        "camera.width = 4096, render.spp = 256: 4096 x 96 at 256 spp"
+    )
+    worst = sweep.point_scene_at(
+        sweep.read_sweep_document(PLANE), PLANE, (("camera.width", 4096), ("render.spp", 256))
+    )
     assert e.total == real(worst, "preview").total

@@ -9,8 +9,13 @@ import pytest
 
 from compare.render.phong import PhongOptions
 from compare.scene import load_scene
-from compare.analysis.validation import (FAULTS, INDEPENDENT_MAX_REJECTED, MODES, validate_scene,
-                                         validation_setup)
+from compare.analysis.validation import (
+    FAULTS,
+    INDEPENDENT_MAX_REJECTED,
+    MODES,
+    validate_scene,
+    validation_setup,
+)
 
 from tests.conftest import ROOT, SCENES
 from tests.helpers import write_evidence
@@ -19,8 +24,12 @@ DIFFUSE = ["lambert_plane.toml", "lambert_sphere.toml", "validation/sphere_light
 SPECULAR = "validation/specular_spheres.toml"
 #: Every light type the renderer shades, each with the normalized model
 #: (the faults once missed directional lights and emitter lobes).
-LIGHT_TYPES = ["validation/disk_light.toml", "validation/directional_glossy.toml",
-               "validation/spot_light.toml", "validation/alpha_sphere.toml"]
+LIGHT_TYPES = [
+    "validation/disk_light.toml",
+    "validation/directional_glossy.toml",
+    "validation/spot_light.toml",
+    "validation/alpha_sphere.toml",
+]
 
 
 def _small(name, spp=16):
@@ -92,24 +101,39 @@ def test04_a_fault_is_another_model_not_a_patched_module():
 def test05_classic_specular_is_not_the_normalized_brdf():
     """The lecture's specular term is not the BRDF of the plugin: validating
     the specular scene with the classic model must fail."""
-    result = validate_scene(_small(SPECULAR), phong_options=PhongOptions("phong", "hard", "center", "off"))
+    result = validate_scene(
+        _small(SPECULAR), phong_options=PhongOptions("phong", "hard", "center", "off")
+    )
     assert not result.passed
 
 
 def test06_wrong_shadow_mode_rejected():
     """No shadows where the reference has them: rejected (the sphere shadows the plane)."""
-    result = validate_scene(_small(SPECULAR), phong_options=PhongOptions("normalized", "none", "center", "off"))
+    result = validate_scene(
+        _small(SPECULAR), phong_options=PhongOptions("normalized", "none", "center", "off")
+    )
     assert not result.passed
 
 
 @pytest.mark.slow
 def test07_cli_validate_exit_codes():
-    cmd = [sys.executable, "-m", "compare", "validate", "--quiet", "--spp", "8",
-           str(SCENES / "lambert_plane.toml"), str(SCENES / SPECULAR)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "compare",
+        "validate",
+        "--quiet",
+        "--spp",
+        "8",
+        str(SCENES / "lambert_plane.toml"),
+        str(SCENES / SPECULAR),
+    ]
     ok = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert "max |z|" in ok.stdout and "pass" in ok.stdout
-    bad = subprocess.run(cmd + ["--inject-fault", "no-pi"], capture_output=True, text=True, cwd=ROOT)
+    bad = subprocess.run(
+        cmd + ["--inject-fault", "no-pi"], capture_output=True, text=True, cwd=ROOT
+    )
     assert bad.returncode == 1 and "FAIL" in bad.stdout
 
 
@@ -117,24 +141,44 @@ def test08_nothing_tested_is_not_a_pass():
     """A scene whose every pixel sees the emitter (or nothing) has 0 tests: FAIL, not PASS."""
     from compare.scene import parse_scene
 
-    scene = parse_scene({
-        "description": "the camera looks straight into a big area light",
-        "camera": {"origin": [0, 0, 0], "target": [0, 0, -1], "fov": 10, "width": 8, "height": 8},
-        "materials": {"grey": {"kd": 0.5}},
-        "shapes": [],
-        "lights": [{"type": "area", "radiance": 1.0, "shape": {
-            "type": "rectangle", "size": 10.0, "transform": [{"translate": [0, 0, -1]}]}}],
-    })
+    scene = parse_scene(
+        {
+            "description": "the camera looks straight into a big area light",
+            "camera": {
+                "origin": [0, 0, 0],
+                "target": [0, 0, -1],
+                "fov": 10,
+                "width": 8,
+                "height": 8,
+            },
+            "materials": {"grey": {"kd": 0.5}},
+            "shapes": [],
+            "lights": [
+                {
+                    "type": "area",
+                    "radiance": 1.0,
+                    "shape": {
+                        "type": "rectangle",
+                        "size": 10.0,
+                        "transform": [{"translate": [0, 0, -1]}],
+                    },
+                }
+            ],
+        }
+    )
     result = validate_scene(scene, spp=4)
     assert result.tests == {} and not result.passed
     assert [row["verdict"] for row in result.rows()] == ["FAIL (nothing tested)"]
     assert "no pixel to test" in result.verdict
 
 
-@pytest.mark.parametrize("extra, field", [
-    ({"attenuation": [1.0, 0.0, 0.5]}, "lights[0].attenuation"),
-    ({"falloff": "opengl", "spot_exponent": 4.0}, "lights[0].falloff"),
-])
+@pytest.mark.parametrize(
+    "extra, field",
+    [
+        ({"attenuation": [1.0, 0.0, 0.5]}, "lights[0].attenuation"),
+        ({"falloff": "opengl", "spot_exponent": 4.0}, "lights[0].falloff"),
+    ],
+)
 def test_phong_only_lights_are_refused(tmp_path, extra, field):
     """Distance attenuation and the opengl falloff are not Mitsuba's: validate
     refuses them with exit 2, before any render, naming the field."""
@@ -162,15 +206,26 @@ def test_phong_only_lights_are_refused(tmp_path, extra, field):
         text += "attenuation = [1.0, 0.0, 0.5]\n"
     path = tmp_path / "refused.toml"
     path.write_text(text)
-    res = subprocess.run([sys.executable, "-m", "compare", "validate", str(path)],
-                         capture_output=True, text=True, cwd=ROOT)
+    res = subprocess.run(
+        [sys.executable, "-m", "compare", "validate", str(path)],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+    )
     assert res.returncode == 2, res.stderr
     assert f"{path}: {field}:" in res.stderr and "Traceback" not in res.stderr
     assert "R0:" not in res.stderr and "spp" not in res.stdout
 
 
-@pytest.mark.parametrize("wrong", [{"transparent_shadows": "blocked"}, {"transparency": "opaque"},
-                                   {"transparency": "refract"}, {"depth": 1}])
+@pytest.mark.parametrize(
+    "wrong",
+    [
+        {"transparent_shadows": "blocked"},
+        {"transparency": "opaque"},
+        {"transparency": "refract"},
+        {"depth": 1},
+    ],
+)
 def test12_other_transparency_models_are_rejected_on_the_alpha_scene(wrong):
     """R0 traces the alpha model with scaled shadows (mask, opacity 1 - kt):
     the default Phong options pass (test01); blocking the shadows, ignoring

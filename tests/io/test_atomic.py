@@ -35,7 +35,7 @@ def test02_a_failing_step_leaves_the_old_pair(tmp_path, monkeypatch, fail):
     image = np.full((3, 4, 3), 0.75)
 
     def boom(*args):
-        args[-1].write_bytes(b"half")           # a partial file at the temporary path
+        args[-1].write_bytes(b"half")  # a partial file at the temporary path
         raise KeyboardInterrupt if fail == "ctrl-c" else OSError(28, "No space left on device")
 
     if fail in ("png-write", "ctrl-c"):
@@ -43,7 +43,7 @@ def test02_a_failing_step_leaves_the_old_pair(tmp_path, monkeypatch, fail):
     elif fail == "exr-write":
         monkeypatch.setattr(exr, "_save_exr", boom)
     else:
-        image[1, 1, 1] = np.nan                 # a PNG has no NaN: refused before writing
+        image[1, 1, 1] = np.nan  # a PNG has no NaN: refused before writing
     with pytest.raises(KeyboardInterrupt if fail == "ctrl-c" else ImageIOError) as info:
         write_exr_and_png(tmp_path / "r.exr", image, metadata={"v": 0.75})
     if fail != "ctrl-c":
@@ -69,8 +69,8 @@ def test03_a_failed_second_rename_puts_the_first_back(tmp_path, monkeypatch):
     with pytest.raises(ImageIOError, match="Input/output error"):
         _pair(tmp_path, 0.75)
     monkeypatch.undo()
-    assert any(str(c).endswith("r.exr") for c in calls)   # the EXR had been replaced ...
-    assert _snapshot(tmp_path) == old                     # ... and was put back
+    assert any(str(c).endswith("r.exr") for c in calls)  # the EXR had been replaced ...
+    assert _snapshot(tmp_path) == old  # ... and was put back
     assert leftovers(tmp_path) == []
 
 

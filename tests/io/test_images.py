@@ -41,7 +41,11 @@ def awkward_float32(rng, shape) -> np.ndarray:
 
 
 def same_bits(a: np.ndarray, b: np.ndarray) -> bool:
-    return a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a.view(np.uint32), b.view(np.uint32))
+    return (
+        a.dtype == b.dtype
+        and a.shape == b.shape
+        and np.array_equal(a.view(np.uint32), b.view(np.uint32))
+    )
 
 
 def leftovers(directory) -> list:
@@ -82,14 +86,22 @@ def test03_metadata_round_trip(tmp_path):
         "inf": math.inf,
         "flag": True,
         "nothing": None,
-        "settings": {"integrator": {"type": "path", "max_depth": 8}, "resolution": [512, 384], "rr": 0.95},
+        "settings": {
+            "integrator": {"type": "path", "max_depth": 8},
+            "resolution": [512, 384],
+            "rr": 0.95,
+        },
         "versions": {"mitsuba": "3.9.1", "drjit": "1.5.0"},
         "numpy_int": np.int64(7),
     }
     back = read_exr(write_exr(tmp_path / "m.exr", np.zeros((2, 3, 3)), metadata=metadata)).metadata
     assert back == metadata
-    assert type(back["spp"]) is int and type(back["exposure"]) is float and type(back["flag"]) is bool
-    nan = read_exr(write_exr(tmp_path / "n.exr", np.zeros((2, 3, 3)), metadata={"x": math.nan})).metadata
+    assert (
+        type(back["spp"]) is int and type(back["exposure"]) is float and type(back["flag"]) is bool
+    )
+    nan = read_exr(
+        write_exr(tmp_path / "n.exr", np.zeros((2, 3, 3)), metadata={"x": math.nan})
+    ).metadata
     assert math.isnan(nan["x"])
 
 
@@ -127,7 +139,9 @@ def test05_layers_round_trip(tmp_path):
         "shape_id": (),
         "named": ("u", "v"),
     }
-    assert "moment.m1.X" in back.channels and "depth" in back.channels and "many.10" in back.channels
+    assert (
+        "moment.m1.X" in back.channels and "depth" in back.channels and "many.10" in back.channels
+    )
     for name, spec in layers.items():
         written = np.asarray(spec[0] if isinstance(spec, tuple) else spec)
         expected = written.astype(np.float32) if written.dtype == np.float64 else written
@@ -143,16 +157,26 @@ def test06_mitsuba_moment_convention(tmp_path):
     rng = np.random.default_rng(6)
     m1 = rng.random((H, W, 3)).astype(np.float32)
     m2 = (m1**2 + rng.random((H, W, 3))).astype(np.float32)
-    back = read_exr(write_exr(tmp_path / "mom.exr", m1, layers=imageio.moment_layers(m1, m2), metadata={"spp": 64}))
-    assert {"nested.X", "nested.Y", "nested.Z", "m2_nested.X", "m2_nested.Y", "m2_nested.Z"} <= set(back.channels)
+    back = read_exr(
+        write_exr(
+            tmp_path / "mom.exr", m1, layers=imageio.moment_layers(m1, m2), metadata={"spp": 64}
+        )
+    )
+    assert {"nested.X", "nested.Y", "nested.Z", "m2_nested.X", "m2_nested.Y", "m2_nested.Z"} <= set(
+        back.channels
+    )
     assert same_bits(back.layers[imageio.MOMENT_M1_LAYER], m1)
     assert same_bits(back.layers[imageio.MOMENT_M2_LAYER], m2)
     # A file as Mitsuba writes it (no lc_ attributes): layers found by name.
     channels = {c: np.ascontiguousarray(m1[:, :, i]) for i, c in enumerate("RGB")}
     channels.update({f"nested.{c}": np.ascontiguousarray(m1[:, :, i]) for i, c in enumerate("XYZ")})
-    channels.update({f"m2_nested.{c}": np.ascontiguousarray(m2[:, :, i]) for i, c in enumerate("XYZ")})
+    channels.update(
+        {f"m2_nested.{c}": np.ascontiguousarray(m2[:, :, i]) for i, c in enumerate("XYZ")}
+    )
     channels["A"] = np.ones((H, W), np.float32)
-    OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION}, channels).write(str(tmp_path / "mitsuba.exr"))
+    OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION}, channels).write(
+        str(tmp_path / "mitsuba.exr")
+    )
     foreign = read_exr(tmp_path / "mitsuba.exr")
     assert foreign.layer_channels == {"A": (), "m2_nested": imageio.XYZ, "nested": imageio.XYZ}
     assert same_bits(foreign.layers["nested"], m1) and same_bits(foreign.layers["m2_nested"], m2)
@@ -173,7 +197,18 @@ def test06_mitsuba_moment_convention(tmp_path):
         (np.zeros((4, 5, 3)), {"a": np.zeros((4, 5, 3)), "a.R": np.zeros((4, 5))}),
         (np.zeros((4, 5, 3)), {"a..b": np.zeros((4, 5))}),
     ],
-    ids=["2d", "4ch", "empty", "complex", "layer-size", "name-count", "name-repeat", "clash-rgb", "clash-layer", "bad-name"],
+    ids=[
+        "2d",
+        "4ch",
+        "empty",
+        "complex",
+        "layer-size",
+        "name-count",
+        "name-repeat",
+        "clash-rgb",
+        "clash-layer",
+        "bad-name",
+    ],
 )
 def test07_wrong_shapes_and_names_raise(tmp_path, image, layers):
     with pytest.raises(ImageIOError, match="w.exr"):
@@ -186,7 +221,11 @@ def test07_wrong_shapes_and_names_raise(tmp_path, image, layers):
 
 def test08_truncated_exr_raises_with_path(tmp_path):
     rng = np.random.default_rng(8)
-    good = write_exr(tmp_path / "good.exr", rng.standard_normal((64, 48, 3)), layers={"n": rng.random((64, 48, 3))})
+    good = write_exr(
+        tmp_path / "good.exr",
+        rng.standard_normal((64, 48, 3)),
+        layers={"n": rng.random((64, 48, 3))},
+    )
     data = good.read_bytes()
     for cut in [8, 100, len(data) // 2, len(data) - 10, len(data) - 1]:
         bad = tmp_path / f"cut{cut}.exr"
@@ -306,7 +345,9 @@ def half_then(exc):
     return writer
 
 
-@pytest.mark.parametrize("exc", [KeyboardInterrupt(), RuntimeError("disk on fire")], ids=["ctrl-c", "error"])
+@pytest.mark.parametrize(
+    "exc", [KeyboardInterrupt(), RuntimeError("disk on fire")], ids=["ctrl-c", "error"]
+)
 def test14_interrupted_exr_and_png_writes_leave_nothing(tmp_path, monkeypatch, exc):
     old = write_exr(tmp_path / "old.exr", np.full((2, 2, 3), 7.0))
     old_bytes = old.read_bytes()
@@ -317,7 +358,12 @@ def test14_interrupted_exr_and_png_writes_leave_nothing(tmp_path, monkeypatch, e
     # Ctrl-C goes through as itself; an I/O error is an ImageIOError naming the
     # target, never the temporary file it happened in.
     expected = KeyboardInterrupt if isinstance(exc, KeyboardInterrupt) else ImageIOError
-    for writer, name in [(write_exr, "new.exr"), (write_exr, "old.exr"), (write_png, "new.png"), (write_png, "old.png")]:
+    for writer, name in [
+        (write_exr, "new.exr"),
+        (write_exr, "old.exr"),
+        (write_png, "new.png"),
+        (write_png, "old.png"),
+    ]:
         with pytest.raises(expected) as info:
             writer(tmp_path / name, np.zeros((2, 2, 3)))
         if expected is ImageIOError:
@@ -334,7 +380,11 @@ def test15_atomic_path_and_text(tmp_path):
     target = tmp_path / "report.html"
     with pytest.raises(KeyboardInterrupt):
         with imageio.atomic_path(target) as tmp:
-            assert tmp.parent == tmp_path and tmp.name.startswith(".report.tmp-") and tmp.suffix == ".html"
+            assert (
+                tmp.parent == tmp_path
+                and tmp.name.startswith(".report.tmp-")
+                and tmp.suffix == ".html"
+            )
             tmp.write_text("half")
             raise KeyboardInterrupt
     assert not target.exists() and leftovers(tmp_path) == []

@@ -8,21 +8,28 @@ from compare.io.images import ImageIOError, read_exr, write_exr
 
 def _write(tmp_path):
     rng = np.random.default_rng(5)
-    return write_exr(tmp_path / "a.exr", rng.random((8, 6, 3)),
-                     layers={"nested": (rng.random((8, 6, 3)), ("X", "Y", "Z")), "depth": rng.random((8, 6))},
-                     metadata={"spp": 16, "seed": 3, "settings": {"rung": "R2", "max_depth": 6}})
+    return write_exr(
+        tmp_path / "a.exr",
+        rng.random((8, 6, 3)),
+        layers={"nested": (rng.random((8, 6, 3)), ("X", "Y", "Z")), "depth": rng.random((8, 6))},
+        metadata={"spp": 16, "seed": 3, "settings": {"rung": "R2", "max_depth": 6}},
+    )
 
 
 def test01_written_files_are_verified_in_full(tmp_path):
     assert read_exr(_write(tmp_path)).verified == "all"
 
 
-@pytest.mark.parametrize("old, new", [
-    (b"\x02\x00\x00\x0016", b"\x02\x00\x00\x0017"),      # lc.spp "16" -> "17"
-    (b'"rung": "R2"', b'"rung": "R3"'),                   # inside a dict
-    (b"lc.seed\x00", b"lc.sees\x00"),                     # an attribute's name
-    (b'"depth": []', b'"dapth": []'),                     # the layer layout
-], ids=["spp", "settings", "name", "layout"])
+@pytest.mark.parametrize(
+    "old, new",
+    [
+        (b"\x02\x00\x00\x0016", b"\x02\x00\x00\x0017"),  # lc.spp "16" -> "17"
+        (b'"rung": "R2"', b'"rung": "R3"'),  # inside a dict
+        (b"lc.seed\x00", b"lc.sees\x00"),  # an attribute's name
+        (b'"depth": []', b'"dapth": []'),  # the layer layout
+    ],
+    ids=["spp", "settings", "name", "layout"],
+)
 def test02_a_changed_metadata_or_layout_byte_fails(tmp_path, old, new):
     path = _write(tmp_path)
     data = path.read_bytes()

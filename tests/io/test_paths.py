@@ -8,9 +8,27 @@ import pytest
 
 from compare.io.paths import OutputPathError, check_writable_file, check_writable_folder, safe_name
 
-HOSTILE = ["../../../x", "..", ".", "", "/etc/passwd", "a/../../b", "..\\..\\win", "-rf", "--",
-           "\x00", "name\nnewline", "ünïcødé", "🙂", " spaced out ", ".hidden", "x" * 500,
-           "index.html", "CON", "a:b*c?d"]
+HOSTILE = [
+    "../../../x",
+    "..",
+    ".",
+    "",
+    "/etc/passwd",
+    "a/../../b",
+    "..\\..\\win",
+    "-rf",
+    "--",
+    "\x00",
+    "name\nnewline",
+    "ünïcødé",
+    "🙂",
+    " spaced out ",
+    ".hidden",
+    "x" * 500,
+    "index.html",
+    "CON",
+    "a:b*c?d",
+]
 
 
 @pytest.mark.parametrize("name", HOSTILE)
@@ -35,13 +53,16 @@ def test03_a_folder_below_a_file_is_named(tmp_path):
     blocker.write_text("x")
     with pytest.raises(OutputPathError) as info:
         check_writable_file(blocker / "sub" / "out.exr", what="--out")
-    assert str(info.value) == f"--out {blocker / 'sub' / 'out.exr'}: cannot be written: {blocker} is a file, not a folder"
+    assert (
+        str(info.value)
+        == f"--out {blocker / 'sub' / 'out.exr'}: cannot be written: {blocker} is a file, not a folder"
+    )
     assert info.value.bad_input
     with pytest.raises(OutputPathError, match="is a file, not a folder"):
         check_writable_folder(blocker)
     with pytest.raises(OutputPathError, match="is a folder; expected a file name"):
         check_writable_file(tmp_path)
-    assert sorted(os.listdir(tmp_path)) == ["file"]   # nothing created, no probe left
+    assert sorted(os.listdir(tmp_path)) == ["file"]  # nothing created, no probe left
 
 
 def test04_an_unwritable_folder_is_named(tmp_path, monkeypatch):
@@ -58,7 +79,10 @@ def test04_an_unwritable_folder_is_named(tmp_path, monkeypatch):
     monkeypatch.setattr(paths.os, "open", refuse)
     with pytest.raises(OutputPathError) as info:
         check_writable_file(tmp_path / "x.exr", what="--out")
-    assert str(info.value) == f"--out {tmp_path / 'x.exr'}: cannot be written: {tmp_path} is not writable (Permission denied)"
+    assert (
+        str(info.value)
+        == f"--out {tmp_path / 'x.exr'}: cannot be written: {tmp_path} is not writable (Permission denied)"
+    )
 
 
 def test05_a_missing_folder_is_checked_through_its_parent(tmp_path):

@@ -27,8 +27,11 @@ PLANE = SCENES / "lambert_plane.toml"
 
 
 def _digest(root):
-    return {str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture
@@ -58,15 +61,26 @@ def stand_in(monkeypatch):
 
 
 def _report(out, *, force=False, scenes=(PLANE,)):
-    return pipeline.build_report(list(scenes), out_dir=out, quality="tiny", log=None,
-                                 cache=pipeline_tasks.Cache(enabled=False), force=force)
+    return pipeline.build_report(
+        list(scenes),
+        out_dir=out,
+        quality="tiny",
+        log=None,
+        cache=pipeline_tasks.Cache(enabled=False),
+        force=force,
+    )
 
 
 def _user_folder(root):
     """A user's folder: meshes, textures, notes, look-alikes of a report's leftovers."""
-    files = {"meshes/m.obj": b"v 0 0 0\n", "meshes/README.txt": b"mine",
-             "textures/wood.png": b"\x89PNG wood", ".thesis.tmp-final": b"draft",
-             ".photos.trash-2024/keep.txt": b"keep", "lambert_plane.toml": b"a scene"}
+    files = {
+        "meshes/m.obj": b"v 0 0 0\n",
+        "meshes/README.txt": b"mine",
+        "textures/wood.png": b"\x89PNG wood",
+        ".thesis.tmp-final": b"draft",
+        ".photos.trash-2024/keep.txt": b"keep",
+        "lambert_plane.toml": b"a scene",
+    }
     for rel, data in files.items():
         (root / rel).parent.mkdir(parents=True, exist_ok=True)
         (root / rel).write_bytes(data)
@@ -81,11 +95,17 @@ def test01_a_users_folder_survives_byte_for_byte(tmp_path, stand_in):
     after = _digest(out)
     assert {k: v for k, v in after.items() if k in before} == before
     manifest = json.loads((out / MANIFEST_NAME).read_text())
-    assert set(manifest["files"]) == {"index.html", "summary.csv", "summary.json", "summary.md",
-                                      "lambert_plane/index.html", "lambert_plane/comparison.json",
-                                      "lambert_plane/images/a.png"}
+    assert set(manifest["files"]) == {
+        "index.html",
+        "summary.csv",
+        "summary.json",
+        "summary.md",
+        "lambert_plane/index.html",
+        "lambert_plane/comparison.json",
+        "lambert_plane/images/a.png",
+    }
     assert set(after) - set(before) == set(manifest["files"]) | {MANIFEST_NAME}
-    _report(out)                                              # again: its own files replaced
+    _report(out)  # again: its own files replaced
     assert {k: v for k, v in _digest(out).items() if k in before} == before
 
 
@@ -93,7 +113,9 @@ def test02_a_file_the_report_must_write_is_refused_before_any_work(tmp_path, sta
     out = tmp_path / "mine"
     out.mkdir()
     (out / "index.html").write_text("my homepage")
-    with pytest.raises(ForeignFileError, match="index.html: exists and was not written by a report"):
+    with pytest.raises(
+        ForeignFileError, match="index.html: exists and was not written by a report"
+    ):
         _report(out)
     assert stand_in == [] and (out / "index.html").read_text() == "my homepage"
     assert sorted(p.name for p in out.iterdir()) == ["index.html"]
@@ -108,7 +130,7 @@ def test03_force_overwrites_only_the_named_files(tmp_path, stand_in):
         _report(out)
     _report(out, force=True)
     assert (out / "lambert_plane" / "index.html").read_text() == "page of lambert_plane"
-    assert (out / "lambert_plane" / "notes.txt").read_text() == "my notes"   # carried over
+    assert (out / "lambert_plane" / "notes.txt").read_text() == "my notes"  # carried over
 
 
 def test04_the_suites_own_layout(tmp_path, stand_in, monkeypatch, capsys):
@@ -121,8 +143,18 @@ def test04_the_suites_own_layout(tmp_path, stand_in, monkeypatch, capsys):
     shutil.copytree(SCENES / "metal_lamp", root / "metal_lamp")
     before = _digest(root)
     monkeypatch.chdir(tmp_path)
-    code = cli.main(["report", "scenes/metal_lamp/metal_lamp.xml", "--out", "scenes", "--quiet",
-                     "--no-cache", "--quality", "tiny"])
+    code = cli.main(
+        [
+            "report",
+            "scenes/metal_lamp/metal_lamp.xml",
+            "--out",
+            "scenes",
+            "--quiet",
+            "--no-cache",
+            "--quality",
+            "tiny",
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     assert {k: v for k, v in _digest(root).items() if k in before} == before
 
@@ -132,7 +164,7 @@ def test05_a_killed_runs_leftovers_are_the_manifests_only(tmp_path, stand_in):
     _report(out)
     manifest = json.loads((out / MANIFEST_NAME).read_text())
     (out / ".lambert_plane.tmp-0123abcd").mkdir()
-    (out / ".lambert_plane.tmp-89abcdef").mkdir()               # looks alike: not listed
+    (out / ".lambert_plane.tmp-89abcdef").mkdir()  # looks alike: not listed
     manifest["pending"] = [".lambert_plane.tmp-0123abcd"]
     (out / MANIFEST_NAME).write_text(json.dumps(manifest))
     _report(out)
@@ -160,14 +192,32 @@ def test07_an_interrupted_first_run_leaves_nothing(tmp_path, stand_in, monkeypat
     assert list(out.iterdir()) == []
 
 
-_NAMES = st.sampled_from(["index.html", "summary.csv", "a.txt", "lambert_plane", "images",
-                          ".x.tmp-00000000", ".lambert_plane.tmp-deadbeef", "meshes", "notes.md",
-                          "comparison.json", "scene.toml", "source.xml", MANIFEST_NAME + ".bak"])
+_NAMES = st.sampled_from(
+    [
+        "index.html",
+        "summary.csv",
+        "a.txt",
+        "lambert_plane",
+        "images",
+        ".x.tmp-00000000",
+        ".lambert_plane.tmp-deadbeef",
+        "meshes",
+        "notes.md",
+        "comparison.json",
+        "scene.toml",
+        "source.xml",
+        MANIFEST_NAME + ".bak",
+    ]
+)
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(paths=st.lists(st.lists(_NAMES, min_size=1, max_size=3), min_size=1, max_size=8),
-       force=st.booleans())
+@settings(
+    max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    paths=st.lists(st.lists(_NAMES, min_size=1, max_size=3), min_size=1, max_size=8),
+    force=st.booleans(),
+)
 def test08_property_no_users_file_changes(tmp_path_factory, stand_in, paths, force):
     """Random user files (names a report uses among them): the report either
     refuses (ForeignFileError, naming a file) or runs; every user file not
@@ -193,7 +243,7 @@ def test08_property_no_users_file_changes(tmp_path_factory, stand_in, paths, for
     written = set(json.loads((out / MANIFEST_NAME).read_text())["files"])
     for rel, digest in before.items():
         if force and rel in written:
-            continue                           # a file the report writes, replaced by --force
+            continue  # a file the report writes, replaced by --force
         assert after.get(rel) == digest, rel
     assert os.path.isfile(out / "index.html")
 

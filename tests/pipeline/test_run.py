@@ -18,8 +18,13 @@ import pytest
 
 from compare import pipeline
 from compare.analysis.quality import QUALITIES, resolve_quality
-from compare.pipeline import (SerialExecutor, TaskFailed, plan_scenes, run_tasks,
-                              tasks as pipeline_tasks)
+from compare.pipeline import (
+    SerialExecutor,
+    TaskFailed,
+    plan_scenes,
+    run_tasks,
+    tasks as pipeline_tasks,
+)
 from compare.render.cache import Cache, cache_key
 from compare.render.passes import Render
 
@@ -51,8 +56,11 @@ def stand_in(monkeypatch):
         return {"scene": scene.name, "hit": hit, "cache": type(cache).__name__}
 
     monkeypatch.setattr(pipeline_tasks, "compare_scaled_scene", compare_scaled_scene)
-    monkeypatch.setattr(pipeline_tasks.SceneTask, "cache_keys",
-                        lambda self: [_key(self.scene.name, self.quality.name)])
+    monkeypatch.setattr(
+        pipeline_tasks.SceneTask,
+        "cache_keys",
+        lambda self: [_key(self.scene.name, self.quality.name)],
+    )
     return seen
 
 
@@ -78,7 +86,7 @@ def test01_a_task_is_a_value_that_pickles():
     again = pickle.loads(pickle.dumps(task))
     assert again.label == "soft_shadows" and again.quality is not QUALITIES["tiny"]
     assert again.quality == QUALITIES["tiny"] and again.seed == task.scene.render.seed
-    assert again.scene.camera.width == task.scene.camera.width == 32     # scaled once, on the client
+    assert again.scene.camera.width == task.scene.camera.width == 32  # scaled once, on the client
     assert again.cache_keys() == task.cache_keys()
 
 
@@ -89,13 +97,13 @@ def test02_the_client_looks_up_and_stores_no_cache_travels(tmp_path, stand_in):
     first = run_tasks(tasks, executor=executor, cache=cache)
     assert [o.error for o in first] == [None, None]
     assert [o.value["hit"] for o in first] == [False, False]
-    assert {o.value["cache"] for o in first} == {"MemoryCache"}          # never the client's
+    assert {o.value["cache"] for o in first} == {"MemoryCache"}  # never the client's
     for item in executor.received:
         assert not any(isinstance(v, Cache) for v in item.values())
-        pickle.dumps({k: v for k, v in item.items() if k != "log"})       # plain values
-    assert len(cache.entries()) == 2                                      # stored by the client
+        pickle.dumps({k: v for k, v in item.items() if k != "log"})  # plain values
+    assert len(cache.entries()) == 2  # stored by the client
     again = run_tasks(tasks, executor=Recording(), cache=cache)
-    assert [o.value["hit"] for o in again] == [True, True]               # sent along
+    assert [o.value["hit"] for o in again] == [True, True]  # sent along
 
 
 def test03_the_serial_road_looks_up_one_task_at_a_time(tmp_path, stand_in, monkeypatch):
@@ -119,8 +127,9 @@ def test03_the_serial_road_looks_up_one_task_at_a_time(tmp_path, stand_in, monke
 def test04_a_shared_cache_is_read_by_the_task_itself(tmp_path, stand_in):
     cache = Cache(tmp_path / "shared")
     executor = Recording()
-    out = run_tasks(plan_scenes([PLANE], "tiny").tasks, executor=executor, cache=cache,
-                    shared_cache=True)
+    out = run_tasks(
+        plan_scenes([PLANE], "tiny").tasks, executor=executor, cache=cache, shared_cache=True
+    )
     assert out[0].value["cache"] == "Cache" and "cached" not in executor.received[0]
     assert executor.received[0]["shared_cache"] == str(cache.folder)
     assert len(cache.entries()) == 1
@@ -157,7 +166,9 @@ def test06_the_executor_gets_the_biggest_task_first(stand_in):
 def test07_quality_is_resolved_at_the_door(tmp_path):
     assert resolve_quality("tiny") is QUALITIES["tiny"]
     assert resolve_quality(QUALITIES["final"]) is QUALITIES["final"]
-    with pytest.raises(ValueError, match=r"quality: found 'ultra', expected one of preview, final, tiny"):
+    with pytest.raises(
+        ValueError, match=r"quality: found 'ultra', expected one of preview, final, tiny"
+    ):
         plan_scenes([tmp_path / "never-read.toml"], "ultra")
     with pytest.raises(TypeError, match="quality: found None"):
         pipeline.build_report([tmp_path / "never-read.toml"], out_dir=tmp_path / "r", quality=None)
@@ -178,14 +189,36 @@ def test08_a_report_reads_and_scales_each_scene_once(tmp_path, stand_in, monkeyp
 
     loads, scales = [], []
     real_load, real_scale = pipeline_run.load_scene, pipeline_tasks.scaled_scene
-    monkeypatch.setattr(pipeline_run, "load_scene", lambda *a, **k: loads.append(a[0]) or real_load(*a, **k))
-    monkeypatch.setattr(pipeline_tasks, "scaled_scene", lambda *a: scales.append(a[0].name) or real_scale(*a))
-    monkeypatch.setattr(pipeline_report, "write_scene_folder",
-                        lambda c, folder, **kw: (folder / "index.html").write_text("page"))
-    monkeypatch.setattr(pipeline_report, "render_index",
-                        lambda comparisons, out, **kw: out / "index.html")
-    assert cli.main(["report", str(PLANE), str(SOFT), "--out", str(tmp_path / "r"), "--quiet",
-                     "--no-cache", "--quality", "tiny"]) == 0
+    monkeypatch.setattr(
+        pipeline_run, "load_scene", lambda *a, **k: loads.append(a[0]) or real_load(*a, **k)
+    )
+    monkeypatch.setattr(
+        pipeline_tasks, "scaled_scene", lambda *a: scales.append(a[0].name) or real_scale(*a)
+    )
+    monkeypatch.setattr(
+        pipeline_report,
+        "write_scene_folder",
+        lambda c, folder, **kw: (folder / "index.html").write_text("page"),
+    )
+    monkeypatch.setattr(
+        pipeline_report, "render_index", lambda comparisons, out, **kw: out / "index.html"
+    )
+    assert (
+        cli.main(
+            [
+                "report",
+                str(PLANE),
+                str(SOFT),
+                "--out",
+                str(tmp_path / "r"),
+                "--quiet",
+                "--no-cache",
+                "--quality",
+                "tiny",
+            ]
+        )
+        == 0
+    )
     assert [str(p) for p in loads] == [str(PLANE), str(SOFT)]
     assert scales == ["lambert_plane", "soft_shadows"]
 
@@ -197,12 +230,28 @@ def test09_a_bad_scene_fails_alone_in_a_serial_report(tmp_path, stand_in, monkey
     bad = tmp_path / "bad.toml"
     bad.write_text(PLANE.read_text().replace("fov = ", "fov = -"))
     written = []
-    monkeypatch.setattr(pipeline_report, "write_scene_folder",
-                        lambda c, folder, **kw: written.append(c["scene"]))
-    monkeypatch.setattr(pipeline_report, "render_index",
-                        lambda comparisons, out, **kw: out / "index.html")
-    assert cli.main(["report", str(PLANE), str(bad), "--out", str(tmp_path / "r"), "--quiet",
-                     "--no-cache", "--quality", "tiny"]) == 2
+    monkeypatch.setattr(
+        pipeline_report, "write_scene_folder", lambda c, folder, **kw: written.append(c["scene"])
+    )
+    monkeypatch.setattr(
+        pipeline_report, "render_index", lambda comparisons, out, **kw: out / "index.html"
+    )
+    assert (
+        cli.main(
+            [
+                "report",
+                str(PLANE),
+                str(bad),
+                "--out",
+                str(tmp_path / "r"),
+                "--quiet",
+                "--no-cache",
+                "--quality",
+                "tiny",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "bad.toml" in err and "camera.fov" in err and "Traceback" not in err
     assert written == ["lambert_plane"]
@@ -214,8 +263,22 @@ def test10_compare_and_sweep_honour_shared_cache(tmp_path):
     task reads and fills the cache folder itself (here in this process)."""
     env = {"LIGHTING_COMPARE_CACHE": str(tmp_path / "cache")}
     for argv in (["compare", str(PLANE)], ["sweep", str(PLANE), "--set", "camera.fov=30,40"]):
-        res = subprocess.run([sys.executable, "-m", "compare", *argv, "--quality", "tiny",
-                              "--quiet", "--shared-cache"], capture_output=True, text=True,
-                             cwd=ROOT, env={**__import__("os").environ, **env}, timeout=600)
+        res = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "compare",
+                *argv,
+                "--quality",
+                "tiny",
+                "--quiet",
+                "--shared-cache",
+            ],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            env={**__import__("os").environ, **env},
+            timeout=600,
+        )
         assert res.returncode == 0, res.stderr
     assert len(list((tmp_path / "cache").glob("*.exr"))) >= 2

@@ -26,8 +26,15 @@ PLANE = str(SCENES / "lambert_plane.toml")
 def _render(seed=0, spp=16):
     rng = np.random.default_rng(seed)
     img = rng.uniform(0, 1, (6, 5, 3)).astype(np.float32)
-    return Render(img, spp, seed, 0.5, {"renderer": "mitsuba", "rung": "R2", "spp_per_pass": 4},
-                  img * 0.9, (img * img).astype(np.float32))
+    return Render(
+        img,
+        spp,
+        seed,
+        0.5,
+        {"renderer": "mitsuba", "rung": "R2", "spp_per_pass": 4},
+        img * 0.9,
+        (img * img).astype(np.float32),
+    )
 
 
 def _counting(render):
@@ -58,7 +65,7 @@ def test02_corrupt_pixels_are_rerendered(tmp_path, capsys):
     cache.store(key, _render(1))
     path = cache.path(key)
     data = bytearray(path.read_bytes())
-    data[len(data) // 2] ^= 0xFF           # one flipped byte in the pixel data
+    data[len(data) // 2] ^= 0xFF  # one flipped byte in the pixel data
     path.write_bytes(bytes(data))
     assert cache.load(key) is None
     err = capsys.readouterr().err
@@ -102,8 +109,13 @@ def test05_key_covers_the_reference_format_and_the_reference_code(monkeypatch):
 
 def test06_code_hash_covers_the_files_that_make_references(tmp_path):
     names = {p.relative_to(cache_module._PACKAGE).as_posix() for p in code_files()}
-    assert {"render/passes.py", "render/compile.py", "render/cache.py", "shading/bsdf.py",
-            "scene/emitters.py"} <= names
+    assert {
+        "render/passes.py",
+        "render/compile.py",
+        "render/cache.py",
+        "shading/bsdf.py",
+        "scene/emitters.py",
+    } <= names
     assert not any(n.startswith(("analysis/", "report/", "io/")) for n in names)
     assert cache_module.code_hash() == cache_module.code_hash()  # once per process, stable
     # one byte of one file changes the hash; so does a file's name
@@ -128,11 +140,15 @@ def _replace_same_length(path, old: bytes, new: bytes):
     path.write_bytes(data.replace(old, new))
 
 
-@pytest.mark.parametrize("old, new", [
-    (b'lc.spp\x00string\x00\x02\x00\x00\x0016', b'lc.spp\x00string\x00\x02\x00\x00\x0017'),
-    (b'"spp_per_pass": 4', b'"spp_per_pass": 5'),   # inside the settings dict
-    (b'lc.seed\x00', b'lc.sEed\x00'),                # an attribute's name
-], ids=["spp", "settings", "key-name"])
+@pytest.mark.parametrize(
+    "old, new",
+    [
+        (b"lc.spp\x00string\x00\x02\x00\x00\x0016", b"lc.spp\x00string\x00\x02\x00\x00\x0017"),
+        (b'"spp_per_pass": 4', b'"spp_per_pass": 5'),  # inside the settings dict
+        (b"lc.seed\x00", b"lc.sEed\x00"),  # an attribute's name
+    ],
+    ids=["spp", "settings", "key-name"],
+)
 def test07_one_changed_byte_of_metadata_is_a_miss(tmp_path, capsys, old, new):
     cache = Cache(tmp_path)
     key = cache_key({"scene": "meta"})
@@ -143,8 +159,12 @@ def test07_one_changed_byte_of_metadata_is_a_miss(tmp_path, capsys, old, new):
     got, cached = cache.get_or_render(key, render)
     assert not cached and len(calls) == 1 and got.spp == 16
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith(f"cache: entry {path.name}") and "re-rendering" in err
-    again, cached = cache.get_or_render(key, render)   # the re-rendered entry replaced it
+    assert (
+        err.count("\n") == 1
+        and err.startswith(f"cache: entry {path.name}")
+        and "re-rendering" in err
+    )
+    again, cached = cache.get_or_render(key, render)  # the re-rendered entry replaced it
     assert cached and len(calls) == 1 and same_arrays(again, got)
 
 
@@ -152,13 +172,13 @@ def test08_an_entry_under_another_key_is_not_used(tmp_path, capsys):
     cache = Cache(tmp_path)
     a, b = cache_key({"rung": "R1"}), cache_key({"rung": "R2"})
     cache.store(a, _render(1))
-    shutil.copyfile(cache.path(a), cache.path(b))     # a valid file, the wrong name
+    shutil.copyfile(cache.path(a), cache.path(b))  # a valid file, the wrong name
     assert read_exr(cache.path(b)).verified == "all"  # nothing is corrupt about it
     assert cache.load(b) is None
     err = capsys.readouterr().err
     assert "records the key" in err and err.count("\n") == 1
     assert not cache.path(b).exists()
-    assert cache.load(a) is not None                  # the original is still a hit
+    assert cache.load(a) is not None  # the original is still a hit
 
 
 def test09_an_entry_without_the_full_checksum_is_not_used(tmp_path, capsys, monkeypatch):
@@ -185,12 +205,12 @@ def test10_clear_removes_only_the_caches_own_entries(tmp_path):
     keys = [cache_key({"n": i}) for i in range(3)]
     for i, key in enumerate(keys):
         cache.store(key, _render(i))
-    own_leftover = tmp_path / f".{keys[0]}.tmp-0badf00d.exr"      # a killed store
+    own_leftover = tmp_path / f".{keys[0]}.tmp-0badf00d.exr"  # a killed store
     own_leftover.write_bytes(b"partial")
     stranger = cache_key({"n": "user"})
     user_files = {
         "mine.exr": lambda p: write_exr(p, np.ones((2, 2, 3))),
-        f"{stranger}.exr": lambda p: write_exr(p, np.ones((2, 2, 3))),   # hex name, no key
+        f"{stranger}.exr": lambda p: write_exr(p, np.ones((2, 2, 3))),  # hex name, no key
         f"{cache_key({'n': 'copy'})}.exr": lambda p: shutil.copyfile(cache.path(keys[1]), p),
         "notes.txt": lambda p: p.write_text("keep me"),
         ".mine.tmp-x": lambda p: p.write_text("a user's hidden file"),
@@ -216,7 +236,7 @@ def test11_a_cache_path_that_is_a_file_fails_before_any_rendering(tmp_path):
         with pytest.raises(CacheError):
             cache.get_or_render(cache_key({"f": 1}), render)
         assert calls == []
-    Cache(tmp_path / "new" / "folder").check()          # creatable: fine, nothing created
+    Cache(tmp_path / "new" / "folder").check()  # creatable: fine, nothing created
     assert not (tmp_path / "new").exists()
 
 
@@ -240,8 +260,13 @@ def test13_keys_are_what_cache_key_makes(tmp_path):
 
 #: The modules the command line reaches: imported before anything is patched,
 #: so that none binds a stand-in by name at its own import and keeps it.
-_CLI_MODULES = ("compare.analysis.comparison", "compare.analysis.sweep",
-                "compare.analysis.validation", "compare.report.tables", "compare.report.build")
+_CLI_MODULES = (
+    "compare.analysis.comparison",
+    "compare.analysis.sweep",
+    "compare.analysis.validation",
+    "compare.report.tables",
+    "compare.report.build",
+)
 
 
 def _fake_module(monkeypatch, name, **attrs):
@@ -252,7 +277,7 @@ def _fake_module(monkeypatch, name, **attrs):
         importlib.import_module(other)
     module = importlib.import_module(name)
     for key, value in attrs.items():
-        monkeypatch.setattr(module, key, value)    # a renamed name fails here, loudly
+        monkeypatch.setattr(module, key, value)  # a renamed name fails here, loudly
     return module
 
 
@@ -260,14 +285,18 @@ def _must_not_run(*args, **kw):
     raise AssertionError("work started although the cache path is unusable")
 
 
-@pytest.mark.parametrize("argv", [
-    ["compare", PLANE, "--quiet"],
-    ["sweep", PLANE, "--set", "camera.fov=30:40:2", "--quiet"],
-    ["report", PLANE, "--quiet"],
-    ["validate", PLANE, "--quiet"],
-    ["cache", "info"],
-    ["cache", "clear"],
-], ids=lambda a: a[0] + ("-" + a[1] if a[0] == "cache" else ""))
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["compare", PLANE, "--quiet"],
+        ["sweep", PLANE, "--set", "camera.fov=30:40:2", "--quiet"],
+        ["report", PLANE, "--quiet"],
+        ["validate", PLANE, "--quiet"],
+        ["cache", "info"],
+        ["cache", "clear"],
+    ],
+    ids=lambda a: a[0] + ("-" + a[1] if a[0] == "cache" else ""),
+)
 def test14_cli_refuses_a_cache_path_that_is_a_file(argv, tmp_path, monkeypatch, capsys):
     """Exit 2 and one message naming the path, before any work (the commands'
     work is replaced by stand-ins that fail if called)."""
@@ -278,10 +307,20 @@ def test14_cli_refuses_a_cache_path_that_is_a_file(argv, tmp_path, monkeypatch, 
     _fake_module(monkeypatch, "compare.analysis.comparison", compare_scene=_must_not_run)
     _fake_module(monkeypatch, "compare.report.tables", comparison_text=_must_not_run)
     _fake_module(monkeypatch, "compare.analysis.sweep", parse_sweep=lambda *a, **k: object())
-    _fake_module(monkeypatch, "compare.pipeline", run_sweep=_must_not_run,
-                 build_report=_must_not_run, compare_scenes=_must_not_run)
-    _fake_module(monkeypatch, "compare.analysis.validation", validate_files=_must_not_run,
-                 default_validation_scenes=lambda: [], format_table=_must_not_run)
+    _fake_module(
+        monkeypatch,
+        "compare.pipeline",
+        run_sweep=_must_not_run,
+        build_report=_must_not_run,
+        compare_scenes=_must_not_run,
+    )
+    _fake_module(
+        monkeypatch,
+        "compare.analysis.validation",
+        validate_files=_must_not_run,
+        default_validation_scenes=lambda: [],
+        format_table=_must_not_run,
+    )
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert err.startswith(f"error: cache folder {file}: is a file, not a folder")

@@ -31,7 +31,9 @@ def test02_records_map_every_shape():
     kd = compiled.table("kd")
     for sid, rec in compiled.records.items():
         if rec.role == "surface":
-            assert tuple(kd[sid]) == pytest.approx(scene.materials[scene.shapes[rec.index].material].kd)
+            assert tuple(kd[sid]) == pytest.approx(
+                scene.materials[scene.shapes[rec.index].material].kd
+            )
     radiance = compiled.table("radiance")
     assert radiance[0].tolist() == [0, 0, 0]  # id 0: no hit
     emitter = next(r for r in compiled.records.values() if r.role == "emitter")
@@ -77,7 +79,7 @@ def test06_sphere_light_in_center_mode_is_a_point_in_its_black_shell():
     light = scene.lights[0]
     (emitter,) = compiled.mi_scene.emitters()
     assert emitter.id() == f"light_000{CENTER_SUFFIX}"
-    assert emitter.get_shape() is None                          # a point, not a shape
+    assert emitter.get_shape() is None  # a point, not a shape
     roles = [r.role for r in compiled.records.values()]
     assert roles.count("proxy") == 1 and "emitter" not in roles  # the shell, black
     geo = emitter_geometry(light.shape)
@@ -88,20 +90,29 @@ def test06_sphere_light_in_center_mode_is_a_point_in_its_black_shell():
     params = mi.traverse(emitter)
     key = next(k for k in params.keys() if k.endswith("intensity.value"))
     assert np.asarray(params[key]).ravel()[0] == pytest.approx(
-        light.radiance[0] * math.pi * geo.radius ** 2, rel=1e-6)
+        light.radiance[0] * math.pi * geo.radius**2, rel=1e-6
+    )
 
 
 def test07_phong_bsdf_takes_the_conserving_ks():
     """kd + ks > 1: the Phong BSDF is built with ks' = min(ks, 1 - kd) per channel."""
     from compare.scene import parse_scene
 
-    scene = parse_scene({
-        "description": "kd + ks > 1",
-        "camera": {"origin": [0, 1, 3], "target": [0, 0, 0], "fov": 40, "width": 8, "height": 8},
-        "materials": {"hot": {"kd": [0.8, 0.5, 0.2], "ks": 0.6, "shininess": 10}},
-        "shapes": [{"type": "sphere", "material": "hot"}],
-        "lights": [{"type": "point", "position": [1, 2, 2], "intensity": 5.0}],
-    })
+    scene = parse_scene(
+        {
+            "description": "kd + ks > 1",
+            "camera": {
+                "origin": [0, 1, 3],
+                "target": [0, 0, 0],
+                "fov": 40,
+                "width": 8,
+                "height": 8,
+            },
+            "materials": {"hot": {"kd": [0.8, 0.5, 0.2], "ks": 0.6, "shininess": 10}},
+            "shapes": [{"type": "sphere", "material": "hot"}],
+            "lights": [{"type": "point", "position": [1, 2, 2], "intensity": 5.0}],
+        }
+    )
     compiled = compile_scene(scene, materials="phong")
     from compare import backend
 

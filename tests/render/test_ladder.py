@@ -16,8 +16,9 @@ from tests.helpers import same_arrays
 
 def _tiny(name, spp=8, scale=4):
     scene = load_scene(SCENES / name)
-    cam = replace(scene.camera, width=scene.camera.width // scale,
-                  height=scene.camera.height // scale)
+    cam = replace(
+        scene.camera, width=scene.camera.width // scale, height=scene.camera.height // scale
+    )
     return replace(scene, camera=cam, render=replace(scene.render, spp=spp))
 
 
@@ -33,17 +34,19 @@ def test01_aliases():
 def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
     scene = _tiny("lambert_sphere.toml")
     calls = []
-    ladder = render_ladder(scene, cache=Cache(tmp_path),
-                           on_rung=lambda name, cached, s: calls.append(name))
-    assert "R1" not in calls and "R3" not in calls          # aliases: not rendered
+    ladder = render_ladder(
+        scene, cache=Cache(tmp_path), on_rung=lambda name, cached, s: calls.append(name)
+    )
+    assert "R1" not in calls and "R3" not in calls  # aliases: not rendered
     assert ladder.renders["R1"] is ladder.renders["R0"]
     # The attribution then has a soft-shadow step of exactly 0, not beyond noise.
     from compare.analysis.attribution import attribute
 
     images = {n: ladder.renders[n].image for n in ("R0", "R1", "R2", "R2T", "R3", "R4")}
     variances = {n: ladder.renders[n].variance_of_mean_xyz()[..., 1] for n in images}
-    step = attribute({"P": images["R0"], "P0": images["R0"], **images},
-                     variances=variances).step("area")
+    step = attribute({"P": images["R0"], "P0": images["R0"], **images}, variances=variances).step(
+        "area"
+    )
     assert step.rmse == 0.0 and step.energy == 0.0 and not step.beyond_noise
 
 
@@ -66,11 +69,11 @@ def test04_corrupted_entry_rerendered(tmp_path):
     cache = Cache(tmp_path)
     render_ladder(scene, cache=cache)
     victim = sorted(tmp_path.glob("*.exr"))[0]
-    victim.write_bytes(victim.read_bytes()[:200])              # truncated
+    victim.write_bytes(victim.read_bytes()[:200])  # truncated
     again = render_ladder(scene, cache=cache)
-    rendered = [s.name for s in again.specs if s.same_as is None]   # an alias shares its rung's flag
+    rendered = [s.name for s in again.specs if s.same_as is None]  # an alias shares its rung's flag
     assert sum(not again.cached[name] for name in rendered) == 1
-    assert victim.exists()                                       # re-rendered and stored
+    assert victim.exists()  # re-rendered and stored
 
 
 def test05_lambert_plane_r0_equals_analytic_irradiance():
@@ -85,15 +88,18 @@ def test05_lambert_plane_r0_equals_analytic_irradiance():
     p, _, _, inside = plane_hits(scene.camera, 2.0)
     light = scene.lights[0]
     to_l = np.asarray(light.position) - p
-    r2 = np.sum(to_l ** 2, axis=-1)
+    r2 = np.sum(to_l**2, axis=-1)
     cos = to_l[..., 1] / np.sqrt(r2)
-    expected = (np.asarray(scene.materials["grey"].kd) * light.intensity[0]
-                * (np.maximum(cos, 0) / (math.pi * r2))[..., None])
+    expected = (
+        np.asarray(scene.materials["grey"].kd)
+        * light.intensity[0]
+        * (np.maximum(cos, 0) / (math.pi * r2))[..., None]
+    )
     sigma = np.sqrt(r0.variance_of_mean_xyz()[..., 1])
     edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
-    keep = inside & (edge > 0.05)            # pixels wholly on the plane
+    keep = inside & (edge > 0.05)  # pixels wholly on the plane
     assert keep.sum() > 0.5 * keep.size
-    weights = np.array([0.212671, 0.715160, 0.072169])   # Y row of Mitsuba's RGB -> XYZ
+    weights = np.array([0.212671, 0.715160, 0.072169])  # Y row of Mitsuba's RGB -> XYZ
     y_r0 = r0.image.astype(np.float64) @ weights
     y_expected = expected @ weights
     ok = np.abs(y_r0 - y_expected)[keep] <= 3 * sigma[keep] + 1e-6
@@ -121,7 +127,7 @@ def test06_area_light_plane_r1_matches_lambert_polygon_formula():
     assert 0 < sigma < 0.01 * expected
     assert abs(value - expected) < 3 * sigma, (value, expected, sigma)
     print(f"R1 {value:.5f}, Lambert {expected:.5f}, sigma {sigma:.2e}")
-    assert abs(value - 1.02 * expected) > 3 * sigma         # 2 % off would be rejected
+    assert abs(value - 1.02 * expected) > 3 * sigma  # 2 % off would be rejected
 
 
 def _point_below(light, spp=4096):
@@ -129,16 +135,29 @@ def _point_below(light, spp=4096):
     aimed at the origin from the side (the centre pixel sees the floor at the origin)."""
     from compare.scene import parse_scene
 
-    return parse_scene({
-        "description": "one floor point under a light",
-        "camera": {"origin": [2.0, 0.4, 0.0], "target": [0.0, 0.0, 0.0], "fov": 0.1,
-                   "width": 3, "height": 3},
-        "render": {"spp": spp, "seed": 21},
-        "materials": {"floor": {"kd": 0.8}},
-        "shapes": [{"type": "rectangle", "material": "floor", "size": 6.0,
-                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]}],
-        "lights": [light],
-    })
+    return parse_scene(
+        {
+            "description": "one floor point under a light",
+            "camera": {
+                "origin": [2.0, 0.4, 0.0],
+                "target": [0.0, 0.0, 0.0],
+                "fov": 0.1,
+                "width": 3,
+                "height": 3,
+            },
+            "render": {"spp": spp, "seed": 21},
+            "materials": {"floor": {"kd": 0.8}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "floor",
+                    "size": 6.0,
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                }
+            ],
+            "lights": [light],
+        }
+    )
 
 
 def _centre(render):
@@ -152,10 +171,20 @@ def test07_disk_light_r1_matches_on_axis_irradiance():
     h = 1: on its axis E = pi Le R^2 / (R^2 + h^2), so the floor's radiance is
     L = kd E / pi = kd Le R^2 / (R^2 + h^2) = 0.32 (R1, true area light), within
     3 standard errors; a disk 2 % too bright would be told apart."""
-    scene = _point_below({"type": "area", "radiance": 2.0, "shape": {
-        "type": "disk", "radius": 0.5,
-        "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                      {"translate": [0.0, 1.0, 0.0]}]}})
+    scene = _point_below(
+        {
+            "type": "area",
+            "radiance": 2.0,
+            "shape": {
+                "type": "disk",
+                "radius": 0.5,
+                "transform": [
+                    {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                    {"translate": [0.0, 1.0, 0.0]},
+                ],
+            },
+        }
+    )
     r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
     expected = 0.8 * 2.0 * 0.25 / (0.25 + 1.0)
     value, sigma = _centre(r1)
@@ -171,10 +200,15 @@ def test08_sphere_light_r0_and_r1_match_the_exact_point_light():
     R0 (a point emitter inside the sphere's black shell, shadow rays stopped at
     the shell) gives it exactly; R1 (the true sphere) within 3 standard errors.
     A black R0 (the proxy lost in the shell) fails."""
-    scene = _point_below({"type": "area", "radiance": 5.0, "shape": {
-        "type": "sphere", "center": [0.0, 1.0, 0.0], "radius": 0.2}})
+    scene = _point_below(
+        {
+            "type": "area",
+            "radiance": 5.0,
+            "shape": {"type": "sphere", "center": [0.0, 1.0, 0.0], "radius": 0.2},
+        }
+    )
     ladder = render_ladder(scene, rungs=("R0", "R1"), cache=Cache(enabled=False))
-    expected = 0.8 * 5.0 * 0.2 ** 2 / 1.0 ** 2
+    expected = 0.8 * 5.0 * 0.2**2 / 1.0**2
     r0, _ = _centre(ladder.renders["R0"])
     assert r0 == pytest.approx(expected, rel=1e-4)
     value, sigma = _centre(ladder.renders["R1"])
@@ -198,13 +232,22 @@ def test09_render_and_the_rungs_share_one_integrator_rule():
         for name in ("R2", "R2T", "R3", "R4"):
             assert mitsuba_integrator("path", scene) == rung[name].integrator_dict(scene)
     assert mitsuba_integrator("direct", box) == {"type": "direct"}
-    assert mitsuba_integrator("direct", glass) == {"type": "volpath", "max_depth": 2,
-                                                   "rr_depth": RR_DEPTH}
-    assert mitsuba_integrator("path", box) == {"type": "path", "max_depth": box.render.max_depth,
-                                               "rr_depth": RR_DEPTH}
+    assert mitsuba_integrator("direct", glass) == {
+        "type": "volpath",
+        "max_depth": 2,
+        "rr_depth": RR_DEPTH,
+    }
+    assert mitsuba_integrator("path", box) == {
+        "type": "path",
+        "max_depth": box.render.max_depth,
+        "rr_depth": RR_DEPTH,
+    }
     for scene in (glass, box):
         assert mitsuba_integrator("volpath", scene) == {
-            "type": "volpath", "max_depth": scene.render.max_depth, "rr_depth": RR_DEPTH}
+            "type": "volpath",
+            "max_depth": scene.render.max_depth,
+            "rr_depth": RR_DEPTH,
+        }
     assert mitsuba_integrator("path", glass)["type"] == "volpath"
     assert set(INTEGRATORS) == {"direct", "path", "volpath"}
     with pytest.raises(ValueError, match="matched"):

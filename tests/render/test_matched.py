@@ -15,8 +15,11 @@ from tests.conftest import SCENES
 
 def _small(name, width=32, height=24, spp=8):
     scene = load_scene(SCENES / name)
-    return replace(scene, camera=replace(scene.camera, width=width, height=height),
-                   render=replace(scene.render, spp=spp))
+    return replace(
+        scene,
+        camera=replace(scene.camera, width=width, height=height),
+        render=replace(scene.render, spp=spp),
+    )
 
 
 def test01_camera_samples_are_shared_with_the_phong_renderer():
@@ -24,8 +27,12 @@ def test01_camera_samples_are_shared_with_the_phong_renderer():
     camera samples at the same places (the mean ray direction of every pixel is
     bit-identical); another seed moves them."""
     scene = _small("validation/specular_spheres.toml")
-    r0 = run_moment(compile_scene(scene, area_lights="center").mi_scene,
-                    MatchedDirectIntegrator.create(aovs=("ray",)), spp=8, seed=3)
+    r0 = run_moment(
+        compile_scene(scene, area_lights="center").mi_scene,
+        MatchedDirectIntegrator.create(aovs=("ray",)),
+        spp=8,
+        seed=3,
+    )
     phong = render_phong_pass(scene, {"p": PhongOptions()}, spp=8, seed=3, masks=("ray",))
     other = render_phong_pass(scene, {"p": PhongOptions()}, spp=8, seed=4, masks=("ray",))
     ray = np.stack([r0.aov(f"ray.{c}") for c in "xyz"], axis=-1)
@@ -56,25 +63,48 @@ def test03_sphere_light_is_a_point_in_its_shell():
     compiled = compile_scene(scene, materials="diffuse", area_lights="center")
     shells = sphere_shells(scene)
     assert list(shells.values()) == [0.25]
-    lit = run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(shells=shells),
-                     spp=4, seed=1).render({}).image
-    dark = run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(), spp=4,
-                      seed=1).render({}).image
+    lit = (
+        run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(shells=shells), spp=4, seed=1)
+        .render({})
+        .image
+    )
+    dark = (
+        run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(), spp=4, seed=1)
+        .render({})
+        .image
+    )
     assert lit.mean() > 0.02 and dark.max() == 0.0
 
 
 def test04_a_directional_light_and_its_shadow():
     """A directional light of irradiance E0 straight down on a white floor (kd 1)
     gives L = E0 / pi where the floor is unshadowed (Mitsuba's diffuse BSDF)."""
-    scene = parse_scene({
-        "description": "sun on a floor",
-        "camera": {"origin": [0, 3, 3], "target": [0, 0, 0], "fov": 30, "width": 16, "height": 12},
-        "materials": {"white": {"kd": 1.0}},
-        "shapes": [{"type": "rectangle", "material": "white", "size": 20.0,
-                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]}],
-        "lights": [{"type": "directional", "direction": [0, -1, 0], "irradiance": 2.0}],
-    })
+    scene = parse_scene(
+        {
+            "description": "sun on a floor",
+            "camera": {
+                "origin": [0, 3, 3],
+                "target": [0, 0, 0],
+                "fov": 30,
+                "width": 16,
+                "height": 12,
+            },
+            "materials": {"white": {"kd": 1.0}},
+            "shapes": [
+                {
+                    "type": "rectangle",
+                    "material": "white",
+                    "size": 20.0,
+                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+                }
+            ],
+            "lights": [{"type": "directional", "direction": [0, -1, 0], "irradiance": 2.0}],
+        }
+    )
     compiled = compile_scene(scene, materials="diffuse", area_lights="center")
-    img = run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(), spp=2,
-                     seed=1).render({}).image
+    img = (
+        run_moment(compiled.mi_scene, MatchedDirectIntegrator.create(), spp=2, seed=1)
+        .render({})
+        .image
+    )
     np.testing.assert_allclose(img, 2.0 / np.pi, rtol=1e-5)

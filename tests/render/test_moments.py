@@ -23,12 +23,15 @@ def test02_round_off_clamps_at_zero_and_spp_per_pixel():
     assert out[0, 0, 0] == 0.0 and out[0, 1, 0] == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("m1, m2, spp, match", [
-    (np.full((1, 1, 1), np.nan), np.ones((1, 1, 1)), 4, "non-finite"),
-    (np.ones((1, 1, 1)), -np.ones((1, 1, 1)), 4, "negative"),
-    (np.ones((1, 1, 1)), np.ones((1, 1, 1)), 1, ">= 2"),
-    (np.ones((2, 2)), np.ones((2, 2)), 4, "H x W x C"),
-])
+@pytest.mark.parametrize(
+    "m1, m2, spp, match",
+    [
+        (np.full((1, 1, 1), np.nan), np.ones((1, 1, 1)), 4, "non-finite"),
+        (np.ones((1, 1, 1)), -np.ones((1, 1, 1)), 4, "negative"),
+        (np.ones((1, 1, 1)), np.ones((1, 1, 1)), 1, ">= 2"),
+        (np.ones((2, 2)), np.ones((2, 2)), 4, "H x W x C"),
+    ],
+)
 def test03_bad_moments_are_refused(m1, m2, spp, match):
     with pytest.raises(ValueError, match=match):
         variance_of_mean(m1, m2, spp)

@@ -18,16 +18,27 @@ FLOOR = [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]
 
 
 def _scene(lights):
-    return parse_scene({
-        "description": "a sphere on a floor",
-        "camera": {"origin": [0.0, 2.0, 4.0], "target": [0.0, 0.5, 0.0], "fov": 40,
-                   "width": 16, "height": 12},
-        "materials": {"grey": {"kd": [0.7, 0.6, 0.5]},
-                      "red": {"kd": [0.8, 0.2, 0.1], "ks": 0.15, "shininess": 30}},
-        "shapes": [{"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
-                   {"type": "sphere", "material": "red", "center": [0, 0.6, 0], "radius": 0.6}],
-        "lights": lights,
-    })
+    return parse_scene(
+        {
+            "description": "a sphere on a floor",
+            "camera": {
+                "origin": [0.0, 2.0, 4.0],
+                "target": [0.0, 0.5, 0.0],
+                "fov": 40,
+                "width": 16,
+                "height": 12,
+            },
+            "materials": {
+                "grey": {"kd": [0.7, 0.6, 0.5]},
+                "red": {"kd": [0.8, 0.2, 0.1], "ks": 0.15, "shininess": 30},
+            },
+            "shapes": [
+                {"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
+                {"type": "sphere", "material": "red", "center": [0, 0.6, 0], "radius": 0.6},
+            ],
+            "lights": lights,
+        }
+    )
 
 
 VARIANTS = {
@@ -48,8 +59,14 @@ def test_variants_that_render_alike_are_rendered_once():
     compiled = compile_scene(scene, materials="phong", area_lights="area")
     integrator = PhongIntegrator.for_scene(compiled, VARIANTS)
     assert {k: integrator.source(k) for k in VARIANTS} == {
-        "classic": "classic", "samples": "classic", "no_ambient": "classic",
-        "gouraud": "classic", "refract": "classic", "blinn": "blinn", "none": "none"}
+        "classic": "classic",
+        "samples": "classic",
+        "no_ambient": "classic",
+        "gouraud": "classic",
+        "refract": "classic",
+        "blinn": "blinn",
+        "none": "none",
+    }
     assert integrator.aov_names() == [f"{k}.{c}" for k in ("blinn", "none") for c in "RGBXYZ"]
     both = render_phong_pass(scene, VARIANTS, spp=2, seed=1)
     for key, options in VARIANTS.items():
@@ -65,11 +82,23 @@ def test_options_that_matter_keep_their_own_image():
     choice change the image: nothing is shared."""
     from compare.render.phong_integrator import PhongIntegrator
 
-    scene = _scene([{"type": "ambient", "Ia": 0.05},
-                    {"type": "area", "radiance": 3.0,
-                     "shape": {"type": "rectangle", "size": 0.5,
-                               "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                                             {"translate": [-1.0, 2.5, 0.5]}]}}])
+    scene = _scene(
+        [
+            {"type": "ambient", "Ia": 0.05},
+            {
+                "type": "area",
+                "radiance": 3.0,
+                "shape": {
+                    "type": "rectangle",
+                    "size": 0.5,
+                    "transform": [
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [-1.0, 2.5, 0.5]},
+                    ],
+                },
+            },
+        ]
+    )
     compiled = compile_scene(scene, materials="phong", area_lights="area")
     variants = {k: VARIANTS[k] for k in ("classic", "samples", "no_ambient")}
     integrator = PhongIntegrator.for_scene(compiled, variants)

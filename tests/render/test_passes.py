@@ -14,8 +14,8 @@ def test01_pass_plan_covers_spp():
     assert list(pass_plan(4, 4, 3)) == [3]
     assert list(pass_plan(2048, 2048, 2, max_samples=1000)) == [1, 1]
     assert list(pass_plan(10, 10, 7, max_samples=300)) == [3, 3, 1]
-    huge = pass_plan(16384, 16384, 2 ** 32 - 1)           # nothing materialised
-    assert (huge.per_pass, len(huge)) == (1, 2 ** 32 - 1)
+    huge = pass_plan(16384, 16384, 2**32 - 1)  # nothing materialised
+    assert (huge.per_pass, len(huge)) == (1, 2**32 - 1)
     seeds = {pass_seed(s, i) for s in range(4) for i in range(16)}
     assert len(seeds) == 64
 
@@ -32,18 +32,42 @@ def test02_area_light_plane_matches_lambert_polygon_formula(lambert_plane_data):
     camera looking at it from the side, below the light: the centre pixel's radiance is E / pi within 3 sigma."""
     data = {
         "description": "analytic check",
-        "camera": {"origin": [0, 0.5, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov": 0.5,
-                   "width": 3, "height": 3},
+        "camera": {
+            "origin": [0, 0.5, 3],
+            "target": [0, 0, 0],
+            "up": [0, 1, 0],
+            "fov": 0.5,
+            "width": 3,
+            "height": 3,
+        },
         "materials": {"white": {"kd": 1.0}},
-        "shapes": [{"type": "rectangle", "material": "white", "size": 4.0,
-                    "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]}],
-        "lights": [{"type": "area", "radiance": 1.0, "shape": {
-            "type": "rectangle", "size": 1.0,
-            "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}}, {"translate": [0, 1, 0]}]}}],
+        "shapes": [
+            {
+                "type": "rectangle",
+                "material": "white",
+                "size": 4.0,
+                "transform": [{"rotate": {"axis": [1, 0, 0], "angle": -90}}],
+            }
+        ],
+        "lights": [
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "shape": {
+                    "type": "rectangle",
+                    "size": 1.0,
+                    "transform": [
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [0, 1, 0]},
+                    ],
+                },
+            }
+        ],
     }
     scene = parse_scene(data)
-    render = render_mitsuba(compile_scene(scene, materials="diffuse"),
-                            integrator={"type": "direct"}, spp=4096, seed=11)
+    render = render_mitsuba(
+        compile_scene(scene, materials="diffuse"), integrator={"type": "direct"}, spp=4096, seed=11
+    )
     expected = _lambert_polygon_centre(0.5, 1.0) / math.pi
     value = float(render.image[1, 1, 1])
     sigma = math.sqrt(render.variance_of_mean_xyz()[1, 1, 1])

@@ -28,7 +28,7 @@ from compare.render.passes import render_mitsuba
 from compare.scene import parse_scene
 
 SCENES = Path(__file__).resolve().parents[2] / "scenes"
-FLOOR = [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]      # rectangle normal +z -> +y
+FLOOR = [{"rotate": {"axis": [1, 0, 0], "angle": -90}}]  # rectangle normal +z -> +y
 DIRECT = {"type": "direct", "emitter_samples": 1, "bsdf_samples": 0}
 
 
@@ -39,17 +39,31 @@ def lambert_data(width=40, height=32):
 
 
 def scene_of(lights, shapes=None, materials=None, width=32, height=24, camera=None):
-    return parse_scene({
-        "description": "inline test scene",
-        "camera": camera or {"origin": [0.0, 2.0, 4.0], "target": [0.0, 0.5, 0.0], "fov": 40,
-                             "width": width, "height": height},
-        "materials": materials or {"grey": {"kd": [0.7, 0.6, 0.5]},
-                                   "red": {"kd": [0.8, 0.2, 0.1], "ks": 0.15, "shininess": 30}},
-        "shapes": shapes if shapes is not None else [
-            {"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
-            {"type": "sphere", "material": "red", "center": [0, 0.6, 0], "radius": 0.6}],
-        "lights": lights,
-    })
+    return parse_scene(
+        {
+            "description": "inline test scene",
+            "camera": camera
+            or {
+                "origin": [0.0, 2.0, 4.0],
+                "target": [0.0, 0.5, 0.0],
+                "fov": 40,
+                "width": width,
+                "height": height,
+            },
+            "materials": materials
+            or {
+                "grey": {"kd": [0.7, 0.6, 0.5]},
+                "red": {"kd": [0.8, 0.2, 0.1], "ks": 0.15, "shininess": 30},
+            },
+            "shapes": shapes
+            if shapes is not None
+            else [
+                {"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
+                {"type": "sphere", "material": "red", "center": [0, 0.6, 0], "radius": 0.6},
+            ],
+            "lights": lights,
+        }
+    )
 
 
 POINT = {"type": "point", "position": [1.5, 3.0, 1.0], "intensity": 8.0}
@@ -86,35 +100,40 @@ def sphere_hits(camera, centre, radius):
     o, d = pixel_rays(camera)
     oc = o - np.asarray(centre)
     b = np.sum(d * oc, axis=-1)
-    disc = b * b - (oc @ oc - radius ** 2)
+    disc = b * b - (oc @ oc - radius**2)
     return disc > 0
 
 
 # ------------------------------------------------------------------ options
 
+
 def test01_options_defaults_and_strings():
     o = PhongOptions()
     assert (o.model, o.shadows, o.area_lights, o.ambient) == ("phong", "hard", "center", "scene")
-    o = PhongOptions.from_strings(model="blinn", shadows="none", area_lights="samples:9",
-                                  ambient="0.1")
+    o = PhongOptions.from_strings(
+        model="blinn", shadows="none", area_lights="samples:9", ambient="0.1"
+    )
     assert o.ambient == (0.1, 0.1, 0.1) and o.area_lights == "samples:9"
     assert PhongOptions.from_strings(ambient="0.1, 0.2,0.3").ambient == (0.1, 0.2, 0.3)
     assert PhongOptions.from_strings(ambient="off").ambient == "off"
     assert PhongOptions(ambient=[0, 0.5, 1]).ambient == (0.0, 0.5, 1.0)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"model": "gouraud"}, "model: found 'gouraud', expected one of phong, blinn, normalized"),
-    ({"shadows": "soft"}, "shadows: found 'soft', expected one of none, hard"),
-    ({"area_lights": "samples:0"}, "samples:N"),
-    ({"area_lights": "corners"}, "samples:N"),
-    ({"ambient": "bright"}, "expected 'scene', 'off', a number"),
-    ({"ambient": "0.1,0.2"}, "expected 1 or 3"),
-    ({"ambient": "-0.1"}, ">= 0"),
-    ({"ambient": "nan"}, "finite"),
-    ({"ambient": "1e300"}, "finite in float32"),
-    ({"area_lights": "samples:65537"}, "1 <= N <= 65536"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"model": "gouraud"}, "model: found 'gouraud', expected one of phong, blinn, normalized"),
+        ({"shadows": "soft"}, "shadows: found 'soft', expected one of none, hard"),
+        ({"area_lights": "samples:0"}, "samples:N"),
+        ({"area_lights": "corners"}, "samples:N"),
+        ({"ambient": "bright"}, "expected 'scene', 'off', a number"),
+        ({"ambient": "0.1,0.2"}, "expected 1 or 3"),
+        ({"ambient": "-0.1"}, ">= 0"),
+        ({"ambient": "nan"}, "finite"),
+        ({"ambient": "1e300"}, "finite in float32"),
+        ({"area_lights": "samples:65537"}, "1 <= N <= 65536"),
+    ],
+)
 def test02_option_errors(kwargs, match):
     with pytest.raises(ValueError, match=match):
         PhongOptions.from_strings(**kwargs)
@@ -139,18 +158,30 @@ def test03_kd_plus_ks_above_one_uses_conserving_ks_in_the_normalized_model():
 
 # --------------------------------------------------------------- the image
 
+
 def test04_image_is_finite_float32_of_the_declared_size():
-    scene = scene_of([POINT, {"type": "ambient", "Ia": 0.05},
-                      {"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": 1.0}],
-                     width=24, height=16)
+    scene = scene_of(
+        [
+            POINT,
+            {"type": "ambient", "Ia": 0.05},
+            {"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": 1.0},
+        ],
+        width=24,
+        height=16,
+    )
     r = render_phong(scene, PhongOptions(model="blinn"), spp=3, seed=2)
     assert r.image.shape == (16, 24, 3) and r.image.dtype == np.float32
     assert np.isfinite(r.image).all() and (r.image >= 0).all() and r.image.max() > 0
     assert (r.spp, r.seed) == (3, 2)
     assert r.m1_xyz.shape == r.m2_xyz.shape == (16, 24, 3)
     s = r.settings
-    assert (s["renderer"], s["model"], s["shadows"], s["area_lights"], s["ambient"]) == \
-        ("phong", "blinn", "hard", "center", "scene")
+    assert (s["renderer"], s["model"], s["shadows"], s["area_lights"], s["ambient"]) == (
+        "phong",
+        "blinn",
+        "hard",
+        "center",
+        "scene",
+    )
     assert s["ambient_ia"] == [0.05] * 3 and s["shading"] == "true" and s["passes"] == 1
 
 
@@ -161,16 +192,19 @@ def test05_analytic_lambert_plane():
     p, _, _, inside = plane_hits(scene.camera, 2.0)
     light = scene.lights[0]
     to_l = np.asarray(light.position) - p
-    r2 = np.sum(to_l ** 2, axis=-1)
+    r2 = np.sum(to_l**2, axis=-1)
     cos = to_l[..., 1] / np.sqrt(r2)
-    expected = (np.asarray(scene.materials["grey"].kd) * np.asarray(light.intensity)
-                * (np.maximum(cos, 0) / (math.pi * r2))[..., None])
+    expected = (
+        np.asarray(scene.materials["grey"].kd)
+        * np.asarray(light.intensity)
+        * (np.maximum(cos, 0) / (math.pi * r2))[..., None]
+    )
     # Pixels whose centre lands within a hair of the plane's edge are left out.
     edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
     keep = inside & (edge > 1e-3)
     assert keep.sum() > 0.5 * keep.size
     np.testing.assert_allclose(img[keep], expected[keep], rtol=2e-6, atol=1e-7)
-    assert (img[~inside & (edge < -1e-3)] == 0).all()                   # rays that miss: 0
+    assert (img[~inside & (edge < -1e-3)] == 0).all()  # rays that miss: 0
     # A wrong implementation this test must reject: without the 1 / pi.
     assert not np.allclose(img[keep], math.pi * expected[keep], rtol=1e-3)
 
@@ -187,6 +221,7 @@ def test06_two_sided_plane_seen_from_either_side():
 
 # ------------------------------------------------ same samples as Mitsuba
 
+
 @pytest.mark.parametrize("spp", [1, 2, 3, 4])
 def test07_same_sample_positions_as_mitsuba_direct(spp):
     """Mitsuba's ``direct`` (its own Lambertian ``diffuse``, point light, 1 emitter
@@ -194,12 +229,18 @@ def test07_same_sample_positions_as_mitsuba_direct(spp):
     1-4 spp for one seed: edges of the sphere and of its shadow are
     anti-aliased by the sub-pixel positions, so this holds only if the camera
     rays are the same. Passes of 2 spp at most, so pass seeds must match too."""
-    scene = scene_of([POINT], materials={"grey": {"kd": [0.7, 0.6, 0.5]},
-                                         "red": {"kd": [0.8, 0.2, 0.1]}})
+    scene = scene_of(
+        [POINT], materials={"grey": {"kd": [0.7, 0.6, 0.5]}, "red": {"kd": [0.8, 0.2, 0.1]}}
+    )
     per_pass = scene.camera.width * scene.camera.height * 2
     opts = PhongOptions(model="normalized", shadows="hard", ambient="off")
-    mitsuba = render_mitsuba(compile_scene(scene, materials="diffuse"), integrator=DIRECT,
-                             spp=spp, seed=7, max_samples_per_pass=per_pass).image
+    mitsuba = render_mitsuba(
+        compile_scene(scene, materials="diffuse"),
+        integrator=DIRECT,
+        spp=spp,
+        seed=7,
+        max_samples_per_pass=per_pass,
+    ).image
     phong = render_phong(scene, opts, spp=spp, seed=7, max_samples_per_pass=per_pass).image
     other = render_phong(scene, opts, spp=spp, seed=8, max_samples_per_pass=per_pass).image
     assert np.abs(phong - mitsuba).max() < 1e-5 * mitsuba.max()
@@ -212,26 +253,37 @@ def test08_glossy_matches_mitsuba_direct_with_the_phong_bsdf():
     same holds: same BRDF, same rays, same shadow rays."""
     scene = scene_of([POINT])
     opts = PhongOptions(model="normalized", shadows="hard", ambient="off")
-    mitsuba = render_mitsuba(compile_scene(scene, materials="phong"), integrator=DIRECT,
-                             spp=2, seed=3).image
+    mitsuba = render_mitsuba(
+        compile_scene(scene, materials="phong"), integrator=DIRECT, spp=2, seed=3
+    ).image
     phong = render_phong(scene, opts, spp=2, seed=3).image
     assert np.abs(phong - mitsuba).max() < 1e-4 * mitsuba.max()
 
 
 # ---------------------------------------------------------------- emitters
 
+
 def test09_emitter_pixels_show_their_radiance_front_only():
     """Two rectangle lights face the camera, one turned away: Le on the front,
     0 on the back (Mitsuba's one-sided area emitter on a black BSDF)."""
-    facing = [{"translate": [-0.8, 0.8, 0.0]}]                              # normal +z: to the camera
+    facing = [{"translate": [-0.8, 0.8, 0.0]}]  # normal +z: to the camera
     away = [{"rotate": {"axis": [0, 1, 0], "angle": 180}}, {"translate": [0.8, 0.8, 0.0]}]
     scene = scene_of(
-        [{"type": "area", "radiance": [2.0, 3.0, 4.0], "shape": {"type": "rectangle", "size": 0.8,
-                                                                 "transform": facing}},
-         {"type": "area", "radiance": 5.0, "shape": {"type": "rectangle", "size": 0.8,
-                                                     "transform": away}}],
-        shapes=[], camera={"origin": [0, 0.8, 4], "target": [0, 0.8, 0], "fov": 40,
-                           "width": 32, "height": 16})
+        [
+            {
+                "type": "area",
+                "radiance": [2.0, 3.0, 4.0],
+                "shape": {"type": "rectangle", "size": 0.8, "transform": facing},
+            },
+            {
+                "type": "area",
+                "radiance": 5.0,
+                "shape": {"type": "rectangle", "size": 0.8, "transform": away},
+            },
+        ],
+        shapes=[],
+        camera={"origin": [0, 0.8, 4], "target": [0, 0.8, 0], "fov": 40, "width": 32, "height": 16},
+    )
     img = render_phong(scene, PhongOptions(), pixel_centers=True).image
     left, right = img[8, 10], img[8, 21]
     np.testing.assert_array_equal(left, np.float32([2.0, 3.0, 4.0]))
@@ -245,25 +297,38 @@ def test10_sphere_light_center_not_shadowed_by_its_own_sphere(monkeypatch):
     rays stop at the sphere), and pixels on the sphere show Le. The same in
     the symbolic-loop path (UNROLL_LIMIT = 0)."""
     le, rad, centre = 2.0, 0.3, [0.0, 1.2, 0.0]
-    scene = scene_of([{"type": "area", "radiance": le,
-                       "shape": {"type": "sphere", "center": centre, "radius": rad}}],
-                     shapes=[{"type": "rectangle", "material": "grey", "size": 6.0,
-                              "transform": FLOOR}],
-                     camera={"origin": [0, 2.0, 4.0], "target": [0, 0.3, 0], "fov": 45,
-                             "width": 32, "height": 24})
+    scene = scene_of(
+        [
+            {
+                "type": "area",
+                "radiance": le,
+                "shape": {"type": "sphere", "center": centre, "radius": rad},
+            }
+        ],
+        shapes=[{"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR}],
+        camera={
+            "origin": [0, 2.0, 4.0],
+            "target": [0, 0.3, 0],
+            "fov": 45,
+            "width": 32,
+            "height": 24,
+        },
+    )
     hard = render_phong(scene, PhongOptions(shadows="hard"), pixel_centers=True).image
     none = render_phong(scene, PhongOptions(shadows="none"), pixel_centers=True).image
     np.testing.assert_array_equal(hard, none)
     on_sphere = sphere_hits(scene.camera, centre, rad)
     assert on_sphere.sum() > 4
-    inner = sphere_hits(scene.camera, centre, 0.8 * rad)       # safely inside the silhouette
+    inner = sphere_hits(scene.camera, centre, 0.8 * rad)  # safely inside the silhouette
     np.testing.assert_array_equal(hard[inner], le)
     p, _, _, inside = plane_hits(scene.camera, 3.0)
     floor = inside & ~sphere_hits(scene.camera, centre, 1.05 * rad)
     to_l = np.asarray(centre) - p
-    r2 = np.sum(to_l ** 2, axis=-1)
-    expected = np.asarray([0.7, 0.6, 0.5]) * (le * math.pi * rad ** 2 * to_l[..., 1]
-                                              / np.sqrt(r2) / (math.pi * r2))[..., None]
+    r2 = np.sum(to_l**2, axis=-1)
+    expected = (
+        np.asarray([0.7, 0.6, 0.5])
+        * (le * math.pi * rad**2 * to_l[..., 1] / np.sqrt(r2) / (math.pi * r2))[..., None]
+    )
     np.testing.assert_allclose(hard[floor], expected[floor], rtol=2e-5)
     monkeypatch.setattr(phong_options, "UNROLL_LIMIT", 0)
     looped = render_phong(scene, PhongOptions(shadows="hard"), pixel_centers=True).image
@@ -280,35 +345,58 @@ def test11_samples_converge_to_the_polygon_formula():
     s = math.hypot(a, h)
     exact = kd * 4 * (a / s) * math.atan(a / s) / math.pi
     down = [{"rotate": {"axis": [1, 0, 0], "angle": 90}}, {"translate": [0, h, 0]}]
-    scene = scene_of([{"type": "area", "radiance": 1.0,
-                       "shape": {"type": "rectangle", "size": 2 * a, "transform": down}}],
-                     shapes=[{"type": "rectangle", "material": "m", "size": 4.0,
-                              "transform": FLOOR}],
-                     materials={"m": {"kd": kd}},
-                     camera={"origin": [0, 0.5, 2.0], "target": [0, 0, 0], "fov": 30,
-                             "width": 5, "height": 5})
+    scene = scene_of(
+        [
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "shape": {"type": "rectangle", "size": 2 * a, "transform": down},
+            }
+        ],
+        shapes=[{"type": "rectangle", "material": "m", "size": 4.0, "transform": FLOOR}],
+        materials={"m": {"kd": kd}},
+        camera={"origin": [0, 0.5, 2.0], "target": [0, 0, 0], "fov": 30, "width": 5, "height": 5},
+    )
     centre = {}
     for strategy in ("center", "samples:256"):
-        img = render_phong(scene, PhongOptions(area_lights=strategy, shadows="hard"),
-                           pixel_centers=True).image
-        centre[strategy] = float(img[2, 2, 0])                   # the ray to (0, 0, 0)
+        img = render_phong(
+            scene, PhongOptions(area_lights=strategy, shadows="hard"), pixel_centers=True
+        ).image
+        centre[strategy] = float(img[2, 2, 0])  # the ray to (0, 0, 0)
     assert centre["samples:256"] == pytest.approx(exact, rel=2e-3)
     # the center point sits CENTER_OFFSET sqrt(A) below the light (emitters.center_point)
     h_center = h - CENTER_OFFSET * (2 * a)
-    assert centre["center"] == pytest.approx(kd * 1.0 * (2 * a) ** 2 / (math.pi * h_center ** 2),
-                                             rel=1e-5)
+    assert centre["center"] == pytest.approx(
+        kd * 1.0 * (2 * a) ** 2 / (math.pi * h_center**2), rel=1e-5
+    )
     assert abs(centre["center"] - exact) > 0.1 * exact
 
 
 def test12_point_loop_equals_unrolled_lights(monkeypatch):
     """samples:12 as a symbolic loop over light arrays (limit 0) and unrolled
     (limit raised) must give the same image."""
-    light = {"type": "area", "radiance": 3.0,
-             "shape": {"type": "disk", "radius": 0.4,
-                       "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                                     {"translate": [0.5, 2.0, 0.5]}]}}
-    scene = scene_of([light, {"type": "area", "radiance": 1.0,
-                              "shape": {"type": "sphere", "center": [-1, 1.8, 0], "radius": 0.2}}])
+    light = {
+        "type": "area",
+        "radiance": 3.0,
+        "shape": {
+            "type": "disk",
+            "radius": 0.4,
+            "transform": [
+                {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                {"translate": [0.5, 2.0, 0.5]},
+            ],
+        },
+    }
+    scene = scene_of(
+        [
+            light,
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "shape": {"type": "sphere", "center": [-1, 1.8, 0], "radius": 0.2},
+            },
+        ]
+    )
     opts = PhongOptions(area_lights="samples:12", model="blinn")
     monkeypatch.setattr(phong_options, "UNROLL_LIMIT", 0)
     looped = render_phong(scene, opts, spp=1, seed=4).image
@@ -320,19 +408,21 @@ def test12_point_loop_equals_unrolled_lights(monkeypatch):
 
 # ----------------------------------------------------------------- shadows
 
+
 def test13_shadows_differ_only_where_occluded():
     """A sphere floating between a point light and the floor. At pixel centres
     on the floor, 'hard' equals 'none' wherever the segment to the light
     misses the sphere, and is 0 (no ambient) where it passes through it."""
     centre, rad = np.array([0.0, 0.8, 0.0]), 0.35
     light = np.array([0.4, 2.5, 0.3])
-    scene = scene_of([{"type": "point", "position": light.tolist(), "intensity": 6.0}],
-                     shapes=[{"type": "rectangle", "material": "grey", "size": 6.0,
-                              "transform": FLOOR},
-                             {"type": "sphere", "material": "red", "center": centre.tolist(),
-                              "radius": rad}],
-                     camera={"origin": [0, 3.0, 3.0], "target": [0, 0, 0], "fov": 45,
-                             "width": 40, "height": 32})
+    scene = scene_of(
+        [{"type": "point", "position": light.tolist(), "intensity": 6.0}],
+        shapes=[
+            {"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
+            {"type": "sphere", "material": "red", "center": centre.tolist(), "radius": rad},
+        ],
+        camera={"origin": [0, 3.0, 3.0], "target": [0, 0, 0], "fov": 45, "width": 40, "height": 32},
+    )
     hard = render_phong(scene, PhongOptions(shadows="hard"), pixel_centers=True).image
     none = render_phong(scene, PhongOptions(shadows="none"), pixel_centers=True).image
     p, _, _, inside = plane_hits(scene.camera, 3.0)
@@ -346,7 +436,7 @@ def test13_shadows_differ_only_where_occluded():
     assert shadowed.sum() >= 10 and lit.sum() > 300
     np.testing.assert_array_equal(hard[lit], none[lit])
     assert (hard[shadowed] == 0).all() and (none[shadowed] > 0).all()
-    on_sphere = sphere_hits(scene.camera, centre, rad * 0.98)   # nothing above it: same
+    on_sphere = sphere_hits(scene.camera, centre, rad * 0.98)  # nothing above it: same
     np.testing.assert_array_equal(hard[on_sphere], none[on_sphere])
 
 
@@ -355,13 +445,14 @@ def test14_directional_light_and_its_infinite_shadow_ray():
     between the floor and the light (far above) still casts its shadow."""
     direction = np.array([0.2, -1.0, -0.1])
     direction /= np.linalg.norm(direction)
-    scene = scene_of([{"type": "directional", "direction": direction.tolist(), "irradiance": 2.0}],
-                     shapes=[{"type": "rectangle", "material": "grey", "size": 6.0,
-                              "transform": FLOOR},
-                             {"type": "sphere", "material": "grey", "center": [-8, 40, 4],
-                              "radius": 1.0}],
-                     camera={"origin": [0, 3.0, 3.0], "target": [0, 0, 0], "fov": 45,
-                             "width": 32, "height": 24})
+    scene = scene_of(
+        [{"type": "directional", "direction": direction.tolist(), "irradiance": 2.0}],
+        shapes=[
+            {"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR},
+            {"type": "sphere", "material": "grey", "center": [-8, 40, 4], "radius": 1.0},
+        ],
+        camera={"origin": [0, 3.0, 3.0], "target": [0, 0, 0], "fov": 45, "width": 32, "height": 24},
+    )
     img = render_phong(scene, PhongOptions(shadows="hard"), pixel_centers=True).image
     p, _, _, inside = plane_hits(scene.camera, 3.0)
     expected = np.asarray([0.7, 0.6, 0.5]) * 2.0 * (-direction[1]) / math.pi
@@ -378,26 +469,34 @@ def test14_directional_light_and_its_infinite_shadow_ray():
 
 # ------------------------------------------------------- models and ambient
 
+
 @pytest.mark.parametrize("model", ["phong", "blinn"])
 def test15_classic_and_blinn_per_pixel(model):
     """A glossy floor under a point light, at pixel centres: every pixel equals
     phong_model's classic_phong / blinn_phong evaluated in numpy at the
     analytic hit point (n = +y, l to the light, v to the eye)."""
     light = np.array([0.0, 1.5, -0.5])
-    scene = scene_of([{"type": "point", "position": light.tolist(), "intensity": 4.0}],
-                     shapes=[{"type": "rectangle", "material": "gloss", "size": 6.0,
-                              "transform": FLOOR}],
-                     materials={"gloss": {"kd": 0.3, "ks": [0.6, 0.5, 0.4], "shininess": 40}},
-                     camera={"origin": [0, 1.5, 2.5], "target": [0, 0, 0], "fov": 50,
-                             "width": 40, "height": 32})
+    scene = scene_of(
+        [{"type": "point", "position": light.tolist(), "intensity": 4.0}],
+        shapes=[{"type": "rectangle", "material": "gloss", "size": 6.0, "transform": FLOOR}],
+        materials={"gloss": {"kd": 0.3, "ks": [0.6, 0.5, 0.4], "shininess": 40}},
+        camera={"origin": [0, 1.5, 2.5], "target": [0, 0, 0], "fov": 50, "width": 40, "height": 32},
+    )
     img = render_phong(scene, PhongOptions(model=model), pixel_centers=True).image
     p, o, _, inside = plane_hits(scene.camera, 3.0)
     to_l = light - p
     dist = np.linalg.norm(to_l, axis=-1, keepdims=True)
     l, v = to_l / dist, (o - p) / np.linalg.norm(o - p, axis=-1, keepdims=True)
     shade = pm.blinn_phong if model == "blinn" else pm.classic_phong
-    expected = shade(np.full(3, 0.3), np.array([0.6, 0.5, 0.4]), 40.0, np.array([0.0, 1.0, 0.0]),
-                     l, v, pm.point_light_term(4.0, dist))
+    expected = shade(
+        np.full(3, 0.3),
+        np.array([0.6, 0.5, 0.4]),
+        40.0,
+        np.array([0.0, 1.0, 0.0]),
+        l,
+        v,
+        pm.point_light_term(4.0, dist),
+    )
     np.testing.assert_allclose(img[inside], expected[inside], rtol=5e-5, atol=1e-6)
 
 
@@ -406,12 +505,12 @@ def test16_blinn_highlight_is_wider_than_phong():
     highlight covers more pixels; both peak at the same pixel (to one), near
     the mirror point (0, 0, 1) of camera and light (kd = 0: specular only)."""
     light = np.array([0.0, 1.5, -0.5])
-    scene = scene_of([{"type": "point", "position": light.tolist(), "intensity": 4.0}],
-                     shapes=[{"type": "rectangle", "material": "gloss", "size": 6.0,
-                              "transform": FLOOR}],
-                     materials={"gloss": {"kd": 0.0, "ks": 0.8, "shininess": 60}},
-                     camera={"origin": [0, 1.5, 2.5], "target": [0, 0, 0], "fov": 50,
-                             "width": 40, "height": 32})
+    scene = scene_of(
+        [{"type": "point", "position": light.tolist(), "intensity": 4.0}],
+        shapes=[{"type": "rectangle", "material": "gloss", "size": 6.0, "transform": FLOOR}],
+        materials={"gloss": {"kd": 0.0, "ks": 0.8, "shininess": 60}},
+        camera={"origin": [0, 1.5, 2.5], "target": [0, 0, 0], "fov": 50, "width": 40, "height": 32},
+    )
     phong = render_phong(scene, PhongOptions(model="phong"), pixel_centers=True).image[..., 0]
     blinn = render_phong(scene, PhongOptions(model="blinn"), pixel_centers=True).image[..., 0]
     peak_p = np.unravel_index(phong.argmax(), phong.shape)
@@ -425,11 +524,17 @@ def test16_blinn_highlight_is_wider_than_phong():
 
 
 def test17_ambient_adds_ia_ka_at_surface_hits_only():
-    scene = scene_of([POINT, {"type": "ambient", "Ia": [0.1, 0.2, 0.05]}],
-                     materials={"grey": {"kd": 0.5, "ka": [0.2, 0.4, 0.6]},
-                                "red": {"kd": [0.8, 0.2, 0.1]}},
-                     camera={"origin": [0, 1.0, 4.0], "target": [0, 0.8, 0], "fov": 50,
-                             "width": 32, "height": 24})
+    scene = scene_of(
+        [POINT, {"type": "ambient", "Ia": [0.1, 0.2, 0.05]}],
+        materials={"grey": {"kd": 0.5, "ka": [0.2, 0.4, 0.6]}, "red": {"kd": [0.8, 0.2, 0.1]}},
+        camera={
+            "origin": [0, 1.0, 4.0],
+            "target": [0, 0.8, 0],
+            "fov": 50,
+            "width": 32,
+            "height": 24,
+        },
+    )
     base = render_phong(scene, PhongOptions(ambient="off"), pixel_centers=True).image
     with_scene = render_phong(scene, PhongOptions(ambient="scene"), pixel_centers=True).image
     given = render_phong(scene, PhongOptions(ambient=(1.0, 1.0, 1.0)), pixel_centers=True).image
@@ -438,12 +543,21 @@ def test17_ambient_adds_ia_ka_at_surface_hits_only():
     floor = inside & ~sphere_hits(scene.camera, [0, 0.6, 0], 0.61)
     sky = ~inside & ~sphere_hits(scene.camera, [0, 0.6, 0], 0.61)
     assert sky.sum() > 10 and floor.sum() > 10 and sphere.sum() > 10
-    np.testing.assert_allclose((with_scene - base)[floor], np.broadcast_to(
-        [0.1 * 0.2, 0.2 * 0.4, 0.05 * 0.6], (floor.sum(), 3)), atol=1e-6)
-    np.testing.assert_allclose((with_scene - base)[sphere], np.broadcast_to(   # ka = kd
-        [0.1 * 0.8, 0.2 * 0.2, 0.05 * 0.1], (sphere.sum(), 3)), atol=1e-6)
-    np.testing.assert_allclose((given - base)[floor], np.broadcast_to([0.2, 0.4, 0.6],
-                                                                      (floor.sum(), 3)), atol=1e-6)
+    np.testing.assert_allclose(
+        (with_scene - base)[floor],
+        np.broadcast_to([0.1 * 0.2, 0.2 * 0.4, 0.05 * 0.6], (floor.sum(), 3)),
+        atol=1e-6,
+    )
+    np.testing.assert_allclose(
+        (with_scene - base)[sphere],
+        np.broadcast_to(  # ka = kd
+            [0.1 * 0.8, 0.2 * 0.2, 0.05 * 0.1], (sphere.sum(), 3)
+        ),
+        atol=1e-6,
+    )
+    np.testing.assert_allclose(
+        (given - base)[floor], np.broadcast_to([0.2, 0.4, 0.6], (floor.sum(), 3)), atol=1e-6
+    )
     assert (with_scene[sky] == 0).all() and (given[sky] == 0).all()
 
 
@@ -457,35 +571,56 @@ def test19_ka_mask_is_what_ambient_multiplies():
     """The ka mask of a pass times Ia equals the ambient part of a render (Ia on minus off),
     all three from one pass."""
     scene = parse_scene(lambert_data(16, 12))
-    out = pr.render_phong_pass(scene, {"on": PhongOptions(ambient=(0.2, 0.3, 0.4)),
-                                       "off": PhongOptions(ambient="off")},
-                               spp=4, seed=3, masks=("ka",))
+    out = pr.render_phong_pass(
+        scene,
+        {"on": PhongOptions(ambient=(0.2, 0.3, 0.4)), "off": PhongOptions(ambient="off")},
+        spp=4,
+        seed=3,
+        masks=("ka",),
+    )
     ka = out.masks["ka"]
     on, off = out.renders["on"].image, out.renders["off"].image
     np.testing.assert_allclose(ka * [0.2, 0.3, 0.4], on - off, rtol=1e-4, atol=1e-6)
     kd = np.asarray(scene.materials["grey"].kd)
-    assert ka.max(axis=(0, 1)) == pytest.approx(kd)          # pixels wholly on the plane
+    assert ka.max(axis=(0, 1)) == pytest.approx(kd)  # pixels wholly on the plane
     assert (ka >= 0).all()
 
 
 def test20_one_pass_equals_one_render_per_variant():
     """Every variant of a multi-variant pass is the image (and moments) of the
     same variant rendered alone, with the same seed and spp."""
-    scene = scene_of([POINT, {"type": "ambient", "Ia": 0.05},
-                      {"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": 1.0},
-                      {"type": "area", "radiance": 3.0, "shape": {
-                          "type": "rectangle", "size": 0.5,
-                          "transform": [{"rotate": {"axis": [1, 0, 0], "angle": 90}},
-                                        {"translate": [-1.0, 2.5, 0.5]}]}}])
-    variants = {"classic": PhongOptions(), "none": PhongOptions(shadows="none"),
-                "blinn": PhongOptions(model="blinn"),
-                "normalized": PhongOptions(model="normalized", ambient="off"),
-                "samples": PhongOptions(area_lights="samples:12")}
+    scene = scene_of(
+        [
+            POINT,
+            {"type": "ambient", "Ia": 0.05},
+            {"type": "directional", "direction": [0.3, -1, 0.2], "irradiance": 1.0},
+            {
+                "type": "area",
+                "radiance": 3.0,
+                "shape": {
+                    "type": "rectangle",
+                    "size": 0.5,
+                    "transform": [
+                        {"rotate": {"axis": [1, 0, 0], "angle": 90}},
+                        {"translate": [-1.0, 2.5, 0.5]},
+                    ],
+                },
+            },
+        ]
+    )
+    variants = {
+        "classic": PhongOptions(),
+        "none": PhongOptions(shadows="none"),
+        "blinn": PhongOptions(model="blinn"),
+        "normalized": PhongOptions(model="normalized", ambient="off"),
+        "samples": PhongOptions(area_lights="samples:12"),
+    }
     both = pr.render_phong_pass(scene, variants, spp=3, seed=5, masks=("emitter", "visibility"))
     for key, options in variants.items():
         alone = render_phong(scene, options, spp=3, seed=5)
-        np.testing.assert_allclose(both.renders[key].image, alone.image, rtol=1e-6, atol=1e-7,
-                                   err_msg=key)
+        np.testing.assert_allclose(
+            both.renders[key].image, alone.image, rtol=1e-6, atol=1e-7, err_msg=key
+        )
         np.testing.assert_allclose(both.renders[key].m2_xyz, alone.m2_xyz, rtol=1e-5, atol=1e-7)
     assert not np.allclose(both.renders["classic"].image, both.renders["none"].image)
 

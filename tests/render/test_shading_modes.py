@@ -25,6 +25,7 @@ def _mi():
     from compare.backend import mitsuba
 
     import drjit as dr
+
     return mitsuba(), dr
 
 
@@ -39,8 +40,10 @@ def _directional_low_poly(ks=0.0):
     the ball's ks set (0: the colour is the same everywhere a face's normal is)."""
     data = _low_poly_data(width=64, height=48)
     data["materials"]["ball"]["ks"] = ks
-    data["lights"] = [{"type": "directional", "direction": [-0.3, -1.0, -0.4], "irradiance": 3.0},
-                      {"type": "ambient", "Ia": 0.03}]
+    data["lights"] = [
+        {"type": "directional", "direction": [-0.3, -1.0, -0.4], "irradiance": 3.0},
+        {"type": "ambient", "Ia": 0.03},
+    ]
     return parse_scene(data, path=LOW_POLY)
 
 
@@ -61,13 +64,17 @@ def _pixel_hits(scene, compiled):
 
 
 def _mesh_id(compiled):
-    return next(sid for sid, rec in compiled.records.items()
-                if rec.role == "surface" and compiled.scene.shapes[rec.index].type == "mesh")
+    return next(
+        sid
+        for sid, rec in compiled.records.items()
+        if rec.role == "surface" and compiled.scene.shapes[rec.index].type == "mesh"
+    )
 
 
 # ----------------------------------------------------------------------------
 # Options and command line
 # ----------------------------------------------------------------------------
+
 
 def test01_options_validate_and_parse():
     assert PhongOptions().shading == "phong"
@@ -80,8 +87,22 @@ def test01_options_validate_and_parse():
 
 def test02_unknown_shading_mode_exits_2(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    assert main(["render", str(LOW_POLY), "--renderer", "phong", "--shading", "gourand",
-                 "--out", "x.exr", "--quiet"]) == 2
+    assert (
+        main(
+            [
+                "render",
+                str(LOW_POLY),
+                "--renderer",
+                "phong",
+                "--shading",
+                "gourand",
+                "--out",
+                "x.exr",
+                "--quiet",
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert err.startswith("error:") and "gourand" in err and "Traceback" not in err
     assert not (tmp_path / "x.exr").exists()
@@ -90,6 +111,7 @@ def test02_unknown_shading_mode_exits_2(capsys, tmp_path, monkeypatch):
 # ----------------------------------------------------------------------------
 # phong: today's images, bit for bit
 # ----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("name", ["low_poly_sphere", "mesh_torus"])
 def test03_phong_mode_is_bit_identical_to_no_option(name):
@@ -100,8 +122,15 @@ def test03_phong_mode_is_bit_identical_to_no_option(name):
     explicit = render_phong(scene, PhongOptions(shading="phong"), spp=4)
     assert np.array_equal(today.image, explicit.image)
     # and in a pass with the other modes beside it (the comparison's)
-    both = render_phong_pass(scene, {"p": PhongOptions(), "g": PhongOptions(shading="gouraud"),
-                                     "f": PhongOptions(shading="flat")}, spp=4)
+    both = render_phong_pass(
+        scene,
+        {
+            "p": PhongOptions(),
+            "g": PhongOptions(shading="gouraud"),
+            "f": PhongOptions(shading="flat"),
+        },
+        spp=4,
+    )
     assert np.array_equal(today.image, both.renders["p"].image)
     assert not np.array_equal(today.image, both.renders["g"].image)
     assert not np.array_equal(today.image, both.renders["f"].image)
@@ -127,19 +156,31 @@ def test04_flat_lit_mesh_plane_all_modes_agree(tmp_path):
     directional light, Lambertian: n.l and the light term are the same
     everywhere, so flat, Gouraud and Phong shading give the same pixels."""
     (tmp_path / "plane.obj").write_text(PLANE_OBJ)
-    scene = parse_scene({
-        "description": "a two-triangle mesh plane",
-        "camera": {"origin": [0.0, 2.0, 3.0], "target": [0.0, 0.0, 0.0], "fov": 40,
-                   "width": 40, "height": 30},
-        "materials": {"grey": {"kd": [0.7, 0.6, 0.5]}},
-        "shapes": [{"type": "mesh", "material": "grey", "file": "plane.obj"}],
-        "lights": [{"type": "directional", "direction": [0.3, -1.0, -0.2], "irradiance": 2.0},
-                   {"type": "ambient", "Ia": 0.05}],
-    }, path=tmp_path / "plane.toml")
-    images = {m: render_phong(scene, PhongOptions(shading=m), pixel_centers=True).image
-              for m in ("phong", "flat", "gouraud")}
+    scene = parse_scene(
+        {
+            "description": "a two-triangle mesh plane",
+            "camera": {
+                "origin": [0.0, 2.0, 3.0],
+                "target": [0.0, 0.0, 0.0],
+                "fov": 40,
+                "width": 40,
+                "height": 30,
+            },
+            "materials": {"grey": {"kd": [0.7, 0.6, 0.5]}},
+            "shapes": [{"type": "mesh", "material": "grey", "file": "plane.obj"}],
+            "lights": [
+                {"type": "directional", "direction": [0.3, -1.0, -0.2], "irradiance": 2.0},
+                {"type": "ambient", "Ia": 0.05},
+            ],
+        },
+        path=tmp_path / "plane.toml",
+    )
+    images = {
+        m: render_phong(scene, PhongOptions(shading=m), pixel_centers=True).image
+        for m in ("phong", "flat", "gouraud")
+    }
     lit = images["phong"][..., 0] > 0.06
-    assert lit.mean() > 0.9                     # the plane fills the view, lit
+    assert lit.mean() > 0.9  # the plane fills the view, lit
     for m in ("flat", "gouraud"):
         np.testing.assert_allclose(images[m], images["phong"], rtol=2e-6, atol=1e-7)
 
@@ -147,6 +188,7 @@ def test04_flat_lit_mesh_plane_all_modes_agree(tmp_path):
 # ----------------------------------------------------------------------------
 # low_poly_sphere: flat is constant per face, Gouraud is Phong at the vertices
 # ----------------------------------------------------------------------------
+
 
 def test05_flat_colours_constant_within_each_face():
     """Directional light, ks = 0 (the specular term depends on the view vector,
@@ -157,8 +199,9 @@ def test05_flat_colours_constant_within_each_face():
     compiled = compile_scene(scene, materials="phong", area_lights="area")
     sid, prim, valid = _pixel_hits(scene, compiled)
     on_ball = valid & (sid == _mesh_id(compiled))
-    flat = render_phong(scene, PhongOptions(shading="flat"), pixel_centers=True,
-                        compiled=compiled).image
+    flat = render_phong(
+        scene, PhongOptions(shading="flat"), pixel_centers=True, compiled=compiled
+    ).image
     smooth = render_phong(scene, PhongOptions(), pixel_centers=True, compiled=compiled).image
     faces = [f for f in np.unique(prim[on_ball]) if np.count_nonzero(on_ball & (prim == f)) >= 4]
     assert len(faces) >= 30
@@ -169,21 +212,24 @@ def test05_flat_colours_constant_within_each_face():
             c = img[px]
             out.append(float((c.max(axis=0) - c.min(axis=0)).max() / max(c.max(), 1e-6)))
     assert max(flat_spread) < 1e-5
-    assert np.median(smooth_spread) > 1e-3     # the test can tell a non-flat mode
+    assert np.median(smooth_spread) > 1e-3  # the test can tell a non-flat mode
 
 
 def _vertex_rays(scene, compiled):
     """Rays from the camera origin aimed exactly at the ball's vertices, and the
     vertices they hit (within 1e-4 m of the vertex: the ones the camera sees)."""
     mi, dr = _mi()
-    mesh = next(s for s in compiled.mi_scene.shapes()
-                if s.id() == compiled.records[_mesh_id(compiled)].key)
+    mesh = next(
+        s for s in compiled.mi_scene.shapes() if s.id() == compiled.records[_mesh_id(compiled)].key
+    )
     verts = np.asarray(mi.traverse(mesh)["vertex_positions"], dtype=np.float64).reshape(-1, 3)
     o = np.asarray(scene.camera.origin, dtype=np.float64)
     d = verts - o
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    ray = mi.Ray3f(mi.Point3f(*[mi.Float(np.full(len(d), c, np.float32)) for c in o]),
-                   mi.Vector3f(*[mi.Float(d[:, k].astype(np.float32)) for k in range(3)]))
+    ray = mi.Ray3f(
+        mi.Point3f(*[mi.Float(np.full(len(d), c, np.float32)) for c in o]),
+        mi.Vector3f(*[mi.Float(d[:, k].astype(np.float32)) for k in range(3)]),
+    )
     si = compiled.mi_scene.ray_intersect(ray)
     p = np.stack([np.asarray(si.p[k]) for k in range(3)], axis=1)
     seen = np.asarray(si.is_valid()) & (np.linalg.norm(p - verts, axis=1) < 1e-4)
@@ -202,15 +248,18 @@ def test06_gouraud_equals_phong_at_the_vertices():
     ray, seen = _vertex_rays(scene, compiled)
     assert seen.sum() >= 40
     integrator = PhongIntegrator.for_scene(
-        compiled, {"p": PhongOptions(), "g": PhongOptions(shading="gouraud")})
+        compiled, {"p": PhongOptions(), "g": PhongOptions(shading="gouraud")}
+    )
     out = integrator.radiance(compiled.mi_scene, ray)
     p, g = (np.stack([np.asarray(out[k][c]) for c in range(3)], axis=1)[seen] for k in ("p", "g"))
-    assert p.max() > 0.2                        # some vertex carries the highlight
+    assert p.max() > 0.2  # some vertex carries the highlight
     np.testing.assert_allclose(g, p, rtol=1e-4, atol=1e-6)
 
     # between the vertices Gouraud is not Phong: the highlight is lost / smeared
-    full = {m: render_phong(scene, PhongOptions(shading=m), pixel_centers=True,
-                            compiled=compiled).image for m in ("phong", "gouraud")}
+    full = {
+        m: render_phong(scene, PhongOptions(shading=m), pixel_centers=True, compiled=compiled).image
+        for m in ("phong", "gouraud")
+    }
     assert full["gouraud"].max() < 0.8 * full["phong"].max()
 
 
@@ -221,8 +270,9 @@ def test07_gouraud_off_meshes_is_phong():
     sid, _, valid = _pixel_hits(scene, compiled)
     off = valid & (sid != _mesh_id(compiled))
     assert off.sum() > 100
-    g = render_phong(scene, PhongOptions(shading="gouraud"), pixel_centers=True,
-                     compiled=compiled).image
+    g = render_phong(
+        scene, PhongOptions(shading="gouraud"), pixel_centers=True, compiled=compiled
+    ).image
     p = render_phong(scene, PhongOptions(), pixel_centers=True, compiled=compiled).image
     assert np.array_equal(g[off], p[off])
 

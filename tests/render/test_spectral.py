@@ -19,28 +19,45 @@ from compare.analysis.statistics import welch_test
 from compare.analysis.validation import INDEPENDENT_MAX_REJECTED, resolved_variance
 from compare.render.ladder import render_ladder, rung_specs
 from compare.scene import load_scene, parse_scene
-from compare.scene.spectra import (parse_spectrum, product_spectrum, spectrum_rgb, spectrum_xyz)
+from compare.scene.spectra import parse_spectrum, product_spectrum, spectrum_rgb, spectrum_xyz
 
 from tests.conftest import SCENES
 from tests.render.test_phong import FLOOR, plane_hits
 
-CAMERA = {"origin": [0.0, 2.0, 2.5], "target": [0.0, 0.0, 0.0], "fov": 40, "width": 32, "height": 24}
+CAMERA = {
+    "origin": [0.0, 2.0, 2.5],
+    "target": [0.0, 0.0, 0.0],
+    "fov": 40,
+    "width": 32,
+    "height": 24,
+}
 LIGHT_POS = [0.4, 2.2, 0.8]
 
 
 def _scene(kd, intensity, *, spp=256):
-    return parse_scene({
-        "description": "one patch under one light", "camera": CAMERA,
-        "render": {"spp": spp, "seed": 3, "max_depth": 2},
-        "materials": {"patch": {"kd": kd}},
-        "shapes": [{"type": "rectangle", "material": "patch", "size": 3.0, "transform": FLOOR}],
-        "lights": [{"type": "point", "position": LIGHT_POS, "intensity": intensity}]})
+    return parse_scene(
+        {
+            "description": "one patch under one light",
+            "camera": CAMERA,
+            "render": {"spp": spp, "seed": 3, "max_depth": 2},
+            "materials": {"patch": {"kd": kd}},
+            "shapes": [{"type": "rectangle", "material": "patch", "size": 3.0, "transform": FLOOR}],
+            "lights": [{"type": "point", "position": LIGHT_POS, "intensity": intensity}],
+        }
+    )
 
 
 def _welch(a, b):
-    return welch_test(a.m1_xyz, resolved_variance(a), b.m1_xyz, resolved_variance(b),
-                      spp_reference=a.spp, spp_test=b.spp, alpha=0.01,
-                      max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
+    return welch_test(
+        a.m1_xyz,
+        resolved_variance(a),
+        b.m1_xyz,
+        resolved_variance(b),
+        spp_reference=a.spp,
+        spp_test=b.spp,
+        alpha=0.01,
+        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
+    )
 
 
 FLAT_R = {"wavelengths": [360, 830], "values": [0.5, 0.5]}
@@ -49,7 +66,7 @@ FLAT_E = {"wavelengths": [360, 830], "values": [3.0, 3.0]}
 
 def test01_flat_spectra_render_the_same_in_r4_as_in_r3():
     scene = _scene(FLAT_R, FLAT_E)
-    assert [s.same_as for s in rung_specs(scene)][-1] is None        # R4 is rendered
+    assert [s.same_as for s in rung_specs(scene)][-1] is None  # R4 is rendered
     ladder = render_ladder(scene, rungs=("R3", "R4"))
     r3, r4 = ladder.renders["R3"], ladder.renders["R4"]
     assert r4.settings["spectral_variant"].endswith("_spectral")
@@ -79,11 +96,11 @@ def test02_one_patch_under_fl2_equals_colour_science():
     emission = parse_spectrum(light, "emission")
     true_rgb = np.asarray(spectrum_rgb(product_spectrum(reflectance, emission)))
     rgb_product = np.asarray(spectrum_rgb(reflectance)) * np.asarray(spectrum_rgb(emission))
-    assert np.abs(true_rgb - rgb_product).max() > 0.05           # the RGB error, predicted
+    assert np.abs(true_rgb - rgb_product).max() > 0.05  # the RGB error, predicted
     ladder = render_ladder(scene, rungs=("R3", "R4"))
     p, _, _, floor = plane_hits(scene.camera, 1.5)
     to_l = np.asarray(LIGHT_POS) - p
-    r2 = np.sum(to_l ** 2, axis=-1)
+    r2 = np.sum(to_l**2, axis=-1)
     geometry = to_l[..., 1] / np.sqrt(r2) / (math.pi * r2)
     centre = floor.copy()
     centre[[0, -1], :] = centre[:, [0, -1]] = False
@@ -147,9 +164,14 @@ def test05_the_spectral_variant_is_set_once_and_renders_the_same(monkeypatch):
     scene = _scene({"colorchecker": "orange"}, {"illuminant": "FL2", "Y": 4.0}, spp=8)
     r4 = next(r for r in RUNGS if r.name == "R4")
     with backend.spectral():
-        inside = run_moment(compile_scene(scene, materials=r4.materials, area_lights=r4.area_lights,
-                                          spectral=True).mi_scene, r4.integrator_dict(scene),
-                            spp=8, seed=scene.render.seed).render({})
+        inside = run_moment(
+            compile_scene(
+                scene, materials=r4.materials, area_lights=r4.area_lights, spectral=True
+            ).mi_scene,
+            r4.integrator_dict(scene),
+            spp=8,
+            seed=scene.render.seed,
+        ).render({})
     entered = []
     real = backend.spectral
 
@@ -159,8 +181,9 @@ def test05_the_spectral_variant_is_set_once_and_renders_the_same(monkeypatch):
 
     monkeypatch.setattr(backend, "spectral", counting)
     compiles = Compiles(scene)
-    renders = [render_ladder(scene, rungs=("R4",), compiles=compiles).renders["R4"]
-               for _ in range(3)]
+    renders = [
+        render_ladder(scene, rungs=("R4",), compiles=compiles).renders["R4"] for _ in range(3)
+    ]
     assert len(entered) == 1
     assert backend.mitsuba().variant() == backend.current().variant
     for r in renders:

@@ -21,8 +21,14 @@ from compare.shading import phong as pm
 
 from tests.render.test_phong import lambert_data, plane_hits
 
-SPOT = {"type": "spot", "position": [0.3, 2.0, -0.2], "target": [0.0, 0.0, 0.1],
-        "intensity": [6.0, 5.0, 4.0], "cutoff_angle": 35.0, "beam_width": 20.0}
+SPOT = {
+    "type": "spot",
+    "position": [0.3, 2.0, -0.2],
+    "target": [0.0, 0.0, 0.1],
+    "intensity": [6.0, 5.0, 4.0],
+    "cutoff_angle": 35.0,
+    "beam_width": 20.0,
+}
 
 
 def _mitsuba_profile(light, directions):
@@ -39,7 +45,7 @@ def _mitsuba_profile(light, directions):
     ds, weight = emitter.sample_direction(it, mi.Point2f(0.5, 0.5))
     w = np.asarray(weight[0], dtype=np.float64)
     dist = np.asarray(ds.dist, dtype=np.float64)
-    return w * dist ** 2 / light.intensity[0]
+    return w * dist**2 / light.intensity[0]
 
 
 def _directions_across_band(axis, cutoff_deg, beam_deg, count=400):
@@ -50,22 +56,25 @@ def _directions_across_band(axis, cutoff_deg, beam_deg, count=400):
     b = np.cross(axis, t)
     gamma = np.radians(np.linspace(0.0, cutoff_deg + 5.0, count))
     phi = np.linspace(0.0, 2 * math.pi, count) * 7.3
-    d = (np.cos(gamma)[:, None] * axis + np.sin(gamma)[:, None]
-         * (np.cos(phi)[:, None] * t + np.sin(phi)[:, None] * b))
+    d = np.cos(gamma)[:, None] * axis + np.sin(gamma)[:, None] * (
+        np.cos(phi)[:, None] * t + np.sin(phi)[:, None] * b
+    )
     return d / np.linalg.norm(d, axis=-1, keepdims=True)
 
 
 @pytest.mark.parametrize("cutoff, beam", [(35.0, 20.0), (20.0, 15.0), (60.0, 59.0), (30.0, 30.0)])
 def test_mitsuba_falloff_equals_mitsubas_spot(cutoff, beam):
-    light = parse_scene({**lambert_data(4, 4), "lights": [
-        {**SPOT, "cutoff_angle": cutoff, "beam_width": beam}]}).lights[0]
+    light = parse_scene(
+        {**lambert_data(4, 4), "lights": [{**SPOT, "cutoff_angle": cutoff, "beam_width": beam}]}
+    ).lights[0]
     d = _directions_across_band(light.direction, cutoff, beam)
     theirs = _mitsuba_profile(light, d)
-    ours = pm.spot_falloff_mitsuba(d @ np.asarray(light.direction), math.radians(cutoff),
-                                   math.radians(beam))
+    ours = pm.spot_falloff_mitsuba(
+        d @ np.asarray(light.direction), math.radians(cutoff), math.radians(beam)
+    )
     band = (theirs > 0.0) & (theirs < 1.0)
     if cutoff > beam:
-        assert band.sum() > 20                         # the transition band is sampled
+        assert band.sum() > 20  # the transition band is sampled
     assert ((theirs == 0) | (theirs > 0)).all() and (theirs == 0).sum() > 10
     # Mitsuba computes in float32: 1e-6 (a few float32 ulps of 1) times the
     # ramp's slope 1 / (cutoff - beam) per radian (measured: 1.3e-6 at 35/20,
@@ -95,11 +104,14 @@ def _spot_scene(spot, width=40, height=32):
     return parse_scene(data)
 
 
-@pytest.mark.parametrize("spot", [
-    SPOT,
-    {**SPOT, "falloff": "opengl", "spot_exponent": 8.0},
-    {**SPOT, "beam_width": 35.0},
-])
+@pytest.mark.parametrize(
+    "spot",
+    [
+        SPOT,
+        {**SPOT, "falloff": "opengl", "spot_exponent": 8.0},
+        {**SPOT, "beam_width": 35.0},
+    ],
+)
 def test_floor_under_a_spot_is_analytic(spot):
     """kd I f(gamma) cos(theta) / (pi r^2) at every pixel centre."""
     scene = _spot_scene(spot)
@@ -107,30 +119,36 @@ def test_floor_under_a_spot_is_analytic(spot):
     img = render_phong(scene, PhongOptions(), pixel_centers=True).image.astype(np.float64)
     p, _, _, inside = plane_hits(scene.camera, 2.0)
     to_l = np.asarray(light.position) - p
-    r2 = np.sum(to_l ** 2, axis=-1)
+    r2 = np.sum(to_l**2, axis=-1)
     l = to_l / np.sqrt(r2)[..., None]
     cos_theta = l[..., 1]
     cos_g = -(l @ np.asarray(light.direction))
     cut, beam = math.radians(light.cutoff_angle), math.radians(light.beam_width)
     g = np.arccos(np.clip(cos_g, -1.0, 1.0))
-    if light.falloff == "opengl":                     # cos(gamma)^e inside the cutoff
+    if light.falloff == "opengl":  # cos(gamma)^e inside the cutoff
         f = np.where(g < cut, np.maximum(cos_g, 0.0) ** light.spot_exponent, 0.0)
-    elif cut > beam:                                  # 1 in the beam, linear in gamma to the cutoff
+    elif cut > beam:  # 1 in the beam, linear in gamma to the cutoff
         f = np.clip((cut - g) / (cut - beam), 0.0, 1.0)
     else:
         f = np.where(g < cut, 1.0, 0.0)
-    expected = (np.asarray(scene.materials["grey"].kd) * np.asarray(light.intensity)
-                * (f * np.maximum(cos_theta, 0) / (math.pi * r2))[..., None])
+    expected = (
+        np.asarray(scene.materials["grey"].kd)
+        * np.asarray(light.intensity)
+        * (f * np.maximum(cos_theta, 0) / (math.pi * r2))[..., None]
+    )
     edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
     gamma = np.degrees(np.arccos(np.clip(cos_g, -1, 1)))
-    near_cut = np.abs(gamma - light.cutoff_angle) < 0.05     # float32 either side of the cutoff
+    near_cut = np.abs(gamma - light.cutoff_angle) < 0.05  # float32 either side of the cutoff
     keep = inside & (edge > 1e-3) & ~near_cut
-    assert (f[keep] == 0).sum() > 10 and (f[keep] > 0).sum() > 100   # lit and dark floor
+    assert (f[keep] == 0).sum() > 10 and (f[keep] > 0).sum() > 100  # lit and dark floor
     tol = 2e-5 * img.max() * (1 + 1 / max(cut - beam, 0.05))
     np.testing.assert_allclose(img[keep], expected[keep], rtol=2e-5, atol=tol)
     # A wrong answer it must reject: the isotropic point light (f = 1 everywhere).
-    iso = (np.asarray(scene.materials["grey"].kd) * np.asarray(light.intensity)
-           * (np.maximum(cos_theta, 0) / (math.pi * r2))[..., None])
+    iso = (
+        np.asarray(scene.materials["grey"].kd)
+        * np.asarray(light.intensity)
+        * (np.maximum(cos_theta, 0) / (math.pi * r2))[..., None]
+    )
     assert not np.allclose(img[keep], iso[keep], rtol=1e-3, atol=tol)
 
 
@@ -144,6 +162,7 @@ def test_mitsuba_renders_its_own_spot():
 
 # ------------------------------------------------------------ attenuation
 
+
 def _attenuated(k, width=40, height=32):
     data = lambert_data(width, height)
     if k is not None:
@@ -156,13 +175,19 @@ def test_normalized_model_is_physical():
     profile and the inverse square (what R0 renders), whatever the scene sets."""
     opts = PhongOptions(model="normalized")
     plain = render_phong(_spot_scene(SPOT), opts, pixel_centers=True).image
-    chosen = render_phong(_spot_scene({**SPOT, "falloff": "opengl", "spot_exponent": 4.0,
-                                       "attenuation": [1, 2, 3]}), opts, pixel_centers=True).image
+    chosen = render_phong(
+        _spot_scene({**SPOT, "falloff": "opengl", "spot_exponent": 4.0, "attenuation": [1, 2, 3]}),
+        opts,
+        pixel_centers=True,
+    ).image
     np.testing.assert_array_equal(plain, chosen)
     classic = PhongOptions(model="phong")
     a = render_phong(_spot_scene(SPOT), classic, pixel_centers=True).image
-    b = render_phong(_spot_scene({**SPOT, "falloff": "opengl", "spot_exponent": 4.0}), classic,
-                     pixel_centers=True).image
+    b = render_phong(
+        _spot_scene({**SPOT, "falloff": "opengl", "spot_exponent": 4.0}),
+        classic,
+        pixel_centers=True,
+    ).image
     assert not np.allclose(a, b, rtol=1e-2)
 
 
@@ -179,15 +204,20 @@ def test_attenuation_001_is_bit_identical(model):
 def test_attenuation_matches_the_closed_form(k, model):
     """kd I cos(theta) / (pi (kc + kl d + kq d^2)) at every pixel centre."""
     scene = _attenuated(k)
-    img = render_phong(scene, PhongOptions(model=model), pixel_centers=True).image.astype(np.float64)
+    img = render_phong(scene, PhongOptions(model=model), pixel_centers=True).image.astype(
+        np.float64
+    )
     p, _, _, inside = plane_hits(scene.camera, 2.0)
     light = scene.lights[0]
     to_l = np.asarray(light.position) - p
-    d = np.sqrt(np.sum(to_l ** 2, axis=-1))
+    d = np.sqrt(np.sum(to_l**2, axis=-1))
     cos = to_l[..., 1] / d
     denom = k[0] + k[1] * d + k[2] * d * d
-    expected = (np.asarray(scene.materials["grey"].kd) * np.asarray(light.intensity)
-                * (np.maximum(cos, 0) / (math.pi * denom))[..., None])
+    expected = (
+        np.asarray(scene.materials["grey"].kd)
+        * np.asarray(light.intensity)
+        * (np.maximum(cos, 0) / (math.pi * denom))[..., None]
+    )
     edge = np.minimum(2.0 - np.abs(p[..., 0]), 2.0 - np.abs(p[..., 2]))
     keep = inside & (edge > 1e-3)
     np.testing.assert_allclose(img[keep], expected[keep], rtol=2e-6, atol=1e-7)

@@ -33,18 +33,32 @@ def _pane_scene(kt, *, panes=(1.0,), width=32, height=24):
     the camera (y = 2): every camera ray and every shadow ray to the floor
     crosses each pane once."""
     shapes = [{"type": "rectangle", "material": "grey", "size": 6.0, "transform": FLOOR}]
-    shapes += [{"type": "rectangle", "material": "pane", "size": 40.0,
-                "transform": FLOOR + [{"translate": [0.0, h, 0.0]}]} for h in panes]
-    return scene_of([LIGHT], shapes=shapes, width=width, height=height,
-                    materials={"grey": {"kd": KD.tolist()},
-                               "pane": {"kd": 0.0, "transmission": kt, "ior": 1.0}})
+    shapes += [
+        {
+            "type": "rectangle",
+            "material": "pane",
+            "size": 40.0,
+            "transform": FLOOR + [{"translate": [0.0, h, 0.0]}],
+        }
+        for h in panes
+    ]
+    return scene_of(
+        [LIGHT],
+        shapes=shapes,
+        width=width,
+        height=height,
+        materials={
+            "grey": {"kd": KD.tolist()},
+            "pane": {"kd": 0.0, "transmission": kt, "ior": 1.0},
+        },
+    )
 
 
 def _floor_closed_form(scene):
     """kd I cos(theta) / (pi r^2) at the floor's pixel centres (no pane), and the floor mask."""
     p, _, _, inside = plane_hits(scene.camera, 3.0)
     to_light = np.asarray(LIGHT["position"]) - p
-    r2 = np.sum(to_light ** 2, axis=-1)
+    r2 = np.sum(to_light**2, axis=-1)
     cos = to_light[..., 1] / np.sqrt(r2)
     return KD * (LIGHT["intensity"] * cos / (math.pi * r2))[..., None], inside
 
@@ -59,11 +73,13 @@ def test01_alpha_blends_and_scales_shadows_by_kt(model):
     # (1 - kt) x the black pane + kt x (the floor lit through the pane: kt I ...)
     np.testing.assert_allclose(img[floor], kt * kt * expected[floor], rtol=2e-4, atol=1e-7)
     assert np.all(img[~floor] == 0.0)
-    blocked = render_phong(scene, replace(options, transparent_shadows="blocked"), spp=1,
-                           pixel_centers=True).image
-    assert np.all(blocked == 0.0)                      # the pane's full shadow covers the floor
-    unshadowed = render_phong(scene, replace(options, shadows="none"), spp=1,
-                              pixel_centers=True).image
+    blocked = render_phong(
+        scene, replace(options, transparent_shadows="blocked"), spp=1, pixel_centers=True
+    ).image
+    assert np.all(blocked == 0.0)  # the pane's full shadow covers the floor
+    unshadowed = render_phong(
+        scene, replace(options, shadows="none"), spp=1, pixel_centers=True
+    ).image
     np.testing.assert_allclose(unshadowed[floor], kt * expected[floor], rtol=2e-4, atol=1e-7)
 
 
@@ -72,7 +88,7 @@ def test02_opaque_mode_is_the_scene_with_kt_0():
     transparent = render_phong(_pane_scene(0.5), options, spp=1, pixel_centers=True).image
     opaque = render_phong(_pane_scene(0.0), options, spp=1, pixel_centers=True).image
     np.testing.assert_allclose(transparent, opaque, rtol=1e-6, atol=0)
-    assert np.all(opaque == 0.0)                       # a black opaque pane hides the floor
+    assert np.all(opaque == 0.0)  # a black opaque pane hides the floor
 
 
 def test03_depth_limits_the_surfaces_a_camera_ray_passes():
@@ -82,9 +98,9 @@ def test03_depth_limits_the_surfaces_a_camera_ray_passes():
     options = PhongOptions("phong", "hard", "center", "off", transparency="alpha")
     two = render_phong(scene, replace(options, depth=2), spp=1, pixel_centers=True).image
     # two panes on the way in, two on the way to the light
-    np.testing.assert_allclose(two[floor], kt ** 4 * expected[floor], rtol=2e-4, atol=1e-7)
+    np.testing.assert_allclose(two[floor], kt**4 * expected[floor], rtol=2e-4, atol=1e-7)
     one = render_phong(scene, replace(options, depth=1), spp=1, pixel_centers=True).image
-    assert np.all(one == 0.0)                          # the floor is the third surface
+    assert np.all(one == 0.0)  # the floor is the third surface
     with pytest.raises(ValueError, match="depth"):
         replace(options, depth=0)
 
@@ -100,21 +116,42 @@ def _edge_crossings(options, slab_thickness, ior, theta):
     t = slab_thickness
     data = {
         "description": "a slab over an emitter edge",
-        "camera": {"origin": [0.0, 4.0, 0.1], "target": [0.0, 0.0, 0.0], "fov": 40,
-                   "width": 4, "height": 4},
+        "camera": {
+            "origin": [0.0, 4.0, 0.1],
+            "target": [0.0, 0.0, 0.0],
+            "fov": 40,
+            "width": 4,
+            "height": 4,
+        },
         "materials": {"glass": {"kd": 0.0, "transmission": 1.0, "ior": ior}},
-        "shapes": [{"type": "cube", "material": "glass", "size": 2.0,
-                    "transform": [{"scale": [10.0, t / 2, 10.0]}, {"translate": [0.0, 1.5, 0.0]}]}],
-        "lights": [{"type": "area", "radiance": 1.0,
-                    "shape": {"type": "rectangle", "size": [8.0, 8.0],
-                              "transform": FLOOR + [{"translate": [4.0, 0.0, 0.0]}]}}],
+        "shapes": [
+            {
+                "type": "cube",
+                "material": "glass",
+                "size": 2.0,
+                "transform": [{"scale": [10.0, t / 2, 10.0]}, {"translate": [0.0, 1.5, 0.0]}],
+            }
+        ],
+        "lights": [
+            {
+                "type": "area",
+                "radiance": 1.0,
+                "shape": {
+                    "type": "rectangle",
+                    "size": [8.0, 8.0],
+                    "transform": FLOOR + [{"translate": [4.0, 0.0, 0.0]}],
+                },
+            }
+        ],
     }
     compiled = compile_scene(parse_scene(data), area_lights="area")
     integrator = PhongIntegrator.for_scene(compiled, {"v": options})
     x0 = np.linspace(-4.0, 0.0, 40001)
     d = np.array([math.sin(theta), -math.cos(theta), 0.0])
-    ray = mi.Ray3f(mi.Point3f(mi.Float(x0), mi.Float(np.full_like(x0, 3.0)), mi.Float(np.zeros_like(x0))),
-                   mi.Vector3f(*[mi.Float(np.full_like(x0, c)) for c in d]))
+    ray = mi.Ray3f(
+        mi.Point3f(mi.Float(x0), mi.Float(np.full_like(x0, 3.0)), mi.Float(np.zeros_like(x0))),
+        mi.Vector3f(*[mi.Float(np.full_like(x0, c)) for c in d]),
+    )
     seen = np.asarray(integrator.radiance(compiled.mi_scene, ray)["v"][0]) > 0.5
     assert seen[-1] and not seen[0]
     return x0[np.argmax(seen)], x0[1] - x0[0]
@@ -123,17 +160,19 @@ def _edge_crossings(options, slab_thickness, ior, theta):
 @pytest.mark.parametrize("ior, theta_deg", [(1.5, 30.0), (1.33, 50.0), (2.0, 10.0)])
 def test04_refract_offsets_a_ray_through_a_slab_by_the_analytic_shift(ior, theta_deg):
     t, theta = 0.6, math.radians(theta_deg)
-    theta_t = math.asin(math.sin(theta) / ior)          # Snell: sin(theta) = n sin(theta_t)
-    straight = -3.0 * math.tan(theta)                    # no slab: reach x = 0 at y = 0
+    theta_t = math.asin(math.sin(theta) / ior)  # Snell: sin(theta) = n sin(theta_t)
+    straight = -3.0 * math.tan(theta)  # no slab: reach x = 0 at y = 0
     # inside the slab the ray runs at theta_t: it comes down t (tan theta - tan theta_t) short,
     # the lateral offset t sin(theta - theta_t) / cos(theta_t) seen along the floor
     shift = t * (math.tan(theta) - math.tan(theta_t))
-    assert shift == pytest.approx(t * math.sin(theta - theta_t) / math.cos(theta_t) / math.cos(theta))
+    assert shift == pytest.approx(
+        t * math.sin(theta - theta_t) / math.cos(theta_t) / math.cos(theta)
+    )
     options = PhongOptions("normalized", "hard", "center", "off", transparency="refract")
     edge, step = _edge_crossings(options, t, ior, theta)
     assert edge == pytest.approx(straight + shift, abs=2 * step)
     alpha, _ = _edge_crossings(replace(options, transparency="alpha"), t, ior, theta)
-    assert alpha == pytest.approx(straight, abs=2 * step)        # alpha: seen straight through
+    assert alpha == pytest.approx(straight, abs=2 * step)  # alpha: seen straight through
 
 
 def test05_mitsuba_side_of_a_transparent_material():
@@ -183,26 +222,27 @@ def test06_glass_sphere_caustic_in_r3_and_in_no_phong_mode():
     centre, radius = np.array([0.0, 0.5, 0.0]), 0.5
     oc = o - centre
     b = np.sum(d * oc, axis=-1)
-    covered = b * b - (oc @ oc - radius ** 2) > 0             # the camera sees the sphere there
-    light = np.array([-1.6, 2.8, 0.9])                        # the disk light's centre
+    covered = b * b - (oc @ oc - radius**2) > 0  # the camera sees the sphere there
+    light = np.array([-1.6, 2.8, 0.9])  # the disk light's centre
     to_light = light - p
     dist = np.linalg.norm(to_light, axis=-1, keepdims=True)
     u = to_light / dist
     pc = p - centre
     bb = np.sum(u * pc, axis=-1)
-    shadowed = (bb * bb - (np.sum(pc * pc, axis=-1) - radius ** 2) > 0) & (bb < 0)
+    shadowed = (bb * bb - (np.sum(pc * pc, axis=-1) - radius**2) > 0) & (bb < 0)
     from scipy.ndimage import binary_erosion, uniform_filter
 
     # pixels whose 3 x 3 neighbourhood is all floor in the shadow (the 3 x 3 mean below)
     region = binary_erosion(floor & ~covered & shadowed)
     assert region.sum() >= 10
-    unshadowed = render_phong(scene, PhongOptions("normalized", "none", "center", "off"),
-                              spp=16).image
+    unshadowed = render_phong(
+        scene, PhongOptions("normalized", "none", "center", "off"), spp=16
+    ).image
     ladder = render_ladder(scene, spp=256, rungs=("R2", "R2T", "R3"))
 
     def ratio(img):
         y = img @ np.array([0.2126, 0.7152, 0.0722])
-        smooth = uniform_filter(y, 3)                        # no single firefly decides
+        smooth = uniform_filter(y, 3)  # no single firefly decides
         u0 = unshadowed @ np.array([0.2126, 0.7152, 0.0722])
         return np.max(smooth[region] / uniform_filter(u0, 3)[region])
 
@@ -211,6 +251,7 @@ def test06_glass_sphere_caustic_in_r3_and_in_no_phong_mode():
     assert ratio(ladder.renders["R2T"].image) > 2.0
     assert ratio(ladder.renders["R2"].image) < 1.3
     for mode in ("opaque", "alpha", "refract"):
-        img = render_phong(scene, PhongOptions("normalized", "hard", "center", "off",
-                                               transparency=mode), spp=16).image
+        img = render_phong(
+            scene, PhongOptions("normalized", "hard", "center", "off", transparency=mode), spp=16
+        ).image
         assert ratio(img) < 1.0, mode

@@ -98,8 +98,11 @@ def built(tmp_path_factory, cache):
 
 
 def _tree_digest(folder: Path) -> dict:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 # ----------------------------------------------------------------------------
@@ -116,12 +119,27 @@ def test01_layout_and_sections(built):
         page = parse(out / slug / "index.html")
         missing = [sid for sid, _ in SECTIONS if sid not in page.ids]
         assert not missing, f"{slug}: sections missing: {missing}"
-        for control in ("cmp-a", "cmp-b", "cmp-slider", "cmp-flip", "cmp-exposure", "cmp-top",
-                        "cmp-bottom", "map-variant", "metrics-table", "attribution-table",
-                        "regions-table", "ambient-table", "validation-table", "noise-table"):
+        for control in (
+            "cmp-a",
+            "cmp-b",
+            "cmp-slider",
+            "cmp-flip",
+            "cmp-exposure",
+            "cmp-top",
+            "cmp-bottom",
+            "map-variant",
+            "metrics-table",
+            "attribution-table",
+            "regions-table",
+            "ambient-table",
+            "validation-table",
+            "noise-table",
+        ):
             assert control in page.ids, f"{slug}: #{control} missing"
         assert f"{slug}/index.html" in index.links
-    assert [p.name for p in out.glob(".*")] == [MANIFEST_NAME], "no staging or trash folders are left"
+    assert [p.name for p in out.glob(".*")] == [MANIFEST_NAME], (
+        "no staging or trash folders are left"
+    )
 
 
 def test02_every_link_exists_and_page_is_self_contained(built):
@@ -150,7 +168,10 @@ def test02_every_link_exists_and_page_is_self_contained(built):
             for off in EV_OFFSETS:
                 png = out / slug / "images" / f"{key}{'' if off == 0 else f'_ev{off:+d}'}.png"
                 assert png.is_file(), png
-            assert read_png(out / slug / "images" / f"{key}.png").shape[:2] == entry.render.image.shape[:2]
+            assert (
+                read_png(out / slug / "images" / f"{key}.png").shape[:2]
+                == entry.render.image.shape[:2]
+            )
         for v in c.metrics:
             for kind in ("absolute", "relative", "delta_e", "flip"):
                 assert (out / slug / "maps" / f"{v}_{kind}.png").is_file()
@@ -187,7 +208,7 @@ def test03_summary_numbers_equal_the_metrics_module(built):
     md = (out / "summary.md").read_text()
     table = [ln for ln in md.splitlines() if ln.startswith("| ")]
     header = [h.strip() for h in table[0].strip("|").split("|")]
-    body = [[x.strip() for x in ln.strip("|").split("|")] for ln in table[1:1 + len(rows)]]
+    body = [[x.strip() for x in ln.strip("|").split("|")] for ln in table[1 : 1 + len(rows)]]
     for cells in body:
         c = comps[cells[0]]
         v = next(k for k in c.metrics if c.images[k].label == cells[1])
@@ -223,8 +244,9 @@ def test05_progress_log(built):
 def test06_names_are_escaped(tmp_path, cache):
     data = tomllib.loads((SCENES / "lambert_plane.toml").read_text())
     src = (SCENES / "lambert_plane.toml").read_text()
-    src = f'name = "{XSS}"\n' + src.replace('description = """',
-                                            f'description = """{XSS} & <b>bold</b>\n', 1)
+    src = f'name = "{XSS}"\n' + src.replace(
+        'description = """', f'description = """{XSS} & <b>bold</b>\n', 1
+    )
     assert "description" in data
     path = tmp_path / "evil.toml"
     path.write_text(src)
@@ -327,8 +349,10 @@ CHROMIUM, CHROMEDRIVER = "/usr/bin/chromium", "/usr/bin/chromedriver"
 def driver():
     missing = [p for p in (CHROMIUM, CHROMEDRIVER) if not os.access(p, os.X_OK)]
     if missing:
-        pytest.skip(f"headless browser test needs {' and '.join(missing)} "
-                    "(Debian: apt-get install chromium chromium-driver, or scripts/setup.sh --test)")
+        pytest.skip(
+            f"headless browser test needs {' and '.join(missing)} "
+            "(Debian: apt-get install chromium chromium-driver, or scripts/setup.sh --test)"
+        )
     webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
     from selenium.webdriver.chrome.options import Options
     from selenium.webdriver.chrome.service import Service
@@ -336,10 +360,19 @@ def driver():
     profile = tempfile.mkdtemp(prefix="lc-chromium-")
     opts = Options()
     opts.binary_location = CHROMIUM
-    for arg in ("--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                "--no-first-run", "--disable-background-networking",
-                "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}",
-                "--window-size=1400,1000", "--hide-scrollbars"):
+    for arg in (
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-dev-shm-usage",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={profile}",
+        "--window-size=1400,1000",
+        "--hide-scrollbars",
+    ):
         opts.add_argument(arg)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     d = webdriver.Chrome(options=opts, service=Service(CHROMEDRIVER))
@@ -357,9 +390,14 @@ def full_page_screenshot(d, path: Path):
     path.parent.mkdir(parents=True, exist_ok=True)
     width = d.execute_script("return document.documentElement.scrollWidth")
     height = d.execute_script("return document.documentElement.scrollHeight")
-    shot = d.execute_cdp_cmd("Page.captureScreenshot", {
-        "format": "png", "captureBeyondViewport": True,
-        "clip": {"x": 0, "y": 0, "width": width, "height": min(height, 16000), "scale": 1}})
+    shot = d.execute_cdp_cmd(
+        "Page.captureScreenshot",
+        {
+            "format": "png",
+            "captureBeyondViewport": True,
+            "clip": {"x": 0, "y": 0, "width": width, "height": min(height, 16000), "scale": 1},
+        },
+    )
     path.write_bytes(base64.b64decode(shot["data"]))
 
 
@@ -378,7 +416,8 @@ def test12_browser_scene_page(driver, built):
     assert driver.execute_script("return document.readyState") == "complete"
     broken = driver.execute_script(
         "return Array.from(document.images).filter(i => !(i.complete && i.naturalWidth > 0))"
-        ".map(i => i.getAttribute('src'))")
+        ".map(i => i.getAttribute('src'))"
+    )
     assert broken == [], f"images that did not load: {broken}"
     top = driver.find_element(By.ID, "cmp-top")
     clip0 = top.value_of_css_property("clip-path")
@@ -399,7 +438,8 @@ def test12_browser_scene_page(driver, built):
     Select(driver.find_element(By.ID, "map-variant")).select_by_value("normalized")
     shown = driver.execute_script(
         "return Array.from(document.querySelectorAll('.map-row'))"
-        ".filter(r => r.offsetParent !== null).map(r => r.dataset.variant)")
+        ".filter(r => r.offsetParent !== null).map(r => r.dataset.variant)"
+    )
     assert shown == ["normalized"]
     slider.send_keys(Keys.END)
     for _ in range(5):  # PageDown moves a range by a tenth: back to the middle for the screenshot
@@ -412,7 +452,8 @@ def test12_browser_scene_page(driver, built):
     links = [a.get_attribute("href") for a in driver.find_elements(By.CSS_SELECTOR, "a.scene-link")]
     assert len(links) == 2
     assert driver.execute_script(
-        "return Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)")
+        "return Array.from(document.images).every(i => i.complete && i.naturalWidth > 0)"
+    )
     assert _severe(driver) == []
     full_page_screenshot(driver, ROOT / "test-artifacts" / "report_index.png")
     assert (ROOT / "test-artifacts" / "report_index.png").stat().st_size > 10_000

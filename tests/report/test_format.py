@@ -9,12 +9,26 @@ from compare.analysis.metrics import MetricResult
 from compare.report import format as F
 
 
-@pytest.mark.parametrize("value, text", [
-    (None, F.NO_VALUE), (0.0, "0"), (-0.0, "0"), (0.012345678, "0.01235"), (123456.0, "1.235e+05"),
-    (1.0, "1"), (7, "7"), (np.int64(12), "12"), (np.float32(0.5), "0.5"), (True, "yes"),
-    (np.bool_(False), "no"), (math.inf, "∞"), (-math.inf, "−∞"), (math.nan, "NaN"),
-    ("text", "text"),
-])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (None, F.NO_VALUE),
+        (0.0, "0"),
+        (-0.0, "0"),
+        (0.012345678, "0.01235"),
+        (123456.0, "1.235e+05"),
+        (1.0, "1"),
+        (7, "7"),
+        (np.int64(12), "12"),
+        (np.float32(0.5), "0.5"),
+        (True, "yes"),
+        (np.bool_(False), "no"),
+        (math.inf, "∞"),
+        (-math.inf, "−∞"),
+        (math.nan, "NaN"),
+        ("text", "text"),
+    ],
+)
 def test01_fmt(value, text):
     assert F.fmt(value) == text
 

@@ -28,8 +28,9 @@ DATA_URI = "data:image/png;base64,"
 
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
-    return compare_scene(SCENES / "soft_shadows.toml", quality="tiny",
-                         cache=Cache(tmp_path_factory.mktemp("cache")))
+    return compare_scene(
+        SCENES / "soft_shadows.toml", quality="tiny", cache=Cache(tmp_path_factory.mktemp("cache"))
+    )
 
 
 def _images(text: str) -> list[np.ndarray]:
@@ -38,15 +39,27 @@ def _images(text: str) -> list[np.ndarray]:
 
     out = []
     for payload in re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', text):
-        with Image.open(io.BytesIO(base64.b64decode(payload, validate=True)), formats=["PNG"]) as im:
+        with Image.open(
+            io.BytesIO(base64.b64decode(payload, validate=True)), formats=["PNG"]
+        ) as im:
             out.append(np.array(im.convert("RGB")))
     return out
 
 
 def _assert_self_contained(text: str):
     lowered = text.lower()
-    for bad in ("http://", "https://", "<link", "<script", "<style", "<iframe", "url(", "@import",
-                "file:", "//cdn"):
+    for bad in (
+        "http://",
+        "https://",
+        "<link",
+        "<script",
+        "<style",
+        "<iframe",
+        "url(",
+        "@import",
+        "file:",
+        "//cdn",
+    ):
         assert bad not in lowered, bad
     for src in re.findall(r'\b(?:src|href)="([^"]*)"', text):
         assert src.startswith(DATA_URI), src[:60]
@@ -91,7 +104,7 @@ def test02_images_are_the_project_display_conversion(tiny):
 
 
 def test03_text_is_escaped(tiny):
-    evil = "<img src=x onerror=alert(1)> & \"quoted\""
+    evil = '<img src=x onerror=alert(1)> & "quoted"'
     c = dataclasses.replace(tiny, scene=dataclasses.replace(tiny.scene, name=evil))
     text = c._repr_html_()
     assert evil not in text
@@ -103,8 +116,11 @@ def test04_big_images_are_shrunk_to_the_budget():
     rng = np.random.default_rng(1)
     big = rng.uniform(0.0, 1.0, (288, 384, 3))  # noise: the worst case for PNG
     entry = SimpleNamespace(label="x", same_as=None)
-    c = SimpleNamespace(images={"R4": entry, "classic": entry, "normalized": entry},
-                        image=lambda key: big, exposure=0.0)
+    c = SimpleNamespace(
+        images={"R4": entry, "classic": entry, "normalized": entry},
+        image=lambda key: big,
+        exposure=0.0,
+    )
     pictures, factor, scale = notebook._pictures(c)
     assert len(pictures) == 3 and factor > 1
     assert sum(len(uri) for _, _, uri in pictures) <= notebook.IMAGE_BUDGET
@@ -126,8 +142,9 @@ def test05_dataframe_of_the_variants(tiny):
     for variant, results in tiny.metrics.items():
         for key, result in results.items():
             value = df.loc[variant, key]
-            assert (np.isnan(value) if result.value is None
-                    else value == pytest.approx(result.value)), (variant, key)
+            assert (
+                np.isnan(value) if result.value is None else value == pytest.approx(result.value)
+            ), (variant, key)
     assert df.attrs["labels"]["classic"] == tiny.images["classic"].label
     assert df.attrs["scene"] == tiny.scene.name
 
@@ -145,23 +162,49 @@ def test06_dataframe_without_pandas_says_so(tiny, monkeypatch):
 
 
 def _row(i, **fields):
-    return {**fields, "rmse": 0.01 * i, "energy_ratio": 1.0 + i, "flip": 0.1,
-            "delta_e_mean": 2.0, "largest_step": "soft shadows <& light extent>",
-            "largest_step_share": 0.5, "validation": "pass",
-            "model_rmse": 0.001 * i, "model_energy": -0.1, "area_rmse": 0.002 * i,
-            "area_energy": 0.2, "spectra_rmse": 0.0, "spectra_energy": 0.0,
-            "total_rmse": 0.0123 * i, "total_energy": 0.1}
+    return {
+        **fields,
+        "rmse": 0.01 * i,
+        "energy_ratio": 1.0 + i,
+        "flip": 0.1,
+        "delta_e_mean": 2.0,
+        "largest_step": "soft shadows <& light extent>",
+        "largest_step_share": 0.5,
+        "validation": "pass",
+        "model_rmse": 0.001 * i,
+        "model_energy": -0.1,
+        "area_rmse": 0.002 * i,
+        "area_energy": 0.2,
+        "spectra_rmse": 0.0,
+        "spectra_energy": 0.0,
+        "total_rmse": 0.0123 * i,
+        "total_energy": 0.1,
+    }
 
 
-OLD_1D = SimpleNamespace(scene="soft<shadows>", field="lights[0].shape.size",
-                         rows=tuple(_row(i, value=v) for i, v in enumerate((0.5, 1.0, 2.0), 1)))
-NEW_1D = SimpleNamespace(scene="soft", field="materials.ball.shininess",
-                         fields=("materials.ball.shininess",),
-                         rows=tuple({"value": v, **_row(i, **{"materials.ball.shininess": v})}
-                                    for i, v in enumerate((5.0, 500.0), 1)))
-GRID = SimpleNamespace(scene="soft", field="a.x", fields=("a.x", "b[0].y"),
-                       rows=tuple(_row(i, **{"a.x": a, "b[0].y": b}) for i, (a, b) in
-                                  enumerate([(1.0, 10.0), (1.0, 20.0), (2.0, 10.0), (2.0, 20.0)], 1)))
+OLD_1D = SimpleNamespace(
+    scene="soft<shadows>",
+    field="lights[0].shape.size",
+    rows=tuple(_row(i, value=v) for i, v in enumerate((0.5, 1.0, 2.0), 1)),
+)
+NEW_1D = SimpleNamespace(
+    scene="soft",
+    field="materials.ball.shininess",
+    fields=("materials.ball.shininess",),
+    rows=tuple(
+        {"value": v, **_row(i, **{"materials.ball.shininess": v})}
+        for i, v in enumerate((5.0, 500.0), 1)
+    ),
+)
+GRID = SimpleNamespace(
+    scene="soft",
+    field="a.x",
+    fields=("a.x", "b[0].y"),
+    rows=tuple(
+        _row(i, **{"a.x": a, "b[0].y": b})
+        for i, (a, b) in enumerate([(1.0, 10.0), (1.0, 20.0), (2.0, 10.0), (2.0, 20.0)], 1)
+    ),
+)
 
 
 @pytest.mark.parametrize("result", [OLD_1D, NEW_1D, GRID], ids=["old-1d", "1d", "grid"])
@@ -170,7 +213,7 @@ def test07_sweep_dataframe(result):
     fields = getattr(result, "fields", (result.field,))
     df = notebook.sweep_dataframe(result)
     assert df.shape[0] == len(result.rows)
-    assert list(df.columns[:len(fields)]) == list(fields)
+    assert list(df.columns[: len(fields)]) == list(fields)
     assert "value" not in df.columns  # a one-field sweep's value is its field's column
     for name in ("total_rmse", "rmse", "area_rmse", "model_energy", "validation"):
         assert name in df.columns
@@ -199,8 +242,9 @@ def test08_sweep_html(result):
 def test09_sweep_result_delegates():
     from compare.analysis.sweep import SweepResult
 
-    assert hasattr(SweepResult, "_repr_html_") and hasattr(SweepResult, "to_dataframe"), \
-        "SweepResult lost its notebook display"        # a failure, never a skip
+    assert hasattr(SweepResult, "_repr_html_") and hasattr(SweepResult, "to_dataframe"), (
+        "SweepResult lost its notebook display"
+    )  # a failure, never a skip
     result = SweepResult(OLD_1D.scene, OLD_1D.field, OLD_1D.rows)
     assert result._repr_html_() == notebook.sweep_html(result)
     pytest.importorskip("pandas", reason="to_dataframe() needs pandas")
@@ -212,7 +256,9 @@ def test09_sweep_result_delegates():
 
 
 def test10_notebook_is_stored_without_outputs():
-    nbformat = pytest.importorskip("nbformat", reason="reading examples/notebook.ipynb needs nbformat")
+    nbformat = pytest.importorskip(
+        "nbformat", reason="reading examples/notebook.ipynb needs nbformat"
+    )
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nbformat.validate(nb)
     code = [c for c in nb.cells if c.cell_type == "code"]
@@ -220,8 +266,14 @@ def test10_notebook_is_stored_without_outputs():
     assert all(c.outputs == [] and c.execution_count is None for c in code)
     assert nb.metadata.kernelspec.name == "python3"
     source = "\n".join(c.source for c in code)
-    for call in ("import compare.api", "lc.load_scene(", "lc.compare_scene(", "quality=\"tiny\"",
-                 ".to_dataframe()", "lc.sweep("):
+    for call in (
+        "import compare.api",
+        "lc.load_scene(",
+        "lc.compare_scene(",
+        'quality="tiny"',
+        ".to_dataframe()",
+        "lc.sweep(",
+    ):
         assert call in source, call
 
 
@@ -235,29 +287,45 @@ def _kernel(tmp_path, monkeypatch) -> str:
     plain = {"python", f"python{sys.version_info[0]}", "python%d.%d" % sys.version_info[:2]}
     try:
         argv = KernelSpecManager().get_kernel_spec("python3").argv
-        if argv and (argv[0] in plain or Path(argv[0]).absolute() == Path(sys.executable).absolute()):
+        if argv and (
+            argv[0] in plain or Path(argv[0]).absolute() == Path(sys.executable).absolute()
+        ):
             return "python3"
     except NoSuchKernel:
         pass
     folder = tmp_path / "jupyter" / "kernels" / "lighting-compare-test"
     folder.mkdir(parents=True)
-    (folder / "kernel.json").write_text(json.dumps({
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
-        "display_name": "lighting-compare test", "language": "python"}))
+    (folder / "kernel.json").write_text(
+        json.dumps(
+            {
+                "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+                "display_name": "lighting-compare test",
+                "language": "python",
+            }
+        )
+    )
     monkeypatch.setenv("JUPYTER_PATH", str(tmp_path / "jupyter"))
     return "lighting-compare-test"
 
 
 @pytest.mark.slow
 def test11_notebook_runs_top_to_bottom(tmp_path, monkeypatch):
-    nbclient = pytest.importorskip("nbclient", reason="running examples/notebook.ipynb needs nbclient")
-    nbformat = pytest.importorskip("nbformat", reason="running examples/notebook.ipynb needs nbformat")
+    nbclient = pytest.importorskip(
+        "nbclient", reason="running examples/notebook.ipynb needs nbclient"
+    )
+    nbformat = pytest.importorskip(
+        "nbformat", reason="running examples/notebook.ipynb needs nbformat"
+    )
     pytest.importorskip("ipykernel", reason="running examples/notebook.ipynb needs ipykernel")
     nb = nbformat.read(NOTEBOOK, as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell("import sys; print(sys.prefix)"))
     monkeypatch.chdir(ROOT)
-    client = nbclient.NotebookClient(nb, timeout=300, kernel_name=_kernel(tmp_path, monkeypatch),
-                                     resources={"metadata": {"path": str(ROOT)}})
+    client = nbclient.NotebookClient(
+        nb,
+        timeout=300,
+        kernel_name=_kernel(tmp_path, monkeypatch),
+        resources={"metadata": {"path": str(ROOT)}},
+    )
     client.execute()  # raises CellExecutionError naming the cell on any error
 
     outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs]

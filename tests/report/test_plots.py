@@ -44,8 +44,14 @@ def test01_false_colour_range_is_vmax(tmp_path):
     mask = np.ones(err.shape, bool)
     mask[:3, :3] = False
     err[5, 5] = np.nan
-    out = plots.false_colour(err, tmp_path / "map.png", label="abs. error, W m^-2 sr^-1",
-                             vmax=1.25, mask=mask, title="classic")
+    out = plots.false_colour(
+        err,
+        tmp_path / "map.png",
+        label="abs. error, W m^-2 sr^-1",
+        vmax=1.25,
+        mask=mask,
+        title="classic",
+    )
     text = _png(out)
     assert float(text["lc.vmax"]) == 1.25
     assert float(text["lc.vmin"]) == 0.0
@@ -67,8 +73,9 @@ def test03_false_colour_refuses_bad_input(tmp_path):
     with pytest.raises(ValueError, match=r"\(H, W\)"):
         plots.false_colour(np.zeros((4, 4, 3)), tmp_path / "b.png", label="x", vmax=1.0)
     with pytest.raises(ValueError, match="mask"):
-        plots.false_colour(np.zeros((4, 4)), tmp_path / "c.png", label="x", vmax=1.0,
-                           mask=np.ones((3, 4), bool))
+        plots.false_colour(
+            np.zeros((4, 4)), tmp_path / "c.png", label="x", vmax=1.0, mask=np.ones((3, 4), bool)
+        )
     assert not list(tmp_path.iterdir()), "nothing is written on bad input"
     with pytest.raises(ValueError, match="vmin < vmax"):
         plots.false_colour(np.zeros((4, 4)), tmp_path / "n.png", label="x", vmax=float("nan"))
@@ -77,8 +84,16 @@ def test03_false_colour_refuses_bad_input(tmp_path):
 def _attribution():
     rng = np.random.default_rng(1)
     base = rng.random((16, 16, 3)) * 0.5
-    images = {"R4": base, "R3": base * 0.99, "R2T": base * 1.02, "R2": base * 1.05, "R1": base * 0.9, "R0": base * 0.85,
-              "P0": base * 0.8, "P": base * 0.8 + 0.02}
+    images = {
+        "R4": base,
+        "R3": base * 0.99,
+        "R2T": base * 1.02,
+        "R2": base * 1.05,
+        "R1": base * 0.9,
+        "R0": base * 0.85,
+        "P0": base * 0.8,
+        "P": base * 0.8 + 0.02,
+    }
     var = {k: np.full((16, 16), 1e-5) for k in ("R0", "R1", "R2", "R2T", "R3", "R4")}
     return attribute(images, variances=var)
 
@@ -108,12 +123,22 @@ def test04_attribution_bars_with_undefined_numbers(tmp_path):
 
 def test05_error_histogram(tmp_path):
     rng = np.random.default_rng(2)
-    errors = {"classic": rng.normal(0.02, 0.05, (20, 30)), "normalized": rng.normal(0, 0.01, (20, 30))}
+    errors = {
+        "classic": rng.normal(0.02, 0.05, (20, 30)),
+        "normalized": rng.normal(0, 0.01, (20, 30)),
+    }
     errors["classic"][0, 0] = np.inf  # left out, no crash
     mask = np.ones((20, 30), bool)
-    root, tags, texts = _svg(plots.error_histogram(errors, tmp_path / "h.svg",
-                                                   xlabel="test − ref, W m⁻² sr⁻¹", mask=mask,
-                                                   symmetric=True, title="<b>t</b>"))
+    root, tags, texts = _svg(
+        plots.error_histogram(
+            errors,
+            tmp_path / "h.svg",
+            xlabel="test − ref, W m⁻² sr⁻¹",
+            mask=mask,
+            symmetric=True,
+            title="<b>t</b>",
+        )
+    )
     assert root.get("data-lc-plot") == "error_histogram"
     assert {"classic", "normalized", "test − ref, W m⁻² sr⁻¹", "<b>t</b>"} <= set(texts)
     assert "<b>" not in (tmp_path / "h.svg").read_text()  # text is escaped
@@ -133,12 +158,23 @@ def test06_predicted_mse_formula():
 
 
 def test07_convergence_plot(tmp_path):
-    noise = {"classic": {"mse_luminance": 0.012, "noise_luminance": 0.002,
-                         "debiased_mse_luminance": 0.010, "noise_share": 1 / 6},
-             "normalized": {"mse_luminance": 0.0015, "noise_luminance": 0.002,
-                            "debiased_mse_luminance": -0.0005, "noise_share": 1.33}}
-    root, tags, texts = _svg(plots.convergence_plot(noise, 64, tmp_path / "c.svg",
-                                                    labels={"classic": "Phong"}))
+    noise = {
+        "classic": {
+            "mse_luminance": 0.012,
+            "noise_luminance": 0.002,
+            "debiased_mse_luminance": 0.010,
+            "noise_share": 1 / 6,
+        },
+        "normalized": {
+            "mse_luminance": 0.0015,
+            "noise_luminance": 0.002,
+            "debiased_mse_luminance": -0.0005,
+            "noise_share": 1.33,
+        },
+    }
+    root, tags, texts = _svg(
+        plots.convergence_plot(noise, 64, tmp_path / "c.svg", labels={"classic": "Phong"})
+    )
     assert float(root.get("data-lc-spp")) == 64.0
     assert "Phong" in texts and "normalized" in texts and "reference noise alone" in texts
     assert tags["polyline"] == 3  # two variants and the noise line
@@ -146,15 +182,22 @@ def test07_convergence_plot(tmp_path):
     with pytest.raises(ValueError):
         plots.convergence_plot(noise, 0, tmp_path / "d.svg")
     # undefined numbers (a scene without light) leave their variant out, no crash
-    noise["classic"] = {"mse_luminance": 0.0, "noise_luminance": None,
-                        "debiased_mse_luminance": None, "noise_share": None}
+    noise["classic"] = {
+        "mse_luminance": 0.0,
+        "noise_luminance": None,
+        "debiased_mse_luminance": None,
+        "noise_share": None,
+    }
     _, tags, _ = _svg(plots.convergence_plot(noise, 64, tmp_path / "e.svg"))
     assert tags["polyline"] == 2
 
 
 def test07_colour_bar_records_its_scale(tmp_path):
-    root, tags, texts = _svg(plots.colour_bar(tmp_path / "b.svg", label="|test − R3|, W m⁻² sr⁻¹",
-                                              vmax=0.25, extend="max"))
+    root, tags, texts = _svg(
+        plots.colour_bar(
+            tmp_path / "b.svg", label="|test − R3|, W m⁻² sr⁻¹", vmax=0.25, extend="max"
+        )
+    )
     assert root.get("data-lc-plot") == "colour_bar"
     assert float(root.get("data-lc-vmin")) == 0.0 and float(root.get("data-lc-vmax")) == 0.25
     assert root.get("data-lc-colormap") == "magma"
@@ -172,10 +215,21 @@ def test07_colour_bar_records_its_scale(tmp_path):
 
 
 def test08_sweep_lines(tmp_path):
-    rows = [{"value": v, "area": 0.01 * v, "area_stderr": 0.001, "indirect": -0.02 * v,
-             "material": None if v == 2 else 0.005} for v in (4, 1, 2, 3)]
-    _png(plots.sweep_lines(rows, tmp_path / "s.png", xlabel="light size, m",
-                           ylabel="energy, W m^-2 sr^-1"))
+    rows = [
+        {
+            "value": v,
+            "area": 0.01 * v,
+            "area_stderr": 0.001,
+            "indirect": -0.02 * v,
+            "material": None if v == 2 else 0.005,
+        }
+        for v in (4, 1, 2, 3)
+    ]
+    _png(
+        plots.sweep_lines(
+            rows, tmp_path / "s.png", xlabel="light size, m", ylabel="energy, W m^-2 sr^-1"
+        )
+    )
     _png(plots.sweep_lines(rows, tmp_path / "s2.png", series=["area"], logx=True))
     with pytest.raises(ValueError):
         plots.sweep_lines([], tmp_path / "e.png")

@@ -56,10 +56,12 @@ def dark_by_hand(lit):
     made by hand so that this test does not depend on the whole pipeline."""
     scene = _dark_scene()
     black = np.zeros_like(lit.reference, dtype=np.float64)
-    metrics = {v: compute_all(black, black, mask=lit.mask, exposure=lit.exposure)
-               for v in lit.metrics}
-    intervals = {v: {k: i for k, i in iv.items() if k != "energy_ratio"}
-                 for v, iv in lit.intervals.items()}
+    metrics = {
+        v: compute_all(black, black, mask=lit.mask, exposure=lit.exposure) for v in lit.metrics
+    }
+    intervals = {
+        v: {k: i for k, i in iv.items() if k != "energy_ratio"} for v, iv in lit.intervals.items()
+    }
     return dataclasses.replace(lit, scene=scene, metrics=metrics, intervals=intervals)
 
 
@@ -115,8 +117,10 @@ def test01_page_shows_a_dash_and_the_reason(tmp_path, dark_by_hand):
     assert rmse and all(t.startswith("0") for t in rmse)  # the defined numbers stay
     # the reason is written out once, in a note the dashes link to
     notes = re.findall(r'<li id="undefined-(\d+)"[^>]*>([^<]*)</li>', html)
-    assert any("energy ratio undefined: " in text and reason.replace("'", "&#39;") in text
-               for _, text in notes), notes
+    assert any(
+        "energy ratio undefined: " in text and reason.replace("'", "&#39;") in text
+        for _, text in notes
+    ), notes
     assert 'href="#undefined-1"' in html
     # the light is described in the scene's words
     assert "point light at (0.5, 1.5, 0.3), 0 W/sr" in html
@@ -139,14 +143,19 @@ def test02_summaries_carry_null_and_the_reason(tmp_path, dark_by_hand):
     assert all(f"energy_ratio: {reason}" in r["undefined"] for r in rows)
     assert all(float(r["rmse"]) == 0.0 for r in rows)
     data = json.loads((out / "summary.json").read_text())
-    assert all(r["energy_ratio"] is None and r["undefined"]["energy_ratio"] == reason
-               for r in data["rows"])
+    assert all(
+        r["energy_ratio"] is None and r["undefined"]["energy_ratio"] == reason for r in data["rows"]
+    )
     md = (out / "summary.md").read_text()
     assert f"{NO_VALUE} [1]" in md and "[1] undefined: energy ratio: " in md
     # the index: a dash whose title says why
     html = index.read_text()
-    assert re.search(r'<td class="undefined" title="undefined: [^"]*mean luminance is 0[^"]*">'
-                     + NO_VALUE + "</td>", html), "index cell without its reason"
+    assert re.search(
+        r'<td class="undefined" title="undefined: [^"]*mean luminance is 0[^"]*">'
+        + NO_VALUE
+        + "</td>",
+        html,
+    ), "index cell without its reason"
 
 
 def test03_the_whole_pipeline_on_the_dark_scene(tmp_path, cache):
@@ -165,8 +174,7 @@ def test04_a_failing_scene_is_named(tmp_path, cache, monkeypatch):
     lines = []
     path = ROOT / "scenes" / "lambert_plane.toml"
     with pytest.raises(TaskFailed) as info:  # it fails alone, once every other scene is done
-        build_report([path], out_dir=tmp_path / "r", quality="tiny", cache=cache,
-                     log=lines.append)
+        build_report([path], out_dir=tmp_path / "r", quality="tiny", cache=cache, log=lines.append)
     [(label, error)] = info.value.failures
     assert label == "lambert_plane" and type(error) is ValueError  # its type: the CLI's exit code
     msg = str(error)
@@ -177,7 +185,7 @@ def test04_a_failing_scene_is_named(tmp_path, cache, monkeypatch):
 
 def test05_the_page_reuses_the_comparison_s_maps(tmp_path, lit, monkeypatch):
     c = dataclasses.replace(lit)
-    assert set(c.maps) == set(c.metrics)          # compare_scene keeps the maps it computed
+    assert set(c.maps) == set(c.metrics)  # compare_scene keeps the maps it computed
 
     def no_recompute(*a, **kw):
         raise AssertionError("the page computed error maps the comparison already had")

@@ -58,8 +58,12 @@ import pytest
 
 from compare import backend
 from compare.analysis.statistics import welch_test
-from compare.analysis.validation import (ALPHA, INDEPENDENT_MAX_REJECTED, independent_seed,
-                                         resolved_variance)
+from compare.analysis.validation import (
+    ALPHA,
+    INDEPENDENT_MAX_REJECTED,
+    independent_seed,
+    resolved_variance,
+)
 from compare.render.compile import compile_scene
 from compare.render.integrators import mitsuba_integrator
 from compare.render.passes import run_moment
@@ -72,12 +76,16 @@ SEED = 11
 
 # Why a ``rounding`` case is not bit-identical (each checked by experiment:
 # with the named step done Mitsuba's way the case renders bit-identically).
-NORMALS_RENORMALISED = ("import_xml re-normalises the vertex normals Mitsuba loaded (float32) and "
-                        "compile_scene's in-memory mesh re-normalises them again (float64): "
-                        "1-ulp changes to Mitsuba's normals")
-DIRECTION_NORMALISED = ("the project normalises a directional light's direction in double; "
-                        "Mitsuba's directional normalises the file's vector in float32 "
-                        "(1-ulp difference)")
+NORMALS_RENORMALISED = (
+    "import_xml re-normalises the vertex normals Mitsuba loaded (float32) and "
+    "compile_scene's in-memory mesh re-normalises them again (float64): "
+    "1-ulp changes to Mitsuba's normals"
+)
+DIRECTION_NORMALISED = (
+    "the project normalises a directional light's direction in double; "
+    "Mitsuba's directional normalises the file's vector in float32 "
+    "(1-ulp difference)"
+)
 CAUSES = (NORMALS_RENORMALISED, DIRECTION_NORMALISED)
 
 
@@ -99,13 +107,25 @@ class Case:
 CASES = (
     # include, default + $param, ref (bare and named), nested objects
     Case("structure", "structure.xml"),
-    Case("structure-params", "structure.xml",
-         (("reflectance", "0.2 0.8 0.3"), ("intensity", "20"), ("radius", "0.5"))),
+    Case(
+        "structure-params",
+        "structure.xml",
+        (("reflectance", "0.2 0.8 0.3"), ("intensity", "20"), ("radius", "0.5")),
+    ),
     # every fov_axis on a landscape and a portrait film, and focal_length
-    *(Case(f"fov-{axis}-{w}x{h}", "fov.xml", (("axis", axis), ("width", str(w)), ("height", str(h))))
-      for axis in ("x", "y", "smaller", "larger", "diagonal") for w, h in ((32, 24), (24, 32))),
+    *(
+        Case(
+            f"fov-{axis}-{w}x{h}",
+            "fov.xml",
+            (("axis", axis), ("width", str(w)), ("height", str(h))),
+        )
+        for axis in ("x", "y", "smaller", "larger", "diagonal")
+        for w, h in ((32, 24), (24, 32))
+    ),
     Case("focal-35mm", "focal.xml", (("focal", "35mm"),)),
-    Case("focal-20mm-portrait", "focal.xml", (("focal", "20mm"), ("width", "24"), ("height", "32"))),
+    Case(
+        "focal-20mm-portrait", "focal.xml", (("focal", "20mm"), ("width", "24"), ("height", "32"))
+    ),
     # emitters
     Case("point", "emit_point.xml"),
     Case("point-to_world", "emit_point_to_world.xml"),
@@ -124,15 +144,28 @@ CASES = (
     Case("spot", "emit_spot.xml"),
     Case("directional", "emit_directional.xml", kind="rounding", why=DIRECTION_NORMALISED),
     # other random numbers, by construction
-    Case("camera-sampler-seed", "camera.xml", (("seed", "5"),), kind="order",
-         why="Mitsuba adds the sampler's own seed (5) to the seed it renders with; compile_scene's "
-             "sampler has none (the project passes render.seed to run_moment instead)"),
-    Case("all-emitters", "emit_all.xml", kind="order",
-         why="mi.load_file lists a shape's area emitter after the standalone emitters, "
-             "compile_scene keeps the document's order: emitter sampling picks other lights"),
-    Case("area-turned", "emit_area_turned.xml", kind="order",
-         why="the flipped rectangle and the mirrored disk are imported as turned surfaces (a half "
-             "turn, a v flip): the same lights, their points sampled from other (u, v)"),
+    Case(
+        "camera-sampler-seed",
+        "camera.xml",
+        (("seed", "5"),),
+        kind="order",
+        why="Mitsuba adds the sampler's own seed (5) to the seed it renders with; compile_scene's "
+        "sampler has none (the project passes render.seed to run_moment instead)",
+    ),
+    Case(
+        "all-emitters",
+        "emit_all.xml",
+        kind="order",
+        why="mi.load_file lists a shape's area emitter after the standalone emitters, "
+        "compile_scene keeps the document's order: emitter sampling picks other lights",
+    ),
+    Case(
+        "area-turned",
+        "emit_area_turned.xml",
+        kind="order",
+        why="the flipped rectangle and the mirrored disk are imported as turned surfaces (a half "
+        "turn, a v flip): the same lights, their points sampled from other (u, v)",
+    ),
 )
 assert all((c.kind == "identical") == (not c.why) for c in CASES)
 assert all(c.why in CAUSES for c in CASES if c.kind == "rounding")
@@ -142,18 +175,18 @@ assert all(c.why in CAUSES for c in CASES if c.kind == "rounding")
 # Rendering both ways (cached: every render is used by several tests)
 # ----------------------------------------------------------------------------
 
+
 @pytest.fixture(scope="module")
 def mi():
     return backend.mitsuba()
 
 
 def _integrator(scene) -> dict:
-    return mitsuba_integrator("path", scene)     # rung R3's, for both renders
+    return mitsuba_integrator("path", scene)  # rung R3's, for both renders
 
 
 def _render(mi_scene, integrator: dict, spp: int, seed: int):
-    return run_moment(mi_scene, integrator, spp=spp, seed=seed).render(
-        {"integrator": integrator})
+    return run_moment(mi_scene, integrator, spp=spp, seed=seed).render({"integrator": integrator})
 
 
 @functools.lru_cache(maxsize=None)
@@ -164,8 +197,9 @@ def _scene(file: str, params: tuple):
 @functools.lru_cache(maxsize=None)
 def _ours(file: str, params: tuple, spp: int, seed: int):
     scene = _scene(file, params)
-    return _render(compile_scene(scene, materials="physical").mi_scene, _integrator(scene), spp,
-                   seed)
+    return _render(
+        compile_scene(scene, materials="physical").mi_scene, _integrator(scene), spp, seed
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -182,32 +216,46 @@ def _pair(case: Case, *, spp: int = SPP, seed: int = SEED, their_seed: int | Non
     """(ours, theirs) renders of ``case``; Mitsuba's at ``their_seed`` if given."""
     ours = _ours(case.file, case.params, spp, seed)
     integrator = json.dumps(_integrator(_scene(case.file, case.params)))
-    theirs = _theirs(case.file, case.params, spp, seed if their_seed is None else their_seed,
-                     integrator)
+    theirs = _theirs(
+        case.file, case.params, spp, seed if their_seed is None else their_seed, integrator
+    )
     return ours, theirs
 
 
 def _welch(theirs, ours):
     """``validate``'s ``independent`` test of ``ours`` against Mitsuba's ``theirs``."""
-    return welch_test(theirs.m1_xyz, resolved_variance(theirs), ours.m1_xyz,
-                      resolved_variance(ours), spp_reference=theirs.spp, spp_test=ours.spp,
-                      alpha=ALPHA, max_rejected_fraction=INDEPENDENT_MAX_REJECTED)
+    return welch_test(
+        theirs.m1_xyz,
+        resolved_variance(theirs),
+        ours.m1_xyz,
+        resolved_variance(ours),
+        spp_reference=theirs.spp,
+        spp_test=ours.spp,
+        alpha=ALPHA,
+        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
+    )
 
 
 def _identical(a, b) -> bool:
-    return (np.array_equal(a.image, b.image) and np.array_equal(a.m1_xyz, b.m1_xyz)
-            and np.array_equal(a.m2_xyz, b.m2_xyz))
+    return (
+        np.array_equal(a.image, b.image)
+        and np.array_equal(a.m1_xyz, b.m1_xyz)
+        and np.array_equal(a.m2_xyz, b.m2_xyz)
+    )
 
 
 def _difference(a, b) -> str:
     d = np.abs(a.image.astype(np.float64) - b.image)
-    return (f"{int((d > 0).any(axis=-1).sum())} of {d.shape[0] * d.shape[1]} pixels differ, "
-            f"by at most {d.max():.3g} (means {a.image.mean():.6g} / {b.image.mean():.6g})")
+    return (
+        f"{int((d > 0).any(axis=-1).sum())} of {d.shape[0] * d.shape[1]} pixels differ, "
+        f"by at most {d.max():.3g} (means {a.image.mean():.6g} / {b.image.mean():.6g})"
+    )
 
 
 # ----------------------------------------------------------------------------
 # The imported scene renders as Mitsuba renders the file
 # ----------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("case", [c.param() for c in CASES])
 def test01_same_spp_and_seed_as_mitsuba(case):
@@ -227,9 +275,14 @@ def test02_welch_against_mitsuba_at_an_independent_seed(case):
     assert test.passed and test.n_tests > 0, test.verdict
 
 
-@pytest.mark.parametrize("case", [
-    pytest.param(c, id=c.name, marks=pytest.mark.xfail(strict=True, reason=c.why))
-    for c in CASES if c.kind == "rounding"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        pytest.param(c, id=c.name, marks=pytest.mark.xfail(strict=True, reason=c.why))
+        for c in CASES
+        if c.kind == "rounding"
+    ],
+)
 def test03_rounding_cases_would_be_bit_identical(case):
     ours, theirs = _pair(case)
     assert _identical(ours, theirs), f"{case.why}: {_difference(ours, theirs)}"
@@ -256,6 +309,7 @@ def test04_parameters_reach_both_renderers(mi):
 # Deliberately wrong imports fail the same test
 # ----------------------------------------------------------------------------
 
+
 def _scale_radiance(doc):
     light = doc["lights"][0]
     assert light["type"] == "area"
@@ -272,11 +326,12 @@ def _physical(material: str, key: str, value):
         physical = doc["materials"][material]["physical"]
         assert key in physical
         physical[key] = value
+
     return edit
 
 
 def _fov_axis_as_x(doc):
-    assert doc["camera"]["fov_axis"] == "y"        # `smaller` on a landscape film
+    assert doc["camera"]["fov_axis"] == "y"  # `smaller` on a landscape film
     doc["camera"]["fov_axis"] = "x"
 
 
@@ -301,8 +356,12 @@ FAULTS = (
     Fault("area-radiance-x1.1", "emit_area_rectangle.xml", _scale_radiance, spp=256),
     Fault("lookat-step-dropped", "transforms.xml", _drop_lookat),
     Fault("conductor-Au-as-Ag", "bsdfs.xml", _physical("conductor", "material", "Ag"), spp=256),
-    Fault("roughplastic-alpha-0.25-as-0.6", "bsdfs.xml",
-          _physical("roughplastic", "alpha", 0.6), spp=256),
+    Fault(
+        "roughplastic-alpha-0.25-as-0.6",
+        "bsdfs.xml",
+        _physical("roughplastic", "alpha", 0.6),
+        spp=256,
+    ),
     Fault("fov_axis-smaller-as-x", "fov.xml", _fov_axis_as_x, (("axis", "smaller"),)),
     Fault("spot-beam_width-as-cutoff", "emit_spot.xml", _spot_without_falloff),
 )
@@ -321,8 +380,9 @@ def test05_a_wrong_import_fails_the_test(fault):
     fault.edit(doc)
     wrong = parse_scene(doc, path=path, meshes=result.meshes)
     assert _integrator(wrong) == _integrator(_scene(fault.file, fault.params))
-    render = _render(compile_scene(wrong, materials="physical").mi_scene, _integrator(wrong),
-                     fault.spp, SEED)
+    render = _render(
+        compile_scene(wrong, materials="physical").mi_scene, _integrator(wrong), fault.spp, SEED
+    )
     test = _welch(theirs, render)
     assert not test.passed, test.verdict
     assert test.fraction_rejected > 2 * INDEPENDENT_MAX_REJECTED, test.verdict
@@ -332,13 +392,22 @@ def test05_a_wrong_import_fails_the_test(fault):
 # Importer bugs found by rendering
 # ----------------------------------------------------------------------------
 
-@pytest.mark.xfail(strict=True, reason=(
-    "import_xml keeps only the 4x4 matrix of <rotate> about a non-unit axis (row 'exact'); "
-    "Mitsuba's rotate() stores the matrix's transpose as its inverse (a rotation's), so its "
-    "cube normals differ from compile_scene's true inverse transpose: the shading differs"))
+
+@pytest.mark.xfail(
+    strict=True,
+    reason=(
+        "import_xml keeps only the 4x4 matrix of <rotate> about a non-unit axis (row 'exact'); "
+        "Mitsuba's rotate() stores the matrix's transpose as its inverse (a rotation's), so its "
+        "cube normals differ from compile_scene's true inverse transpose: the shading differs"
+    ),
+)
 def test06_rotation_about_a_non_unit_axis():
-    case = Case("rotate-unnormalised", "rotate_unnormalised.xml", kind="rounding",
-                why="Mitsuba's rotate() about a non-unit axis")
+    case = Case(
+        "rotate-unnormalised",
+        "rotate_unnormalised.xml",
+        kind="rounding",
+        why="Mitsuba's rotate() about a non-unit axis",
+    )
     ours, theirs = _pair(case)
     test = _welch(theirs, ours)
     assert test.passed, test.verdict
@@ -357,8 +426,9 @@ def test07_cylinder_area_light():
 # The serialized fixture (Mitsuba 3 reads .serialized but cannot write it)
 # ----------------------------------------------------------------------------
 
-TETRA_POSITIONS = np.array([[0, 0.9, 0], [-0.7, -0.4, 0.5], [0.7, -0.4, 0.5], [0, -0.4, -0.7]],
-                           dtype="<f4")
+TETRA_POSITIONS = np.array(
+    [[0, 0.9, 0], [-0.7, -0.4, 0.5], [0.7, -0.4, 0.5], [0, -0.4, -0.7]], dtype="<f4"
+)
 TETRA_FACES = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]], dtype="<u4")
 
 
@@ -366,11 +436,19 @@ def tetra_serialized() -> bytes:
     """How ``meshes/tetra.serialized`` was written: Mitsuba's format version 4,
     one single-precision mesh (flags 0x1000, no normals: Mitsuba computes
     them), its zlib stream, then the dictionary of offsets and the count."""
-    body = (struct.pack("<I", 0x1000) + b"tetra\0"
-            + struct.pack("<QQ", len(TETRA_POSITIONS), len(TETRA_FACES))
-            + TETRA_POSITIONS.tobytes() + TETRA_FACES.tobytes())
-    return (struct.pack("<HH", 0x041C, 4) + zlib.compress(body, 9)
-            + struct.pack("<Q", 0) + struct.pack("<I", 1))
+    body = (
+        struct.pack("<I", 0x1000)
+        + b"tetra\0"
+        + struct.pack("<QQ", len(TETRA_POSITIONS), len(TETRA_FACES))
+        + TETRA_POSITIONS.tobytes()
+        + TETRA_FACES.tobytes()
+    )
+    return (
+        struct.pack("<HH", 0x041C, 4)
+        + zlib.compress(body, 9)
+        + struct.pack("<Q", 0)
+        + struct.pack("<I", 1)
+    )
 
 
 def test08_serialized_fixture_is_the_tetrahedron(mi):
@@ -378,8 +456,11 @@ def test08_serialized_fixture_is_the_tetrahedron(mi):
     made = tetra_serialized()
     assert data[:4] == made[:4] and data[-12:] == made[-12:]
     assert zlib.decompress(data[4:-12]) == zlib.decompress(made[4:-12])
-    mesh = mi.load_dict({"type": "serialized", "filename": str(DATA / "meshes" / "tetra.serialized")})
+    mesh = mi.load_dict(
+        {"type": "serialized", "filename": str(DATA / "meshes" / "tetra.serialized")}
+    )
     params = mi.traverse(mesh)
-    np.testing.assert_array_equal(np.asarray(params["vertex_positions"]).reshape(-1, 3),
-                                  TETRA_POSITIONS)
+    np.testing.assert_array_equal(
+        np.asarray(params["vertex_positions"]).reshape(-1, 3), TETRA_POSITIONS
+    )
     np.testing.assert_array_equal(np.asarray(params["faces"]).reshape(-1, 3), TETRA_FACES)

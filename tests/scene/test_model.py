@@ -7,17 +7,25 @@ from compare.scene import Material, transform_matrix
 
 
 def test01_transform_order():
-    m = transform_matrix([("scale", 2.0), ("rotate", {"axis": [0, 0, 1], "angle": 90}),
-                          ("translate", [1, 0, 0])])
+    m = transform_matrix(
+        [("scale", 2.0), ("rotate", {"axis": [0, 0, 1], "angle": 90}), ("translate", [1, 0, 0])]
+    )
     # (1,0,0) -> scale (2,0,0) -> rotate 90 about z (0,2,0) -> translate (1,2,0)
     np.testing.assert_allclose(m @ [1, 0, 0, 1], [1, 2, 0, 1], atol=1e-12)
 
 
-@pytest.mark.parametrize("kd, ks, conserving", [
-    ((0.5, 0.5, 0.5), (0.2, 0.2, 0.2), (0.2, 0.2, 0.2)),          # kd + ks <= 1: ks as given
-    ((0.7, 0.6, 0.5), (0.5, 0.5, 0.5), (0.3, 0.4, 0.5)),          # per channel: min(ks, 1 - kd)
-    ((1.2, 0.0, 0.9), (1.0, 1.0, 0.05), (0.0, 1.0, 0.05)),        # never negative (kd > 1 built directly)
-])
+@pytest.mark.parametrize(
+    "kd, ks, conserving",
+    [
+        ((0.5, 0.5, 0.5), (0.2, 0.2, 0.2), (0.2, 0.2, 0.2)),  # kd + ks <= 1: ks as given
+        ((0.7, 0.6, 0.5), (0.5, 0.5, 0.5), (0.3, 0.4, 0.5)),  # per channel: min(ks, 1 - kd)
+        (
+            (1.2, 0.0, 0.9),
+            (1.0, 1.0, 0.05),
+            (0.0, 1.0, 0.05),
+        ),  # never negative (kd > 1 built directly)
+    ],
+)
 def test02_conserving_ks(kd, ks, conserving):
     m = Material("m", kd, ks, kd, 10.0)
     np.testing.assert_allclose(m.conserving_ks, conserving, atol=1e-12)

@@ -27,7 +27,7 @@ from tests.conftest import ROOT
 
 CMFS = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
 SHAPE_1NM = colour.SpectralShape(360, 830, 1)
-YBAR_SUM = float(CMFS.values[:, 1].sum())   # colour-science's 1 nm table, 360-830 nm
+YBAR_SUM = float(CMFS.values[:, 1].sum())  # colour-science's 1 nm table, 360-830 nm
 
 
 def _cc(name):
@@ -46,6 +46,7 @@ def _sampled(wl, v, role, **extra):
 # The forms
 # ----------------------------------------------------------------------------
 
+
 def test_sampled_form_parses_ints_and_floats_with_an_optional_scale():
     s = _sampled([400, 500.5, 700], [0, 1, 0.25], "reflectance")
     assert s.role == "reflectance" and s.label == "sampled (3 values)"
@@ -56,7 +57,9 @@ def test_sampled_form_parses_ints_and_floats_with_an_optional_scale():
     np.testing.assert_array_equal(e.values, [1, 2])
     assert e.label == "sampled (2 values) scaled by 0.5"
     # a reflectance may exceed 1 before its scale, not after
-    np.testing.assert_array_equal(_sampled([400, 700], [1.5, 2], "reflectance", scale=0.5).values, [0.75, 1])
+    np.testing.assert_array_equal(
+        _sampled([400, 700], [1.5, 2], "reflectance", scale=0.5).values, [0.75, 1]
+    )
 
 
 def test_a_spectrum_is_immutable_and_checks_itself():
@@ -71,8 +74,10 @@ def test_a_spectrum_is_immutable_and_checks_itself():
         Spectrum([400, 500], [0.1, 1.2], "reflectance", "x")
     with pytest.raises(ValueError, match="role"):
         Spectrum([400, 500], [0.1, 0.2], "transmittance", "x")
-    np.testing.assert_allclose(s.at([300, 380, 385, 730, 731]),
-                               [0, s.values[0], (s.values[0] + s.values[1]) / 2, s.values[-1], 0])
+    np.testing.assert_allclose(
+        s.at([300, 380, 385, 730, 731]),
+        [0, s.values[0], (s.values[0] + s.values[1]) / 2, s.values[-1], 0],
+    )
 
 
 def test_the_24_colorchecker_names_are_colour_sciences_in_chart_order():
@@ -100,7 +105,7 @@ def test_every_illuminant_parses_and_y_scaling_hits_the_project_luminance():
             s = _ill(name, y)
             assert s.role == "emission" and s.label == f"illuminant {name} scaled to Y = {y:g}"
             assert S.luminance(spectrum_rgb(s)) == pytest.approx(y, rel=1e-12)
-    assert _ill("fl2").label == "illuminant FL2 scaled to Y = 1"       # case-insensitive
+    assert _ill("fl2").label == "illuminant FL2 scaled to Y = 1"  # case-insensitive
     assert S.luminance(spectrum_rgb(_ill("D65", 0.0))) == 0.0
 
 
@@ -119,65 +124,228 @@ def test_illuminant_scale_multiplies_the_tabulated_values():
 WL = [400, 500, 600]
 
 
-@pytest.mark.parametrize("raw, role, key, expected", [
-    # unknown dataset names, with close names
-    ({"colorchecker": "dark skinn"}, "reflectance", "colorchecker", ["'dark skinn'", "did you mean 'dark skin'"]),
-    ({"colorchecker": "neutral 5"}, "reflectance", "colorchecker", ["did you mean 'neutral 5 (.70 D)'"]),
-    ({"colorchecker": "zzzz"}, "reflectance", "colorchecker", ["expected one of the 24 patches", "dark skin"]),
-    ({"colorchecker": 3}, "reflectance", "colorchecker", ["3 (an integer)", "expected the name"]),
-    ({"illuminant": "FL13", "Y": 1}, "emission", "illuminant", ["'FL13'", "close names", "FL3", "FL12"]),
-    ({"illuminant": "D66", "Y": 1}, "emission", "illuminant", ["close names: D65"]),
-    ({"illuminant": "nothing like it", "Y": 1}, "emission", "illuminant", ["e.g. A, D65, E, FL1-FL12"]),
-    # the wavelengths
-    ({"wavelengths": [400, 500, 450], "values": [0, 0, 0]}, "emission", "wavelengths[2]",
-     ["found 450 after 500", "strictly increasing"]),
-    ({"wavelengths": [400, 400], "values": [0, 0]}, "emission", "wavelengths[1]", ["strictly increasing"]),
-    ({"wavelengths": [250, 500], "values": [0, 0]}, "emission", "wavelengths[0]", ["250 nm", "300-900 nm"]),
-    ({"wavelengths": [400, 950], "values": [0, 0]}, "emission", "wavelengths[1]", ["950 nm", "300-900 nm"]),
-    ({"wavelengths": [500], "values": [0]}, "emission", "wavelengths", ["found 1 wavelength,", "at least 2"]),
-    ({"wavelengths": [], "values": []}, "emission", "wavelengths", ["found 0 wavelengths", "at least 2"]),
-    ({"wavelengths": 500, "values": [0]}, "emission", "wavelengths", ["expected a list of numbers"]),
-    ({"wavelengths": [400, "500"], "values": [0, 0]}, "emission", "wavelengths[1]",
-     ["'500' (a string)", "expected a number"]),
-    ({"wavelengths": [400, True], "values": [0, 0]}, "emission", "wavelengths[1]", ["(a boolean)"]),
-    # the values
-    ({"wavelengths": WL, "values": [0.1, -0.2, 0.3]}, "emission", "values[1]",
-     ["found -0.2 (at 500 nm)", "expected values >= 0"]),
-    ({"wavelengths": WL, "values": [0.1, 0.2]}, "emission", "values",
-     ["found 2 values for 3 wavelengths", "one value per wavelength"]),
-    ({"wavelengths": WL, "values": [0.1, math.nan, 0.3]}, "emission", "values[1]", ["expected a finite number"]),
-    ({"wavelengths": WL, "values": [0.1, math.inf, 0.3]}, "emission", "values[1]", ["expected a finite number"]),
-    ({"wavelengths": WL, "values": [0.1, 1e39, 0.3]}, "emission", "values[1]", ["float32"]),
-    ({"wavelengths": WL, "values": [0.1, 10**400, 0.3]}, "emission", "values[1]", ["expected a finite number"]),
-    ({"wavelengths": WL, "values": [0.5, 1.2, 0.3]}, "reflectance", "values[1]",
-     ["found 1.2 (at 500 nm)", "expected a reflectance in [0, 1]"]),
-    ({"wavelengths": WL, "values": [0.5, 0.6, 0.3], "scale": 2}, "reflectance", "values[1]",
-     ["found 1.2 = 0.6 x scale 2 (at 500 nm)", "reflectance in [0, 1]"]),
-    ({"wavelengths": WL, "values": [1, 1, 1], "scale": -1}, "emission", "scale", ["found -1", ">= 0"]),
-    ({"wavelengths": WL, "values": [10, 10, 10], "scale": 1e38}, "emission", "scale", ["beyond float32"]),
-    # the wrong role
-    ({"illuminant": "FL2", "Y": 1}, "reflectance", None,
-     ["{ illuminant = 'FL2' } where a reflectance goes", "an illuminant is an emission spectrum"]),
-    ({"colorchecker": "red"}, "emission", None,
-     ["{ colorchecker = 'red' } where an emission spectrum goes", "a ColorChecker patch is a reflectance"]),
-    # missing and extra keys
-    ({"wavelengths": WL}, "emission", None, ["missing required field 'values'"]),
-    ({"values": [0, 0, 0]}, "emission", None, ["missing required field 'wavelengths'"]),
-    ({"illuminant": "FL2"}, "emission", None, ["found neither of Y and scale", "exactly one"]),
-    ({"illuminant": "FL2", "Y": 1, "scale": 2}, "emission", None, ["found both of Y and scale"]),
-    ({"illuminant": "FL2", "Y": -1}, "emission", "Y", ["found -1", ">= 0"]),
-    ({"illuminant": "FL2", "Y": "bright"}, "emission", "Y", ["'bright' (a string)", "expected a number"]),
-    ({"wavelengths": WL, "values": [0, 0, 0], "Y": 1}, "emission", None,
-     ["unknown key 'Y' in a sampled spectrum", "expected only wavelengths, values, scale"]),
-    ({"colorchecker": "red", "scale": 0.5}, "reflectance", None,
-     ["unknown key 'scale' in a colorchecker spectrum", "expected only colorchecker"]),
-    ({"illuminant": "FL2", "Y": 1, "cct": 4000, "x": 1}, "emission", None, ["unknown keys 'cct', 'x'"]),
-    ({"colorchecker": "red", "illuminant": "FL2"}, "emission", None,
-     ["found keys of 2 spectrum forms ('colorchecker', 'illuminant')", "exactly one form"]),
-    ({"colour": "red"}, "reflectance", None, ["found a table with keys 'colour'", "expected a spectrum"]),
-    ({}, "reflectance", None, ["found a table with keys none"]),
-    ([0.1, 0.2, 0.3], "reflectance", None, ["found a list", "expected a spectrum table"]),
-])
+@pytest.mark.parametrize(
+    "raw, role, key, expected",
+    [
+        # unknown dataset names, with close names
+        (
+            {"colorchecker": "dark skinn"},
+            "reflectance",
+            "colorchecker",
+            ["'dark skinn'", "did you mean 'dark skin'"],
+        ),
+        (
+            {"colorchecker": "neutral 5"},
+            "reflectance",
+            "colorchecker",
+            ["did you mean 'neutral 5 (.70 D)'"],
+        ),
+        (
+            {"colorchecker": "zzzz"},
+            "reflectance",
+            "colorchecker",
+            ["expected one of the 24 patches", "dark skin"],
+        ),
+        (
+            {"colorchecker": 3},
+            "reflectance",
+            "colorchecker",
+            ["3 (an integer)", "expected the name"],
+        ),
+        (
+            {"illuminant": "FL13", "Y": 1},
+            "emission",
+            "illuminant",
+            ["'FL13'", "close names", "FL3", "FL12"],
+        ),
+        ({"illuminant": "D66", "Y": 1}, "emission", "illuminant", ["close names: D65"]),
+        (
+            {"illuminant": "nothing like it", "Y": 1},
+            "emission",
+            "illuminant",
+            ["e.g. A, D65, E, FL1-FL12"],
+        ),
+        # the wavelengths
+        (
+            {"wavelengths": [400, 500, 450], "values": [0, 0, 0]},
+            "emission",
+            "wavelengths[2]",
+            ["found 450 after 500", "strictly increasing"],
+        ),
+        (
+            {"wavelengths": [400, 400], "values": [0, 0]},
+            "emission",
+            "wavelengths[1]",
+            ["strictly increasing"],
+        ),
+        (
+            {"wavelengths": [250, 500], "values": [0, 0]},
+            "emission",
+            "wavelengths[0]",
+            ["250 nm", "300-900 nm"],
+        ),
+        (
+            {"wavelengths": [400, 950], "values": [0, 0]},
+            "emission",
+            "wavelengths[1]",
+            ["950 nm", "300-900 nm"],
+        ),
+        (
+            {"wavelengths": [500], "values": [0]},
+            "emission",
+            "wavelengths",
+            ["found 1 wavelength,", "at least 2"],
+        ),
+        (
+            {"wavelengths": [], "values": []},
+            "emission",
+            "wavelengths",
+            ["found 0 wavelengths", "at least 2"],
+        ),
+        (
+            {"wavelengths": 500, "values": [0]},
+            "emission",
+            "wavelengths",
+            ["expected a list of numbers"],
+        ),
+        (
+            {"wavelengths": [400, "500"], "values": [0, 0]},
+            "emission",
+            "wavelengths[1]",
+            ["'500' (a string)", "expected a number"],
+        ),
+        (
+            {"wavelengths": [400, True], "values": [0, 0]},
+            "emission",
+            "wavelengths[1]",
+            ["(a boolean)"],
+        ),
+        # the values
+        (
+            {"wavelengths": WL, "values": [0.1, -0.2, 0.3]},
+            "emission",
+            "values[1]",
+            ["found -0.2 (at 500 nm)", "expected values >= 0"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0.1, 0.2]},
+            "emission",
+            "values",
+            ["found 2 values for 3 wavelengths", "one value per wavelength"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0.1, math.nan, 0.3]},
+            "emission",
+            "values[1]",
+            ["expected a finite number"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0.1, math.inf, 0.3]},
+            "emission",
+            "values[1]",
+            ["expected a finite number"],
+        ),
+        ({"wavelengths": WL, "values": [0.1, 1e39, 0.3]}, "emission", "values[1]", ["float32"]),
+        (
+            {"wavelengths": WL, "values": [0.1, 10**400, 0.3]},
+            "emission",
+            "values[1]",
+            ["expected a finite number"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0.5, 1.2, 0.3]},
+            "reflectance",
+            "values[1]",
+            ["found 1.2 (at 500 nm)", "expected a reflectance in [0, 1]"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0.5, 0.6, 0.3], "scale": 2},
+            "reflectance",
+            "values[1]",
+            ["found 1.2 = 0.6 x scale 2 (at 500 nm)", "reflectance in [0, 1]"],
+        ),
+        (
+            {"wavelengths": WL, "values": [1, 1, 1], "scale": -1},
+            "emission",
+            "scale",
+            ["found -1", ">= 0"],
+        ),
+        (
+            {"wavelengths": WL, "values": [10, 10, 10], "scale": 1e38},
+            "emission",
+            "scale",
+            ["beyond float32"],
+        ),
+        # the wrong role
+        (
+            {"illuminant": "FL2", "Y": 1},
+            "reflectance",
+            None,
+            [
+                "{ illuminant = 'FL2' } where a reflectance goes",
+                "an illuminant is an emission spectrum",
+            ],
+        ),
+        (
+            {"colorchecker": "red"},
+            "emission",
+            None,
+            [
+                "{ colorchecker = 'red' } where an emission spectrum goes",
+                "a ColorChecker patch is a reflectance",
+            ],
+        ),
+        # missing and extra keys
+        ({"wavelengths": WL}, "emission", None, ["missing required field 'values'"]),
+        ({"values": [0, 0, 0]}, "emission", None, ["missing required field 'wavelengths'"]),
+        ({"illuminant": "FL2"}, "emission", None, ["found neither of Y and scale", "exactly one"]),
+        (
+            {"illuminant": "FL2", "Y": 1, "scale": 2},
+            "emission",
+            None,
+            ["found both of Y and scale"],
+        ),
+        ({"illuminant": "FL2", "Y": -1}, "emission", "Y", ["found -1", ">= 0"]),
+        (
+            {"illuminant": "FL2", "Y": "bright"},
+            "emission",
+            "Y",
+            ["'bright' (a string)", "expected a number"],
+        ),
+        (
+            {"wavelengths": WL, "values": [0, 0, 0], "Y": 1},
+            "emission",
+            None,
+            ["unknown key 'Y' in a sampled spectrum", "expected only wavelengths, values, scale"],
+        ),
+        (
+            {"colorchecker": "red", "scale": 0.5},
+            "reflectance",
+            None,
+            ["unknown key 'scale' in a colorchecker spectrum", "expected only colorchecker"],
+        ),
+        (
+            {"illuminant": "FL2", "Y": 1, "cct": 4000, "x": 1},
+            "emission",
+            None,
+            ["unknown keys 'cct', 'x'"],
+        ),
+        (
+            {"colorchecker": "red", "illuminant": "FL2"},
+            "emission",
+            None,
+            ["found keys of 2 spectrum forms ('colorchecker', 'illuminant')", "exactly one form"],
+        ),
+        (
+            {"colour": "red"},
+            "reflectance",
+            None,
+            ["found a table with keys 'colour'", "expected a spectrum"],
+        ),
+        ({}, "reflectance", None, ["found a table with keys none"]),
+        ([0.1, 0.2, 0.3], "reflectance", None, ["found a list", "expected a spectrum table"]),
+    ],
+)
 def test_every_bad_spectrum_says_what_was_found_and_expected(raw, role, key, expected):
     with pytest.raises(SpectrumError) as info:
         parse_spectrum(raw, role)
@@ -200,21 +368,37 @@ def test_a_bad_role_is_the_callers_mistake_not_a_spectrum_error():
 
 
 def test_is_spectrum_and_the_only_rgb_message():
-    for raw in ({"colorchecker": "red"}, {"illuminant": "A"}, {"wavelengths": []}, {"values": [1]},
-                {"colorchecker": "nonsense", "extra": 1}):
+    for raw in (
+        {"colorchecker": "red"},
+        {"illuminant": "A"},
+        {"wavelengths": []},
+        {"values": [1]},
+        {"colorchecker": "nonsense", "extra": 1},
+    ):
         assert S.is_spectrum(raw)
-    for raw in (0.5, [0.1, 0.2, 0.3], "red", None, {}, {"texture": "checkerboard"},
-                {"texture": "bitmap", "colorchecker": "red"}, {"type": "irregular", "wavelengths": "400, 500"},
-                {"type": "spectrum", "value": [(400, 1), (500, 1)]}):
+    for raw in (
+        0.5,
+        [0.1, 0.2, 0.3],
+        "red",
+        None,
+        {},
+        {"texture": "checkerboard"},
+        {"texture": "bitmap", "colorchecker": "red"},
+        {"type": "irregular", "wavelengths": "400, 500"},
+        {"type": "spectrum", "value": [(400, 1), (500, 1)]},
+    ):
         assert not S.is_spectrum(raw)
     message = S.only_rgb_message("shapes[0].texture.color0")
-    assert message.startswith("shapes[0].texture.color0: found a spectrum table, expected an RGB colour")
+    assert message.startswith(
+        "shapes[0].texture.color0: found a spectrum table, expected an RGB colour"
+    )
     assert "\n" not in message
 
 
 # ----------------------------------------------------------------------------
 # The one RGB meaning
 # ----------------------------------------------------------------------------
+
 
 def test_the_luminance_weights_are_the_projects():
     from compare.analysis.metrics import LUMINANCE_WEIGHTS
@@ -227,7 +411,7 @@ def test_the_luminance_weights_are_the_projects():
 def test_a_flat_reflectance_is_grey(rho):
     for wl in ([360, 830], [300, 900], list(range(300, 901, 10))):
         rgb = spectrum_rgb(_sampled(wl, [rho] * len(wl), "reflectance"))
-        np.testing.assert_allclose(rgb, [rho] * 3, rtol=0, atol=1e-14)   # float64 rounding
+        np.testing.assert_allclose(rgb, [rho] * 3, rtol=0, atol=1e-14)  # float64 rounding
     # zero outside its range, as in Mitsuba: flat on 400-700 only is not quite grey
     r, g, b = spectrum_rgb(_sampled([400, 700], [0.5, 0.5], "reflectance"))
     assert max(abs(r - 0.5), abs(g - 0.5), abs(b - 0.5)) > 1e-3
@@ -246,7 +430,9 @@ def test_an_equal_energy_emission_of_1_has_y_1():
 
 def _colour_sd(s: Spectrum):
     """s on the 1 nm grid with scipy's linear interpolant (zero outside), as a colour SD."""
-    f = scipy.interpolate.interp1d(s.wavelengths, s.values, kind="linear", bounds_error=False, fill_value=0.0)
+    f = scipy.interpolate.interp1d(
+        s.wavelengths, s.values, kind="linear", bounds_error=False, fill_value=0.0
+    )
     return colour.SpectralDistribution(f(SHAPE_1NM.wavelengths), SHAPE_1NM.wavelengths)
 
 
@@ -258,8 +444,13 @@ def _colour_xyz(sd):
 
 
 def _colour_rgb(xyz):
-    return colour.XYZ_to_RGB(xyz, "ITU-R BT.709", illuminant=None, chromatic_adaptation_transform=None,
-                             apply_cctf_encoding=False)
+    return colour.XYZ_to_RGB(
+        xyz,
+        "ITU-R BT.709",
+        illuminant=None,
+        chromatic_adaptation_transform=None,
+        apply_cctf_encoding=False,
+    )
 
 
 def _colour_meaning(s: Spectrum, sd=None):
@@ -292,7 +483,9 @@ def test_colour_science_aligning_by_itself_gives_the_same_rgb():
     v = 0.5 + 0.4 * np.sin(wl / 37.0)
     for role in ("reflectance", "emission"):
         s = _sampled(wl, v, role)
-        sd = colour.SpectralDistribution(v, wl, interpolator=colour.LinearInterpolator).align(SHAPE_1NM)
+        sd = colour.SpectralDistribution(v, wl, interpolator=colour.LinearInterpolator).align(
+            SHAPE_1NM
+        )
         np.testing.assert_allclose(spectrum_rgb(s), _colour_meaning(s, sd), rtol=1e-9, atol=1e-12)
 
 
@@ -307,15 +500,18 @@ def test_the_reflectance_white_is_e_so_an_rgb_renderer_is_exact_under_e():
 def test_the_product_spectrum_is_the_product_on_the_1nm_grid():
     r, e = _cc("orange"), _ill("FL2", 2.0)
     p = S.product_spectrum(r, e)
-    assert p.role == "emission" and p.label == "colorchecker 'orange' x illuminant FL2 scaled to Y = 2"
+    assert (
+        p.role == "emission" and p.label == "colorchecker 'orange' x illuminant FL2 scaled to Y = 2"
+    )
     assert p.wavelengths[0] == 380 and p.wavelengths[-1] == 730
     grid = np.arange(360.0, 831.0)
     by_hand = (r.at(grid) * e.at(grid)) @ CMFS.values / YBAR_SUM
     np.testing.assert_allclose(S.spectrum_xyz(p), by_hand, rtol=1e-12)
     m709 = colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_XYZ_to_RGB
     np.testing.assert_allclose(S.rgb_error_prediction(r, e)[0], m709 @ by_hand, rtol=1e-12)
-    np.testing.assert_allclose(S.rgb_error_prediction(r, e)[1],
-                               np.multiply(spectrum_rgb(r), spectrum_rgb(e)), rtol=1e-15)
+    np.testing.assert_allclose(
+        S.rgb_error_prediction(r, e)[1], np.multiply(spectrum_rgb(r), spectrum_rgb(e)), rtol=1e-15
+    )
     # a flat reflectance scales a light: no error
     grey = _sampled([300, 900], [0.4, 0.4], "reflectance")
     true, rgb = S.rgb_error_prediction(grey, e)
@@ -323,32 +519,47 @@ def test_the_product_spectrum_is_the_product_on_the_1nm_grid():
     np.testing.assert_allclose(rgb, true, rtol=1e-12)
     # no overlap: zero
     uv = _sampled([300, 350], [1, 1], "emission")
-    assert spectrum_rgb(S.product_spectrum(_sampled([400, 700], [1, 1], "reflectance"), uv)) == (0.0, 0.0, 0.0)
+    assert spectrum_rgb(S.product_spectrum(_sampled([400, 700], [1, 1], "reflectance"), uv)) == (
+        0.0,
+        0.0,
+        0.0,
+    )
 
 
 def test_predicted_delta_e_is_colour_sciences_ciede2000():
     r, e = _cc("purplish blue"), _ill("FL2")
     true, rgb = S.rgb_error_prediction(r, e)
     m_inv = colour.RGB_COLOURSPACES["ITU-R BT.709"].matrix_RGB_to_XYZ
-    white = colour.sd_to_XYZ(_colour_sd(e), CMFS, illuminant=colour.sd_ones(SHAPE_1NM),
-                             k=100.0 / YBAR_SUM, method="Integration")
+    white = colour.sd_to_XYZ(
+        _colour_sd(e),
+        CMFS,
+        illuminant=colour.sd_ones(SHAPE_1NM),
+        k=100.0 / YBAR_SUM,
+        method="Integration",
+    )
     xy = colour.XYZ_to_xy(white)
     lab = [colour.XYZ_to_Lab(m_inv @ np.asarray(c) / white[1], xy) for c in (true, rgb)]
     expected = colour.delta_E(lab[0], lab[1], method="CIE 2000")
     assert S.predicted_delta_e(r, e) == pytest.approx(float(expected), rel=1e-6)
-    assert S.predicted_delta_e(r, e) > 1.0      # FL2's spikes: visibly wrong in RGB
+    assert S.predicted_delta_e(r, e) > 1.0  # FL2's spikes: visibly wrong in RGB
 
 
 # ----------------------------------------------------------------------------
 # Mitsuba
 # ----------------------------------------------------------------------------
 
+
 def test_mitsuba_spectrum_is_the_wavelength_value_list_within_360_830():
     r = _cc("dark skin")
     d = S.mitsuba_spectrum(r)
     assert set(d) == {"type", "value"} and d["type"] == "spectrum"
-    assert all(isinstance(p, tuple) and len(p) == 2 and all(type(x) is float for x in p) for p in d["value"])
-    assert d["value"] == [(float(w), float(v)) for w, v in zip(r.wavelengths, r.values)]   # 380-730: as is
+    assert all(
+        isinstance(p, tuple) and len(p) == 2 and all(type(x) is float for x in p)
+        for p in d["value"]
+    )
+    assert d["value"] == [
+        (float(w), float(v)) for w, v in zip(r.wavelengths, r.values)
+    ]  # 380-730: as is
     wide = _sampled(np.arange(300, 901, 50), np.linspace(0, 12, 13), "emission")
     pairs = S.mitsuba_spectrum(wide)["value"]
     wl = [w for w, _ in pairs]
@@ -357,7 +568,10 @@ def test_mitsuba_spectrum_is_the_wavelength_value_list_within_360_830():
     # cropping to Mitsuba's range leaves the RGB meaning unchanged
     cropped = Spectrum([w for w, _ in pairs], [v for _, v in pairs], "emission", "cropped")
     np.testing.assert_allclose(spectrum_rgb(cropped), spectrum_rgb(wide), rtol=1e-12)
-    assert S.mitsuba_spectrum(_sampled([300, 350], [1, 1], "emission"))["value"] == [(360.0, 0.0), (830.0, 0.0)]
+    assert S.mitsuba_spectrum(_sampled([300, 350], [1, 1], "emission"))["value"] == [
+        (360.0, 0.0),
+        (830.0, 0.0),
+    ]
 
 
 def test_mitsubas_rgb_variant_preintegrates_emission_as_we_do_but_reflectance_under_d65():
@@ -435,8 +649,14 @@ def test_mitsubas_spectral_variant_sees_the_same_spectrum(tmp_path):
     if "scalar_spectral" not in backend.mitsuba().variants():
         pytest.skip("this Mitsuba build has no scalar_spectral variant")
     env = dict(os.environ, LIGHTING_COMPARE_VARIANT="scalar_spectral")
-    run = subprocess.run([sys.executable, "-c", _SPECTRAL_CHECK], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-c", _SPECTRAL_CHECK],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr[-3000:]
     import json
 
@@ -452,12 +672,13 @@ def test_mitsubas_spectral_variant_sees_the_same_spectrum(tmp_path):
         assert S.luminance(got) == pytest.approx(gain * S.luminance(ours), rel=1e-3)
         np.testing.assert_allclose(got, gain * np.asarray(ours), rtol=6e-3)
     unit = out["renders"][0][0]
-    assert S.luminance(unit) > 1.0004       # the 0.1 % is Mitsuba's, not noise
+    assert S.luminance(unit) > 1.0004  # the 0.1 % is Mitsuba's, not noise
 
 
 # ----------------------------------------------------------------------------
 # Properties
 # ----------------------------------------------------------------------------
+
 
 @st.composite
 def valid_sampled(draw):
@@ -487,12 +708,22 @@ def test_random_valid_sampled_spectra_parse_to_finite_rgb_of_non_negative_lumina
     assert all(360.0 <= w <= 830.0 and v >= 0.0 for w, v in d["value"])
 
 
-_junk = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30), st.integers(10**300, 10**400),
-                  st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=8),
-                  st.lists(st.floats(allow_nan=True), max_size=4), st.dictionaries(st.text(max_size=3),
-                                                                                  st.integers(), max_size=2))
-_number_lists = st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True),
-                                   st.integers(-10**3, 10**500), _junk), max_size=12)
+_junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(10**30), 10**30),
+    st.integers(10**300, 10**400),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=8),
+    st.lists(st.floats(allow_nan=True), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+)
+_number_lists = st.lists(
+    st.one_of(
+        st.floats(allow_nan=True, allow_infinity=True), st.integers(-(10**3), 10**500), _junk
+    ),
+    max_size=12,
+)
 
 
 @st.composite
@@ -503,7 +734,9 @@ def invalid_tables(draw):
         if key in ("wavelengths", "values"):
             raw[key] = draw(st.one_of(_number_lists, _junk))
         elif key in ("colorchecker", "illuminant"):
-            raw[key] = draw(st.one_of(st.sampled_from(["red", "FL2", "D65", "dark skin", "nope", ""]), _junk))
+            raw[key] = draw(
+                st.one_of(st.sampled_from(["red", "FL2", "D65", "dark skin", "nope", ""]), _junk)
+            )
         else:
             raw[key] = draw(_junk)
     return draw(st.one_of(st.just(raw), _junk)), draw(st.sampled_from(S.ROLES))
@@ -513,24 +746,43 @@ def _valid(raw, role):
     """Whether raw is one of the three forms, valid for role (the rules, restated)."""
     if not isinstance(raw, dict):
         return False
+
     def num(x):
-        return (isinstance(x, (int, float)) and not isinstance(x, bool)
-                and math.isfinite(float(x) if abs(x) < 1e308 else math.inf) and abs(x) <= 3.4028234663852886e38)
+        return (
+            isinstance(x, (int, float))
+            and not isinstance(x, bool)
+            and math.isfinite(float(x) if abs(x) < 1e308 else math.inf)
+            and abs(x) <= 3.4028234663852886e38
+        )
+
     keys = set(raw)
     if keys in ({"wavelengths", "values"}, {"wavelengths", "values", "scale"}):
         wl, v = raw["wavelengths"], raw["values"]
         if not (isinstance(wl, list) and isinstance(v, list) and len(wl) == len(v) >= 2):
             return False
-        if not all(num(x) for x in wl + v) or ("scale" in raw and not (num(raw["scale"]) and raw["scale"] >= 0)):
+        if not all(num(x) for x in wl + v) or (
+            "scale" in raw and not (num(raw["scale"]) and raw["scale"] >= 0)
+        ):
             return False
         wl, v = np.array(wl, float), np.array(v, float) * float(raw.get("scale", 1.0))
-        return bool(np.all(np.diff(wl) > 0) and wl[0] >= 300 and wl[-1] <= 900 and np.all(v >= 0)
-                    and np.all(v <= 3.4028234663852886e38) and (role == "emission" or np.all(v <= 1)))
+        return bool(
+            np.all(np.diff(wl) > 0)
+            and wl[0] >= 300
+            and wl[-1] <= 900
+            and np.all(v >= 0)
+            and np.all(v <= 3.4028234663852886e38)
+            and (role == "emission" or np.all(v <= 1))
+        )
     if keys == {"colorchecker"}:
         return role == "reflectance" and raw["colorchecker"] in ("red", "dark skin")
     if keys in ({"illuminant", "Y"}, {"illuminant", "scale"}):
         k = (keys - {"illuminant"}).pop()
-        return (role == "emission" and raw["illuminant"] in ("FL2", "D65") and num(raw[k]) and raw[k] >= 0)
+        return (
+            role == "emission"
+            and raw["illuminant"] in ("FL2", "D65")
+            and num(raw[k])
+            and raw[k] >= 0
+        )
     return False
 
 

@@ -58,6 +58,7 @@ def rows(x):
 
 # ------------------------------------------------------------------ creation
 
+
 def test01_register_is_idempotent():
     assert pb.register() == "lc_phong"
     assert pb.register() == "lc_phong"
@@ -67,12 +68,16 @@ def test02_create_defaults_flags_params():
     b = make()
     assert isinstance(b, mi.BSDF) and b.component_count() == 2
     flags = b.flags()
-    for f in (mi.BSDFFlags.DiffuseReflection, mi.BSDFFlags.GlossyReflection, mi.BSDFFlags.FrontSide):
+    for f in (
+        mi.BSDFFlags.DiffuseReflection,
+        mi.BSDFFlags.GlossyReflection,
+        mi.BSDFFlags.FrontSide,
+    ):
         assert flags & f
     assert not flags & mi.BSDFFlags.BackSide
     params = mi.traverse(b)
     assert set(params.keys()) == {"kd.value", "ks.value", "shininess"}
-    assert params["shininess"][0] == DEFAULT_SHININESS == 1.0      # a scene file's default too
+    assert params["shininess"][0] == DEFAULT_SHININESS == 1.0  # a scene file's default too
     assert np.array(params["kd.value"]).ravel()[0] == pytest.approx(0.5)
     assert np.array(params["ks.value"]).ravel()[0] == 0.0
     assert "PhongBSDF" in str(b) and "shininess" in str(b)
@@ -100,7 +105,7 @@ def test03_colour_forms_and_refusals():
         make(kd=0.6, ks=0.5)
     with pytest.raises(RuntimeError, match="shininess"):
         make(shininess=-1.0)
-    make(kd=[0.7, 0.2, 0.0], ks=[0.3, 0.8, 1.0])   # kd + ks = 1 per channel is allowed
+    make(kd=[0.7, 0.2, 0.0], ks=[0.3, 0.8, 1.0])  # kd + ks = 1 per channel is allowed
     params = mi.traverse(make(kd=0.5, ks=0.2))
     params["ks.value"] = 0.9
     with pytest.raises(ValueError, match="exceeds 1"):
@@ -110,25 +115,40 @@ def test03_colour_forms_and_refusals():
 # ------------------------------------------------------------------ eval = phong_model
 
 CASES = [  # (wi, wo): normal, mirror, off-mirror, grazing-ish, below the horizon
-    (Z, Z), (at(30), at(30, 180)), (at(60), Z), (at(45, 20), at(70, 250)),
-    (at(10), at(89)), (at(89), at(89, 180)), (at(30), at(100)), (at(100), at(30)),
+    (Z, Z),
+    (at(30), at(30, 180)),
+    (at(60), Z),
+    (at(45, 20), at(70, 250)),
+    (at(10), at(89)),
+    (at(89), at(89, 180)),
+    (at(30), at(100)),
+    (at(100), at(30)),
 ]
 
 
 @pytest.mark.parametrize("shininess", [1.0, 10.0, 200.0])
 def test04_eval_is_phong_model_times_cosine(shininess):
     kd, ks = np.array([0.3, 0.2, 0.1]), np.array([0.6, 0.5, 0.4])
-    b = make(kd={"type": "rgb", "value": kd.tolist()}, ks={"type": "rgb", "value": ks.tolist()},
-             shininess=shininess)
+    b = make(
+        kd={"type": "rgb", "value": kd.tolist()},
+        ks={"type": "rgb", "value": ks.tolist()},
+        shininess=shininess,
+    )
     wi, wo = np.array([c[0] for c in CASES]), np.array([c[1] for c in CASES])
     value, pdf = b.eval_pdf(mi.BSDFContext(), interaction(wi), vectors(wo))
     expected = pm.normalized_phong_brdf(kd, ks, shininess, Z, wo, wi) * np.maximum(wo[:, 2:3], 0)
     # float32 in the plugin: cos^n carries ~n * 6e-8 relative error
     np.testing.assert_allclose(rows(value), expected, rtol=2e-5 + shininess * 2e-7, atol=1e-7)
-    np.testing.assert_allclose(rows(b.eval(mi.BSDFContext(), interaction(wi), vectors(wo))), rows(value))
-    np.testing.assert_allclose(rows(b.pdf(mi.BSDFContext(), interaction(wi), vectors(wo))), rows(pdf))
+    np.testing.assert_allclose(
+        rows(b.eval(mi.BSDFContext(), interaction(wi), vectors(wo))), rows(value)
+    )
+    np.testing.assert_allclose(
+        rows(b.pdf(mi.BSDFContext(), interaction(wi), vectors(wo))), rows(pdf)
+    )
     # hand value at normal incidence, wo = wi = n: f cos = kd / pi + ks (n + 2) / (2 pi)
-    np.testing.assert_allclose(rows(value)[0], kd / math.pi + ks * (shininess + 2) / (2 * math.pi), rtol=1e-6)
+    np.testing.assert_allclose(
+        rows(value)[0], kd / math.pi + ks * (shininess + 2) / (2 * math.pi), rtol=1e-6
+    )
     # one-sided: nothing when wi or wo is below the horizon
     assert np.all(rows(value)[-2:] == 0) and np.all(rows(pdf)[-2:] == 0)
     assert np.all(rows(pdf)[:-2] > 0)
@@ -144,7 +164,7 @@ def test05_sample_weight_is_eval_over_pdf():
     bs, weight = b.sample(mi.BSDFContext(), si, mi.Float(u[0]), mi.Point2f(u[1], u[2]))
     value, pdf = b.eval_pdf(mi.BSDFContext(), si, bs.wo)
     ok = rows(bs.pdf) > 0
-    assert ok.mean() > 0.9                                # a few lobe samples fall below the horizon
+    assert ok.mean() > 0.9  # a few lobe samples fall below the horizon
     np.testing.assert_allclose(rows(bs.pdf)[ok], rows(pdf)[ok], rtol=1e-5)
     np.testing.assert_allclose(rows(weight)[ok], rows(value)[ok] / rows(pdf)[ok, None], rtol=1e-4)
     assert np.all(rows(weight)[~ok] == 0)
@@ -187,22 +207,24 @@ def test07_twosided_shades_the_back_face_alike():
     back_v, back_p = both.eval_pdf(ctx, interaction(wi * flip), vectors(wo * flip))
     np.testing.assert_allclose(rows(back_v), rows(value), rtol=1e-6)
     np.testing.assert_allclose(rows(back_p), rows(pdf), rtol=1e-6)
-    assert np.all(rows(front.eval(ctx, interaction(wi * flip), vectors(wo * flip))) == 0)  # one-sided
+    assert np.all(
+        rows(front.eval(ctx, interaction(wi * flip), vectors(wo * flip))) == 0
+    )  # one-sided
     u = mi.Float(np.full(4, 0.7, np.float32))
     bs, _ = both.sample(ctx, interaction(wi * flip), u, mi.Point2f(u, u))
-    assert np.all(rows(bs.wo)[:, 2] < 0)                  # sampled on the back side
+    assert np.all(rows(bs.wo)[:, 2] < 0)  # sampled on the back side
 
 
 # ------------------------------------------------------------------ chi-square
 
 CHI2_CASES = [  # (theta_i in degrees, kd, ks, shininess)
-    (30, 0.8, 0.0, 10.0),      # diffuse only
-    (0, 0.0, 1.0, 1.0),        # lobe only, n = 1
+    (30, 0.8, 0.0, 10.0),  # diffuse only
+    (0, 0.0, 1.0, 1.0),  # lobe only, n = 1
     (45, 0.0, 1.0, 1.0),
-    (0, 0.0, 1.0, 200.0),      # narrow lobe
+    (0, 0.0, 1.0, 200.0),  # narrow lobe
     (70, 0.0, 1.0, 200.0),
-    (85, 0.0, 1.0, 1000.0),    # lobe half below the horizon
-    (45, 0.3, 0.6, 10.0),      # mixtures
+    (85, 0.0, 1.0, 1000.0),  # lobe half below the horizon
+    (45, 0.3, 0.6, 10.0),  # mixtures
     (60, 0.3, 0.6, 200.0),
     (80, 0.3, 0.6, 1.0),
 ]
@@ -212,16 +234,27 @@ def chi2_test(plugin, theta, kd, ks, shininess):
     # ires=16: the default trapezoid rule (ires=4) mis-integrates the n >= 200 lobes
     # by several % per cell, which the test (rightly) reads as a wrong pdf.
     sample_func, pdf_func = BSDFAdapter(
-        plugin, {"type": plugin, "kd": kd, "ks": ks, "shininess": shininess}, wi=at(theta))
-    return ChiSquareTest(domain=SphericalDomain(), sample_func=sample_func, pdf_func=pdf_func,
-                         sample_dim=3, sample_count=1_000_000, ires=16)
+        plugin, {"type": plugin, "kd": kd, "ks": ks, "shininess": shininess}, wi=at(theta)
+    )
+    return ChiSquareTest(
+        domain=SphericalDomain(),
+        sample_func=sample_func,
+        pdf_func=pdf_func,
+        sample_dim=3,
+        sample_count=1_000_000,
+        ires=16,
+    )
 
 
 def keep_evidence(chi2, name):
     ARTIFACTS.mkdir(exist_ok=True)
     shape = (int(chi2.res.y), int(chi2.res.x))
-    np.savez(ARTIFACTS / f"chi2_{name}.npz", pdf=np.array(chi2.pdf).reshape(shape),
-             histogram=np.array(chi2.histogram).reshape(shape), messages=chi2.messages)
+    np.savez(
+        ARTIFACTS / f"chi2_{name}.npz",
+        pdf=np.array(chi2.pdf).reshape(shape),
+        histogram=np.array(chi2.histogram).reshape(shape),
+        messages=chi2.messages,
+    )
     return ARTIFACTS / f"chi2_{name}.npz"
 
 
@@ -248,7 +281,11 @@ class _LobeShapeWrong(pb.PhongBSDF):
 
     def _lobe_pdf(self, cos_alpha):
         n = self.shininess
-        return dr.select(cos_alpha > 0.0, (n + 2.0) / (2 * math.pi) * dr.power(dr.maximum(cos_alpha, 0.0), n + 1.0), 0.0)
+        return dr.select(
+            cos_alpha > 0.0,
+            (n + 2.0) / (2 * math.pi) * dr.power(dr.maximum(cos_alpha, 0.0), n + 1.0),
+            0.0,
+        )
 
 
 class _PdfScaled(pb.PhongBSDF):
@@ -258,15 +295,21 @@ class _PdfScaled(pb.PhongBSDF):
         return 0.95 * super().pdf(ctx, si, wo, active)
 
 
-WRONG = {"lc_phong_wrong_norm": _LobeNormWrong, "lc_phong_wrong_shape": _LobeShapeWrong,
-         "lc_phong_wrong_scale": _PdfScaled}
+WRONG = {
+    "lc_phong_wrong_norm": _LobeNormWrong,
+    "lc_phong_wrong_shape": _LobeShapeWrong,
+    "lc_phong_wrong_scale": _PdfScaled,
+}
 
 
-@pytest.mark.parametrize("plugin, theta, kd, ks, shininess", [
-    ("lc_phong_wrong_norm", 30, 0.3, 0.6, 10.0),
-    ("lc_phong_wrong_shape", 30, 0.0, 1.0, 10.0),
-    ("lc_phong_wrong_scale", 45, 0.3, 0.6, 10.0),
-])
+@pytest.mark.parametrize(
+    "plugin, theta, kd, ks, shininess",
+    [
+        ("lc_phong_wrong_norm", 30, 0.3, 0.6, 10.0),
+        ("lc_phong_wrong_shape", 30, 0.0, 1.0, 10.0),
+        ("lc_phong_wrong_scale", 45, 0.3, 0.6, 10.0),
+    ],
+)
 def test09_chi2_rejects_wrong_pdfs(plugin, theta, kd, ks, shininess):
     cls = WRONG[plugin]
     mi.register_bsdf(plugin, lambda props: cls(props))
@@ -280,7 +323,7 @@ def test09_chi2_rejects_wrong_pdfs(plugin, theta, kd, ks, shininess):
 # ------------------------------------------------------------------ furnace
 
 KD = np.array([0.6, 0.3, 0.1])
-KS = np.array([0.4, 0.7, 0.9])          # kd + ks = 1 in every channel
+KS = np.array([0.4, 0.7, 0.9])  # kd + ks = 1 in every channel
 
 
 @pytest.mark.parametrize("shininess", [1.0, 10.0, 200.0])
@@ -292,8 +335,11 @@ def test10_furnace_albedo_at_most_one(shininess):
     of its expectation except with probability ~3e-6; the quadrature of
     phong_model.directional_albedo adds at most 3e-4.  Summation in float64.
     """
-    b = make(kd={"type": "rgb", "value": KD.tolist()}, ks={"type": "rgb", "value": KS.tolist()},
-             shininess=shininess)
+    b = make(
+        kd={"type": "rgb", "value": KD.tolist()},
+        ks={"type": "rgb", "value": KS.tolist()},
+        shininess=shininess,
+    )
     count = 1 << 20
     rng = np.random.default_rng(int(shininess))
     for theta in (0.0, 45.0, 80.0):
@@ -303,11 +349,18 @@ def test10_furnace_albedo_at_most_one(shininess):
         w = rows(weight)
         mean, se = w.mean(axis=0), w.std(axis=0, ddof=1) / math.sqrt(count)
         assert np.all(mean <= 1.0 + 4.5 * se), (theta, mean, se)
-        quad = pm.directional_albedo(KD, KS, shininess, math.cos(math.radians(theta)),
-                                     n_alpha=1000 if shininess < 100 else 2000)
+        quad = pm.directional_albedo(
+            KD,
+            KS,
+            shininess,
+            math.cos(math.radians(theta)),
+            n_alpha=1000 if shininess < 100 else 2000,
+        )
         assert np.all(np.abs(mean - quad) <= 4.5 * se + 3e-4), (theta, mean, quad, se)
         if theta == 0.0:
-            np.testing.assert_allclose(quad, 1.0, atol=3e-4)     # kd + ks, exactly, at normal incidence
+            np.testing.assert_allclose(
+                quad, 1.0, atol=3e-4
+            )  # kd + ks, exactly, at normal incidence
 
 
 def test11_render_furnace_both_faces():
@@ -317,14 +370,31 @@ def test11_render_furnace_both_faces():
     pb.register()
 
     def render(bsdf, z):
-        scene = mi.load_dict({
-            "type": "scene", "integrator": {"type": "direct"},
-            "sensor": {"type": "orthographic",
-                       "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, z], target=[0, 0, 0], up=[0, 1, 0]),
-                       "film": {"type": "hdrfilm", "width": 16, "height": 16, "rfilter": {"type": "box"}},
-                       "sampler": {"type": "independent", "sample_count": 64}},
-            "sky": {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
-            "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(100), "bsdf": bsdf}})
+        scene = mi.load_dict(
+            {
+                "type": "scene",
+                "integrator": {"type": "direct"},
+                "sensor": {
+                    "type": "orthographic",
+                    "to_world": mi.ScalarTransform4f().look_at(
+                        origin=[0, 0, z], target=[0, 0, 0], up=[0, 1, 0]
+                    ),
+                    "film": {
+                        "type": "hdrfilm",
+                        "width": 16,
+                        "height": 16,
+                        "rfilter": {"type": "box"},
+                    },
+                    "sampler": {"type": "independent", "sample_count": 64},
+                },
+                "sky": {"type": "constant", "radiance": {"type": "rgb", "value": 1.0}},
+                "floor": {
+                    "type": "rectangle",
+                    "to_world": mi.ScalarTransform4f().scale(100),
+                    "bsdf": bsdf,
+                },
+            }
+        )
         return np.array(mi.render(scene, seed=int(z > 0)), dtype=np.float64)
 
     phong = {"type": "lc_phong", "kd": 0.5, "ks": 0.5, "shininess": 30.0}

@@ -33,33 +33,64 @@ def test02_the_model_methods_are_the_formulas():
     v = v / np.linalg.norm(v)
     term = TRUE.point_light_term(I, R)
     for blinn, ref in ((False, pm.classic_phong), (True, pm.blinn_phong)):
-        np.testing.assert_allclose(TRUE.classic(0.5, 0.3, 20.0, n, l, v, term, blinn=blinn),
-                                   ref(0.5, 0.3, 20.0, n, l, v, term))
-    np.testing.assert_allclose(TRUE.normalized_brdf(0.5, 0.3, 20.0, n, l, v),
-                               pm.normalized_phong_brdf(0.5, 0.3, 20.0, n, l, v))
+        np.testing.assert_allclose(
+            TRUE.classic(0.5, 0.3, 20.0, n, l, v, term, blinn=blinn),
+            ref(0.5, 0.3, 20.0, n, l, v, term),
+        )
+    np.testing.assert_allclose(
+        TRUE.normalized_brdf(0.5, 0.3, 20.0, n, l, v),
+        pm.normalized_phong_brdf(0.5, 0.3, 20.0, n, l, v),
+    )
 
 
-@pytest.mark.parametrize("name, changed", [
-    ("no-pi", {"point_light_term", "directional_light_term", "diffuse_brdf",
-               "attenuated_light_term"}),
-    ("no-cos", {"point_irradiance", "directional_irradiance", "emitter_lobe", "diffuse",
-                "spot_opengl"}),
-    ("light+2%", {"point_light_term", "directional_light_term", "point_irradiance",
-                  "directional_irradiance", "attenuated_light_term"}),
-])
+@pytest.mark.parametrize(
+    "name, changed",
+    [
+        (
+            "no-pi",
+            {"point_light_term", "directional_light_term", "diffuse_brdf", "attenuated_light_term"},
+        ),
+        (
+            "no-cos",
+            {
+                "point_irradiance",
+                "directional_irradiance",
+                "emitter_lobe",
+                "diffuse",
+                "spot_opengl",
+            },
+        ),
+        (
+            "light+2%",
+            {
+                "point_light_term",
+                "directional_light_term",
+                "point_irradiance",
+                "directional_irradiance",
+                "attenuated_light_term",
+            },
+        ),
+    ],
+)
 def test03_each_fault_changes_its_terms_and_only_those(name, changed):
     """A fault is a different model: the terms it names give other values (for every
     light type: point, directional, emitter lobe), the rest are TRUE's."""
     wrong = fault_model(name)
     assert isinstance(wrong, ShadingModel) and wrong.name == name and wrong is FAULTS[name]
-    args = {"point_light_term": (I, R), "directional_light_term": (E0,),
-            "point_irradiance": (I, COS, R), "directional_irradiance": (E0, COS),
-            "emitter_lobe": (0.3,), "diffuse": (0.5, COS), "diffuse_brdf": (0.5,),
-            "attenuated_light_term": (I, R, (0.5, 0.2, 1.0)),
-            # a spot's gamma of 15 degrees: in Mitsuba's transition band, cos^3 < 1
-            "spot_mitsuba": (math.cos(math.radians(15)), math.radians(20), math.radians(10)),
-            "spot_opengl": (math.cos(math.radians(15)), math.radians(20), 3.0)}
-    assert set(args) == set(ShadingModel.__dataclass_fields__) - {"name"}   # every term checked
+    args = {
+        "point_light_term": (I, R),
+        "directional_light_term": (E0,),
+        "point_irradiance": (I, COS, R),
+        "directional_irradiance": (E0, COS),
+        "emitter_lobe": (0.3,),
+        "diffuse": (0.5, COS),
+        "diffuse_brdf": (0.5,),
+        "attenuated_light_term": (I, R, (0.5, 0.2, 1.0)),
+        # a spot's gamma of 15 degrees: in Mitsuba's transition band, cos^3 < 1
+        "spot_mitsuba": (math.cos(math.radians(15)), math.radians(20), math.radians(10)),
+        "spot_opengl": (math.cos(math.radians(15)), math.radians(20), 3.0),
+    }
+    assert set(args) == set(ShadingModel.__dataclass_fields__) - {"name"}  # every term checked
     for term, a in args.items():
         differs = not math.isclose(float(getattr(wrong, term)(*a)), float(getattr(TRUE, term)(*a)))
         assert differs == (term in changed), (name, term)

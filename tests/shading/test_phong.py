@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from compare.shading import phong as pm
+
 Z = np.array([0.0, 0.0, 1.0])
 
 
@@ -31,10 +32,11 @@ def at(theta_deg, phi_deg=0.0):
 
 # ---------------------------------------------------------------- geometry
 
+
 def test01_reflect_hand_values():
-    np.testing.assert_allclose(pm.reflect(Z, Z), Z)                         # normal incidence
+    np.testing.assert_allclose(pm.reflect(Z, Z), Z)  # normal incidence
     np.testing.assert_allclose(pm.reflect(at(30), Z), at(30, 180), atol=1e-15)
-    np.testing.assert_allclose(pm.reflect([1.0, 0, 0], Z), [-1.0, 0, 0])    # grazing
+    np.testing.assert_allclose(pm.reflect([1.0, 0, 0], Z), [-1.0, 0, 0])  # grazing
     # below the horizon: 2 (-0.8) z - (0.6, 0, -0.8) = (-0.6, 0, -0.8), no clamping
     np.testing.assert_allclose(pm.reflect([0.6, 0, -0.8], Z), [-0.6, 0, -0.8], atol=1e-15)
     # reflect(l).v == reflect(v).l (the symmetry the BSDF relies on)
@@ -45,12 +47,13 @@ def test01_reflect_hand_values():
 def test02_halfway_hand_values():
     np.testing.assert_allclose(pm.halfway([1.0, 0, 0], Z), unit(1, 0, 1))
     np.testing.assert_allclose(pm.halfway(Z, Z), Z)
-    np.testing.assert_array_equal(pm.halfway(at(40), -at(40)), [0.0, 0.0, 0.0])   # l = -v
+    np.testing.assert_array_equal(pm.halfway(at(40), -at(40)), [0.0, 0.0, 0.0])  # l = -v
     # h bisects l and v: n.h = cos(30 deg) for l at 60 deg, v = n
     assert float(pm.halfway(at(60), Z) @ Z) == pytest.approx(math.cos(math.radians(30)))
 
 
 # ---------------------------------------------------------------- terms
+
 
 @pytest.mark.parametrize("cos, expected", [(1.0, 0.6), (0.5, 0.3), (0.0, 0.0), (-0.4, 0.0)])
 def test03_lambert_clamps(cos, expected):
@@ -60,19 +63,21 @@ def test03_lambert_clamps(cos, expected):
 
 @pytest.mark.parametrize("n", [0.0, 1.0, 10.0, 1000.0])
 def test04_specular_terms(n):
-    assert one(pm.phong_specular(0.4, 1.0, n)) == pytest.approx(0.4)            # mirror
-    assert one(pm.phong_specular(0.4, 0.5, n)) == pytest.approx(0.4 * 0.5 ** n, rel=1e-12)
-    for below in (0.0, -0.5):                        # clamped, also for n = 0 (no 0^0 = 1)
+    assert one(pm.phong_specular(0.4, 1.0, n)) == pytest.approx(0.4)  # mirror
+    assert one(pm.phong_specular(0.4, 0.5, n)) == pytest.approx(0.4 * 0.5**n, rel=1e-12)
+    for below in (0.0, -0.5):  # clamped, also for n = 0 (no 0^0 = 1)
         assert one(pm.phong_specular(0.4, below, n)) == 0.0
         assert one(pm.blinn_specular(0.4, below, n)) == 0.0
     # lobe: ks (n + 2) / (2 pi) at the mirror direction
-    assert one(pm.normalized_phong_lobe(0.4, 1.0, n)) == pytest.approx(0.4 * (n + 2) / (2 * math.pi))
+    assert one(pm.normalized_phong_lobe(0.4, 1.0, n)) == pytest.approx(
+        0.4 * (n + 2) / (2 * math.pi)
+    )
 
 
 def test05_specular_n1000_is_tiny_but_not_nan():
     # 0.5^1000 = 9.33e-302: representable in float64, must not become 0 or NaN
-    assert one(pm.phong_specular(1.0, 0.5, 1000.0)) == pytest.approx(0.5 ** 1000, rel=1e-9)
-    assert one(pm.phong_specular(1.0, 0.999, 1000.0)) == pytest.approx(0.999 ** 1000, rel=1e-12)
+    assert one(pm.phong_specular(1.0, 0.5, 1000.0)) == pytest.approx(0.5**1000, rel=1e-9)
+    assert one(pm.phong_specular(1.0, 0.999, 1000.0)) == pytest.approx(0.999**1000, rel=1e-12)
 
 
 def test06_ambient_and_lights():
@@ -80,11 +85,12 @@ def test06_ambient_and_lights():
     # I = 4 W/sr at r = 2 m: I_i = 4 / (pi 4) = 1/pi W/(m^2 sr); E = 4 cos / 4
     assert pm.point_light_term(4.0, 2.0) == pytest.approx(1.0 / math.pi)
     assert one(pm.point_irradiance(4.0, 0.5, 2.0)) == pytest.approx(0.5)
-    assert one(pm.point_irradiance(4.0, -0.3, 2.0)) == 0.0                       # below horizon
+    assert one(pm.point_irradiance(4.0, -0.3, 2.0)) == 0.0  # below horizon
     assert pm.directional_light_term(math.pi) == pytest.approx(1.0)
 
 
 # ---------------------------------------------------------------- classic model
+
 
 def test07_classic_normal_incidence():
     # l = v = n, I = 2 pi W/sr at r = 2: I_i = 2 pi / (4 pi) = 0.5;
@@ -102,10 +108,11 @@ def test08_classic_60_degrees(n):
     # eye at the mirror direction: r.v = 1 -> L = 2 (0.5 cos60 + 0.3) = 1.1
     assert one(pm.classic_phong(kd, ks, n, Z, l, at(60, 180), li)) == pytest.approx(1.1)
     # eye on the normal: r.v = cos 60 = 0.5 -> L = 2 (0.25 + 0.3 * 0.5^n)
-    assert one(pm.classic_phong(kd, ks, n, Z, l, Z, li)) == pytest.approx(2 * (0.25 + 0.3 * 0.5 ** n))
+    assert one(pm.classic_phong(kd, ks, n, Z, l, Z, li)) == pytest.approx(2 * (0.25 + 0.3 * 0.5**n))
     # Blinn, eye on the normal: n.h = cos 30 -> L = 2 (0.25 + 0.3 cos30^n)
     assert one(pm.blinn_phong(kd, ks, n, Z, l, Z, li)) == pytest.approx(
-        2 * (0.25 + 0.3 * math.cos(math.radians(30)) ** n))
+        2 * (0.25 + 0.3 * math.cos(math.radians(30)) ** n)
+    )
 
 
 @pytest.mark.parametrize("f", [pm.classic_phong, pm.blinn_phong])
@@ -124,7 +131,9 @@ def test10_classic_negative_rv_clamps():
     l = at(45)
     expected = 1.0 * 0.5 * math.cos(math.radians(45))
     for n in (0.0, 1.0):
-        assert one(pm.classic_phong(0.5, 0.5, n, Z, l, np.array([1.0, 0, 0]), 1.0)) == pytest.approx(expected)
+        assert one(
+            pm.classic_phong(0.5, 0.5, n, Z, l, np.array([1.0, 0, 0]), 1.0)
+        ) == pytest.approx(expected)
 
 
 def test11_classic_diffuse_is_lambert():
@@ -140,11 +149,15 @@ def test11_classic_diffuse_is_lambert():
     lam = pm.lambert_brdf(kd) * pm.point_irradiance(intensity, cos[:, None], r)
     np.testing.assert_allclose(phong, lam, rtol=1e-12, atol=1e-15)
     # directional light: E0 (n.l) kd / pi both ways
-    np.testing.assert_allclose(pm.classic_phong(kd, 0.0, 1.0, Z, l, Z, pm.directional_light_term(2.0)),
-                               pm.lambert_brdf(kd) * 2.0 * np.maximum(cos, 0)[:, None], rtol=1e-12)
+    np.testing.assert_allclose(
+        pm.classic_phong(kd, 0.0, 1.0, Z, l, Z, pm.directional_light_term(2.0)),
+        pm.lambert_brdf(kd) * 2.0 * np.maximum(cos, 0)[:, None],
+        rtol=1e-12,
+    )
 
 
 # ---------------------------------------------------------------- normalized BRDF
+
 
 @pytest.mark.parametrize("n", [1.0, 1000.0])
 def test12_normalized_brdf_hand_values(n):
@@ -155,7 +168,8 @@ def test12_normalized_brdf_hand_values(n):
     assert one(pm.normalized_phong_brdf(kd, ks, n, Z, at(50), at(50, 180))) == pytest.approx(mirror)
     # l at 60, v = n: r.v = 0.5
     assert one(pm.normalized_phong_brdf(kd, ks, n, Z, at(60), Z)) == pytest.approx(
-        kd / math.pi + ks * (n + 2) / (2 * math.pi) * 0.5 ** n, rel=1e-12)
+        kd / math.pi + ks * (n + 2) / (2 * math.pi) * 0.5**n, rel=1e-12
+    )
     # one-sided: 0 when l or v is at or below the horizon
     for l, v in ((np.array([1.0, 0, 0]), Z), (Z, np.array([0.6, 0, -0.8])), (-Z, Z)):
         assert one(pm.normalized_phong_brdf(kd, ks, n, Z, l, v)) == 0.0
@@ -168,8 +182,11 @@ def test13_normalized_brdf_is_reciprocal():
     a /= np.linalg.norm(a, axis=-1, keepdims=True)
     b /= np.linalg.norm(b, axis=-1, keepdims=True)
     kd, ks = np.array([0.1, 0.2, 0.3]), np.array([0.5, 0.4, 0.3])
-    np.testing.assert_allclose(pm.normalized_phong_brdf(kd, ks, 20.0, Z, a, b),
-                               pm.normalized_phong_brdf(kd, ks, 20.0, Z, b, a), rtol=1e-12)
+    np.testing.assert_allclose(
+        pm.normalized_phong_brdf(kd, ks, 20.0, Z, a, b),
+        pm.normalized_phong_brdf(kd, ks, 20.0, Z, b, a),
+        rtol=1e-12,
+    )
 
 
 @pytest.mark.parametrize("n", [1.0, 10.0, 1000.0])
@@ -188,7 +205,7 @@ def _check_energy_conservation(n):
         rho = pm.directional_albedo(kd, ks, n, cos_v, n_alpha=1000 if n < 200 else 2000)
         assert rho.shape == (3,) and np.all(rho <= 1.0 + 3e-4), (cos_v, rho)
         if cos_v < 1.0:
-            assert rho[0] < 1.0 - 1e-3   # off normal incidence the lobe reflects less (cos, horizon)
+            assert rho[0] < 1.0 - 1e-3  # off normal incidence the lobe reflects less (cos, horizon)
 
 
 @pytest.mark.parametrize("n", [1.0, 10.0, 200.0, 1000.0])
@@ -228,11 +245,13 @@ def test17_check_normalized_coefficients():
 
 # ---------------------------------------------------------------- arrays, NaN, Dr.Jit
 
+
 def _random_config(rng, count):
     def dirs():
         d = rng.normal(size=(count, 3))
         d[:, 2] = np.abs(d[:, 2]) * rng.choice([1.0, 1.0, 1.0, -1.0], size=count)
         return d / np.linalg.norm(d, axis=-1, keepdims=True)
+
     n = rng.normal(size=(count, 3)) * 0.2 + Z
     return n / np.linalg.norm(n, axis=-1, keepdims=True), dirs(), dirs()
 
@@ -244,7 +263,9 @@ def test18_image_shaped_input_matches_per_pixel():
     image = pm.classic_phong(kd, ks, 12.0, n, l, v, 1.5)
     assert image.shape == (4, 5, 3)
     for i, j in [(0, 0), (3, 4), (2, 1)]:
-        np.testing.assert_allclose(image[i, j], pm.classic_phong(kd, ks, 12.0, n[i, j], l[i, j], v[i, j], 1.5))
+        np.testing.assert_allclose(
+            image[i, j], pm.classic_phong(kd, ks, 12.0, n[i, j], l[i, j], v[i, j], 1.5)
+        )
 
 
 def test19_nan_input_propagates_without_crashing():
@@ -261,8 +282,8 @@ def test19_nan_input_propagates_without_crashing():
         out = pm.classic_phong(np.array([0.5, 0.4, 0.3]), 0.3, 10.0, Z, l, Z, 2.0)
     assert out.shape == (3, 3)
     assert np.isnan(out[1]).all() and np.isfinite(out[[0, 2]]).all()
-    np.testing.assert_allclose(out[0], 2.0 * (np.array([0.5, 0.4, 0.3]) + 0.3))      # l = v = n
-    np.testing.assert_allclose(out[2], 2.0 * (np.array([0.5, 0.4, 0.3]) * 0.5 + 0.3 * 0.5 ** 10))
+    np.testing.assert_allclose(out[0], 2.0 * (np.array([0.5, 0.4, 0.3]) + 0.3))  # l = v = n
+    np.testing.assert_allclose(out[2], 2.0 * (np.array([0.5, 0.4, 0.3]) * 0.5 + 0.3 * 0.5**10))
 
 
 def test19_nan_input_propagates_through_the_normalized_brdf():
@@ -276,6 +297,7 @@ def test19_nan_input_propagates_through_the_normalized_brdf():
 def test20_drjit_inputs_give_the_numpy_answer():
     """The renderer calls these on Dr.Jit types: same numbers (float32) as numpy."""
     from compare.backend import mitsuba
+
     mi = mitsuba()
     import drjit as dr
 
@@ -295,18 +317,40 @@ def test20_drjit_inputs_give_the_numpy_answer():
     tol = dict(rtol=2e-4, atol=2e-5)
     close(pm.reflect(L, N), pm.reflect(l, n), **tol)
     close(pm.halfway(L, V), pm.halfway(l, v), **tol)
-    close(pm.classic_phong(KD, KS, shin, N, L, V, LI), pm.classic_phong(kd, ks, shin, n, l, v, li), **tol)
-    close(pm.blinn_phong(KD, KS, shin, N, L, V, LI), pm.blinn_phong(kd, ks, shin, n, l, v, li), **tol)
-    close(pm.normalized_phong_brdf(KD, KS, shin, N, L, V), pm.normalized_phong_brdf(kd, ks, shin, n, l, v), **tol)
-    close(pm.point_irradiance(3.0, dr.dot(N, L), LI), pm.point_irradiance(3.0, np.sum(n * l, -1, keepdims=True), li), **tol)
+    close(
+        pm.classic_phong(KD, KS, shin, N, L, V, LI),
+        pm.classic_phong(kd, ks, shin, n, l, v, li),
+        **tol,
+    )
+    close(
+        pm.blinn_phong(KD, KS, shin, N, L, V, LI), pm.blinn_phong(kd, ks, shin, n, l, v, li), **tol
+    )
+    close(
+        pm.normalized_phong_brdf(KD, KS, shin, N, L, V),
+        pm.normalized_phong_brdf(kd, ks, shin, n, l, v),
+        **tol,
+    )
+    close(
+        pm.point_irradiance(3.0, dr.dot(N, L), LI),
+        pm.point_irradiance(3.0, np.sum(n * l, -1, keepdims=True), li),
+        **tol,
+    )
     # clamped power on Dr.Jit: 0 below the horizon also for n = 0 (dr.power(0, 0) is NaN)
-    assert np.array(pm.phong_specular(1.0, mi.Float([-0.5, 0.0, 0.5]), 0.0)).tolist() == [0.0, 0.0, 1.0]
-    assert np.array(pm.phong_specular(1.0, mi.Float([0.0, 0.5]), mi.Float(0.0))).tolist() == [0.0, 1.0]
+    assert np.array(pm.phong_specular(1.0, mi.Float([-0.5, 0.0, 0.5]), 0.0)).tolist() == [
+        0.0,
+        0.0,
+        1.0,
+    ]
+    assert np.array(pm.phong_specular(1.0, mi.Float([0.0, 0.5]), mi.Float(0.0))).tolist() == [
+        0.0,
+        1.0,
+    ]
     h = pm.halfway(mi.Vector3f(0, 0, 1), mi.Vector3f(0, 0, -1))
     assert np.array(h).ravel().tolist() == [0.0, 0.0, 0.0]
 
 
 # ---------------------------------------------------------- spots, attenuation
+
 
 def test21_spot_falloffs_closed_forms():
     """opengl: cos(gamma)^e inside the cutoff, 0 outside; mitsuba: 1 in the beam,
@@ -336,11 +380,16 @@ def test22_attenuated_terms():
     cos = np.array([[0.5], [-0.2], [1.0]])
     k = (0.5, 0.25, 2.0)
     denom = 0.5 + 0.25 * d + 2.0 * d * d
-    np.testing.assert_allclose(pm.attenuated_light_term(6.0, d, k), 6.0 / (math.pi * denom), rtol=1e-14)
-    np.testing.assert_allclose(pm.attenuated_irradiance(6.0, cos, d, k),
-                               6.0 * np.maximum(cos, 0) / denom, rtol=1e-14)
+    np.testing.assert_allclose(
+        pm.attenuated_light_term(6.0, d, k), 6.0 / (math.pi * denom), rtol=1e-14
+    )
+    np.testing.assert_allclose(
+        pm.attenuated_irradiance(6.0, cos, d, k), 6.0 * np.maximum(cos, 0) / denom, rtol=1e-14
+    )
     assert (pm.attenuated_light_term(6.0, d, (0, 0, 1)) == pm.point_light_term(6.0, d)).all()
-    assert (pm.attenuated_irradiance(6.0, cos, d, (0, 0, 1)) == pm.point_irradiance(6.0, cos, d)).all()
+    assert (
+        pm.attenuated_irradiance(6.0, cos, d, (0, 0, 1)) == pm.point_irradiance(6.0, cos, d)
+    ).all()
 
 
 def test23_spot_and_attenuation_drjit_match_numpy():
@@ -350,20 +399,30 @@ def test23_spot_and_attenuation_drjit_match_numpy():
     cos = np.cos(np.radians(np.linspace(0.0, 50.0, 101)))
     cut, beam = math.radians(40.0), math.radians(25.0)
     c32 = mi.Float(cos.astype(np.float32))
-    np.testing.assert_allclose(np.array(pm.spot_falloff_mitsuba(c32, cut, beam)),
-                               pm.spot_falloff_mitsuba(cos, cut, beam), atol=2e-5)
-    np.testing.assert_allclose(np.array(pm.spot_falloff_opengl(c32, cut, 5.0)),
-                               pm.spot_falloff_opengl(cos, cut, 5.0), atol=2e-6)
+    np.testing.assert_allclose(
+        np.array(pm.spot_falloff_mitsuba(c32, cut, beam)),
+        pm.spot_falloff_mitsuba(cos, cut, beam),
+        atol=2e-5,
+    )
+    np.testing.assert_allclose(
+        np.array(pm.spot_falloff_opengl(c32, cut, 5.0)),
+        pm.spot_falloff_opengl(cos, cut, 5.0),
+        atol=2e-6,
+    )
     d = mi.Float([0.5, 1.0, 3.0])
-    np.testing.assert_allclose(np.array(pm.attenuated_light_term(2.0, d, (1, 0.5, 0.25))),
-                               pm.attenuated_light_term(2.0, np.array([0.5, 1.0, 3.0]), (1, 0.5, 0.25)),
-                               rtol=1e-6)
+    np.testing.assert_allclose(
+        np.array(pm.attenuated_light_term(2.0, d, (1, 0.5, 0.25))),
+        pm.attenuated_light_term(2.0, np.array([0.5, 1.0, 3.0]), (1, 0.5, 0.25)),
+        rtol=1e-6,
+    )
 
 
 # ---------------------------------------------------------------- refraction
 
-@pytest.mark.parametrize("ior, theta_deg", [(1.5, 0.0), (1.5, 30.0), (1.33, 60.0), (2.4, 85.0),
-                                            (0.8, 20.0)])
+
+@pytest.mark.parametrize(
+    "ior, theta_deg", [(1.5, 0.0), (1.5, 30.0), (1.33, 60.0), (2.4, 85.0), (0.8, 20.0)]
+)
 def test_refract_obeys_snells_law(ior, theta_deg):
     """sin(theta_i) = ior sin(theta_t) entering the front face; the ray stays in
     the plane of d and n; leaving through a parallel face restores d."""
@@ -375,7 +434,7 @@ def test_refract_obeys_snells_law(ior, theta_deg):
     assert np.linalg.norm(t) == pytest.approx(1.0)
     assert t[1] < 0 and t[2] == 0.0
     assert math.sin(theta) == pytest.approx(ior * t[0], abs=1e-12)
-    back, tir = pm.refract(t, -n, ior)       # the far face of a slab: its normal points down
+    back, tir = pm.refract(t, -n, ior)  # the far face of a slab: its normal points down
     np.testing.assert_allclose(back, d, atol=1e-12)
     assert not tir
 
@@ -386,7 +445,7 @@ def test_refract_total_internal_reflection_mirrors():
     n = np.array([0.0, 1.0, 0.0])
     for deg, expect_tir in [(41.0, False), (42.5, True), (80.0, True)]:
         th = math.radians(deg)
-        d = np.array([math.sin(th), math.cos(th), 0.0])          # going up, leaving the front
+        d = np.array([math.sin(th), math.cos(th), 0.0])  # going up, leaving the front
         t, tir = pm.refract(d, n, 1.5)
         assert bool(tir) == expect_tir, deg
         if expect_tir:
