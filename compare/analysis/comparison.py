@@ -229,6 +229,13 @@ def _rung_variances(render) -> np.ndarray:
     return render.variance_of_mean_xyz()[..., 1]
 
 
+def check_log(log) -> None:
+    """TypeError unless ``log`` is a function of one line (str) or None (the
+    API's door, for every function that takes a ``log``)."""
+    if log is not None and not callable(log):
+        raise TypeError(f"log: found {log!r}, expected a function of one line (str) or None")
+
+
 def compare_scene(
     scene,
     *,
@@ -254,8 +261,7 @@ def compare_scene(
     """
     q = resolve_quality(quality)
     cache = resolve_cache(cache)
-    if log is not None and not callable(log):
-        raise TypeError(f"log: found {log!r}, expected a function of one line (str) or None")
+    check_log(log)
     if not isinstance(scene, (Scene, str, os.PathLike)):
         raise TypeError(
             f"compare_scene: found {type(scene).__name__}, expected a Scene "

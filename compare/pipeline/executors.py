@@ -81,6 +81,15 @@ class TaskFailed(RuntimeError):
         lines = [f"{label}: {type(exc).__name__}: {exc}" for label, exc in self.failures]
         super().__init__("; ".join(lines))
 
+    @classmethod
+    def check(cls, outcomes, also=()) -> None:
+        """Raise TaskFailed naming every failed one of ``outcomes`` (and the
+        (label, exception) pairs of ``also``, failures found before any
+        task ran); nothing when all succeeded."""
+        failures = list(also) + [(o.label, o.error) for o in outcomes if not o.ok]
+        if failures:
+            raise cls(failures) from failures[0][1]
+
 
 @dataclass
 class Outcome:

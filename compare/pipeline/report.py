@@ -86,7 +86,6 @@ def build_report(
         + (f"; {len(plan.refused)} refused before any rendering" if plan.refused else "")
     )
     results: dict = {}
-    failures = list(plan.refused)
     with ReportFolder(Path(out_dir), log, force=force) as folder:
         folder.check(slugs)
 
@@ -111,7 +110,6 @@ def build_report(
             progress=progress,
             on_result=write_page,
         )
-        failures += [(o.label, o.error) for o in outcomes if not o.ok]
         done = sorted(results)
         folder.swap_all()
         folder.will_write(*TOP_FILES)
@@ -122,7 +120,6 @@ def build_report(
             build_seconds=time.perf_counter() - t0,
         )
     log(f"report: {len(done)} scene(s) in {time.perf_counter() - t0:.1f} s")
-    if failures:
-        raise TaskFailed(failures)
+    TaskFailed.check(outcomes, also=plan.refused)
     log(str(index.resolve()))
     return index

@@ -17,6 +17,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from compare.analysis.comparison import check_log
 from compare.analysis.quality import resolve_quality
 from compare.pipeline.executors import Outcome, SerialExecutor, TaskFailed
 from compare.pipeline.tasks import SceneTask, TaskResult, run_task, scene_task
@@ -80,8 +81,7 @@ def check_arguments(*, quality, cache=None, log=None) -> None:
     the command line's words otherwise, before any file is read."""
     resolve_quality(quality)
     resolve_cache(cache)
-    if log is not None and not callable(log):
-        raise TypeError(f"log: found {log!r}, expected a function of one line (str) or None")
+    check_log(log)
 
 
 def plan_scenes(paths, quality, *, options=None, refuse_alone: bool = True) -> Plan:
@@ -229,7 +229,5 @@ def compare_scenes(
     outcomes = run_tasks(
         plan.tasks, executor=executor, cache=cache, shared_cache=shared_cache, log=log
     )
-    failed = [(o.label, o.error) for o in outcomes if not o.ok]
-    if failed:
-        raise TaskFailed(failed)
+    TaskFailed.check(outcomes)
     return [o.value for o in outcomes]

@@ -64,9 +64,7 @@ def run_sweep(
             )
         )
     outcomes = run_tasks(tasks, executor=executor, cache=cache, shared_cache=shared_cache, log=log)
-    failed = [(o.label, o.error) for o in outcomes if not o.ok]
-    if failed:
-        raise TaskFailed(failed) from failed[0][1]
+    TaskFailed.check(outcomes)
     rows = [o.value for o in outcomes]
     if len(specs) == 1:
         rows = [{"value": row[specs[0].field], **row} for row in rows]

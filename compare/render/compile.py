@@ -234,31 +234,28 @@ def _bsdf(material: Material, mode: str, spectral: bool = False) -> dict:
 _BLACK = {"type": "diffuse", "reflectance": {"type": "rgb", "value": [0.0, 0.0, 0.0]}}
 
 
-def _object_matrix(shape: Shape) -> np.ndarray:
-    """Object-to-world matrix including the shape's own size parameters."""
-    m = shape.to_world()
+def _size_matrix(shape: Shape) -> np.ndarray | None:
+    """The matrix of a shape's own size parameters (sphere: center and radius;
+    rectangle, disk, cube: their size), applied before its transform; None
+    for a shape without them."""
     p = shape.params
     if shape.type == "sphere":
         s = np.diag([p["radius"]] * 3 + [1.0])
         s[:3, 3] = p["center"]
-        return m @ s
+        return s
     if shape.type == "rectangle":
-        return m @ np.diag([p["size"][0] / 2, p["size"][1] / 2, 1.0, 1.0])
+        return np.diag([p["size"][0] / 2, p["size"][1] / 2, 1.0, 1.0])
     if shape.type == "disk":
-        return m @ np.diag([p["radius"], p["radius"], 1.0, 1.0])
+        return np.diag([p["radius"], p["radius"], 1.0, 1.0])
     if shape.type == "cube":
-        return m @ np.diag([p["size"] / 2] * 3 + [1.0])
-    return m
+        return np.diag([p["size"] / 2] * 3 + [1.0])
+    return None
 
 
-def _size_matrix(shape: Shape) -> np.ndarray | None:
-    """The matrix of a shape's own size parameters (:func:`_object_matrix`'s
-    right factor), None where it is the identity."""
-    m = _object_matrix(shape) if shape.type in ("sphere", "rectangle", "disk", "cube") else None
-    if m is None:
-        return None
-    size = np.linalg.solve(shape.to_world(), m)
-    return None if np.array_equal(size, np.eye(4)) else size
+def _object_matrix(shape: Shape) -> np.ndarray:
+    """Object-to-world matrix including the shape's own size parameters."""
+    size = _size_matrix(shape)
+    return shape.to_world() if size is None else shape.to_world() @ size
 
 
 def _transform4f(mi, t):
@@ -311,7 +308,7 @@ def shape_transform(mi, shape: Shape):
             step = mi.ScalarTransform4d(np.asarray(value, dtype=np.float64).reshape(4, 4).tolist())
         t = step @ t
     size = _size_matrix(shape)
-    if size is not None:
+    if size is not None and not np.array_equal(size, np.eye(4)):  # Mitsuba's own shapes: none
         t = t @ mi.ScalarTransform4d(size.tolist())
     return _transform4f(mi, t)
 
