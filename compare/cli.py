@@ -47,7 +47,8 @@ def _scene_paths(args_scenes) -> list[Path]:
 
 
 def _load_options(args):
-    """The scene-reading options of the command line (``-D``, ``--allow-outside``)."""
+    """The scene-reading options of the command line (``-D``, ``--allow-outside``,
+    ``--approximate``)."""
     from compare.scene import LoadOptions
 
     params = []
@@ -59,7 +60,11 @@ def _load_options(args):
                 "Mitsuba XML scene)"
             )
         params.append((name.strip(), value))
-    return LoadOptions(tuple(params), bool(getattr(args, "allow_outside", False)))
+    return LoadOptions(
+        tuple(params),
+        bool(getattr(args, "allow_outside", False)),
+        bool(getattr(args, "approximate", False)),
+    )
 
 
 def _load(args, path, *, warn: bool = True):
@@ -692,6 +697,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     g.add_argument(
         "--allow-outside", action="store_true", help="let a scene name files outside its own folder"
+    )
+    g.add_argument(
+        "--approximate",
+        action="store_true",
+        help="accept an imported scene's import approximations (what the comparison cannot "
+        "render as the file says: a gaussian film filter, a texture as its mean, ...): every "
+        "render, R3 included, then does the same, and the comparison lists them",
     )
     cluster = _Parser(add_help=False)
     g = cluster.add_argument_group("where the work runs (default: this process)")

@@ -16,6 +16,43 @@ def same_arrays(a, b) -> bool:
         np.array_equal(a.image, b.image, equal_nan=True)
         and np.array_equal(a.m1_xyz, b.m1_xyz, equal_nan=True)
         and np.array_equal(a.m2_xyz, b.m2_xyz, equal_nan=True)
+        and (a.batch_xyz is None) == (b.batch_xyz is None)
+        and (a.batch_xyz is None or np.array_equal(a.batch_xyz, b.batch_xyz, equal_nan=True))
+    )
+
+
+def attribution_of(scene, seed=None):
+    """The attribution of ``scene`` (already scaled) at ``seed`` (default the
+    scene's): the ladder and the Phong pass of P and P0 with their batches,
+    what compare_scene computes it from, without the metrics."""
+    import dataclasses
+
+    from compare.analysis.attribution import attribute
+    from compare.analysis.batch_stats import batch_rgb
+    from compare.analysis.comparison import NO_AMBIENT
+    from compare.render.cache import Cache
+    from compare.render.ladder import RUNG_NAMES, Compiles, render_ladder
+    from compare.render.phong import PhongOptions, render_phong_pass
+
+    if seed is not None:
+        scene = dataclasses.replace(scene, render=dataclasses.replace(scene.render, seed=seed))
+    compiles = Compiles(scene)
+    ladder = render_ladder(scene, compiles=compiles, cache=Cache(enabled=False))
+    phong = render_phong_pass(
+        scene,
+        {
+            "classic": PhongOptions("phong", "hard", "center", "scene"),
+            NO_AMBIENT: PhongOptions("phong", "hard", "center", "off"),
+        },
+        masks=("emitter",),
+        compiled=compiles.get("phong", "area"),
+    )
+    renders = {"P": phong.renders["classic"], "P0": phong.renders[NO_AMBIENT]}
+    renders.update({n: ladder.renders[n] for n in RUNG_NAMES})
+    return attribute(
+        {k: r.image for k, r in renders.items()},
+        mask=phong.masks["emitter"] == 0,
+        batches={k: batch_rgb(r.batch_xyz) for k, r in renders.items()},
     )
 
 

@@ -236,6 +236,7 @@ def test09_compare_json_at_tiny_quality(capsys):
     assert {"classic", "normalized"} <= set(data["metrics"])
     assert [s["key"] for s in data["attribution"]["steps"]] == [
         "model",
+        "environment",
         "area",
         "indirect",
         "transparency",
@@ -365,7 +366,12 @@ def test12_every_documented_option_runs(tmp_path, capsys):
     capsys.readouterr()
     assert main(["validate", PLANE, "--spp", "4", "--json", "--quiet"]) == 0
     rows = json.loads(capsys.readouterr().out)
-    assert [r["mode"] for r in rows] == ["shared", "independent"]
+    assert [r["mode"] for r in rows] == [
+        "shared",
+        "independent",
+        "shared regions",
+        "independent regions",
+    ]
     assert all(r["verdict"] == "pass" for r in rows)
 
 

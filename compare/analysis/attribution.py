@@ -5,7 +5,9 @@ without ambient, and R0..R3 the reference ladder (:mod:`compare.render.ladder`),
 the total error against the physical reference telescopes into steps::
 
     P - R4 = (P0 - R0)    model mismatch      (empirical model vs the BRDF, matched lights)
-           + (R0 - R1)    soft shadows and light extent
+           + (R0 - R0E)   environment light   (the constant environment's light on
+                                               surfaces, occluded; 0 without one: R0E is R0)
+           + (R0E - R1)   soft shadows and light extent
            + (R1 - R2)    indirect light
            + (R2 - R2T)   transparency: refraction, Fresnel, caustics (0 in an opaque scene)
            + (R2T - R3)   material model
@@ -13,13 +15,31 @@ the total error against the physical reference telescopes into steps::
            + (P - P0)     the ambient term
 
 Every step is "what Phong would gain by ignoring this effect": a negative
-indirect step means the missing indirect light darkens Phong. Per step:
-RMSE of the step image, its energy (signed mean luminance, W/(m^2 sr)), the
-energy's share of the total (the energies add up to the total exactly, so
-the shares add up to 1; undefined when the total is ~0, see
-:data:`ENERGY_ATOL`) and the MSE share (MSE_step / sum of the step MSEs,
-dimensionless). All sums run over a mask (pixels that see an emitter directly
-are excluded) in float64; region fractions are shares of that mask.
+indirect step means the missing indirect light darkens Phong. Per step d_i,
+with e = P - R4 the total error (sums over the compared pixels and the three
+channels, in float64):
+
+- its RMSE and its energy (signed mean luminance, W/(m^2 sr)), and the
+  energy's share of the total energy (the energies add up to the total
+  exactly; undefined when the total is ~0, see :data:`ENERGY_ATOL`);
+- its **share of the error**, the signed projection ``<d_i, e> / <e, e>``:
+  the steps sum to e, so these shares sum to 1 exactly. A negative share is a
+  step that cancels part of the others' error (on cornell_box the missing
+  indirect light cancels the ambient term's excess);
+- its **error if modelled**, ``MSE(e - d_i) / MSE(e)``: the total error left,
+  relative to today's, if Phong got this one effect right and nothing else.
+  The headline's "largest effect" (:meth:`Attribution.largest`) is the
+  step whose modelling would cut the total MSE the most
+  (``1 - error_if_modelled`` largest), among the steps beyond noise;
+- the pairs of steps that **cancel** (:class:`Cancellation`): a strongly
+  negative ``<d_i, d_j>`` (cosine below :data:`CANCEL_COSINE`).
+
+Noise comes from the renders' batches (:mod:`compare.analysis.batch_stats`):
+per-batch step images carry the correlation between rungs, so a step that
+repeats a rung has noise 0 exactly; energies have batch-means standard
+errors, RMSEs and shares jackknife ones, with Student-t intervals. All sums
+run over a mask (pixels that see an emitter directly are excluded); region
+fractions are shares of that mask.
 
 The steps are one registry, :data:`STEPS`, of :class:`StepSpec` records (key,
 label, minuend, subtrahend); :func:`attribute` and :func:`step_images` read it.
@@ -34,7 +54,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from compare.analysis.batch_stats import LEVEL, batch_mean_se, jackknife_se, t_interval, t_quantile
 from compare.analysis.metrics import LUMINANCE_WEIGHTS, luminance
+from compare.analysis.statistics import ZERO_TOLERANCE
 
 __all__ = [
     "StepSpec",
@@ -46,6 +68,8 @@ __all__ = [
     "step_images",
     "Step",
     "Attribution",
+    "Cancellation",
+    "CANCEL_COSINE",
     "attribute",
     "FittedAmbient",
     "fit_ambient",
@@ -95,7 +119,8 @@ class StepSpec:
 #: and definition from the :class:`Step` values that :func:`attribute` returns.
 STEPS = (
     StepSpec("model", "model mismatch", "P0", "R0"),
-    StepSpec("area", "soft shadows and light extent", "R0", "R1"),
+    StepSpec("environment", "environment light", "R0", "R0E"),
+    StepSpec("area", "soft shadows and light extent", "R0E", "R1"),
     StepSpec("indirect", "indirect light", "R1", "R2"),
     StepSpec("transparency", "transparency (dielectric)", "R2", "R2T"),
     StepSpec("material", "material model", "R2T", "R3"),
@@ -112,7 +137,7 @@ IMAGE_KEYS = tuple(dict.fromkeys(k for s in STEPS + (TOTAL,) for k in (s.minuend
 #: Absolute tolerance on an energy (a mean luminance of a difference image), in
 #: radiance units, W/(m^2 sr): a total energy within it (plus :data:`ENERGY_RTOL`
 #: of the steps' energies) is "~0" and the energy shares are undefined, and an
-#: indirect step within it has no "ambient recovers" fraction.
+#: indirect (and environment) energy within it has no "ambient recovers" fraction.
 ENERGY_ATOL = 1e-12
 
 #: Relative tolerance, dimensionless: a total energy below ``ENERGY_RTOL`` times
@@ -149,13 +174,35 @@ def rmse_of(diff, mask=None) -> float:
     return float(np.sqrt(np.mean(d * d)))
 
 
+#: Float32 epsilons of a step's two images' peak below which the step's RMSE is
+#: round-off, not an effect: the renders accumulate in float32, and two
+#: renderers computing the same light in a different order differ by a few
+#: eps32 of the terms summed into a pixel (the validation's zero-variance
+#: tolerance, compare.analysis.statistics.ZERO_TOLERANCE, is the same rule).
+FLOAT_RESOLUTION = ZERO_TOLERANCE * float(np.finfo(np.float32).eps)
+
+#: Two steps "cancel" when the cosine of their images, <d_i, d_j> / (|d_i| |d_j|),
+#: is below this: each undoes much of the other, pixel by pixel.
+CANCEL_COSINE = -0.5
+
+
 @dataclass(frozen=True)
 class Step:
-    """One attribution step. ``energy_stderr``: standard error of ``energy``
-    from the rungs' per-pixel variances; ``noise_rmse``: the RMS noise of the
-    step image's luminance, sqrt(mean(var_a + var_b)) (both assume the two
-    images' noise independent; None for Phong-only steps, which are noise
-    free against each other); ``rmse_luminance``: the step's RMSE in luminance."""
+    """One attribution step (module docstring). Radiances in W/(m^2 sr).
+
+    ``rmse``: RMSE of the step image over pixels and channels; ``energy``:
+    its signed mean luminance; ``energy_share``: energy / total energy (None
+    when the total is ~0); ``share``: the signed projection <d, e> / <e, e>
+    on the total error (the steps' shares sum to 1; None when e is 0);
+    ``error_if_modelled``: MSE(e - d) / MSE(e) (None when e is 0);
+    ``rmse_luminance``: the step's RMSE in luminance. From the batches (None
+    without them): ``energy_stderr`` (batch means), ``noise_rmse`` (RMS over
+    pixels of the noise of the step's luminance, from the spread of its
+    per-batch images), ``intervals`` {"energy", "rmse", "share":
+    (low, high)} at :data:`~compare.analysis.batch_stats.LEVEL`, and
+    ``batches`` (B). ``float_floor``: the RMSE below which the step is float32
+    round-off of its two images (:data:`FLOAT_RESOLUTION` of their peak), never
+    beyond noise."""
 
     key: str
     label: str
@@ -163,10 +210,14 @@ class Step:
     rmse: float
     energy: float
     energy_share: float | None
-    mse_share: float
+    share: float | None
+    error_if_modelled: float | None
+    rmse_luminance: float
     energy_stderr: float | None = None
-    rmse_luminance: float | None = None
     noise_rmse: float | None = None
+    intervals: dict = field(default_factory=dict)
+    batches: int = 0
+    float_floor: float = 0.0
 
     @property
     def is_zero(self) -> bool:
@@ -174,36 +225,84 @@ class Step:
         return self.rmse == 0.0 and self.energy == 0.0
 
     @property
+    def reduction(self) -> float | None:
+        """1 - error_if_modelled: the fraction of the total MSE that modelling
+        this effect alone would remove (negative: it would add error)."""
+        return None if self.error_if_modelled is None else 1.0 - self.error_if_modelled
+
+    @property
     def beyond_noise(self) -> bool:
-        """The step is more than the references' noise: its luminance RMSE
-        exceeds twice its noise RMS (its MSE four times what noise alone gives),
-        or its energy is more than 4 standard errors from 0 (a small error
-        everywhere, in one direction). A step that is exactly 0 is never beyond
-        noise. Where no noise is known (or the noise is exactly 0), any
-        non-zero step is beyond noise. RMSEs and energies in W/(m^2 sr)."""
-        if self.is_zero:
+        """The step is more than the renders' noise: its luminance RMSE
+        exceeds twice its noise RMS (its MSE four times what noise alone
+        gives), or its energy's 99.9 % t-interval over the batches excludes 0
+        (a small error everywhere, in one direction). A step that is exactly 0,
+        or whose RMSE is within float32 round-off (``float_floor``), is never
+        beyond noise; where no noise is known (no batches), or the
+        batches show none, any non-zero step is. RMSEs and energies in W/(m^2 sr)."""
+        if self.is_zero or self.rmse <= self.float_floor:
             return False
-        if self.noise_rmse is None or self.rmse_luminance is None:
+        if self.noise_rmse is None or self.energy_stderr is None:
             return True
-        if self.energy_stderr and abs(self.energy) > 4.0 * self.energy_stderr:
-            return True
-        if self.noise_rmse == 0.0:
+        if self.noise_rmse == 0.0 and self.energy_stderr == 0.0:
+            return True  # a non-zero step between noise-free batches is real
+        if abs(self.energy) > t_quantile(self.batches, 0.999) * self.energy_stderr:
             return True
         return self.rmse_luminance > 2.0 * self.noise_rmse
 
     def to_dict(self) -> dict:
-        return {**self.__dict__, "beyond_noise": self.beyond_noise}
+        out = {k: v for k, v in self.__dict__.items() if k != "intervals"}
+        out["intervals"] = {k: list(v) for k, v in self.intervals.items()}
+        return {**out, "reduction": self.reduction, "beyond_noise": self.beyond_noise}
+
+
+@dataclass(frozen=True)
+class Cancellation:
+    """Two steps that undo each other (cosine of their images below
+    :data:`CANCEL_COSINE`). ``cosine``: <d_a, d_b> / (|d_a| |d_b|);
+    ``energy_cancelled``: -energy_b / energy_a, the fraction of a's energy
+    that b puts back (None when a's energy is ~0); ``left``: RMSE(d_a + d_b)
+    / RMSE(d_a), what remains of a pixel by pixel once b is added (0: b
+    cancels a everywhere; near 1: the energies cancel, the images do not)."""
+
+    a: str
+    b: str
+    a_label: str
+    b_label: str
+    cosine: float
+    energy_cancelled: float | None
+    left: float
+
+    def sentence(self) -> str:
+        """The pair in words, for the page and the tables."""
+        if self.energy_cancelled is None:
+            amount = "cancels much of"
+        else:
+            amount = f"cancels {100 * self.energy_cancelled:.0f} % of the energy of"
+        how = (
+            "and pixel by pixel"
+            if self.left < 0.5
+            else f"but not pixel by pixel ({100 * self.left:.0f} % of its RMSE is left)"
+        )
+        return f"the step “{self.b_label}” {amount} the step “{self.a_label}”, {how}"
+
+    def to_dict(self) -> dict:
+        return {**self.__dict__, "sentence": self.sentence()}
 
 
 @dataclass(frozen=True)
 class Attribution:
-    """The steps, the total (P - R3), and what ambient recovers of the indirect step.
+    """The steps, the total (P - R4), the cancelling pairs, and what ambient
+    recovers of the indirect step.
 
-    ``ambient_recovers``: energy(P - P0) / -energy(R1 - R2), the fraction of
-    the missing indirect energy that the ambient term puts back (None when
-    the indirect step's energy is ~0, :data:`ENERGY_ATOL`); ``indirect_rmse_after_ambient``:
-    RMSE of (R1 - R2) + (P - P0), the indirect error left once ambient is added
-    (W/(m^2 sr)). Both None when the registry has no "indirect" or no "ambient" step.
+    ``ambient_recovers``: energy(P - P0) / -(energy(R1 - R2) + energy(R0 -
+    R0E)), the fraction of the missing indirect and environment energy that
+    the ambient term puts back (:data:`AMBIENT_STANDS_FOR`); None with
+    ``ambient_recovers_reason`` when it is undefined (no indirect or ambient
+    step, the missing energy ~0 (:data:`ENERGY_ATOL`) or within its noise
+    of 0). ``indirect_rmse_after_ambient``: RMSE of (R1 - R2) + (P - P0),
+    the indirect error left once ambient is added (W/(m^2 sr)).
+    ``total_rmse_interval``: (low, high) from the batches (None without).
+    ``criterion``: the words of the headline's rule (:meth:`largest`).
     """
 
     steps: tuple
@@ -213,23 +312,56 @@ class Attribution:
     indirect_rmse_after_ambient: float | None
     pixels: int
     params: dict = field(default_factory=dict)
+    total_rmse_interval: tuple | None = None
+    total_energy_interval: tuple | None = None
+    cancellations: tuple = ()
+    ambient_recovers_reason: str | None = None
+    batches: int = 0
+
+    criterion = (
+        "the effect whose modelling alone would cut the total MSE the most "
+        "(largest 1 - MSE(e - d) / MSE(e)), among the steps beyond noise"
+    )
 
     def step(self, key: str) -> Step:
         return next(s for s in self.steps if s.key == key)
 
+    def largest(self) -> Step | None:
+        """The headline's largest effect (:attr:`criterion`): the step beyond
+        noise with the largest positive reduction of the total MSE, or None
+        when no step beyond noise would reduce it."""
+        real = [s for s in self.steps if s.beyond_noise and (s.reduction or 0.0) > 0.0]
+        return max(real, key=lambda s: s.reduction) if real else None
+
     def to_dict(self) -> dict:
-        out = {k: v for k, v in self.__dict__.items() if k != "steps"}
+        out = {k: v for k, v in self.__dict__.items() if k not in ("steps", "cancellations")}
         out["steps"] = [s.to_dict() for s in self.steps]
+        out["cancellations"] = [c.to_dict() for c in self.cancellations]
+        out["criterion"] = self.criterion
+        largest = self.largest()
+        out["largest"] = largest.key if largest else None
+        for k in ("total_rmse_interval", "total_energy_interval"):
+            out[k] = None if out[k] is None else list(out[k])
         return out
 
 
-def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attribution:
-    """Split P - R3 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
+def _clipped(name: str, interval: tuple) -> tuple:
+    """An RMSE's interval cut at 0 (an RMSE is never negative)."""
+    return (max(0.0, interval[0]), interval[1]) if name == "rmse" else interval
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4"} -> (H, W, 3) radiance,
-    W/(m^2 sr); energies and RMSEs come out in W/(m^2 sr), shares dimensionless.
-    ``variances``: optional {name: (H, W) variance of each pixel's mean
-    luminance} (Y of the moment integrator) for the energies' standard errors.
+
+def _dot(a, b) -> float:
+    return float(np.sum(a * b))
+
+
+def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attribution:
+    """Split P - R4 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
+
+    ``images``: {"P", "P0", "R0", ...} -> (H, W, 3) radiance, W/(m^2 sr)
+    (:data:`IMAGE_KEYS`); energies and RMSEs come out in W/(m^2 sr), shares
+    dimensionless. ``batches``: optional {same keys: (B, H, W, 3) RGB batch
+    means} (:func:`compare.analysis.batch_stats.batch_rgb`), every key with the
+    same B >= 2, for the noise, standard errors and intervals (module docstring).
     """
     missing = [k for k in IMAGE_KEYS if k not in images]
     if missing:
@@ -241,61 +373,223 @@ def attribute(images: dict, *, mask=None, variances: dict | None = None) -> Attr
     n = int(m.sum())
     if n == 0:
         raise ValueError("attribution mask is empty: no pixel left to compare")
-    diffs = step_images(im)
-    total = TOTAL.image(im)
-    total_energy = energy(total, m)
-    mses = {k: rmse_of(d, m) ** 2 for k, d in diffs.items()}
-    mse_sum = sum(mses.values())
-
-    def summed_variance(a, b):
-        if not variances or a not in variances and b not in variances:
-            return None
-        zero = np.zeros(m.shape)
-        return (
-            np.asarray(variances.get(a, zero), np.float64)[m]
-            + np.asarray(variances.get(b, zero), np.float64)[m]
-        )
-
-    energies = {spec.key: energy(diffs[spec.key], m) for spec in STEPS}
-    # the shares are undefined when the total is ~0: below round-off of the
-    # steps' energies (ENERGY_RTOL) or ENERGY_ATOL in radiance units
+    diffs = {k: d[m] for k, d in step_images(im).items()}  # (n, 3) each
+    total = TOTAL.image(im)[m]
+    total_energy = float(np.mean(luminance(total)))
+    ee = _dot(total, total)
+    energies = {k: float(np.mean(luminance(d))) for k, d in diffs.items()}
+    # the energy shares are undefined when the total is ~0: below round-off of
+    # the steps' energies (ENERGY_RTOL) or ENERGY_ATOL in radiance units
     share_defined = abs(total_energy) > (
         ENERGY_RTOL * sum(abs(e) for e in energies.values()) + ENERGY_ATOL
     )
+    noise = _batch_noise(batches, m) if batches else None
+    peaks = {k: float(np.max(np.abs(v[m]))) for k, v in im.items()}
     steps = []
     for spec in STEPS:
         d = diffs[spec.key]
         e = energies[spec.key]
-        v = summed_variance(spec.minuend, spec.subtrahend)
-        dy = luminance(d)[m]
+        left = total - d
+        peak = max(peaks[spec.minuend], peaks[spec.subtrahend])
+        dy = luminance(d)
+        extra = {}
+        if noise:
+            ns = noise[spec.key]
+            values = {
+                "energy": e,
+                "rmse": float(np.sqrt(np.mean(d * d))),
+                "share": _dot(d, total) / ee if ee > 0 else None,
+            }
+            extra = {
+                "energy_stderr": ns["energy_stderr"],
+                "noise_rmse": ns["noise_rmse"],
+                "batches": ns["batches"],
+                "intervals": {
+                    k: _clipped(k, t_interval(v, ns["se"][k], ns["batches"]))
+                    for k, v in values.items()
+                    if v is not None and np.isfinite(ns["se"][k])
+                },
+            }
         steps.append(
             Step(
                 spec.key,
                 spec.label,
                 spec.definition,
-                float(np.sqrt(mses[spec.key])),
+                float(np.sqrt(np.mean(d * d))),
                 e,
                 e / total_energy if share_defined else None,
-                mses[spec.key] / mse_sum if mse_sum > 0 else 0.0,
-                None if v is None else float(np.sqrt(v.sum()) / n),
+                _dot(d, total) / ee if ee > 0 else None,
+                _dot(left, left) / ee if ee > 0 else None,
                 float(np.sqrt(np.mean(dy * dy))),
-                None if v is None else float(np.sqrt(v.mean())),
+                **extra,
+                float_floor=FLOAT_RESOLUTION * peak,
             )
         )
-    indirect = energies.get("indirect", 0.0)
-    ambient_e = energies.get("ambient", 0.0)
+    recovers, reason = _ambient_recovers(energies, noise)
     both = "indirect" in diffs and "ambient" in diffs
     return Attribution(
         steps=tuple(steps),
-        total_rmse=rmse_of(total, m),
+        total_rmse=float(np.sqrt(ee / total.size)),
         total_energy=total_energy,
-        ambient_recovers=(ambient_e / -indirect) if both and abs(indirect) > ENERGY_ATOL else None,
+        ambient_recovers=recovers,
         indirect_rmse_after_ambient=(
-            rmse_of(diffs["indirect"] + diffs["ambient"], m) if both else None
+            float(np.sqrt(np.mean((diffs["indirect"] + diffs["ambient"]) ** 2))) if both else None
         ),
         pixels=n,
-        params={"luminance_weights": list(LUMINANCE_WEIGHTS), "mask_pixels": n},
+        params={"luminance_weights": list(LUMINANCE_WEIGHTS), "mask_pixels": n, "level": LEVEL},
+        total_rmse_interval=(
+            _clipped(
+                "rmse",
+                t_interval(
+                    float(np.sqrt(ee / total.size)),
+                    noise["total"]["se"]["rmse"],
+                    noise["total"]["batches"],
+                ),
+            )
+            if noise
+            else None
+        ),
+        total_energy_interval=(
+            t_interval(total_energy, noise["total"]["se"]["energy"], noise["total"]["batches"])
+            if noise
+            else None
+        ),
+        cancellations=_cancellations(steps, diffs, energies),
+        ambient_recovers_reason=reason,
+        batches=noise["total"]["batches"] if noise else 0,
     )
+
+
+#: The steps whose light Phong's ambient term stands for: the indirect light and
+#: the environment's light on surfaces (a constant sky, R0 -> R0E).
+AMBIENT_STANDS_FOR = ("indirect", "environment")
+
+
+def _ambient_recovers(energies, noise) -> tuple:
+    """(fraction, None) or (None, reason): energy(ambient) / -(sum of the
+    energies of :data:`AMBIENT_STANDS_FOR`), undefined when that sum is ~0
+    or within its noise of 0 (its 95 % t-interval over the batches holds 0)."""
+    keys = [k for k in AMBIENT_STANDS_FOR if k in energies]
+    if "indirect" not in energies or "ambient" not in energies:
+        return None, "the registry has no indirect or no ambient step"
+    missing = sum(energies[k] for k in keys)
+    what = f"the summed energy of the {' and '.join(keys)} steps"
+    if abs(missing) <= ENERGY_ATOL:
+        return None, f"{what} is 0"
+    if noise:
+        per_batch = sum(noise[k]["energy_batches"] for k in keys)
+        se = batch_mean_se(per_batch)
+        if abs(missing) <= t_quantile(per_batch.size, LEVEL) * se:
+            return None, f"{what} is within its noise of 0"
+    return energies["ambient"] / -missing, None
+
+
+def _cancellations(steps, diffs, energies) -> tuple:
+    """The pairs of steps whose images have a cosine below :data:`CANCEL_COSINE`,
+    in registry order: the later step (the ambient term is last) is said to
+    cancel the earlier one."""
+    out = []
+    keys = [s for s in steps if not s.is_zero]
+    for i, a in enumerate(keys):
+        for b in keys[i + 1 :]:
+            da, db = diffs[a.key], diffs[b.key]
+            norm = float(np.sqrt(_dot(da, da) * _dot(db, db)))
+            if norm == 0.0:
+                continue
+            cosine = _dot(da, db) / norm
+            if cosine >= CANCEL_COSINE:
+                continue
+            ea = energies[a.key]
+            s_ab = da + db
+            out.append(
+                Cancellation(
+                    a.key,
+                    b.key,
+                    a.label,
+                    b.label,
+                    cosine,
+                    -energies[b.key] / ea if abs(ea) > ENERGY_ATOL else None,
+                    float(np.sqrt(_dot(s_ab, s_ab) / _dot(da, da))),
+                )
+            )
+    return tuple(out)
+
+
+def _batch_noise(batches: dict, m) -> dict:
+    """{step key: {"energy_batches", "energy_stderr", "noise_rmse", "se":
+    {"energy", "rmse", "share": standard errors}, "batches"}, "total": {"se":
+    {"rmse", "energy"}, "batches"}} from the batch means (module docstring).
+
+    The jackknife's leave-one-out sums come from per-batch dot products
+    instead of B leave-one-out images: with S = sum_b x_b the mean of the
+    other batches is (S - x_b) / (B - 1), so for two step images d and e
+    ``<d_(b), e_(b)> = (<S_d, S_e> - <d_b, S_e> - <S_d, e_b> + <d_b, e_b>) / (B - 1)^2``
+    (float64)."""
+    missing = [k for k in IMAGE_KEYS if k not in batches]
+    if missing:
+        raise KeyError(f"attribution batches need {', '.join(IMAGE_KEYS)}; missing {missing}")
+    counts = {np.shape(batches[k])[0] for k in IMAGE_KEYS}
+    if len(counts) != 1 or min(counts) < 2:
+        raise ValueError(f"attribution batches: every image needs the same B >= 2, got {counts}")
+    nb = counts.pop()
+    where = np.flatnonzero(np.asarray(m, bool).ravel())
+    x = {}
+    for k in IMAGE_KEYS:
+        v = np.asarray(batches[k])
+        x[k] = v.reshape(nb, -1, 3)[:, where].astype(np.float64)  # (B, n, 3)
+    weights = np.asarray(LUMINANCE_WEIGHTS, np.float64)
+
+    def flat(spec):
+        return (x[spec.minuend] - x[spec.subtrahend]).reshape(nb, -1)  # (B, N), N = n * 3
+
+    # Dot products by numpy's own loops (einsum, np.sum), never BLAS: a BLAS
+    # dot splits a long sum over threads, so its last bits change with the
+    # thread count (a cluster worker runs with one), and the numbers must be
+    # the same wherever the comparison runs.
+    def loo_dot(a, sa, b, sb):
+        """(B,) <a_(b), b_(b)>: dot products of the leave-one-out means."""
+        cross = np.einsum("bn,bn->b", a, b)
+        return (
+            np.sum(sa * sb) - np.einsum("bn,n->b", a, sb) - np.einsum("bn,n->b", b, sa) + cross
+        ) / (nb - 1) ** 2
+
+    def luminance_of(v):  # (B, N) -> (B, n)
+        return np.einsum("bnc,c->bn", v.reshape(nb, -1, 3), weights)
+
+    e = flat(TOTAL)
+    s_e = e.sum(axis=0)
+    size = e.shape[1]
+    ee_l = loo_dot(e, s_e, e, s_e)
+    out = {}
+    for spec in STEPS:
+        d = flat(spec)
+        s_d = d.sum(axis=0)
+        y = luminance_of(d)  # (B, n): the step's luminance per batch
+        per_batch = y.mean(axis=1)
+        energy_se = batch_mean_se(per_batch)
+        rmse_l = np.sqrt(np.maximum(loo_dot(d, s_d, d, s_d), 0.0) / size)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share_l = loo_dot(d, s_d, e, s_e) / ee_l
+        out[spec.key] = {
+            "energy_batches": per_batch,  # (B,) the step's energy per batch
+            "energy_stderr": energy_se,
+            "noise_rmse": float(np.sqrt(np.mean(np.var(y, axis=0, ddof=1) / nb))),
+            "se": {
+                "energy": energy_se,
+                "rmse": jackknife_se(rmse_l),
+                "share": jackknife_se(share_l),
+            },
+            "batches": nb,
+        }
+    y_total = luminance_of(e)
+    out["total"] = {
+        "se": {
+            "rmse": jackknife_se(np.sqrt(np.maximum(ee_l, 0.0) / size)),
+            "energy": batch_mean_se(y_total.mean(axis=1)),
+        },
+        "batches": nb,
+    }
+    return out
 
 
 @dataclass(frozen=True)

@@ -302,11 +302,13 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     ``scaled``: ``scene`` is at the quality's size already (a pipeline task's).
 
     The comparison's variants, masks and rungs are read from their registries
-    (``variant_specs``, :data:`compare.render.ladder.RUNG_NAMES`); the analysis
+    (``variant_specs``, :func:`compare.render.ladder.rung_specs`: the rungs
+    rendered for this scene); the analysis
     layer is imported here lazily, as the one place that needs its shape.
     """
     from compare.analysis.comparison import has_mesh, variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
-    from compare.render.ladder import RUNG_NAMES  # noqa: PLC0415 - ~1.4 s (image I/O, colour-science); --memory-limit's parsing imports this module
+    from compare.render.batches import batch_count  # noqa: PLC0415 - with the ladder below: the render stage, which --memory-limit's parsing must not load
+    from compare.render.ladder import rung_specs  # noqa: PLC0415 - ~1.4 s (image I/O, colour-science); --memory-limit's parsing imports this module
 
     q = resolve_quality(quality)
     sc = scene if scaled else scaled_scene(scene, q)
@@ -318,13 +320,17 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     )  # + the classic image without ambient
     masks = ("emitter", "ka") + (("visibility",) if has_area else ())
     channels = phong_pass_channels(variants, masks)
-    rungs = len(RUNG_NAMES)
+    rungs = sum(s.same_as is None for s in rung_specs(sc))  # a repeated rung is not rendered
     _, passes = pass_layout(w, h, spp)
+    # batch means (compare.render.batches): float32 XYZ per batch and pixel, with
+    # each rung and with P and P0 while the comparison runs
+    batch_bytes = batch_count(spp) * 3 * 4
 
     parts = {"process": COMPARISON_PROCESS_BYTES}
     # The ladder: one rung's film at a time (Dr.Jit reuses the blocks), every rung kept.
     parts.update(_film_parts(w, h, spp, moment_channels(0), label="ladder"))
-    parts["ladder renders"] = rungs * pixels * RENDER_KEPT_BYTES
+    parts["ladder renders"] = rungs * pixels * (RENDER_KEPT_BYTES + batch_bytes)
+    parts["batch sums"] = 2 * pixels * batch_bytes  # the Phong pass's two batched colours
     parts.update(_film_parts(w, h, spp, channels, label="Phong pass"))
     # ``center`` and ``samples:N`` (the area_samples variant and the visibility mask share it).
     points = area_points(sc, "center") + area_points(sc, f"samples:{q.samples}")
@@ -337,6 +343,7 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     # Kept: the rungs; the variants (one pass: views of the film's channels;
     # several: float32 copies); masks, regions and maps.
     variant_kept = channels * 4 if passes == 1 else variants * RENDER_KEPT_BYTES
+    # (the finished comparison drops the batches: its numbers are made)
     kept = pixels * (rungs * RENDER_KEPT_BYTES + variant_kept + COMPARISON_EXTRA_KEPT_BYTES)
     return Estimate(
         f"{w} x {h} at {spp} spp (quality {q.name}, Phong pass of {channels} channels)", parts, kept

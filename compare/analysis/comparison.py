@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -25,6 +25,7 @@ from compare.analysis.attribution import (
     region_table,
     step_images,
 )
+from compare.analysis.batch_stats import batch_rgb, metric_intervals
 from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.patches import patch_table
 from compare.analysis.statistics import confidence_intervals, luminance_noise
@@ -190,23 +191,29 @@ class SceneComparison:
     def reference(self) -> np.ndarray:
         return self.image(REFERENCE)
 
+    def agrees(self) -> bool:
+        """Classic Phong equals R4 to float precision: its total RMSE is at most
+        :data:`AGREEMENT` times the reference's mean luminance (Lambertian
+        surfaces, point lights): no effect to name."""
+        ref_y = float(np.mean(luminance(self.reference.astype(np.float64))[self.mask]))
+        return self.attribution.total_rmse <= AGREEMENT * max(ref_y, 1e-12)
+
     def headline(self) -> dict:
         """The index page's numbers for the classic variant."""
         m = self.metrics.get("classic", {})
         a = self.attribution
-        real = [s for s in a.steps if s.key != "ambient" and s.beyond_noise]
-        biggest = max(real, key=lambda s: s.mse_share) if real else None
-        ref_y = float(np.mean(luminance(self.reference.astype(np.float64))[self.mask]))
-        if a.total_rmse <= AGREEMENT * max(ref_y, 1e-12):
-            # The models agree (Lambertian, point lights): no effect to name.
-            biggest = None
+        biggest = None if self.agrees() else a.largest()
         return {
             "rmse": m["rmse"].value if "rmse" in m else None,
             "energy_ratio": m["energy_ratio"].value if "energy_ratio" in m else None,
             "flip": m["flip"].value if "flip" in m else None,
             "delta_e_mean": m["delta_e_mean"].value if "delta_e_mean" in m else None,
             "largest_step": biggest.label if biggest else "none beyond the reference noise",
-            "largest_step_share": biggest.mse_share if biggest else None,
+            # its signed share of the total error, <d, e> / <e, e>, and what
+            # modelling it alone would remove of the total MSE (the criterion)
+            "largest_step_share": biggest.share if biggest else None,
+            "largest_step_reduction": biggest.reduction if biggest else None,
+            "criterion": a.criterion,
             "validation": "pass" if self.validation is None or self.validation.passed else "FAIL",
         }
 
@@ -227,6 +234,13 @@ class SceneComparison:
 def _rung_variances(render) -> np.ndarray:
     """(H, W) variance of each pixel's mean luminance (Y of the XYZ moments)."""
     return render.variance_of_mean_xyz()[..., 1]
+
+
+#: The Phong variants whose renders carry batch means: the two the attribution
+#: reads (P and P0) and the normalized one, whose region test against R0 pairs
+#: their batches (compare.analysis.validation.shared_test). Each batched colour
+#: costs three atomic adds per sample (compare.render.phong.render_phong_pass).
+BATCHED_VARIANTS = ("classic", NO_AMBIENT, "normalized")
 
 
 def check_log(log) -> None:
@@ -324,6 +338,7 @@ def compare_scaled_scene(
             compiled=compiles.get("phong", "area"),
             progress=progress,
             label=f"{scene.name} phong",
+            batched=BATCHED_VARIANTS,
         ),
     )
     say(f"[{scene.name}] Phong variants and masks: one pass, {phong.seconds:.1f} s")
@@ -344,6 +359,16 @@ def compare_scaled_scene(
     exposure = scene.render.exposure
     reference = rungs[REFERENCE]
     ref_var_y = _rung_variances(ladder.renders[REFERENCE])
+    rgb_batches = {}  # id(render) -> (B, H, W, 3) RGB batch means, each converted once
+
+    def batches_of(render):
+        if render.batch_xyz is None:
+            return None
+        if id(render) not in rgb_batches:
+            rgb_batches[id(render)] = batch_rgb(render.batch_xyz)
+        return rgb_batches[id(render)]
+
+    reference_batches = batches_of(ladder.renders[REFERENCE])
     metrics, intervals, noise, maps = {}, {}, {}, {}
     for key, entry in images.items():
         if entry.kind != "variant":
@@ -353,14 +378,26 @@ def compare_scaled_scene(
             f"metrics {key}",
             lambda: compute_all(reference, img, mask=mask, exposure=exposure, return_maps=True),
         )
-        intervals[key] = confidence_intervals(reference, img, mask=mask)
+        if entry.render.batch_xyz is not None and reference_batches is not None:
+            # from the spread of the paired batches (compare.analysis.batch_stats)
+            intervals[key] = metric_intervals(
+                reference, img, reference_batches, batches_of(entry.render), mask=mask
+            )
+        else:  # a variant without batches: the normal model over pixels
+            intervals[key] = confidence_intervals(reference, img, mask=mask)
         noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
 
     classic_image = images["classic"].render.image
+    batches = {"P": images["classic"].render, "P0": phong.renders[NO_AMBIENT]}
+    batches.update({name: ladder.renders[name] for name in RUNG_NAMES})
     attribution = attribute(
         {"P": classic_image, "P0": p0, **rungs},
         mask=mask,
-        variances={n: _rung_variances(ladder.renders[n]) for n in RUNG_NAMES},
+        batches=(
+            {k: batches_of(r) for k, r in batches.items()}
+            if all(r.batch_xyz is not None for r in batches.values())
+            else None
+        ),
     )
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
     regions = region_table(
@@ -376,7 +413,14 @@ def compare_scaled_scene(
     # shared-sample validation test (compare.analysis.validation).
     validation = timed(
         "validation",
-        lambda: shared_test(ladder.renders["R0"], images["normalized"].render, mask=mask),
+        lambda: shared_test(
+            ladder.renders["R0"],
+            images["normalized"].render,
+            mask=mask,
+            scene=scene,
+            options=wanted["normalized"],
+            compiled=compiles.get("phong", "area"),
+        ),
     )
     say(f"[{scene.name}] validation (normalized vs R0): {validation.verdict}")
 
@@ -391,6 +435,8 @@ def compare_scaled_scene(
         "samples": q.samples,
         "scene_file": str(scene.path),
         "scene_hash": scene.source_hash,
+        # import approximations the user accepted (--approximate): every render does the same
+        "approximations": [str(a) for a in scene.approximations],
         "cached_rungs": [n for n, c in ladder.cached.items() if c],
         "machine": machine(),
     }
@@ -404,6 +450,14 @@ def compare_scaled_scene(
             exposure=exposure,
         )
     timings["total"] = time.perf_counter() - start
+    # The batches made the numbers above; the comparison does not keep them
+    # (they would triple what a report holds per scene, and every EXR it writes).
+    images = {
+        k: replace(e, render=replace(e.render, batch_xyz=None))
+        if e.render.batch_xyz is not None
+        else e
+        for k, e in images.items()
+    }
     return SceneComparison(
         scene,
         q,

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from compare.registry import resolve
+from compare.render.batches import batch_spp
 from compare.scene import Scene
 
 __all__ = ["Quality", "QUALITIES", "resolve_quality", "scaled_scene"]
@@ -40,11 +41,14 @@ def resolve_quality(quality: str | Quality) -> Quality:
 
 
 def scaled_scene(scene: Scene, quality: Quality) -> Scene:
-    """``scene`` at the quality's resolution and spp (seed unchanged)."""
+    """``scene`` at the quality's resolution and spp (seed unchanged), the spp
+    rounded up to a multiple of its batch count
+    (:func:`compare.render.batches.batch_spp`: every render of a comparison
+    is made in batches of equal size)."""
     cam = scene.camera
     w = max(8, int(round(cam.width * quality.scale)))
     h = max(8, int(round(cam.height * quality.scale)))
-    spp = max(2, int(round(scene.render.spp * quality.spp_factor)))
+    spp = batch_spp(max(2, int(round(scene.render.spp * quality.spp_factor))))
     return replace(
         scene, camera=replace(cam, width=w, height=h), render=replace(scene.render, spp=spp)
     )

@@ -4,8 +4,9 @@ A path-traced pixel is the mean of ``spp`` per-sample values, so it carries
 noise: its variance is known from the per-sample moments, and every metric
 against it has an uncertainty. This module turns moments into variances,
 variances into a debiased MSE and confidence intervals, and pairs of images
-into per-pixel or per-block hypothesis tests "these two renderers converge to
-the same image".
+into per-pixel, per-block or per-region hypothesis tests "these two renderers
+converge to the same image" (:func:`welch_test`, :func:`z_test`,
+:func:`region_test`, and :func:`paired_region_test` over paired batch means).
 
 Mitsuba's ``moment`` integrator (measured with Mitsuba 3.9.1, llvm_ad_rgb)
 --------------------------------------------------------------------------
@@ -42,7 +43,9 @@ Conventions
   mean is ``(m2 - m1^2) / (spp - 1)``, the unbiased estimate Welch's test
   assumes. ``ddof = 0`` gives ``(m2 - m1^2) / spp`` (the plain plug-in
   value, biased low by the factor ``(spp - 1) / spp``, i.e. 25 % at 4 spp).
-- Hypothesis tests are two-sided, one test per pixel (or block) and channel.
+- Hypothesis tests are two-sided, one test per pixel (or block, or region)
+  and channel. A test that tested nothing (every pixel masked, or only black
+  zero-variance units) fails: ``FAIL (nothing tested)``.
 """
 
 from __future__ import annotations
@@ -81,8 +84,12 @@ __all__ = [
     "sidak_alpha",
     "benjamini_hochberg",
     "HypothesisTest",
+    "EPS32",
+    "ZERO_TOLERANCE",
     "welch_test",
     "z_test",
+    "region_test",
+    "paired_region_test",
     "luminance_noise",
     "spp_for_noise",
 ]
@@ -721,27 +728,49 @@ def benjamini_hochberg(p_values, alpha: float) -> tuple[np.ndarray, float]:
     return rejected, float(threshold)
 
 
+#: Float32's machine epsilon (dimensionless): the renderers compute in float32.
+EPS32 = float(np.finfo(np.float32).eps)
+
+#: Zero-variance units (a pixel whose samples all agree, black background, a
+#: deterministic image) cannot be tested statistically; they must agree to
+#: ``ZERO_TOLERANCE`` float32 epsilons of the compared images' *peak* (the
+#: largest |value| over the tested units of either image). Why the peak and
+#: not the unit's own value: a pixel is a sum of terms (lights, the colour
+#: conversion's three products, the samples' mean) each computed in float32
+#: from quantities of the image's scale, so its rounding error is a few
+#: eps32 of those terms' magnitudes, not of the result; a pixel that comes
+#: out 0 in one renderer and 2.2e-7 in the other (Mitsuba's
+#: emitter_spot_no_texture.xml at 14 spp, peak ~1) is 1.9 eps32 of the peak
+#: but 1.5e7 ulps of its own value. 16 eps32 leaves room for about a dozen
+#: rounded operations of the peak's size; a real error (a light or a term
+#: wrong by 1e-5 of the peak or more) is still caught.
+ZERO_TOLERANCE = 16.0
+
+
 @dataclass(frozen=True)
 class HypothesisTest:
-    """Outcome of a per-pixel or per-block test of "same converged image".
+    """Outcome of a per-pixel, per-block or per-region test of "same converged image".
 
-    Arrays have shape (H, W, C) for ``unit="pixel"`` and (ceil(H/b), ceil(W/b), C)
-    for blocks of b x b pixels; NaN / False where a unit was not tested
-    (outside the mask, or zero variance with ``zero_variance="skip"``).
-    Zero-variance units compared exactly get p = 1 (equal) or 0 (different)
-    and a NaN statistic.
+    Arrays have shape (H, W, C) for ``unit="pixel"``, (ceil(H/b), ceil(W/b), C)
+    for blocks of b x b pixels and (R, C) for R regions (``params["regions"]``
+    names them); NaN / False where a unit was not tested (outside the mask,
+    an empty region, or zero variance with ``zero_variance="skip"``).
+    Zero-variance units compared to float precision (:data:`ZERO_TOLERANCE`)
+    get p = 1 (equal) or 0 (different) and a NaN statistic.
 
     Attributes
     ----------
-    name : ``"welch"`` (t statistic) or ``"z"`` (z statistic).
-    unit : ``"pixel"`` or ``"block"``.
+    name : ``"welch"`` (t statistic), ``"z"`` (z statistic) or ``"paired-t"``
+        (Student t over paired batch means, :func:`paired_region_test`).
+    unit : ``"pixel"``, ``"block"`` or ``"region"``.
     statistic, p_values : float arrays (two-sided p-values).
-    df : float array of Welch-Satterthwaite degrees of freedom, or None.
+    df : float array of degrees of freedom (Welch-Satterthwaite, or B - 1 for
+        batches), or None (normal).
     rejected : bool array, units the test rejects (exact-mode mismatches included).
     n_tests : statistical tests made (units x channels with variance > 0).
     n_pixels : pixels that entered the test (inside the mask).
-    n_exact, n_exact_mismatch : zero-variance units compared for near
-        equality, and how many of them differ.
+    n_exact, n_exact_mismatch : zero-variance units compared to float
+        precision, and how many of them differ.
     n_skipped : zero-variance units left out (``zero_variance="skip"``).
     n_rejected : rejected statistical tests.
     max_abs_statistic : largest |t| or |z| (0 when no test).
@@ -749,9 +778,14 @@ class HypothesisTest:
     threshold : per-test p-value cut-off used.
     correction : ``"sidak"`` or ``"bh"``.
     fraction_rejected : (n_rejected + n_exact_mismatch) / (n_tests + n_exact).
-    passed : bool, no evidence the images differ.
-    verdict : one line for logs and reports.
+    passed : bool, no evidence the images differ, and something was tested.
+    verdict : one line for logs and reports, ``PASS: ...``, ``FAIL: ...`` or
+        ``FAIL (nothing tested): ...``.
     params : dict of the settings.
+    nothing_tested : no statistical test ran and every zero-variance unit
+        compared was black in both images (every pixel masked, or a black
+        reference against a black test image): no evidence either way, so
+        ``passed`` is False.
     """
 
     name: str
@@ -774,6 +808,7 @@ class HypothesisTest:
     passed: bool
     verdict: str
     params: dict = field(default_factory=dict)
+    nothing_tested: bool = False
 
     def to_dict(self) -> dict:
         """The scalar fields (no arrays), JSON-able."""
@@ -792,6 +827,7 @@ class HypothesisTest:
             "correction",
             "fraction_rejected",
             "passed",
+            "nothing_tested",
             "verdict",
             "params",
         )
@@ -828,6 +864,217 @@ def _aggregate(mean, var, spp, mask, block):
     return m_u, v_u, d_u, np.broadcast_to(n, (hb, wb, c))
 
 
+def _region_aggregate(mean, var, spp, regions):
+    """As :func:`_aggregate` over the pixels of each region (``regions``: R bool
+    (H, W) masks): (mean_u, var_u, dfterm_u, count_u), each (R, C). The pixels
+    are taken as independent (box filter, independent sampler): the variance
+    of a region's mean is sum(var_i) / n^2."""
+    c = mean.shape[-1]
+    m_u, v_u, d_u, cnt = (np.zeros((len(regions), c)) for _ in range(4))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dft = np.where(var > 0, var * var / np.maximum(spp - 1.0, 1.0), 0.0)
+    for i, region in enumerate(regions):
+        n = int(region.sum())
+        cnt[i] = n
+        if n:
+            m_u[i] = mean[region].mean(axis=0)
+            v_u[i] = var[region].sum(axis=0) / (n * n)
+            d_u[i] = dft[region].sum(axis=0) / float(n * n) ** 2
+    return m_u, v_u, d_u, cnt
+
+
+def _check_options(alpha, correction, max_rejected_fraction, zero_variance, zero_tolerance):
+    if zero_variance not in ("exact", "skip"):
+        raise ValueError(f"zero_variance must be 'exact' or 'skip', got {zero_variance!r}")
+    if correction not in ("sidak", "bh"):
+        raise ValueError(f"correction must be 'sidak' or 'bh', got {correction!r}")
+    if not 0.0 < alpha < 1.0:
+        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
+    if not 0.0 <= max_rejected_fraction < 1.0:
+        raise ValueError(f"max_rejected_fraction must be in [0, 1), got {max_rejected_fraction!r}")
+    if not (math.isfinite(zero_tolerance) and zero_tolerance >= 0.0):
+        raise ValueError(f"zero_tolerance must be finite and >= 0, got {zero_tolerance!r}")
+
+
+def _channel_name(channel_names, c: int) -> str:
+    return str(channel_names[c]) if channel_names is not None else str(c)
+
+
+def _pixel_where(index) -> str:
+    y, x = (int(i) for i in index)
+    return f"pixel (x, y) = ({x}, {y})"
+
+
+def _block_where(block):
+    def where(index) -> str:
+        by, bx = (int(i) for i in index)
+        return (
+            f"block (x, y) = ({bx}, {by}) (pixels x {bx * block}..{bx * block + block - 1}, "
+            f"y {by * block}..{by * block + block - 1})"
+        )
+
+    return where
+
+
+def _region_where(names):
+    def where(index) -> str:
+        return f"region {names[int(index[0])]!r}"
+
+    return where
+
+
+def _decide(
+    name,
+    unit,
+    diff,
+    vsum,
+    df,
+    inside,
+    mr,
+    mt,
+    *,
+    alpha,
+    correction,
+    max_rejected_fraction,
+    zero_variance,
+    zero_tolerance,
+    n_pixels,
+    where,
+    channel_names,
+    params,
+) -> HypothesisTest:
+    """The test's verdict from per-unit differences ``diff`` = test - reference,
+    the variances of those differences ``vsum`` and degrees of freedom ``df``
+    (an array; None: normal), for the units ``inside`` (with pixels); ``mr``,
+    ``mt`` the units' reference and test means (the messages, the peak of
+    :data:`ZERO_TOLERANCE`). ``where(index)`` names a unit (its index without
+    the channel)."""
+    stat = np.full(diff.shape, np.nan)
+    pval = np.full(diff.shape, np.nan)
+    dfa = None if df is None else np.full(diff.shape, np.nan)
+    tested = inside & (vsum > 0)
+    zero = inside & ~tested
+    se = np.sqrt(np.where(tested, vsum, 1.0))
+    stat[tested] = (diff / se)[tested]
+    if df is not None:
+        dfa[tested] = np.broadcast_to(df, diff.shape)[tested]
+        pval[tested] = 2.0 * _st.t.sf(np.abs(stat[tested]), dfa[tested])
+    else:
+        pval[tested] = 2.0 * _st.norm.sf(np.abs(stat[tested]))
+
+    rejected = np.zeros(diff.shape, bool)
+    n_tests = int(tested.sum())
+    if n_tests:
+        if correction == "sidak":
+            threshold = sidak_alpha(alpha, n_tests)
+            rejected[tested] = pval[tested] <= threshold
+        else:
+            rej, threshold = benjamini_hochberg(pval[tested], alpha)
+            rejected[tested] = rej
+    else:
+        threshold = float("nan")
+    n_rejected = int(rejected.sum())
+
+    magnitude = np.maximum(np.abs(np.where(inside, mr, 0.0)), np.abs(np.where(inside, mt, 0.0)))
+    peak = float(magnitude.max()) if inside.any() else 0.0
+    tolerance = float(zero_tolerance) * EPS32 * peak
+    n_exact = n_mismatch = n_skipped = 0
+    mismatch = np.zeros(diff.shape, bool)
+    if zero_variance == "exact":
+        mismatch = zero & (np.abs(diff) > tolerance)
+        rejected |= mismatch
+        pval[zero] = np.where(mismatch[zero], 0.0, 1.0)
+        n_exact, n_mismatch = int(zero.sum()), int(mismatch.sum())
+        informative_exact = int((zero & (magnitude > 0.0)).sum())
+    else:
+        n_skipped = int(zero.sum())
+        informative_exact = 0
+    nothing = n_tests == 0 and informative_exact == 0
+
+    denom = n_tests + n_exact
+    frac = (n_rejected + n_mismatch) / denom if denom else 0.0
+    passed = not nothing and n_mismatch == 0 and n_rejected <= max_rejected_fraction * n_tests
+    max_abs = float(np.nanmax(np.abs(stat))) if n_tests else 0.0
+
+    letter = "z" if name == "z" else "t"
+    label = {"welch": "Welch t", "z": "z", "paired-t": "paired t over batch means"}[name]
+    corr = (
+        f"Sidak, per-test {threshold:.3g}"
+        if correction == "sidak"
+        else f"Benjamini-Hochberg FDR, cut-off {threshold:.3g}"
+    )
+    text = f"{n_rejected} of {n_tests} {unit} x channel tests reject ({label}, alpha={alpha:g}, {corr})"
+    text += f"; max |{letter}| = {max_abs:.3g}"
+    if n_tests and n_rejected:
+        worst = np.unravel_index(np.nanargmax(np.where(tested, np.abs(stat), -1.0)), stat.shape)
+        text += f" at {where(worst[:-1])}, channel {_channel_name(channel_names, int(worst[-1]))}"
+    if zero_variance == "exact" and n_exact:
+        text += (
+            f"; {n_exact} zero-variance units compared to float precision "
+            f"({zero_tolerance:g} eps32 x peak {peak:.3g} = {tolerance:.3g}), {n_mismatch} differ"
+        )
+        if n_mismatch:
+            order = np.argsort(-np.where(mismatch, np.abs(diff), -1.0), axis=None)[
+                : min(3, n_mismatch)
+            ]
+            shown = []
+            for flat in order:
+                idx = np.unravel_index(int(flat), diff.shape)
+                shown.append(
+                    f"{where(idx[:-1])}, channel {_channel_name(channel_names, int(idx[-1]))}: "
+                    f"reference {mr[idx]:.6g}, test {mt[idx]:.6g}"
+                )
+            text += ": " + "; ".join(shown) + ("; ..." if n_mismatch > len(shown) else "")
+    if n_skipped:
+        text += f"; {n_skipped} zero-variance units skipped"
+    if max_rejected_fraction:
+        text += f"; allowed rejected fraction {max_rejected_fraction:g}"
+    if nothing:
+        why = (
+            "no unit to test (every pixel masked or empty)"
+            if not inside.any()
+            else "every unit has zero variance and is black in both images"
+        )
+        verdict = f"FAIL (nothing tested): {why}: " + text
+    elif passed:
+        verdict = "PASS: no evidence the images differ: " + text
+    else:
+        verdict = "FAIL: the images differ: " + text
+    params = {
+        **params,
+        "alpha": float(alpha),
+        "correction": correction,
+        "zero_variance": zero_variance,
+        "zero_tolerance": float(zero_tolerance),
+        "zero_tolerance_abs": float(tolerance),
+        "peak": float(peak),
+        "max_rejected_fraction": float(max_rejected_fraction),
+    }
+    return HypothesisTest(
+        name,
+        unit,
+        stat,
+        pval,
+        dfa,
+        rejected,
+        n_tests,
+        int(n_pixels),
+        n_exact,
+        n_mismatch,
+        n_skipped,
+        n_rejected,
+        max_abs,
+        float(alpha),
+        float(threshold),
+        correction,
+        float(frac),
+        bool(passed),
+        verdict,
+        params,
+        bool(nothing),
+    )
+
+
 def _run_test(
     name,
     ref,
@@ -843,129 +1090,46 @@ def _run_test(
     correction,
     max_rejected_fraction,
     zero_variance,
-    rtol,
-    atol,
+    zero_tolerance,
     variance_floor=0.0,
+    channel_names=None,
 ):
-    if zero_variance not in ("exact", "skip"):
-        raise ValueError(f"zero_variance must be 'exact' or 'skip', got {zero_variance!r}")
-    if correction not in ("sidak", "bh"):
-        raise ValueError(f"correction must be 'sidak' or 'bh', got {correction!r}")
-    if not 0.0 < alpha < 1.0:
-        raise ValueError(f"alpha must be in (0, 1), got {alpha!r}")
-    if not 0.0 <= max_rejected_fraction < 1.0:
-        raise ValueError(f"max_rejected_fraction must be in [0, 1), got {max_rejected_fraction!r}")
+    _check_options(alpha, correction, max_rejected_fraction, zero_variance, zero_tolerance)
     if block is not None and (int(block) != block or block < 1):
         raise ValueError(f"block must be a positive integer or None, got {block!r}")
     block = None if block is None else int(block)
 
     mr, vr, dr, cnt = _aggregate(ref, var_r, spp_r, mask, block)
     mt, vt, dt, _ = _aggregate(tst, var_t, spp_t, mask, block)
-    inside = cnt > 0
     vsum = np.maximum(vr + vt, variance_floor)
-    stat = np.full(mr.shape, np.nan)
-    pval = np.full(mr.shape, np.nan)
-    df = np.full(mr.shape, np.nan) if name == "welch" else None
-    tested = inside & (vsum > 0)
-    zero = inside & ~tested
-    diff = mt - mr
-    se = np.sqrt(np.where(tested, vsum, 1.0))
-    stat[tested] = (diff / se)[tested]
+    df = None
     if name == "welch":
         with np.errstate(divide="ignore", invalid="ignore"):
-            dfv = (vsum * vsum) / (dr + dt)
-        df[tested] = dfv[tested]
-        pval[tested] = 2.0 * _st.t.sf(np.abs(stat[tested]), df[tested])
-    else:
-        pval[tested] = 2.0 * _st.norm.sf(np.abs(stat[tested]))
-
-    rejected = np.zeros(mr.shape, bool)
-    n_tests = int(tested.sum())
-    if n_tests:
-        if correction == "sidak":
-            threshold = sidak_alpha(alpha, n_tests)
-            rejected[tested] = pval[tested] <= threshold
-        else:
-            rej, threshold = benjamini_hochberg(pval[tested], alpha)
-            rejected[tested] = rej
-    else:
-        threshold = float("nan")
-    n_rejected = int(rejected.sum())
-
-    n_exact = n_mismatch = n_skipped = 0
-    if zero_variance == "exact":
-        tol = atol + rtol * np.maximum(np.abs(mr), np.abs(mt))
-        mismatch = zero & (np.abs(diff) > tol)
-        rejected |= mismatch
-        pval[zero] = np.where(mismatch[zero], 0.0, 1.0)
-        n_exact, n_mismatch = int(zero.sum()), int(mismatch.sum())
-    else:
-        n_skipped = int(zero.sum())
-
-    denom = n_tests + n_exact
-    frac = (n_rejected + n_mismatch) / denom if denom else 0.0
-    passed = n_mismatch == 0 and n_rejected <= max_rejected_fraction * n_tests
-    max_abs = float(np.nanmax(np.abs(stat))) if n_tests else 0.0
-    n_pixels = _n_in(mask, ref.shape)
-
-    letter = "t" if name == "welch" else "z"
-    unit = "pixel" if block is None else f"{block}x{block}-block"
-    corr = (
-        f"Sidak, per-test {threshold:.3g}"
-        if correction == "sidak"
-        else f"Benjamini-Hochberg FDR, cut-off {threshold:.3g}"
-    )
-    text = (
-        f"{n_rejected} of {n_tests} {unit} x channel tests reject "
-        f"({'Welch t' if name == 'welch' else 'z'}, alpha={alpha:g}, {corr}); "
-        f"max |{letter}| = {max_abs:.3g}"
-    )
-    if n_tests and n_rejected:
-        worst = np.unravel_index(np.nanargmax(np.where(tested, np.abs(stat), -1.0)), stat.shape)
-        text += f" at (y, x, c) = {tuple(int(i) for i in worst)}"
-    if zero_variance == "exact" and n_exact:
-        text += f"; {n_exact} zero-variance units compared exactly, {n_mismatch} differ"
-    if n_skipped:
-        text += f"; {n_skipped} zero-variance units skipped"
-    if max_rejected_fraction:
-        text += f"; allowed rejected fraction {max_rejected_fraction:g}"
-    verdict = (
-        "PASS: no evidence the images differ: " if passed else "FAIL: the images differ: "
-    ) + text
-    params = {
-        "alpha": float(alpha),
-        "correction": correction,
-        "block": block,
-        "zero_variance": zero_variance,
-        "rtol": float(rtol),
-        "atol": float(atol),
-        "max_rejected_fraction": float(max_rejected_fraction),
-        "variance_floor": float(variance_floor),
-        "distribution": (
-            "Student t, Welch-Satterthwaite df" if name == "welch" else "standard normal"
-        ),
-    }
-    return HypothesisTest(
+            df = np.where(vsum > 0, (vsum * vsum) / (dr + dt), np.nan)
+    return _decide(
         name,
         "pixel" if block is None else "block",
-        stat,
-        pval,
+        mt - mr,
+        vsum,
         df,
-        rejected,
-        n_tests,
-        n_pixels,
-        n_exact,
-        n_mismatch,
-        n_skipped,
-        n_rejected,
-        max_abs,
-        float(alpha),
-        float(threshold),
-        correction,
-        float(frac),
-        bool(passed),
-        verdict,
-        params,
+        cnt > 0,
+        mr,
+        mt,
+        alpha=alpha,
+        correction=correction,
+        max_rejected_fraction=max_rejected_fraction,
+        zero_variance=zero_variance,
+        zero_tolerance=zero_tolerance,
+        n_pixels=_n_in(mask, ref.shape),
+        where=_pixel_where if block is None else _block_where(block),
+        channel_names=channel_names,
+        params={
+            "block": block,
+            "variance_floor": float(variance_floor),
+            "distribution": (
+                "Student t, Welch-Satterthwaite df" if name == "welch" else "standard normal"
+            ),
+        },
     )
 
 
@@ -987,8 +1151,8 @@ def welch_test(
     correction: str = "sidak",
     max_rejected_fraction: float = 0.0,
     zero_variance: str = "exact",
-    rtol: float = 1e-5,
-    atol: float = 1e-7,
+    zero_tolerance: float = ZERO_TOLERANCE,
+    channel_names: Sequence[str] | None = None,
 ) -> HypothesisTest:
     """Welch's t-test, per pixel or per block, of two noisy renders.
 
@@ -1003,12 +1167,18 @@ def welch_test(
     or with Benjamini-Hochberg at FDR ``alpha`` (``correction="bh"``).
 
     Units with zero total variance (black background, say) cannot be
-    t-tested: ``zero_variance="exact"`` requires ``|t - r| <= atol + rtol
-    max(|t|, |r|)`` there (a mismatch fails the test), ``"skip"`` leaves them
-    out and counts them. ``passed``: no mismatch and at most
-    ``max_rejected_fraction`` of the tests rejected (0: any rejection fails).
-    ``atol`` is in the images' unit (radiance), ``rtol`` dimensionless; t
-    and the p-values are dimensionless.
+    t-tested: ``zero_variance="exact"`` requires them to agree to float
+    precision, ``|t - r| <= zero_tolerance eps32 peak`` with ``peak`` the
+    largest |value| of either image over the tested units (:data:`ZERO_TOLERANCE`
+    says why the peak); a mismatch fails the test and the verdict names the
+    unit (pixel (x, y) or block, channel, both values). ``"skip"`` leaves them
+    out and counts them. ``passed``: something was tested (else
+    ``FAIL (nothing tested)``, :attr:`HypothesisTest.nothing_tested`), no
+    mismatch, and at most ``max_rejected_fraction`` of the tests rejected (0:
+    any rejection fails). ``zero_tolerance`` is in float32 epsilons
+    (dimensionless, times the peak in radiance); t and the p-values are
+    dimensionless. ``channel_names`` name the channels in the verdict
+    (``("X", "Y", "Z")``; default their indices).
 
     Parameters
     ----------
@@ -1017,8 +1187,8 @@ def welch_test(
     spp_reference, spp_test : samples per pixel, >= 2, scalar or (H, W).
     mask : bool (H, W) or None.
     block : int or None, test b x b tiles of pixel means instead of pixels.
-    alpha, correction, max_rejected_fraction, zero_variance, rtol, atol :
-        as described above.
+    alpha, correction, max_rejected_fraction, zero_variance, zero_tolerance,
+    channel_names : as described above.
 
     Returns
     -------
@@ -1068,8 +1238,8 @@ def welch_test(
         correction=correction,
         max_rejected_fraction=max_rejected_fraction,
         zero_variance=zero_variance,
-        rtol=rtol,
-        atol=atol,
+        zero_tolerance=zero_tolerance,
+        channel_names=channel_names,
     )
 
 
@@ -1084,9 +1254,9 @@ def z_test(
     correction: str = "sidak",
     max_rejected_fraction: float = 0.0,
     zero_variance: str = "exact",
-    rtol: float = 1e-5,
-    atol: float = 1e-7,
+    zero_tolerance: float = ZERO_TOLERANCE,
     variance_floor: float = 0.0,
+    channel_names: Sequence[str] | None = None,
 ) -> HypothesisTest:
     """Per-pixel (or per-block) z-test of an exact test image against a noisy reference.
 
@@ -1099,7 +1269,7 @@ def z_test(
     survive: ``max_rejected_fraction=0.0025`` reproduces that rule; they also
     floor the per-sample variance at 1e-4, i.e. ``variance_floor=1e-4 / spp``
     here (a floor on the variance of the unit's mean, radiance^2; with a
-    floor > 0 no unit is zero-variance). ``atol`` in radiance, z dimensionless.
+    floor > 0 no unit is zero-variance). z is dimensionless.
 
     A noisy reference at low spp can show zero or tiny sample variance where
     the true variance is not small (a penumbra pixel whose few samples all
@@ -1115,8 +1285,8 @@ def z_test(
     var_reference : array (H, W, C), the variances of those means (radiance^2).
     test : array (H, W, C), the exact test image (radiance).
     mask : bool (H, W) or None; block : int or None (b x b tiles).
-    alpha, correction, max_rejected_fraction, zero_variance, rtol, atol,
-    variance_floor : as described above.
+    alpha, correction, max_rejected_fraction, zero_variance, zero_tolerance,
+    variance_floor, channel_names : as described above.
 
     Returns
     -------
@@ -1137,7 +1307,7 @@ def z_test(
     >>> z_test(r, v, r + 3.0).max_abs_statistic, z_test(r, v, r + 3.0).passed
     (6.0, False)
 
-    Zero variance: the units are compared exactly instead.
+    Zero variance: the units are compared to float precision instead.
 
     >>> exact = z_test(r, np.zeros_like(v), r)
     >>> exact.passed, exact.n_tests, exact.n_exact
@@ -1164,9 +1334,262 @@ def z_test(
         correction=correction,
         max_rejected_fraction=max_rejected_fraction,
         zero_variance=zero_variance,
-        rtol=rtol,
-        atol=atol,
+        zero_tolerance=zero_tolerance,
         variance_floor=variance_floor,
+        channel_names=channel_names,
+    )
+
+
+def _check_regions(regions, shape, mask) -> tuple[list, list]:
+    """(names, masks) of ``regions`` ({name: bool (H, W)}), each intersected with ``mask``."""
+    if not isinstance(regions, dict) or not regions:
+        raise ValueError("regions must be a non-empty dict {name: bool array (H, W)}")
+    names, masks = [], []
+    for name, region in regions.items():
+        r = np.asarray(region)
+        if r.shape != tuple(shape[:2]) or r.dtype != bool:
+            raise ValueError(
+                f"region {name!r} must be a bool array of the images' size {tuple(shape[:2])}, "
+                f"got {r.dtype} {r.shape}"
+            )
+        names.append(str(name))
+        masks.append(r if mask is None else r & mask)
+    return names, masks
+
+
+def region_test(
+    reference,
+    var_reference,
+    test,
+    var_test=None,
+    *,
+    regions,
+    spp_reference=None,
+    spp_test=None,
+    mask=None,
+    alpha: float = 0.01,
+    correction: str = "sidak",
+    zero_variance: str = "exact",
+    zero_tolerance: float = ZERO_TOLERANCE,
+    channel_names: Sequence[str] | None = None,
+) -> HypothesisTest:
+    """Welch's t-test (or a z-test) on the mean over each region, per channel.
+
+    The regions' means pool many pixels, so a difference confined to a few
+    hundred pixels (a highlight) shows although each pixel alone is lost in
+    its noise. Region r's mean over its n_r pixels has the variance
+    ``sum(var_i) / n_r^2`` (pixels independent: box filter, independent
+    sampler); with ``var_test`` it is Welch's test of the two means
+    (Welch-Satterthwaite df summed over the region's pixels as for blocks,
+    :func:`welch_test`), without it a z-test of an exact test image
+    (:func:`z_test`). Sidak (or Benjamini-Hochberg) over the regions x
+    channels; zero-variance regions as in :func:`welch_test`.
+
+    Parameters
+    ----------
+    reference, test : array (H, W, C), pixel means (radiance).
+    var_reference, var_test : array (H, W, C), variances of those means
+        (radiance^2); ``var_test`` None for an exact test image.
+    regions : {name: bool (H, W)}, the regions (may overlap; empty ones are
+        not tested), each intersected with ``mask``.
+    spp_reference, spp_test : samples per pixel (>= 2) for the Welch df
+        (needed with ``var_test``).
+    mask, alpha, correction, zero_variance, zero_tolerance, channel_names :
+        as :func:`welch_test`.
+
+    Returns
+    -------
+    HypothesisTest
+        ``unit`` ``"region"``, arrays (R, C), ``params["regions"]`` the names
+        and ``params["region_pixels"]`` their pixel counts.
+
+    Examples
+    --------
+    100 pixels of variance 0.01 each: one pixel's standard error is 0.1, the
+    region mean's sqrt(100 * 0.01) / 100 = 0.01. A test 0.05 brighter is half
+    a standard error per pixel, 5 for the region mean (z = 5, p = 5.7e-7):
+
+    >>> import numpy as np
+    >>> r, v = np.ones((10, 10, 1)), np.full((10, 10, 1), 0.01)
+    >>> every = {"all": np.ones((10, 10), bool)}
+    >>> z = region_test(r, v, r + 0.05, regions=every)
+    >>> z.unit, z.statistic.shape, round(float(z.statistic[0, 0]), 6), z.passed
+    ('region', (1, 1), 5.0, False)
+    >>> z_test(r, v, r + 0.05).passed      # each pixel alone: z = 0.5
+    True
+    """
+    r, t, m = check_images(reference, test, mask=mask, channels=None)
+    vr = _check_variance(var_reference, r.shape, "var_reference")
+    names, masks = _check_regions(regions, r.shape, m)
+    _check_options(alpha, correction, 0.0, zero_variance, zero_tolerance)
+    one = np.full(r.shape[:2] + (1,), 2.0)
+    if var_test is None:
+        name, vt, nr, nt = "z", np.zeros_like(vr), one, one
+    else:
+        name = "welch"
+        vt = _check_variance(var_test, r.shape, "var_test")
+        if spp_reference is None or spp_test is None:
+            raise ValueError("region_test with var_test needs spp_reference and spp_test")
+        nr = spp_array(spp_reference, r.shape[:2], "spp_reference", minimum=2)
+        nt = spp_array(spp_test, r.shape[:2], "spp_test", minimum=2)
+    mr, vr_u, dr_u, cnt = _region_aggregate(r, vr, nr, masks)
+    mt, vt_u, dt_u, _ = _region_aggregate(t, vt, nt, masks)
+    vsum = vr_u + vt_u
+    df = None
+    if name == "welch":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            df = np.where(vsum > 0, vsum * vsum / (dr_u + dt_u), np.nan)
+    return _decide(
+        name,
+        "region",
+        mt - mr,
+        vsum,
+        df,
+        cnt > 0,
+        mr,
+        mt,
+        alpha=alpha,
+        correction=correction,
+        max_rejected_fraction=0.0,
+        zero_variance=zero_variance,
+        zero_tolerance=zero_tolerance,
+        n_pixels=int(np.any(masks, axis=0).sum()) if masks else 0,
+        where=_region_where(names),
+        channel_names=channel_names,
+        params={
+            "regions": names,
+            "region_pixels": [int(x.sum()) for x in masks],
+            "distribution": (
+                "Student t, Welch-Satterthwaite df" if name == "welch" else "standard normal"
+            ),
+            "assumption": "pixels independent (box filter)",
+        },
+    )
+
+
+def paired_region_test(
+    reference_batches,
+    test_batches,
+    *,
+    regions,
+    mask=None,
+    resolution: float = 0.0,
+    alpha: float = 0.01,
+    correction: str = "sidak",
+    zero_tolerance: float = ZERO_TOLERANCE,
+    channel_names: Sequence[str] | None = None,
+) -> HypothesisTest:
+    """Paired t-test of two renders on the same samples, over batch means of regions.
+
+    ``reference_batches`` and ``test_batches`` (B, H, W, C): each pixel's mean
+    over each of B batches of samples, batch b of both renders tracing the
+    same camera samples (the same seed; their noise is then largely shared).
+    For region r and channel c, ``D_b`` = the mean over the region's pixels of
+    test - reference in batch b; the B values are independent (distinct
+    samples) and, as means over many samples, close to normal, so
+    ``t = mean(D) / se`` with ``se^2 = var(D, ddof=1) / B + (resolution
+    scale)^2`` has Student's t distribution with B - 1 degrees of freedom
+    under "same converged image" (the batch-means method). The pairing is
+    the point: two renders that compute alike on the same samples differ by
+    much less than either one's noise, so a difference of a few tenths of a
+    percent in a highlight is many standard errors.
+
+    ``resolution`` (dimensionless): the relative float precision at which the
+    two renders can agree at all, times ``scale`` = the region's mean of
+    (|reference| + |test|) / 2. Two float32 renderers that compute the same
+    value by different routes differ systematically by a few float32
+    epsilons (a few more where the value is a power such as cos^n); that
+    offset is the same in every batch, so without this floor a correct
+    renderer whose batches agree to 1e-9 would be rejected. Regions whose
+    ``se`` is 0 are compared as zero-variance units (:data:`ZERO_TOLERANCE`).
+
+    Parameters
+    ----------
+    reference_batches, test_batches : array (B, H, W, C), B >= 2, finite.
+    regions : {name: bool (H, W)}, intersected with ``mask`` (bool (H, W) or None).
+    resolution : float >= 0, the relative floor of the standard error.
+    alpha, correction, zero_tolerance, channel_names : as :func:`welch_test`.
+
+    Returns
+    -------
+    HypothesisTest
+        ``name`` ``"paired-t"``, ``unit`` ``"region"``, arrays (R, C), ``df``
+        B - 1; ``params`` with the region names, pixel counts, B and the resolution.
+
+    Examples
+    --------
+    Four batches whose region differences are 0.10, 0.12, 0.08, 0.10 (mean
+    0.1, sd 0.0163, se 0.00816): t = 12.2 with 3 df, p = 0.0012: rejected at
+    alpha = 0.01. The two renders' own noise (their batches vary by 0.5) does
+    not enter:
+
+    >>> import numpy as np
+    >>> ref = np.array([1.0, 1.5, 0.5, 1.0]).reshape(4, 1, 1, 1) * np.ones((4, 2, 2, 1))
+    >>> test = ref + np.array([0.10, 0.12, 0.08, 0.10]).reshape(4, 1, 1, 1)
+    >>> res = paired_region_test(ref, test, regions={"all": np.ones((2, 2), bool)})
+    >>> round(float(res.statistic[0, 0]), 2), float(res.df[0, 0]), round(float(res.p_values[0, 0]), 4)
+    (12.25, 3.0, 0.0012)
+    >>> res.passed
+    False
+    """
+    rb = np.asarray(reference_batches, dtype=np.float64)
+    tb = np.asarray(test_batches, dtype=np.float64)
+    if rb.ndim != 4 or rb.shape != tb.shape or rb.shape[0] < 2:
+        raise ValueError(
+            "reference_batches and test_batches must be B x H x W x C arrays of one shape "
+            f"with B >= 2, got {rb.shape} and {tb.shape}"
+        )
+    for what, a in (("reference_batches", rb), ("test_batches", tb)):
+        if not np.isfinite(a).all():
+            raise ValueError(f"{what} has {int((~np.isfinite(a)).sum())} non-finite values")
+    if not (math.isfinite(resolution) and resolution >= 0.0):
+        raise ValueError(f"resolution must be finite and >= 0, got {resolution!r}")
+    _check_options(alpha, correction, 0.0, "exact", zero_tolerance)
+    m = None if mask is None else np.asarray(mask, bool)
+    if m is not None and m.shape != rb.shape[1:3]:
+        raise ValueError(f"mask must have the images' size {rb.shape[1:3]}, got {m.shape}")
+    names, masks = _check_regions(regions, rb.shape[1:], m)
+    nb, c = rb.shape[0], rb.shape[-1]
+    shape = (len(masks), c)
+    mr, mt, diff, vsum = (np.zeros(shape) for _ in range(4))
+    cnt = np.zeros(shape)
+    for i, region in enumerate(masks):
+        n = int(region.sum())
+        cnt[i] = n
+        if not n:
+            continue
+        d = (tb[:, region] - rb[:, region]).mean(axis=1)  # (B, C): D_b per channel
+        mr[i] = rb[:, region].mean(axis=(0, 1))
+        mt[i] = tb[:, region].mean(axis=(0, 1))
+        scale = 0.5 * (
+            np.abs(rb[:, region]).mean(axis=(0, 1)) + np.abs(tb[:, region]).mean(axis=(0, 1))
+        )
+        diff[i] = d.mean(axis=0)
+        vsum[i] = d.var(axis=0, ddof=1) / nb + (resolution * scale) ** 2
+    return _decide(
+        "paired-t",
+        "region",
+        diff,
+        vsum,
+        np.full(shape, float(nb - 1)),
+        cnt > 0,
+        mr,
+        mt,
+        alpha=alpha,
+        correction=correction,
+        max_rejected_fraction=0.0,
+        zero_variance="exact",
+        zero_tolerance=zero_tolerance,
+        n_pixels=int(np.any(masks, axis=0).sum()) if masks else 0,
+        where=_region_where(names),
+        channel_names=channel_names,
+        params={
+            "regions": names,
+            "region_pixels": [int(x.sum()) for x in masks],
+            "batches": int(nb),
+            "resolution": float(resolution),
+            "distribution": f"Student t, {nb - 1} df (batch means)",
+        },
     )
 
 

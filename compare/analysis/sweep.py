@@ -292,14 +292,22 @@ def _plain(value):
     return value.item() if isinstance(value, np.generic) else value
 
 
+#: Headline keys that a sweep row (and its CSV) names otherwise.
+_HEADLINE_COLUMNS = {"largest_step_share": "largest_step_share_of_error"}
+
+
 def sweep_row(comparison, assignments: tuple) -> dict:
     """The row of one sweep point: a dict of plain Python values, one column
     per assigned field (its value), the comparison's headline numbers
-    (:meth:`SceneComparison.headline`), ``<key>_rmse`` and ``<key>_energy``
-    of every attribution step (:data:`STEP_KEYS`), ``total_rmse`` and
-    ``total_energy``."""
+    (:meth:`SceneComparison.headline`: the largest effect by its criterion,
+    ``largest_step_reduction`` the fraction of the total MSE its modelling
+    would remove, and its signed share of the error <d, e> / <e, e> as
+    ``largest_step_share_of_error``, the summaries' name, so that it cannot
+    be read as the old share of the summed step MSE), ``<key>_rmse`` and
+    ``<key>_energy`` of every attribution step (:data:`STEP_KEYS`),
+    ``total_rmse`` and ``total_energy``."""
     row = {str(f): v for f, v in assignments}
-    row.update({k: _plain(v) for k, v in comparison.headline().items()})
+    row.update({_HEADLINE_COLUMNS.get(k, k): _plain(v) for k, v in comparison.headline().items()})
     for step in comparison.attribution.steps:
         row[f"{step.key}_rmse"] = _plain(step.rmse)
         row[f"{step.key}_energy"] = _plain(step.energy)

@@ -3,47 +3,77 @@
 Lambertian surfaces, point lights (area lights as ``center`` lobes), direct
 light only: there the lecture's Phong diffuse term with I_i = I / (pi r^2)
 *is* Lambert's law, and the normalized Phong model *is* the Phong BSDF
-plugin. The Phong image (hard shadows, no ambient) must then equal the
-matched reference R0 (:mod:`compare.render.matched`) within its Monte Carlo
-noise.
+plugin (whose formulas are written independently of the renderer's,
+:mod:`compare.shading.bsdf`). The Phong image (hard shadows, no ambient)
+must then equal the matched reference R0 (:mod:`compare.render.matched`)
+within its Monte Carlo noise.
 
-Two tests, both per pixel and channel in CIE XYZ (both renderers' XYZ come
-from Mitsuba's ``srgb_to_xyz`` inside ``moment``), Sidak-corrected to a
-family-wise alpha of 0.01 over all tested pixels and channels, as in
-Mitsuba's own render tests; pixels that see an emitter directly are left out:
+Four tests (:data:`MODES`), in CIE XYZ (both renderers' XYZ come from
+Mitsuba's ``srgb_to_xyz`` inside ``moment``); pixels that see an emitter
+directly are left out:
 
-``shared``       the Phong render with the reference's seed: both trace the
-                 same camera samples, so their difference is nearly noise
-                 free; a z-test with the reference's variance of the mean
-                 (zero-variance pixels must agree to float precision).
-``independent``  the Phong render with its own seed (uncorrelated samples):
-                 Welch's t-test with both renders' variances (Jung, Hanika
-                 and Dachsbacher, JCGT 2020), passed when at least 99.75 %
-                 of the tests survive (Mitsuba's render tests' rule).
+``shared``       per pixel and channel: the Phong render with the reference's
+                 seed (the same camera samples, so their difference is nearly
+                 noise free); a z-test with the reference's variance of the
+                 mean, zero-variance pixels to float precision
+                 (:data:`~compare.analysis.statistics.ZERO_TOLERANCE`).
+``independent``  per pixel and channel: the Phong render with its own seed
+                 (uncorrelated samples): Welch's t-test with both renders'
+                 variances (Jung, Hanika and Dachsbacher, JCGT 2020), passed
+                 when at least 99.75 % of the tests survive (Mitsuba's render
+                 tests' rule).
+``shared regions``  per region (:func:`validation_regions`: the highlight,
+                 where the specular term carries more than
+                 :data:`HIGHLIGHT_SHARE` of the image, the shadow edge, the
+                 shadow, the lit rest) and channel: a paired t-test over the
+                 B batch means of the region's mean difference, batch b of R0
+                 and of the Phong render on the same samples
+                 (:func:`~compare.analysis.statistics.paired_region_test`).
+                 The pairing cancels the noise both share, so a highlight a
+                 few percent too bright is hundreds of standard errors off.
+``independent regions``  Welch's test on the regions' means of the
+                 independent renders (the pixels' variances summed;
+                 :func:`~compare.analysis.statistics.region_test`).
+
+Each per-pixel test is Sidak-corrected to a family-wise alpha of 0.01 over its
+pixels and channels, as in Mitsuba's own render tests; the two region tests
+share that alpha (0.005 each over their regions and channels). A correct
+renderer then fails a scene with probability at most 3 % (three families at
+1 %, union bound); ``tests/analysis/test_validation.py`` measures the rate
+over 20 seeds.
 
 Diffuse scenes are checked against Mitsuba's own ``diffuse`` BSDF (an
 implementation independent of ours) with the classic ``phong`` model;
 scenes with specular materials against the Phong BSDF plugin with the
 ``normalized`` model. ``fault`` renders the Phong side with a deliberately
-wrong :class:`~compare.shading.model.ShadingModel` (:data:`FAULTS`): both
-tests must then fail. Lights with a Phong-only choice (distance
-attenuation, the ``opengl`` spot falloff) are refused with exit 2
-(:func:`phong_only_problems`): Mitsuba has neither.
+wrong :class:`~compare.shading.model.ShadingModel` (:data:`FAULTS`): the
+validation must then fail (the lobe faults only where a scene has a specular
+lobe). Lights with a Phong-only choice (distance attenuation, the ``opengl``
+spot falloff) are refused with exit 2 (:func:`phong_only_problems`): Mitsuba
+has neither. A validation with nothing to test is ``FAIL (nothing tested)``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 from compare.render.cache import Cache
 from compare.render.ladder import render_matched
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.scene import Scene, SceneError, load_scene
-from compare.shading.model import FAULTS as FAULT_MODELS, fault_model
-from compare.analysis.statistics import HypothesisTest, welch_test, z_test
+from compare.shading.model import FAULTS as FAULT_MODELS, TRUE, ShadingModel, fault_model
+from compare.analysis.statistics import (
+    EPS32,
+    HypothesisTest,
+    paired_region_test,
+    region_test,
+    welch_test,
+    z_test,
+)
 
 __all__ = [
     "ValidationResult",
@@ -60,6 +90,13 @@ __all__ = [
     "independent_seed",
     "resolved_variance",
     "shared_test",
+    "combine_tests",
+    "validation_regions",
+    "paired_resolution",
+    "specular_only",
+    "REGIONS",
+    "HIGHLIGHT_SHARE",
+    "BATCHES",
 ]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
@@ -76,8 +113,30 @@ INDEPENDENT_MAX_REJECTED = 0.0025
 #: Why a scene has no test: no pixel is left once emitter pixels are masked.
 NOTHING_TO_TEST = "no pixel to test (every pixel sees an emitter directly)"
 
-#: The two tests (module docstring), in the order they are reported.
-MODES = ("shared", "independent")
+#: The tests (module docstring), in the order they are reported.
+MODES = ("shared", "independent", "shared regions", "independent regions")
+#: The region tests; they share the family-wise alpha (alpha / 2 each).
+REGION_MODES = ("shared regions", "independent regions")
+XYZ_NAMES = ("X", "Y", "Z")
+
+#: The regions of :func:`validation_regions`, disjoint, in this order of precedence.
+REGIONS = ("highlight", "shadow edge", "shadow", "lit")
+#: A pixel belongs to the highlight where the specular term carries more than
+#: this fraction of the Phong image's luminance Y (the validation scenes'
+#: highlights hold 12 to 160 pixels at preview size with it).
+HIGHLIGHT_SHARE = 0.2
+#: A pixel is shadowed where the hard shadows take more than this fraction of
+#: its unshadowed luminance (a light blocked for part of its samples).
+SHADOW_SHARE = 1e-3
+#: Samples per pixel of the region renders (their camera samples are their own:
+#: the regions are fixed before, and apart from, the tested renders' noise).
+REGION_SPP = 4
+#: Paired batches of the ``shared regions`` test when the renders carry none:
+#: min(BATCHES, spp) separate renders of spp // B samples each.
+BATCHES = 8
+#: Float32 epsilons of the ``shared regions`` resolution besides the lobe's
+#: exponent (:func:`paired_resolution`).
+RESOLUTION_EPS = 64.0
 #: Deliberately wrong models that ``--inject-fault`` can choose.
 FAULTS = tuple(FAULT_MODELS)
 
@@ -86,6 +145,20 @@ def independent_seed(seed: int) -> int:
     """The Phong renderer's own seed for the ``independent`` test: another
     32-bit seed, fixed by ``seed`` (its pass seeds share none with ``seed``'s)."""
     return (int(seed) + 0x632BE5AB) & 0xFFFFFFFF
+
+
+def _region_seed(seed: int) -> int:
+    """The region renders' seed (:func:`validation_regions`): neither ``seed`` nor
+    :func:`independent_seed`'s."""
+    return (int(seed) + 0x3C6EF372) & 0xFFFFFFFF
+
+
+def _batch_seeds(seed: int, count: int) -> tuple:
+    """Seeds of ``count`` separate paired batches (R0 and Phong alike), fixed by ``seed``."""
+    return tuple(
+        (int(seed) * 0x2545F491 + (k + 1) * 0x9E3779B9 + 0x7F4A7C15) & 0xFFFFFFFF
+        for k in range(count)
+    )
 
 
 @dataclass(frozen=True)
@@ -106,16 +179,21 @@ class ValidationResult:
 
     @property
     def passed(self) -> bool:
-        """Every test passed and tested something (0 of 0 tests is no evidence)."""
-        return bool(self.tests) and all(
-            t.passed and t.n_tests + t.n_exact > 0 for t in self.tests.values()
-        )
+        """Every test passed, and each tested something (a test with nothing to
+        test fails: :attr:`HypothesisTest.nothing_tested`)."""
+        return bool(self.tests) and all(t.passed for t in self.tests.values())
+
+    @property
+    def nothing_tested(self) -> bool:
+        """No test had anything to test (every pixel masked, or all black)."""
+        return not self.tests or all(t.nothing_tested for t in self.tests.values())
 
     @property
     def verdict(self) -> str:
         if not self.tests:
-            return f"FAIL: {NOTHING_TO_TEST}"
-        return "; ".join(f"{mode}: {t.verdict}" for mode, t in self.tests.items())
+            return f"FAIL (nothing tested): {NOTHING_TO_TEST}"
+        text = "; ".join(f"{mode}: {t.verdict}" for mode, t in self.tests.items())
+        return f"FAIL (nothing tested): {text}" if self.nothing_tested else text
 
     def rows(self) -> list[dict]:
         """One table row per test (one row saying so when nothing could be tested)."""
@@ -139,6 +217,10 @@ class ValidationResult:
         for mode, t in self.tests.items():
             tested = t.n_tests + t.n_exact
             model = self.model + (f" [{self.fault}]" if self.fault else "")
+            if t.nothing_tested:
+                word = "FAIL (nothing tested)"
+            else:
+                word = "pass" if t.passed else "FAIL"
             out.append(
                 {
                     "scene": self.scene,
@@ -150,9 +232,7 @@ class ValidationResult:
                     "tests": tested,
                     "max_abs_stat": t.max_abs_statistic,
                     "rejected": t.fraction_rejected,
-                    "verdict": "pass"
-                    if t.passed and tested
-                    else ("FAIL" if tested else "FAIL (nothing tested)"),
+                    "verdict": word,
                 }
             )
         return out
@@ -192,6 +272,117 @@ def validation_setup(scene: Scene) -> tuple[str, str]:
     return ("normalized", "phong") if specular else ("phong", "diffuse")
 
 
+def specular_only(model: ShadingModel = TRUE) -> ShadingModel:
+    """``model`` with its diffuse terms zero (the classic factor kd max(0, n.l)
+    and the normalized BRDF's kd / pi): a render with it is the specular term
+    alone, light, shadows and transparency as in ``model`` (the highlight map of
+    :func:`validation_regions`)."""
+    return replace(
+        model,
+        name=f"{model.name} (specular only)",
+        diffuse=lambda kd, cos_theta: 0.0 * kd,
+        diffuse_brdf=lambda kd: 0.0 * kd,
+    )
+
+
+def validation_regions(
+    scene: Scene,
+    options: PhongOptions | None = None,
+    *,
+    mask=None,
+    seed: int | None = None,
+    compiled=None,
+) -> dict:
+    """{name: bool (H, W)}: the regions of the region tests, disjoint, in the
+    order of :data:`REGIONS` (empty ones left out); each inside ``mask``.
+
+    ``highlight``    the specular term carries more than :data:`HIGHLIGHT_SHARE`
+                     of the pixel's luminance Y;
+    ``shadow edge``  a shadowed pixel next to an unshadowed one or the reverse
+                     (3 x 3 neighbourhood): where a hard shadow's edge crosses
+                     the pixel (the penumbra of the matched reference's tiny lights);
+    ``shadow``       the rest of the shadowed pixels (hard shadows take more than
+                     :data:`SHADOW_SHARE` of the unshadowed Y);
+    ``lit``          every other pixel some light reaches.
+    Pixels no light reaches even without shadows (background, outside a
+    spot's cone) are in none: they are black in both renders.
+
+    How, at the cost of two small Phong renders (:data:`REGION_SPP` spp, a seed
+    of their own, so the regions do not depend on the tested renders' noise):
+    the true model with ``options`` and with ``shadows="none"`` in one pass,
+    and :func:`specular_only` (kd = 0 in every formula) with ``options``. The
+    true model, not a fault's: the regions are the scene's, the same whatever
+    renderer is tested. ``options`` default: the normalized model, hard
+    shadows, ``center`` area lights, no ambient.
+    """
+    options = options or PhongOptions(
+        model="normalized", shadows="hard", area_lights="center", ambient="off"
+    )
+    seed = _region_seed(scene.render.seed if seed is None else seed)
+    both = render_phong_pass(
+        scene,
+        {"full": options, "unshadowed": replace(options, shadows="none")},
+        spp=REGION_SPP,
+        seed=seed,
+        compiled=compiled,
+        label=f"{scene.name} regions",
+    )
+    specular = render_phong_pass(
+        scene,
+        {"full": options},
+        spp=REGION_SPP,
+        seed=seed,
+        shading=specular_only(TRUE),
+        compiled=compiled,
+        label=f"{scene.name} highlights",
+    )
+    y_full = np.asarray(both.renders["full"].m1_xyz, np.float64)[..., 1]
+    y_free = np.asarray(both.renders["unshadowed"].m1_xyz, np.float64)[..., 1]
+    y_spec = np.asarray(specular.renders["full"].m1_xyz, np.float64)[..., 1]
+    inside = np.ones(y_full.shape, bool) if mask is None else np.asarray(mask, bool)
+    reached = y_free > 0.0
+    highlight = reached & (y_spec > HIGHLIGHT_SHARE * y_full) & (y_full > 0.0)
+    shadowed = reached & (y_free - y_full > SHADOW_SHARE * y_free)
+    unshadowed = reached & ~shadowed
+    ring = np.ones((3, 3), bool)
+    edge = (shadowed & binary_dilation(unshadowed, ring)) | (
+        unshadowed & binary_dilation(shadowed, ring)
+    )
+    taken = np.zeros(y_full.shape, bool)
+    out = {}
+    for name, region in (
+        ("highlight", highlight),
+        ("shadow edge", edge),
+        ("shadow", shadowed),
+        ("lit", reached),
+    ):
+        region = region & ~taken & inside
+        taken |= region
+        if region.any():
+            out[name] = region
+    return out
+
+
+def paired_resolution(scene: Scene) -> float:
+    """The relative float precision of the ``shared regions`` test for ``scene``:
+    (n_max + :data:`RESOLUTION_EPS`) eps32, n_max the largest Phong exponent
+    of a material with a specular lobe (0 without one).
+
+    Why: the Phong renderer and R0 compute the same radiance in float32 by
+    different routes (world frame and products in one order here, the BSDF's
+    local frame and Mitsuba's emitter weights there); their values differ by
+    a few eps32, systematically, the same in every batch. A power cos^n
+    multiplies the cosine's relative error by n, so a lobe adds about n eps32
+    (measured on the validation scenes: up to 1e-6 relative, 8 eps32, in the
+    highlights; 64 + n eps32 is 1.5e-5 at n = 60). Any error worth finding is
+    far above it (a lobe 5 % too bright moves a highlight's mean by 3-4 %).
+    """
+    n_max = max(
+        (float(m.shininess) for m in scene.materials.values() if max(m.ks) > 0.0), default=0.0
+    )
+    return (n_max + RESOLUTION_EPS) * EPS32
+
+
 def validate_scene(
     scene: Scene,
     *,
@@ -204,6 +395,7 @@ def validate_scene(
     cache: Cache | None = None,
     progress: bool = False,
     modes=MODES,
+    batches: str = "auto",
 ) -> ValidationResult:
     """Render ``scene`` both ways and run the tests of ``modes``.
 
@@ -213,7 +405,14 @@ def validate_scene(
     ``fault`` (one of :data:`FAULTS`) renders the Phong side with a
     deliberately wrong model: the tests must then fail. ``cache`` keeps the
     reference between runs (it is stored in float32, as every reference).
+    ``batches``: where the ``shared regions`` test's paired batches come from:
+    ``"auto"`` the renders' own batch means when R0 carries them
+    (:attr:`~compare.render.passes.Render.batch_xyz`), else ``"separate"``:
+    min(:data:`BATCHES`, spp) separate R0 and Phong renders of spp // B
+    samples, R0 and Phong alike seeded per batch.
     """
+    if batches not in ("auto", "separate"):
+        raise ValueError(f"batches must be 'auto' or 'separate', got {batches!r}")
     _refuse_phong_only(scene)
     spp = int(spp or scene.render.spp)
     seed = int(scene.render.seed if seed is None else seed)
@@ -225,8 +424,31 @@ def validate_scene(
     reference, _ = render_matched(
         scene, materials=materials, spp=spp, seed=seed, cache=cache, progress=progress
     )
-    tests = check_against(scene, reference, options, alpha=alpha, fault=fault, modes=modes)
+    reference_batches = None
+    if "shared regions" in modes and (batches == "separate" or _batch_means(reference) is None):
+        count = min(BATCHES, spp)
+        reference_batches = [
+            render_matched(
+                scene, materials=materials, spp=spp // count, seed=s, cache=cache, progress=False
+            )[0]
+            for s in _batch_seeds(seed, count)
+        ]
+    tests = check_against(
+        scene,
+        reference,
+        options,
+        alpha=alpha,
+        fault=fault,
+        modes=modes,
+        reference_batches=reference_batches,
+    )
     return ValidationResult(scene.name, options.model, materials, spp, tests, fault)
+
+
+def _batch_means(render):
+    """(B, H, W, 3) XYZ batch means of ``render``, or None (none, or B < 2)."""
+    b = getattr(render, "batch_xyz", None)
+    return None if b is None or len(b) < 2 else np.asarray(b)
 
 
 def check_against(
@@ -238,6 +460,7 @@ def check_against(
     fault: str | None = None,
     modes=MODES,
     compiled=None,
+    reference_batches=None,
 ) -> dict:
     """{mode: HypothesisTest} of Phong renders against the matched reference R0
     ({} when no pixel is left to test: :data:`NOTHING_TO_TEST`).
@@ -245,7 +468,11 @@ def check_against(
     ``reference``: rung R0 of ``scene`` (a :class:`~compare.render.passes.Render`
     with moments); its spp and seed are used, so that the ``shared`` test's
     Phong render traces the same camera samples. ``compiled``: the scene
-    compiled with area emitters, to reuse.
+    compiled with area emitters, to reuse. ``reference_batches``: R0 renders
+    (each with its own spp and seed) to pair with Phong renders of the same
+    spp and seed for the ``shared regions`` test; None: the batch means of
+    ``reference`` and of the shared Phong render (without them, the test falls
+    back to a z-test of the region means with R0's variance, far weaker).
     """
     unknown = [m for m in modes if m not in MODES]
     if unknown:
@@ -253,11 +480,11 @@ def check_against(
     spp, seed = reference.spp, reference.seed
     shading = fault_model(fault)  # the reference is rendered with the true model
 
-    def phong(own_seed):
+    def phong(own_seed, own_spp=spp):
         return render_phong_pass(
             scene,
             {"phong": options},
-            spp=spp,
+            spp=own_spp,
             seed=own_seed,
             masks=("emitter",),
             shading=shading,
@@ -272,10 +499,12 @@ def check_against(
     out = {}
     if "shared" in modes:
         out["shared"] = shared_test(reference, shared.renders["phong"], mask=mask, alpha=alpha)
-    if "independent" in modes:
+    own = None
+    if "independent" in modes or "independent regions" in modes:
         own = phong(independent_seed(seed))
         both = mask & (own.masks["emitter"] == 0.0)  # no emitter in either sample set
         render = own.renders["phong"]
+    if "independent" in modes:
         out["independent"] = welch_test(
             reference.m1_xyz,
             resolved_variance(reference),
@@ -286,16 +515,170 @@ def check_against(
             mask=both,
             alpha=alpha,
             max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
+            channel_names=XYZ_NAMES,
+        )
+    region_alpha = alpha / sum(1 for m in modes if m in REGION_MODES) if modes else alpha
+    regions = None
+    if any(m in modes for m in REGION_MODES):
+        regions = validation_regions(scene, options, mask=mask, seed=seed, compiled=compiled)
+    if "shared regions" in modes:
+        paired_mask = mask
+        if reference_batches is not None:
+            pairs = [(r, phong(r.seed, r.spp)) for r in reference_batches]
+            ref_b = np.stack([np.asarray(r.m1_xyz, np.float64) for r, _ in pairs])
+            phong_b = np.stack(
+                [np.asarray(p.renders["phong"].m1_xyz, np.float64) for _, p in pairs]
+            )
+            for _, p in pairs:  # other camera samples: their own emitter pixels are left out too
+                paired_mask = paired_mask & (p.masks["emitter"] == 0.0)
+            source = f"{len(pairs)} separate paired renders of {reference_batches[0].spp} spp"
+        else:
+            ref_b, phong_b = _batch_means(reference), _batch_means(shared.renders["phong"])
+            source = "the renders' batch means"
+        out["shared regions"] = _shared_regions(
+            reference,
+            shared.renders["phong"],
+            regions,
+            mask=paired_mask,
+            alpha=region_alpha,
+            resolution=paired_resolution(scene),
+            batches=(ref_b, phong_b),
+            source=source,
+        )
+    if "independent regions" in modes:
+        out["independent regions"] = (
+            region_test(
+                reference.m1_xyz,
+                resolved_variance(reference),
+                render.m1_xyz,
+                resolved_variance(render),
+                regions=regions,
+                spp_reference=spp,
+                spp_test=spp,
+                mask=both,
+                alpha=region_alpha,
+                channel_names=XYZ_NAMES,
+            )
+            if regions
+            else _nothing(both)
         )
     return {mode: out[mode] for mode in modes}
 
 
-def shared_test(reference, render, *, mask=None, alpha: float = ALPHA) -> HypothesisTest:
+def _nothing(mask) -> HypothesisTest:
+    """The test of a region mode with no region to test (none holds a pixel
+    inside ``mask``): FAIL (nothing tested)."""
+    shape = np.shape(mask) + (3,)
+    return region_test(
+        np.zeros(shape),
+        np.zeros(shape),
+        np.zeros(shape),
+        regions={"none": np.zeros(np.shape(mask), bool)},
+        channel_names=XYZ_NAMES,
+    )
+
+
+def _shared_regions(
+    reference, render, regions, *, mask, alpha, resolution, batches=(None, None), source=""
+) -> HypothesisTest:
+    """The ``shared regions`` test: :func:`paired_region_test` on paired batch
+    means when both are given and match, else :func:`region_test`'s z-test of
+    the region means with R0's variance (no batches: far weaker)."""
+    if not regions:
+        return _nothing(mask)
+    ref_b, test_b = batches
+    if ref_b is not None and test_b is not None and ref_b.shape == test_b.shape:
+        result = paired_region_test(
+            ref_b,
+            test_b,
+            regions=regions,
+            mask=mask,
+            resolution=resolution,
+            alpha=alpha,
+            channel_names=XYZ_NAMES,
+        )
+        return replace(result, params={**result.params, "batch_source": source})
+    result = region_test(
+        reference.m1_xyz,
+        reference.variance_of_mean_xyz(),
+        render.m1_xyz,
+        regions=regions,
+        mask=mask,
+        alpha=alpha,
+        channel_names=XYZ_NAMES,
+    )
+    return replace(
+        result,
+        params={**result.params, "batch_source": "none: z-test of the region means"},
+    )
+
+
+def shared_test(
+    reference,
+    render,
+    *,
+    mask=None,
+    alpha: float = ALPHA,
+    scene: Scene | None = None,
+    options: PhongOptions | None = None,
+    compiled=None,
+) -> HypothesisTest:
     """The ``shared`` test: a per-pixel z-test of ``render`` (a Phong render
     on ``reference``'s camera samples) against R0 ``reference``, in XYZ with
-    the reference's variance of the mean; ``mask`` (H, W) the pixels tested."""
-    return z_test(
-        reference.m1_xyz, reference.variance_of_mean_xyz(), render.m1_xyz, mask=mask, alpha=alpha
+    the reference's variance of the mean; ``mask`` (H, W) the pixels tested.
+
+    With ``scene`` (and ``options``, the render's Phong options; default the
+    normalized model, hard shadows, ``center``, no ambient) the ``shared
+    regions`` test runs too (:func:`validation_regions`, two small Phong
+    renders): on the two renders' batch means when both carry them (paired
+    batches, :func:`~compare.analysis.statistics.paired_region_test`), else a
+    z-test of the region means. The result is then the per-pixel test's, with
+    ``passed`` both tests' and the verdict ``per pixel: ...; regions: ...``;
+    ``params["regions"]`` holds the region test's :meth:`~HypothesisTest.to_dict`.
+    Each of the two at family-wise ``alpha``. ``compiled``: the scene compiled
+    with ``area_lights="area"`` for those renders to reuse (the comparison's).
+    """
+    pixel = z_test(
+        reference.m1_xyz,
+        reference.variance_of_mean_xyz(),
+        render.m1_xyz,
+        mask=mask,
+        alpha=alpha,
+        channel_names=XYZ_NAMES,
+    )
+    if scene is None:
+        return pixel
+    inside = np.ones(np.shape(render.m1_xyz)[:2], bool) if mask is None else np.asarray(mask, bool)
+    regions = validation_regions(scene, options, mask=inside, compiled=compiled)
+    regional = _shared_regions(
+        reference,
+        render,
+        regions,
+        mask=inside,
+        alpha=alpha,
+        resolution=paired_resolution(scene),
+        batches=(_batch_means(reference), _batch_means(render)),
+        source="the renders' batch means",
+    )
+    return combine_tests(pixel, regional)
+
+
+def combine_tests(pixel: HypothesisTest, regional: HypothesisTest) -> HypothesisTest:
+    """``pixel`` with ``regional`` folded in: passed when both passed, the
+    verdict ``per pixel: ...; regions: ...`` (led by the worse word), nothing
+    tested when the per-pixel test tested nothing; ``params["regions"]`` the
+    region test's :meth:`~HypothesisTest.to_dict`."""
+    passed = pixel.passed and regional.passed
+    if pixel.nothing_tested:
+        head = "FAIL (nothing tested)"
+    else:
+        head = "PASS" if passed else "FAIL"
+    verdict = f"{head}: per pixel: {pixel.verdict}; regions: {regional.verdict}"
+    return replace(
+        pixel,
+        passed=passed,
+        verdict=verdict,
+        params={**pixel.params, "regions": regional.to_dict()},
     )
 
 
@@ -333,14 +716,14 @@ def validate_files(paths, *, options=None, **kw) -> list[ValidationResult]:
 def format_table(results) -> str:
     """The `lighting-compare validate` table, one row per scene and test."""
     head = (
-        f"{'scene':<22} {'model':<20} {'test':<12} {'reference':<22} {'spp':>5} {'pixels':>7} "
+        f"{'scene':<22} {'model':<20} {'test':<19} {'reference':<22} {'spp':>5} {'pixels':>7} "
         f"{'max |z|,|t|':>11} {'rejected':>9}  verdict"
     )
     lines = [head, "-" * len(head)]
     for r in results:
         for row in r.rows():
             lines.append(
-                f"{row['scene']:<22} {row['model']:<20} {row['mode']:<12} "
+                f"{row['scene']:<22} {row['model']:<20} {row['mode']:<19} "
                 f"{row['reference']:<22} {row['spp']:>5} {row['pixels']:>7} "
                 f"{row['max_abs_stat']:>11.2f} {row['rejected']:>9.2%}  {row['verdict']}"
             )

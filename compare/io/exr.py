@@ -58,6 +58,8 @@ __all__ = [
     "MOMENT_M2_LAYER",
     "METADATA_PREFIX",
     "moment_layers",
+    "batch_layers",
+    "BATCH_LAYER_PREFIX",
     "encode_exr",
     "write_exr",
     "read_exr",
@@ -69,6 +71,8 @@ XYZ = ("X", "Y", "Z")
 #: Layer names of Mitsuba's ``moment`` integrator (first and second moment, XYZ).
 MOMENT_M1_LAYER = "nested"
 MOMENT_M2_LAYER = "m2_nested"
+#: Layer names ``batch0``, ``batch1``, ...: the XYZ means of a render's batches.
+BATCH_LAYER_PREFIX = "batch"
 
 METADATA_PREFIX = "lc."
 _LAYOUT_ATTR = "lc_layers"
@@ -116,20 +120,44 @@ class ExrImage:
 # EXR writing
 
 
-def moment_layers(m1, m2) -> dict:
+def moment_layers(m1, m2, batches=None) -> dict:
     """The ``layers`` argument that stores Mitsuba ``moment`` AOVs.
 
     Parameters
     ----------
     m1 : array (H, W, 3), per-pixel first moment (mean) in CIE XYZ.
     m2 : array (H, W, 3), per-pixel second moment in CIE XYZ.
+    batches : array (B, H, W, 3) or None, per-pixel CIE XYZ means of the
+        render's B batches (:mod:`compare.render.batches`).
 
     Returns
     -------
     dict ``{"nested": (m1, XYZ), "m2_nested": (m2, XYZ)}``: channels
-    ``nested.X/Y/Z`` and ``m2_nested.X/Y/Z``, as Mitsuba names them.
+    ``nested.X/Y/Z`` and ``m2_nested.X/Y/Z``, as Mitsuba names them; with
+    ``batches``, also ``batch<b>.X/Y/Z`` for b = 0 .. B - 1
+    (:func:`batch_layers` reads them back).
     """
-    return {MOMENT_M1_LAYER: (m1, XYZ), MOMENT_M2_LAYER: (m2, XYZ)}
+    out = {MOMENT_M1_LAYER: (m1, XYZ), MOMENT_M2_LAYER: (m2, XYZ)}
+    if batches is not None:
+        for b in range(len(batches)):
+            out[f"{BATCH_LAYER_PREFIX}{b}"] = (batches[b], XYZ)
+    return out
+
+
+def batch_layers(layers: dict):
+    """(B, H, W, 3) of the ``batch<b>`` layers of a read EXR's ``layers``
+    (:func:`moment_layers`), or None when it has none; the batches must be
+    numbered 0 .. B - 1 (ValueError otherwise: a damaged or foreign file)."""
+    found = sorted(
+        int(name[len(BATCH_LAYER_PREFIX) :])
+        for name in layers
+        if name.startswith(BATCH_LAYER_PREFIX) and name[len(BATCH_LAYER_PREFIX) :].isdigit()
+    )
+    if not found:
+        return None
+    if found != list(range(len(found))):
+        raise ValueError(f"batch layers numbered {found}, expected 0 .. {len(found) - 1}")
+    return np.stack([layers[f"{BATCH_LAYER_PREFIX}{b}"] for b in found])
 
 
 def _default_channel_names(count: int) -> tuple:

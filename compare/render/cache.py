@@ -50,6 +50,7 @@ from compare.io.images import (
     ImageIOError,
     MOMENT_M1_LAYER,
     MOMENT_M2_LAYER,
+    batch_layers,
     read_exr,
     read_exr_metadata,
     write_exr,
@@ -77,7 +78,7 @@ CACHE_ENV = "LIGHTING_COMPARE_CACHE"
 #: Version of what an entry holds and means. Bump it when a reference's
 #: layout (layers, metadata) or meaning changes without a code change that
 #: :func:`code_hash` sees.
-REFERENCE_FORMAT = 2
+REFERENCE_FORMAT = 3
 
 _PACKAGE = Path(__file__).resolve().parent.parent
 #: The code that makes references, relative to the package (globs).
@@ -222,6 +223,7 @@ class Cache:
                 settings=dict(meta["settings"]),
                 m1_xyz=exr.layers.get(MOMENT_M1_LAYER),
                 m2_xyz=exr.layers.get(MOMENT_M2_LAYER),
+                batch_xyz=batch_layers(exr.layers),
             )
         except _NotUsable as exc:
             self._discard(path, f"is not used: {exc}")

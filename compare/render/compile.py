@@ -1,7 +1,16 @@
 """Compiling a validated :class:`~compare.scene.model.Scene` into a Mitsuba scene.
 
 The same camera, film (box filter) and geometry serve both renderers; what
-changes between uses is the material model and how area lights appear:
+changes between uses is the material model and how area lights appear.
+Every render, R3 included, uses the box filter: each sample then counts in
+its own pixel only, so pixels are independent and a pixel's variance follows
+from its moments, as the per-pixel tests assume. Mitsuba's default gaussian
+filter spreads each sample over its neighbours: on a path-traced diffuse
+plane neighbouring pixels correlate 0.37 and the moment-based variance of a
+pixel's mean is 3.2x its spread over seeds (tent: 0.26 and 2.3x; box: 0.00
+and 1.00; tests/render/test_compile.py). A scene file's other filter is an
+import approximation (:mod:`compare.scene.import_xml`), refused unless
+accepted.
 
 ``materials``
     ``"phong"`` - the project's normalized Phong BSDF (:mod:`compare.shading.bsdf`),
@@ -28,7 +37,7 @@ transmitting BSDF, so the dielectric part is one BSDF for both sides.
     file gives as a spectrum is that spectrum; the rest their RGB.
 ``area_lights``
     ``"area"`` - true area emitters (one-sided, radiance Le);
-    ``"center"`` - rung R0: each flat area light becomes a tiny emitter of
+    ``"center"`` - rungs R0 and R0E: each flat area light becomes a tiny emitter of
     the same power just in front of its centroid, facing the same way (its
     intensity is the ``center`` lobe Le A max(0, ne.w)); the original
     rectangle / disk stays as black, non-emitting geometry. A sphere light
@@ -42,7 +51,21 @@ BRDF uses it, min(ks, 1 - kd) per channel (:attr:`Material.conserving_ks`).
 
 Every material is wrapped in Mitsuba's ``twosided`` adapter: both faces of a
 surface shade alike, the face towards the viewer acting as the front. The
-Phong renderer does the same by flipping the normal towards the eye.
+Phong renderer does the same by flipping the normal towards the eye. The
+exception is a :attr:`~compare.scene.model.Material.one_sided` material (an
+imported scene's own BSDF that reflects on its front side only, as Mitsuba's
+``diffuse`` does when not inside ``twosided``): R3 renders it one-sided, so
+every rung leaves its BSDF unwrapped (the Phong BSDF is one-sided too,
+:mod:`compare.shading.bsdf`) and the Phong renderer shades its back face
+black (:mod:`compare.render.phong_integrator`). A surface seen from behind
+is then black in every render, and the material step does not carry it.
+
+Textures reach every render alike: a kd texture is Mitsuba's own ``bitmap``
+or ``checkerboard`` plugin made from the material's table by
+:func:`~compare.scene.assets.texture_plugin` (``wrap_mode``, ``filter_type``,
+``to_uv`` and every other setting the table holds), in rungs R0-R2 and the
+Phong renderer (which evaluates the same plugin at its hits, ``Texture.eval``)
+as in R3, whose imported BSDF names the same plugin with the same settings.
 
 ``mi.load_dict(..., optimize=False)`` keeps every shape
 (docs/design.md#loading-keeps-every-shape): each
@@ -128,13 +151,13 @@ class CompiledScene:
     def table(self, field: str, *, default=0.0) -> np.ndarray:
         """Per-shape-id table, shape (max_id + 1, 3) float32 (scalars: (max_id + 1,)).
 
-        ``field`` is a Material attribute (kd, ks, ka, shininess, transmission, ior;
-        the last three scalar) or
+        ``field`` is a Material attribute (kd, ks, ka, shininess, transmission, ior,
+        one_sided (1.0 where true); the last four scalar) or
         ``radiance`` (emitted Le of emitter shapes). Id 0 (no hit) and shapes
         without the field hold ``default``.
         """
         size = max(self.records, default=0) + 1
-        scalar = field in ("shininess", "transmission", "ior")
+        scalar = field in ("shininess", "transmission", "ior", "one_sided")
         out = np.full((size,) if scalar else (size, 3), default, dtype=np.float32)
         for sid, rec in self.records.items():
             if field == "radiance":
@@ -218,6 +241,8 @@ def _bsdf(material: Material, mode: str, spectral: bool = False) -> dict:
         inner = physical_bsdf(material, spectral=spectral)
         if material.physical is not None and not material.twosided:
             return inner  # the user's own BSDF, exactly as they wrote it
+    if material.one_sided:
+        return inner  # one-sided as R3's BSDF (module docstring); never transparent
     opaque = {"type": "twosided", "bsdf": inner}
     if not material.transparent:
         return opaque
@@ -571,7 +596,9 @@ def compile_scene(
                 if light.shape.type != "sphere":
                     meta[key + CENTER_SUFFIX] = ("proxy", i, None, light.radiance)
         elif light.type == "constant" and area_lights == "area":
-            # R1-R3 see the environment; R0 (center) does not: the Phong side's ambient
+            # R1-R4 light with the environment as Mitsuba's emitter; the center
+            # compile (R0, R0E) has none: R0E's matched integrator lights with it
+            # itself (sky_light), R0 not at all (the Phong side's ambient)
             d[key] = {
                 "type": "constant",
                 "radiance": colour_spec(light.radiance, light.spectrum, spectral),

@@ -6,6 +6,8 @@ rung    lights               material                transport     adds over the
 ======  ===================  ======================  ============  ===============================
 R0      area lights as       normalized Phong BSDF   direct only   (equals normalized Phong up
         ``center`` lobes                                           to noise: the validation rung)
+R0E     R0's, and the        normalized Phong BSDF   direct only   the constant environment's
+        constant environment                                       light on surfaces, shadowed
 R1      true area lights     normalized Phong BSDF   direct only   soft shadows, light extent
 R2      true area lights     normalized Phong BSDF   full paths    indirect light, colour bleeding
 R2T     true area lights     R2's, transparent parts full paths    refraction, Fresnel and caustics
@@ -22,6 +24,25 @@ it repeats R3 in a scene without spectra. Its scene and integrator are made
 in the spectral variant once per comparison (:meth:`Compiles.spectral`) and
 render from the RGB variant, so the variant is not switched per render.
 
+The constant environment (a ``constant`` light, Mitsuba's ``constant``
+emitter; docs/design.md#r0e-the-environment-rung) enters at R0E, its own
+rung, so that the sky's light on the surfaces is one step ("environment
+light", R0 - R0E) in every scene, with or without area lights: R0 is the
+validation rung and stays without it (its Phong counterpart, the normalized
+variant, has no ambient), R0E is R0 plus the sky as shadowed direct light
+(the matched integrator, :mod:`compare.render.matched`, with ``sky_light``),
+and R1 - R4 have it from Mitsuba's ``constant`` emitter in their compile.
+R0E is the estimand of R1 with every area light shrunk to its ``center``
+lobes: ``direct`` samples the sky (one emitter sample, uniform on the
+sphere, and one BSDF sample, MIS) for exactly the integral of Le f cos V
+over the hemisphere that R0E samples from the BSDF alone, with the same
+occluders (R0's black area-light shapes occlude as R1's emitting ones do).
+A camera ray that misses sees the sky's radiance in every rung alike, R0
+included, so what a miss sees is in no step. R0E repeats R0 in a scene
+without a constant environment, and R1 repeats R0E in a scene with no area
+light (the same estimand, as R1 repeated R0 before R0E was), so a scene
+without a sky renders the rungs it rendered before, with the same numbers.
+
 Transparent materials (kt > 0) are Mitsuba's ``mask`` (opacity 1 - kt) over
 the Phong BSDF in R0-R2 (:mod:`compare.render.compile`): the Phong
 renderer's ``alpha`` mode traced physically. Mitsuba's ``direct`` and
@@ -35,7 +56,7 @@ material.
 
 :data:`RUNGS` is the registry: every other module (the comparison, the
 tables, the report) reads the rungs, their labels and the reason a rung
-repeats another from it. R0 is rendered by the matched integrator
+repeats another from it. R0 and R0E are rendered by the matched integrator
 (:mod:`compare.render.matched`: every light's contribution per sample), R1
 by Mitsuba's ``direct`` (one emitter and one BSDF sample per sample, MIS),
 R2 and R3 by ``path`` with the scene's ``max_depth`` and Russian roulette
@@ -74,6 +95,7 @@ __all__ = [
     "render_matched",
     "has_transparency",
     "has_spectra",
+    "has_sky",
     "rung_key",
     "ladder_keys",
 ]
@@ -89,6 +111,16 @@ def _sky(scene: Scene):
     if not lights:
         return None
     return tuple(float(sum(l.radiance[c] for l in lights)) for c in range(3))
+
+
+def has_sky(scene: Scene) -> bool:
+    """The scene has a constant environment (a ``constant`` light, Mitsuba's
+    ``constant`` emitter): the light that rung R0E adds."""
+    return bool(scene.lights_of("constant"))
+
+
+def _no_sky(scene: Scene) -> bool:
+    return not has_sky(scene)
 
 
 def has_spectra(scene: Scene) -> bool:
@@ -120,7 +152,12 @@ class Rung:
     ``"matched"``, ``"direct"`` or ``"path"``; ``adds``: the effect it adds
     over the rung below; ``repeats``: the lower rung it equals when
     ``repeats_when(scene)`` holds, ``repeat_reason`` says why; ``spectral``:
-    rendered in Mitsuba's spectral variant with the scene's spectra.
+    rendered in Mitsuba's spectral variant with the scene's spectra;
+    ``sky_light`` (matched rungs only): the scene's constant environment
+    lights the surfaces as shadowed direct light
+    (:class:`~compare.render.matched.MatchedDirectIntegrator`); the Mitsuba
+    integrators light with it whatever this says, as their compile has the
+    ``constant`` emitter.
     """
 
     name: str
@@ -133,20 +170,39 @@ class Rung:
     repeats_when: Callable | None = None
     repeat_reason: str = ""
     spectral: bool = False
+    sky_light: bool = False
 
     def integrator_dict(self, scene: Scene) -> dict:
         """The Mitsuba integrator as data (for the cache key and the metadata):
-        ``matched`` as it is, ``direct`` and ``path`` by the rule that
-        ``render --integrator`` uses too
+        ``matched`` as it is (``"sky_light": "shadowed direct"`` added for a
+        rung lit by the environment, so that R0E and R0 never share a cache
+        entry), ``direct`` and ``path`` by the rule that ``render
+        --integrator`` uses too
         (:func:`compare.render.integrators.mitsuba_integrator`: ``volpath``
         where the scene has a transparent material)."""
         if self.integrator == "matched":
-            return {"type": "matched"}
+            return (
+                {"type": "matched", "sky_light": "shadowed direct"}
+                if self.sky_light
+                else {"type": "matched"}
+            )
         return mitsuba_integrator(self.integrator, scene)
 
 
 RUNGS = (
     Rung("R0", "R0 matched", "phong", "center", "matched", "the Phong renderer's lights"),
+    Rung(
+        "R0E",
+        "R0E environment light",
+        "phong",
+        "center",
+        "matched",
+        "the environment's light on surfaces, shadowed",
+        "R0",
+        _no_sky,
+        "the scene has no constant environment",
+        sky_light=True,
+    ),
     Rung(
         "R1",
         "R1 area lights",
@@ -154,7 +210,7 @@ RUNGS = (
         "area",
         "direct",
         "soft shadows, light extent",
-        "R0",
+        "R0E",
         _has_no_area_light,
         "the scene has no area light",
     ),
@@ -320,6 +376,7 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
             transparent=has_transparency(scene),
             owners=own_shells(scene),
             sky=_sky(scene),
+            sky_light=_sky(scene) if rung.sky_light else None,
         )
     else:
         integrator = rung.integrator_dict(scene)

@@ -1,4 +1,4 @@
-"""Rung R0's integrator: direct light from every emitter, summed per sample.
+"""Rungs R0 and R0E's integrator: direct light from every emitter, summed per sample.
 
 R0 is the path tracer's side of validation
 (docs/design.md#r0-the-matched-reference): each area light is
@@ -37,9 +37,37 @@ multiplied by the surface's ``eval_null_transmission`` (kt); ``mask``'s
 rays are scaled the same way, by ``eval_null_transmission`` of every surface
 they pass, up to :data:`~compare.render.phong.SHADOW_CROSSINGS` of them
 (opaque surfaces transmit 0).
+
+The constant environment (docs/design.md#r0e-the-environment-rung): ``sky``
+is the radiance a camera ray that misses sees (the Phong renderer's miss, in
+every rung alike, so that what a miss sees lands in no step); ``sky_light``
+(rung R0E, None in R0) also lights the surfaces with it as shadowed direct
+light, the estimand of Mitsuba's ``direct`` for a ``constant`` emitter:
+
+    L_sky(x, wi) = integral over the hemisphere of Le f(wi, wo) cos(theta_o) V(x, wo) dwo
+
+with V = 1 where the ray from x along wo (world, pointing away from the
+surface) meets nothing (through transparent surfaces: the product of their
+kt, as for the lights' shadow rays), 0 where it meets any shape (the black
+shapes of R0's area lights included, as their emitting shapes occlude the
+sky in R1). One direction per surface point from Mitsuba's own BSDF
+``sample`` (weight f cos / pdf, Mitsuba's convention), its shadow ray to
+infinity: for a uniform sky that alone is an unbiased estimator with bounded
+weights (a Lambertian surface's weight is kd exactly, only the visibility is
+random), so no emitter sample and no MIS are needed; an environment map would
+need both, as ``direct`` has them. A sample of the ``mask`` BSDF's null
+component (straight through) is no reflection and weighs 0: the light through
+a transparent surface is the camera ray's continuation (:meth:`_through`).
+Wherever ``sky`` or ``sky_light`` is set, every surface point draws this
+sample's three numbers, last of its draws, whether it uses them or not: R0
+and R0E of one scene then draw the same random numbers for every light, and
+their difference (the environment step) is the sky's term alone, without the
+lights' noise.
 """
 
 from __future__ import annotations
+
+import math
 
 from compare.backend import mitsuba, register_plugin
 from compare.render.phong import SHADOW_CROSSINGS, TRANSPARENCY_DEPTH
@@ -68,6 +96,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         self._transparent = False
         self._owners = {}
         self._sky = None
+        self._sky_light = None
 
     @classmethod
     def create(
@@ -78,12 +107,16 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         transparent: bool = False,
         owners: dict | None = None,
         sky=None,
+        sky_light=None,
     ) -> "MatchedDirectIntegrator":
         """``owners``: {emitter id: shape id} of proxies that their own (black)
         original shape must not shadow (:func:`compare.render.compile.own_shells`);
         ``sky``: the (r, g, b) radiance a ray that misses sees (the scene's
-        constant lights, which R0 does not light with: the Phong side's ambient),
-        as the Phong renderer shows it, directly or through transparent surfaces."""
+        constant lights), as the Phong renderer shows it, directly or through
+        transparent surfaces; ``sky_light``: the (r, g, b) radiance Le of the
+        uniform environment that lights the surfaces as shadowed direct light
+        (rung R0E; None: not lit by it, R0, whose Phong counterpart takes the
+        sky as its ambient term). W/(m^2 sr) both."""
         register_plugin("integrator", PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator._shells = dict(shells or {})
@@ -91,6 +124,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         integrator._transparent = bool(transparent)
         integrator._owners = dict(owners or {})
         integrator._sky = tuple(sky) if sky is not None else None
+        integrator._sky_light = _radiance(sky_light, "sky_light")
         return integrator
 
     def aov_names(self):
@@ -189,7 +223,25 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             else:
                 lit &= ~scene.ray_test(shadow, lit)
                 result += dr.select(lit, f * weight, 0.0)
+        if self._sky is not None or self._sky_light is not None:
+            # drawn in R0 too (module docstring): R0 and R0E share every light's numbers
+            u1, u2 = sampler.next_1d(valid), sampler.next_2d(valid)
+            if self._sky_light is not None:
+                result += self._sky_direct(scene, si, bsdf, ctx, u1, u2, valid)
         return result
+
+    def _sky_direct(self, scene, si, bsdf, ctx, u1, u2, active):
+        """One sample of the uniform sky's shadowed direct light at ``si``
+        (module docstring): Le (f cos / pdf) V along a direction from the
+        BSDF's ``sample``; 0 for a null (pass-through) sample."""
+        bs, weight = bsdf.sample(ctx, si, u1, u2, active)
+        reflect = active & (bs.pdf > 0.0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Null)
+        shadow = si.spawn_ray(si.to_world(bs.wo))  # maxt infinite: the sky
+        if self._transparent:
+            passed = self._transmittance(scene, shadow, reflect)
+        else:
+            passed = dr.select(scene.ray_test(shadow, reflect), 0.0, 1.0)
+        return dr.select(reflect, passed * weight * mi.Color3f(self._sky_light), 0.0)
 
     @staticmethod
     def _transmittance(scene, ray, active, owner=None):
@@ -206,4 +258,23 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         )
 
     def to_string(self):
-        return f"MatchedDirectIntegrator[shells = {self._shells}]"
+        return (
+            f"MatchedDirectIntegrator[shells = {self._shells}, sky = {self._sky}, "
+            f"sky_light = {self._sky_light}]"
+        )
+
+
+def _radiance(value, what: str):
+    """``value`` as an (r, g, b) tuple of finite radiances >= 0, W/(m^2 sr)
+    (None stays None); ValueError naming ``what`` otherwise."""
+    if value is None:
+        return None
+    try:
+        rgb = tuple(float(c) for c in value)
+    except (TypeError, ValueError):
+        rgb = ()
+    if len(rgb) != 3 or not all(math.isfinite(c) and c >= 0.0 for c in rgb):
+        raise ValueError(
+            f"{what}: expected three finite radiances >= 0 (r, g, b), W/(m^2 sr); got {value!r}"
+        )
+    return rgb

@@ -36,6 +36,7 @@ from compare import backend
 from compare.io.images import moment_layers
 from compare.io.jsonable import to_jsonable
 from compare.progress import progress as show_progress
+from compare.render.batches import batch_count, batch_integrator, is_batched
 from compare.render.integrators import mitsuba_integrator
 from compare.render.moments import variance_of_mean
 
@@ -67,6 +68,9 @@ class Render:
     and second moments in CIE XYZ, or None for deterministic renders.
     ``settings``: everything needed to reproduce it (renderer, integrator,
     modes, variant); ``seconds``: wall time of the rendering itself.
+    ``batch_xyz``: (B, H, W, 3) float32, the CIE XYZ mean of each pixel over
+    each of the render's B batches of samples (:mod:`compare.render.batches`;
+    their mean is ``m1_xyz``), or None (a render without batches).
     """
 
     image: np.ndarray
@@ -76,10 +80,16 @@ class Render:
     settings: dict = field(default_factory=dict)
     m1_xyz: np.ndarray | None = None
     m2_xyz: np.ndarray | None = None
+    batch_xyz: np.ndarray | None = None
 
     @property
     def has_moments(self) -> bool:
         return self.m1_xyz is not None
+
+    @property
+    def batches(self) -> int:
+        """B, the number of batches (0 for a render without them)."""
+        return 0 if self.batch_xyz is None else int(self.batch_xyz.shape[0])
 
     def variance_of_mean_xyz(self) -> np.ndarray:
         """(H, W, 3) variance of each pixel's mean in XYZ, unbiased:
@@ -89,10 +99,10 @@ class Render:
         return variance_of_mean(self.m1_xyz, self.m2_xyz, self.spp)
 
     def layers(self) -> dict:
-        """Extra EXR layers: the XYZ moments, when present."""
+        """Extra EXR layers: the XYZ moments and batch means, when present."""
         if not self.has_moments:
             return {}
-        return moment_layers(self.m1_xyz, self.m2_xyz)
+        return moment_layers(self.m1_xyz, self.m2_xyz, self.batch_xyz)
 
 
 @dataclass(frozen=True)
@@ -115,9 +125,14 @@ class PassPlan:
         return self.full + (1 if self.rest else 0)
 
 
-def pass_plan(width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_PASS) -> PassPlan:
-    """Split ``spp`` into passes of at most ``max_samples`` samples (>= 1 spp each)."""
+def pass_plan(
+    width: int, height: int, spp: int, *, max_samples=MAX_SAMPLES_PER_PASS, multiple: int = 1
+) -> PassPlan:
+    """Split ``spp`` into passes of at most ``max_samples`` samples (>= 1 spp
+    each), each pass's spp a multiple of ``multiple`` (the batch count: every
+    pass then adds spp / B samples to each batch), whatever the sample limit."""
     per_pass = max(1, min(spp, max_samples // max(1, width * height)))
+    per_pass = max(multiple, per_pass // multiple * multiple)
     return PassPlan(per_pass, spp // per_pass, spp % per_pass)
 
 
@@ -132,7 +147,9 @@ class MomentOutput:
 
     ``names``: the channel names, ``R, G, B`` then ``moment``'s AOV names;
     ``data``: (H, W, C), each channel's mean over the pixel's samples (box
-    filter): float32 from a single pass, float64 when passes were averaged. ``spp``, ``seed``, ``seconds`` (wall time), ``passes``.
+    filter): float32 from a single pass, float64 when passes were averaged.
+    ``spp``, ``seed``, ``seconds`` (wall time), ``passes``; ``batch_xyz``:
+    {source: (B, H, W, 3) float64 XYZ batch means} (:mod:`compare.render.batches`).
     """
 
     names: tuple
@@ -141,6 +158,7 @@ class MomentOutput:
     seed: int
     seconds: float
     passes: int
+    batch_xyz: dict = field(default_factory=dict)
 
     def channels(self, names) -> np.ndarray:
         """(H, W, len(names)) of the named channels."""
@@ -162,34 +180,58 @@ class MomentOutput:
         or of the colour it writes as AOVs ``<prefix>.R/G/B/X/Y/Z``."""
         if prefix is None:
             rgb = self.channels(("R", "G", "B"))
-            m1 = self.channels([f"nested.{c}" for c in XYZ])
-            m2 = self.channels([f"m2_nested.{c}" for c in XYZ])
+            source = "nested"
         else:
             rgb = self.channels([f"nested.{prefix}.{c}" for c in "RGB"])
-            m1 = self.channels([f"nested.{prefix}.{c}" for c in XYZ])
-            m2 = self.channels([f"m2_nested.{prefix}.{c}" for c in XYZ])
-        settings = {**settings, "variant": backend.current().variant, "passes": self.passes}
+            source = f"nested.{prefix}"
+        m1 = self.channels([f"{source}.{c}" for c in XYZ])
+        m2 = self.channels([f"m2_{source}.{c}" for c in XYZ])
+        batches = self.batch_xyz.get(source)
+        settings = {
+            **settings,
+            "variant": backend.current().variant,
+            "passes": self.passes,
+            "batches": 0 if batches is None else len(batches),
+        }
 
         def f32(x):  # a view of the output when it is float32 already
-            return np.asarray(x, dtype=np.float32)
+            return None if x is None else np.asarray(x, dtype=np.float32)
 
-        return Render(f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2))
+        return Render(
+            f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2), f32(batches)
+        )
 
 
 def moment_integrator(integrator):
     """Mitsuba's ``moment`` around ``integrator`` (a Mitsuba integrator or its
-    dict), made in the variant in force. :func:`run_moment` takes the result as
-    it is: rung R4 makes its own once in the spectral variant and renders it
-    from the RGB variant (Mitsuba's objects render in C++, whatever variant the
-    Python module has set)."""
+    dict), made in the variant in force, inside the project's batch wrapper
+    (:func:`compare.render.batches.batch_integrator`; :func:`run_moment` sets
+    its batches per render). :func:`run_moment` takes the result as it is:
+    rung R4 makes its own once in the spectral variant and renders it from the
+    RGB variant (Mitsuba's objects render in C++, whatever variant the Python
+    module has set)."""
     mi = backend.mitsuba()
     nested = integrator if not isinstance(integrator, dict) else mi.load_dict(integrator)
-    return mi.load_dict({"type": "moment", "nested": nested})
+    moment = mi.load_dict({"type": "moment", "nested": nested})
+    if not backend.current().vectorized:
+        # scalar variants render pixel by pixel (no wavefront lanes to put in
+        # batches), and a Python wrapper would run per sample: no batches there
+        return moment
+    return batch_integrator(moment, batches=0)
 
 
 def _is_moment(integrator) -> bool:
+    """Mitsuba's own ``moment`` (what :func:`moment_integrator` makes in a scalar variant)."""
     name = getattr(integrator, "class_name", None)
     return callable(name) and name() == "MomentIntegrator"
+
+
+def default_batches(spp: int) -> int:
+    """The batches a render at ``spp`` gets by default: :func:`batch_count`
+    when it divides ``spp``, else 0 (no batches; the comparison rounds its spp
+    up, :func:`compare.render.batches.batch_spp`, so it always has them)."""
+    b = batch_count(spp)
+    return b if spp % b == 0 else 0
 
 
 def run_moment(
@@ -201,25 +243,45 @@ def run_moment(
     progress: bool = False,
     label: str = "render",
     max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+    batches: int | None = None,
+    batch_sources=("nested",),
 ) -> MomentOutput:
     """Render ``mi_scene`` with ``integrator`` (a Mitsuba integrator object or
     dict) nested in ``moment``, pass by pass (module docstring); a ``moment``
     integrator already made (:func:`moment_integrator`) is used as it is.
 
-    The pass plan depends only on the film size, ``spp`` and
-    ``max_samples_per_pass``: keep the default so that every render of a
-    comparison shares its camera samples. ``progress`` shows a bar over the
-    samples per pixel on stderr.
+    ``batches``: B, the batches of the samples (:mod:`compare.render.batches`;
+    default :func:`default_batches`, 0 for none; always none in a scalar
+    variant); ``spp`` must be a multiple of it. ``batch_sources``: the XYZ AOV groups that get batch means
+    (``nested``: the nested integrator's colour). The pass plan depends only
+    on the film size, ``spp``, B and ``max_samples_per_pass``: keep the
+    default so that every render of a comparison shares its camera samples.
+    ``progress`` shows a bar over the samples per pixel on stderr.
     """
-    moment = integrator if _is_moment(integrator) else moment_integrator(integrator)
+    if is_batched(integrator) or _is_moment(integrator):
+        moment = integrator  # made already (rung R4's, in the spectral variant)
+    else:
+        moment = moment_integrator(integrator)
+    batches = default_batches(spp) if batches is None else int(batches)
+    if batches < 0 or (batches and spp % batches):
+        raise ValueError(f"spp ({spp}) must be a multiple of the batch count ({batches})")
+    batched = is_batched(moment)  # not in scalar variants (moment_integrator)
+    if batched:
+        moment.configure(batches=batches, sources=tuple(batch_sources) if batches else ())
+    else:
+        batches = 0
     names = ("R", "G", "B") + tuple(moment.aov_names())
     film = mi_scene.sensors()[0].film()
-    width, height = (int(x) for x in film.size())
-    plan = pass_plan(width, height, spp, max_samples=max_samples_per_pass)
+    width, height = (int(x) for x in film.crop_size())
+    if batched:
+        moment.start(width * height)
+    plan = pass_plan(width, height, spp, max_samples=max_samples_per_pass, multiple=max(1, batches))
     start = time.perf_counter()
     total = None
     with show_progress(spp, label, enabled=progress) as advance:
         for index, n in enumerate(plan):
+            if batched:
+                moment.spp = n  # the lane -> batch rule needs the pass's spp
             # The integrator's own render(), not mi.render(): no differentiable
             # wrapper around it, so Ctrl-C between passes arrives as KeyboardInterrupt.
             out = np.asarray(moment.render(mi_scene, 0, pass_seed(seed, index), n))
@@ -230,7 +292,13 @@ def run_moment(
             else:
                 total += (n / spp) * out
             advance(n)
-    return MomentOutput(names, total, spp, seed, time.perf_counter() - start, len(plan))
+    batch_xyz = {}
+    if batches and moment.sources():
+        # sums over spp / B samples per batch and pixel -> batch means, (B, H, W, 3) each
+        sums = moment.batch_sums() / (spp / batches)
+        for k, source in enumerate(moment.sources()):
+            batch_xyz[source] = sums[..., 3 * k : 3 * k + 3].reshape(batches, height, width, 3)
+    return MomentOutput(names, total, spp, seed, time.perf_counter() - start, len(plan), batch_xyz)
 
 
 def render_mitsuba(

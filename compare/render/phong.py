@@ -43,7 +43,10 @@ infinite one; emitter shapes occlude like any geometry.
 
 Back faces: every material is two-sided, as Mitsuba's ``twosided`` adapter
 that :mod:`compare.render.compile` wraps around every BSDF: the shading
-normal is flipped toward the viewer when n.v < 0. Emitters are one-sided: a
+normal is flipped toward the viewer when n.v < 0. The exception is a
+:attr:`~compare.scene.model.Material.one_sided` material (an imported BSDF
+not inside ``twosided``, one-sided in R3): its back face is black (no
+diffuse, specular or ambient term), as in every rung. Emitters are one-sided: a
 camera ray hitting an emitter's front returns its radiance Le, the back
 returns 0. A ray that hits nothing returns 0.
 
@@ -135,7 +138,8 @@ class PhongOptions:
     interpolates the colours barycentrically at the hit. Shapes that are not
     scene meshes (sphere, rectangle, disk, cube) shade as ``"phong"`` in
     ``"gouraud"`` mode. Ambient is constant per material, so it is the same
-    in every mode. Normals are always flipped toward the eye (two-sided).
+    in every mode. Normals are always flipped toward the eye (two-sided; a
+    one-sided material's back face is black, module docstring).
 
     ``transparency`` (surfaces with ``transmission`` kt > 0; the lecture's
     transparency, Whitted 1980 without Fresnel): ``"opaque"`` ignores kt
@@ -300,6 +304,7 @@ def render_phong_pass(
     progress: bool = False,
     label: str | None = None,
     max_samples_per_pass: int = MAX_SAMPLES_PER_PASS,
+    batched=None,
 ) -> PhongPass:
     """Render every variant of ``variants`` ({key: PhongOptions}) and the
     ``masks`` (names of :data:`MASKS`) of ``scene`` in one Mitsuba render.
@@ -311,6 +316,11 @@ def render_phong_pass(
     illumination model (validation passes a deliberately wrong one).
     ``compiled``: a :class:`~compare.render.compile.CompiledScene` of this scene
     with ``area_lights="area"`` to reuse (its materials do not matter).
+    ``batched``: the variant keys whose renders carry batch means
+    (:mod:`compare.render.batches`; default all): each batched colour adds
+    three atomic adds per sample (+4 ms of 36 ms on lambert_plane at preview,
+    measured), so the comparison asks for those it reads
+    (:data:`compare.analysis.comparison.BATCHED_VARIANTS`).
     """
     require_vectorized("the Phong renderer")
     from compare.render.phong_integrator import PhongIntegrator  # noqa: PLC0415 - it starts Mitsuba, which importing this module must not
@@ -342,6 +352,18 @@ def render_phong_pass(
         visibility_samples=visibility_samples,
         shading=shading,
     )
+    first = next(iter(variants))  # the integrator's own colour; the others are AOVs
+
+    def prefix(key):
+        return None if integrator.source(key) == first else integrator.source(key)
+
+    # every variant's colour in batches, shared ones once (compare.render.batches)
+    sources = tuple(
+        dict.fromkeys(
+            "nested" if prefix(k) is None else f"nested.{prefix(k)}"
+            for k in (variants if batched is None else batched)
+        )
+    )
     out = run_moment(
         compiled.mi_scene,
         integrator,
@@ -350,8 +372,8 @@ def render_phong_pass(
         progress=progress,
         label=label or f"{scene.name} phong",
         max_samples_per_pass=max_samples_per_pass,
+        batch_sources=sources,
     )
-    first = next(iter(variants))  # the integrator's own colour; the others are AOVs
     # A variant that renders like an earlier one in this scene reads that one's image.
     renders = {
         key: out.render(
@@ -361,7 +383,7 @@ def render_phong_pass(
                 "ambient_ia": list(options.ambient_ia(scene)),
                 "shading": shading.name,
             },
-            prefix=None if integrator.source(key) == first else integrator.source(key),
+            prefix=prefix(key),
         )
         for key, options in variants.items()
     }

@@ -166,7 +166,9 @@ def _tables(compiled, *, need_conserving: bool) -> dict:
     radiance = compiled.table("radiance")
     only_surfaces = all(rec.role == "surface" for rec in compiled.records.values())
     kt = compiled.table("transmission")
+    one_sided = compiled.table("one_sided") > 0.0
     return {
+        "one_sided": mi.Bool(one_sided) if one_sided.any() else None,
         "kt": mi.Float(kt) if kt.any() else None,
         "ior": mi.Float(compiled.table("ior", default=1.0)) if kt.any() else None,
         "kd": mi.Float(compiled.table("kd").ravel()),
@@ -340,6 +342,16 @@ class _Hit:
                 self.kd = dr.select(on, kd, self.kd)
                 if ka_too and self.ka is not None:
                     self.ka = dr.select(on, kd, self.ka)
+        if tables.get("one_sided") is not None:
+            # a one-sided material seen from behind is black, as R3's BSDF
+            # (compare.render.compile): no diffuse, specular or ambient term
+            back = ~self.front & dr.gather(mi.Bool, tables["one_sided"], sid)
+            self.kd = dr.select(back, 0.0, self.kd)
+            self.ks = dr.select(back, 0.0, self.ks)
+            if self.ks_conserving is not None:
+                self.ks_conserving = dr.select(back, 0.0, self.ks_conserving)
+            if self.ka is not None:
+                self.ka = dr.select(back, 0.0, self.ka)
         # kt (0 off surfaces and on emitters) and the index of refraction
         self.kt = dr.gather(mi.Float, tables["kt"], sid) if tables["kt"] is not None else None
         self.ior = dr.gather(mi.Float, tables["ior"], sid) if tables["ior"] is not None else None

@@ -5,7 +5,8 @@ The pages and tables of a report, from comparisons
 :func:`compare.pipeline.build_report` runs the comparisons and writes::
 
     out_dir/index.html            one row per scene: headline numbers, thumbnails
-    out_dir/summary.csv|json|md   every metric of every variant of every scene
+    out_dir/summary.csv|json|md   every metric of every variant of every scene, and
+                                  the attribution of classic Phong's error
     out_dir/<scene>/index.html    the scene page (sections listed in SECTIONS)
     out_dir/<scene>/images/       <key>.exr (linear, metadata, moments) and
                                   <key>.png + <key>_ev<+-k>.png per render
@@ -86,10 +87,12 @@ from compare.analysis.metrics import (
     luminance,
     metric_keys,
 )
-from compare.analysis.comparison import REFERENCE
+from compare.analysis.attribution import STEPS, Attribution
+from compare.analysis.comparison import AGREEMENT, REFERENCE
 from compare.analysis.statistics import spp_for_noise
-from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed
+from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed, signed_pct
 from compare.report.lights import light_rows
+from compare.report.tables import ambient_sentence, as_sentence
 from compare.report.plots import (
     attribution_bars,
     colour_bar,
@@ -110,6 +113,7 @@ __all__ = [
     "SECTIONS",
     "METRICS",
     "CSV_METRICS",
+    "ATTRIBUTION_COLUMNS",
     "ERROR_MAPS",
     "fmt",
     "pct",
@@ -740,6 +744,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "materials": materials,
         "lights": lights,
         "warnings": list(s.warnings),
+        "approximations": [str(a) for a in s.approximations],
         "origin": _origin(s),
         "patches": [
             dict(r, rgb_R3=_short(tuple(r["rgb_R3"])), rgb_R4=_short(tuple(r["rgb_R4"])))
@@ -761,6 +766,13 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "maps": maps,
         "metrics": _metrics_table(c),
         "attribution": a,
+        "criterion": a.criterion,
+        "no_largest_reason": _no_largest_reason(c),
+        "cancellations": [as_sentence(x.sentence()) for x in a.cancellations],
+        "ambient_sentence": ambient_sentence(a),
+        "total_share": _total_share(a),
+        "total_energy_share": (1.0 if any(st.energy_share is not None for st in a.steps) else None),
+        "indirect_rmse": next((st.rmse for st in a.steps if st.key == "indirect"), None),
         "regions": c.regions,
         "region_labels": REGION_LABELS,
         "step_keys": [st.key for st in a.steps],
@@ -777,6 +789,24 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "headline": c.headline(),
         "headline_reasons": _reasons(c),
     }
+
+
+def _no_largest_reason(c) -> str | None:
+    """Why the headline names no largest effect (None when it names one)."""
+    if c.headline().get("largest_step_reduction") is not None:
+        return None
+    if c.agrees():
+        return (
+            "classic Phong agrees with R4 to float precision: the total RMSE is at most "
+            f"{fmt(AGREEMENT)} times the reference's mean luminance"
+        )
+    return "no step beyond noise would cut the total MSE if modelled alone"
+
+
+def _total_share(a) -> float | None:
+    """The total's share of the error: 1 (the steps' shares sum to it), or
+    None when the shares are undefined (the total error is 0)."""
+    return 1.0 if any(st.share is not None for st in a.steps) else None
 
 
 def _reasons(c, variant: str = "classic") -> dict:
@@ -832,20 +862,54 @@ def comparison_json(c) -> dict:
     )
 
 
+#: The attribution's columns of summary.csv / summary.json, after the metrics:
+#: the headline's largest effect (:attr:`Attribution.criterion`), then per
+#: step of the registry its signed share of the error and its error if modelled.
+ATTRIBUTION_COLUMNS = (
+    "largest_step",
+    "largest_step_share_of_error",
+    "largest_step_reduction",
+) + tuple(f"{spec.key}_{k}" for spec in STEPS for k in ("share_of_error", "error_if_modelled"))
+
+
+def _attribution_columns(c) -> dict:
+    """The :data:`ATTRIBUTION_COLUMNS` of a comparison: the attribution of the
+    classic Phong image's error e = P - R4 (dimensionless fractions).
+    ``<step>_share_of_error``: the signed projection <d, e> / <e, e> (the
+    steps' shares sum to 1); ``<step>_error_if_modelled``: MSE(e - d) / MSE(e);
+    ``largest_step_reduction``: 1 - the largest step's error if modelled. None
+    where undefined (the total error is 0, or no largest effect)."""
+    h = c.headline()
+    out = {
+        "largest_step": h.get("largest_step"),
+        "largest_step_share_of_error": h.get("largest_step_share"),
+        "largest_step_reduction": h.get("largest_step_reduction"),
+    }
+    steps = {st.key: st for st in c.attribution.steps}
+    for spec in STEPS:
+        st = steps.get(spec.key)
+        out[f"{spec.key}_share_of_error"] = None if st is None else st.share
+        out[f"{spec.key}_error_if_modelled"] = None if st is None else st.error_if_modelled
+    return out
+
+
 def summary_rows(comparisons, slugs=None) -> list[dict]:
     """One dict per (scene, variant): identity columns, then every metric's float.
 
     Values are the :class:`compare.analysis.metrics.MetricResult` values themselves
     (``rmse_ci_low`` / ``rmse_ci_high``: the RMSE interval's ends; None where
-    a metric is absent or undefined). ``undefined``: ``{key: reason}`` of the
-    row's undefined metrics (empty when all are defined; in the CSV one
-    ``key: reason; ...`` cell).
+    a metric is absent or undefined). Then the :data:`ATTRIBUTION_COLUMNS`,
+    filled on the classic variant's row only (the attribution splits the
+    classic Phong image's error; None on the other variants' rows).
+    ``undefined``: ``{key: reason}`` of the row's undefined metrics (empty
+    when all are defined; in the CSV one ``key: reason; ...`` cell).
     """
     slugs = slugs or unique_slugs(c.scene.name for c in comparisons)
     rows = []
     for c, slug in zip(comparisons, slugs):
         ref = c.images[REFERENCE].render
         valid = None if c.validation is None else ("pass" if c.validation.passed else "FAIL")
+        attribution = _attribution_columns(c)
         for v, m in c.metrics.items():
             row = {
                 "scene": c.scene.name,
@@ -865,6 +929,7 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
             row["rmse_ci_low"] = ci.low if ci is not None else None
             row["rmse_ci_high"] = ci.high if ci is not None else None
             row["noise_share_luminance"] = c.noise.get(v, {}).get("noise_share")
+            row.update(attribution if v == "classic" else dict.fromkeys(attribution))
             row["validation"] = valid
             row["undefined"] = {k: r.reason for k, r in m.items() if getattr(r, "reason", None)}
             rows.append(row)
@@ -946,20 +1011,68 @@ def summary_markdown(comparisons, slugs=None) -> str:
         lines.append("")
         lines += [f"[{i}] undefined: {_md_cell(t)}  " for i, t in enumerate(notes, start=1)]
     lines.append("")
-    lines.append("## Attribution of the classic Phong error (P − R4), share of the summed step MSE")
-    lines.append("")
-    if comparisons:
-        steps = comparisons[0].attribution.steps
-        head = ["scene", "total RMSE"] + [f"{s.label} ({s.definition})" for s in steps]
-        lines.append("| " + " | ".join(_md_cell(h) for h in head) + " |")
-        lines.append("|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|")
-        for c in comparisons:
-            shares = {s.key: s.mse_share for s in c.attribution.steps}
-            cells = [_md_cell(c.scene.name), _md_cell(c.attribution.total_rmse)]
-            cells += [_md_cell(pct(shares.get(s.key))) for s in steps]
-            lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
+    lines += _attribution_markdown(comparisons)
     return "\n".join(lines)
+
+
+def _attribution_markdown(comparisons) -> list[str]:
+    """summary.md's attribution part: per scene, each step's signed share of
+    the error (they add up to +100 %) and its error if modelled, the
+    headline's largest effect with its criterion, and the cancelling pairs."""
+    lines = ["## Attribution of the classic Phong error e = P − R4: share of the error", ""]
+    if not comparisons:
+        return lines + [""]
+    lines.append(
+        "Share of the error: each step d's signed projection ⟨d, e⟩ / ⟨e, e⟩ on the "
+        "total error, over the compared pixels and channels; the steps' shares add up "
+        "to +100 %, and a negative share cancels part of the other steps' error. "
+        "Error if modelled: MSE(e − d) / MSE(e), the total MSE left, relative to "
+        f"today's, if Phong modelled that one effect. Largest effect: {Attribution.criterion}."
+    )
+    lines.append("")
+    steps = list(STEPS)
+    labels = [f"{spec.label} ({spec.definition})" for spec in steps]
+
+    def table(head, rows):
+        out = ["| " + " | ".join(_md_cell(h) for h in head) + " |"]
+        out.append("|" + "|".join([":---"] + ["---:"] * (len(head) - 1)) + "|")
+        out += ["| " + " | ".join(cells) + " |" for cells in rows]
+        return out
+
+    def cell(by_key, key, attr, f):
+        st = by_key.get(key)
+        return _md_cell(f(None if st is None else getattr(st, attr)))
+
+    share_rows, left_rows = [], []
+    for c in comparisons:
+        by_key = {st.key: st for st in c.attribution.steps}
+        h = c.headline()
+        share_rows.append(
+            [_md_cell(c.scene.name), _md_cell(c.attribution.total_rmse)]
+            + [cell(by_key, spec.key, "share", signed_pct) for spec in steps]
+        )
+        left_rows.append(
+            [
+                _md_cell(c.scene.name),
+                _md_cell(h["largest_step"]),
+                _md_cell(pct(h.get("largest_step_reduction"))),
+            ]
+            + [cell(by_key, spec.key, "error_if_modelled", pct) for spec in steps]
+        )
+    lines += table(["scene", "total RMSE"] + labels, share_rows)
+    lines += ["", "Error if modelled, MSE(e − d) / MSE(e):", ""]
+    lines += table(["scene", "largest effect", "cuts the total MSE by"] + labels, left_rows)
+    notes = []
+    for c in comparisons:
+        a = c.attribution
+        said = [as_sentence(x.sentence()) for x in a.cancellations]
+        if a.ambient_recovers is None:
+            said.append(ambient_sentence(a))
+        notes += [f"- {_md_cell(c.scene.name)}: {_md_cell(text)}" for text in said]
+    if notes:
+        lines += ["", "Cancelling steps and undefined fractions:", ""] + notes
+    lines.append("")
+    return lines
 
 
 def summary_json(comparisons, slugs=None) -> dict:
@@ -969,6 +1082,7 @@ def summary_json(comparisons, slugs=None) -> dict:
             "generated": _now(),
             "lighting-compare": __version__,
             "reference": REFERENCE,
+            "attribution_criterion": Attribution.criterion,
             "rows": summary_rows(comparisons, slugs),
             "scenes": [
                 dict(comparison_json(c), slug=slug, page=f"{slug}/index.html")
@@ -1031,6 +1145,7 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
             provenance=prov,
             qualities=sorted({c.quality.name for c in comparisons}),
             build_seconds=build_seconds,
+            criterion=Attribution.criterion,
             **_assets(),
         )
     )

@@ -15,7 +15,10 @@ Conventions
 - Infinity ``∞`` / ``−∞`` (PSNR of identical images); NaN ``NaN``.
 - Booleans ``yes`` / ``no``; integers exactly; strings unchanged.
 - :func:`signed` writes an explicit ``+`` on positive values; :func:`pct`
-  writes ``25 %`` for 0.25.
+  writes ``25 %`` for 0.25; :func:`signed_pct` writes a signed fraction
+  with one decimal, ``+105.7 %`` / ``-25.1 %`` (the attribution's shares of
+  the error, whose sign says whether a step adds to the error or cancels
+  part of it); :func:`pct_interval` writes an interval of fractions.
 """
 
 from __future__ import annotations
@@ -24,7 +27,17 @@ import math
 
 import numpy as np
 
-__all__ = ["NO_VALUE", "fmt", "pct", "signed", "metric_value", "metric_reason", "FILTERS"]
+__all__ = [
+    "NO_VALUE",
+    "fmt",
+    "pct",
+    "signed",
+    "signed_pct",
+    "pct_interval",
+    "metric_value",
+    "metric_reason",
+    "FILTERS",
+]
 
 #: What is printed where there is no number (missing, skipped or undefined).
 NO_VALUE = "—"
@@ -83,6 +96,32 @@ def signed(x, digits: int = 4) -> str:
     return f"{v:+.{digits}g}"
 
 
+def signed_pct(x) -> str:
+    """A signed fraction as a percentage with one decimal and an explicit sign:
+    ``1.0574`` -> ``"+105.7 %"``, ``-0.2506`` -> ``"-25.1 %"``; exactly 0 ->
+    ``"0 %"``; a non-zero value that one decimal would print as 0.0 keeps two
+    significant digits (``"+0.0012 %"``), so that a small share never reads
+    as none. :data:`NO_VALUE` if not finite."""
+    v = _real(x)
+    if v is None or not math.isfinite(v):
+        return NO_VALUE
+    if v == 0:
+        return "0 %"
+    p = 100 * v
+    return f"{p:+.1f} %" if abs(p) >= 0.05 else f"{p:+.2g} %"
+
+
+def pct_interval(interval, signed_values: bool = True) -> str:
+    """An interval (low, high) of fractions as ``"[-27.3 %, -22.8 %]"``
+    (:func:`signed_pct` of each end; :func:`pct` when ``signed_values`` is
+    False); ``""`` when there is none."""
+    if not interval:
+        return ""
+    low, high = interval
+    f = signed_pct if signed_values else pct
+    return f"[{f(low)}, {f(high)}]"
+
+
 def metric_value(result, digits: int = 4) -> str:
     """The text of a MetricResult's value (:data:`NO_VALUE` when undefined or None)."""
     return fmt(None if result is None else result.value, digits)
@@ -94,4 +133,10 @@ def metric_reason(result) -> str:
 
 
 #: Jinja filters of the report templates.
-FILTERS = {"num": fmt, "pct": pct, "signed": signed}
+FILTERS = {
+    "num": fmt,
+    "pct": pct,
+    "signed": signed,
+    "spct": signed_pct,
+    "pct_interval": pct_interval,
+}

@@ -44,7 +44,8 @@ from compare.analysis.comparison import SceneComparison
 from compare.analysis.metrics import METRICS
 from compare.analysis.sweep import SweepResult
 from compare.io.png import encode_png
-from compare.report.format import NO_VALUE, fmt, pct, signed
+from compare.report.tables import ambient_sentence, as_sentence
+from compare.report.format import NO_VALUE, fmt, pct, pct_interval, signed, signed_pct
 
 __all__ = [
     "comparison_html",
@@ -186,6 +187,7 @@ def _headline_rows(c) -> list[tuple[str, str]]:
     h = c.headline()
     largest = h.get("largest_step")
     share = h.get("largest_step_share")
+    reduction = h.get("largest_step_reduction")
     return [
         ("RMSE, classic Phong vs R4 (W m⁻² sr⁻¹)", fmt(h.get("rmse"))),
         ("energy ratio (classic / R4)", fmt(h.get("energy_ratio"))),
@@ -193,7 +195,13 @@ def _headline_rows(c) -> list[tuple[str, str]]:
         ("ΔE00 mean", fmt(h.get("delta_e_mean"))),
         (
             "largest effect",
-            f"{largest}" + (f" ({pct(share)} of the MSE)" if share is not None else ""),
+            f"{largest}"
+            + (
+                f" (modelling it alone would cut the total MSE by {pct(reduction)}; "
+                f"{signed_pct(share)} of the error)"
+                if reduction is not None
+                else ""
+            ),
         ),
         ("validation (normalized vs R0)", str(h.get("validation"))),
     ]
@@ -210,22 +218,66 @@ def _variants_rows(c) -> tuple[list[str], list[list]]:
 
 
 def _attribution_rows(a) -> tuple[list[str], list[list]]:
-    head = ["step", "definition", "RMSE", "energy", "energy share", "MSE share", "noise"]
+    head = [
+        "step",
+        "definition",
+        "RMSE",
+        "energy",
+        "energy share",
+        "share of the error",
+        "error if modelled",
+        "noise",
+    ]
     rows = []
     for s in a.steps:
+        ci = None if s.is_zero else s.intervals.get("share")
+        share = signed_pct(s.share)
         rows.append(
             [
                 s.label,
                 s.definition,
                 fmt(s.rmse),
                 signed(s.energy),
-                pct(s.energy_share),
-                pct(s.mse_share),
+                signed_pct(s.energy_share),
+                (share, f"95 % interval {pct_interval(ci)}") if ci else share,
+                pct(s.error_if_modelled),
                 "exactly 0" if s.is_zero else "beyond noise" if s.beyond_noise else "within noise",
             ]
         )
-    rows.append(["total (P − R4)", "", fmt(a.total_rmse), signed(a.total_energy), "", "", ""])
+    total_share = signed_pct(1.0) if any(s.share is not None for s in a.steps) else NO_VALUE
+    total_energy_share = (
+        signed_pct(1.0) if any(s.energy_share is not None for s in a.steps) else NO_VALUE
+    )
+    rows.append(
+        [
+            "total (P − R4)",
+            "",
+            fmt(a.total_rmse),
+            signed(a.total_energy),
+            total_energy_share,
+            total_share,
+            "",
+            "",
+        ]
+    )
     return head, rows
+
+
+def _attribution_notes(a) -> list[str]:
+    """The sentences under the attribution table: the criterion, the
+    cancelling pairs, what ambient puts back (or why that is undefined)."""
+    out = [f"Largest effect: {a.criterion}."]
+    out += [as_sentence(c.sentence()) for c in a.cancellations]
+    out.append(
+        f"{ambient_sentence(a)} Indirect RMSE with ambient: {fmt(a.indirect_rmse_after_ambient)}."
+    )
+    out.append(
+        "Energy: signed mean luminance of the step image d (W m⁻² sr⁻¹). Share of the "
+        "error: ⟨d, e⟩ / ⟨e, e⟩ on the total error e = P − R4 (the shares add up to "
+        "+100 %; negative: the step cancels part of the others' error). Error if "
+        "modelled: MSE(e − d) / MSE(e)."
+    )
+    return out
 
 
 def _validation_text(c) -> str:
@@ -296,12 +348,7 @@ def comparison_html(c) -> str:
     )
     head, rows = _attribution_rows(a)
     out.append(_table(head, rows))
-    out.append(
-        f'<div style="font-size:85%;">ambient recovers {_e(pct(a.ambient_recovers))} of '
-        "the missing indirect energy; indirect RMSE with ambient: "
-        f"{_e(fmt(a.indirect_rmse_after_ambient))}. Energy: signed mean luminance of the "
-        "step image (W m⁻² sr⁻¹).</div>"
-    )
+    out += [f'<div style="font-size:85%;">{_e(text)}</div>' for text in _attribution_notes(a)]
     out.append(
         f'<div style="margin-top:6px;"><b>Validation</b> (normalized Phong vs R0, shared '
         f"samples): {_e(_validation_text(c))}</div>"
@@ -423,19 +470,24 @@ def sweep_html(result) -> str:
             ("energy_ratio", "energy ratio"),
             ("flip", "FLIP"),
             ("largest_step", "largest effect"),
+            ("largest_step_reduction", "its modelling cuts the MSE by"),
             ("validation", "validation"),
         )
         if any(k in r for r in records)
     ]
+
+    def extra_cell(k, value):
+        if k == "largest_step":
+            return NO_VALUE if value is None else str(value)
+        return pct(value) if k == "largest_step_reduction" else fmt(value)
+
     head = list(fields) + ["total RMSE"] + [f"{s} RMSE" for s in shown] + [l for _, l in extra]
     rows = []
     for r in records:
         cells = [fmt(r.get(f), 6) for f in fields]
         cells.append(fmt(r.get("total_rmse")))
         cells += [fmt(r.get(f"{s}_rmse")) for s in shown]
-        cells += [
-            fmt(r.get(k)) if k != "largest_step" else str(r.get(k, NO_VALUE)) for k, _ in extra
-        ]
+        cells += [extra_cell(k, r.get(k)) for k, _ in extra]
         rows.append(cells)
     out = [
         '<div class="lighting-compare-sweep" style="font-family:sans-serif;line-height:1.35;">',

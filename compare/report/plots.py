@@ -43,7 +43,7 @@ from PIL import Image, PngImagePlugin
 from compare.analysis.attribution import STEPS
 from compare.analysis.sweep import STEP_KEYS
 from compare.io.images import atomic_path
-from compare.report.format import fmt
+from compare.report.format import fmt, signed_pct
 from compare.report.svg import Canvas, Scale, text_width, tick_label
 
 __all__ = [
@@ -399,16 +399,28 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
 
     Left: each step's signed energy (mean luminance of the step image,
     W m⁻² sr⁻¹) with ±1 standard error where known, and the total P − R4 (the
-    energies add up to it). Right: each step's share of the summed step MSE.
-    Steps whose numbers are undefined (None / NaN: a scene without light)
-    draw no bar and print a dash.
+    energies add up to it). Right: each step's signed share of the error
+    e = P − R4, the projection ⟨d, e⟩ / ⟨e, e⟩ (dimensionless, printed as a
+    signed percentage; the steps' shares add up to the total's +100 %; a
+    negative share cancels part of the others' error), with its 95 %
+    interval over the render batches where known. Steps whose numbers are
+    undefined (None / NaN: a scene without light) draw no bar and print a dash.
     """
     steps = list(attribution.steps)
     rows = [(s.label, f"({s.definition})") for s in steps] + [("total", "(P − R4)")]
     energies = [float(s.energy) if _finite(s.energy) else None for s in steps]
     energies.append(float(attribution.total_energy) if _finite(attribution.total_energy) else None)
     errs = [float(s.energy_stderr) if _finite(s.energy_stderr) else 0.0 for s in steps] + [0.0]
-    shares = [float(s.mse_share) if _finite(s.mse_share) else None for s in steps]
+    shares = [float(s.share) if _finite(s.share) else None for s in steps]
+    # the total's share is 1 exactly when the steps' shares are defined (they sum to it)
+    shares.append(1.0 if any(sh is not None for sh in shares) else None)
+    share_cis = []
+    for s in steps:
+        ci = None if s.is_zero else (getattr(s, "intervals", None) or {}).get("share")
+        share_cis.append(
+            (float(ci[0]), float(ci[1])) if ci and _finite(ci[0]) and _finite(ci[1]) else None
+        )
+    share_cis.append(None)
 
     size = 11.0
     row_h = 40.0
@@ -427,7 +439,7 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
         width,
         height,
         meta={"lc-plot": "attribution_bars"},
-        desc="attribution of the classic Phong error: energy and MSE share per step",
+        desc="attribution of the classic Phong error: energy and signed share of the error per step",
     )
     _title(cv, title or "What each effect contributes to the error of classic Phong vs R4")
 
@@ -465,16 +477,50 @@ def attribution_bars(attribution, path, *, title: str | None = None) -> Path:
     cv.line(sx(0.0), y0, sx(0.0), y1, stroke="#000", width=0.9)
     _frame(cv, left0, y0, left1, y1)
 
-    top_share = max([1.0] + [s * 1.2 for s in shares if s is not None])
-    ss = Scale(0.0, top_share, right0, right1)
-    _x_axis(cv, ss, y1, y0, label="share of the summed step MSE", size=size, percent=True)
-    for i, sh in enumerate(shares):
+    # the share axis spans 0 and 100 % and every share and interval end, with
+    # room for the labels beside the bars' ends: a label of width w px needs a
+    # margin of w / (panel width) of the axis span on its side
+    ends = [0.0, 1.0] + [sh for sh in shares if sh is not None]
+    ends += [x for ci in share_cis if ci is not None for x in ci]
+    s_lo, s_hi = min(ends), max(ends)
+    label_px = (
+        max((text_width(signed_pct(sh), size - 1) for sh in shares if sh is not None), default=0)
+        + 10
+    )
+    frac = min(label_px / (right1 - right0), 0.3)
+    sides = 2 if s_lo < 0 else 1
+    margin = frac * (s_hi - s_lo) / (1.0 - sides * frac)
+    ss = Scale(s_lo - (margin if s_lo < 0 else 0.0), s_hi + margin, right0, right1)
+    _x_axis(
+        cv,
+        ss,
+        y1,
+        y0,
+        label="share of the error ⟨d, e⟩ / ⟨e, e⟩ (signed)",
+        size=size,
+        percent=True,
+    )
+    for i, (sh, ci) in enumerate(zip(shares, share_cis)):
         yc = y0 + (i + 0.5) * row_h
         if sh is None:
-            cv.text(right0 + 4, yc, "—", size=size, baseline="middle")
+            cv.text(ss(0.0) + 4, yc, "—", size=size, baseline="middle")
             continue
-        cv.rect(right0, yc - row_h * 0.3, ss(sh) - right0, row_h * 0.6, fill=PALETTE[2])
-        cv.text(ss(sh) + 4, yc, f"{fmt(100 * sh, 3)} %", size=size - 1, baseline="middle")
+        total = i == len(rows) - 1
+        colour = "#444444" if total else (PALETTE[2] if sh >= 0 else PALETTE[3])
+        x0, x1 = sorted((ss(0.0), ss(sh)))
+        cv.rect(x0, yc - row_h * 0.3, x1 - x0, row_h * 0.6, fill=colour)
+        if ci is not None:
+            cv.line(ss(ci[0]), yc, ss(ci[1]), yc, stroke="#000", width=1)
+            for xe in (ss(ci[0]), ss(ci[1])):
+                cv.line(xe, yc - 4, xe, yc + 4, stroke="#000", width=1)
+        # the label beside the outer end of the bar or its interval
+        if sh >= 0:
+            end = max(ss(sh), ss(ci[1])) if ci else ss(sh)
+            cv.text(end + 4, yc, signed_pct(sh), size=size - 1, baseline="middle")
+        else:
+            end = min(ss(sh), ss(ci[0])) if ci else ss(sh)
+            cv.text(end - 4, yc, signed_pct(sh), size=size - 1, anchor="end", baseline="middle")
+    cv.line(ss(0.0), y0, ss(0.0), y1, stroke="#000", width=0.9)
     _frame(cv, right0, y0, right1, y1)
     return cv.save(path)
 

@@ -10,9 +10,10 @@ reason follows the table as a numbered note (``[1] energy_ratio: ...``).
 
 from __future__ import annotations
 
+from compare.analysis.attribution import AMBIENT_STANDS_FOR
 from compare.analysis.metrics import METRICS, metric
 from compare.analysis.sweep import STEP_KEYS
-from compare.report.format import NO_VALUE, fmt, pct, signed
+from compare.report.format import NO_VALUE, fmt, pct, signed, signed_pct
 
 __all__ = [
     "metrics_table",
@@ -20,6 +21,8 @@ __all__ = [
     "attribution_table",
     "regions_table",
     "ambient_table",
+    "ambient_sentence",
+    "as_sentence",
     "comparison_text",
     "format_sweep",
     "fmt",
@@ -105,33 +108,104 @@ def variants_table(comparison) -> str:
     return "\n".join(lines + notes.lines())
 
 
-def attribution_table(attribution) -> str:
+def as_sentence(text: str) -> str:
+    """``text`` as a sentence: its first letter upper case (the rest as it is,
+    so "RMSE" stays), a full stop at the end (a cancellation's words on the
+    page, in summary.md, the notebook and the terminal)."""
+    text = text.strip()
+    if not text:
+        return text
+    return text[0].upper() + text[1:] + ("" if text.endswith(".") else ".")
+
+
+def ambient_sentence(attribution) -> str:
+    """What the ambient term puts back, in one sentence (page, summary.md,
+    notebook, terminal): ``ambient_recovers`` of the energy that Phong misses
+    in the steps the ambient term stands for
+    (:data:`~compare.analysis.attribution.AMBIENT_STANDS_FOR`), or why that
+    fraction is undefined (``ambient_recovers_reason``)."""
+    a = attribution
+    labels = {st.key: st.label for st in a.steps}
+    words = ", ".join(labels[k] for k in AMBIENT_STANDS_FOR if k in labels)
+    what = f"the energy that Phong misses in the steps it stands for ({words})"
+    if a.ambient_recovers is not None:
+        return f"The ambient term puts back {pct(a.ambient_recovers)} of {what}."
+    reason = a.ambient_recovers_reason or "no reason given"
+    return f"What the ambient term puts back of {what} is undefined: {reason}."
+
+
+def attribution_table(attribution, headline: dict | None = None) -> str:
+    """The attribution of e = P - R4 (:class:`~compare.analysis.attribution.Attribution`)
+    as text: per step its RMSE, signed energy (W m⁻² sr⁻¹) and standard error,
+    energy share, signed share of the error <d, e> / <e, e> (sums to +100 %)
+    with its 95 % interval, error if modelled MSE(e - d) / MSE(e) and noise;
+    then the total, the largest effect by the stated criterion, the
+    cancelling pairs and what ambient puts back (or why that is undefined).
+    ``headline``: the comparison's :meth:`SceneComparison.headline`, whose
+    largest effect the line names (it names none where Phong agrees with the
+    reference); without it, :meth:`Attribution.largest`."""
+    a = attribution
     head = (
         f"{'step':<32} {'definition':<10} {'RMSE':>10} {'energy':>11} {'+/-':>9} "
-        f"{'E share':>9} {'MSE share':>9} {'noise':>9}"
+        f"{'E share':>9} {'share of error':>14} {'95% interval':>19} {'if modelled':>11} "
+        f"{'noise':>9}"
     )
     lines = [head, "-" * len(head)]
-    for s in attribution.steps:
+    for s in a.steps:
+        flag = "  (exactly 0)" if s.is_zero else "" if s.beyond_noise else "  (within noise)"
+        share_ci = None if s.is_zero else s.intervals.get("share")
+        ci = f"[{signed_pct(share_ci[0])}, {signed_pct(share_ci[1])}]" if share_ci else ""
         lines.append(
             f"{s.label:<32} {s.definition:<10} {fmt(s.rmse):>10} {signed(s.energy):>11} "
-            f"{fmt(s.energy_stderr, 2):>9} {pct(s.energy_share):>9} "
-            f"{pct(s.mse_share):>9} {fmt(s.noise_rmse, 2):>9}"
-            f"{'' if s.beyond_noise else '  (within noise)'}"
+            f"{fmt(s.energy_stderr, 2):>9} {signed_pct(s.energy_share):>9} "
+            f"{signed_pct(s.share):>14} {ci:>19} {pct(s.error_if_modelled):>11} "
+            f"{fmt(s.noise_rmse, 2):>9}{flag}"
+        )
+    rmse_ci = a.total_rmse_interval
+    lines.append(
+        f"{'total (P - R4)':<32} {'':<10} {fmt(a.total_rmse):>10} "
+        f"{signed(a.total_energy):>11}"
+        + (f"  RMSE 95% interval [{fmt(rmse_ci[0])}, {fmt(rmse_ci[1])}]" if rmse_ci else "")
+    )
+    if headline is None:
+        largest = a.largest()
+        label, share, reduction = (
+            (largest.label, largest.share, largest.reduction) if largest else (None, None, None)
+        )
+    else:
+        label = headline.get("largest_step")
+        share, reduction = (
+            headline.get("largest_step_share"),
+            headline.get("largest_step_reduction"),
         )
     lines.append(
-        f"{'total (P - R4)':<32} {'':<10} {fmt(attribution.total_rmse):>10} "
-        f"{signed(attribution.total_energy):>11}"
+        "largest effect: "
+        + (
+            f"{label} (modelling it alone would cut the total MSE by "
+            f"{pct(reduction)}; {signed_pct(share)} of the error)"
+            if reduction is not None
+            else label or "none (no step beyond noise whose modelling alone would cut the error)"
+        )
+        + f"; criterion: {a.criterion}"
+    )
+    lines += [as_sentence(c.sentence()) for c in a.cancellations]
+    lines.append(
+        f"{ambient_sentence(a)} Indirect RMSE with ambient: {fmt(a.indirect_rmse_after_ambient)}"
+    )
+    noise = (
+        f"+/-: batch-means standard error over the renders' {a.batches} batches; the interval "
+        f"is a 95 % Student-t interval ({a.batches - 1} degrees of freedom, jackknife over "
+        "the batches); noise: RMS noise of the step's luminance from its per-batch images "
+        "(a step is within noise when its luminance RMSE is below twice that and its "
+        "energy's 99.9 % t-interval contains 0)"
+        if a.batches
+        else "no batches: no noise is known, and every non-zero step counts as beyond noise"
     )
     lines.append(
-        f"ambient recovers {pct(attribution.ambient_recovers)} of the missing indirect "
-        f"energy; indirect RMSE with ambient: "
-        f"{fmt(attribution.indirect_rmse_after_ambient)}"
-    )
-    lines.append(
-        "energy: signed mean luminance of the step image (W m⁻² sr⁻¹); "
-        "+/-: standard error from the rungs' variance; noise: RMS noise of the step's "
-        "luminance (a step is within noise when its luminance RMSE is below twice that and "
-        "its energy within 4 standard errors of 0)"
+        "energy: signed mean luminance of the step image d (W m⁻² sr⁻¹); share of error: "
+        "the signed projection <d, e> / <e, e> on the total error e = P - R4 (the shares "
+        "add up to +100 %; negative: the step cancels part of the others' error); if "
+        f"modelled: MSE(e - d) / MSE(e); {noise}"
     )
     return "\n".join(lines)
 
@@ -197,7 +271,7 @@ def comparison_text(c) -> str:
         variants_table(c),
         "",
         "attribution of the classic Phong image's error against R4 (physical reference):",
-        attribution_table(c.attribution),
+        attribution_table(c.attribution, c.headline()),
         "",
         "regions (classic Phong vs R4):",
         regions_table(c.regions),

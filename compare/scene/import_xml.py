@@ -3,11 +3,13 @@
 :func:`import_xml` reads a scene file with :mod:`compare.scene.mitsuba_xml`
 (includes, ``$name`` parameters, references and transforms exactly as Mitsuba
 3.6+ reads them) and maps it onto the project's scene format (README, "Scene
-format"), returning an :class:`~compare.scene.imported.ImportResult`: the
-document, the meshes it names (world space, as Mitsuba's own ``obj`` / ``ply``
-/ ``serialized`` plugins load them) and one
+format"), returning an :class:`XMLImportResult` (an
+:class:`~compare.scene.imported.ImportResult` with the accepted import
+approximations, below): the document, the meshes it names (world space, as
+Mitsuba's own ``obj`` / ``ply`` / ``serialized`` plugins load them) and one
 :class:`~compare.scene.imported.MappingRow` per source element saying what it
-became, ``exact``, ``approximated`` (and how) or ``dropped`` (and why).
+became, ``exact``, ``approximated`` (and how; an import approximation's note
+says so) or ``dropped`` (and why).
 
 Every plugin the document keeps is also loaded with Mitsuba (``mi.load_dict``
 on the element's own properties), so what Mitsuba would refuse (an unknown
@@ -38,28 +40,31 @@ Mapping rules
 | `fov` + `fov_axis` `x` / `y` | `camera.fov`, `fov_axis` as given | exact |
 | `fov_axis` `smaller` / `larger` | `smaller`: `y` on a landscape film (width > height), else `x`; `larger`: the other one, as Mitsuba picks | exact |
 | `fov_axis` `diagonal`, `focal_length` | `fov_axis = "x"`, fov = Mitsuba's x fov: focal length f (mm, default 50): diagonal fov 2 atan(sqrt(36^2 + 24^2) / 2f); diagonal d -> x: 2 atan(tan(d/2) / sqrt(1 + 1/aspect^2)) | exact |
-| mirrored `to_world` (det < 0) | the same camera unmirrored | approximated: the image is flipped left to right |
+| mirrored `to_world` (det < 0) | the same camera unmirrored | approximation: the image is flipped left to right |
 | scale or shear in the sensor's `to_world` | - | error (Mitsuba refuses it) |
-| `<sensor type='thinlens'>` | a pinhole camera | approximated: no depth of field |
+| `<sensor type='thinlens'>` | a pinhole camera | approximation: no depth of field |
 | other sensors (`orthographic`, ...) | - | error |
 | `<film type='hdrfilm'>` `width`, `height` (default 768 x 576) | `camera.width`, `camera.height` | exact |
-| crop window, `principal_point_offset_*`, `near_clip`/`far_clip` changed | dropped | approximated: the full frame is rendered |
+| crop window, `near_clip`/`far_clip` changed | dropped | approximated: the full frame is rendered |
+| `principal_point_offset_*` | dropped | approximation: the image is centred |
 | `<rfilter type='box'>` | the project's box filter | exact |
-| no `<rfilter>` (Mitsuba's default `gaussian`), any other filter | box | approximated |
+| no `<film>` or no `<rfilter>` (Mitsuba's default `gaussian`), any other filter | box | approximation |
+| a film other than `hdrfilm` | linear RGB | approximation |
 | `<sampler>` `sample_count` (default 4), `seed` (default 0) | `render.spp`, `render.seed` | exact (`independent`), approximated (other samplers: the project's is `independent`) |
 | `<integrator type='path'>` `max_depth` | `render.max_depth`; -1 (unlimited, Mitsuba's default) -> 64 | exact; approximated when capped |
-| other integrators, `rr_depth` != 5, `hide_emitters` | `path` with `max_depth` | approximated |
+| `direct` (as max_depth 2), `volpath`, `volpathmis`, `prb`, `prbvolpath`, `rr_depth` != 5 | `path` with `max_depth` | approximated (the same expected image) |
+| other integrators, `hide_emitters` | `path` with `max_depth` | approximation |
 | `<shape type='obj' / 'ply' / 'serialized'>` | `{"type": "mesh", "file": "meshes/<key>.ply", "face_normals": ...}`, the mesh in world space in `ImportResult.meshes`; `face_normals` as Mitsuba loads it (a file without normals gets Mitsuba's computed vertex normals) | exact |
 | `rectangle`, `disk`, `cube`, `cylinder` (`radius`, `p0`, `p1`) | the same shape, `to_world` as a matrix step | exact |
 | `sphere` (`center`, `radius`, `to_world`) | `sphere` with `center`, `radius` and the matrix step; a non-uniform, sheared or mirrored `to_world`: the world-space sphere Mitsuba renders | exact / approximated |
-| `flip_normals` | surfaces: nothing (the project's surfaces are two-sided); emitters: a rectangle or disk turned over (a half turn about its x axis), a mesh or cube with its triangles reversed | exact; approximated for sphere and cylinder lights |
+| `flip_normals` | surfaces: nothing (a one-sided BSDF is one-sided in every render, about its shading normal); emitters: a rectangle or disk turned over (a half turn about its x axis), a mesh or cube with its triangles reversed | exact; approximation for sphere and cylinder lights (they emit outward) |
 | a mirrored `to_world` (det < 0) on a light | disk: composed with a flip of its v axis, so that the normal the project derives (the cross product of its edges) is Mitsuba's; cube: the mesh Mitsuba builds | exact |
-| shape with an `area` emitter | `lights[]`: `{"type": "area", "radiance": ..., "shape": ...}`; its BSDF is dropped (the project's area lights are black, only emitting) | exact, approximated if its surface reflected light |
+| shape with an `area` emitter | `lights[]`: `{"type": "area", "radiance": ..., "shape": ...}`; its BSDF is dropped (the project's area lights are black, only emitting) | exact with a black `diffuse`; approximation if its surface reflects light (no `<bsdf>`: Mitsuba's diffuse 0.5) |
 | shape without a BSDF | Mitsuba's default: `diffuse`, reflectance 0.5 | exact |
 | `<emitter type='point'>` (`position` or `to_world`), `directional` (`direction` or `to_world`), `spot` (`to_world`, `cutoff_angle` 20, `beam_width` 3/4 of it) | `point`, `directional`, `spot` with `falloff = "mitsuba"` | exact |
 | `<emitter type='constant'>` | `{"type": "constant", "radiance": ...}` | exact |
 | `envmap` and every other emitter | - | error naming the plugin and its line |
-| a textured emission | its mean | approximated |
+| a textured emission, a spot's projected texture, `cutoff_angle` > 90 | its mean; dropped; 90 | approximation |
 
 Phong coefficients of a BSDF, one rule per plugin (F0(eta) = ((eta - 1) /
 (eta + 1))^2 with eta = int_ior / ext_ior; a conductor's F0 =
@@ -84,13 +89,58 @@ n = :data:`SMOOTH_SHININESS`, alpha = 0.014, a mirror-like lobe):
 | `twosided` | its (front) BSDF's | | | |
 
 Every BSDF but `diffuse` is ``approximated`` (a Phong lobe stands for a
-microfacet or smooth one). A bitmap or checkerboard in the diffuse
-reflectance becomes a ``kd`` texture (``{"texture": "bitmap", "filename":
-...}`` or ``{"texture": "checkerboard", "color0": ..., "color1": ...}``, with
-``to_uv`` as a 3 x 3 matrix); every other texture, and any texture in another
-parameter, counts as its mean (``approximated``). Coefficients are clamped to
-[0, 1]. Surfaces are two-sided in the project (Mitsuba's ``twosided``): a
-one-sided BSDF seen from behind, black in Mitsuba, is shaded here.
+microfacet or smooth one: what the ladder's material step measures). A
+bitmap or checkerboard in the diffuse reflectance becomes a ``kd`` texture
+(``{"texture": "bitmap", "filename": ..., "wrap_mode": ..., "filter_type":
+...}`` with the file's settings, or ``{"texture": "checkerboard", "color0":
+..., "color1": ...}``, with ``to_uv`` as a 3 x 3 matrix), which every render
+evaluates with Mitsuba's own plugin. A BSDF that is not inside ``twosided``
+is one-sided in every render (:attr:`compare.scene.model.Material.one_sided`:
+black seen from behind, in rungs R0-R2 and the Phong renderer as in R3).
+
+Import approximations
+---------------------
+
+The rungs and the Phong renderer share everything but what each step of the
+ladder adds, so that a step measures one effect. Rung R3 renders the user's
+own BSDFs (``physical``), and an accepted scene's R3 is what Mitsuba renders
+from the file (tests/scene/test_import_xml_render.py). What the project
+cannot render as the file says, in R3 or in the renders below it, is an
+*import approximation* (:class:`~compare.scene.model.Approximation`): the
+file is refused (:class:`ApproximationError`, exit 2, one line per
+approximation naming the file, the line, the element and the feature)
+unless the user accepts it (``approximate=True``, the command line's
+``--approximate``). An accepted approximation is applied to every render
+alike, R3 included (its ``physical`` dict is changed to match), so that no
+step of the ladder carries it, and it is listed in the result's
+``approximations`` (the scene's
+:attr:`~compare.scene.model.Scene.approximations`) and its mapping row.
+They are:
+
+- the film: no ``<film>`` or ``<rfilter>`` (Mitsuba's default gaussian) or
+  another filter than ``box`` (every render uses the box filter, which keeps
+  pixels independent for the per-pixel statistics), a film other than
+  ``hdrfilm``; the camera: a thin lens, a mirrored ``to_world``, a principal
+  point offset;
+- the integrator: one whose image may differ from the path tracer's (not in
+  :data:`SAME_ESTIMAND_INTEGRATORS`), ``hide_emitters``;
+- textures the Phong side cannot hold: a kd texture other than ``bitmap`` and
+  ``checkerboard``, a texture in another parameter that sets a Phong
+  coefficient (its mean, for R3 too; one of a lobe Phong has not, such as
+  ``sheen``, stays in R3), a bitmap's ``raw``, ``format`` or ``accel``
+  other than Mitsuba's default (the project's kd texture holds
+  :data:`BITMAP_SETTINGS`);
+- colours the Phong side cannot hold: a reflectance or transmittance outside
+  [0, 1] (clamped), a coloured ``specular_transmittance`` (its mean), a
+  ``twosided`` whose back face is another BSDF (the front's on both faces);
+- lights: an area light whose surface also reflects (the project's are black),
+  a textured emission (its mean), a spot's projected texture, a
+  ``cutoff_angle`` above 90, a sphere or cylinder light emitting inward.
+
+What changes the noise only (another sampler, ``rr_depth``, an integrator
+of :data:`SAME_ESTIMAND_INTEGRATORS`) or next to nothing (a crop window: the
+full frame is rendered; the near and far clip; ``max_depth = -1`` capped at
+:data:`MAX_DEPTH_CAP`, what paths longer than that carry) is a warning only.
 """
 
 from __future__ import annotations
@@ -99,6 +149,7 @@ import math
 import re
 import struct
 import zlib
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -108,10 +159,15 @@ from compare.scene.assets import mitsuba_dict, read_ply
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
 from compare.scene.mitsuba_errors import mitsuba_error_text
 from compare.scene.mitsuba_xml import Node, read_xml
+from compare.scene.model import Approximation
 from compare.scene.schema import INT32_MAX, UINT32_MAX, SceneError
 
 __all__ = [
     "import_xml",
+    "XMLImportResult",
+    "ApproximationError",
+    "BITMAP_SETTINGS",
+    "SAME_ESTIMAND_INTEGRATORS",
     "physical_to_mitsuba",
     "shininess_from_alpha",
     "dielectric_f0",
@@ -157,6 +213,53 @@ _DEFAULT_IOR = {
 _IDENTITY = np.eye(4)
 #: Texture samples (per axis) for a texture's mean.
 _MEAN_GRID = 64
+#: The settings of Mitsuba's ``bitmap`` that the project's kd texture table
+#: holds (the scene format's bitmap table, compare.scene.schema), and so
+#: gives to every render alike.
+BITMAP_SETTINGS = ("filename", "to_uv", "wrap_mode", "filter_type")
+#: The bitmap's other settings and their defaults (Mitsuba's bitmap plugin): a
+#: file that sets one otherwise is an import approximation.
+_BITMAP_DEFAULTS = {"raw": False, "format": "auto", "accel": True}
+#: Integrators whose image has the expectation of the project's path tracer
+#: with the same max_depth (they differ in noise only): media aside, the
+#: volumetric and differentiable path tracers; ``direct`` is max_depth 2.
+SAME_ESTIMAND_INTEGRATORS = ("path", "direct", "volpath", "volpathmis", "prb", "prbvolpath")
+#: An override that removes a property from a ``physical`` dict.
+_DROP = object()
+#: What every render does with a film's other reconstruction filter.
+_BOX_FILTER = (
+    "every render, R3 included, uses the box filter: the per-pixel statistics need "
+    "independent pixels, and another filter correlates neighbouring pixels "
+    "(compare.render.compile)"
+)
+
+
+@dataclass(frozen=True)
+class XMLImportResult(ImportResult):
+    """An :class:`~compare.scene.imported.ImportResult` with the import
+    approximations the user accepted (``approximations``, each a
+    :class:`~compare.scene.model.Approximation`, empty when there are none):
+    :attr:`compare.scene.model.Scene.approximations` reads them."""
+
+    approximations: tuple = ()
+
+
+class ApproximationError(SceneError):
+    """The scene file asks for what the comparison cannot render as written
+    (``approximations``), and the user did not accept it: one line per
+    approximation, ``FILE:LINE: <element>: import approximation: ...``."""
+
+    def __init__(self, path, approximations):
+        self.approximations = tuple(approximations)
+        self.path = str(path)
+        self.problems = [
+            f"{a.element}: import approximation: {a.feature}; with --approximate {a.instead}"
+            for a in self.approximations
+        ]
+        ValueError.__init__(
+            self,
+            "\n".join(f"{a.where}: {p}" for a, p in zip(self.approximations, self.problems)),
+        )
 
 
 # ----------------------------------------------------------------------------
@@ -343,8 +446,15 @@ def _serialized_faces(path: Path, shape_index: int):
 class _Importer:
     """One :func:`import_xml` call: the document being built and its rows."""
 
-    def __init__(self, doc):
+    def __init__(self, doc, approximate: bool = False):
         self.doc = doc
+        self.approximate = approximate
+        self.approximations: list[Approximation] = []
+        # what every render gets in place of an approximated property (R3's
+        # ``physical`` dicts too): id(node) -> {property: value or _DROP};
+        # nested objects left out of them (a twosided's second face)
+        self.overrides: dict = {}
+        self.left_out: set = set()
         self._mi = None
         self.rows: list[MappingRow] = []
         self.materials: dict = {}
@@ -369,6 +479,21 @@ class _Importer:
         if status is None:
             status = "approximated" if notes else "exact"
         self.rows.append(MappingRow(node.source(), became, status, "; ".join(notes)))
+
+    def approximation(
+        self, node: Node, feature: str, instead: str, notes: list, *, override=None
+    ) -> None:
+        """Record an import approximation of ``node`` (module docstring,
+        "Import approximations"): ``feature`` what the file asks for,
+        ``instead`` what every render does in its place; the row's note says
+        both. ``override`` ({property: value or _DROP}) changes ``node``'s
+        ``physical`` dict so that R3 does the same as the other renders."""
+        found = Approximation(node.where, node.describe(), feature, instead)
+        if found not in self.approximations:  # a texture two BSDFs share: once
+            self.approximations.append(found)
+        notes.append(f"import approximation: {feature}; {instead}")
+        if override:
+            self.overrides.setdefault(id(node), {}).update(override)
 
     def add_file(self, shown: str):
         if shown not in self.files:
@@ -411,15 +536,23 @@ class _Importer:
         return v
 
     def mitsuba_dict(self, node: Node, *, physical: bool, skip=()) -> dict:
-        """``node`` as a Mitsuba dict, nested objects included (except tags in ``skip``)."""
+        """``node`` as a Mitsuba dict, nested objects included (except tags in
+        ``skip``); a ``physical`` dict (R3's) with the approximations'
+        overrides applied, so that R3 renders what the other renders do."""
         d = {"type": node.type}
         for prop in node.properties.values():
             d[prop.name] = self.value(node, prop, physical=physical)
         for slot, child, _ in node.objects():
-            if child.tag in skip:
+            if child.tag in skip or (physical and id(child) in self.left_out):
                 continue
             key = slot or self.unique(child.tag, d)
             d[key] = self.mitsuba_dict(child, physical=physical)
+        if physical:
+            for key, value in self.overrides.get(id(node), {}).items():
+                if value is _DROP:
+                    d.pop(key, None)
+                else:
+                    d[key] = value
         return d
 
     def load(self, node: Node, skip=()):
@@ -485,24 +618,58 @@ class _Importer:
     def constant(
         self, node: Node, name: str, default, params: dict, where: str, notes: list
     ) -> tuple:
-        """A colour parameter as a constant: a texture's mean, with a note and a row."""
+        """A colour parameter (an albedo: a reflectance or transmittance) as one
+        RGB, the same in every render. A texture counts as its mean (the
+        project has no texture there): an import approximation, and R3's
+        ``physical`` takes the mean too; a value outside [0, 1] as :meth:`albedo`."""
         kind, value = self.colour(node, name, default, params)
         if kind == "rgb":
-            return value
-        mean = self.texture_mean(value)
-        notes.append(f"{name} is a {value.type} texture: its mean {_fmt(mean)}")
-        self.texture_row(
-            value,
-            f"{where}: mean {_fmt(mean)}",
-            [f"the project has no {value.type} texture here: its mean stands for it"],
+            return self.albedo(node, name, value, notes)
+        tex = value
+        mean = self.texture_mean(tex)
+        clamped = tuple(min(1.0, max(0.0, v)) for v in mean)
+        self.approximation(
+            node,
+            f"{name} is a {tex.type} texture (the project has none there)",
+            f"every render, R3 included, takes its mean {_fmt(clamped)}"
+            + ("" if clamped == mean else f" (clamped to [0, 1] from {_fmt(mean)})"),
+            notes,
+            override={name: {"type": "rgb", "value": list(clamped)}},
         )
-        return mean
+        self.texture_row(tex, f"{where}: mean {_fmt(mean)}", [f"{name}: its mean stands for it"])
+        return clamped
+
+    def albedo(self, node: Node, name: str, rgb: tuple, notes: list) -> tuple:
+        """Colour parameter ``name`` of ``node`` in [0, 1]: a value outside
+        (Mitsuba takes it, the Phong coefficients cannot) is clamped in every
+        render, an import approximation that R3's ``physical`` follows."""
+        clamped = tuple(min(1.0, max(0.0, v)) for v in rgb)
+        if clamped != tuple(rgb):
+            self.approximation(
+                node,
+                f"{name} {_fmt(rgb)} outside [0, 1]",
+                f"every render, R3 included, clamps it to {_fmt(clamped)}",
+                notes,
+                override={name: {"type": "rgb", "value": list(clamped)}},
+            )
+        return clamped
 
     def scalar(
-        self, node: Node, name: str, default: float, params: dict, where: str, notes: list
+        self,
+        node: Node,
+        name: str,
+        default: float,
+        params: dict,
+        where: str,
+        notes: list,
+        *,
+        shared: bool = True,
     ) -> float:
-        """A scalar parameter (roughness, metallic, ...); a texture counts as its
-        mean over the uv square and the three channels (with a note and a row)."""
+        """A scalar parameter (roughness, metallic, ...). A texture counts as its
+        mean over the uv square and the three channels: with ``shared`` (the
+        number feeds a Phong coefficient) an import approximation that R3's
+        ``physical`` follows; else (a lobe Phong has not, such as sheen) R3
+        keeps the texture, part of the material model."""
         prop = node.properties.get(name)
         if prop is not None and prop.kind == "float":
             return float(prop.value)
@@ -512,11 +679,18 @@ class _Importer:
         child = node.child(name)
         if child is not None:
             mean = float(np.mean(self.texture_mean(child)))
-            notes.append(f"{name} is a {child.type} texture: its mean {mean:.4g}")
+            if not shared:
+                self.texture_row(child, f"{where}: {name} (rung R3 only: no Phong counterpart)")
+                return mean
+            self.approximation(
+                node,
+                f"{name} is a {child.type} texture (a Phong coefficient is one number)",
+                f"every render, R3 included, takes its mean {mean:.4g}",
+                notes,
+                override={name: _f32(mean)},
+            )
             self.texture_row(
-                child,
-                f"{where}: mean {mean:.4g}",
-                ["a Phong coefficient is one number: the texture's mean stands for it"],
+                child, f"{where}: mean {mean:.4g}", [f"{name}: its mean stands for it"]
             )
             return mean
         return float(default)
@@ -589,10 +763,16 @@ class _Importer:
             inner = bsdf.children_of("bsdf")
             if not inner:
                 raise bsdf.error("a twosided BSDF needs a nested <bsdf>")
-            if len(inner) > 1:
-                notes.append(
-                    "its two faces differ: Phong uses the front's BSDF (physical keeps both)"
+            if len(inner) > 1 and inner[1] is not inner[0]:
+                self.approximation(
+                    bsdf,
+                    f"its back face is another BSDF ({inner[1].describe()}; the project's "
+                    "materials have one)",
+                    f"every render, R3 included, shades both faces with the front's "
+                    f"{inner[0].describe()}",
+                    notes,
                 )
+                self.left_out.add(id(inner[1]))
             for node in inner:
                 if node.type not in BSDF_PLUGINS or node.type == "twosided":
                     raise node.error(
@@ -645,7 +825,15 @@ class _Importer:
             entry["transmission"] = _tidy(min(1.0, max(0.0, (1.0 - r) * float(np.mean(trans)))))
             entry["ior"] = float(eta)
             if max(trans) - min(trans) > 0:
-                notes.append("a coloured specular_transmittance: kt is its mean")
+                grey = _f32(float(np.mean(trans)))
+                self.approximation(
+                    bsdf,
+                    f"a coloured specular_transmittance {_fmt(trans)} (the project's kt is one "
+                    "number)",
+                    f"every render, R3 included, takes its mean {grey:.4g}",
+                    notes,
+                    override={"specular_transmittance": {"type": "rgb", "value": [grey] * 3}},
+                )
             notes.append(
                 "Phong's transparency (kt = 1 - R) stands for Fresnel-weighted refraction"
                 if t != "thindielectric"
@@ -705,16 +893,12 @@ class _Importer:
             eta = 2.0 / (1.0 - math.sqrt(0.08 * specular)) - 1.0
         f0 = dielectric_f0(eta)
         scale = (1.0 - metallic) * (1.0 - spec_trans)
-        kind, base = self.colour(bsdf, "base_color", 0.5, params)
+        kind, _ = self.colour(bsdf, "base_color", 0.5, params)
         if kind == "texture" and scale == 1.0 and metallic == 0.0:
             kd = self.kd(bsdf, "base_color", 0.5, params, key, notes)
             base_mean = None
         else:
-            base_mean = (
-                base
-                if kind == "rgb"
-                else self.constant(bsdf, "base_color", 0.5, params, where, notes)
-            )
+            base_mean = self.constant(bsdf, "base_color", 0.5, params, where, notes)
             kd = _colour(_clamp01([scale * c for c in base_mean], "kd", notes))
         base_for_ks = base_mean if base_mean is not None else (0.0, 0.0, 0.0)
         ks = [_tidy((1.0 - metallic) * f0 + metallic * c) for c in base_for_ks]
@@ -730,15 +914,17 @@ class _Importer:
             f"-> alpha = roughness^2 = {alpha:.4g} -> n = {n:.4g}"
         )
         for name in ("sheen", "clearcoat", "spec_tint", "anisotropic"):
-            if bsdf.has(name) and self.scalar(bsdf, name, 0.0, params, where, []) != 0.0:
+            if bsdf.has(name) and self.scalar(bsdf, name, 0.0, params, where, [], shared=False):
                 notes.append(f"{name} has no Phong counterpart (physical keeps it)")
         return entry
 
     def kd(self, bsdf: Node, name: str, default, params: dict, key: str, notes: list):
-        """The diffuse colour: a constant, or a bitmap / checkerboard kd texture."""
+        """The diffuse colour: a constant, or a bitmap / checkerboard kd texture
+        with the file's settings (:data:`BITMAP_SETTINGS`), which every render
+        then evaluates alike (:func:`compare.scene.assets.texture_plugin`)."""
         kind, value = self.colour(bsdf, name, default, params)
         if kind == "rgb":
-            return _colour(_clamp01(value, "kd", notes))
+            return _colour(self.albedo(bsdf, name, value, notes))
         tex = value
         where = f"materials.{key}.kd"
         tex_notes: list = []
@@ -746,12 +932,22 @@ class _Importer:
             f = self.doc.resolve_file(tex, tex.get("filename", ""), "texture")
             self.add_file(f.shown)
             out = {"texture": "bitmap", "filename": f.relative}
-            dropped = [n for n in tex.properties if n not in ("filename", "to_uv")]
-            if dropped:
-                tex_notes.append(
-                    f"{', '.join(dropped)}: dropped (the project's bitmap uses Mitsuba's defaults)"
-                )
-            became = f"{where}: bitmap {f.relative!r}"
+            settings = []
+            for prop in tex.properties:
+                if prop in ("wrap_mode", "filter_type"):
+                    out[prop] = str(tex.get(prop))
+                    settings.append(f"{prop} {out[prop]}")
+                elif prop not in BITMAP_SETTINGS and tex.get(prop) != _BITMAP_DEFAULTS.get(prop):
+                    self.approximation(
+                        tex,
+                        f"{prop} {tex.get(prop)!r} (the project's kd texture holds "
+                        f"{', '.join(BITMAP_SETTINGS)} only)",
+                        f"every render, R3 included, uses Mitsuba's default "
+                        f"{prop} {_BITMAP_DEFAULTS.get(prop)!r}",
+                        tex_notes,
+                        override={prop: _DROP},
+                    )
+            became = f"{where}: bitmap {f.relative!r}" + "".join(f", {t}" for t in settings)
         elif tex.type == "checkerboard":
             tparams = self.params(tex)
             c0 = _clamp01(
@@ -763,12 +959,19 @@ class _Importer:
             out = {"texture": "checkerboard", "color0": _colour(c0), "color1": _colour(c1)}
             became = f"{where}: checkerboard {_fmt(c0)} / {_fmt(c1)}"
         else:
-            mean = _clamp01(self.texture_mean(tex), "kd", notes)
-            notes.append(f"{name} is a {tex.type} texture: its mean {_fmt(mean)}")
+            raw_mean = self.texture_mean(tex)
+            mean = tuple(min(1.0, max(0.0, v)) for v in raw_mean)
+            self.approximation(
+                bsdf,
+                f"{name} is a {tex.type} texture (the project's kd textures are bitmap "
+                "and checkerboard)",
+                f"every render, R3 included, takes its mean {_fmt(mean)}"
+                + ("" if mean == raw_mean else f" (clamped to [0, 1] from {_fmt(raw_mean)})"),
+                notes,
+                override={name: {"type": "rgb", "value": list(mean)}},
+            )
             self.texture_row(
-                tex,
-                f"{where}: mean {_fmt(mean)}",
-                [f"the project has no {tex.type} texture: its mean stands for it"],
+                tex, f"{where}: mean {_fmt(mean)}", [f"{name}: its mean stands for it"]
             )
             return _colour(mean)
         if "to_uv" in tex.properties:
@@ -803,9 +1006,12 @@ class _Importer:
                 "in the camera-to-world transformation)"
             )
         if np.linalg.det(lin) < 0:
-            notes.append(
-                "a mirrored to_world (det < 0): the project's look-at camera is not "
-                "mirrored, so the image is flipped left to right"
+            self.approximation(
+                sensor,
+                "a mirrored to_world (det < 0)",
+                "every render uses the same camera unmirrored: the image is flipped left "
+                "to right (the project's look-at camera is not mirrored)",
+                notes,
             )
         origin = m[:3, 3]
         forward, up = m[:3, 2], m[:3, 1]
@@ -839,7 +1045,12 @@ class _Importer:
         if axis not in ("x", "y"):
             fov, axis = x_fov, "x"
         if sensor.type == "thinlens":
-            notes.append("a thin lens as a pinhole: no depth of field")
+            self.approximation(
+                sensor,
+                "a thin lens (depth of field)",
+                "every render uses a pinhole camera of the same field of view: no depth of field",
+                notes,
+            )
         for name, default in (
             ("near_clip", 0.01),
             ("far_clip", 10000.0),
@@ -847,7 +1058,17 @@ class _Importer:
             ("principal_point_offset_y", 0.0),
         ):
             if sensor.has(name) and float(sensor.get(name)) != default:
-                notes.append(f"{name} {sensor.get(name)} dropped (the project uses {default:g})")
+                if name.startswith("principal"):
+                    self.approximation(
+                        sensor,
+                        f"{name} {sensor.get(name)} (an off-centre projection)",
+                        f"every render uses {default:g}: the image is centred on the view axis",
+                        notes,
+                    )
+                else:  # only what lies nearer than near_clip or beyond far_clip differs
+                    notes.append(
+                        f"{name} {sensor.get(name)} dropped (the project uses {default:g})"
+                    )
         camera = {
             "origin": [float(x) for x in origin],
             "target": [float(x) for x in origin + forward],
@@ -869,15 +1090,23 @@ class _Importer:
     def film_and_sampler(self, sensor: Node, film: Node | None, width: int, height: int) -> dict:
         render: dict = {}
         if film is None:
-            self.row(
+            notes = []
+            self.approximation(
                 sensor,
-                "camera: 768 x 576 (Mitsuba's default hdrfilm)",
-                ["no <film>: Mitsuba's default gaussian filter becomes the project's box"],
+                "no <film>: Mitsuba's default hdrfilm and its gaussian reconstruction filter",
+                _BOX_FILTER,
+                notes,
             )
+            self.row(sensor, "camera: 768 x 576 (Mitsuba's default hdrfilm)", notes)
         else:
             notes = []
             if film.type != "hdrfilm":
-                notes.append(f"a {film.type} film: the project renders linear RGB (hdrfilm)")
+                self.approximation(
+                    film,
+                    f"a {film.type} film",
+                    "every render develops linear Rec.709 RGB (an hdrfilm)",
+                    notes,
+                )
             crop = [
                 n
                 for n in ("crop_offset_x", "crop_offset_y", "crop_width", "crop_height")
@@ -888,19 +1117,19 @@ class _Importer:
             self.row(film, f"camera.width {width}, camera.height {height}", notes)
             filters = film.children_of("rfilter")
             if not filters:
-                self.row(
+                notes = []
+                self.approximation(
                     film,
-                    "box filter",
-                    ["no <rfilter>: Mitsuba's default gaussian becomes the project's box filter"],
+                    "no <rfilter>: Mitsuba's default gaussian reconstruction filter",
+                    _BOX_FILTER,
+                    notes,
                 )
+                self.row(film, "box filter", notes)
             for rf in filters:
-                self.row(
-                    rf,
-                    "box filter",
-                    []
-                    if rf.type == "box"
-                    else [f"a {rf.type} filter becomes the project's box filter"],
-                )
+                notes = []
+                if rf.type != "box":
+                    self.approximation(rf, f"a {rf.type} reconstruction filter", _BOX_FILTER, notes)
+                self.row(rf, "box filter", notes)
         samplers = sensor.children_of("sampler")
         if samplers:
             sampler = samplers[0]
@@ -958,8 +1187,20 @@ class _Importer:
                 "(R2, R3) with max_depth 2 being direct light"
             )
             depth = 2
+        elif node.type in SAME_ESTIMAND_INTEGRATORS and node.type != "path":
+            notes.append(
+                f"a {node.type} integrator: the project's references use path (the same "
+                "expected image, other noise)"
+            )
         elif node.type != "path":
-            notes.append(f"a {node.type} integrator: the project's references use path")
+            self.approximation(
+                node,
+                f"a {node.type} integrator",
+                "every render with full paths uses the path tracer with its max_depth "
+                f"(other integrators than {', '.join(SAME_ESTIMAND_INTEGRATORS)} may render "
+                "another image)",
+                notes,
+            )
         if depth < 0:
             depth = MAX_DEPTH_CAP
             notes.append(f"unlimited max_depth (-1) capped at {MAX_DEPTH_CAP}")
@@ -972,7 +1213,12 @@ class _Importer:
                 f"rr_depth {node.get('rr_depth')}: the project starts Russian roulette at 5"
             )
         if node.get("hide_emitters", False):
-            notes.append("hide_emitters: the project shows emitters seen directly")
+            self.approximation(
+                node,
+                "hide_emitters (emitters seen directly are black)",
+                "every render shows the emitters the camera sees",
+                notes,
+            )
         render["max_depth"] = depth
         self.row(outer, f"render.max_depth {depth}", notes)
 
@@ -1024,16 +1270,38 @@ class _Importer:
         shape_notes = notes
         if bsdfs:
             self.emitter_bsdfs.append(bsdfs[0])
-            shape_notes.append(
-                f"its {bsdfs[0].describe()} is dropped: the project's area lights "
-                "are black, only emitting (in Mitsuba the surface also reflects)"
-            )
+            if self.reflects(bsdfs[0]):
+                self.approximation(
+                    node,
+                    f"an area light whose surface also reflects light ({bsdfs[0].describe()})",
+                    "every render, R3 included, makes the light's surface black, only "
+                    "emitting (the project's area lights)",
+                    shape_notes,
+                )
+            else:
+                shape_notes.append(f"its black {bsdfs[0].describe()}: the project's area light")
         else:
-            shape_notes.append(
-                "its surface is black here; in Mitsuba it also reflects light "
-                "(the default diffuse 0.5)"
+            self.approximation(
+                node,
+                "an area light without a <bsdf>, whose surface also reflects light "
+                "(Mitsuba's default diffuse 0.5)",
+                "every render, R3 included, makes the light's surface black, only "
+                "emitting (the project's area lights)",
+                shape_notes,
             )
         self.row(node, f"{where}: area light, {geometry['type']}", shape_notes)
+
+    def reflects(self, bsdf: Node) -> bool:
+        """Whether a BSDF reflects any light: anything but a ``diffuse`` (or a
+        ``twosided`` of them) of reflectance 0."""
+        inner = bsdf.children_of("bsdf") if bsdf.type == "twosided" else [bsdf]
+        for b in inner or [bsdf]:
+            if b.type != "diffuse":
+                return True
+            kind, value = self.colour(b, "reflectance", 0.5, self.params(b))
+            if kind != "rgb" or any(v != 0.0 for v in value):
+                return True
+        return False
 
     def geometry(self, node: Node, *, emitting: bool, notes: list) -> dict:
         """The document's shape (no material) for a Mitsuba shape node."""
@@ -1080,9 +1348,11 @@ class _Importer:
             if _matrix_steps(m):
                 out["transform"] = _matrix_steps(m)
             if emitting and flip:
-                notes.append(
-                    "flip_normals: Mitsuba's cylinder light emits inward; the project's "
-                    "emits outward"
+                self.approximation(
+                    node,
+                    "flip_normals on a cylinder light (Mitsuba's emits inward)",
+                    "every render, R3 included, emits outward (the project's cylinder lights)",
+                    notes,
                 )
             return out
         # sphere
@@ -1114,9 +1384,11 @@ class _Importer:
                 )
             inward = flip != (det < 0)
         if emitting and inward:
-            notes.append(
-                "Mitsuba's sphere light emits inward here (flip_normals or a mirrored "
-                "to_world); the project's emits outward"
+            self.approximation(
+                node,
+                "a sphere light that emits inward (flip_normals or a mirrored to_world)",
+                "every render, R3 included, emits outward (the project's sphere lights)",
+                notes,
             )
         return out
 
@@ -1213,9 +1485,12 @@ class _Importer:
         kind, value = self.colour(node, name, 1.0, params)
         if kind == "texture":
             mean = self.texture_mean(value)
-            notes.append(
-                f"{name}: a {value.type} texture, its mean {_fmt(mean)} (the project's "
-                "lights are uniform)"
+            self.approximation(
+                node,
+                f"{name} is a {value.type} texture",
+                f"every render, R3 included, emits its mean {_fmt(mean)} uniformly (the "
+                "project's lights are uniform)",
+                notes,
             )
             self.texture_row(
                 value,
@@ -1275,9 +1550,19 @@ class _Importer:
             cutoff = float(node.get("cutoff_angle", 20.0))
             beam = float(node.get("beam_width", cutoff * 3.0 / 4.0))
             if node.has("texture"):
-                notes.append("its projected texture is dropped")
+                self.approximation(
+                    node,
+                    "a projected texture",
+                    "every render, R3 included, drops it: the spot's intensity is uniform",
+                    notes,
+                )
             if cutoff > 90.0:
-                notes.append(f"cutoff_angle {cutoff:g} capped at 90 (the project's limit)")
+                self.approximation(
+                    node,
+                    f"cutoff_angle {cutoff:g} (above 90: Mitsuba's spot also lights behind it)",
+                    "every render, R3 included, caps it at 90 (the project's limit)",
+                    notes,
+                )
                 cutoff = 90.0
             if beam > cutoff:
                 beam = cutoff  # Mitsuba: full intensity up to the cutoff, the same profile
@@ -1392,13 +1677,16 @@ class _Importer:
             "shapes": self.shapes,
             "lights": self.lights,
         }
-        return ImportResult(
+        if self.approximations and not self.approximate:
+            raise ApproximationError(doc.path, self.approximations)
+        return XMLImportResult(
             document=document,
             meshes=self.meshes,
             rows=tuple(self.rows),
             source=doc.path,
             format="xml",
             files=tuple(self.files),
+            approximations=tuple(self.approximations),
         )
 
 
@@ -1418,15 +1706,21 @@ def physical_to_mitsuba(physical: dict, folder) -> dict:
     return mitsuba_dict(resolve(None, physical))
 
 
-def import_xml(path, params: dict | None = None, *, allow_outside: bool = False) -> ImportResult:
+def import_xml(
+    path, params: dict | None = None, *, allow_outside: bool = False, approximate: bool = False
+) -> XMLImportResult:
     """Import Mitsuba 3 scene XML file ``path`` (module docstring for the rules).
 
     ``params``: values for the file's ``$name`` parameters (strings, as on
     Mitsuba's command line; they win over its ``<default>``\\ s).
     ``allow_outside``: let includes, meshes and textures lie outside the
-    scene file's folder. Returns an :class:`ImportResult`; raises a one-line
-    :class:`~compare.scene.schema.SceneError` (``FILE:LINE: <element>: ...``)
-    on the first problem.
+    scene file's folder. ``approximate``: accept the file's import
+    approximations (module docstring, "Import approximations"; the command
+    line's ``--approximate``), listed in the result's ``approximations``;
+    without it a file with any is refused (:class:`ApproximationError`, one
+    line per approximation). Returns an :class:`XMLImportResult`; raises a
+    one-line :class:`~compare.scene.schema.SceneError` (``FILE:LINE:
+    <element>: ...``) on the first other problem.
     """
     doc = read_xml(path, params, allow_outside=allow_outside)
-    return _Importer(doc).run()
+    return _Importer(doc, approximate).run()

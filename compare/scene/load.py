@@ -517,11 +517,14 @@ def _source_hash(data, shapes, lights, materials) -> str:
 class LoadOptions:
     """How scene files other than the project's own are read: ``params``
     ({name: value} strings for a Mitsuba XML file's ``$name`` parameters,
-    the command line's ``-D name=value``) and ``allow_outside`` (files a
-    scene names may lie outside its folder)."""
+    the command line's ``-D name=value``), ``allow_outside`` (files a
+    scene names may lie outside its folder) and ``approximate`` (accept an
+    import's approximations, the command line's ``--approximate``:
+    :mod:`compare.scene.import_xml`, "Import approximations")."""
 
     params: tuple = ()
     allow_outside: bool = False
+    approximate: bool = False
 
     @property
     def params_dict(self) -> dict:
@@ -566,7 +569,12 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
     if suffix == ".xml":
         from compare.scene.import_xml import import_xml  # noqa: PLC0415 - only .xml scenes need it, ~35 ms to import
 
-        result = import_xml(path, options.params_dict, allow_outside=options.allow_outside)
+        result = import_xml(
+            path,
+            options.params_dict,
+            allow_outside=options.allow_outside,
+            approximate=options.approximate,
+        )
         return SceneDocument(path, result.document, result.meshes, result)
     if suffix == ".obj":
         from compare.scene.import_obj import import_obj, read_overlay  # noqa: PLC0415 - only .obj scenes need it, ~20 ms to import

@@ -30,11 +30,27 @@ __all__ = [
     "transform_matrix",
     "rgb3",
     "DEFAULT_SHININESS",
+    "ONE_SIDED_BSDFS",
+    "Approximation",
 ]
 
 #: The Phong exponent n of a material that gives none: a scene file's material
 #: (:mod:`compare.scene.load`) and the ``lc_phong`` plugin (:mod:`compare.shading.bsdf`).
 DEFAULT_SHININESS = 1.0
+
+#: Mitsuba BSDF plugins that reflect on their front side only: black where the
+#: viewer or the light is behind the surface (cos(theta) <= 0 in the shading
+#: frame), unless wrapped in ``twosided``. Checked by rendering each from both
+#: sides (tests/render/test_compile.py); the transmitting ones (dielectrics,
+#: a principled BSDF with spec_trans > 0) shade both sides.
+ONE_SIDED_BSDFS = (
+    "diffuse",
+    "plastic",
+    "roughplastic",
+    "conductor",
+    "roughconductor",
+    "principled",
+)
 
 
 # ----------------------------------------------------------------------------
@@ -104,7 +120,22 @@ class Material:
     # spectrum (compare.scene.spectra); the field itself is then its RGB meaning.
     # ``twosided`` False: the ``physical`` BSDF is rendered as given (an imported
     # scene's own BSDF, one-sided where the user's is), not wrapped in twosided
-    # nor blended with a dielectric; the Phong side stays two-sided.
+    # nor blended with a dielectric; where it is one-sided (:attr:`one_sided`),
+    # every other render is one-sided too.
+
+    @property
+    def one_sided(self) -> bool:
+        """The material reflects on its front side only, in every render: its
+        ``physical`` BSDF is rendered as given (``twosided`` False) and is an
+        opaque one of :data:`ONE_SIDED_BSDFS`. Rungs R0-R2 then leave the Phong
+        BSDF unwrapped (one-sided too) and the Phong renderer shades the back
+        face black, as R3 does (:mod:`compare.render.compile`)."""
+        return (
+            self.physical is not None
+            and not self.twosided
+            and not self.transparent
+            and self.physical.get("type") in ONE_SIDED_BSDFS
+        )
 
     @property
     def textured(self) -> bool:
@@ -231,14 +262,44 @@ class AmbientLight:
 @dataclass(frozen=True)
 class ConstantLight:
     """A uniform environment of radiance Le (RGB, W/(m^2 sr)) from every
-    direction (Mitsuba's ``constant``). The path-traced rungs R1-R3 render it;
-    the Phong renderer and R0 take it as the ambient term Ia = Le (with ka = kd,
-    Ia ka is a diffuse surface's response to the unoccluded sky: what the
-    comparison shows is the sky's occlusion)."""
+    direction (Mitsuba's ``constant``). Rungs R0E-R4 light the surfaces with
+    it (R0E as shadowed direct light, :mod:`compare.render.matched`; R1-R4 as
+    Mitsuba's ``constant`` emitter); the Phong renderer takes it as the
+    ambient term Ia = Le (with ka = kd, Ia ka is a diffuse surface's response
+    to the unoccluded sky: ambient plus the environment step shows the sky's
+    occlusion); R0 lights no surface with it. A ray that misses sees Le in
+    every render (docs/design.md#r0e-the-environment-rung)."""
 
     radiance: RGB
     type: str = "constant"
     spectrum: object = None  # the colour's Spectrum where the file gives one (RGB: its meaning)
+
+
+@dataclass(frozen=True)
+class Approximation:
+    """Something a scene file asks for that the comparison cannot render as
+    written (an import approximation), accepted with ``--approximate``.
+
+    ``where`` (``FILE:LINE``) and ``element`` (``<rfilter type='gaussian'>``)
+    name the source element, ``feature`` what it asks for, ``instead`` what
+    every render does in its place. Every render does the same, the Phong
+    pass and every rung, R3 included, so no step of the ladder carries it;
+    what the comparison then lacks is the difference between the scene as
+    written and the scene as rendered (docs/design.md, "Import approximations").
+    """
+
+    where: str
+    element: str
+    feature: str
+    instead: str
+
+    @property
+    def source(self) -> str:
+        """The element and its place, as a mapping row names it."""
+        return f"{self.element} ({self.where})"
+
+    def __str__(self) -> str:
+        return f"{self.source}: {self.feature}: {self.instead}"
 
 
 @dataclass(frozen=True)
@@ -275,6 +336,13 @@ class Scene:
 
     def lights_of(self, kind: str) -> list:
         return [light for light in self.lights if light.type == kind]
+
+    @property
+    def approximations(self) -> tuple:
+        """The import approximations of the scene (:class:`Approximation`, each
+        accepted with ``--approximate``; empty for the project's TOML): an
+        importer's result lists them (``origin.approximations``)."""
+        return tuple(getattr(self.origin, "approximations", ()) or ())
 
     @property
     def ambient(self) -> RGB:

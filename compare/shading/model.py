@@ -31,6 +31,12 @@ from compare.shading import phong as pm
 __all__ = ["ShadingModel", "TRUE", "FAULTS", "fault_model"]
 
 
+def _normalized_lobe(ks, r_dot_v, shininess, n_dot_l):
+    """The true specular half, :func:`~compare.shading.phong.normalized_phong_lobe`
+    (``n_dot_l`` is not part of it; the signature is the faults' too)."""
+    return pm.normalized_phong_lobe(ks, r_dot_v, shininess)
+
+
 @dataclass(frozen=True)
 class ShadingModel:
     """The functions the Phong renderer computes its radiometry with.
@@ -45,6 +51,8 @@ class ShadingModel:
     ``attenuated_light_term(I, r, k)``: I / (pi (kc + kl r + kq r^2)) (OpenGL's attenuation).
     ``spot_mitsuba(cos_g, cutoff, beam)``: Mitsuba's spot profile (angles in radians).
     ``spot_opengl(cos_g, cutoff, e)``: cos(gamma)^e inside the cutoff.
+    ``specular_lobe(ks, r_dot_v, n, n_dot_l)``: the normalized BRDF's specular
+    half, ks (n + 2) / (2 pi) max(0, r.v)^n in 1/sr (n.l unused by the true one).
     A spot's I f(gamma) then passes through the point-light functions above.
     """
 
@@ -59,6 +67,7 @@ class ShadingModel:
     attenuated_light_term: Callable = pm.attenuated_light_term
     spot_mitsuba: Callable = pm.spot_falloff_mitsuba
     spot_opengl: Callable = pm.spot_falloff_opengl
+    specular_lobe: Callable = _normalized_lobe
 
     def classic(self, kd, ks, shininess, n, l, v, light_term, *, blinn: bool = False):
         """Classic Phong (or Blinn-Phong) radiance from one light, W/(m^2 sr):
@@ -68,7 +77,16 @@ class ShadingModel:
 
     def normalized_brdf(self, kd, ks, shininess, n, l, v):
         """The normalized Phong BRDF f in 1/sr (:func:`~compare.shading.phong.normalized_phong_brdf`)."""
-        return pm.normalized_phong_brdf(kd, ks, shininess, n, l, v, diffuse_brdf=self.diffuse_brdf)
+        return pm.normalized_phong_brdf(
+            kd,
+            ks,
+            shininess,
+            n,
+            l,
+            v,
+            diffuse_brdf=self.diffuse_brdf,
+            specular_lobe=self.specular_lobe,
+        )
 
 
 #: The model of docs/design.md#radiometric-conventions.
@@ -104,6 +122,14 @@ def _opengl_no_cos(cos, cutoff, exponent):
 #:             brightened a second time).
 #: Attenuated lights (classic and Blinn models only) get no-pi and light+2% too
 #: (validation refuses them: they are not physical).
+#: The faults of the normalized model's specular lobe, inside its formula
+#: (:data:`compare.shading.phong.FAULTY_LOBES`; the classic and Blinn models
+#: keep theirs, and a scene without a specular lobe cannot show them):
+#: ``specular+5%``        the lobe 5 % too bright;
+#: ``lobe-norm-n+1``      (n + 1) / (2 pi) instead of (n + 2) / (2 pi);
+#: ``lobe-exponent-n-1``  max(0, r.v)^(n - 1) instead of ^n;
+#: ``lobe-extra-cos``     an extra max(0, n.l) on the specular term only.
+#: Each gives finite values, so only the statistics can reject it.
 FAULTS = {
     "no-pi": replace(
         TRUE,
@@ -131,6 +157,9 @@ FAULTS = {
         directional_irradiance=_brighter(pm.directional_irradiance),
         attenuated_light_term=_brighter(pm.attenuated_light_term),
     ),
+    **{
+        name: replace(TRUE, name=name, specular_lobe=lobe) for name, lobe in pm.FAULTY_LOBES.items()
+    },
 }
 
 

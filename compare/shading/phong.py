@@ -72,6 +72,7 @@ __all__ = [
     "emitter_lobe",
     "check_normalized_coefficients",
     "directional_albedo",
+    "FAULTY_LOBES",
 ]
 
 INV_PI = 1.0 / math.pi
@@ -403,7 +404,7 @@ def normalized_phong_lobe(ks, r_dot_v, shininess):
     return ks * ((shininess + 2.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, shininess)
 
 
-def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
+def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None, specular_lobe=None):
     """Modified Phong BRDF (Lafortune & Willems 1994), in 1/sr.
 
         f = kd / pi + ks (n + 2) / (2 pi) max(0, r.v)^n,  r = 2 (n.l) n - l
@@ -423,6 +424,11 @@ def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
     diffuse_brdf : callable, optional
         The diffuse half's function (default :func:`lambert_brdf`;
         :mod:`compare.shading.model` passes its own).
+    specular_lobe : callable, optional
+        The specular half's function ``(ks, r_dot_v, shininess, n_dot_l)``
+        in 1/sr (default: :func:`normalized_phong_lobe`, which does not use
+        n.l; :mod:`compare.shading.model` passes its own, and the deliberate
+        faults of :data:`FAULTY_LOBES` take this route).
 
     Returns
     -------
@@ -448,7 +454,11 @@ def normalized_phong_brdf(kd, ks, shininess, n, l, v, *, diffuse_brdf=None):
     n_dot_l = _dot(dr, n, l)
     n_dot_v = _dot(dr, n, v)
     r_dot_v = _dot(dr, reflect(l, n), v)
-    f = (diffuse_brdf or lambert_brdf)(kd) + normalized_phong_lobe(ks, r_dot_v, shininess)
+    if specular_lobe is None:
+        lobe = normalized_phong_lobe(ks, r_dot_v, shininess)
+    else:
+        lobe = specular_lobe(ks, r_dot_v, shininess, n_dot_l)
+    f = (diffuse_brdf or lambert_brdf)(kd) + lobe
     # Below either horizon f is 0; 0 * (n.l) (n.v) rather than 0 so that a NaN
     # direction gives NaN, not a fake finite 0 (the cosines of unit vectors are finite).
     return _select(dr, (n_dot_l > 0.0) & (n_dot_v > 0.0), f, 0.0 * n_dot_l * n_dot_v)
@@ -890,6 +900,93 @@ def check_normalized_coefficients(kd, ks, shininess, *, tolerance=1e-6):
         )
     if not (math.isfinite(float(shininess)) and float(shininess) >= 0.0):
         raise ValueError(f"shininess must be a finite number >= 0, got {shininess}")
+
+
+# --------------------------------------------------------------------------
+# Deliberate faults of the specular lobe (validation only)
+# --------------------------------------------------------------------------
+#
+# Wrong versions of :func:`normalized_phong_lobe`, each a slip one could make
+# writing the formula, for ``validate --inject-fault`` (through
+# :data:`compare.shading.model.FAULTS`). Each gives finite values wherever the
+# true lobe does (no NaN, no inf), so only the statistics can tell them from
+# the true one. Signature ``(ks, r_dot_v, shininess, n_dot_l)`` as the
+# ``specular_lobe`` of :func:`normalized_phong_brdf`; units 1/sr.
+
+
+def lobe_fault_norm_n_plus_1(ks, r_dot_v, shininess, n_dot_l):
+    """The lobe normalised with (n + 1) / (2 pi) (the sampling pdf's constant)
+    instead of the BRDF's (n + 2) / (2 pi): (n + 1) / (n + 2) of the true lobe,
+    -8 % at n = 10, -1.6 % at n = 60, -0.5 % at n = 200.
+
+    Examples
+    --------
+    >>> round(float(lobe_fault_norm_n_plus_1(1.0, 1.0, 2.0, 1.0)), 6), round(3 / (2 * math.pi), 6)
+    (0.477465, 0.477465)
+    """
+    dr = _drjit(ks, r_dot_v, shininess, n_dot_l)
+    return ks * ((shininess + 1.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, shininess)
+
+
+def lobe_fault_exponent_n_minus_1(ks, r_dot_v, shininess, n_dot_l):
+    """The lobe with the exponent n - 1 (clamped at 0, so that n < 1 stays
+    finite at r.v -> 0) under the true (n + 2) / (2 pi): 1 / (r.v) of the true
+    lobe, a wider and brighter highlight (its energy about (n + 1) / n of the true one).
+
+    Examples
+    --------
+    At r.v = 0.5 and n = 3: 5 / (2 pi) * 0.5^2 = 0.198944 instead of 0.099472.
+
+    >>> round(float(lobe_fault_exponent_n_minus_1(1.0, 0.5, 3.0, 1.0)), 6)
+    0.198944
+    """
+    dr = _drjit(ks, r_dot_v, shininess, n_dot_l)
+    exponent = (
+        dr.maximum(shininess - 1.0, 0.0)
+        if dr is not None
+        else np.maximum(_np(shininess) - 1.0, 0.0)
+    )
+    return ks * ((shininess + 2.0) * INV_TWO_PI) * _clamped_power(dr, r_dot_v, exponent)
+
+
+def lobe_fault_extra_cos(ks, r_dot_v, shininess, n_dot_l):
+    """The true lobe times an extra max(0, n.l) (cos(theta_i), the light's
+    cosine at the receiver) on the specular term only: the reflected radiance
+    then carries cos^2(theta_i) in its specular half.
+
+    Examples
+    --------
+    >>> round(float(lobe_fault_extra_cos(1.0, 1.0, 2.0, 0.5)), 6), round(0.5 * 2 / math.pi, 6)
+    (0.31831, 0.31831)
+    """
+    dr = _drjit(ks, r_dot_v, shininess, n_dot_l)
+    return normalized_phong_lobe(ks, r_dot_v, shininess) * _max0(dr, n_dot_l)
+
+
+def lobe_fault_brighter(factor):
+    """The true lobe times ``factor`` (1.05: a specular lobe 5 % too bright),
+    as a ``specular_lobe`` function.
+
+    Examples
+    --------
+    >>> round(float(lobe_fault_brighter(1.05)(1.0, 1.0, 2.0, 1.0) / normalized_phong_lobe(1.0, 1.0, 2.0)), 12)
+    1.05
+    """
+
+    def lobe(ks, r_dot_v, shininess, n_dot_l):
+        return factor * normalized_phong_lobe(ks, r_dot_v, shininess)
+
+    return lobe
+
+
+#: The faulty lobes by the name ``--inject-fault`` gives their model
+#: (:data:`compare.shading.model.FAULTS`).
+FAULTY_LOBES = {
+    "specular+5%": lobe_fault_brighter(1.05),
+    "lobe-norm-n+1": lobe_fault_norm_n_plus_1,
+    "lobe-exponent-n-1": lobe_fault_exponent_n_minus_1,
+    "lobe-extra-cos": lobe_fault_extra_cos,
+}
 
 
 def directional_albedo(kd, ks, shininess, cos_theta_v, *, n_alpha=2000, n_phi=400):

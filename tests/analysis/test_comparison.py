@@ -91,3 +91,23 @@ def test09_sweep_plot(tmp_path):
     )
     out = plot_sweep(SweepResult("s", "lights[0].shape.size", rows), tmp_path / "sweep.png")
     assert out.stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_accepted_approximations_reach_the_provenance_and_the_page(tmp_path):
+    """An import approximation accepted with --approximate is listed in the
+    comparison's provenance and on the scene page, once per approximation."""
+    from pathlib import Path
+
+    from compare.analysis.comparison import compare_scene
+    from compare.render.cache import Cache
+    from compare.report.build import render_scene_page
+    from compare.scene import LoadOptions, read_document
+
+    path = Path(__file__).resolve().parents[1] / "scene" / "data" / "xml_approx" / "tiles_tent.xml"
+    scene = read_document(path, LoadOptions(approximate=True)).parse()
+    c = compare_scene(scene, quality="tiny", cache=Cache(enabled=False))
+    (said,) = c.provenance["approximations"]
+    assert "tent reconstruction filter" in said
+    html = render_scene_page(c, tmp_path / "tiles").read_text()
+    assert "Import approximations accepted (--approximate)" in html and "tent" in html

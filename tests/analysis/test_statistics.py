@@ -750,3 +750,157 @@ def test_luminance_noise_splits_the_mse():
     mask = np.zeros((4, 4), bool)
     mask[0, 0] = True
     assert luminance_noise(ref, ref, np.zeros((4, 4)), mask=mask)["noise_share"] is None
+
+
+# ----------------------------------------------------------------------------
+# 11: zero-variance units, nothing tested, region and paired tests
+
+XYZ = ("X", "Y", "Z")
+
+
+def _zero_variance_case(peak, difference):
+    """A noisy (H, W, 3) image whose peak is ``peak``, one zero-variance unit at
+    pixel (x, y) = (3, 2), channel Y, where the reference is 0 and the test
+    ``difference``."""
+    rng = np.random.default_rng(11)
+    ref = rng.uniform(0.1, 1.0, (6, 8, 3)) * peak
+    ref[0, 0] = peak  # the peak itself
+    var = np.full(ref.shape, (0.01 * peak) ** 2)
+    ref[2, 3, 1], var[2, 3, 1] = 0.0, 0.0
+    test = ref.copy()
+    test[2, 3, 1] = difference
+    return ref, var, test
+
+
+def test11_zero_variance_tolerance_is_relative_to_the_peak():
+    """2.2e-7 against 0 (what emitter_spot_no_texture.xml showed at 14 spp, an
+    image of peak ~1) is float noise: it passes. It is 1.9 eps32 of the peak but
+    1.5e7 ulps of its own value; the same 2.2e-7 in an image whose peak is
+    1e-3 is 1900 eps32 of that peak, a real difference: it fails (so the
+    tolerance is not absolute)."""
+    ref, var, test = _zero_variance_case(1.0, 2.2e-7)
+    for res in (
+        S.z_test(ref, var, test, channel_names=XYZ),
+        S.welch_test(ref, var, test, var, spp_reference=8, spp_test=8, channel_names=XYZ),
+    ):
+        assert res.passed, res.verdict
+        assert res.n_exact == 1 and res.n_exact_mismatch == 0
+        assert res.params["zero_tolerance_abs"] == pytest.approx(16 * S.EPS32 * 1.0)
+    small = S.z_test(*_zero_variance_case(1e-3, 2.2e-7)[:3], channel_names=XYZ)
+    assert not small.passed and small.n_exact_mismatch == 1, small.verdict
+
+
+def test11_a_wrong_zero_variance_unit_is_named():
+    """A zero-variance unit off by 1e-3 of the peak fails, and the verdict says
+    which: pixel (x, y), channel, both values."""
+    ref, var, test = _zero_variance_case(1.0, 1e-3)
+    res = S.z_test(ref, var, test, channel_names=XYZ)
+    assert not res.passed and res.n_exact_mismatch == 1 and res.n_rejected == 0
+    assert "pixel (x, y) = (3, 2), channel Y: reference 0, test 0.001" in res.verdict, res.verdict
+    # blocks are named by their block and pixel ranges
+    blocks = S.z_test(ref, var, test, block=2, channel_names=XYZ)
+    assert blocks.n_tests > 0
+    # channels by index without names
+    assert "channel 1: reference 0" in S.z_test(ref, var, test).verdict
+
+
+def test11_nothing_tested_is_a_failure():
+    """Black against black, every unit zero-variance: no test, no evidence:
+    FAIL (nothing tested). Equal non-black deterministic images are a real
+    comparison and pass; an empty region set is nothing tested too."""
+    black = np.zeros((4, 4, 3))
+    res = S.z_test(black, black, black)
+    assert not res.passed and res.nothing_tested and res.n_exact == 48
+    assert res.verdict.startswith("FAIL (nothing tested)"), res.verdict
+    assert res.to_dict()["nothing_tested"] is True
+    grey = np.full((4, 4, 3), 0.5)
+    equal = S.z_test(grey, black, grey)
+    assert equal.passed and not equal.nothing_tested and equal.verdict.startswith("PASS")
+    empty = S.region_test(grey, black + 0.1, grey, regions={"none": np.zeros((4, 4), bool)})
+    assert not empty.passed and empty.nothing_tested and "no unit to test" in empty.verdict
+
+
+def test11_region_welch_hand_values():
+    """Two pixels, variances of the mean (0.01, 0.03) and (0.02, 0.02) at 5 spp:
+    the region means' variances are 0.04 / 4 = 0.01 each, the Satterthwaite
+    terms sum((v_i / n^2)^2 / (spp - 1)): (1e-4 + 9e-4) / 16 / 4 and
+    (4e-4 + 4e-4) / 16 / 4, so df = 0.02^2 / 2.8125e-5 = 14.22; a difference
+    of 0.3 gives t = 0.3 / sqrt(0.02) = 2.1213."""
+    ref = np.array([[[1.0], [1.0]]])
+    var_r = np.array([[[0.01], [0.03]]])
+    var_t = np.array([[[0.02], [0.02]]])
+    res = S.region_test(
+        ref,
+        var_r,
+        ref + 0.3,
+        var_t,
+        regions={"both": np.ones((1, 2), bool)},
+        spp_reference=5,
+        spp_test=5,
+    )
+    assert res.unit == "region" and res.statistic.shape == (1, 1)
+    assert res.statistic[0, 0] == pytest.approx(0.3 / math.sqrt(0.02), rel=1e-12)
+    assert res.df[0, 0] == pytest.approx(0.02**2 / 2.8125e-5, rel=1e-12)
+    assert res.p_values[0, 0] == pytest.approx(
+        2 * S._st.t.sf(0.3 / math.sqrt(0.02), 0.02**2 / 2.8125e-5)
+    )
+    with pytest.raises(ValueError, match="needs spp_reference and spp_test"):
+        S.region_test(ref, var_r, ref, var_t, regions={"both": np.ones((1, 2), bool)})
+    with pytest.raises(ValueError, match="region 'x' must be a bool array"):
+        S.region_test(ref, var_r, ref, regions={"x": np.ones((2, 2), bool)})
+
+
+def _paired_batches(rng, bias=0.0, shared_sd=0.05, own_sd=0.002, offset=0.0, n=8, hw=(16, 16)):
+    """B batches of two renders on the same samples: a large shared noise (the
+    camera samples both trace), a small noise of their own, and the test's
+    ``bias`` (relative) and constant ``offset`` (absolute, float-like)."""
+    base = 0.5 + shared_sd * rng.standard_normal((n,) + hw + (1,))
+    ref = base + own_sd * rng.standard_normal(base.shape)
+    test = base * (1.0 + bias) + own_sd * rng.standard_normal(base.shape) + offset
+    return ref, test
+
+
+def test11_paired_region_test_is_calibrated_and_sees_what_welch_cannot():
+    """Under "same image" the paired test's p-values are uniform (200 regions
+    of independent data: the fraction below 0.1 within 4 binomial standard
+    deviations of 0.1); a 0.2 % bias, 50 times below the shared noise of a
+    pixel, is rejected by the paired test and not by Welch's test of the same
+    region means (which cannot use the pairing)."""
+    rng = np.random.default_rng(3)
+    regions = {f"r{i}": np.zeros((16, 16), bool) for i in range(8)}
+    for i, r in enumerate(regions.values()):
+        r[2 * i : 2 * i + 2] = True
+    p = []
+    for _ in range(25):
+        ref, test = _paired_batches(rng)
+        res = S.paired_region_test(ref, test, regions=regions)
+        p.extend(res.p_values[:, 0].tolist())
+    p = np.array(p)
+    assert p.size == 200
+    assert abs((p < 0.1).mean() - 0.1) <= 4 * math.sqrt(0.09 / p.size), (p < 0.1).mean()
+    every = {"all": np.ones((16, 16), bool)}
+    ref, test = _paired_batches(rng, bias=0.002)
+    paired = S.paired_region_test(ref, test, regions=every)
+    assert not paired.passed and paired.df[0, 0] == 7.0, paired.verdict
+    mean_r, var_r = S.mean_and_variance_of_passes(ref)
+    mean_t, var_t = S.mean_and_variance_of_passes(test)
+    welch = S.region_test(mean_r, var_r, mean_t, var_t, regions=every, spp_reference=8, spp_test=8)
+    assert welch.passed, welch.verdict
+
+
+def test11_paired_resolution_floor():
+    """Two renders that agree to 1e-9 in every batch but carry a constant float
+    offset of 2e-7 (a few eps32 of 0.5): without a resolution the paired test
+    rejects them (t in the hundreds); with a relative resolution of 1e-5 (the
+    validation's is (n + 64) eps32) they pass, and a 1 % difference still fails."""
+    rng = np.random.default_rng(5)
+    every = {"all": np.ones((16, 16), bool)}
+    ref, test = _paired_batches(rng, own_sd=1e-9, offset=2e-7)
+    assert not S.paired_region_test(ref, test, regions=every).passed
+    assert S.paired_region_test(ref, test, regions=every, resolution=1e-5).passed
+    ref, test = _paired_batches(rng, own_sd=1e-9, bias=0.01)
+    assert not S.paired_region_test(ref, test, regions=every, resolution=1e-5).passed
+    with pytest.raises(ValueError, match="B >= 2"):
+        S.paired_region_test(ref[:1], test[:1], regions=every)
+    with pytest.raises(ValueError, match="resolution must be finite"):
+        S.paired_region_test(ref, test, regions=every, resolution=-1.0)

@@ -13,7 +13,7 @@ import pytest
 
 from compare import cli
 from compare.analysis import sweep
-from compare.analysis.attribution import STEPS
+from compare.analysis.attribution import STEPS, Attribution
 from compare.analysis.sweep import MAX_POINTS, parse_sweep, sweep_estimate, sweep_values
 from compare.pipeline import run_sweep, tasks as pipeline_tasks
 from compare.scene import SceneError
@@ -27,6 +27,7 @@ def test01_step_keys_are_the_registrys():
     assert sweep.STEP_KEYS == tuple(s.key for s in STEPS)
     assert sweep.STEP_KEYS == (
         "model",
+        "environment",
         "area",
         "indirect",
         "transparency",
@@ -260,6 +261,15 @@ def test13_grid_rows_in_order_with_their_assignments(grid):
     keys = set(result.rows[0])
     assert {f"{k}_{m}" for k in sweep.STEP_KEYS for m in ("rmse", "energy")} <= keys
     assert {"total_rmse", "total_energy", "rmse", "energy_ratio", "largest_step"} <= keys
+    # the largest effect's signed share of the error and what its modelling would
+    # remove of the total MSE; no column that reads as the old share of step MSE
+    assert {"largest_step_share_of_error", "largest_step_reduction", "criterion"} <= keys
+    assert "largest_step_share" not in keys
+    for r in result.rows:
+        assert r["criterion"] == Attribution.criterion
+        if r["largest_step_reduction"] is not None:
+            assert 0.0 < r["largest_step_reduction"] <= 1.0
+            assert isinstance(r["largest_step_share_of_error"], float)
     assert "value" not in keys
     # a larger light: more soft-shadow error at either shininess
     assert result.rows[2]["area_rmse"] > result.rows[0]["area_rmse"]
@@ -308,6 +318,8 @@ def test16_csv_has_every_point(grid, tmp_path):
     assert head[:2] == [SIZE, SHINE] and len(data) == 4
     assert "largest_step" not in head and "validation" not in head and "value" not in head
     assert {"total_rmse", "area_rmse", "ambient_energy", "rmse"} <= set(head)
+    assert {"largest_step_share_of_error", "largest_step_reduction"} <= set(head)
+    assert "criterion" not in head  # words, not a number
     for line, row in zip(data, result.rows):
         assert [float(x) for x in line[:2]] == [row[SIZE], row[SHINE]]
         i = head.index("total_rmse")

@@ -120,3 +120,163 @@ def test07_phong_bsdf_takes_the_conserving_ks():
     params = mi.traverse(compiled.mi_scene)
     ks = next(np.asarray(params[k]).ravel() for k in params.keys() if k.endswith("ks.value"))
     np.testing.assert_allclose(ks, [0.2, 0.5, 0.6], rtol=1e-6)
+
+
+# ----------------------------------------------------------------------------
+# What every render shares: the box filter, one-sided BSDFs
+# ----------------------------------------------------------------------------
+
+
+def _plane_under_sky(mi, rfilter: str):
+    """A diffuse plane filling a 12 x 12 film under a uniform sky, path traced."""
+    look = mi.ScalarTransform4f().look_at([0, 0, 4], [0, 0, 0], [0, 1, 0])
+    return mi.load_dict(
+        {
+            "type": "scene",
+            "sensor": {
+                "type": "perspective",
+                "fov": 30,
+                "to_world": look,
+                "film": {
+                    "type": "hdrfilm",
+                    "width": 12,
+                    "height": 12,
+                    "rfilter": {"type": rfilter},
+                },
+            },
+            "plane": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(3)},
+            "sky": {"type": "constant", "radiance": 1.0},
+        }
+    )
+
+
+@pytest.mark.slow
+def test08_box_filter_keeps_pixels_independent():
+    """The module docstring's figures: over 80 seeds, neighbouring pixels of a
+    box-filtered render are uncorrelated and a pixel's moment-based variance
+    of its mean (m2 - m1^2) / (spp - 1) is its spread over seeds; a gaussian
+    (Mitsuba's default) or tent filter correlates neighbours and the moments
+    overstate the variance (full run, 200 seeds at 32 x 32: gaussian 0.37 and
+    3.2x, tent 0.26 and 2.3x, box 0.00 and 1.00)."""
+    from compare import backend
+
+    mi = backend.mitsuba()
+    moment = mi.load_dict({"type": "moment", "nested": {"type": "path", "max_depth": 3}})
+    spp, seeds = 8, 80
+    found = {}
+    for rfilter in ("box", "gaussian", "tent"):
+        scene = _plane_under_sky(mi, rfilter)
+        y, var = [], []
+        for seed in range(seeds):
+            # channels: R, G, B, nested.X, nested.Y, nested.Z, then their second moments
+            out = np.asarray(mi.render(scene, integrator=moment, spp=spp, seed=seed))
+            y.append(out[2:-2, 2:-2, 4])
+            var.append((out[2:-2, 2:-2, 7] - out[2:-2, 2:-2, 4] ** 2) / (spp - 1))
+        y, var = np.asarray(y, dtype=np.float64), np.asarray(var, dtype=np.float64)
+        d = y - y.mean(axis=0)
+        corr = (d[:, :, 1:] * d[:, :, :-1]).mean(0) / np.sqrt(
+            d[:, :, 1:].var(0) * d[:, :, :-1].var(0)
+        )
+        found[rfilter] = (float(corr.mean()), float(np.median(var.mean(0) / y.var(0, ddof=1))))
+    print(found)
+    assert abs(found["box"][0]) < 0.05 and 0.85 < found["box"][1] < 1.15
+    for rfilter in ("gaussian", "tent"):
+        assert found[rfilter][0] > 0.2 and found[rfilter][1] > 1.8, (rfilter, found)
+
+
+def test09_one_sided_bsdfs_are_black_from_behind():
+    """:data:`~compare.scene.model.ONE_SIDED_BSDFS` is what Mitsuba renders:
+    each lit from the front and black from behind under a sky; a twosided
+    adapter and a dielectric are not."""
+    from compare import backend
+    from compare.scene.model import ONE_SIDED_BSDFS
+
+    mi = backend.mitsuba()
+    path = mi.load_dict({"type": "path", "max_depth": 2})
+
+    def seen(bsdf, z):
+        look = mi.ScalarTransform4f().look_at([0, 0, z], [0, 0, 0], [0, 1, 0])
+        scene = mi.load_dict(
+            {
+                "type": "scene",
+                "sensor": {
+                    "type": "perspective",
+                    "fov": 20,
+                    "to_world": look,
+                    "film": {
+                        "type": "hdrfilm",
+                        "width": 4,
+                        "height": 4,
+                        "rfilter": {"type": "box"},
+                    },
+                },
+                "plate": {"type": "rectangle", "bsdf": bsdf},
+                "sky": {"type": "constant", "radiance": 1.0},
+            }
+        )
+        return float(np.asarray(mi.render(scene, integrator=path, spp=16)).mean())
+
+    for plugin in ONE_SIDED_BSDFS:
+        assert seen({"type": plugin}, 3) > 0.1 and seen({"type": plugin}, -3) == 0.0, plugin
+    for bsdf in ({"type": "twosided", "bsdf": {"type": "diffuse"}}, {"type": "dielectric"}):
+        assert seen(bsdf, -3) > 0.1, bsdf
+
+
+def _plate_scene(*, twosided: bool, back: bool):
+    """A grey one-sided (or two-sided) diffuse plate, ``back`` toward the
+    camera or not, lit by a point light beside the camera, with ambient."""
+    from compare.scene import parse_scene
+
+    turn = [{"rotate": {"axis": [0, 1, 0], "angle": 180.0}}] if back else []
+    return parse_scene(
+        {
+            "description": "a plate",
+            "camera": {
+                "origin": [0, 0, 4],
+                "target": [0, 0, 0],
+                "up": [0, 1, 0],
+                "fov": 30,
+                "width": 12,
+                "height": 12,
+            },
+            "render": {"spp": 8, "seed": 1, "max_depth": 3},
+            "materials": {
+                "grey": {
+                    "kd": 0.6,
+                    "ks": 0.0,
+                    "twosided": twosided,
+                    "physical": {
+                        "type": "diffuse",
+                        "reflectance": {"type": "rgb", "value": [0.6, 0.6, 0.6]},
+                    },
+                }
+            },
+            "shapes": [{"type": "rectangle", "material": "grey", "size": 4.0, "transform": turn}],
+            "lights": [
+                {"type": "point", "position": [0.5, 0.5, 3], "intensity": 5.0},
+                {"type": "ambient", "Ia": 0.2},
+            ],
+        }
+    )
+
+
+def test10_one_sided_materials_are_one_sided_in_every_render():
+    """A one-sided BSDF (an imported scene's diffuse outside ``twosided``) is
+    black seen from behind in R3, so in R0-R2 and the Phong renderer too:
+    the material step does not carry it. Wrapped in twosided (the fault this
+    catches: before, R0-R2 and Phong were always two-sided) every render is lit."""
+    from compare.render.ladder import render_ladder
+    from compare.render.phong import PhongOptions, render_phong
+
+    phong = PhongOptions("phong", "hard", "center", "scene")
+    normalized = PhongOptions("normalized", "hard", "center", "scene")
+    for twosided, back, lit in ((False, True, False), (False, False, True), (True, True, True)):
+        scene = _plate_scene(twosided=twosided, back=back)
+        assert scene.materials["grey"].one_sided == (not twosided)
+        ladder = render_ladder(scene, rungs=("R0", "R1", "R2", "R3"))
+        images = {name: ladder.renders[name].image for name in ("R0", "R1", "R2", "R3")}
+        images["Phong"] = render_phong(scene, phong).image
+        images["normalized Phong"] = render_phong(scene, normalized).image
+        for name, image in images.items():
+            centre = float(image[4:8, 4:8].mean())
+            assert (centre > 0.01) if lit else (centre == 0.0), (twosided, back, name, centre)

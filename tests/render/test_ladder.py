@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from compare.render.cache import Cache
-from compare.render.ladder import rung_specs, render_ladder
+from compare.render.ladder import RUNG_NAMES, render_ladder, rung_specs
 from compare.scene import load_scene
 
 from tests.conftest import SCENES
@@ -23,12 +23,38 @@ def _tiny(name, spp=8, scale=4):
 
 
 def test01_aliases():
+    """Which rung repeats which, per scene (none of these has a sky: R0E is R0;
+    with a sky, tests/render/test_environment_step.py)."""
     plane = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "lambert_plane.toml"))}
-    assert plane == {"R0": None, "R1": "R0", "R2": None, "R2T": "R2", "R3": "R2T", "R4": "R3"}
+    assert plane == {
+        "R0": None,
+        "R0E": "R0",
+        "R1": "R0E",
+        "R2": None,
+        "R2T": "R2",
+        "R3": "R2T",
+        "R4": "R3",
+    }
     box = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "cornell_box.toml"))}
-    assert box == {"R0": None, "R1": None, "R2": None, "R2T": "R2", "R3": None, "R4": "R3"}
+    assert box == {
+        "R0": None,
+        "R0E": "R0",
+        "R1": None,
+        "R2": None,
+        "R2T": "R2",
+        "R3": None,
+        "R4": "R3",
+    }
     glass = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "glass_sphere.toml"))}
-    assert glass == {"R0": None, "R1": None, "R2": None, "R2T": None, "R3": None, "R4": "R3"}
+    assert glass == {
+        "R0": None,
+        "R0E": "R0",
+        "R1": None,
+        "R2": None,
+        "R2T": None,
+        "R3": None,
+        "R4": "R3",
+    }
 
 
 def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
@@ -37,17 +63,23 @@ def test02_no_area_light_r1_not_rendered_and_step_zero(tmp_path):
     ladder = render_ladder(
         scene, cache=Cache(tmp_path), on_rung=lambda name, cached, s: calls.append(name)
     )
-    assert "R1" not in calls and "R3" not in calls  # aliases: not rendered
+    assert "R1" not in calls and "R3" not in calls and "R0E" not in calls  # aliases
     assert ladder.renders["R1"] is ladder.renders["R0"]
-    # The attribution then has a soft-shadow step of exactly 0, not beyond noise.
+    # The attribution then has soft-shadow and environment steps of exactly 0,
+    # with noise exactly 0, not beyond noise (batch noise from the renders).
     from compare.analysis.attribution import attribute
+    from compare.analysis.batch_stats import batch_rgb
 
-    images = {n: ladder.renders[n].image for n in ("R0", "R1", "R2", "R2T", "R3", "R4")}
-    variances = {n: ladder.renders[n].variance_of_mean_xyz()[..., 1] for n in images}
-    step = attribute({"P": images["R0"], "P0": images["R0"], **images}, variances=variances).step(
-        "area"
+    images = {n: ladder.renders[n].image for n in RUNG_NAMES}
+    batches = {n: batch_rgb(ladder.renders[n].batch_xyz) for n in RUNG_NAMES}
+    a = attribute(
+        {"P": images["R0"], "P0": images["R0"], **images},
+        batches={"P": batches["R0"], "P0": batches["R0"], **batches},
     )
-    assert step.rmse == 0.0 and step.energy == 0.0 and not step.beyond_noise
+    for key in ("area", "environment"):
+        step = a.step(key)
+        assert step.rmse == 0.0 and step.energy == 0.0 and not step.beyond_noise, key
+        assert step.noise_rmse == 0.0, key
 
 
 def test03_cache_hit_identical_without_rendering(tmp_path):

@@ -9,9 +9,11 @@ import csv
 import hashlib
 import json
 import os
+import re
 import shutil
 import tempfile
 import tomllib
+from html import unescape
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -22,12 +24,14 @@ from compare.pipeline import folder as pipeline_folder, tasks as pipeline_tasks
 from compare.report import build as report_mod
 from compare.render.cache import Cache
 from compare.io.images import read_exr, read_png
+from compare.analysis.attribution import Attribution
 from compare.analysis.metrics import compute_all
 from compare.io.jsonable import to_jsonable
 from compare.analysis.comparison import compare_scene
 from compare.pipeline import build_report
 from compare.pipeline.folder import MANIFEST_NAME
 from compare.report.build import EV_OFFSETS, SECTIONS, fmt, render_index, render_scene_page
+from compare.report.format import pct, signed_pct
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "scenes"
@@ -216,6 +220,87 @@ def test03_summary_numbers_equal_the_metrics_module(built):
         assert cells[header.index("FLIP")] == fmt(c.metrics[v]["flip"].value)
 
 
+def _md_table(lines, start):
+    """The rows (lists of cell texts) of the first pipe table at or after ``start``."""
+    i = next(k for k in range(start, len(lines)) if lines[k].startswith("| "))
+    out = []
+    while i < len(lines) and lines[i].startswith("|"):
+        if not lines[i].startswith("|:") and not lines[i].startswith("|-"):
+            out.append([x.strip() for x in lines[i].strip().strip("|").split("|")])
+        i += 1
+    return out, i
+
+
+def test03_summaries_carry_the_attribution(built):
+    """summary.csv / .json / .md: per step the signed share of the error and the
+    error if modelled (never an "MSE share"), the largest effect, its
+    reduction and the criterion; the cancellations and an undefined ambient
+    fraction in words."""
+    out = built["out"]
+    comps = {c.scene.name: c for c in built["comparisons"]}
+    with open(out / "summary.csv", newline="") as f:
+        reader = csv.DictReader(f)
+        head, rows = reader.fieldnames, list(reader)
+    assert set(report_mod.ATTRIBUTION_COLUMNS) <= set(head)
+    assert not [h for h in head if "mse_share" in h or ("step_share" in h and "error" not in h)]
+    data = json.loads((out / "summary.json").read_text())
+    assert data["attribution_criterion"] == Attribution.criterion
+    for row, jrow in zip(rows, data["rows"]):
+        c = comps[row["scene"]]
+        if row["variant"] != "classic":
+            assert all(row[k] == "" for k in report_mod.ATTRIBUTION_COLUMNS), row["variant"]
+            assert all(jrow[k] is None for k in report_mod.ATTRIBUTION_COLUMNS)
+            continue
+        h = c.headline()
+        assert row["largest_step"] == jrow["largest_step"] == h["largest_step"]
+        for k, hk in (
+            ("largest_step_share_of_error", "largest_step_share"),
+            ("largest_step_reduction", "largest_step_reduction"),
+        ):
+            assert row[k] == "" if h[hk] is None else float(row[k]) == h[hk], k
+            assert jrow[k] == h[hk]
+        for s in c.attribution.steps:
+            assert (
+                float(row[f"{s.key}_share_of_error"]) == s.share == jrow[f"{s.key}_share_of_error"]
+            )
+            assert float(row[f"{s.key}_error_if_modelled"]) == s.error_if_modelled
+        assert sum(float(row[f"{s.key}_share_of_error"]) for s in c.attribution.steps) == (
+            pytest.approx(1.0, abs=1e-9)
+        )
+    for scene in data["scenes"]:
+        h = comps[scene["scene"]].headline()
+        assert scene["headline"]["criterion"] == Attribution.criterion
+        assert scene["headline"]["largest_step_reduction"] == h["largest_step_reduction"]
+        assert scene["attribution"]["criterion"] == Attribution.criterion
+    md = (out / "summary.md").read_text()
+    assert "MSE share" not in md and "summed step MSE" not in md
+    lines = md.splitlines()
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("## Attribution"))
+    assert "share of the error" in lines[start]
+    assert f"Largest effect: {Attribution.criterion}." in md
+    shares, end = _md_table(lines, start)
+    lefts, _ = _md_table(lines, end)
+    assert shares[0][:2] == ["scene", "total RMSE"] and lefts[0][:3] == [
+        "scene",
+        "largest effect",
+        "cuts the total MSE by",
+    ]
+    for cells, left in zip(shares[1:], lefts[1:]):
+        c = comps[cells[0]]
+        assert cells[1] == fmt(c.attribution.total_rmse) and left[0] == cells[0]
+        assert cells[2:] == [signed_pct(s.share) for s in c.attribution.steps]
+        assert left[3:] == [pct(s.error_if_modelled) for s in c.attribution.steps]
+        h = c.headline()
+        assert left[1] == h["largest_step"] and left[2] == pct(h["largest_step_reduction"])
+    soft, plane = comps["soft_shadows"].attribution, comps["lambert_plane"].attribution
+    assert soft.cancellations, "soft_shadows has cancelling steps"
+    for pair in soft.cancellations:
+        assert f"- soft_shadows: {pair.sentence()[0].upper()}{pair.sentence()[1:]}." in md
+    assert plane.ambient_recovers is None and plane.ambient_recovers_reason
+    said = next(ln for ln in md.splitlines() if ln.startswith("- lambert_plane: What the ambient"))
+    assert said.endswith(f" is undefined: {plane.ambient_recovers_reason}.")
+
+
 def test04_page_shows_the_numbers(built):
     c = built["comparisons"][1]
     html = (built["out"] / "soft_shadows" / "index.html").read_text()
@@ -230,6 +315,92 @@ def test04_page_shows_the_numbers(built):
         assert fmt(r.rmse) in html
     assert fmt(c.fitted_ambient.rmse_fitted) in html
     assert "Predicted, not measured" in html
+
+
+def _attribution_rows(html: str) -> dict:
+    """{step label: [cell texts]} of the page's attribution table."""
+    table = html[html.index('id="attribution-table"') :]
+    table = table[: table.index("</table>")]
+    rows = {}
+    for row in re.findall(r"<tr[^>]*>(.*?)</tr>", table, re.S)[1:]:
+        cells = [
+            re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", x)).strip()
+            for x in re.findall(r"<t[hd][^>]*>(.*?)</t[hd]>", row, re.S)
+        ]
+        rows[unescape(cells[0])] = [unescape(x) for x in cells[1:]]
+    return rows
+
+
+def test04_page_shows_the_attribution(built):
+    """The attribution table: each step's signed share of the error (with its
+    interval), its error if modelled; the criterion of the headline on the
+    card and the page; the cancellation sentences; what ambient puts back."""
+    c = built["comparisons"][1]
+    a = c.attribution
+    html = (built["out"] / "soft_shadows" / "index.html").read_text()
+    text = unescape(html)
+    assert "MSE share" not in text and "of the step MSE" not in text
+    head = text[text.index('id="attribution-table"') :]
+    head = head[: head.index("</thead>")]
+    for column in ("share of the error", "error if modelled", "energy share", "noise RMS"):
+        assert f">{column}<" in head, column
+    rows = _attribution_rows(html)
+    header = ["definition", "RMSE", "energy", "energy share", "share", "if modelled", "noise"]
+    assert set(rows) == {s.label for s in a.steps} | {"total"}
+    for s in a.steps:
+        cells = dict(zip(header, rows[s.label]))
+        assert cells["share"].startswith(signed_pct(s.share)), (s.key, cells["share"])
+        if s.share > 0:
+            assert cells["share"].startswith("+"), s.key
+        ci = s.intervals.get("share")
+        if ci and not s.is_zero:
+            assert f"[{signed_pct(ci[0])}, {signed_pct(ci[1])}]" in cells["share"], s.key
+        assert cells["if modelled"] == pct(s.error_if_modelled), s.key
+        assert cells["energy share"] == signed_pct(s.energy_share), s.key
+    assert dict(zip(header, rows["total"]))["share"] == "+100.0 %"
+    assert sum(s.share for s in a.steps) == pytest.approx(1.0, abs=1e-9)
+    assert any(s.share < 0 for s in a.steps), "soft_shadows has a cancelling step"
+    # the headline's rule, on the card and in the attribution section
+    assert text.count(a.criterion) >= 2
+    h = c.headline()
+    card = text[text.index('<div class="headline">') : text.index('<div class="cols">')]
+    assert f'largest effect</span><span class="v small">{h["largest_step"]}<' in card
+    assert (
+        f"modelling it alone would cut the total MSE by {pct(h['largest_step_reduction'])}" in card
+    )
+    assert f"{signed_pct(h['largest_step_share'])} of the error" in card
+    for pair in a.cancellations:
+        sentence = pair.sentence()
+        assert sentence[0].upper() + sentence[1:] + "." in text, sentence
+    assert a.ambient_recovers is not None
+    assert f"The ambient term puts back {pct(a.ambient_recovers)}" in text
+    assert f"{a.batches} batches" in text and f"{a.batches - 1} degrees of freedom" in text
+    # lambert_plane: no indirect light, so no fraction of it for ambient to put back
+    plane = built["comparisons"][0].attribution
+    text = unescape((built["out"] / "lambert_plane" / "index.html").read_text())
+    assert plane.ambient_recovers is None
+    said = re.search(r"What the ambient term puts back of the energy [^<]*", text).group(0)
+    assert f"is undefined: {plane.ambient_recovers_reason}." in said, said
+    assert "The ambient term puts back" not in text and "puts back —" not in text
+    assert (
+        "here: <strong>none beyond the reference noise</strong> (classic Phong agrees with R4 "
+        "to float precision: the total RMSE is at most 1e-05 times the reference's mean "
+        "luminance)." in text
+    )
+
+
+def test04_index_states_the_largest_effect_and_its_criterion(built):
+    text = unescape((built["out"] / "index.html").read_text())
+    assert f"Largest effect: {Attribution.criterion}." in text
+    assert "share of step MSE" not in text
+    for c in built["comparisons"]:
+        h = c.headline()
+        assert h["largest_step"] in text
+        if h["largest_step_reduction"] is not None:
+            assert (
+                f"modelling it alone would cut the total MSE by {pct(h['largest_step_reduction'])}; "
+                f"{signed_pct(h['largest_step_share'])} of the error" in text
+            )
 
 
 def test05_progress_log(built):

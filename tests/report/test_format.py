@@ -44,6 +44,18 @@ def test02_pct_and_signed():
     assert F.signed(None) == F.NO_VALUE and F.signed(math.inf) == "∞"
 
 
+def test02_signed_pct_keeps_the_sign_of_a_share():
+    """Shares of the error are signed: a step that cancels others' error reads negative."""
+    assert F.signed_pct(1.0574) == "+105.7 %" and F.signed_pct(-0.2506) == "-25.1 %"
+    assert F.signed_pct(1.0) == "+100.0 %" and F.signed_pct(0.0) == "0 %"
+    # a small share keeps two significant digits instead of reading as 0.0
+    assert F.signed_pct(1.2e-5) == "+0.0012 %" and F.signed_pct(-3e-4) == "-0.03 %"
+    assert F.signed_pct(None) == F.signed_pct(math.nan) == F.signed_pct(math.inf) == F.NO_VALUE
+    assert F.pct_interval((-0.273, -0.228)) == "[-27.3 %, -22.8 %]"
+    assert F.pct_interval((0.5, 0.75), signed_values=False) == "[50 %, 75 %]"
+    assert F.pct_interval(None) == F.pct_interval(()) == ""
+
+
 def test03_metric_results():
     ok = MetricResult("rmse", 0.0123456)
     undefined = MetricResult("energy_ratio", None, reason="no light reaches the camera")
@@ -61,3 +73,4 @@ def test04_one_formatter_everywhere():
     assert build.fmt is F.fmt and build.pct is F.pct and build.signed is F.signed
     assert tables.fmt is F.fmt
     assert build._environment().filters["num"] is F.fmt
+    assert build._environment().filters["spct"] is F.signed_pct

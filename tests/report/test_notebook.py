@@ -18,7 +18,7 @@ from compare.analysis.comparison import compare_scene
 from compare.io.png import encode_png
 from compare.render.cache import Cache
 from compare.report import notebook
-from compare.report.format import fmt, pct
+from compare.report.format import fmt, pct, signed_pct
 
 from tests.conftest import ROOT, SCENES
 
@@ -76,18 +76,56 @@ def test01_html_has_the_headline_images_and_attribution(tiny):
     for key in ("rmse", "energy_ratio", "flip", "delta_e_mean"):
         assert html.escape(fmt(h[key])) in text, key
     assert html.escape(h["largest_step"]) in text
-    if h["largest_step_share"] is not None:
-        assert html.escape(pct(h["largest_step_share"])) in text
+    if h["largest_step_reduction"] is not None:
+        assert html.escape(signed_pct(h["largest_step_share"])) + " of the error" in text
+        cut = f"modelling it alone would cut the total MSE by {pct(h['largest_step_reduction'])}"
+        assert html.escape(cut) in text
+    assert html.escape(tiny.attribution.criterion) in text  # the headline's rule, in words
+    assert "MSE share" not in text and "of the MSE)" not in text
     assert text.count(DATA_URI) == 3
     for step in tiny.attribution.steps:
         assert html.escape(step.label) in text and html.escape(step.definition) in text
-        assert fmt(step.rmse) in text
+        assert fmt(step.rmse) in text and html.escape(signed_pct(step.share)) in text
+        assert html.escape(pct(step.error_if_modelled)) in text
+    for c in tiny.attribution.cancellations:
+        assert html.escape(c.sentence()[1:]) in text
+    a = tiny.attribution
+    if a.ambient_recovers is None:
+        assert html.escape(a.ambient_recovers_reason) in text and "undefined" in text
+    else:
+        assert html.escape(pct(a.ambient_recovers)) in text
     assert fmt(tiny.attribution.total_rmse) in text
     assert html.escape(tiny.validation.verdict) in text
     for key in tiny.metrics:
         assert html.escape(tiny.images[key].label) in text
     _assert_self_contained(text)
     assert len(text.encode()) < 100_000
+
+
+def test01_html_says_cancellations_and_why_ambient_is_undefined(tiny):
+    """A cancelling pair is a sentence; an undefined "ambient recovers" gives its
+    reason instead of a number; a negative share prints with its sign."""
+    from compare.analysis.attribution import Cancellation
+
+    a = tiny.attribution
+    pair = Cancellation("indirect", "ambient", "indirect light", "ambient term", -0.8, 1.37, 0.66)
+    steps = tuple(
+        dataclasses.replace(s, share=-0.2506) if s.key == "indirect" else s for s in a.steps
+    )
+    a = dataclasses.replace(
+        a,
+        steps=steps,
+        cancellations=(pair,),
+        ambient_recovers=None,
+        ambient_recovers_reason="the indirect step's energy is within its noise of 0",
+    )
+    text = dataclasses.replace(tiny, attribution=a)._repr_html_()
+    assert (
+        "The step “ambient term” cancels 137 % of the energy of the step “indirect light”, "
+        "but not pixel by pixel (66 % of its RMSE is left)." in text
+    )
+    assert "undefined: the indirect step&#x27;s energy is within its noise of 0" in text
+    assert "-25.1 %" in text
 
 
 def test02_images_are_the_project_display_conversion(tiny):
@@ -169,7 +207,8 @@ def _row(i, **fields):
         "flip": 0.1,
         "delta_e_mean": 2.0,
         "largest_step": "soft shadows <& light extent>",
-        "largest_step_share": 0.5,
+        "largest_step_share_of_error": 0.5,
+        "largest_step_reduction": 0.25 * i,
         "validation": "pass",
         "model_rmse": 0.001 * i,
         "model_energy": -0.1,
@@ -234,6 +273,9 @@ def test08_sweep_html(result):
     for r in result.rows:
         assert fmt(r["total_rmse"]) in text and fmt(r["area_rmse"]) in text
     assert "soft shadows &lt;&amp; light extent&gt;" in text
+    assert "its modelling cuts the MSE by" in text
+    for r in result.rows:
+        assert pct(r["largest_step_reduction"]) in text
     assert "area RMSE" in text and "spectra RMSE" not in text  # zero everywhere: named below
     assert "left out: spectra" in text
     _assert_self_contained(text)

@@ -82,6 +82,8 @@ def test03_false_colour_refuses_bad_input(tmp_path):
 
 
 def _attribution():
+    """A hand-made ladder whose steps have shares of both signs (the indirect
+    step R1 - R2 cancels part of the others), with B = 4 render batches."""
     rng = np.random.default_rng(1)
     base = rng.random((16, 16, 3)) * 0.5
     images = {
@@ -90,24 +92,52 @@ def _attribution():
         "R2T": base * 1.02,
         "R2": base * 1.05,
         "R1": base * 0.9,
+        "R0E": base * 0.88,
         "R0": base * 0.85,
         "P0": base * 0.8,
         "P": base * 0.8 + 0.02,
     }
-    var = {k: np.full((16, 16), 1e-5) for k in ("R0", "R1", "R2", "R2T", "R3", "R4")}
-    return attribute(images, variances=var)
+    # batch means around each image (mean over the batches = the image)
+    batches = {}
+    for k, im in images.items():
+        noise = rng.normal(0.0, 1e-3, (4,) + im.shape)
+        batches[k] = im + noise - noise.mean(axis=0)
+    return attribute(images, batches=batches)
 
 
 def test04_attribution_bars(tmp_path):
+    from compare.report.format import signed_pct
+
     a = _attribution()
+    assert any(s.share < 0 for s in a.steps) and any(s.share > 0 for s in a.steps)
     root, tags, texts = _svg(plots.attribution_bars(a, tmp_path / "attr.svg"))
     assert root.get("data-lc-plot") == "attribution_bars"
     for s in a.steps:
         assert s.label in texts and f"({s.definition})" in texts
-        assert f"{100 * s.mse_share:.3g} %" in texts, s.key  # each step's MSE share
-    assert "total" in texts
-    # one energy bar per step and the total, one share bar per step (plus frames, background)
-    assert tags["rect"] >= 2 * len(a.steps) + 1
+        assert signed_pct(s.share) in texts, s.key  # each step's signed share of the error
+        assert s.intervals.get("share"), s.key
+    assert "total" in texts and "+100.0 %" in texts  # the shares add up to the total's
+    assert not any("MSE" in t for t in texts if t), "no MSE share is drawn"
+    # one energy bar per step and the total, one share bar each (plus frames, background)
+    assert tags["rect"] >= 2 * (len(a.steps) + 1)
+
+
+def test04_negative_shares_are_drawn_left_of_zero(tmp_path):
+    """A negative share of the error is a bar from 0 to the left, its label at its left end."""
+    a = _attribution()
+    path = plots.attribution_bars(a, tmp_path / "attr.svg")
+    root = ET.parse(path).getroot()
+    from compare.report.format import signed_pct
+
+    labels = {el.text: el for el in root.iter(SVG + "text")}
+    negative = [s for s in a.steps if s.share < 0]
+    positive = [s for s in a.steps if s.share > 0]
+    zero_x = float(labels["0 %"].get("x"))  # the share axis's 0 tick
+    for s in negative:
+        el = labels[signed_pct(s.share)]
+        assert el.get("text-anchor") == "end" and float(el.get("x")) < zero_x, s.key
+    for s in positive:
+        assert float(labels[signed_pct(s.share)].get("x")) > zero_x, s.key
 
 
 def test04_attribution_bars_with_undefined_numbers(tmp_path):
@@ -115,7 +145,9 @@ def test04_attribution_bars_with_undefined_numbers(tmp_path):
     import dataclasses
 
     a = _attribution()
-    steps = [dataclasses.replace(s, energy_share=None, mse_share=float("nan")) for s in a.steps]
+    steps = [
+        dataclasses.replace(s, energy_share=None, share=float("nan"), intervals={}) for s in a.steps
+    ]
     a = dataclasses.replace(a, steps=steps, total_energy=float("nan"))
     _, _, texts = _svg(plots.attribution_bars(a, tmp_path / "attr.svg"))
     assert texts.count("—") >= len(steps)

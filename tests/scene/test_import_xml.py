@@ -52,7 +52,9 @@ def mi():
 
 @pytest.fixture(scope="module")
 def fixture_scene() -> ImportResult:
-    return import_xml(SCENE)
+    # its lamp has no <bsdf>: an import approximation (Mitsuba's default diffuse
+    # reflects light, the project's area lights are black), accepted here
+    return import_xml(SCENE, approximate=True)
 
 
 def _write(folder: Path, text: str, name: str = "scene.xml") -> Path:
@@ -341,7 +343,7 @@ def test07_every_fov_axis_and_focal_length(tmp_path, mi, lens, width, height):
         f"""<scene version="3.0.0">
       <sensor type="perspective" id="cam">{lens}
         <film type="hdrfilm"><integer name="width" value="{width}"/>
-          <integer name="height" value="{height}"/></film></sensor>
+          <integer name="height" value="{height}"/><rfilter type="box"/></film></sensor>
       <emitter type="constant"/></scene>""",
     )
     cam = import_xml(path).document["camera"]
@@ -447,7 +449,7 @@ def test12_emitting_rectangle_turned_over_keeps_its_surface(tmp_path, mi):
         <transform name="to_world"><rotate x="1" angle="90"/><translate y="2"/></transform>
         <emitter type="area"><rgb name="radiance" value="1"/></emitter></shape>""",
     )
-    light = import_xml(path).document["lights"][-1]
+    light = import_xml(path, approximate=True).document["lights"][-1]  # a light without <bsdf>
     m = np.asarray(light["shape"]["transform"][0]["matrix"])
     original = read_xml(path).root.children_of("shape")[0].get("to_world")
     corners = np.array([[x, y, 0, 1] for x in (-1, 1) for y in (-1, 1)])
@@ -475,7 +477,7 @@ def test13_light_orientation_matches_mitsuba(tmp_path, mi):
     <emitter type="spot" id="spot"><transform name="to_world">
         <lookat origin="1 2 3" target="0 -1 0"/></transform></emitter>""",
     )
-    result = import_xml(path)
+    result = import_xml(path, approximate=True)  # lights without <bsdf>
     disk, cube, spot = result.document["lights"][1:]
     m = np.asarray(disk["shape"]["transform"][0]["matrix"])
     ours = np.cross(m[:3, 0], m[:3, 1])
@@ -709,15 +711,21 @@ def test24_textures(tmp_path, fixture_scene):
     # a texture where Phong takes a number: its mean, approximated
     (tmp_path / "textures").mkdir()
     (tmp_path / "textures" / "g.png").write_bytes((DATA / "textures" / "grid.png").read_bytes())
-    result = _bsdf_scene(
-        tmp_path,
-        """<bsdf type="roughplastic">
+    bsdf = """<bsdf type="roughplastic">
         <texture type="checkerboard" name="specular_reflectance">
-            <rgb name="color0" value="1"/><rgb name="color1" value="0"/></texture></bsdf>""",
-    )
+            <rgb name="color0" value="1"/><rgb name="color1" value="0"/></texture></bsdf>"""
+    path = _scene(tmp_path, f'<shape type="sphere">{bsdf}</shape>')
+    # an import approximation (Phong's ks is one colour): refused, then accepted
+    assert "specular_reflectance is a checkerboard texture" in _error(path)
+    result = import_xml(path, approximate=True)
     assert _material(result)["ks"] == pytest.approx(0.5 * dielectric_f0(1.49 / 1.000277), rel=1e-4)
     tex_row = next(r for r in result.rows if r.source.startswith("<texture"))
     assert tex_row.status == "approximated" and "mean" in tex_row.became
+    # R3 takes the mean too: the same ks in every render
+    assert _material(result)["physical"]["specular_reflectance"] == {
+        "type": "rgb",
+        "value": [0.5, 0.5, 0.5],
+    }
 
 
 def test25_default_bsdf_and_description(tmp_path, fixture_scene):
@@ -768,7 +776,8 @@ def test27_point_from_to_world_and_render_settings(tmp_path):
       <emitter type="point"><transform name="to_world"><translate value="1 2 3"/></transform></emitter>
     </scene>""",
     )
-    result = import_xml(path)
+    assert "default hdrfilm and its gaussian reconstruction filter" in _error(path)
+    result = import_xml(path, approximate=True)
     doc = result.document
     assert doc["lights"][0]["position"] == [1.0, 2.0, 3.0] and doc["lights"][0]["intensity"] == 1.0
     assert (doc["camera"]["width"], doc["camera"]["height"]) == (768, 576)  # Mitsuba's default film
@@ -784,7 +793,11 @@ def test28_mirrored_camera_is_approximated(tmp_path):
         <transform name="to_world"><scale x="-1"/><lookat origin="0 0 5" target="0 0 0"/></transform>
         </sensor><emitter type="constant"/></scene>""",
     )
-    row = next(r for r in import_xml(path).rows if r.source.startswith("<sensor"))
+    with pytest.raises(SceneError) as info:  # and Mitsuba's default film: one line each
+        import_xml(path)
+    lines = str(info.value).splitlines()
+    assert len(lines) == 2 and "a mirrored to_world" in lines[0] and "gaussian" in lines[1]
+    row = next(r for r in import_xml(path, approximate=True).rows if r.source.startswith("<sensor"))
     assert row.status == "approximated" and "flipped left to right" in row.note
 
 

@@ -37,6 +37,11 @@ Every case also passes it against Mitsuba's render at an independent seed
 import's meshes) must fail the same test at the same spp and seed (marked
 ``slow``: up to 256 spp; the whole file takes about 40 s on 2 cores).
 
+An import approximation (compare.scene.import_xml) is refused without
+``approximate=True``; accepted, R3 renders what the approximation says
+(test09: bit for bit Mitsuba's render of the file so rewritten, and told
+apart from the file as written), as every other render does.
+
 Two importer bugs are strict xfails: a ``rotate`` about a non-unit axis
 (Mitsuba's normals then differ from the project's) and a cylinder area light
 (imported, then refused by the loader).
@@ -464,3 +469,55 @@ def test08_serialized_fixture_is_the_tetrahedron(mi):
         np.asarray(params["vertex_positions"]).reshape(-1, 3), TETRA_POSITIONS
     )
     np.testing.assert_array_equal(np.asarray(params["faces"]).reshape(-1, 3), TETRA_FACES)
+
+
+# ----------------------------------------------------------------------------
+# Import approximations: R3 renders what every render does, not the file
+# ----------------------------------------------------------------------------
+
+APPROX = Path(__file__).resolve().parent / "data" / "xml_approx"
+
+
+def _approximated(path: Path, spp: int = SPP, seed: int = SEED):
+    """R3 of ``path`` imported with its approximations accepted."""
+    result = import_xml(path, approximate=True)
+    assert result.approximations, "the file must hold an import approximation"
+    scene = parse_scene(result.document, path=path, meshes=result.meshes)
+    return _render(
+        compile_scene(scene, materials="physical").mi_scene, _integrator(scene), spp, seed
+    )
+
+
+@pytest.mark.parametrize(
+    "file, as_rendered",
+    [
+        # a twosided of two faces: the front's BSDF on both (the back is seen)
+        (DATA / "twosided_faces.xml", DATA / "twosided_front.xml"),
+        # Mitsuba's default gaussian filter: the box filter
+        (APPROX / "tiles_gaussian.xml", APPROX / "tiles.xml"),
+    ],
+    ids=["twosided-faces", "gaussian-filter"],
+)
+def test09_an_accepted_approximation_renders_as_it_says(file, as_rendered):
+    """R3 of an accepted approximation is Mitsuba's render of the file as the
+    approximation says it is rendered (bit for bit), and Welch's test tells it
+    from Mitsuba's render of the file as written: the approximation is real,
+    and it is the same in every render (R3 included), so no step carries it."""
+    ours = _approximated(file)
+    said = _render(
+        backend.mitsuba().load_file(str(as_rendered)),
+        _integrator(load_scene(as_rendered)),
+        SPP,
+        SEED,
+    )
+    assert _identical(ours, said), _difference(ours, said)
+    written = _render(
+        backend.mitsuba().load_file(str(file)),
+        _integrator(load_scene(as_rendered)),
+        SPP,
+        independent_seed(SEED),
+    )
+    # (a gaussian-filtered render's moment variance is ~3x its true variance,
+    # compare.render.compile: Welch's test is then conservative, and still rejects)
+    test = _welch(written, ours)
+    assert not test.passed, test.verdict

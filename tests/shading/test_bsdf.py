@@ -404,3 +404,126 @@ def test11_render_furnace_both_faces():
         se = img.std() / math.sqrt(img[..., 0].size)
         assert abs(img.mean() - 1.0) < 4.5 * se + 1e-4, (z, img.mean(), se)
     assert np.all(render(phong, -5.0) == 0.0)
+
+
+# ------------------------------------------------------------------ independent of the renderer
+
+#: (wi, wo, f cos_theta_o) with kd = 0.3, ks = 0.6, n = 10, hand-computed from
+#: f = kd / pi + ks (n + 2) / (2 pi) max(0, cos alpha)^n (Lafortune & Willems
+#: 1994), cos alpha = r.wo with r = (-wi.x, -wi.y, wi.z):
+HAND = [
+    # normal incidence, wo = wi = n: cos alpha = 1, f = (0.3 + 0.6 * 6) / pi = 3.9 / pi
+    (at(0), at(0), 3.9 / math.pi),
+    # wi at 30 degrees, wo its mirror image: cos alpha = 1, times cos(30) = 0.8660254
+    (at(30), at(30, 180), 3.9 / math.pi * math.cos(math.radians(30))),
+    # wi at 30 degrees, wo = n: cos alpha = cos 30, cos^10 = 0.75^5 = 0.2373046875
+    (at(30), at(0), (0.3 + 3.6 * 0.2373046875) / math.pi),
+    # wi and wo at 60 degrees on the same side: cos alpha = 0.25 - 0.75 = -0.5,
+    # no lobe: 0.3 / pi * cos(60)
+    (at(60), at(60), 0.3 / math.pi * 0.5),
+    # wi at 45 degrees, wo at 45 degrees turned 90 degrees: cos alpha = 0.5,
+    # 0.5^10 = 1 / 1024, times cos(45)
+    (at(45), at(45, 90), (0.3 + 3.6 / 1024) / math.pi * math.sqrt(0.5)),
+    # wo below the horizon: nothing
+    (at(30), at(100), 0.0),
+]
+
+
+def test12_eval_and_pdf_against_hand_values():
+    """lc_phong's eval (f cos_theta_o) and pdf at a few angles, by hand; the pdf
+    is the mixture (1 - p) cos_theta_o / pi + p (n + 1) / (2 pi) cos^n(alpha),
+    p = Y(ks) / (Y(kd) + Y(ks)) = 0.6 / 0.9 for grey coefficients."""
+    b = make(kd=0.3, ks=0.6, shininess=10.0)
+    wi = np.array([h[0] for h in HAND])
+    wo = np.array([h[1] for h in HAND])
+    value, pdf = b.eval_pdf(mi.BSDFContext(), interaction(wi), vectors(wo))
+    want = np.array([h[2] for h in HAND])
+    np.testing.assert_allclose(
+        rows(value), np.repeat(want[:, None], 3, axis=1), rtol=2e-6, atol=1e-8
+    )
+    p = 0.6 / 0.9
+    cos_alpha = np.array([1.0, 1.0, math.cos(math.radians(30)), -0.5, 0.5])
+    cos_o = wo[:5, 2]
+    want_pdf = (1 - p) * cos_o / math.pi + p * 11.0 / (2 * math.pi) * np.where(
+        cos_alpha > 0, np.maximum(cos_alpha, 0.0) ** 10, 0.0
+    )
+    np.testing.assert_allclose(rows(pdf)[:5], want_pdf, rtol=2e-6)
+    assert rows(pdf)[5] == 0.0
+    # n = 0: the lobe is ks (0 + 2) / (2 pi) = ks / pi wherever cos alpha > 0, 0 beyond
+    flat = make(kd=0.0, ks=1.0, shininess=0.0)
+    v = rows(
+        flat.eval(mi.BSDFContext(), interaction([at(60), at(60)]), vectors([at(60, 180), at(60)]))
+    )
+    np.testing.assert_allclose(v[:, 0], [0.5 / math.pi, 0.0], atol=1e-8)
+
+
+def test13_shares_no_code_with_the_renderer(monkeypatch):
+    """The reference's BRDF does not call the renderer's formulas: bsdf.py does
+    not import compare.shading.phong (nor the model), and with every function
+    of compare.shading.phong made to raise, lc_phong still evaluates, samples
+    and gives its pdf (a slip placed in the renderer's formulas, such as a lobe
+    normalised with n + 1, no longer changes the reference with it)."""
+    import ast
+    import inspect
+
+    tree = ast.parse(inspect.getsource(pb))
+    imported = {
+        (node.module or "") if isinstance(node, ast.ImportFrom) else alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, (ast.Import, ast.ImportFrom))
+        for alias in node.names
+    }
+    names = {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) for a in n.names}
+    assert not any(m.startswith("compare.shading") for m in imported), imported
+    assert "phong" not in names and "model" not in names, names
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("lc_phong called the renderer's formulas")
+
+    for name in pm.__all__:
+        if callable(getattr(pm, name)):
+            monkeypatch.setattr(pm, name, refuse)
+    b = make(kd=0.3, ks=0.6, shininess=10.0)
+    si = interaction([at(30)] * 4)
+    wo = vectors([at(30, 180), at(0), at(60), at(45, 90)])
+    value, pdf = b.eval_pdf(mi.BSDFContext(), si, wo)
+    assert rows(value)[0, 0] == pytest.approx(3.9 / math.pi * math.cos(math.radians(30)), rel=2e-6)
+    assert np.all(rows(pdf) > 0)
+    u = mi.Float(np.full(4, 0.3, np.float32))
+    bs, weight = b.sample(mi.BSDFContext(), si, u, mi.Point2f(u, u))
+    assert np.all(np.isfinite(rows(weight)))
+
+
+def test14_albedo_at_normal_incidence_is_kd_plus_ks():
+    """White furnace at normal incidence, analytically: the lobe integrates to
+    (n + 2) / (2 pi) * 2 pi / (n + 2) = 1 against cos theta, so E[f cos / pdf]
+    through sample() is kd + ks = 0.9 for any n (mean of 2^20 bounded weights,
+    within 4.5 standard errors); a lobe normalised with (n + 1) would give
+    kd + ks (n + 1) / (n + 2), 0.85 at n = 10."""
+    count = 1 << 20
+    rng = np.random.default_rng(14)
+
+    def albedo(b):
+        u = rng.random((3, count), dtype=np.float32)
+        si = interaction(np.tile(at(0), (count, 1)))
+        _, weight = b.sample(mi.BSDFContext(), si, mi.Float(u[0]), mi.Point2f(u[1], u[2]))
+        w = rows(weight)[:, 1]
+        return w.mean(), w.std(ddof=1) / math.sqrt(count)
+
+    for n in (0.0, 10.0, 500.0):
+        mean, se = albedo(make(kd=0.3, ks=0.6, shininess=n))
+        assert abs(mean - 0.9) <= 4.5 * se + 1e-5, (n, mean, se)
+    mi.register_bsdf("lc_phong_eval_norm_wrong", lambda props: _EvalNormWrong(props))
+    wrong = mi.load_dict(
+        {"type": "lc_phong_eval_norm_wrong", "kd": 0.3, "ks": 0.6, "shininess": 10.0}
+    )
+    mean, se = albedo(wrong)
+    assert abs(mean - 0.85) <= 4.5 * se + 1e-5 and abs(mean - 0.9) > 4.5 * se, (mean, se)
+
+
+class _EvalNormWrong(pb.PhongBSDF):
+    """eval's lobe normalised with (n + 1) / (2 pi): ks (n + 1) / (n + 2) in place of ks."""
+
+    def _eval(self, kd, ks, si, wo):
+        n = self.shininess
+        return super()._eval(kd, ks * (n + 1.0) / (n + 2.0), si, wo)

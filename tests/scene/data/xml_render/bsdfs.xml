@@ -1,7 +1,9 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- Opaque BSDFs on spheres: plastic, roughplastic, conductor (named
      material), roughconductor (eta and k, GGX), principled; a twosided plate
-     shows its back BSDF, a one-sided diffuse plate its black back. -->
+     shows its BSDF on its back, a one-sided diffuse plate its black back
+     (a twosided of two different faces is in twosided_faces.xml: an import
+     approximation). -->
 <scene version="3.0.0">
     <include filename="parts/sensor.xml"/>
     <include filename="parts/room.xml"/>
@@ -56,7 +58,6 @@
             <matrix value="-0.5 0 0 1.5  0 0.5 0 -0.5  0 0 -0.5 0.5  0 0 0 1"/>
         </transform>
         <bsdf type="twosided">
-            <bsdf type="diffuse"><rgb name="reflectance" value="0.9 0.9 0.2"/></bsdf>
             <bsdf type="roughplastic"><rgb name="diffuse_reflectance" value="0.2 0.2 0.9"/></bsdf>
         </bsdf>
     </shape>

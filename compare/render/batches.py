@@ -1,0 +1,189 @@
+"""Batches: every render's samples split into B interleaved groups, in one launch.
+
+The noise of a comparison's numbers (a step's energy, the total RMSE, the
+shares) comes from the spread of *batch means*
+(:mod:`compare.analysis.batch_stats`): each render's samples of a pixel are
+split into ``B`` = :func:`batch_count` (spp) groups, and every render of a
+comparison puts the same samples in the same batch. Since all renders of a
+comparison share their seed and spp (:mod:`compare.render.passes`), batch
+``b`` of one rung and batch ``b`` of another trace the same camera samples
+with the same random numbers wherever they compute alike, so the difference
+of two rungs' batch ``b`` carries their correlation, and a step between two
+identical rungs is exactly 0 in every batch.
+
+How: Mitsuba's ``SamplingIntegrator.render`` (JIT variants) launches one
+wavefront of ``pixels x spp`` samples in which sample ``i`` belongs to pixel
+``i // spp`` and is that pixel's sample ``i % spp`` (``src/render/integrator.cpp``,
+``idx = arange(wavefront_size) / spp_per_pass``); the integrator's
+``sample`` sees its lanes in that order. :class:`BatchedMoment` (made by
+:func:`batch_integrator`) wraps the ``moment`` integrator, computes
+``b = (i % spp) % B`` and adds, per batch and per requested XYZ source
+(``moment``'s first-moment AOVs, e.g. ``nested`` or ``nested.classic``), the
+AOVs ``batch<b>.<source>.X/Y/Z`` = B x XYZ x [sample in batch b]. With a box
+filter every sample lands in its own pixel with weight 1, so the film's
+mean of such a channel over the pixel's spp samples is the mean over the
+spp / B samples of batch ``b``. This costs one launch (separate launches per
+batch were measured 20-65 % slower on the suite's small images) and a few
+film channels. :func:`batch_counts` is the check that the lane order is as
+assumed (every pixel gets exactly spp / B samples in each batch).
+
+With a sampler that stratifies a pixel's samples jointly (``stratified``,
+``multijitter``, ...), the batches are not independent of one another and
+their spread over-estimates the noise (a conservative error); the
+``independent`` sampler, the project's default, gives independent batches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from compare import backend
+
+__all__ = [
+    "MAX_BATCHES",
+    "batch_count",
+    "batch_spp",
+    "batch_integrator",
+    "is_batched",
+    "batch_counts",
+]
+
+#: Most batches per render: enough degrees of freedom (B - 1 = 7) for the
+#: t-intervals of :mod:`compare.analysis.batch_stats`, few film channels.
+MAX_BATCHES = 8
+
+
+def batch_count(spp: int) -> int:
+    """B = min(:data:`MAX_BATCHES`, spp): the number of batches of a render at ``spp``."""
+    spp = int(spp)
+    if spp < 1:
+        raise ValueError(f"spp must be >= 1, got {spp}")
+    return min(MAX_BATCHES, spp)
+
+
+def batch_spp(spp: int) -> int:
+    """``spp`` rounded up to a multiple of its :func:`batch_count` (so every
+    batch of every pixel holds the same number of samples)."""
+    b = batch_count(spp)
+    return -(-int(spp) // b) * b
+
+
+_CLASSES: dict = {}
+
+
+def _batched_class():
+    """The wrapper class for the Mitsuba variant in force (Mitsuba's Python
+    integrators are per variant: rung R4 makes its own in the spectral one)."""
+    mi = backend.mitsuba()
+    variant = mi.variant()
+    if variant in _CLASSES:
+        return _CLASSES[variant]
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+
+    UInt32, Float = mi.UInt32, mi.Float
+
+    class BatchedMoment(mi.SamplingIntegrator):
+        """``moment`` plus per-batch sums of some of its XYZ AOVs (module docstring)."""
+
+        def __init__(self, props=None):
+            super().__init__(props if props is not None else mi.Properties())
+            self.nested = None
+            self.batches = 0
+            self.spp = 1
+            self.where = []  # (index of source.X in the nested AOVs, source)
+            self.counting = False
+            self.sums = None  # Float[B * pixels * K]: K = 3 per source (+ 1 count)
+            self.pixels = 0
+
+        def aov_names(self):
+            return list(self.nested.aov_names())
+
+        def width(self) -> int:
+            """K, the sums per batch and pixel: XYZ per source, plus the count."""
+            return 3 * len(self.where) + (1 if self.counting else 0)
+
+        def start(self, pixels: int):
+            """Zero the sums for a render of ``pixels`` film pixels (all its passes)."""
+            self.pixels = int(pixels)
+            self.sums = dr.zeros(Float, max(1, self.batches * self.pixels * self.width()))
+
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
+            if self.batches and self.width():
+                aovs = list(aovs)
+                lane = dr.arange(UInt32, dr.width(aovs[0]))
+                pixel = lane // self.spp  # Mitsuba's lane -> pixel rule
+                batch = (lane - pixel * self.spp) % self.batches
+                k = self.width()
+                slot = (pixel * self.batches + batch) * k  # a lane's neighbours write near it
+                values = [aovs[index + c] for index, _ in self.where for c in range(3)]
+                if self.counting:
+                    values.append(Float(1.0))
+                for j, value in enumerate(values):
+                    dr.scatter_reduce(dr.ReduceOp.Add, self.sums, value, slot + j, active)
+            return spec, valid, aovs
+
+        def configure(self, *, batches: int, sources=()):
+            """Sum ``batches`` batches of each XYZ AOV group in ``sources``
+            (0 batches: none); ValueError for a group ``moment`` does not write."""
+            names = list(self.nested.aov_names())
+            where = []
+            for source in sources:
+                try:
+                    index = names.index(f"{source}.X")
+                except ValueError:
+                    raise ValueError(
+                        f"batches: the moment integrator has no XYZ AOVs {source}.X/Y/Z "
+                        f"(it has {names})"
+                    ) from None
+                if names[index + 1 : index + 3] != [f"{source}.Y", f"{source}.Z"]:
+                    raise ValueError(f"batches: {source}.X/Y/Z are not consecutive in {names}")
+                where.append((index, source))
+            self.batches = int(batches)
+            self.where = where
+
+        def sources(self) -> list:
+            return [source for _, source in self.where]
+
+        def batch_sums(self):
+            """(B, pixels, K) numpy float64 of the sums (after the render's passes)."""
+            sums = np.asarray(self.sums, dtype=np.float64)
+            return sums.reshape(self.pixels, self.batches, self.width()).transpose(1, 0, 2)
+
+    name = "lc_batched_moment"
+    mi.register_integrator(name, lambda props: BatchedMoment(props))
+    _CLASSES[variant] = (BatchedMoment, name)
+    return _CLASSES[variant]
+
+
+def batch_integrator(moment, *, batches: int, sources=("nested",), counting: bool = False):
+    """``moment`` (Mitsuba's ``moment`` integrator, made in the variant in
+    force) wrapped so that it also writes ``batches`` batch means of each of
+    ``sources`` (names of XYZ first-moment AOV groups of ``moment``:
+    ``nested`` for the nested integrator's colour, ``nested.<prefix>`` for a
+    colour the nested integrator writes as AOVs ``<prefix>.X/Y/Z``).
+    ``counting`` adds ``batch<b>.count.N``: the film's mean of
+    B x [sample in batch b], 1.0 in every pixel when the lane order is as
+    assumed (:func:`batch_counts`). Before each render, ``configure`` sets
+    the batches and sources and the attribute ``spp`` that render's spp (a
+    multiple of the batches): :func:`compare.render.passes.run_moment` does."""
+    mi = backend.mitsuba()
+    _, name = _batched_class()
+    integrator = mi.load_dict({"type": name})
+    integrator.nested = moment
+    integrator.counting = bool(counting)
+    integrator.configure(batches=batches, sources=sources if batches else ())
+    return integrator
+
+
+def is_batched(integrator) -> bool:
+    """Whether ``integrator`` is a :func:`batch_integrator` wrapper (of any variant)."""
+    return any(isinstance(integrator, cls) for cls, _ in _CLASSES.values())
+
+
+def batch_counts(integrator, spp: int) -> np.ndarray:
+    """(B, pixels) the samples each batch got in each pixel, as a fraction of
+    spp / B, of a render made with ``counting=True``: 1.0 everywhere when the
+    lane order is the one of the module docstring."""
+    sums = integrator.batch_sums()
+    return sums[..., -1] / (spp / integrator.batches)
