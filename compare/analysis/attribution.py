@@ -533,10 +533,12 @@ def _batch_noise(batches: dict, m) -> dict:
         raise ValueError(f"attribution batches: every image needs the same B >= 2, got {counts}")
     nb = counts.pop()
     where = np.flatnonzero(np.asarray(m, bool).ravel())
-    x = {}
-    for k in IMAGE_KEYS:
-        v = np.asarray(batches[k])
-        x[k] = v.reshape(nb, -1, 3)[:, where].astype(np.float64)  # (B, n, 3)
+    x, done = {}, {}
+    for k in IMAGE_KEYS:  # a rung that repeats another is the same array: gathered once
+        v = batches[k]
+        if id(v) not in done:
+            done[id(v)] = np.asarray(v).reshape(nb, -1, 3)[:, where].astype(np.float64)
+        x[k] = done[id(v)]  # (B, n, 3)
     weights = np.asarray(LUMINANCE_WEIGHTS, np.float64)
 
     def flat(spec):
@@ -561,7 +563,17 @@ def _batch_noise(batches: dict, m) -> dict:
     size = e.shape[1]
     ee_l = loo_dot(e, s_e, e, s_e)
     out = {}
+    zero = np.zeros(nb)
     for spec in STEPS:
+        if x[spec.minuend] is x[spec.subtrahend]:  # one render: 0 in every batch
+            out[spec.key] = {
+                "energy_batches": zero,
+                "energy_stderr": 0.0,
+                "noise_rmse": 0.0,
+                "se": {"energy": 0.0, "rmse": 0.0, "share": 0.0},
+                "batches": nb,
+            }
+            continue
         d = flat(spec)
         s_d = d.sum(axis=0)
         y = luminance_of(d)  # (B, n): the step's luminance per batch

@@ -62,7 +62,9 @@ def batch_rgb(batch_xyz) -> np.ndarray:
     xyz = np.asarray(batch_xyz, np.float64)
     if xyz.ndim != 4 or xyz.shape[-1] != 3:
         raise ValueError(f"batch means must be (B, H, W, 3), got shape {xyz.shape}")
-    return np.einsum("...c,dc->...d", xyz, _XYZ_TO_RGB)
+    # three multiply-adds per channel, in a fixed order (no BLAS: the same bits everywhere)
+    x, y, z = xyz[..., 0], xyz[..., 1], xyz[..., 2]
+    return np.stack([m[0] * x + m[1] * y + m[2] * z for m in _XYZ_TO_RGB], axis=-1)
 
 
 def leave_one_out(batches) -> np.ndarray:
