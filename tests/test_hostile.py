@@ -1463,3 +1463,52 @@ class TestRound2Class4IncludeFanOut:
         )
         rc, _, err = run_cli(["check", tmp_path / "top.xml"])
         assert rc == 2 and f"more than {MAX_ELEMENTS} elements" in err and err.count("\n") == 1, err
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 3: numbers that would overflow the renders are refused on reading
+# ----------------------------------------------------------------------------
+
+
+class TestRound2Class3EmissionBounds:
+    """A light brighter than MAX_EMISSION (its float32 squares would overflow
+    the moments: inf after minutes of rendering) is refused by ``check``,
+    naming the field and the bound; one at the bound is accepted."""
+
+    LIGHTS = {
+        "point": ({"type": "point", "position": [0, 2, 0]}, "intensity"),
+        "spot": ({"type": "spot", "position": [0, 2, 0], "target": [0, 0, 0]}, "intensity"),
+        "directional": ({"type": "directional", "direction": [0, -1, 0]}, "irradiance"),
+        "area": (
+            {"type": "area", "shape": {"type": "disk", "center": [0, 2, 0]}},
+            "radiance",
+        ),
+        "constant": ({"type": "constant"}, "radiance"),
+        "ambient": ({"type": "ambient"}, "Ia"),
+    }
+
+    @settings(
+        max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+    )
+    @given(
+        kind=st.sampled_from(sorted(LIGHTS)),
+        value=st.floats(min_value=1.0000001e18, max_value=FLOAT32_MAX),
+        triple=st.booleans(),
+    )
+    def test_too_bright_is_refused_with_its_field(self, tmp_path_factory, kind, value, triple):
+        from compare.scene.schema import MAX_EMISSION
+
+        light, field = self.LIGHTS[kind]
+        data = _raw("lambert_plane")
+        data["lights"].append({**light, field: [value, 1.0, 1.0] if triple else value})
+        path = write_scene(tmp_path_factory.mktemp("bright"), data)
+        where = f"lights[{len(data['lights']) - 1}].{field}"
+        refused(path, where, f"<= {MAX_EMISSION:g}")
+
+    def test_at_the_bound_is_accepted(self, tmp_path):
+        from compare.scene.schema import MAX_EMISSION
+
+        data = _raw("lambert_plane")
+        data["lights"].append({"type": "point", "position": [0, 2, 0], "intensity": MAX_EMISSION})
+        rc, out, err = run_cli(["check", write_scene(tmp_path, data)])
+        assert rc == 0, err

@@ -219,13 +219,22 @@ def _shape_schema(*, with_material: bool):
     }
 
 
+#: The largest emission a light may have (radiance W/(m^2 sr), intensity W/sr,
+#: irradiance W/m^2, an ambient Ia): every render accumulates in float32 and
+#: its moments square each sample (float32's largest square is 3.4e38, from
+#: values of 1.8e19), so a brighter light overflows to inf; 1e18 leaves a
+#: factor 18 for the geometry and the BRDF. A file that asks for more is
+#: refused when it is read, naming the field, not after minutes of rendering.
+MAX_EMISSION = 1e18
+_EMISSION = _colour(_rgb(0.0, MAX_EMISSION))
+
 #: OpenGL's distance attenuation [kc, kl, kq]: 1 / (kc + kl d + kq d^2), Phong renderer only.
 _ATTENUATION = _vec3(minimum=0)
 _ANGLE = {"type": "number", "exclusiveMinimum": 0, "maximum": 90}
 
 _LIGHTS = {
     "point": (
-        {"position": _vec3(), "intensity": _colour(_rgb()), "attenuation": _ATTENUATION},
+        {"position": _vec3(), "intensity": _EMISSION, "attenuation": _ATTENUATION},
         ["position", "intensity"],
     ),
     "spot": (
@@ -233,7 +242,7 @@ _LIGHTS = {
             "position": _vec3(),
             "direction": _vec3(),
             "target": _vec3(),
-            "intensity": _colour(_rgb()),
+            "intensity": _EMISSION,
             "cutoff_angle": _ANGLE,
             "beam_width": _ANGLE,
             "falloff": {"enum": ["mitsuba", "opengl"]},
@@ -243,16 +252,16 @@ _LIGHTS = {
         ["position", "intensity"],
     ),
     "directional": (
-        {"direction": _vec3(), "irradiance": _colour(_rgb())},
+        {"direction": _vec3(), "irradiance": _EMISSION},
         ["direction", "irradiance"],
     ),
     "area": (
-        {"shape": _shape_schema(with_material=False), "radiance": _colour(_rgb())},
+        {"shape": _shape_schema(with_material=False), "radiance": _EMISSION},
         ["shape", "radiance"],
     ),
-    "ambient": ({"Ia": _colour(_rgb())}, ["Ia"]),
+    "ambient": ({"Ia": _EMISSION}, ["Ia"]),
     # a uniform environment of radiance Le (Mitsuba's constant): the Phong side's ambient
-    "constant": ({"radiance": _colour(_rgb())}, ["radiance"]),
+    "constant": ({"radiance": _EMISSION}, ["radiance"]),
 }
 LIGHT_TYPES = tuple(_LIGHTS)
 
@@ -493,7 +502,9 @@ def _bound(op, value) -> str:
 def _expected(schema) -> str:
     """A short human description of what a (sub)schema accepts."""
     if "anyOf" in schema:
-        return " or ".join(_expected(s) for s in schema["anyOf"])
+        if schema is SPECTRUM_FORM:
+            return "a spectrum table (wavelengths, colorchecker or illuminant)"
+        return " or ".join(dict.fromkeys(_expected(s) for s in schema["anyOf"]))
     kind = schema.get("type")
     if "enum" in schema:
         return "one of " + ", ".join(repr(v) for v in schema["enum"])
