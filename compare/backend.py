@@ -22,6 +22,7 @@ from compare import llvm
 
 __all__ = [
     "VARIANT_ENV",
+    "VariantRequestError",
     "SPECTRAL_VARIANTS",
     "spectral",
     "PREFERENCE",
@@ -41,6 +42,13 @@ PREFERENCE = ("cuda_ad_rgb", "llvm_ad_rgb", "scalar_rgb")
 
 class BackendError(RuntimeError):
     """Mitsuba cannot be set up as the project needs (message says how to fix)."""
+
+
+class VariantRequestError(BackendError):
+    """:data:`VARIANT_ENV` names a variant this Mitsuba build does not have:
+    the user's input (exit 2 on the command line), not the machine's fault."""
+
+    bad_input = True
 
 
 @dataclass(frozen=True)
@@ -65,7 +73,7 @@ def choose_variant(*, cuda: bool, llvm_ok: bool, available, requested: str | Non
     available = list(available)
     if requested:
         if requested not in available:
-            raise BackendError(
+            raise VariantRequestError(
                 f"{VARIANT_ENV}={requested!r} is not a variant of this Mitsuba build "
                 f"(available: {', '.join(available)})"
             )

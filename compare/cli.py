@@ -1110,7 +1110,10 @@ def _run(args) -> int:
                     f"error: {error if named else f'{label}: {type(error).__name__}: {error}'}",
                     file=sys.stderr,
                 )
-            bad = all(isinstance(e, (SceneError, ValueError)) for _, e in exc.failures)
+            bad = all(
+                isinstance(e, (SceneError, ValueError)) or getattr(e, "bad_input", False)
+                for _, e in exc.failures
+            )
             return EXIT_BAD_INPUT if bad else EXIT_FAILURE
         if isinstance(exc, ClusterUnavailable):
             print(f"error: {exc}", file=sys.stderr)
@@ -1128,7 +1131,8 @@ def _last_resort(exc) -> int:
 
     if isinstance(exc, (FolderBusyError, BackendError)):
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_FAILURE
+        # an unknown LIGHTING_COMPARE_VARIANT is the user's input; a missing libLLVM is not
+        return EXIT_BAD_INPUT if getattr(exc, "bad_input", False) else EXIT_FAILURE
     if os.environ.get("LIGHTING_COMPARE_DEBUG"):
         traceback.print_exc()
     bad_input = isinstance(exc, ValueError) and getattr(exc, "bad_input", False)

@@ -1512,3 +1512,44 @@ class TestRound2Class3EmissionBounds:
         data["lights"].append({"type": "point", "position": [0, 2, 0], "intensity": MAX_EMISSION})
         rc, out, err = run_cli(["check", write_scene(tmp_path, data)])
         assert rc == 0, err
+
+
+class TestRound2Class6UnknownVariant:
+    """An unknown LIGHTING_COMPARE_VARIANT is the user's input: exit 2 with one
+    line naming the variable and the variants there are, for a command that
+    renders in this process and for a comparison run as a pipeline task; a
+    missing libLLVM (not the user's input) stays exit 1."""
+
+    @pytest.mark.parametrize(
+        "argv",
+        [
+            ["render", SCENES / "lambert_plane.toml", "--spp", "2"],
+            ["compare", SCENES / "lambert_plane.toml", "--quality", "tiny", "--no-cache"],
+        ],
+        ids=["render", "compare"],
+    )
+    def test_exit_2_in_a_fresh_process(self, argv, tmp_path):
+        env = {**os.environ, "LIGHTING_COMPARE_VARIANT": "no_such_variant"}
+        proc = subprocess.run(
+            [sys.executable, "-m", "compare", *map(str, argv), "--quiet"],
+            capture_output=True,
+            text=True,
+            env=env,
+            cwd=tmp_path,
+        )
+        assert proc.returncode == 2, proc.stderr
+        assert "LIGHTING_COMPARE_VARIANT='no_such_variant' is not a variant" in proc.stderr
+        assert "llvm_ad_rgb" in proc.stderr and "Traceback" not in proc.stderr
+
+    def test_the_error_kinds(self):
+        from compare.backend import BackendError, VariantRequestError, choose_variant
+
+        with pytest.raises(VariantRequestError) as info:
+            choose_variant(
+                cuda=False,
+                llvm_ok=True,
+                available=["scalar_rgb", "llvm_ad_rgb"],
+                requested="no_such_variant",
+            )
+        assert isinstance(info.value, BackendError) and info.value.bad_input
+        assert not getattr(BackendError("no libLLVM"), "bad_input", False)
