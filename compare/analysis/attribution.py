@@ -54,7 +54,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from compare.analysis.batch_stats import LEVEL, batch_mean_se, jackknife_se, t_interval, t_quantile
+from compare.analysis.batch_stats import (
+    LEVEL,
+    batch_mean_se,
+    jackknife_se,
+    masked_batches,
+    nonnegative,
+    t_interval,
+    t_quantile,
+)
 from compare.analysis.metrics import LUMINANCE_WEIGHTS, luminance
 from compare.analysis.statistics import ZERO_TOLERANCE
 
@@ -345,11 +353,6 @@ class Attribution:
         return out
 
 
-def _clipped(name: str, interval: tuple) -> tuple:
-    """An RMSE's interval cut at 0 (an RMSE is never negative)."""
-    return (max(0.0, interval[0]), interval[1]) if name == "rmse" else interval
-
-
 def _dot(a, b) -> float:
     return float(np.sum(a * b))
 
@@ -390,35 +393,36 @@ def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attrib
         d = diffs[spec.key]
         e = energies[spec.key]
         left = total - d
+        rmse = float(np.sqrt(np.mean(d * d)))
+        share = _dot(d, total) / ee if ee > 0 else None
         peak = max(peaks[spec.minuend], peaks[spec.subtrahend])
         dy = luminance(d)
         extra = {}
         if noise:
             ns = noise[spec.key]
-            values = {
-                "energy": e,
-                "rmse": float(np.sqrt(np.mean(d * d))),
-                "share": _dot(d, total) / ee if ee > 0 else None,
+            values = {"energy": e, "rmse": rmse, "share": share}
+            intervals = {
+                k: t_interval(v, ns["se"][k], ns["batches"])
+                for k, v in values.items()
+                if v is not None and np.isfinite(ns["se"][k])
             }
+            if "rmse" in intervals:
+                intervals["rmse"] = nonnegative(intervals["rmse"])
             extra = {
                 "energy_stderr": ns["energy_stderr"],
                 "noise_rmse": ns["noise_rmse"],
                 "batches": ns["batches"],
-                "intervals": {
-                    k: _clipped(k, t_interval(v, ns["se"][k], ns["batches"]))
-                    for k, v in values.items()
-                    if v is not None and np.isfinite(ns["se"][k])
-                },
+                "intervals": intervals,
             }
         steps.append(
             Step(
                 spec.key,
                 spec.label,
                 spec.definition,
-                float(np.sqrt(np.mean(d * d))),
+                rmse,
                 e,
                 e / total_energy if share_defined else None,
-                _dot(d, total) / ee if ee > 0 else None,
+                share,
                 _dot(left, left) / ee if ee > 0 else None,
                 float(np.sqrt(np.mean(dy * dy))),
                 **extra,
@@ -427,9 +431,10 @@ def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attrib
         )
     recovers, reason = _ambient_recovers(energies, noise)
     both = "indirect" in diffs and "ambient" in diffs
+    total_rmse = float(np.sqrt(ee / total.size))
     return Attribution(
         steps=tuple(steps),
-        total_rmse=float(np.sqrt(ee / total.size)),
+        total_rmse=total_rmse,
         total_energy=total_energy,
         ambient_recovers=recovers,
         indirect_rmse_after_ambient=(
@@ -438,13 +443,8 @@ def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attrib
         pixels=n,
         params={"luminance_weights": list(LUMINANCE_WEIGHTS), "mask_pixels": n, "level": LEVEL},
         total_rmse_interval=(
-            _clipped(
-                "rmse",
-                t_interval(
-                    float(np.sqrt(ee / total.size)),
-                    noise["total"]["se"]["rmse"],
-                    noise["total"]["batches"],
-                ),
+            nonnegative(
+                t_interval(total_rmse, noise["total"]["se"]["rmse"], noise["total"]["batches"])
             )
             if noise
             else None
@@ -537,7 +537,7 @@ def _batch_noise(batches: dict, m) -> dict:
     for k in IMAGE_KEYS:  # a rung that repeats another is the same array: gathered once
         v = batches[k]
         if id(v) not in done:
-            done[id(v)] = np.asarray(v).reshape(nb, -1, 3)[:, where].astype(np.float64)
+            done[id(v)] = masked_batches(v, where)
         x[k] = done[id(v)]  # (B, n, 3)
     weights = np.asarray(LUMINANCE_WEIGHTS, np.float64)
 

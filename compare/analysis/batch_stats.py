@@ -34,7 +34,7 @@ import math
 import numpy as np
 from scipy import stats as _st
 
-from compare.analysis.metrics import LUMINANCE_WEIGHTS, luminance
+from compare.analysis.metrics import luminance
 from compare.analysis.statistics import Interval
 from compare.colorimetry import MITSUBA_RGB_TO_XYZ
 
@@ -46,6 +46,8 @@ __all__ = [
     "batch_mean_se",
     "t_interval",
     "t_quantile",
+    "nonnegative",
+    "masked_batches",
     "metric_intervals",
 ]
 
@@ -121,6 +123,18 @@ def t_interval(value: float, se: float, batches: int, level: float = LEVEL) -> t
     return (float(value - half), float(value + half))
 
 
+def nonnegative(interval: tuple) -> tuple:
+    """An interval of a quantity that is never negative (an RMSE) cut at 0."""
+    return (max(0.0, interval[0]), interval[1])
+
+
+def masked_batches(batches, where) -> np.ndarray:
+    """(B, n, 3) float64: the pixels ``where`` (flat indices into H x W) of
+    (B, H, W, 3) batch means, the form every batch statistic sums over."""
+    v = np.asarray(batches)
+    return v.reshape(v.shape[0], -1, 3)[:, where].astype(np.float64)
+
+
 def metric_intervals(reference, test, reference_batches, test_batches, *, mask=None, level=LEVEL):
     """Batch intervals of the linear metrics of a test image against a
     reference: ``mse``, ``rmse``, ``mae``, ``bias`` (radiance units) and
@@ -137,25 +151,20 @@ def metric_intervals(reference, test, reference_batches, test_batches, *, mask=N
     t = np.asarray(test, np.float64)
     m = np.ones(r.shape[:2], bool) if mask is None else np.asarray(mask, bool)
     where = np.flatnonzero(m.ravel())
-    rb = np.asarray(reference_batches)
+    rb = masked_batches(reference_batches, where)
     nb = rb.shape[0]
-    rb = rb.reshape(nb, -1, 3)[:, where].astype(np.float64)
     if test_batches is None:
         tb = np.broadcast_to(t.reshape(-1, 3)[where], rb.shape)
     else:
-        tb = np.asarray(test_batches)
-        if tb.shape[0] != nb or tb.shape[1:] != np.shape(reference_batches)[1:]:
+        if np.shape(test_batches) != np.shape(reference_batches):
             raise ValueError(
-                f"batches of {np.shape(reference_batches)} and {tb.shape} do not match"
+                f"batches of {np.shape(reference_batches)} and {np.shape(test_batches)} do not match"
             )
-        tb = tb.reshape(nb, -1, 3)[:, where].astype(np.float64)
+        tb = masked_batches(test_batches, where)
     db = (tb - rb).reshape(nb, -1)  # (B, N): the difference in each batch
     size = db.shape[1]
-    loo = (db.sum(axis=0) - db) / (nb - 1)  # the mean of the other batches
-    y_t, y_r = (
-        (tb @ np.asarray(LUMINANCE_WEIGHTS)).sum(axis=1),
-        (rb @ np.asarray(LUMINANCE_WEIGHTS)).sum(axis=1),
-    )
+    loo = leave_one_out(db)
+    y_t, y_r = luminance(tb).sum(axis=1), luminance(rb).sum(axis=1)
     d = (t - r).reshape(-1, 3)[where].ravel()
     with np.errstate(divide="ignore", invalid="ignore"):
         full = {
@@ -188,10 +197,11 @@ def metric_intervals(reference, test, reference_batches, test_batches, *, mask=N
     se = jackknife_se(rmse_reps)
     value = math.sqrt(mse.value)
     low, high = t_interval(value, se, nb, level)
+    low, high = nonnegative((low, high))
     out["rmse"] = Interval(
         "rmse",
         value,
-        max(0.0, low),
+        low,
         high,
         level,
         "batch jackknife",

@@ -306,7 +306,7 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     rendered for this scene); the analysis
     layer is imported here lazily, as the one place that needs its shape.
     """
-    from compare.analysis.comparison import has_mesh, variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
+    from compare.analysis.comparison import BATCHED_VARIANTS, has_mesh, variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
     from compare.render.batches import batch_count  # noqa: PLC0415 - with the ladder below: the render stage, which --memory-limit's parsing must not load
     from compare.render.ladder import rung_specs  # noqa: PLC0415 - ~1.4 s (image I/O, colour-science); --memory-limit's parsing imports this module
 
@@ -323,14 +323,14 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     rungs = sum(s.same_as is None for s in rung_specs(sc))  # a repeated rung is not rendered
     _, passes = pass_layout(w, h, spp)
     # batch means (compare.render.batches): float32 XYZ per batch and pixel, with
-    # each rung and with P and P0 while the comparison runs
+    # each rung and each batched Phong colour while the comparison runs
     batch_bytes = batch_count(spp) * 3 * 4
 
     parts = {"process": COMPARISON_PROCESS_BYTES}
     # The ladder: one rung's film at a time (Dr.Jit reuses the blocks), every rung kept.
     parts.update(_film_parts(w, h, spp, moment_channels(0), label="ladder"))
     parts["ladder renders"] = rungs * pixels * (RENDER_KEPT_BYTES + batch_bytes)
-    parts["batch sums"] = 2 * pixels * batch_bytes  # the Phong pass's two batched colours
+    parts["batch sums"] = len(BATCHED_VARIANTS) * pixels * batch_bytes  # the Phong pass's
     parts.update(_film_parts(w, h, spp, channels, label="Phong pass"))
     # ``center`` and ``samples:N`` (the area_samples variant and the visibility mask share it).
     points = area_points(sc, "center") + area_points(sc, f"samples:{q.samples}")

@@ -61,6 +61,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_dilation
 
+from compare.render.batches import batch_count
 from compare.render.cache import Cache
 from compare.render.ladder import render_matched
 from compare.render.phong import PhongOptions, render_phong_pass
@@ -96,7 +97,6 @@ __all__ = [
     "specular_only",
     "REGIONS",
     "HIGHLIGHT_SHARE",
-    "BATCHES",
 ]
 
 #: Family-wise significance of the per-pixel test (Mitsuba's render tests use 0.01).
@@ -131,9 +131,6 @@ SHADOW_SHARE = 1e-3
 #: Samples per pixel of the region renders (their camera samples are their own:
 #: the regions are fixed before, and apart from, the tested renders' noise).
 REGION_SPP = 4
-#: Paired batches of the ``shared regions`` test when the renders carry none:
-#: min(BATCHES, spp) separate renders of spp // B samples each.
-BATCHES = 8
 #: Float32 epsilons of the ``shared regions`` resolution besides the lobe's
 #: exponent (:func:`paired_resolution`).
 RESOLUTION_EPS = 64.0
@@ -408,7 +405,7 @@ def validate_scene(
     ``batches``: where the ``shared regions`` test's paired batches come from:
     ``"auto"`` the renders' own batch means when R0 carries them
     (:attr:`~compare.render.passes.Render.batch_xyz`), else ``"separate"``:
-    min(:data:`BATCHES`, spp) separate R0 and Phong renders of spp // B
+    :func:`~compare.render.batches.batch_count` (spp) separate R0 and Phong renders of spp // B
     samples, R0 and Phong alike seeded per batch.
     """
     if batches not in ("auto", "separate"):
@@ -426,7 +423,7 @@ def validate_scene(
     )
     reference_batches = None
     if "shared regions" in modes and (batches == "separate" or _batch_means(reference) is None):
-        count = min(BATCHES, spp)
+        count = batch_count(spp)
         reference_batches = [
             render_matched(
                 scene, materials=materials, spp=spp // count, seed=s, cache=cache, progress=False

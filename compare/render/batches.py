@@ -12,20 +12,20 @@ of two rungs' batch ``b`` carries their correlation, and a step between two
 identical rungs is exactly 0 in every batch.
 
 How: Mitsuba's ``SamplingIntegrator.render`` (JIT variants) launches one
-wavefront of ``pixels x spp`` samples in which sample ``i`` belongs to pixel
-``i // spp`` and is that pixel's sample ``i % spp`` (``src/render/integrator.cpp``,
+wavefront of ``pixels x spp`` samples in which lane ``i`` is sample
+``i % spp`` of pixel ``i // spp`` (``src/render/integrator.cpp``,
 ``idx = arange(wavefront_size) / spp_per_pass``); the integrator's
-``sample`` sees its lanes in that order. :class:`BatchedMoment` (made by
-:func:`batch_integrator`) wraps the ``moment`` integrator, computes
-``b = (i % spp) % B`` and adds, per batch and per requested XYZ source
+``sample`` sees its lanes in that order. ``BatchedMoment`` (made by
+:func:`batch_integrator`) wraps the ``moment`` integrator, puts sample ``s``
+of a pixel in batch ``s % B`` and adds, per requested XYZ source
 (``moment``'s first-moment AOVs, e.g. ``nested`` or ``nested.classic``), the
-AOVs ``batch<b>.<source>.X/Y/Z`` = B x XYZ x [sample in batch b]. With a box
-filter every sample lands in its own pixel with weight 1, so the film's
-mean of such a channel over the pixel's spp samples is the mean over the
-spp / B samples of batch ``b``. This costs one launch (separate launches per
-batch were measured 20-65 % slower on the suite's small images) and a few
-film channels. :func:`batch_counts` is the check that the lane order is as
-assumed (every pixel gets exactly spp / B samples in each batch).
+sample's XYZ into a sum per (pixel, batch) with an atomic add, in the same
+launch; :func:`compare.render.passes.run_moment` divides the sums by spp / B
+after the render's passes. Each sample counts in its own pixel only, which
+is the box filter every render uses. Separate launches per batch were
+measured 20-65 % slower on the suite's small images; the atomic adds cost
+about 5 ms a render there. :func:`batch_counts` is the check that the lane
+order is as assumed (every pixel gets exactly spp / B samples in each batch).
 
 With a sampler that stratifies a pixel's samples jointly (``stratified``,
 ``multijitter``, ...), the batches are not independent of one another and
@@ -49,7 +49,7 @@ __all__ = [
 ]
 
 #: Most batches per render: enough degrees of freedom (B - 1 = 7) for the
-#: t-intervals of :mod:`compare.analysis.batch_stats`, few film channels.
+#: t-intervals of :mod:`compare.analysis.batch_stats`, few sums per pixel.
 MAX_BATCHES = 8
 
 
@@ -158,13 +158,12 @@ def _batched_class():
 
 def batch_integrator(moment, *, batches: int, sources=("nested",), counting: bool = False):
     """``moment`` (Mitsuba's ``moment`` integrator, made in the variant in
-    force) wrapped so that it also writes ``batches`` batch means of each of
+    force) wrapped so that it also sums ``batches`` batches of each of
     ``sources`` (names of XYZ first-moment AOV groups of ``moment``:
     ``nested`` for the nested integrator's colour, ``nested.<prefix>`` for a
     colour the nested integrator writes as AOVs ``<prefix>.X/Y/Z``).
-    ``counting`` adds ``batch<b>.count.N``: the film's mean of
-    B x [sample in batch b], 1.0 in every pixel when the lane order is as
-    assumed (:func:`batch_counts`). Before each render, ``configure`` sets
+    ``counting`` also sums 1 per sample, so that :func:`batch_counts` can
+    check the lane order. Before each render, ``configure`` sets
     the batches and sources and the attribute ``spp`` that render's spp (a
     multiple of the batches): :func:`compare.render.passes.run_moment` does."""
     mi = backend.mitsuba()

@@ -49,6 +49,7 @@ __all__ = [
     "pass_plan",
     "PassPlan",
     "pass_seed",
+    "moment_source",
     "MAX_SAMPLES_PER_PASS",
     "XYZ",
 ]
@@ -180,10 +181,9 @@ class MomentOutput:
         or of the colour it writes as AOVs ``<prefix>.R/G/B/X/Y/Z``."""
         if prefix is None:
             rgb = self.channels(("R", "G", "B"))
-            source = "nested"
         else:
             rgb = self.channels([f"nested.{prefix}.{c}" for c in "RGB"])
-            source = f"nested.{prefix}"
+        source = moment_source(prefix)
         m1 = self.channels([f"{source}.{c}" for c in XYZ])
         m2 = self.channels([f"m2_{source}.{c}" for c in XYZ])
         batches = self.batch_xyz.get(source)
@@ -200,6 +200,13 @@ class MomentOutput:
         return Render(
             f32(rgb), self.spp, self.seed, self.seconds, settings, f32(m1), f32(m2), f32(batches)
         )
+
+
+def moment_source(prefix: str | None) -> str:
+    """The name ``moment`` gives the first-moment XYZ AOVs of a colour: ``nested``
+    for the nested integrator's own, ``nested.<prefix>`` for one it writes as
+    AOVs ``<prefix>.X/Y/Z`` (the second moments add ``m2_``)."""
+    return "nested" if prefix is None else f"nested.{prefix}"
 
 
 def moment_integrator(integrator):

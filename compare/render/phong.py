@@ -67,7 +67,7 @@ import numpy as np
 from compare.backend import require_vectorized
 from compare.registry import resolve
 from compare.render.compile import compile_scene
-from compare.render.passes import MAX_SAMPLES_PER_PASS, Render, run_moment
+from compare.render.passes import MAX_SAMPLES_PER_PASS, Render, moment_source, run_moment
 
 # The names and light records shared with the integrator live one layer down
 # (compare.render.phong_options), so that the two modules do not import each other.
@@ -359,10 +359,7 @@ def render_phong_pass(
 
     # every variant's colour in batches, shared ones once (compare.render.batches)
     sources = tuple(
-        dict.fromkeys(
-            "nested" if prefix(k) is None else f"nested.{prefix(k)}"
-            for k in (variants if batched is None else batched)
-        )
+        dict.fromkeys(moment_source(prefix(k)) for k in (variants if batched is None else batched))
     )
     out = run_moment(
         compiled.mi_scene,
