@@ -444,3 +444,27 @@ def test22_check_help_names_the_whole_default_suite(capsys):
         main(["check", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "scenes/*.toml and the imported scenes/NAME/NAME.xml or .obj" in text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["compare", "--json"],
+        ["report", "--out", "{tmp}/report"],
+        ["sweep", "--set", "camera.fov=30,40"],
+    ],
+    ids=["compare", "report", "sweep"],
+)
+def test_approximate_reaches_every_command_that_compares(command, tmp_path, capsys):
+    """A file with an import approximation (a tent filter) is refused with exit 2
+    by compare, report and sweep, and accepted by each with --approximate."""
+    path = str(ROOT / "tests" / "scene" / "data" / "xml_approx" / "tiles_tent.xml")
+    argv = [command[0], path, *(a.format(tmp=tmp_path) for a in command[1:])]
+    argv += ["--quality", "tiny", "--no-cache", "--quiet"]
+    assert main(argv) == 2
+    assert "import approximation" in capsys.readouterr().err
+    assert main(argv + ["--approximate"]) == 0
+    if command[0] == "compare":
+        data = json.loads(capsys.readouterr().out)
+        assert any("tent" in a for a in data["provenance"]["approximations"])
