@@ -281,17 +281,23 @@ class Cancellation:
     left: float
 
     def sentence(self) -> str:
-        """The pair in words, for the page and the tables."""
+        """The pair in words, for the page and the tables. Where b's energy
+        goes the same way as a's (``energy_cancelled`` <= 0) the images still
+        oppose each other pixel by pixel, but no energy cancels: said so,
+        never as a negative percentage cancelled."""
+        a, b = f"the step “{self.a_label}”", f"the step “{self.b_label}”"
+        left = f"{100 * self.left:.0f} % of its RMSE is left"
+        if self.energy_cancelled is not None and self.energy_cancelled <= 0.0:
+            return (
+                f"{b} opposes {a} pixel by pixel (cosine {self.cosine:.2f}; {left} once "
+                "it is added), but cancels none of its energy: their energies add up"
+            )
         if self.energy_cancelled is None:
             amount = "cancels much of"
         else:
             amount = f"cancels {100 * self.energy_cancelled:.0f} % of the energy of"
-        how = (
-            "and pixel by pixel"
-            if self.left < 0.5
-            else f"but not pixel by pixel ({100 * self.left:.0f} % of its RMSE is left)"
-        )
-        return f"the step “{self.b_label}” {amount} the step “{self.a_label}”, {how}"
+        how = "and pixel by pixel" if self.left < 0.5 else f"but not pixel by pixel ({left})"
+        return f"{b} {amount} {a}, {how}"
 
     def to_dict(self) -> dict:
         return {**self.__dict__, "sentence": self.sentence()}

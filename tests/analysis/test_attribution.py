@@ -517,3 +517,18 @@ def test07_float_round_off_is_never_beyond_noise():
     images["P0"] = images["P"] = base * (1 + 1e-4)
     batches = {k: np.repeat(v[None], 8, 0) for k, v in images.items()}
     assert attribute(images, batches=batches).step("model").beyond_noise
+
+
+def test07_a_pair_whose_energies_add_is_not_said_to_cancel_a_negative_share():
+    """Two steps whose images oppose pixel by pixel but whose energies go the
+    same way (a mirror's highlight moved by a light's extent): the sentence
+    says they oppose and that no energy cancels, never "cancels -37 %"."""
+    pair = A.Cancellation("model", "area", "model mismatch", "soft shadows", -0.9, -0.37, 0.3)
+    said = pair.sentence()
+    assert "-37" not in said and "cancels none of its energy" in said
+    assert "the step “soft shadows” opposes the step “model mismatch” pixel by pixel" in said
+    assert "cosine -0.90; 30 % of its RMSE is left" in said
+    # the energies cancel: the earlier sentence, unchanged
+    assert A.Cancellation("a", "b", "x", "y", -0.9, 0.5, 0.3).sentence() == (
+        "the step “y” cancels 50 % of the energy of the step “x”, and pixel by pixel"
+    )
