@@ -16,10 +16,12 @@ For each scene of the default suite (or the scenes given), at one quality:
                 spectral render itself takes about twice R3's RGB one
                 (measured), which no RGB limit would allow for. Target: each
                 rung <= 1.15 x its limit, R0 <= 1.5 x.
-``phong``       the comparison's one Phong pass (every variant and mask), against
+``phong``       the comparison's one Phong pass (every variant, mask and batched
+                colour it asks for: ``compare.analysis.comparison.phong_pass_request``), against
                 its limit, the bare ray casts it needs: an integrator in ``moment``
                 that only intersects each camera ray and casts the pass's shadow rays
-                (one per point, directional and ``center`` light, N per area light
+                (one per point, directional and ``center`` light, an environment
+                map's 16 median-cut lights, N per area light
                 for ``samples:N``, and on mesh scenes three more per light for the
                 Gouraud variant's vertices), same spp, seed and passes. Target <= 2 x;
                 also part of the comparison's limits.
@@ -108,10 +110,13 @@ def _rays_integrator(mi, scene, samples: int, *, gouraud: bool = False):
     import drjit as dr
 
     from compare.render.phong import DirectionalSource, area_sources, scene_sources
+    from compare.render.phong_options import environment_sources
 
     centre = [s for s in scene_sources(scene) if not isinstance(s, DirectionalSource)]
     centre += area_sources(scene, "center")
     directions = [s.direction for s in scene_sources(scene) if isinstance(s, DirectionalSource)]
+    # an environment map's median-cut lights (the chain variants' lights:16)
+    directions += [s.direction for s in environment_sources(scene, "lights:16")]
     points = centre * (4 if gouraud else 1) + area_sources(scene, f"samples:{samples}")
     directions = directions * (4 if gouraud else 1)
 
@@ -203,25 +208,15 @@ def bench_scene(path: Path, quality: str, repeats: int) -> dict:
         )
         limits_total += limit
 
-    from compare.analysis.comparison import NO_AMBIENT, has_mesh, variant_specs
-    from compare.render.phong import PhongOptions, render_phong_pass
+    from compare.analysis.comparison import phong_pass_request
+    from compare.render.phong import render_phong_pass
 
     samples = QUALITIES[quality].samples
-    variants = {v.key: v.options for v in variant_specs(samples, meshes=has_mesh(scene))}
-    variants[NO_AMBIENT] = PhongOptions("phong", "hard", "center", "off")
-    masks = ("emitter", "ka") + (("visibility",) if scene.lights_of("area") else ())
+    request = phong_pass_request(scene, QUALITIES[quality])
     area = compiles.get("phong", "area")
-    rays = _rays_integrator(mi, scene, samples, gouraud="gouraud" in variants)
+    rays = _rays_integrator(mi, scene, samples, gouraud="gouraud" in request["variants"])
     ours, limit = _median_pair(
-        lambda: render_phong_pass(
-            scene,
-            variants,
-            spp=spp,
-            seed=seed,
-            masks=masks,
-            visibility_samples=samples,
-            compiled=area,
-        ),
+        lambda: render_phong_pass(scene, **request, spp=spp, seed=seed, compiled=area),
         lambda: _limit(mi, area, rays, spp, seed),
         repeats,
     )

@@ -48,7 +48,8 @@ def _scene_paths(args_scenes) -> list[Path]:
 
 def _load_options(args):
     """The scene-reading options of the command line (``-D``, ``--allow-outside``,
-    ``--approximate``)."""
+    ``--approximate``, and ``--memory-limit``: a texture or mesh file that would
+    not fit is refused before it is decoded)."""
     from compare.scene import LoadOptions
 
     params = []
@@ -60,11 +61,15 @@ def _load_options(args):
                 "Mitsuba XML scene)"
             )
         params.append((name.strip(), value))
-    return LoadOptions(
-        tuple(params),
-        bool(getattr(args, "allow_outside", False)),
-        bool(getattr(args, "approximate", False)),
-    )
+    try:
+        return LoadOptions(
+            tuple(params),
+            bool(getattr(args, "allow_outside", False)),
+            bool(getattr(args, "approximate", False)),
+            getattr(args, "memory_limit", None),
+        )
+    except ValueError as exc:  # a -D value too long to be a number, a name or a path
+        raise UsageError(str(exc)) from None
 
 
 def _load(args, path, *, warn: bool = True):
@@ -96,7 +101,12 @@ def cmd_doctor(args) -> int:
 
 def cmd_import(args) -> int:
     from compare.scene import read_document
-    from compare.scene.export import ExportError, mapping_table, write_import
+    from compare.scene.export import (
+        ExportError,
+        check_import_target,
+        mapping_table,
+        write_import,
+    )
 
     source = Path(args.scene)
     if source.suffix.lower() not in (".xml", ".obj"):
@@ -104,12 +114,14 @@ def cmd_import(args) -> int:
     out = Path(args.out) if args.out else source.with_suffix(".toml")
     if out.suffix.lower() != ".toml":
         raise UsageError(f"-o: found {out}, expected a path ending in .toml")
+    what = "-o" if args.out else "output"
+    check_import_target(out, what=what)  # a folder, an unwritable place: before reading
     if out.exists() and not args.force:
         raise UsageError(f"-o: {out} exists; pass --force to replace it")
     document = read_document(source, _load_options(args))
     document.parse()  # the imported scene must validate before anything is written
     try:
-        written = write_import(document.imported, out, force=args.force)
+        written = write_import(document.imported, out, force=args.force, what=what)
     except ExportError as exc:
         raise UsageError(f"import: {exc}") from None
     print(mapping_table(document.imported.rows, base=[source.parent, source.resolve().parent]))
@@ -247,6 +259,11 @@ def cmd_render(args) -> int:
             ),
         )
         render = render_phong(scene, options, spp=spp, seed=seed, progress=not args.quiet)
+    from compare.pipeline.tasks import check_finite
+
+    # never written as a result: a render with NaN or inf pixels is exit 2,
+    # naming the field most likely responsible
+    check_finite(render, scene, doing=f"rendering with {args.renderer}")
     exposure = scene.render.exposure if args.exposure is None else args.exposure
     exr, png = write_render(out, scene, render, exposure=exposure)
     print(
@@ -741,6 +758,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="scene files (default: the suite, scenes/*.toml and the imported "
         "scenes/NAME/NAME.xml or .obj)",
     )
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_check)
 
     p = sub.add_parser(
@@ -937,6 +955,7 @@ def build_parser() -> argparse.ArgumentParser:
         "its meshes go to a meshes/ folder beside it, its textures are copied there",
     )
     p.add_argument("--force", action="store_true", help="replace an existing scene file")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_import)
 
     p = sub.add_parser("cache", help="the reference cache: info or clear")
@@ -993,15 +1012,20 @@ def _exposure(text):
 
 
 def _seconds(text):
-    """An argparse type: a finite number of seconds > 0."""
+    """An argparse type: a number of seconds > 0 and at most
+    :data:`compare.pipeline.executors.MAX_CONNECT_TIMEOUT`."""
     import math
+
+    from compare.pipeline.executors import MAX_CONNECT_TIMEOUT  # noqa: PLC0415 - only a --connect-timeout loads the executors
 
     try:
         value = float(text)
     except ValueError:
         value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"found {text!r}, expected a number of seconds > 0")
+    if not (math.isfinite(value) and 0 < value <= MAX_CONNECT_TIMEOUT):
+        raise argparse.ArgumentTypeError(
+            f"found {text!r}, expected a number of seconds > 0 and at most {MAX_CONNECT_TIMEOUT:g}"
+        )
     return value
 
 
@@ -1135,9 +1159,13 @@ def _last_resort(exc) -> int:
         return EXIT_BAD_INPUT if getattr(exc, "bad_input", False) else EXIT_FAILURE
     if os.environ.get("LIGHTING_COMPARE_DEBUG"):
         traceback.print_exc()
-    bad_input = isinstance(exc, ValueError) and getattr(exc, "bad_input", False)
+    if isinstance(exc, ValueError) and getattr(exc, "bad_input", False):
+        # the user's input (a memory limit in the environment, a non-finite
+        # result): in their words, without Python's class name
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
-    return EXIT_BAD_INPUT if bad_input else EXIT_FAILURE
+    return EXIT_FAILURE
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -2,11 +2,42 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 from pathlib import Path
 
 import numpy as np
 
 from compare.io.images import write_exr
+
+
+def run_cli(argv) -> tuple[int, str, str]:
+    """``lighting-compare ARGV`` in-process: (exit code, stdout, stderr)."""
+    from compare import cli  # noqa: PLC0415 - the command line's imports, for the tests that use it
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            rc = cli.main([str(a) for a in argv])
+        except SystemExit as exc:  # argparse
+            rc = exc.code
+    return rc, out.getvalue(), err.getvalue()
+
+
+def all_miss_pixels(scene) -> np.ndarray:
+    """(H, W) bool: the pixels of ``scene`` whose camera rays all miss every
+    shape: their 3 x 3 neighbourhood of pixel centres sees nothing (a convex
+    silhouette cannot reach inside a pixel without reaching a centre nearby)."""
+    from compare.render.compile import compile_scene  # noqa: PLC0415 - loads Mitsuba
+    from compare.render.probe import shape_at_pixels  # noqa: PLC0415 - loads Mitsuba
+
+    seen = shape_at_pixels(compile_scene(scene, area_lights="area")) >= 0
+    padded = np.pad(seen, 1, constant_values=False)
+    near = np.zeros_like(seen)
+    for dy in range(3):
+        for dx in range(3):
+            near |= padded[dy : dy + seen.shape[0], dx : dx + seen.shape[1]]
+    return ~near
 
 
 def same_arrays(a, b) -> bool:

@@ -94,7 +94,10 @@ LIGHT = '<emitter type="point"><point name="position" x="0" y="2" z="2"/><rgb na
     "files, expected",
     [
         ({"s.xml": "<scene version='3.0.0'><shape type='sphere'>"}, "s.xml:1"),
-        ({"s.xml": _scene_xml('<emitter type="envmap"/>')}, "unsupported emitter plugin 'envmap'"),
+        (
+            {"s.xml": _scene_xml('<emitter type="projector"/>')},
+            "unsupported emitter plugin 'projector'",
+        ),
         (
             {
                 "s.xml": _scene_xml(

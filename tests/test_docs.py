@@ -12,9 +12,10 @@ ROOT = Path(__file__).resolve().parent.parent
 SOURCES = ("compare", "tests", "benchmarks", "scripts", "README.md")
 SUFFIXES = {".py", ".md", ".toml", ".txt", ".cfg", ".sh", ".ipynb", ".html", ".j2", ".rst"}
 
-#: ``docs/<path>`` with an optional ``#anchor``, not part of a longer path or
-#: URL (``.../readthedocs.io/docs/x`` and ``mydocs/x`` are not references).
-REFERENCE = re.compile(r"(?<![\w./-])(docs/[\w./-]*\w)(?:#([\w-]*))?")
+#: ``docs/<path>.md`` with an optional ``#anchor``, not part of a longer path or
+#: URL (``.../readthedocs.io/docs/x`` and ``mydocs/x`` are not references; nor
+#: are the foreign corpus's ``docs/scenes/*.xml``, Mitsuba's own folder names).
+REFERENCE = re.compile(r"(?<![\w./-])(docs/[\w./-]*\.md)(?:#([\w-]*))?")
 _FENCE = re.compile(r"^ {0,3}(```|~~~)")
 _HEADING = re.compile(r"^ {0,3}(#{1,6})[ \t]+(.*?)(?:[ \t]+#+)?[ \t]*$")
 _HTML_ANCHOR = re.compile(r"""<a\s+(?:id|name)=["']([^"']+)["']""")

@@ -39,6 +39,7 @@ from compare.scene import load_scene
 from compare.scene.schema import FLOAT32_MAX, INT32_MAX, UINT32_MAX
 
 from tests.conftest import ROOT, SCENES
+from tests.helpers import run_cli
 
 NAN, INF = math.nan, math.inf
 
@@ -82,17 +83,6 @@ def to_toml(data: dict) -> str:
         return out + [f"{_key(k)} = {value(d[k])}" for k in getattr(d, "dups", ()) if k in d]
 
     return "\n".join(pairs(data)) + "\n"
-
-
-def run_cli(argv) -> tuple[int, str, str]:
-    """``lighting-compare ARGV`` in-process: (exit code, stdout, stderr)."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = cli.main([str(a) for a in argv])
-        except SystemExit as exc:  # argparse
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 def _raw(name: str) -> dict:
@@ -1351,9 +1341,21 @@ class TestRound2Class4Hangs:
             ]
         )
         assert rc == 2 and "LIGHTING_COMPARE_CONNECT_TIMEOUT: found 'soon'" in err, err
+        monkeypatch.setenv("LIGHTING_COMPARE_CONNECT_TIMEOUT", "1e308")  # an OverflowError before
+        rc, _, err = run_cli(
+            [
+                "compare",
+                SCENES / "lambert_plane.toml",
+                "--scheduler",
+                "tcp://127.0.0.1:9",
+                "--quiet",
+            ]
+        )
+        assert rc == 2 and "at most 3600" in err and "Overflow" not in err, err
 
-    @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "x"])
+    @pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "x", "3601", "1e308"])
     def test_connect_timeout_option_bounds(self, value):
+        # 1e308: found by the command-line property test (OverflowError from the socket)
         rc, _, err = run_cli(["compare", SCENES / "lambert_plane.toml", "--connect-timeout", value])
         assert rc == 2 and "expected a number of seconds > 0" in err
 
@@ -1514,6 +1516,169 @@ class TestRound2Class3EmissionBounds:
         assert rc == 0, err
 
 
+class TestRound2Class3ProductsAreBounded:
+    """The bound is on what a light delivers, not on one coefficient
+    (compare.scene.model.peak_emission, checked in compare.scene.load): each
+    refused by ``check``, naming the field and the bound; physical
+    coefficients (an index of refraction) have a physical range."""
+
+    def _point(self, tmp_path, **light):
+        data = _raw("lambert_plane")
+        data["lights"].append({"type": "point", "position": [0, 2, 0], **light})
+        return write_scene(tmp_path, data)
+
+    def test_intensity_over_kc(self, tmp_path):
+        """kc = 1e-30 is a normal float: 1e17 W/sr over it delivers 1e47."""
+        problems = refused(
+            self._point(tmp_path, intensity=1e17, attenuation=[1e-30, 0.0, 0.0]),
+            "lights[1].attenuation[0]",
+            "I / kc = 1e+47, expected I / kc <= 1e+18",
+        )
+        assert len(problems) == 1 and "kc >= 0.1" in problems[0], problems
+
+    def test_intensity_over_kc_at_the_bound_is_accepted(self, tmp_path):
+        path = self._point(tmp_path, intensity=1e17, attenuation=[0.1, 0.0, 0.0])
+        rc, _, err = run_cli(["check", path])
+        assert rc == 0, err
+
+    def test_illuminant_Y_near_float32s_maximum(self, tmp_path):
+        problems = refused(
+            self._point(tmp_path, intensity={"illuminant": "D65", "Y": 3e38}),
+            "lights[1].intensity.Y",
+            "found 3e+38, which makes an emission of up to",
+        )
+        assert "expected at most 1e+18" in problems[0]
+
+    @pytest.mark.parametrize("kc", [1e-45, 1e-38], ids=["1e-45", "1e-38"])
+    def test_denormal_attenuation(self, tmp_path, kc):
+        problems = refused(
+            self._point(tmp_path, intensity=5.0, attenuation=[kc, 0.0, 1.0]),
+            "lights[1].attenuation[0]",
+            f"found {kc:g}, a subnormal float32, expected 0 or at least 1.175e-38",
+        )
+        assert len(problems) == 1, problems  # not its I / kc as well
+
+    def test_ior_of_1e30(self, tmp_path):
+        from compare.scene.schema import IOR_RANGE
+
+        data = _raw("lambert_plane")
+        data["materials"]["grey"].update(transmission=0.5, ior=1e30)
+        refused(write_scene(tmp_path, data), "materials.grey.ior", "<= 10.0")
+        assert IOR_RANGE == (0.1, 10.0)
+        data["materials"]["grey"].update(ior=2.4)  # diamond
+        rc, _, err = run_cli(["check", write_scene(tmp_path, data)])
+        assert rc == 0, err
+
+
+def _poison(monkeypatch, module):
+    """Every render made through ``module``'s run_moment gets one NaN (pixel
+    (1, 2), its first channel): a renderer that produced a non-finite value."""
+    real = module.run_moment
+
+    def poisoned(*args, **kwargs):
+        out = real(*args, **kwargs)
+        data = np.array(out.data, copy=True)
+        data[1, 2, 0] = np.nan
+        return dataclasses.replace(out, data=data)
+
+    monkeypatch.setattr(module, "run_moment", poisoned)
+
+
+@pytest.mark.slow
+class TestRound2Class3LastGuard:
+    """A render or metric with NaN or inf is exit 2, one line naming what held
+    it and the field most likely responsible (compare.pipeline.tasks.check_finite,
+    applied where results come back: compare.pipeline.run.run_tasks, and by
+    ``render``); nothing of it is written or cached."""
+
+    @pytest.fixture
+    def place(self, tmp_path, monkeypatch):
+        monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+        return tmp_path
+
+    def _refused(self, rc, err, *expected):
+        assert rc == 2, err
+        assert err.count("\n") >= 1 and "Traceback" not in err, err
+        for line in err.strip().splitlines():
+            assert "gave NaN or inf values" in line, line
+            assert "The field most likely responsible: lights[0].intensity (up to 5" in line
+        assert all(e in err for e in expected), err
+
+    @pytest.mark.parametrize(
+        "renderer, module", [("phong", "phong"), ("mitsuba", "passes")], ids=["phong", "mitsuba"]
+    )
+    def test_render_writes_no_exr(self, place, monkeypatch, renderer, module):
+        import importlib
+
+        _poison(monkeypatch, importlib.import_module(f"compare.render.{module}"))
+        out = place / "r.exr"
+        rc, _, err = run_cli(
+            ["render", SCENES / "lambert_plane.toml", "--renderer", renderer, "--spp", "2"]
+            + ["--out", out, "--quiet"]
+        )
+        self._refused(rc, err, f"rendering with {renderer}", "render image (1 value)")
+        assert err.count("\n") == 1
+        assert not out.exists() and not out.with_suffix(".png").exists()
+
+    def test_compare_of_a_phong_pass_with_a_nan(self, place, monkeypatch):
+        """The Phong pass is not cached: the metrics refuse its image, the guard names it."""
+        from compare.render import phong
+
+        _poison(monkeypatch, phong)
+        rc, out, err = run_cli(
+            ["compare", SCENES / "lambert_plane.toml", "--quality", "tiny", "--quiet"]
+        )
+        self._refused(rc, err, "a Phong variant's image (1 pixel)")
+        assert not out and err.count("\n") == 1
+
+    @pytest.mark.parametrize("command", ["compare", "sweep", "report"])
+    def test_a_rung_with_a_nan_is_never_cached(self, place, monkeypatch, command):
+        from compare.render import ladder
+
+        _poison(monkeypatch, ladder)
+        argv = {
+            "compare": ["compare"],
+            "sweep": ["sweep", "--set", "camera.fov=40,45"],
+            "report": ["report", "--out", place / "report"],
+        }[command]
+        rc, out, err = run_cli(
+            [argv[0], SCENES / "lambert_plane.toml", *argv[1:], "--quality", "tiny", "--quiet"]
+        )
+        self._refused(rc, err, "rendering R0 gave NaN or inf values: render image (1 value)")
+        assert not (place / "cache").exists() or not list((place / "cache").glob("*.exr"))
+        assert not (place / "report" / "lambert_plane").exists()  # no page for it
+
+    def test_what_the_guard_reads(self):
+        """Every array of a render, every metric value (a PSNR of +inf is
+        identical images, not a fault), a row's numbers; the error pickles
+        (it comes back from a worker)."""
+        import pickle
+
+        from compare.analysis.metrics import MetricResult
+        from compare.pipeline.tasks import NonFiniteResult, TaskResult, nonfinite_parts
+        from compare.render.passes import Render
+
+        ok = np.ones((2, 2, 3), np.float32)
+        bad = ok.copy()
+        bad[0, 0, 1] = np.inf
+        assert nonfinite_parts(Render(ok, 4, 1, 0.1, {}, ok, ok)) == []
+        assert nonfinite_parts(Render(ok, 4, 1, 0.1, {}, ok, bad)) == [
+            ("render second moments", "1 value")
+        ]
+        result = TaskResult({"x": 1.0}, {"k": (Render(bad, 4, 1, 0.1, {}), {"rung": "R2"})})
+        assert nonfinite_parts(result) == [("render R2 image", "1 value")]
+        assert nonfinite_parts({"camera.fov": 30.0, "total_rmse": math.nan}) == [
+            ("sweep column total_rmse", "nan")
+        ]
+        from compare.pipeline.tasks import _bad_metric
+
+        assert not _bad_metric("psnr", MetricResult("psnr", math.inf).value)
+        assert _bad_metric("rmse", math.inf) and _bad_metric("psnr", math.nan)
+        exc = NonFiniteResult("comparing", [("render R2 image", "1 value")], "lights[0].radiance")
+        back = pickle.loads(pickle.dumps(exc))
+        assert str(back) == str(exc) and back.bad_input
+
+
 class TestRound2Class6UnknownVariant:
     """An unknown LIGHTING_COMPARE_VARIANT is the user's input: exit 2 with one
     line naming the variable and the variants there are, for a command that
@@ -1553,3 +1718,613 @@ class TestRound2Class6UnknownVariant:
             )
         assert isinstance(info.value, BackendError) and info.value.bad_input
         assert not getattr(BackendError("no libLLVM"), "bad_input", False)
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 5: resource limits that a texture escapes. A texture's size
+# is read from its header (compare.scene.assets.image_header), a mesh's from
+# its PLY header or OBJ size, before anything is decoded: refused against
+# --memory-limit while the scene is read (compare.scene.load), and counted in
+# the estimates (compare.analysis.budget).
+# ----------------------------------------------------------------------------
+
+
+def _png_header(width: int, height: int) -> bytes:
+    """A PNG whose header says ``width`` x ``height`` RGB, 8 bits, and whose body
+    is cut short: only a header reader can take it."""
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64))
+
+
+class TestRound2Class5TexturesAndMeshes:
+    @pytest.fixture(autouse=True)
+    def _nothing_is_decoded(self, monkeypatch):
+        """The stand-ins fail if a texture or mesh is decoded: the refusal must come first."""
+        from compare.scene import load
+
+        def decoded(*args, **kwargs):
+            raise AssertionError("decoded before the memory check")
+
+        monkeypatch.setattr(load, "texture_stats", decoded)
+        monkeypatch.setattr(load, "mesh_problems", decoded)
+        monkeypatch.delenv("LIGHTING_COMPARE_MEMORY_LIMIT", raising=False)
+
+    def _refused(self, argv, where, found):
+        rc, out, err = run_cli(argv)
+        assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, (rc, err)
+        assert f"{where}: found {found}: reading it needs an estimated " in err, err
+        assert "more than the --memory-limit of 1.0 GiB (raise it to override)" in err, err
+        return err
+
+    @pytest.mark.parametrize("command", ["check", "render"])
+    def test_a_12000_square_png_in_the_toml(self, tmp_path, command):
+        data = _raw("lambert_plane")
+        data["materials"]["grey"]["kd"] = {"texture": "bitmap", "filename": "big.png"}
+        path = write_scene(tmp_path, data, {"big.png": _png_header(12000, 12000)})
+        err = self._refused(
+            [command, path, "--memory-limit", "1"],
+            "materials.grey.kd.filename",
+            "'big.png', a 12000 x 12000 PNG of 3 channels x 8 bits",
+        )
+        assert "estimated 2.0 GiB" in err  # 144 M texels x (3 bytes + a float32 RGB copy)
+        assert not (tmp_path / "reports").exists()
+
+    def test_a_map_kd_of_the_mtl(self, tmp_path):
+        (tmp_path / "big.png").write_bytes(_png_header(12000, 12000))
+        (tmp_path / "a.mtl").write_text("newmtl wood\nKd 0.5 0.5 0.5\nmap_Kd big.png\n")
+        (tmp_path / "a.obj").write_text(
+            "mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+            "usemtl wood\nf 1/1 2/2 3/3\n"
+        )
+        self._refused(
+            ["import", tmp_path / "a.obj", "-o", tmp_path / "out.toml", "--memory-limit", "1"],
+            "materials.wood.kd.filename",
+            "'big.png', a 12000 x 12000 PNG of 3 channels x 8 bits",
+        )
+        assert not (tmp_path / "out.toml").exists() and not (tmp_path / "meshes").exists()
+
+    def test_a_bitmap_of_a_mitsuba_xml_file(self, tmp_path):
+        """The XML importer refuses it before Mitsuba's bitmap plugin decodes it."""
+        (tmp_path / "big.png").write_bytes(_png_header(12000, 12000))
+        (tmp_path / "s.xml").write_text(
+            '<scene version="3.0.0"><sensor type="perspective"><float name="fov" value="40"/>'
+            '<transform name="to_world"><lookat origin="0,0,4" target="0,0,0" up="0,1,0"/>'
+            '</transform><film type="hdrfilm"><integer name="width" value="8"/>'
+            '<integer name="height" value="8"/><rfilter type="box"/></film></sensor>'
+            '<shape type="sphere"><bsdf type="diffuse"><texture type="bitmap" '
+            'name="reflectance"><string name="filename" value="big.png"/></texture></bsdf>'
+            '</shape><emitter type="point"><point name="position" x="0" y="2" z="3"/>'
+            '<rgb name="intensity" value="5"/></emitter></scene>'
+        )
+        rc, _, err = run_cli(["check", tmp_path / "s.xml", "--memory-limit", "1"])
+        assert rc == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+        assert "<bsdf type='diffuse'>: 'big.png': reading it needs an estimated 2.0 GiB" in err
+        assert "more than the --memory-limit of 1.0 GiB" in err
+
+    def test_a_ply_header_of_two_billion_vertices(self, tmp_path):
+        head = (
+            b"ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\n"
+            b"property float x\nproperty float y\nproperty float z\nelement face 0\n"
+            b"property list uchar int vertex_indices\nend_header\n"
+        )
+        data = _raw("mesh_torus")
+        data["shapes"][1]["file"] = "meshes/big.ply"
+        path = write_scene(tmp_path, data, {"meshes/big.ply": head + bytes(36)})
+        self._refused(
+            ["check", path, "--memory-limit", "1"],
+            "shapes[1].file",
+            "'meshes/big.ply', a PLY of 2000000000 vertices and 0 faces (its header)",
+        )
+
+    def test_an_obj_by_its_size(self, tmp_path):
+        """A sparse file: 300 MB that take no disk (an OBJ's size is all that is read)."""
+        data = _raw("mesh_torus")
+        path = write_scene(tmp_path, data)
+        (tmp_path / "meshes").mkdir()
+        with open(tmp_path / "meshes" / "torus.obj", "wb") as f:
+            f.truncate(300_000_000)
+        self._refused(
+            ["check", path, "--memory-limit", "1"],
+            "shapes[1].file",
+            "'meshes/torus.obj', an OBJ of 300.0 MB",
+        )
+
+    def test_importing_an_obj_by_its_size(self, tmp_path):
+        with open(tmp_path / "huge.obj", "wb") as f:
+            f.truncate(100_000_000)
+        rc, _, err = run_cli(["import", tmp_path / "huge.obj", "--memory-limit", "1"])
+        assert rc == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"error: {tmp_path / 'huge.obj'}: found an OBJ of 100.0 MB: ")
+        assert "more than the --memory-limit of 1.0 GiB" in err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["huge.obj"]
+
+
+class TestRound2Class5Estimates:
+    def test_textures_and_meshes_enter_the_estimates(self, tmp_path):
+        """From their headers: a 2000 x 1000 RGB texture is 2000 x 1000 x 3
+        float32 texels in each compile; a PLY of V vertices and F faces
+        24 V + 180 F bytes (measured: compare.scene.assets)."""
+        from PIL import Image
+
+        from compare.analysis.budget import (
+            estimate_comparison_bytes,
+            estimate_scene_render,
+        )
+        from compare.scene.assets import PLY_RENDER_BYTES_PER_FACE, PLY_RENDER_BYTES_PER_VERTEX
+
+        data = _raw("mesh_torus")
+        data["materials"]["copper"] = {"kd": {"texture": "bitmap", "filename": "t.png"}}
+        data["shapes"][1]["material"] = "copper"
+        data["shapes"][1]["file"] = "meshes/tri.ply"
+        path = write_scene(tmp_path, data, {"meshes/tri.ply": _binary_ply(_TRI, [(0, 1, 2)])})
+        Image.fromarray(np.full((1000, 2000, 3), 128, np.uint8)).save(tmp_path / "t.png")
+        scene = load_scene(path)
+        texels = 2000 * 1000 * 3 * 4
+        mesh = 3 * PLY_RENDER_BYTES_PER_VERTEX + PLY_RENDER_BYTES_PER_FACE
+        render = estimate_scene_render(scene, renderer="phong").parts
+        assert (render["textures"], render["meshes"]) == (texels, mesh)
+        comparison = estimate_comparison_bytes(scene, "tiny").parts
+        assert (comparison["textures"], comparison["meshes"]) == (3 * texels, 3 * mesh)
+
+
+# ----------------------------------------------------------------------------
+# Round 2, class 6 (the rest): import targets (compare.scene.export.check_import_target,
+# fit_name), -D values (compare.scene.load.LoadOptions), nesting
+# (compare.scene.schema.load_toml), a mesh light of zero area (compare.scene.load).
+# ----------------------------------------------------------------------------
+
+
+def _small_obj(folder: Path, material: str = "wood") -> Path:
+    (folder / "a.mtl").write_text(f"newmtl {material}\nKd 0.5 0.4 0.3\n")
+    (folder / "a.obj").write_text(
+        f"mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl {material}\nf 1 2 3\n"
+    )
+    return folder / "a.obj"
+
+
+def _no_class_names(err: str) -> None:
+    assert not re.search(r"\b\w+(Error|Exception)\b", err), err
+
+
+class TestRound2Class6ImportTargets:
+    """Each target the import cannot write is exit 2, one line naming the
+    path and the option, before the source is read; nothing written."""
+
+    def _refused(self, source, out, expected, *extra):
+        folder = source.parent
+        before = _digest(folder)
+        rc, stdout, err = run_cli(["import", source, "-o", out, *extra])
+        assert rc == 2 and err.count("\n") == 1 and not stdout, (rc, err)
+        assert err.startswith("error: -o ") and expected in err, err
+        _no_class_names(err)
+        assert _digest(folder) == before
+        return err
+
+    def test_the_output_is_a_folder(self, tmp_path):
+        (tmp_path / "out.toml").mkdir()
+        self._refused(
+            _small_obj(tmp_path),
+            tmp_path / "out.toml",
+            "is a folder; expected a file name",
+            "--force",
+        )
+
+    def test_its_folder_is_not_writable(self, tmp_path, monkeypatch):
+        """A read-only folder (simulated: root writes into mode 0o500 folders)."""
+        from compare.io import paths
+
+        real_open = os.open
+
+        def refuse(path, flags, *args):
+            if ".lc-probe-" in str(path):
+                raise PermissionError(13, "Permission denied", str(path))
+            return real_open(path, flags, *args)
+
+        monkeypatch.setattr(paths.os, "open", refuse)
+        self._refused(
+            _small_obj(tmp_path), tmp_path / "x.toml", "is not writable (Permission denied)"
+        )
+
+    def test_its_folder_is_a_file(self, tmp_path):
+        (tmp_path / "file").write_text("x")
+        self._refused(
+            _small_obj(tmp_path), tmp_path / "file" / "x.toml", "file is a file, not a folder"
+        )
+
+    def test_its_meshes_path_is_a_file(self, tmp_path):
+        (tmp_path / "meshes").write_text("my notes")
+        self._refused(_small_obj(tmp_path), tmp_path / "x.toml", "meshes is a file, not a folder")
+
+    def test_its_name_is_too_long(self, tmp_path):
+        self._refused(
+            _small_obj(tmp_path), tmp_path / ("q" * 300 + ".toml"), "its name is 305 bytes long"
+        )
+
+    def test_a_missing_folder_is_made(self, tmp_path):
+        """Not bad input: made, as render --out and report --out make theirs."""
+        out = tmp_path / "new" / "deeper" / "x.toml"
+        rc, _, err = run_cli(["import", _small_obj(tmp_path), "-o", out])
+        assert rc == 0 and out.is_file() and run_cli(["check", out])[0] == 0, err
+
+    def test_a_usemtl_of_300_characters(self, tmp_path):
+        """Its mesh file name is cut to the file system's limit (less the atomic
+        write's temporary name) and a hash of the whole name; two such names
+        that differ only past the cut stay two files."""
+        from compare.scene.export import name_limit
+
+        long = "m" * 300
+        (tmp_path / "a.mtl").write_text(
+            f"newmtl {long}a\nKd 0.5 0.4 0.3\nnewmtl {long}b\nKd 0.1 0.2 0.3\n"
+        )
+        (tmp_path / "a.obj").write_text(
+            f"mtllib a.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nusemtl {long}a\nf 1 2 3\n"
+            f"usemtl {long}b\nf 2 4 3\n"
+        )
+        out = tmp_path / "x.toml"
+        rc, _, err = run_cli(["import", tmp_path / "a.obj", "-o", out])
+        assert rc == 0, err
+        meshes = sorted((tmp_path / "meshes" / "x").iterdir())
+        assert len(meshes) == 2
+        assert all(len(m.name.encode()) <= name_limit(m.parent) for m in meshes), meshes
+        assert all(re.search(r"-[0-9a-f]{16}\.ply$", m.name) for m in meshes), meshes
+        rc, _, err = run_cli(["check", out])
+        assert rc == 0, err
+
+
+class TestRound2Class6ReadingLimits:
+    def test_a_define_of_a_million_digits(self, tmp_path):
+        xml = tmp_path / "s.xml"
+        xml.write_text(
+            '<scene version="3.0.0"><default name="spp" value="4"/>'
+            '<sensor type="perspective"><film type="hdrfilm"><integer name="width" value="8"/>'
+            '<integer name="height" value="8"/></film><sampler type="independent">'
+            '<integer name="sample_count" value="$spp"/></sampler></sensor>'
+            '<shape type="sphere"/><emitter type="constant"/></scene>'
+        )
+        for command in ("check", "import"):
+            rc, _, err = run_cli([command, xml, "-D", "spp=" + "7" * 10**6])
+            assert rc == 2 and err == (
+                "error: -D spp: found a value of 1000000 characters, expected at most 4096 "
+                "(a number, a name or a file path)\n"
+            ), err
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["s.xml"]
+
+    @pytest.mark.parametrize(
+        "extra, expected",
+        [
+            ("extra = " + "[" * 3000 + "]" * 3000, "arrays or tables nested more than 64 deep"),
+            (
+                "extra = " + "{a = " * 3000 + "1" + "}" * 3000,
+                "arrays or tables nested more than 64",
+            ),
+            ("[" + ".".join(["a"] * 3000) + "]\nx = 1", "tables nested more than 64 deep (dotted"),
+        ],
+        ids=["arrays", "inline-tables", "dotted-keys"],
+    )
+    def test_deeply_nested_toml(self, tmp_path, extra, expected):
+        path = tmp_path / "scene.toml"
+        path.write_text((SCENES / "lambert_plane.toml").read_text() + "\n" + extra + "\n")
+        rc, _, err = run_cli(["check", path])
+        assert rc == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"{path}: {expected}") and "Recursion" not in err, err
+
+    def test_a_toml_integer_of_5000_digits(self, tmp_path):
+        """tomllib hands int() a literal past Python's 4300 digits: a ValueError
+        that is not a TOMLDecodeError, refused in the file's words."""
+        path = tmp_path / "scene.toml"
+        path.write_text(
+            (SCENES / "lambert_plane.toml").read_text().replace("spp = 64", "spp = " + "7" * 5000)
+        )
+        rc, _, err = run_cli(["check", path])
+        assert rc == 2 and err == (
+            f"{path}: not valid TOML: a number of more than 4300 digits (at line 17, column 7), "
+            "expected one that fits a field (integers of at most 64 bits)\n"
+        ), err
+
+    def test_a_deeply_nested_overlay(self, tmp_path):
+        source = _small_obj(tmp_path)
+        (tmp_path / "a.overlay.toml").write_text("x = " + "[" * 3000 + "]" * 3000 + "\n")
+        rc, _, err = run_cli(["check", source])
+        assert rc == 2 and err.count("\n") == 1, err
+        assert err.startswith(f"{tmp_path / 'a.overlay.toml'}: arrays or tables nested"), err
+
+    def test_a_nesting_within_the_bound_reads(self, tmp_path):
+        from compare.scene.schema import MAX_NESTING, load_toml
+
+        assert load_toml("x = " + "[" * MAX_NESTING + "]" * MAX_NESTING, "f.toml")
+        assert load_toml('x = "[[[[' + "[" * 100 + '"  # [[[[[[[\n', "f.toml")  # strings, comments
+
+    def test_a_mesh_light_of_zero_area(self, tmp_path):
+        """Three collinear vertices: a render refuses it (no area to spread Le
+        over), so check does."""
+        data = _raw("lambert_plane")
+        data["lights"].append(
+            {"type": "area", "radiance": 1.0, "shape": {"type": "mesh", "file": "flat.obj"}}
+        )
+        path = write_scene(tmp_path, data, {"flat.obj": b"v 0 1 0\nv 1 1 0\nv 2 1 0\nf 1 2 3\n"})
+        problems = refused(path, "lights[1].shape", "non-zero area")
+        assert len(problems) == 1 and "total area of 0 m^2" in problems[0]
+
+
+# ----------------------------------------------------------------------------
+# Round 2, property tests: mutated OBJ / MTL files through `import`, and
+# mutated command lines of `import`, `sweep` and the cluster options. The
+# property: exit 0 or 2, no traceback, no file that existed before changed
+# (hashed before and after), and what an exit 0 wrote is finite.
+# ----------------------------------------------------------------------------
+
+_OBJ = (
+    "mtllib box.mtl\n"
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0 0 1\nv 1 0 1\n"
+    "vt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+    "vn 0 0 1\nvn 0 1 0\n"
+    "usemtl floor\nf 1/1/1 2/2/1 3/3/1\nf 1/1/1 3/3/1 4/4/1\n"
+    "usemtl lamp\nf 1 5 6\nf 1 6 2\n"
+)
+_MTL = (
+    "newmtl floor\nKd 0.6 0.5 0.4\nKs 0.2 0.2 0.2\nNs 30\nmap_Kd tex.png\n"
+    "newmtl lamp\nKd 0.1 0.1 0.1\nKe 2 2 2\nd 1\nNi 1.5\n"
+)
+_HOSTILE_NUMBERS = [
+    "nan", "inf", "-inf", "1e300", "3.5e38", "1e-45", "1e-38", "-1", "0", "1e30",
+    "99999999999999999999", "0x10", "1,5", "", "--1", "7" * 5000,
+]  # fmt: skip
+_HOSTILE_INDICES = [
+    "0", "-1", "-100", "99999", "1//", "1/2/3/4", "", "2147483648", "-2147483649", "a", "1/0",
+]  # fmt: skip
+
+
+def _tiny_png() -> bytes:
+    buf = io.BytesIO()
+    from PIL import Image
+
+    Image.fromarray(np.full((4, 4, 3), 200, np.uint8)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+_TINY_PNG = _tiny_png()
+
+
+@st.composite
+def obj_mutants(draw):
+    """(obj text, mtl text, files to drop, texture bytes): 1 to 3 mutations of
+    numbers, face index lists, lines and the files the OBJ names."""
+    obj, mtl = _OBJ.splitlines(), _MTL.splitlines()
+    drop, texture = set(), _TINY_PNG
+    for _ in range(draw(st.integers(1, 3))):
+        kind = draw(st.sampled_from(["number", "index", "line", "file"]))
+        if kind == "number":
+            lines = obj if draw(st.booleans()) else mtl
+            rows = [
+                i for i, l in enumerate(lines) if re.search(r"\s-?\d", l) and not l.startswith("f ")
+            ]
+            i = draw(st.sampled_from(rows))
+            tokens = lines[i].split()
+            j = draw(st.integers(1, len(tokens) - 1))
+            tokens[j] = draw(st.sampled_from(_HOSTILE_NUMBERS))
+            lines[i] = " ".join(tokens)
+        elif kind == "index":
+            rows = [i for i, l in enumerate(obj) if l.startswith("f ")]
+            i = draw(st.sampled_from(rows))
+            tokens = obj[i].split()
+            j = draw(st.integers(1, len(tokens) - 1))
+            tokens[j] = draw(st.sampled_from(_HOSTILE_INDICES))
+            if draw(st.booleans()):
+                tokens = tokens[: draw(st.integers(1, len(tokens)))]  # too few corners
+            obj[i] = " ".join(tokens)
+        elif kind == "line":
+            lines = obj if draw(st.booleans()) else mtl
+            i = draw(st.integers(0, len(lines) - 1))
+            if draw(st.booleans()):
+                del lines[i]
+            else:
+                lines.insert(i, lines[i])
+        else:
+            what = draw(st.sampled_from(["no mtl", "no texture", "outside", "absolute", "big"]))
+            if what == "no mtl":
+                drop.add("box.mtl")
+            elif what == "no texture":
+                drop.add("tex.png")
+            elif what == "outside":
+                obj[0] = "mtllib ../elsewhere.mtl"
+            elif what == "absolute":
+                mtl = [l.replace("map_Kd tex.png", "map_Kd /etc/passwd.png") for l in mtl]
+            else:
+                texture = _png_header(12000, 12000)
+    return "\n".join(obj) + "\n", "\n".join(mtl) + "\n", frozenset(drop), texture
+
+
+def _written_is_finite(toml: Path) -> None:
+    """What an exit-0 import wrote loads, holds finite numbers only, and
+    renders (Mitsuba, 8 x 8, 1 spp) to a finite image."""
+    from compare.render.compile import compile_scene
+    from compare.render.passes import render_mitsuba
+
+    scene = load_scene(toml)
+    assert all(math.isfinite(x) and abs(x) <= FLOAT32_MAX for x in _numbers(scene))
+    tiny = replace(scene, camera=replace(scene.camera, width=8, height=8))
+    image = render_mitsuba(compile_scene(tiny, materials="physical"), spp=1).image
+    assert np.isfinite(image).all()
+
+
+@settings(
+    max_examples=25,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(mutant=obj_mutants())
+# Kept: one of each kind that failed before (a 300-character-free set: the
+# long names have their own test): an index 0, a NaN vertex, a missing MTL,
+# a texture whose header is 12000 x 12000.
+@example(mutant=(_OBJ.replace("f 1 5 6", "f 0 5 6"), _MTL, frozenset(), _TINY_PNG))
+@example(mutant=(_OBJ.replace("v 1 1 0", "v 1 nan 0"), _MTL, frozenset(), _TINY_PNG))
+@example(mutant=(_OBJ, _MTL, frozenset({"box.mtl"}), _TINY_PNG))
+@example(mutant=(_OBJ, _MTL, frozenset(), _png_header(12000, 12000)))
+def test_property_import_of_mutated_obj_and_mtl(tmp_path_factory, mutant):
+    """``import`` of a mutated OBJ / MTL: exit 0 or 2, never a traceback, no
+    file that was there changed; what exit 0 wrote loads and renders finite."""
+    obj, mtl, drop, texture = mutant
+    root = tmp_path_factory.mktemp("obj")
+    source = root / "src"
+    source.mkdir()
+    for name, data in (("box.obj", obj.encode()), ("box.mtl", mtl.encode()), ("tex.png", texture)):
+        if name not in drop:
+            (source / name).write_bytes(data)
+    (root / "elsewhere.mtl").write_text("newmtl floor\nKd 1 0 0\n")
+    before = _digest(root)
+    out = root / "out" / "box.toml"
+    rc, stdout, err = run_cli(["import", source / "box.obj", "-o", out, "--memory-limit", "1"])
+    assert rc in (0, 2), (rc, err)
+    event(f"import exit {rc}")
+    assert "Traceback" not in err and "Traceback" not in stdout
+    after = _digest(root)
+    assert {k: after.get(k) for k in before} == before, "an input changed"
+    assert all(k in before or k.startswith("out/") for k in after), sorted(after)
+    if rc == 2:
+        assert err.count("\n") >= 1 and not list((root / "out").glob("*.toml")), err
+        _no_class_names(err)
+    else:
+        _written_is_finite(out)
+
+
+class _ClusterStarted(Exception):
+    """Raised by the stand-ins of Dask's LocalCluster and Client."""
+
+
+_WORKERS = ["1", "2", "0", "-1", "10000", str(2**32), "1e3", "nan", "x", ""]
+_SCHEDULERS = [
+    "tcp://127.0.0.1:1", "tcp://127.0.0.1:0", "tcp://", "", "nan", "http://127.0.0.1:1",
+    "tcp://[::1]:1", "tcp://127.0.0.1:99999", "tls://127.0.0.1:1", "inproc://", "tcp://127.0.0.1:-1",
+]  # fmt: skip
+_TIMEOUTS = ["0.2", "0", "-1", "nan", "inf", "1e308", "x", "1e-300"]
+_LIMITS = ["1", "0.001", "0", "-2", "nan", "inf", "1e300", "1e-300", "plenty"]
+_SETS = [
+    "camera.fov=30:40:3", "camera.fov=30,40", "camera.fov=1:2:100000", "camera.fov=nan:1:3",
+    "camera.fov=", "=1:2:3", "camera.fov=30,30", "camera.width=8:16384:2", "lights[9].intensity=1,2",
+    "materials.grey.kd=0.5,2", "camera.fov=1e400,3", "render.spp=1:" + "9" * 5000 + ":2",
+    "camera.fov=30:40:3:4", "x=1:2:3",
+]  # fmt: skip
+
+
+@st.composite
+def command_lines(draw):
+    """A command line of ``import``, ``sweep``, ``compare`` or ``report`` with
+    hostile values for their options (relative paths: the test's folder)."""
+    command = draw(st.sampled_from(["import", "sweep", "compare", "report"]))
+    if command == "import":
+        argv = ["import", draw(st.sampled_from(["src/box.obj", "src/missing.obj", "src", "a.txt"]))]
+        target = draw(
+            st.sampled_from(
+                [None, "out/x.toml", "afolder.toml", "blocker/x.toml", "out/" + "q" * 300 + ".toml",
+                 "src/box.mtl", "src/box.toml", "out/x.txt"]
+            )
+        )  # fmt: skip
+        if target is not None:
+            argv += ["-o", target]
+        for text in draw(
+            st.lists(st.sampled_from(["a=b", "=", "x", "spp=" + "7" * 5000]), max_size=2)
+        ):
+            argv += ["-D", text]
+        if draw(st.booleans()):
+            argv.append("--force")
+    else:
+        argv = [command, "scenes/plane.toml"]
+        if command == "sweep":
+            for text in draw(st.lists(st.sampled_from(_SETS), min_size=1, max_size=3)):
+                argv += ["--set", text]
+            if draw(st.booleans()):
+                argv.append("--log")
+            plot = draw(st.sampled_from([None, "out/p.png", "blocker/p.png", "scenes/plane.toml"]))
+            if plot:
+                argv += ["--plot", plot]
+        if command == "report":
+            argv += ["--out", draw(st.sampled_from(["out/report", "blocker/r", "scenes"]))]
+        if draw(st.booleans()):
+            argv += ["--workers", draw(st.sampled_from(_WORKERS))]
+        if draw(st.booleans()):
+            argv += ["--scheduler", draw(st.sampled_from(_SCHEDULERS))]
+        if draw(st.booleans()):
+            argv += ["--connect-timeout", draw(st.sampled_from(_TIMEOUTS))]
+        argv += ["--quality", draw(st.sampled_from(["tiny", "ultra"]))]
+    if draw(st.booleans()):
+        argv += ["--memory-limit", draw(st.sampled_from(_LIMITS))]
+    return argv + ["--quiet"] * (command != "import")
+
+
+@settings(
+    max_examples=40,
+    deadline=None,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(argv=command_lines())
+@example(argv=["import", "src/box.obj", "-o", "afolder.toml", "--force"])
+@example(argv=["import", "src/box.obj", "-o", "out/" + "q" * 300 + ".toml"])
+@example(argv=["import", "src/box.obj", "-D", "spp=" + "7" * 5000])
+@example(argv=["sweep", "scenes/plane.toml", "--set", "camera.fov=1:2:100000", "--quiet"])
+@example(argv=["report", "scenes/plane.toml", "--out", "out/r", "--workers", "10000", "--quiet"])
+@example(argv=["compare", "scenes/plane.toml", "--scheduler", "tcp://127.0.0.1:1", "--quiet"])
+# found by this test: a socket time-out past time_t (OverflowError, exit 1)
+@example(
+    argv=["compare", "scenes/plane.toml", "--scheduler", "tcp://127.0.0.1:1"]
+    + ["--connect-timeout", "1e308", "--quiet"]
+)
+def test_property_mutated_command_lines(tmp_path_factory, argv):
+    """Every such command line ends in exit 0 or 2 (or reaches the work,
+    replaced by stand-ins that fail when called: the command accepted it),
+    never a traceback, and changes no file that was there."""
+    import importlib
+
+    root = tmp_path_factory.mktemp("argv")
+    (root / "src").mkdir()
+    (root / "src" / "box.obj").write_text(_OBJ)
+    (root / "src" / "box.mtl").write_text(_MTL)
+    (root / "src" / "tex.png").write_bytes(_TINY_PNG)
+    (root / "scenes").mkdir()
+    shutil.copy(SCENES / "lambert_plane.toml", root / "scenes" / "plane.toml")
+    (root / "blocker").write_text("a file where a folder is asked for")
+    (root / "afolder.toml").mkdir()
+    (root / "a.txt").write_text("not a scene")
+    before = _digest(root)
+
+    def started(*args, **kwargs):
+        raise WorkStarted("work started")
+
+    def cluster(*args, **kwargs):
+        raise _ClusterStarted("cluster started")
+
+    with pytest.MonkeyPatch.context() as mp:
+        modules = [importlib.import_module(module) for module, _ in CLASS3_WORK]
+        for module, (_, name) in zip(modules, CLASS3_WORK):
+            mp.setattr(module, name, started)
+        try:
+            import distributed
+
+            mp.setattr(distributed, "LocalCluster", cluster)
+            mp.setattr(distributed, "Client", cluster)
+        except ImportError:
+            pass
+        mp.setenv("LIGHTING_COMPARE_CACHE", str(root / "cache"))
+        mp.delenv("LIGHTING_COMPARE_MEMORY_LIMIT", raising=False)
+        mp.chdir(root)
+        rc, out, err = run_cli(argv)
+    reached = rc == 1 and ("work started" in err or "cluster started" in err)
+    event("accepted" if reached else f"exit {rc}")
+    assert rc in (0, 2) or reached, (rc, err)
+    assert "Traceback" not in err and "Traceback" not in out, err
+    after = _digest(root)
+    assert {k: after.get(k) for k in before} == before, "a file that was there changed"
+    if rc == 2:
+        _no_class_names(err)
+    if rc == 0 and argv[0] == "import":
+        written = [root / k for k in after if k not in before and k.endswith(".toml")]
+        assert len(written) == 1
+        _written_is_finite(written[0])

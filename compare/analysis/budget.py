@@ -67,13 +67,24 @@ MiB measured, 853 MiB estimated). Validation keeps its per-pixel tests.
 
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import dataclass, field
 
-from compare.render.integrators import has_transparency
-from compare.render.passes import MAX_SAMPLES_PER_PASS, pass_plan
-from compare.render.phong import MASKS
+
+# The limit itself (the option, the environment, the memory available) is the
+# scene stage's, which reads texture and mesh files within it; re-exported here.
+from compare.scene.assets import (
+    GIB,
+    MEMORY_LIMIT_ENV,
+    BudgetError,
+    available_bytes,
+    image_header,
+    mesh_render_bytes,
+    parse_gib,
+    texture_render_bytes,
+)
+from compare.scene.assets import gib_text as _gib
+from compare.scene.assets import memory_limit as _memory_limit
+from compare.scene.assets import over_limit as _over_limit
 from compare.scene.emitters import parse_strategy
 
 from compare.analysis.quality import resolve_quality, scaled_scene
@@ -106,14 +117,12 @@ __all__ = [
     "WRITE_BYTES_PER_PIXEL",
     "RENDER_KEPT_BYTES",
     "ANALYSIS_BYTES_PER_PIXEL",
-    "MAX_SAMPLES_PER_PASS",
+    "memory_limit",
+    "over_limit",
+    "texture_bytes",
 ]
 
-GIB = 1 << 30
 MIB = 1 << 20
-
-#: The environment variable that sets the limit (GiB) when ``--memory-limit`` is not given.
-MEMORY_LIMIT_ENV = "LIGHTING_COMPARE_MEMORY_LIMIT"
 
 # The measured figures (module docstring), in bytes.
 #: The process itself: Python, numpy, Mitsuba, Dr.Jit and a compiled kernel (measured 250 MiB).
@@ -140,15 +149,24 @@ COMPARISON_EXTRA_KEPT_BYTES = 96
 #: Validation's tests kept per scene (statistic and p-values, float64 XYZ, two modes), per pixel.
 VALIDATION_KEPT_BYTES = 96
 #: A mesh in memory (Mitsuba's buffers and Embree's BVH) per byte of its file, per compile
-#: (measured: a 36.9 MB OBJ of 1 M triangles added 106 MiB, 2.9 B a byte, to an 8 x 8 render).
+#: (measured: a 36.9 MB OBJ of 1 M triangles added 106 MiB, 2.9 B a byte, to an 8 x 8 render);
+#: kept for an importer's in-memory mesh (its arrays' bytes); a mesh file is estimated
+#: from its PLY header's counts or its OBJ size (:func:`compare.scene.assets.mesh_render_bytes`).
 MESH_BYTES_PER_FILE_BYTE = 4
+#: The compiles of a scene a comparison keeps (the Phong BSDF, Lambertian, R3's
+#: physical materials): each holds its own meshes and textures.
+COMPARISON_COMPILES = 3
 
 
-class BudgetError(ValueError):
-    """The estimated memory of some work exceeds the limit (bad input: exit 2).
-    The message is one line: what, the estimate, the limit, how to override."""
+def __getattr__(name):
+    # Re-exported from the render stage, imported only when asked for: parsing
+    # --memory-limit and reading a scene's textures import this module, and
+    # compare.render.passes takes about 1.5 s to import.
+    if name == "MAX_SAMPLES_PER_PASS":
+        from compare.render.passes import MAX_SAMPLES_PER_PASS  # noqa: PLC0415 - ~1.5 s; see above
 
-    bad_input = True
+        return MAX_SAMPLES_PER_PASS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)
@@ -180,12 +198,6 @@ class Estimate:
         return max(self.parts.items(), key=lambda kv: kv[1])
 
 
-def _gib(n: float) -> str:
-    """Bytes as GiB for a message: one decimal, more digits below 0.1 GiB."""
-    g = n / GIB
-    return f"{g:.1f} GiB" if g >= 0.1 else f"{g:.2g} GiB"
-
-
 # ----------------------------------------------------------------------------
 # Channels and passes
 # ----------------------------------------------------------------------------
@@ -201,12 +213,16 @@ def phong_pass_channels(variants: int, masks=()) -> int:
     """Film channels of a Phong pass of ``variants`` images and ``masks``
     (names of :data:`compare.render.phong.MASKS`): 6 AOV channels (RGB, XYZ)
     per variant after the first, plus each mask's channels."""
+    from compare.render.phong import MASKS  # noqa: PLC0415 - ~1.5 s; this module is imported to parse --memory-limit
+
     return moment_channels(6 * (int(variants) - 1) + sum(len(MASKS[m]) for m in masks))
 
 
 def pass_layout(width: int, height: int, spp: int) -> tuple[int, int]:
     """(samples of the largest pass, number of passes) of a render: its
     :func:`compare.render.passes.pass_plan` (at least 1 spp)."""
+    from compare.render.passes import pass_plan  # noqa: PLC0415 - ~1.5 s; this module is imported to parse --memory-limit
+
     plan = pass_plan(int(width), int(height), max(1, int(spp)))
     return plan.per_pass * max(1, int(width) * int(height)), len(plan)
 
@@ -232,11 +248,13 @@ def estimate_render_bytes(
     area_points: int = 0,
     write: bool = True,
     mesh_bytes: int = 0,
+    texture_bytes: int = 0,
     process: int = PROCESS_BYTES,
 ) -> Estimate:
     """The peak memory (bytes) of one render of ``width`` x ``height`` at ``spp``
     with ``channels`` film channels (:func:`moment_channels`), ``area_points``
-    point sources from ``samples:N``, ``mesh_bytes`` of mesh files, and
+    point sources from ``samples:N``, ``mesh_bytes`` of a compile's meshes
+    (:func:`_mesh_bytes`), ``texture_bytes`` of its textures (:func:`texture_bytes`), and
     (``write``) its EXR and PNG written afterwards. See the module docstring
     for the measured figures."""
     pixels = int(width) * int(height)
@@ -245,7 +263,9 @@ def estimate_render_bytes(
     if area_points:
         parts["area-light points"] = int(area_points) * AREA_POINT_BYTES
     if mesh_bytes:
-        parts["meshes"] = int(mesh_bytes) * MESH_BYTES_PER_FILE_BYTE
+        parts["meshes"] = int(mesh_bytes)
+    if texture_bytes:
+        parts["textures"] = int(texture_bytes)
     if write:
         parts["writing the EXR and PNG"] = pixels * WRITE_BYTES_PER_PIXEL
     return Estimate(f"{width} x {height} with {channels} channels", parts)
@@ -259,13 +279,61 @@ def area_points(scene, strategy: str) -> int:
 
 
 def _mesh_bytes(scene) -> int:
+    """What one compiled scene holds of its meshes (bytes): a mesh file's from
+    its PLY header's counts or its OBJ size (:func:`compare.scene.assets.mesh_render_bytes`),
+    an importer's in-memory mesh from its arrays' bytes."""
     total = 0
-    for shape in scene.shapes:
-        if shape.type == "mesh":
-            try:
-                total += os.path.getsize(shape.params["file"])
-            except (OSError, KeyError, TypeError):
-                pass
+    shapes = list(scene.shapes) + [light.shape for light in scene.lights_of("area")]
+    for shape in shapes:
+        if shape.type != "mesh":
+            continue
+        arrays = shape.params.get("arrays")
+        if arrays is not None:
+            total += MESH_BYTES_PER_FILE_BYTE * sum(
+                int(getattr(buf, "nbytes", 0))
+                for buf in (arrays.positions, arrays.indices, arrays.normals, arrays.uvs)
+                if buf is not None
+            )
+            continue
+        try:
+            total += mesh_render_bytes(shape.params["file"])
+        except (OSError, KeyError, TypeError):
+            pass
+    return total
+
+
+def _texture_files(value):
+    """Every ``filename`` string in a (nested) Mitsuba plugin table."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if key == "filename" and isinstance(item, str):
+                yield item
+            else:
+                yield from _texture_files(item)
+    elif isinstance(value, (list, tuple)):
+        for item in value:
+            yield from _texture_files(item)
+
+
+def texture_bytes(scene) -> int:
+    """What one compiled scene holds of its image textures (bytes), from each
+    file's header (:func:`compare.scene.assets.image_header`, nothing
+    decoded): width x height x Mitsuba's float32 channels
+    (:func:`compare.scene.assets.texture_render_bytes`), each file once;
+    kd textures and the files a ``physical`` BSDF names."""
+    files = set()
+    for material in scene.materials.values():
+        if material.kd_texture is not None and material.kd_texture.get("filename"):
+            files.add(material.kd_texture["filename"])
+        files.update(_texture_files(material.physical or {}))
+    total = 0
+    for name in sorted(files):
+        try:
+            header = image_header(name)
+        except ValueError:
+            continue  # not an image the header reader knows: Mitsuba's loader decides
+        if header is not None:
+            total += texture_render_bytes(header)
     return total
 
 
@@ -286,6 +354,7 @@ def estimate_scene_render(
         area_points=points,
         write=write,
         mesh_bytes=_mesh_bytes(scene),
+        texture_bytes=texture_bytes(scene),
     )
 
 
@@ -306,8 +375,8 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     rendered for this scene); the analysis
     layer is imported here lazily, as the one place that needs its shape.
     """
-    from compare.analysis.comparison import BATCHED_VARIANTS, has_mesh, variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
-    from compare.render.batches import batch_count  # noqa: PLC0415 - with the ladder below: the render stage, which --memory-limit's parsing must not load
+    from compare.analysis.comparison import BATCHED_VARIANTS, scene_variant_specs  # noqa: PLC0415 - ~1.8 s (colour-science, scipy); --memory-limit's parsing imports this module
+    from compare.render.batches import batch_count, sum_bytes  # noqa: PLC0415 - with the ladder below: the render stage, which --memory-limit's parsing must not load
     from compare.render.ladder import rung_specs  # noqa: PLC0415 - ~1.4 s (image I/O, colour-science); --memory-limit's parsing imports this module
 
     q = resolve_quality(quality)
@@ -315,22 +384,22 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
     w, h, spp = sc.camera.width, sc.camera.height, sc.render.spp
     pixels = w * h
     has_area = bool(sc.lights_of("area"))
-    variants = (
-        len(variant_specs(q.samples, meshes=has_mesh(sc), transparent=has_transparency(sc))) + 1
-    )  # + the classic image without ambient
+    variants = len(scene_variant_specs(sc, q.samples)) + 1  # + the classic image without ambient
     masks = ("emitter", "ka") + (("visibility",) if has_area else ())
     channels = phong_pass_channels(variants, masks)
     rungs = sum(s.same_as is None for s in rung_specs(sc))  # a repeated rung is not rendered
     _, passes = pass_layout(w, h, spp)
-    # batch means (compare.render.batches): float32 XYZ per batch and pixel, with
-    # each rung and each batched Phong colour while the comparison runs
+    # batch means (compare.render.batches): float32 XYZ per batch and pixel, kept
+    # with each rung and each batched Phong colour while the comparison runs
     batch_bytes = batch_count(spp) * 3 * 4
 
     parts = {"process": COMPARISON_PROCESS_BYTES}
     # The ladder: one rung's film at a time (Dr.Jit reuses the blocks), every rung kept.
     parts.update(_film_parts(w, h, spp, moment_channels(0), label="ladder"))
     parts["ladder renders"] = rungs * pixels * (RENDER_KEPT_BYTES + batch_bytes)
-    parts["batch sums"] = len(BATCHED_VARIANTS) * pixels * batch_bytes  # the Phong pass's
+    parts["batch means"] = len(BATCHED_VARIANTS) * pixels * batch_bytes  # the Phong pass's
+    # while the Phong pass runs, its sums (the largest of any render's)
+    parts["batch sums"] = sum_bytes(pixels, spp, len(BATCHED_VARIANTS))
     parts.update(_film_parts(w, h, spp, channels, label="Phong pass"))
     # ``center`` and ``samples:N`` (the area_samples variant and the visibility mask share it).
     points = area_points(sc, "center") + area_points(sc, f"samples:{q.samples}")
@@ -338,7 +407,10 @@ def estimate_comparison_bytes(scene, quality="preview", *, scaled: bool = False)
         parts["area-light points"] = points * AREA_POINT_BYTES
     mesh = _mesh_bytes(sc)
     if mesh:
-        parts["meshes"] = 3 * mesh * MESH_BYTES_PER_FILE_BYTE  # three compiles
+        parts["meshes"] = COMPARISON_COMPILES * mesh
+    textures = texture_bytes(sc)
+    if textures:
+        parts["textures"] = COMPARISON_COMPILES * textures
     parts["analysis"] = pixels * ANALYSIS_BYTES_PER_PIXEL
     # Kept: the rungs; the variants (one pass: views of the film's channels;
     # several: float32 copies); masks, regions and maps.
@@ -417,6 +489,10 @@ def estimate_validate_bytes(scenes, *, spp: int | None = None) -> Estimate:
         points = 2 * area_points(scene, "center")
         if points:
             parts["area-light points"] = points * AREA_POINT_BYTES
+        # R0 and the Phong pass compile the scene each: its meshes and textures twice
+        for name, size in (("meshes", _mesh_bytes(scene)), ("textures", texture_bytes(scene))):
+            if size:
+                parts[name] = 2 * size
         if kept:
             parts["earlier scenes' tests"] = kept
         total = sum(parts.values())
@@ -433,35 +509,19 @@ def estimate_validate_bytes(scenes, *, spp: int | None = None) -> Estimate:
 # ----------------------------------------------------------------------------
 
 
-def available_bytes() -> int | None:
-    """Memory the machine can give now, in bytes: /proc/meminfo's
-    ``MemAvailable``, else ``os.sysconf`` free pages x page size; None when
-    neither is known (then nothing is refused)."""
-    try:
-        with open("/proc/meminfo", encoding="ascii") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024  # kB
-    except (OSError, ValueError, IndexError):
-        pass
-    try:
-        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
-    except (OSError, ValueError, AttributeError):
-        return None
+def memory_limit(limit: int | None = None, *, source: str | None = None) -> tuple:
+    """(the limit in bytes or None, how a message names it): ``limit`` (bytes,
+    ``--memory-limit``; ``source`` names it otherwise), else
+    ``$LIGHTING_COMPARE_MEMORY_LIMIT`` in GiB, else :func:`available_bytes`
+    (:func:`compare.scene.assets.memory_limit`, with this module's
+    ``available_bytes``)."""
+    return _memory_limit(limit, source=source, available=lambda: available_bytes())
 
 
-def parse_gib(text, *, what: str | None = "--memory-limit") -> int:
-    """A memory limit given in GiB (a finite number > 0, e.g. ``"4"`` or
-    ``"0.5"``) as bytes; :class:`BudgetError` (a ValueError) otherwise, its
-    message starting with ``what`` (None: without it, for argparse)."""
-    try:
-        value = float(str(text).strip())
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0) or value * GIB > 2.0**63:
-        reason = f"found {str(text)!r}, expected a number of GiB > 0 (1 GiB = 2^30 bytes)"
-        raise BudgetError(reason if what is None else f"{what}: {reason}")
-    return int(value * GIB)
+def over_limit(nbytes: int, limit: int | None = None, *, source: str | None = None) -> str | None:
+    """None when ``nbytes`` fits the limit (:func:`memory_limit`), else the
+    words of a refusal (:func:`compare.scene.assets.over_limit`)."""
+    return _over_limit(nbytes, limit, source=source, available=lambda: available_bytes())
 
 
 def check_budget(
@@ -469,24 +529,15 @@ def check_budget(
 ) -> Estimate:
     """Raise :class:`BudgetError` if ``estimate`` (bytes) exceeds ``limit``
     (bytes; default: :func:`available_bytes`, or ``$LIGHTING_COMPARE_MEMORY_LIMIT``
-    in GiB when set). ``what`` names the command in the message; ``source``
-    says where an explicit limit came from (default ``--memory-limit``).
-    Returns the estimate when it fits (or when no limit is known)."""
-    if limit is None and os.environ.get(MEMORY_LIMIT_ENV, "").strip():
-        limit = parse_gib(os.environ[MEMORY_LIMIT_ENV], what=MEMORY_LIMIT_ENV)
-        source = MEMORY_LIMIT_ENV
-    if limit is None:
-        limit = available_bytes()
-        if limit is None:
-            return estimate
-        bound = f"the {_gib(limit)} available (--memory-limit GIB to override)"
-    else:
-        source = source or "--memory-limit"
-        bound = f"the {source} of {_gib(limit)} (raise it to override)"
-    if estimate.total > limit:
+    in GiB when set: :func:`memory_limit`). ``what`` names the command in the
+    message; ``source`` says where an explicit limit came from (default
+    ``--memory-limit``). Returns the estimate when it fits (or when no limit
+    is known)."""
+    bound, words = memory_limit(limit, source=source)
+    if bound is not None and estimate.total > bound:
         name, size = estimate.largest()
         raise BudgetError(
             f"{what}: estimated {_gib(estimate.total)} for {estimate.subject}, "
-            f"{name} {_gib(size)} of it, more than {bound}"
+            f"{name} {_gib(size)} of it, more than {words}"
         )
     return estimate

@@ -26,6 +26,8 @@ from compare.analysis.attribution import (
     step_images,
 )
 from compare.analysis.batch_stats import batch_rgb, metric_intervals
+from compare.analysis.exposure import RULE as EXPOSURE_RULE
+from compare.analysis.exposure import key_exposure
 from compare.analysis.metrics import compute_all, luminance
 from compare.analysis.patches import patch_table
 from compare.analysis.statistics import confidence_intervals, luminance_noise
@@ -54,6 +56,11 @@ __all__ = [
 
 #: The rung every Phong variant is measured against.
 REFERENCE = "R4"
+#: The headline's largest effect when no step is beyond the reference noise.
+NO_EFFECT = "none beyond the reference noise"
+#: ... and when steps are, but modelling any one of them alone would make the
+#: total error larger: their errors cancel (the page names the pairs).
+NO_SINGLE_EFFECT = "none alone: modelling any one effect by itself would increase the total error"
 #: The key of the classic variant without its ambient term (P0 of the attribution).
 NO_AMBIENT = "classic_no_ambient"
 #: Below this RMSE, relative to the reference's mean luminance, the headline
@@ -75,13 +82,20 @@ def has_mesh(scene) -> bool:
 
 
 def variant_specs(
-    samples: int = 16, *, meshes: bool = False, transparent: bool = False
+    samples: int = 16,
+    *,
+    meshes: bool = False,
+    transparent: bool = False,
+    environment_map: bool = False,
 ) -> list[VariantSpec]:
     """The Phong variants of every comparison; ``classic`` is the headline one.
     ``meshes`` (:func:`has_mesh` of the scene) adds the Gouraud variant,
     ``transparent`` (:func:`~compare.render.ladder.has_transparency`) the
-    refracting one. Every variant without its own ``transparency`` blends
-    transparent surfaces in ``alpha`` mode (what R0-R2 trace)."""
+    refracting one, ``environment_map`` (an ``envmap`` light) the one that
+    takes the map as an ambient term. Every variant without its own
+    ``transparency`` blends transparent surfaces in ``alpha`` mode (what R0-R2
+    trace); every variant without its own ``environment`` takes a map as its
+    median-cut directional lights (what R0 renders)."""
     specs = [
         VariantSpec(
             "classic",
@@ -134,7 +148,38 @@ def variant_specs(
                 "Fresnel); shadow rays still straight",
             )
         )
+    if environment_map:
+        specs.append(
+            VariantSpec(
+                "envmap_ambient",
+                "Phong, map as ambient",
+                PhongOptions("phong", "hard", "center", "scene", environment="ambient"),
+                "the environment map as an ambient term, its mean radiance, instead of its "
+                "median-cut lights: no highlight, no shadow from it",
+            )
+        )
+        specs.append(
+            VariantSpec(
+                "envmap_ibl",
+                "Phong, image-based light",
+                PhongOptions("phong", "hard", "center", "scene", environment="ibl"),
+                "the map as games light with it, unshadowed: nine spherical-harmonic "
+                "coefficients' irradiance for the diffuse term, Phong-lobe prefiltered maps for "
+                "the highlight",
+            )
+        )
     return specs
+
+
+def scene_variant_specs(scene: Scene, samples: int) -> list[VariantSpec]:
+    """:func:`variant_specs` for ``scene``: its meshes, transparent materials and
+    environment maps choose the extra variants."""
+    return variant_specs(
+        samples,
+        meshes=has_mesh(scene),
+        transparent=has_transparency(scene),
+        environment_map=bool(scene.lights_of("envmap")),
+    )
 
 
 @dataclass(frozen=True)
@@ -161,7 +206,10 @@ class SceneComparison:
     "delta_e", "flip": (H, W) float64} error maps against R4, computed once
     with the metrics and reused by the report; ``mask``: (H, W) pixels compared;
     ``validation``: the shared-sample z-test of the normalized variant
-    against R0; ``skipped``: variants not rendered and why (none since every
+    against R0; ``exposure``: the display exposure (stops) of the PNGs and
+    display metrics, the scene's, or chosen by ``exposure_rule``
+    (:mod:`compare.analysis.exposure`) for an imported scene that gives none;
+    ``skipped``: variants not rendered and why (none since every
     variant renders every valid scene; kept for the report's format).
     """
 
@@ -183,6 +231,7 @@ class SceneComparison:
     exposure: float = 0.0
     maps: dict = field(default_factory=dict)
     patches: list = field(default_factory=list)
+    exposure_rule: str = ""  # how the exposure was chosen, "" where the scene file gives it
 
     def image(self, key: str) -> np.ndarray:
         return self.images[key].render.image
@@ -198,6 +247,14 @@ class SceneComparison:
         ref_y = float(np.mean(luminance(self.reference.astype(np.float64))[self.mask]))
         return self.attribution.total_rmse <= AGREEMENT * max(ref_y, 1e-12)
 
+    def _no_largest(self) -> str:
+        """Why the headline names no largest effect: the images agree, no step is
+        beyond the reference noise, or every step beyond it would, modelled
+        alone, leave the total error larger (the steps cancel one another)."""
+        if self.agrees() or not any(s.beyond_noise for s in self.attribution.steps):
+            return NO_EFFECT
+        return NO_SINGLE_EFFECT
+
     def headline(self) -> dict:
         """The index page's numbers for the classic variant."""
         m = self.metrics.get("classic", {})
@@ -208,7 +265,7 @@ class SceneComparison:
             "energy_ratio": m["energy_ratio"].value if "energy_ratio" in m else None,
             "flip": m["flip"].value if "flip" in m else None,
             "delta_e_mean": m["delta_e_mean"].value if "delta_e_mean" in m else None,
-            "largest_step": biggest.label if biggest else "none beyond the reference noise",
+            "largest_step": biggest.label if biggest else self._no_largest(),
             # its signed share of the total error, <d, e> / <e, e>, and what
             # modelling it alone would remove of the total MSE (the criterion)
             "largest_step_share": biggest.share if biggest else None,
@@ -239,8 +296,29 @@ def _rung_variances(render) -> np.ndarray:
 #: The Phong variants whose renders carry batch means: the two the attribution
 #: reads (P and P0) and the normalized one, whose region test against R0 pairs
 #: their batches (compare.analysis.validation.shared_test). Each batched colour
-#: costs three atomic adds per sample (compare.render.phong.render_phong_pass).
+#: costs one packet add per sample (compare.render.batches).
 BATCHED_VARIANTS = ("classic", NO_AMBIENT, "normalized")
+
+
+def phong_pass_request(scene: Scene, quality: Quality) -> dict:
+    """What a comparison asks of its one Phong pass, as keyword arguments of
+    :func:`~compare.render.phong.render_phong_pass`: every variant of
+    :func:`variant_specs` plus the no-ambient classic image P0 (key
+    :data:`NO_AMBIENT`), the masks (emitter coverage, ka, and with area
+    lights the visibility of their ``samples:N`` points), N, and the colours
+    in batches (:data:`BATCHED_VARIANTS`). The speed benchmark times the same
+    request."""
+    specs = scene_variant_specs(scene, quality.samples)
+    classic = next(s for s in specs if s.key == "classic").options
+    variants = {s.key: s.options for s in specs}
+    variants[NO_AMBIENT] = PhongOptions(classic.model, classic.shadows, classic.area_lights, "off")
+    has_area = bool(scene.lights_of("area"))
+    return {
+        "variants": variants,
+        "masks": ("emitter", "ka") + (("visibility",) if has_area else ()),
+        "visibility_samples": quality.samples,
+        "batched": BATCHED_VARIANTS,
+    }
 
 
 def check_log(log) -> None:
@@ -321,24 +399,19 @@ def compare_scaled_scene(
         ),
     )
 
-    specs = variant_specs(q.samples, meshes=has_mesh(scene), transparent=has_transparency(scene))
+    specs = scene_variant_specs(scene, q.samples)
     has_area = bool(scene.lights_of("area"))
-    classic = next(s for s in specs if s.key == "classic").options
-    wanted = {s.key: s.options for s in specs}
-    wanted[NO_AMBIENT] = PhongOptions(classic.model, classic.shadows, classic.area_lights, "off")
+    request = phong_pass_request(scene, q)
     phong = timed(
         "phong",
         lambda: render_phong_pass(
             scene,
-            wanted,
+            **request,
             spp=spp,
             seed=seed,
-            masks=("emitter", "ka") + (("visibility",) if has_area else ()),
-            visibility_samples=q.samples,
             compiled=compiles.get("phong", "area"),
             progress=progress,
             label=f"{scene.name} phong",
-            batched=BATCHED_VARIANTS,
         ),
     )
     say(f"[{scene.name}] Phong variants and masks: one pass, {phong.seconds:.1f} s")
@@ -352,12 +425,22 @@ def compare_scaled_scene(
             s.name, s.label, "rung", s.adds, ladder.renders[s.name], s.same_as
         )
     p0 = phong.renders[NO_AMBIENT].image
-    mask = phong.masks["emitter"] == 0.0
+    # The compared pixels: no sample sees an emitter or the sky, and the ray
+    # through the pixel's centre meets a surface (a background of nothing is
+    # the same black in every render). The centre's ray, not the samples': the
+    # set must not change with the seed (the batch intervals' coverage). Where
+    # no pixel qualifies, the whole frame (the metrics then say why they are
+    # undefined).
+    mask = (phong.masks["emitter"] == 0.0) & (shape_at_pixels(compiles.get("phong", "area")) >= 0)
+    if not mask.any():
+        mask = np.ones_like(mask)
     visibility = phong.masks["visibility"] if has_area else np.full(mask.shape, np.nan)
 
     rungs = {name: ladder.renders[name].image for name in RUNG_NAMES}
-    exposure = scene.render.exposure
     reference = rungs[REFERENCE]
+    # the scene's own display exposure, or one metered from the reference
+    exposure = scene.render.exposure if scene.own_exposure else key_exposure(reference, mask)
+    exposure_rule = "" if scene.own_exposure else EXPOSURE_RULE
     ref_var_y = _rung_variances(ladder.renders[REFERENCE])
     rgb_batches = {}  # id(render) -> (B, H, W, 3) RGB batch means, each converted once
 
@@ -418,7 +501,7 @@ def compare_scaled_scene(
             images["normalized"].render,
             mask=mask,
             scene=scene,
-            options=wanted["normalized"],
+            options=request["variants"]["normalized"],
             compiled=compiles.get("phong", "area"),
         ),
     )
@@ -477,4 +560,5 @@ def compare_scaled_scene(
         exposure,
         maps,
         patches,
+        exposure_rule,
     )

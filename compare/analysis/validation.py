@@ -138,6 +138,27 @@ RESOLUTION_EPS = 64.0
 FAULTS = tuple(FAULT_MODELS)
 
 
+def independent_test(reference, render, *, mask=None, alpha: float = ALPHA) -> HypothesisTest:
+    """The ``independent`` test: Welch's per-pixel t-test of two renders made
+    from independent samples (``reference`` and ``render``: Render values with
+    XYZ moments, any spp), at family-wise ``alpha``, allowing
+    :data:`INDEPENDENT_MAX_REJECTED` of the tests to reject; ``mask`` (H, W)
+    the pixels tested (None: all). Also what the tests use to compare an
+    imported scene's rung with Mitsuba's own render of the file."""
+    return welch_test(
+        reference.m1_xyz,
+        resolved_variance(reference),
+        render.m1_xyz,
+        resolved_variance(render),
+        spp_reference=reference.spp,
+        spp_test=render.spp,
+        mask=mask,
+        alpha=alpha,
+        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
+        channel_names=XYZ_NAMES,
+    )
+
+
 def independent_seed(seed: int) -> int:
     """The Phong renderer's own seed for the ``independent`` test: another
     32-bit seed, fixed by ``seed`` (its pass seeds share none with ``seed``'s)."""
@@ -502,18 +523,7 @@ def check_against(
         both = mask & (own.masks["emitter"] == 0.0)  # no emitter in either sample set
         render = own.renders["phong"]
     if "independent" in modes:
-        out["independent"] = welch_test(
-            reference.m1_xyz,
-            resolved_variance(reference),
-            render.m1_xyz,
-            resolved_variance(render),
-            spp_reference=spp,
-            spp_test=spp,
-            mask=both,
-            alpha=alpha,
-            max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
-            channel_names=XYZ_NAMES,
-        )
+        out["independent"] = independent_test(reference, render, mask=both, alpha=alpha)
     region_alpha = alpha / sum(1 for m in modes if m in REGION_MODES) if modes else alpha
     regions = None
     if any(m in modes for m in REGION_MODES):

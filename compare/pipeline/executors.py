@@ -271,10 +271,16 @@ WORKERS_PER_CORE = 4
 WORKER_BYTES = 2 * COMPARISON_PROCESS_BYTES
 
 
+#: The longest ``--connect-timeout`` (and ``$LIGHTING_COMPARE_CONNECT_TIMEOUT``),
+#: seconds: an hour is far past any handshake, and the socket's time-out must
+#: fit the platform's time_t (1e308 s raised OverflowError).
+MAX_CONNECT_TIMEOUT = 3600.0
+
+
 def connect_timeout() -> float:
     """The ``--scheduler`` time-out: ``$LIGHTING_COMPARE_CONNECT_TIMEOUT`` or
     :data:`CONNECT_TIMEOUT` seconds; ClusterUnavailable for a value that is
-    not a finite number > 0."""
+    not a number > 0 and at most :data:`MAX_CONNECT_TIMEOUT`."""
     text = os.environ.get(CONNECT_TIMEOUT_ENV)
     if text is None:
         return CONNECT_TIMEOUT
@@ -282,9 +288,10 @@ def connect_timeout() -> float:
         value = float(text)
     except ValueError:
         value = float("nan")
-    if not (value > 0 and value < float("inf")):
+    if not (0 < value <= MAX_CONNECT_TIMEOUT):
         raise ClusterUnavailable(
-            f"{CONNECT_TIMEOUT_ENV}: found {text!r}, expected a number of seconds > 0"
+            f"{CONNECT_TIMEOUT_ENV}: found {text!r}, expected a number of seconds > 0 and "
+            f"at most {MAX_CONNECT_TIMEOUT:g}"
         )
     return value
 

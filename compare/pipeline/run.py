@@ -9,6 +9,13 @@ rendered in the client's cache as it finishes, and hands each
 or the sweep row) to the caller. :func:`plan_scenes` reads the scene files
 once, on the client, for it; :func:`compare_scenes` is the ``compare``
 command's use of both.
+
+Every result passes the last guard here as it comes back
+(:func:`~compare.pipeline.tasks.check_finite`): a task whose renders or
+metrics hold NaN or inf fails alone with
+:class:`~compare.pipeline.tasks.NonFiniteResult` (exit 2, naming the field
+most likely responsible), and nothing of it is cached or handed on (no page,
+no row).
 """
 
 from __future__ import annotations
@@ -20,7 +27,14 @@ from pathlib import Path
 from compare.analysis.comparison import check_log
 from compare.analysis.quality import resolve_quality
 from compare.pipeline.executors import Outcome, SerialExecutor, TaskFailed
-from compare.pipeline.tasks import SceneTask, TaskResult, run_task, scene_task
+from compare.pipeline.tasks import (
+    NonFiniteResult,
+    SceneTask,
+    TaskResult,
+    check_finite,
+    run_task,
+    scene_task,
+)
 from compare.render.cache import resolve_cache
 from compare.scene import SceneError, load_scene
 
@@ -161,6 +175,11 @@ def run_tasks(
     def finished(i: int, outcome: Outcome) -> None:
         if outcome.ok:
             result: TaskResult = outcome.value
+            try:  # the last guard, on the client: nothing non-finite is cached or kept
+                check_finite(result, tasks[i].scene, doing="comparing")
+            except NonFiniteResult as exc:
+                outcome.value, outcome.error = None, exc
+        if outcome.ok:
             for key, (render, extra) in result.recorded.items():
                 cache.store(key, render, extra=extra)
             outcome.value = result.value

@@ -46,6 +46,9 @@ __all__ = [
     "batch_integrator",
     "is_batched",
     "batch_counts",
+    "sum_bytes",
+    "reduce_mode",
+    "SLOT",
 ]
 
 #: Most batches per render: enough degrees of freedom (B - 1 = 7) for the
@@ -68,6 +71,56 @@ def batch_spp(spp: int) -> int:
     return -(-int(spp) // b) * b
 
 
+#: Floats per (source, pixel, batch): its X, Y, Z and a count (:func:`batch_counts`;
+#: 0 unless counting). Four contiguous floats make one packet scatter-add on the
+#: LLVM backend (Dr.Jit's ``JitFlag.PacketOps`` with ``ReduceMode.Expand``).
+SLOT = 4
+
+#: Most bytes the expanded copies of the sums may take (one copy per thread of
+#: Dr.Jit's pool, ``ReduceMode.Expand``): beyond it, plain atomic adds. 32 MiB
+#: covers the suite's preview renders on 2 threads (160 x 120, three colours:
+#: 15 MiB) and keeps a final-quality one, or a machine of many cores, from
+#: holding a copy per core (obj_table at final: 55 MiB on 2 threads).
+EXPAND_BYTES = 32 << 20
+
+
+def sum_bytes(pixels: int, spp: int, sources: int) -> int:
+    """The most memory (bytes) a render's batch sums take while it runs:
+    ``sources`` colours x B batches x ``pixels`` x :data:`SLOT` float32, plus
+    one copy per thread of Dr.Jit's pool where :func:`reduce_mode` expands
+    them (the memory estimate of :mod:`compare.analysis.budget` reads this)."""
+    size = max(1, int(sources)) * batch_count(spp) * int(pixels) * SLOT
+    copies = 1 + (_threads() if 4 * size * _threads() <= EXPAND_BYTES else 0)
+    return 4 * size * copies
+
+
+def _threads() -> int:
+    """Dr.Jit's thread pool (its default, the cores, before Mitsuba is loaded)."""
+    import os  # noqa: PLC0415 - only the estimate asks
+
+    return max(1, os.cpu_count() or 1)
+
+
+def reduce_mode(size: int):
+    """How a render adds into sums of ``size`` floats: on the LLVM backend
+    ``ReduceMode.Expand`` (a copy per thread, non-atomic packet adds, merged
+    after the launch) while the copies fit in :data:`EXPAND_BYTES`, else
+    ``ReduceMode.Direct`` (atomic adds, the CUDA backend's way).
+
+    Measured on lambert_plane at preview (96 x 96, 64 spp, 3 batched colours,
+    2 threads): the batches cost 10 ms of a 45 ms Phong pass with one atomic
+    add per float, 1.6 ms with the 4-wide packets."""
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+
+    mi = backend.mitsuba()
+    if (
+        dr.backend_v(mi.Float) == dr.JitBackend.LLVM
+        and 4 * size * max(1, dr.thread_count()) <= EXPAND_BYTES
+    ):
+        return dr.ReduceMode.Expand
+    return dr.ReduceMode.Direct
+
+
 _CLASSES: dict = {}
 
 
@@ -81,6 +134,7 @@ def _batched_class():
     import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
 
     UInt32, Float = mi.UInt32, mi.Float
+    Array4f = mi.Vector4f
 
     class BatchedMoment(mi.SamplingIntegrator):
         """``moment`` plus per-batch sums of some of its XYZ AOVs (module docstring)."""
@@ -92,35 +146,36 @@ def _batched_class():
             self.spp = 1
             self.where = []  # (index of source.X in the nested AOVs, source)
             self.counting = False
-            self.sums = None  # Float[B * pixels * K]: K = 3 per source (+ 1 count)
+            self.sums = None  # Float[S * B * pixels * 4]: (source, pixel, batch, XYZ + count)
             self.pixels = 0
+            self.mode = dr.ReduceMode.Direct
 
         def aov_names(self):
             return list(self.nested.aov_names())
 
-        def width(self) -> int:
-            """K, the sums per batch and pixel: XYZ per source, plus the count."""
-            return 3 * len(self.where) + (1 if self.counting else 0)
-
         def start(self, pixels: int):
             """Zero the sums for a render of ``pixels`` film pixels (all its passes)."""
             self.pixels = int(pixels)
-            self.sums = dr.zeros(Float, max(1, self.batches * self.pixels * self.width()))
+            size = max(1, len(self.where)) * self.batches * self.pixels * SLOT
+            self.sums = dr.zeros(Float, max(1, size))
+            self.mode = reduce_mode(size)
 
         def sample(self, scene, sampler, ray, medium=None, active=True):
             spec, valid, aovs = self.nested.sample(scene, sampler, ray, medium, active)
-            if self.batches and self.width():
+            if self.batches and self.where:
                 aovs = list(aovs)
                 lane = dr.arange(UInt32, dr.width(aovs[0]))
                 pixel = lane // self.spp  # Mitsuba's lane -> pixel rule
                 batch = (lane - pixel * self.spp) % self.batches
-                k = self.width()
-                slot = (pixel * self.batches + batch) * k  # a lane's neighbours write near it
-                values = [aovs[index + c] for index, _ in self.where for c in range(3)]
-                if self.counting:
-                    values.append(Float(1.0))
-                for j, value in enumerate(values):
-                    dr.scatter_reduce(dr.ReduceOp.Add, self.sums, value, slot + j, active)
+                cell = pixel * self.batches + batch  # a lane's neighbours write near it
+                cells = self.batches * self.pixels
+                for k, (index, _) in enumerate(self.where):
+                    count = Float(1.0 if self.counting and k == 0 else 0.0)
+                    value = Array4f(aovs[index], aovs[index + 1], aovs[index + 2], count)
+                    # one 4-wide packet per sample and source: slots cell * 4 .. cell * 4 + 3
+                    dr.scatter_reduce(
+                        dr.ReduceOp.Add, self.sums, value, cell + k * cells, active, mode=self.mode
+                    )
             return spec, valid, aovs
 
         def configure(self, *, batches: int, sources=()):
@@ -146,9 +201,14 @@ def _batched_class():
             return [source for _, source in self.where]
 
         def batch_sums(self):
-            """(B, pixels, K) numpy float64 of the sums (after the render's passes)."""
+            """(B, pixels, K) numpy float64 of the sums (after the render's passes):
+            K = 3 per source (its XYZ), plus the count with ``counting``."""
             sums = np.asarray(self.sums, dtype=np.float64)
-            return sums.reshape(self.pixels, self.batches, self.width()).transpose(1, 0, 2)
+            sums = sums.reshape(len(self.where), self.pixels, self.batches, SLOT)
+            parts = [sums[k, ..., :3] for k in range(len(self.where))]
+            if self.counting and self.where:
+                parts.append(sums[0, ..., 3:])
+            return np.concatenate(parts, axis=-1).transpose(1, 0, 2)
 
     name = "lc_batched_moment"
     mi.register_integrator(name, lambda props: BatchedMoment(props))

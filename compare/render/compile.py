@@ -80,6 +80,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from compare import backend
+from compare.render.environment import environment_lights, envmap_emitter
 from compare.registry import resolve
 from compare.scene.assets import mitsuba_dict, texture_plugin
 from compare.scene.emitters import TRIANGLE_EMITTERS, center_lobes, center_point, emitter_geometry
@@ -99,6 +100,7 @@ __all__ = [
     "MATERIAL_MODES",
     "AREA_LIGHT_MODES",
     "sphere_shells",
+    "ENVMAP_LIGHT_SUFFIX",
     "CENTER_SUFFIX",
     "spot_emitter",
 ]
@@ -114,6 +116,9 @@ AREA_LIGHT_MODES = ("area", "center")
 CENTER_SHRINK = 1e-5
 #: Key suffix of an area light's R0 stand-in (its id in the Mitsuba scene).
 CENTER_SUFFIX = "_center"
+#: Suffix (then a two-digit index) of an environment map's median-cut
+#: directional lights in a ``center`` compile (rungs R0 and R0E).
+ENVMAP_LIGHT_SUFFIX = "_envlight"
 
 
 @dataclass(frozen=True)
@@ -603,6 +608,21 @@ def compile_scene(
                 "type": "constant",
                 "radiance": colour_spec(light.radiance, light.spectrum, spectral),
             }
+        elif light.type == "envmap":
+            # Every compile has the map itself, so that a ray that misses sees it
+            # in every render; R1-R4 light with it (Mitsuba's importance-sampled
+            # envmap), R0E's matched integrator samples it itself, R0 skips it
+            # (compare.render.matched). The center compile (R0, R0E) also has
+            # its median-cut lights: R0 lights with them, as the Phong
+            # renderer's chain variants do (docs/design.md#environment-maps).
+            d[key] = envmap_emitter(mi, light)
+            if area_lights == "center":
+                for j, source in enumerate(environment_lights(light)):
+                    d[f"{key}{ENVMAP_LIGHT_SUFFIX}{j:02d}"] = {
+                        "type": "directional",
+                        "direction": list(source.direction),
+                        "irradiance": colour_spec(source.irradiance, None, spectral),
+                    }
         # ambient lights have no Mitsuba counterpart: ambient is Phong's stand-in
         # for the indirect light that the path tracer computes.
     d = {k: _instantiate(mi, v) if isinstance(v, dict) else v for k, v in d.items()}

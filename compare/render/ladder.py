@@ -78,6 +78,7 @@ import numpy as np
 from compare import backend
 from compare.render.cache import Cache, render_key
 from compare.render.compile import compile_scene, own_shells, sphere_shells
+from compare.render.environment import DEFAULT_LIGHTS
 from compare.render.integrators import RR_DEPTH, has_transparency, mitsuba_integrator
 from compare.render.passes import Render, moment_integrator, run_moment
 from compare.scene import Scene
@@ -114,9 +115,19 @@ def _sky(scene: Scene):
 
 
 def has_sky(scene: Scene) -> bool:
-    """The scene has a constant environment (a ``constant`` light, Mitsuba's
-    ``constant`` emitter): the light that rung R0E adds."""
-    return bool(scene.lights_of("constant"))
+    """The scene has an environment: a constant one (a ``constant`` light,
+    Mitsuba's ``constant`` emitter) or a map (an ``envmap`` light): the light
+    that rung R0E adds (for a map, in place of its median-cut lights)."""
+    return bool(scene.lights_of("constant") or scene.lights_of("envmap"))
+
+
+def _environment_mode(scene: Scene, rung: "Rung"):
+    """The matched integrator's ``environment`` for ``rung`` of ``scene``:
+    None without an environment map, else ``"map"`` for the rung lit by the
+    environment (R0E) and ``"lights"`` for R0 (its median-cut lights)."""
+    if not scene.lights_of("envmap"):
+        return None
+    return "map" if rung.sky_light else "lights"
 
 
 def _no_sky(scene: Scene) -> bool:
@@ -181,11 +192,14 @@ class Rung:
         (:func:`compare.render.integrators.mitsuba_integrator`: ``volpath``
         where the scene has a transparent material)."""
         if self.integrator == "matched":
-            return (
+            out = (
                 {"type": "matched", "sky_light": "shadowed direct"}
                 if self.sky_light
                 else {"type": "matched"}
             )
+            if _environment_mode(scene, self) == "lights":
+                out["environment"] = f"lights:{DEFAULT_LIGHTS}"
+            return out
         return mitsuba_integrator(self.integrator, scene)
 
 
@@ -200,7 +214,7 @@ RUNGS = (
         "the environment's light on surfaces, shadowed",
         "R0",
         _no_sky,
-        "the scene has no constant environment",
+        "the scene has no environment (constant or map)",
         sky_light=True,
     ),
     Rung(
@@ -377,6 +391,7 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
             owners=own_shells(scene),
             sky=_sky(scene),
             sky_light=_sky(scene) if rung.sky_light else None,
+            environment=_environment_mode(scene, rung),
         )
     else:
         integrator = rung.integrator_dict(scene)

@@ -71,6 +71,7 @@ import math
 
 from compare.backend import mitsuba, register_plugin
 from compare.render.phong import SHADOW_CROSSINGS, TRANSPARENCY_DEPTH
+from compare.render.compile import ENVMAP_LIGHT_SUFFIX
 from compare.render.rays import continue_ray, transmittance
 
 __all__ = ["MatchedDirectIntegrator", "PLUGIN_NAME"]
@@ -97,6 +98,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         self._owners = {}
         self._sky = None
         self._sky_light = None
+        self._environment = None
 
     @classmethod
     def create(
@@ -108,6 +110,7 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         owners: dict | None = None,
         sky=None,
         sky_light=None,
+        environment: str | None = None,
     ) -> "MatchedDirectIntegrator":
         """``owners``: {emitter id: shape id} of proxies that their own (black)
         original shape must not shadow (:func:`compare.render.compile.own_shells`);
@@ -116,7 +119,12 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         transparent surfaces; ``sky_light``: the (r, g, b) radiance Le of the
         uniform environment that lights the surfaces as shadowed direct light
         (rung R0E; None: not lit by it, R0, whose Phong counterpart takes the
-        sky as its ambient term). W/(m^2 sr) both."""
+        sky as its ambient term). W/(m^2 sr) both. ``environment``: in a
+        scene with an environment map (Mitsuba's ``envmap`` in the compile),
+        ``"lights"`` (rung R0) lights the surfaces with the map's median-cut
+        directional lights and not with the map, ``"map"`` (rung R0E) with
+        the whole map as shadowed direct light (an emitter and a BSDF sample,
+        MIS) and not with its lights; a ray that misses sees the map in both."""
         register_plugin("integrator", PLUGIN_NAME, lambda props: MatchedDirectIntegrator(props))
         integrator = mi.load_dict({"type": PLUGIN_NAME})
         integrator._shells = dict(shells or {})
@@ -125,6 +133,9 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         integrator._owners = dict(owners or {})
         integrator._sky = tuple(sky) if sky is not None else None
         integrator._sky_light = _radiance(sky_light, "sky_light")
+        if environment not in (None, "lights", "map"):
+            raise ValueError(f"environment: expected None, 'lights' or 'map', got {environment!r}")
+        integrator._environment = environment
         return integrator
 
     def aov_names(self):
@@ -194,16 +205,32 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
         emitter sample from every emitter, for the lanes in ``active``."""
         valid = active & si.is_valid()
         result = dr.zeros(mi.Color3f, dr.width(si.p))
-        # A camera ray that hits an emitter sees its radiance (masked from comparisons).
-        result += dr.select(valid, si.emitter(scene).eval(si, valid), 0.0)
+        # A camera ray that hits an emitter sees its radiance (masked from
+        # comparisons); one that misses sees the environment map, if any (the
+        # constant sky is added below: the center compile has no emitter for it).
+        seen = valid if self._environment is None else active
+        result += dr.select(seen, si.emitter(scene).eval(si, seen), 0.0)
         if self._sky is not None:
             result += dr.select(active & ~si.is_valid(), mi.Color3f(self._sky), 0.0)
         bsdf = si.bsdf(ray)
         ctx = mi.BSDFContext()
         for emitter in scene.emitters():
+            if _is_environment(emitter):
+                continue  # sampled by _environment_direct (R0E), or not at all (R0)
             ds, weight = emitter.sample_direction(si, sampler.next_2d(valid), valid)
             lit = valid & (ds.pdf > 0.0)
-            shadow = si.spawn_ray_to(ds.p)  # maxt = |p - o| (1 - eps)
+            if self._environment == "map" and ENVMAP_LIGHT_SUFFIX in emitter.id():
+                # R0E: the map's lights are replaced by the map; their numbers
+                # are still drawn, so that R0 and R0E share every other light's
+                lit &= False
+            if mi.has_flag(emitter.flags(), mi.EmitterFlags.DeltaDirection):
+                # a directional light is at infinity: its shadow rays are parallel
+                # to its direction (spawn_ray_to its sample point 2 scene radii away
+                # tilts them by offset / distance, 2e-5 rad, enough to move a
+                # grazing light's shadow edges off the Phong renderer's)
+                shadow = si.spawn_ray(ds.d)
+            else:
+                shadow = si.spawn_ray_to(ds.p)  # maxt = |p - o| (1 - eps)
             radius = self._shells.get(emitter.id())
             if radius is not None:
                 shadow.maxt = (dr.norm(ds.p - shadow.o) - radius) * (1.0 - mi.math.ShadowEpsilon)
@@ -228,6 +255,54 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             u1, u2 = sampler.next_1d(valid), sampler.next_2d(valid)
             if self._sky_light is not None:
                 result += self._sky_direct(scene, si, bsdf, ctx, u1, u2, valid)
+        if self._environment is not None:
+            # drawn in R0 too, for the same reason
+            u1, u2, ue = sampler.next_1d(valid), sampler.next_2d(valid), sampler.next_2d(valid)
+            if self._environment == "map":
+                result += self._environment_direct(scene, si, bsdf, ctx, (u1, u2, ue), valid)
+        return result
+
+    def _visible(self, scene, ray, active):
+        """1 where ``ray`` (to infinity) meets nothing, through transparent
+        surfaces the product of their kt; 0 where it meets a shape."""
+        if self._transparent:
+            return self._transmittance(scene, ray, active)
+        return dr.select(scene.ray_test(ray, active), 0.0, 1.0)
+
+    def _environment_direct(self, scene, si, bsdf, ctx, numbers, active):
+        """One sample of the environment map's shadowed direct light at ``si``,
+        the estimator of Mitsuba's ``direct`` for an ``envmap``: an emitter
+        sample (``sample_direction``, weight L / p_e) and a BSDF sample
+        (weight f cos / p_b, times L), each shadow-tested to infinity and
+        weighted by the power heuristic p^2 / (p_e^2 + p_b^2) (Veach 1997,
+        ch. 9). Directions are world vectors pointing away from the surface;
+        ``bsdf.eval`` returns f cos(theta_o); ``envmap.eval`` reads ``-si.wi``."""
+        u1, u2, ue = numbers
+        env = scene.environment()
+        n = dr.width(si.p)
+        # the emitter sample
+        ds, weight = env.sample_direction(si, ue, active)
+        lit = active & (ds.pdf > 0.0)
+        wo = si.to_local(ds.d)
+        f = bsdf.eval(ctx, si, wo, lit)
+        p_b = bsdf.pdf(ctx, si, wo, lit)
+        mis = dr.square(ds.pdf) / (dr.square(ds.pdf) + dr.square(p_b))
+        seen = self._visible(scene, si.spawn_ray(ds.d), lit)
+        result = dr.select(lit, seen * f * weight * mis, 0.0)
+        # the BSDF sample (a null one, straight through, is no reflection)
+        bs, weight = bsdf.sample(ctx, si, u1, u2, active)
+        reflect = active & (bs.pdf > 0.0) & ~mi.has_flag(bs.sampled_type, mi.BSDFFlags.Null)
+        direction = si.to_world(bs.wo)
+        sky = dr.zeros(mi.SurfaceInteraction3f, n)
+        sky.wi = -direction
+        sky.wavelengths = si.wavelengths
+        toward = dr.zeros(mi.DirectionSample3f, n)
+        toward.d = direction
+        p_e = env.pdf_direction(si, toward, reflect)
+        mis = dr.square(bs.pdf) / (dr.square(bs.pdf) + dr.square(p_e))
+        seen = self._visible(scene, si.spawn_ray(direction), reflect)
+        radiance = env.eval(sky, reflect)
+        result += dr.select(reflect, seen * weight * radiance * mis, 0.0)
         return result
 
     def _sky_direct(self, scene, si, bsdf, ctx, u1, u2, active):
@@ -262,6 +337,15 @@ class MatchedDirectIntegrator(mi.SamplingIntegrator):
             f"MatchedDirectIntegrator[shells = {self._shells}, sky = {self._sky}, "
             f"sky_light = {self._sky_light}]"
         )
+
+
+def _is_environment(emitter) -> bool:
+    """An environment emitter (infinitely far, not a single direction: an
+    ``envmap`` or a ``constant``), as opposed to a ``directional`` one."""
+    flags = emitter.flags()
+    return mi.has_flag(flags, mi.EmitterFlags.Infinite) and not mi.has_flag(
+        flags, mi.EmitterFlags.DeltaDirection
+    )
 
 
 def _radiance(value, what: str):

@@ -301,8 +301,9 @@ def run_moment(
             advance(n)
     batch_xyz = {}
     if batches and moment.sources():
-        # sums over spp / B samples per batch and pixel -> batch means, (B, H, W, 3) each
-        sums = moment.batch_sums() / (spp / batches)
+        # sums over spp / B samples per batch and pixel -> batch means, (B, H, W, 3)
+        # each, float32 as the sums are (and as the cache's EXR layers keep them)
+        sums = (moment.batch_sums() / (spp / batches)).astype(np.float32)
         for k, source in enumerate(moment.sources()):
             batch_xyz[source] = sums[..., 3 * k : 3 * k + 3].reshape(batches, height, width, 3)
     return MomentOutput(names, total, spp, seed, time.perf_counter() - start, len(plan), batch_xyz)

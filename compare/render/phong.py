@@ -87,8 +87,10 @@ from compare.render.phong_options import (
     PointSource,
     Spot,
     area_sources,
+    parse_environment,
     scene_sources,
 )
+from compare.render.environment import DEFAULT_LIGHTS, environment_mean
 from compare.scene import Scene
 from compare.scene.emitters import parse_strategy
 from compare.shading.model import TRUE, ShadingModel
@@ -168,6 +170,7 @@ class PhongOptions:
     transparency: str = "alpha"
     transparent_shadows: str = "scaled"
     depth: int = TRANSPARENCY_DEPTH
+    environment: str = f"lights:{DEFAULT_LIGHTS}"
 
     def __post_init__(self):
         for name, choices in (
@@ -185,6 +188,11 @@ class PhongOptions:
         ):
             raise ValueError(f"depth must be an integer from 1 to 64, got {self.depth!r}")
         parse_strategy(self.area_lights)  # raises ValueError with its own message
+        if parse_environment(self.environment)[0] == "ibl" and self.model == "blinn":
+            raise ValueError(
+                "environment 'ibl' needs model 'phong' or 'normalized': its prefiltered maps "
+                "hold Phong's (r.v)^n lobe, not Blinn's (n.h)^n"
+            )
         a = self.ambient
         if isinstance(a, str):
             if a not in AMBIENT_MODES:
@@ -249,9 +257,16 @@ class PhongOptions:
         )
 
     def ambient_ia(self, scene: Scene) -> tuple:
-        """The ambient Ia (r, g, b) these options give for ``scene``."""
+        """The ambient Ia (r, g, b) these options give for ``scene``: with
+        ``ambient = "scene"`` the scene's (:attr:`~compare.scene.model.Scene.ambient`),
+        plus, with ``environment = "ambient"``, each environment map's mean
+        radiance (its power over 4 pi, times its ``scale``)."""
         if self.ambient == "scene":
-            return tuple(float(x) for x in scene.ambient)
+            total = np.asarray(scene.ambient, np.float64)
+            if self.environment == "ambient":
+                for light in scene.lights_of("envmap"):
+                    total = total + environment_mean(light)
+            return tuple(float(x) for x in total)
         if self.ambient == "off":
             return (0.0, 0.0, 0.0)
         return tuple(self.ambient)
@@ -266,6 +281,7 @@ class PhongOptions:
             "transparency": self.transparency,
             "transparent_shadows": self.transparent_shadows,
             "depth": self.depth,
+            "environment": self.environment,
         }
 
 

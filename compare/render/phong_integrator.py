@@ -46,7 +46,14 @@ import numpy as np
 from compare.backend import mitsuba, register_plugin
 from compare.render.compile import kd_spec
 from compare.render import phong_options
-from compare.render.phong_options import MASKS, DirectionalSource, Spot, area_sources, scene_sources
+from compare.render.phong_options import (
+    MASKS,
+    DirectionalSource,
+    Spot,
+    area_sources,
+    environment_sources,
+    scene_sources,
+)
 from compare.render.rays import continue_ray
 from compare.render.rays import transmittance as through_surfaces
 from compare.scene.emitters import TRIANGLE_EMITTERS, parse_strategy
@@ -75,6 +82,7 @@ class _Variant:
     transparency: str = "alpha"
     transparent_shadows: str = "scaled"
     depth: int = phong_options.TRANSPARENCY_DEPTH
+    environment: str = "ambient"  # how an environment map lights it (PhongOptions.environment)
 
     @property
     def has_ambient(self) -> bool:
@@ -109,6 +117,9 @@ class _Setup:
     transparent: bool = False  # some surface has kt > 0 (tables["kt"], tables["ior"] are set)
     owners: dict | None = None  # scene light index -> shape id of a triangle emitter
     sky: tuple | None = None  # the constant lights' summed radiance, seen by rays that miss
+    sees_map: bool = False  # rays that miss see the environment map (Mitsuba's envmap emitter)
+    environment: dict | None = None  # lights:N strategy -> its median-cut DirectionalSources
+    ibl: dict | None = None  # the ibl stand-in's kernel data (:func:`_ibl_tables`), None if unused
     textures: tuple = ()  # (texture plugin, its ka too) per kd texture, index in tables["texture"]
     glass: object = None  # a Mitsuba scene of the transparent surfaces alone (:func:`_glass_scene`)
 
@@ -121,7 +132,8 @@ def _same_image(v: _Variant, scene, meshes: bool, transparent: bool) -> tuple:
     strategy = v.strategy if scene.lights_of("area") else "center"
     shading = "phong" if v.shading == "gouraud" and not meshes else v.shading
     see_through = (v.transparency, v.transparent_shadows, v.depth) if transparent else ("opaque",)
-    return (v.model, v.shadows, strategy, v.ia, shading, see_through)
+    environment = v.environment if scene.lights_of("envmap") else "ambient"
+    return (v.model, v.shadows, strategy, v.ia, shading, see_through, environment)
 
 
 def _textures(compiled) -> tuple:
@@ -181,6 +193,64 @@ def _tables(compiled, *, need_conserving: bool) -> dict:
         "radiance": mi.Float(radiance.ravel()) if radiance.any() else None,
         "surface": None if only_surfaces else mi.Bool(surface),
     }
+
+
+def _ibl_tables(compiled) -> dict:
+    """The ``ibl`` stand-in's kernel data for the scene's environment map: its
+    world-space irradiance forms (3 x 4 x 4 Python floats), its prefiltered
+    maps for the exponents of the scene's surfaces (one flat Float array of
+    (E, rows, columns, 3)), the world -> map rotation, and per shape id the
+    index of its exponent's map (:func:`compare.render.environment.image_based_light`)."""
+    from compare.render.environment import image_based_light  # noqa: PLC0415 - with the renderer only
+
+    (light,) = compiled.scene.lights_of("envmap")  # the loader allows one environment
+    shininess = compiled.table("shininess")
+    ks = compiled.table("ks")
+    glossy = [
+        sid
+        for sid, rec in compiled.records.items()
+        if rec.role == "surface" and float(ks[sid].max()) > 0.0
+    ]
+    data = image_based_light(light, [float(shininess[sid]) for sid in glossy])
+    index = np.zeros(shininess.shape[0], dtype=np.uint32)  # ks = 0 elsewhere: any map
+    for sid in glossy:
+        index[sid] = data.exponents.index(float(shininess[sid]))
+    return {
+        "irradiance": [[[float(x) for x in row] for row in m] for m in data.irradiance],
+        "maps": mi.Float(np.ascontiguousarray(data.maps, dtype=np.float32).ravel()),
+        "rows": int(data.maps.shape[1]),
+        "columns": int(data.maps.shape[2]),
+        "to_map": [[float(x) for x in row] for row in data.to_map],
+        "index": mi.UInt32(index),
+    }
+
+
+def _lat_long_bilinear(maps, which, rows: int, columns: int, d):
+    """Bilinear lookup of lat-long maps stored flat as (E, rows, columns, 3), map
+    ``which`` (UInt32 per lane), at unit directions ``d`` (three Floats, the
+    map's frame), in Mitsuba's ``envmap`` convention as
+    :func:`compare.shading.environment.sample_prefiltered` reads it: u =
+    atan2(x, -z) / (2 pi) periodic with texel-centred columns, v = acos(y) / pi
+    with row j at v = j / (rows - 1), clamped."""
+    u = dr.atan2(d[0], -d[2]) * (0.5 / math.pi)
+    u = u - dr.floor(u)
+    v = dr.safe_acos(dr.clip(d[1], -1.0, 1.0)) * (1.0 / math.pi)
+    x = u * columns - 0.5
+    y = dr.clip(v, 0.0, 1.0) * (rows - 1)
+    x0 = dr.floor(x)
+    fx = x - x0
+    i0 = mi.UInt32(mi.Int32(x0) + columns) % columns
+    i1 = (i0 + 1) % columns
+    j0 = dr.minimum(mi.UInt32(dr.floor(y)), rows - 2)
+    fy = y - mi.Float(j0)
+    base = which * (rows * columns)
+
+    def texel(j, i):
+        return dr.gather(mi.Color3f, maps, base + j * columns + i)
+
+    top = texel(j0, i0) * (1.0 - fx) + texel(j0, i1) * fx
+    bottom = texel(j0 + 1, i0) * (1.0 - fx) + texel(j0 + 1, i1) * fx
+    return top * (1.0 - fy) + bottom * fy
 
 
 def _mesh_tables(compiled) -> dict | None:
@@ -319,6 +389,7 @@ class _Hit:
         self.front = dr.dot(n, self.v) > 0.0  # the viewer sees the front face
         self.n = dr.select(self.front, n, -n)  # two-sided: flipped toward the eye
         sid = dr.reinterpret_array(mi.UInt32, si.shape)
+        self.sid = sid
         self.kd = dr.gather(mi.Color3f, tables["kd"], sid)
         self.ks = dr.gather(mi.Color3f, tables["ks"], sid)
         self.ks_conserving = (
@@ -397,6 +468,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 o.transparency,
                 o.transparent_shadows,
                 o.depth,
+                o.environment,
             )
             for key, o in variants.items()
         )
@@ -450,6 +522,17 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 if scene.lights_of("constant")
                 else None
             ),
+            sees_map=bool(scene.lights_of("envmap")),
+            ibl=(
+                _ibl_tables(compiled)
+                if scene.lights_of("envmap") and any(v.environment == "ibl" for v in chosen)
+                else None
+            ),
+            environment={
+                e: environment_sources(scene, e)
+                for e in dict.fromkeys(v.environment for v in chosen)
+                if environment_sources(scene, e)
+            },
             textures=textures,
             glass=(
                 _glass_scene(compiled, compiled.table("transmission"))
@@ -541,14 +624,14 @@ class PhongIntegrator(mi.SamplingIntegrator):
             )[1:]
             for key, value in zip(keys, inside):
                 acc[key] = dr.select(on_mesh, value, acc[key])
-        self._emitted_and_ambient(hit, s.variants, acc)
+        self._emitted_and_ambient(scene, hit, s.variants, acc)
         if s.transparent:
             self._transparency(scene, ray, hit, acc)
         masks = []
         for name in s.masks:
-            if name == "emitter":  # an emitter's shape, or the sky of a miss
+            if name == "emitter":  # an emitter's shape, or the sky (or map) of a miss
                 sees = (si.is_valid() & ~hit.surface) | (
-                    ~si.is_valid() if s.sky is not None else False
+                    ~si.is_valid() if s.sky is not None or s.sees_map else False
                 )
                 masks.append(dr.select(sees, 1.0, 0.0))
             elif name == "ka":
@@ -564,7 +647,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 masks += [ray.d.x, ray.d.y, ray.d.z]
         return acc, masks, si.is_valid()
 
-    def _emitted_and_ambient(self, hit, variants, acc):
+    def _emitted_and_ambient(self, scene, hit, variants, acc):
         """Add what a hit shows besides its lights: an emitter's front its Le,
         a surface Ia ka for variants with ambient."""
         seen = (
@@ -575,11 +658,53 @@ class PhongIntegrator(mi.SamplingIntegrator):
         if self._setup.sky is not None:  # a miss sees the uniform environment
             sky = dr.select(hit.si.is_valid(), 0.0, mi.Color3f(self._setup.sky))
             seen = sky if seen is None else seen + sky
+        if self._setup.sees_map:  # ... or the environment map: Mitsuba's envmap.eval(-si.wi)
+            missed = ~hit.si.is_valid()
+            sky = dr.select(missed, scene.environment().eval(hit.si, missed), 0.0)
+            seen = sky if seen is None else seen + sky
         for v in variants:
             if seen is not None:  # camera rays hitting an emitter's front see Le
                 acc[v.key] = acc[v.key] + seen
             if v.has_ambient:
                 acc[v.key] = acc[v.key] + dr.select(hit.surface, mi.Color3f(v.ia) * hit.ka, 0.0)
+        users = [v for v in variants if v.environment == "ibl"]
+        if users and self._setup.ibl is not None:
+            for model in dict.fromkeys(v.model for v in users):
+                value = dr.select(hit.surface, self._image_based(hit, model), 0.0)
+                for v in users:
+                    if v.model == model:
+                        acc[v.key] = acc[v.key] + value
+
+    def _image_based(self, hit, model):
+        """The ``ibl`` stand-in at ``hit`` (unshadowed, as games do; conventions
+        in :func:`compare.shading.environment.prefilter_phong`): the diffuse
+        term kd E(n) / pi with E the nine-coefficient irradiance (W/m^2) at the
+        shading normal, plus the specular term at the mirror direction
+        r = 2 (n.v) n - v of the prefiltered radiance S_n(r): classic Phong
+        ks 2 / (n + 1) S_n(r) (its ks (r.v)^n E0 / pi summed over the map's
+        directions), normalized Phong ks (n + 2) / (n + 1) S_n(r) (n.r), the
+        surface's cosine taken at the lobe's centre. Both drop the n.l > 0
+        cut-off that a light has."""
+        t = self._setup.ibl
+        n = hit.n
+        e = []
+        for m in t["irradiance"]:  # E_c(n) = [n 1] M_c [n 1]^T, per channel
+            row = [m[i][0] * n.x + m[i][1] * n.y + m[i][2] * n.z + m[i][3] for i in range(4)]
+            e.append(row[0] * n.x + row[1] * n.y + row[2] * n.z + row[3])
+        diffuse = hit.kd * mi.Color3f(e[0], e[1], e[2]) * (1.0 / math.pi)
+        r = 2.0 * dr.dot(n, hit.v) * n - hit.v
+        to_map = t["to_map"]
+        d = [to_map[i][0] * r.x + to_map[i][1] * r.y + to_map[i][2] * r.z for i in range(3)]
+        prefiltered = _lat_long_bilinear(
+            t["maps"], dr.gather(mi.UInt32, t["index"], hit.sid), t["rows"], t["columns"], d
+        )
+        ns = hit.shininess
+        if model == "normalized":
+            specular = hit.ks_conserving * prefiltered * ((ns + 2.0) / (ns + 1.0))
+            specular = specular * dr.maximum(dr.dot(n, r), 0.0)
+        else:
+            specular = hit.ks * prefiltered * (2.0 / (ns + 1.0))
+        return diffuse + specular
 
     def _transparency(self, scene, ray, hit, acc):
         """Blend what lies behind transparent surfaces into the ``alpha`` and
@@ -640,7 +765,7 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 part = {key: dr.zeros(mi.Color3f, width) for key in keys}
                 # behind a transparent surface, many-point strategies loop (a smaller kernel)
                 self._lights(scene, nxt, users, part, None, unroll_limit=1)
-                self._emitted_and_ambient(nxt, users, part)
+                self._emitted_and_ambient(scene, nxt, users, part)
                 colors = [
                     c + dr.select(alive, throughput * (1.0 - nxt.kt) * part[key], 0.0)
                     for c, key in zip(colors, keys)
@@ -721,6 +846,15 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 self._point_loop(
                     scene, hit, sources, variants, acc, None, spot=kind[1], attenuation=kind[2]
                 )
+        for strategy, sources in (s.environment or {}).items():
+            users = tuple(v for v in variants if v.environment == strategy)
+            if not users:
+                continue
+            if len(sources) > fixed_limit:
+                self._directional_loop(scene, hit, sources, users, acc)
+            else:
+                for source in sources:
+                    self._directional(scene, hit, source, users, acc)
         for strategy, sources in s.area.items():
             users = tuple(v for v in variants if v.strategy == strategy)
             counted = stats if strategy == s.visibility_strategy else None

@@ -44,6 +44,10 @@ __all__ = [
     "DirectionalSource",
     "scene_sources",
     "area_sources",
+    "ENVIRONMENT_MODES",
+    "MAX_ENVIRONMENT_LIGHTS",
+    "parse_environment",
+    "environment_sources",
 ]
 
 MODELS = ("phong", "blinn", "normalized")
@@ -51,6 +55,17 @@ SHADOWS = ("none", "hard")
 #: Which normal / where the model is evaluated (:class:`~compare.render.phong.PhongOptions` ``shading``).
 SHADING_MODES = ("phong", "flat", "gouraud")
 AMBIENT_MODES = ("scene", "off")
+#: How the Phong renderer takes an environment map (``PhongOptions.environment``;
+#: docs/design.md#environment-maps): ``lights:N`` its median-cut directional
+#: lights with the variant's shadows (the chain variants, as rung R0),
+#: ``ambient`` its mean radiance as an ambient Ia (added to the scene's, when
+#: the variant's ambient is ``scene``), ``ibl`` image-based lighting as games
+#: do it, unshadowed: nine spherical-harmonic coefficients' irradiance for the
+#: diffuse term (Ramamoorthi and Hanrahan 2001) and Phong-lobe prefiltered maps
+#: for the specular one (Miller and Hoffman 1984; Heidrich and Seidel 1999).
+ENVIRONMENT_MODES = ("lights:N", "ambient", "ibl")
+#: The most median-cut lights a ``lights:N`` strategy may ask for.
+MAX_ENVIRONMENT_LIGHTS = 1024
 #: How light passes a transparent surface (kt > 0) (``PhongOptions.transparency``).
 TRANSPARENCY_MODES = ("opaque", "alpha", "refract")
 #: What a shadow ray does at a transparent surface (``PhongOptions.transparent_shadows``).
@@ -81,7 +96,8 @@ UNROLL_LIMIT_TRANSPARENT = 1
 
 #: Per-pixel masks the Phong pass can write beside its images, each the mean
 #: over the pixel's samples of per-sample AOV channels:
-#: ``emitter``     1 where the camera ray hits an area light's shape (either side);
+#: ``emitter``     1 where the camera ray hits an area light's shape (either side)
+#:                 or sees the sky or an environment map past every shape;
 #: ``ka``          (3) the ambient coefficient hit, 0 off surfaces (what Ia multiplies);
 #: ``visibility``  (2) ``visible``: the unoccluded fraction of the area lights'
 #:                 ``samples:N`` points that the surface faces and that face it,
@@ -181,6 +197,36 @@ def scene_sources(scene: Scene) -> list:
         elif light.type == "directional":
             out.append(DirectionalSource(_t(light.direction), _t(light.irradiance)))
     return out
+
+
+def parse_environment(text: str):
+    """``"lights:16"`` -> ("lights", 16); ``"ambient"`` -> ("ambient", 0).
+    ``ValueError`` naming the accepted forms (1 <= N <= :data:`MAX_ENVIRONMENT_LIGHTS`)."""
+    if text in ("ambient", "ibl"):
+        return text, 0
+    if isinstance(text, str) and text.startswith("lights:"):
+        try:
+            n = int(text.split(":", 1)[1])
+        except ValueError:
+            n = 0
+        if 1 <= n <= MAX_ENVIRONMENT_LIGHTS:
+            return "lights", n
+    raise ValueError(
+        f"environment: found {text!r}, expected 'lights:N' (1 <= N <= "
+        f"{MAX_ENVIRONMENT_LIGHTS}), 'ambient' or 'ibl'"
+    )
+
+
+def environment_sources(scene: Scene, environment: str) -> tuple:
+    """The scene's environment maps as the ``environment`` strategy lights them:
+    their median-cut :class:`DirectionalSource` records for ``lights:N``
+    (:func:`compare.render.environment.environment_lights`), none otherwise."""
+    kind, n = parse_environment(environment)
+    if kind != "lights":
+        return ()
+    from compare.render.environment import environment_lights  # noqa: PLC0415 - it imports this module
+
+    return tuple(s for light in scene.lights_of("envmap") for s in environment_lights(light, n))
 
 
 def area_sources(scene: Scene, area_lights: str) -> list:

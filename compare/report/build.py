@@ -227,6 +227,34 @@ def _short(value) -> str:
     return str(value)
 
 
+def bsdf_text(value) -> str:
+    """A Mitsuba BSDF (or texture) dict in words, one line: its type, then each
+    parameter as ``name value``; an RGB as its triple, a nested plugin as
+    ``type (its parameters)``, a matrix as its rows.
+
+    >>> bsdf_text({"type": "plastic", "diffuse_reflectance": {"type": "rgb",
+    ...     "value": [0.94, 0.271, 0.361]}, "int_ior": 1.9})
+    'plastic: diffuse_reflectance (0.94, 0.271, 0.361), int_ior 1.9'
+    """
+
+    def word(v) -> str:
+        if isinstance(v, dict):
+            if v.get("type") == "rgb" and "value" in v:
+                return _short(v["value"])
+            inner = ", ".join(f"{k} {word(x)}" for k, x in v.items() if k != "type")
+            return f"{v.get('type', 'object')} ({inner})" if inner else str(v.get("type"))
+        if isinstance(v, (list, tuple)) and v and all(isinstance(r, (list, tuple)) for r in v):
+            return "[" + "; ".join(" ".join(fmt(float(x), 4) for x in r) for r in v) + "]"
+        if isinstance(v, float):
+            return fmt(v, 6)
+        return _short(v)
+
+    if not isinstance(value, dict):
+        return _short(value)
+    inner = ", ".join(f"{k} {word(x)}" for k, x in value.items() if k != "type")
+    return f"{value.get('type', 'bsdf')}: {inner}" if inner else str(value.get("type"))
+
+
 def _paragraphs(text: str) -> list[str]:
     return [" ".join(p.split()) for p in re.split(r"\n\s*\n", text or "") if p.strip()]
 
@@ -699,7 +727,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
             "ks": _short(m.ks),
             "ka": _short(m.ka),
             "n": m.shininess,
-            "physical": _short(m.physical) if m.physical else "—",
+            "physical": bsdf_text(m.physical) if m.physical else "—",
             "kt": (f"{fmt(m.transmission)}, ior {fmt(m.ior)}" if m.transparent else "—"),
         }
         for m in s.materials.values()
@@ -740,6 +768,9 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "quality": c.quality,
         "camera": cam,
         "exposure": c.exposure,
+        "exposure_rule": c.exposure_rule,
+        "compared_pixels": int(np.count_nonzero(c.mask)),
+        "total_pixels": int(c.mask.size),
         "ref_spp": ref_spp,
         "materials": materials,
         "lights": lights,

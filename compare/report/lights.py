@@ -85,6 +85,21 @@ def _area_shape(shape) -> str:
     return shape.type
 
 
+def _turn_text(rotation) -> str:
+    """``, turned 120° about (0, 1, 0)`` for a rotation matrix (axis-angle,
+    the axis's sign chosen so the angle is in [0, 180]), nothing for the identity."""
+    r = np.asarray(rotation, dtype=np.float64)
+    angle = math.degrees(math.acos(max(-1.0, min(1.0, (np.trace(r) - 1.0) / 2.0))))
+    if angle < 1e-6:
+        return ""
+    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if np.linalg.norm(axis) < 1e-9:  # a half turn: the axis from r + I
+        w, v = np.linalg.eigh((r + r.T) / 2.0)
+        axis = v[:, int(np.argmax(w))]
+    axis = axis / np.linalg.norm(axis)
+    return f", turned {fmt(angle)}° about {vector_text(axis, 3)}"
+
+
 def _attenuation_text(light) -> str:
     """``, attenuation 1 / (kc + kl d + kq d²)`` with the numbers, or nothing (1 / d²)."""
     k = getattr(light, "attenuation", None)
@@ -145,6 +160,14 @@ def describe_light(light) -> str:
         return (
             f"uniform environment, radiance {colour_text(light.radiance, RADIANCE_UNIT)} "
             "(the path-traced rungs; Phong's ambient Ia)"
+        )
+    if kind == "envmap":
+        from pathlib import Path  # noqa: PLC0415 - only the map's name is shown
+
+        return (
+            f"environment map {Path(light.filename).name}, scale {fmt(light.scale)}"
+            f"{_turn_text(light.to_world()[:3, :3])} (the path-traced rungs; R0 and Phong: "
+            "its 16 median-cut directional lights)"
         )
     fields = getattr(light, "__dataclass_fields__", {})
     parts = [f"{name} {getattr(light, name)}" for name in fields if name != "type"]

@@ -16,6 +16,13 @@ that ``check`` refuses what a render would refuse:
 - :func:`texture_stats`: a kd texture loaded by Mitsuba's ``bitmap`` /
   ``checkerboard`` plugin, its mean and maximum; :func:`bsdf_problems`: a
   user's own BSDF (an imported scene's) loaded by Mitsuba.
+- Before any of these decodes a file, what it will need in memory is known
+  from the file's header alone (:func:`image_header`: width, height,
+  channels and bytes per channel of a PNG, JPEG, OpenEXR, Radiance HDR, PFM,
+  PPM, BMP or TGA; :func:`ply_counts`: a PLY's vertex and face counts) or its
+  size (an OBJ): :func:`texture_read_bytes`, :func:`mesh_read_bytes`, and
+  what a render keeps, :func:`texture_render_bytes`, :func:`mesh_render_bytes`
+  (:mod:`compare.analysis.budget` adds those to its estimates).
 
 Messages are one line each, without the field path (the caller adds it).
 """
@@ -24,7 +31,11 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import math
+import os
 import re
+import struct
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +54,21 @@ __all__ = [
     "bsdf_problems",
     "mitsuba_dict",
     "mesh_buffers",
+    "ImageHeader",
+    "image_header",
+    "ply_counts",
+    "texture_read_bytes",
+    "texture_render_bytes",
+    "mesh_read_bytes",
+    "mesh_render_bytes",
+    "GIB",
+    "MEMORY_LIMIT_ENV",
+    "BudgetError",
+    "available_bytes",
+    "parse_gib",
+    "gib_text",
+    "memory_limit",
+    "over_limit",
 ]
 
 
@@ -64,6 +90,363 @@ def conductor_names() -> tuple:
         if eta & k:
             return tuple(sorted(eta & k, key=str.lower)) + ("none",)
     return ()
+
+
+# ----------------------------------------------------------------------------
+# The memory limit (compare.analysis.budget re-exports these and estimates
+# the work; the scene stage reads its files within the same limit)
+# ----------------------------------------------------------------------------
+
+GIB = 1 << 30
+#: The environment variable that sets the limit (GiB) when ``--memory-limit`` is not given.
+MEMORY_LIMIT_ENV = "LIGHTING_COMPARE_MEMORY_LIMIT"
+
+
+class BudgetError(ValueError):
+    """The estimated memory of some work exceeds the limit, or a limit is not
+    a number of GiB (bad input: exit 2). The message is one line: what, the
+    estimate, the limit, how to override."""
+
+    bad_input = True
+
+
+def gib_text(n: float) -> str:
+    """Bytes as GiB for a message: one decimal, more digits below 0.1 GiB."""
+    g = n / GIB
+    return f"{g:.1f} GiB" if g >= 0.1 else f"{g:.2g} GiB"
+
+
+def available_bytes() -> int | None:
+    """Memory the machine can give now, in bytes: /proc/meminfo's
+    ``MemAvailable``, else ``os.sysconf`` free pages x page size; None when
+    neither is known (then nothing is refused)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024  # kB
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def parse_gib(text, *, what: str | None = "--memory-limit") -> int:
+    """A memory limit given in GiB (a finite number > 0, e.g. ``"4"`` or
+    ``"0.5"``) as bytes; :class:`BudgetError` (a ValueError) otherwise, its
+    message starting with ``what`` (None: without it, for argparse)."""
+    try:
+        value = float(str(text).strip())
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0) or value * GIB > 2.0**63:
+        reason = f"found {str(text)!r}, expected a number of GiB > 0 (1 GiB = 2^30 bytes)"
+        raise BudgetError(reason if what is None else f"{what}: {reason}")
+    return int(value * GIB)
+
+
+def memory_limit(limit: int | None = None, *, source: str | None = None, available=None) -> tuple:
+    """(the limit in bytes or None, how a message names it): ``limit`` (bytes,
+    ``--memory-limit``; ``source`` names it otherwise), else
+    ``$LIGHTING_COMPARE_MEMORY_LIMIT`` in GiB, else ``available()`` (default
+    :func:`available_bytes`); (None, "") when none is known (then nothing is
+    refused)."""
+    if limit is None and os.environ.get(MEMORY_LIMIT_ENV, "").strip():
+        limit = parse_gib(os.environ[MEMORY_LIMIT_ENV], what=MEMORY_LIMIT_ENV)
+        source = MEMORY_LIMIT_ENV
+    if limit is None:
+        limit = (available or available_bytes)()
+        if limit is None:
+            return None, ""
+        return limit, f"the {gib_text(limit)} available (--memory-limit GIB to override)"
+    return limit, f"the {source or '--memory-limit'} of {gib_text(limit)} (raise it to override)"
+
+
+def over_limit(
+    nbytes: int, limit: int | None = None, *, source: str | None = None, available=None
+) -> str | None:
+    """None when ``nbytes`` fits the limit (:func:`memory_limit`), else the
+    words of a refusal: ``estimated 2.0 GiB, more than the --memory-limit of
+    1.0 GiB (raise it to override)``."""
+    bound, words = memory_limit(limit, source=source, available=available)
+    if bound is None or nbytes <= bound:
+        return None
+    return f"estimated {gib_text(nbytes)}, more than {words}"
+
+
+# ----------------------------------------------------------------------------
+# Headers: what a file will need in memory, before it is decoded
+# ----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ImageHeader:
+    """An image file's size from its header: ``width`` x ``height`` pixels of
+    ``channels`` channels of ``channel_bytes`` bytes each, as decoded
+    (a palette PNG decodes to 3 channels of 1 byte); ``format`` its name."""
+
+    format: str
+    width: int
+    height: int
+    channels: int
+    channel_bytes: int
+
+    @property
+    def pixels(self) -> int:
+        return self.width * self.height
+
+    @property
+    def decoded_bytes(self) -> int:
+        """width x height x channels x bytes: the image as its format decodes it."""
+        return self.pixels * self.channels * self.channel_bytes
+
+    def __str__(self) -> str:
+        return (
+            f"a {self.width} x {self.height} {self.format} of {self.channels} channel"
+            f"{'s' if self.channels != 1 else ''} x {8 * self.channel_bytes} bits"
+        )
+
+
+#: Bytes read from the start of a file for its header (a JPEG's frame header
+#: may follow large EXIF / ICC segments: they are skipped by their lengths).
+_HEAD_BYTES = 1 << 16
+
+_PNG_CHANNELS = {0: 1, 2: 3, 3: 3, 4: 2, 6: 4}  # by colour type (3: palette, decoded to RGB)
+#: JPEG start-of-frame markers (SOF0-SOF15 except DHT, JPG and DAC).
+_JPEG_SOF = set(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
+
+
+def _png(f) -> ImageHeader:
+    head = f.read(33)
+    if len(head) < 33 or head[12:16] != b"IHDR":
+        raise ValueError("its PNG header has no IHDR chunk")
+    width, height, depth, colour = struct.unpack(">IIBB", head[16:26])
+    if colour not in _PNG_CHANNELS or depth not in (1, 2, 4, 8, 16):
+        raise ValueError(f"its PNG header is not valid (bit depth {depth}, colour type {colour})")
+    return ImageHeader("PNG", width, height, _PNG_CHANNELS[colour], 2 if depth == 16 else 1)
+
+
+def _jpeg(f) -> ImageHeader:
+    f.read(2)
+    while True:
+        marker = f.read(2)
+        if len(marker) < 2 or marker[0] != 0xFF:
+            raise ValueError("its JPEG header has no frame header (SOF)")
+        if marker[1] in (0xD8, 0x01) or 0xD0 <= marker[1] <= 0xD7:  # markers without a length
+            continue
+        length = f.read(2)
+        if len(length) < 2:
+            raise ValueError("its JPEG header ends before its frame header")
+        size = struct.unpack(">H", length)[0]
+        if marker[1] in _JPEG_SOF:
+            body = f.read(6)
+            if len(body) < 6:
+                raise ValueError("its JPEG frame header is cut short")
+            precision, height, width, components = struct.unpack(">BHHB", body)
+            return ImageHeader("JPEG", width, height, components, 2 if precision > 8 else 1)
+        f.seek(size - 2, 1)
+
+
+#: OpenEXR pixel types: 0 UINT (4 B), 1 HALF (2 B), 2 FLOAT (4 B).
+_EXR_BYTES = {0: 4, 1: 2, 2: 4}
+
+
+def _exr(f) -> ImageHeader:
+    """The first part's ``dataWindow`` and ``channels`` (OpenEXR's file layout:
+    magic, version, then ``name\\0 type\\0 size value`` attributes until a 0 byte)."""
+    head = f.read(_HEAD_BYTES)
+    pos, window, channels = 8, None, None
+    while pos < len(head) and head[pos] != 0:
+        name_end = head.find(b"\0", pos)
+        type_end = head.find(b"\0", name_end + 1)
+        if name_end < 0 or type_end < 0 or type_end + 5 > len(head):
+            break
+        name = head[pos:name_end]
+        (size,) = struct.unpack("<i", head[type_end + 1 : type_end + 5])
+        value = head[type_end + 5 : type_end + 5 + size]
+        if name == b"dataWindow" and len(value) == 16:
+            window = struct.unpack("<4i", value)
+        elif name == b"channels":
+            channels, at = [], 0
+            while at < len(value) and value[at] != 0:
+                end = value.find(b"\0", at)
+                if end < 0 or end + 17 > len(value):
+                    break
+                (kind,) = struct.unpack("<i", value[end + 1 : end + 5])
+                channels.append(_EXR_BYTES.get(kind, 4))
+                at = end + 17
+        pos = type_end + 5 + size
+    if window is None or not channels:
+        raise ValueError("its OpenEXR header has no dataWindow or no channels")
+    x0, y0, x1, y1 = window
+    return ImageHeader(
+        "OpenEXR", max(0, x1 - x0 + 1), max(0, y1 - y0 + 1), len(channels), max(channels)
+    )
+
+
+def _radiance(f) -> ImageHeader:
+    """Radiance RGBE: text lines, an empty line, then the resolution (``-Y H +X W``)."""
+    head = f.read(_HEAD_BYTES).split(b"\n")
+    for i, line in enumerate(head):
+        if not line.strip() and i + 1 < len(head):
+            tok = head[i + 1].split()
+            if len(tok) == 4 and tok[0][1:] in (b"Y", b"X") and tok[2][1:] in (b"Y", b"X"):
+                a, b = int(tok[1]), int(tok[3])
+                width, height = (b, a) if tok[0][1:] == b"Y" else (a, b)
+                # RGBE: 4 bytes a pixel in the file, decoded to float32 RGB
+                return ImageHeader("Radiance HDR", width, height, 3, 4)
+            break
+    raise ValueError("its Radiance HDR header has no resolution line")
+
+
+def _netpbm(f) -> ImageHeader:
+    """PFM (``PF``/``Pf``, W H, scale) or PPM / PGM (``P6``/``P5``/``P3``, W H, maxval)."""
+    text = f.read(4096)
+    tokens = re.sub(rb"#[^\n]*", b" ", text).split()
+    if len(tokens) < 4:
+        raise ValueError("its header is cut short")
+    magic = tokens[0]
+    width, height = int(tokens[1]), int(tokens[2])
+    if magic in (b"PF", b"Pf"):
+        return ImageHeader("PFM", width, height, 3 if magic == b"PF" else 1, 4)
+    wide = int(tokens[3]) > 255
+    return ImageHeader("PPM", width, height, 1 if magic == b"P5" else 3, 2 if wide else 1)
+
+
+def _bmp(f) -> ImageHeader:
+    head = f.read(30)
+    if len(head) < 30:
+        raise ValueError("its BMP header is cut short")
+    width, height = struct.unpack("<ii", head[18:26])
+    (bits,) = struct.unpack("<H", head[28:30])
+    return ImageHeader("BMP", abs(width), abs(height), 4 if bits == 32 else 3, 1)
+
+
+def _tga(f) -> ImageHeader:
+    head = f.read(18)
+    if len(head) < 18:
+        raise ValueError("its TGA header is cut short")
+    width, height, bits = struct.unpack("<HHB", head[12:17])
+    return ImageHeader("TGA", width, height, max(1, bits // 8), 1)
+
+
+def image_header(path) -> ImageHeader | None:
+    """The size of the image file ``path`` from its header alone (nothing is
+    decoded), by its first bytes as Mitsuba's ``Bitmap`` tells the formats
+    apart (a ``.tga`` by its suffix); None for a file of none of these
+    formats (Mitsuba's loader then says what it makes of it). ``ValueError``
+    (one line) for a header that cannot be read."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(10)
+            f.seek(0)
+            try:
+                if magic.startswith(b"\x89PNG\r\n\x1a\n"):
+                    return _png(f)
+                if magic.startswith(b"\xff\xd8"):
+                    return _jpeg(f)
+                if magic.startswith(b"\x76\x2f\x31\x01"):
+                    return _exr(f)
+                if magic.startswith(b"#?"):
+                    return _radiance(f)
+                if magic[:2] in (b"PF", b"Pf", b"P6", b"P5", b"P3"):
+                    return _netpbm(f)
+                if magic.startswith(b"BM"):
+                    return _bmp(f)
+                if path.suffix.lower() == ".tga":
+                    return _tga(f)
+            except (struct.error, ValueError, IndexError) as exc:
+                reason = str(exc) if isinstance(exc, ValueError) and str(exc) else ""
+                raise ValueError(reason or "its image header cannot be read") from None
+    except OSError as exc:
+        raise ValueError(f"cannot be read ({exc.strerror or exc})") from None
+    return None
+
+
+#: Bytes per texel of the float32 RGB copy that :func:`texture_stats` reads a
+#: texture into (Mitsuba's ``Bitmap.convert``), and of the float32 texture a
+#: compiled scene holds (Mitsuba's ``bitmap`` plugin: 3 channels, 1 for a grey
+#: image). Measured (``ru_maxrss``, a 4000 x 4000 8-bit RGB PNG, Mitsuba
+#: 3.9.1): reading it for its statistics peaked 229 MiB above the process =
+#: 15.0 B a texel = its 3 decoded bytes + 12; the plugin alone held 171 MiB.
+TEXTURE_FLOAT_BYTES = 4
+
+
+def _texture_channels(header: ImageHeader) -> int:
+    return 1 if header.channels <= 2 else 3
+
+
+def texture_read_bytes(header: ImageHeader) -> int:
+    """The peak memory (bytes) of reading a texture for its statistics
+    (:func:`texture_stats`): the image as decoded (width x height x channels
+    x bytes) plus its float32 RGB copy."""
+    return header.decoded_bytes + header.pixels * 3 * TEXTURE_FLOAT_BYTES
+
+
+def texture_render_bytes(header: ImageHeader) -> int:
+    """What one compiled scene holds of a texture (bytes): Mitsuba's float32
+    texels, 3 channels (1 for a grey image)."""
+    return header.pixels * _texture_channels(header) * TEXTURE_FLOAT_BYTES
+
+
+#: Measured (``ru_maxrss``; a 708 x 708 grid, 501264 vertices and 999698
+#: triangles, Mitsuba 3.9.1): checking the 37.4 MB OBJ (Mitsuba's loader, then
+#: its buffers as numpy) peaked 129 MiB above the process, 3.6 B a byte of the
+#: file; the 19.0 MB binary PLY (read here, then by Mitsuba) 90 MiB, within
+#: PLY_READ_BYTES_PER_VERTEX V + PLY_READ_BYTES_PER_FACE F = 112 MB. A compile
+#: holds (Mitsuba's buffers, Embree's BVH) 152 MiB of the OBJ, 4.3 B a byte,
+#: and 185 MiB of the PLY: PLY_RENDER_BYTES_PER_VERTEX V +
+#: PLY_RENDER_BYTES_PER_FACE F = 192 MB.
+OBJ_READ_BYTES_PER_FILE_BYTE = 4
+PLY_READ_BYTES_PER_VERTEX = 72
+PLY_READ_BYTES_PER_FACE = 76
+OBJ_RENDER_BYTES_PER_FILE_BYTE = 5
+PLY_RENDER_BYTES_PER_VERTEX = 24
+PLY_RENDER_BYTES_PER_FACE = 180
+
+
+def ply_counts(path) -> tuple[int, int]:
+    """(vertices, faces) a PLY file's header declares, from the header alone;
+    :class:`PlyError` if it cannot be read."""
+    with open(path, "rb") as f:
+        head = f.read(_HEAD_BYTES)
+    _, elements, _ = _ply_header(head)
+    counts = {name: count for name, count, _ in elements}
+    return counts.get("vertex", 0), counts.get("face", 0)
+
+
+def _mesh_size(path) -> tuple[str, int, int]:
+    """("ply", vertices, faces) from a PLY's header, or ("obj", file bytes, 0)."""
+    path = Path(path)
+    if path.suffix.lower() == ".ply":
+        try:
+            vertices, faces = ply_counts(path)
+            return "ply", vertices, faces
+        except (PlyError, OSError):
+            pass  # an unreadable header: its size stands in (the checks name the fault)
+    return "obj", path.stat().st_size, 0
+
+
+def mesh_read_bytes(path) -> int:
+    """The peak memory (bytes) of checking the mesh file ``path``
+    (:func:`mesh_problems`): from a PLY's vertex and face counts (its header),
+    from an OBJ's size."""
+    kind, a, b = _mesh_size(path)
+    if kind == "ply":
+        return a * PLY_READ_BYTES_PER_VERTEX + b * PLY_READ_BYTES_PER_FACE
+    return a * OBJ_READ_BYTES_PER_FILE_BYTE
+
+
+def mesh_render_bytes(path) -> int:
+    """What one compiled scene holds of the mesh file ``path`` (bytes):
+    Mitsuba's buffers and Embree's BVH, from a PLY's counts or an OBJ's size."""
+    kind, a, b = _mesh_size(path)
+    if kind == "ply":
+        return a * PLY_RENDER_BYTES_PER_VERTEX + b * PLY_RENDER_BYTES_PER_FACE
+    return a * OBJ_RENDER_BYTES_PER_FILE_BYTE
 
 
 # ----------------------------------------------------------------------------
@@ -446,37 +829,63 @@ def texture_plugin(spec: dict) -> dict:
 def texture_stats(spec: dict) -> tuple:
     """(mean, max) linear RGB of a texture, each an (r, g, b) tuple, as Mitsuba
     evaluates it; ``ValueError`` with a one-line message if Mitsuba cannot load
-    it or a value is outside [0, 1] (kd is an albedo)."""
+    it or a value is outside [0, 1] (kd is an albedo).
+
+    A bitmap is read once as float32 RGB (Mitsuba's own sRGB-to-linear
+    conversion) and summed in blocks of rows, then freed before Mitsuba's
+    ``bitmap`` plugin loads it to see that it can: the peak is the decoded
+    image plus its float32 copy (:func:`texture_read_bytes`), not a float64
+    copy on top."""
     if spec["texture"] == "checkerboard":
         c0 = np.asarray(_rgb_value(spec.get("color0", 0.4)))
         c1 = np.asarray(_rgb_value(spec.get("color1", 0.2)))
         mean, peak = (c0 + c1) / 2, np.maximum(c0, c1)
-    else:
-        mi = backend.mitsuba()
-        try:
-            tex = mi.load_dict(texture_plugin(spec))
-        except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
-            raise ValueError(
-                _mitsuba_message(exc, repr(spec["filename"])).replace("as a mesh", "as an image")
-            ) from None
-        # The plugin's stored data may be raw 8-bit sRGB; Mitsuba's own conversion
-        # gives the linear values that the texture evaluates to.
-        del tex
+        return tuple(float(x) for x in mean), tuple(float(x) for x in peak)
+    mi = backend.mitsuba()
+
+    def refused(exc):
+        return ValueError(
+            _mitsuba_message(exc, repr(spec["filename"])).replace("as a mesh", "as an image")
+        )
+
+    try:
         bitmap = mi.Bitmap(spec["filename"]).convert(
             mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, srgb_gamma=False
         )
-        data = np.asarray(bitmap, dtype=np.float64).reshape(-1, 3)
-        if not np.isfinite(data).all():
-            raise ValueError(
-                f"found {spec['filename']!r} with non-finite pixels, expected finite values"
-            )
-        mean, peak = data.mean(axis=0), data.max(axis=0)
-        if peak.max() > 1.0 + 1e-6 or data.min() < 0.0:
-            raise ValueError(
-                f"found {spec['filename']!r} with values in [{data.min():.3g}, "
-                f"{peak.max():.3g}], expected an albedo in [0, 1]"
-            )
+    except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
+        raise refused(exc) from None
+    texels = np.asarray(bitmap).reshape(-1, 3)  # a view of the float32 RGB, no copy
+    total = np.zeros(3)
+    peak = np.full(3, -np.inf)
+    low, finite = np.inf, True
+    for start in range(0, len(texels), _STATS_BLOCK):
+        block = texels[start : start + _STATS_BLOCK]
+        finite = finite and bool(np.isfinite(block).all())
+        total += block.sum(axis=0, dtype=np.float64)
+        peak = np.maximum(peak, block.max(axis=0))
+        low = min(low, float(block.min()))
+    count = len(texels)
+    del texels, bitmap
+    if not finite:
+        raise ValueError(
+            f"found {spec['filename']!r} with non-finite pixels, expected finite values"
+        )
+    if peak.max() > 1.0 + 1e-6 or low < 0.0:
+        raise ValueError(
+            f"found {spec['filename']!r} with values in [{low:.3g}, "
+            f"{peak.max():.3g}], expected an albedo in [0, 1]"
+        )
+    # The plugin (its filter, wrap mode and to_uv) loads as a render would load it.
+    try:
+        mi.load_dict(texture_plugin(spec))
+    except Exception as exc:  # noqa: BLE001 - every loader failure is the file's
+        raise refused(exc) from None
+    mean = total / max(count, 1)
     return tuple(float(x) for x in mean), tuple(float(x) for x in peak)
+
+
+#: Texels per block of :func:`texture_stats`' sums (12 MiB of float32 RGB).
+_STATS_BLOCK = 1 << 20
 
 
 def _rgb_value(value):

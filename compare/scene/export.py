@@ -11,6 +11,16 @@ is written until every target is known not to clobber a file (an existing
 one needs ``force``; the import's own inputs are never overwritten); the
 TOML is written last, each file atomically, so that a stopped import leaves
 no scene file that names missing meshes.
+
+The target is checked before the source is read (:func:`check_import_target`):
+a folder where the scene file should be, a folder that cannot be made or
+written, a ``meshes`` path that is a file, a scene file name too long for the
+file system are bad input (:class:`~compare.io.paths.OutputPathError`, exit
+2, naming the path). A missing folder is made. Names the import makes itself
+(a mesh file named after an MTL material, which may be 300 characters long)
+are cut to what the file system takes (:func:`fit_name`: the rest becomes a
+hash, so two long names stay two files).
+
 :func:`mapping_table` is the table ``import`` prints: each source element,
 what it became, and every approximation or drop with its reason.
 """
@@ -18,6 +28,8 @@ what it became, and every approximation or drop with its reason.
 from __future__ import annotations
 
 import copy
+import hashlib
+import os
 import shutil
 from pathlib import Path
 
@@ -25,8 +37,75 @@ import numpy as np
 import tomli_w
 
 from compare.io.atomic import atomic_write_bytes, atomic_write_text
+from compare.io.paths import OutputPathError, check_writable_file, check_writable_folder
 
-__all__ = ["write_import", "write_ply", "mapping_table", "document_toml", "ExportError"]
+__all__ = [
+    "write_import",
+    "write_ply",
+    "mapping_table",
+    "document_toml",
+    "ExportError",
+    "check_import_target",
+    "fit_name",
+    "name_limit",
+]
+
+#: What an atomic write adds to a name for its temporary file:
+#: ``.<stem>.tmp-<8 hex><suffix>`` (:func:`compare.io.atomic.temp_path`).
+TEMP_NAME_EXTRA = len(".") + len(".tmp-") + 8
+#: A file name's limit where the file system does not say (NAME_MAX of ext4,
+#: XFS, Btrfs, tmpfs, APFS, NTFS: 255 bytes).
+DEFAULT_NAME_MAX = 255
+
+
+def name_limit(folder) -> int:
+    """The longest file name (bytes, UTF-8) the import may give a file it
+    writes in ``folder``: the file system's NAME_MAX (of ``folder``, or of
+    its nearest existing ancestor) less :data:`TEMP_NAME_EXTRA`, so that the
+    atomic write's temporary name fits too."""
+    probe = Path(folder)
+    while not probe.exists() and probe.parent != probe:
+        probe = probe.parent
+    try:
+        limit = int(os.pathconf(probe, "PC_NAME_MAX"))
+    except (OSError, ValueError, AttributeError):
+        limit = DEFAULT_NAME_MAX
+    return max(32, limit - TEMP_NAME_EXTRA)
+
+
+def fit_name(name: str, limit: int) -> str:
+    """``name`` if its UTF-8 form has at most ``limit`` bytes; else its stem
+    cut (on a character boundary) and followed by ``-`` and 16 hex digits of
+    the SHA-256 of the whole name, then its suffix: a name the file system
+    takes, and two long names that differ anywhere stay two names."""
+    if len(name.encode("utf-8")) <= limit:
+        return name
+    stem, suffix = os.path.splitext(name)
+    tag = "-" + hashlib.sha256(name.encode("utf-8")).hexdigest()[:16]
+    room = limit - len(tag.encode()) - len(suffix.encode("utf-8"))
+    cut = stem.encode("utf-8")[: max(room, 1)].decode("utf-8", errors="ignore")
+    return cut + tag + suffix
+
+
+def check_import_target(out, *, what: str = "-o") -> Path:
+    """Check, before the source is read, that the scene file ``out`` and its
+    ``meshes/<stem>/`` folder can be written (nothing is created): not a
+    folder, its folder one that can be made and written, its ``meshes`` path
+    not a file, its name within the file system's limit. Raises
+    :class:`~compare.io.paths.OutputPathError` (exit 2) naming the path."""
+    out = Path(out)
+    limit = name_limit(out.parent)  # first: a name too long fails every stat of the path
+    size = len(out.name.encode("utf-8"))
+    if size > limit:
+        raise OutputPathError(
+            out,
+            f"its name is {size} bytes long, expected at most {limit} (the file system's "
+            f"limit, less {TEMP_NAME_EXTRA} for the temporary name of an atomic write)",
+            what=what,
+        )
+    check_writable_file(out, what=what)
+    check_writable_folder(out.parent / "meshes" / out.stem, what=what)
+    return out
 
 
 def write_ply(path, arrays) -> Path:
@@ -117,22 +196,32 @@ def _mesh_entries(document: dict):
             yield light["shape"]
 
 
-def write_import(result, out, *, force: bool = False) -> list[Path]:
+def write_import(result, out, *, force: bool = False, what: str = "-o") -> list[Path]:
     """Write ``result`` as the scene file ``out`` (``.toml``) with its meshes
     (``meshes/<out stem>/<name>.ply``, so that two scenes imported into one
-    folder never share a mesh file) and textures beside it; returns the paths
-    written, the scene file first. Every target is known before anything is
-    written: one that exists is refused unless ``force``, one that is a file
-    the import read (its source, an include, a mesh, a texture) always
-    (:class:`ExportError`)."""
-    out = Path(out)
+    folder never share a mesh file; a name too long for the file system cut
+    by :func:`fit_name`) and textures beside it; returns the paths written,
+    the scene file first. The target is checked first
+    (:func:`check_import_target`: OutputPathError naming it, ``what`` the
+    option); every file is known before anything is written: one that exists
+    is refused unless ``force``, one that is a file the import read (its
+    source, an include, a mesh, a texture) always (:class:`ExportError`)."""
+    out = check_import_target(out, what=what)
     folder = out.parent
     source_folder = Path(result.source).parent
     document = copy.deepcopy(result.document)
     plan = []  # (target, write function)
     renamed = {}
+    limit = name_limit(folder / "meshes" / out.stem)
+    taken = set()
     for name, arrays in result.meshes.items():
-        rel = Path("meshes") / out.stem / Path(name).name
+        base = fit_name(Path(name).name, limit)
+        file, n = base, 2
+        while file in taken:  # two cut names that collide (a hash's tail apart)
+            stem, suffix = os.path.splitext(base)
+            file, n = fit_name(f"{stem}_{n}{suffix}", limit), n + 1
+        taken.add(file)
+        rel = Path("meshes") / out.stem / file
         renamed[name] = rel.as_posix()
         plan.append((folder / rel, lambda t, a=arrays: write_ply(t, a)))
     for shape in _mesh_entries(document):
@@ -161,6 +250,7 @@ def write_import(result, out, *, force: bool = False) -> list[Path]:
         more = f" (and {len(existing) - 1} more)" if len(existing) > 1 else ""
         raise ExportError(f"{existing[0]}{more} exists; pass --force to replace")
     written = []
+    folder.mkdir(parents=True, exist_ok=True)  # checked above: it can be made
     for target, write in plan:
         write(target)
         if target not in written:

@@ -125,7 +125,6 @@ from __future__ import annotations
 import math
 import os
 import re
-import tomllib
 import warnings
 from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
@@ -133,8 +132,9 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 
 from compare.colorimetry import BT709_XYZ_TO_RGB
+from compare.scene.assets import over_limit
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
-from compare.scene.schema import FLOAT32_MAX, SceneError
+from compare.scene.schema import FLOAT32_MAX, OUTSIDE_HINT, SceneError, load_toml
 
 __all__ = [
     "import_obj",
@@ -924,7 +924,7 @@ def _read_libraries(obj: ObjData, path: Path, allow_outside: bool, rows: list, f
                 path,
                 [
                     f"line {line}: mtllib {name!r}: the MTL file is outside the OBJ's "
-                    f"folder {folder} (allow_outside reads it)"
+                    f"folder {folder} ({OUTSIDE_HINT})"
                 ],
             )
         if not target.is_file():
@@ -1123,7 +1123,7 @@ class _Mtl:
                 self.entry.file,
                 [
                     f"{where}: the texture {name!r} is outside the OBJ's folder "
-                    f"{obj_folder} (allow_outside reads it)"
+                    f"{obj_folder} ({OUTSIDE_HINT})"
                 ],
             )
         if not target.is_file():
@@ -1346,6 +1346,19 @@ def default_light(camera: dict, centre) -> dict:
     return {"type": "point", "position": _rounded(position), "intensity": round(intensity, 6)}
 
 
+def _check_memory(path: Path, memory_limit: int | None) -> None:
+    """A :class:`SceneError` if reading the OBJ at ``path`` would not fit in memory."""
+    try:
+        size = path.stat().st_size
+    except OSError:
+        return  # the reader says what is wrong with it
+    words = over_limit(size * OBJ_IMPORT_BYTES_PER_FILE_BYTE, memory_limit)
+    if words is not None:
+        raise SceneError(
+            path, [f"found an OBJ of {size / 1e6:.1f} MB: reading it needs an {words}"]
+        )
+
+
 def overlay_path(path) -> Path:
     """Where the overlay of ``scene.obj`` is: ``scene.overlay.toml`` beside it."""
     path = Path(path)
@@ -1359,11 +1372,10 @@ def read_overlay(path) -> dict | None:
     if not where.is_file():
         return None
     try:
-        return tomllib.loads(where.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(where, [f"not valid TOML: {exc}"]) from None
+        text = where.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(where, [f"not UTF-8 text: {exc}"]) from None
+    return load_toml(text, where)
 
 
 def _unknown(keys, allowed, where: str) -> list:
@@ -1432,14 +1444,26 @@ def apply_overlay(document: dict, overlay: dict, *, where) -> dict:
 # ----------------------------------------------------------------------------
 
 
-def import_obj(path, overlay: dict | None = None, *, allow_outside=False) -> ImportResult:
+#: Peak memory of reading an OBJ (:func:`read_obj` and the meshes), per byte of
+#: the file: measured 484 MiB (``ru_maxrss``) for a 37.4 MB OBJ of 1 M
+#: triangles, 13.6 B a byte.
+OBJ_IMPORT_BYTES_PER_FILE_BYTE = 14
+
+
+def import_obj(
+    path, overlay: dict | None = None, *, allow_outside=False, memory_limit: int | None = None
+) -> ImportResult:
     """Import the OBJ at ``path`` and its MTL files as an :class:`ImportResult`.
 
     ``overlay``: the parsed ``<stem>.overlay.toml`` (:func:`read_overlay`), applied
     after the import; ``allow_outside``: read ``mtllib`` and texture files outside the
-    OBJ's folder. Rules, defaults and errors: the module docstring.
+    OBJ's folder; ``memory_limit`` (bytes, ``--memory-limit``; default
+    ``$LIGHTING_COMPARE_MEMORY_LIMIT``, else the memory available): an OBJ whose
+    reading would need more, by its size (:data:`OBJ_IMPORT_BYTES_PER_FILE_BYTE`),
+    is refused before it is read. Rules, defaults and errors: the module docstring.
     """
     path = Path(path)
+    _check_memory(path, memory_limit)
     obj = read_obj(path)
     folder = path.parent
     rows = list(obj.rows)

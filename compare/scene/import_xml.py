@@ -22,7 +22,9 @@ matrix and any other transform as its 4 x 4 matrix, row by row), so that rung
 R3 renders what Mitsuba renders from the user's file. Colours given as
 spectra, and named IORs and conductors, are read back from the loaded
 Mitsuba plugin (its RGB of the spectrum, its IOR table and conductor data),
-as float32 values written with the fewest digits that round-trip.
+as float32 values written with the fewest digits that round-trip; a
+``<spectrum>`` diffuse colour or emission is also kept as the spectrum itself
+(:meth:`_Importer.spectrum`), so that rung R4 renders it.
 
 Conventions of the document: positions in scene units, angles in degrees,
 linear Rec.709 RGB; a transform step ``{"matrix": M}`` is 4 x 4 row-major,
@@ -60,10 +62,13 @@ Mapping rules
 | `flip_normals` | surfaces: nothing (a one-sided BSDF is one-sided in every render, about its shading normal); emitters: a rectangle or disk turned over (a half turn about its x axis), a mesh or cube with its triangles reversed | exact; approximation for sphere and cylinder lights (they emit outward) |
 | a mirrored `to_world` (det < 0) on a light | disk: composed with a flip of its v axis, so that the normal the project derives (the cross product of its edges) is Mitsuba's; cube: the mesh Mitsuba builds | exact |
 | shape with an `area` emitter | `lights[]`: `{"type": "area", "radiance": ..., "shape": ...}`; its BSDF is dropped (the project's area lights are black, only emitting) | exact with a black `diffuse`; approximation if its surface reflects light (no `<bsdf>`: Mitsuba's diffuse 0.5) |
+| an `area` emitter declared at the top level with an `id` | the light of the shape that holds a `<ref>` to it (Mitsuba's data repository's Cornell box); attached to no shape: dropped (Mitsuba loads the file without it); to two shapes: error (Mitsuba's rule) | as above |
 | shape without a BSDF | Mitsuba's default: `diffuse`, reflectance 0.5 | exact |
 | `<emitter type='point'>` (`position` or `to_world`), `directional` (`direction` or `to_world`), `spot` (`to_world`, `cutoff_angle` 20, `beam_width` 3/4 of it) | `point`, `directional`, `spot` with `falloff = "mitsuba"` | exact |
 | `<emitter type='constant'>` | `{"type": "constant", "radiance": ...}` | exact |
-| `envmap` and every other emitter | - | error naming the plugin and its line |
+| `<emitter type='envmap'>` | `{"type": "envmap", "filename": ..., "scale": ..., "transform": [its rotation]}` | exact (a to_world that is not a rotation is refused) |
+| `ies`, `projector` and every other emitter | - | error naming the plugin and its line |
+| a `<spectrum>` (`wavelength:value` pairs, one value, an `.spd` `filename`) as a diffuse colour (`kd`) or an emitter's `radiance` / `intensity` / `irradiance` | the scene file's sampled spectrum table (compare.scene.spectra, "Mitsuba's XML spectra") with Mitsuba's RGB of it as its `rgb`: the RGB rungs render Mitsuba's RGB of it, R4 the spectrum; nested spectrum plugins (`d65`, `blackbody`, ...) and spectra elsewhere stay Mitsuba's RGB outside `physical` | exact |
 | a textured emission, a spot's projected texture, `cutoff_angle` > 90 | its mean; dropped; 90 | approximation |
 
 Phong coefficients of a BSDF, one rule per plugin (F0(eta) = ((eta - 1) /
@@ -135,7 +140,14 @@ They are:
   ``twosided`` whose back face is another BSDF (the front's on both faces);
 - lights: an area light whose surface also reflects (the project's are black),
   a textured emission (its mean), a spot's projected texture, a
-  ``cutoff_angle`` above 90, a sphere or cylinder light emitting inward.
+  ``cutoff_angle`` above 90, a sphere or cylinder light emitting inward;
+- a participating medium a shape holds (``interior`` / ``exterior``): every
+  render, R3 included, renders the shape with a clear interior.
+
+Problems the scene format finds in the document (a light brighter than the
+moments can carry, a sphere that a zero scale leaves without radius) are
+told at the XML element the field came from (:class:`ImportedDocumentError`),
+one line per element.
 
 What changes the noise only (another sampler, ``rr_depth``, an integrator
 of :data:`SAME_ESTIMAND_INTEGRATORS`) or next to nothing (a crop window: the
@@ -155,17 +167,27 @@ from pathlib import Path
 import numpy as np
 
 from compare import backend
-from compare.scene.assets import mitsuba_dict, read_ply
+from compare.scene.assets import (
+    image_header,
+    mesh_read_bytes,
+    mitsuba_dict,
+    over_limit,
+    read_ply,
+    texture_read_bytes,
+)
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
 from compare.scene.mitsuba_errors import mitsuba_error_text
+from compare.scene.load import parse_scene
 from compare.scene.mitsuba_xml import Node, read_xml
 from compare.scene.model import Approximation
 from compare.scene.schema import INT32_MAX, UINT32_MAX, SceneError
+from compare.scene.spectra import SpectrumError, mitsuba_xml_spectrum
 
 __all__ = [
     "import_xml",
     "XMLImportResult",
     "ApproximationError",
+    "ImportedDocumentError",
     "BITMAP_SETTINGS",
     "SAME_ESTIMAND_INTEGRATORS",
     "physical_to_mitsuba",
@@ -187,7 +209,7 @@ SMOOTH_SHININESS = 10000.0
 #: from depth 5 ends almost every path well before).
 MAX_DEPTH_CAP = 64
 SHAPE_PLUGINS = ("obj", "ply", "serialized", "rectangle", "disk", "sphere", "cube", "cylinder")
-EMITTER_PLUGINS = ("point", "directional", "spot", "area", "constant")
+EMITTER_PLUGINS = ("point", "directional", "spot", "area", "constant", "envmap")
 BSDF_PLUGINS = (
     "diffuse",
     "plastic",
@@ -260,6 +282,22 @@ class ApproximationError(SceneError):
             self,
             "\n".join(f"{a.where}: {p}" for a, p in zip(self.approximations, self.problems)),
         )
+
+
+class ImportedDocumentError(SceneError):
+    """The scene format refuses what an XML file's elements became: one line per
+    element, ``FILE:LINE: <element>: what is wrong (the imported FIELD)``."""
+
+    def __init__(self, path, lines):
+        self.path = str(path)
+        self.problems = [f"{node.describe()}: {text}" for node, text in lines]
+        ValueError.__init__(
+            self, "\n".join(f"{node.where}: {p}" for (node, _), p in zip(lines, self.problems))
+        )
+
+
+#: ``FIELD: message`` of a scene-format problem (compare.scene.load).
+_FIELD_PROBLEM = re.compile(r"([A-Za-z_][\w-]*(?:\[\d+\])*(?:\.[\w-]+(?:\[\d+\])*)*): (.*)", re.S)
 
 
 # ----------------------------------------------------------------------------
@@ -350,6 +388,8 @@ def _colour(rgb):
 
 def _fmt(value) -> str:
     """A number, colour or vector for a mapping row (4 significant digits)."""
+    if isinstance(value, dict) and "wavelengths" in value:
+        return f"spectrum ({len(value['values'])} samples, RGB {_fmt(value['rgb'])})"
     if isinstance(value, dict):
         return value.get("texture", "texture")
     if isinstance(value, (list, tuple, np.ndarray)):
@@ -377,7 +417,9 @@ def _nonneg(rgb, what: str, notes: list) -> tuple:
 
 def _spectral(node: Node, name: str) -> str:
     """A row's remark when colour ``name`` was given as a spectrum."""
-    return " (Mitsuba's RGB of its spectrum)" if node.kind(name) == "spectrum" else ""
+    if node.kind(name) != "spectrum":
+        return ""
+    return " (a spectrum: rung R4 renders it, the RGB renders Mitsuba's RGB of it)"
 
 
 def _matrix_steps(m: np.ndarray) -> list:
@@ -449,6 +491,9 @@ class _Importer:
     def __init__(self, doc, approximate: bool = False):
         self.doc = doc
         self.approximate = approximate
+        self.memory_limit = (
+            None  # bytes (the --memory-limit), None: the environment or the memory available
+        )
         self.approximations: list[Approximation] = []
         # what every render gets in place of an approximated property (R3's
         # ``physical`` dicts too): id(node) -> {property: value or _DROP};
@@ -466,6 +511,10 @@ class _Importer:
         self.loaded: dict = {}  # id(node) -> Mitsuba object
         self.textures_seen: set = set()
         self.emitter_bsdfs: list = []  # BSDFs of area lights (dropped unless used elsewhere)
+        # the element each field of the document comes from (a path prefix such
+        # as "shapes[2]" or "materials.wood.kd"), so that a problem the scene
+        # format finds in the document is told at its XML element
+        self.fields: dict = {}
 
     @property
     def mi(self):
@@ -494,6 +543,12 @@ class _Importer:
         notes.append(f"import approximation: {feature}; {instead}")
         if override:
             self.overrides.setdefault(id(node), {}).update(override)
+
+    def field(self, prefix: str, node: Node) -> str:
+        """Record that document field ``prefix`` (and what lies under it) comes
+        from ``node``; returns ``prefix``."""
+        self.fields.setdefault(prefix, node)
+        return prefix
 
     def add_file(self, shown: str):
         if shown not in self.files:
@@ -555,11 +610,38 @@ class _Importer:
                     d[key] = value
         return d
 
+    def fits(self, node: Node, d: dict) -> None:
+        """Refuse, before Mitsuba decodes anything, a bitmap or mesh file that
+        ``node``'s dict ``d`` names whose reading would not fit the memory
+        limit (``memory_limit``): an image by its header (width x height x
+        channels), a mesh by its PLY header's counts or its OBJ's size, as a
+        TOML scene's files are (compare.scene.load)."""
+        for key, value in d.items():
+            if isinstance(value, dict):
+                self.fits(node, value)
+            elif key == "filename" and isinstance(value, str) and Path(value).is_file():
+                kind = d.get("type")
+                if kind == "bitmap":
+                    try:
+                        header = image_header(value)
+                    except ValueError as exc:
+                        raise node.error(f"{value!r} cannot be read as an image: {exc}") from None
+                    nbytes = texture_read_bytes(header) if header is not None else 0
+                elif kind in ("obj", "ply"):
+                    nbytes = mesh_read_bytes(value)
+                else:
+                    continue
+                words = over_limit(nbytes, self.memory_limit)
+                if words is not None:
+                    raise node.error(f"{Path(value).name!r}: reading it needs an {words}")
+
     def load(self, node: Node, skip=()):
-        """``node`` loaded by Mitsuba (cached); its refusal as a one-line error."""
+        """``node`` loaded by Mitsuba (cached); its refusal as a one-line error;
+        a file too big for the memory limit refused first (:meth:`fits`)."""
         key = (id(node), skip)
         if key not in self.loaded:
             d = self.mitsuba_dict(node, physical=False, skip=skip)
+            self.fits(node, d)
             try:
                 self.loaded[key] = self.mi.load_dict(d)
             except SceneError:
@@ -726,6 +808,7 @@ class _Importer:
                 },
             }
             self.material_of["default"] = key
+            self.field(f"materials.{key}", self.doc.root)
         return self.material_of["default"]
 
     def material(self, bsdf: Node, hint: str | None = None) -> str:
@@ -738,6 +821,7 @@ class _Importer:
             )
         key = self.unique(_key(bsdf.id or hint or bsdf.type), self.materials)
         self.material_of[id(bsdf)] = key
+        self.field(f"materials.{key}", bsdf)
         self.load(bsdf)
         notes: list = []
         entry = self.phong(bsdf, key, notes)
@@ -924,9 +1008,14 @@ class _Importer:
         then evaluates alike (:func:`compare.scene.assets.texture_plugin`)."""
         kind, value = self.colour(bsdf, name, default, params)
         if kind == "rgb":
-            return _colour(self.albedo(bsdf, name, value, notes))
+            rgb = self.albedo(bsdf, name, value, notes)
+            if rgb == tuple(value):  # not clamped: R3 keeps the file's spectrum
+                spectrum = self.spectrum(bsdf, name, "reflectance", rgb, notes)
+                if spectrum is not None:
+                    return spectrum
+            return _colour(rgb)
         tex = value
-        where = f"materials.{key}.kd"
+        where = self.field(f"materials.{key}.kd", tex)
         tex_notes: list = []
         if tex.type == "bitmap":
             f = self.doc.resolve_file(tex, tex.get("filename", ""), "texture")
@@ -1069,6 +1158,9 @@ class _Importer:
                     notes.append(
                         f"{name} {sensor.get(name)} dropped (the project uses {default:g})"
                     )
+        self.field("camera", sensor)
+        for name in ("width", "height"):
+            self.field(f"camera.{name}", film if film is not None else sensor)
         camera = {
             "origin": [float(x) for x in origin],
             "target": [float(x) for x in origin + forward],
@@ -1157,11 +1249,14 @@ class _Importer:
                 "exact",
             )
         render["spp"], render["seed"] = spp, seed
+        for name in ("spp", "seed"):
+            self.field(f"render.{name}", samplers[0] if samplers else sensor)
         return render
 
     def integrator(self, integrators: list, render: dict):
         if not integrators:
             render["max_depth"] = MAX_DEPTH_CAP
+            self.field("render.max_depth", self.doc.root)
             self.row(
                 self.doc.root,
                 f"render.max_depth {MAX_DEPTH_CAP}",
@@ -1220,6 +1315,7 @@ class _Importer:
                 notes,
             )
         render["max_depth"] = depth
+        self.field("render.max_depth", outer)
         self.row(outer, f"render.max_depth {depth}", notes)
 
     # -- shapes ------------------------------------------------------------
@@ -1253,6 +1349,7 @@ class _Importer:
         if emitter is None:
             key = self.material(bsdfs[0], hint=node.id) if bsdfs else self.default_material()
             self.shapes.append({**geometry, "material": key})
+            self.field(f"shapes[{len(self.shapes) - 1}]", node)
             where = f"shapes[{len(self.shapes) - 1}]"
             extra = "" if bsdfs else " (no <bsdf>: Mitsuba's default diffuse 0.5)"
             self.row(node, f"{where}: {geometry['type']}, material {key!r}{extra}", notes)
@@ -1260,7 +1357,15 @@ class _Importer:
         self.load(emitter)
         emitter_notes: list = []
         radiance = self.emission(emitter, "radiance", emitter_notes)
-        self.lights.append({"type": "area", "radiance": _colour(radiance), "shape": geometry})
+        self.lights.append(
+            {
+                "type": "area",
+                "radiance": self.emission_value(emitter, "radiance", radiance, emitter_notes),
+                "shape": geometry,
+            }
+        )
+        self.field(f"lights[{len(self.lights) - 1}]", emitter)
+        self.field(f"lights[{len(self.lights) - 1}].shape", node)
         where = f"lights[{len(self.lights) - 1}]"
         self.row(
             emitter,
@@ -1291,6 +1396,78 @@ class _Importer:
             )
         self.row(node, f"{where}: area light, {geometry['type']}", shape_notes)
 
+    def validate(self, document: dict):
+        """The scene format's own checks (:func:`compare.scene.load.parse_scene`)
+        on the document, each problem told at the XML element its field came
+        from (:attr:`fields`), one line per element: a value the reader and
+        the rules above let through (a light brighter than the moments can
+        carry, a zero scale that leaves a sphere no radius) is refused in the
+        file's words. The folder rule is the reader's (with ``allow_outside``):
+        the check reads the document's files by their absolute names."""
+        folder = self.doc.folder
+
+        def absolute(value, key=None):
+            if isinstance(value, dict):
+                return {k: absolute(v, k) for k, v in value.items()}
+            if isinstance(value, list):
+                return [absolute(v) for v in value]
+            if key == "filename" and isinstance(value, str):
+                return str(folder / value)
+            return value
+
+        try:
+            parse_scene(absolute(document), path=None, meshes=self.meshes)
+        except SceneError as exc:
+            raise self.located(exc.problems) from None
+
+    def located(self, problems: list) -> "ImportedDocumentError":
+        """``problems`` of the scene format (``FIELD: message``) as one line per
+        XML element (the first problem, and how many more it has)."""
+        by_node: dict = {}
+        for problem in problems:
+            match = _FIELD_PROBLEM.match(problem)
+            field, message = (match.group(1), match.group(2)) if match else ("", problem)
+            prefix = max(
+                (
+                    p
+                    for p in self.fields
+                    if field == p or field.startswith(p + ".") or field.startswith(p + "[")
+                ),
+                key=len,
+                default=None,
+            )
+            node = self.fields[prefix] if prefix is not None else self.doc.root
+            by_node.setdefault(id(node), (node, []))[1].append((field, message))
+        lines = []
+        for node, found in by_node.values():
+            field, message = found[0]
+            more = f"; and {len(found) - 1} more" if len(found) > 1 else ""
+            imported = f" (the imported {field})" if field else ""
+            lines.append((node, f"{message}{imported}{more}"))
+        return ImportedDocumentError(self.doc.path, lines)
+
+    def attached_emitters(self, top: list) -> set:
+        """``id()`` of every emitter a top-level shape holds, nested or by
+        ``<ref>`` (an area emitter declared at the top level with an ``id``, as
+        Mitsuba's data repository's Cornell box has it); one held by two
+        shapes is refused, as Mitsuba refuses it."""
+        holders: dict = {}
+        for node in top:
+            if node.tag != "shape":
+                continue
+            for _, child, _ in node.objects():
+                if child.tag == "emitter":
+                    holders.setdefault(id(child), (child, []))[1].append(node)
+        for emitter, shapes in holders.values():
+            if len(shapes) > 1:
+                raise emitter.error(
+                    "an emitter can be attached to one shape only (Mitsuba refuses an "
+                    "endpoint attached to several shapes), found in "
+                    + " and ".join(s.source() for s in shapes[:2])
+                    + (f" and {len(shapes) - 2} more" if len(shapes) > 2 else "")
+                )
+        return set(holders)
+
     def reflects(self, bsdf: Node) -> bool:
         """Whether a BSDF reflects any light: anything but a ``diffuse`` (or a
         ``twosided`` of them) of reflectance 0."""
@@ -1305,6 +1482,15 @@ class _Importer:
 
     def geometry(self, node: Node, *, emitting: bool, notes: list) -> dict:
         """The document's shape (no material) for a Mitsuba shape node."""
+        for slot, child, _ in node.objects():
+            if child.tag == "medium":  # interior / exterior: the project models no media
+                self.approximation(
+                    child,
+                    f"a participating medium ({slot or 'interior'}, {child.type})",
+                    "every render, R3 included, renders the shape without it (a clear "
+                    "interior; the project models no media)",
+                    notes,
+                )
         t = node.type
         m = node.get("to_world", _IDENTITY)
         flip = bool(node.get("flip_normals", False))
@@ -1478,6 +1664,38 @@ class _Importer:
         )
         return {"type": "mesh", "file": file, "face_normals": normals is None}
 
+    # -- spectra -------------------------------------------------------------
+    def spectrum(self, node: Node, name: str, role: str, rgb, notes: list):
+        """The scene file's spectrum table of property ``name`` of ``node`` where
+        the file gives it as a ``<spectrum>`` (wavelength:value pairs, one
+        value or an ``.spd`` file; :func:`compare.scene.spectra.mitsuba_xml_spectrum`),
+        with ``rgb`` (Mitsuba's RGB of it, read from the loaded plugin) as the
+        RGB the RGB renders use, so that R0-R3 render what ``llvm_ad_rgb``
+        renders from the file and R4 what ``llvm_ad_spectral`` renders. None
+        for any other property, and for a spectrum the scene format cannot
+        hold (a note says why: it stays Mitsuba's RGB, in R4 too)."""
+        prop = node.properties.get(name)
+        if prop is None or prop.kind != "spectrum":
+            return None
+        v = prop.value
+        is_file = not isinstance(v, (float, tuple))
+        try:
+            return mitsuba_xml_spectrum(
+                None if is_file else v, role, rgb, path=v.path if is_file else None
+            )
+        except SpectrumError as exc:
+            notes.append(
+                f"{name}: its spectrum stays Mitsuba's RGB {_fmt(rgb)} in every render, "
+                f"rung R4 included ({exc})"
+            )
+            return None
+
+    def emission_value(self, node: Node, name: str, rgb, notes: list):
+        """A light's colour for the document: the file's spectrum (:meth:`spectrum`,
+        with Mitsuba's RGB of it) or the RGB."""
+        spectrum = self.spectrum(node, name, "emission", rgb, notes)
+        return spectrum if spectrum is not None else _colour(rgb)
+
     # -- emitters ----------------------------------------------------------
     def emission(self, node: Node, name: str, notes: list) -> tuple:
         """An emitter's radiance / intensity / irradiance as RGB (Mitsuba's default 1)."""
@@ -1506,8 +1724,6 @@ class _Importer:
             raise node.error(
                 f"unsupported emitter plugin {t!r}, expected one of {', '.join(EMITTER_PLUGINS)}"
             )
-        if t == "area":
-            raise node.error("an area emitter must be attached to a shape")
         self.load(node)
         notes: list = []
         index = len(self.lights)
@@ -1520,7 +1736,7 @@ class _Importer:
             light = {
                 "type": "point",
                 "position": [float(x) for x in position],
-                "intensity": _colour(intensity),
+                "intensity": self.emission_value(node, "intensity", intensity, notes),
             }
             became = (
                 f"lights[{index}]: point at {_fmt(position)}, intensity {_fmt(intensity)}"
@@ -1536,7 +1752,7 @@ class _Importer:
             light = {
                 "type": "directional",
                 "direction": [float(x) for x in d / np.linalg.norm(d)],
-                "irradiance": _colour(irradiance),
+                "irradiance": self.emission_value(node, "irradiance", irradiance, notes),
             }
             became = (
                 f"lights[{index}]: directional along {_fmt(d / np.linalg.norm(d))}, "
@@ -1570,7 +1786,7 @@ class _Importer:
                 "type": "spot",
                 "position": [float(x) for x in position],
                 "direction": [float(x) for x in axis / np.linalg.norm(axis)],
-                "intensity": _colour(intensity),
+                "intensity": self.emission_value(node, "intensity", intensity, notes),
                 "cutoff_angle": cutoff,
                 "beam_width": beam,
                 "falloff": "mitsuba",
@@ -1580,14 +1796,45 @@ class _Importer:
                 f"{_fmt(axis / np.linalg.norm(axis))}, intensity {_fmt(intensity)}, "
                 f"cutoff {cutoff:g}, beam {beam:g}" + _spectral(node, "intensity")
             )
+        elif t == "envmap":
+            f = self.doc.resolve_file(node, node.get("filename", ""), "environment map")
+            self.add_file(f.shown)
+            rotation = m[:3, :3]
+            if not (
+                np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6)
+                and np.linalg.det(rotation) > 0.0
+            ):
+                raise node.error(
+                    "its to_world is not a rotation (an environment map turns; the project "
+                    "refuses a scaled or mirrored one)"
+                )
+            scale = float(node.get("scale", 1.0))
+            if not scale > 0.0:
+                raise node.error(f"scale = {scale:g}, expected a number > 0")
+            matrix = np.eye(4)
+            matrix[:3, :3] = rotation  # a translation does not move a map
+            light = {
+                "type": "envmap",
+                "filename": f.relative,
+                "scale": scale,
+                "transform": [{"matrix": [[float(x) for x in row] for row in matrix]}],
+            }
+            became = (
+                f"lights[{index}]: environment map {f.shown}, scale {scale:g}: the whole map "
+                "in R0E-R4, its 16 median-cut lights in R0 and the Phong variants"
+            )
         else:  # constant
             radiance = self.emission(node, "radiance", notes)
-            light = {"type": "constant", "radiance": _colour(radiance)}
+            light = {
+                "type": "constant",
+                "radiance": self.emission_value(node, "radiance", radiance, notes),
+            }
             became = (
                 f"lights[{index}]: constant environment, radiance {_fmt(radiance)}"
                 + _spectral(node, "radiance")
             )
         self.lights.append(light)
+        self.field(f"lights[{index}]", node)
         self.row(node, became, notes)
 
     # -- the whole scene ---------------------------------------------------
@@ -1624,9 +1871,21 @@ class _Importer:
         sensors = [n for n in top if n.tag == "sensor"]
         camera, render = self.camera(sensors)
         self.integrator([n for n in top if n.tag == "integrator"], render)
+        attached = self.attached_emitters(top)
         for node in top:
             if node.tag == "shape":
                 self.shape(node)
+            elif node.tag == "emitter" and node.type == "area":
+                if id(node) not in attached:  # Mitsuba loads the file without it
+                    self.row(
+                        node,
+                        "-",
+                        [
+                            "an area emitter attached to no shape (no <ref> to it in a "
+                            "<shape>): Mitsuba loads the file without it, no light"
+                        ],
+                        "dropped",
+                    )
             elif node.tag == "emitter":
                 self.emitter(node)
         dropped: set = set()
@@ -1652,6 +1911,9 @@ class _Importer:
             ):
                 self.row(node, "-", ["declared but used by no shape"], "dropped")
             elif node.tag in ("medium", "volume", "phase"):
+                # a medium a shape holds is an approximation of that shape (geometry());
+                # one declared alone reaches nothing in Mitsuba either unless a shape
+                # or the sensor refers to it
                 self.row(node, "-", ["participating media are not modelled"], "dropped")
             elif node.tag in ("film", "sampler", "rfilter") and not any(
                 node is n for s in sensors for _, n, _ in s.objects()
@@ -1677,6 +1939,7 @@ class _Importer:
             "shapes": self.shapes,
             "lights": self.lights,
         }
+        self.validate(document)
         if self.approximations and not self.approximate:
             raise ApproximationError(doc.path, self.approximations)
         return XMLImportResult(
@@ -1707,7 +1970,12 @@ def physical_to_mitsuba(physical: dict, folder) -> dict:
 
 
 def import_xml(
-    path, params: dict | None = None, *, allow_outside: bool = False, approximate: bool = False
+    path,
+    params: dict | None = None,
+    *,
+    allow_outside: bool = False,
+    approximate: bool = False,
+    memory_limit: int | None = None,
 ) -> XMLImportResult:
     """Import Mitsuba 3 scene XML file ``path`` (module docstring for the rules).
 
@@ -1720,7 +1988,12 @@ def import_xml(
     without it a file with any is refused (:class:`ApproximationError`, one
     line per approximation). Returns an :class:`XMLImportResult`; raises a
     one-line :class:`~compare.scene.schema.SceneError` (``FILE:LINE:
-    <element>: ...``) on the first other problem.
+    <element>: ...``) on the first other problem. ``memory_limit`` (bytes, the
+    command line's ``--memory-limit``; default ``$LIGHTING_COMPARE_MEMORY_LIMIT``,
+    else the memory available): a bitmap or mesh file whose reading would need
+    more is refused before it is decoded.
     """
     doc = read_xml(path, params, allow_outside=allow_outside)
-    return _Importer(doc, approximate).run()
+    importer = _Importer(doc, approximate)
+    importer.memory_limit = memory_limit
+    return importer.run()

@@ -26,18 +26,23 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tomllib
 from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from compare.scene.emitters import EMITTER_SHAPES
+from compare.scene.emitters import EMITTER_SHAPES, emitter_geometry
 from compare.scene.assets import (
+    PlyError,
     arrays_problems,
     bsdf_problems,
     conductor_names,
+    image_header,
     mesh_problems,
+    mesh_read_bytes,
+    over_limit,
+    ply_counts,
+    texture_read_bytes,
     texture_stats,
 )
 from compare.scene.model import (
@@ -47,15 +52,28 @@ from compare.scene.model import (
     ConstantLight,
     DirectionalLight,
     DEFAULT_SHININESS,
+    EnvmapLight,
     Material,
     PointLight,
     RenderSettings,
     Scene,
     Shape,
     SpotLight,
+    emission_key,
+    peak_emission,
     rgb3,
+    transform_matrix,
 )
-from compare.scene.schema import MITSUBA_BSDF_TYPES, SceneError, field_path, schema_problems
+from compare.scene.schema import (
+    FLOAT32_TINY,
+    MAX_EMISSION,
+    MITSUBA_BSDF_TYPES,
+    OUTSIDE_HINT,
+    SceneError,
+    field_path,
+    load_toml,
+    schema_problems,
+)
 from compare.scene.spectra import SpectrumError, parse_spectrum, spectrum_rgb
 
 __all__ = [
@@ -65,6 +83,7 @@ __all__ = [
     "LoadOptions",
     "SceneDocument",
     "SceneError",
+    "MAX_PARAM_CHARS",
     "field_path",
 ]
 
@@ -92,7 +111,9 @@ def _uniform_scale(linear) -> bool:
     return bool(np.allclose(g, s2 * np.eye(3), rtol=0, atol=1e-9 * max(s2, 1e-300)))
 
 
-def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=None) -> Shape:
+def _shape(
+    raw: dict, where: str, folder: Path | None, problems: list, meshes=None, gate=None
+) -> Shape:
     params = {k: v for k, v in raw.items() if k not in ("type", "material", "transform")}
     steps = tuple((next(iter(s)), next(iter(s.values()))) for s in raw.get("transform", []))
     for i, (op, value) in enumerate(steps):
@@ -147,11 +168,15 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
             params["arrays"] = arrays
         elif folder is not None:
             rel = params["file"]
-            target = _inside(folder, rel, f"{where}.file", "mesh file", problems)
+            target = _inside(folder, rel, f"{where}.file", "mesh file", problems, gate)
             if target is None:
                 pass
             elif target.suffix.lower() not in (".obj", ".ply"):
                 problems.append(f"{where}.file: found {rel!r}, expected an .obj or .ply file")
+            elif (gate or _MemoryGate()).refuses(
+                mesh_read_bytes(target), f"{where}.file", _mesh_found(rel, target), problems
+            ):
+                pass  # refused before Mitsuba's loader reads it
             else:
                 problems += [
                     f"{where}.file: {p}"
@@ -161,18 +186,56 @@ def _shape(raw: dict, where: str, folder: Path | None, problems: list, meshes=No
     return Shape(kind, raw.get("material"), params, steps)
 
 
+class _MemoryGate:
+    """Refuses a texture or mesh file, before it is decoded, whose reading
+    would not fit in memory: the estimate from its header or size
+    (:func:`~compare.scene.assets.texture_read_bytes`,
+    :func:`~compare.scene.assets.mesh_read_bytes`) against ``limit`` (bytes:
+    ``--memory-limit``), else ``$LIGHTING_COMPARE_MEMORY_LIMIT``, else the
+    memory available now (:func:`compare.scene.assets.memory_limit`)."""
+
+    def __init__(self, limit: int | None = None, *, allow_outside: bool = False):
+        self.limit = limit
+        #: files a scene names may lie outside its folder (``--allow-outside``)
+        self.allow_outside = bool(allow_outside)
+
+    def refuses(self, nbytes: int, where: str, found: str, problems: list) -> bool:
+        """Record a problem at ``where`` and return True when ``nbytes`` is over the limit."""
+        words = over_limit(nbytes, self.limit)
+        if words is None:
+            return False
+        problems.append(f"{where}: found {found}: reading it needs an {words}")
+        return True
+
+
+def _mesh_found(rel: str, target: Path) -> str:
+    """A mesh file as a refusal names it: a PLY by its header's counts, an OBJ by its size."""
+    if target.suffix.lower() == ".ply":
+        try:
+            vertices, faces = ply_counts(target)
+            return f"{rel!r}, a PLY of {vertices} vertices and {faces} faces (its header)"
+        except (PlyError, OSError):
+            pass
+    return f"{rel!r}, an OBJ of {target.stat().st_size / 1e6:.1f} MB"
+
+
 def problems_in(problems: list, where: str) -> bool:
     """Some problem is already recorded for field ``where`` (or inside it)."""
     return any(p.startswith(where) for p in problems)
 
 
-def _inside(folder: Path, rel: str, where: str, what: str, problems: list) -> Path | None:
-    """``folder / rel`` resolved, if it is a file inside ``folder``; else a
-    problem naming ``where`` (None)."""
+def _inside(
+    folder: Path, rel: str, where: str, what: str, problems: list, gate=None
+) -> Path | None:
+    """``folder / rel`` resolved (an absolute ``rel`` as it is), if it is a file
+    inside ``folder`` or the ``gate`` allows files outside it (the command
+    line's ``--allow-outside``); else a problem naming ``where`` (None)."""
     target = (folder / rel).resolve()
-    if os.path.isabs(rel) or not target.is_relative_to(folder.resolve()):
+    outside = os.path.isabs(rel) or not target.is_relative_to(folder.resolve())
+    if outside and not (gate is not None and gate.allow_outside):
         problems.append(
-            f"{where}: found {rel!r}, expected a path inside the scene's folder {folder}"
+            f"{where}: found {rel!r}, expected a path inside the scene's folder {folder} "
+            f"({OUTSIDE_HINT})"
         )
         return None
     if not target.is_file():
@@ -181,16 +244,84 @@ def _inside(folder: Path, rel: str, where: str, what: str, problems: list) -> Pa
     return target
 
 
-def _texture(raw: dict, where: str, folder: Path | None, problems: list):
+def _image_refused(file, shown: str, where: str, problems: list, gate) -> bool:
+    """Whether the image ``file`` is refused before it is decoded: its header
+    cannot be read, or reading it would not fit in memory (a problem at
+    ``where`` either way). A file of no format the header reader knows is left
+    to Mitsuba's loader."""
+    try:
+        header = image_header(file)
+    except ValueError as exc:
+        problems.append(f"{where}: found {shown}, which cannot be read as an image: {exc}")
+        return True
+    if header is None:
+        return False
+    return (gate or _MemoryGate()).refuses(
+        texture_read_bytes(header), where, f"{shown}, {header}", problems
+    )
+
+
+#: The image formats an ``envmap`` light reads (Mitsuba's Bitmap reads them as
+#: linear radiance: OpenEXR and Radiance HDR), by file suffix.
+ENVMAP_SUFFIXES = (".exr", ".hdr")
+
+
+def _envmap(raw: dict, where: str, folder: Path | None, problems: list, gate=None):
+    """An :class:`EnvmapLight` from its table, or None after a problem: its file
+    inside the scene's folder, an OpenEXR or Radiance HDR image whose header
+    reads and fits in memory (``gate``), its ``transform`` a rotation (a map
+    has directions, not positions: no translation, scale or mirror)."""
+    rel = raw["filename"]
+    if Path(rel).suffix.lower() not in ENVMAP_SUFFIXES:
+        problems.append(
+            f"{where}.filename: found {rel!r}, expected an OpenEXR (.exr) or Radiance HDR "
+            "(.hdr) image of linear radiance"
+        )
+        return None
+    if folder is None:
+        target = Path(rel).resolve()
+        if not target.is_file():
+            problems.append(f"{where}.filename: environment map {rel!r} not found")
+            return None
+    else:
+        target = _inside(folder, rel, f"{where}.filename", "environment map", problems, gate)
+        if target is None:
+            return None
+    if _image_refused(target, repr(rel), f"{where}.filename", problems, gate):
+        return None
+    steps = tuple((next(iter(s)), next(iter(s.values()))) for s in raw.get("transform", []))
+    rotation = transform_matrix(steps)
+    r = rotation[:3, :3]
+    if (
+        not np.allclose(rotation[:3, 3], 0.0, atol=1e-9)
+        or not np.allclose(r @ r.T, np.eye(3), atol=1e-6)
+        or np.linalg.det(r) <= 0.0
+    ):
+        problems.append(
+            f"{where}.transform: expected a rotation (an environment map turns, it is not "
+            "moved, scaled or mirrored)"
+        )
+        return None
+    return EnvmapLight(str(target), float(raw.get("scale", 1.0)), steps)
+
+
+def _texture(raw: dict, where: str, folder: Path | None, problems: list, gate=None):
     """A kd texture: (the table with its file resolved, mean RGB, max RGB), or
     None after a problem. Without ``folder`` (a dict scene) a bitmap's file is
-    taken as given."""
+    taken as given. A bitmap's size is read from its header first, and one
+    that would not fit in memory is refused before it is decoded (``gate``)."""
     spec = dict(raw)
     if spec["texture"] == "bitmap" and folder is not None:
-        target = _inside(folder, spec["filename"], f"{where}.filename", "texture file", problems)
+        target = _inside(
+            folder, spec["filename"], f"{where}.filename", "texture file", problems, gate
+        )
         if target is None:
             return None
         spec["filename"] = str(target)
+    if spec["texture"] == "bitmap" and os.path.isfile(spec["filename"]):
+        shown = repr(raw["filename"])
+        if _image_refused(spec["filename"], shown, f"{where}.filename", problems, gate):
+            return None
     try:
         mean, peak = texture_stats(spec)
     except ValueError as exc:
@@ -199,16 +330,20 @@ def _texture(raw: dict, where: str, folder: Path | None, problems: list):
     return spec, mean, peak
 
 
-def _resolve_files(value, folder: Path, where: str, problems: list):
-    """A Mitsuba dict with every ``filename`` resolved inside ``folder``."""
+def _resolve_files(value, folder: Path, where: str, problems: list, gate=None):
+    """A Mitsuba dict with every ``filename`` resolved inside ``folder``; an
+    image among them is refused before it is decoded if reading it would not
+    fit in memory (``gate``, as a kd texture)."""
     if isinstance(value, dict):
         out = {}
         for key, item in value.items():
             if key == "filename" and isinstance(item, str):
-                target = _inside(folder, item, f"{where}.filename", "file", problems)
+                target = _inside(folder, item, f"{where}.filename", "file", problems, gate)
+                if target is not None:
+                    _image_refused(target, repr(item), f"{where}.filename", problems, gate)
                 out[key] = str(target) if target is not None else item
             else:
-                out[key] = _resolve_files(item, folder, f"{where}.{key}", problems)
+                out[key] = _resolve_files(item, folder, f"{where}.{key}", problems, gate)
         return out
     return value
 
@@ -291,16 +426,84 @@ def _camera(raw: dict, problems: list) -> Camera:
 def _attenuation(raw: dict, where: str, problems: list) -> tuple | None:
     """(kc, kl, kq) of a point or spot light, None without the key; the
     denominator kc + kl d + kq d^2 must be positive at every d > 0, so not
-    all three may be 0 (the schema makes each >= 0)."""
+    all three may be 0 (the schema makes each >= 0), and none may be a
+    subnormal float32 (0 < k < 2^-126 = 1.18e-38, e.g. 1e-45 or 1e-38:
+    float32 arithmetic keeps few or no digits of it, may flush it to 0, and
+    1 / k overflows)."""
     if "attenuation" not in raw:
         return None
     k = tuple(float(x) for x in raw["attenuation"])
+    for j, x in enumerate(k):
+        if 0.0 < x < FLOAT32_TINY:
+            problems.append(
+                f"{where}.attenuation[{j}]: found {x:g}, a subnormal float32, expected 0 or "
+                f"at least {FLOAT32_TINY:.4g} (float32's smallest normal number: below it "
+                "the renderer's float32 arithmetic loses its digits or flushes them to 0, "
+                "and 1 / k overflows)"
+            )
+            return k
     if not any(x > 0.0 for x in k):
         problems.append(
             f"{where}.attenuation: found {raw['attenuation']}, expected [kc, kl, kq] "
             "with at least one > 0 (1 / (kc + kl d + kq d^2) must be finite)"
         )
     return k
+
+
+def _emission_problems(light, raw: dict, where: str, problems: list) -> None:
+    """What ``light`` delivers (:func:`~compare.scene.model.peak_emission`)
+    must stay within :data:`~compare.scene.schema.MAX_EMISSION`: the schema
+    bounds each number, this the products: a spectrum's RGB meaning and its
+    largest value (an illuminant's ``Y`` or ``scale``, sampled values), and a
+    point or spot light's I / kc. One problem per light, naming the field
+    that makes it too bright."""
+    if problems_in(problems, where):
+        return  # one problem per light (a subnormal kc says it already)
+    key = emission_key(light)
+    peak = peak_emission(light)
+    if peak <= MAX_EMISSION:
+        return
+    why = f"expected at most {MAX_EMISSION:g} (the moments square every sample in float32)"
+    value = raw.get(key)
+    attenuation = getattr(light, "attenuation", None)
+    alone = peak_emission(light, attenuated=False)
+    if isinstance(value, dict) and alone > MAX_EMISSION:  # a spectrum: the key that scales it
+        sub = next((k for k in ("Y", "scale") if k in value), "values")
+        found = f"{value[sub]:g}" if sub != "values" else "its values"
+        problems.append(
+            f"{where}.{key}.{sub}: found {found}, which makes an emission of up to "
+            f"{alone:g} (its RGB meaning or largest spectral value), {why}"
+        )
+    elif attenuation is not None and attenuation[0] > 0.0:
+        intensity = max(light.intensity)
+        problems.append(
+            f"{where}.attenuation[0]: found kc = {attenuation[0]:g} with {key} up to "
+            f"{intensity:g} W/sr: near the light it delivers I / kc = {peak:g}, expected "
+            f"I / kc <= {MAX_EMISSION:g} (the moments square every sample in float32), "
+            f"i.e. kc >= {intensity / MAX_EMISSION:.4g}"
+        )
+    else:  # pragma: no cover - the schema bounds a plain number at MAX_EMISSION
+        problems.append(f"{where}.{key}: found up to {peak:g}, {why}")
+
+
+def _zero_area_problem(shape: Shape, where: str, problems: list) -> None:
+    """An area light's shape must have an area the renders can spread its
+    radiance over (:func:`~compare.scene.emitters.emitter_geometry` refuses a
+    mesh of degenerate triangles): ``check`` refuses what a render would."""
+    if problems_in(problems, where):
+        return
+    try:
+        geometry = emitter_geometry(shape)
+    except ValueError as exc:
+        problems.append(f"{where}: {exc} (found a total area of 0 m^2)")
+        return
+    except Exception:  # noqa: BLE001 - a mesh Mitsuba cannot load: its check said so
+        return
+    if not geometry.area > 0.0:
+        problems.append(
+            f"{where}: found a total area of {geometry.area:g} m^2, expected an "
+            "emitter of non-zero area"
+        )
 
 
 def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
@@ -349,7 +552,14 @@ def _spot(raw: dict, where: str, problems: list) -> SpotLight | None:
 
 
 def parse_scene(
-    data: dict, *, path=None, name=None, meshes: dict | None = None, warnings=()
+    data: dict,
+    *,
+    path=None,
+    name=None,
+    meshes: dict | None = None,
+    warnings=(),
+    memory_limit: int | None = None,
+    allow_outside: bool = False,
 ) -> Scene:
     """Validate parsed TOML ``data``; raises :class:`SceneError` listing every problem.
 
@@ -357,7 +567,12 @@ def parse_scene(
     scene in messages; without it mesh files are not checked. ``meshes``
     ({file: :class:`~compare.scene.imported.MeshArrays`}, an importer's) are
     meshes in memory that mesh shapes name by ``file``; ``warnings`` are the
-    importer's, kept with the scene's own.
+    importer's, kept with the scene's own. ``memory_limit`` (bytes, the
+    command line's ``--memory-limit``; default ``$LIGHTING_COMPARE_MEMORY_LIMIT``,
+    else the memory available): a texture or mesh file whose reading would
+    need more, by its header or size, is a problem, found before it is decoded.
+    ``allow_outside``: the files it names may lie outside its folder (the
+    command line's ``--allow-outside``).
     """
     where = str(path) if path is not None else "<scene>"
     problems = schema_problems(data)
@@ -365,6 +580,7 @@ def parse_scene(
         raise SceneError(where, problems)
     folder = Path(path).resolve().parent if path is not None else None
     warnings = list(warnings)
+    gate = _MemoryGate(memory_limit, allow_outside=allow_outside)
 
     if not data["description"].strip():
         problems.append("description: is blank, expected a non-empty description")
@@ -375,7 +591,7 @@ def parse_scene(
         at = f"materials.{mname}"
         spectra = {}
         if isinstance(raw["kd"], dict) and "texture" in raw["kd"]:
-            found = _texture(raw["kd"], f"{at}.kd", folder, problems)
+            found = _texture(raw["kd"], f"{at}.kd", folder, problems, gate)
             if found is None:
                 continue
             texture, kd, kd_max = found
@@ -390,7 +606,9 @@ def parse_scene(
         spectra = {k: v for k, v in spectra.items() if v is not None}
         physical = raw.get("physical")
         if physical is not None and folder is not None:
-            physical = _resolve_files(physical, folder, f"materials.{mname}.physical", problems)
+            physical = _resolve_files(
+                physical, folder, f"materials.{mname}.physical", problems, gate
+            )
         mat = Material(
             mname,
             kd,
@@ -408,7 +626,8 @@ def parse_scene(
         )
         if not mat.energy_conserving:
             warnings.append(_energy_warning(mat))
-        _check_physical(mat, f"materials.{mname}.physical", problems)
+        if not problems_in(problems, f"materials.{mname}.physical"):
+            _check_physical(mat, f"materials.{mname}.physical", problems)
         materials[mname] = mat
 
     shapes = []
@@ -418,12 +637,13 @@ def parse_scene(
                 f"shapes[{i}].material: found {raw['material']!r}, expected one of "
                 f"the materials: {', '.join(sorted(data['materials']))}"
             )
-        shapes.append(_shape(raw, f"shapes[{i}]", folder, problems, meshes))
+        shapes.append(_shape(raw, f"shapes[{i}]", folder, problems, meshes, gate))
 
     lights = []
     for i, raw in enumerate(data["lights"]):
         kind = raw["type"]
         at = f"lights[{i}]"
+        count = len(lights)
         if kind == "point":
             intensity, spectrum = colour_of(raw, "intensity", at, "emission", problems)
             lights.append(
@@ -456,7 +676,8 @@ def parse_scene(
                     f"lights[{i}].shape.type: found {raw['shape']['type']!r}, expected "
                     f"one of {', '.join(map(repr, EMITTER_SHAPES))} for an area light"
                 )
-            shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems, meshes)
+            shape = _shape(raw["shape"], f"lights[{i}].shape", folder, problems, meshes, gate)
+            _zero_area_problem(shape, f"lights[{i}].shape", problems)
             radiance, spectrum = colour_of(raw, "radiance", at, "emission", problems)
             lights.append(AreaLight(shape, radiance, spectrum=spectrum))
         elif kind == "ambient":
@@ -465,6 +686,20 @@ def parse_scene(
         elif kind == "constant":
             radiance, spectrum = colour_of(raw, "radiance", at, "emission", problems)
             lights.append(ConstantLight(radiance, spectrum=spectrum))
+        elif kind == "envmap":
+            found = _envmap(raw, at, folder, problems, gate)
+            if found is not None:
+                lights.append(found)
+        if len(lights) > count and lights[-1].type != "envmap":  # what the light delivers
+            _emission_problems(lights[-1], raw, at, problems)
+    environments = [i for i, l in enumerate(data["lights"]) if l["type"] in ("constant", "envmap")]
+    if any(data["lights"][i]["type"] == "envmap" for i in environments) and len(environments) > 1:
+        problems.append(
+            f"lights[{environments[1]}]: found a second environment (lights "
+            f"{', '.join(str(i) for i in environments)} are constant or envmap), expected one "
+            "envmap at most and no constant beside it (Mitsuba's scene holds one environment "
+            "emitter)"
+        )
 
     camera = _camera(data["camera"], problems)
     if problems:
@@ -495,7 +730,7 @@ def parse_scene(
 def _source_hash(data, shapes, lights, materials) -> str:
     """SHA-256 over the scene's content (canonical JSON of the parsed TOML, so
     comments and layout do not count, overrides do) and every mesh and
-    texture it uses (files, or an importer's arrays)."""
+    texture and environment map it uses (files, or an importer's arrays)."""
     h = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
     for s in list(shapes) + [l.shape for l in lights if l.type == "area"]:
         if s.type != "mesh":
@@ -510,7 +745,14 @@ def _source_hash(data, shapes, lights, materials) -> str:
     for m in materials.values():
         if m.textured and m.kd_texture.get("filename") and os.path.isfile(m.kd_texture["filename"]):
             h.update(Path(m.kd_texture["filename"]).read_bytes())
+    for light in lights:
+        if light.type == "envmap" and os.path.isfile(light.filename):
+            h.update(Path(light.filename).read_bytes())
     return h.hexdigest()
+
+
+#: The longest name or value of a ``-D NAME=VALUE`` parameter, in characters.
+MAX_PARAM_CHARS = 4096
 
 
 @dataclass(frozen=True)
@@ -520,11 +762,30 @@ class LoadOptions:
     the command line's ``-D name=value``), ``allow_outside`` (files a
     scene names may lie outside its folder) and ``approximate`` (accept an
     import's approximations, the command line's ``--approximate``:
-    :mod:`compare.scene.import_xml`, "Import approximations")."""
+    :mod:`compare.scene.import_xml`, "Import approximations") and
+    ``memory_limit`` (bytes, the command line's ``--memory-limit``: a texture
+    or mesh file that would need more to read is refused before it is
+    decoded; None: ``$LIGHTING_COMPARE_MEMORY_LIMIT``, else the memory
+    available).
+
+    A parameter's name and value are at most :data:`MAX_PARAM_CHARS`
+    characters each (a number, a name or a file path; Python refuses to
+    convert an integer of more than 4300 digits): ValueError naming it."""
 
     params: tuple = ()
     allow_outside: bool = False
     approximate: bool = False
+    memory_limit: int | None = None
+
+    def __post_init__(self):
+        for name, value in self.params:
+            for what, text in (("name", name), ("value", value)):
+                if len(str(text)) > MAX_PARAM_CHARS:
+                    shown = str(name) if what == "value" else f"{str(name)[:20]}..."
+                    raise ValueError(
+                        f"-D {shown}: found a {what} of {len(str(text))} characters, expected "
+                        f"at most {MAX_PARAM_CHARS} (a number, a name or a file path)"
+                    )
 
     @property
     def params_dict(self) -> dict:
@@ -541,15 +802,20 @@ class SceneDocument:
     data: dict
     meshes: dict
     imported: object = None
+    memory_limit: int | None = None
+    allow_outside: bool = False
 
     def parse(self, data: dict | None = None) -> Scene:
-        """The validated scene of ``data`` (default: the file's own)."""
+        """The validated scene of ``data`` (default: the file's own), its files
+        read within ``memory_limit`` (:func:`parse_scene`)."""
         warnings = self.imported.warnings if self.imported is not None else ()
         scene = parse_scene(
             self.data if data is None else data,
             path=self.path,
             meshes=self.meshes,
             warnings=warnings,
+            memory_limit=self.memory_limit,
+            allow_outside=self.allow_outside,
         )
         if self.imported is not None:
             scene = replace(scene, origin=self.imported)
@@ -574,13 +840,33 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
             options.params_dict,
             allow_outside=options.allow_outside,
             approximate=options.approximate,
+            memory_limit=options.memory_limit,
         )
-        return SceneDocument(path, result.document, result.meshes, result)
+        return SceneDocument(
+            path,
+            result.document,
+            result.meshes,
+            result,
+            memory_limit=options.memory_limit,
+            allow_outside=options.allow_outside,
+        )
     if suffix == ".obj":
         from compare.scene.import_obj import import_obj, read_overlay  # noqa: PLC0415 - only .obj scenes need it, ~20 ms to import
 
-        result = import_obj(path, read_overlay(path), allow_outside=options.allow_outside)
-        return SceneDocument(path, result.document, result.meshes, result)
+        result = import_obj(
+            path,
+            read_overlay(path),
+            allow_outside=options.allow_outside,
+            memory_limit=options.memory_limit,
+        )
+        return SceneDocument(
+            path,
+            result.document,
+            result.meshes,
+            result,
+            memory_limit=options.memory_limit,
+            allow_outside=options.allow_outside,
+        )
     if suffix != ".toml":
         raise SceneError(
             path,
@@ -590,12 +876,16 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
             ],
         )
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise SceneError(path, [f"not valid TOML: {exc}"]) from None
+        text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as exc:
         raise SceneError(path, [f"not UTF-8 text: {exc}"]) from None
-    return SceneDocument(path, data, {})
+    return SceneDocument(
+        path,
+        load_toml(text, path),
+        {},
+        memory_limit=options.memory_limit,
+        allow_outside=options.allow_outside,
+    )
 
 
 def load_scene(path, options: LoadOptions | None = None) -> Scene:

@@ -16,9 +16,7 @@ What the reader does as Mitsuba's own parser (``src/core/parser.cpp``) does:
   ``<default name= value=/>`` met earlier in document order (a default never
   overrides a value already known); longer names are replaced first, ``\\$``
   is a literal dollar; a ``$name`` with neither is an error.
-- ``<include filename=.../>`` reads another XML file, found relative to the
-  including file's folder (then the folders of the files that included it,
-  ``<path>`` folders and the top file's folder). An included ``<scene>``
+- ``<include filename=.../>`` reads another XML file. An included ``<scene>``
   adds its objects to the element holding the ``<include>``; any other root
   object becomes one child (named by the include's ``name=``). A missing file
   and an include cycle are errors.
@@ -48,10 +46,41 @@ What the reader does as Mitsuba's own parser (``src/core/parser.cpp``) does:
   unexpected or missing attribute, an unknown element and elements inside a
   property are errors, each with Mitsuba's rule.
 
-Paths (includes, spectrum files, and every file a caller resolves with
-:meth:`XMLDocument.resolve_file`: meshes, textures) may not leave the top
-scene file's folder unless ``allow_outside=True`` (symbolic links are
-followed before the check).
+File names are found as ``mi.load_file`` (Mitsuba 3.9, ``src/core/parser.cpp``
+and ``src/core/python/parser.cpp``) finds them, with its file resolver, a
+list of folders tried in order (an absolute name is taken as given):
+
+- ``mi.load_file`` starts from the top file's folder, then Mitsuba's global
+  folders (the working directory and Mitsuba's own folder); a name found in
+  none of them is opened from the working directory.
+- ``<path value=.../>`` (a child of a file's root element) puts its folder
+  first: relative to the folder of the file it is written in, else found
+  through the folders in force. In the top file it stays for the rest of the
+  scene; in an included file it lasts until that file ends.
+- ``<include>`` searches the folder of the file holding it first, then the
+  folders in force; the included file is read with that list (so its own
+  includes search its folder, then its includer's, and so on up).
+- A ``<spectrum filename=>`` is found while reading (the folders in force
+  where it is written); every other file (meshes, textures) is found when
+  Mitsuba builds the plugin, after reading, through the top file's list
+  alone: ``<path>``\\ s of the top file, newest first, then the top file's
+  folder. Neither an included file's folder nor its ``<path>``\\ s find them
+  (``examples/foreign/mitsuba_data_cbox``, Mitsuba's data repository's
+  Cornell box, keeps ``meshes/`` beside the top file, and its
+  ``fragments/shapes.xml`` names ``meshes/cbox_floor.obj``).
+
+A file found outside the top scene file's folder is refused unless
+``allow_outside=True`` (the command line's ``--allow-outside``; symbolic links
+are followed before the check); a ``<path>`` reads nothing and may name any
+folder.
+
+Numbers (the project's rule: Mitsuba parses ``nan`` and ``inf`` and renders
+what follows): every floating-point value must be finite and at most
+:data:`~compare.scene.schema.FLOAT32_MAX` in magnitude (Mitsuba renders in
+float32; ``nan``, ``inf`` and ``1e39`` are refused at the element that
+writes them, naming the attribute), a transform must stay within it after
+each step, and an integer must fit in 64 bits (Mitsuba's ``int64``).
+Elements may nest at most :data:`MAX_NESTING` deep, references followed.
 
 Every error is a :class:`~compare.scene.schema.SceneError` of one line,
 ``FILE:LINE: <element>: what is wrong``, e.g.
@@ -72,7 +101,7 @@ from pathlib import Path
 import numpy as np
 
 from compare import backend
-from compare.scene.schema import SceneError
+from compare.scene.schema import FLOAT32_MAX, OUTSIDE_HINT, SceneError
 
 __all__ = [
     "Node",
@@ -86,6 +115,8 @@ __all__ = [
     "MAX_INCLUDE_DEPTH",
     "MAX_ELEMENTS",
     "MAX_FILES",
+    "MAX_NESTING",
+    "OUTSIDE_HINT",
 ]
 
 #: Element names of plugin objects (Mitsuba's object tags).
@@ -128,6 +159,11 @@ MAX_ELEMENTS = 100_000
 #: ... and be read from at most this many files (includes counted each time
 #: they are read; Mitsuba's scenes include a few dozen at most).
 MAX_FILES = 1_000
+#: Objects may nest at most this deep (references followed, includes counted
+#: where they are read), far below Python's recursion limit; Mitsuba's own
+#: scenes nest fewer than 10 (a shape, its twosided, its BSDF, its texture).
+MAX_NESTING = 100
+_INT64 = (-(2**63), 2**63 - 1)
 
 _FLOAT = re.compile(
     r"\s*[+-]?(?:(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|inf(?:inity)?|nan)\s*", re.IGNORECASE
@@ -261,7 +297,10 @@ class XMLDocument:
     (shown names, in reading order); ``comment``: the top file's first XML
     comment (None if none); ``params``: the ``$name`` values in force at the
     end, ``unused_params``: command-line values no attribute used;
-    ``defaults`` and ``includes``: (node-like records) for mapping rows."""
+    ``defaults`` and ``includes``: (node-like records) for mapping rows;
+    ``resolver``: the folders Mitsuba's file resolver holds once the file is
+    read (the top file's ``<path>`` folders, newest first, then its folder),
+    where :meth:`resolve_file` looks."""
 
     root: Node
     path: str
@@ -272,7 +311,7 @@ class XMLDocument:
     unused_params: dict
     defaults: list
     includes: list
-    search_paths: list
+    resolver: list
     allow_outside: bool = False
 
     def shown(self, path: Path) -> str:
@@ -280,15 +319,14 @@ class XMLDocument:
         return _shown(self.path, self.folder, path)
 
     def resolve_file(self, node: Node, filename: str, what: str = "file") -> ResolvedFile:
-        """Find ``filename`` (a property of ``node``) as Mitsuba's file resolver
-        does: absolute as given, else under the ``<path>`` folders (the last
-        first), then the top scene file's folder. Raises a one-line
-        :class:`SceneError` naming ``node`` when the file is outside that
-        folder (unless ``allow_outside``) or does not exist; ``what`` names
-        the file in the message ("mesh file", "texture")."""
-        return _resolve(
-            node.where, node.describe(), filename, what, self.search_paths + [self.folder], self
-        )
+        """Find ``filename`` (a property of ``node``: a mesh, a texture) as
+        Mitsuba does when it builds the plugin (module docstring): absolute
+        as given, else the first of :attr:`resolver`, then Mitsuba's global
+        folders, where it exists. Raises a one-line :class:`SceneError`
+        naming ``node`` when the file is outside the top file's folder
+        (unless ``allow_outside``) or found nowhere; ``what`` names the file
+        in the message ("mesh file", "texture")."""
+        return _resolve(node.where, node.describe(), filename, what, self.resolver, self)
 
 
 @dataclass(frozen=True)
@@ -344,31 +382,63 @@ def _inside(path: Path, folder: Path) -> bool:
     """Whether ``path`` (symbolic links followed) lies inside ``folder``."""
     try:
         return path.resolve().is_relative_to(folder.resolve())
-    except OSError:
+    except (OSError, RuntimeError):  # a name too long, a symbolic-link loop
         return False
 
 
+def _exists(path: Path) -> bool:
+    """``path.exists()``, false where the name itself cannot be looked up (too
+    long for the file system, a symbolic-link loop): Mitsuba's ``fs::exists``."""
+    try:
+        return path.exists()
+    except (OSError, ValueError):
+        return False
+
+
+def _global_folders() -> list:
+    """The folders of Mitsuba's global file resolver (its working directory at
+    start-up and its own folder), then the working directory, where a name
+    found nowhere else is opened (``FileResolver::resolve`` returns it as given)."""
+    folders = [Path(str(p)) for p in backend.mitsuba().file_resolver()]
+    return folders + [Path.cwd()]
+
+
+def _clip(text: str, limit: int = 40) -> str:
+    """``text`` as a message quotes it: repr, the middle of a long value elided."""
+    if len(text) <= limit:
+        return repr(text)
+    return repr(f"{text[: limit // 2]}...{text[-limit // 4 :]}") + f" ({len(text)} characters)"
+
+
 def _resolve(where, element, filename, what, bases, doc_like) -> ResolvedFile:
-    """Mitsuba's FileResolver: the first base where ``filename`` exists (an
-    absolute name as given); the escape check comes before any read."""
+    """Mitsuba's ``FileResolver::resolve`` and the existence check after it: an
+    absolute name as given, else the first of ``bases`` (then Mitsuba's
+    global folders) where it exists; then the folder rule (module docstring)."""
     if not filename:
         raise SceneError(where, [f"{element}: empty {what} name"])
     raw = Path(filename)
-    candidates = [raw] if raw.is_absolute() else [Path(b) / raw for b in bases]
-    found = next((c for c in candidates if c.exists()), None)
-    target = found if found is not None else candidates[-1]
-    target = Path(os.path.abspath(target))
+    if raw.is_absolute():
+        found = raw if _exists(raw) else None
+    else:
+        found = next((Path(b) / raw for b in bases if _exists(Path(b) / raw)), None)
+        if found is None:
+            found = next((b / raw for b in _global_folders() if _exists(b / raw)), None)
+    if found is None:
+        raise SceneError(where, [f"{element}: {what} {_clip(filename)} not found"])
+    target = Path(os.path.abspath(found))
     folder = doc_like.folder
     if not doc_like.allow_outside and not _inside(target, folder):
+        naive = Path(os.path.abspath(folder / raw))
+        at = "" if target == naive else f", found as {target}"
         raise SceneError(
             where,
             [
-                f"{element}: {what} {filename!r} is outside the scene's folder "
-                f"(pass allow_outside=True to read it)"
+                f"{element}: {what} {_clip(filename)} is outside the scene's folder "
+                f"{folder}{at} ({OUTSIDE_HINT})"
             ],
         )
-    if found is None or not target.is_file():
-        raise SceneError(where, [f"{element}: {what} {filename!r} not found"])
+    if not target.is_file():
+        raise SceneError(where, [f"{element}: {what} {_clip(filename)} is a folder, not a file"])
     rel = Path(os.path.relpath(target, folder)).as_posix()
     return ResolvedFile(target, doc_like.shown(target), rel)
 
@@ -419,7 +489,13 @@ class _Reader:
         self.ids: dict[str, Node] = {}
         self.files: list[str] = []
         self.elements = 0  # read so far, in every file (MAX_ELEMENTS)
-        self.search_paths: list[Path] = []
+        # Mitsuba's file resolver while reading (module docstring): the top
+        # file's list (kept for plugin files), replaced by a longer copy while
+        # an included file is read; the global folders follow in _resolve
+        self.top_resolver: list[Path] = [self.folder]
+        self.resolver = self.top_resolver
+        self.depth = 0  # objects open (MAX_NESTING)
+        self.file_roots: set = set()  # id() of each file's root node: where <path> may go
         self.defaults: list = []
         self.includes: list = []
         self.comment: str | None = None
@@ -560,7 +636,22 @@ class _Reader:
                 raise self.fail(ctx, el, f"missing required attribute {name!r}")
 
     def parse_object(self, el: _Element, ctx: _Context, *, root: bool) -> Node:
-        """An object element and everything inside it."""
+        """An object element and everything inside it, at most
+        :data:`MAX_NESTING` deep (before Python's recursion limit)."""
+        if self.depth >= MAX_NESTING:
+            raise self.fail(
+                ctx,
+                el,
+                f"objects nested deeper than {MAX_NESTING} (includes counted where they are "
+                "read; Mitsuba's own scenes nest fewer than 10)",
+            )
+        self.depth += 1
+        try:
+            return self._parse_object(el, ctx, root=root)
+        finally:
+            self.depth -= 1
+
+    def _parse_object(self, el: _Element, ctx: _Context, *, root: bool) -> Node:
         attrs = self.attributes(el, ctx)
         if root:
             self.check(el, ctx, attrs, ("version", "type", "id", "name"))
@@ -576,6 +667,8 @@ class _Reader:
             el.line,
             version=ctx.version,
         )
+        if root:
+            self.file_roots.add(id(node))
         if node.id is not None:
             previous = self.ids.get(node.id)
             if previous is not None:
@@ -637,36 +730,42 @@ class _Reader:
                 raise self.fail(ctx, el, "name must be non-empty")
             self.add_default(attrs["name"], attrs["value"], ctx, el)
         elif tag == "path":
-            self.check(el, ctx, attrs, ("value",), ("value",))
-            if parent.tag != "scene":
-                raise self.fail(ctx, el, "<path> can only be a child of the root <scene>")
-            folder = Path(attrs["value"])
-            if not folder.is_absolute():
-                folder = ctx.path.parent / folder
-            folder = Path(os.path.abspath(folder))
-            if not self.allow_outside and not _inside(folder, self.folder):
-                raise self.fail(
-                    ctx,
-                    el,
-                    f"folder {attrs['value']!r} is outside the scene's folder "
-                    "(pass allow_outside=True to use it)",
-                )
-            if not folder.is_dir():
-                raise self.fail(ctx, el, f"folder {attrs['value']!r} not found")
-            self.search_paths.insert(0, folder)
+            self.parse_path(el, attrs, parent, ctx)
         else:
             self.parse_property(el, attrs, parent, ctx)
+
+    def parse_path(self, el, attrs, parent: Node, ctx: _Context):
+        """``<path value=.../>``: a folder put first in the file resolver in force
+        (Mitsuba's rule, module docstring). It reads nothing, so it may lie
+        outside the scene's folder; every file found through it is checked."""
+        self.check(el, ctx, attrs, ("value",), ("value",))
+        if id(parent) not in self.file_roots:
+            raise self.fail(ctx, el, "<path> can only be a child of a file's root element")
+        value = attrs["value"]
+        folder = Path(value)
+        if not folder.is_absolute():
+            # the folder of the file it is written in, else through the resolver
+            folder = ctx.path.parent / value
+            if not _exists(folder):
+                folder = next(
+                    (b / value for b in self.resolver + _global_folders() if _exists(b / value)),
+                    Path(value),
+                )
+        if not _exists(folder):
+            raise self.fail(ctx, el, f"folder {_clip(value)} not found")
+        self.resolver.insert(0, Path(os.path.abspath(folder)))
 
     def parse_include(self, el, attrs, parent: Node, ctx: _Context):
         """``<include>``: read the file, then merge its objects into ``parent``."""
         self.check(el, ctx, attrs, ("filename", "name"), ("filename",))
-        chain_folders = [ctx.path.parent] + [p.parent for p in reversed(ctx.chain)]
+        # Mitsuba: a copy of the resolver in force, the including file's folder first
+        bases = [ctx.path.parent] + self.resolver
         resolved = _resolve(
             f"{ctx.shown}:{el.line}",
             "<include>",
             attrs["filename"],
             "included file",
-            chain_folders + self.search_paths + [self.folder],
+            bases,
             self,
         )
         here = ctx.chain + (ctx.path,)
@@ -676,6 +775,14 @@ class _Reader:
             names.append(resolved.shown)
             raise self.fail(ctx, el, "include cycle: " + " -> ".join(names), "<include>")
         self.includes.append((ctx.shown, el.line, attrs["filename"], resolved.shown))
+        outer, self.resolver = self.resolver, bases
+        try:
+            self.read_include(resolved, here, el, attrs, parent, ctx)
+        finally:
+            self.resolver = outer
+
+    def read_include(self, resolved: ResolvedFile, here: tuple, el, attrs, parent: Node, ctx):
+        """The included file read (with the include's resolver in force) and merged."""
         root_el, inc_ctx = self.read_file(resolved.path, here)
         if root_el.tag not in OBJECT_TAGS and not (
             root_el.tag == "spectrum" and "type" in root_el.attrib
@@ -706,18 +813,19 @@ class _Reader:
             self.check(el, ctx, attrs, ("name", "value", "filename"), ("name",))
             value = self.parse_spectrum(el, attrs, ctx)
         elif tag in ("point", "vector"):
+            whole = attrs.get("value")
             attrs = self.expand_xyz(el, attrs, ctx)
             self.check(el, ctx, attrs, ("name", "x", "y", "z"), ("name", "x", "y", "z"))
-            value = tuple(self.number(el, ctx, attrs[a]) for a in "xyz")
+            value = tuple(
+                self.number(el, ctx, attrs[a], attr=_written(el, a), whole=whole) for a in "xyz"
+            )
         else:
             self.check(el, ctx, attrs, ("name", "value"), ("name", "value"))
             text = attrs["value"]
             if tag == "float":
-                value = self.number(el, ctx, text)
+                value = self.number(el, ctx, text, attr="value")
             elif tag == "integer":
-                if not _INTEGER.fullmatch(text):
-                    raise self.fail(ctx, el, f"could not parse integer value {text!r}")
-                value = int(text)
+                value = self.integer(el, ctx, text)
             elif tag == "boolean":
                 if text.lower() not in ("true", "false"):
                     raise self.fail(
@@ -732,7 +840,7 @@ class _Reader:
                 tokens = _tokens(text)
                 if len(tokens) not in (1, 3):
                     raise self.fail(ctx, el, f"<rgb> needs one or three values, got {len(tokens)}")
-                numbers = [self.number(el, ctx, t, "RGB") for t in tokens]
+                numbers = [self.number(el, ctx, t, "RGB", "value", text) for t in tokens]
                 value = tuple(numbers * 3 if len(numbers) == 1 else numbers)
         name = attrs["name"]
         if name.startswith("_"):
@@ -748,16 +856,48 @@ class _Reader:
             raise self.fail(ctx, el, f"property {name!r} is given twice{first}")
         parent.properties[name] = Property(name, tag, value, ctx.shown, el.line)
 
-    def number(self, el, ctx, text: str, what: str = "floating point") -> float:
+    def number(
+        self, el, ctx, text: str, what: str = "floating point", attr=None, whole=None
+    ) -> float:
+        """One number of attribute ``attr`` (its whole value ``whole`` when it
+        holds several): Mitsuba's syntax, and finite within float32's range."""
         if not _FLOAT.fullmatch(text):
-            raise self.fail(ctx, el, f"could not parse {what} value {text!r}")
-        return float(text)
+            raise self.fail(ctx, el, f"could not parse {what} value {_clip(text)}")
+        x = float(text)
+        if not math.isfinite(x) or abs(x) > FLOAT32_MAX:
+            token = text.strip()
+            several = whole is not None and whole.strip() != token
+            name = f"{attr} {_clip(whole)}: " if several else f"{attr} = " if attr else ""
+            # "1e400" and a million digits overflow to inf: out of range, as 1e39
+            what = "not a finite number" if re.search("inf|nan", token, re.I) else "out of range"
+            raise self.fail(
+                ctx,
+                el,
+                f"{name}{token if len(token) <= 40 else _clip(token)} is {what} (expected "
+                f"|x| <= {FLOAT32_MAX:.4g}: Mitsuba renders in float32)",
+            )
+        return x
+
+    def integer(self, el, ctx, text: str) -> int:
+        """An ``<integer>``'s value: Mitsuba's syntax, within its 64 bits (checked
+        on the digits, before Python converts a number of a million digits)."""
+        if not _INTEGER.fullmatch(text):
+            raise self.fail(ctx, el, f"could not parse integer value {_clip(text)}")
+        digits = text.strip().lstrip("-").lstrip("0")
+        if len(digits) > 19 or not _INT64[0] <= int(text) <= _INT64[1]:
+            raise self.fail(
+                ctx,
+                el,
+                f"integer value {_clip(text.strip())} is out of range, expected "
+                f"{_INT64[0]} to {_INT64[1]} (Mitsuba's integers have 64 bits)",
+            )
+        return int(text)
 
     def vector3(self, el, ctx, text: str, attr: str):
         tokens = _tokens(text)
         if len(tokens) != 3:
             raise self.fail(ctx, el, f"{attr!r} needs 3 values, got {len(tokens)}")
-        return tuple(self.number(el, ctx, t) for t in tokens)
+        return tuple(self.number(el, ctx, t, attr=attr, whole=text) for t in tokens)
 
     def expand_xyz(self, el, attrs, ctx) -> dict:
         """Mitsuba's expand_value_to_xyz: ``value`` of 1 or 3 numbers -> x, y, z."""
@@ -783,12 +923,12 @@ class _Reader:
                 _describe_element(el),
                 attrs["filename"],
                 "spectrum file",
-                self.search_paths + [self.folder],
+                self.resolver,
                 self,
             )
         tokens = _tokens(attrs["value"])
         if len(tokens) == 1 and ":" not in tokens[0]:
-            return self.number(el, ctx, tokens[0])
+            return self.number(el, ctx, tokens[0], attr="value")
         pairs = []
         for token in tokens:
             parts = token.split(":")
@@ -796,7 +936,7 @@ class _Reader:
                 raise self.fail(
                     ctx, el, f"invalid spectrum entry {token!r}, expected wavelength:value pairs"
                 )
-            pairs.append((self.number(el, ctx, parts[0]), self.number(el, ctx, parts[1])))
+            pairs.append(tuple(self.number(el, ctx, x, attr="value", whole=token) for x in parts))
         return tuple(pairs)
 
     def parse_transform(self, el: _Element, ctx: _Context) -> np.ndarray:
@@ -815,22 +955,23 @@ class _Reader:
                 )
             for sub in op.children:
                 raise self.fail(ctx, sub, f"<{sub.tag}> cannot occur inside <{op.tag}>")
+            whole = attrs.get("value")
             if op.tag in ("translate", "rotate", "scale"):
                 attrs = self.expand_xyz(op, attrs, ctx)
             if op.tag == "translate":
                 self.check(op, ctx, attrs, ("x", "y", "z"))
-                vec = [self.number(op, ctx, attrs[a]) if a in attrs else 0.0 for a in "xyz"]
+                vec = [self.coordinate(op, ctx, attrs, a, 0.0, whole) for a in "xyz"]
                 step = T().translate(mi.ScalarVector3d(*vec))
             elif op.tag == "scale":
                 self.check(op, ctx, attrs, ("x", "y", "z"))
-                vec = [self.number(op, ctx, attrs[a]) if a in attrs else 1.0 for a in "xyz"]
+                vec = [self.coordinate(op, ctx, attrs, a, 1.0, whole) for a in "xyz"]
                 step = T().scale(mi.ScalarVector3d(*vec))
             elif op.tag == "rotate":
                 self.check(op, ctx, attrs, ("angle", "x", "y", "z"), ("angle",))
-                axis = [self.number(op, ctx, attrs[a]) if a in attrs else 0.0 for a in "xyz"]
+                axis = [self.coordinate(op, ctx, attrs, a, 0.0, whole) for a in "xyz"]
                 if all(a == 0.0 for a in axis):
                     raise self.fail(ctx, op, "rotation axis cannot be zero")
-                angle = self.number(op, ctx, attrs["angle"])
+                angle = self.number(op, ctx, attrs["angle"], attr="angle")
                 step = T().rotate(mi.ScalarVector3d(*axis), angle)
             elif op.tag == "lookat":
                 self.check(op, ctx, attrs, ("origin", "target", "up"), ("origin", "target"))
@@ -859,12 +1000,36 @@ class _Reader:
                 if len(tokens) not in (9, 16):
                     raise self.fail(ctx, op, f"a matrix needs 9 or 16 values, got {len(tokens)}")
                 n = 4 if len(tokens) == 16 else 3
-                values = np.array([self.number(op, ctx, t, "matrix") for t in tokens]).reshape(n, n)
+                values = np.array(
+                    [self.number(op, ctx, t, "matrix", "value", attrs["value"]) for t in tokens]
+                ).reshape(n, n)
                 m = np.eye(4)
                 m[:n, :n] = values
                 step = T(m.tolist())
             out = step @ out
+            m = np.array(out.matrix, dtype=np.float64)
+            if not (np.isfinite(m).all() and np.abs(m).max() <= FLOAT32_MAX):
+                raise self.fail(
+                    ctx,
+                    op,
+                    f"the transform's matrix leaves float32's range at this step (largest "
+                    f"entry {np.abs(m).max():.4g}, at most {FLOAT32_MAX:.4g}: Mitsuba renders "
+                    "in float32)",
+                )
         return np.array(out.matrix, dtype=np.float64).reshape(4, 4)
+
+    def coordinate(self, op, ctx, attrs: dict, axis: str, default: float, whole) -> float:
+        """Coordinate ``axis`` of a translate, scale or rotate (``default`` when
+        absent); ``whole``: the ``value`` it was expanded from, if any."""
+        if axis not in attrs:
+            return default
+        return self.number(op, ctx, attrs[axis], attr=_written(op, axis), whole=whole)
+
+
+def _written(el: _Element, axis: str) -> str:
+    """The attribute an expanded coordinate came from: ``value`` when the
+    element gave one (``<scale value="2"/>``), else the axis itself."""
+    return "value" if "value" in el.attrib else axis
 
 
 def _describe_element(el: _Element) -> str:
@@ -957,23 +1122,37 @@ def _resolve_references(root: Node, ids: dict):
                 stack.append(target)
             else:
                 stack.append(child)
+    # Cycles and nesting depth, references followed: an iterative depth-first
+    # walk (a chain of references as long as the file allows must not meet
+    # Python's recursion limit); height = the longest chain of objects below.
+    height: dict = {}
+    on_path: set = set()
     path: list[Node] = []
-    done: set = set()
-
-    def visit(node):
-        if any(n is node for n in path):
-            start = next(i for i, n in enumerate(path) if n is node)
-            cycle = " -> ".join(n.id or n.describe() for n in path[start:] + [node])
-            raise node.error(f"circular reference: {cycle}")
-        if id(node) in done:
-            return
+    todo: list = [(root, False)]
+    while todo:
+        node, leaving = todo.pop()
+        if leaving:
+            on_path.discard(id(node))
+            path.pop()
+            height[id(node)] = 1 + max((height[id(c)] for _, c, _ in node.objects()), default=0)
+            if height[id(node)] > MAX_NESTING:
+                raise node.error(
+                    f"objects nested deeper than {MAX_NESTING} through references "
+                    "(Mitsuba's own scenes nest fewer than 10)"
+                )
+            continue
+        if id(node) in height:
+            continue
+        on_path.add(id(node))
         path.append(node)
+        todo.append((node, True))
         for _, child, _ in node.objects():
-            visit(child)
-        path.pop()
-        done.add(id(node))
-
-    visit(root)
+            if id(child) in on_path:
+                start = next(i for i, n in enumerate(path) if n is child)
+                cycle = " -> ".join(n.id or n.describe() for n in path[start:] + [child])
+                raise child.error(f"circular reference: {cycle}")
+            if id(child) not in height:
+                todo.append((child, False))
 
 
 def read_xml(path, params: dict | None = None, *, allow_outside: bool = False) -> XMLDocument:
@@ -1006,6 +1185,6 @@ def read_xml(path, params: dict | None = None, *, allow_outside: bool = False) -
         unused_params=unused,
         defaults=list(reader.defaults),
         includes=list(reader.includes),
-        search_paths=list(reader.search_paths),
+        resolver=list(reader.top_resolver),
         allow_outside=allow_outside,
     )

@@ -24,11 +24,15 @@ __all__ = [
     "AreaLight",
     "AmbientLight",
     "ConstantLight",
+    "EnvmapLight",
     "RenderSettings",
     "Scene",
     "rotation_matrix",
     "transform_matrix",
     "rgb3",
+    "emission_key",
+    "peak_emission",
+    "likely_culprit",
     "DEFAULT_SHININESS",
     "ONE_SIDED_BSDFS",
     "Approximation",
@@ -276,6 +280,31 @@ class ConstantLight:
 
 
 @dataclass(frozen=True)
+class EnvmapLight:
+    """An environment map (Mitsuba's ``envmap``): the radiance L(w) seen in
+    each direction w, from a lat-long image ``filename`` (an absolute path:
+    OpenEXR or Radiance HDR) of linear Rec.709 RGB in W/(m^2 sr), times
+    ``scale``, in Mitsuba's convention (+y up in the map's frame;
+    :mod:`compare.shading.environment`) turned into the world by the rotation
+    ``transform`` (as a shape's: a list of steps). Rungs R0E-R4 light the
+    surfaces with the whole map (R0E as shadowed direct light; R1-R4 with
+    Mitsuba's importance-sampled ``envmap``); R0 and the Phong renderer's
+    chain variants with its ``lights:N`` median-cut directional lights (hard
+    shadows), so that the environment step is the whole map against them. A ray
+    that misses sees L in every render (docs/design.md#environment-maps)."""
+
+    filename: str
+    scale: float = 1.0
+    transform: tuple = ()
+    type: str = "envmap"
+    spectrum: object = None  # always None: a map is RGB
+
+    def to_world(self) -> np.ndarray:
+        """4 x 4 map-to-world matrix (a rotation; column vectors: w_world = M @ w)."""
+        return transform_matrix(self.transform)
+
+
+@dataclass(frozen=True)
 class Approximation:
     """Something a scene file asks for that the comparison cannot render as
     written (an import approximation), accepted with ``--approximate``.
@@ -345,6 +374,17 @@ class Scene:
         return tuple(getattr(self.origin, "approximations", ()) or ())
 
     @property
+    def own_exposure(self) -> bool:
+        """Whether the scene file gives its display exposure: always for the
+        project's TOML (default 0), for an imported scene only where its
+        document sets ``render.exposure`` (an OBJ overlay); otherwise the
+        comparison chooses one from the reference (compare.analysis.exposure)."""
+        if self.origin is None:
+            return True
+        document = getattr(self.origin, "document", None) or {}
+        return "exposure" in (document.get("render") or {})
+
+    @property
     def ambient(self) -> RGB:
         """Sum of the scene's ambient lights' Ia and constant lights' Le (zero if none)."""
         total = np.zeros(3)
@@ -353,6 +393,79 @@ class Scene:
         for light in self.lights_of("constant"):
             total += light.radiance
         return tuple(float(x) for x in total)
+
+
+# ----------------------------------------------------------------------------
+# What a light delivers
+# ----------------------------------------------------------------------------
+
+#: The scene-file key of each light type's emission.
+_EMISSION_KEYS = {
+    "point": "intensity",
+    "spot": "intensity",
+    "directional": "irradiance",
+    "area": "radiance",
+    "ambient": "Ia",
+    "constant": "radiance",
+    "envmap": "scale",  # the pixels' radiance times this (its file's values are checked on reading)
+}
+
+
+def emission_key(light) -> str:
+    """The scene-file key of ``light``'s emission (``intensity``, ``radiance``, ...)."""
+    return _EMISSION_KEYS[light.type]
+
+
+def _emission(light) -> RGB:
+    if light.type == "envmap":
+        return (float(light.scale),) * 3
+    return light.ia if light.type == "ambient" else getattr(light, emission_key(light))
+
+
+def peak_emission(light, *, attenuated: bool = True) -> float:
+    """The largest value ``light`` puts into a render per unit of geometry and
+    BRDF, in its emission's units: the largest channel of its emission (RGB;
+    for a spectrum also its largest spectral value), and for a point or spot
+    light with OpenGL attenuation (kc, kl, kq) the largest of
+    I / (kc + kl d + kq d^2), which is I / kc (at d -> 0) when kc > 0.
+
+    With kc = 0 the attenuated term grows without bound as d -> 0, as the
+    physical inverse square I / d^2 does: the bound then depends on the
+    distance to the nearest surface, which this does not know (it returns
+    max I, the value at d = 1 m of the inverse square).
+
+    ``attenuated=False``: the emission alone (without I / kc).
+
+    Example: intensity 1e17 W/sr with attenuation (1e-30, 0, 0) delivers
+    1e17 / 1e-30 = 1e47.
+    """
+    peak = max(_emission(light))
+    spectrum = getattr(light, "spectrum", None)
+    if spectrum is not None:
+        peak = max(peak, float(np.max(spectrum.values)))
+    attenuation = getattr(light, "attenuation", None) if attenuated else None
+    if attenuation is not None and attenuation[0] > 0.0:
+        peak = peak / attenuation[0]
+    return float(peak)
+
+
+def likely_culprit(scene) -> str:
+    """The scene-file field most likely responsible for a render that holds
+    non-finite values: the emission of the light that delivers the most
+    (:func:`peak_emission`), with its value; its attenuation's kc when that
+    is what makes it large. One phrase, for an error message."""
+    if not scene.lights:
+        return "no light (nothing in the scene file explains it)"
+    i, light = max(enumerate(scene.lights), key=lambda item: peak_emission(item[1]))
+    peak = peak_emission(light)
+    attenuation = getattr(light, "attenuation", None)
+    if attenuation is not None and 0.0 < attenuation[0] < 1.0:
+        return (
+            f"lights[{i}].attenuation[0] (kc = {attenuation[0]:g} with "
+            f"{emission_key(light)} up to {max(_emission(light)):g}: I / kc = {peak:g}, "
+            "the brightest light)"
+        )
+    return f"lights[{i}].{emission_key(light)} (up to {peak:g}, the brightest light)"
 
 
 # ----------------------------------------------------------------------------

@@ -16,6 +16,8 @@ Mitsuba's own: ``spp`` and ``seed`` are 32-bit unsigned, ``max_depth`` is a
 from __future__ import annotations
 
 import math
+import re
+import tomllib
 
 import jsonschema
 
@@ -33,9 +35,15 @@ __all__ = [
     "UINT32_MAX",
     "INT32_MAX",
     "FLOAT32_MAX",
+    "FLOAT32_TINY",
+    "MAX_EMISSION",
+    "IOR_RANGE",
+    "MAX_NESTING",
     "field_path",
     "nonfinite_numbers",
     "schema_problems",
+    "nesting_problem",
+    "load_toml",
 ]
 
 #: Mitsuba's limits: sampler ``sample_count`` and ``seed`` are uint32, the
@@ -43,6 +51,9 @@ __all__ = [
 UINT32_MAX = 2**32 - 1
 INT32_MAX = 2**31 - 1
 FLOAT32_MAX = 3.4028234663852886e38
+#: The smallest normal float32 (2^-126): below it a float32 is subnormal, and
+#: Dr.Jit's LLVM kernels flush subnormals to 0 (so 1 / x becomes inf).
+FLOAT32_TINY = 1.1754943508222875e-38
 #: Display exposure in stops, the scene's ``render.exposure`` and the CLI's ``--exposure``.
 EXPOSURE_RANGE = (-20.0, 20.0)
 
@@ -225,11 +236,30 @@ def _shape_schema(*, with_material: bool):
 #: values of 1.8e19), so a brighter light overflows to inf; 1e18 leaves a
 #: factor 18 for the geometry and the BRDF. A file that asks for more is
 #: refused when it is read, naming the field, not after minutes of rendering.
+#: The bound is on what the light delivers, not on one coefficient
+#: (:func:`compare.scene.model.peak_emission`): a spectrum's RGB meaning and
+#: its largest value (an illuminant scaled to ``Y``), and I / kc for a point
+#: or spot light with OpenGL attenuation (kc = 1e-30 is a normal float, and
+#: I / kc overflows all the same); :mod:`compare.scene.load` checks those.
+#: How a message says that a file outside the scene's folder can be read: the
+#: command line's flag and the Python keyword (import_xml, LoadOptions).
+OUTSIDE_HINT = "--allow-outside reads it; allow_outside=True in Python"
+
 MAX_EMISSION = 1e18
 _EMISSION = _colour(_rgb(0.0, MAX_EMISSION))
 
 #: OpenGL's distance attenuation [kc, kl, kq]: 1 / (kc + kl d + kq d^2), Phong renderer only.
 _ATTENUATION = _vec3(minimum=0)
+
+#: An index of refraction (a material's ``ior``, relative to the outside; a
+#: physical BSDF's ``int_ior`` / ``ext_ior``): real dielectrics at visible
+#: wavelengths lie from 1 (vacuum) to about 4 (silicon, germanium), and the
+#: ratio of two of them (an air bubble in water: 0.75) within [1/4, 4];
+#: [0.1, 10] holds every such value with room to spare and keeps eta and
+#: 1 / eta, which Fresnel's equations square in float32, far from overflow
+#: (Mitsuba itself takes any positive value; 1e30 is no material).
+IOR_RANGE = (0.1, 10.0)
+_IOR = {"type": "number", "minimum": IOR_RANGE[0], "maximum": IOR_RANGE[1]}
 _ANGLE = {"type": "number", "exclusiveMinimum": 0, "maximum": 90}
 
 _LIGHTS = {
@@ -262,6 +292,15 @@ _LIGHTS = {
     "ambient": ({"Ia": _EMISSION}, ["Ia"]),
     # a uniform environment of radiance Le (Mitsuba's constant): the Phong side's ambient
     "constant": ({"radiance": _EMISSION}, ["radiance"]),
+    # an environment map (Mitsuba's envmap): a lat-long image of radiance, times scale
+    "envmap": (
+        {
+            "filename": {"type": "string", "minLength": 1},
+            "scale": {"type": "number", "exclusiveMinimum": 0, "maximum": MAX_EMISSION},
+            "transform": _TRANSFORM,
+        },
+        ["filename"],
+    ),
 }
 LIGHT_TYPES = tuple(_LIGHTS)
 
@@ -313,8 +352,8 @@ _PHYSICAL = {
                     "specular_reflectance": _SPECTRUM,
                     "alpha": {"type": "number", "exclusiveMinimum": 0, "maximum": 1},
                     "distribution": {"enum": ["ggx", "beckmann"]},
-                    "int_ior": {"type": "number", "exclusiveMinimum": 1},
-                    "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                    "int_ior": {"type": "number", "exclusiveMinimum": 1, "maximum": IOR_RANGE[1]},
+                    "ext_ior": _IOR,
                     "nonlinear": {"type": "boolean"},
                     "sample_visible": {"type": "boolean"},
                 },
@@ -329,8 +368,8 @@ _PHYSICAL = {
                     "type": {},
                     "diffuse_reflectance": _SPECTRUM,
                     "specular_reflectance": _SPECTRUM,
-                    "int_ior": {"type": "number", "exclusiveMinimum": 1},
-                    "ext_ior": {"type": "number", "exclusiveMinimum": 0},
+                    "int_ior": {"type": "number", "exclusiveMinimum": 1, "maximum": IOR_RANGE[1]},
+                    "ext_ior": _IOR,
                     "nonlinear": {"type": "boolean"},
                 },
             },
@@ -405,7 +444,7 @@ SCHEMA = {
                     "shininess": {"type": "number", "minimum": 0},
                     "transmission": {"type": "number", "minimum": 0, "maximum": 1},
                     "twosided": {"type": "boolean"},
-                    "ior": {"type": "number", "exclusiveMinimum": 0},
+                    "ior": _IOR,
                     "physical": _PHYSICAL,
                 },
             },
@@ -605,3 +644,111 @@ def schema_problems(data) -> list[str]:
         seen.add(key)
         found.append((key, _message(error)))
     return [msg for _, msg in sorted(found, key=lambda item: list(map(str, item[0])))]
+
+
+# ----------------------------------------------------------------------------
+# Nesting
+# ----------------------------------------------------------------------------
+
+#: The deepest nesting of arrays and tables a scene file may have. The
+#: project's deepest field is 8 levels down (``lights[0].shape.transform[0]
+#: .matrix[0][0]``), an imported BSDF a dozen (``blendbsdf`` of ``twosided``
+#: of ...); every reader of the data (tomllib, the schema, the finiteness
+#: walk, the hash) recurses once or a few times per level, so a bound far
+#: below Python's recursion limit (1000 frames) refuses a hostile file with
+#: its own message instead of a RecursionError.
+MAX_NESTING = 64
+
+#: The tokens of TOML text that matter for nesting: strings and comments
+#: (skipped: a bracket inside them does not nest), and brackets.
+_TOML_TOKENS = re.compile(
+    r'"""(?:[^\\]|\\.)*?"""|\'\'\'.*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'|#[^\n]*|[\[\]{}]',
+    re.DOTALL,
+)
+
+
+def nesting_problem(text: str) -> str | None:
+    """What is wrong with the nesting of TOML ``text`` (None: nothing), before
+    it is parsed: arrays and inline tables (``[``, ``{``) more than
+    :data:`MAX_NESTING` deep, outside strings and comments; the message names
+    the line. Table headers (``[a]``, ``[[a]]``) count as the brackets they
+    are (at most 2): the depth of their dotted keys is
+    :func:`data_depth`'s, once parsed."""
+    depth = 0
+    for token in _TOML_TOKENS.finditer(text):
+        bracket = token.group()
+        if bracket in "[{":
+            depth += 1
+            if depth > MAX_NESTING:
+                return (
+                    f"arrays or tables nested more than {MAX_NESTING} deep "
+                    f"({_line_column(text, token.start())}), expected at most "
+                    f"{MAX_NESTING} levels (the project's deepest field needs 8)"
+                )
+        elif bracket in "]}":
+            depth = max(0, depth - 1)
+    return None
+
+
+def _line_column(text: str, offset: int) -> str:
+    """``at line L, column C`` of ``offset`` in ``text`` (from 1), as tomllib says it."""
+    line = text.count("\n", 0, offset) + 1
+    return f"at line {line}, column {offset - text.rfind(chr(10), 0, offset)}"
+
+
+def data_depth(data) -> int:
+    """How many levels of tables and arrays ``data`` (parsed TOML) nests below
+    its top-level table (``x = [[1]]``: 2); an iterative walk, so that it
+    cannot itself exceed the recursion limit."""
+    deepest, stack = 0, [(data, 0)]
+    while stack:
+        value, depth = stack.pop()
+        if isinstance(value, dict):
+            children = value.values()
+        elif isinstance(value, list):
+            children = value
+        else:
+            continue
+        deepest = max(deepest, depth)
+        if deepest > MAX_NESTING:
+            return deepest
+        stack.extend((child, depth + 1) for child in children)
+    return deepest
+
+
+def load_toml(text: str, path) -> dict:
+    """Parsed TOML ``text`` of the file ``path``; :class:`SceneError` (one line
+    naming the file) for nesting beyond :data:`MAX_NESTING` (by brackets
+    before parsing, by dotted keys after: ``[a.a.a...]`` builds its tables
+    without brackets), an integer literal of more than 4300 digits (Python's
+    limit for converting one) or invalid TOML."""
+    problem = nesting_problem(text)
+    if problem is not None:
+        raise SceneError(path, [problem])
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(path, [f"not valid TOML: {exc}"]) from None
+    except ValueError:  # int() of a literal beyond Python's 4300 digits (tomllib lets it through)
+        digits = re.search(r"\d{4301,}", text)
+        where = f" ({_line_column(text, digits.start())})" if digits else ""
+        raise SceneError(
+            path,
+            [
+                f"not valid TOML: a number of more than 4300 digits{where}, "
+                "expected one that fits a field (integers of at most 64 bits)"
+            ],
+        ) from None
+    except RecursionError:  # pragma: no cover - the bracket count refuses it first
+        raise SceneError(
+            path, [f"nested too deep to read, expected at most {MAX_NESTING} levels"]
+        ) from None
+    if data_depth(data) > MAX_NESTING:
+        raise SceneError(
+            path,
+            [
+                f"tables nested more than {MAX_NESTING} deep (dotted keys), expected at most "
+                f"{MAX_NESTING} levels (the project's deepest field needs 8)"
+            ],
+        )
+    return data

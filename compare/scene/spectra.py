@@ -8,7 +8,12 @@ sampled
     ``{ wavelengths = [400, 410, ...], values = [...] }``, optionally with
     ``scale = s`` (the values times s). Wavelengths in nm, strictly
     increasing, at least 2, within 300-900 nm; values finite and >= 0; a
-    reflectance's values (after the scale) at most 1.
+    reflectance's values (after the scale) at most 1. An optional
+    ``rgb = [r, g, b]`` (or one number for a grey) is the triple the RGB
+    renders use in its place instead of its RGB meaning (below; the scale
+    does not apply to it): the XML importer writes Mitsuba's own RGB of a
+    file's spectrum there, so that the RGB rungs of an imported scene render
+    what Mitsuba's RGB variant renders from the file (``Spectrum.rgb``).
 a measured reflectance
     ``{ colorchecker = "dark skin" }``: a patch of colour-science's
     ``SDS_COLOURCHECKERS["BabelColor Average"]`` (380-730 nm, 10 nm), named
@@ -37,7 +42,8 @@ The one RGB meaning
 -------------------
 Every spectrum has one linear Rec.709 RGB (:func:`spectrum_rgb`), which is
 what the RGB renderers (the Phong renderer, Mitsuba's ``*_rgb`` variants) use
-in its place:
+in its place (unless the table gives its own ``rgb``, which then stands for
+it; :func:`rgb_meaning` is always the rule below):
 
 - Observer: CIE 1931 2 degree (``colour.MSDS_CMFS["CIE 1931 2 Degree Standard
   Observer"]``, x̄ ȳ z̄ tabulated at 1 nm on 360-830 nm).
@@ -91,6 +97,24 @@ D65 rather than E (up to 0.04 apart on the ColorChecker; measured on 3.9.1).
 RGB scenes therefore get ``{"type": "rgb", "value": spectrum_rgb(s)}``, never
 this dictionary.
 
+Mitsuba's XML spectra
+---------------------
+:func:`mitsuba_xml_spectrum` is the scene-file table of a ``<spectrum>``
+property of a Mitsuba 3 XML file (``wavelength:value`` pairs, one value, or
+a ``filename`` of an ``.spd`` file read by :func:`read_spd` as Mitsuba
+reads it), as the function Mitsuba's spectral variants evaluate: pairs and
+files are linear between their samples and zero outside (Mitsuba's
+``irregular`` / ``regular``), one value is Mitsuba's ``uniform`` spectrum,
+which on Mitsuba's sampled range 360-830 nm is ``{ wavelengths = [360,
+830], values = [v, v] }``. Its ``rgb`` is Mitsuba's RGB of the property
+(what ``llvm_ad_rgb`` renders), which the importer reads from the loaded
+plugin. How far that is from the RGB meaning (measured on Mitsuba 3.9.1):
+an emission within 0.2 % (Mitsuba's ``spectrum_list_to_srgb`` integrates on
+its own grid; one value is the equal-energy spectrum in both), a
+reflectance under D65 instead of E: the measured Cornell box's red wall
+(``examples/foreign/mitsuba_data_cbox``) 4-8 % per channel, its green
+wall's red channel 0.068 against 0.087.
+
 Errors are :class:`SpectrumError` (a ``ValueError``), one line without the
 field path, which the caller prefixes (:meth:`SpectrumError.at`).
 """
@@ -129,6 +153,9 @@ __all__ = [
     "rgb_error_prediction",
     "predicted_delta_e",
     "mitsuba_spectrum",
+    "rgb_meaning",
+    "read_spd",
+    "mitsuba_xml_spectrum",
 ]
 
 #: What a spectrum stands for: a reflectance (dimensionless, [0, 1]) or an
@@ -142,13 +169,13 @@ FORM_KEYS = {
     "illuminant": ("illuminant",),
 }
 _ALLOWED = {
-    "sampled": ("wavelengths", "values", "scale"),
+    "sampled": ("wavelengths", "values", "scale", "rgb"),
     "colorchecker": ("colorchecker",),
     "illuminant": ("illuminant", "Y", "scale"),
 }
 _ALL_FORM_KEYS = frozenset(k for keys in FORM_KEYS.values() for k in keys)
 _FORMS_HINT = (
-    "{ wavelengths = [...], values = [...] } (optional scale), "
+    "{ wavelengths = [...], values = [...] } (optional scale, rgb), "
     '{ colorchecker = "dark skin" } or { illuminant = "D65", Y = 1 } (or scale = ...)'
 )
 
@@ -218,14 +245,18 @@ class Spectrum:
     ``values`` the same length, >= 0, a reflectance's in [0, 1]; ``role`` one
     of :data:`ROLES`; ``label`` says where it came from (``"colorchecker 'dark
     skin'"``, ``"illuminant FL2 scaled to Y = 5"``, ``"sampled (31 values)"``).
-    Both arrays are read-only copies. Constructing one checks these rules
-    (:class:`SpectrumError`) but not the scene file's 300-900 nm range.
+    ``rgb``: None, or the (r, g, b) the RGB renders use in its place instead of
+    its RGB meaning (finite, >= 0, a reflectance's at most 1; the scene file's
+    ``rgb``, an imported file's Mitsuba RGB). Both arrays are read-only
+    copies. Constructing one checks these rules (:class:`SpectrumError`) but
+    not the scene file's 300-900 nm range.
     """
 
     wavelengths: np.ndarray
     values: np.ndarray
     role: str
     label: str
+    rgb: tuple | None = None
 
     def __post_init__(self):
         if self.role not in ROLES:
@@ -271,6 +302,8 @@ class Spectrum:
         object.__setattr__(self, "wavelengths", wl)
         object.__setattr__(self, "values", v)
         object.__setattr__(self, "label", str(self.label))
+        if self.rgb is not None:
+            object.__setattr__(self, "rgb", _given_rgb(self.rgb, self.role))
 
     def __repr__(self):
         return (
@@ -518,7 +551,34 @@ def _parse_sampled(raw: dict, role: str) -> Spectrum:
             raise SpectrumError(
                 f"found {how} (at {wl[i]:g} nm), expected a reflectance in [0, 1]", f"values[{i}]"
             )
-    return Spectrum(wl, scaled, role, label)
+    rgb = None
+    if "rgb" in raw:
+        value = raw["rgb"]
+        if isinstance(value, (list, tuple, np.ndarray)):
+            rgb = tuple(_numbers(value, "rgb"))
+        else:
+            rgb = (_number(value, "rgb"),) * 3
+        rgb = _given_rgb(rgb, role)
+        label += " with its RGB given"
+    return Spectrum(wl, scaled, role, label, rgb)
+
+
+def _given_rgb(rgb, role: str) -> tuple:
+    """A spectrum's given RGB checked: 3 finite numbers >= 0, a reflectance's <= 1."""
+    if isinstance(rgb, np.ndarray):
+        rgb = rgb.tolist()
+    if not isinstance(rgb, (list, tuple)) or len(rgb) != 3:
+        raise SpectrumError(
+            f"found {_describe(rgb)} of {len(rgb) if isinstance(rgb, (list, tuple)) else 0} "
+            "numbers, expected [r, g, b] (3 numbers) or one number",
+            "rgb",
+        )
+    out = tuple(_number(x, f"rgb[{i}]") for i, x in enumerate(rgb))
+    for i, x in enumerate(out):
+        if x < 0 or (role == "reflectance" and x > 1):
+            expected = "in [0, 1] (a reflectance)" if role == "reflectance" else ">= 0"
+            raise SpectrumError(f"found {x:g}, expected a channel {expected}", f"rgb[{i}]")
+    return out
 
 
 def _parse_colorchecker(raw: dict, role: str) -> Spectrum:
@@ -625,8 +685,18 @@ def spectrum_xyz(s: Spectrum) -> tuple:
 
 
 def spectrum_rgb(s: Spectrum) -> tuple:
+    """The linear Rec.709 RGB the RGB renders use for ``s``: its given
+    ``rgb`` where it has one (an imported file's Mitsuba RGB), else its one RGB
+    meaning (:func:`rgb_meaning`)."""
+    if s.rgb is not None:
+        return tuple(float(c) for c in s.rgb)
+    return rgb_meaning(s)
+
+
+def rgb_meaning(s: Spectrum) -> tuple:
     """The one linear Rec.709 RGB of ``s`` (module docstring): emission
-    ``M_709 XYZ``; reflectance ``(M_709 XYZ_E(R)) / (M_709 XYZ_E(1))`` per channel."""
+    ``M_709 XYZ``; reflectance ``(M_709 XYZ_E(R)) / (M_709 XYZ_E(1))`` per channel,
+    whatever RGB the spectrum is given."""
     _, _, _, m709, rgb_white_e = _observer()
     rgb = m709 @ np.asarray(spectrum_xyz(s))
     if s.role == "reflectance":
@@ -720,3 +790,83 @@ def mitsuba_spectrum(s: Spectrum) -> dict:
         return {"type": "spectrum", "value": [(lo, 0.0), (hi, 0.0)]}
     values = s.at(grid)
     return {"type": "spectrum", "value": [(float(w), float(v)) for w, v in zip(grid, values)]}
+
+
+# ----------------------------------------------------------------------------
+# Mitsuba's XML spectra
+# ----------------------------------------------------------------------------
+
+
+def read_spd(path) -> tuple:
+    """(wavelengths nm, values) of a Mitsuba ``.spd`` spectrum file, read as
+    Mitsuba 3's ``spectrum_from_file`` reads one: a ``wavelength value`` pair
+    per line, blank lines and lines starting with ``#`` skipped. Raises
+    :class:`SpectrumError` naming the file and line of anything else."""
+    wavelengths, values = [], []
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for number, line in enumerate(f, 1):
+            text = line.strip()
+            if not text or text.startswith("#"):
+                continue
+            parts = text.split()
+            try:
+                if len(parts) != 2:
+                    raise ValueError
+                w, v = float(parts[0]), float(parts[1])
+            except ValueError:
+                raise SpectrumError(
+                    f"{path}:{number}: found {text!r}, expected 'wavelength value' "
+                    "(two numbers) as Mitsuba's spectrum files have"
+                ) from None
+            wavelengths.append(w)
+            values.append(v)
+    if len(wavelengths) < 2:
+        raise SpectrumError(f"{path}: found {len(wavelengths)} sample(s), expected at least 2")
+    return np.array(wavelengths), np.array(values)
+
+
+def mitsuba_xml_spectrum(value, role: str, rgb, path=None) -> dict:
+    """The scene file's spectrum table of a Mitsuba XML ``<spectrum>`` property.
+
+    ``value``: the property as :mod:`compare.scene.mitsuba_xml` reads it (a
+    float for one value, a tuple of (nm, value) pairs) or, with ``value``
+    None, the ``.spd`` file ``path``; ``role`` one of :data:`ROLES`; ``rgb``
+    Mitsuba's RGB of it (what its RGB variant renders), written as the table's
+    ``rgb``. The table is the function Mitsuba's spectral variant evaluates
+    on the range it samples, 360-830 nm (module docstring, "Mitsuba's XML
+    spectra"): pairs and files restricted to that range as
+    :func:`mitsuba_spectrum` restricts them (values at 360 and 830
+    interpolated where they extend past), one value v as [360, 830] x [v, v]
+    (Mitsuba's ``uniform``). Raises :class:`SpectrumError` for a spectrum the
+    scene format cannot hold (negative values, a reflectance above 1, fewer
+    than 2 samples in 360-830 nm) with the reason."""
+    if role not in ROLES:
+        raise ValueError(f"role: found {role!r}, expected one of {', '.join(ROLES)}")
+    lo, hi = CIE_RANGE
+    if value is None:
+        wl, v = read_spd(path)
+        where = f"{path}: "
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        wl, v = np.array([lo, hi]), np.array([float(value)] * 2)
+        where = ""
+    else:
+        pairs = np.asarray(value, dtype=np.float64).reshape(-1, 2)
+        wl, v = pairs[:, 0], pairs[:, 1]
+        where = ""
+    try:
+        whole = Spectrum(wl, v, role, "Mitsuba XML spectrum")
+    except SpectrumError as exc:
+        raise SpectrumError(f"{where}{exc}") from None
+    if not (whole.wavelengths[0] < hi and whole.wavelengths[-1] > lo):
+        raise SpectrumError(
+            f"{where}found samples on {whole.wavelengths[0]:g}-{whole.wavelengths[-1]:g} nm, "
+            f"expected a spectrum that overlaps {lo:g}-{hi:g} nm (the range Mitsuba samples)"
+        )
+    pairs = mitsuba_spectrum(whole)["value"]
+    table = {
+        "wavelengths": [float(w) for w, _ in pairs],
+        "values": [float(x) for _, x in pairs],
+        "rgb": [float(c) for c in rgb],
+    }
+    _parse_sampled(table, role)  # the scene format takes it (raises SpectrumError if not)
+    return table

@@ -108,8 +108,8 @@ def test03_pass_layout_asks_pass_plan(monkeypatch):
     that plans (here a stand-in of 3 passes of 2 spp)."""
     from compare.render import passes
 
-    assert budget.pass_plan is passes.pass_plan
-    monkeypatch.setattr(budget, "pass_plan", lambda w, h, spp: passes.PassPlan(2, 3, 0))
+    # (imported by pass_layout when it runs: parsing --memory-limit must not load the render stage)
+    monkeypatch.setattr(passes, "pass_plan", lambda w, h, spp: passes.PassPlan(2, 3, 0))
     assert pass_layout(10, 10, 6) == (200, 3)
 
 

@@ -111,3 +111,22 @@ def test_accepted_approximations_reach_the_provenance_and_the_page(tmp_path):
     assert "tent reconstruction filter" in said
     html = render_scene_page(c, tmp_path / "tiles").read_text()
     assert "Import approximations accepted (--approximate)" in html and "tent" in html
+
+
+def test_the_headline_says_why_it_names_no_largest_effect():
+    """No largest effect: "none beyond the reference noise" only when the
+    images agree or no step is beyond noise; when steps are beyond noise but
+    each alone would make the total error larger (studio_spheres: model
+    mismatch and material model cancel), the headline says that instead."""
+    from types import SimpleNamespace  # noqa: PLC0415 - only this test fakes a comparison
+
+    from compare.analysis.comparison import NO_EFFECT, NO_SINGLE_EFFECT, SceneComparison  # noqa: PLC0415
+
+    def fake(agree, beyond):
+        steps = [SimpleNamespace(beyond_noise=b) for b in beyond]
+        return SimpleNamespace(agrees=lambda: agree, attribution=SimpleNamespace(steps=steps))
+
+    assert SceneComparison._no_largest(fake(True, [True])) == NO_EFFECT
+    assert SceneComparison._no_largest(fake(False, [False, False])) == NO_EFFECT
+    assert SceneComparison._no_largest(fake(False, [False, True])) == NO_SINGLE_EFFECT
+    assert "would increase the total error" in NO_SINGLE_EFFECT

@@ -38,7 +38,7 @@ from compare.render.passes import run_moment
 from compare.scene import load_scene, parse_scene
 
 from tests.conftest import SCENES
-from tests.helpers import same_arrays
+from tests.helpers import all_miss_pixels, same_arrays
 
 #: Mitsuba's Y row of linear Rec.709 RGB -> XYZ (the moments' luminance).
 Y = np.array([0.212671, 0.715160, 0.072169])
@@ -180,7 +180,7 @@ def test01_registered_between_r0_and_r1_and_the_steps_telescope_symbolically():
     assert RUNG_NAMES[:3] == ("R0", "R0E", "R1")
     assert rung["R0E"].repeats == "R0" and rung["R1"].repeats == "R0E"
     assert rung["R0E"].sky_light and not rung["R0"].sky_light
-    assert "constant environment" in rung["R0E"].repeat_reason
+    assert "no environment (constant or map)" in rung["R0E"].repeat_reason
     step = {s.key: s for s in STEPS}
     assert (step["environment"].minuend, step["environment"].subtrahend) == ("R0", "R0E")
     assert step["environment"].label == "environment light"
@@ -216,7 +216,8 @@ def test02_the_steps_telescope_on_every_suite_scene(path):
     """Per suite scene (its own repeats), the step images sum to P - R4:
     bit-exactly on dyadic images, to float64 round-off on random ones; the
     attribution's energies sum to its total; a step whose two rungs are one
-    render is exactly 0 (the environment step in every suite scene: none has a sky)."""
+    render is exactly 0 (the environment step in every suite scene without a sky;
+    studio_spheres has an environment map)."""
     scene = load_scene(path)
     rng = np.random.default_rng(zlib.crc32(path.stem.encode()))
     specs = {s.name: s.same_as for s in rung_specs(scene)}
@@ -234,8 +235,11 @@ def test02_the_steps_telescope_on_every_suite_scene(path):
                 assert not steps[spec.key].any(), spec.key
         a = attribute(images)
         assert sum(s.energy for s in a.steps) == pytest.approx(a.total_energy, rel=1e-12, abs=1e-14)
-    assert not has_sky(scene) and specs["R0E"] == "R0"
-    assert not steps["environment"].any()
+    if has_sky(scene):  # studio_spheres: an environment map
+        assert scene.lights_of("envmap") and specs["R0E"] is None
+    else:
+        assert specs["R0E"] == "R0"
+        assert not steps["environment"].any()
 
 
 @pytest.mark.parametrize("path", SUITE, ids=lambda p: p.stem)
@@ -253,9 +257,14 @@ def test03_a_scene_without_a_sky_renders_the_rungs_it_rendered_before(path):
     before |= {"R2T"} if has_transparency(scene) else set()
     before |= set() if diffuse else {"R3"}
     before |= {"R4"} if has_spectra(scene) else set()
+    if has_sky(scene):  # an environment map's scene renders R0E too, R0 with its lights
+        assert scene.lights_of("envmap")
+        before |= {"R0E"}
+        assert RUNGS[0].integrator_dict(scene) == {"type": "matched", "environment": "lights:16"}
+    else:
+        assert RUNGS[0].integrator_dict(scene) == {"type": "matched"}
     assert rendered == before
     assert set(ladder_keys(scene, spp=4, seed=0)) == before
-    assert RUNGS[0].integrator_dict(scene) == {"type": "matched"}
 
 
 def test04_without_a_sky_r0e_is_r0_and_costs_nothing(tmp_path):
@@ -437,18 +446,10 @@ def test11_a_miss_sees_the_sky_alike_in_every_rung():
     whose camera rays all miss (its 3 x 3 neighbourhood of pixel centres sees
     nothing: the sphere's silhouette is convex) has the sky's radiance in R0,
     R0E, R1 (rendered) and R2, so no step holds what a miss sees."""
-    from compare.render.probe import shape_at_pixels  # noqa: PLC0415 - loads Mitsuba
-
     scene = _sphere_scene(sky=True, area=False, floor=False, spp=8)
     ladder = render_ladder(scene, rungs=("R0", "R0E", "R2"), cache=Cache(enabled=False))
     r1 = render_ladder(scene, rungs=("R1",), cache=Cache(enabled=False)).renders["R1"]
-    seen = shape_at_pixels(compile_scene(scene, area_lights="area")) >= 0
-    padded = np.pad(seen, 1, constant_values=False)
-    near = np.zeros_like(seen)
-    for dy in range(3):
-        for dx in range(3):
-            near |= padded[dy : dy + seen.shape[0], dx : dx + seen.shape[1]]
-    miss = ~near
+    miss = all_miss_pixels(scene)
     assert 0.2 * miss.size < miss.sum() < miss.size
     for name, render in (*((n, ladder.renders[n]) for n in ("R0", "R0E", "R2")), ("R1", r1)):
         np.testing.assert_allclose(render.image[miss], SKY, rtol=1e-6, err_msg=name)

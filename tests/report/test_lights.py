@@ -184,3 +184,40 @@ def test_spot_lights_and_attenuation_in_words():
         "point light at (1, 3, 1), 5 W/sr, attenuation 1 / (0 + 0 d + 1 d²) (Phong only)",
     ]
     assert [r["type"] for r in light_rows(s.lights)] == ["spot", "spot", "point"]
+
+
+def test_an_environment_map_in_words():
+    """The map's file name (not its path), its scale and its rotation as an
+    angle about an axis; no rotation, no words for it."""
+    from compare.scene.model import EnvmapLight  # noqa: PLC0415 - only this test makes one
+
+    turned = EnvmapLight(
+        "/any/folder/sky.exr", 3.0, (("rotate", {"axis": [0, 2, 0], "angle": 120}),)
+    )
+    assert describe_light(turned) == (
+        "environment map sky.exr, scale 3, turned 120° about (0, 1, 0) (the path-traced "
+        "rungs; R0 and Phong: its 16 median-cut directional lights)"
+    )
+    half = EnvmapLight("sky.exr", 1.0, (("rotate", {"axis": [1, 0, 0], "angle": 180}),))
+    assert "turned 180° about (1, 0, 0)" in describe_light(half)
+    assert "turned" not in describe_light(EnvmapLight("sky.exr"))
+
+
+def test_an_imported_bsdf_in_words():
+    from compare.report.build import bsdf_text  # noqa: PLC0415 - the page's helper
+
+    assert (
+        bsdf_text(
+            {
+                "type": "diffuse",
+                "reflectance": {
+                    "type": "checkerboard",
+                    "color0": {"type": "rgb", "value": (0.4, 0.4, 0.4)},
+                    "to_uv": ((8, 0, 0), (0, 8, 0), (0, 0, 1)),
+                },
+            }
+        )
+        == "diffuse: reflectance checkerboard (color0 (0.4, 0.4, 0.4), to_uv [8 0 0; 0 8 0; 0 0 1])"
+    )
+    assert bsdf_text({"type": "conductor"}) == "conductor"
+    assert "{" not in bsdf_text({"type": "twosided", "bsdf": {"type": "diffuse"}})

@@ -27,11 +27,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from compare.analysis.statistics import welch_test
 from compare.analysis.validation import (
-    ALPHA,
     INDEPENDENT_MAX_REJECTED,
     independent_seed,
+    independent_test,
     resolved_variance,
 )
 from compare.render.ladder import render_ladder
@@ -73,16 +72,7 @@ def _drop_settings(doc):
 
 def _welch(reference, test):
     """``validate``'s ``independent`` test of ``test`` against ``reference``."""
-    return welch_test(
-        reference.m1_xyz,
-        resolved_variance(reference),
-        test.m1_xyz,
-        resolved_variance(test),
-        spp_reference=reference.spp,
-        spp_test=test.spp,
-        alpha=ALPHA,
-        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
-    )
+    return independent_test(reference, test)
 
 
 def _step(upper, lower) -> dict:

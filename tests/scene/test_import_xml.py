@@ -680,7 +680,7 @@ def test22_twosided_and_the_user_bsdf_kept(tmp_path):
             "diffuse_reflectance": {"type": "spectrum", "value": [[400.0, 0.5], [700.0, 0.5]]},
         },
     }
-    assert mat["kd"] == pytest.approx([0.4977, 0.4999, 0.4975], abs=1e-3)  # Mitsuba's RGB of it
+    assert mat["kd"]["rgb"] == pytest.approx([0.4977, 0.4999, 0.4975], abs=1e-3)  # Mitsuba's RGB
     assert backend.mitsuba().load_dict(mat["physical"]) is not None  # a valid Mitsuba dict
 
 
@@ -813,11 +813,11 @@ def test29_malformed_xml_names_its_line(tmp_path):
 
 def test30_unknown_plugin(tmp_path):
     path = _scene(
-        tmp_path, '<emitter type="envmap"><string name="filename" value="sky.exr"/></emitter>'
+        tmp_path, '<emitter type="projector"><string name="filename" value="sky.exr"/></emitter>'
     )
     assert _error(path) == (
-        f"{path}:10: <emitter type='envmap'>: unsupported emitter plugin "
-        "'envmap', expected one of point, directional, spot, area, constant"
+        f"{path}:10: <emitter type='projector'>: unsupported emitter plugin "
+        "'projector', expected one of point, directional, spot, area, constant, envmap"
     )
     path = _scene(tmp_path, '<shape type="instance"/>')
     assert (
@@ -886,7 +886,7 @@ def test34_paths_may_not_escape_the_folder(tmp_path):
     )
     assert _error(path) == (
         f"{path}:10: <shape type='ply'>: mesh file '../outside.ply' is outside "
-        "the scene's folder (pass allow_outside=True to read it)"
+        f"the scene's folder {inner} (--allow-outside reads it; allow_outside=True in Python)"
     )
     assert import_xml(path, allow_outside=True).meshes["meshes/outside.ply"].triangle_count == 1
     path = _scene(inner, '<include filename="../shared.xml"/>')
@@ -1001,3 +1001,267 @@ def test39_the_loader_accepts_the_document(fixture_scene):
 
     scene = parse_scene(fixture_scene.document, path=SCENE, meshes=fixture_scene.meshes)
     assert scene.materials and scene.lights
+
+
+# ----------------------------------------------------------------------------
+# Files Mitsuba loads that were refused (issue 21): an area emitter attached by
+# <ref>, a <path> in an include, files outside the folder with --allow-outside
+# ----------------------------------------------------------------------------
+
+FOREIGN = Path(__file__).resolve().parents[2] / "examples" / "foreign"
+DATA_CBOX = FOREIGN / "mitsuba_data_cbox"
+DOCS_SPOT = FOREIGN / "mitsuba_data_docs" / "docs" / "scenes" / "emitter_spot_no_texture.xml"
+_AREA = '<emitter type="area" id="lamp"><rgb name="radiance" value="4, 3, 2"/></emitter>'
+_BLACK = '<bsdf type="diffuse"><rgb name="reflectance" value="0"/></bsdf>'
+
+
+def test40_area_emitter_declared_at_the_top_and_attached_by_ref(tmp_path, mi):
+    """Mitsuba's rule, checked on Mitsuba: a top-level area emitter with an id
+    is the light of the shape that refers to it (by a bare or a named
+    ``<ref>``); one that no shape refers to is loaded without light; one that
+    two shapes refer to is refused."""
+    for ref in ('<ref id="lamp"/>', '<ref name="light" id="lamp"/>'):
+        path = _scene(tmp_path, f'{_AREA}<shape type="rectangle">{_BLACK}{ref}</shape>')
+        assert len(mi.load_file(str(path)).emitters()) == 2  # the point light and the area
+        result = import_xml(path)
+        area = [light for light in result.document["lights"] if light["type"] == "area"]
+        assert area == [{"type": "area", "radiance": [4.0, 3.0, 2.0], "shape": area[0]["shape"]}]
+        assert area[0]["shape"]["type"] == "rectangle" and not result.document["shapes"]
+        row = next(r for r in result.rows if r.source.startswith("<emitter type='area'"))
+        assert row.became.startswith("lights[1].radiance") and row.status == "exact"
+
+    path = _scene(tmp_path, f'{_AREA}<shape type="sphere"/>')
+    assert len(mi.load_file(str(path)).emitters()) == 1  # the point light alone
+    result = import_xml(path)
+    assert [light["type"] for light in result.document["lights"]] == ["point"]
+    row = next(r for r in result.rows if r.source.startswith("<emitter type='area'"))
+    assert row.status == "dropped" and "attached to no shape" in row.note
+
+    path = _scene(
+        tmp_path,
+        f'{_AREA}<shape type="sphere">{_BLACK}<ref id="lamp"/></shape>'
+        f'<shape type="disk">{_BLACK}<ref id="lamp"/></shape>',
+    )
+    with pytest.raises(Exception, match="only be attached to a single shape"):
+        mi.load_file(str(path))
+    text = _error(path)
+    assert text.startswith(f"{path}:10: <emitter type='area' id='lamp'>: ") and (
+        "attached to one shape only" in text and "<shape type='disk'>" in text
+    ), text
+
+
+def test41_the_data_repositorys_cornell_box(mi):
+    """``cbox-rgb.xml`` with its fragments (Mitsuba's data repository): the
+    emitter by reference, the meshes named relative to the top file from an
+    included fragment; its one import approximation is the luminaire's
+    reflecting BSDF. ``cbox-spectral.xml``: its spectra read as Mitsuba's RGB
+    of them, the values ``mi.load_file`` gives its BSDFs."""
+    path = DATA_CBOX / "cbox-rgb.xml"
+    with pytest.raises(SceneError, match="area light whose surface also reflects light"):
+        import_xml(path)
+    result = import_xml(path, approximate=True)
+    assert [a.element for a in result.approximations] == ["<shape type='obj'>"]
+    doc = result.document
+    assert [light["type"] for light in doc["lights"]] == ["area"]
+    assert doc["lights"][0]["radiance"] == [18.387, 10.9873, 2.75357]
+    assert len(doc["shapes"]) == 7 and len(result.meshes) == 8
+    assert (doc["camera"]["width"], doc["render"]["spp"], doc["render"]["max_depth"]) == (
+        256,
+        256,
+        6,
+    )
+    assert {s["material"] for s in doc["shapes"]} == {"white", "green", "red", "box"}
+    assert f"{DATA_CBOX}/fragments/shapes.xml" in result.files
+
+    spectral = import_xml(DATA_CBOX / "cbox-spectral.xml", approximate=True)
+    theirs = {
+        shape.bsdf().id(): np.asarray(mi.traverse(shape.bsdf())["reflectance.value"]).ravel()
+        for shape in mi.load_file(str(DATA_CBOX / "cbox-spectral.xml"), optimize=False).shapes()
+    }
+    for key in ("white", "red", "green", "box"):
+        kd = spectral.document["materials"][key]["kd"]
+        kd = kd["rgb"] if isinstance(kd, dict) else kd
+        np.testing.assert_array_equal(
+            np.broadcast_to(np.float32(kd), (3,)), theirs[key].astype(np.float32)
+        )
+        assert spectral.document["materials"][key]["physical"]["reflectance"]["type"] == "spectrum"
+    assert spectral.document["materials"]["red"]["kd"] != result.document["materials"]["red"]["kd"]
+
+
+def _obj(path: Path, x: float):
+    """A one-triangle OBJ file whose first vertex is at (x, 0, 0): which file
+    was read shows in the vertices."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f"v {x} 0 0\nv {x + 1} 0 0\nv {x} 1 0\nf 1 2 3\n")
+
+
+def _mesh_scene(tmp_path) -> Path:
+    """Files that only Mitsuba's resolver rule tells apart (module docstring of
+    compare.scene.mitsuba_xml): a mesh named in an include is looked for beside
+    the top file, not the include; the top file's <path> reaches the include's
+    meshes even when written after the include; an include's own <path> (its
+    folder, or found through the resolver) finds its includes and spectrum
+    files, but no mesh; an include's include is looked for in its folder first."""
+    top = tmp_path / "top"
+    _obj(top / "m.obj", 1)
+    _obj(top / "inc" / "m.obj", 2)
+    _obj(top / "p1" / "m2.obj", 3)
+    (top / "inc" / "q").mkdir(parents=True)
+    (top / "inc" / "q" / "s.spd").write_text("400 0.1\n700 0.1\n")
+    (top / "s.spd").write_text("400 0.9\n700 0.9\n")
+    (top / "shared").mkdir()
+    (top / "shared" / "t.spd").write_text("400 0.3\n700 0.3\n")
+    _write(
+        top,
+        """<scene version="3.0.0">
+ <path value="q"/>
+ <path value="shared"/>
+ <shape type="obj" id="A_m"><string name="filename" value="m.obj"/></shape>
+ <shape type="obj" id="A_m2"><string name="filename" value="m2.obj"/></shape>
+ <include filename="b.xml"/>
+ <include filename="c.xml"/>
+ <shape type="sphere" id="A_s"><bsdf type="diffuse" id="S_s">
+   <spectrum name="reflectance" filename="s.spd"/></bsdf></shape>
+ <shape type="sphere" id="A_t"><bsdf type="diffuse" id="S_t">
+   <spectrum name="reflectance" filename="t.spd"/></bsdf></shape>
+</scene>""",
+        "inc/a.xml",
+    )
+    _write(
+        top,
+        '<scene version="3.0.0"><shape type="obj" id="B_inc">'
+        '<string name="filename" value="m.obj"/></shape></scene>',
+        "inc/b.xml",
+    )
+    _write(
+        top,
+        '<scene version="3.0.0"><shape type="obj" id="B_top">'
+        '<string name="filename" value="m.obj"/></shape></scene>',
+        "b.xml",
+    )
+    _write(
+        top,
+        '<scene version="3.0.0"><shape type="obj" id="C_q">'
+        '<string name="filename" value="m2.obj"/></shape></scene>',
+        "inc/q/c.xml",
+    )
+    return _scene(
+        top,
+        '<include filename="inc/a.xml"/>\n<path value="p1"/>\n'
+        '<shape type="obj" id="T_m2"><string name="filename" value="m2.obj"/></shape>',
+    )
+
+
+def _same_files_as_mitsuba(mi, result, path, **kwargs):
+    """Every mesh of ``result`` holds the world-space vertices of the shape of
+    the same id that ``mi.load_file`` builds (no merging), and every shape
+    Mitsuba builds is in ``result``."""
+    theirs = {
+        s.id(): np.asarray(mi.traverse(s)["vertex_positions"]).reshape(-1, 3)
+        for s in mi.load_file(str(path), optimize=False, **kwargs).shapes()
+        if s.is_mesh()
+    }
+    ours = {Path(f).stem: m.positions for f, m in result.meshes.items()}
+    assert set(ours) == set(theirs), (sorted(ours), sorted(theirs))
+    for key, positions in theirs.items():
+        np.testing.assert_array_equal(ours[key], positions, err_msg=key)
+    return ours
+
+
+def test42_files_are_found_as_mi_load_file_finds_them(tmp_path, mi):
+    path = _mesh_scene(tmp_path)
+    result = import_xml(path)
+    ours = _same_files_as_mitsuba(mi, result, path)
+    firsts = {key: float(p[0, 0]) for key, p in ours.items()}
+    assert firsts == {"A_m": 1.0, "A_m2": 3.0, "B_inc": 1.0, "C_q": 3.0, "T_m2": 3.0}
+    theirs = {
+        s.bsdf().id(): np.float32(np.asarray(mi.traverse(s.bsdf())["reflectance.value"]).ravel())
+        for s in mi.load_file(str(path), optimize=False).shapes()
+        if not s.is_mesh()
+    }
+    assert set(theirs) == {"S_s", "S_t"}
+    for key, value in theirs.items():
+        kd = result.document["materials"][key]["kd"]
+        kd = kd["rgb"] if isinstance(kd, dict) else kd
+        np.testing.assert_array_equal(np.broadcast_to(np.float32(kd), (3,)), value)
+    # s.spd from the include's <path value="q"/> (not the top's 0.9), t.spd from shared/
+    assert theirs["S_s"].max() < 0.2 and 0.2 < theirs["S_t"].min() < 0.4
+    # an include's <path> finds no mesh, in Mitsuba as here
+    (path.parent / "inc" / "q" / "only_q.obj").write_text((path.parent / "m.obj").read_text())
+    lonely = _write(
+        path.parent,
+        '<scene version="3.0.0"><path value="q"/><shape type="obj">'
+        '<string name="filename" value="only_q.obj"/></shape></scene>',
+        "inc/lonely.xml",
+    )
+    refusing = _scene(
+        path.parent, f'<include filename="{lonely.relative_to(path.parent)}"/>', name="r.xml"
+    )
+    with pytest.raises(Exception, match="file not found"):
+        mi.load_file(str(refusing))
+    assert _error(refusing).endswith("<shape type='obj'>: mesh file 'only_q.obj' not found")
+
+
+def test43_a_path_in_an_include_as_mitsubas_docs_scene_has_it(mi):
+    """Mitsuba's documentation scene ``emitter_spot_no_texture.xml``: its
+    include's ``<path value="../../common"/>`` does not exist beside the
+    include and is found through the resolver; the plane's mesh comes from
+    ``common/``, outside the scene's folder: refused, naming the command
+    line's flag, and read with it, as ``mi.load_file`` reads it."""
+    text = _error(DOCS_SPOT)
+    assert text.startswith(f"{DOCS_SPOT.parent}/include/emitter_scene.xml:49: ") and (
+        "mesh file 'meshes/matpreview.serialized' is outside the scene's folder" in text
+    )
+    assert "--allow-outside reads it" in text and "pass allow_outside" not in text
+    result = import_xml(DOCS_SPOT, allow_outside=True)
+    ours = _same_files_as_mitsuba(mi, result, DOCS_SPOT)
+    assert set(ours) == {"shape-plane"} and len(ours["shape-plane"]) == 289
+    assert [light["type"] for light in result.document["lights"]] == ["constant", "spot", "spot"]
+
+
+def test44_textures_outside_the_folder_with_allow_outside(tmp_path):
+    """A bitmap outside the scene's folder: refused at its XML element, naming
+    the command line's flag; read with ``allow_outside``, its document names
+    it relative to the scene's folder."""
+    (tmp_path / "tex").mkdir()
+    (tmp_path / "tex" / "grid.png").write_bytes((DATA / "textures" / "grid.png").read_bytes())
+    bitmap = (
+        '<shape type="rectangle"><bsdf type="diffuse"><texture type="bitmap" name="reflectance">'
+        '<string name="filename" value="../tex/grid.png"/></texture></bsdf></shape>'
+    )
+    path = _scene(tmp_path / "scene", bitmap)
+    assert _error(path) == (
+        f"{path}:10: <texture type='bitmap' name='reflectance'>: texture '../tex/grid.png' is "
+        f"outside the scene's folder {path.parent} (--allow-outside reads it; "
+        "allow_outside=True in Python)"
+    )
+    result = import_xml(path, allow_outside=True)
+    assert _material(result)["kd"] == {"texture": "bitmap", "filename": "../tex/grid.png"}
+    assert f"{tmp_path}/tex/grid.png" in result.files
+
+
+def test_envmap_is_imported_with_its_rotation_and_a_scaled_one_is_refused(tmp_path):
+    """``<emitter type='envmap'>`` becomes an ``envmap`` light (its file, scale
+    and to_world's rotation; the render matches Mitsuba's bit for bit:
+    tests/scene/test_import_xml_render.py, case ``envmap``); a to_world that
+    scales or mirrors the map is refused at its element."""
+    from compare.io.exr import write_exr  # noqa: PLC0415 - only this test writes a map
+
+    write_exr(tmp_path / "sky.exr", np.full((9, 16, 3), 0.5, np.float32))
+    path = _scene(
+        tmp_path,
+        '<emitter type="envmap"><string name="filename" value="sky.exr"/>'
+        '<float name="scale" value="2"/><transform name="to_world">'
+        '<rotate y="1" angle="90"/></transform></emitter>',
+    )
+    (light,) = [l for l in import_xml(path).document["lights"] if l["type"] == "envmap"]
+    assert light["filename"] == "sky.exr" and light["scale"] == 2.0
+    np.testing.assert_allclose(
+        np.asarray(light["transform"][0]["matrix"])[:3, :3] @ [0, 0, -1], [-1, 0, 0], atol=1e-12
+    )
+    path = _scene(
+        tmp_path,
+        '<emitter type="envmap"><string name="filename" value="sky.exr"/>'
+        '<transform name="to_world"><scale value="2"/></transform></emitter>',
+    )
+    assert "<emitter type='envmap'>: its to_world is not a rotation" in _error(path)

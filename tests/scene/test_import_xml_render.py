@@ -42,6 +42,11 @@ An import approximation (compare.scene.import_xml) is refused without
 (test09: bit for bit Mitsuba's render of the file so rewritten, and told
 apart from the file as written), as every other render does.
 
+Mitsuba's data repository's Cornell box (``examples/foreign/mitsuba_data_cbox``,
+its area emitter attached by ``<ref>``, in RGB and with spectra) is test10:
+R3 against Mitsuba's render of the file as its one approximation renders it,
+and told apart from the file as written and from a wrong import.
+
 Two importer bugs are strict xfails: a ``rotate`` about a non-unit axis
 (Mitsuba's normals then differ from the project's) and a cylinder area light
 (imported, then refused by the loader).
@@ -52,6 +57,7 @@ from __future__ import annotations
 import copy
 import functools
 import json
+import shutil
 import struct
 import zlib
 from dataclasses import dataclass
@@ -62,11 +68,10 @@ import numpy as np
 import pytest
 
 from compare import backend
-from compare.analysis.statistics import welch_test
 from compare.analysis.validation import (
-    ALPHA,
     INDEPENDENT_MAX_REJECTED,
     independent_seed,
+    independent_test,
     resolved_variance,
 )
 from compare.render.compile import compile_scene
@@ -147,6 +152,7 @@ CASES = (
     Case("area-mesh", "emit_area_mesh.xml", kind="rounding", why=NORMALS_RENORMALISED),
     Case("camera-lookat", "camera.xml"),
     Case("spot", "emit_spot.xml"),
+    Case("envmap", "emit_envmap.xml"),
     Case("directional", "emit_directional.xml", kind="rounding", why=DIRECTION_NORMALISED),
     # other random numbers, by construction
     Case(
@@ -228,17 +234,8 @@ def _pair(case: Case, *, spp: int = SPP, seed: int = SEED, their_seed: int | Non
 
 
 def _welch(theirs, ours):
-    """``validate``'s ``independent`` test of ``ours`` against Mitsuba's ``theirs``."""
-    return welch_test(
-        theirs.m1_xyz,
-        resolved_variance(theirs),
-        ours.m1_xyz,
-        resolved_variance(ours),
-        spp_reference=theirs.spp,
-        spp_test=ours.spp,
-        alpha=ALPHA,
-        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
-    )
+    """``validate``'s ``independent`` test of ``ours`` against ``theirs``."""
+    return independent_test(theirs, ours)
 
 
 def _identical(a, b) -> bool:
@@ -318,7 +315,11 @@ def test04_parameters_reach_both_renderers(mi):
 def _scale_radiance(doc):
     light = doc["lights"][0]
     assert light["type"] == "area"
-    light["radiance"] = (np.asarray(light["radiance"], dtype=float) * 1.1).tolist()
+    if isinstance(light["radiance"], dict):  # a spectrum table: its values and its RGB
+        for key in ("values", "rgb"):
+            light["radiance"][key] = (np.asarray(light["radiance"][key], float) * 1.1).tolist()
+    else:
+        light["radiance"] = (np.asarray(light["radiance"], dtype=float) * 1.1).tolist()
 
 
 def _drop_lookat(doc):
@@ -521,3 +522,135 @@ def test09_an_accepted_approximation_renders_as_it_says(file, as_rendered):
     # compare.render.compile: Welch's test is then conservative, and still rejects)
     test = _welch(written, ours)
     assert not test.passed, test.verdict
+
+
+# ----------------------------------------------------------------------------
+# Mitsuba's data repository's Cornell box (examples/foreign/mitsuba_data_cbox):
+# the area emitter attached by <ref>, meshes found beside the top file
+# ----------------------------------------------------------------------------
+
+DATA_CBOX = Path(__file__).resolve().parents[2] / "examples" / "foreign" / "mitsuba_data_cbox"
+#: 32 x 32 pixels (its `$res`); 256 spp, where the light's surface shows
+CBOX_PARAMS = (("res", "32"), ("spp", "256"))
+#: the luminaire's BSDF ('light') as each file writes it, and black
+CBOX_LIGHT_BSDF = {
+    "cbox-rgb.xml": ("bsdfs-rgb.xml", 'value="0.936461, 0.740433, 0.705267"', 'value="0"'),
+    "cbox-spectral.xml": (
+        "bsdfs-spectral.xml",
+        'value="400:0.78, 500:0.78, 600:0.78, 700:0.78"',
+        'value="0"',
+    ),
+}
+
+
+def _cbox_as_rendered(tmp_path: Path, file: str) -> Path:
+    """A copy of the data repository's Cornell box as its one import
+    approximation renders it: the luminaire's surface black, only emitting."""
+    copy_dir = tmp_path / "cbox"
+    shutil.copytree(DATA_CBOX, copy_dir)
+    fragment, written, black = CBOX_LIGHT_BSDF[file]
+    bsdfs = copy_dir / "fragments" / fragment
+    text = bsdfs.read_text()
+    assert text.count(written) == 1
+    bsdfs.write_text(text.replace(written, black))
+    return copy_dir / file
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("file", sorted(CBOX_LIGHT_BSDF))
+def test10_mitsuba_data_cornell_box(tmp_path, file):
+    """R3 of the imported file (its approximation accepted) equals, within
+    noise, Mitsuba's own render of the file as the approximation renders it
+    (the luminaire black), at an independent seed; Welch's test tells it from
+    Mitsuba's render of the file as written (what the approximation changes:
+    the luminaire's own reflection, at the pixels that see it) and from a
+    wrong import (the emission 10 % too bright). Spectra are read as
+    Mitsuba's RGB of them (``llvm_ad_rgb``), so ``cbox-spectral.xml`` too."""
+    path, params, spp = DATA_CBOX / file, dict(CBOX_PARAMS), int(dict(CBOX_PARAMS)["spp"])
+    result = import_xml(path, params, approximate=True)
+    assert len(result.approximations) == 1
+    scene = parse_scene(result.document, path=path, meshes=result.meshes)
+    integrator = _integrator(scene)
+    ours = _render(compile_scene(scene, materials="physical").mi_scene, integrator, spp, SEED)
+    mi = backend.mitsuba()
+    other_seed = independent_seed(SEED)
+    said = _render(
+        mi.load_file(str(_cbox_as_rendered(tmp_path, file)), **params), integrator, spp, other_seed
+    )
+    test = _welch(said, ours)
+    assert test.passed and test.n_tests == 32 * 32 * 3, test.verdict
+
+    written = _render(mi.load_file(str(path), **params), integrator, spp, other_seed)
+    test = _welch(written, ours)
+    assert not test.passed, test.verdict
+    # the pixels that see nothing but the luminaire: its emission alone in R3,
+    # emission and its reflection of the room in the file as written
+    luminance = ours.image.sum(axis=-1)
+    luminaire = luminance == luminance.max()
+    assert 0 < luminaire.sum() < 12 and np.ptp(ours.image[luminaire], axis=0).max() == 0
+    assert (written.image[luminaire] > ours.image[luminaire]).all()
+
+    doc = copy.deepcopy(result.document)
+    _scale_radiance(doc)
+    wrong = parse_scene(doc, path=path, meshes=result.meshes)
+    render = _render(compile_scene(wrong, materials="physical").mi_scene, integrator, spp, SEED)
+    test = _welch(said, render)
+    assert not test.passed and test.fraction_rejected > 2 * INDEPENDENT_MAX_REJECTED, test.verdict
+
+
+# ----------------------------------------------------------------------------
+# Mitsuba's material-preview scene (examples/foreign/mitsuba_matpreview): an
+# environment map with a rotation that Mitsuba composes from two steps
+# ----------------------------------------------------------------------------
+
+DATA_MATPREVIEW = (
+    Path(__file__).resolve().parents[2] / "examples" / "foreign" / "mitsuba_matpreview"
+)
+#: 48 x 36 pixels, 64 spp, paths capped where the import caps them
+MATPREVIEW_PARAMS = (("width", "48"), ("height", "36"), ("spp", "64"), ("max_depth", "64"))
+
+
+@pytest.mark.slow
+def test11_mitsuba_matpreview_under_its_environment_map(tmp_path):
+    """R3 of the imported matpreview scene (its gaussian filter accepted as the
+    box filter) equals, within noise, Mitsuba's render of a copy of the file
+    with a box filter, at an independent seed: the environment map, its
+    ``scale`` 3 and its two-step ``to_world`` reach the physical rung as
+    Mitsuba reads them. A map 10 % too bright is rejected."""
+    path, params = DATA_MATPREVIEW / "matpreview.xml", dict(MATPREVIEW_PARAMS)
+    result = import_xml(path, params, approximate=True)
+    assert [a.feature for a in result.approximations] == ["a gaussian reconstruction filter"]
+    scene = parse_scene(result.document, path=path, meshes=result.meshes)
+    (light,) = scene.lights_of("envmap")
+    assert light.scale == 3.0
+    integrator = _integrator(scene)
+    spp = int(params["spp"])
+    ours = _render(compile_scene(scene, materials="physical").mi_scene, integrator, spp, SEED)
+    copy_dir = tmp_path / "matpreview"
+    shutil.copytree(DATA_MATPREVIEW, copy_dir)
+    xml = copy_dir / "matpreview.xml"
+    text = xml.read_text()
+    assert text.count('<rfilter type="gaussian" />') == 1
+    xml.write_text(text.replace('<rfilter type="gaussian" />', '<rfilter type="box" />'))
+    mi = backend.mitsuba()
+    said = _render(mi.load_file(str(xml), **params), integrator, spp, independent_seed(SEED))
+    test = _welch(said, ours)
+    assert test.passed and test.n_tests > 0, test.verdict
+    diff, se = _mean_luminance_difference(ours, said)
+    assert abs(diff) < 4 * se, (diff, se)
+
+    # per pixel, 64 spp cannot see 10 %; the image's mean luminance can
+    doc = copy.deepcopy(result.document)
+    doc["lights"][0]["scale"] *= 1.1
+    wrong = parse_scene(doc, path=path, meshes=result.meshes)
+    render = _render(compile_scene(wrong, materials="physical").mi_scene, integrator, spp, SEED)
+    diff, se = _mean_luminance_difference(render, said)
+    assert abs(diff) > 4 * se, (diff, se)
+
+
+def _mean_luminance_difference(a, b):
+    """(mean luminance of a - b over the image, its standard error from both
+    renders' pixel variances: independent seeds)."""
+    diff = a.m1_xyz[..., 1].astype(np.float64) - b.m1_xyz[..., 1]
+    var = resolved_variance(a)[..., 1].astype(np.float64) + resolved_variance(b)[..., 1]
+    return float(diff.mean()), float(np.sqrt(var.sum()) / diff.size)

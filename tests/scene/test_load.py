@@ -382,3 +382,29 @@ beam_width = 30
     )
     assert res.returncode == 2 and "Traceback" not in res.stderr
     assert f"{bad}: lights[1]: found both of direction and target" in res.stderr
+
+
+def test16_what_a_light_delivers():
+    """peak_emission: hand-computed. I / kc with attenuation (kc > 0), the
+    emission itself without (and with kc = 0: the bound needs a distance)."""
+    from compare.scene.model import AmbientLight, PointLight, likely_culprit, peak_emission
+
+    assert peak_emission(
+        PointLight((0, 0, 0), (1e17, 2e17, 0.0), (1e-30, 0.0, 0.0))
+    ) == pytest.approx(2e47, rel=1e-15)
+    assert peak_emission(PointLight((0, 0, 0), (5.0, 5.0, 5.0), (0.5, 1.0, 0.0))) == 10.0
+    assert peak_emission(PointLight((0, 0, 0), (5.0, 5.0, 5.0), (0.0, 1.0, 0.0))) == 5.0
+    assert peak_emission(PointLight((0, 0, 0), (5.0, 5.0, 5.0), (0.5, 0, 0)), attenuated=False) == 5
+    assert peak_emission(AmbientLight((0.1, 0.3, 0.2))) == 0.3
+    scene = load_scene(SCENES / "lambert_plane.toml")
+    assert likely_culprit(scene) == "lights[0].intensity (up to 5, the brightest light)"
+
+
+def test17_fit_name_cuts_long_names_to_the_limit():
+    from compare.scene.export import fit_name
+
+    assert fit_name("short.ply", 241) == "short.ply"
+    long_a, long_b = "é" * 200 + "a.ply", "é" * 200 + "b.ply"
+    a, b = fit_name(long_a, 241), fit_name(long_b, 241)
+    assert a != b and a.endswith(".ply") and len(a.encode()) <= 241 and len(b.encode()) <= 241
+    assert a.startswith("é" * 10) and a.encode().decode() == a  # cut on a character boundary

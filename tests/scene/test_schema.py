@@ -89,7 +89,7 @@ def _problems(data, path=SCENES / "lambert_plane.toml"):
         (lambda d: d.update(name=""), "name", "is empty, expected a non-empty name"),
         (lambda d: d.update(lights=[]), "lights", "is empty, expected at least one light"),
         (lambda d: d.update(materials={}), "materials", "is empty, expected at least one material"),
-        # transparency (issue 12): kt in [0, 1], ior > 0
+        # transparency (issue 12): kt in [0, 1]; ior in IOR_RANGE, [0.1, 10] (issue 20)
         (
             lambda d: d["materials"]["grey"].update(transmission=1.2),
             "materials.grey.transmission",
@@ -100,8 +100,9 @@ def _problems(data, path=SCENES / "lambert_plane.toml"):
             "materials.grey.transmission",
             ">= 0",
         ),
-        (lambda d: d["materials"]["grey"].update(ior=0.0), "materials.grey.ior", "> 0"),
-        (lambda d: d["materials"]["grey"].update(ior=-1.5), "materials.grey.ior", "> 0"),
+        (lambda d: d["materials"]["grey"].update(ior=0.0), "materials.grey.ior", ">= 0.1"),
+        (lambda d: d["materials"]["grey"].update(ior=-1.5), "materials.grey.ior", ">= 0.1"),
+        (lambda d: d["materials"]["grey"].update(ior=1e30), "materials.grey.ior", "<= 10.0"),
         (
             lambda d: d["materials"]["grey"].update(transmission=[0.5, 0.5, 0.5]),
             "materials.grey.transmission",

@@ -798,3 +798,65 @@ def test_random_tables_give_a_spectrum_or_a_spectrum_error_never_another_excepti
     else:
         assert _valid(raw, role), (raw, role)
         assert all(math.isfinite(c) for c in spectrum_rgb(s))
+
+
+# ----------------------------------------------------------------------------
+# A given RGB (an imported file's Mitsuba RGB) and Mitsuba's XML spectra
+# ----------------------------------------------------------------------------
+
+
+def test_a_given_rgb_stands_for_the_spectrum_in_the_rgb_renders_only():
+    """``rgb`` is what spectrum_rgb returns (the RGB renders' colour); the RGB
+    meaning, the product spectrum (the true colour) and the spectrum itself
+    ignore it; the scale does not apply to it; one number is a grey."""
+    plain = _sampled([400, 700], [0.2, 0.6], "reflectance")
+    given = _sampled([400, 700], [0.2, 0.6], "reflectance", rgb=[0.1, 0.2, 0.3])
+    assert spectrum_rgb(given) == (0.1, 0.2, 0.3)
+    assert S.rgb_meaning(given) == spectrum_rgb(plain) == S.rgb_meaning(plain)
+    assert given.label == "sampled (2 values) with its RGB given"
+    np.testing.assert_array_equal(given.values, plain.values)
+    e = _sampled([400, 700], [1.0, 2.0], "emission", scale=2.0, rgb=5)
+    assert spectrum_rgb(e) == (5.0, 5.0, 5.0) and e.values.tolist() == [2.0, 4.0]
+    true, rgb_renderer = S.rgb_error_prediction(given, e)
+    assert rgb_renderer == (0.5, 1.0, 1.5)
+    assert true == S.rgb_meaning(S.product_spectrum(given, e))
+
+
+@pytest.mark.parametrize(
+    "rgb, role, key, expected",
+    [
+        ([0.1, -0.2, 0.3], "emission", "rgb[1]", "found -0.2, expected a channel >= 0"),
+        ([0.1, 1.2, 0.3], "reflectance", "rgb[1]", "in [0, 1] (a reflectance)"),
+        ([0.1, 0.2], "emission", "rgb", "expected [r, g, b] (3 numbers) or one number"),
+        ("red", "emission", "rgb", "found 'red' (a string), expected a number"),
+        ([0.1, float("nan"), 0.3], "emission", "rgb[1]", "expected a finite number"),
+    ],
+)
+def test_a_bad_given_rgb_says_what_was_found(rgb, role, key, expected):
+    with pytest.raises(SpectrumError) as info:
+        _sampled([400, 700], [0.2, 0.6], role, rgb=rgb)
+    assert info.value.key == key and expected in info.value.reason
+
+
+def test_mitsuba_xml_spectra_are_the_function_mitsuba_evaluates(tmp_path):
+    """Pairs as written (restricted to 360-830 nm, ends interpolated), one
+    value as [360, 830] x [v, v], an .spd file with comments and blank lines;
+    what the scene format cannot hold is a SpectrumError naming the reason."""
+    t = S.mitsuba_xml_spectrum(((300, 0.0), (400, 0.5), (900, 1.0)), "reflectance", (0.5,) * 3)
+    assert t["wavelengths"] == [360.0, 400.0, 830.0]
+    np.testing.assert_allclose(t["values"], [0.3, 0.5, 0.93])
+    assert t["rgb"] == [0.5, 0.5, 0.5]
+    assert parse_spectrum(t, "reflectance").rgb == (0.5, 0.5, 0.5)
+    t = S.mitsuba_xml_spectrum(2.5, "emission", (3.0, 2.4, 2.3))
+    assert t == {"wavelengths": [360.0, 830.0], "values": [2.5, 2.5], "rgb": [3.0, 2.4, 2.3]}
+    spd = tmp_path / "s.spd"
+    spd.write_text("# wl value\n\n400 0.25\n  500\t0.5 \n600 1.0\n")
+    t = S.mitsuba_xml_spectrum(None, "emission", (1.0, 1.0, 1.0), path=spd)
+    assert t["wavelengths"] == [400.0, 500.0, 600.0] and t["values"] == [0.25, 0.5, 1.0]
+    with pytest.raises(SpectrumError, match="reflectance in"):
+        S.mitsuba_xml_spectrum(((400, 0.5), (700, 1.5)), "reflectance", (0.5,) * 3)
+    with pytest.raises(SpectrumError, match="overlaps 360-830"):
+        S.mitsuba_xml_spectrum(((900, 0.5), (1000, 0.5)), "emission", (0.0,) * 3)
+    spd.write_text("400 0.25\n500 a\n")
+    with pytest.raises(SpectrumError, match=r"s\.spd:2: found '500 a'"):
+        S.read_spd(spd)

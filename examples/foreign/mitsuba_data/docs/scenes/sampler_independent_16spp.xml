@@ -1,0 +1,10 @@
+<scene version="2.1.0">
+    <path value="../../common"/>
+	<!-- <default name="spp" value="16"/> -->
+
+    <sampler type="independent" id="my_sampler">
+        <integer name="sample_count" value="16"/>
+    </sampler>
+
+    <include filename="include/sampler_scene.xml"/>
+</scene>

@@ -1,0 +1,9 @@
+<scene version="2.1.0">
+    <path value="../../common"/>
+
+    <sampler type="stratified" id="my_sampler">
+        <integer name="sample_count" value="16"/>
+    </sampler>
+
+    <include filename="include/sampler_scene.xml"/>
+</scene>

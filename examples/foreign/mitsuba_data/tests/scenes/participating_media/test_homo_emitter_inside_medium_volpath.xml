@@ -1,0 +1,53 @@
+<scene version='2.0.0'>
+    <path value="../../../common"/>
+
+    <default name="integrator" value="volpath"/>
+
+    <emitter type="envmap">
+		<string name="filename" value="textures/museum.exr"/>
+        <float name="scale" value="0.4"/>
+	</emitter>
+
+    <include filename="include/test-scene-base.xml"/>
+
+    <medium id="medium1" type="homogeneous">
+        <float name="scale" value="5"/>
+        <rgb name="sigma_t" value="1, 1, 1"/>
+        <rgb name="albedo" value="0.99, 0.99, 0.999"/>
+        <phase type="isotropic" />
+    </medium>
+    <shape type="obj">
+        <string name="filename" value="meshes/sphere_tiny.obj"/>
+        <bsdf type="thindielectric">
+            <string name="int_ior" value="water" />
+            <string name="ext_ior" value="air" />
+        </bsdf>
+        <ref id="medium1" name="interior"/>
+    </shape>
+    <shape type="obj">
+        <string name="filename" value="meshes/sphere_base.obj"/>
+        <bsdf type="thindielectric">
+            <string name="int_ior" value="water" />
+            <string name="ext_ior" value="air" />
+        </bsdf>
+        <ref id="medium1" name="interior"/>
+    </shape>
+
+    <shape type="obj">
+        <string name="filename" value="meshes/torus1.obj"/>
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.0, 0.0, 0.0"/>
+
+        </bsdf>
+        <emitter type="area">
+            <spectrum name="radiance" value="400:0, 500:0.3, 600:0.8, 700:1.1"/>
+        </emitter>
+    </shape>
+
+    <shape type="obj">
+        <string name="filename" value="meshes/torus2.obj"/>
+        <bsdf type="roughplastic">
+            <rgb name="diffuse_reflectance" value="0.05, 0.2, 0.05"/>
+        </bsdf>
+    </shape>
+</scene>
