@@ -431,7 +431,8 @@ def compare_scaled_scene(
     # set must not change with the seed (the batch intervals' coverage). Where
     # no pixel qualifies, the whole frame (the metrics then say why they are
     # undefined).
-    mask = (phong.masks["emitter"] == 0.0) & (shape_at_pixels(compiles.get("phong", "area")) >= 0)
+    centres = shape_at_pixels(compiles.get("phong", "area"))  # the shape at each pixel's centre
+    mask = (phong.masks["emitter"] == 0.0) & (centres >= 0)
     if not mask.any():
         mask = np.ones_like(mask)
     visibility = phong.masks["visibility"] if has_area else np.full(mask.shape, np.nan)
@@ -527,7 +528,7 @@ def compare_scaled_scene(
     if has_spectra(scene) and not ladder.spec("R4").same_as:
         patches = patch_table(
             scene,
-            shape_at_pixels(compiles.get("phong", "area")),
+            centres,
             rungs["R3"],
             rungs["R4"],
             exposure=exposure,

@@ -529,9 +529,9 @@ class PhongIntegrator(mi.SamplingIntegrator):
                 else None
             ),
             environment={
-                e: environment_sources(scene, e)
+                e: sources
                 for e in dict.fromkeys(v.environment for v in chosen)
-                if environment_sources(scene, e)
+                if (sources := environment_sources(scene, e))
             },
             textures=textures,
             glass=(

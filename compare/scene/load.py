@@ -805,6 +805,18 @@ class SceneDocument:
     memory_limit: int | None = None
     allow_outside: bool = False
 
+    @classmethod
+    def imported_from(cls, path: Path, result, options: "LoadOptions") -> "SceneDocument":
+        """The document of an importer's ``result`` for ``path``, read with ``options``."""
+        return cls(
+            path,
+            result.document,
+            result.meshes,
+            result,
+            memory_limit=options.memory_limit,
+            allow_outside=options.allow_outside,
+        )
+
     def parse(self, data: dict | None = None) -> Scene:
         """The validated scene of ``data`` (default: the file's own), its files
         read within ``memory_limit`` (:func:`parse_scene`)."""
@@ -842,14 +854,7 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
             approximate=options.approximate,
             memory_limit=options.memory_limit,
         )
-        return SceneDocument(
-            path,
-            result.document,
-            result.meshes,
-            result,
-            memory_limit=options.memory_limit,
-            allow_outside=options.allow_outside,
-        )
+        return SceneDocument.imported_from(path, result, options)
     if suffix == ".obj":
         from compare.scene.import_obj import import_obj, read_overlay  # noqa: PLC0415 - only .obj scenes need it, ~20 ms to import
 
@@ -859,14 +864,7 @@ def read_document(path, options: LoadOptions | None = None) -> SceneDocument:
             allow_outside=options.allow_outside,
             memory_limit=options.memory_limit,
         )
-        return SceneDocument(
-            path,
-            result.document,
-            result.meshes,
-            result,
-            memory_limit=options.memory_limit,
-            allow_outside=options.allow_outside,
-        )
+        return SceneDocument.imported_from(path, result, options)
     if suffix != ".toml":
         raise SceneError(
             path,
