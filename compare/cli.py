@@ -132,6 +132,31 @@ def cmd_import(args) -> int:
     return EXIT_OK
 
 
+def cmd_export(args) -> int:
+    from compare.scene.export import ExportError
+    from compare.scene.export_gltf import check_export_target, write_export
+
+    out = Path(args.out)
+    check_export_target(out, what="-o")  # a file where the folder should be: before reading
+    scene = _load(args, Path(args.scene))  # the scene must validate before anything is written
+    try:
+        written = write_export(
+            scene,
+            out,
+            fmt=args.format,
+            force=args.force,
+            tessellation=args.tessellation,
+            what="-o",
+        )
+    except ExportError as exc:
+        raise UsageError(f"export: {exc}") from None
+    print(
+        f"{args.scene} -> {written[0]} ({len(written) - 1} more file(s): "
+        f"{', '.join(str(p) for p in written[1:]) or 'none'})"
+    )
+    return EXIT_OK
+
+
 def cmd_check(args) -> int:
     from compare.scene import SceneError
 
@@ -688,6 +713,7 @@ def build_parser() -> argparse.ArgumentParser:
     from compare.analysis.quality import QUALITIES
     from compare.render.compile import MATERIAL_MODES
     from compare.render.integrators import INTEGRATORS
+    from compare.scene.export_gltf import DEFAULT_TESSELLATION, FORMATS as EXPORT_FORMATS
     from compare.render.phong import (
         MODELS,
         SHADOWS,
@@ -958,6 +984,33 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
     p.set_defaults(func=cmd_import)
 
+    p = sub.add_parser(
+        "export",
+        parents=[reading],
+        help="write a scene as glTF 2.0 (or one plain JSON document) for another renderer",
+    )
+    p.add_argument("scene", metavar="SCENE", help="a scene file (.toml, Mitsuba .xml, .obj)")
+    p.add_argument(
+        "-o",
+        "--out",
+        required=True,
+        metavar="DIR",
+        help="the folder to write <scene>.gltf, .bin and .conventions.json (or <scene>.json) "
+        "into, textures in DIR/textures/",
+    )
+    p.add_argument("--format", choices=EXPORT_FORMATS, default="gltf")
+    p.add_argument(
+        "--tessellation",
+        type=_tessellation,
+        default=DEFAULT_TESSELLATION,
+        metavar="N",
+        help=f"segments around each sphere, disk and cylinder (default {DEFAULT_TESSELLATION}: "
+        "a sphere within about pi^2 / N^2 of its radius; each node states its error)",
+    )
+    p.add_argument("--force", action="store_true", help="replace the files an earlier export wrote")
+    p.add_argument("--memory-limit", **_MEMORY_LIMIT)
+    p.set_defaults(func=cmd_export)
+
     p = sub.add_parser("cache", help="the reference cache: info or clear")
     p.add_argument("action", choices=["info", "clear"])
     p.set_defaults(func=cmd_cache)
@@ -991,6 +1044,16 @@ _positive_int = _bounded_int(1)
 _nonnegative_int = _bounded_int(0)
 #: validate's spp: the variance of a pixel's mean, (m2 - m1^2) / (spp - 1), needs two samples.
 _validation_spp = _bounded_int(2, "; the z-test's variance needs two samples per pixel")
+
+
+def _tessellation(text):
+    """An argparse type: ``export --tessellation N``, an integer in the exporter's range."""
+    from compare.scene.export_gltf import parse_tessellation
+
+    try:
+        return parse_tessellation(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _exposure(text):

@@ -2,8 +2,9 @@
 
 ``obj_table.obj``: a checkered floor (``map_Kd`` ``textures/checker.png``,
 texture coordinates), a table (a top and four legs, one group, polygons of 4
-vertices), a glass tumbler on it (an open cylinder of 24 facets, ``d 0.35``:
-transmission 0.65, ``Ni 1.5``), a red box (negative, relative face indices,
+vertices), a glass tumbler on it (an open cylinder of 24 facets, ``d 0.35``, ``illum
+4``: the MTL specification's dissolve, transmission 0.65 without refraction;
+its ``Ni 1.5`` is unused), a red box (negative, relative face indices,
 as exporters write per-object blocks) and a ceiling light panel (``Ke``),
 all faces wound counter-clockwise seen from outside. ``obj_table.mtl``: the
 materials with ``Kd Ka Ks Ns Ke d Ni illum``. ``textures/checker.png``: an

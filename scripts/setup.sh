@@ -52,3 +52,33 @@ if [ $want_test = 1 ] && ! command -v chromedriver >/dev/null 2>&1; then
         echo "setup: chromium/chromedriver not found; the browser tests will be skipped." >&2
     fi
 fi
+
+# 4. The three.js harness (examples/threejs, compare/external/threejs.py): Node.js and npm,
+#    the npm packages pinned in its package-lock.json (npm ci: exactly those versions, and
+#    the only time the harness reaches a registry; it renders offline), and Chromium (step 3,
+#    or here when chromedriver was there without it). The tests fail, never skip, without them.
+if [ $want_test = 1 ]; then
+    if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+        if is_root && have_apt; then
+            echo "setup: installing Debian's nodejs and npm for the three.js harness"
+            apt_install nodejs npm
+        else
+            echo "setup: Node.js/npm not found; the three.js tests will fail (install nodejs >= 18 and npm)." >&2
+        fi
+    fi
+    if ! command -v chromium >/dev/null 2>&1; then
+        if is_root && have_apt; then
+            echo "setup: installing Debian's chromium for the three.js harness"
+            apt_install chromium
+        else
+            echo "setup: chromium not found; the three.js tests will fail." >&2
+        fi
+    fi
+    harness=examples/threejs
+    lock_stamp="$harness/node_modules/.package-lock.json"
+    if command -v npm >/dev/null 2>&1 \
+        && { [ ! -f "$lock_stamp" ] || [ "$harness/package-lock.json" -nt "$lock_stamp" ]; }; then
+        echo "setup: npm ci in $harness (three.js and playwright-core as pinned)"
+        (cd "$harness" && npm ci --no-audit --no-fund --loglevel=error)
+    fi
+fi

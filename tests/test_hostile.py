@@ -1631,6 +1631,58 @@ class TestRound2Class3LastGuard:
         self._refused(rc, err, "a Phong variant's image (1 pixel)")
         assert not out and err.count("\n") == 1
 
+    @pytest.mark.parametrize(
+        "module, expected",
+        [
+            ("phong", "rendering the Phong side gave NaN or inf values: Phong image (1 value)"),
+            ("ladder", "rendering the reference R0 gave NaN or inf values: R0 image (1 value)"),
+        ],
+        ids=["phong", "R0"],
+    )
+    def test_validate_passes_the_same_guard(self, place, monkeypatch, module, expected):
+        """``validate`` renders outside the pipeline's tasks: its R0 and Phong
+        renders pass the same guard (compare.render.finite.check_render), exit 2,
+        no verdict printed, nothing cached."""
+        import importlib
+
+        _poison(monkeypatch, importlib.import_module(f"compare.render.{module}"))
+        rc, out, err = run_cli(["validate", SCENES / "lambert_plane.toml", "--spp", "4", "--quiet"])
+        self._refused(rc, err, expected)
+        assert "PASS" not in out and "FAIL" not in out
+        assert not (place / "cache").exists() or not list((place / "cache").glob("*.exr"))
+
+    def test_a_refused_image_is_a_typed_error(self):
+        """The metrics, the moments and the statistics refuse a non-finite image
+        with NonFiniteImage (its name and pixel count as fields, a ValueError
+        still), which the task runner turns into a NonFiniteResult by type, not
+        by reading its message."""
+        import pickle
+
+        from compare.analysis.metrics import rmse
+        from compare.arrays import NonFiniteImage
+        from compare.render.finite import nonfinite_image_result
+        from compare.render.moments import variance_of_mean
+        from compare.scene import load_scene
+
+        ok = np.ones((3, 4, 3))
+        bad = ok.copy()
+        bad[1, 2] = np.nan
+        bad[0, 0, 2] = np.inf
+        with pytest.raises(NonFiniteImage) as found:
+            rmse(ok, bad)
+        assert (found.value.name, found.value.pixels) == ("test", 2)
+        assert isinstance(found.value, ValueError)
+        with pytest.raises(NonFiniteImage) as found:
+            variance_of_mean(bad, ok, 4)
+        assert (found.value.name, found.value.pixels) == ("m1", 2)
+        back = pickle.loads(pickle.dumps(found.value))
+        assert (back.name, back.pixels, str(back)) == ("m1", 2, str(found.value))
+        scene = load_scene(SCENES / "lambert_plane.toml")
+        result = nonfinite_image_result(
+            NonFiniteImage("test", 2), scene, doing="comparing", names={"test": "a Phong image"}
+        )
+        assert result.parts == [("a Phong image", "2 pixels")] and result.bad_input
+
     @pytest.mark.parametrize("command", ["compare", "sweep", "report"])
     def test_a_rung_with_a_nan_is_never_cached(self, place, monkeypatch, command):
         from compare.render import ladder

@@ -25,7 +25,7 @@ STAGES = (
     ("io",),
     ("scene",),
     ("shading",),
-    ("render",),
+    ("render", "external"),  # external: renderers outside the project (three.js)
     ("analysis",),
     ("report",),
     ("pipeline",),

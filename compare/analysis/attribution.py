@@ -70,6 +70,11 @@ __all__ = [
     "StepSpec",
     "STEPS",
     "TOTAL",
+    "IMPORT_STEP",
+    "ALL_STEPS",
+    "REFERENCES",
+    "chain",
+    "image_keys",
     "IMAGE_KEYS",
     "ENERGY_ATOL",
     "ENERGY_RTOL",
@@ -139,8 +144,40 @@ STEPS = (
 #: The difference the steps split: classic Phong against the physical reference.
 TOTAL = StepSpec("total", "total", "P", "R4")
 
-#: Every image the steps and the total read.
-IMAGE_KEYS = tuple(dict.fromkeys(k for s in STEPS + (TOTAL,) for k in (s.minuend, s.subtrahend)))
+#: The step of an imported file's approximations: R4 (the scene as imported)
+#: against RF (Mitsuba's own render of the file as written,
+#: :mod:`compare.render.file_reference`). It exists only where RF is rendered:
+#: the chain then ends at RF, and the total is P - RF.
+IMPORT_STEP = StepSpec("import", "import approximation", "R4", "RF")
+
+#: Every step a comparison may have, in table order: the summaries' columns
+#: (a step a comparison lacks is empty there).
+ALL_STEPS = STEPS[:-1] + (IMPORT_STEP,) + STEPS[-1:]
+
+#: The rungs a comparison's total may end at: R4, or RF where it is rendered.
+REFERENCES = ("R4", "RF")
+
+
+def chain(reference: str = "R4") -> tuple:
+    """(steps, total) of a comparison whose reference is ``reference``
+    (:data:`REFERENCES`): the registry :data:`STEPS` and P - R4, or with RF
+    the import step too (:data:`ALL_STEPS`) and P - RF, so that the steps
+    still add up to the total pixel by pixel."""
+    if reference == "R4":
+        return STEPS, TOTAL
+    if reference == "RF":
+        return ALL_STEPS, StepSpec("total", "total", "P", "RF")
+    raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+
+
+def image_keys(reference: str = "R4") -> tuple:
+    """Every image the steps and the total of :func:`chain` (``reference``) read."""
+    steps, total = chain(reference)
+    return tuple(dict.fromkeys(k for s in steps + (total,) for k in (s.minuend, s.subtrahend)))
+
+
+#: Every image the steps and the total read (reference R4).
+IMAGE_KEYS = image_keys("R4")
 
 #: Absolute tolerance on an energy (a mean luminance of a difference image), in
 #: radiance units, W/(m^2 sr): a total energy within it (plus :data:`ENERGY_RTOL`
@@ -153,15 +190,16 @@ ENERGY_ATOL = 1e-12
 ENERGY_RTOL = 1e-9
 
 
-def step_images(images: dict) -> dict:
-    """``{step key: minuend - subtrahend}`` for every step of :data:`STEPS`.
+def step_images(images: dict, reference: str = "R4") -> dict:
+    """``{step key: minuend - subtrahend}`` for every step of :func:`chain`
+    (``reference``; :data:`STEPS` for R4).
 
-    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4"} -> (H, W, 3) radiance
-    (extra keys are ignored). Returns float64 (H, W, 3) difference images,
-    W/(m^2 sr), in the registry's order; a missing image raises ``KeyError``
-    naming the step.
+    ``images``: {"P", "P0", "R0", "R1", "R2", "R2T", "R3", "R4"} (and "RF")
+    -> (H, W, 3) radiance (extra keys are ignored). Returns float64 (H, W, 3)
+    difference images, W/(m^2 sr), in the registry's order; a missing image
+    raises ``KeyError`` naming the step.
     """
-    return {spec.key: spec.image(images) for spec in STEPS}
+    return {spec.key: spec.image(images) for spec in chain(reference)[0]}
 
 
 def _mask(shape, mask):
@@ -305,8 +343,8 @@ class Cancellation:
 
 @dataclass(frozen=True)
 class Attribution:
-    """The steps, the total (P - R4), the cancelling pairs, and what ambient
-    recovers of the indirect step.
+    """The steps, the total (P - R4, or P - RF: ``reference``), the cancelling
+    pairs, and what ambient recovers of the indirect step.
 
     ``ambient_recovers``: energy(P - P0) / -(energy(R1 - R2) + energy(R0 -
     R0E)), the fraction of the missing indirect and environment energy that
@@ -331,6 +369,7 @@ class Attribution:
     cancellations: tuple = ()
     ambient_recovers_reason: str | None = None
     batches: int = 0
+    reference: str = "R4"
 
     criterion = (
         "the effect whose modelling alone would cut the total MSE the most "
@@ -363,27 +402,31 @@ def _dot(a, b) -> float:
     return float(np.sum(a * b))
 
 
-def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attribution:
-    """Split P - R4 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`.
+def attribute(
+    images: dict, *, mask=None, batches: dict | None = None, reference: str = "R4"
+) -> Attribution:
+    """Split P - R4 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`;
+    with ``reference`` "RF" (an imported file's own render), P - RF into them
+    and the import step (:func:`chain`).
 
     ``images``: {"P", "P0", "R0", ...} -> (H, W, 3) radiance, W/(m^2 sr)
-    (:data:`IMAGE_KEYS`); energies and RMSEs come out in W/(m^2 sr), shares
+    (:func:`image_keys`); energies and RMSEs come out in W/(m^2 sr), shares
     dimensionless. ``batches``: optional {same keys: (B, H, W, 3) RGB batch
     means} (:func:`compare.analysis.batch_stats.batch_rgb`), every key with the
     same B >= 2, for the noise, standard errors and intervals (module docstring).
     """
-    missing = [k for k in IMAGE_KEYS if k not in images]
+    specs, total_spec = chain(reference)
+    keys = image_keys(reference)
+    missing = [k for k in keys if k not in images]
     if missing:
-        raise KeyError(
-            f"attribution needs images {', '.join(IMAGE_KEYS)}; missing {', '.join(missing)}"
-        )
-    im = {k: np.asarray(images[k], np.float64) for k in IMAGE_KEYS}
-    m = _mask(im[TOTAL.minuend].shape, mask)
+        raise KeyError(f"attribution needs images {', '.join(keys)}; missing {', '.join(missing)}")
+    im = {k: np.asarray(images[k], np.float64) for k in keys}
+    m = _mask(im[total_spec.minuend].shape, mask)
     n = int(m.sum())
     if n == 0:
         raise ValueError("attribution mask is empty: no pixel left to compare")
-    diffs = {k: d[m] for k, d in step_images(im).items()}  # (n, 3) each
-    total = TOTAL.image(im)[m]
+    diffs = {k: d[m] for k, d in step_images(im, reference).items()}  # (n, 3) each
+    total = total_spec.image(im)[m]
     total_energy = float(np.mean(luminance(total)))
     ee = _dot(total, total)
     energies = {k: float(np.mean(luminance(d))) for k, d in diffs.items()}
@@ -392,10 +435,10 @@ def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attrib
     share_defined = abs(total_energy) > (
         ENERGY_RTOL * sum(abs(e) for e in energies.values()) + ENERGY_ATOL
     )
-    noise = _batch_noise(batches, m) if batches else None
+    noise = _batch_noise(batches, m, reference) if batches else None
     peaks = {k: float(np.max(np.abs(v[m]))) for k, v in im.items()}
     steps = []
-    for spec in STEPS:
+    for spec in specs:
         d = diffs[spec.key]
         e = energies[spec.key]
         left = total - d
@@ -463,6 +506,7 @@ def attribute(images: dict, *, mask=None, batches: dict | None = None) -> Attrib
         cancellations=_cancellations(steps, diffs, energies),
         ambient_recovers_reason=reason,
         batches=noise["total"]["batches"] if noise else 0,
+        reference=reference,
     )
 
 
@@ -521,7 +565,7 @@ def _cancellations(steps, diffs, energies) -> tuple:
     return tuple(out)
 
 
-def _batch_noise(batches: dict, m) -> dict:
+def _batch_noise(batches: dict, m, reference: str = "R4") -> dict:
     """{step key: {"energy_batches", "energy_stderr", "noise_rmse", "se":
     {"energy", "rmse", "share": standard errors}, "batches"}, "total": {"se":
     {"rmse", "energy"}, "batches"}} from the batch means (module docstring).
@@ -531,16 +575,18 @@ def _batch_noise(batches: dict, m) -> dict:
     other batches is (S - x_b) / (B - 1), so for two step images d and e
     ``<d_(b), e_(b)> = (<S_d, S_e> - <d_b, S_e> - <S_d, e_b> + <d_b, e_b>) / (B - 1)^2``
     (float64)."""
-    missing = [k for k in IMAGE_KEYS if k not in batches]
+    specs, total_spec = chain(reference)
+    keys = image_keys(reference)
+    missing = [k for k in keys if k not in batches]
     if missing:
-        raise KeyError(f"attribution batches need {', '.join(IMAGE_KEYS)}; missing {missing}")
-    counts = {np.shape(batches[k])[0] for k in IMAGE_KEYS}
+        raise KeyError(f"attribution batches need {', '.join(keys)}; missing {missing}")
+    counts = {np.shape(batches[k])[0] for k in keys}
     if len(counts) != 1 or min(counts) < 2:
         raise ValueError(f"attribution batches: every image needs the same B >= 2, got {counts}")
     nb = counts.pop()
     where = np.flatnonzero(np.asarray(m, bool).ravel())
     x, done = {}, {}
-    for k in IMAGE_KEYS:  # a rung that repeats another is the same array: gathered once
+    for k in keys:  # a rung that repeats another is the same array: gathered once
         v = batches[k]
         if id(v) not in done:
             done[id(v)] = masked_batches(v, where)
@@ -564,13 +610,13 @@ def _batch_noise(batches: dict, m) -> dict:
     def luminance_of(v):  # (B, N) -> (B, n)
         return np.einsum("bnc,c->bn", v.reshape(nb, -1, 3), weights)
 
-    e = flat(TOTAL)
+    e = flat(total_spec)
     s_e = e.sum(axis=0)
     size = e.shape[1]
     ee_l = loo_dot(e, s_e, e, s_e)
     out = {}
     zero = np.zeros(nb)
-    for spec in STEPS:
+    for spec in specs:
         if x[spec.minuend] is x[spec.subtrahend]:  # one render: 0 in every batch
             out[spec.key] = {
                 "energy_batches": zero,

@@ -232,13 +232,16 @@ class SceneComparison:
     maps: dict = field(default_factory=dict)
     patches: list = field(default_factory=list)
     exposure_rule: str = ""  # how the exposure was chosen, "" where the scene file gives it
+    #: the rung everything is compared with: R4, or RF (an imported file's own
+    #: render) where the import approximated something (compare.render.file_reference)
+    reference_key: str = REFERENCE
 
     def image(self, key: str) -> np.ndarray:
         return self.images[key].render.image
 
     @property
     def reference(self) -> np.ndarray:
-        return self.image(REFERENCE)
+        return self.image(self.reference_key)
 
     def agrees(self) -> bool:
         """Classic Phong equals R4 to float precision: its total RMSE is at most
@@ -438,11 +441,13 @@ def compare_scaled_scene(
     visibility = phong.masks["visibility"] if has_area else np.full(mask.shape, np.nan)
 
     rungs = {name: ladder.renders[name].image for name in RUNG_NAMES}
-    reference = rungs[REFERENCE]
+    # RF, Mitsuba's render of an imported file as written, where it is rendered
+    reference_key = "RF" if ladder.spec("RF").same_as is None else REFERENCE
+    reference = rungs[reference_key]
     # the scene's own display exposure, or one metered from the reference
     exposure = scene.render.exposure if scene.own_exposure else key_exposure(reference, mask)
     exposure_rule = "" if scene.own_exposure else EXPOSURE_RULE
-    ref_var_y = _rung_variances(ladder.renders[REFERENCE])
+    ref_var_y = _rung_variances(ladder.renders[reference_key])
     rgb_batches = {}  # id(render) -> (B, H, W, 3) RGB batch means, each converted once
 
     def batches_of(render):
@@ -452,7 +457,7 @@ def compare_scaled_scene(
             rgb_batches[id(render)] = batch_rgb(render.batch_xyz)
         return rgb_batches[id(render)]
 
-    reference_batches = batches_of(ladder.renders[REFERENCE])
+    reference_batches = batches_of(ladder.renders[reference_key])
     metrics, intervals, noise, maps = {}, {}, {}, {}
     for key, entry in images.items():
         if entry.kind != "variant":
@@ -482,6 +487,7 @@ def compare_scaled_scene(
             if all(r.batch_xyz is not None for r in batches.values())
             else None
         ),
+        reference=reference_key,
     )
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
     regions = region_table(
@@ -489,7 +495,7 @@ def compare_scaled_scene(
         classic_image,
         masks,
         mask=mask,
-        step_images=step_images({"P": classic_image, "P0": p0, **rungs}),
+        step_images=step_images({"P": classic_image, "P0": p0, **rungs}, reference_key),
     )
     fitted = fit_ambient(p0, phong.masks["ka"], rungs["R2"], mask=mask, scene_ia=scene.ambient)
 
@@ -562,4 +568,5 @@ def compare_scaled_scene(
         maps,
         patches,
         exposure_rule,
+        reference_key,
     )

@@ -103,6 +103,7 @@ import flip_evaluator
 import numpy as np
 from skimage.metrics import structural_similarity
 
+from compare.arrays import NonFiniteImage
 from compare.io.display import to_display
 from compare.io.jsonable import to_jsonable
 
@@ -135,6 +136,7 @@ __all__ = [
     "flip_map",
     "flip",
     "hdr_flip",
+    "compared_exposure_range",
     "absolute_error_map",
     "relative_error_map",
     "error_maps",
@@ -257,9 +259,10 @@ def _check_one(img, name: str, channels: int | None, allow_negative: bool) -> np
         n_nan = int(np.isnan(arr).sum())
         n_inf = int(np.isinf(arr).sum())
         bad_px = ~finite.all(axis=-1)
-        raise ValueError(
-            f"{name} has non-finite values in {int(bad_px.sum())} pixel(s) "
-            f"({n_nan} NaN, {n_inf} +/-Inf channel values), {_where(bad_px)}"
+        raise NonFiniteImage(
+            name,
+            int(bad_px.sum()),
+            f"({n_nan} NaN, {n_inf} +/-Inf channel values), {_where(bad_px)}",
         )
     if not allow_negative:
         neg_px = (arr < 0).any(axis=-1)
@@ -726,15 +729,23 @@ def hdr_flip(
 
     ``flip_evaluator.evaluate(ref, test, "HDR")`` on float32 copies of the
     linear radiance. FLIP chooses the exposure range (in stops) from the
-    reference unless ``start_exposure`` / ``stop_exposure`` are given; the
-    range actually used is recorded in ``params["flip"]`` (``startExposure``,
-    ``stopExposure``, ``numExposures``, ``tonemapper``, ``ppd``). With
-    ``return_map`` the (H, W) float64 map is returned too, as
-    ``(result, map)``.
+    reference unless ``start_exposure`` / ``stop_exposure`` are given: from
+    the median and the maximum of its luminance. With a ``mask`` that leaves
+    pixels out, the range is FLIP's own rule applied to the compared pixels
+    only (:func:`compared_exposure_range`): the mean is taken over them, so a
+    visible light source the comparison leaves out must not stretch the range
+    (an emitter 1000 times the median adds 10 exposures, each a whole
+    LDR-FLIP; its pixels are clipped alike in both images at every exposure
+    of the compared range). Without a mask, or one that keeps every pixel,
+    the range is FLIP's default. The range actually used is recorded in
+    ``params["flip"]`` (``startExposure``, ``stopExposure``,
+    ``numExposures``, ``tonemapper``, ``ppd``) and where it came from in
+    ``params["exposure_range"]``. With ``return_map`` the (H, W) float64 map
+    is returned too, as ``(result, map)``.
 
     Raises :class:`UndefinedMetricError` for a reference that is black
-    everywhere without an explicit exposure range (flip-evaluator would exit
-    the process).
+    everywhere (or on every compared pixel) without an explicit exposure
+    range (flip-evaluator would exit the process).
     """
     r, t, m = check_images(reference, test, mask=mask)
     extra = {}
@@ -758,13 +769,59 @@ def hdr_flip(
             "hdr_flip: the reference is black everywhere, so FLIP has no exposure range to "
             "choose (give start_exposure and stop_exposure to compute it anyway)"
         )
+    source = "given" if start_exposure is not None else "FLIP's default (the whole reference)"
+    if start_exposure is None and m is not None and not m.all():
+        extra.update(compared_exposure_range(r, m, tonemapper=tonemapper))
+        if num_exposures is not None:
+            extra["numExposures"] = int(num_exposures)
+        source = "FLIP's rule on the compared pixels"
     fmap, used = _flip_run(r, t, "HDR", _flip_params(ppd, extra))
     res = MetricResult(
         "hdr_flip",
         float(np.mean(_select(fmap, m))),
-        _base_params("radiance", r.shape, m, mode="HDR", flip=used),
+        _base_params("radiance", r.shape, m, mode="HDR", flip=used, exposure_range=source),
     )
     return (res, fmap) if return_map else res
+
+
+#: The luminance FLIP's exposure rule reads (BT.709 Y rounded to 4 digits, in
+#: flip-evaluator's ``linearRGBToLuminance``), not the project's
+#: :data:`LUMINANCE_WEIGHTS`: the range must be the library's own.
+_FLIP_LUMINANCE = np.array([0.2126, 0.7152, 0.0722], np.float32)
+
+
+def compared_exposure_range(reference, mask, *, tonemapper: str | None = None) -> dict:
+    """HDR-FLIP's exposure range for the pixels of ``mask`` (H, W) of the
+    linear ``reference`` (H, W, 3): ``{"startExposure", "stopExposure",
+    "numExposures"}`` in stops, as flip-evaluator chooses them for a whole
+    image, from the compared pixels only.
+
+    FLIP's rule (Andersson et al. 2021, "Visualizing Errors in Rendered High
+    Dynamic Range Images", section 4.2) reads two numbers of the reference,
+    the median and the maximum of its luminance Y = 0.2126 R + 0.7152 G +
+    0.0722 B (float32; the median being the upper middle value, element n // 2 of the
+    sorted n). Rather than restate the rule's tone-mapper constants, the
+    library is asked for the range of a 1 x 3 grey probe whose luminances are
+    (median, median, maximum): the same two numbers, so the same range
+    (tests check it against the library's own choice on whole images).
+
+    Raises :class:`UndefinedMetricError` when every compared pixel is black.
+    """
+    compared = np.asarray(reference, np.float32)[np.asarray(mask, bool)]
+    y = compared @ _FLIP_LUMINANCE  # float32, as FLIP computes it
+    if not (y > 0).any():
+        raise UndefinedMetricError(
+            "hdr_flip: the reference is black on every compared pixel, so FLIP has no "
+            "exposure range to choose (give start_exposure and stop_exposure to compute it anyway)"
+        )
+    median = float(np.partition(y, y.size // 2)[y.size // 2])
+    probe = np.array([[[median] * 3, [median] * 3, [float(y.max())] * 3]], np.float32)
+    _, used = _flip_run(probe, probe, "HDR", {"tonemapper": tonemapper} if tonemapper else {})
+    return {
+        "startExposure": used["startExposure"],
+        "stopExposure": used["stopExposure"],
+        "numExposures": int(used["numExposures"]),
+    }
 
 
 # ----------------------------------------------------------------------------

@@ -58,6 +58,7 @@ from typing import Sequence
 import numpy as np
 from scipy import stats as _st
 
+from compare.arrays import NonFiniteImage
 from compare.colorimetry import MITSUBA_RGB_TO_XYZ
 from compare.render.moments import spp_array, variance_of_mean
 from compare.analysis.metrics import (
@@ -288,7 +289,7 @@ def _check_variance(var, shape, name) -> np.ndarray:
         raise ValueError(f"{name} must have the images' shape {tuple(shape)}, got {v.shape}")
     if not np.isfinite(v).all():
         bad = ~np.isfinite(v).all(axis=-1)
-        raise ValueError(f"{name} has non-finite values in {int(bad.sum())} pixel(s)")
+        raise NonFiniteImage(name, int(bad.sum()))
     if (v < 0).any():
         raise ValueError(
             f"{name} is negative in {int((v < 0).any(axis=-1).sum())} pixel(s); "

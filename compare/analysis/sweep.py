@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from compare.analysis import budget
-from compare.analysis.attribution import STEPS
+from compare.analysis.attribution import ALL_STEPS, STEPS
 from compare.io.atomic import atomic_write_text
 from compare.scene import SceneError, field_path, read_document
 
@@ -42,6 +42,7 @@ __all__ = [
     "set_field",
     "SweepResult",
     "STEP_KEYS",
+    "step_keys",
     "MAX_POINTS",
     "MAX_FIELDS",
     "MAX_GRID_POINTS",
@@ -58,6 +59,16 @@ __all__ = [
 #: The attribution steps, in the order of the tables: the registry's keys
 #: (:data:`compare.analysis.attribution.STEPS`).
 STEP_KEYS = tuple(step.key for step in STEPS)
+
+
+def step_keys(rows) -> tuple:
+    """The attribution steps that sweep ``rows`` carry (``<key>_rmse``), in
+    table order: :data:`STEP_KEYS`, and the import step where the scene's
+    reference is an imported file's own render (rung RF)."""
+    return tuple(
+        s.key for s in ALL_STEPS if s.key in STEP_KEYS or any(f"{s.key}_rmse" in r for r in rows)
+    )
+
 
 #: The most values one sweep takes: each is a full comparison (ladder, Phong
 #: pass, metrics), seconds to minutes apiece.

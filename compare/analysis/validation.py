@@ -61,8 +61,9 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import binary_dilation
 
-from compare.render.batches import batch_count
+from compare.render.batches import batch_count, separate_batch_seeds
 from compare.render.cache import Cache
+from compare.render.finite import check_render
 from compare.render.ladder import render_matched
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.scene import Scene, SceneError, load_scene
@@ -169,14 +170,6 @@ def _region_seed(seed: int) -> int:
     """The region renders' seed (:func:`validation_regions`): neither ``seed`` nor
     :func:`independent_seed`'s."""
     return (int(seed) + 0x3C6EF372) & 0xFFFFFFFF
-
-
-def _batch_seeds(seed: int, count: int) -> tuple:
-    """Seeds of ``count`` separate paired batches (R0 and Phong alike), fixed by ``seed``."""
-    return tuple(
-        (int(seed) * 0x2545F491 + (k + 1) * 0x9E3779B9 + 0x7F4A7C15) & 0xFFFFFFFF
-        for k in range(count)
-    )
 
 
 @dataclass(frozen=True)
@@ -442,6 +435,7 @@ def validate_scene(
     reference, _ = render_matched(
         scene, materials=materials, spp=spp, seed=seed, cache=cache, progress=progress
     )
+    check_render(reference, scene, doing="rendering the reference R0", name="R0")
     reference_batches = None
     if "shared regions" in modes and (batches == "separate" or _batch_means(reference) is None):
         count = batch_count(spp)
@@ -449,8 +443,10 @@ def validate_scene(
             render_matched(
                 scene, materials=materials, spp=spp // count, seed=s, cache=cache, progress=False
             )[0]
-            for s in _batch_seeds(seed, count)
+            for s in separate_batch_seeds(seed, count)
         ]
+        for r in reference_batches:
+            check_render(r, scene, doing="rendering the reference R0", name=f"R0 (seed {r.seed})")
     tests = check_against(
         scene,
         reference,
@@ -499,7 +495,7 @@ def check_against(
     shading = fault_model(fault)  # the reference is rendered with the true model
 
     def phong(own_seed, own_spp=spp):
-        return render_phong_pass(
+        made = render_phong_pass(
             scene,
             {"phong": options},
             spp=own_spp,
@@ -508,6 +504,9 @@ def check_against(
             shading=shading,
             compiled=compiled,
         )
+        # the last guard, as every pipeline render passes it (compare.render.finite)
+        check_render(made.renders["phong"], scene, doing="rendering the Phong side", name="Phong")
+        return made
 
     # The shared pass traces R0's camera samples: its emitter mask is R0's too.
     shared = phong(seed)

@@ -12,7 +12,8 @@ The cache never travels: :func:`run_task` gets the renders the client found
 (``cached``, a dict) or the folder of a cache every worker sees
 (``shared_cache``), and hands back what it rendered (``recorded``).
 
-The last guard against non-finite results (:func:`check_finite`): every
+The last guard against non-finite results (:func:`check_finite`, built on
+:mod:`compare.render.finite`, which ``validate`` uses too): every
 render a task makes is checked as it is stored (never into a cache, never
 back to the client with NaN or inf in it), the comparison's renders and
 metric values before its row is made, and again on the client as each
@@ -25,8 +26,7 @@ likely responsible (:func:`compare.scene.model.likely_culprit`).
 from __future__ import annotations
 
 import math
-import re
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,7 +35,13 @@ import numpy as np
 from compare.analysis.comparison import SceneComparison, compare_scaled_scene
 from compare.analysis.quality import Quality, resolve_quality, scaled_scene
 from compare.analysis.sweep import sweep_row
+from compare.arrays import NonFiniteImage
 from compare.render.cache import Cache, MemoryCache
+from compare.render.finite import (
+    NonFiniteResult,
+    nonfinite_image_result,
+    render_parts,
+)
 from compare.render.ladder import ladder_keys
 from compare.scene import Scene
 from compare.scene.model import likely_culprit
@@ -133,14 +139,10 @@ def run_task(
         comparison = compare_scaled_scene(
             task.scene, task.quality, cache=cache, progress=progress, log=log
         )
-    except ValueError as exc:
-        found = _REFUSED_NONFINITE.search(str(exc))
-        if found is None or isinstance(exc, NonFiniteResult):
-            raise
+    except NonFiniteImage as exc:
         # a render the cache does not see (the Phong pass), refused by the metrics
-        what = _METRIC_IMAGES.get(found[1], found[1])
-        raise NonFiniteResult(
-            "comparing", [(what, _many(int(found[2]), "pixel"))], likely_culprit(task.scene)
+        raise nonfinite_image_result(
+            exc, task.scene, doing="comparing", names=_METRIC_IMAGES
         ) from exc
     # the whole comparison here, where it is (a sweep hands back only its row)
     check_finite(comparison, task.scene, doing="comparing")
@@ -151,57 +153,6 @@ def run_task(
 # ----------------------------------------------------------------------------
 # The last guard: no NaN or inf in a result
 # ----------------------------------------------------------------------------
-
-
-class NonFiniteResult(ValueError):
-    """A render or metric came out NaN or inf: bad input (exit 2), since every
-    scene that validates is meant to render finite (the bounds at parse time,
-    :data:`compare.scene.schema.MAX_EMISSION`). ``parts``: [(what, count)],
-    ``parts``: [(what, how many: "3 values", "1 pixel")], ``culprit``: the
-    field most likely responsible, in words."""
-
-    bad_input = True
-
-    def __init__(self, doing: str, parts: Iterable[tuple[str, str]], culprit: str) -> None:
-        self.doing = doing
-        self.parts = list(parts)
-        self.culprit = culprit
-        listed = ", ".join(f"{what} ({count})" for what, count in self.parts[:3])
-        more = f" and {len(self.parts) - 3} more" if len(self.parts) > 3 else ""
-        super().__init__(
-            f"{doing} gave NaN or inf values: {listed}{more}; nothing was written "
-            f"or cached from it. The field most likely responsible: {culprit}"
-        )
-
-    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:  # from a worker: rebuilt from its fields
-        return NonFiniteResult, (self.doing, self.parts, self.culprit)
-
-
-def _count(array: Any) -> int:
-    """Non-finite values of a float array (0 for anything else)."""
-    if array is None:
-        return 0
-    a = np.asarray(array)
-    if a.dtype.kind not in "fc":
-        return 0
-    return int(a.size - np.count_nonzero(np.isfinite(a)))
-
-
-def _render_parts(render: Any, name: str) -> Iterator[tuple[str, str]]:
-    """(what, count) of every array of a Render that holds a non-finite value."""
-    for what, array in (
-        ("image", render.image),
-        ("first moments", getattr(render, "m1_xyz", None)),
-        ("second moments", getattr(render, "m2_xyz", None)),
-        ("batch means", getattr(render, "batch_xyz", None)),
-    ):
-        count = _count(array)
-        if count:
-            yield f"{name} {what}", _many(count, "value")
-
-
-def _many(count: int, noun: str) -> str:
-    return f"{count} {noun}" + ("" if count == 1 else "s")
 
 
 def _bad_metric(name: str, value: Any) -> bool:
@@ -223,11 +174,11 @@ def nonfinite_parts(value: Any) -> list[tuple[str, str]]:
         parts += nonfinite_parts(value.value)
         for key, (render, extra) in value.recorded.items():
             name = (extra or {}).get("rung") or f"cached render {key[:12]}"
-            parts += _render_parts(render, f"render {name}")
+            parts += render_parts(render, f"render {name}")
     elif isinstance(value, SceneComparison):
         for key, entry in value.images.items():
             if entry.same_as is None:  # a repeated rung is its original's render
-                parts += _render_parts(entry.render, f"render {key}")
+                parts += render_parts(entry.render, f"render {key}")
         for variant, metrics in value.metrics.items():
             for name, result in metrics.items():
                 if _bad_metric(name, getattr(result, "value", None)):
@@ -239,7 +190,7 @@ def nonfinite_parts(value: Any) -> list[tuple[str, str]]:
             if isinstance(v, (float, np.floating)) and not math.isfinite(v)
         ]
     elif hasattr(value, "image"):  # a Render
-        parts += _render_parts(value, "render")
+        parts += render_parts(value, "render")
     return parts
 
 
@@ -252,9 +203,6 @@ def check_finite(value: Any, scene: Any, *, doing: str) -> None:
         raise NonFiniteResult(doing, parts, likely_culprit(scene))
 
 
-#: How the comparison's own checks (compare.analysis.metrics, compare.render.moments)
-#: refuse an image with NaN or inf: the guard names that refusal as a non-finite result.
-_REFUSED_NONFINITE = re.compile(r"(\w+) has non-finite values in (\d+) pixel")
 #: The images the comparison's metrics compare, by the name their refusal gives them.
 _METRIC_IMAGES = {"test": "a Phong variant's image", "reference": "the reference (R4)"}
 

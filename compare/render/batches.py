@@ -43,6 +43,7 @@ __all__ = [
     "MAX_BATCHES",
     "batch_count",
     "batch_spp",
+    "separate_batch_seeds",
     "batch_integrator",
     "is_batched",
     "batch_counts",
@@ -62,6 +63,16 @@ def batch_count(spp: int) -> int:
     if spp < 1:
         raise ValueError(f"spp must be >= 1, got {spp}")
     return min(MAX_BATCHES, spp)
+
+
+def separate_batch_seeds(seed: int, count: int) -> tuple:
+    """Seeds of ``count`` batches rendered as separate launches, fixed by
+    ``seed`` and distinct from it (32 bit): the validation's paired R0 and
+    Phong batches, rung RF's batches (:mod:`compare.render.file_reference`)."""
+    return tuple(
+        (int(seed) * 0x2545F491 + (k + 1) * 0x9E3779B9 + 0x7F4A7C15) & 0xFFFFFFFF
+        for k in range(count)
+    )
 
 
 def batch_spp(spp: int) -> int:

@@ -331,8 +331,16 @@ def shape_transform(mi, shape: Shape):
             v = value if isinstance(value, (list, tuple)) else [value] * 3
             step = mi.ScalarTransform4d().scale([float(x) for x in v])
         elif op == "rotate":
+            # A rotation about the axis's direction, as the scene model means it
+            # (compare.scene.model.rotation_matrix): Mitsuba's rotate() does not
+            # normalise the axis (0 0 2 at 90 degrees scales x and y by 2, z by
+            # 4). A unit axis is passed as given, keeping an XML file's bits.
+            axis = np.asarray(value["axis"], dtype=np.float64)
+            norm = float(np.linalg.norm(axis))
+            if norm != 1.0:
+                axis = axis / norm
             step = mi.ScalarTransform4d().rotate(
-                axis=[float(a) for a in value["axis"]], angle=float(value["angle"])
+                axis=[float(a) for a in axis], angle=float(value["angle"])
             )
         else:  # "matrix" (the schema allows no other)
             step = mi.ScalarTransform4d(np.asarray(value, dtype=np.float64).reshape(4, 4).tolist())

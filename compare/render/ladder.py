@@ -15,6 +15,8 @@ R2T     true area lights     R2's, transparent parts full paths    refraction, F
 R3      true area lights     physically based        full paths    Fresnel, microfacet shadowing
 R4      true area lights     R3's, with the scene's  full paths,   spectra instead of RGB triples
                              spectra                 spectral
+RF      the imported file    the file's              the file's    what the import approximated
+        as written                                   integrator    (only for such a Mitsuba file)
 ======  ===================  ======================  ============  ===============================
 
 R4 renders R3 in Mitsuba's spectral variant (:func:`compare.backend.spectral`,
@@ -23,6 +25,12 @@ emission), the film developed to the same linear Rec.709 as the RGB rungs;
 it repeats R3 in a scene without spectra. Its scene and integrator are made
 in the spectral variant once per comparison (:meth:`Compiles.spectral`) and
 render from the RGB variant, so the variant is not switched per render.
+
+RF is Mitsuba's own render of an imported XML file whose import approximated
+something (a gaussian film filter, a thin lens: ``--approximate``), with its
+own sensor, filter, sampler and integrator (:mod:`compare.render.file_reference`);
+it repeats R4 for every other scene. Where it is rendered, it is the reference
+of the comparison and R4 - RF is the step "import approximation".
 
 The constant environment (a ``constant`` light, Mitsuba's ``constant``
 emitter; docs/design.md#r0e-the-environment-rung) enters at R0E, its own
@@ -79,6 +87,7 @@ from compare import backend
 from compare.render.cache import Cache, render_key
 from compare.render.compile import compile_scene, own_shells, sphere_shells
 from compare.render.environment import DEFAULT_LIGHTS
+from compare.render.file_reference import file_source, render_file
 from compare.render.integrators import RR_DEPTH, has_transparency, mitsuba_integrator
 from compare.render.passes import Render, moment_integrator, run_moment
 from compare.scene import Scene
@@ -146,6 +155,10 @@ def _no_spectra(scene: Scene) -> bool:
     return not has_spectra(scene)
 
 
+def _no_file_reference(scene: Scene) -> bool:
+    return file_source(scene) is None
+
+
 def _opaque(scene: Scene) -> bool:
     return not has_transparency(scene)
 
@@ -191,6 +204,9 @@ class Rung:
         --integrator`` uses too
         (:func:`compare.render.integrators.mitsuba_integrator`: ``volpath``
         where the scene has a transparent material)."""
+        if self.integrator == "file":  # the file's own integrator, with its -D values
+            source = file_source(scene)
+            return {"type": "file", "params": dict(source.params) if source else {}}
         if self.integrator == "matched":
             out = (
                 {"type": "matched", "sky_light": "shadowed direct"}
@@ -265,6 +281,17 @@ RUNGS = (
         _no_spectra,
         "the scene file gives no spectrum",
         spectral=True,
+    ),
+    Rung(
+        "RF",
+        "RF the file as written",
+        "file",
+        "file",
+        "file",
+        "what the import approximated (Mitsuba's own render of the file)",
+        "R4",
+        _no_file_reference,
+        "the scene is not a Mitsuba file whose import approximated anything",
     ),
 )
 RUNG_NAMES = tuple(r.name for r in RUNGS)
@@ -355,6 +382,10 @@ class Ladder:
 
 def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Render:
     scene = compiles.scene
+    if rung.integrator == "file":  # RF: Mitsuba renders the file itself
+        return render_file(
+            scene, file_source(scene), spp=spp, seed=seed, spectral=has_spectra(scene)
+        )
     if rung.spectral:  # its own compile, made in the spectral variant once
         compiled, moment, variant = compiles.spectral(rung)
         out = run_moment(

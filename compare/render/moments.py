@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from compare.arrays import NonFiniteImage
+
 __all__ = ["variance_of_mean", "spp_array"]
 
 
@@ -45,7 +47,7 @@ def variance_of_mean(m1, m2, spp, *, ddof: int = 1) -> np.ndarray:
     for arr, name in ((a, "m1"), (b, "m2")):
         if not np.isfinite(arr).all():
             bad = ~np.isfinite(arr).all(axis=-1)
-            raise ValueError(f"{name} has non-finite values in {int(bad.sum())} pixel(s)")
+            raise NonFiniteImage(name, int(bad.sum()))
     if (b < 0).any():
         raise ValueError(
             f"m2 (mean of squares) is negative in {int((b < 0).any(axis=-1).sum())} pixel(s)"

@@ -87,7 +87,7 @@ from compare.analysis.metrics import (
     luminance,
     metric_keys,
 )
-from compare.analysis.attribution import STEPS, Attribution
+from compare.analysis.attribution import ALL_STEPS, STEPS, Attribution
 from compare.analysis.comparison import AGREEMENT, REFERENCE
 from compare.analysis.statistics import spp_for_noise
 from compare.report.format import FILTERS, NO_VALUE, fmt, pct, signed, signed_pct
@@ -525,7 +525,10 @@ def _write_plots(c, folder: Path, maps: dict) -> dict:
     if c.noise:
         out["convergence"] = "plots/convergence.svg"
         convergence_plot(
-            c.noise, c.images[REFERENCE].render.spp, folder / out["convergence"], labels=labels
+            c.noise,
+            c.images[c.reference_key].render.spp,
+            folder / out["convergence"],
+            labels=labels,
         )
     return out
 
@@ -619,7 +622,7 @@ def _metrics_table(c) -> dict:
 
 
 def _noise_rows(c) -> list:
-    spp = c.images[REFERENCE].render.spp
+    spp = c.images[c.reference_key].render.spp
     rows = []
     for v, n in c.noise.items():
         deb = n["debiased_mse_luminance"]
@@ -706,7 +709,7 @@ def _origin(scene) -> dict | None:
 def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
     s = c.scene
     cam = s.camera
-    ref_spp = c.images[REFERENCE].render.spp
+    ref_spp = c.images[c.reference_key].render.spp
     image_data = {
         "offsets": list(EV_OFFSETS),
         "exposure": c.exposure,
@@ -791,7 +794,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "image_data": image_data,
         "choices": choices,
         "default_a": "classic" if "classic" in files else choices[0]["key"],
-        "default_b": _resolve(c, REFERENCE),
+        "default_b": _resolve(c, c.reference_key),
         "aspect": cam.width / cam.height,
         "ev_offsets": EV_OFFSETS,
         "maps": maps,
@@ -819,6 +822,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "timings": c.timings,
         "headline": c.headline(),
         "headline_reasons": _reasons(c),
+        "reference": c.reference_key,
     }
 
 
@@ -862,9 +866,9 @@ def comparison_json(c) -> dict:
             "exposure": c.exposure,
             "width": c.scene.camera.width,
             "height": c.scene.camera.height,
-            "spp": c.images[REFERENCE].render.spp,
-            "seed": c.images[REFERENCE].render.seed,
-            "reference": REFERENCE,
+            "spp": c.images[c.reference_key].render.spp,
+            "seed": c.images[c.reference_key].render.seed,
+            "reference": c.reference_key,
             "headline": c.headline(),
             "metrics": c.metrics,
             "intervals": c.intervals,
@@ -895,12 +899,13 @@ def comparison_json(c) -> dict:
 
 #: The attribution's columns of summary.csv / summary.json, after the metrics:
 #: the headline's largest effect (:attr:`Attribution.criterion`), then per
-#: step of the registry its signed share of the error and its error if modelled.
+#: step of the registry its signed share of the error and its error if modelled
+#: (the import step's only filled for an imported file rendered as written, RF).
 ATTRIBUTION_COLUMNS = (
     "largest_step",
     "largest_step_share_of_error",
     "largest_step_reduction",
-) + tuple(f"{spec.key}_{k}" for spec in STEPS for k in ("share_of_error", "error_if_modelled"))
+) + tuple(f"{spec.key}_{k}" for spec in ALL_STEPS for k in ("share_of_error", "error_if_modelled"))
 
 
 def _attribution_columns(c) -> dict:
@@ -917,7 +922,7 @@ def _attribution_columns(c) -> dict:
         "largest_step_reduction": h.get("largest_step_reduction"),
     }
     steps = {st.key: st for st in c.attribution.steps}
-    for spec in STEPS:
+    for spec in ALL_STEPS:
         st = steps.get(spec.key)
         out[f"{spec.key}_share_of_error"] = None if st is None else st.share
         out[f"{spec.key}_error_if_modelled"] = None if st is None else st.error_if_modelled
@@ -938,7 +943,7 @@ def summary_rows(comparisons, slugs=None) -> list[dict]:
     slugs = slugs or unique_slugs(c.scene.name for c in comparisons)
     rows = []
     for c, slug in zip(comparisons, slugs):
-        ref = c.images[REFERENCE].render
+        ref = c.images[c.reference_key].render
         valid = None if c.validation is None else ("pass" if c.validation.passed else "FAIL")
         attribution = _attribution_columns(c)
         for v, m in c.metrics.items():
@@ -1061,7 +1066,8 @@ def _attribution_markdown(comparisons) -> list[str]:
         f"today's, if Phong modelled that one effect. Largest effect: {Attribution.criterion}."
     )
     lines.append("")
-    steps = list(STEPS)
+    present = {st.key for c in comparisons for st in c.attribution.steps}
+    steps = [spec for spec in ALL_STEPS if spec in STEPS or spec.key in present]
     labels = [f"{spec.label} ({spec.definition})" for spec in steps]
 
     def table(head, rows):
@@ -1112,7 +1118,7 @@ def summary_json(comparisons, slugs=None) -> dict:
         {
             "generated": _now(),
             "lighting-compare": __version__,
-            "reference": REFERENCE,
+            "reference": ", ".join(sorted({c.reference_key for c in comparisons}) or [REFERENCE]),
             "attribution_criterion": Attribution.criterion,
             "rows": summary_rows(comparisons, slugs),
             "scenes": [
@@ -1158,8 +1164,8 @@ def render_index(comparisons, out_dir, *, slugs=None, build_seconds: float | Non
                 "headline": h,
                 "width": c.scene.camera.width,
                 "height": c.scene.camera.height,
-                "spp": c.images[REFERENCE].render.spp,
-                "thumb_ref": f"{slug}/images/{_resolve(c, REFERENCE)}.png",
+                "spp": c.images[c.reference_key].render.spp,
+                "thumb_ref": f"{slug}/images/{_resolve(c, c.reference_key)}.png",
                 "thumb_phong": f"{slug}/images/classic.png" if "classic" in c.images else None,
                 "seconds": c.timings.get("total"),
                 "reasons": _reasons(c),

@@ -40,8 +40,8 @@ from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from PIL import Image, PngImagePlugin
 
-from compare.analysis.attribution import STEPS
-from compare.analysis.sweep import STEP_KEYS
+from compare.analysis.attribution import ALL_STEPS
+from compare.analysis.sweep import step_keys
 from compare.io.images import atomic_path
 from compare.report.format import fmt, signed_pct
 from compare.report.svg import Canvas, Scale, text_width, tick_label
@@ -791,7 +791,11 @@ def plot_sweep(result, path, *, logx: bool = False):
     """Line plot of the total and per-step RMSE of a
     :class:`~compare.analysis.sweep.SweepResult` against the swept value (PNG)."""
     rows = [
-        {"value": r["value"], "total": r["total_rmse"], **{k: r[f"{k}_rmse"] for k in STEP_KEYS}}
+        {
+            "value": r["value"],
+            "total": r["total_rmse"],
+            **{k: r[f"{k}_rmse"] for k in step_keys(result.rows)},
+        }
         for r in result.rows
     ]
     return sweep_lines(
@@ -838,7 +842,8 @@ def plot_sweep_heatmaps(result, path) -> Path:
         raise ValueError(
             f"plot_sweep_heatmaps: {len(rows)} rows for a grid of {len(xs)} x {len(ys)} points"
         )
-    panels = [(f"{s.key}_rmse", f"{s.key}: {s.label}") for s in STEPS]
+    present = step_keys(rows)
+    panels = [(f"{s.key}_rmse", f"{s.key}: {s.label}") for s in ALL_STEPS if s.key in present]
     panels.append(("total_rmse", "total: classic Phong vs R4"))
 
     cols = 4

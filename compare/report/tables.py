@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from compare.analysis.attribution import AMBIENT_STANDS_FOR
 from compare.analysis.metrics import METRICS, metric
-from compare.analysis.sweep import STEP_KEYS
+from compare.analysis.sweep import step_keys
 from compare.report.format import NO_VALUE, fmt, pct, signed, signed_pct
 
 __all__ = [
@@ -94,9 +94,11 @@ def metrics_table(results: dict, intervals: dict | None = None) -> str:
 
 
 def variants_table(comparison) -> str:
-    """Every Phong variant against R4: the :data:`VARIANT_COLUMNS` metrics side by side."""
+    """Every Phong variant against the reference (R4, or RF: an imported file
+    as written): the :data:`VARIANT_COLUMNS` metrics side by side."""
     notes = _Notes()
-    head = f"{'variant vs R4':<30}" + "".join(f"{metric(k).short:>14}" for k in VARIANT_COLUMNS)
+    ref = getattr(comparison, "reference_key", "R4")
+    head = f"{'variant vs ' + ref:<30}" + "".join(f"{metric(k).short:>14}" for k in VARIANT_COLUMNS)
     lines = [head, "-" * len(head)]
     for key, results in comparison.metrics.items():
         label = comparison.images[key].label
@@ -163,7 +165,7 @@ def attribution_table(attribution, headline: dict | None = None) -> str:
         )
     rmse_ci = a.total_rmse_interval
     lines.append(
-        f"{'total (P - R4)':<32} {'':<10} {fmt(a.total_rmse):>10} "
+        f"{f'total (P - {a.reference})':<32} {'':<10} {fmt(a.total_rmse):>10} "
         f"{signed(a.total_energy):>11}"
         + (f"  RMSE 95% interval [{fmt(rmse_ci[0])}, {fmt(rmse_ci[1])}]" if rmse_ci else "")
     )
@@ -203,7 +205,7 @@ def attribution_table(attribution, headline: dict | None = None) -> str:
     )
     lines.append(
         "energy: signed mean luminance of the step image d (W m⁻² sr⁻¹); share of error: "
-        "the signed projection <d, e> / <e, e> on the total error e = P - R4 (the shares "
+        f"the signed projection <d, e> / <e, e> on the total error e = P - {a.reference} (the shares "
         "add up to +100 %; negative: the step cancels part of the others' error); if "
         f"modelled: MSE(e - d) / MSE(e); {noise}"
     )
@@ -261,6 +263,14 @@ def patches_table(rows) -> str:
     return "\n".join(lines)
 
 
+def _reference_words(c) -> str:
+    """The reference in words: R4 (physical reference), or RF (the imported file
+    as Mitsuba renders it, where the import approximated something)."""
+    if c.reference_key == "RF":
+        return "RF (the imported file as Mitsuba renders it: the import approximated it)"
+    return "R4 (physical reference)"
+
+
 def comparison_text(c) -> str:
     """The whole ``lighting-compare compare`` printout for one comparison."""
     p = c.provenance
@@ -270,10 +280,10 @@ def comparison_text(c) -> str:
         "",
         variants_table(c),
         "",
-        "attribution of the classic Phong image's error against R4 (physical reference):",
+        f"attribution of the classic Phong image's error against {_reference_words(c)}:",
         attribution_table(c.attribution, c.headline()),
         "",
-        "regions (classic Phong vs R4):",
+        f"regions (classic Phong vs {c.reference_key}):",
         regions_table(c.regions),
         "",
         ambient_table(c.fitted_ambient),
@@ -292,7 +302,7 @@ def comparison_text(c) -> str:
 def format_sweep(result) -> str:
     """A text table of a :class:`~compare.analysis.sweep.SweepResult`: value,
     total RMSE, and RMSE of each attribution step."""
-    keys = STEP_KEYS
+    keys = step_keys(result.rows)
     head = f"{result.field:>24} {'total':>9} " + " ".join(f"{k:>9}" for k in keys)
     lines = [
         f"sweep of {result.scene}: RMSE (W m^-2 sr^-1) of the classic Phong image vs R4, "
@@ -318,7 +328,7 @@ def format_sweep_grid(result) -> str:
     if len(fields) == 1:
         return format_sweep(result)
     widths = [max(10, len(f)) for f in fields]
-    keys = STEP_KEYS
+    keys = step_keys(result.rows)
     head = (
         " ".join(f"{f:>{w}}" for f, w in zip(fields, widths))
         + f" {'total':>9} "

@@ -48,45 +48,113 @@ shared vertices, and smoothing-group boundaries are not kept (a row says so).
 
 MTL rules
 ---------
-A material is the ``newmtl`` block of that name; a missing statement takes
-the default of the middle column of the first row. Colours are one number
-(grey) or three; ``Kd xyz X Y Z`` is converted to linear Rec.709 by the
-BT.709 matrix of a spectrum's RGB meaning (:data:`compare.colorimetry.BT709_XYZ_TO_RGB`);
-``Kd spectral`` is dropped (default kd). Coefficients outside [0, 1] are
-clamped (approximated). kd + ks > 1 is kept (the loader warns). No
-``physical`` override is written: the project derives the physically based
-material from the Phong coefficients.
+A material is the ``newmtl`` block of that name. The MTL specification
+(Alias|Wavefront, *File Formats* 4.2, 1995, chapter 5) gives a default only for
+``d`` (1.0, opaque) and ``sharpness`` (60); for a statement it gives no
+default, a missing one takes tinyobjloader's (a widely used reader, whose
+models are part of the corpus, ``examples/foreign/tinyobjloader``; its
+``InitMaterial``): Kd 0, Ks 0, Tf 0, Ns 1, Ni 1 (:data:`MTL_DEFAULTS`), except
+Ka (below). A material row is ``exact`` only where nothing
+was assumed: a default that changes the image (a missing Kd, a highlight model
+without Ks or Ns, a refracting model without Tf or Ni, Ka under an ambient
+light) makes it ``approximated``, its note saying ``assumed:`` and naming
+the value. Colours are one number (grey) or three; ``Kd xyz X Y Z`` is
+converted to linear Rec.709 by the BT.709 matrix of a spectrum's RGB meaning
+(:data:`compare.colorimetry.BT709_XYZ_TO_RGB`); ``Kd spectral`` is dropped
+(the default is used). Coefficients outside [0, 1] are clamped (approximated).
+kd + ks > 1 is kept (the loader warns). No ``physical`` override is written:
+the project derives the physically based material from the Phong
+coefficients.
+
+Ka absent is ka = kd (the project's default: no ``ka`` key), not
+tinyobjloader's 0: with ka = kd the ambient term Ia ka is a diffuse surface's
+response to a uniform environment, the meaning the project gives ``ambient``
+and ``constant`` lights (:class:`compare.scene.model.ConstantLight`), so an
+overlay's environment lights the Phong side as it lights the path-traced
+rungs. Ka only multiplies an ambient light: the row is ``exact`` in a scene
+without one (an OBJ has none unless the overlay adds it) and ``approximated``
+(assumed) in one with one.
+
+The transmitted light (the specification's illumination models and ``d``):
+every model is dissolved into what lies behind by ``d`` (d = 1 opaque; not
+spectral, no thickness, no bending); illum 6 and 7 add light refracted
+through the surface by Ni, weighted T = (1 - Ks) Tf per channel; other models
+have no transmitted term, so their Tf is unused (nothing lost). Seen
+together, colour = d (S + T It) + (1 - d) B, S the surface's own terms (Ka,
+Kd, Ks), It the refracted light, B the light straight behind. The project's
+material has one fraction kt with one ior, colour = (1 - kt) S' + kt X
+(:class:`compare.scene.model.Material`), so:
+
+- kt = 1 - d (1 - T), T one number: T itself when Tf and Ks are grey, else
+  the luminance of the colour T (approximated: the light through is grey);
+- ior: Ni (illum 6 and 7 with T > 0; Ni 1 assumed when absent); 1.0 for a
+  dissolve alone (it does not bend light: only illum 6 and 7 refract); with
+  both d < 1 and T > 0 the dissolved part refracts too (approximated);
+- S' = S / (1 - T): kd, ka and ks are divided by 1 - T, so that
+  (1 - kt) S' = d S, the weight the specification gives the surface
+  (approximated where a coefficient would pass 1, or kd is a texture, or
+  T = 1 with a surface that is not black).
 
 | MTL | becomes | status |
 |---|---|---|
-| `newmtl NAME` | `materials.NAME`: kd 0.8, ks 0 unless given; characters outside `A-Za-z0-9_-` become `_` | exact |
+| `newmtl NAME` | `materials.NAME`; characters outside `A-Za-z0-9_-` become `_` | exact |
 | `Kd` | `kd` | exact |
+| no `Kd` | kd 0 (tinyobjloader's) | approximated (assumed) |
 | `Ka` | `ka` | exact |
-| `Ks` | `ks` | exact |
-| `Ns` | `shininess` (MTL's Ns is the Phong exponent) | exact |
+| no `Ka` | ka = kd (the project's default, above) | exact; approximated (assumed) under an ambient, constant or envmap light |
+| `Ks` | `ks` (illum 2 and up) | exact |
+| no `Ks` | ks 0 | exact; approximated (assumed) where illum 2 or up is given (it asks for a highlight) |
+| `Ns` | `shininess`, the exponent as written (the specification's illum 2 raises N.H to it, Blinn's form: the project's Blinn variant does the same, the classic variant raises R.V) | exact |
+| no `Ns` | shininess 1 (tinyobjloader's and the project's default) | exact where ks = 0, else approximated (assumed) |
 | `Ke` (non-zero) | the material's faces become `{"type": "area", "radiance": Ke, "shape": {"type": "mesh", "file": "meshes/NAME.ply"}}` in `lights`, not in `shapes` (one-sided: they emit on their counter-clockwise front); its other statements are unused | exact |
-| `d` / `Tr` (Tr = 1 - d) | `transmission` = 1 - d, written when > 0; `d` wins over `Tr` | exact |
-| `Ni` | `ior`, written with a transmission > 0 (it only matters for transparency); ignored on an opaque material | exact |
+| `d` | kt = 1 - d (no Tf term), ior 1.0 (:data:`DISSOLVE_IOR`) | exact; `d -halo f` approximated: the view-dependent dissolve 1 - (N.V)(1 - f) as its face-on value f |
+| `Tr` (not in the specification) | d = 1 - Tr, as tinyobjloader reads it; `d` wins where both are given | exact |
+| `Tf` (`Kt`: tinyobjloader's other name for it) with illum 6 or 7 | kt and ior as above; a grey Tf with a grey Ks is exact, a coloured one's luminance | exact / approximated |
+| `Tf` with another illum (or none) | nothing: that model has no transmitted term | exact (unused); approximated (assumed) with no illum, since illum 6 or 7 would use it |
+| `Ni` | `ior` with refraction (above); unused otherwise (the material's row says so) | exact |
 | `illum 0` | colour without lighting: approximated as kd lit by the scene's lights, ks 0 | approximated |
 | `illum 1` | diffuse: kd, Ks ignored | exact |
-| `illum 2` (or none) | the lecture's Phong model: kd, ks, shininess | exact |
-| `illum 3`-`10` | as illum 2; a row says what is dropped (ray-traced or mapped reflection, Fresnel, refraction rays, shadow matte) | approximated |
-| `map_Kd [options] FILE` | `kd = {"texture": "bitmap", "filename": FILE}`, the path relative to the OBJ's folder (FILE itself relative to the MTL's folder, `\\` read as `/`); Kd then unused; options dropped | exact |
-| `map_Ka`, `map_Ks`, `map_Ns`, `map_d`, `map_Ke`, `bump`, `map_bump`, `disp`, `decal`, `refl`, `norm` | nothing | dropped |
-| `Tf`, `sharpness`, PBR extensions (`Pr`, `Pm`, `Ps`, `Pc`, `Pcr`, `aniso`, `anisor`), unknown statements | nothing | dropped |
-| `usemtl NAME` that no MTL defines | `materials.NAME`, grey: kd 0.8 | approximated |
+| `illum 2` (or none) | kd, ks, shininess | exact |
+| `illum 3` | as illum 2; dropped: the ray-traced mirror reflection Ks Ir (Ks of the radiance Ir seen in the mirror direction; the project's Material has no mirror coefficient) | approximated where Ks > 0 |
+| `illum 4` | as illum 3, the dissolve as above; dropped: Ks Ir and the glass model's opacity that rises with the highlights | approximated where Ks > 0 |
+| `illum 5` | as illum 2; dropped: the Fresnel mirror reflection Fr(N.V) Ks Ir and the Fresnel factor on the highlights | approximated where Ks > 0 |
+| `illum 6` | refraction: kt, ior as above; dropped: the mirror reflection Ks Ir | approximated where Ks > 0 |
+| `illum 7` | as illum 6, the Fresnel factor on the transmission being each renderer's own (R2T and R3 trace a dielectric of ior Ni, with Fresnel; the Phong side refracts without, as Whitted); dropped: Fr(N.V) Ks Ir and the Fresnel factor on the highlights | approximated where Ks > 0 |
+| `illum 8`, `illum 9` | as illum 3 and 4, with the reflection map's Ks Ir dropped | approximated where Ks > 0 |
+| `illum 10` | as illum 2: the shadow matte (an invisible surface that only receives shadows) is not supported | approximated |
+| `map_Kd [options] FILE` | `kd = {"texture": "bitmap", "filename": FILE}`, the path relative to the OBJ's folder (FILE itself relative to the MTL's folder, `\\` read as `/`); the specification multiplies it by Kd, the project's texture has no factor | exact where Kd is 1 1 1; approximated where Kd is another colour (the texture alone) or absent (assumed Kd 1: 0 would make it black) |
+| `-colorspace sRGB` / `linear` in `map_Kd` (tinyobjloader's option) | Mitsuba reads 8-bit images as sRGB, OpenEXR, HDR and PFM as linear | exact where it agrees; approximated where not (the project's bitmap has no `raw`) |
+| the other `map_Kd` options (`-o`, `-s`, `-t`, `-mm`, `-clamp`, `-blendu`, `-blendv`, `-bm`, `-boost`, `-cc`, `-imfchan`, `-texres`, `-type`) | parsed with their arguments; the texture is read at the file's uv as it is | dropped; an option the specification and tinyobjloader do not know is an error (its arguments, hence the file name, are unknown) |
+| `map_Ks`, `map_Ns`, `bump`, `map_Bump`, `norm`, `map_Ka`, `map_d`, `map_Ke`, `disp`, `decal`, `refl` | nothing: one row each, naming the file and what stays (ks, shininess, the mesh's unperturbed normal, ...); the project's ks, shininess, ka and opacity are one value per material and neither renderer perturbs normals | dropped |
+| `sharpness`, PBR extensions (`Pr`, `Pm`, `Ps`, `Pc`, `Pcr`, `aniso`, `anisor`), unknown statements | nothing | dropped |
+| `usemtl NAME` that no MTL defines | `materials.NAME`, grey: kd 0.8 (:data:`DEFAULT_KD`) | approximated |
 | faces before any `usemtl` | `materials.default`, grey: kd 0.8 | approximated |
 | a `mtllib` file that does not exist | nothing: its materials are grey (the row above) | dropped |
+
+Faces with no material at all (no ``usemtl``, or one no MTL defines) keep
+the grey kd 0.8 (:data:`DEFAULT_KD`), not tinyobjloader's black: nothing in
+the file describes them, and a grey surface shows the geometry.
 
 Camera, render settings, lights
 -------------------------------
 OBJ has none. The default framing (:func:`default_camera`): with c the centre
-of the bounding box of every face and r half its diagonal (the box's bounding
-sphere; r = 1 for a point), the camera looks at c from
-c + d (0, sin 10 deg, cos 10 deg), the +z side raised by 10 degrees (low
-enough to look into a box that is open at +z, as Cornell boxes are), with
-d = r / sin 20 deg so that the sphere just fits the 40 degree vertical
-field of view; up +y, 320 x 240 pixels; ``render`` spp 64, max_depth 8.
+of the bounding box of every face (emitters included) and r half its
+diagonal (the box's bounding sphere; r = 1 for a point), the camera looks at
+c from c + d w, d = r / sin 20 deg so that the sphere just fits the 40 degree
+vertical field of view; 320 x 240 pixels; ``render`` spp 64, max_depth 8.
+The direction w is chosen by the box's *open side* (:func:`side_coverage`,
+:func:`open_side`): each of the six sides of the bounding box is sampled at
+the centres of a 16 x 16 grid of cells, and a sample is *covered* when some
+triangle lies between the box's mid-plane and the sample (the line through
+the sample along the side's axis crosses a triangle beyond the centre, on
+the side's half). A side is open when less than half its samples are
+covered. The camera looks in from the first open side in the order +z, -z,
++x, -x, +y, -y (so a scene open on several sides, objects on a floor, is
+seen from +z as before), and from +z when no side is open (a closed object
+or room, framed from outside). w is the side's outward axis raised 10 degrees
+towards +y for the four horizontal sides (up +y), straight down from +y (up
+-z) and straight up from -y (up +z). A Cornell box open at -z, as the
+original measurements' box is, is seen from -z looking in.
 
 If no material emits and the overlay adds no light, one default point light
 (:func:`default_light`) sits near the camera: at o + (|t - o| / 4) u (o, t,
@@ -115,13 +183,16 @@ that is not finite in float32 (NaN, inf, beyond 3.4e38), a face with fewer
 than 3 vertices, an index 0 or one that refers to a vertex (texture
 coordinate, normal) not defined before the face, a zero or non-finite
 normal, a number that is not one, an ``mtllib`` or texture path outside the
-OBJ's folder (unless ``allow_outside``), an MTL statement with bad values, a
-``map_Kd`` texture that does not exist or is not an image format Mitsuba
-reads, a scene whose faces all emit.
+OBJ's folder (unless ``allow_outside``), an MTL statement with bad values (an
+``illum`` outside 0..10), a ``map_Kd`` texture that does not exist or is not
+an image format Mitsuba reads, a ``map_Kd`` option that neither the
+specification nor tinyobjloader knows (its arguments, and so the file name,
+cannot be told apart), a scene whose faces all emit.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import re
@@ -131,10 +202,11 @@ from pathlib import Path, PurePosixPath
 
 import numpy as np
 
-from compare.colorimetry import BT709_XYZ_TO_RGB
+from compare.colorimetry import BT709_XYZ_TO_RGB, LUMINANCE_WEIGHTS
 from compare.scene.assets import over_limit
 from compare.scene.imported import ImportResult, MappingRow, MeshArrays
-from compare.scene.schema import FLOAT32_MAX, OUTSIDE_HINT, SceneError, load_toml
+from compare.scene.model import DEFAULT_SHININESS
+from compare.scene.schema import FLOAT32_MAX, IOR_RANGE, OUTSIDE_HINT, SceneError, load_toml
 
 __all__ = [
     "import_obj",
@@ -146,25 +218,49 @@ __all__ = [
     "apply_overlay",
     "default_camera",
     "default_light",
+    "side_coverage",
+    "open_side",
     "DEFAULT_KD",
+    "MTL_DEFAULTS",
+    "DISSOLVE_IOR",
     "FRAMING_ELEVATION",
     "FRAMING_FOV",
+    "FRAMING_GRID",
+    "OPEN_COVERAGE",
+    "SIDES",
     "DEFAULT_RENDER",
     "DEFAULT_IRRADIANCE",
 ]
 
 #: The overlay beside ``scene.obj`` is ``scene.overlay.toml``.
 OVERLAY_SUFFIX = ".overlay.toml"
-#: Diffuse reflectance of a material the MTL does not give (and of grey defaults).
+#: Diffuse reflectance of faces with no material: no ``usemtl``, a ``usemtl`` that no
+#: MTL defines, or a missing ``mtllib`` (grey, so that the geometry shows).
 DEFAULT_KD = 0.8
-#: Default framing: elevation of the view above the +z axis and vertical fov, degrees.
+#: What a ``newmtl`` block without the statement gets: the MTL specification gives no
+#: default for these, so tinyobjloader's (its ``InitMaterial``); Ka is ka = kd instead
+#: (module docstring, "MTL rules"). Colours are grey values.
+MTL_DEFAULTS = {"Kd": 0.0, "Ks": 0.0, "Tf": 0.0, "Ns": DEFAULT_SHININESS, "Ni": 1.0}
+#: The ior of a material whose transmission is a dissolve (``d``, ``Tr``) alone: the
+#: specification's dissolve has no thickness and does not bend light.
+DISSOLVE_IOR = 1.0
+#: Default framing: elevation of the view above the horizontal side's axis and the
+#: vertical fov, degrees.
 FRAMING_ELEVATION = 10.0
 FRAMING_FOV = 40.0
+#: Samples per axis of the grid over each side of the bounding box (:func:`side_coverage`).
+FRAMING_GRID = 16
+#: A side is open when less than this fraction of its samples is covered.
+OPEN_COVERAGE = 0.5
+#: The bounding box's sides, in the order the default framing prefers an open one.
+SIDES = ("+z", "-z", "+x", "-x", "+y", "-y")
 DEFAULT_SIZE = (320, 240)
 DEFAULT_RENDER = {"spp": 64, "max_depth": 8}
 #: Irradiance (W/m^2) the default light gives a surface at the bounding-box centre facing it.
 DEFAULT_IRRADIANCE = 1.0
 
+#: Lights that the ambient term Ia ka stands for on the Phong side (Ka matters under them).
+_AMBIENT_LIGHTS = ("ambient", "constant", "envmap")
 _OVERLAY_KEYS = ("camera", "description", "lights", "materials", "name", "render")
 _CAMERA_KEYS = ("fov", "fov_axis", "height", "origin", "target", "up", "width")
 _RENDER_KEYS = ("exposure", "max_depth", "seed", "spp")
@@ -943,51 +1039,103 @@ def _read_libraries(obj: ObjData, path: Path, allow_outside: bool, rows: list, f
     return library
 
 
+#: What an illumination model adds to illum 2 that the project's material cannot hold,
+#: for a material with Ks > 0 (the specification's formulas, "Illumination models";
+#: ``{ks}`` the material's Ks). Ir is the radiance seen in the mirror direction.
 _ILLUM_DROPS = {
-    3: "the ray-traced mirror reflection (weighted by Ks)",
-    4: "the glass model's ray-traced reflection",
-    5: "the ray-traced Fresnel reflection",
-    6: "the ray-traced reflection and refraction rays (transparency stays as transmission)",
-    7: "the ray-traced Fresnel reflection and refraction rays (transparency stays as transmission)",
-    8: "the mapped (not ray-traced) reflection",
-    9: "the glass model's mapped reflection",
-    10: "the shadow matte (shadows cast onto invisible surfaces)",
+    3: "the ray-traced mirror reflection Ks Ir (Ks {ks} of the radiance seen in the mirror "
+    "direction)",
+    4: "the ray-traced mirror reflection Ks Ir (Ks {ks} of the radiance seen in the mirror "
+    "direction) and the glass model's opacity that rises with the highlights",
+    5: "the Fresnel mirror reflection Fr(N.V, Ks, Ns) Ks Ir (Ks {ks} of the radiance seen in "
+    "the mirror direction face-on, rising to all of it at grazing angles) and the Fresnel "
+    "factor Fr(L.H) on the highlights",
+    6: "the ray-traced mirror reflection Ks Ir (Ks {ks} of the radiance seen in the mirror "
+    "direction)",
+    7: "the Fresnel mirror reflection Fr(N.V, Ks, Ns) Ks Ir (Ks {ks} of the radiance seen in "
+    "the mirror direction face-on, rising to all of it at grazing angles) and the Fresnel "
+    "factor Fr(L.H) on the highlights",
+    8: "the reflection map's Ks Ir (Ks {ks} of the map's radiance in the mirror direction)",
+    9: "the reflection map's Ks Ir (Ks {ks} of the map's radiance in the mirror direction) "
+    "and the glass model's opacity that rises with the highlights",
 }
-_DROPPED_MAPS = (
-    "map_ka",
-    "map_ks",
-    "map_ns",
-    "map_d",
-    "map_ke",
-    "map_bump",
-    "bump",
-    "disp",
-    "decal",
-    "refl",
-    "norm",
-    "map_tr",
-    "map_pr",
-    "map_pm",
-    "map_ps",
-    "map_refl",
-    "map_disp",
-)
+#: Why no mirror term survives: the project's material has none.
+_NO_MIRROR = "the project's Material has no mirror coefficient (compare/scene/model.py)"
+#: Texture statements the renderers cannot use: (what it is, what stays in its place).
+_MAP_WHAT = {
+    "map_ka": ("the ambient texture", "ka stays one colour"),
+    "map_ks": ("the specular texture (the specification multiplies Ks by it)", "ks stays {ks}"),
+    "map_ns": (
+        "the specular-exponent texture (the specification multiplies Ns by it)",
+        "shininess stays {ns}",
+    ),
+    "map_d": ("the dissolve texture (the specification multiplies d by it)", "kt stays {kt}"),
+    "map_tr": ("the transparency texture", "kt stays {kt}"),
+    "map_ke": ("the emission texture", "the emission stays one colour"),
+    "bump": ("the bump map", "the shading normal stays the mesh's, unperturbed"),
+    "map_bump": ("the bump map", "the shading normal stays the mesh's, unperturbed"),
+    "norm": (
+        "the normal map (tinyobjloader's extension)",
+        "the shading normal stays the mesh's, unperturbed",
+    ),
+    "disp": ("the displacement map", "the surface is not displaced"),
+    "map_disp": ("the displacement map", "the surface is not displaced"),
+    "decal": ("the decal", "the material's colours are not replaced"),
+    "refl": ("the reflection map", "nothing reflects it (illum 8 and 9's Ir)"),
+    "map_refl": ("the reflection map", "nothing reflects it (illum 8 and 9's Ir)"),
+}
+#: Why each kind of dropped texture reaches no render.
+_MAP_WHY = {
+    "normal": "neither renderer perturbs normals (the rungs would need Mitsuba's bumpmap and "
+    "the Phong side the same perturbed normal)",
+    "coefficient": "a material's coefficients are one value each (compare/scene/model.py, "
+    "Material): only kd may be a texture",
+    "other": "the project has no such texture",
+}
+#: Texture-map options: (kind, fewest, most arguments), ``number`` ones taking that many
+#: numbers, ``word`` ones one word: the specification's ("Options for texture map
+#: statements") and tinyobjloader's ``-colorspace``.
 _MAP_OPTIONS = {
-    "-blendu": 1,
-    "-blendv": 1,
-    "-bm": 1,
-    "-boost": 1,
-    "-cc": 1,
-    "-clamp": 1,
-    "-imfchan": 1,
-    "-mm": 2,
-    "-o": 3,
-    "-s": 3,
-    "-t": 3,
-    "-texres": 1,
-    "-type": 1,
+    "-blendu": ("word", 1, 1),
+    "-blendv": ("word", 1, 1),
+    "-bm": ("number", 1, 1),
+    "-boost": ("number", 1, 1),
+    "-cc": ("word", 1, 1),
+    "-clamp": ("word", 1, 1),
+    "-colorspace": ("word", 1, 1),
+    "-imfchan": ("word", 1, 1),
+    "-mm": ("number", 1, 2),
+    "-o": ("number", 1, 3),
+    "-s": ("number", 1, 3),
+    "-t": ("number", 1, 3),
+    "-texres": ("word", 1, 1),
+    "-type": ("word", 1, 1),
 }
-_KNOWN = {"kd", "ka", "ks", "ke", "ns", "d", "tr", "ni", "illum", "map_kd"}
+#: Image formats Mitsuba's bitmap reads as linear (the others, 8-bit, as sRGB).
+_LINEAR_SUFFIXES = (".exr", ".hdr", ".pfm", ".rgbe")
+_KNOWN = {"kd", "ka", "ks", "ke", "ns", "d", "tr", "tf", "kt", "ni", "illum", "map_kd"}
+
+
+def _map_parts(rest: str) -> tuple:
+    """A texture statement's arguments as (options, file name, unknown option): each
+    option with its arguments as written, the file name (every token after the options,
+    joined by a space: names with spaces), and the first token that starts with '-' and
+    is no option (None if none; the name then starts there)."""
+    tokens, options, i = rest.split(), [], 0
+    while i < len(tokens) - 1 and tokens[i].startswith("-"):
+        spec = _MAP_OPTIONS.get(tokens[i].lower())
+        if spec is None:
+            return options, " ".join(tokens[i:]), tokens[i]
+        kind, _fewest, most = spec
+        j = i + 2
+        if kind == "number":
+            j = i + 1
+            while j < len(tokens) - 1 and j - i <= most and _is_number(tokens[j]):
+                j += 1
+        j = min(j, len(tokens) - 1)  # the last token is the file name
+        options.append(" ".join(tokens[i:j]))
+        i = j
+    return options, " ".join(tokens[i:]), None
 
 
 class _Mtl:
@@ -1073,12 +1221,16 @@ class _Mtl:
         tokens = rest.split()
         dropped = [t for t in tokens if t.lower() in options]
         if dropped:
+            halo = key == "d" and "-halo" in [t.lower() for t in dropped]
             self.rows.append(
                 MappingRow(
                     self.source(keyword, line),
                     f"materials.{self.key}",
-                    "dropped",
-                    f"option {' '.join(dropped)} is not supported",
+                    "approximated" if halo else "dropped",
+                    "d -halo f: the view-dependent dissolve 1 - (N.V)(1 - f) is rendered as "
+                    "its face-on value f"
+                    if halo
+                    else f"option {' '.join(dropped)} is not supported",
                 )
             )
             tokens = [t for t in tokens if t.lower() not in options]
@@ -1098,21 +1250,20 @@ class _Mtl:
         return value
 
     def texture(self, obj_folder: Path, allow_outside: bool, files: list) -> dict | None:
-        """``map_Kd`` as a bitmap texture dict (path relative to the OBJ's folder), or None."""
+        """``map_Kd`` as a bitmap texture dict (path relative to the OBJ's folder), or None;
+        rows for its options (``-colorspace`` exact or approximated, the others dropped)."""
         if "map_kd" not in self.entry.statements:
             return None
         rest, line, keyword = self.entry.statements["map_kd"]
-        tokens, options, i = rest.split(), [], 0
-        while i < len(tokens) - 1 and tokens[i].lower() in _MAP_OPTIONS:
-            option, j = tokens[i].lower(), i + 1
-            if option in ("-o", "-s", "-t"):  # 1 to 3 numbers
-                while j < len(tokens) - 1 and j - i <= 3 and _is_number(tokens[j]):
-                    j += 1
-            else:
-                j = min(i + 1 + _MAP_OPTIONS[option], len(tokens) - 1)
-            options.append(" ".join(tokens[i:j]))
-            i = j
-        name = " ".join(tokens[i:]).replace("\\", "/")
+        options, name, unknown = _map_parts(rest)
+        if unknown is not None:
+            self.fail(
+                "map_kd",
+                f"unknown texture option {unknown!r} (the options the MTL specification and "
+                f"tinyobjloader know: {', '.join(_MAP_OPTIONS)}): its arguments, and so "
+                "where the file name starts, are unknown",
+            )
+        name = name.replace("\\", "/")
         if not name:
             self.fail("map_kd", "no texture file name")
         mtl_folder = self.entry.file.parent
@@ -1140,27 +1291,58 @@ class _Mtl:
             )
         files.append(os.path.normpath(target))
         rel = PurePosixPath(*Path(os.path.relpath(target, obj_folder)).parts).as_posix()
+        spaces = [o for o in options if o.lower().startswith("-colorspace")]
+        options = [o for o in options if o not in spaces]
+        for option in spaces:
+            declared = option.split()[1].lower() if len(option.split()) > 1 else ""
+            linear = target.suffix.lower() in _LINEAR_SUFFIXES
+            read = "linear" if linear else "srgb"
+            image = "an OpenEXR, HDR or PFM image" if linear else "an 8-bit image"
+            agrees = declared == read
+            self.rows.append(
+                MappingRow(
+                    self.source(keyword, line),
+                    f"materials.{self.key}.kd",
+                    "exact" if agrees else "approximated",
+                    f"texture option {option}: as Mitsuba reads {image}"
+                    if agrees
+                    else f"texture option {option}: Mitsuba reads {image} as "
+                    f"{'linear' if linear else 'sRGB'} (the project's bitmap has no raw "
+                    "option); every render decodes it so",
+                )
+            )
         if options:
             self.rows.append(
                 MappingRow(
                     self.source(keyword, line),
                     f"materials.{self.key}.kd",
                     "dropped",
-                    f"texture options {'; '.join(options)} are not supported",
-                )
-            )
-        if "kd" in self.entry.statements:
-            kd_line = self.entry.statements["kd"][1]
-            self.rows.append(
-                MappingRow(
-                    self.source(self.entry.statements["kd"][2], kd_line),
-                    f"materials.{self.key}.kd",
-                    "exact",
-                    "the texture replaces Kd (MTL multiplies them; exporters write Kd "
-                    "as the texture's fallback)",
+                    f"texture options {'; '.join(options)} are not applied: the texture is "
+                    "read at the mesh's uv as it is",
                 )
             )
         return {"texture": "bitmap", "filename": rel}
+
+    def dropped_map(self, key: str, values: dict) -> MappingRow:
+        """The row of a texture statement the renderers cannot use (``_MAP_WHAT``), naming
+        its file and options and what stays in its place (``values``: ks, ns, kt shown)."""
+        rest, line, keyword = self.entry.statements[key]
+        options, name, _unknown = _map_parts(rest)
+        what, stays = _MAP_WHAT.get(key, ("the texture", "nothing reads it"))
+        kind = (
+            "normal"
+            if key in ("bump", "map_bump", "norm")
+            else "coefficient"
+            if key in ("map_ka", "map_ks", "map_ns", "map_d", "map_tr", "map_ke")
+            else "other"
+        )
+        shown = f"{what} {name!r}" + (f" ({'; '.join(options)})" if options else "")
+        return MappingRow(
+            self.source(keyword, line),
+            "nothing",
+            "dropped",
+            f"{shown} is not used, {stays.format(**values)}: {_MAP_WHY[kind]}",
+        )
 
 
 def _is_number(token: str) -> bool:
@@ -1184,9 +1366,16 @@ def _shown(value) -> str:
     return str(_rounded(value) if isinstance(value, list) else round(value, 6))
 
 
+def _grey(values) -> bool:
+    """Whether an RGB triple is one grey value (to float precision)."""
+    return max(values) - min(values) <= 1e-9
+
+
 def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bool, files: list):
-    """One MTL material as the project's: ``("material", dict, rows)`` or, when Ke is non-zero,
-    ``("light", radiance, rows)``. The rule table is in the module docstring."""
+    """One MTL material as the project's: ``("material", dict, rows, ka_absent)`` or, when
+    Ke is non-zero, ``("light", radiance, rows, False)``; ``ka_absent``: Ka was not given
+    and the model uses it (the caller marks the row assumed when an ambient light reaches
+    it). The rules are the module docstring's ("MTL rules")."""
     m = _Mtl(entry, key)
     st = entry.statements
     source = f"newmtl {entry.name} ({entry.file.name}:{entry.line})"
@@ -1206,14 +1395,15 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
                 note,
             ),
         )
-        return "light", ke, m.rows
+        return "light", ke, m.rows, False
 
     illum = None
     if "illum" in st:
         value = m.scalar("illum", -math.inf, math.inf)
-        if value != int(value) or value < 0:
+        if value != int(value) or not 0 <= value <= 10:
             m.fail("illum", "expected an illumination model 0..10")
         illum = int(value)
+    model = 2 if illum is None else illum  # no illum: the Phong model (module docstring)
     kd = m.colour("kd")
     texture = m.texture(obj_folder, allow_outside, files)
     ks = m.colour("ks")
@@ -1221,32 +1411,91 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
     ns = m.scalar("ns", 0.0, math.inf)
     d = m.scalar("d", 0.0, 1.0, options=("-halo",))
     tr = m.scalar("tr", 0.0, 1.0)
+    tf_key = "tf" if "tf" in st else "kt" if "kt" in st else None
+    tf = m.colour(tf_key, 0.0, 1.0) if tf_key else None
+    tf_word = st[tf_key][2] if tf_key else "Tf"
+    if "tf" in st and "kt" in st:
+        m.rows.append(
+            MappingRow(
+                m.source(st["kt"][2], st["kt"][1]),
+                "nothing",
+                "dropped",
+                "Kt (tinyobjloader's other name for Tf) and Tf both given: Tf is used",
+            )
+        )
     ni = m.scalar("ni", 0.0, math.inf) if "ni" in st else None
 
-    material = {
-        "kd": texture if texture is not None else (kd if kd is not None else [DEFAULT_KD] * 3)
-    }
-    status, notes = "exact", []
+    assumed, approximated, notes = [], [], []
+    uses_ks = model >= 2  # illum 0 and 1 have no highlight
+    ks_value = ks if ks is not None else [MTL_DEFAULTS["Ks"]] * 3
+    highlight = uses_ks and any(c > 0 for c in ks_value)
+
+    # diffuse
+    if texture is not None:
+        kd_value = texture
+        if kd is None:
+            assumed.append(
+                "no Kd: the texture alone is kd, as if Kd were 1 1 1 (the specification "
+                f"multiplies map_Kd by Kd; the default Kd {MTL_DEFAULTS['Kd']:g} would make it "
+                "black)"
+            )
+        elif not all(abs(c - 1.0) <= 1e-9 for c in kd):
+            m.rows.append(
+                MappingRow(
+                    m.source(st["kd"][2], st["kd"][1]),
+                    f"materials.{key}.kd",
+                    "approximated",
+                    f"the specification multiplies map_Kd by Kd {_rounded(kd)}; the project's "
+                    "texture has no factor, so the texture alone is kd (exporters often write "
+                    "Kd as the texture's fallback colour)",
+                )
+            )
+        else:
+            notes.append("map_Kd times Kd 1 1 1: the texture")
+    elif kd is not None:
+        kd_value = kd
+    else:
+        kd_value = [MTL_DEFAULTS["Kd"]] * 3
+        spectral = " (its spectral curve dropped)" if "kd" in st else ""
+        assumed.append(f"no Kd{spectral}: kd {MTL_DEFAULTS['Kd']:g}")
+    material = {"kd": kd_value}
+
+    # the illumination model's terms
     if illum == 0:
-        status = "approximated"
-        notes.append(
-            "illum 0 (colour without lighting) rendered as kd under the scene's lights, ks 0"
+        approximated.append(
+            "illum 0 (colour Kd without lighting) rendered as kd under the scene's lights, ks 0"
         )
     elif illum == 1:
         if ks is not None and any(ks):
             notes.append(f"illum 1 (diffuse): Ks {_rounded(ks)} ignored")
-    elif illum is not None and illum > 2:
-        status = "approximated"
-        notes.append(
-            f"illum {illum} as illum 2 (Phong): dropped "
-            + _ILLUM_DROPS.get(illum, "what this illumination model adds to illum 2")
-        )
-    if illum not in (0, 1) and ks is not None:
-        material["ks"] = ks
+    if uses_ks:
+        if ks is not None:
+            material["ks"] = ks
+        elif illum is not None:
+            assumed.append(
+                f"no Ks though illum {illum} adds a highlight: ks {MTL_DEFAULTS['Ks']:g}"
+            )
+        if ns is not None:
+            material["shininess"] = ns
+        elif highlight:
+            assumed.append(f"no Ns: shininess {MTL_DEFAULTS['Ns']:g}")
     if ka is not None:
         material["ka"] = ka
-    if ns is not None and illum not in (0, 1):
-        material["shininess"] = ns
+    if model in _ILLUM_DROPS:
+        if highlight:
+            ks_shown = _rounded(ks_value) if not _grey(ks_value) else f"{ks_value[0]:g}"
+            approximated.append(
+                f"illum {model}: dropped {_ILLUM_DROPS[model].format(ks=ks_shown)}; {_NO_MIRROR}"
+            )
+        else:
+            notes.append(f"illum {model}'s mirror term Ks Ir is 0 (Ks 0)")
+    elif model == 10:
+        approximated.append(
+            "illum 10 as illum 2: the shadow matte (an invisible surface that only receives "
+            "shadows) is not supported"
+        )
+
+    # transmitted light: the dissolve d, and illum 6 and 7's (1 - Ks) Tf
     if d is not None and tr is not None and abs((1.0 - tr) - d) > 1e-6:
         m.rows.append(
             MappingRow(
@@ -1257,30 +1506,92 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
             )
         )
     opacity = d if d is not None else (1.0 - tr if tr is not None else 1.0)
-    if opacity < 1.0:
-        material["transmission"] = 1.0 - opacity
-        if ni is not None:
-            if ni >= 1.0:
-                material["ior"] = ni
-            else:
+    refracts = model in (6, 7)
+    through = 0.0  # T, the refracted light's weight, one number
+    if refracts:
+        if tf is None:
+            assumed.append(
+                f"no Tf though illum {model} refracts: Tf {MTL_DEFAULTS['Tf']:g}, no light refracts"
+            )
+        tf_value = tf if tf is not None else [MTL_DEFAULTS["Tf"]] * 3
+        weight = [(1.0 - s) * f for s, f in zip(ks_value, tf_value)]
+        if _grey(weight):
+            through = weight[0]
+        else:
+            through = float(np.dot(LUMINANCE_WEIGHTS, weight))
+            off = max(abs(w - through) for w in weight)
+            approximated.append(
+                f"the light through is (1 - Ks) {tf_word} = {_rounded(weight)}, a colour: kt "
+                f"takes its luminance {through:.4g}, so it passes grey (each channel off by "
+                f"up to {off:.3g})"
+            )
+    elif tf is not None and any(c > 0 for c in tf):
+        if illum is None:
+            assumed.append(
+                f"no illum: illum 2, whose formula has no transmitted term, so {tf_word} "
+                f"{_rounded(tf)} is unused (illum 6 or 7 would refract with it)"
+            )
+        else:
+            notes.append(
+                f"{tf_word} unused: illum {model} has no transmitted term (only illum 6 and "
+                "7 refract)"
+            )
+    kt = 1.0 - opacity * (1.0 - through)
+    if kt > 0.0:
+        material["transmission"] = kt
+        if through > 0.0:
+            ior = MTL_DEFAULTS["Ni"]
+            if ni is None:
+                assumed.append(f"no Ni though illum {model} refracts: ior {ior:g} (no bending)")
+            elif ni < 1.0:
                 m.rows.append(
                     MappingRow(
                         m.source(st["ni"][2], st["ni"][1]),
                         f"materials.{key}",
                         "dropped",
-                        f"Ni {ni:g} < 1 is not the IOR of a material in air",
+                        f"Ni {ni:g} < 1 is not the IOR of a material in air: ior {ior:g}",
                     )
                 )
+            elif ni > IOR_RANGE[1]:
+                ior = IOR_RANGE[1]
+                approximated.append(f"Ni {ni:g} clamped to {ior:g}, the largest ior")
+            else:
+                ior = ni
+            material["ior"] = ior
+            if opacity < 1.0:
+                approximated.append(
+                    f"the dissolved part 1 - d = {1.0 - opacity:g} refracts with ior {ior:g} "
+                    "too (the specification's dissolve goes straight through; kt is one "
+                    "fraction with one ior)"
+                )
+        else:
+            material["ior"] = DISSOLVE_IOR
+            notes.append(
+                f"a dissolve (kt = 1 - d): ior {DISSOLVE_IOR:g}, it does not bend light"
+                + ("; Ni unused: only illum 6 and 7 refract" if ni is not None else "")
+            )
     elif ni is not None:
         notes.append("Ni unused: the material is opaque")
+    if through > 0.0:
+        _surface_weight(material, through, uses_ks, approximated, notes)
+
+    ka_absent = ka is None and illum != 0  # illum 0 has no ambient term
     for k, (_rest, line, keyword) in st.items():
         if k in _KNOWN:
             continue
+        if k in _MAP_WHAT:
+            shown = {
+                "ks": _rounded(material.get("ks", ks_value)) if uses_ks else "0 (illum 0, 1)",
+                "ns": _shown(material.get("shininess", MTL_DEFAULTS["Ns"])),
+                "kt": f"{kt:g}",
+            }
+            m.rows.append(m.dropped_map(k, shown))
+            continue
         why = (
-            "only the diffuse map (map_Kd) is read"
-            if k in _DROPPED_MAPS or k.startswith("map_")
-            else "transmission filters are not supported"
-            if k == "tf"
+            "a texture the project has no use for"
+            if k.startswith("map_")
+            else "the sharpness of reflections from a reflection map: none is used"
+            if k == "sharpness"
             else "a physically based extension: the project derives its physical material itself"
             if k in ("pr", "pm", "ps", "pc", "pcr", "aniso", "anisor")
             else "not an MTL statement the importer uses"
@@ -1289,8 +1600,69 @@ def _material(entry: _MtlMaterial, key: str, obj_folder: Path, allow_outside: bo
     became = f"materials.{key}{renamed}: " + ", ".join(
         f"{k} {_shown(v)}" for k, v in material.items()
     )
-    m.rows.insert(0, MappingRow(source, became, status, "; ".join(notes)))
-    return "material", material, m.rows
+    status = "approximated" if assumed or approximated else "exact"
+    note = "; ".join(approximated + ([f"assumed: {'; '.join(assumed)}"] if assumed else []) + notes)
+    m.rows.insert(0, MappingRow(source, became, status, note))
+    return "material", material, m.rows, ka_absent
+
+
+def _ka_assumed(row: MappingRow, ambient: str | None) -> MappingRow:
+    """A material's row where Ka was absent (ka = kd, the project's default): noted, and
+    assumed (approximated) where an ``ambient`` light (its type) reaches the material."""
+    if ambient is None:
+        return dataclasses.replace(
+            row, note="; ".join(x for x in (row.note, "no Ka: ka = kd (no ambient light)") if x)
+        )
+    assumed = (
+        f"no Ka: ka = kd, the project's default (the specification gives none, "
+        f"tinyobjloader's is 0), and the scene's {ambient} light reaches it"
+    )
+    if "assumed: " in row.note:  # the row has assumptions already: one list
+        note = row.note.replace("assumed: ", f"assumed: {assumed}; ", 1)
+    else:
+        note = "; ".join(x for x in (row.note, f"assumed: {assumed}") if x)
+    return dataclasses.replace(row, status="approximated", note=note)
+
+
+def _surface_weight(material: dict, through: float, uses_ks: bool, approximated, notes):
+    """Divide ``material``'s kd, ka and ks by 1 - T (T = ``through``, the refracted light's
+    weight), so that the project's (1 - kt) kd equals the specification's d Kd (module
+    docstring, "MTL rules"); what cannot be divided goes to ``approximated``."""
+    keys = [k for k in ("kd", "ka", "ks") if k in material and (k != "ks" or uses_ks)]
+    lit = [k for k in keys if isinstance(material[k], dict) or any(c > 0 for c in material[k])]
+    if not lit:
+        return  # a black surface: nothing to weigh
+    if through >= 1.0 - 1e-12:
+        approximated.append(
+            f"T = 1: the project weighs the surface's own terms ({', '.join(lit)}) by 1 - kt = 0, "
+            "the specification by d: they are lost"
+        )
+        return
+    scale = 1.0 / (1.0 - through)
+    divided, clamped = [], []
+    for k in lit:
+        if isinstance(material[k], dict):
+            approximated.append(
+                f"kd is a texture, which cannot be divided by 1 - T = {1.0 - through:.4g}: the "
+                f"diffuse term is {1.0 - through:.4g} of the specification's"
+            )
+            continue
+        value = [c * scale for c in material[k]]
+        if max(value) > 1.0:
+            clamped.append(k)
+            value = [min(c, 1.0) for c in value]
+        material[k] = value
+        divided.append(k)
+    if divided:
+        notes.append(
+            f"{', '.join(divided)} divided by 1 - T = {1.0 - through:.4g}, so that (1 - kt) kd "
+            "= d Kd, the weight the specification gives the surface"
+        )
+    if clamped:
+        approximated.append(
+            f"{', '.join(clamped)} / (1 - T) clamped to 1: the surface is darker than the "
+            "specification's"
+        )
 
 
 def _keys(names) -> list:
@@ -1312,20 +1684,123 @@ def _keys(names) -> list:
 # ----------------------------------------------------------------------------
 
 
-def default_camera(lo, hi) -> dict:
-    """The default framing of a bounding box [lo, hi] (see the module docstring): the
-    bounding sphere (centre c, radius r = |hi - lo| / 2) fills the vertical fov from
-    c + d (0, sin e, cos e), e = FRAMING_ELEVATION, d = r / sin(fov / 2)."""
+#: Per side: (axis, sign, outward direction of the view before the elevation, up).
+_SIDE_FRAMES = {
+    "+z": (2, 1.0, (0.0, 0.0, 1.0), (0.0, 1.0, 0.0)),
+    "-z": (2, -1.0, (0.0, 0.0, -1.0), (0.0, 1.0, 0.0)),
+    "+x": (0, 1.0, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "-x": (0, -1.0, (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
+    "+y": (1, 1.0, (0.0, 1.0, 0.0), (0.0, 0.0, -1.0)),
+    "-y": (1, -1.0, (0.0, -1.0, 0.0), (0.0, 0.0, 1.0)),
+}
+#: Triangles per chunk, and (triangle, sample) pairs per batch, of :func:`side_coverage`.
+_COVERAGE_CHUNK = 1 << 16
+_COVERAGE_PAIRS = 1 << 18
+
+
+def side_coverage(positions, triangles, lo, hi, grid: int = FRAMING_GRID) -> dict:
+    """The fraction of each side of the bounding box [lo, hi] that the triangles cover.
+
+    ``positions``: (V, 3) vertices (world space); ``triangles``: (F, 3) indices into
+    them (gathered in chunks, so a large mesh needs little memory). Each side (``"+z"``
+    ... ``"-y"``, :data:`SIDES`) is sampled at the centres of a ``grid`` x ``grid`` grid
+    of cells over it; a sample is covered when the line through it along the side's axis
+    crosses a triangle strictly beyond the box's mid-plane on the side's half (by more
+    than 1e-6 of the box's diagonal): the triangle lies between the centre and the
+    sample. A triangle seen edge-on (its projection along the axis has no area) covers
+    nothing, nor does anything cover a side of zero area (a flat scene's edges).
+    Returns {side: covered fraction}.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    margin = 1e-6 * (float(np.linalg.norm(hi - lo)) or 1.0)
+    positions, triangles = np.asarray(positions), np.asarray(triangles)
+    covered = {side: np.zeros(grid * grid, bool) for side in SIDES}
+    axes = [
+        (axis, (u, v))
+        for axis, (u, v) in ((0, (1, 2)), (1, (0, 2)), (2, (0, 1)))
+        if hi[u] - lo[u] > margin and hi[v] - lo[v] > margin  # a side of zero area: none
+    ]
+    for begin in range(0, len(triangles), _COVERAGE_CHUNK):
+        tri = positions[triangles[begin : begin + _COVERAGE_CHUNK]].astype(float)
+        for axis, (u, v) in axes:
+            _cover(tri, axis, u, v, lo, hi, margin, grid, covered)
+    return {side: float(c.mean()) for side, c in covered.items()}
+
+
+def _cover(tri, axis: int, u: int, v: int, lo, hi, margin: float, grid: int, covered: dict):
+    """Mark in ``covered`` the samples of the two sides on ``axis`` that the triangles
+    ``tri`` (n, 3, 3) cover (:func:`side_coverage`); (u, v) are the other two axes."""
+    centre = (lo[axis] + hi[axis]) / 2.0
+    # corners in grid units: sample (i, j) sits at (i, j), the cells' centres
+    gu = (tri[:, :, u] - lo[u]) / (hi[u] - lo[u]) * grid - 0.5
+    gv = (tri[:, :, v] - lo[v]) / (hi[v] - lo[v]) * grid - 0.5
+    depth = tri[:, :, axis]
+    i0 = np.clip(np.ceil(gu.min(axis=1)), 0, grid).astype(np.int64)
+    i1 = np.clip(np.floor(gu.max(axis=1)), -1, grid - 1).astype(np.int64)
+    j0 = np.clip(np.ceil(gv.min(axis=1)), 0, grid).astype(np.int64)
+    j1 = np.clip(np.floor(gv.max(axis=1)), -1, grid - 1).astype(np.int64)
+    width, height = np.maximum(i1 - i0 + 1, 0), np.maximum(j1 - j0 + 1, 0)
+    n = width * height  # samples inside each triangle's bounding rectangle
+    some = np.flatnonzero(n)
+    if not len(some):
+        return
+    bounds = np.searchsorted(
+        np.cumsum(n[some]), np.arange(1, 1 + n.sum() // _COVERAGE_PAIRS) * _COVERAGE_PAIRS
+    )
+    plus, minus = covered["+" + "xyz"[axis]], covered["-" + "xyz"[axis]]
+    for part in np.split(some, bounds):  # at most about _COVERAGE_PAIRS pairs each
+        if not len(part):
+            continue
+        k = n[part]
+        t = np.repeat(part, k)
+        local = np.arange(int(k.sum())) - np.repeat(np.cumsum(k) - k, k)
+        i = i0[t] + local % width[t]
+        j = j0[t] + local // width[t]
+        x0, y0 = gu[t, 0], gv[t, 0]
+        ex1, ey1 = gu[t, 1] - x0, gv[t, 1] - y0
+        ex2, ey2 = gu[t, 2] - x0, gv[t, 2] - y0
+        area = ex1 * ey2 - ex2 * ey1  # twice the projection's area, in grid cells
+        seen = np.abs(area) > 1e-12  # not edge-on
+        t, i, j = t[seen], i[seen], j[seen]
+        x0, y0, ex1, ey1, ex2, ey2, area = (q[seen] for q in (x0, y0, ex1, ey1, ex2, ey2, area))
+        px, py = i - x0, j - y0
+        b1 = (px * ey2 - ex2 * py) / area  # barycentric coordinates of the sample
+        b2 = (ex1 * py - px * ey1) / area
+        inside = (b1 >= -1e-9) & (b2 >= -1e-9) & (b1 + b2 <= 1.0 + 1e-9)
+        z = depth[t]
+        at = z[:, 0] + b1 * (z[:, 1] - z[:, 0]) + b2 * (z[:, 2] - z[:, 0])
+        sample = i * grid + j
+        plus[sample[inside & (at > centre + margin)]] = True
+        minus[sample[inside & (at < centre - margin)]] = True
+
+
+def open_side(coverage: dict) -> str | None:
+    """The side the default framing looks in from: the first of :data:`SIDES` whose
+    covered fraction (:func:`side_coverage`) is below :data:`OPEN_COVERAGE`; None when no
+    side is open."""
+    return next((side for side in SIDES if coverage[side] < OPEN_COVERAGE), None)
+
+
+def default_camera(lo, hi, side: str = "+z") -> dict:
+    """The default framing of a bounding box [lo, hi] (see the module docstring) seen from
+    ``side`` (one of :data:`SIDES`): the bounding sphere (centre c, radius
+    r = |hi - lo| / 2) fills the vertical fov from c + d w, d = r / sin(fov / 2), w the
+    side's outward axis raised e = FRAMING_ELEVATION towards +y (the four horizontal sides;
+    up +y), or +-y itself (up -z from above, +z from below)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     centre = (lo + hi) / 2.0
     radius = float(np.linalg.norm(hi - lo)) / 2.0 or 1.0
     distance = radius / math.sin(math.radians(FRAMING_FOV / 2.0))
-    elevation = math.radians(FRAMING_ELEVATION)
-    origin = centre + distance * np.array([0.0, math.sin(elevation), math.cos(elevation)])
+    _axis, _sign, outward, up = _SIDE_FRAMES[side]
+    w = np.asarray(outward, float)
+    if up == (0.0, 1.0, 0.0):  # a horizontal side: raised towards +y
+        elevation = math.radians(FRAMING_ELEVATION)
+        w = math.cos(elevation) * w + math.sin(elevation) * np.array([0.0, 1.0, 0.0])
+    origin = centre + distance * w
     return {
         "origin": _rounded(origin),
         "target": _rounded(centre),
-        "up": [0.0, 1.0, 0.0],
+        "up": list(up),
         "fov": FRAMING_FOV,
         "fov_axis": "y",
         "width": DEFAULT_SIZE[0],
@@ -1476,6 +1951,7 @@ def import_obj(
     names = [None if m < 0 else obj.material_names[m] for m in used]  # None: before any usemtl
     keys = _keys(["default" if n is None else n for n in names])
     materials, shapes, lights, meshes = {}, [], [], {}
+    ka_rows = {}  # material key -> index in rows of its row, where Ka was assumed ka = kd
     used_v = np.zeros(len(obj.positions), bool)
     used_v[obj.corner_v] = True
     lo, hi = obj.positions[used_v].min(axis=0), obj.positions[used_v].max(axis=0)
@@ -1493,7 +1969,11 @@ def import_obj(
                 )
             )
         elif name in library:
-            kind, value, mat_rows = _material(library[name], key, folder, allow_outside, files)
+            kind, value, mat_rows, ka_absent = _material(
+                library[name], key, folder, allow_outside, files
+            )
+            if ka_absent:
+                ka_rows[key] = len(rows)
             rows += mat_rows
         else:
             kind, value = "material", {"kd": [DEFAULT_KD] * 3}
@@ -1547,12 +2027,14 @@ def import_obj(
         )
 
     triangles = len(obj.triangles)
+    coverage = side_coverage(obj.positions, obj.corner_v[obj.triangles], lo, hi)
+    side = open_side(coverage)
     document = {
         "description": (
             f"Imported from {path.name} (Wavefront OBJ + MTL): {triangles} triangles, "
             f"{len(materials)} materials, {len(lights)} area lights."
         ),
-        "camera": default_camera(lo, hi),
+        "camera": default_camera(lo, hi, side or "+z"),
         "render": dict(DEFAULT_RENDER),
         "materials": materials,
         "shapes": shapes,
@@ -1574,18 +2056,32 @@ def import_obj(
             MappingRow(f"camera ({path.name} has none)", "camera: from the overlay", "exact")
         )
     else:
+        covered = ", ".join(f"{k} {100 * coverage[k]:.0f} %" for k in SIDES)
+        seen = (
+            f"looking into the bounding box from {side}, the first of its open sides in the "
+            f"order {' '.join(SIDES)}"
+            if side
+            else "no side of the bounding box is open: framed from outside, from +z"
+        )
         rows.append(
             MappingRow(
                 f"camera ({path.name} has none)",
                 "camera: the default framing"
                 + (f", overlay keys {', '.join(given)}" if given else ""),
                 "approximated",
-                f"looking at the bounding-box centre from +z raised {FRAMING_ELEVATION:g} "
-                f"degrees, fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}; "
+                f"{seen} (covered, of a {FRAMING_GRID} x {FRAMING_GRID} grid per side: "
+                f"{covered}; open below {100 * OPEN_COVERAGE:.0f} %)"
+                + (f", raised {FRAMING_ELEVATION:g} degrees" if side not in ("+y", "-y") else "")
+                + f", fov {FRAMING_FOV:g}, {DEFAULT_SIZE[0]} x {DEFAULT_SIZE[1]}; "
                 f"to choose the view, write {overlay_path(path).name} beside it "
                 "with a [camera] table (origin, target, fov, width, height)",
             )
         )
+    ambient = [x["type"] for x in document["lights"] if x["type"] in _AMBIENT_LIGHTS]
+    for key, at in ka_rows.items():
+        if "ka" in document["materials"].get(key, {}):
+            continue  # the overlay gives it
+        rows[at] = _ka_assumed(rows[at], ambient[0] if ambient else None)
     if not document["lights"]:
         light = default_light(document["camera"], (lo + hi) / 2.0)
         document["lights"] = [light]

@@ -157,6 +157,7 @@ full frame is rendered; the near and far clip; ``max_depth = -1`` capped at
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import struct
@@ -264,6 +265,9 @@ class XMLImportResult(ImportResult):
     :attr:`compare.scene.model.Scene.approximations` reads them."""
 
     approximations: tuple = ()
+    #: The ``-D`` values the file was read with, as (name, value) string pairs:
+    #: rung RF loads the same file with them (compare.render.file_reference).
+    params: tuple = ()
 
 
 class ApproximationError(SceneError):
@@ -1996,4 +2000,6 @@ def import_xml(
     doc = read_xml(path, params, allow_outside=allow_outside)
     importer = _Importer(doc, approximate)
     importer.memory_limit = memory_limit
-    return importer.run()
+    result = importer.run()
+    given = tuple((str(k), str(v)) for k, v in (params or {}).items())
+    return dataclasses.replace(result, params=given)

@@ -86,6 +86,9 @@ class ImportResult:
     source: str = ""
     format: str = ""
     files: tuple = ()
+    #: True for the scene of a sweep point (fields set after the import): no
+    #: longer the file as written, so it has no rung RF (compare.render.file_reference)
+    edited: bool = False
 
     @property
     def warnings(self) -> tuple:

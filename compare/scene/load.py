@@ -830,7 +830,9 @@ class SceneDocument:
             allow_outside=self.allow_outside,
         )
         if self.imported is not None:
-            scene = replace(scene, origin=self.imported)
+            edited = data is not None and data is not self.data  # a sweep point's fields
+            origin = replace(self.imported, edited=True) if edited else self.imported
+            scene = replace(scene, origin=origin)
         return scene
 
 

@@ -503,6 +503,49 @@ def test10_hdr_flip_matches_flip_evaluator_and_records_exposures():
         M.hdr_flip(ref, test, start_exposure=2.0, stop_exposure=1.0)
 
 
+@pytest.mark.parametrize("shape", [(32, 40), (33, 41), (7, 5), (1, 2)])
+def test10_compared_exposure_range_is_flips_own_rule(shape):
+    """On a whole image, the range from the probe equals flip-evaluator's own
+    choice exactly (even and odd pixel counts: FLIP's median is element n // 2)."""
+    import flip_evaluator
+
+    ref, _ = _images(*shape, seed=7)
+    ref = (8.0 * ref**3).astype(np.float32)
+    ref[0, 0] = 300.0
+    _, _, params = flip_evaluator.evaluate(ref, ref, "HDR", applyMagma=False)
+    got = M.compared_exposure_range(ref, np.ones(shape, bool))
+    assert got == {
+        "startExposure": params["startExposure"],
+        "stopExposure": params["stopExposure"],
+        "numExposures": int(params["numExposures"]),
+    }
+
+
+def test10_hdr_flip_range_comes_from_the_compared_pixels():
+    """A left-out emitter does not stretch the exposure range: the same range and
+    mean whether the masked pixels hold 10 or 1e5; FLIP's default (many more
+    exposures) without the mask; the default again when the mask keeps all."""
+    ref, test = _images(32, 40, seed=8)
+    mask = np.ones((32, 40), bool)
+    mask[:4, :4] = False
+    results = []
+    for peak in (10.0, 1e5):
+        r, t = ref.copy(), test.copy()
+        r[:4, :4] = t[:4, :4] = peak
+        results.append(M.hdr_flip(r, t, mask=mask))
+        whole = M.hdr_flip(r, t)
+        assert whole.params["exposure_range"].startswith("FLIP's default")
+        assert M.hdr_flip(r, t, mask=np.ones_like(mask)).params["flip"] == whole.params["flip"]
+    a, b = results
+    assert a.params["flip"] == b.params["flip"] and a.value == pytest.approx(b.value, rel=1e-6)
+    assert a.params["exposure_range"] == "FLIP's rule on the compared pixels"
+    assert whole.params["flip"]["numExposures"] >= a.params["flip"]["numExposures"] + 10
+    black = np.zeros_like(ref)
+    black[:4, :4] = 5.0
+    with pytest.raises(M.UndefinedMetricError, match="black on every compared pixel"):
+        M.hdr_flip(black, black, mask=mask)
+
+
 # ----------------------------------------------------------------------------
 # 11-12: maps, compute_all and JSON
 

@@ -280,3 +280,19 @@ def test10_one_sided_materials_are_one_sided_in_every_render():
         for name, image in images.items():
             centre = float(image[4:8, 4:8].mean())
             assert (centre > 0.01) if lit else (centre == 0.0), (twosided, back, name, centre)
+
+
+@pytest.mark.parametrize("axis", [(0.0, 0.0, 2.0), (1.0, 1.0, 0.0), (0.0, 1e-3, 0.0)])
+def test11_a_rotation_about_a_non_unit_axis_is_a_rotation(axis):
+    """A scene's ``rotate`` turns about the axis's direction in every render:
+    the compiled to_world (Mitsuba's, which does not normalise the axis) equals
+    the scene model's matrix (compare.scene.model.transform_matrix), so Mitsuba
+    and the Phong side draw the same shape."""
+    from compare import backend
+    from compare.render.compile import shape_transform
+    from compare.scene.model import Shape, transform_matrix
+
+    steps = (("rotate", {"axis": list(axis), "angle": 90.0}), ("translate", [0.5, 0.0, 0.0]))
+    shape = Shape(type="mesh", material="m", params={}, transform=steps)  # no size step
+    got = np.asarray(shape_transform(backend.mitsuba(), shape).matrix, np.float64)
+    np.testing.assert_allclose(got, transform_matrix(steps), atol=1e-7)

@@ -34,6 +34,7 @@ def test01_aliases():
         "R2T": "R2",
         "R3": "R2T",
         "R4": "R3",
+        "RF": "R4",  # RF only for an approximated Mitsuba file (test_file_reference.py)
     }
     box = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "cornell_box.toml"))}
     assert box == {
@@ -44,6 +45,7 @@ def test01_aliases():
         "R2T": "R2",
         "R3": None,
         "R4": "R3",
+        "RF": "R4",
     }
     glass = {s.name: s.same_as for s in rung_specs(load_scene(SCENES / "glass_sphere.toml"))}
     assert glass == {
@@ -54,6 +56,7 @@ def test01_aliases():
         "R2T": None,
         "R3": None,
         "R4": "R3",
+        "RF": "R4",
     }
 
 

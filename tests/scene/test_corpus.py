@@ -31,9 +31,8 @@ Per file, recorded in the tables below:
   of them (``cornell_box.obj``) runs ``compare --quality tiny``.
 
 Some rows of the refusal tables are importer bugs, not features (their
-``feature`` is the bug's name, :data:`NAMED_IOR_BUG`,
-:data:`COLORSPACE_BUG`): the rows record today's message, and must change
-when the bug is fixed.
+``feature`` is the bug's name, :data:`NAMED_IOR_BUG`): the rows record
+today's message, and must change when the bug is fixed.
 """
 
 from __future__ import annotations
@@ -71,10 +70,6 @@ SEED = 11
 NAMED_IOR_BUG = (
     "importer bug: a named IOR ('air') in roughplastic's ext_ior is passed on as a string "
     "and refused by the schema; Mitsuba reads named IORs (its IOR table)"
-)
-COLORSPACE_BUG = (
-    "importer bug: map_Kd's '-colorspace' option is not parsed, so it is read as part of the "
-    "file name (the texture, diffuse.jpg, is not in the repository either)"
 )
 
 
@@ -655,8 +650,8 @@ OBJ_REFUSED = (
     Refused(
         "colorspace-issue-184.obj",
         (),
-        "texture file '-colorspace sRGB -o 0.1 diffuse.jpg' not found",
-        COLORSPACE_BUG,
+        "texture file 'diffuse.jpg' not found",
+        "a map_Kd texture that the repository does not hold",
     ),
     Refused(
         "issue-248-texres-texopt.obj",

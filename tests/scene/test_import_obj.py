@@ -18,12 +18,15 @@ from compare.scene.import_obj import (
     FRAMING_ELEVATION,
     FRAMING_FOV,
     OVERLAY_SUFFIX,
+    SIDES,
     apply_overlay,
     default_camera,
     import_obj,
+    open_side,
     overlay_path,
     read_obj,
     read_overlay,
+    side_coverage,
 )
 from compare.scene.schema import SceneError
 
@@ -337,14 +340,16 @@ def test_map_kd_becomes_a_bitmap_texture_relative_to_the_obj():
             "mirror",
             {"kd": [0.2] * 3, "ks": [0.7] * 3, "shininess": 200.0},
             "approximated",
-            "mirror reflection",
+            "illum 3: dropped the ray-traced mirror reflection Ks Ir (Ks 0.7 of the radiance",
         ),
+        # illum 4 is the specification's "fake windshield": a dissolve, no bending (ior 1)
         (
             "glass",
-            {"kd": [0.1] * 3, "ks": [0.5] * 3, "shininess": 300.0, "transmission": 0.7, "ior": 1.5},
+            {"kd": [0.1] * 3, "ks": [0.5] * 3, "shininess": 300.0, "transmission": 0.7, "ior": 1.0},
             "approximated",
-            "illum 4",
+            "a dissolve (kt = 1 - d): ior 1, it does not bend light; Ni unused",
         ),
+        # illum 7 without Tf: no light refracts (Tf 0 assumed), Tr stays a dissolve
         (
             "refractive",
             {
@@ -352,12 +357,33 @@ def test_map_kd_becomes_a_bitmap_texture_relative_to_the_obj():
                 "ks": [0.5] * 3,
                 "shininess": 300.0,
                 "transmission": 0.25,
-                "ior": 1.33,
+                "ior": 1.0,
             },
             "approximated",
-            "refraction rays",
+            "assumed: no Tf though illum 7 refracts: Tf 0",
         ),
-        ("extended", {"kd": [0.5] * 3}, "exact", ""),
+        # illum 2 without Ks: ks 0 assumed; its Tf is unused (illum 2 has no transmitted term)
+        ("extended", {"kd": [0.5] * 3}, "approximated", "assumed: no Ks though illum 2"),
+        # the specification's "real windshield": everything but Tf black, illum 6: exact
+        (
+            "windshield",
+            {
+                "kd": [0.0] * 3,
+                "ka": [0.0] * 3,
+                "ks": [0.0] * 3,
+                "shininess": 200.0,
+                "transmission": 1.0,
+                "ior": 1.2,
+            },
+            "exact",
+            "illum 6's mirror term Ks Ir is 0 (Ks 0)",
+        ),
+        (
+            "opaque_tf",
+            {"kd": [0.4] * 3, "ks": [0.1] * 3, "shininess": 20.0},
+            "exact",
+            "Tf unused: illum 2 has no transmitted term",
+        ),
     ],
 )
 def test_illumination_models(name, expected, status, note):
@@ -373,7 +399,8 @@ def test_dropped_mtl_statements():
     dropped = {
         r.source.split()[0] for r in result.rows if "extended" in r.source and r.status == "dropped"
     }
-    assert dropped == {"Pr", "Tf", "sharpness"}
+    assert dropped == {"Pr", "sharpness"}  # Tf is not dropped: illum 2 does not use it
+    assert "Tf unused" in rows_about(result, "newmtl extended ")[0].note
 
 
 def test_a_material_defined_twice(tmp_path):
@@ -389,7 +416,9 @@ def test_clamped_coefficients_and_tr_against_d(tmp_path):
     write(tmp_path, "x.mtl", "newmtl m\nKd 1.2 0.5 -0.1\nd 0.6\nTr 0.1\n")
     path = write(tmp_path, "x.obj", "mtllib x.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl m\nf 1 2 3\n")
     result = import_obj(path)
-    assert same(result.document["materials"]["m"], {"kd": [1.0, 0.5, 0.0], "transmission": 0.4})
+    assert same(
+        result.document["materials"]["m"], {"kd": [1.0, 0.5, 0.0], "transmission": 0.4, "ior": 1.0}
+    )
     statuses = {r.source.split()[0]: r.status for r in result.rows if "newmtl m " in r.source}
     assert statuses["Kd"] == "approximated" and statuses["Tr"] == "dropped"
 
@@ -414,6 +443,413 @@ def test_xyz_colours_take_the_bt709_matrix_of_the_spectra(tmp_path):
         ]
     )
     assert np.abs(kd - lindbloom @ xyz).max() > 1e-5
+
+
+# ----------------------------------------------------------------------------
+# MTL defaults: what a missing statement becomes, and "exact" only where nothing was assumed
+# ----------------------------------------------------------------------------
+
+
+def one_material(tmp_path, mtl: str, overlay=None, name="m"):
+    """Import one triangle of material ``name`` from the MTL text ``mtl``: (its material
+    dict, its row, the result)."""
+    write(tmp_path, "x.mtl", mtl)
+    path = write(tmp_path, "x.obj", "mtllib x.mtl\n" + TRIANGLE + f"usemtl {name}\nf 1 2 3\n")
+    result = import_obj(path, overlay)
+    return result.document["materials"][name], rows_about(result, f"newmtl {name} ")[0], result
+
+
+def test_a_material_without_kd_is_black_and_assumed(tmp_path):
+    """tinyobjloader's Kd 0, not a made-up grey: McGuire's mirror sphere (Ks 1, Ns 1000,
+    illum 5, no Kd) is a black ball with a highlight, and its row says kd was assumed."""
+    material, row, _ = one_material(tmp_path, "newmtl m\nKs 1\nNs 1000\nillum 5\n")
+    assert same(material, {"kd": [0.0] * 3, "ks": [1.0] * 3, "shininess": 1000.0})
+    assert row.status == "approximated" and "assumed: no Kd: kd 0" in row.note
+    assert "illum 5: dropped the Fresnel mirror reflection" in row.note and "Ks 1 " in row.note
+    # Kd given: nothing assumed about it
+    material, row, _ = one_material(tmp_path, "newmtl m\nKd 0.3\n")
+    assert material == {"kd": [0.3] * 3} and row.status == "exact" and "assumed" not in row.note
+
+
+def test_a_spectral_kd_falls_back_to_the_default_and_says_so(tmp_path):
+    material, row, result = one_material(tmp_path, "newmtl m\nKd spectral tin.rfl\n")
+    assert material == {"kd": [0.0] * 3}
+    assert row.status == "approximated" and "no Kd (its spectral curve dropped): kd 0" in row.note
+    assert rows_about(result, "Kd of newmtl m")[0].status == "dropped"
+
+
+@pytest.mark.parametrize(
+    "mtl, expected, status, note",
+    [
+        # no Ks, no illum: nothing specular was asked for
+        ("newmtl m\nKd 0.3\n", {"kd": [0.3] * 3}, "exact", ""),
+        # illum 2 asks for a highlight but gives no Ks
+        ("newmtl m\nKd 0.3\nillum 2\n", {"kd": [0.3] * 3}, "approximated", "no Ks though illum 2"),
+        # illum 1 has no highlight: no Ks is no assumption
+        ("newmtl m\nKd 0.3\nillum 1\n", {"kd": [0.3] * 3}, "exact", ""),
+        # a highlight without Ns: the project's (and tinyobjloader's) shininess 1
+        (
+            "newmtl m\nKd 0.3\nKs 0.2\n",
+            {"kd": [0.3] * 3, "ks": [0.2] * 3},
+            "approximated",
+            "no Ns: shininess 1",
+        ),
+        # no highlight (Ks 0): Ns does not matter
+        ("newmtl m\nKd 0.3\nKs 0\n", {"kd": [0.3] * 3, "ks": [0.0] * 3}, "exact", ""),
+    ],
+)
+def test_missing_ks_and_ns_are_assumed_only_where_the_model_uses_them(
+    tmp_path, mtl, expected, status, note
+):
+    material, row, _ = one_material(tmp_path, mtl)
+    assert same(material, expected), material
+    assert row.status == status and note in row.note, row
+    assert (status == "approximated") == ("assumed: " in row.note)
+
+
+def test_ka_absent_is_kd_and_assumed_only_under_an_ambient_light(tmp_path):
+    """No Ka: no ka key (the loader's ka = kd); exact without an ambient light, assumed with
+    one; an overlay that gives ka leaves nothing assumed."""
+    from compare.scene.load import parse_scene  # noqa: PLC0415 - the loader, as in the tests above
+
+    material, row, result = one_material(tmp_path, "newmtl m\nKd 0.3 0.2 0.1\n")
+    assert "ka" not in material and row.status == "exact" and "no Ka: ka = kd" in row.note
+    scene = parse_scene(result.document, meshes=result.meshes)
+    assert scene.materials["m"].ka == (0.3, 0.2, 0.1)  # the project's default: ka = kd
+    for kind, light in (
+        ("ambient", {"type": "ambient", "Ia": 0.1}),
+        ("constant", {"type": "constant", "radiance": 0.1}),
+    ):
+        _, row, _ = one_material(tmp_path, "newmtl m\nKd 0.3 0.2 0.1\n", {"lights": [light]})
+        assert row.status == "approximated", kind
+        assert "assumed: no Ka: ka = kd" in row.note and f"{kind} light" in row.note
+    # other assumptions join the same list
+    _, row, _ = one_material(tmp_path, "newmtl m\nKs 0.5\nNs 9\n", {"lights": [light]})
+    assert "assumed: no Ka: ka = kd, " in row.note and "reaches it; no Kd: kd 0" in row.note
+    _, row, _ = one_material(
+        tmp_path,
+        "newmtl m\nKd 0.3\n",
+        {"lights": [light], "materials": {"m": {"ka": 0.2}}},
+    )
+    assert row.status == "exact"
+    # a material that gives Ka: exact under an ambient light too
+    _, row, _ = one_material(tmp_path, "newmtl m\nKd 0.3\nKa 0.1\n", {"lights": [light]})
+    assert row.status == "exact" and "Ka" not in row.note
+
+
+def test_faces_without_a_material_keep_the_grey_default(tmp_path):
+    result = import_obj(write(tmp_path, "x.obj", TRIANGLE + "f 1 2 3\n"))
+    assert result.document["materials"] == {"default": {"kd": [DEFAULT_KD] * 3}}
+    row = rows_about(result, "faces before any usemtl")[0]
+    assert row.status == "approximated" and f"kd {DEFAULT_KD}" in row.became
+
+
+# ----------------------------------------------------------------------------
+# Transmission: d, Tr, Tf, illum 6 and 7
+# ----------------------------------------------------------------------------
+
+
+def test_grey_tf_with_illum_7_is_transmission_with_ni_and_exact(tmp_path):
+    """Black surface, grey Tf, Ks 0: kt = (1 - Ks) Tf = 0.9 with ior Ni, nothing assumed
+    or dropped (the Fresnel factor is the physical rungs' dielectric)."""
+    material, row, _ = one_material(
+        tmp_path, "newmtl m\nKa 0\nKd 0\nKs 0\nTf 0.9\nNs 100\nNi 1.45\nillum 7\n"
+    )
+    assert same(
+        material,
+        {
+            "kd": [0.0] * 3,
+            "ka": [0.0] * 3,
+            "ks": [0.0] * 3,
+            "shininess": 100.0,
+            "transmission": 0.9,
+            "ior": 1.45,
+        },
+    ), material
+    assert row.status == "exact", row
+
+
+def test_the_surface_is_weighted_as_the_specification_weights_it(tmp_path):
+    """illum 6, Kd 0.2, Ks 0.25, Tf 0.8: T = (1 - 0.25) 0.8 = 0.6 = kt, and kd, ks divided
+    by 1 - T = 0.4 (0.5, 0.625), so that (1 - kt) kd = 0.2 = Kd, the specification's
+    weight of the diffuse term; the mirror term Ks Ir is dropped."""
+    material, row, _ = one_material(
+        tmp_path, "newmtl m\nKd 0.2\nKs 0.25\nTf 0.8\nNs 50\nNi 1.3\nillum 6\n"
+    )
+    assert same(
+        material,
+        {"kd": [0.5] * 3, "ks": [0.625] * 3, "shininess": 50.0, "transmission": 0.6, "ior": 1.3},
+    ), material
+    assert (1 - material["transmission"]) * np.array(material["kd"]) == pytest.approx([0.2] * 3)
+    assert row.status == "approximated" and "dropped the ray-traced mirror reflection" in row.note
+    assert "kd, ks divided by 1 - T = 0.4" in row.note
+
+
+def test_a_coloured_tf_takes_its_luminance(tmp_path):
+    """(1 - Ks) Tf = 0.8 (0.5, 1, 0.5) = (0.4, 0.8, 0.4): kt its Rec.709 luminance
+    0.212671 0.4 + 0.715160 0.8 + 0.072169 0.4 = 0.686064, approximated with the colour."""
+    material, row, _ = one_material(
+        tmp_path, "newmtl m\nKd 0\nKs 0.2\nTf 0.5 1 0.5\nNs 100\nNi 1.5\nillum 7\n"
+    )
+    assert material["transmission"] == pytest.approx(0.686064, abs=1e-6)
+    assert material["ior"] == 1.5 and material["ks"] == pytest.approx([0.2 / 0.313936] * 3)
+    assert row.status == "approximated" and "takes its luminance 0.6861" in row.note
+
+
+def test_tf_and_the_dissolve_together(tmp_path):
+    """d 0.5 and T = Tf 0.5 (Ks 0): kt = 1 - d (1 - T) = 0.75; the dissolved half refracts
+    with Ni too (one fraction, one ior): approximated."""
+    material, row, _ = one_material(tmp_path, "newmtl m\nKd 0\nTf 0.5\nd 0.5\nNi 1.5\nillum 6\n")
+    assert material["transmission"] == pytest.approx(0.75) and material["ior"] == 1.5
+    assert row.status == "approximated" and "the dissolved part 1 - d = 0.5 refracts" in row.note
+
+
+def test_tr_is_one_minus_d_and_d_wins(tmp_path):
+    """tinyobjloader's rule (its tr-and-d-issue-43 model): Tr = 1 - d where d is absent."""
+    material, _, _ = one_material(tmp_path, "newmtl m\nKd 0.5\nTr 0.3\n")
+    assert material["transmission"] == pytest.approx(0.3) and material["ior"] == 1.0
+    material, _, result = one_material(tmp_path, "newmtl m\nKd 0.5\nTr 0.3\nd 0.9\n")
+    assert material["transmission"] == pytest.approx(0.1)
+    assert rows_about(result, "Tr of newmtl m")[0].status == "dropped"
+
+
+@pytest.mark.parametrize(
+    "mtl, status, note",
+    [
+        # no illum: illum 2, which does not use Tf; illum 6 or 7 would: assumed
+        ("newmtl m\nKd 0.5\nTf 1 1 1\n", "approximated", "assumed: no illum: illum 2"),
+        # Kt is tinyobjloader's other name for Tf
+        ("newmtl m\nKd 0.5\nKt 0.1 0.2 0.3\n", "approximated", "so Kt [0.1, 0.2, 0.3] is unused"),
+        ("newmtl m\nKd 0.5\nTf 1 1 1\nillum 1\n", "exact", "Tf unused: illum 1"),
+    ],
+)
+def test_tf_without_a_refracting_model_is_unused(tmp_path, mtl, status, note):
+    material, row, _ = one_material(tmp_path, mtl)
+    assert material == {"kd": [0.5] * 3}
+    assert row.status == status and note in row.note, row
+
+
+def test_kt_is_tf_with_illum_7(tmp_path):
+    material, _, _ = one_material(tmp_path, "newmtl m\nKd 0\nKt 0.4\nNi 1.2\nillum 7\n")
+    assert material["transmission"] == pytest.approx(0.4) and material["ior"] == 1.2
+
+
+def test_illum_7_without_ni_refracts_with_tinyobjloaders_ior(tmp_path):
+    material, row, _ = one_material(tmp_path, "newmtl m\nKd 0\nTf 1\nillum 7\n")
+    assert material["transmission"] == 1.0 and material["ior"] == 1.0
+    assert row.status == "approximated" and "no Ni though illum 7 refracts: ior 1" in row.note
+
+
+@pytest.mark.parametrize("illum", [3, 5, 8])
+def test_a_mirror_with_ks_0_drops_nothing(tmp_path, illum):
+    material, row, _ = one_material(tmp_path, f"newmtl m\nKd 0.5\nKs 0\nNs 10\nillum {illum}\n")
+    assert row.status == "exact" and f"illum {illum}'s mirror term Ks Ir is 0" in row.note
+
+
+# ----------------------------------------------------------------------------
+# Texture statements: map_Kd's options, and the maps no renderer reads
+# ----------------------------------------------------------------------------
+
+CHECKER = DATA / "textured" / "textures" / "checker.png"
+
+
+def test_map_kd_options_are_parsed_colorspace_included(tmp_path):
+    """``-colorspace`` (tinyobjloader's option) is read as an option, not as part of the
+    file name (the corpus's colorspace-issue-184.mtl); sRGB on an 8-bit image is how
+    Mitsuba reads it, linear is not."""
+    write(tmp_path, "checker.png", CHECKER.read_bytes())
+    material, _, result = one_material(
+        tmp_path, "newmtl m\nKd 1 1 1\nmap_Kd -colorspace sRGB -o 0.1 checker.png\n"
+    )
+    assert material["kd"] == {"texture": "bitmap", "filename": "checker.png"}
+    rows = rows_about(result, "map_Kd of newmtl m")
+    assert [(r.status, r.note.split(":")[0]) for r in rows] == [
+        ("exact", "texture option -colorspace sRGB"),
+        ("dropped", "texture options -o 0.1 are not applied"),
+    ]
+    _, _, result = one_material(tmp_path, "newmtl m\nKd 1\nmap_Kd -colorspace linear checker.png\n")
+    [row] = rows_about(result, "map_Kd of newmtl m")
+    assert row.status == "approximated" and "reads an 8-bit image as sRGB" in row.note
+
+
+def test_an_unknown_map_option_is_an_error_naming_it(tmp_path):
+    write(tmp_path, "checker.png", CHECKER.read_bytes())
+    with pytest.raises(SceneError) as exc:
+        one_material(tmp_path, "newmtl m\nmap_Kd -sharp 2 checker.png\n")
+    assert problem(exc).startswith("line 2: map_Kd -sharp 2 checker.png: unknown texture option")
+    assert "'-sharp'" in problem(exc)
+
+
+@pytest.mark.parametrize(
+    "kd, status, where",
+    [
+        ("Kd 1 1 1\n", "exact", None),
+        ("Kd 0.8 0.8 0.8\n", "approximated", "Kd of newmtl m"),  # MTL multiplies them
+        ("", "approximated", "newmtl m "),  # no Kd: the texture alone, assumed
+    ],
+)
+def test_map_kd_times_kd(tmp_path, kd, status, where):
+    write(tmp_path, "checker.png", CHECKER.read_bytes())
+    material, row, result = one_material(tmp_path, f"newmtl m\n{kd}map_Kd checker.png\n")
+    assert material["kd"] == {"texture": "bitmap", "filename": "checker.png"}
+    if where is None:
+        assert row.status == "exact" and "map_Kd times Kd 1 1 1" in row.note
+    else:
+        found = rows_about(result, where)[0]
+        assert found.status == status
+        assert ("multiplies map_Kd by Kd" in found.note) or ("the texture alone" in found.note)
+
+
+def test_maps_no_renderer_reads_each_have_a_row_naming_the_file(tmp_path):
+    _, _, result = one_material(
+        tmp_path,
+        "newmtl m\nKd 0.5\nKs 0.4\nNs 30\nmap_Ks -s 2 2 spec.png\nmap_Ns gloss.png\n"
+        "bump -bm 0.5 height.png\nmap_Bump height2.png\nnorm normals.png\ndisp d.png\n",
+    )  # none of these files exists: a dropped map is not read
+    rows = {r.source.split()[0]: r for r in result.rows if "of newmtl m" in r.source}
+    assert {"map_Ks", "map_Ns", "bump", "map_Bump", "norm", "disp"} <= set(rows)
+    assert all(rows[k].status == "dropped" for k in ("map_Ks", "map_Ns", "bump", "map_Bump"))
+    assert "'spec.png' (-s 2 2) is not used, ks stays [0.4, 0.4, 0.4]" in rows["map_Ks"].note
+    assert "'gloss.png' is not used, shininess stays 30.0" in rows["map_Ns"].note
+    for k, file in (("bump", "'height.png' (-bm 0.5)"), ("map_Bump", "'height2.png'")):
+        assert f"the bump map {file} is not used" in rows[k].note
+        assert "unperturbed" in rows[k].note and "bumpmap" in rows[k].note
+
+
+def test_the_corpus_colorspace_file_reads_its_texture_name(tmp_path):
+    """tinyobjloader's colorspace-issue-184: the texture name is diffuse.jpg (which the
+    repository does not hold), not '-colorspace sRGB -o 0.1 diffuse.jpg'."""
+    corpus = Path(__file__).resolve().parents[2] / "examples" / "foreign" / "tinyobjloader"
+    with pytest.raises(SceneError) as exc:
+        import_obj(corpus / "models" / "colorspace-issue-184.obj")
+    assert "texture file 'diffuse.jpg' not found" in problem(exc)
+
+
+# ----------------------------------------------------------------------------
+# The default framing: into a box from its open side, a closed one from outside
+# ----------------------------------------------------------------------------
+
+
+def box_obj(open_side: str | None, block: bool = True) -> str:
+    """The walls of the cube [-1, 1]^3 without the one on ``open_side`` (None: closed),
+    and a block [-0.3, 0.3] x [-1, -0.4] x [-0.3, 0.3] on the floor, as OBJ text."""
+    lines, n = [], 0
+    quads = [(side, "xyz".index(side[1]), 1.0 if side[0] == "+" else -1.0) for side in SIDES]
+    for side, axis, sign in quads:
+        if side == open_side:
+            continue
+        u, v = [a for a in range(3) if a != axis]
+        for a, b in ((-1, -1), (1, -1), (1, 1), (-1, 1)):
+            p = [0.0, 0.0, 0.0]
+            p[axis], p[u], p[v] = sign, a, b
+            lines.append("v {} {} {}".format(*p))
+        lines.append(f"f {n + 1} {n + 2} {n + 3} {n + 4}")
+        n += 4
+    if block:
+        lo, hi = (-0.3, -1.0, -0.3), (0.3, -0.4, 0.3)
+        for axis in range(3):
+            u, v = [a for a in range(3) if a != axis]
+            for bound in (lo, hi):
+                for a, b in ((0, 0), (1, 0), (1, 1), (0, 1)):
+                    p = [0.0, 0.0, 0.0]
+                    p[axis] = bound[axis]
+                    p[u], p[v] = (lo, hi)[a][u], (lo, hi)[b][v]
+                    lines.append("v {} {} {}".format(*p))
+                lines.append(f"f {n + 1} {n + 2} {n + 3} {n + 4}")
+                n += 4
+    return "\n".join(lines) + "\n"
+
+
+def test_side_coverage_of_a_box_open_at_plus_z():
+    """The block's front face (z = 0.3, beyond the mid-plane z = 0) covers the samples
+    x in [-0.3, 0.3], y in [-1, -0.4] of the open +z side: sample centres (i + 0.5) / 8 - 1,
+    i = 6..9 in x and j = 0..4 in y, 20 of 256; every wall covers its side whole."""
+    obj = read_obj_text(box_obj("+z"))
+    coverage = side_coverage(obj.positions, obj.corner_v[obj.triangles], [-1] * 3, [1] * 3)
+    assert coverage["+z"] == 20 / 256
+    assert all(coverage[s] == 1.0 for s in SIDES if s != "+z")
+    assert open_side(coverage) == "+z"
+
+
+def test_side_coverage_by_hand():
+    """A square at z = 1 over x, y in [0, 1], a triangle at z = -1 with legs 0.5: the +z side
+    is covered whole; the -z side where (i + 0.5) + (j + 0.5) <= 8, i + j <= 7: 36 of 256
+    samples; x and y see both edge-on: nothing."""
+    positions = np.array(
+        [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1], [0, 0, -1], [0.5, 0, -1], [0, 0.5, -1]], float
+    )
+    triangles = np.array([[0, 1, 2], [0, 2, 3], [4, 5, 6]])
+    coverage = side_coverage(positions, triangles, [0, 0, -1], [1, 1, 1])
+    assert coverage == {"+z": 1.0, "-z": 36 / 256, "+x": 0.0, "-x": 0.0, "+y": 0.0, "-y": 0.0}
+    assert open_side(coverage) == "-z"
+    assert open_side({s: 1.0 for s in SIDES}) is None
+
+
+def read_obj_text(text: str):
+    """:func:`read_obj` of ``text`` (through a temporary file)."""
+    import tempfile  # noqa: PLC0415 - only these tests need it
+
+    with tempfile.TemporaryDirectory() as folder:
+        return read_obj(write(Path(folder), "x.obj", text))
+
+
+@pytest.mark.parametrize(
+    "open_at, seen_from, outward",
+    [
+        ("+z", "+z", (0, 0, 1)),
+        ("-z", "-z", (0, 0, -1)),  # the original Cornell box's measurements: open at -z
+        ("+x", "+x", (1, 0, 0)),
+        ("-x", "-x", (-1, 0, 0)),
+        ("+y", "+y", (0, 1, 0)),
+    ],
+)
+def test_the_default_camera_looks_into_a_box_from_its_open_side(
+    tmp_path, open_at, seen_from, outward
+):
+    result = import_obj(write(tmp_path, "box.obj", box_obj(open_at)))
+    camera = result.document["camera"]
+    view = np.subtract(camera["origin"], camera["target"])
+    assert camera["target"] == pytest.approx([0, 0, 0])
+    distance = np.linalg.norm(view)
+    assert distance == pytest.approx(math.sqrt(3) / math.sin(math.radians(20)), rel=1e-6)
+    along = np.dot(view / distance, outward)
+    if seen_from in ("+y", "-y"):
+        assert along == pytest.approx(1.0) and camera["up"] == [0.0, 0.0, -1.0]
+    else:  # the outward axis raised FRAMING_ELEVATION towards +y
+        assert math.degrees(math.acos(along)) == pytest.approx(FRAMING_ELEVATION, abs=1e-4)
+        assert view[1] > 0 and camera["up"] == [0.0, 1.0, 0.0]
+    row = rows_about(result, "camera (")[0]
+    assert f"looking into the bounding box from {seen_from}," in row.note
+
+
+def test_a_closed_box_is_framed_from_outside(tmp_path):
+    result = import_obj(write(tmp_path, "cube.obj", box_obj(None)))
+    camera = result.document["camera"]
+    view = np.subtract(camera["origin"], camera["target"])
+    assert np.linalg.norm(view) > math.sqrt(3)  # outside the bounding sphere, so outside the box
+    assert math.degrees(math.atan2(view[1], view[2])) == pytest.approx(FRAMING_ELEVATION)
+    assert view[0] == pytest.approx(0.0)
+    row = rows_about(result, "camera (")[0]
+    assert "no side of the bounding box is open: framed from outside, from +z" in row.note
+
+
+def test_the_tinyobjloader_cornell_box_is_seen_from_minus_z():
+    """The original Cornell box data (tinyobjloader's cornell_box.obj) is open at -z: the
+    camera is in front of it, looking +z, not behind its back wall."""
+    corpus = Path(__file__).resolve().parents[2] / "examples" / "foreign" / "tinyobjloader"
+    result = import_obj(corpus / "models" / "cornell_box.obj")
+    camera = result.document["camera"]
+    assert camera["origin"][2] < 0.0 < camera["target"][2]
+    # McGuire's box is open at +z: seen from +z as before
+    mcguire = corpus.parent / "mcguire_cornellbox" / "CornellBox-Original.obj"
+    camera = import_obj(mcguire).document["camera"]
+    assert camera["origin"][2] > camera["target"][2]
+
+
+def test_default_camera_from_below():
+    camera = default_camera([-1, -1, -1], [1, 1, 1], "-y")
+    assert camera["up"] == [0.0, 0.0, 1.0]
+    assert camera["origin"][1] < -1 and camera["origin"][0] == camera["origin"][2] == 0.0
 
 
 # ----------------------------------------------------------------------------
