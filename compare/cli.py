@@ -304,6 +304,8 @@ def cmd_validate(args) -> int:
     paths = [Path(p) for p in args.scenes] if args.scenes else default_validation_scenes()
     if not paths:
         raise UsageError("no validation scenes given and none found under scenes/")
+    if args.external or args.test_image:
+        return _validate_external(args, paths)
     _cache(args)  # the cache location is checked before any rendering
 
     def estimate():
@@ -349,6 +351,44 @@ def cmd_validate(args) -> int:
                 print(f"  {r.scene}: {r.verdict}")
     failed = [r.scene for r in results if not r.passed]
     if failed and not args.json:
+        print(f"validation FAILED for: {', '.join(failed)}", file=sys.stderr)
+    return EXIT_FAILURE if failed else EXIT_OK
+
+
+def _validate_external(args, paths) -> int:
+    """``validate --external RENDERER`` / ``--test-image FILE``: images rendered
+    elsewhere against R0 at the pixel centres (compare.analysis.external)."""
+    from compare.analysis.external import validate_external, validate_image
+    from compare.external import ExternalRendererError
+    from compare.external.command import read_image
+
+    if args.external and args.test_image:
+        raise UsageError("validate: give --external or --test-image, not both")
+    if args.harness_fault and not args.external:
+        raise UsageError("validate: --harness-fault needs --external threejs-lambert")
+    scenes = [_load(args, p, warn=False) for p in paths]
+    try:
+        if args.test_image:
+            if len(scenes) != 1:
+                raise UsageError("validate --test-image: give exactly one scene, the one rendered")
+            image = read_image(args.test_image, renderer=str(args.test_image))
+            results = [
+                validate_image(
+                    scenes[0], image, renderer=str(args.test_image), shadows=not args.no_shadows
+                )
+            ]
+        else:
+            results = validate_external(
+                scenes, args.external, timeout_s=args.timeout, fault=args.harness_fault
+            )
+    except ExternalRendererError as exc:
+        raise UsageError(str(exc)) from None
+    except ValueError as exc:  # the image's shape or values (validate_image)
+        raise UsageError(str(exc)) from None
+    for r in results:
+        print(f"{r.scene} ({r.renderer}): {r.verdict}")
+    failed = [r.scene for r in results if r.passed is False]
+    if failed:
         print(f"validation FAILED for: {', '.join(failed)}", file=sys.stderr)
     return EXIT_FAILURE if failed else EXIT_OK
 
@@ -875,6 +915,35 @@ def build_parser() -> argparse.ArgumentParser:
         "--inject-fault",
         choices=tuple(FAULTS),
         help="render Phong with a deliberately wrong model (the test must fail)",
+    )
+    p.add_argument(
+        "--external",
+        metavar="RENDERER",
+        help="validate another renderer instead: threejs-lambert (the three.js harness), or "
+        "a command 'PROGRAM ... {scene} ... {out}' run per scene on its glTF export, writing "
+        "{out} (.exr or .pfm: linear radiance, one sample at each pixel centre)",
+    )
+    p.add_argument(
+        "--test-image",
+        metavar="FILE",
+        help="validate one image (.exr or .pfm) rendered elsewhere from SCENE's export",
+    )
+    p.add_argument(
+        "--no-shadows",
+        action="store_true",
+        help="with --test-image: the renderer draws no shadows (shadowed pixels are left out)",
+    )
+    p.add_argument(
+        "--timeout",
+        type=_seconds,
+        default=120.0,
+        metavar="S",
+        help="with --external: the time limit of each render (default 120 s)",
+    )
+    p.add_argument(
+        "--harness-fault",
+        choices=("intensity+2%", "no-1/pi"),
+        help="with --external threejs-lambert: a deliberately wrong harness (the test must fail)",
     )
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

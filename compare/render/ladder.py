@@ -414,16 +414,7 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
         return replace(render, image=np.maximum(render.image, 0.0))
     compiled = compiles.get(rung.materials, rung.area_lights)
     if rung.integrator == "matched":
-        from compare.render.matched import MatchedDirectIntegrator  # noqa: PLC0415 - render.matched loads Mitsuba at import (~0.5 s); compare_scene must import without it
-
-        integrator = MatchedDirectIntegrator.create(
-            shells=sphere_shells(scene),
-            transparent=has_transparency(scene),
-            owners=own_shells(scene),
-            sky=_sky(scene),
-            sky_light=_sky(scene) if rung.sky_light else None,
-            environment=_environment_mode(scene, rung),
-        )
+        integrator = matched_integrator(scene, rung)
     else:
         integrator = rung.integrator_dict(scene)
     out = run_moment(
@@ -442,6 +433,70 @@ def _render_rung(rung: Rung, compiles: Compiles, *, spp, seed, progress) -> Rend
             "materials": rung.materials,
             "area_lights": rung.area_lights,
         }
+    )
+
+
+def matched_integrator(scene: Scene, rung: Rung | None = None):
+    """The matched direct integrator of rung R0 (or of ``rung``, R0E) for
+    ``scene``: every light sampled per sample, the area lights' shells and
+    own shapes, the sky a miss sees and, for R0E, the sky's light."""
+    from compare.render.matched import MatchedDirectIntegrator  # noqa: PLC0415 - render.matched loads Mitsuba at import (~0.5 s); compare_scene must import without it
+
+    rung = rung or RUNGS[0]
+    return MatchedDirectIntegrator.create(
+        shells=sphere_shells(scene),
+        transparent=has_transparency(scene),
+        owners=own_shells(scene),
+        sky=_sky(scene),
+        sky_light=_sky(scene) if rung.sky_light else None,
+        environment=_environment_mode(scene, rung),
+    )
+
+
+def r0_at_pixel_centres(scene: Scene, *, compiles: Compiles | None = None) -> Render:
+    """Rung R0 evaluated once on the ray through each pixel centre (the
+    sensor's ``sample_ray`` at film position ((x + 0.5) / W, (y + 0.5) / H), as
+    :func:`compare.render.probe.shape_at_pixels`): the reference of an image
+    rendered elsewhere by a renderer that samples each pixel at its centre
+    once (a rasterizer; docs/design.md, "External images"). With point, spot
+    and directional lights and area lights as their ``center`` point lights,
+    R0 draws no random number there: the image is deterministic (no
+    moments). Returns a :class:`~compare.render.passes.Render`, spp 1."""
+    import time  # noqa: PLC0415 - only this reference times itself
+
+    mi = backend.mitsuba()
+    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
+
+    rung = RUNGS[0]
+    compiles = compiles or Compiles(scene)
+    compiled = compiles.get(rung.materials, rung.area_lights)
+    integrator = matched_integrator(scene, rung)
+    width, height = scene.camera.width, scene.camera.height
+    start = time.perf_counter()
+    idx = dr.arange(mi.UInt32, width * height)
+    y = idx // width
+    x = idx - y * width
+    film = mi.Point2f((mi.Float(x) + 0.5) / width, (mi.Float(y) + 0.5) / height)
+    sensor = compiled.mi_scene.sensors()[0]
+    ray, _ = sensor.sample_ray(0.0, 0.0, film, mi.Point2f(0.5))
+    sampler = mi.load_dict({"type": "independent"})
+    sampler.seed(0, width * height)
+    value, _, _ = integrator.sample(compiled.mi_scene, sampler, ray)
+    image = np.stack([np.asarray(value[c]) for c in range(3)], axis=-1)
+    settings = {
+        "renderer": "mitsuba",
+        "rung": "R0",
+        "pixel_centres": True,
+        "integrator": rung.integrator_dict(scene),
+        "materials": rung.materials,
+        "area_lights": rung.area_lights,
+    }
+    return Render(
+        image.reshape(height, width, 3).astype(np.float32),
+        1,
+        0,
+        time.perf_counter() - start,
+        settings,
     )
 
 

@@ -121,7 +121,7 @@ import math
 import os
 import shutil
 import urllib.parse
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -131,9 +131,11 @@ from compare.io.jsonable import to_jsonable
 from compare.io.paths import OutputPathError, check_writable_file, check_writable_folder, safe_name
 from compare.scene.emitters import center_lobes, center_point, emitter_geometry
 from compare.scene.export import TEMP_NAME_EXTRA, ExportError, name_limit
+from compare.scene.imported import MeshArrays
 from compare.scene.model import Material, Scene, Shape
 
 __all__ = [
+    "tessellated_scene",
     "FORMATS",
     "DEFAULT_TESSELLATION",
     "MIN_TESSELLATION",
@@ -1434,3 +1436,24 @@ def write_export(
 
 def _conventions_text(export: SceneExport) -> bytes:
     return (json.dumps(to_jsonable(export.conventions), indent=1) + "\n").encode("utf-8")
+
+
+def tessellated_scene(scene: Scene, n: int = DEFAULT_TESSELLATION) -> Scene:
+    """``scene`` with every surface shape replaced by the triangles the export
+    writes for it (:func:`tessellate`, world space, the same normals and uvs):
+    what an outside renderer draws from the export, so that a reference
+    rendered from it (docs/design.md, "External images") differs from the
+    outside image by the renderer alone. Area lights keep their shapes: their
+    ``center`` point lights are the export's own, and their pixels are left
+    out of an external comparison."""
+    shapes = []
+    for shape in scene.shapes:
+        t = tessellate(shape, n)
+        arrays = MeshArrays(
+            t.positions.astype(np.float32),
+            t.indices.astype(np.uint32),
+            t.normals.astype(np.float32),
+            None if t.uvs is None else t.uvs.astype(np.float32),
+        )
+        shapes.append(Shape(type="mesh", material=shape.material, params={"arrays": arrays}))
+    return replace(scene, shapes=tuple(shapes))
