@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import traceback
 from pathlib import Path
@@ -597,6 +598,8 @@ def cmd_compare(args) -> int:
         )
 
     _check_memory(args, "compare", estimate)
+    if args.test or args.external:
+        plan = _with_external(args, plan)
     with _executor(args, log) as executor:
         comparisons = compare_scenes(
             plan, cache=cache, executor=executor, shared_cache=args.shared_cache, log=log
@@ -609,6 +612,68 @@ def cmd_compare(args) -> int:
     else:
         print("\n\n".join(comparison_text(c) for c in comparisons))
     return EXIT_OK
+
+
+_EXTERNAL_NAME = re.compile(r"[A-Za-z0-9_-]{1,40}")
+
+
+def _with_external(args, plan):
+    """``plan`` with each task's images rendered elsewhere: ``--test NAME=FILE``
+    (one scene: an .exr or .pfm at the scene's size at this quality) and
+    ``--external RENDERER`` (rendered here from each scaled scene's export)."""
+    import contextlib
+    from dataclasses import replace
+
+    from compare.analysis.external import ExternalRenderer
+    from compare.external import ExternalRendererError, check_external_image
+    from compare.external.command import read_image
+
+    given = []
+    for text in args.test or ():
+        name, sep, file = text.partition("=")
+        if not sep or not _EXTERNAL_NAME.fullmatch(name) or not file:
+            raise UsageError(
+                f"--test: found {text!r}, expected NAME=FILE (NAME: letters, digits, _ or -)"
+            )
+        given.append((name, file))
+    if given and len(plan.tasks) != 1:
+        raise UsageError("--test: give exactly one scene, the one the image was rendered from")
+    names = [n for n, _ in given] + ([_external_name(args.external)] if args.external else [])
+    if len(set(names)) != len(names):
+        raise UsageError(f"--test / --external: a name given twice among {names}")
+    tasks = []
+    try:
+        outside = ExternalRenderer(args.external, timeout_s=args.timeout) if args.external else None
+        with outside or contextlib.nullcontext():
+            for task in plan.tasks:
+                cam = task.scene.camera
+                images = [
+                    (
+                        name,
+                        check_external_image(
+                            read_image(file, renderer=name),
+                            cam.width,
+                            cam.height,
+                            renderer=name,
+                            source=file,
+                        ),
+                    )
+                    for name, file in given
+                ]
+                if outside is not None:
+                    images.append((_external_name(args.external), outside.render(task.scene)))
+                tasks.append(replace(task, external=tuple(images)))
+    except ExternalRendererError as exc:
+        raise UsageError(str(exc)) from None
+    return replace(plan, tasks=tasks)
+
+
+def _external_name(renderer: str) -> str:
+    """The variant name of ``--external RENDERER``: its own name, or ``external``
+    for a command."""
+    from compare.analysis.external import RENDERERS
+
+    return renderer if renderer in RENDERERS else "external"
 
 
 def cmd_sweep(args) -> int:
@@ -981,6 +1046,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
+    p.add_argument(
+        "--test",
+        action="append",
+        metavar="NAME=FILE",
+        help="an image rendered elsewhere from the scene's export (.exr or .pfm, at the "
+        "scene's size at this quality, one sample at each pixel centre) as a variant; repeatable",
+    )
+    p.add_argument(
+        "--external",
+        metavar="RENDERER",
+        help="render a variant elsewhere: threejs-phong, threejs-lambert, or a command "
+        "'PROGRAM {scene} {out}' run per scene on its glTF export",
+    )
+    p.add_argument(
+        "--timeout",
+        type=_seconds,
+        default=120.0,
+        metavar="S",
+        help="with --external: the time limit of each render (default 120 s)",
+    )
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser(

@@ -71,6 +71,7 @@ __all__ = [
     "STEPS",
     "TOTAL",
     "IMPORT_STEP",
+    "RENDERER_STEP",
     "ALL_STEPS",
     "REFERENCES",
     "chain",
@@ -158,21 +159,32 @@ ALL_STEPS = STEPS[:-1] + (IMPORT_STEP,) + STEPS[-1:]
 REFERENCES = ("R4", "RF")
 
 
-def chain(reference: str = "R4") -> tuple:
+#: The first step of an outside renderer's image X (an external variant):
+#: what its renderer does otherwise than the lecture's classic Phong P.
+RENDERER_STEP = StepSpec("renderer", "renderer vs classic Phong", "X", "P")
+
+
+def chain(reference: str = "R4", *, external: bool = False) -> tuple:
     """(steps, total) of a comparison whose reference is ``reference``
     (:data:`REFERENCES`): the registry :data:`STEPS` and P - R4, or with RF
     the import step too (:data:`ALL_STEPS`) and P - RF, so that the steps
-    still add up to the total pixel by pixel."""
+    still add up to the total pixel by pixel. ``external``: the chain of an
+    outside renderer's image X: :data:`RENDERER_STEP` (X - P) first, then
+    the classic image's steps, and the total X - the reference."""
     if reference == "R4":
-        return STEPS, TOTAL
-    if reference == "RF":
-        return ALL_STEPS, StepSpec("total", "total", "P", "RF")
-    raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+        steps, total = STEPS, TOTAL
+    elif reference == "RF":
+        steps, total = ALL_STEPS, StepSpec("total", "total", "P", "RF")
+    else:
+        raise ValueError(f"reference must be one of {REFERENCES}, got {reference!r}")
+    if external:
+        return (RENDERER_STEP,) + steps, StepSpec("total", "total", "X", total.subtrahend)
+    return steps, total
 
 
-def image_keys(reference: str = "R4") -> tuple:
+def image_keys(reference: str = "R4", *, external: bool = False) -> tuple:
     """Every image the steps and the total of :func:`chain` (``reference``) read."""
-    steps, total = chain(reference)
+    steps, total = chain(reference, external=external)
     return tuple(dict.fromkeys(k for s in steps + (total,) for k in (s.minuend, s.subtrahend)))
 
 
@@ -190,7 +202,7 @@ ENERGY_ATOL = 1e-12
 ENERGY_RTOL = 1e-9
 
 
-def step_images(images: dict, reference: str = "R4") -> dict:
+def step_images(images: dict, reference: str = "R4", *, external: bool = False) -> dict:
     """``{step key: minuend - subtrahend}`` for every step of :func:`chain`
     (``reference``; :data:`STEPS` for R4).
 
@@ -199,7 +211,7 @@ def step_images(images: dict, reference: str = "R4") -> dict:
     difference images, W/(m^2 sr), in the registry's order; a missing image
     raises ``KeyError`` naming the step.
     """
-    return {spec.key: spec.image(images) for spec in chain(reference)[0]}
+    return {spec.key: spec.image(images) for spec in chain(reference, external=external)[0]}
 
 
 def _mask(shape, mask):
@@ -370,6 +382,7 @@ class Attribution:
     ambient_recovers_reason: str | None = None
     batches: int = 0
     reference: str = "R4"
+    split: str = "P"  # the image whose error is split: P, or X (an outside renderer's)
 
     criterion = (
         "the effect whose modelling alone would cut the total MSE the most "
@@ -403,7 +416,12 @@ def _dot(a, b) -> float:
 
 
 def attribute(
-    images: dict, *, mask=None, batches: dict | None = None, reference: str = "R4"
+    images: dict,
+    *,
+    mask=None,
+    batches: dict | None = None,
+    reference: str = "R4",
+    external: bool = False,
 ) -> Attribution:
     """Split P - R4 (:data:`TOTAL`) into the steps of the registry :data:`STEPS`;
     with ``reference`` "RF" (an imported file's own render), P - RF into them
@@ -414,9 +432,11 @@ def attribute(
     dimensionless. ``batches``: optional {same keys: (B, H, W, 3) RGB batch
     means} (:func:`compare.analysis.batch_stats.batch_rgb`), every key with the
     same B >= 2, for the noise, standard errors and intervals (module docstring).
+    ``external``: split an outside renderer's image ``images["X"]`` instead
+    (:func:`chain`; its batches: X itself in every batch, as it has no noise).
     """
-    specs, total_spec = chain(reference)
-    keys = image_keys(reference)
+    specs, total_spec = chain(reference, external=external)
+    keys = image_keys(reference, external=external)
     missing = [k for k in keys if k not in images]
     if missing:
         raise KeyError(f"attribution needs images {', '.join(keys)}; missing {', '.join(missing)}")
@@ -425,7 +445,7 @@ def attribute(
     n = int(m.sum())
     if n == 0:
         raise ValueError("attribution mask is empty: no pixel left to compare")
-    diffs = {k: d[m] for k, d in step_images(im, reference).items()}  # (n, 3) each
+    diffs = {k: d[m] for k, d in step_images(im, reference, external=external).items()}
     total = total_spec.image(im)[m]
     total_energy = float(np.mean(luminance(total)))
     ee = _dot(total, total)
@@ -435,7 +455,7 @@ def attribute(
     share_defined = abs(total_energy) > (
         ENERGY_RTOL * sum(abs(e) for e in energies.values()) + ENERGY_ATOL
     )
-    noise = _batch_noise(batches, m, reference) if batches else None
+    noise = _batch_noise(batches, m, reference, external) if batches else None
     peaks = {k: float(np.max(np.abs(v[m]))) for k, v in im.items()}
     steps = []
     for spec in specs:
@@ -507,6 +527,7 @@ def attribute(
         ambient_recovers_reason=reason,
         batches=noise["total"]["batches"] if noise else 0,
         reference=reference,
+        split=total_spec.minuend,
     )
 
 
@@ -565,7 +586,7 @@ def _cancellations(steps, diffs, energies) -> tuple:
     return tuple(out)
 
 
-def _batch_noise(batches: dict, m, reference: str = "R4") -> dict:
+def _batch_noise(batches: dict, m, reference: str = "R4", external: bool = False) -> dict:
     """{step key: {"energy_batches", "energy_stderr", "noise_rmse", "se":
     {"energy", "rmse", "share": standard errors}, "batches"}, "total": {"se":
     {"rmse", "energy"}, "batches"}} from the batch means (module docstring).
@@ -575,8 +596,8 @@ def _batch_noise(batches: dict, m, reference: str = "R4") -> dict:
     other batches is (S - x_b) / (B - 1), so for two step images d and e
     ``<d_(b), e_(b)> = (<S_d, S_e> - <d_b, S_e> - <S_d, e_b> + <d_b, e_b>) / (B - 1)^2``
     (float64)."""
-    specs, total_spec = chain(reference)
-    keys = image_keys(reference)
+    specs, total_spec = chain(reference, external=external)
+    keys = image_keys(reference, external=external)
     missing = [k for k in keys if k not in batches]
     if missing:
         raise KeyError(f"attribution batches need {', '.join(keys)}; missing {missing}")

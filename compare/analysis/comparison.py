@@ -36,6 +36,7 @@ from compare.render.cache import Cache, resolve_cache
 from compare.render.ladder import RUNG_NAMES, Compiles, has_spectra, has_transparency, render_ladder
 from compare.render.phong import PhongOptions, render_phong_pass
 from compare.render.probe import shape_at_pixels
+from compare.render.passes import Render
 from compare.provenance import machine, versions
 from compare.analysis.quality import QUALITIES, Quality, resolve_quality, scaled_scene
 from compare.scene import Scene, load_scene
@@ -235,6 +236,9 @@ class SceneComparison:
     #: the rung everything is compared with: R4, or RF (an imported file's own
     #: render) where the import approximated something (compare.render.file_reference)
     reference_key: str = REFERENCE
+    #: {variant key: Attribution} of each image rendered elsewhere (an external
+    #: variant): X - the reference split into X - P and P's steps
+    external_attributions: dict = field(default_factory=dict)
 
     def image(self, key: str) -> np.ndarray:
         return self.images[key].render.image
@@ -289,6 +293,27 @@ class SceneComparison:
     # ``_repr_html_`` (Jupyter's display) and ``to_dataframe`` are registered on
     # this class by compare.report.notebook: the display belongs to the report
     # stage, and analysis never imports it.
+
+
+def external_key(name: str) -> str:
+    """The variant key of an image named ``name`` rendered elsewhere."""
+    return f"external-{name}"
+
+
+def external_render(image, scene: Scene, name: str) -> Render:
+    """An image rendered elsewhere as a :class:`~compare.render.passes.Render`
+    of the comparison: (H, W, 3) float32 at the scene's size, one sample at
+    each pixel centre, no moments (ValueError naming ``name`` otherwise)."""
+    picture = np.asarray(image, np.float32)
+    want = (scene.camera.height, scene.camera.width, 3)
+    if picture.shape != want:
+        raise ValueError(
+            f"{name}: the image is {picture.shape}, the scene at this quality needs {want}"
+        )
+    if not np.isfinite(picture).all() or (picture < 0).any():
+        raise ValueError(f"{name}: the image has NaN, inf or negative values")
+    settings = {"renderer": "external", "name": name, "pixel_centres": True}
+    return Render(picture, 1, 0, 0.0, settings)
 
 
 def _rung_variances(render) -> np.ndarray:
@@ -368,11 +393,21 @@ def compare_scene(
 
 
 def compare_scaled_scene(
-    scene: Scene, quality: Quality, *, cache, progress: bool = False, log=None
+    scene: Scene,
+    quality: Quality,
+    *,
+    cache,
+    progress: bool = False,
+    log=None,
+    external: dict | None = None,
 ) -> SceneComparison:
     """:func:`compare_scene` of a scene already scaled to ``quality``
     (:func:`~compare.analysis.quality.scaled_scene`): what a pipeline task
-    runs, so that the client scales each scene once."""
+    runs, so that the client scales each scene once. ``external``: {name:
+    (H, W, 3) image} rendered elsewhere from the scene's export at its size
+    (one sample at each pixel centre): each becomes a variant ``external-NAME``
+    with every metric, its error maps, and its own attribution
+    (``external_attributions``)."""
     q = quality
     spp, seed = scene.render.spp, scene.render.seed
     say = log or (lambda msg: None)
@@ -423,6 +458,15 @@ def compare_scaled_scene(
         s.key: ImageEntry(s.key, s.label, "variant", s.description, phong.renders[s.key])
         for s in specs
     }
+    for name, picture in (external or {}).items():
+        images[external_key(name)] = ImageEntry(
+            external_key(name),
+            f"{name} (rendered elsewhere)",
+            "variant",
+            "an image rendered outside the project from the scene's export, one sample at "
+            "each pixel centre",
+            external_render(picture, scene, name),
+        )
     for s in ladder.specs:
         images[s.name] = ImageEntry(
             s.name, s.label, "rung", s.adds, ladder.renders[s.name], s.same_as
@@ -489,6 +533,26 @@ def compare_scaled_scene(
         ),
         reference=reference_key,
     )
+    step_batches = (
+        {k: batches_of(r) for k, r in batches.items()}
+        if all(r.batch_xyz is not None for r in batches.values())
+        else None
+    )
+    external_attributions = {}
+    for name in external or {}:
+        x = images[external_key(name)].render.image
+        external_attributions[external_key(name)] = attribute(
+            {"X": x, "P": classic_image, "P0": p0, **rungs},
+            mask=mask,
+            # X has no noise: the same image in every batch
+            batches=(
+                {**step_batches, "X": np.broadcast_to(x, step_batches["P"].shape)}
+                if step_batches
+                else None
+            ),
+            reference=reference_key,
+            external=True,
+        )
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
     regions = region_table(
         reference,
@@ -569,4 +633,5 @@ def compare_scaled_scene(
         patches,
         exposure_rule,
         reference_key,
+        external_attributions,
     )

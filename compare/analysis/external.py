@@ -61,6 +61,9 @@ __all__ = [
     "not_applicable",
     "external_reference",
     "validate_image",
+    "RENDERERS",
+    "ExternalRenderer",
+    "validate_external",
 ]
 
 #: Relative tolerance of an outside image against R0 (module docstring).
@@ -252,54 +255,86 @@ def validate_image(
 
 
 #: The outside renderers the project can run itself, by name: (the lighting
-#: model a scene must have for it, whether it draws shadows, the harness's material).
-RENDERERS = {"threejs-lambert": ("lambert", False, "lambert")}
+#: model a scene must have to validate it, whether it draws shadows, the
+#: three.js harness's material).
+RENDERERS = {
+    "threejs-lambert": ("lambert", False, "lambert"),
+    "threejs-phong": ("lambert", False, "phong"),
+}
+
+
+class ExternalRenderer:
+    """Renders scenes elsewhere, one call per scene: ``renderer`` a name of
+    :data:`RENDERERS` (the three.js harness: one browser for all of a run's
+    scenes) or a command template with ``{scene}`` and ``{out}``
+    (:mod:`compare.external.command`). Each scene is exported to glTF in a
+    scratch folder first. Use as a context manager (the browser and the folder
+    are closed after it). ``fault``: the harness's deliberate fault, for tests."""
+
+    def __init__(self, renderer: str, *, timeout_s: float = 120.0, fault: str | None = None):
+        self.renderer = renderer
+        self.named = RENDERERS.get(renderer)
+        self.model, self.shadows = (self.named[0], self.named[1]) if self.named else ("phong", True)
+        self.timeout_s = timeout_s
+        self.fault = fault
+        self._harness = None
+        self._folder = None
+        self._count = 0
+
+    def __enter__(self) -> "ExternalRenderer":
+        import tempfile  # noqa: PLC0415 - only an external render needs a scratch folder
+
+        self._folder = tempfile.TemporaryDirectory(prefix="lc-external-")
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._harness is not None:
+            self._harness.__exit__(None, None, None)
+            self._harness = None
+        if self._folder is not None:
+            self._folder.cleanup()
+            self._folder = None
+
+    def render(self, scene: Scene) -> np.ndarray:
+        """(H, W, 3) float32: ``scene`` exported and rendered by the renderer."""
+        from compare.scene.export_gltf import write_export  # noqa: PLC0415 - the exporter, for external runs only
+
+        folder = Path(self._folder.name) / f"{self._count:03d}"
+        self._count += 1
+        written = write_export(scene, folder, fmt="gltf")
+        gltf = next(p for p in written if str(p).endswith(".gltf"))
+        if self.named:
+            if self._harness is None:
+                from compare.external.threejs import ThreejsHarness  # noqa: PLC0415 - starts Node and Chromium
+
+                self._harness = ThreejsHarness(timeout_s=self.timeout_s).__enter__()
+            return self._harness.render(gltf, material=self.named[2], fault=self.fault).image
+        from compare.external.command import run_command  # noqa: PLC0415 - a command runs only here
+
+        width, height = scene.camera.width, scene.camera.height
+        return run_command(self.renderer, gltf, folder, width, height, timeout_s=self.timeout_s)
 
 
 def validate_external(
     scenes, renderer: str, *, timeout_s: float = 120.0, fault: str | None = None
 ) -> list[ExternalValidation]:
-    """Export each scene (glTF), render it with ``renderer`` and validate the
-    image (:func:`validate_image`). ``renderer``: a name of :data:`RENDERERS`
-    (``"threejs-lambert"``: the three.js harness, one browser for all
-    scenes), or a command template with ``{scene}`` and ``{out}``
-    (:mod:`compare.external.command`: it must draw shadows, and Lambert's
-    law or the normalized Phong BRDF: scenes with a specular lobe are
-    compared too). ``fault``: the harness's deliberate fault, for tests.
-    A scene the renderer cannot take is NOT APPLICABLE, nothing rendered."""
-    import tempfile  # noqa: PLC0415 - only an external validation needs a scratch folder
-
-    from compare.scene.export_gltf import write_export  # noqa: PLC0415 - the exporter, for external runs only
-
-    named = RENDERERS.get(renderer)
-    model, shadows = (named[0], named[1]) if named else ("phong", True)
+    """Render each scene with ``renderer`` (:class:`ExternalRenderer`) and
+    validate the image (:func:`validate_image`). A command must draw shadows
+    and implement Lambert's law or the normalized Phong BRDF (scenes with a
+    specular lobe are compared too); three.js's renderers are validated on
+    the Lambertian scenes. A scene the renderer cannot take is NOT
+    APPLICABLE, nothing rendered."""
     results = []
-    harness = None
-    try:
-        with tempfile.TemporaryDirectory(prefix="lc-external-") as tmp:
-            for k, scene in enumerate(scenes):
-                why = not_applicable(scene, model=model)
-                if why is not None:
-                    results.append(ExternalValidation(scene.name, renderer, None, reason=why))
-                    continue
-                folder = Path(tmp) / f"{k:03d}"
-                written = write_export(scene, folder, fmt="gltf")
-                gltf = next(p for p in written if str(p).endswith(".gltf"))
-                if named:
-                    if harness is None:
-                        from compare.external.threejs import ThreejsHarness  # noqa: PLC0415 - starts Node and Chromium
-
-                        harness = ThreejsHarness(timeout_s=timeout_s).__enter__()
-                    image = harness.render(gltf, material=named[2], fault=fault).image
-                else:
-                    from compare.external.command import run_command  # noqa: PLC0415 - a command runs only here
-
-                    width, height = scene.camera.width, scene.camera.height
-                    image = run_command(renderer, gltf, folder, width, height, timeout_s=timeout_s)
-                results.append(
-                    validate_image(scene, image, renderer=renderer, model=model, shadows=shadows)
+    with ExternalRenderer(renderer, timeout_s=timeout_s, fault=fault) as outside:
+        for scene in scenes:
+            why = not_applicable(scene, model=outside.model)
+            if why is not None:
+                results.append(ExternalValidation(scene.name, renderer, None, reason=why))
+                continue
+            image = outside.render(scene)
+            results.append(
+                validate_image(
+                    scene, image, renderer=renderer, model=outside.model, shadows=outside.shadows
                 )
-    finally:
-        if harness is not None:
-            harness.__exit__(None, None, None)
+            )
     return results

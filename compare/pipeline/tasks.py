@@ -76,6 +76,8 @@ class SceneTask:
     quality: Quality
     assignments: tuple[tuple[str, float], ...] = ()
     keep: str = "comparison"
+    #: images rendered elsewhere, ((name, (H, W, 3) array), ...): external variants
+    external: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         if self.keep not in KEEP:
@@ -137,7 +139,12 @@ def run_task(
     )
     try:
         comparison = compare_scaled_scene(
-            task.scene, task.quality, cache=cache, progress=progress, log=log
+            task.scene,
+            task.quality,
+            cache=cache,
+            progress=progress,
+            log=log,
+            external=dict(task.external),
         )
     except NonFiniteImage as exc:
         # a render the cache does not see (the Phong pass), refused by the metrics

@@ -874,6 +874,7 @@ def comparison_json(c) -> dict:
             "intervals": c.intervals,
             "noise": c.noise,
             "attribution": c.attribution,
+            "external_attributions": getattr(c, "external_attributions", {}),
             "regions": c.regions,
             "fitted_ambient": c.fitted_ambient,
             "patches": getattr(c, "patches", []),

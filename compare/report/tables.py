@@ -165,7 +165,7 @@ def attribution_table(attribution, headline: dict | None = None) -> str:
         )
     rmse_ci = a.total_rmse_interval
     lines.append(
-        f"{f'total (P - {a.reference})':<32} {'':<10} {fmt(a.total_rmse):>10} "
+        f"{f'total ({a.split} - {a.reference})':<32} {'':<10} {fmt(a.total_rmse):>10} "
         f"{signed(a.total_energy):>11}"
         + (f"  RMSE 95% interval [{fmt(rmse_ci[0])}, {fmt(rmse_ci[1])}]" if rmse_ci else "")
     )
@@ -191,9 +191,11 @@ def attribution_table(attribution, headline: dict | None = None) -> str:
         + f"; criterion: {a.criterion}"
     )
     lines += [as_sentence(c.sentence()) for c in a.cancellations]
-    lines.append(
-        f"{ambient_sentence(a)} Indirect RMSE with ambient: {fmt(a.indirect_rmse_after_ambient)}"
-    )
+    if a.split == "P":  # the ambient term is the classic image's own
+        lines.append(
+            f"{ambient_sentence(a)} Indirect RMSE with ambient: "
+            f"{fmt(a.indirect_rmse_after_ambient)}"
+        )
     noise = (
         f"+/-: batch-means standard error over the renders' {a.batches} batches; the interval "
         f"is a 95 % Student-t interval ({a.batches - 1} degrees of freedom, jackknife over "
@@ -205,7 +207,7 @@ def attribution_table(attribution, headline: dict | None = None) -> str:
     )
     lines.append(
         "energy: signed mean luminance of the step image d (W m⁻² sr⁻¹); share of error: "
-        f"the signed projection <d, e> / <e, e> on the total error e = P - {a.reference} (the shares "
+        f"the signed projection <d, e> / <e, e> on the total error e = {a.split} - {a.reference} (the shares "
         "add up to +100 %; negative: the step cancels part of the others' error); if "
         f"modelled: MSE(e - d) / MSE(e); {noise}"
     )
@@ -283,6 +285,15 @@ def comparison_text(c) -> str:
         f"attribution of the classic Phong image's error against {_reference_words(c)}:",
         attribution_table(c.attribution, c.headline()),
         "",
+    ]
+    for key, a in getattr(c, "external_attributions", {}).items():
+        parts += [
+            f"attribution of {c.images[key].label}'s error X against {c.reference_key}: what "
+            "its renderer does otherwise than the classic Phong image (X - P), then P's steps:",
+            attribution_table(a),
+            "",
+        ]
+    parts += [
         f"regions (classic Phong vs {c.reference_key}):",
         regions_table(c.regions),
         "",

@@ -232,3 +232,67 @@ def test_threejs_spot_differs_in_the_band_only(tmp_path):
     to_hit = hit - np.array([0.0, 2.0, 0.0])
     angle = np.degrees(np.arccos(-to_hit[1] / np.linalg.norm(to_hit)))
     assert 15.0 < angle < 40.0, angle
+
+
+# ----------------------------------------------------------------------------
+# An outside image as a variant of the comparison (compare --test / --external)
+
+
+def test_an_outside_image_is_a_variant_with_its_own_attribution(tmp_path):
+    """An image rendered elsewhere gets every metric and an attribution of its
+    own error X - R4: X - P (its renderer against the classic image) first,
+    then P's steps; the shares add up to 1."""
+    from compare.analysis.comparison import compare_scaled_scene
+    from compare.analysis.quality import resolve_quality, scaled_scene
+    from compare.render.cache import Cache
+
+    q = resolve_quality("tiny")
+    scene = scaled_scene(load_scene(SCENES / "lambert_plane.toml"), q)
+    options = PhongOptions()
+    x = 1.1 * render_phong(scene, options, pixel_centers=True).image  # a renderer 10 % bright
+    c = compare_scaled_scene(scene, q, cache=Cache(enabled=False), external={"mine": x})
+    key = "external-mine"
+    assert key in c.metrics and c.metrics[key]["energy_ratio"].value > 1.05
+    a = c.external_attributions[key]
+    assert a.split == "X" and a.steps[0].key == "renderer" and a.steps[0].definition == "X - P"
+    assert sum(s.share for s in a.steps) == pytest.approx(1.0, abs=1e-9)
+    assert a.largest().key == "renderer"
+    with pytest.raises(ValueError, match="needs"):
+        compare_scaled_scene(scene, q, cache=Cache(enabled=False), external={"bad": x[:-1]})
+
+
+def test_compare_test_and_external_on_the_command_line(tmp_path):
+    """``compare SCENE --test NAME=FILE`` and ``--external``: the variant's row
+    and its attribution in the printout; a wrong size or a second scene is
+    exit 2 with the reason."""
+    from compare.analysis.quality import resolve_quality, scaled_scene
+
+    scene_path = SCENES / "lambert_plane.toml"
+    scene = scaled_scene(load_scene(scene_path), resolve_quality("tiny"))
+    image = render_phong(scene, PhongOptions(), pixel_centers=True).image
+    good = tmp_path / "mine.pfm"
+    _write_pfm(good, image)
+    base = ["compare", scene_path, "--quality", "tiny", "--quiet"]
+    rc, out, err = run_cli([*base, "--test", f"mine={good}"])
+    assert rc == 0, err
+    assert "mine (rendered elsewhere)" in out and "total (X - R4)" in out
+    _write_pfm(tmp_path / "small.pfm", image[:-2])
+    rc, _, err = run_cli([*base, "--test", f"mine={tmp_path / 'small.pfm'}"])
+    assert rc == 2 and "the scene's camera is 24 x 24" in err, err
+    two = ["compare", scene_path, SCENES / "lambert_sphere.toml", "--quality", "tiny"]
+    rc, _, err = run_cli([*two, "--quiet", "--test", f"mine={good}"])
+    assert rc == 2 and "exactly one scene" in err
+    rc, _, err = run_cli([*base, "--test", "no equals sign"])
+    assert rc == 2 and "NAME=FILE" in err
+
+
+@pytest.mark.slow
+def test_compare_external_threejs_phong():
+    """three.js's Phong against the path tracer, next to the lecture's: the
+    variant row and its attribution, whose first step is its renderer."""
+    rc, out, err = run_cli(
+        ["compare", SCENES / "lambert_plane.toml", "--quality", "tiny", "--quiet"]
+        + ["--external", "threejs-phong"]
+    )
+    assert rc == 0, err
+    assert "threejs-phong (rendered elsewhere)" in out and "renderer vs classic Phong" in out
