@@ -629,7 +629,7 @@ def _with_external(args, plan):
     from compare.external.command import read_image
 
     given = []
-    for text in args.test or ():
+    for text in getattr(args, "test", None) or ():
         name, sep, file = text.partition("=")
         if not sep or not _EXTERNAL_NAME.fullmatch(name) or not file:
             raise UsageError(
@@ -784,6 +784,8 @@ def cmd_report(args) -> int:
         return estimate_report_bytes(plan.scenes, quality, scaled=True) if plan.tasks else None
 
     _check_memory(args, "report", estimate)
+    if args.external:
+        plan = _with_external(args, plan)
     with _executor(args, log) as executor:
         index = build_report(
             plan,
@@ -1119,6 +1121,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
+    p.add_argument(
+        "--external",
+        metavar="RENDERER",
+        help="one more variant per scene, rendered elsewhere: threejs-phong, threejs-lambert, "
+        "or a command 'PROGRAM {scene} {out}' run per scene on its glTF export",
+    )
+    p.add_argument(
+        "--timeout",
+        type=_seconds,
+        default=120.0,
+        metavar="S",
+        help="with --external: the time limit of each render (default 120 s)",
+    )
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser(

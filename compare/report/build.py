@@ -823,6 +823,15 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
         "headline": c.headline(),
         "headline_reasons": _reasons(c),
         "reference": c.reference_key,
+        "external_attributions": [
+            {
+                "key": key,
+                "label": c.images[key].label,
+                "attribution": a,
+                "largest": a.largest().label if a.largest() else "none beyond noise",
+            }
+            for key, a in getattr(c, "external_attributions", {}).items()
+        ],
     }
 
 

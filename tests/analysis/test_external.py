@@ -296,3 +296,19 @@ def test_compare_external_threejs_phong():
     )
     assert rc == 0, err
     assert "threejs-phong (rendered elsewhere)" in out and "renderer vs classic Phong" in out
+
+
+@pytest.mark.slow
+def test_report_external_puts_the_variant_on_the_page(tmp_path, monkeypatch):
+    """``report --external``: the page shows the outside image among the
+    variants and its own attribution table (X - P first)."""
+    monkeypatch.setenv("LIGHTING_COMPARE_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "report"
+    rc, _, err = run_cli(
+        ["report", SCENES / "lambert_plane.toml", "--quality", "tiny", "--quiet"]
+        + ["--external", "threejs-lambert", "--out", out]
+    )
+    assert rc == 0, err
+    page = (out / "lambert_plane" / "index.html").read_text()
+    assert "threejs-lambert (rendered elsewhere)" in page and "<code>X - P</code>" in page
+    assert (out / "lambert_plane" / "images" / "external-threejs-lambert.exr").exists()
