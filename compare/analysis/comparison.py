@@ -541,17 +541,20 @@ def compare_scaled_scene(
     external_attributions = {}
     for name in external or {}:
         x = images[external_key(name)].render.image
-        external_attributions[external_key(name)] = attribute(
-            {"X": x, "P": classic_image, "P0": p0, **rungs},
-            mask=mask,
-            # X has no noise: the same image in every batch
-            batches=(
-                {**step_batches, "X": np.broadcast_to(x, step_batches["P"].shape)}
-                if step_batches
-                else None
+        external_attributions[external_key(name)] = timed(
+            f"attribution {external_key(name)}",
+            lambda: attribute(
+                {"X": x, "P": classic_image, "P0": p0, **rungs},
+                mask=mask,
+                # X has no noise: the same image in every batch
+                batches=(
+                    {**step_batches, "X": np.broadcast_to(x, step_batches["P"].shape)}
+                    if step_batches
+                    else None
+                ),
+                reference=reference_key,
+                external=True,
             ),
-            reference=reference_key,
-            external=True,
         )
     masks = region_masks(visibility, r1=rungs["R1"], r2=rungs["R2"], mask=mask)
     regions = region_table(

@@ -209,6 +209,11 @@ class ReportFolder:
                 continue
             if folder.is_dir():
                 for rel in _relative_files(folder):
+                    parts = rel.split("/")
+                    # a folder of the user's where the page writes a file (index.html/...)
+                    for k in range(1, len(parts)):
+                        if "/".join(parts[:k]) in PAGE_FILES and not self._ours(f"{slug}/{rel}"):
+                            raise ForeignFileError(folder / rel, forceable=False)
                     if _page_writes(rel) and not self._ours(f"{slug}/{rel}") and not self.force:
                         raise ForeignFileError(folder / rel)
 
@@ -225,16 +230,19 @@ class ReportFolder:
         self.staged.append((tmp, self.out / slug))
         return tmp
 
-    def _carry_over(self, old: Path, new: Path, slug: str) -> None:
-        """Move the old folder's files that are not the report's into the new
-        one. One the new page writes too is refused unless ``force``; one
-        the new page would replace by a folder, or that lies in a folder the
-        new page replaces by a file, is refused always."""
+    def _carry_plan(self, old: Path, new: Path, slug: str) -> list:
+        """The moves, [(source, target)], that carry the old folder's files
+        that are not the report's into the new one; checked whole before any
+        is made, so that a refusal moves nothing. One the new page writes
+        too is refused unless ``force``; one the new page would replace by a
+        folder, or that lies in a folder the new page replaces by a file, is
+        refused always."""
         if old.is_symlink() or not old.is_dir():
             if not self._ours(slug):
                 raise ForeignFileError(old, forceable=False)
-            return
+            return []
         written = set(_relative_files(new))
+        moves = []
         for rel in _relative_files(old):
             if self._ours(f"{slug}/{rel}"):
                 continue
@@ -245,19 +253,30 @@ class ReportFolder:
                 if not self.force:
                     raise ForeignFileError(old / rel)
                 continue  # --force: the page's file replaces it
-            target = new / rel
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.rename(old / rel, target)
+            moves.append((old / rel, new / rel))
+        return moves
 
     def swap_all(self) -> None:
         """Move every staged folder into place, in name order, each with the
-        old folder's files that are not the report's carried over."""
+        old folder's files that are not the report's carried over. Every
+        folder's carry-over is checked before the first is moved: a user's
+        file in the way refuses the run with nothing moved (a test found one
+        refused halfway through a folder, its earlier files gone with the
+        staged folder)."""
+        staged = sorted(self.staged, key=lambda t: str(t[1]))
+        plans = [
+            self._carry_plan(target, tmp, target.name)
+            if target.exists() or target.is_symlink()
+            else []
+            for tmp, target in staged
+        ]
         self.swapping = True
-        for tmp, target in sorted(self.staged, key=lambda t: str(t[1])):
+        for (tmp, target), moves in zip(staged, plans):
             slug = target.name
             page = {f"{slug}/{rel}" for rel in _relative_files(tmp)}  # before the carry-over
-            if target.exists() or target.is_symlink():
-                self._carry_over(target, tmp, slug)
+            for source, destination in moves:
+                destination.parent.mkdir(parents=True, exist_ok=True)
+                os.rename(source, destination)
             trash = trash_name(target)
             # Recorded before the swap (old and new alike): a run killed in
             # between leaves a manifest that still covers every file of ours.

@@ -12,7 +12,7 @@ import json
 import os
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from compare import cli, pipeline
@@ -217,6 +217,12 @@ _NAMES = st.sampled_from(
 @given(
     paths=st.lists(st.lists(_NAMES, min_size=1, max_size=3), min_size=1, max_size=8),
     force=st.booleans(),
+)
+# found by the property: a folder in the way refused the run after the same
+# scene folder's summary.csv had been carried into the staged folder, then lost
+@example(
+    paths=[["lambert_plane", "index.html", "index.html"], ["lambert_plane", "summary.csv"]],
+    force=False,
 )
 def test08_property_no_users_file_changes(tmp_path_factory, stand_in, paths, force):
     """Random user files (names a report uses among them): the report either

@@ -20,7 +20,14 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from compare.analysis.attribution import IMAGE_KEYS, STEPS, TOTAL, attribute, step_images
+from compare.analysis.attribution import (
+    IMAGE_KEYS,
+    STEPS,
+    TOTAL,
+    attribute,
+    image_keys,
+    step_images,
+)
 from compare.render.cache import Cache
 from compare.render.compile import compile_scene
 from compare.render.integrators import has_transparency
@@ -190,7 +197,9 @@ def test01_registered_between_r0_and_r1_and_the_steps_telescope_symbolically():
         signed[s.minuend] = signed.get(s.minuend, 0) + 1
         signed[s.subtrahend] = signed.get(s.subtrahend, 0) - 1
     assert {k: v for k, v in signed.items() if v} == {TOTAL.minuend: 1, TOTAL.subtrahend: -1}
-    assert set(RUNG_NAMES) <= set(IMAGE_KEYS)
+    # every rung is read by the steps; RF only by the chain that ends at it
+    assert set(RUNG_NAMES) - {"RF"} <= set(IMAGE_KEYS)
+    assert set(RUNG_NAMES) <= set(image_keys("RF"))
 
 
 def _suite_images(scene, rng, *, dyadic):

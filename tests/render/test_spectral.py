@@ -66,7 +66,7 @@ FLAT_E = {"wavelengths": [360, 830], "values": [3.0, 3.0]}
 
 def test01_flat_spectra_render_the_same_in_r4_as_in_r3():
     scene = _scene(FLAT_R, FLAT_E)
-    assert [s.same_as for s in rung_specs(scene)][-1] is None  # R4 is rendered
+    assert {s.name: s.same_as for s in rung_specs(scene)}["R4"] is None  # R4 is rendered
     ladder = render_ladder(scene, rungs=("R3", "R4"))
     r3, r4 = ladder.renders["R3"], ladder.renders["R4"]
     assert r4.settings["spectral_variant"].endswith("_spectral")

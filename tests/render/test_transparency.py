@@ -200,7 +200,12 @@ def test05_mitsuba_side_of_a_transparent_material():
     assert by["R1"]["type"] == "volpath" and by["R1"]["max_depth"] == 2
     assert by["R2"]["type"] == by["R2T"]["type"] == by["R3"]["type"] == "volpath"
     opaque = load_scene(SCENES / "cornell_box.toml")
-    assert {r.integrator_dict(opaque)["type"] for r in RUNGS} == {"matched", "direct", "path"}
+    # (RF's "file": an imported file's own integrator, repeated by R4 here)
+    assert {r.integrator_dict(opaque)["type"] for r in RUNGS} - {"file"} == {
+        "matched",
+        "direct",
+        "path",
+    }
 
 
 def _small_glass(width=64, height=48):
