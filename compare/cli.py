@@ -361,7 +361,7 @@ def _validate_external(args, paths) -> int:
     elsewhere against R0 at the pixel centres (compare.analysis.external)."""
     from compare.analysis.external import validate_external, validate_image
     from compare.external import ExternalRendererError
-    from compare.external.command import read_image
+    from compare.external.command import png_quantum, read_image
 
     if args.external and args.test_image:
         raise UsageError("validate: give --external or --test-image, not both")
@@ -372,10 +372,17 @@ def _validate_external(args, paths) -> int:
         if args.test_image:
             if len(scenes) != 1:
                 raise UsageError("validate --test-image: give exactly one scene, the one rendered")
-            image = read_image(args.test_image, renderer=str(args.test_image))
+            image = read_image(
+                args.test_image, renderer=str(args.test_image), png_scale=args.png_scale
+            )
+            png = str(args.test_image).lower().endswith(".png")
             results = [
                 validate_image(
-                    scenes[0], image, renderer=str(args.test_image), shadows=not args.no_shadows
+                    scenes[0],
+                    image,
+                    renderer=str(args.test_image),
+                    shadows=not args.no_shadows,
+                    quantum=png_quantum(args.png_scale) if png else 0.0,
                 )
             ]
         else:
@@ -617,6 +624,27 @@ def cmd_compare(args) -> int:
 _EXTERNAL_NAME = re.compile(r"[A-Za-z0-9_-]{1,40}")
 
 
+def _png_scale(text):
+    """An argparse type: a 16-bit PNG's linear scale, W m^-2 sr^-1 at code 65535 (> 0, finite)."""
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0.0 < value <= 1e18):
+        raise argparse.ArgumentTypeError(f"found {text!r}, expected a radiance > 0 and <= 1e18")
+    return value
+
+
+_PNG_SCALE = dict(
+    type=_png_scale,
+    default=1.0,
+    metavar="S",
+    help="a 16-bit PNG's linear scale: code c is the radiance c / 65535 * S (default 1)",
+)
+
+
 def _with_external(args, plan):
     """``plan`` with each task's images rendered elsewhere: ``--test NAME=FILE``
     (one scene: an .exr or .pfm at the scene's size at this quality) and
@@ -651,7 +679,7 @@ def _with_external(args, plan):
                     (
                         name,
                         check_external_image(
-                            read_image(file, renderer=name),
+                            read_image(file, renderer=name, png_scale=args.png_scale),
                             cam.width,
                             cam.height,
                             renderer=name,
@@ -993,13 +1021,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--test-image",
         metavar="FILE",
-        help="validate one image (.exr or .pfm) rendered elsewhere from SCENE's export",
+        help="validate one image (.exr, .pfm or 16-bit linear .png) rendered elsewhere from "
+        "SCENE's export",
     )
     p.add_argument(
         "--no-shadows",
         action="store_true",
         help="with --test-image: the renderer draws no shadows (shadowed pixels are left out)",
     )
+    p.add_argument("--png-scale", **_PNG_SCALE)
     p.add_argument(
         "--timeout",
         type=_seconds,
@@ -1052,9 +1082,11 @@ def build_parser() -> argparse.ArgumentParser:
         "--test",
         action="append",
         metavar="NAME=FILE",
-        help="an image rendered elsewhere from the scene's export (.exr or .pfm, at the "
-        "scene's size at this quality, one sample at each pixel centre) as a variant; repeatable",
+        help="an image rendered elsewhere from the scene's export (.exr, .pfm or 16-bit .png, "
+        "at the scene's size at this quality, one sample at each pixel centre) as a variant; "
+        "repeatable",
     )
+    p.add_argument("--png-scale", **_PNG_SCALE)
     p.add_argument(
         "--external",
         metavar="RENDERER",

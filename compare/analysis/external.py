@@ -191,12 +191,16 @@ def validate_image(
     model: str = "lambert",
     shadows: bool = True,
     tessellation: int = DEFAULT_TESSELLATION,
+    quantum: float = 0.0,
 ) -> ExternalValidation:
     """The verdict on ``image`` ((H, W, 3) linear radiance, rendered elsewhere
     from the export of ``scene`` at its resolution, one sample at each pixel
     centre) against R0 at the pixel centres (module docstring). ``shadows``:
     False for a renderer that draws none (its shadowed pixels are left out).
-    Raises ValueError for an image of the wrong shape or with NaN or inf."""
+    ``quantum``: the image's radiance step where it was quantised (a 16-bit
+    PNG: :func:`compare.external.command.png_quantum`): half of it is added
+    to the tolerance. Raises ValueError for an image of the wrong shape or
+    with NaN or inf."""
     why = not_applicable(scene, model=model)
     if why is not None:
         return ExternalValidation(scene.name, renderer, None, reason=why)
@@ -221,7 +225,9 @@ def validate_image(
     mask = ~out
     r = reference.astype(np.float64)
     peak = float(r.max()) if r.size else 0.0
-    tolerance = RELATIVE_TOLERANCE * np.abs(r) + snapping_bound(r) + FLOAT_FLOOR * peak
+    tolerance = (
+        RELATIVE_TOLERANCE * np.abs(r) + snapping_bound(r) + FLOAT_FLOOR * peak + 0.5 * quantum
+    )
     excess = np.abs(test - r) - tolerance  # > 0: beyond the tolerance
     units = excess[mask]
     failing = int((units > 0).sum())
@@ -240,6 +246,7 @@ def validate_image(
     words = (
         f"{RELATIVE_TOLERANCE:g} x R0 + the vertex snapping of 1/32 pixel "
         f"+ {FLOAT_FLOOR:.3g} x peak"
+        + (f" + half the image's quantum {quantum:.3g}" if quantum else "")
     )
     compared = int(mask.sum())
     return ExternalValidation(

@@ -28,23 +28,72 @@ from compare.external import (
     read_pfm,
 )
 
-__all__ = ["read_image", "command_line", "run_command", "IMAGE_SUFFIXES"]
+__all__ = [
+    "read_image",
+    "read_png16",
+    "png_quantum",
+    "PNG_MAX",
+    "command_line",
+    "run_command",
+    "IMAGE_SUFFIXES",
+]
 
 #: The image files an outside renderer may write.
-IMAGE_SUFFIXES = (".exr", ".pfm")
+IMAGE_SUFFIXES = (".exr", ".pfm", ".png")
+
+#: A 16-bit PNG's largest code value: code c is the linear radiance
+#: c / PNG_MAX * scale (``--png-scale``, W m^-2 sr^-1 at the code 65535).
+PNG_MAX = 65535
 
 
-def read_image(path, *, renderer: str = "external renderer") -> np.ndarray:
+def png_quantum(scale: float) -> float:
+    """The radiance step of a 16-bit PNG of linear ``scale`` (W m^-2 sr^-1):
+    rounding to the nearest code is off by at most half of it."""
+    return float(scale) / PNG_MAX
+
+
+def read_png16(path, *, scale: float = 1.0, renderer: str = "external renderer") -> np.ndarray:
+    """A 16-bit RGB (or RGBA: alpha dropped) PNG of *linear* radiance as
+    (H, W, 3) float32, code c -> c / 65535 * ``scale``; row 0 the top. An
+    8-bit PNG (its 256 levels, usually sRGB-encoded, cannot hold radiance) or
+    another layout is an :class:`~compare.external.ExternalOutputError`."""
+    import png  # noqa: PLC0415 - pypng, only for a PNG input
+
+    path = Path(path)
+    if not path.is_file():
+        raise ExternalOutputError(renderer, f"{path}: no output image was written")
+    try:
+        width, height, rows, info = png.Reader(filename=str(path)).asDirect()
+        pixels = np.vstack([np.asarray(row, np.uint32) for row in rows])
+    except (png.Error, OSError, ValueError) as exc:
+        raise ExternalOutputError(renderer, f"{path}: not a readable PNG ({exc})") from None
+    planes = int(info["planes"])
+    if info["bitdepth"] != 16 or planes not in (3, 4):
+        raise ExternalOutputError(
+            renderer,
+            f"{path}: a {info['bitdepth']}-bit PNG with {planes} channel(s); an image must be "
+            "16-bit RGB of linear radiance (code / 65535 * --png-scale)",
+        )
+    image = pixels.reshape(height, width, planes)[..., :3]
+    return (image.astype(np.float64) * (float(scale) / PNG_MAX)).astype(np.float32)
+
+
+def read_image(path, *, renderer: str = "external renderer", png_scale: float = 1.0) -> np.ndarray:
     """An outside renderer's image as (H, W, C) float32 linear radiance, row 0
-    the top: OpenEXR (its R, G, B) or PFM. Anything else is an
+    the top: OpenEXR (its R, G, B), PFM or a 16-bit linear PNG
+    (:func:`read_png16`, ``png_scale``). Anything else is an
     :class:`~compare.external.ExternalOutputError` naming the file."""
     path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".pfm":
         return read_pfm(path, renderer=renderer)
+    if suffix == ".png":
+        return read_png16(path, scale=png_scale, renderer=renderer)
     if suffix != ".exr":
         raise ExternalOutputError(
-            renderer, f"{path}: an image must be OpenEXR (.exr) or PFM (.pfm), linear radiance"
+            renderer,
+            f"{path}: an image must be OpenEXR (.exr), PFM (.pfm) or a 16-bit PNG (.png), "
+            "linear radiance",
         )
     if not path.is_file():
         raise ExternalOutputError(renderer, f"{path}: no output image was written")
@@ -79,7 +128,7 @@ def run_command(
     words = command_line(template, gltf, out)
     # the image's name: {out} as written, with the suffix the template gives it (default .exr)
     target = next(Path(w) for w in words if str(out) in w)
-    if target.suffix.lower() not in IMAGE_SUFFIXES:
+    if target.suffix.lower() not in (".exr", ".pfm"):  # a command's image: no PNG scale to state
         target = target.with_suffix(".exr")
         words = [w.replace(str(out), str(target)) if str(out) in w else w for w in words]
     name = Path(words[0]).name

@@ -126,10 +126,43 @@ def test_validate_test_image_on_the_command_line(tmp_path, plane_reference):
     _write_pfm(small, plane_reference[:10, :10])
     rc, _, err = run_cli(["validate", scene, "--test-image", small])
     assert rc == 2 and "the scene needs (96, 96, 3)" in err and "Traceback" not in err
-    png = tmp_path / "image.png"
-    png.write_bytes(b"\x89PNG")
+    png = tmp_path / "image.tif"
+    png.write_bytes(b"II*\x00")
     rc, _, err = run_cli(["validate", scene, "--test-image", png])
-    assert rc == 2 and "OpenEXR (.exr) or PFM" in err
+    assert rc == 2 and "OpenEXR (.exr), PFM (.pfm) or a 16-bit PNG" in err
+
+
+def _write_png16(path, image, scale):
+    import png
+
+    codes = np.clip(np.rint(np.asarray(image, np.float64) / scale * 65535), 0, 65535)
+    h, w, _ = image.shape
+    rows = codes.astype(np.uint16).reshape(h, w * 3)
+    with open(path, "wb") as f:
+        png.Writer(w, h, greyscale=False, bitdepth=16).write(f, rows.tolist())
+
+
+def test_a_16_bit_png_is_linear_at_its_stated_scale(tmp_path, plane_reference):
+    """A 16-bit PNG holds linear radiance at ``--png-scale`` (code 65535); its
+    rounding (half a step) enters the tolerance: R0 quantised passes, 2 %
+    brighter fails, the same image read at the wrong scale fails, and an 8-bit
+    PNG is refused (exit 2)."""
+    from PIL import Image
+
+    scene = SCENES / "lambert_plane.toml"
+    scale = 1.25 * float(plane_reference.max())
+    good = tmp_path / "good.png"
+    _write_png16(good, plane_reference, scale)
+    rc, out, err = run_cli(["validate", scene, "--test-image", good, "--png-scale", repr(scale)])
+    assert rc == 0 and "half the image's quantum" in out, out + err
+    bright = tmp_path / "bright.png"
+    _write_png16(bright, 1.02 * plane_reference, scale)
+    assert run_cli(["validate", scene, "--test-image", bright, "--png-scale", repr(scale)])[0] == 1
+    assert run_cli(["validate", scene, "--test-image", good])[0] == 1  # read at scale 1
+    eight = tmp_path / "eight.png"
+    Image.fromarray(np.zeros((96, 96, 3), np.uint8)).save(eight)
+    rc, _, err = run_cli(["validate", scene, "--test-image", eight])
+    assert rc == 2 and "a 8-bit PNG with 3 channel(s)" in err, err
 
 
 def _script(tmp_path, body: str):
