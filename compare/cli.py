@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import sys
 import traceback
 from pathlib import Path
@@ -621,9 +620,6 @@ def cmd_compare(args) -> int:
     return EXIT_OK
 
 
-_EXTERNAL_NAME = re.compile(r"[A-Za-z0-9_-]{1,40}")
-
-
 def _png_scale(text):
     """An argparse type: a 16-bit PNG's linear scale, W m^-2 sr^-1 at code 65535 (> 0, finite)."""
     import math
@@ -646,62 +642,23 @@ _PNG_SCALE = dict(
 
 
 def _with_external(args, plan):
-    """``plan`` with each task's images rendered elsewhere: ``--test NAME=FILE``
-    (one scene: an .exr or .pfm at the scene's size at this quality) and
-    ``--external RENDERER`` (rendered here from each scaled scene's export)."""
-    import contextlib
-    from dataclasses import replace
+    """``plan`` with the images of ``--test NAME=FILE`` and ``--external``
+    (compare.pipeline.external)."""
+    from compare.external import ExternalRendererError
+    from compare.pipeline.external import parse_test, with_external
 
-    from compare.analysis.external import ExternalRenderer
-    from compare.external import ExternalRendererError, check_external_image
-    from compare.external.command import read_image
-
-    given = []
-    for text in getattr(args, "test", None) or ():
-        name, sep, file = text.partition("=")
-        if not sep or not _EXTERNAL_NAME.fullmatch(name) or not file:
-            raise UsageError(
-                f"--test: found {text!r}, expected NAME=FILE (NAME: letters, digits, _ or -)"
-            )
-        given.append((name, file))
-    if given and len(plan.tasks) != 1:
-        raise UsageError("--test: give exactly one scene, the one the image was rendered from")
-    names = [n for n, _ in given] + ([_external_name(args.external)] if args.external else [])
-    if len(set(names)) != len(names):
-        raise UsageError(f"--test / --external: a name given twice among {names}")
-    tasks = []
     try:
-        outside = ExternalRenderer(args.external, timeout_s=args.timeout) if args.external else None
-        with outside or contextlib.nullcontext():
-            for task in plan.tasks:
-                cam = task.scene.camera
-                images = [
-                    (
-                        name,
-                        check_external_image(
-                            read_image(file, renderer=name, png_scale=args.png_scale),
-                            cam.width,
-                            cam.height,
-                            renderer=name,
-                            source=file,
-                        ),
-                    )
-                    for name, file in given
-                ]
-                if outside is not None:
-                    images.append((_external_name(args.external), outside.render(task.scene)))
-                tasks.append(replace(task, external=tuple(images)))
+        return with_external(
+            plan,
+            tests=[parse_test(t) for t in getattr(args, "test", None) or ()],
+            renderer=args.external,
+            timeout_s=args.timeout,
+            png_scale=getattr(args, "png_scale", 1.0),
+        )
     except ExternalRendererError as exc:
         raise UsageError(str(exc)) from None
-    return replace(plan, tasks=tasks)
-
-
-def _external_name(renderer: str) -> str:
-    """The variant name of ``--external RENDERER``: its own name, or ``external``
-    for a command."""
-    from compare.analysis.external import RENDERERS
-
-    return renderer if renderer in RENDERERS else "external"
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def cmd_sweep(args) -> int:
