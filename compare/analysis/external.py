@@ -38,7 +38,7 @@ shadows (three.js here), those in a shadow of any light.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -51,7 +51,7 @@ from compare.render.ladder import r0_at_pixel_centres
 from compare.render.phong import PhongOptions, render_phong
 from compare.render.probe import shape_at_pixels
 from compare.scene.export_gltf import DEFAULT_TESSELLATION, tessellated_scene
-from compare.scene.model import Scene
+from compare.scene.model import DirectionalLight, Scene
 
 __all__ = [
     "RELATIVE_TOLERANCE",
@@ -63,6 +63,7 @@ __all__ = [
     "validate_image",
     "RENDERERS",
     "ExternalRenderer",
+    "lights_for_export",
     "validate_external",
 ]
 
@@ -270,6 +271,26 @@ RENDERERS = {
 }
 
 
+def lights_for_export(scene: Scene) -> Scene:
+    """``scene`` as an outside renderer gets it: an environment map replaced
+    by its :data:`~compare.render.environment.DEFAULT_LIGHTS` median-cut
+    directional lights (:func:`compare.render.environment.environment_lights`),
+    the lights the classic Phong image has for it, so that a renderer without
+    image-based lighting (three.js's harness) is lit as the lecture's Phong is
+    and one with it does not count the map twice."""
+    maps = scene.lights_of("envmap")
+    if not maps:
+        return scene
+    from compare.render.environment import environment_lights  # noqa: PLC0415 - reads the map, only for a scene with one
+
+    lights = [light for light in scene.lights if light.type != "envmap"]
+    for source in environment_lights(maps[0]):
+        lights.append(
+            DirectionalLight(tuple(source.direction), tuple(float(v) for v in source.irradiance))
+        )
+    return replace(scene, lights=tuple(lights))
+
+
 class ExternalRenderer:
     """Renders scenes elsewhere, one call per scene: ``renderer`` a name of
     :data:`RENDERERS` (the three.js harness: one browser for all of a run's
@@ -303,12 +324,13 @@ class ExternalRenderer:
             self._folder = None
 
     def render(self, scene: Scene) -> np.ndarray:
-        """(H, W, 3) float32: ``scene`` exported and rendered by the renderer."""
+        """(H, W, 3) float32: ``scene`` exported (:func:`lights_for_export`)
+        and rendered by the renderer."""
         from compare.scene.export_gltf import write_export  # noqa: PLC0415 - the exporter, for external runs only
 
         folder = Path(self._folder.name) / f"{self._count:03d}"
         self._count += 1
-        written = write_export(scene, folder, fmt="gltf")
+        written = write_export(lights_for_export(scene), folder, fmt="gltf")
         gltf = next(p for p in written if str(p).endswith(".gltf"))
         if self.named:
             if self._harness is None:

@@ -252,29 +252,47 @@ float lcLobeFactor( const in vec4 lobe, const in vec3 toLight ) {
 `;
 const POINT_LIGHT_CALL = 'getPointLightInfo( pointLight, geometryPosition, directLight );';
 
-function lobeChunk( shader, lobes ) {
+function lobeChunk( shader, lobes, begin ) {
 
-	const begin = THREE.ShaderChunk.lights_fragment_begin;
+	// returns lights_fragment_begin's text (``begin``) with the lobes applied
 	if ( ! begin.includes( POINT_LIGHT_CALL ) ) throw new HarnessError( 'internal', 'getPointLightInfo call not found in lights_fragment_begin (three.js changed)' );
 	shader.uniforms.lcLobes = { value: lobes };
 	shader.fragmentShader = shader.fragmentShader
-		.replace( '#include <lights_pars_begin>', `#include <lights_pars_begin>\n${ LOBE_PARS }` )
-		.replace( '#include <lights_fragment_begin>', begin.replace( POINT_LIGHT_CALL,
-			`${ POINT_LIGHT_CALL }\n\t\tdirectLight.color *= lcLobeFactor( lcLobes[ i ], directLight.direction );` ) );
+		.replace( '#include <lights_pars_begin>', `#include <lights_pars_begin>\n${ LOBE_PARS }` );
+	return begin.replace( POINT_LIGHT_CALL,
+		`${ POINT_LIGHT_CALL }\n\t\tdirectLight.color *= lcLobeFactor( lcLobes[ i ], directLight.direction );` );
+
+}
+
+// A material whose ka is not its kd texture: three.js's AmbientLight would add Ia times the
+// texel; the fragment shader drops the ambient light's irradiance for it instead, and the
+// project's Ia ka (ka constant) comes in as emissive radiance (buildMaterial).
+const AMBIENT_CALL = 'vec3 irradiance = getAmbientLightIrradiance( ambientLightColor );';
+
+function withoutAmbient( begin ) {
+
+	// returns lights_fragment_begin's text (``begin``) without the ambient light's irradiance
+	if ( ! begin.includes( AMBIENT_CALL ) ) throw new HarnessError( 'internal', 'the ambient irradiance call not found in lights_fragment_begin (three.js changed)' );
+	return begin.replace( AMBIENT_CALL, 'vec3 irradiance = vec3( 0.0 );' );
 
 }
 
 function patchShaders( material, fault, lobes ) {
 
 	const shaderFault = Boolean( fault && FAULTS[ fault ].shaderFault );
-	if ( ! shaderFault && lobes === null ) return;
+	const noAmbient = Boolean( material.userData.lcNoAmbient );
+	if ( ! shaderFault && lobes === null && ! noAmbient ) return;
 	material.onBeforeCompile = ( shader ) => {
 
 		if ( shaderFault ) lambertWithoutInvPi( shader );
-		if ( lobes !== null ) lobeChunk( shader, lobes );
+		// both rewrite lights_fragment_begin: one text, replaced once
+		let begin = THREE.ShaderChunk.lights_fragment_begin;
+		if ( noAmbient ) begin = withoutAmbient( begin );
+		if ( lobes !== null ) begin = lobeChunk( shader, lobes, begin );
+		if ( noAmbient || lobes !== null ) shader.fragmentShader = shader.fragmentShader.replace( '#include <lights_fragment_begin>', begin );
 
 	};
-	material.customProgramCacheKey = () => `lc:${ shaderFault ? 'no-1/pi' : '' }:${ lobes !== null ? 'lobes' : '' }`;
+	material.customProgramCacheKey = () => `lc:${ shaderFault ? 'no-1/pi' : '' }:${ lobes !== null ? 'lobes' : '' }:${ noAmbient ? 'no-ambient' : '' }`;
 
 }
 
@@ -377,6 +395,7 @@ function buildMaterial( src, mesh, kind, ia, fault, unsupported ) {
 	// Ambient: three.js adds A kd / pi with A = pi Ia, i.e. Ia kd; the project's term is
 	// Ia ka, so the difference Ia (ka - kd) is emissive (constant kd only).
 	let emissive = [ 0, 0, 0 ];
+	let noAmbient = false;
 	if ( ia !== null && phong.ka !== undefined && phong.ka !== null ) {
 
 		const ka = rgb( phong.ka, `material "${ name }" extras.phong.ka` );
@@ -384,7 +403,9 @@ function buildMaterial( src, mesh, kind, ia, fault, unsupported ) {
 		const differs = textured ? phong.ka_is_kd_texture === false : ka.some( ( k, c ) => Math.abs( k - kd[ c ] ) > 1e-7 );
 		if ( differs && textured ) {
 
-			unsupported.push( `material "${ name }": ka ${ JSON.stringify( ka ) } with a kd texture: three.js's ambient follows the texture (Ia * kd texel)` );
+			// the ambient light dropped for this material (patchShaders), Ia ka as emission
+			noAmbient = true;
+			emissive = ka.map( ( k, c ) => ia[ c ] * k );
 
 		} else if ( differs ) {
 
@@ -406,6 +427,7 @@ function buildMaterial( src, mesh, kind, ia, fault, unsupported ) {
 	}
 	const material = kind === 'phong' ? new THREE.MeshPhongMaterial( params ) : new THREE.MeshLambertMaterial( params );
 	material.name = name;
+	material.userData.lcNoAmbient = noAmbient;
 	return material;
 
 }

@@ -345,3 +345,44 @@ def test_report_external_puts_the_variant_on_the_page(tmp_path, monkeypatch):
     page = (out / "lambert_plane" / "index.html").read_text()
     assert "threejs-lambert (rendered elsewhere)" in page and "<code>X - P</code>" in page
     assert (out / "lambert_plane" / "images" / "external-threejs-lambert.exr").exists()
+
+
+def test_an_environment_map_is_exported_as_its_lights():
+    """An outside renderer gets an environment map as the classic Phong image
+    has it: its 16 median-cut directional lights, whose irradiances add up to
+    the map's (the median cut keeps the power); other scenes are unchanged."""
+    from compare.analysis.external import lights_for_export
+    from compare.render.environment import environment_lights
+
+    studio = load_scene(SCENES / "studio_spheres.toml")
+    out = lights_for_export(studio)
+    assert not out.lights_of("envmap") and len(out.lights_of("directional")) == 16
+    total = np.sum([d.irradiance for d in out.lights_of("directional")], axis=0)
+    expected = np.sum(
+        [s.irradiance for s in environment_lights(studio.lights_of("envmap")[0])], axis=0
+    )
+    np.testing.assert_allclose(total, expected, rtol=1e-12)
+    plane = load_scene(SCENES / "lambert_plane.toml")
+    assert lights_for_export(plane) is plane
+
+
+@pytest.mark.slow
+def test_threejs_ambient_on_a_textured_floor_with_ka_zero():
+    """obj_table's checker floor has a kd texture and Ka 0: three.js's
+    AmbientLight would add Ia times the texel; the harness drops it for that
+    material, so its mean radiance equals the Phong renderer's (normalized,
+    no shadows, the scene's ambient) on the floor's pixels."""
+    from compare.analysis.external import ExternalRenderer
+    from compare.render.compile import compile_scene
+    from compare.render.probe import shape_at_pixels
+    from compare.scene.export_gltf import tessellated_scene
+
+    scene = load_scene(SCENES / "obj_table" / "obj_table.obj")
+    with ExternalRenderer("threejs-lambert") as outside:
+        x = outside.render(scene)
+    t = tessellated_scene(scene)
+    options = PhongOptions(model="normalized", shadows="none")
+    p = render_phong(t, options, pixel_centers=True).image
+    ids = shape_at_pixels(compile_scene(t, materials="phong", area_lights="center"))
+    floor = ids == next(k for k, s in enumerate(t.shapes) if s.material == "checker")
+    assert float(x[floor].mean()) == pytest.approx(float(p[floor].mean()), rel=2e-3)
