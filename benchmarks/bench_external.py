@@ -8,8 +8,8 @@ the same rendering) without and with one image rendered elsewhere (the
 classic Phong image at the pixel centres, 1.02 times brighter: any image of
 the right size costs the same), interleaved run by run so that load from
 elsewhere slows both alike. Its own cost is what the comparison times for it:
-its metrics and maps (``metrics external-*``) and its attribution
-(``attribution external-*``).
+its metrics and maps (``metrics external-*``), their intervals and noise
+term (``intervals external-*``) and its attribution (``attribution external-*``).
 
 Figure per scene: (median with - median without) / median own cost.
 Target: <= 1.15 (the image's checks and its entry in the comparison are
@@ -86,7 +86,7 @@ def main(argv=None) -> int:
         ok &= hit
         print(
             f"{r['scene']:<20} without {r['without_s']:.3f} s  with {r['with_s']:.3f} s  "
-            f"extra {r['extra_s'] * 1e3:7.1f} ms  its metrics + attribution "
+            f"extra {r['extra_s'] * 1e3:7.1f} ms  its metrics, intervals, attribution "
             f"{r['own_s'] * 1e3:7.1f} ms  ratio {r['ratio']:.2f} (target <= {TARGET}) "
             f"{'ok' if hit else 'MISSED'}"
         )

@@ -511,6 +511,7 @@ def compare_scaled_scene(
             f"metrics {key}",
             lambda: compute_all(reference, img, mask=mask, exposure=exposure, return_maps=True),
         )
+        start_intervals = time.perf_counter()
         if entry.render.batch_xyz is not None and reference_batches is not None:
             # from the spread of the paired batches (compare.analysis.batch_stats)
             intervals[key] = metric_intervals(
@@ -519,6 +520,7 @@ def compare_scaled_scene(
         else:  # a variant without batches: the normal model over pixels
             intervals[key] = confidence_intervals(reference, img, mask=mask)
         noise[key] = luminance_noise(reference, img, ref_var_y, mask=mask)
+        timings[f"intervals {key}"] = time.perf_counter() - start_intervals
 
     classic_image = images["classic"].render.image
     batches = {"P": images["classic"].render, "P0": phong.renders[NO_AMBIENT]}
