@@ -633,6 +633,13 @@ def _png_scale(text):
     return value
 
 
+#: ``--external`` of compare and report: one more variant per scene.
+_EXTERNAL_VARIANT = dict(
+    metavar="RENDERER",
+    help="one more variant per scene, rendered elsewhere: threejs-phong, threejs-lambert, "
+    "or a command 'PROGRAM {scene} {out}' run per scene on its glTF export",
+)
+
 _PNG_SCALE = dict(
     type=_png_scale,
     default=1.0,
@@ -987,13 +994,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="with --test-image: the renderer draws no shadows (shadowed pixels are left out)",
     )
     p.add_argument("--png-scale", **_PNG_SCALE)
-    p.add_argument(
-        "--timeout",
-        type=_seconds,
-        default=120.0,
-        metavar="S",
-        help="with --external: the time limit of each render (default 120 s)",
-    )
+    p.add_argument("--timeout", **_EXTERNAL_TIMEOUT)
     p.add_argument(
         "--harness-fault",
         choices=("intensity+2%", "no-1/pi"),
@@ -1044,19 +1045,8 @@ def build_parser() -> argparse.ArgumentParser:
         "repeatable",
     )
     p.add_argument("--png-scale", **_PNG_SCALE)
-    p.add_argument(
-        "--external",
-        metavar="RENDERER",
-        help="render a variant elsewhere: threejs-phong, threejs-lambert, or a command "
-        "'PROGRAM {scene} {out}' run per scene on its glTF export",
-    )
-    p.add_argument(
-        "--timeout",
-        type=_seconds,
-        default=120.0,
-        metavar="S",
-        help="with --external: the time limit of each render (default 120 s)",
-    )
+    p.add_argument("--external", **_EXTERNAL_VARIANT)
+    p.add_argument("--timeout", **_EXTERNAL_TIMEOUT)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser(
@@ -1110,19 +1100,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cache", action="store_true")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--memory-limit", **_MEMORY_LIMIT)
-    p.add_argument(
-        "--external",
-        metavar="RENDERER",
-        help="one more variant per scene, rendered elsewhere: threejs-phong, threejs-lambert, "
-        "or a command 'PROGRAM {scene} {out}' run per scene on its glTF export",
-    )
-    p.add_argument(
-        "--timeout",
-        type=_seconds,
-        default=120.0,
-        metavar="S",
-        help="with --external: the time limit of each render (default 120 s)",
-    )
+    p.add_argument("--external", **_EXTERNAL_VARIANT)
+    p.add_argument("--timeout", **_EXTERNAL_TIMEOUT)
     p.set_defaults(func=cmd_report)
 
     p = sub.add_parser(
@@ -1248,6 +1227,15 @@ def _seconds(text):
             f"found {text!r}, expected a number of seconds > 0 and at most {MAX_CONNECT_TIMEOUT:g}"
         )
     return value
+
+
+#: ``--timeout`` of the commands that render elsewhere (validate, compare, report).
+_EXTERNAL_TIMEOUT = dict(
+    type=_seconds,
+    default=120.0,
+    metavar="S",
+    help="with --external: the time limit of each render (default 120 s)",
+)
 
 
 def _memory_limit(text):

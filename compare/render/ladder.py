@@ -465,20 +465,15 @@ def r0_at_pixel_centres(scene: Scene, *, compiles: Compiles | None = None) -> Re
     import time  # noqa: PLC0415 - only this reference times itself
 
     mi = backend.mitsuba()
-    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
-
     rung = RUNGS[0]
     compiles = compiles or Compiles(scene)
     compiled = compiles.get(rung.materials, rung.area_lights)
     integrator = matched_integrator(scene, rung)
+    from compare.render.rays import pixel_centre_rays  # noqa: PLC0415 - render.rays loads Mitsuba at import
+
     width, height = scene.camera.width, scene.camera.height
     start = time.perf_counter()
-    idx = dr.arange(mi.UInt32, width * height)
-    y = idx // width
-    x = idx - y * width
-    film = mi.Point2f((mi.Float(x) + 0.5) / width, (mi.Float(y) + 0.5) / height)
-    sensor = compiled.mi_scene.sensors()[0]
-    ray, _ = sensor.sample_ray(0.0, 0.0, film, mi.Point2f(0.5))
+    ray = pixel_centre_rays(compiled.mi_scene, width, height)
     sampler = mi.load_dict({"type": "independent"})
     sampler.seed(0, width * height)
     value, _, _ = integrator.sample(compiled.mi_scene, sampler, ray)

@@ -451,21 +451,16 @@ def render_phong(
 def _render_pixel_centers(scene: Scene, options: PhongOptions, shading, compiled) -> Render:
     """The integrator evaluated on one ray through each pixel's centre
     (``sensor.sample_ray`` at film position (x + 0.5, y + 0.5) / size)."""
-    mi = require_vectorized("the Phong renderer")
-    import drjit as dr  # noqa: PLC0415 - drjit loads only after backend.mitsuba() has set libLLVM's path
-
+    require_vectorized("the Phong renderer")
     from compare.render.phong_integrator import PhongIntegrator  # noqa: PLC0415 - it starts Mitsuba, which importing this module must not
+    from compare.render.rays import pixel_centre_rays  # noqa: PLC0415 - render.rays loads Mitsuba at import
 
     compiled = compiled or _phong_compile(scene)
     integrator = PhongIntegrator.for_scene(compiled, {"phong": options}, shading=shading)
+
     width, height = scene.camera.width, scene.camera.height
     start = time.perf_counter()
-    idx = dr.arange(mi.UInt32, width * height)
-    y = idx // width
-    x = idx - y * width
-    film = mi.Point2f((mi.Float(x) + 0.5) / width, (mi.Float(y) + 0.5) / height)
-    sensor = compiled.mi_scene.sensors()[0]
-    ray, _ = sensor.sample_ray(0.0, 0.0, film, mi.Point2f(0.5))
+    ray = pixel_centre_rays(compiled.mi_scene, width, height)
     value = integrator.radiance(compiled.mi_scene, ray)["phong"]
     image = np.stack([np.asarray(value[c]) for c in range(3)], axis=-1)
     settings = {

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from compare.backend import mitsuba
 
-__all__ = ["continue_ray", "transmittance"]
+__all__ = ["continue_ray", "transmittance", "pixel_centre_rays"]
 
 mi = mitsuba()
 import drjit as dr  # noqa: E402  (after the backend has set the variant)
@@ -80,3 +80,17 @@ def transmittance(scene, ray, active, kt_of, *, cap: int, owner=None, clear: boo
     )
     out = dr.while_loop(state=start, cond=lambda *state: state[-1], body=body)
     return (out[3], out[4] == 0) if clear else out[3]
+
+
+def pixel_centre_rays(mi_scene, width: int, height: int):
+    """One camera ray through each pixel centre of ``mi_scene``'s first
+    sensor, lane ``y * width + x`` for pixel (x, y), row 0 the top: the
+    sensor's ``sample_ray`` at film position ((x + 0.5) / W, (y + 0.5) / H),
+    aperture sample (0.5, 0.5), time 0 (the pixel-centre renders of the
+    Phong renderer and of R0, :mod:`compare.analysis.external`)."""
+    idx = dr.arange(mi.UInt32, width * height)
+    y = idx // width
+    x = idx - y * width
+    film = mi.Point2f((mi.Float(x) + 0.5) / width, (mi.Float(y) + 0.5) / height)
+    ray, _ = mi_scene.sensors()[0].sample_ray(0.0, 0.0, film, mi.Point2f(0.5))
+    return ray
