@@ -92,6 +92,7 @@ OpenMP threads made it several times slower on a busy 2-core machine.
 
 from __future__ import annotations
 
+import contextvars
 import math
 import os
 from dataclasses import dataclass, field
@@ -274,6 +275,14 @@ def _check_one(img, name: str, channels: int | None, allow_negative: bool) -> np
     return arr
 
 
+#: The (reference, test, mask) that :func:`compute_all` has checked, while it
+#: runs the registry: each metric function is public and checks its inputs,
+#: and on these very objects (identity, not equality) the check is not run
+#: again (13 metrics re-checked two images each: about 6 ms a variant at
+#: 96 x 96, as much as the batches' statistics cost a comparison).
+_CHECKED: contextvars.ContextVar = contextvars.ContextVar("checked_images", default=None)
+
+
 def check_images(
     reference,
     test,
@@ -308,6 +317,16 @@ def check_images(
         counts), negative radiance (how many pixels, the minimum), a mask of
         the wrong shape or dtype, a mask that selects no pixel.
     """
+    checked = _CHECKED.get()
+    if (
+        checked is not None
+        and reference is checked[0]
+        and test is checked[1]
+        and mask is checked[2]
+        and channels == 3
+        and not allow_negative
+    ):
+        return checked  # these very arrays passed the checks in compute_all
     ref = _check_one(reference, names[0], channels, allow_negative)
     tst = _check_one(test, names[1], channels, allow_negative)
     if ref.shape != tst.shape:
@@ -1130,6 +1149,17 @@ def compute_all(
     them again.
     """
     r, t, m = check_images(reference, test, mask=mask)
+    token = _CHECKED.set((r, t, m))
+    try:
+        return _compute_checked(
+            r, t, m, exposure, eps, ssim_win_size, ppd, include_hdr_flip, return_maps
+        )
+    finally:
+        _CHECKED.reset(token)
+
+
+def _compute_checked(r, t, m, exposure, eps, ssim_win_size, ppd, include_hdr_flip, return_maps):
+    """:func:`compute_all` on checked images."""
     settings = {"exposure": exposure, "eps": eps, "win_size": ssim_win_size, "ppd": ppd}
     maps: dict[str, np.ndarray] = {}
     families: dict[int, Any] = {}
