@@ -359,7 +359,6 @@ def _validate_external(args, paths) -> int:
     """``validate --external RENDERER`` / ``--test-image FILE``: images rendered
     elsewhere against R0 at the pixel centres (compare.analysis.external)."""
     from compare.analysis.external import validate_external, validate_image
-    from compare.external import ExternalRendererError
     from compare.external.command import png_quantum, read_image
 
     if args.external and args.test_image:
@@ -388,9 +387,7 @@ def _validate_external(args, paths) -> int:
             results = validate_external(
                 scenes, args.external, timeout_s=args.timeout, fault=args.harness_fault
             )
-    except ExternalRendererError as exc:
-        raise UsageError(str(exc)) from None
-    except ValueError as exc:  # the image's shape or values (validate_image)
+    except ValueError as exc:  # an ExternalRendererError, or the image's shape or values
         raise UsageError(str(exc)) from None
     for r in results:
         print(f"{r.scene} ({r.renderer}): {r.verdict}")
@@ -651,7 +648,6 @@ _PNG_SCALE = dict(
 def _with_external(args, plan):
     """``plan`` with the images of ``--test NAME=FILE`` and ``--external``
     (compare.pipeline.external)."""
-    from compare.external import ExternalRendererError
     from compare.pipeline.external import parse_test, with_external
 
     try:
@@ -662,9 +658,7 @@ def _with_external(args, plan):
             timeout_s=args.timeout,
             png_scale=getattr(args, "png_scale", 1.0),
         )
-    except ExternalRendererError as exc:
-        raise UsageError(str(exc)) from None
-    except ValueError as exc:
+    except ValueError as exc:  # an ExternalRendererError (a ValueError), or a usage error
         raise UsageError(str(exc)) from None
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import os
 from pathlib import Path
 
 import numpy as np
@@ -103,3 +104,19 @@ def write_evidence(result_tests: dict, reference, folder, *, name: str) -> list[
         paths.append(write_exr(folder / f"{name}_{mode}_statistic.exr", stat))
         paths.append(write_exr(folder / f"{name}_{mode}_p_value.exr", pval))
     return paths
+
+
+def refuse_write_probes(monkeypatch) -> None:
+    """Make every folder read-only to ``compare.io.paths``'s write probe (root
+    writes into mode 0o500 folders, so the refusal is simulated): its
+    ``os.open`` of a ``.lc-probe-`` file raises EACCES."""
+    from compare.io import paths
+
+    real_open = os.open
+
+    def refuse(path, flags, *args):
+        if ".lc-probe-" in str(path):
+            raise PermissionError(13, "Permission denied", str(path))
+        return real_open(path, flags, *args)
+
+    monkeypatch.setattr(paths.os, "open", refuse)

@@ -39,7 +39,7 @@ from compare.scene import load_scene
 from compare.scene.schema import FLOAT32_MAX, INT32_MAX, UINT32_MAX
 
 from tests.conftest import ROOT, SCENES
-from tests.helpers import run_cli
+from tests.helpers import refuse_write_probes, run_cli
 
 NAN, INF = math.nan, math.inf
 
@@ -1970,16 +1970,7 @@ class TestRound2Class6ImportTargets:
 
     def test_its_folder_is_not_writable(self, tmp_path, monkeypatch):
         """A read-only folder (simulated: root writes into mode 0o500 folders)."""
-        from compare.io import paths
-
-        real_open = os.open
-
-        def refuse(path, flags, *args):
-            if ".lc-probe-" in str(path):
-                raise PermissionError(13, "Permission denied", str(path))
-            return real_open(path, flags, *args)
-
-        monkeypatch.setattr(paths.os, "open", refuse)
+        refuse_write_probes(monkeypatch)
         self._refused(
             _small_obj(tmp_path), tmp_path / "x.toml", "is not writable (Permission denied)"
         )

@@ -525,20 +525,16 @@ def compare_scaled_scene(
     classic_image = images["classic"].render.image
     batches = {"P": images["classic"].render, "P0": phong.renders[NO_AMBIENT]}
     batches.update({name: ladder.renders[name] for name in RUNG_NAMES})
-    attribution = attribute(
-        {"P": classic_image, "P0": p0, **rungs},
-        mask=mask,
-        batches=(
-            {k: batches_of(r) for k, r in batches.items()}
-            if all(r.batch_xyz is not None for r in batches.values())
-            else None
-        ),
-        reference=reference_key,
-    )
     step_batches = (
         {k: batches_of(r) for k, r in batches.items()}
         if all(r.batch_xyz is not None for r in batches.values())
         else None
+    )
+    attribution = attribute(
+        {"P": classic_image, "P0": p0, **rungs},
+        mask=mask,
+        batches=step_batches,
+        reference=reference_key,
     )
     external_attributions = {}
     for name in external or {}:

@@ -46,8 +46,7 @@ import numpy as np
 from scipy.ndimage import maximum_filter
 
 from compare.external.threejs import SUBPIXEL_BITS
-from compare.render.compile import compile_scene
-from compare.render.ladder import r0_at_pixel_centres
+from compare.render.ladder import Compiles, r0_at_pixel_centres
 from compare.render.phong import PhongOptions, render_phong
 from compare.render.probe import shape_at_pixels
 from compare.scene.export_gltf import DEFAULT_TESSELLATION, tessellated_scene
@@ -158,29 +157,36 @@ def not_applicable(scene: Scene, *, model: str = "lambert") -> str | None:
 
 
 def external_reference(scene: Scene, *, tessellation: int = DEFAULT_TESSELLATION) -> tuple:
-    """(R0 image (H, W, 3), {reason: (H, W) bool left out}) of ``scene`` for
-    an outside image: R0 at the pixel centres of the exported triangles, and
-    the pixels left out (module docstring) but for shadows."""
+    """(R0 image (H, W, 3), {reason: (H, W) bool left out}, the exported
+    triangles' :class:`~compare.render.ladder.Compiles`) of ``scene`` for an
+    outside image: R0 at the pixel centres of the exported triangles, and the
+    pixels left out (module docstring) but for shadows."""
     tessellated = tessellated_scene(scene, tessellation)
-    compiled = compile_scene(tessellated, materials="phong", area_lights="center")
+    compiles = Compiles(tessellated)  # each mode compiled once, for R0, the probes and shadows
+    compiled = compiles.get("phong", "center")
     centre = shape_at_pixels(compiled)
     edge = np.zeros(centre.shape, bool)
     for corner in _CORNERS:
         edge |= shape_at_pixels(compiled, corner) != centre
-    reference = r0_at_pixel_centres(tessellated).image
+    reference = r0_at_pixel_centres(tessellated, compiles=compiles).image
     left = {
         "see no surface or an emitter": centre < 0,
         "lie on a silhouette": (centre >= 0) & edge,
     }
-    return reference, left, tessellated
+    return reference, left, compiles
 
 
-def _shadowed(tessellated: Scene) -> np.ndarray:
+def _shadowed(compiles: Compiles) -> np.ndarray:
     """(H, W) bool: the pixel centre's point is in a shadow of some light: the
     Phong renderer's hard shadows change its radiance there."""
+    scene, compiled = compiles.scene, compiles.get("phong", "area")  # the Phong renderer's compile
     options = dict(model="normalized", area_lights="center", ambient="off")
-    hard = render_phong(tessellated, PhongOptions(shadows="hard", **options), pixel_centers=True)
-    none = render_phong(tessellated, PhongOptions(shadows="none", **options), pixel_centers=True)
+    hard = render_phong(
+        scene, PhongOptions(shadows="hard", **options), pixel_centers=True, compiled=compiled
+    )
+    none = render_phong(
+        scene, PhongOptions(shadows="none", **options), pixel_centers=True, compiled=compiled
+    )
     return (np.asarray(hard.image) != np.asarray(none.image)).any(axis=-1)
 
 
@@ -215,9 +221,9 @@ def validate_image(
     if not np.isfinite(test).all():
         bad = int((~np.isfinite(test)).any(axis=-1).sum())
         raise ValueError(f"{renderer}: the image has NaN or inf in {bad} pixel(s)")
-    reference, left, tessellated = external_reference(scene, tessellation=tessellation)
+    reference, left, compiles = external_reference(scene, tessellation=tessellation)
     if not shadows:
-        left["are in a shadow (the renderer draws none)"] = _shadowed(tessellated)
+        left["are in a shadow (the renderer draws none)"] = _shadowed(compiles)
     out = np.zeros((h, w), bool)
     counts = {}
     for reason, where in left.items():

@@ -830,7 +830,7 @@ def _scene_context(c, files, maps, plots, *, index_href, has_toml) -> dict:
                 "attribution": a,
                 "largest": a.largest().label if a.largest() else "none beyond noise",
             }
-            for key, a in getattr(c, "external_attributions", {}).items()
+            for key, a in c.external_attributions.items()
         ],
     }
 
@@ -883,7 +883,7 @@ def comparison_json(c) -> dict:
             "intervals": c.intervals,
             "noise": c.noise,
             "attribution": c.attribution,
-            "external_attributions": getattr(c, "external_attributions", {}),
+            "external_attributions": c.external_attributions,
             "regions": c.regions,
             "fitted_ambient": c.fitted_ambient,
             "patches": getattr(c, "patches", []),

@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from compare.io.paths import OutputPathError, check_writable_file, check_writable_folder, safe_name
+from tests.helpers import refuse_write_probes
 
 HOSTILE = [
     "../../../x",
@@ -67,16 +68,7 @@ def test03_a_folder_below_a_file_is_named(tmp_path):
 
 def test04_an_unwritable_folder_is_named(tmp_path, monkeypatch):
     """What a read-only folder does (simulated: root writes into mode 0o500 folders)."""
-    from compare.io import paths
-
-    real_open = os.open
-
-    def refuse(path, flags, *args):
-        if ".lc-probe-" in str(path):
-            raise PermissionError(13, "Permission denied", str(path))
-        return real_open(path, flags, *args)
-
-    monkeypatch.setattr(paths.os, "open", refuse)
+    refuse_write_probes(monkeypatch)
     with pytest.raises(OutputPathError) as info:
         check_writable_file(tmp_path / "x.exr", what="--out")
     assert (

@@ -15,8 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from compare.analysis.statistics import welch_test
-from compare.analysis.validation import INDEPENDENT_MAX_REJECTED, resolved_variance
+from compare.analysis.validation import independent_test
 from compare.render.ladder import render_ladder, rung_specs
 from compare.scene import load_scene, parse_scene
 from compare.scene.spectra import parse_spectrum, product_spectrum, spectrum_rgb, spectrum_xyz
@@ -47,19 +46,6 @@ def _scene(kd, intensity, *, spp=256):
     )
 
 
-def _welch(a, b):
-    return welch_test(
-        a.m1_xyz,
-        resolved_variance(a),
-        b.m1_xyz,
-        resolved_variance(b),
-        spp_reference=a.spp,
-        spp_test=b.spp,
-        alpha=0.01,
-        max_rejected_fraction=INDEPENDENT_MAX_REJECTED,
-    )
-
-
 FLAT_R = {"wavelengths": [360, 830], "values": [0.5, 0.5]}
 FLAT_E = {"wavelengths": [360, 830], "values": [3.0, 3.0]}
 
@@ -70,7 +56,7 @@ def test01_flat_spectra_render_the_same_in_r4_as_in_r3():
     ladder = render_ladder(scene, rungs=("R3", "R4"))
     r3, r4 = ladder.renders["R3"], ladder.renders["R4"]
     assert r4.settings["spectral_variant"].endswith("_spectral")
-    test = _welch(r3, r4)
+    test = independent_test(r3, r4)
     assert test.passed, test.verdict
     # a wrong conversion: the reflectance's triple without the white normalisation,
     # M709 XYZ_E(R) (a flat 0.5 comes out pinkish instead of grey)
@@ -81,7 +67,7 @@ def test01_flat_spectra_render_the_same_in_r4_as_in_r3():
     wrong_kd = [float(x) for x in m @ xyz]
     assert max(wrong_kd) - min(wrong_kd) > 0.05
     wrong = render_ladder(_scene(wrong_kd, FLAT_E), rungs=("R3",)).renders["R3"]
-    bad = _welch(wrong, r4)
+    bad = independent_test(wrong, r4)
     assert not bad.passed, bad.verdict
 
 
