@@ -304,6 +304,10 @@ def cmd_validate(args) -> int:
     paths = [Path(p) for p in args.scenes] if args.scenes else default_validation_scenes()
     if not paths:
         raise UsageError("no validation scenes given and none found under scenes/")
+    if args.harness_fault and not args.external:
+        raise UsageError("validate: --harness-fault needs --external threejs-lambert|threejs-phong")
+    if args.no_shadows and not args.test_image:
+        raise UsageError("validate: --no-shadows needs --test-image")
     if args.external or args.test_image:
         return _validate_external(args, paths)
     _cache(args)  # the cache location is checked before any rendering
@@ -363,8 +367,6 @@ def _validate_external(args, paths) -> int:
 
     if args.external and args.test_image:
         raise UsageError("validate: give --external or --test-image, not both")
-    if args.harness_fault and not args.external:
-        raise UsageError("validate: --harness-fault needs --external threejs-lambert")
     scenes = [_load(args, p, warn=False) for p in paths]
     try:
         if args.test_image:

@@ -386,3 +386,45 @@ def test_threejs_ambient_on_a_textured_floor_with_ka_zero():
     ids = shape_at_pixels(compile_scene(t, materials="phong", area_lights="center"))
     floor = ids == next(k for k, s in enumerate(t.shapes) if s.material == "checker")
     assert float(x[floor].mean()) == pytest.approx(float(p[floor].mean()), rel=2e-3)
+
+
+def test_no_shadows_leaves_the_shadowed_pixels_out(tmp_path):
+    """``validate --test-image FILE --no-shadows``: R0 drawn without shadows
+    (the Phong renderer's normalized variant, shadows none, at the pixel
+    centres) fails without the option, where the sphere shadows the floor, and
+    passes with it: those pixels are left out and counted."""
+    scene_path = SCENES / "lambert_sphere.toml"
+    scene = load_scene(scene_path)
+    from compare.scene.export_gltf import tessellated_scene
+
+    options = PhongOptions(model="normalized", shadows="none", area_lights="center", ambient="off")
+    image = render_phong(tessellated_scene(scene), options, pixel_centers=True).image
+    path = tmp_path / "unshadowed.pfm"
+    _write_pfm(path, image)
+    rc, out, _ = run_cli(["validate", scene_path, "--test-image", path])
+    assert rc == 1 and "FAIL" in out
+    rc, out, err = run_cli(["validate", scene_path, "--test-image", path, "--no-shadows"])
+    assert rc == 0 and "are in a shadow (the renderer draws none)" in out, out + err
+
+
+@pytest.mark.slow
+def test_validate_external_on_the_command_line():
+    """``validate --external threejs-lambert`` passes on lambert_plane and,
+    with ``--harness-fault intensity+2%``, exits 1; ``--external threejs-phong``
+    fails on lambert_sphere (three.js's Fresnel term reflects at grazing angles
+    even with a black specular)."""
+    plane = SCENES / "lambert_plane.toml"
+    rc, out, err = run_cli(["validate", plane, "--external", "threejs-lambert"])
+    assert rc == 0 and "lambert_plane (threejs-lambert): PASS" in out, out + err
+    rc, out, _ = run_cli(
+        ["validate", plane, "--external", "threejs-lambert", "--harness-fault", "intensity+2%"]
+    )
+    assert rc == 1 and "FAIL" in out
+    rc, out, _ = run_cli(
+        ["validate", SCENES / "lambert_sphere.toml", "--external", "threejs-phong"]
+    )
+    assert rc == 1 and "lambert_sphere (threejs-phong): FAIL" in out
+    rc, _, err = run_cli(["validate", plane, "--harness-fault", "no-1/pi"])
+    assert rc == 2 and "--harness-fault needs --external" in err
+    rc, _, err = run_cli(["validate", plane, "--no-shadows"])
+    assert rc == 2 and "--no-shadows needs --test-image" in err
