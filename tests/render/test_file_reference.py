@@ -211,6 +211,7 @@ def test_compare_and_report_name_rf(tmp_path, monkeypatch):
     assert rc == 0, err
     page = (tmp_path / "r" / "gaussian" / "index.html").read_text()
     assert "P - RF" in page and "import approximation" in page
+    assert "measured against RF, Mitsuba's own render of the" in page  # the approximations box
     summary = (tmp_path / "r" / "summary.csv").read_text().splitlines()
     head = summary[0].split(",")
     classic = next(line.split(",") for line in summary[1:] if ",classic," in line)
